@@ -1,0 +1,14 @@
+//! # hmpc-core
+//!
+//! `no_std`, allocation-free hierarchical task-space model predictive control for
+//! underactuated robots with closed kinematic chains (Lee et al., "MPC-Based Hierarchical
+//! Task Space Control of Underactuated and Constrained Robots").
+//!
+//! The modules follow the paper's pipeline:
+//! [`scalar`] and [`model`] (robot interface) → [`models`] (generated Scorpio dynamics).
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod model;
+pub mod models;
+pub mod scalar;

@@ -1,0 +1,110 @@
+//! The robot model interface: what a (generated) model provides to every algorithm.
+//!
+//! A model is constant data plus straight-line code; it holds no buffers. The dimensions are
+//! const parameters so that every algorithm above it is sized at compile time:
+//! `NQ` tree joints, `NA` actuated joints, `NC` loop-closure constraint rows.
+//!
+//! All kinematic quantities are expressed in the base frame (gravity along its −z), except the
+//! loop-closure residual, whose rows are expressed in the body frame the side file names.
+
+use crate::scalar::Scalar;
+use nalgebra::{SMatrix, SVector, Vector3};
+
+/// Errors a model query can return instead of panicking.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ModelError {
+    /// A task-frame index at or past [`RobotModel::TASK_FRAMES`]`.len()`.
+    UnknownFrame,
+    /// An input held a NaN or an infinity.
+    NonFiniteInput,
+}
+
+/// Position, Jacobian and velocity-product term of one task frame's origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameKinematics<S: Scalar, const NQ: usize> {
+    /// Origin position in the base frame, metres.
+    pub position: Vector3<S>,
+    /// Linear-velocity Jacobian `∂position/∂q` (3 × NQ).
+    pub jacobian: SMatrix<S, 3, NQ>,
+    /// `J̇ q̇`: the task acceleration at `q̈ = 0`.
+    pub bias: Vector3<S>,
+}
+
+impl<S: Scalar, const NQ: usize> FrameKinematics<S, NQ> {
+    /// All-zero kinematics, for initialising workspaces.
+    pub fn zeros() -> Self {
+        Self {
+            position: Vector3::from_element(S::zero()),
+            jacobian: SMatrix::from_element(S::zero()),
+            bias: Vector3::from_element(S::zero()),
+        }
+    }
+}
+
+/// A rigid-body tree with loop closures, passive joints and task frames.
+///
+/// Every method is generic over the [`Scalar`], so the same code evaluates in `f32`, `f64` and
+/// forward-mode [`crate::scalar::Dual`] numbers (exact derivatives).
+pub trait RobotModel<const NQ: usize, const NA: usize, const NC: usize> {
+    /// The model's name, e.g. `"scorpio-reduced"`.
+    const NAME: &'static str;
+    /// The URDF joint name of each entry of `q`, in order.
+    const JOINT_NAMES: [&'static str; NQ];
+    /// Index into `q` of each actuated joint: the selection matrix `U` (NA × NQ) has a one at
+    /// `(k, ACTUATED[k])`.
+    const ACTUATED: [usize; NA];
+    /// Names of the task frames, indexed by the `frame` argument below.
+    const TASK_FRAMES: &'static [&'static str];
+
+    /// Joint-space mass matrix `M(q)` (symmetric positive definite).
+    fn mass_matrix<S: Scalar>(&self, q: &SVector<S, NQ>, mass: &mut SMatrix<S, NQ, NQ>);
+
+    /// Bias forces `b(q, q̇)`: Coriolis/centrifugal plus gravity, so that the tree's dynamics
+    /// read `M q̈ + b = τ`.
+    fn bias<S: Scalar>(&self, q: &SVector<S, NQ>, qd: &SVector<S, NQ>, bias: &mut SVector<S, NQ>);
+
+    /// Inverse dynamics of the tree: `τ = M(q) q̈ + b(q, q̇)` (recursive Newton–Euler).
+    fn inverse_dynamics<S: Scalar>(
+        &self,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        qdd: &SVector<S, NQ>,
+        tau: &mut SVector<S, NQ>,
+    );
+
+    /// Loop-closure residual `f_c(q)`: zero when every loop is closed (metres).
+    fn loop_residual<S: Scalar>(&self, q: &SVector<S, NQ>, residual: &mut SVector<S, NC>);
+
+    /// Constraint Jacobian `J_c = ∂f_c/∂q` (NC × NQ).
+    fn constraint_jacobian<S: Scalar>(&self, q: &SVector<S, NQ>, jacobian: &mut SMatrix<S, NC, NQ>);
+
+    /// Constraint velocity-product term `J̇_c q̇`.
+    fn constraint_bias<S: Scalar>(
+        &self,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        bias: &mut SVector<S, NC>,
+    );
+
+    /// Position of task frame `frame`'s origin in the base frame.
+    fn frame_position<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, NQ>,
+    ) -> Result<Vector3<S>, ModelError>;
+
+    /// Position, Jacobian and `J̇ q̇` of task frame `frame`'s origin.
+    fn frame_kinematics<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        out: &mut FrameKinematics<S, NQ>,
+    ) -> Result<(), ModelError>;
+
+    /// Index of the task frame called `name`, if any.
+    fn frame_index(name: &str) -> Option<usize> {
+        Self::TASK_FRAMES.iter().position(|f| *f == name)
+    }
+}

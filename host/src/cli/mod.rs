@@ -1,0 +1,1 @@
+//! Subcommands of the `hmpc` binary, one module each.

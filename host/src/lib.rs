@@ -1,0 +1,7 @@
+//! # hmpc (host)
+//!
+//! The front door on a PC: the `hmpc` command line, the nonlinear constrained plant simulator,
+//! the paper's scenario, and the Clarabel reference adapter.
+#![deny(missing_docs)]
+
+pub mod cli;

@@ -1,0 +1,1 @@
+//! Integration tests for hmpc live in `tests/tests/`; this library only holds shared test helpers.
