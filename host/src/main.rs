@@ -1,5 +1,6 @@
-//! The `hmpc` command line.
+//! The `hmpc` command line: each subcommand lives in `hmpc::cli::<name>`.
 use clap::{Parser, Subcommand};
+use hmpc::cli;
 use std::process::ExitCode;
 
 /// Hierarchical task-space MPC for underactuated, constrained robots.
@@ -12,16 +13,21 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the paper's scenario (WBC and MPC) and compare with the paper's numbers.
-    Paper,
+    /// Run WBC and MPC on the paper's scenario and compare with the paper's numbers.
+    Paper(cli::paper::Args),
+    /// Simulate one controller on a scenario with the nonlinear constrained plant.
+    Simulate(cli::simulate::Args),
+    /// Print a robot model's dynamics, kinematics and constraints at a state.
+    Model(cli::model::Args),
+    /// Quadratically constrained quadratic programs.
+    Qcqp(cli::qcqp::Args),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Paper => {
-            eprintln!("hmpc paper: not yet implemented");
-            ExitCode::FAILURE
-        }
+    match Cli::parse().command {
+        Command::Paper(args) => cli::paper::run(args),
+        Command::Simulate(args) => cli::simulate::run(args),
+        Command::Model(args) => cli::model::run(args),
+        Command::Qcqp(args) => cli::qcqp::run(args),
     }
 }

@@ -1,1 +1,6 @@
 //! Subcommands of the `hmpc` binary, one module each.
+
+pub mod model;
+pub mod paper;
+pub mod qcqp;
+pub mod simulate;
