@@ -9,6 +9,7 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod linearise;
 pub mod model;
 pub mod models;
 pub mod scalar;
