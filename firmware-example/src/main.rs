@@ -1,0 +1,57 @@
+//! hmpc on a Cortex-M4F: runs the controller's workloads, timing every step, and reports
+//! size-independent numbers (instruction counts, peak stack, statuses). See README.md.
+//!
+//! Under QEMU (`--features qemu`) the report goes to semihosting and the exit code says
+//! pass/fail; on a board it goes to defmt over RTT.
+#![no_std]
+#![no_main]
+
+mod counter;
+mod real;
+mod report;
+mod stack;
+mod workloads;
+
+use cortex_m_rt::entry;
+use panic_halt as _;
+use report::{finish, out};
+
+#[cfg(all(feature = "rtt", not(feature = "qemu")))]
+use defmt_rtt as _;
+
+#[cfg(not(any(feature = "rtt", feature = "qemu")))]
+compile_error!("enable `rtt` (a real board, the default) or `qemu` (semihosting under QEMU)");
+
+#[entry]
+fn main() -> ! {
+    let Some(peripherals) = cortex_m::Peripherals::take() else {
+        finish(false)
+    };
+    let counter = counter::TickCounter::start(peripherals.SYST);
+    let calibration = counter::calibrate(&counter);
+    out!(
+        "HMPC calibration reference_instructions={} reference_ticks={} units_per_tick={} consistent={} unit={} real={}",
+        calibration.reference_instructions,
+        calibration.reference_ticks,
+        calibration.units_per_tick,
+        calibration.consistent as u32,
+        counter::UNIT,
+        real::REAL_NAME
+    );
+    let mut pass = calibration.consistent;
+
+    // Workloads, cheapest first. Each `run` prints its steps and summary.
+    let failed = workloads::run(
+        &mut workloads::counter_check::CounterCheck,
+        &counter,
+        &calibration,
+    );
+    pass &= failed == 0;
+
+    out!(
+        "HMPC stack peak_bytes={} region_bytes={}",
+        stack::peak_bytes(),
+        stack::region_bytes()
+    );
+    finish(pass)
+}

@@ -1,0 +1,110 @@
+//! The timed workloads and the loop that runs, times and reports them.
+//!
+//! Each workload owns its buffers in a `static` (no heap); [`run`] times every step with the
+//! tick counter and prints one `HMPC step` line per step and an `HMPC summary` line.
+
+use crate::counter::{Calibration, TickCounter, UNIT};
+use crate::real::Real;
+use crate::report::out;
+use core::sync::atomic::{compiler_fence, Ordering};
+
+pub mod counter_check;
+
+/// What one step of a workload reports.
+#[derive(Clone, Copy)]
+pub struct StepReport {
+    /// Solver or algorithm status, e.g. `"solved"`.
+    pub status: &'static str,
+    /// Iterations the step took (0 where the workload has none).
+    pub iterations: u32,
+    /// Whether the status counts as a success.
+    pub ok: bool,
+}
+
+/// A repeatable piece of work, timed step by step.
+pub trait Workload {
+    /// Name in the report (`workload=` field).
+    const NAME: &'static str;
+    /// Number of steps to run.
+    fn steps(&self) -> usize;
+    /// Runs step `k`: the timed part.
+    fn step(&mut self, k: usize) -> StepReport;
+    /// Values step `k` produced that the report compares with the host (e.g. torques);
+    /// read after the timer stopped.
+    fn outputs(&self) -> &[Real] {
+        &[]
+    }
+    /// Whether step `k`'s count is plausible; only workloads of known cost override this.
+    fn count_ok(&self, _k: usize, _count: u64) -> bool {
+        true
+    }
+}
+
+/// The most steps one workload records for its median.
+pub const MAX_STEPS: usize = 256;
+
+/// Runs every step of `workload`, printing each and a summary (median, max); returns the
+/// number of failed steps.
+pub fn run<W: Workload>(
+    workload: &mut W,
+    counter: &TickCounter,
+    calibration: &Calibration,
+) -> usize {
+    let mut counts = [0u32; MAX_STEPS];
+    let steps = workload.steps().min(MAX_STEPS);
+    let mut failed = 0;
+    for (k, count) in counts.iter_mut().enumerate().take(steps) {
+        compiler_fence(Ordering::SeqCst);
+        let start = counter.now();
+        compiler_fence(Ordering::SeqCst);
+        let report = workload.step(k);
+        compiler_fence(Ordering::SeqCst);
+        let ticks = counter.now().wrapping_sub(start);
+        compiler_fence(Ordering::SeqCst);
+        *count = u32::try_from(calibration.units(ticks)).unwrap_or(u32::MAX);
+        let report = StepReport {
+            ok: report.ok && workload.count_ok(k, u64::from(*count)),
+            ..report
+        };
+        if !report.ok {
+            failed += 1;
+        }
+        out!(
+            "HMPC step workload={} k={} status={} ok={} iterations={} count={} unit={}",
+            W::NAME,
+            k,
+            report.status,
+            report.ok as u32,
+            report.iterations,
+            *count,
+            UNIT
+        );
+        for (j, value) in workload.outputs().iter().enumerate() {
+            out!(
+                "HMPC output workload={} k={} j={} value={}",
+                W::NAME,
+                k,
+                j,
+                *value
+            );
+        }
+    }
+    let recorded = &mut counts[..steps];
+    recorded.sort_unstable();
+    let median = match steps {
+        0 => 0,
+        n if n % 2 == 1 => recorded[n / 2],
+        n => ((u64::from(recorded[n / 2 - 1]) + u64::from(recorded[n / 2])) / 2) as u32,
+    };
+    let max = recorded.last().copied().unwrap_or(0);
+    out!(
+        "HMPC summary workload={} steps={} median={} max={} failed={} unit={}",
+        W::NAME,
+        steps,
+        median,
+        max,
+        failed,
+        UNIT
+    );
+    failed
+}

@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# Builds the hmpc firmware (thumbv7em-none-eabihf, release), runs it under QEMU's mps2-an386
+# (Cortex-M4F) with -icount shift=0, and writes reports/firmware.md and reports/firmware.json:
+# flash, static RAM, peak stack, and instructions per step of each workload.
+#
+#   scripts/firmware-report.sh          # build, run, write the reports
+#   scripts/firmware-report.sh --f64    # the same in f64 (reports/firmware-f64.{md,json})
+#   scripts/firmware-report.sh --ci     # also lint the firmware; install QEMU/binutils with
+#                                       # apt-get when missing; without QEMU only build
+#
+# Exit code: non-zero when a build fails, the firmware fails (its exit code), the instruction
+# counter calibration is inconsistent, or any step's status is not a success.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+fw="$root/firmware-example"
+ci=0
+real=f32
+for arg in "$@"; do
+  case "$arg" in
+    --ci) ci=1 ;;
+    --f64) real=f64 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    *) echo "unknown argument: $arg" >&2; exit 2 ;;
+  esac
+done
+extra_features=""
+suffix=""
+if [ "$real" = f64 ]; then extra_features=",f64"; suffix="-f64"; fi
+
+log() { printf 'firmware-report: %s\n' "$*"; }
+
+rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf \
+  || rustup target add thumbv7em-none-eabihf
+
+if [ "$ci" = 1 ] && ! command -v qemu-system-arm >/dev/null && command -v apt-get >/dev/null; then
+  log "installing qemu-system-arm (Debian)"
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends qemu-system-arm >/dev/null \
+    || log "warning: qemu-system-arm did not install"
+fi
+
+out="$fw/target/report"
+mkdir -p "$out"
+elf="$fw/target/thumbv7em-none-eabihf/release/hmpc-firmware"
+cd "$fw"
+
+if [ "$ci" = 1 ]; then
+  log "rustfmt and clippy (firmware crate)"
+  cargo fmt --check
+  cargo clippy --release --quiet --no-default-features --features "qemu$extra_features" -- -D warnings
+  cargo clippy --release --quiet --features "rtt$extra_features" -- -D warnings
+fi
+
+start=$(date +%s)
+log "building the board variant (defmt over RTT)"
+cargo build --release --quiet --features "rtt$extra_features"
+cp "$elf" "$out/hmpc-firmware-board$suffix.elf"
+log "building the QEMU variant (semihosting)"
+cargo build --release --quiet --no-default-features --features "qemu$extra_features"
+cp "$elf" "$out/hmpc-firmware-qemu$suffix.elf"
+log "builds took $(( $(date +%s) - start )) s"
+
+if command -v arm-none-eabi-size >/dev/null; then
+  arm-none-eabi-size -A "$out/hmpc-firmware-board$suffix.elf" | grep -Ev '^\.(debug|comment|ARM)' || true
+fi
+
+if ! command -v qemu-system-arm >/dev/null; then
+  log "qemu-system-arm is not installed: built only, reports not updated"
+  [ "$ci" = 1 ] && exit 0
+  exit 1
+fi
+
+start=$(date +%s)
+log "running under QEMU"
+set +e
+"$root/scripts/run-firmware-qemu.sh" "$out/hmpc-firmware-qemu$suffix.elf" >"$out/qemu$suffix.log" 2>&1
+qemu_rc=$?
+set -e
+log "QEMU run took $(( $(date +%s) - start )) s, exit code $qemu_rc"
+
+mkdir -p "$root/reports"
+reference="$fw/data/host-reference.json"
+commit=$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)
+set +e
+python3 "$root/scripts/firmware-report.py" \
+  --log "$out/qemu$suffix.log" --qemu-rc "$qemu_rc" \
+  --elf-board "$out/hmpc-firmware-board$suffix.elf" --elf-qemu "$out/hmpc-firmware-qemu$suffix.elf" \
+  --reference "$reference" \
+  --json "$root/reports/firmware$suffix.json" --md "$root/reports/firmware$suffix.md" \
+  --meta "real=$real" --meta "commit=$commit" \
+  --meta "qemu=$(qemu-system-arm --version | head -1)" --meta "rustc=$(rustc --version)"
+report_rc=$?
+set -e
+[ "$ci" = 1 ] && cat "$root/reports/firmware$suffix.md"
+if [ "$report_rc" != 0 ]; then
+  log "FAILED (QEMU log: $out/qemu$suffix.log)"
+  tail -20 "$out/qemu$suffix.log" >&2
+  exit 1
+fi
+log "wrote reports/firmware$suffix.md and reports/firmware$suffix.json"

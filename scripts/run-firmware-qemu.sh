@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Runs the hmpc firmware on QEMU's mps2-an386 (Cortex-M4F) with deterministic instruction
+# counting (-icount shift=0: 1 ns of virtual time per instruction) and semihosting for output
+# and the exit code. The exit code is the firmware's: 0 = pass, 1 = fail, 124 = timed out.
+#
+#   scripts/run-firmware-qemu.sh            # build the QEMU variant (release) and run it
+#   scripts/run-firmware-qemu.sh FILE.elf   # run an ELF built with `--features qemu`
+#   scripts/run-firmware-qemu.sh --f64      # build and run the f64 variant
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+
+features=qemu
+elf=""
+for arg in "$@"; do
+  case "$arg" in
+    --f64) features=qemu,f64 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    *) elf="$arg" ;;
+  esac
+done
+
+command -v qemu-system-arm >/dev/null || {
+  echo "qemu-system-arm not found (Debian: apt-get install qemu-system-arm)" >&2
+  exit 2
+}
+
+if [ -z "$elf" ]; then
+  (cd "$root/firmware-example" && cargo build --release --quiet --no-default-features --features "$features")
+  elf="$root/firmware-example/target/thumbv7em-none-eabihf/release/hmpc-firmware"
+fi
+
+exec timeout "${HMPC_QEMU_TIMEOUT:-900}" qemu-system-arm \
+  -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
+  -semihosting-config enable=on,target=native -icount shift=0 \
+  -kernel "$elf"
