@@ -9,7 +9,13 @@
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod constrained;
 pub mod linearise;
 pub mod model;
+pub mod mpc;
 pub mod models;
+pub mod real;
 pub mod scalar;
+pub mod spd;
+pub mod task;
+pub mod wbc;

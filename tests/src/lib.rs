@@ -1,1 +1,3 @@
 //! Integration tests for hmpc live in `tests/tests/`; this library only holds shared test helpers.
+
+pub mod planar;

@@ -1,0 +1,446 @@
+//! Hierarchical whole-body control for constrained, underactuated robots, paper (6)–(12).
+//!
+//! With the constrained dynamics of [`crate::constrained`], the acceleration of task `k` is
+//! affine in the actuator torque:
+//!
+//! `ẍ_k = 𝓜_k Γ + a_k`, `𝓜_k = J_k N_c M⁻¹ Uᵀ = J_k G Uᵀ`, `a_k = J_k q̈₀ + J̇_k q̇`
+//!
+//! (the paper's (5); its `b = ẍ^d − a_k`). The single-task WBC (9) is the minimum-norm solution
+//! of `𝓜 Γ = b` in the metric `Φ⁻¹ = U G Uᵀ` of (8):
+//! `Γ = Φ 𝓜ᵀ (𝓜 Φ 𝓜ᵀ)⁻¹ b`, with `Λ_{1|UN_c} = (𝓜 Φ 𝓜ᵀ)⁻¹` the task inertia of (7).
+//!
+//! Several tasks are handled lexicographically in torque space (Sentis 2010), which is the
+//! paper's (10) with the two corrections of DESIGN §3 item 2: every task uses `b_c`, and each
+//! lower task only sees what the higher ones left, after their acceleration is subtracted:
+//!
+//! ```text
+//! Γ ← 0, Z ← I
+//! for k = 1..n_t:   𝓜̃ = 𝓜_k Z,   Γ ← Γ + Φ 𝓜̃ᵀ (𝓜̃ Φ 𝓜̃ᵀ)⁻¹ (ẍ_k^cmd − a_k − 𝓜_k Γ),
+//!                   Z ← Z − Φ 𝓜̃ᵀ (𝓜̃ Φ 𝓜̃ᵀ)⁻¹ 𝓜̃
+//! ```
+//!
+//! `Z` is the `Φ⁻¹`-orthogonal null-space projector of the tasks above, so `𝓜_j Z = 0` for
+//! `j < k`: a lower task's torque leaves every higher task's acceleration unchanged (12).
+//! For one task, or a fully actuated unconstrained robot, this reduces to (9) and to classical
+//! operational-space control (`Φ = M`, `Γ = J_1ᵀ Λ_1 (ẍ^d − J̇q̇ + J M⁻¹ b) + …`).
+//!
+//! [`single_task_optimal`] solves the optimisation form (8) through its KKT system instead of
+//! the closed form; the tests check that both agree.
+
+use crate::constrained::{ConstrainedDynamics, ConstrainedError, ConstrainedSettings};
+use crate::model::{FrameKinematics, ModelError, RobotModel};
+use crate::real::{abs, all_finite, lit, Real};
+use crate::spd::{cholesky_in_place, cholesky_solve_in_place, default_tolerance, FactorError};
+use crate::task::{TaskReference, TaskSet, MAX_TASK_DIM};
+use nalgebra::{SMatrix, SVector};
+
+const D: usize = MAX_TASK_DIM;
+
+/// Settings of the WBC.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WbcSettings<T> {
+    /// Settings of the constrained dynamics.
+    pub constrained: ConstrainedSettings<T>,
+    /// Relative pivot tolerance for `Φ⁻¹` and the task Gram matrices `𝓜̃ Φ 𝓜̃ᵀ`.
+    pub relative_tolerance: T,
+    /// Damping `λ ≥ 0` added to each task Gram matrix's diagonal, relative to its largest
+    /// diagonal entry (`0` = exact WBC; a small value keeps a conflicting low-priority task's
+    /// torque bounded near singularities at the cost of exactness for that task).
+    pub task_damping: T,
+}
+
+impl<T: Real> Default for WbcSettings<T> {
+    fn default() -> Self {
+        Self {
+            constrained: ConstrainedSettings::default(),
+            relative_tolerance: default_tolerance(),
+            task_damping: lit(0.0),
+        }
+    }
+}
+
+/// Why the WBC could not compute a torque.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum WbcError {
+    /// The constrained dynamics failed.
+    Constrained(ConstrainedError),
+    /// A task-frame query failed.
+    Model(ModelError),
+    /// `Φ⁻¹ = U N_c M⁻¹ Uᵀ` is singular: the actuators cannot move the constrained robot in
+    /// every direction (the paper's condition `ŪN_c U N_c = N_c` fails).
+    NotControllable(FactorError),
+    /// Task `task` (priority index) has a singular Gram matrix `𝓜̃ Φ 𝓜̃ᵀ` (task singular or in
+    /// conflict with the tasks above) and no damping was set.
+    TaskSingular {
+        /// Priority index of the task.
+        task: usize,
+        /// Factorisation failure.
+        error: FactorError,
+    },
+    /// Fewer references than tasks.
+    MissingReference {
+        /// Priority index of the first task without a reference.
+        task: usize,
+    },
+    /// A reference or the result held a NaN or an infinity.
+    NonFinite,
+    /// Negative or non-finite settings.
+    BadSettings,
+}
+
+impl From<ConstrainedError> for WbcError {
+    fn from(e: ConstrainedError) -> Self {
+        Self::Constrained(e)
+    }
+}
+
+impl From<ModelError> for WbcError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e)
+    }
+}
+
+/// Per-task quantities of the last WBC evaluation, in selected coordinates (rows past the
+/// task's dimension are zero).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskTerms<T: Real, const NQ: usize, const NA: usize> {
+    /// Task position `x_k = f_k(q)`.
+    pub position: SVector<T, D>,
+    /// Task velocity `J_k q̇`.
+    pub velocity: SVector<T, D>,
+    /// Task Jacobian `J_k`.
+    pub jacobian: SMatrix<T, D, NQ>,
+    /// `J̇_k q̇`.
+    pub jacobian_bias: SVector<T, D>,
+    /// `𝓜_k = J_k N_c M⁻¹ Uᵀ`: task acceleration per unit actuator torque.
+    pub actuation: SMatrix<T, D, NA>,
+    /// `a_k = J_k q̈₀ + J̇_k q̇`: task acceleration at zero torque.
+    pub drift: SVector<T, D>,
+    /// Commanded acceleration `ẍ^d + K_p (x^d − x) + K_v (ẋ^d − ẋ)` (16).
+    pub commanded_acceleration: SVector<T, D>,
+    /// Position error `x^d − x`.
+    pub error: SVector<T, D>,
+}
+
+impl<T: Real, const NQ: usize, const NA: usize> TaskTerms<T, NQ, NA> {
+    fn zeros() -> Self {
+        let z = lit::<T>(0.0);
+        Self {
+            position: SVector::from_element(z),
+            velocity: SVector::from_element(z),
+            jacobian: SMatrix::from_element(z),
+            jacobian_bias: SVector::from_element(z),
+            actuation: SMatrix::from_element(z),
+            drift: SVector::from_element(z),
+            commanded_acceleration: SVector::from_element(z),
+            error: SVector::from_element(z),
+        }
+    }
+}
+
+/// The WBC workspace and its last result. Caller-owned; no allocation.
+#[derive(Clone, Debug)]
+pub struct Wbc<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize> {
+    /// Constrained dynamics at the last state.
+    pub dynamics: ConstrainedDynamics<T, NQ, NA, NC>,
+    /// Per-task terms, by priority index (only the first `tasks.len()` are valid).
+    pub terms: [TaskTerms<T, NQ, NA>; NT],
+    /// `Φ⁻¹ = U G Uᵀ` (actuated-space inverse inertia of the constrained robot).
+    pub weight: SMatrix<T, NA, NA>,
+    /// The torque command `Γ`.
+    pub gamma: SVector<T, NA>,
+    /// Constraint force `F_c` the torque produces (3).
+    pub constraint_force: SVector<T, NC>,
+    /// Joint acceleration `q̈` the torque produces.
+    pub acceleration: SVector<T, NQ>,
+    /// The projector `Z` left after the last task.
+    pub projector: SMatrix<T, NA, NA>,
+    weight_factor: SMatrix<T, NA, NA>,
+    kinematics: FrameKinematics<T, NQ>,
+    jg: SMatrix<T, D, NQ>,
+    projected: SMatrix<T, D, NA>,
+    solved: SMatrix<T, D, NA>,
+    weighted: SMatrix<T, NA, D>,
+    gram: SMatrix<T, D, D>,
+    rhs: SVector<T, D>,
+}
+
+impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize> Default
+    for Wbc<T, NQ, NA, NC, NT>
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize>
+    Wbc<T, NQ, NA, NC, NT>
+{
+    /// A zeroed workspace.
+    pub fn new() -> Self {
+        let z = lit::<T>(0.0);
+        Self {
+            dynamics: ConstrainedDynamics::new(),
+            terms: [TaskTerms::zeros(); NT],
+            weight: SMatrix::from_element(z),
+            gamma: SVector::from_element(z),
+            constraint_force: SVector::from_element(z),
+            acceleration: SVector::from_element(z),
+            projector: SMatrix::from_element(z),
+            weight_factor: SMatrix::from_element(z),
+            kinematics: FrameKinematics::zeros(),
+            jg: SMatrix::from_element(z),
+            projected: SMatrix::from_element(z),
+            solved: SMatrix::from_element(z),
+            weighted: SMatrix::from_element(z),
+            gram: SMatrix::from_element(z),
+            rhs: SVector::from_element(z),
+        }
+    }
+
+    /// One WBC step at `(q, q̇)`: updates the constrained dynamics, then computes `Γ`
+    /// ([`Self::gamma`]) for `tasks` tracking `references[k]` (one per task, same order).
+    pub fn compute<R: RobotModel<NQ, NA, NC>>(
+        &mut self,
+        model: &R,
+        tasks: &TaskSet<T, NT>,
+        references: &[TaskReference<T>],
+        q: &SVector<T, NQ>,
+        qd: &SVector<T, NQ>,
+        settings: &WbcSettings<T>,
+    ) -> Result<&SVector<T, NA>, WbcError> {
+        self.dynamics.update(model, q, qd, &settings.constrained)?;
+        self.compute_with_dynamics(model, tasks, references, q, qd, settings)
+    }
+
+    /// Like [`Self::compute`], but reuses [`Self::dynamics`] as already updated at `(q, q̇)`.
+    pub fn compute_with_dynamics<R: RobotModel<NQ, NA, NC>>(
+        &mut self,
+        model: &R,
+        tasks: &TaskSet<T, NT>,
+        references: &[TaskReference<T>],
+        q: &SVector<T, NQ>,
+        qd: &SVector<T, NQ>,
+        settings: &WbcSettings<T>,
+    ) -> Result<&SVector<T, NA>, WbcError> {
+        let (zero, one) = (lit::<T>(0.0), lit::<T>(1.0));
+        if !(settings.task_damping >= zero) || !(settings.relative_tolerance >= zero) {
+            return Err(WbcError::BadSettings);
+        }
+        if references.len() < tasks.len() {
+            return Err(WbcError::MissingReference {
+                task: references.len(),
+            });
+        }
+        self.build_weight();
+        self.weight_factor.copy_from(&self.weight);
+        cholesky_in_place(&mut self.weight_factor, settings.relative_tolerance)
+            .map_err(WbcError::NotControllable)?;
+        self.gamma.fill(zero);
+        self.projector.fill_with_identity();
+
+        for (k, (task, reference)) in tasks.tasks().iter().zip(references.iter()).enumerate() {
+            let Some(terms) = self.terms.get_mut(k) else {
+                break;
+            };
+            if !all_finite(&reference.position)
+                || !all_finite(&reference.velocity)
+                || !all_finite(&reference.acceleration)
+            {
+                return Err(WbcError::NonFinite);
+            }
+            model.frame_kinematics(task.frame, q, qd, &mut self.kinematics)?;
+            task.select_kinematics(
+                &self.kinematics,
+                &mut terms.position,
+                &mut terms.jacobian,
+                &mut terms.jacobian_bias,
+            );
+            let dim = task.dim();
+            // 𝓜_k = J_k G Uᵀ (columns of J_k G at the actuated joints).
+            self.jg.gemm(
+                one,
+                &terms.jacobian,
+                &self.dynamics.constrained_inverse_inertia,
+                zero,
+            );
+            for (a, &joint) in self.dynamics.actuated.iter().enumerate() {
+                for r in 0..D {
+                    terms.actuation[(r, a)] = self.jg.get((r, joint)).copied().unwrap_or(zero);
+                }
+            }
+            terms.velocity.gemv(one, &terms.jacobian, qd, zero);
+            terms.drift.gemv(
+                one,
+                &terms.jacobian,
+                &self.dynamics.drift_acceleration,
+                zero,
+            );
+            terms.drift += terms.jacobian_bias;
+            for r in 0..D {
+                if r < dim {
+                    terms.error[r] = reference.position[r] - terms.position[r];
+                    terms.commanded_acceleration[r] = reference.acceleration[r]
+                        + task.kp[r] * terms.error[r]
+                        + task.kv[r] * (reference.velocity[r] - terms.velocity[r]);
+                } else {
+                    terms.error[r] = zero;
+                    terms.commanded_acceleration[r] = zero;
+                }
+            }
+
+            // 𝓜̃ = 𝓜_k Z, and Φ 𝓜̃ᵀ by a Cholesky solve with Φ⁻¹.
+            self.projected
+                .gemm(one, &terms.actuation, &self.projector, zero);
+            self.projected.transpose_to(&mut self.weighted);
+            cholesky_solve_in_place(&self.weight_factor, &mut self.weighted);
+            self.gram.gemm(one, &self.projected, &self.weighted, zero);
+            let mut scale = zero;
+            for r in 0..dim.min(D) {
+                if self.gram[(r, r)] > scale {
+                    scale = self.gram[(r, r)];
+                }
+            }
+            if !(scale > zero) {
+                return Err(WbcError::TaskSingular {
+                    task: k,
+                    error: FactorError::NotPositiveDefinite { index: 0 },
+                });
+            }
+            for r in 0..D {
+                if r < dim {
+                    self.gram[(r, r)] += settings.task_damping * scale;
+                } else {
+                    // Unused rows: decoupled identity, zero right-hand side.
+                    self.gram[(r, r)] = scale;
+                }
+            }
+            cholesky_in_place(&mut self.gram, settings.relative_tolerance)
+                .map_err(|error| WbcError::TaskSingular { task: k, error })?;
+
+            // Γ ← Γ + Φ 𝓜̃ᵀ S⁻¹ (ẍ^cmd − a_k − 𝓜_k Γ): higher-priority acceleration compensated.
+            self.rhs.copy_from(&terms.commanded_acceleration);
+            self.rhs -= terms.drift;
+            self.rhs.gemv(-one, &terms.actuation, &self.gamma, one);
+            for r in dim..D {
+                self.rhs[r] = zero;
+            }
+            cholesky_solve_in_place(&self.gram, &mut self.rhs);
+            self.gamma.gemv(one, &self.weighted, &self.rhs, one);
+
+            // Z ← Z − Φ 𝓜̃ᵀ S⁻¹ 𝓜̃.
+            self.solved.copy_from(&self.projected);
+            cholesky_solve_in_place(&self.gram, &mut self.solved);
+            self.projector.gemm(-one, &self.weighted, &self.solved, one);
+        }
+        if !all_finite(&self.gamma) {
+            return Err(WbcError::NonFinite);
+        }
+        self.dynamics.forward_dynamics(
+            &self.gamma,
+            &mut self.acceleration,
+            &mut self.constraint_force,
+        )?;
+        Ok(&self.gamma)
+    }
+
+    /// `Φ⁻¹ = U G Uᵀ`: rows and columns of `G` at the actuated joints.
+    fn build_weight(&mut self) {
+        let zero = lit::<T>(0.0);
+        let g = &self.dynamics.constrained_inverse_inertia;
+        for (a, &ja) in self.dynamics.actuated.iter().enumerate() {
+            for (b, &jb) in self.dynamics.actuated.iter().enumerate() {
+                self.weight[(a, b)] = g.get((ja, jb)).copied().unwrap_or(zero);
+            }
+        }
+    }
+}
+
+/// The optimisation form (8) of the single-task WBC, solved through its KKT system:
+/// `min Γᵀ Φ⁻¹ Γ` s.t. `𝓜 Γ = b`, i.e. `[Φ⁻¹ 𝓜ᵀ; 𝓜 0] [Γ; ν] = [0; b]`.
+///
+/// `weight` is `Φ⁻¹`, `actuation` is `𝓜` (`R × NA`, full row rank), `b` the task-acceleration
+/// target minus the drift. `K` must equal `NA + R` (checked at compile time). When `𝓜` has full
+/// row rank the minimisers of (6) are exactly the feasible points of (8), so this is the paper's
+/// (6)–(9) chain solved as an optimisation problem rather than by the closed form (9).
+pub fn single_task_optimal<T: Real, const NA: usize, const R: usize, const K: usize>(
+    weight: &SMatrix<T, NA, NA>,
+    actuation: &SMatrix<T, R, NA>,
+    b: &SVector<T, R>,
+) -> Result<SVector<T, NA>, WbcError> {
+    const { assert!(K == NA + R, "K must equal NA + R") };
+    let zero = lit::<T>(0.0);
+    let mut kkt = SMatrix::<T, K, K>::from_element(zero);
+    let mut rhs = SVector::<T, K>::from_element(zero);
+    for i in 0..NA {
+        for j in 0..NA {
+            kkt[(i, j)] = weight[(i, j)];
+        }
+    }
+    for r in 0..R {
+        for a in 0..NA {
+            kkt[(NA + r, a)] = actuation[(r, a)];
+            kkt[(a, NA + r)] = actuation[(r, a)];
+        }
+        rhs[NA + r] = b[r];
+    }
+    solve_pivoted(&mut kkt, &mut rhs).map_err(|index| WbcError::TaskSingular {
+        task: 0,
+        error: FactorError::NotPositiveDefinite { index },
+    })?;
+    let mut gamma = SVector::<T, NA>::from_element(zero);
+    for a in 0..NA {
+        gamma[a] = rhs[a];
+    }
+    if !all_finite(&gamma) {
+        return Err(WbcError::NonFinite);
+    }
+    Ok(gamma)
+}
+
+/// Gaussian elimination with partial pivoting: `x ← A⁻¹ x` (A is overwritten). `Err(column)`
+/// when no pivot above `ε · max |A|` is left in that column.
+fn solve_pivoted<T: Real, const K: usize>(
+    a: &mut SMatrix<T, K, K>,
+    x: &mut SVector<T, K>,
+) -> Result<(), usize> {
+    let zero = lit::<T>(0.0);
+    let mut largest = zero;
+    for v in a.iter() {
+        if abs(*v) > largest {
+            largest = abs(*v);
+        }
+    }
+    let threshold = largest * crate::real::epsilon::<T>() * lit(K as f64);
+    for c in 0..K {
+        let mut pivot_row = c;
+        for r in (c + 1)..K {
+            if abs(a[(r, c)]) > abs(a[(pivot_row, c)]) {
+                pivot_row = r;
+            }
+        }
+        if !(abs(a[(pivot_row, c)]) > threshold) {
+            return Err(c);
+        }
+        a.swap_rows(c, pivot_row);
+        x.swap_rows(c, pivot_row);
+        for r in (c + 1)..K {
+            let f = a[(r, c)] / a[(c, c)];
+            for j in c..K {
+                let v = a[(c, j)];
+                a[(r, j)] -= f * v;
+            }
+            let v = x[c];
+            x[r] -= f * v;
+        }
+    }
+    for c in (0..K).rev() {
+        let mut s = x[c];
+        for j in (c + 1)..K {
+            s -= a[(c, j)] * x[j];
+        }
+        x[c] = s / a[(c, c)];
+    }
+    Ok(())
+}

@@ -1,0 +1,215 @@
+//! Constrained dynamics (1)–(5) against an independent reference: the KKT system
+//! `[M J_cᵀ; J_c 0] [q̈; F_c] = [Uᵀ Γ − b; −J̇_c q̇]` solved by dense LU, on hand-written
+//! planar closed chains. Also the projector identities and the rank-deficiency status.
+
+use hmpc_core::constrained::{ConstrainedDynamics, ConstrainedError, ConstrainedSettings};
+use hmpc_core::model::RobotModel;
+use hmpc_tests::planar::{four_bar, four_bar_closed, six_bar, six_bar_closed, Planar};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+/// Reference q̈ and F_c by the KKT system (f64, dense LU).
+fn kkt_reference<const NQ: usize, const NA: usize, const NC: usize>(
+    model: &Planar<NQ, NA, NC>,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    gamma: &SVector<f64, NA>,
+) -> (DVector<f64>, DVector<f64>) {
+    let mut m = SMatrix::<f64, NQ, NQ>::zeros();
+    let mut b = SVector::<f64, NQ>::zeros();
+    let mut jc = SMatrix::<f64, NC, NQ>::zeros();
+    let mut jdqd = SVector::<f64, NC>::zeros();
+    model.mass_matrix(q, &mut m);
+    model.bias(q, qd, &mut b);
+    model.constraint_jacobian(q, &mut jc);
+    model.constraint_bias(q, qd, &mut jdqd);
+    let n = NQ + NC;
+    let mut kkt = DMatrix::<f64>::zeros(n, n);
+    let mut rhs = DVector::<f64>::zeros(n);
+    kkt.view_mut((0, 0), (NQ, NQ)).copy_from(&m);
+    kkt.view_mut((0, NQ), (NQ, NC)).copy_from(&jc.transpose());
+    kkt.view_mut((NQ, 0), (NC, NQ)).copy_from(&jc);
+    for i in 0..NQ {
+        rhs[i] = -b[i];
+    }
+    for (k, &j) in <Planar<NQ, NA, NC> as RobotModel<NQ, NA, NC>>::ACTUATED
+        .iter()
+        .enumerate()
+    {
+        rhs[j] += gamma[k];
+    }
+    for r in 0..NC {
+        rhs[NQ + r] = -jdqd[r];
+    }
+    let x = kkt.lu().solve(&rhs).expect("KKT singular");
+    (x.rows(0, NQ).into_owned(), x.rows(NQ, NC).into_owned())
+}
+
+fn check_against_kkt<const NQ: usize, const NA: usize, const NC: usize>(
+    model: &Planar<NQ, NA, NC>,
+    q: SVector<f64, NQ>,
+    qd: SVector<f64, NQ>,
+    gamma: SVector<f64, NA>,
+) {
+    let mut ws = ConstrainedDynamics::<f64, NQ, NA, NC>::new();
+    ws.update(model, &q, &qd, &ConstrainedSettings::default())
+        .unwrap();
+    let mut qdd = SVector::zeros();
+    let mut fc = SVector::zeros();
+    ws.forward_dynamics(&gamma, &mut qdd, &mut fc).unwrap();
+    let (qdd_ref, fc_ref) = kkt_reference(model, &q, &qd, &gamma);
+    let scale_a = 1.0 + qdd_ref.amax();
+    let scale_f = 1.0 + fc_ref.amax();
+    assert!(
+        (DVector::from_column_slice(qdd.as_slice()) - &qdd_ref).amax() < 1e-10 * scale_a,
+        "q̈ {qdd} vs {qdd_ref}"
+    );
+    assert!(
+        (DVector::from_column_slice(fc.as_slice()) - &fc_ref).amax() < 1e-10 * scale_f,
+        "F_c {fc} vs {fc_ref}"
+    );
+    // (3) directly: F_c = J̄_cᵀ (UᵀΓ − b) + Λ_c J̇_c q̇.
+    let mut tau = SVector::zeros();
+    ws.actuated_torque(&gamma, &mut tau);
+    let fc3 = ws.jc_bar.transpose() * (tau - ws.bias) + ws.constraint_inertia * ws.constraint_bias;
+    assert!((fc3 - fc).amax() < 1e-10 * scale_f);
+    // (4): M q̈ + b_c = N_cᵀ Uᵀ Γ.
+    let lhs = ws.mass * qdd + ws.constrained_bias;
+    let rhs = ws.null_space.transpose() * tau;
+    assert!((lhs - rhs).amax() < 1e-9 * (1.0 + rhs.amax()));
+    // Identities: J_c N_c = 0, N_c² = N_c, N_c M⁻¹ = M⁻¹ N_cᵀ, closure at acceleration level.
+    let nc = ws.null_space;
+    assert!((ws.constraint_jacobian * nc).amax() < 1e-12);
+    assert!((nc * nc - nc).amax() < 1e-12);
+    assert!((nc * ws.mass_inverse - ws.mass_inverse * nc.transpose()).amax() < 1e-12);
+    assert!((ws.constrained_inverse_inertia - nc * ws.mass_inverse).amax() < 1e-12);
+    assert!((ws.constraint_jacobian * qdd + ws.constraint_bias).amax() < 1e-9 * scale_a);
+}
+
+#[test]
+fn four_bar_matches_kkt_reference() {
+    let model = four_bar();
+    for (crank, rate, torque) in [(0.3, 0.0, 0.0), (1.1, 2.0, 1.5), (-0.7, -3.0, -4.0)] {
+        let q = four_bar_closed(crank);
+        // A loop-consistent velocity: null space of J_c, scaled so the crank turns at `rate`.
+        let mut jc = SMatrix::<f64, 2, 3>::zeros();
+        model.constraint_jacobian(&q, &mut jc);
+        let n = jc.row(0).transpose().cross(&jc.row(1).transpose());
+        let qd = n * (rate / n[0]);
+        check_against_kkt(
+            &model,
+            q,
+            if rate == 0.0 { SVector::zeros() } else { qd },
+            SVector::from([torque]),
+        );
+    }
+}
+
+#[test]
+fn six_bar_matches_kkt_reference_off_manifold_too() {
+    let model = six_bar();
+    let q = six_bar_closed([0.9, -0.6, -0.8, -0.9, -1.0]);
+    let qd = SVector::from([0.5, -1.0, 0.7, 0.2, -0.3]);
+    check_against_kkt(&model, q, qd, SVector::from([2.0, -1.0, 0.5]));
+    // Formulas (1)–(5) hold at any state, not only on the constraint manifold.
+    let q_off = q + SVector::from([0.01, -0.02, 0.0, 0.015, 0.0]);
+    check_against_kkt(&model, q_off, qd, SVector::from([-3.0, 0.3, 1.0]));
+}
+
+#[test]
+fn f32_agrees_with_f64() {
+    let model = six_bar();
+    let q = six_bar_closed([0.9, -0.6, -0.8, -0.9, -1.0]);
+    let qd = SVector::from([0.5, -1.0, 0.7, 0.2, -0.3]);
+    let gamma = SVector::from([2.0, -1.0, 0.5]);
+    let mut ws64 = ConstrainedDynamics::<f64, 5, 3, 2>::new();
+    ws64.update(&model, &q, &qd, &ConstrainedSettings::default())
+        .unwrap();
+    let (mut a64, mut f64_) = (SVector::zeros(), SVector::zeros());
+    ws64.forward_dynamics(&gamma, &mut a64, &mut f64_).unwrap();
+    let mut ws32 = ConstrainedDynamics::<f32, 5, 3, 2>::new();
+    ws32.update(
+        &model,
+        &q.cast(),
+        &qd.cast(),
+        &ConstrainedSettings::default(),
+    )
+    .unwrap();
+    let (mut a32, mut f32_) = (SVector::<f32, 5>::zeros(), SVector::<f32, 2>::zeros());
+    ws32.forward_dynamics(&gamma.cast(), &mut a32, &mut f32_)
+        .unwrap();
+    assert!(
+        (a32.cast::<f64>() - a64).amax() < 1e-3 * (1.0 + a64.amax()),
+        "{a32} vs {a64}"
+    );
+    assert!(
+        (f32_.cast::<f64>() - f64_).amax() < 1e-3 * (1.0 + f64_.amax()),
+        "{f32_} vs {f64_}"
+    );
+}
+
+#[test]
+fn rank_deficient_constraint_is_a_status_not_nan() {
+    // Stretched straight along x: the tip Jacobian's x row vanishes, J_c M⁻¹ J_cᵀ is singular.
+    let model = four_bar();
+    let q = SVector::from([0.0, 0.0, 0.0]);
+    let mut ws = ConstrainedDynamics::<f64, 3, 1, 2>::new();
+    let err = ws
+        .update(
+            &model,
+            &q,
+            &SVector::zeros(),
+            &ConstrainedSettings::default(),
+        )
+        .unwrap_err();
+    assert!(
+        matches!(err, ConstrainedError::ConstraintRankDeficient(_)),
+        "{err:?}"
+    );
+    // With damping the same state gives finite numbers.
+    let damped = ConstrainedSettings {
+        constraint_damping: 1e-6,
+        ..Default::default()
+    };
+    ws.update(&model, &q, &SVector::zeros(), &damped).unwrap();
+    let (mut a, mut f) = (SVector::zeros(), SVector::zeros());
+    ws.forward_dynamics(&SVector::from([1.0]), &mut a, &mut f)
+        .unwrap();
+    assert!(a.iter().chain(f.iter()).all(|x| x.is_finite()));
+    // Non-finite input is rejected.
+    let nan = SVector::from([f64::NAN, 0.0, 0.0]);
+    assert_eq!(
+        ws.update(
+            &model,
+            &nan,
+            &SVector::zeros(),
+            &ConstrainedSettings::default()
+        ),
+        Err(ConstrainedError::NonFiniteInput)
+    );
+}
+
+#[test]
+fn planar_test_model_kinematics_match_finite_differences() {
+    // The test robot itself must be right: J_c and J̇_c q̇ against central differences.
+    let model = six_bar();
+    let q = six_bar_closed([0.9, -0.6, -0.8, -0.9, -1.0]);
+    let qd = SVector::from([0.5, -1.0, 0.7, 0.2, -0.3]);
+    let h = 1e-6;
+    let mut jc = SMatrix::<f64, 2, 5>::zeros();
+    model.constraint_jacobian(&q, &mut jc);
+    for j in 0..5 {
+        let mut dq = SVector::<f64, 5>::zeros();
+        dq[j] = h;
+        let (mut rp, mut rm) = (SVector::<f64, 2>::zeros(), SVector::<f64, 2>::zeros());
+        model.loop_residual(&(q + dq), &mut rp);
+        model.loop_residual(&(q - dq), &mut rm);
+        assert!(((rp - rm) / (2.0 * h) - jc.column(j)).amax() < 1e-8);
+    }
+    let (mut jp, mut jm) = (SMatrix::<f64, 2, 5>::zeros(), SMatrix::<f64, 2, 5>::zeros());
+    model.constraint_jacobian(&(q + qd * h), &mut jp);
+    model.constraint_jacobian(&(q - qd * h), &mut jm);
+    let jdot_qd = (jp - jm) / (2.0 * h) * qd;
+    let mut bias = SVector::<f64, 2>::zeros();
+    model.constraint_bias(&q, &qd, &mut bias);
+    assert!((jdot_qd - bias).amax() < 1e-7, "{jdot_qd} vs {bias}");
+}
