@@ -58,9 +58,9 @@ pub struct TaskRow<T> {
     pub kv: T,
 }
 
-/// Reference of the stacked task rows at one time sample.
+/// Reference of the stacked task rows at one time sample (all tasks, row by row).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TaskReference<T, const NT: usize> {
+pub struct StackedReference<T, const NT: usize> {
     /// Desired position `x^d(t_i)` of each task row.
     pub position: SVector<T, NT>,
     /// Desired velocity `ẋ^d(t_i)`.
@@ -69,7 +69,7 @@ pub struct TaskReference<T, const NT: usize> {
     pub acceleration: SVector<T, NT>,
 }
 
-impl<T: RealField + Copy, const NT: usize> TaskReference<T, NT> {
+impl<T: RealField + Copy, const NT: usize> StackedReference<T, NT> {
     /// An all-zero reference.
     pub fn zeros() -> Self {
         Self {
@@ -528,7 +528,7 @@ pub fn linearise_stage<
     x: &SVector<T, NX>,
     u: &SVector<T, NU>,
     x_next: &SVector<T, NX>,
-    reference: &TaskReference<T, NT>,
+    reference: &StackedReference<T, NT>,
     out: &mut StageLinearisation<T, NQ, NX, NU, NC, NT>,
 ) -> Result<(), LinearisationError>
 where
@@ -672,7 +672,7 @@ pub fn linearise_terminal<
     model: &Model,
     settings: &LinearisationSettings<T, NT>,
     x: &SVector<T, NX>,
-    reference: &TaskReference<T, NT>,
+    reference: &StackedReference<T, NT>,
     out: &mut TerminalLinearisation<T, NQ, NX, NT>,
 ) -> Result<(), LinearisationError>
 where
