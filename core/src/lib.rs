@@ -14,7 +14,6 @@ pub mod linearise;
 pub mod model;
 pub mod mpc;
 pub mod models;
-pub mod qcqp;
 pub mod real;
 pub mod scalar;
 pub mod spd;
