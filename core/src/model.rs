@@ -73,6 +73,10 @@ pub trait RobotModel<const NQ: usize, const NA: usize, const NC: usize> {
         tau: &mut SVector<S, NQ>,
     );
 
+    /// Gravitational potential energy `Σ m_i g z_i` of the tree (J), zero at base height.
+    /// With `½ q̇ᵀ M q̇` it gives the total energy, which an unforced plant conserves.
+    fn potential_energy<S: Scalar>(&self, q: &SVector<S, NQ>) -> S;
+
     /// Loop-closure residual `f_c(q)`: zero when every loop is closed (metres).
     fn loop_residual<S: Scalar>(&self, q: &SVector<S, NQ>, residual: &mut SVector<S, NC>);
 

@@ -29,6 +29,12 @@ pub trait Scalar:
     fn one() -> Self {
         Self::from_f64(1.0)
     }
+    /// Multiplication by a constant (generated code scales by its folded-in geometry this way;
+    /// for duals it skips the product rule's zero half).
+    #[inline]
+    fn scale(self, factor: f64) -> Self {
+        self * Self::from_f64(factor)
+    }
     /// Sine.
     fn sin(self) -> Self;
     /// Cosine.
@@ -215,6 +221,14 @@ impl<S: Scalar, const N: usize> Scalar for Dual<S, N> {
     #[inline]
     fn from_f64(value: f64) -> Self {
         Self::constant(S::from_f64(value))
+    }
+    #[inline]
+    fn scale(mut self, factor: f64) -> Self {
+        self.value = self.value.scale(factor);
+        for d in self.deriv.iter_mut() {
+            *d = d.scale(factor);
+        }
+        self
     }
     #[inline]
     fn sin(self) -> Self {

@@ -1,0 +1,548 @@
+//! The rigid-body algorithms, run on [`Sym`] values so that running them emits their code.
+//!
+//! Everything is expressed in the base frame ("world"): spatial motion vectors are
+//! `(ω, v_O)` with `v_O` the velocity of the body point at the base origin, spatial forces are
+//! `(n_O, f)` with the moment about the base origin. In that frame composite inertias are plain
+//! sums and a joint's motion subspace is `S = (z, o × z)` for a revolute joint with axis `z`
+//! through the point `o`.
+
+use crate::side::BodyPoint;
+use crate::sym::{Emitter, Sym};
+use crate::tree::{AxisKind, Tree};
+
+/// A symbolic 3-vector.
+pub type V3 = [Sym; 3];
+/// A symbolic 3×3 matrix, row-major.
+pub type M3 = [[Sym; 3]; 3];
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// `a + b`.
+pub fn add(a: &V3, b: &V3) -> V3 {
+    [&a[0] + &b[0], &a[1] + &b[1], &a[2] + &b[2]]
+}
+
+/// `a - b`.
+pub fn sub(a: &V3, b: &V3) -> V3 {
+    [&a[0] - &b[0], &a[1] - &b[1], &a[2] - &b[2]]
+}
+
+/// `a s`.
+pub fn scale(a: &V3, s: &Sym) -> V3 {
+    [&a[0] * s, &a[1] * s, &a[2] * s]
+}
+
+/// `a × b`.
+pub fn cross(a: &V3, b: &V3) -> V3 {
+    [
+        &(&a[1] * &b[2]) - &(&a[2] * &b[1]),
+        &(&a[2] * &b[0]) - &(&a[0] * &b[2]),
+        &(&a[0] * &b[1]) - &(&a[1] * &b[0]),
+    ]
+}
+
+/// `a · b`.
+pub fn dot(a: &V3, b: &V3) -> Sym {
+    &(&(&a[0] * &b[0]) + &(&a[1] * &b[1])) + &(&a[2] * &b[2])
+}
+
+/// `m v`.
+pub fn mat_vec(m: &M3, v: &V3) -> V3 {
+    [dot(&m[0], v), dot(&m[1], v), dot(&m[2], v)]
+}
+
+/// `mᵀ v`.
+pub fn mat_t_vec(m: &M3, v: &V3) -> V3 {
+    let col = |c: usize| [m[0][c].clone(), m[1][c].clone(), m[2][c].clone()];
+    [dot(&col(0), v), dot(&col(1), v), dot(&col(2), v)]
+}
+
+/// `a b`.
+pub fn mat_mat(a: &M3, b: &M3) -> M3 {
+    let col = |c: usize| [b[0][c].clone(), b[1][c].clone(), b[2][c].clone()];
+    let cols = [col(0), col(1), col(2)];
+    let row = |r: usize| {
+        [
+            dot(&a[r], &cols[0]),
+            dot(&a[r], &cols[1]),
+            dot(&a[r], &cols[2]),
+        ]
+    };
+    [row(0), row(1), row(2)]
+}
+
+/// A known vector.
+pub fn num_v(v: &[f64; 3]) -> V3 {
+    [Sym::num(v[0]), Sym::num(v[1]), Sym::num(v[2])]
+}
+
+/// A known matrix.
+pub fn num_m(m: &[[f64; 3]; 3]) -> M3 {
+    let row = |r: usize| num_v(&m[r]);
+    [row(0), row(1), row(2)]
+}
+
+/// The zero vector.
+pub fn zero_v() -> V3 {
+    num_v(&[0.0; 3])
+}
+
+/// Binds each component to `{name}_x`, `{name}_y`, `{name}_z`.
+pub fn bind_v(em: &mut Emitter, name: &str, v: &V3) -> V3 {
+    [
+        em.bind(&format!("{name}_x"), &v[0]),
+        em.bind(&format!("{name}_y"), &v[1]),
+        em.bind(&format!("{name}_z"), &v[2]),
+    ]
+}
+
+fn bind_m(em: &mut Emitter, name: &str, m: &M3) -> M3 {
+    let mut out = m.clone();
+    for (r, row) in out.iter_mut().enumerate() {
+        for (c, entry) in row.iter_mut().enumerate() {
+            *entry = em.bind(&format!("{name}_{r}{c}"), &m[r][c]);
+        }
+    }
+    out
+}
+
+/// Per-body world-frame placement.
+pub struct Kinematics {
+    /// Body-to-world rotation.
+    pub rot: Vec<M3>,
+    /// Body frame origin (= joint origin) in the world.
+    pub pos: Vec<V3>,
+    /// Unit joint axis `z` in the world.
+    pub axis: Vec<V3>,
+    /// `o × z`: the linear part of the joint's motion subspace.
+    pub lin: Vec<V3>,
+}
+
+/// Joint values read from the inputs and their sines and cosines.
+pub struct Joints {
+    /// `q[k]`.
+    pub q: Vec<Sym>,
+    /// `cos q[k]`.
+    pub cos: Vec<Sym>,
+    /// `sin q[k]`.
+    pub sin: Vec<Sym>,
+}
+
+/// Reads `q` (and its trig functions, bound lazily: unused ones are removed).
+pub fn read_joints(em: &mut Emitter, n: usize) -> Joints {
+    let q: Vec<Sym> = (0..n)
+        .map(|k| em.input(&format!("q{k}"), &format!("q[{k}]")))
+        .collect();
+    let cos = (0..n)
+        .map(|k| em.bind(&format!("c{k}"), &q[k].cos()))
+        .collect();
+    let sin = (0..n)
+        .map(|k| em.bind(&format!("s{k}"), &q[k].sin()))
+        .collect();
+    Joints { q, cos, sin }
+}
+
+/// Reads a velocity-like input vector called `name`.
+pub fn read_vector(em: &mut Emitter, name: &str, n: usize) -> Vec<Sym> {
+    (0..n)
+        .map(|k| em.input(&format!("{name}{k}"), &format!("{name}[{k}]")))
+        .collect()
+}
+
+/// The joint rotation `Rot(axis, q)`.
+fn joint_rotation(em: &mut Emitter, kind: AxisKind, c: &Sym, s: &Sym, k: usize) -> M3 {
+    let one = Sym::num(1.0);
+    let zero = Sym::num(0.0);
+    match kind {
+        AxisKind::Principal { index, sign } => {
+            let s = if sign < 0.0 { -s } else { s.clone() };
+            let ns = -&s;
+            let (c, z, o) = (c.clone(), zero.clone(), one.clone());
+            match index {
+                0 => [
+                    [o, z.clone(), z.clone()],
+                    [z.clone(), c.clone(), ns],
+                    [z, s, c],
+                ],
+                1 => [
+                    [c.clone(), z.clone(), s],
+                    [z.clone(), o, z.clone()],
+                    [ns, z, c],
+                ],
+                _ => [
+                    [c.clone(), ns, z.clone()],
+                    [s, c, z.clone()],
+                    [z.clone(), z, o],
+                ],
+            }
+        }
+        AxisKind::General(a) => {
+            // Rodrigues: c I + s [a]× + (1 − c) a aᵀ.
+            let omc = em.bind(&format!("omc{k}"), &(&one - c));
+            let mut m = num_m(&[[0.0; 3]; 3]);
+            let skew = [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]];
+            for r in 0..3 {
+                for col in 0..3 {
+                    let diag = if r == col { c.clone() } else { zero.clone() };
+                    let term = &(&diag + &(s * &Sym::num(skew[r][col])))
+                        + &(&omc * &Sym::num(a[r] * a[col]));
+                    m[r][col] = term;
+                }
+            }
+            m
+        }
+    }
+}
+
+/// World placement of every body.
+pub fn kinematics(em: &mut Emitter, tree: &Tree, joints: &Joints) -> Kinematics {
+    let n = tree.bodies.len();
+    let mut kin = Kinematics {
+        rot: Vec::with_capacity(n),
+        pos: Vec::with_capacity(n),
+        axis: Vec::with_capacity(n),
+        lin: Vec::with_capacity(n),
+    };
+    let identity = num_m(&crate::geom::identity());
+    for (k, body) in tree.bodies.iter().enumerate() {
+        let (parent_rot, parent_pos) = match body.parent {
+            Some(p) => (kin.rot[p].clone(), kin.pos[p].clone()),
+            None => (identity.clone(), zero_v()),
+        };
+        let joint_frame = bind_m(
+            em,
+            &format!("rj{k}"),
+            &mat_mat(&parent_rot, &num_m(&body.origin_rot)),
+        );
+        let pos = bind_v(
+            em,
+            &format!("pos{k}"),
+            &add(&parent_pos, &mat_vec(&parent_rot, &num_v(&body.origin_pos))),
+        );
+        let axis = bind_v(
+            em,
+            &format!("axis{k}"),
+            &mat_vec(&joint_frame, &num_v(&body.axis)),
+        );
+        let rj = joint_rotation(em, body.axis_kind(), &joints.cos[k], &joints.sin[k], k);
+        let rot = bind_m(em, &format!("rot{k}"), &mat_mat(&joint_frame, &rj));
+        let lin = bind_v(em, &format!("lin{k}"), &cross(&pos, &axis));
+        kin.rot.push(rot);
+        kin.pos.push(pos);
+        kin.axis.push(axis);
+        kin.lin.push(lin);
+    }
+    kin
+}
+
+/// Spatial motion vectors (velocity or acceleration) of every body.
+pub struct Motion {
+    /// Angular part.
+    pub ang: Vec<V3>,
+    /// Linear part (of the body point at the world origin).
+    pub lin: Vec<V3>,
+}
+
+/// `v_k = v_parent + S_k q̇_k`.
+pub fn velocities(em: &mut Emitter, tree: &Tree, kin: &Kinematics, qd: &[Sym]) -> Motion {
+    let mut m = Motion {
+        ang: Vec::new(),
+        lin: Vec::new(),
+    };
+    for (k, body) in tree.bodies.iter().enumerate() {
+        let (pa, pl) = match body.parent {
+            Some(p) => (m.ang[p].clone(), m.lin[p].clone()),
+            None => (zero_v(), zero_v()),
+        };
+        let ang = bind_v(
+            em,
+            &format!("vel_ang{k}"),
+            &add(&pa, &scale(&kin.axis[k], &qd[k])),
+        );
+        let lin = bind_v(
+            em,
+            &format!("vel_lin{k}"),
+            &add(&pl, &scale(&kin.lin[k], &qd[k])),
+        );
+        m.ang.push(ang);
+        m.lin.push(lin);
+    }
+    m
+}
+
+/// `a_k = a_parent + S_k q̈_k + (v_parent × S_k) q̇_k`, with the base accelerating upwards at
+/// `gravity` (so gravity need not appear anywhere else).
+pub fn accelerations(
+    em: &mut Emitter,
+    tree: &Tree,
+    kin: &Kinematics,
+    vel: &Motion,
+    qd: &[Sym],
+    qdd: Option<&[Sym]>,
+    gravity: f64,
+) -> Motion {
+    let mut m = Motion {
+        ang: Vec::new(),
+        lin: Vec::new(),
+    };
+    for (k, body) in tree.bodies.iter().enumerate() {
+        let (pa, pl, va, vl) = match body.parent {
+            Some(p) => (
+                m.ang[p].clone(),
+                m.lin[p].clone(),
+                vel.ang[p].clone(),
+                vel.lin[p].clone(),
+            ),
+            None => (zero_v(), num_v(&[0.0, 0.0, gravity]), zero_v(), zero_v()),
+        };
+        // (ω_p, v_p) × (z, o × z), times q̇_k.
+        let cross_ang = cross(&va, &kin.axis[k]);
+        let cross_lin = add(&cross(&va, &kin.lin[k]), &cross(&vl, &kin.axis[k]));
+        let mut ang = add(&pa, &scale(&cross_ang, &qd[k]));
+        let mut lin = add(&pl, &scale(&cross_lin, &qd[k]));
+        if let Some(qdd) = qdd {
+            ang = add(&ang, &scale(&kin.axis[k], &qdd[k]));
+            lin = add(&lin, &scale(&kin.lin[k], &qdd[k]));
+        }
+        m.ang.push(bind_v(em, &format!("acc_ang{k}"), &ang));
+        m.lin.push(bind_v(em, &format!("acc_lin{k}"), &lin));
+    }
+    m
+}
+
+/// A spatial inertia about the world origin: mass, first moment `h = m c`, and the
+/// rotational inertia about the origin (xx, yy, zz, xy, xz, yz).
+#[derive(Clone)]
+pub struct SpatialInertia {
+    /// Mass.
+    pub mass: Sym,
+    /// First moment of mass.
+    pub h: V3,
+    /// Rotational inertia about the world origin (symmetric; 6 entries).
+    pub rot: [Sym; 6],
+}
+
+const SYM_INDEX: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
+impl SpatialInertia {
+    fn entry(&self, r: usize, c: usize) -> Sym {
+        let k = SYM_INDEX
+            .iter()
+            .position(|&(a, b)| (a, b) == (r, c) || (a, b) == (c, r))
+            .unwrap_or(0);
+        self.rot[k].clone()
+    }
+
+    /// `I (ω, v) = (Ī ω + h × v, m v − h × ω)`.
+    pub fn apply(&self, ang: &V3, lin: &V3) -> (V3, V3) {
+        let mut moment = cross(&self.h, lin);
+        for (r, out) in moment.iter_mut().enumerate() {
+            let row = [self.entry(r, 0), self.entry(r, 1), self.entry(r, 2)];
+            *out = &dot(&row, ang) + out;
+        }
+        let force = sub(&scale(lin, &self.mass), &cross(&self.h, ang));
+        (moment, force)
+    }
+
+    fn add(&self, other: &SpatialInertia) -> SpatialInertia {
+        let mut rot = self.rot.clone();
+        for (out, o) in rot.iter_mut().zip(&other.rot) {
+            *out = &*out + o;
+        }
+        SpatialInertia {
+            mass: &self.mass + &other.mass,
+            h: add(&self.h, &other.h),
+            rot,
+        }
+    }
+
+    fn bind(&self, em: &mut Emitter, name: &str) -> SpatialInertia {
+        let names = ["xx", "yy", "zz", "xy", "xz", "yz"];
+        let mut rot = self.rot.clone();
+        for (out, n) in rot.iter_mut().zip(names) {
+            *out = em.bind(&format!("{name}_i{n}"), out);
+        }
+        SpatialInertia {
+            mass: em.bind(&format!("{name}_m"), &self.mass),
+            h: bind_v(em, &format!("{name}_h"), &self.h),
+            rot,
+        }
+    }
+}
+
+/// Each body's spatial inertia in the world.
+pub fn inertias(em: &mut Emitter, tree: &Tree, kin: &Kinematics) -> Vec<SpatialInertia> {
+    let mut out = Vec::new();
+    for (k, body) in tree.bodies.iter().enumerate() {
+        let r = &kin.rot[k];
+        let com = bind_v(
+            em,
+            &format!("com{k}"),
+            &add(&kin.pos[k], &mat_vec(r, &num_v(&body.com))),
+        );
+        let mass = Sym::num(body.mass);
+        let h = bind_v(em, &format!("h{k}"), &scale(&com, &mass));
+        // R I Rᵀ, then the parallel-axis shift m(|c|² 1 − c cᵀ) = (h·c) 1 − h cᵀ.
+        let ri = mat_mat(r, &num_m(&body.inertia));
+        let ri = bind_m(em, &format!("ri{k}"), &ri);
+        let hc = em.bind(&format!("hc{k}"), &dot(&h, &com));
+        let rot = SYM_INDEX.map(|(a, b)| {
+            let row_b = [r[b][0].clone(), r[b][1].clone(), r[b][2].clone()];
+            let rotated = dot(&ri[a], &row_b);
+            let shift = if a == b {
+                &hc - &(&h[a] * &com[b])
+            } else {
+                -&(&h[a] * &com[b])
+            };
+            &rotated + &shift
+        });
+        let inertia = SpatialInertia { mass, h, rot };
+        out.push(inertia.bind(em, &format!("in{k}")));
+    }
+    out
+}
+
+/// `S_jᵀ F`.
+fn project(kin: &Kinematics, j: usize, moment: &V3, force: &V3) -> Sym {
+    &dot(&kin.axis[j], moment) + &dot(&kin.lin[j], force)
+}
+
+/// Recursive Newton–Euler: joint torques for the given velocities and accelerations (which
+/// already carry gravity, see [`accelerations`]).
+pub fn rnea(
+    em: &mut Emitter,
+    tree: &Tree,
+    kin: &Kinematics,
+    inertia: &[SpatialInertia],
+    vel: &Motion,
+    acc: &Motion,
+) -> Vec<Sym> {
+    let n = tree.bodies.len();
+    let mut moment = Vec::with_capacity(n);
+    let mut force = Vec::with_capacity(n);
+    for k in 0..n {
+        let (ia_n, ia_f) = inertia[k].apply(&acc.ang[k], &acc.lin[k]);
+        let (iv_n, iv_f) = inertia[k].apply(&vel.ang[k], &vel.lin[k]);
+        let (w, v) = (&vel.ang[k], &vel.lin[k]);
+        // f = I a + v ×* I v, with (ω, v) ×* (n, f) = (ω × n + v × f, ω × f).
+        let m = add(&ia_n, &add(&cross(w, &iv_n), &cross(v, &iv_f)));
+        let f = add(&ia_f, &cross(w, &iv_f));
+        moment.push(m);
+        force.push(f);
+    }
+    let mut tau = vec![Sym::num(0.0); n];
+    for k in (0..n).rev() {
+        let m = bind_v(em, &format!("f_ang{k}"), &moment[k]);
+        let f = bind_v(em, &format!("f_lin{k}"), &force[k]);
+        tau[k] = em.bind(&format!("tau{k}"), &project(kin, k, &m, &f));
+        if let Some(p) = tree.bodies[k].parent {
+            moment[p] = add(&moment[p], &m);
+            force[p] = add(&force[p], &f);
+        }
+    }
+    tau
+}
+
+/// Composite-rigid-body algorithm: the mass matrix, row-major `n × n`.
+pub fn crba(
+    em: &mut Emitter,
+    tree: &Tree,
+    kin: &Kinematics,
+    inertia: &[SpatialInertia],
+) -> Vec<Vec<Sym>> {
+    let n = tree.bodies.len();
+    let mut composite: Vec<SpatialInertia> = inertia.to_vec();
+    let mut mass = vec![vec![Sym::num(0.0); n]; n];
+    for k in (0..n).rev() {
+        let ic = composite[k].bind(em, &format!("ic{k}"));
+        if let Some(p) = tree.bodies[k].parent {
+            composite[p] = composite[p].add(&ic);
+        }
+        let (fm, ff) = ic.apply(&kin.axis[k], &kin.lin[k]);
+        let fm = bind_v(em, &format!("fm{k}"), &fm);
+        let ff = bind_v(em, &format!("ff{k}"), &ff);
+        let mut cursor = Some(k);
+        while let Some(j) = cursor {
+            let entry = em.bind(&format!("m{j}_{k}"), &project(kin, j, &fm, &ff));
+            mass[j][k] = entry.clone();
+            mass[k][j] = entry;
+            cursor = tree.bodies[j].parent;
+        }
+    }
+    mass
+}
+
+/// Position of a body point in the world.
+pub fn point_position(em: &mut Emitter, kin: &Kinematics, p: &BodyPoint, name: &str) -> V3 {
+    match p.body {
+        Some(b) => bind_v(
+            em,
+            name,
+            &add(&kin.pos[b], &mat_vec(&kin.rot[b], &num_v(&p.xyz))),
+        ),
+        None => num_v(&p.xyz),
+    }
+}
+
+/// Columns of the point Jacobian: `z_j × (p − o_j)` for the joints that move the point.
+pub fn point_jacobian(
+    em: &mut Emitter,
+    tree: &Tree,
+    kin: &Kinematics,
+    body: Option<usize>,
+    p: &V3,
+    name: &str,
+) -> Vec<V3> {
+    (0..tree.bodies.len())
+        .map(|j| {
+            if tree.moves(j, body) {
+                let arm = sub(p, &kin.pos[j]);
+                bind_v(em, &format!("{name}_col{j}"), &cross(&kin.axis[j], &arm))
+            } else {
+                zero_v()
+            }
+        })
+        .collect()
+}
+
+/// Velocity of a body point: `v_O + ω × p`.
+pub fn point_velocity(
+    em: &mut Emitter,
+    vel: &Motion,
+    body: Option<usize>,
+    p: &V3,
+    name: &str,
+) -> V3 {
+    match body {
+        Some(b) => bind_v(em, name, &add(&vel.lin[b], &cross(&vel.ang[b], p))),
+        None => zero_v(),
+    }
+}
+
+/// Classical acceleration of a body point from spatial ones: `a_O + α × p + ω × ṗ`.
+pub fn point_acceleration(
+    em: &mut Emitter,
+    vel: &Motion,
+    acc: &Motion,
+    body: Option<usize>,
+    p: &V3,
+    pv: &V3,
+    name: &str,
+) -> V3 {
+    match body {
+        Some(b) => bind_v(
+            em,
+            name,
+            &add(
+                &add(&acc.lin[b], &cross(&acc.ang[b], p)),
+                &cross(&vel.ang[b], pv),
+            ),
+        ),
+        None => zero_v(),
+    }
+}
+
+/// Name of a coordinate.
+pub fn axis_name(k: usize) -> &'static str {
+    AXES[k]
+}

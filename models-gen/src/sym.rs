@@ -1,0 +1,389 @@
+//! Partial evaluation: numbers known at generation time are folded, everything else becomes
+//! Rust source text. Running an algorithm on [`Sym`] values emits its straight-line code with
+//! the constants folded in and the known zeros skipped.
+
+use std::collections::{HashMap, HashSet};
+use std::fmt::Write;
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// Operator precedence of an expression's outermost operation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Prec {
+    /// `a + b`, `a - b`.
+    Sum,
+    /// `a * b`.
+    Product,
+    /// A name, a call, or a parenthesised expression.
+    Atom,
+}
+
+/// A value during generation: a known number, or (the negation of) a Rust expression.
+#[derive(Clone, Debug)]
+pub enum Sym {
+    /// Known at generation time.
+    Num(f64),
+    /// Known only at run time: `text` (negated when `neg`), of scalar type `S`.
+    Code {
+        /// Rust expression text, without the sign.
+        text: String,
+        /// Outermost operation of `text`.
+        prec: Prec,
+        /// Whether the value is `-text`.
+        neg: bool,
+    },
+}
+
+/// Numbers this close to 0 or ±1 are snapped (they come from `cos(π/2)` and the like).
+const SNAP: f64 = 1e-14;
+
+fn snap(x: f64) -> f64 {
+    if x.abs() < SNAP {
+        0.0
+    } else if (x - 1.0).abs() < SNAP {
+        1.0
+    } else if (x + 1.0).abs() < SNAP {
+        -1.0
+    } else {
+        x
+    }
+}
+
+/// A Rust `f64` literal that reads back to exactly `x`.
+pub fn literal(x: f64) -> String {
+    let s = format!("{x:?}");
+    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
+        s
+    } else {
+        format!("{s}.0")
+    }
+}
+
+impl Sym {
+    /// A known number.
+    pub fn num(x: f64) -> Self {
+        Sym::Num(snap(x))
+    }
+
+    /// A run-time variable called `name`.
+    pub fn var(name: &str) -> Self {
+        Sym::Code {
+            text: name.to_string(),
+            prec: Prec::Atom,
+            neg: false,
+        }
+    }
+
+    /// Whether this is the known number zero.
+    pub fn is_zero(&self) -> bool {
+        matches!(self, Sym::Num(x) if *x == 0.0)
+    }
+
+    fn abs_code(&self) -> Sym {
+        match self {
+            Sym::Code { text, prec, .. } => Sym::Code {
+                text: text.clone(),
+                prec: *prec,
+                neg: false,
+            },
+            Sym::Num(x) => Sym::Num(x.abs()),
+        }
+    }
+
+    fn is_neg(&self) -> bool {
+        matches!(self, Sym::Code { neg: true, .. })
+    }
+
+    /// The expression without its sign, parenthesised if its precedence is below `min`.
+    fn wrapped(&self, min: Prec) -> String {
+        match self {
+            Sym::Num(x) => format!("S::from_f64({})", literal(*x)),
+            Sym::Code { text, prec, .. } => {
+                if *prec < min {
+                    format!("({text})")
+                } else {
+                    text.clone()
+                }
+            }
+        }
+    }
+
+    /// Full Rust text, including the sign.
+    pub fn render(&self) -> String {
+        match self {
+            Sym::Num(x) if *x == 0.0 => "S::zero()".to_string(),
+            Sym::Num(x) if *x == 1.0 => "S::one()".to_string(),
+            Sym::Num(x) => format!("S::from_f64({})", literal(*x)),
+            Sym::Code {
+                neg: false, text, ..
+            } => text.clone(),
+            Sym::Code { neg: true, .. } => format!("-{}", self.wrapped(Prec::Atom)),
+        }
+    }
+
+    fn code(text: String, prec: Prec, neg: bool) -> Sym {
+        Sym::Code { text, prec, neg }
+    }
+
+    /// `cos` of this value.
+    pub fn cos(&self) -> Sym {
+        match self {
+            Sym::Num(x) => Sym::num(x.cos()),
+            _ => Sym::code(format!("{}.cos()", self.render_atom()), Prec::Atom, false),
+        }
+    }
+
+    /// `sin` of this value.
+    pub fn sin(&self) -> Sym {
+        match self {
+            Sym::Num(x) => Sym::num(x.sin()),
+            _ => Sym::code(format!("{}.sin()", self.render_atom()), Prec::Atom, false),
+        }
+    }
+
+    fn render_atom(&self) -> String {
+        let r = self.render();
+        match self {
+            Sym::Code {
+                prec: Prec::Atom,
+                neg: false,
+                ..
+            } => r,
+            _ => format!("({r})"),
+        }
+    }
+}
+
+impl Add for &Sym {
+    type Output = Sym;
+    fn add(self, rhs: &Sym) -> Sym {
+        match (self, rhs) {
+            (Sym::Num(a), Sym::Num(b)) => Sym::num(a + b),
+            (Sym::Num(a), b) if *a == 0.0 => b.clone(),
+            (a, Sym::Num(b)) if *b == 0.0 => a.clone(),
+            (a, b) if b.is_neg() => a - &b.abs_code(),
+            (a, b) if a.is_neg() => b - &a.abs_code(),
+            (Sym::Num(a), b) if *a < 0.0 => b - &Sym::Num(-a),
+            (a, Sym::Num(b)) if *b < 0.0 => a - &Sym::Num(-b),
+            (Sym::Num(_), b) => b + self,
+            (a, b) => Sym::code(
+                format!("{} + {}", a.wrapped(Prec::Sum), b.wrapped(Prec::Product)),
+                Prec::Sum,
+                false,
+            ),
+        }
+    }
+}
+
+impl Sub for &Sym {
+    type Output = Sym;
+    fn sub(self, rhs: &Sym) -> Sym {
+        match (self, rhs) {
+            (Sym::Num(a), Sym::Num(b)) => Sym::num(a - b),
+            (a, Sym::Num(b)) if *b == 0.0 => a.clone(),
+            (Sym::Num(a), b) if *a == 0.0 => -b,
+            (a, b) if b.is_neg() => a + &b.abs_code(),
+            (a, b) if a.is_neg() => -&(&a.abs_code() + b),
+            (a, Sym::Num(b)) if *b < 0.0 => a + &Sym::Num(-b),
+            (a, b) => Sym::code(
+                format!("{} - {}", a.wrapped(Prec::Sum), b.wrapped(Prec::Product)),
+                Prec::Sum,
+                false,
+            ),
+        }
+    }
+}
+
+impl Mul for &Sym {
+    type Output = Sym;
+    fn mul(self, rhs: &Sym) -> Sym {
+        match (self, rhs) {
+            (Sym::Num(a), Sym::Num(b)) => Sym::num(a * b),
+            (Sym::Num(a), b) | (b, Sym::Num(a)) => {
+                if *a == 0.0 {
+                    Sym::Num(0.0)
+                } else if *a == 1.0 {
+                    b.clone()
+                } else if *a == -1.0 {
+                    -b
+                } else {
+                    let neg = b.is_neg() ^ (*a < 0.0);
+                    Sym::code(
+                        format!("{}.scale({})", b.wrapped(Prec::Atom), literal(a.abs())),
+                        Prec::Atom,
+                        neg,
+                    )
+                }
+            }
+            (a, b) => Sym::code(
+                format!("{} * {}", a.wrapped(Prec::Product), b.wrapped(Prec::Atom)),
+                Prec::Product,
+                a.is_neg() ^ b.is_neg(),
+            ),
+        }
+    }
+}
+
+impl Neg for &Sym {
+    type Output = Sym;
+    fn neg(self) -> Sym {
+        match self {
+            Sym::Num(x) => Sym::num(-x),
+            Sym::Code { text, prec, neg } => Sym::code(text.clone(), *prec, !neg),
+        }
+    }
+}
+
+/// One line of a generated function body.
+enum Line {
+    Let { name: String, expr: String },
+    Stmt(String),
+}
+
+/// Collects the `let` bindings and statements of one generated function body.
+#[derive(Default)]
+pub struct Emitter {
+    lines: Vec<Line>,
+    names: HashSet<String>,
+    by_expr: HashMap<String, String>,
+}
+
+impl Emitter {
+    /// A new, empty body.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Binds `value` to a `let` called `name` (made unique) unless it is a number or a
+    /// plain variable; identical expressions share one binding. The sign stays symbolic.
+    pub fn bind(&mut self, name: &str, value: &Sym) -> Sym {
+        match value {
+            Sym::Num(_) => value.clone(),
+            Sym::Code {
+                prec: Prec::Atom,
+                text,
+                ..
+            } if is_identifier(text) => value.clone(),
+            Sym::Code { text, neg, .. } => {
+                let bound = if let Some(existing) = self.by_expr.get(text) {
+                    existing.clone()
+                } else {
+                    // The binding holds the unsigned value; say so when it is used negated.
+                    let unique = if *neg {
+                        self.unique(&format!("neg_{name}"))
+                    } else {
+                        self.unique(name)
+                    };
+                    self.by_expr.insert(text.clone(), unique.clone());
+                    self.lines.push(Line::Let {
+                        name: unique.clone(),
+                        expr: text.clone(),
+                    });
+                    unique
+                };
+                Sym::code(bound, Prec::Atom, *neg)
+            }
+        }
+    }
+
+    /// Introduces a run-time value with a fixed name (e.g. `let q3 = q[3];`).
+    pub fn input(&mut self, name: &str, expr: &str) -> Sym {
+        self.names.insert(name.to_string());
+        self.lines.push(Line::Let {
+            name: name.to_string(),
+            expr: expr.to_string(),
+        });
+        Sym::var(name)
+    }
+
+    /// A statement that is always kept (an output assignment, a return).
+    pub fn stmt(&mut self, text: String) {
+        self.lines.push(Line::Stmt(text));
+    }
+
+    fn unique(&mut self, name: &str) -> String {
+        let mut candidate = name.to_string();
+        let mut k = 1;
+        while self.names.contains(&candidate) {
+            k += 1;
+            candidate = format!("{name}_{k}");
+        }
+        self.names.insert(candidate.clone());
+        candidate
+    }
+
+    /// The body text with every unused binding removed, indented by `indent` spaces.
+    pub fn finish(self, indent: usize) -> String {
+        let mut live: HashSet<String> = HashSet::new();
+        let mut keep = vec![false; self.lines.len()];
+        for (k, line) in self.lines.iter().enumerate().rev() {
+            match line {
+                Line::Stmt(text) => {
+                    keep[k] = true;
+                    live.extend(identifiers(text));
+                }
+                Line::Let { name, expr } => {
+                    if live.contains(name) {
+                        keep[k] = true;
+                        live.extend(identifiers(expr));
+                    }
+                }
+            }
+        }
+        let pad = " ".repeat(indent);
+        let mut out = String::new();
+        for (line, kept) in self.lines.iter().zip(keep) {
+            if !kept {
+                continue;
+            }
+            match line {
+                Line::Let { name, expr } => {
+                    let _ = writeln!(out, "{pad}let {name} = {expr};");
+                }
+                Line::Stmt(text) => {
+                    let _ = writeln!(out, "{pad}{text}");
+                }
+            }
+        }
+        out
+    }
+}
+
+fn is_identifier(text: &str) -> bool {
+    !text.is_empty() && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+fn identifiers(text: &str) -> impl Iterator<Item = String> + '_ {
+    text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .filter(|t| !t.is_empty())
+        .map(str::to_string)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn folds_constants_and_zeros() {
+        let x = Sym::var("x");
+        let zero = Sym::num(0.0);
+        let two = Sym::num(2.0);
+        assert!((&x * &zero).is_zero());
+        assert_eq!((&(&x * &two) + &zero).render(), "x.scale(2.0)");
+        assert_eq!((&x - &(-&x)).render(), "x + x");
+        assert_eq!((&(-&x) * &(-&x)).render(), "x * x");
+        assert_eq!((&two * &Sym::num(3.0)).render(), "S::from_f64(6.0)");
+        assert_eq!(Sym::num(1e-17).render(), "S::zero()");
+    }
+
+    #[test]
+    fn unused_bindings_are_removed() {
+        let mut em = Emitter::new();
+        let q = em.input("q0", "q[0]");
+        let used = em.bind("a", &(&q * &q));
+        let _unused = em.bind("b", &(&q + &q));
+        em.stmt(format!("out[0] = {};", used.render()));
+        let text = em.finish(0);
+        assert!(text.contains("let a = q0 * q0;"));
+        assert!(!text.contains("let b"));
+    }
+}

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Regenerates every committed generated model file from models/**. Deterministic; needs only
+# cargo (and rustfmt, which ships with it). CI runs this and fails on `git diff`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+gen() {
+  cargo run --quiet -p hmpc-models-gen -- "$@"
+  rustfmt --edition 2021 "$2"
+}
+
+gen models/scorpio/scorpio.toml core/src/models/scorpio.rs
+gen models/scorpio/scorpio-reduced.toml core/src/models/scorpio_reduced.rs
