@@ -420,9 +420,9 @@ pub fn rnea(
     let n = tree.bodies.len();
     let mut moment = Vec::with_capacity(n);
     let mut force = Vec::with_capacity(n);
-    for k in 0..n {
-        let (ia_n, ia_f) = inertia[k].apply(&acc.ang[k], &acc.lin[k]);
-        let (iv_n, iv_f) = inertia[k].apply(&vel.ang[k], &vel.lin[k]);
+    for (k, body_inertia) in inertia.iter().enumerate().take(n) {
+        let (ia_n, ia_f) = body_inertia.apply(&acc.ang[k], &acc.lin[k]);
+        let (iv_n, iv_f) = body_inertia.apply(&vel.ang[k], &vel.lin[k]);
         let (w, v) = (&vel.ang[k], &vel.lin[k]);
         // f = I a + v ×* I v, with (ω, v) ×* (n, f) = (ω × n + v × f, ω × f).
         let m = add(&ia_n, &add(&cross(w, &iv_n), &cross(v, &iv_f)));

@@ -435,16 +435,16 @@ pub fn module(model: &Model, options: &Options) -> String {
                 let acc = ctx.acc_vp(&mut em, &kin, &vel, &qd);
                 let pv = algo::point_velocity(&mut em, &vel, t.point.body, &p, "pv");
                 let pa = algo::point_acceleration(&mut em, &vel, &acc, t.point.body, &p, &pv, "pa");
-                for r in 0..3 {
-                    assign(&mut em, format!("out.position[{r}]"), &p[r]);
+                for (r, value) in p.iter().enumerate() {
+                    assign(&mut em, format!("out.position[{r}]"), value);
                 }
                 for (c, col) in jac.iter().enumerate() {
-                    for r in 0..3 {
-                        assign(&mut em, format!("out.jacobian[({r}, {c})]"), &col[r]);
+                    for (r, value) in col.iter().enumerate() {
+                        assign(&mut em, format!("out.jacobian[({r}, {c})]"), value);
                     }
                 }
-                for r in 0..3 {
-                    assign(&mut em, format!("out.bias[{r}]"), &pa[r]);
+                for (r, value) in pa.iter().enumerate() {
+                    assign(&mut em, format!("out.bias[{r}]"), value);
                 }
             } else {
                 em.stmt(format!(
