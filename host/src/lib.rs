@@ -5,3 +5,6 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod plant;
+pub mod clarabel_ref;
+pub mod qcqp;

@@ -177,6 +177,10 @@ impl<const NQ: usize, const NA: usize, const NC: usize> RobotModel<NQ, NA, NC>
         }
     }
 
+    fn potential_energy<S: Scalar>(&self, q: &SVector<S, NQ>) -> S {
+        self.potential(q)
+    }
+
     fn loop_residual<S: Scalar>(&self, q: &SVector<S, NQ>, residual: &mut SVector<S, NC>) {
         let c = self.chain(q, &SVector::from_element(S::zero()));
         let (p, _, _) = self.point(&c, NQ - 1, 1.0);
@@ -270,11 +274,26 @@ pub fn four_bar() -> FourBar {
     }
 }
 
-/// A loop-closed configuration of [`four_bar`] near crank angle `crank` (Newton on the
-/// closure with the crank fixed).
+/// The loop-closed configuration of [`four_bar`] at crank angle `crank` (elbow-up branch),
+/// by intersecting the coupler and rocker circles.
 pub fn four_bar_closed(crank: f64) -> SVector<f64, 3> {
     let m = four_bar();
-    close_loop(&m, SVector::from([crank, 1.2, 2.0]), 1)
+    let [l1, l2, l3] = m.lengths;
+    let b = [l1 * crank.cos(), l1 * crank.sin()];
+    let d = m.anchor;
+    let (dx, dz) = (d[0] - b[0], d[1] - b[1]);
+    let dist = (dx * dx + dz * dz).sqrt();
+    let along = (l2 * l2 - l3 * l3 + dist * dist) / (2.0 * dist);
+    let across = (l2 * l2 - along * along).sqrt();
+    let c = [
+        b[0] + along * dx / dist - across * dz / dist,
+        b[1] + along * dz / dist + across * dx / dist,
+    ];
+    let t1 = crank;
+    let t2 = (c[1] - b[1]).atan2(c[0] - b[0]);
+    let t3 = (d[1] - c[1]).atan2(d[0] - c[0]);
+    let q = SVector::from([t1, t2 - t1, t3 - t2]);
+    close_loop(&m, q, 1)
 }
 
 /// A six-bar: five links, tip pinned at x = 0.6.

@@ -1,47 +1,30 @@
-//! Constrained dynamics (1)–(5) against an independent reference: the KKT system
+//! Constrained dynamics (1)–(5) against an independent reference, the plant's KKT system
 //! `[M J_cᵀ; J_c 0] [q̈; F_c] = [Uᵀ Γ − b; −J̇_c q̇]` solved by dense LU, on hand-written
 //! planar closed chains. Also the projector identities and the rank-deficiency status.
 
+use hmpc::plant::{constrained_acceleration, joint_torque, Plant, PlantSettings};
 use hmpc_core::constrained::{ConstrainedDynamics, ConstrainedError, ConstrainedSettings};
 use hmpc_core::model::RobotModel;
+use hmpc_core::task::{Axis, Task, TaskReference, TaskSet};
+use hmpc_core::wbc::{Wbc, WbcSettings};
 use hmpc_tests::planar::{four_bar, four_bar_closed, six_bar, six_bar_closed, Planar};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use nalgebra::{DVector, SMatrix, SVector, Vector3};
 
-/// Reference q̈ and F_c by the KKT system (f64, dense LU).
+/// Reference q̈ and F_c: the plant's own KKT solve (dense LU, no Baumgarte term).
 fn kkt_reference<const NQ: usize, const NA: usize, const NC: usize>(
     model: &Planar<NQ, NA, NC>,
     q: &SVector<f64, NQ>,
     qd: &SVector<f64, NQ>,
     gamma: &SVector<f64, NA>,
 ) -> (DVector<f64>, DVector<f64>) {
-    let mut m = SMatrix::<f64, NQ, NQ>::zeros();
-    let mut b = SVector::<f64, NQ>::zeros();
-    let mut jc = SMatrix::<f64, NC, NQ>::zeros();
-    let mut jdqd = SVector::<f64, NC>::zeros();
-    model.mass_matrix(q, &mut m);
-    model.bias(q, qd, &mut b);
-    model.constraint_jacobian(q, &mut jc);
-    model.constraint_bias(q, qd, &mut jdqd);
-    let n = NQ + NC;
-    let mut kkt = DMatrix::<f64>::zeros(n, n);
-    let mut rhs = DVector::<f64>::zeros(n);
-    kkt.view_mut((0, 0), (NQ, NQ)).copy_from(&m);
-    kkt.view_mut((0, NQ), (NQ, NC)).copy_from(&jc.transpose());
-    kkt.view_mut((NQ, 0), (NC, NQ)).copy_from(&jc);
-    for i in 0..NQ {
-        rhs[i] = -b[i];
-    }
-    for (k, &j) in <Planar<NQ, NA, NC> as RobotModel<NQ, NA, NC>>::ACTUATED
-        .iter()
-        .enumerate()
-    {
-        rhs[j] += gamma[k];
-    }
-    for r in 0..NC {
-        rhs[NQ + r] = -jdqd[r];
-    }
-    let x = kkt.lu().solve(&rhs).expect("KKT singular");
-    (x.rows(0, NQ).into_owned(), x.rows(NQ, NC).into_owned())
+    let tau = joint_torque::<Planar<NQ, NA, NC>, NQ, NA, NC>(gamma);
+    let (qdd, fc) =
+        constrained_acceleration::<Planar<NQ, NA, NC>, NQ, NA, NC>(model, q, qd, &tau, 0.0)
+            .expect("KKT singular");
+    (
+        DVector::from_column_slice(qdd.as_slice()),
+        DVector::from_column_slice(fc.as_slice()),
+    )
 }
 
 fn check_against_kkt<const NQ: usize, const NA: usize, const NC: usize>(
@@ -212,4 +195,55 @@ fn planar_test_model_kinematics_match_finite_differences() {
     let mut bias = SVector::<f64, 2>::zeros();
     model.constraint_bias(&q, &qd, &mut bias);
     assert!((jdot_qd - bias).amax() < 1e-7, "{jdot_qd} vs {bias}");
+}
+
+#[test]
+fn constraint_force_from_3_equals_the_plants_along_a_controlled_run() {
+    // Closed-loop WBC on the six-bar; at every control sample the force of (3) at the plant's
+    // state must match what the plant applies (its KKT solve, including the small Baumgarte term).
+    let model = six_bar();
+    let q0 = six_bar_closed([0.9, -0.6, -0.8, -0.9, -1.0]);
+    let mut plant = Plant::new(
+        model.clone(),
+        q0,
+        SVector::zeros(),
+        PlantSettings::default(),
+    )
+    .unwrap();
+    let mut tasks = TaskSet::<f64, 2>::new();
+    tasks
+        .push(Task::new("p", 2, &[Axis::X, Axis::Z], &[40.0, 40.0], &[2.0, 2.0]).unwrap())
+        .unwrap();
+    tasks
+        .push(Task::new("base", 0, &[Axis::X], &[40.0], &[2.0]).unwrap())
+        .unwrap();
+    let p0 = model.frame_position(2, &q0).unwrap();
+    let e0 = model.frame_position(0, &q0).unwrap();
+    let mut wbc = Wbc::<f64, 5, 3, 2, 2>::new();
+    let mut worst: f64 = 0.0;
+    // 0.3 s: further on, this chain reaches a configuration where its passive joints make
+    // the WBC ill-conditioned (the actuators lose authority), which is not what this test is about.
+    for i in 0..30 {
+        let target = Vector3::new(p0[0] + 0.002 * i as f64, p0[2] - 0.001 * i as f64, 0.0);
+        let refs = [
+            TaskReference::at_rest(target),
+            TaskReference::at_rest(Vector3::new(e0[0], 0.0, 0.0)),
+        ];
+        let gamma = *wbc
+            .compute(
+                &model,
+                &tasks,
+                &refs,
+                plant.q(),
+                plant.qd(),
+                &WbcSettings::default(),
+            )
+            .unwrap();
+        let plant_force = plant.constraint_force(&gamma).unwrap();
+        let scale = 1.0 + plant_force.amax();
+        worst = worst.max((plant_force - wbc.constraint_force).amax() / scale);
+        plant.advance(&gamma, 0.01).unwrap();
+    }
+    println!("max relative |F_c(3) - F_c(plant)| = {worst:.2e}");
+    assert!(worst < 1e-6, "{worst}");
 }
