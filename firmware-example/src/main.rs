@@ -9,6 +9,7 @@
 mod counter;
 mod real;
 mod report;
+mod scenario;
 mod stack;
 mod workloads;
 
@@ -21,6 +22,21 @@ use defmt_rtt as _;
 
 #[cfg(not(any(feature = "rtt", feature = "qemu")))]
 compile_error!("enable `rtt` (a real board, the default) or `qemu` (semihosting under QEMU)");
+
+/// Runs a workload placed in a `static` by `cortex_m::singleton!` (`None`: already taken).
+fn run_in_static<W: workloads::Workload>(
+    workload: Option<&'static mut W>,
+    counter: &counter::TickCounter,
+    calibration: &counter::Calibration,
+) -> bool {
+    match workload {
+        Some(workload) => workloads::run(workload, counter, calibration) == 0,
+        None => {
+            out!("HMPC error=workspace_taken workload={}", W::NAME);
+            false
+        }
+    }
+}
 
 #[entry]
 fn main() -> ! {
@@ -47,6 +63,17 @@ fn main() -> ! {
         &calibration,
     );
     pass &= failed == 0;
+    pass &= run_in_static(
+        cortex_m::singleton!(: workloads::model::ModelTerms = workloads::model::ModelTerms::new()),
+        &counter,
+        &calibration,
+    );
+
+    pass &= run_in_static(
+        cortex_m::singleton!(: workloads::wbc::WbcRun = workloads::wbc::WbcRun::new()),
+        &counter,
+        &calibration,
+    );
 
     out!(
         "HMPC stack peak_bytes={} region_bytes={}",

@@ -9,6 +9,8 @@ use crate::report::out;
 use core::sync::atomic::{compiler_fence, Ordering};
 
 pub mod counter_check;
+pub mod model;
+pub mod wbc;
 
 /// What one step of a workload reports.
 #[derive(Clone, Copy)]
@@ -27,6 +29,10 @@ pub trait Workload {
     const NAME: &'static str;
     /// Number of steps to run.
     fn steps(&self) -> usize;
+    /// Sets up step `k` (loads its state); not timed. `false` fails the step.
+    fn prepare(&mut self, _k: usize) -> bool {
+        true
+    }
     /// Runs step `k`: the timed part.
     fn step(&mut self, k: usize) -> StepReport;
     /// Values step `k` produced that the report compares with the host (e.g. torques);
@@ -54,6 +60,7 @@ pub fn run<W: Workload>(
     let steps = workload.steps().min(MAX_STEPS);
     let mut failed = 0;
     for (k, count) in counts.iter_mut().enumerate().take(steps) {
+        let prepared = workload.prepare(k);
         compiler_fence(Ordering::SeqCst);
         let start = counter.now();
         compiler_fence(Ordering::SeqCst);
@@ -63,7 +70,7 @@ pub fn run<W: Workload>(
         compiler_fence(Ordering::SeqCst);
         *count = u32::try_from(calibration.units(ticks)).unwrap_or(u32::MAX);
         let report = StepReport {
-            ok: report.ok && workload.count_ok(k, u64::from(*count)),
+            ok: prepared && report.ok && workload.count_ok(k, u64::from(*count)),
             ..report
         };
         if !report.ok {

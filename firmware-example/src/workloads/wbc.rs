@@ -1,0 +1,132 @@
+//! One step of the hierarchical WBC (constrained dynamics + prioritised torques) at the states
+//! of the paper scenario's nominal trajectory, which the IK-based generator produces on board
+//! (untimed).
+
+use super::{StepReport, Workload};
+use crate::real::Real;
+use crate::scenario;
+use hmpc_core::models::ScorpioReduced;
+use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::scalar::Scalar;
+use hmpc_core::task::{LinearTrajectory, TaskReference, TaskSet, TaskTrajectory};
+use hmpc_core::wbc::{Wbc, WbcError, WbcSettings};
+
+const NQ: usize = 8;
+const NA: usize = 4;
+const NC: usize = 4;
+const NT: usize = scenario::TASKS;
+
+/// Workspaces of the WBC workload.
+pub struct WbcRun {
+    tasks: Option<TaskSet<Real, NT>>,
+    trajectory: LinearTrajectory<Real, NT>,
+    nominal_settings: NominalSettings<Real>,
+    settings: WbcSettings<Real>,
+    nominal: NominalGenerator<Real, NQ, NA, NC, NT>,
+    stage: [NominalStage<Real, NQ, NA, NC, NT>; 1],
+    references: [TaskReference<Real>; NT],
+    wbc: Wbc<Real, NQ, NA, NC, NT>,
+    torque: [Real; NA],
+}
+
+impl WbcRun {
+    /// The paper's tasks and trajectory, generator at the initial state.
+    pub fn new() -> Self {
+        let (q0, qd0) = scenario::initial_state();
+        let trajectory = scenario::trajectory();
+        let rest = TaskReference::at_rest(trajectory.start[0]);
+        Self {
+            tasks: scenario::tasks().ok(),
+            trajectory,
+            nominal_settings: NominalSettings::with_period(Real::from_f64(scenario::DT)),
+            settings: WbcSettings::default(),
+            nominal: NominalGenerator::new(q0, qd0),
+            stage: [NominalStage::zeros()],
+            references: [rest; NT],
+            wbc: Wbc::new(),
+            torque: [0.0; NA],
+        }
+    }
+}
+
+fn error_name(error: &WbcError) -> &'static str {
+    match error {
+        WbcError::Constrained(_) => "constrained_dynamics_failed",
+        WbcError::Model(_) => "model_error",
+        WbcError::NotControllable(_) => "not_controllable",
+        WbcError::TaskSingular { .. } => "task_singular",
+        WbcError::MissingReference { .. } => "missing_reference",
+        WbcError::NonFinite => "non_finite",
+        WbcError::BadSettings => "bad_settings",
+    }
+}
+
+impl Workload for WbcRun {
+    const NAME: &'static str = "wbc";
+
+    fn steps(&self) -> usize {
+        scenario::SAMPLES
+    }
+
+    fn prepare(&mut self, k: usize) -> bool {
+        let Some(tasks) = &self.tasks else {
+            return false;
+        };
+        let time = Real::from_f64(k as f64 * scenario::DT);
+        for (task, reference) in self.references.iter_mut().enumerate() {
+            match self.trajectory.reference(task, time) {
+                Some(r) => *reference = r,
+                None => return false,
+            }
+        }
+        self.nominal
+            .fill_window(
+                &ScorpioReduced,
+                tasks,
+                &self.trajectory,
+                &self.nominal_settings,
+                k,
+                &mut self.stage,
+            )
+            .is_ok()
+    }
+
+    fn step(&mut self, _k: usize) -> StepReport {
+        let Some(tasks) = &self.tasks else {
+            return StepReport {
+                status: "bad_tasks",
+                iterations: 0,
+                ok: false,
+            };
+        };
+        let [stage] = &self.stage;
+        match self.wbc.compute(
+            &ScorpioReduced,
+            tasks,
+            &self.references,
+            &stage.q,
+            &stage.qd,
+            &self.settings,
+        ) {
+            Ok(gamma) => {
+                for (out, value) in self.torque.iter_mut().zip(gamma.iter()) {
+                    *out = *value;
+                }
+                StepReport {
+                    status: "solved",
+                    iterations: 0,
+                    ok: true,
+                }
+            }
+            Err(error) => StepReport {
+                status: error_name(&error),
+                iterations: 0,
+                ok: false,
+            },
+        }
+    }
+
+    fn outputs(&self) -> &[Real] {
+        &self.torque
+    }
+}
