@@ -4,7 +4,9 @@
 # flash, static RAM, peak stack, and instructions per step of each workload.
 #
 #   scripts/firmware-report.sh          # build, run, write the reports
-#   scripts/firmware-report.sh --f64    # the same in f64 (reports/firmware-f64.{md,json})
+#   scripts/firmware-report.sh --f64    # f64 on a Cortex-M7 with a double-precision FPU (built with
+#                                       # target-cpu=cortex-m7, run on mps2-an500, which has the
+#                                       # same memory map): reports/firmware-f64.{md,json}
 #   scripts/firmware-report.sh --ci     # also lint the firmware; install QEMU/binutils with
 #                                       # apt-get when missing; without QEMU only build
 #
@@ -19,13 +21,19 @@ for arg in "$@"; do
   case "$arg" in
     --ci) ci=1 ;;
     --f64) real=f64 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "unknown argument: $arg" >&2; exit 2 ;;
   esac
 done
 extra_features=""
 suffix=""
-if [ "$real" = f64 ]; then extra_features=",f64"; suffix="-f64"; fi
+build_config=()
+qemu_args=()
+board="Cortex-M4F, QEMU mps2-an386"
+if [ "$real" = f64 ]; then
+  extra_features=",f64" suffix="-f64" qemu_args=(--m7) board="Cortex-M7 (double-precision FPU), QEMU mps2-an500"
+  build_config=(--config 'target.thumbv7em-none-eabihf.rustflags=["-C","target-cpu=cortex-m7"]')
+fi
 
 log() { printf 'firmware-report: %s\n' "$*"; }
 
@@ -46,16 +54,16 @@ cd "$fw"
 if [ "$ci" = 1 ]; then
   log "rustfmt and clippy (firmware crate)"
   cargo fmt --check
-  cargo clippy --release --quiet --no-default-features --features "qemu$extra_features" -- -D warnings
-  cargo clippy --release --quiet --features "rtt$extra_features" -- -D warnings
+  cargo clippy --release --quiet --no-default-features --features "qemu$extra_features" "${build_config[@]}" -- -D warnings
+  cargo clippy --release --quiet --features "rtt$extra_features" "${build_config[@]}" -- -D warnings
 fi
 
 start=$(date +%s)
 log "building the board variant (defmt over RTT)"
-cargo build --release --quiet --features "rtt$extra_features"
+cargo build --release --quiet --features "rtt$extra_features" "${build_config[@]}"
 cp "$elf" "$out/hmpc-firmware-board$suffix.elf"
 log "building the QEMU variant (semihosting)"
-cargo build --release --quiet --no-default-features --features "qemu$extra_features"
+cargo build --release --quiet --no-default-features --features "qemu$extra_features" "${build_config[@]}"
 cp "$elf" "$out/hmpc-firmware-qemu$suffix.elf"
 log "builds took $(( $(date +%s) - start )) s"
 
@@ -72,7 +80,7 @@ fi
 start=$(date +%s)
 log "running under QEMU"
 set +e
-"$root/scripts/run-firmware-qemu.sh" "$out/hmpc-firmware-qemu$suffix.elf" >"$out/qemu$suffix.log" 2>&1
+"$root/scripts/run-firmware-qemu.sh" "${qemu_args[@]}" "$out/hmpc-firmware-qemu$suffix.elf" >"$out/qemu$suffix.log" 2>&1
 qemu_rc=$?
 set -e
 log "QEMU run took $(( $(date +%s) - start )) s, exit code $qemu_rc"
@@ -86,7 +94,7 @@ python3 "$root/scripts/firmware-report.py" \
   --elf-board "$out/hmpc-firmware-board$suffix.elf" --elf-qemu "$out/hmpc-firmware-qemu$suffix.elf" \
   --reference "$reference" \
   --json "$root/reports/firmware$suffix.json" --md "$root/reports/firmware$suffix.md" \
-  --meta "real=$real" --meta "commit=$commit" \
+  --meta "real=$real" --meta "commit=$commit" --meta "board=$board" \
   --meta "qemu=$(qemu-system-arm --version | head -1)" --meta "rustc=$(rustc --version)"
 report_rc=$?
 set -e

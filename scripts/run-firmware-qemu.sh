@@ -5,16 +5,24 @@
 #
 #   scripts/run-firmware-qemu.sh            # build the QEMU variant (release) and run it
 #   scripts/run-firmware-qemu.sh FILE.elf   # run an ELF built with `--features qemu`
-#   scripts/run-firmware-qemu.sh --f64      # build and run the f64 variant
+#   scripts/run-firmware-qemu.sh --f64      # build the f64 variant for a Cortex-M7 (double-precision
+#                                           # FPU) and run it on mps2-an500 (same memory map)
+#   scripts/run-firmware-qemu.sh --m7 FILE  # run an ELF on mps2-an500 (Cortex-M7)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 
 features=qemu
+machine=mps2-an386
+cpu=cortex-m4
+build_config=()
 elf=""
 for arg in "$@"; do
   case "$arg" in
-    --f64) features=qemu,f64 ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    --f64)
+      features=qemu,f64 machine=mps2-an500 cpu=cortex-m7
+      build_config=(--config 'target.thumbv7em-none-eabihf.rustflags=["-C","target-cpu=cortex-m7"]') ;;
+    --m7) machine=mps2-an500 cpu=cortex-m7 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     *) elf="$arg" ;;
   esac
 done
@@ -25,11 +33,11 @@ command -v qemu-system-arm >/dev/null || {
 }
 
 if [ -z "$elf" ]; then
-  (cd "$root/firmware-example" && cargo build --release --quiet --no-default-features --features "$features")
+  (cd "$root/firmware-example" && cargo build --release --quiet --no-default-features --features "$features" "${build_config[@]}")
   elf="$root/firmware-example/target/thumbv7em-none-eabihf/release/hmpc-firmware"
 fi
 
 exec timeout "${HMPC_QEMU_TIMEOUT:-900}" qemu-system-arm \
-  -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
+  -machine "$machine" -cpu "$cpu" -nographic -monitor none -serial none \
   -semihosting-config enable=on,target=native -icount shift=0 \
   -kernel "$elf"
