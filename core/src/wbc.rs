@@ -43,10 +43,25 @@ pub struct WbcSettings<T> {
     pub constrained: ConstrainedSettings<T>,
     /// Relative pivot tolerance for `Φ⁻¹` and the task Gram matrices `𝓜̃ Φ 𝓜̃ᵀ`.
     pub relative_tolerance: T,
-    /// Damping `λ ≥ 0` added to each task Gram matrix's diagonal, relative to its largest
-    /// diagonal entry (`0` = exact WBC; a small value keeps a conflicting low-priority task's
-    /// torque bounded near singularities at the cost of exactness for that task).
-    pub task_damping: T,
+    /// Damping `λ ≥ 0` added to the highest-priority task's Gram matrix diagonal, relative to
+    /// its largest diagonal entry (`0`, the default, is exact).
+    pub top_task_damping: T,
+    /// The same for every lower-priority task (default `1e-2`). A small value keeps a task that
+    /// conflicts with the ones above (or nears a singularity) from demanding unbounded torque,
+    /// at the cost of exactness for that task only: the higher tasks' accelerations are
+    /// untouched by it. On the paper scenario the undamped WBC (`≤ 1e-3`) drives Scorpio into
+    /// a torque blow-up near `t = 0.65 s`; `3e-3 … 1e-1` all complete (see README).
+    pub lower_task_damping: T,
+}
+
+impl<T: Real> WbcSettings<T> {
+    /// No damping at all: the exact hierarchical WBC (10)–(12).
+    pub fn exact() -> Self {
+        Self {
+            lower_task_damping: lit(0.0),
+            ..Self::default()
+        }
+    }
 }
 
 impl<T: Real> Default for WbcSettings<T> {
@@ -54,7 +69,8 @@ impl<T: Real> Default for WbcSettings<T> {
         Self {
             constrained: ConstrainedSettings::default(),
             relative_tolerance: default_tolerance(),
-            task_damping: lit(0.0),
+            top_task_damping: lit(0.0),
+            lower_task_damping: lit(1e-2),
         }
     }
 }
@@ -225,7 +241,10 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
         settings: &WbcSettings<T>,
     ) -> Result<&SVector<T, NA>, WbcError> {
         let (zero, one) = (lit::<T>(0.0), lit::<T>(1.0));
-        if !(settings.task_damping >= zero) || !(settings.relative_tolerance >= zero) {
+        if !(settings.top_task_damping >= zero)
+            || !(settings.lower_task_damping >= zero)
+            || !(settings.relative_tolerance >= zero)
+        {
             return Err(WbcError::BadSettings);
         }
         if references.len() < tasks.len() {
@@ -308,9 +327,14 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
                     error: FactorError::NotPositiveDefinite { index: 0 },
                 });
             }
+            let damping = if k == 0 {
+                settings.top_task_damping
+            } else {
+                settings.lower_task_damping
+            };
             for r in 0..D {
                 if r < dim {
-                    self.gram[(r, r)] += settings.task_damping * scale;
+                    self.gram[(r, r)] += damping * scale;
                 } else {
                     // Unused rows: decoupled identity, zero right-hand side.
                     self.gram[(r, r)] = scale;

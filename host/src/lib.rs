@@ -5,6 +5,9 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod metrics;
 pub mod plant;
+pub mod plots;
+pub mod scenario;
 pub mod clarabel_ref;
 pub mod qcqp;

@@ -60,7 +60,7 @@ fn lower_priority_task_leaves_higher_task_acceleration_unchanged() {
     let model = six_bar();
     let (q, qd) = six_bar_state();
     let tasks = six_bar_tasks();
-    let settings = WbcSettings::default();
+    let settings = WbcSettings::exact();
     let mut wbc = Wbc::<f64, 5, 3, 2, 2>::new();
     let refs_a = [
         reference([0.35, 0.0, 0.0], [0.1, 0.0, 0.0]),
@@ -128,7 +128,7 @@ fn single_task_closed_form_equals_optimisation_form() {
     let refs = [reference([0.5, -0.2, 0.0], [0.05, 0.1, 0.0])];
     let mut wbc = Wbc::<f64, 5, 3, 2, 1>::new();
     let gamma = *wbc
-        .compute(&model, &tasks, &refs, &q, &qd, &WbcSettings::default())
+        .compute(&model, &tasks, &refs, &q, &qd, &WbcSettings::exact())
         .unwrap();
     let t = &wbc.terms[0];
     let actuation = SMatrix::<f64, 2, 3>::from_fn(|r, c| t.actuation[(r, c)]);
@@ -174,7 +174,7 @@ fn single_task_closed_form_equals_optimisation_form() {
             &refs32,
             &q.cast(),
             &qd.cast(),
-            &WbcSettings::default(),
+            &WbcSettings::exact(),
         )
         .unwrap();
     assert!(
@@ -201,7 +201,7 @@ fn unconstrained_fully_actuated_wbc_is_classical_osc() {
     ];
     let mut wbc = Wbc::<f64, 3, 3, 0, 2>::new();
     let gamma = *wbc
-        .compute(&model, &tasks, &refs, &q, &qd, &WbcSettings::default())
+        .compute(&model, &tasks, &refs, &q, &qd, &WbcSettings::exact())
         .unwrap();
 
     // Classical prioritised OSC (Khatib 1987; Sentis & Khatib 2005), written out directly.
@@ -248,11 +248,11 @@ fn bad_inputs_are_errors() {
     let mut wbc = Wbc::<f64, 5, 3, 2, 2>::new();
     let refs = [reference([0.35, 0.0, 0.0], [0.0; 3])];
     assert!(wbc
-        .compute(&model, &tasks, &refs, &q, &qd, &WbcSettings::default())
+        .compute(&model, &tasks, &refs, &q, &qd, &WbcSettings::exact())
         .is_err());
     let nan_refs = [reference([f64::NAN, 0.0, 0.0], [0.0; 3]), refs[0]];
     assert!(wbc
-        .compute(&model, &tasks, &nan_refs, &q, &qd, &WbcSettings::default())
+        .compute(&model, &tasks, &nan_refs, &q, &qd, &WbcSettings::exact())
         .is_err());
     assert!(Task::<f64>::new("x", 0, &[Axis::X, Axis::X], &[1.0, 1.0], &[1.0, 1.0]).is_err());
     assert!(Task::<f64>::new("x", 0, &[Axis::X], &[-1.0], &[1.0]).is_err());
@@ -261,6 +261,6 @@ fn bad_inputs_are_errors() {
         .unwrap();
     let mut wbc1 = Wbc::<f64, 5, 3, 2, 1>::new();
     assert!(wbc1
-        .compute(&model, &bad, &refs, &q, &qd, &WbcSettings::default())
+        .compute(&model, &bad, &refs, &q, &qd, &WbcSettings::exact())
         .is_err());
 }

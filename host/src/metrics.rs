@@ -1,0 +1,115 @@
+//! Summary numbers of a [`Run`], the same for every controller.
+//!
+//! * `max_abs_error[task][axis] = max_i |x^d − x|` over the control samples `i = 0..=N`;
+//! * `accumulated_error_norm = Σ_i (‖e_wrist,i‖ + ‖e_elbow,i‖)` over the same samples (metres
+//!   summed over samples; the paper does not define its accumulation, see README);
+//! * `accumulated_error_norm_by_task[task] = Σ_i ‖e_task,i‖`;
+//! * `hierarchy_held_fraction`: share of samples with `‖e_1‖ ≤ ‖e_2‖` (higher-priority error
+//!   not larger than the lower-priority one);
+//! * `max_loop_residual`: largest `‖f_c(q)‖` at any plant step.
+
+use crate::scenario::{Run, NT, TASK_DIM};
+use serde_json::{json, Map, Value};
+
+/// Summary of one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Metrics {
+    /// Controller name.
+    pub controller: String,
+    /// Task names by priority.
+    pub task_names: [&'static str; NT],
+    /// Max |error| per task and axis, m.
+    pub max_abs_error: [[f64; TASK_DIM]; NT],
+    /// `Σ_i Σ_k ‖e_k,i‖`, m.
+    pub accumulated_error_norm: f64,
+    /// `Σ_i ‖e_k,i‖` per task, m.
+    pub accumulated_error_norm_by_task: [f64; NT],
+    /// Share of samples with `‖e_1‖ ≤ ‖e_2‖`.
+    pub hierarchy_held_fraction: f64,
+    /// Largest loop residual at any plant step, m.
+    pub max_loop_residual: f64,
+    /// Control steps.
+    pub steps: usize,
+}
+
+impl Metrics {
+    /// Computes the metrics of `run`.
+    pub fn of(run: &Run) -> Self {
+        let mut max_abs = [[0.0f64; TASK_DIM]; NT];
+        let mut by_task = [0.0f64; NT];
+        let mut held = 0usize;
+        for s in &run.samples {
+            let e = s.error();
+            let n = s.error_norm();
+            for k in 0..NT {
+                for r in 0..TASK_DIM {
+                    max_abs[k][r] = max_abs[k][r].max(e[k][r].abs());
+                }
+                by_task[k] += n[k];
+            }
+            if n.windows(2).all(|w| w[0] <= w[1]) {
+                held += 1;
+            }
+        }
+        let count = run.samples.len().max(1) as f64;
+        Self {
+            controller: run.controller.clone(),
+            task_names: run.task_names,
+            max_abs_error: max_abs,
+            accumulated_error_norm: by_task.iter().sum(),
+            accumulated_error_norm_by_task: by_task,
+            hierarchy_held_fraction: held as f64 / count,
+            max_loop_residual: run.max_loop_residual,
+            steps: run.steps,
+        }
+    }
+
+    /// The JSON object of `hmpc simulate --json`.
+    pub fn to_json(&self) -> Value {
+        let mut max_abs = Map::new();
+        let mut by_task = Map::new();
+        for k in 0..NT {
+            max_abs.insert(self.task_names[k].to_string(), json!(self.max_abs_error[k]));
+            by_task.insert(
+                self.task_names[k].to_string(),
+                json!(self.accumulated_error_norm_by_task[k]),
+            );
+        }
+        json!({
+            "controller": self.controller,
+            "max_abs_error": Value::Object(max_abs),
+            "accumulated_error_norm": self.accumulated_error_norm,
+            "accumulated_error_norm_by_task": Value::Object(by_task),
+            "hierarchy_held_fraction": self.hierarchy_held_fraction,
+            "max_loop_residual": self.max_loop_residual,
+            "steps": self.steps,
+        })
+    }
+
+    /// A few human-readable lines.
+    pub fn summary(&self) -> String {
+        let mut s = format!("controller: {}\n", self.controller);
+        for k in 0..NT {
+            s += &format!(
+                "  {:<6} max |error| = [{:.4}, {:.4}] m, accumulated ‖e‖ = {:.4} m\n",
+                self.task_names[k],
+                self.max_abs_error[k][0],
+                self.max_abs_error[k][1],
+                self.accumulated_error_norm_by_task[k]
+            );
+        }
+        s += &format!(
+            "  accumulated error norm = {:.4} m (sum over {} samples of all tasks' ‖e‖)\n",
+            self.accumulated_error_norm,
+            self.steps + 1
+        );
+        s += &format!(
+            "  hierarchy held (‖e_{}‖ ≤ ‖e_{}‖) at {:.1}% of samples\n",
+            self.task_names[0],
+            self.task_names[NT - 1],
+            100.0 * self.hierarchy_held_fraction
+        );
+        s += &format!("  max loop residual = {:.3e} m\n", self.max_loop_residual);
+        s
+    }
+}
