@@ -41,15 +41,19 @@ pub struct NominalSettings<T> {
     pub t0: T,
     /// Sample period `Δt`, seconds (> 0).
     pub dt: T,
-    /// IK iterations per sample (≥ 1; 1 is the paper's single step).
+    /// IK iterations per sample (≥ 1; 1 is the paper's single step; default 10, most samples
+    /// stop after a few on `step_tolerance`).
     pub newton_iterations: usize,
     /// Stop iterating when `max |Δq|` falls below this, radians.
     pub step_tolerance: T,
     /// Damping of the highest-priority task's pseudo-inverse, relative to its Gram matrix's
     /// largest diagonal entry (tiny: the top task must be tracked exactly where reachable).
     pub top_task_damping: T,
-    /// Damping of lower-priority tasks' pseudo-inverses (relative), so a task that the higher
-    /// ones make unreachable moves to its damped least-squares best instead of blowing up.
+    /// Damping of lower-priority tasks' pseudo-inverses (relative, default `1e-2`), so a task
+    /// that the higher ones make unreachable moves to its damped least-squares best instead of
+    /// blowing up. On the paper scenario the elbow becomes unreachable at `t ≈ 0.66 s` (the
+    /// forearm straightens, `pitch2 → 0`); with `1e-3` the IK overshoots through that
+    /// singularity and loses the wrist by 3 cm, with `1e-2` the wrist stays within 2e-7 m.
     pub lower_task_damping: T,
     /// Relative pivot tolerance of the factorisations.
     pub relative_tolerance: T,
@@ -63,10 +67,10 @@ impl<T: Real> NominalSettings<T> {
         Self {
             t0: lit(0.0),
             dt,
-            newton_iterations: 4,
+            newton_iterations: 10,
             step_tolerance: lit(1e-10),
             top_task_damping: lit(1e-10),
-            lower_task_damping: lit(1e-3),
+            lower_task_damping: lit(1e-2),
             relative_tolerance: default_tolerance(),
             wbc: WbcSettings::default(),
         }

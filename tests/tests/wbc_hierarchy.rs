@@ -101,6 +101,17 @@ fn lower_priority_task_leaves_higher_task_acceleration_unchanged() {
     let high_b = plant_task_acceleration(&model, &q, &qd, &gamma_b, 3, 0);
     assert!((high_b - high_a).abs() < 1e-9, "{high_b} vs {high_a}");
 
+    // Damping the lower task (the scenario default) does not touch the higher task either.
+    let gamma_d = *wbc
+        .compute(&model, &tasks, &refs_b, &q, &qd, &WbcSettings::default())
+        .unwrap();
+    let high_d = plant_task_acceleration(&model, &q, &qd, &gamma_d, 3, 0);
+    assert!((high_d - high_a).abs() < 1e-9, "{high_d} vs {high_a}");
+    let gamma_b = *wbc
+        .compute(&model, &tasks, &refs_b, &q, &qd, &settings)
+        .unwrap();
+    assert!((gamma_b - gamma_d).amax() > 0.0);
+
     // J_k N_{j-1} = 0 in torque space: 𝓜_k Z = 0 for every task above the projector.
     for k in 0..2 {
         let mz = wbc.terms[k].actuation * wbc.projector;

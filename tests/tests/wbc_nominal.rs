@@ -1,0 +1,142 @@
+//! Nominal trajectories (34)–(35): the constraint-consistent prioritised IK tracks the wrist
+//! where it is reachable and keeps the loops closed; windows agree with a full pass.
+
+use hmpc::scenario::{Scenario, NA, NC, NQ, NT};
+use hmpc_core::model::RobotModel;
+use hmpc_core::models::ScorpioReduced;
+use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::task::TaskTrajectory;
+use nalgebra::SVector;
+
+type Stage = NominalStage<f64, NQ, NA, NC, NT>;
+
+fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, NT>::new(scenario.q0, scenario.qd0);
+    let settings = NominalSettings::with_period(scenario.dt);
+    let mut stages = vec![Stage::zeros(); scenario.steps + 1];
+    generator
+        .fill_window(
+            &scenario.model,
+            &scenario.tasks,
+            &scenario.trajectory,
+            &settings,
+            0,
+            &mut stages,
+        )
+        .expect("nominal");
+    stages
+}
+
+#[test]
+fn ik_nominal_tracks_the_wrist_and_keeps_loops_closed() {
+    let scenario = Scenario::paper();
+    let stages = full_nominal(&scenario);
+    let mut worst_wrist: f64 = 0.0;
+    let mut worst_loop: f64 = 0.0;
+    let mut worst_elbow: f64 = 0.0;
+    for s in &stages {
+        // Independent check: forward kinematics of the nominal q against the reference.
+        let reference = scenario.trajectory.reference(0, s.time).unwrap();
+        let p = scenario
+            .model
+            .frame_position(ScorpioReduced::WRIST, &s.q)
+            .unwrap();
+        worst_wrist = worst_wrist
+            .max((p[0] - reference.position[0]).abs())
+            .max((p[1] - reference.position[1]).abs());
+        let mut r = SVector::<f64, NC>::zeros();
+        scenario.model.loop_residual(&s.q, &mut r);
+        worst_loop = worst_loop.max(r.amax());
+        worst_elbow = worst_elbow.max(s.task_residual[1].amax());
+        assert!(s
+            .gamma
+            .iter()
+            .chain(s.constraint_force.iter())
+            .all(|v| v.is_finite()));
+    }
+    println!("nominal: max wrist error {worst_wrist:.3e} m, max loop residual {worst_loop:.3e} m, max elbow residual {worst_elbow:.3e} m");
+    assert!(worst_wrist < 1e-4, "wrist {worst_wrist}");
+    assert!(worst_loop < 1e-6, "loop {worst_loop}");
+    // Velocities are differences over Δt (35).
+    for w in stages.windows(2) {
+        let v = (w[1].q - w[0].q) / scenario.dt;
+        assert!((v - w[1].qd).amax() < 1e-9);
+    }
+}
+
+#[test]
+fn receding_windows_match_the_full_nominal() {
+    let scenario = Scenario::paper();
+    let full = full_nominal(&scenario);
+    let settings = NominalSettings::with_period(scenario.dt);
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, NT>::new(scenario.q0, scenario.qd0);
+    let mut window = [Stage::zeros(); 11];
+    for start in (0..78).step_by(3).chain([5usize]) {
+        generator
+            .fill_window(
+                &scenario.model,
+                &scenario.tasks,
+                &scenario.trajectory,
+                &settings,
+                start,
+                &mut window,
+            )
+            .unwrap();
+        for (j, s) in window.iter().enumerate() {
+            assert_eq!(s.index, start + j);
+            if let Some(f) = full.get(start + j) {
+                assert!(
+                    (s.q - f.q).amax() < 1e-12 && (s.gamma - f.gamma).amax() < 1e-9,
+                    "stage {}",
+                    start + j
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn f32_nominal_follows_f64() {
+    let scenario = Scenario::paper();
+    let full = full_nominal(&scenario);
+    let mut tasks32 = hmpc_core::task::TaskSet::<f32, NT>::new();
+    for t in scenario.tasks.tasks() {
+        tasks32
+            .push(
+                hmpc_core::task::Task::new(t.name, t.frame, t.axes(), &[40.0, 40.0], &[2.0, 2.0])
+                    .unwrap(),
+            )
+            .unwrap();
+    }
+    let traj = hmpc_core::task::LinearTrajectory::<f32, NT> {
+        start: scenario.trajectory.start.map(|v| v.cast()),
+        end: scenario.trajectory.end.map(|v| v.cast()),
+        t0: 0.0,
+        tf: 0.8,
+    };
+    let mut generator =
+        NominalGenerator::<f32, NQ, NA, NC, NT>::new(scenario.q0.cast(), scenario.qd0.cast());
+    let mut settings = NominalSettings::<f32>::with_period(0.01);
+    settings.step_tolerance = 1e-6;
+    let mut stages = vec![NominalStage::<f32, NQ, NA, NC, NT>::zeros(); 81];
+    generator
+        .fill_window(&scenario.model, &tasks32, &traj, &settings, 0, &mut stages)
+        .unwrap();
+    // Where both tasks are reachable (t ≤ 0.6 s) f32 follows the f64 path; past the elbow's
+    // reach the singular configuration (pitch2 → 0) amplifies rounding, so there only the wrist
+    // tracking is compared with its reference.
+    let worst = stages
+        .iter()
+        .zip(full.iter())
+        .filter(|(_, b)| b.time <= 0.6)
+        .map(|(a, b)| (a.q.cast::<f64>() - b.q).amax())
+        .fold(0.0, f64::max);
+    let worst_wrist = stages
+        .iter()
+        .map(|s| s.task_residual[0].amax() as f64)
+        .fold(0.0, f64::max);
+    println!("f32 vs f64 nominal: max |Δq| = {worst:.2e} rad (t ≤ 0.6 s); f32 wrist residual {worst_wrist:.2e} m");
+    // Measured 6.3e-6 rad. (Past t = 0.66 s f32 loses up to ~2 cm of wrist accuracy at the
+    // singularity: a known limitation, reported, not asserted.)
+    assert!(worst < 1e-4, "{worst}");
+}
