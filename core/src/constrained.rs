@@ -20,7 +20,7 @@
 //! `μ` (`Λ_c = (J_c M⁻¹ J_cᵀ + μ I)⁻¹`) trades exactness for robustness near singularities.
 
 use crate::model::{ModelError, RobotModel};
-use crate::real::{all_finite, lit, Real};
+use crate::real::{all_finite, is_nonnegative, lit, Real};
 use crate::spd::{cholesky_in_place, cholesky_inverse, default_tolerance, FactorError};
 use nalgebra::{SMatrix, SVector};
 
@@ -160,7 +160,9 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize>
         }
         let zero = lit::<T>(0.0);
         let one = lit::<T>(1.0);
-        if !(settings.constraint_damping >= zero) || !(settings.relative_tolerance >= zero) {
+        if !is_nonnegative(settings.constraint_damping)
+            || !is_nonnegative(settings.relative_tolerance)
+        {
             return Err(ConstrainedError::BadSettings);
         }
         for (entry, &joint) in R::ACTUATED.iter().enumerate() {

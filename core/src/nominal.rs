@@ -26,7 +26,7 @@
 //! pattern (`start` increasing by `N_e`) costs `N_e` IK steps plus the window itself.
 
 use crate::model::{FrameKinematics, ModelError, RobotModel};
-use crate::real::{abs, all_finite, lit, Real};
+use crate::real::{abs, all_finite, is_positive, lit, Real};
 use crate::spd::{cholesky_in_place, cholesky_solve_in_place, default_tolerance, FactorError};
 use crate::task::{TaskSet, TaskTrajectory, MAX_TASK_DIM};
 use crate::wbc::{Wbc, WbcError, WbcSettings};
@@ -418,7 +418,7 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
                         scale = self.gram[(r, r)];
                     }
                 }
-                if !(scale > zero) {
+                if !is_positive(scale) {
                     return Err(NominalError::TaskSingular {
                         index: target,
                         task: k,

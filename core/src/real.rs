@@ -48,3 +48,18 @@ pub fn all_finite<T: Real, const R: usize, const C: usize>(m: &nalgebra::SMatrix
 pub fn epsilon<T: Real>() -> T {
     T::default_epsilon()
 }
+
+/// `x ≥ 0`, false for NaN (reads better than `!(x < 0)` and is NaN-safe).
+#[inline]
+pub fn is_nonnegative<T: Real>(x: T) -> bool {
+    matches!(
+        x.partial_cmp(&lit(0.0)),
+        Some(core::cmp::Ordering::Greater | core::cmp::Ordering::Equal)
+    )
+}
+
+/// `x > 0`, false for NaN.
+#[inline]
+pub fn is_positive<T: Real>(x: T) -> bool {
+    matches!(x.partial_cmp(&lit(0.0)), Some(core::cmp::Ordering::Greater))
+}

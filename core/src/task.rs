@@ -6,7 +6,7 @@
 //! tasks from highest to lowest priority (`x_1 ≫ x_2 ≫ …`), with capacity `NT` fixed in the type.
 
 use crate::model::FrameKinematics;
-use crate::real::{lit, Real};
+use crate::real::{is_nonnegative, is_positive, lit, Real};
 use nalgebra::{SMatrix, SVector};
 
 /// Maximum number of rows one task controls.
@@ -97,7 +97,7 @@ impl<T: Real> Task<T> {
         let mut kv_v = kp_v;
         for i in 0..dim {
             let (p, v) = (kp[i], kv[i]);
-            if !(p >= lit(0.0)) || !(v >= lit(0.0)) || !crate::real::is_finite(p + v) {
+            if !is_nonnegative(p) || !is_nonnegative(v) || !crate::real::is_finite(p + v) {
                 return Err(TaskError::BadGain);
             }
             kp_v[i] = p;
@@ -240,7 +240,7 @@ impl<T: Real, const NT: usize> TaskTrajectory<T> for LinearTrajectory<T, NT> {
     fn reference(&self, task: usize, t: T) -> Option<TaskReference<T>> {
         let (start, end) = (self.start.get(task)?, self.end.get(task)?);
         let duration = self.tf - self.t0;
-        if !(duration > lit(0.0)) {
+        if !is_positive(duration) {
             return Some(TaskReference::at_rest(*end));
         }
         if t < self.t0 {

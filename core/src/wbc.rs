@@ -29,7 +29,7 @@
 
 use crate::constrained::{ConstrainedDynamics, ConstrainedError, ConstrainedSettings};
 use crate::model::{FrameKinematics, ModelError, RobotModel};
-use crate::real::{abs, all_finite, lit, Real};
+use crate::real::{abs, all_finite, is_nonnegative, is_positive, lit, Real};
 use crate::spd::{cholesky_in_place, cholesky_solve_in_place, default_tolerance, FactorError};
 use crate::task::{TaskReference, TaskSet, MAX_TASK_DIM};
 use nalgebra::{SMatrix, SVector};
@@ -241,9 +241,9 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
         settings: &WbcSettings<T>,
     ) -> Result<&SVector<T, NA>, WbcError> {
         let (zero, one) = (lit::<T>(0.0), lit::<T>(1.0));
-        if !(settings.top_task_damping >= zero)
-            || !(settings.lower_task_damping >= zero)
-            || !(settings.relative_tolerance >= zero)
+        if !is_nonnegative(settings.top_task_damping)
+            || !is_nonnegative(settings.lower_task_damping)
+            || !is_nonnegative(settings.relative_tolerance)
         {
             return Err(WbcError::BadSettings);
         }
@@ -321,7 +321,7 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
                     scale = self.gram[(r, r)];
                 }
             }
-            if !(scale > zero) {
+            if !is_positive(scale) {
                 return Err(WbcError::TaskSingular {
                     task: k,
                     error: FactorError::NotPositiveDefinite { index: 0 },
@@ -444,7 +444,7 @@ fn solve_pivoted<T: Real, const K: usize>(
                 pivot_row = r;
             }
         }
-        if !(abs(a[(pivot_row, c)]) > threshold) {
+        if !is_positive(abs(a[(pivot_row, c)]) - threshold) {
             return Err(c);
         }
         a.swap_rows(c, pivot_row);

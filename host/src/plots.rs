@@ -60,6 +60,9 @@ fn colour(i: usize) -> RGBColor {
 
 type DrawResult = Result<(), String>;
 
+/// One line: label, colour, dashed, points.
+type Series = (String, RGBColor, bool, Vec<(f64, f64)>);
+
 fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
@@ -83,7 +86,7 @@ fn panel<DB: DrawingBackend>(
     title: &str,
     y_label: &str,
     t_range: (f64, f64),
-    series: &[(String, RGBColor, bool, Vec<(f64, f64)>)],
+    series: &[Series],
 ) -> DrawResult {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (_, _, _, pts) in series {
@@ -255,6 +258,7 @@ fn draw_norms<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -
 
 type Drawer = fn(&[&Run], &Path, (u32, u32)) -> DrawResult;
 
+#[allow(clippy::too_many_arguments)]
 fn figure(
     dir: &Path,
     name: &str,

@@ -8,6 +8,8 @@
 //! A controller is anything implementing [`Controller`]; [`run`] records the same
 //! [`Sample`]s for every controller, so metrics and plots compare them on equal terms.
 
+#![allow(clippy::needless_range_loop)] // fixed-size task × axis tables read clearer indexed
+
 use crate::plant::{Plant, PlantError, PlantSettings};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
@@ -228,7 +230,7 @@ impl Controller for WbcController {
                 qd,
                 &self.settings,
             )
-            .map(|g| *g)
+            .copied()
             .map_err(|e| format!("WBC failed at t = {t:.3} s: {e:?}"))
     }
 }

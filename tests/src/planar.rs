@@ -11,6 +11,8 @@
 //! `M = Σ m_i J_ciᵀ J_ci + I_i J_ωiᵀ J_ωi`, `b = Σ m_i J_ciᵀ (J̇_ci q̇) + ∂V/∂q`: exact for planar
 //! rigid bodies (no gyroscopic term in the plane).
 
+#![allow(clippy::needless_range_loop)] // closed-form sums over joints, indexed as in the formulas
+
 use hmpc_core::model::{FrameKinematics, ModelError, RobotModel};
 use hmpc_core::scalar::Scalar;
 use nalgebra::{SMatrix, SVector, Vector3};
