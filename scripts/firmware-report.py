@@ -54,7 +54,7 @@ def parse_fields(line):
 
 def parse_log(text):
     run = {"steps": {}, "summaries": {}, "outputs": {}, "calibration": None,
-           "stack": None, "result": None, "other": []}
+           "stack": None, "mpc_setup": None, "result": None, "other": []}
     for line in text.splitlines():
         if not line.startswith("HMPC "):
             if line.strip():
@@ -73,6 +73,8 @@ def parse_log(text):
             run["calibration"] = fields
         elif kind == "stack":
             run["stack"] = fields
+        elif kind == "mpc_setup":
+            run["mpc_setup"] = fields
         elif kind.startswith("result"):
             run["result"] = fields.get("result")
     return run
@@ -137,11 +139,18 @@ def main():
             if not step_ok(step):
                 problems.append(f"{name} step {step['k']}: status {step['status']}")
 
-    def summary(name):
-        s = run["summaries"].get(name)
-        if s is None:
+    def summary(name, only=None):
+        """Median and max count over the steps of `name` (those passing `only`, if given)."""
+        steps = [s for s in run["steps"].get(name, []) if only is None or only(s)]
+        if not steps:
             return None
-        return {"median": int(s["median"]), "max": int(s["max"]), "steps": int(s["steps"])}
+        counts = [int(s["count"]) for s in steps]
+        stack = run["summaries"].get(name, {}).get("stack_bytes")
+        return {"median": int(statistics.median(counts)), "max": max(counts), "steps": len(counts),
+                "stack_bytes": None if stack is None else int(stack)}
+
+    def replanned(step):
+        return step["status"] != "planned"
 
     flash = sum(board.get(s, 0) for s in FLASH_SECTIONS)
     static_ram = sum(board.get(s, 0) for s in RAM_SECTIONS)
@@ -152,11 +161,15 @@ def main():
         "flash_bytes": flash,
         "static_ram_bytes": static_ram,
         "peak_stack_bytes": peak_stack,
-        "mpc_step_instructions": summary("mpc"),
+        # A re-planning step linearises, condenses and solves; the N_e - 1 steps between only
+        # read the plan (or run the WBC fallback), so the MPC figure is over re-planning steps.
+        "mpc_step_instructions": summary("mpc", replanned),
+        "mpc_all_steps_instructions": summary("mpc"),
         "solver_instructions": summary("solver"),
         "wbc_step_instructions": summary("wbc"),
         "max_torque_rel_diff_vs_host": rel_diff,
-        "workloads": {name: summary(name) for name in run["summaries"]},
+        "workloads": {name: summary(name) for name in run["steps"]},
+        "mpc_setup": run["mpc_setup"],
         "sections_board_build": board,
         "sections_qemu_build": qemu_sections,
         "qemu_flash_bytes": sum(qemu_sections.get(s, 0) for s in FLASH_SECTIONS),
@@ -204,7 +217,7 @@ def render_md(r, run, rel_note):
 
     ram_stack = None if r["peak_stack_bytes"] is None else r["static_ram_bytes"] + r["peak_stack_bytes"]
     goal_row("flash (`.vector_table`+`.text`+`.rodata`+`.data`), bytes", r["flash_bytes"], BUDGETS["flash_bytes"])
-    lines.append(f"| static RAM (`.data`+`.bss`), bytes | {fmt_count(r['static_ram_bytes'])} | | |")
+    lines.append(f"| static RAM (`.data`+`.bss`+`.uninit`), bytes | {fmt_count(r['static_ram_bytes'])} | | |")
     lines.append(f"| peak stack (painted), bytes | {fmt_count(r['peak_stack_bytes'])} | | |")
     goal_row("static RAM + peak stack, bytes", ram_stack, BUDGETS["ram_plus_stack_bytes"])
     mpc = r["mpc_step_instructions"]
@@ -215,12 +228,33 @@ def render_md(r, run, rel_note):
     lines.append(f"semihosting, has {r['qemu_flash_bytes']:,} bytes of flash and {r['qemu_static_ram_bytes']:,} of static RAM."
                  " Peak stack is measured on the QEMU build (it includes `core::fmt`).")
     lines += ["", "## Instructions per step", "",
-              "| workload | steps | median | max |", "| --- | --- | --- | --- |"]
+              "| workload | what is timed | steps | median | max | stack, bytes |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    what = {
+        "counter_check": "loops of known length (self-test of the timing path)",
+        "model": "all ScorpioReduced terms at one state (M, b, J_c, J̇_c q̇, 2 frames)",
+        "wbc": "hierarchical WBC step incl. constrained dynamics",
+        "mpc": "MPC step, every step (re-planning and plan-reading)",
+        "solver": "QCQP solve inside each re-planning MPC step",
+    }
     for name, s in r["workloads"].items():
-        lines.append(f"| {name} | {s['steps']} | {fmt_count(s['median'])} | {fmt_count(s['max'])} |")
+        stack = "" if s.get("stack_bytes") is None else f"{s['stack_bytes']:,}"
+        lines.append(f"| {name} | {what.get(name, '')} | {s['steps']} | {fmt_count(s['median'])} |"
+                     f" {fmt_count(s['max'])} | {stack} |")
+    if mpc is not None:
+        lines.append(f"| mpc (re-planning steps) | linearise + condense + solve | {mpc['steps']} |"
+                     f" {fmt_count(mpc['median'])} | {fmt_count(mpc['max'])} | |")
+    setup = r.get("mpc_setup") or {}
+    if setup.get("enabled") == "1":
+        lines += ["", f"MPC states: `{setup.get('states')}` (`host_run` = the host's closed-loop run shipped as"
+                  " data, `nominal` = the nominal trajectory's states). Stack of the set-up, not timed:"
+                  f" building the controller {setup.get('init_stack_bytes')} bytes, generating the"
+                  f" nominal table {setup.get('nominal_stack_bytes')} bytes."]
+    elif setup.get("enabled") == "0":
+        lines += ["", "The MPC workload is not built in (cargo feature `mpc` off)."]
     missing = [name for name in HEADLINE_KEYS if r[HEADLINE_KEYS[name]] is None]
     if missing:
-        lines += ["", "Not measured yet (their workloads are not in the firmware yet; the JSON has `null`): "
+        lines += ["", "Not measured (the workload is not in this build; the JSON has `null`): "
                   + ", ".join(f"`{HEADLINE_KEYS[n]}`" for n in missing) + "."]
     lines += ["", "## f32 firmware vs f64 host", ""]
     if r["max_torque_rel_diff_vs_host"] is None:

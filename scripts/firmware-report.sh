@@ -7,6 +7,7 @@
 #   scripts/firmware-report.sh --f64    # f64 on a Cortex-M7 with a double-precision FPU (built with
 #                                       # target-cpu=cortex-m7, run on mps2-an500, which has the
 #                                       # same memory map): reports/firmware-f64.{md,json}
+#   scripts/firmware-report.sh --mpc    # include the MPC workload (cargo feature `mpc`)
 #   scripts/firmware-report.sh --ci     # also lint the firmware; install QEMU/binutils with
 #                                       # apt-get when missing; without QEMU only build
 #
@@ -16,12 +17,14 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 fw="$root/firmware-example"
 ci=0
+mpc=0
 real=f32
 for arg in "$@"; do
   case "$arg" in
     --ci) ci=1 ;;
     --f64) real=f64 ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    --mpc) mpc=1 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "unknown argument: $arg" >&2; exit 2 ;;
   esac
 done
@@ -34,6 +37,8 @@ if [ "$real" = f64 ]; then
   extra_features=",f64" suffix="-f64" qemu_args=(--m7) board="Cortex-M7 (double-precision FPU), QEMU mps2-an500"
   build_config=(--config 'target.thumbv7em-none-eabihf.rustflags=["-C","target-cpu=cortex-m7"]')
 fi
+
+[ "$mpc" = 1 ] && extra_features="$extra_features,mpc"
 
 log() { printf 'firmware-report: %s\n' "$*"; }
 

@@ -38,13 +38,42 @@ fn run_in_static<W: workloads::Workload>(
     }
 }
 
+#[cfg(feature = "mpc")]
+/// The MPC workload: builds the controller and its nominal table in a `static`, then runs it.
+fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibration) -> bool {
+    use workloads::mpc::MpcRun;
+    let Some(slot) =
+        cortex_m::singleton!(: core::mem::MaybeUninit<MpcRun> = core::mem::MaybeUninit::uninit())
+    else {
+        return false;
+    };
+    stack::repaint();
+    let mpc = MpcRun::init(slot, counter);
+    let init_stack = stack::phase_peak_bytes();
+    stack::repaint();
+    let nominal = mpc.generate_nominal();
+    let nominal_stack = stack::phase_peak_bytes();
+    out!(
+        "HMPC mpc_setup enabled=1 nominal_ok={} states={} init_stack_bytes={} nominal_stack_bytes={}",
+        nominal as u32,
+        MpcRun::state_source(),
+        init_stack,
+        nominal_stack
+    );
+    nominal && workloads::run(mpc, counter, calibration) == 0
+}
+
 #[entry]
 fn main() -> ! {
     let Some(peripherals) = cortex_m::Peripherals::take() else {
         finish(false)
     };
-    let counter = counter::TickCounter::start(peripherals.SYST);
-    let calibration = counter::calibrate(&counter);
+    let Some(counter) = cortex_m::singleton!(: counter::TickCounter = counter::TickCounter::start(peripherals.SYST))
+    else {
+        finish(false)
+    };
+    let counter: &'static counter::TickCounter = counter;
+    let calibration = counter::calibrate(counter);
     out!(
         "HMPC calibration reference_instructions={} reference_ticks={} units_per_tick={} consistent={} unit={} real={}",
         calibration.reference_instructions,
@@ -59,21 +88,28 @@ fn main() -> ! {
     // Workloads, cheapest first. Each `run` prints its steps and summary.
     let failed = workloads::run(
         &mut workloads::counter_check::CounterCheck,
-        &counter,
+        counter,
         &calibration,
     );
     pass &= failed == 0;
     pass &= run_in_static(
         cortex_m::singleton!(: workloads::model::ModelTerms = workloads::model::ModelTerms::new()),
-        &counter,
+        counter,
         &calibration,
     );
 
     pass &= run_in_static(
         cortex_m::singleton!(: workloads::wbc::WbcRun = workloads::wbc::WbcRun::new()),
-        &counter,
+        counter,
         &calibration,
     );
+
+    #[cfg(feature = "mpc")]
+    {
+        pass &= run_mpc(counter, &calibration);
+    }
+    #[cfg(not(feature = "mpc"))]
+    out!("HMPC mpc_setup enabled=0");
 
     out!(
         "HMPC stack peak_bytes={} region_bytes={}",

@@ -10,6 +10,8 @@ use core::sync::atomic::{compiler_fence, Ordering};
 
 pub mod counter_check;
 pub mod model;
+#[cfg(feature = "mpc")]
+pub mod mpc;
 pub mod wbc;
 
 /// What one step of a workload reports.
@@ -23,10 +25,36 @@ pub struct StepReport {
     pub ok: bool,
 }
 
+impl StepReport {
+    /// A failed step with `status`.
+    pub fn failed(status: &'static str) -> Self {
+        Self {
+            status,
+            iterations: 0,
+            ok: false,
+        }
+    }
+}
+
+/// A part of a step the workload timed itself (e.g. the solver inside an MPC step).
+#[derive(Clone, Copy)]
+pub struct SubCount {
+    /// Ticks the part took.
+    pub ticks: u64,
+    /// Its status.
+    pub status: &'static str,
+    /// Its iterations.
+    pub iterations: u32,
+    /// Whether the status counts as a success.
+    pub ok: bool,
+}
+
 /// A repeatable piece of work, timed step by step.
 pub trait Workload {
     /// Name in the report (`workload=` field).
     const NAME: &'static str;
+    /// Name of the part [`Workload::sub_count`] reports, if any.
+    const SUB_NAME: &'static str = "";
     /// Number of steps to run.
     fn steps(&self) -> usize;
     /// Sets up step `k` (loads its state); not timed. `false` fails the step.
@@ -39,6 +67,10 @@ pub trait Workload {
     /// read after the timer stopped.
     fn outputs(&self) -> &[Real] {
         &[]
+    }
+    /// The part of the last step the workload timed itself, if it did.
+    fn sub_count(&self) -> Option<SubCount> {
+        None
     }
     /// Whether step `k`'s count is plausible; only workloads of known cost override this.
     fn count_ok(&self, _k: usize, _count: u64) -> bool {
@@ -56,6 +88,7 @@ pub fn run<W: Workload>(
     counter: &TickCounter,
     calibration: &Calibration,
 ) -> usize {
+    crate::stack::repaint();
     let mut counts = [0u32; MAX_STEPS];
     let steps = workload.steps().min(MAX_STEPS);
     let mut failed = 0;
@@ -86,6 +119,21 @@ pub fn run<W: Workload>(
             *count,
             UNIT
         );
+        if let Some(sub) = workload.sub_count() {
+            if !sub.ok {
+                failed += 1;
+            }
+            out!(
+                "HMPC step workload={} k={} status={} ok={} iterations={} count={} unit={}",
+                W::SUB_NAME,
+                k,
+                sub.status,
+                sub.ok as u32,
+                sub.iterations,
+                calibration.units(sub.ticks),
+                UNIT
+            );
+        }
         for (j, value) in workload.outputs().iter().enumerate() {
             out!(
                 "HMPC output workload={} k={} j={} value={}",
@@ -105,13 +153,14 @@ pub fn run<W: Workload>(
     };
     let max = recorded.last().copied().unwrap_or(0);
     out!(
-        "HMPC summary workload={} steps={} median={} max={} failed={} unit={}",
+        "HMPC summary workload={} steps={} median={} max={} failed={} unit={} stack_bytes={}",
         W::NAME,
         steps,
         median,
         max,
         failed,
-        UNIT
+        UNIT,
+        crate::stack::phase_peak_bytes()
     );
     failed
 }

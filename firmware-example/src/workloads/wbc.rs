@@ -93,11 +93,7 @@ impl Workload for WbcRun {
 
     fn step(&mut self, _k: usize) -> StepReport {
         let Some(tasks) = &self.tasks else {
-            return StepReport {
-                status: "bad_tasks",
-                iterations: 0,
-                ok: false,
-            };
+            return StepReport::failed("bad_tasks");
         };
         let [stage] = &self.stage;
         match self.wbc.compute(
@@ -118,11 +114,7 @@ impl Workload for WbcRun {
                     ok: true,
                 }
             }
-            Err(error) => StepReport {
-                status: error_name(&error),
-                iterations: 0,
-                ok: false,
-            },
+            Err(error) => StepReport::failed(error_name(&error)),
         }
     }
 

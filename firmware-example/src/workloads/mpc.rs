@@ -1,0 +1,232 @@
+//! The paper scenario's MPC step (`N_p = 10`, `N_e = 3`, force eliminated) on the crate's
+//! interior-point solver, against a state sequence: the host's closed-loop run shipped as data
+//! (`data/mpc_states.rs`), or, without a recording, the nominal trajectory's states.
+//!
+//! The nominal table (`N + N_p + 1` IK/WBC stages) is generated on board before the loop
+//! (untimed). Each step times `Mpc::step` as a whole; [`TimedSolver`] times the QCQP solve
+//! inside it, reported as the `solver` workload.
+
+use super::{StepReport, SubCount, Workload};
+use crate::counter::TickCounter;
+use crate::real::Real;
+use crate::scenario;
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+use hmpc_core::mpc::condense::HorizonQcqp;
+use hmpc_core::mpc::controller::StepSource;
+use hmpc_core::mpc::nominal_table::NominalTable;
+use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
+use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
+use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::qcqp::{DataError, Settings};
+use hmpc_core::scalar::Scalar;
+use hmpc_core::task::{LinearTrajectory, TaskSet};
+use nalgebra::SVector;
+
+mod recorded {
+    include!("../../data/mpc_states.rs");
+}
+
+const NQ: usize = scorpio::NQ;
+const NA: usize = scorpio::NA;
+const NC: usize = scorpio::NC;
+const NX: usize = scorpio::NX;
+const K: usize = scorpio::K;
+/// Horizon `N_p` of [`ScorpioMpc10`].
+const NP: usize = 10;
+/// Control steps of the run.
+const STEPS: usize = scorpio::SAMPLES;
+/// Nominal stages a run reads.
+const STAGES: usize = STEPS + NP + 1;
+
+/// Wraps a solver and counts the ticks of its last solve.
+pub struct TimedSolver<S> {
+    inner: S,
+    counter: Option<&'static TickCounter>,
+    last_ticks: u64,
+    last: Option<SolveSummary<Real>>,
+}
+
+impl<
+        S,
+        const NZ: usize,
+        const NEQ: usize,
+        const NG: usize,
+        const NH: usize,
+        const NRH: usize,
+        const NQL: usize,
+    > HorizonSolver<Real, NZ, NEQ, NG, NH, NRH, NQL> for TimedSolver<S>
+where
+    S: HorizonSolver<Real, NZ, NEQ, NG, NH, NRH, NQL>,
+{
+    fn solve(
+        &mut self,
+        problem: &mut HorizonQcqp<Real, NZ, NEQ, NG, NH, NRH, NQL>,
+        warm_start: &SVector<Real, NZ>,
+        solution: &mut SVector<Real, NZ>,
+    ) -> Result<SolveSummary<Real>, DataError> {
+        let start = self.counter.map(|c| c.now());
+        let result = self.inner.solve(problem, warm_start, solution);
+        if let (Some(counter), Some(start)) = (self.counter, start) {
+            self.last_ticks = counter.now().wrapping_sub(start);
+        }
+        self.last = result.ok();
+        result
+    }
+}
+
+/// Workspaces of the MPC workload.
+pub struct MpcRun {
+    tasks: Option<TaskSet<Real, K>>,
+    trajectory: LinearTrajectory<Real, K>,
+    stages: [NominalStage<Real, NQ, NA, NC, K>; STAGES],
+    nominal_ok: bool,
+    mpc: Option<ScorpioMpc10<Real>>,
+    solver: TimedSolver<ScorpioSolver10<Real>>,
+    state: SVector<Real, NX>,
+    torque: [Real; NA],
+}
+
+impl MpcRun {
+    /// Builds the paper's MPC (default solver settings) directly in `slot`, field by field, so
+    /// the ~80 KB of workspaces never sit on the stack; call [`MpcRun::generate_nominal`] next.
+    pub fn init(
+        slot: &'static mut MaybeUninit<Self>,
+        counter: &'static TickCounter,
+    ) -> &'static mut Self {
+        let tasks = scorpio::paper_tasks().ok();
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is written exactly once below before the reference is formed,
+        // and `slot` is exclusively borrowed for 'static.
+        unsafe {
+            addr_of_mut!((*p).mpc).write(
+                tasks
+                    .clone()
+                    .map(|t| ScorpioMpc10::new(scorpio::paper_settings(), t)),
+            );
+            addr_of_mut!((*p).tasks).write(tasks);
+            addr_of_mut!((*p).trajectory).write(scorpio::paper_trajectory());
+            let stages = addr_of_mut!((*p).stages).cast::<NominalStage<Real, NQ, NA, NC, K>>();
+            for i in 0..STAGES {
+                stages.add(i).write(NominalStage::zeros());
+            }
+            addr_of_mut!((*p).nominal_ok).write(false);
+            addr_of_mut!((*p).solver).write(TimedSolver {
+                inner: ScorpioSolver10::new(Settings::default()),
+                counter: Some(counter),
+                last_ticks: 0,
+                last: None,
+            });
+            addr_of_mut!((*p).state).write(SVector::zeros());
+            addr_of_mut!((*p).torque).write([0.0; NA]);
+            &mut *p
+        }
+    }
+
+    /// Fills the nominal table from the paper's initial state (IK + WBC, untimed).
+    pub fn generate_nominal(&mut self) -> bool {
+        let Some(tasks) = &self.tasks else {
+            return false;
+        };
+        let (q0, qd0) = scenario::initial_state();
+        let mut generator = NominalGenerator::<Real, NQ, NA, NC, K>::new(q0, qd0);
+        let settings = NominalSettings::with_period(Real::from_f64(scorpio::DT));
+        self.nominal_ok = generator
+            .fill_window(
+                &scorpio::MODEL,
+                tasks,
+                &self.trajectory,
+                &settings,
+                0,
+                &mut self.stages,
+            )
+            .is_ok();
+        self.nominal_ok
+    }
+
+    /// Where the states come from, for the report.
+    pub fn state_source() -> &'static str {
+        if recorded::STATES.len() >= STEPS {
+            recorded::SOURCE
+        } else {
+            "nominal"
+        }
+    }
+}
+
+impl Workload for MpcRun {
+    const NAME: &'static str = "mpc";
+    const SUB_NAME: &'static str = "solver";
+
+    fn steps(&self) -> usize {
+        STEPS
+    }
+
+    fn prepare(&mut self, k: usize) -> bool {
+        if !self.nominal_ok {
+            return false;
+        }
+        if let Some(x) = recorded::STATES
+            .get(k)
+            .filter(|_| recorded::STATES.len() >= STEPS)
+        {
+            for (s, v) in self.state.iter_mut().zip(x.iter()) {
+                *s = Real::from_f64(*v);
+            }
+            return true;
+        }
+        let Some(stage) = self.stages.get(k) else {
+            return false;
+        };
+        for j in 0..NQ {
+            self.state[j] = stage.q[j];
+            self.state[NQ + j] = stage.qd[j];
+        }
+        true
+    }
+
+    fn step(&mut self, k: usize) -> StepReport {
+        let (Some(tasks), Some(mpc)) = (&self.tasks, &mut self.mpc) else {
+            return StepReport::failed("bad_tasks");
+        };
+        let table = NominalTable {
+            stages: &self.stages,
+            tasks,
+            trajectory: &self.trajectory,
+            t0: 0.0,
+            dt: Real::from_f64(scorpio::DT),
+        };
+        self.solver.last = None;
+        match mpc.step(&scorpio::MODEL, &table, &mut self.solver, k, &self.state) {
+            Ok(out) => {
+                for (t, v) in self.torque.iter_mut().zip(out.torque.iter()) {
+                    *t = *v;
+                }
+                let (status, iterations) = match out.solve {
+                    Some(summary) => (summary.status.name(), summary.iterations as u32),
+                    None => ("planned", 0),
+                };
+                StepReport {
+                    status,
+                    iterations,
+                    ok: out.source != StepSource::Fallback,
+                }
+            }
+            Err(_) => StepReport::failed("mpc_error"),
+        }
+    }
+
+    fn sub_count(&self) -> Option<SubCount> {
+        let summary = self.solver.last?;
+        Some(SubCount {
+            ticks: self.solver.last_ticks,
+            status: summary.status.name(),
+            iterations: summary.iterations as u32,
+            ok: summary.status == hmpc_core::qcqp::Status::Solved,
+        })
+    }
+
+    fn outputs(&self) -> &[Real] {
+        &self.torque
+    }
+}
