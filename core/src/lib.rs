@@ -10,11 +10,13 @@
 #![deny(missing_docs)]
 
 pub mod constrained;
+pub mod derivatives;
 pub mod linearise;
 pub mod model;
 pub mod mpc;
 pub mod models;
 pub mod nominal;
+pub mod qcqp;
 pub mod real;
 pub mod scalar;
 pub mod spd;

@@ -128,7 +128,7 @@ impl<S: Scalar, const N: usize> Dual<S, N> {
     fn chain(self, value: S, slope: S) -> Self {
         let mut deriv = self.deriv;
         for d in deriv.iter_mut() {
-            *d = *d * slope;
+            *d *= slope;
         }
         Self { value, deriv }
     }

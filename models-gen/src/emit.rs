@@ -60,6 +60,22 @@ impl Ctx<'_> {
     }
 }
 
+/// The body text, with `let _ = p;` for each parameter it does not use (a model without
+/// loops has empty constraint functions).
+fn body(em: Emitter, indent: usize, params: &[&str]) -> String {
+    let text = em.finish(indent);
+    let used: std::collections::HashSet<&str> = text
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .collect();
+    let mut out = String::new();
+    for p in params {
+        if !used.contains(p) {
+            let _ = writeln!(out, "{}let _ = {p};", " ".repeat(indent));
+        }
+    }
+    out + &text
+}
+
 fn assign(em: &mut Emitter, target: String, value: &Sym) {
     em.stmt(format!("{target} = {};", value.render()));
 }
@@ -219,7 +235,7 @@ pub fn module(model: &Model, options: &Options) -> String {
         let _ = writeln!(
             out,
             "    fn mass_matrix<S: Scalar>(&self, q: &{vq}, mass: &mut SMatrix<S, {n}, {n}>) {{\n{}    }}\n",
-            em.finish(8)
+            body(em, 8, &["q", "mass"])
         );
     }
 
@@ -250,17 +266,20 @@ pub fn module(model: &Model, options: &Options) -> String {
         for (k, t) in tau.iter().enumerate() {
             assign(&mut em, format!("{target}[{k}]"), t);
         }
+        let text = if with_qdd {
+            body(em, 8, &["q", "qd", "qdd", "tau"])
+        } else {
+            body(em, 8, &["q", "qd", "bias"])
+        };
         if with_qdd {
             let _ = writeln!(
                 out,
-                "    fn inverse_dynamics<S: Scalar>(\n        &self,\n        q: &{vq},\n        qd: &{vq},\n        qdd: &{vq},\n        tau: &mut {vq},\n    ) {{\n{}    }}\n",
-                em.finish(8)
+                "    fn inverse_dynamics<S: Scalar>(\n        &self,\n        q: &{vq},\n        qd: &{vq},\n        qdd: &{vq},\n        tau: &mut {vq},\n    ) {{\n{text}    }}\n"
             );
         } else {
             let _ = writeln!(
                 out,
-                "    fn bias<S: Scalar>(&self, q: &{vq}, qd: &{vq}, bias: &mut {vq}) {{\n{}    }}\n",
-                em.finish(8)
+                "    fn bias<S: Scalar>(&self, q: &{vq}, qd: &{vq}, bias: &mut {vq}) {{\n{text}    }}\n"
             );
         }
     }
@@ -404,7 +423,11 @@ pub fn module(model: &Model, options: &Options) -> String {
             }
             row += l.rows.len();
         }
-        let body = em.finish(8);
+        let body = match part {
+            0 => body(em, 8, &["q", "residual"]),
+            1 => body(em, 8, &["q", "jacobian"]),
+            _ => body(em, 8, &["q", "qd", "bias"]),
+        };
         let text = match part {
             0 => format!(
                 "    fn loop_residual<S: Scalar>(&self, q: &{vq}, residual: &mut SVector<S, {nc}>) {{\n{body}    }}\n"
