@@ -81,15 +81,17 @@ pub struct MpcRun {
     trajectory: LinearTrajectory<Real, K>,
     stages: [NominalStage<Real, NQ, NA, NC, K>; STAGES],
     nominal_ok: bool,
-    mpc: Option<ScorpioMpc10<Real>>,
+    mpc: ScorpioMpc10<Real>,
     solver: TimedSolver<ScorpioSolver10<Real>>,
     state: SVector<Real, NX>,
     torque: [Real; NA],
 }
 
 impl MpcRun {
-    /// Builds the paper's MPC (default solver settings) directly in `slot`, field by field, so
-    /// the ~80 KB of workspaces never sit on the stack; call [`MpcRun::generate_nominal`] next.
+    /// Builds the paper's MPC (default solver settings) in `slot`, field by field, so that only
+    /// the controller (`Mpc::new` returns it by value) and not the whole workload passes through
+    /// the stack; call [`MpcRun::generate_nominal`] next.
+    #[inline(never)]
     pub fn init(
         slot: &'static mut MaybeUninit<Self>,
         counter: &'static TickCounter,
@@ -99,11 +101,11 @@ impl MpcRun {
         // SAFETY: every field is written exactly once below before the reference is formed,
         // and `slot` is exclusively borrowed for 'static.
         unsafe {
-            addr_of_mut!((*p).mpc).write(
-                tasks
-                    .clone()
-                    .map(|t| ScorpioMpc10::new(scorpio::paper_settings(), t)),
-            );
+            // Without the paper's tasks the controller gets none and every step fails.
+            addr_of_mut!((*p).mpc).write(ScorpioMpc10::new(
+                scorpio::paper_settings(),
+                tasks.clone().unwrap_or_default(),
+            ));
             addr_of_mut!((*p).tasks).write(tasks);
             addr_of_mut!((*p).trajectory).write(scorpio::paper_trajectory());
             let stages = addr_of_mut!((*p).stages).cast::<NominalStage<Real, NQ, NA, NC, K>>();
@@ -124,6 +126,7 @@ impl MpcRun {
     }
 
     /// Fills the nominal table from the paper's initial state (IK + WBC, untimed).
+    #[inline(never)]
     pub fn generate_nominal(&mut self) -> bool {
         let Some(tasks) = &self.tasks else {
             return false;
@@ -186,9 +189,10 @@ impl Workload for MpcRun {
     }
 
     fn step(&mut self, k: usize) -> StepReport {
-        let (Some(tasks), Some(mpc)) = (&self.tasks, &mut self.mpc) else {
+        let Some(tasks) = &self.tasks else {
             return StepReport::failed("bad_tasks");
         };
+        let mpc = &mut self.mpc;
         let table = NominalTable {
             stages: &self.stages,
             tasks,
