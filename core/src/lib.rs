@@ -16,6 +16,7 @@ pub mod model;
 pub mod mpc;
 pub mod models;
 pub mod nominal;
+pub mod qcqp;
 pub mod real;
 pub mod scalar;
 pub mod spd;

@@ -3,8 +3,17 @@
 //! - [`stage`]: one horizon stage from a [`crate::linearise::StageLinearisation`], with the
 //!   constraint force kept as a variable (paper form) or eliminated through the loop closure;
 //! - [`condense`]: the dense QCQP in the stacked input deviations, with the convexified
-//!   hierarchy constraints.
+//!   hierarchy constraints;
+//! - [`solver`]: the QCQP back-end trait and its implementation with [`crate::qcqp`];
+//! - [`controller`]: the receding-horizon controller and its step API;
+//! - [`tasks`]: stacking the rows of a [`crate::task::TaskSet`];
+//! - [`nominal_table`]: the nominal source over precomputed stages;
+//! - [`scorpio`]: sizes, aliases and the paper's settings for Scorpio (reduced).
 
 pub mod condense;
+pub mod controller;
+pub mod nominal_table;
+pub mod scorpio;
+pub mod solver;
 pub mod stage;
 pub mod tasks;

@@ -1,0 +1,570 @@
+//! The receding-horizon controller (Algorithm 1) and its step API.
+//!
+//! Every `N_e` control samples the controller re-plans from the state it is given (the
+//! measured plant state in closed loop; the QCQP's own prediction in the paper's open-loop
+//! mode): it linearises the `N_p` stages along the nominal, condenses, solves, and then
+//! applies the planned torques `Γ^d_{k+j} + δΓ*_j` for `j < N_e`. The previous solution,
+//! shifted by the samples that passed, is the warm start and the linearisation point of the
+//! hierarchy constraints. A solve that does not end `solved` is reported and the WBC command
+//! at the given state is used for the steps of that window instead (counted by the caller
+//! from [`StepSource::Fallback`]).
+//!
+//! Const parameters: robot `NQ, NA, NC`, `NX = 2NQ`, `NU = NA + NC`; stage input `NV` and
+//! equality rows `NE` per stage (`NV = NU, NE = NC` keeps `F_c` as variables, `NV = NA, NE = 0`
+//! eliminates it); `NT` stacked task rows and `K` tasks; horizon `NP`; condensed sizes
+//! `NZ = NP·NV + 1`, `NEQ = NP·NE`, `NG` (velocity-limit rows), `NH` hierarchy constraints of
+//! rank `NRH`, `NQL = NH·NRH`. [`crate::mpc::scorpio`] has the aliases for the paper's robot.
+
+use super::condense::{
+    condense, infinity, CondenseError, CondenseSettings, CondenseWorkspace, Horizon, HorizonQcqp,
+};
+use super::solver::{HorizonSolver, SolveSummary};
+use super::stage::StageError;
+use crate::linearise::{
+    linearise_stage, linearise_terminal, LinearisationError, LinearisationSettings,
+    StackedReference, StageLinearisation,
+};
+use crate::model::RobotModel;
+use crate::qcqp::{DataError, Status};
+use crate::real::{all_finite, lit, Real};
+use crate::task::{TaskReference, TaskSet, MAX_TASK_DIM};
+use crate::wbc::{Wbc, WbcError, WbcSettings};
+use nalgebra::SVector;
+
+/// The nominal at one control sample: state `x^d`, input `u^d = [Γ^d; F^d_c]` and the
+/// stacked task reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NominalPoint<T, const NX: usize, const NU: usize, const NT: usize> {
+    /// `x^d = [q^d; q̇^d]`.
+    pub state: SVector<T, NX>,
+    /// `u^d = [Γ^d; F^d_c]`.
+    pub input: SVector<T, NU>,
+    /// Task references at this sample.
+    pub reference: StackedReference<T, NT>,
+}
+
+impl<T: Real, const NX: usize, const NU: usize, const NT: usize> NominalPoint<T, NX, NU, NT> {
+    /// All zeros.
+    pub fn zeros() -> Self {
+        Self {
+            state: SVector::zeros(),
+            input: SVector::zeros(),
+            reference: StackedReference::zeros(),
+        }
+    }
+}
+
+/// Where the controller reads the nominal (IK states, WBC inputs, task references).
+pub trait NominalSource<T, const NX: usize, const NU: usize, const NT: usize> {
+    /// The nominal at control sample `index`. Past the end of the trajectory an
+    /// implementation holds the final task point (at rest): the horizon then still has
+    /// `N_p` stages when `N` is not a multiple of `N_e`.
+    fn point(&self, index: usize, out: &mut NominalPoint<T, NX, NU, NT>) -> bool;
+}
+
+/// Settings of the MPC.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcSettings<T, const NT: usize> {
+    /// Linearisation (tasks, `Δt`, Baumgarte rate, cost form, task weight).
+    pub linearisation: LinearisationSettings<T, NT>,
+    /// Condensed QCQP (regularisation, terminal weight, hierarchy mode and margin, limits).
+    pub condense: CondenseSettings<T>,
+    /// Diagonal `W_c` on the constraint force.
+    pub force_weight: T,
+    /// Execution horizon `N_e` (re-plan every `N_e` samples, ≥ 1, ≤ `N_p`).
+    pub execution_steps: usize,
+    /// Absolute torque limit `|Γ_j| ≤ limit` (bounds on `δΓ`), if any.
+    pub torque_limit: Option<T>,
+    /// WBC used for the nominal-free fallback.
+    pub wbc: WbcSettings<T>,
+}
+
+/// Why a step failed outright (a failed solve is not an error: it falls back to WBC).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum MpcError {
+    /// The nominal source had no point for this sample.
+    Nominal {
+        /// The sample index asked for.
+        index: usize,
+    },
+    /// The given state held a NaN or an infinity.
+    NonFiniteState,
+    /// `N_e` is 0 or larger than `N_p`.
+    BadExecutionHorizon,
+    /// Linearisation along the nominal failed.
+    Linearisation(LinearisationError),
+    /// A stage could not be formed.
+    Stage(StageError),
+    /// The QCQP could not be condensed.
+    Condense(CondenseError),
+    /// The solver rejected the problem data.
+    Data(DataError),
+    /// The solve failed and the WBC fallback failed too.
+    Fallback(WbcError),
+}
+
+impl From<LinearisationError> for MpcError {
+    fn from(e: LinearisationError) -> Self {
+        Self::Linearisation(e)
+    }
+}
+impl From<StageError> for MpcError {
+    fn from(e: StageError) -> Self {
+        Self::Stage(e)
+    }
+}
+impl From<CondenseError> for MpcError {
+    fn from(e: CondenseError) -> Self {
+        Self::Condense(e)
+    }
+}
+impl From<DataError> for MpcError {
+    fn from(e: DataError) -> Self {
+        Self::Data(e)
+    }
+}
+
+/// Where a step's torque came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum StepSource {
+    /// A new plan was solved at this step; its first input.
+    Replanned,
+    /// A later input of the current plan.
+    Planned,
+    /// The plan's solve did not end `solved`: WBC at the given state.
+    Fallback,
+}
+
+/// What one control step returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutput<T, const NA: usize> {
+    /// Torque command `Γ` for this sample.
+    pub torque: SVector<T, NA>,
+    /// Where it came from.
+    pub source: StepSource,
+    /// The solve of this step's plan (`Some` only when the step re-planned).
+    pub solve: Option<SolveSummary<T>>,
+    /// Elastic hierarchy slack of the current plan (`0` when every hierarchy constraint holds).
+    pub hierarchy_slack: T,
+}
+
+/// The MPC controller: settings, every buffer, and the current plan. Caller-owned (on a
+/// microcontroller keep it in a `static`).
+pub struct Mpc<
+    T: Real,
+    const NQ: usize,
+    const NA: usize,
+    const NC: usize,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const NE: usize,
+    const NT: usize,
+    const K: usize,
+    const NP: usize,
+    const NZ: usize,
+    const NEQ: usize,
+    const NG: usize,
+    const NH: usize,
+    const NRH: usize,
+    const NQL: usize,
+> {
+    /// Settings (may be changed between steps).
+    pub settings: MpcSettings<T, NT>,
+    /// The tasks (for the WBC fallback).
+    pub tasks: TaskSet<T, K>,
+    /// The horizon in stage form of the last plan.
+    pub horizon: Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    /// The condensed QCQP of the last plan.
+    pub qcqp: HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
+    /// The last plan's solution `z*`.
+    pub solution: SVector<T, NZ>,
+    warm: SVector<T, NZ>,
+    condense_ws: CondenseWorkspace<T, NX, NZ, NT, NC>,
+    stage_lin: StageLinearisation<T, NQ, NX, NU, NC, NT>,
+    current: NominalPoint<T, NX, NU, NT>,
+    next: NominalPoint<T, NX, NU, NT>,
+    nominal_states: [SVector<T, NX>; NP],
+    nominal_initial: SVector<T, NX>,
+    nominal_torque: [SVector<T, NA>; NP],
+    wbc: Wbc<T, NQ, NA, NC, K>,
+    plan_start: usize,
+    plan_valid: bool,
+    plan_solved: bool,
+    has_solution: bool,
+}
+
+impl<
+        T: Real,
+        const NQ: usize,
+        const NA: usize,
+        const NC: usize,
+        const NX: usize,
+        const NU: usize,
+        const NV: usize,
+        const NE: usize,
+        const NT: usize,
+        const K: usize,
+        const NP: usize,
+        const NZ: usize,
+        const NEQ: usize,
+        const NG: usize,
+        const NH: usize,
+        const NRH: usize,
+        const NQL: usize,
+    > Mpc<T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+{
+    /// A controller with zeroed buffers and no plan. On a small stack, construct it in a
+    /// `static` cell rather than by value.
+    pub fn new(settings: MpcSettings<T, NT>, tasks: TaskSet<T, K>) -> Self {
+        const { assert!(NX == 2 * NQ, "NX must be 2 NQ") };
+        const { assert!(NU == NA + NC, "NU must be NA + NC") };
+        const { assert!(NZ == NP * NV + 1, "NZ must be NP NV + 1") };
+        const { assert!(NEQ == NP * NE, "NEQ must be NP NE") };
+        const { assert!(NQL == NH * NRH, "NQL must be NH NRH") };
+        const {
+            assert!(
+                (NV == NU && NE == NC) || (NV == NA && NE == 0),
+                "stage form: (NV, NE) = (NA + NC, NC) or (NA, 0)"
+            )
+        };
+        Self {
+            settings,
+            tasks,
+            horizon: Horizon::zeros(),
+            qcqp: HorizonQcqp::zeros(),
+            solution: SVector::zeros(),
+            warm: SVector::zeros(),
+            condense_ws: CondenseWorkspace::new(),
+            stage_lin: StageLinearisation::zeros(),
+            current: NominalPoint::zeros(),
+            next: NominalPoint::zeros(),
+            nominal_states: [SVector::zeros(); NP],
+            nominal_initial: SVector::zeros(),
+            nominal_torque: [SVector::zeros(); NP],
+            wbc: Wbc::new(),
+            plan_start: 0,
+            plan_valid: false,
+            plan_solved: false,
+            has_solution: false,
+        }
+    }
+
+    /// Forgets the plan and the warm start (e.g. before a new run).
+    pub fn reset(&mut self) {
+        self.plan_valid = false;
+        self.plan_solved = false;
+        self.has_solution = false;
+        self.solution.fill(lit(0.0));
+        self.warm.fill(lit(0.0));
+    }
+
+    /// One control step at sample `index` from state `state = [q; q̇]`: re-plans when `N_e`
+    /// samples have passed since the last plan (or there is none), then returns the torque.
+    pub fn step<Model, Source, Solver>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        solver: &mut Solver,
+        index: usize,
+        state: &SVector<T, NX>,
+    ) -> Result<StepOutput<T, NA>, MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+        Solver: HorizonSolver<T, NZ, NEQ, NG, NH, NRH, NQL>,
+    {
+        let ne = self.settings.execution_steps;
+        if ne == 0 || ne > NP {
+            return Err(MpcError::BadExecutionHorizon);
+        }
+        if !all_finite(state) {
+            return Err(MpcError::NonFiniteState);
+        }
+        let due = !self.plan_valid || index < self.plan_start || index >= self.plan_start + ne;
+        let mut solve = None;
+        if due {
+            let summary = self.plan(model, nominal, solver, index, state)?;
+            solve = Some(summary);
+        }
+        let slack = if self.plan_solved {
+            self.solution[NZ - 1]
+        } else {
+            lit(0.0)
+        };
+        if !self.plan_solved {
+            let torque = self.fallback(model, nominal, index, state)?;
+            return Ok(StepOutput {
+                torque,
+                source: StepSource::Fallback,
+                solve,
+                hierarchy_slack: slack,
+            });
+        }
+        let j = index - self.plan_start;
+        let mut torque = self
+            .nominal_torque
+            .get(j)
+            .copied()
+            .unwrap_or_else(SVector::zeros);
+        for a in 0..NA {
+            torque[a] += self.solution[j * NV + a];
+        }
+        Ok(StepOutput {
+            torque,
+            source: if due {
+                StepSource::Replanned
+            } else {
+                StepSource::Planned
+            },
+            solve,
+            hierarchy_slack: slack,
+        })
+    }
+
+    /// Builds and solves the plan starting at sample `index` from `state` (what
+    /// [`Self::step`] calls when a plan is due). Returns the solve summary; the plan is used
+    /// only if the status is `Solved`.
+    pub fn plan<Model, Source, Solver>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        solver: &mut Solver,
+        index: usize,
+        state: &SVector<T, NX>,
+    ) -> Result<SolveSummary<T>, MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+        Solver: HorizonSolver<T, NZ, NEQ, NG, NH, NRH, NQL>,
+    {
+        self.build(model, nominal, index, state)?;
+        let mut solution = SVector::<T, NZ>::zeros();
+        let summary = solver.solve(&mut self.qcqp, &self.warm, &mut solution)?;
+        self.plan_start = index;
+        self.plan_valid = true;
+        self.plan_solved = summary.status == Status::Solved && all_finite(&solution);
+        if self.plan_solved {
+            self.solution = solution;
+            self.has_solution = true;
+        }
+        Ok(summary)
+    }
+
+    /// Linearises along the nominal from sample `index` and condenses the QCQP for initial
+    /// state `state` into [`Self::qcqp`] (no solve). The warm start / hierarchy linearisation
+    /// point is the previous solution shifted to `index`.
+    pub fn build<Model, Source>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        index: usize,
+        state: &SVector<T, NX>,
+    ) -> Result<(), MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+    {
+        self.shift_warm_start(index);
+        if !nominal.point(index, &mut self.current) {
+            return Err(MpcError::Nominal { index });
+        }
+        self.nominal_initial = self.current.state;
+        self.horizon.initial_deviation = state - self.current.state;
+        let lin = &self.settings.linearisation;
+        let drop_cross = matches!(lin.cost_form, crate::linearise::CostForm::Paper);
+        for i in 0..NP {
+            if !nominal.point(index + i + 1, &mut self.next) {
+                return Err(MpcError::Nominal {
+                    index: index + i + 1,
+                });
+            }
+            linearise_stage::<Model, T, NQ, NA, NC, NX, NU, NT>(
+                model,
+                lin,
+                &self.current.state,
+                &self.current.input,
+                &self.next.state,
+                &self.current.reference,
+                &mut self.stage_lin,
+            )?;
+            let mut force = SVector::<T, NC>::zeros();
+            for r in 0..NC {
+                force[r] = self.current.input[NA + r];
+            }
+            let stage = &mut self.horizon.stages[i];
+            if NV == NU {
+                stage.with_force_variables::<NQ, NA>(
+                    // NV == NU here, so the types agree after the reinterpretation below.
+                    reinterpret_lin(&self.stage_lin).ok_or(StageError::Dimensions)?,
+                    &force,
+                    self.settings.force_weight,
+                    drop_cross,
+                )?;
+            } else {
+                stage.with_force_eliminated::<NQ, NU>(
+                    &self.stage_lin,
+                    &force,
+                    self.settings.force_weight,
+                    drop_cross,
+                )?;
+            }
+            if i >= 1 {
+                self.horizon.geometry[i - 1] = self.stage_lin.geometry;
+            }
+            // Input bounds and nominal torque of stage i.
+            for a in 0..NA {
+                self.nominal_torque[i][a] = self.current.input[a];
+            }
+            let inf = infinity::<T>();
+            self.horizon.input_lower[i].fill(-inf);
+            self.horizon.input_upper[i].fill(inf);
+            if let Some(limit) = self.settings.torque_limit {
+                for a in 0..NA.min(NV) {
+                    self.horizon.input_lower[i][a] = -limit - self.current.input[a];
+                    self.horizon.input_upper[i][a] = limit - self.current.input[a];
+                }
+            }
+            for j in 0..NQ {
+                self.horizon.nominal_velocity[i][j] = self.next.state[NQ + j];
+            }
+            self.nominal_states[i] = self.next.state;
+            core::mem::swap(&mut self.current, &mut self.next);
+        }
+        // `current` is now the nominal at index + NP.
+        linearise_terminal::<Model, T, NQ, NA, NC, NX, NT>(
+            model,
+            lin,
+            &self.current.state,
+            &self.current.reference,
+            &mut self.horizon.terminal,
+        )?;
+        self.horizon.geometry[NP - 1] = self.horizon.terminal.geometry;
+        let settings: CondenseSettings<T> = self.settings.condense;
+        condense(
+            &settings,
+            &lin.tasks,
+            &self.horizon,
+            &self.warm,
+            &mut self.condense_ws,
+            &mut self.qcqp,
+        )?;
+        Ok(())
+    }
+
+    /// Shifts the last solution to start at `index` (zeros where it has no data).
+    fn shift_warm_start(&mut self, index: usize) {
+        self.warm.fill(lit(0.0));
+        if !self.has_solution || index < self.plan_start {
+            return;
+        }
+        let shift = index - self.plan_start;
+        for i in 0..NP {
+            let from = i + shift;
+            // Past the old horizon repeat its last input.
+            let src = if from < NP { from } else { NP - 1 };
+            for c in 0..NV {
+                self.warm[i * NV + c] = self.solution[src * NV + c];
+            }
+        }
+        self.warm[NZ - 1] = self.solution[NZ - 1];
+    }
+
+    /// The state the last plan predicts `steps` samples after its start (linearised model,
+    /// `steps ≤ N_p`), as an absolute state: what the paper's open-loop Algorithm 1 advances.
+    pub fn predicted_state(&self, steps: usize) -> Option<SVector<T, NX>> {
+        if !self.plan_valid || steps > NP {
+            return None;
+        }
+        let mut dx = self.horizon.initial_deviation;
+        for (i, stage) in self.horizon.stages.iter().enumerate().take(steps) {
+            let mut next = stage.d;
+            next.gemv(lit(1.0), &stage.a, &dx, lit(1.0));
+            for c in 0..NV {
+                let v = self.solution[i * NV + c];
+                for r in 0..NX {
+                    next[r] += stage.b[(r, c)] * v;
+                }
+            }
+            dx = next;
+        }
+        let base = if steps == 0 {
+            self.nominal_initial
+        } else {
+            self.nominal_states[steps - 1]
+        };
+        Some(base + dx)
+    }
+
+    /// Sample index the current plan started at.
+    pub fn plan_start(&self) -> usize {
+        self.plan_start
+    }
+
+    /// WBC at `state`, tracking the nominal's task references at `index`.
+    fn fallback<Model, Source>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        index: usize,
+        state: &SVector<T, NX>,
+    ) -> Result<SVector<T, NA>, MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+    {
+        if !nominal.point(index, &mut self.next) {
+            return Err(MpcError::Nominal { index });
+        }
+        let zero = SVector::<T, MAX_TASK_DIM>::zeros();
+        let mut refs = [TaskReference {
+            position: zero,
+            velocity: zero,
+            acceleration: zero,
+        }; K];
+        let mut row = 0;
+        for (k, task) in self.tasks.tasks().iter().enumerate() {
+            for r in 0..task.dim() {
+                if row < NT {
+                    refs[k].position[r] = self.next.reference.position[row];
+                    refs[k].velocity[r] = self.next.reference.velocity[row];
+                    refs[k].acceleration[r] = self.next.reference.acceleration[row];
+                }
+                row += 1;
+            }
+        }
+        let mut q = SVector::<T, NQ>::zeros();
+        let mut qd = SVector::<T, NQ>::zeros();
+        for j in 0..NQ {
+            q[j] = state[j];
+            qd[j] = state[NQ + j];
+        }
+        let gamma = self
+            .wbc
+            .compute(model, &self.tasks, &refs, &q, &qd, &self.settings.wbc)
+            .map_err(MpcError::Fallback)?;
+        Ok(*gamma)
+    }
+}
+
+/// `StageLinearisation<…, NU, …>` viewed with `NV` in place of `NU` when the two are equal
+/// (const generics cannot prove it; the check is at run time and compiles to nothing).
+fn reinterpret_lin<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const NC: usize,
+    const NT: usize,
+>(
+    lin: &StageLinearisation<T, NQ, NX, NU, NC, NT>,
+) -> Option<&StageLinearisation<T, NQ, NX, NV, NC, NT>> {
+    if NU != NV {
+        return None;
+    }
+    let any: &dyn core::any::Any = lin;
+    any.downcast_ref()
+}

@@ -1,0 +1,159 @@
+//! The MPC for Scorpio with a rigid wrist ([`ScorpioReduced`], the paper's §IV): sizes, type
+//! aliases and the paper's settings.
+//!
+//! The default form eliminates the constraint force through the linearised loop closure
+//! (`NV = NA = 4` per stage, no equalities): the same QCQP as the paper's `u = [Γ; F_c]` with
+//! `4 N_p` equalities, at half the variables (see `docs/paper-notes.md`). The `*Force*` aliases
+//! keep `F_c` as variables.
+//!
+//! ```
+//! use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
+//! let mpc: Box<ScorpioMpc10<f64>> = Box::new(ScorpioMpc10::new(
+//!     scorpio::paper_settings(),
+//!     scorpio::paper_tasks().unwrap(),
+//! ));
+//! let solver = ScorpioSolver10::<f64>::new(Default::default());
+//! # let _ = (mpc, solver);
+//! ```
+
+use super::condense::{CondenseSettings, HierarchyMode};
+use super::controller::{Mpc, MpcSettings};
+use super::solver::{workspace_len, IpmSolver};
+use crate::linearise::{CostForm, LinearisationSettings, TaskRow, TaskWeight};
+use crate::models::ScorpioReduced;
+use crate::real::{lit, Real};
+use crate::task::{Axis, LinearTrajectory, Task, TaskError, TaskSet};
+use crate::wbc::WbcSettings;
+use nalgebra::SVector;
+
+/// Tree joints.
+pub const NQ: usize = 8;
+/// Actuated joints.
+pub const NA: usize = 4;
+/// Loop-closure rows.
+pub const NC: usize = 4;
+/// State size.
+pub const NX: usize = 16;
+/// Input size `[Γ; F_c]`.
+pub const NU: usize = 8;
+/// Stacked task rows (wrist x, y; elbow x, z).
+pub const NT: usize = 4;
+/// Tasks (wrist ≫ elbow).
+pub const K: usize = 2;
+/// Rank of a hierarchy constraint (rows of the wrist task).
+pub const NRH: usize = 2;
+
+/// The paper's control period `Δt` (s).
+pub const DT: f64 = 0.01;
+/// The paper's number of samples `N` over `[0, 0.8]` s.
+pub const SAMPLES: usize = 80;
+/// The paper's execution horizon `N_e`.
+pub const EXECUTION_STEPS: usize = 3;
+
+/// MPC over `NP` stages, force eliminated: `Mpc<T, …, NP, NZ = 4 NP + 1, 0, 0, NH = NP − 1, 2, 2 NH>`.
+pub type ScorpioMpc<
+    T,
+    const NP: usize,
+    const NZ: usize,
+    const NH: usize,
+    const NQL: usize,
+> = Mpc<T, NQ, NA, NC, NX, NU, NA, 0, NT, K, NP, NZ, 0, 0, NH, NRH, NQL>;
+
+/// The paper's horizon `N_p = 10`.
+pub type ScorpioMpc10<T> = ScorpioMpc<T, 10, 41, 9, 18>;
+/// `N_p = 5`.
+pub type ScorpioMpc5<T> = ScorpioMpc<T, 5, 21, 4, 8>;
+/// `N_p = 20`.
+pub type ScorpioMpc20<T> = ScorpioMpc<T, 20, 81, 19, 38>;
+/// `N_p = 10` with `F_c` kept as variables and the loop closure as `4 N_p` equalities.
+pub type ScorpioForceMpc10<T> = Mpc<T, NQ, NA, NC, NX, NU, NU, NC, NT, K, 10, 81, 40, 0, 9, NRH, 18>;
+
+/// Solver for [`ScorpioMpc10`].
+pub type ScorpioSolver10<T> = IpmSolver<T, { workspace_len(41, 0, 0, 9, NRH) }>;
+/// Solver for [`ScorpioMpc5`].
+pub type ScorpioSolver5<T> = IpmSolver<T, { workspace_len(21, 0, 0, 4, NRH) }>;
+/// Solver for [`ScorpioMpc20`].
+pub type ScorpioSolver20<T> = IpmSolver<T, { workspace_len(81, 0, 0, 19, NRH) }>;
+/// Solver for [`ScorpioForceMpc10`].
+pub type ScorpioForceSolver10<T> = IpmSolver<T, { workspace_len(81, 40, 0, 9, NRH) }>;
+
+/// The model.
+pub const MODEL: ScorpioReduced = ScorpioReduced;
+
+/// The paper's tasks: wrist (x, y) ≫ elbow (x, z), `K_p = diag(40, 40)`, `K_v = diag(2, 2)`.
+pub fn paper_tasks<T: Real>() -> Result<TaskSet<T, K>, TaskError> {
+    let kp = [lit::<T>(40.0), lit(40.0)];
+    let kv = [lit::<T>(2.0), lit(2.0)];
+    let mut set = TaskSet::new();
+    set.push(Task::new(
+        "wrist",
+        ScorpioReduced::WRIST,
+        &[Axis::X, Axis::Y],
+        &kp,
+        &kv,
+    )?)?;
+    set.push(Task::new(
+        "elbow",
+        ScorpioReduced::ELBOW,
+        &[Axis::X, Axis::Z],
+        &kp,
+        &kv,
+    )?)?;
+    Ok(set)
+}
+
+/// The paper's trajectories: straight lines over `[0, 0.8]` s, held afterwards.
+pub fn paper_trajectory<T: Real>() -> LinearTrajectory<T, K> {
+    let v = |a: f64, b: f64| SVector::<T, 3>::new(lit(a), lit(b), lit(0.0));
+    LinearTrajectory {
+        start: [v(0.0531, -0.4634), v(0.0780, -0.3622)],
+        end: [v(-0.0469, -0.5634), v(0.1780, -0.1597)],
+        t0: lit(0.0),
+        tf: lit(0.8),
+    }
+}
+
+/// The stacked task rows of [`paper_tasks`].
+pub fn paper_task_rows<T: Real>() -> [TaskRow<T>; NT] {
+    let row = |frame, axis, level| TaskRow {
+        frame,
+        axis,
+        level,
+        kp: lit(40.0),
+        kv: lit(2.0),
+    };
+    [
+        row(ScorpioReduced::WRIST, 0, 0),
+        row(ScorpioReduced::WRIST, 1, 0),
+        row(ScorpioReduced::ELBOW, 0, 1),
+        row(ScorpioReduced::ELBOW, 2, 1),
+    ]
+}
+
+/// The default MPC settings for the paper's scenario (documented in `docs/paper-notes.md`).
+pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
+    MpcSettings {
+        linearisation: LinearisationSettings {
+            tasks: paper_task_rows(),
+            dt: lit(DT),
+            baumgarte: lit(20.0),
+            cost_form: CostForm::Exact,
+            weight: TaskWeight::TaskInertia {
+                regularisation: lit(1e-6),
+            },
+        },
+        condense: CondenseSettings {
+            input_regularisation: lit(1e-6),
+            terminal_weight: lit(1.0),
+            hierarchy: HierarchyMode::Elastic {
+                penalty: lit(1e4),
+            },
+            hierarchy_margin: lit(0.0),
+            velocity_limit: None,
+        },
+        force_weight: lit(1e-6),
+        execution_steps: EXECUTION_STEPS,
+        torque_limit: None,
+        wbc: WbcSettings::default(),
+    }
+}

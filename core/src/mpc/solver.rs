@@ -1,0 +1,143 @@
+//! The QCQP back end of the MPC: a small trait, and its implementation with the crate's
+//! interior-point solver ([`crate::qcqp`]) on a caller-owned buffer.
+//!
+//! The host implements the same trait with Clarabel (reference and benchmark).
+
+use super::condense::HorizonQcqp;
+use crate::qcqp::{solve, DataError, Dims, ProblemRef, Settings, Start, Status, Workspace};
+use crate::real::{lit, Real};
+use nalgebra::SVector;
+
+/// What one solve reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveSummary<T> {
+    /// How the solve ended.
+    pub status: Status,
+    /// Interior-point iterations.
+    pub iterations: usize,
+    /// Objective `½zᵀPz + qᵀz` (without the constant).
+    pub objective: T,
+}
+
+/// A solver for the condensed horizon QCQP.
+pub trait HorizonSolver<
+    T,
+    const NZ: usize,
+    const NEQ: usize,
+    const NG: usize,
+    const NH: usize,
+    const NRH: usize,
+    const NQL: usize,
+>
+{
+    /// Solves `problem` (which it may use as scratch but must leave mathematically
+    /// unchanged), starting from `warm_start` if it can, writing the primal point into
+    /// `solution`.
+    fn solve(
+        &mut self,
+        problem: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
+        warm_start: &SVector<T, NZ>,
+        solution: &mut SVector<T, NZ>,
+    ) -> Result<SolveSummary<T>, DataError>;
+}
+
+/// The crate's interior-point solver on an owned buffer of `LEN ≥ Dims::workspace_len()`
+/// scalars (see [`workspace_len`]).
+#[derive(Clone, Debug)]
+pub struct IpmSolver<T, const LEN: usize> {
+    /// Solver settings.
+    pub settings: Settings<T>,
+    /// Start from the warm start's primal point (`true`) or cold.
+    pub warm_start: bool,
+    buffer: [T; LEN],
+}
+
+/// Workspace length the solver needs for the horizon QCQP with these sizes.
+pub const fn workspace_len(nz: usize, neq: usize, ng: usize, nh: usize, nrh: usize) -> usize {
+    Dims {
+        n: nz,
+        n_eq: neq,
+        n_ineq: ng,
+        n_quad: nh,
+        rank: nrh,
+    }
+    .workspace_len()
+}
+
+impl<T: Real, const LEN: usize> IpmSolver<T, LEN> {
+    /// A solver with `settings`.
+    pub fn new(settings: Settings<T>) -> Self {
+        Self {
+            settings,
+            warm_start: true,
+            buffer: [lit(0.0); LEN],
+        }
+    }
+}
+
+impl<
+        T: Real,
+        const LEN: usize,
+        const NZ: usize,
+        const NEQ: usize,
+        const NG: usize,
+        const NH: usize,
+        const NRH: usize,
+        const NQL: usize,
+    > HorizonSolver<T, NZ, NEQ, NG, NH, NRH, NQL> for IpmSolver<T, LEN>
+{
+    fn solve(
+        &mut self,
+        problem: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
+        warm_start: &SVector<T, NZ>,
+        solution: &mut SVector<T, NZ>,
+    ) -> Result<SolveSummary<T>, DataError> {
+        let active = problem.active_hierarchy.min(NH);
+        let dims = Dims {
+            n: NZ,
+            n_eq: NEQ,
+            n_ineq: NG,
+            n_quad: active,
+            rank: NRH,
+        };
+        let quad_l = problem
+            .quad_l
+            .as_slice()
+            .get(..active * NRH * NZ)
+            .unwrap_or(&[]);
+        let quad_q = problem.quad_q.as_slice().get(..active * NZ).unwrap_or(&[]);
+        let quad_r = problem.quad_r.as_slice().get(..active).unwrap_or(&[]);
+        let mut problem_ref = ProblemRef {
+            dims,
+            p: problem.p.as_mut_slice(),
+            q: problem.q.as_slice(),
+            a: problem.a_t.as_slice(),
+            b: problem.b.as_slice(),
+            g: problem.g_t.as_slice(),
+            h: problem.h.as_slice(),
+            lower: problem.lower.as_slice(),
+            upper: problem.upper.as_slice(),
+            quad_l,
+            quad_q,
+            quad_r,
+        };
+        let mut ws = Workspace::from_buffer(dims, &mut self.buffer)?;
+        let start = if self.warm_start {
+            for (x, w) in ws.x_mut().iter_mut().zip(warm_start.iter()) {
+                *x = *w;
+            }
+            Start::WarmPrimal
+        } else {
+            Start::Cold
+        };
+        let info = solve(&mut problem_ref, &mut ws, &self.settings, start)?;
+        for (s, x) in solution.iter_mut().zip(ws.x().iter()) {
+            *s = *x;
+        }
+        Ok(SolveSummary {
+            status: info.status,
+            iterations: info.iterations,
+            objective: info.objective,
+        })
+    }
+}

@@ -1,0 +1,210 @@
+//! The owning front with compile-time sizes (no heap): what the firmware and the MPC use.
+
+use super::dims::{workspace_len, Dims};
+use super::ipm::{solve, Start};
+use super::problem::ProblemRef;
+use super::settings::Settings;
+use super::status::{DataError, Info};
+use super::workspace::Workspace;
+use nalgebra::RealField;
+
+/// A QCQP with its solver workspace, all in fixed-size arrays:
+///
+/// minimise `½xᵀPx + qᵀx` s.t. `A x = b`, `G x ≤ h`, `lower ≤ x ≤ upper`,
+/// `½‖L_iᵀx‖² + q_iᵀx + r_i ≤ 0` (`P_i = L_i L_iᵀ`).
+///
+/// Sizes: `N` variables, `NE` equalities, `NI` general inequality rows, `NQ` quadratic
+/// constraints of rank at most `R` (unused columns of `L_i` stay zero), and the workspace length
+/// `W = workspace_len(N, NE, NI, NQ, R)` (checked at compile time; the [`crate::qcqp_type`]
+/// macro writes it for you).
+///
+/// Fill the public problem fields in place, call [`Qcqp::solve`], read [`Qcqp::x`] and the
+/// multipliers. Memory: `size_of::<T>()` times
+/// `N² + NE·N + NI·N + NQ·R·N + NQ·N + 4N + NE + NI + NQ` (problem) plus
+/// `W = workspace_len(N, NE, NI, NQ, R)` (workspace, see [`workspace_len`]).
+///
+/// The struct is large; on a microcontroller keep it in a `static` (an all-zero bit pattern is
+/// a valid value, e.g. `MaybeUninit::zeroed()`, then call [`Qcqp::clear`]) rather than on the stack.
+pub struct Qcqp<T, const N: usize, const NE: usize, const NI: usize, const NQ: usize, const R: usize, const W: usize> {
+    /// `P` (symmetric PSD; only the diagonal and upper triangle are read; see [`ProblemRef`]).
+    pub p: [[T; N]; N],
+    /// Linear cost.
+    pub q: [T; N],
+    /// Equality matrix rows.
+    pub a: [[T; N]; NE],
+    /// Equality right-hand side.
+    pub b: [T; NE],
+    /// General inequality rows (`G x ≤ h`).
+    pub g: [[T; N]; NI],
+    /// General inequality right-hand side.
+    pub h: [T; NI],
+    /// Lower bounds (`−∞`: none).
+    pub lower: [T; N],
+    /// Upper bounds (`+∞`: none).
+    pub upper: [T; N],
+    /// `quad_l[i][k]` is column `k` of `L_i`.
+    pub quad_l: [[[T; N]; R]; NQ],
+    /// `q_i`.
+    pub quad_q: [[T; N]; NQ],
+    /// `r_i`.
+    pub quad_r: [T; NQ],
+    work: [T; W],
+}
+
+impl<T: RealField + Copy, const N: usize, const NE: usize, const NI: usize, const NQ: usize, const R: usize, const W: usize>
+    Qcqp<T, N, NE, NI, NQ, R, W>
+{
+    const CHECK_W: () = assert!(W == workspace_len(N, NE, NI, NQ, R), "W must equal workspace_len(N, NE, NI, NQ, R)");
+
+    /// The dimensions.
+    pub const DIMS: Dims = Dims {
+        n: N,
+        n_eq: NE,
+        n_ineq: NI,
+        n_quad: NQ,
+        rank: R,
+    };
+
+    /// A problem with all data zero and no bounds (returned by value: prefer [`Qcqp::clear`] on a
+    /// `static` for large sizes on small stacks).
+    pub fn new() -> Self {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::CHECK_W;
+        let z = T::zero();
+        let mut this = Qcqp {
+            p: [[z; N]; N],
+            q: [z; N],
+            a: [[z; N]; NE],
+            b: [z; NE],
+            g: [[z; N]; NI],
+            h: [z; NI],
+            lower: [z; N],
+            upper: [z; N],
+            quad_l: [[[z; N]; R]; NQ],
+            quad_q: [[z; N]; NQ],
+            quad_r: [z; NQ],
+            work: [z; W],
+        };
+        this.clear_bounds();
+        this
+    }
+
+    /// Zeroes all problem data and removes all bounds, in place.
+    pub fn clear(&mut self) {
+        let z = T::zero();
+        for row in self.p.iter_mut().chain(self.a.iter_mut()).chain(self.g.iter_mut()) {
+            row.fill(z);
+        }
+        self.q.fill(z);
+        self.b.fill(z);
+        self.h.fill(z);
+        for l in self.quad_l.iter_mut() {
+            for col in l.iter_mut() {
+                col.fill(z);
+            }
+        }
+        for row in self.quad_q.iter_mut() {
+            row.fill(z);
+        }
+        self.quad_r.fill(z);
+        self.clear_bounds();
+    }
+
+    /// Sets `lower = −∞`, `upper = +∞`.
+    pub fn clear_bounds(&mut self) {
+        let inf = T::one() / T::zero();
+        self.lower.fill(-inf);
+        self.upper.fill(inf);
+    }
+
+    /// Solves in place. The primal point is then [`Qcqp::x`]; multipliers via the accessors.
+    pub fn solve(&mut self, settings: &Settings<T>, start: Start) -> Result<Info<T>, DataError> {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::CHECK_W;
+        let mut problem = ProblemRef {
+            dims: Self::DIMS,
+            p: self.p.as_flattened_mut(),
+            q: &self.q,
+            a: self.a.as_flattened(),
+            b: &self.b,
+            g: self.g.as_flattened(),
+            h: &self.h,
+            lower: &self.lower,
+            upper: &self.upper,
+            quad_l: self.quad_l.as_flattened().as_flattened(),
+            quad_q: self.quad_q.as_flattened(),
+            quad_r: &self.quad_r,
+        };
+        let mut ws = Workspace::from_buffer(Self::DIMS, &mut self.work)?;
+        solve(&mut problem, &mut ws, settings, start)
+    }
+
+    /// The workspace (solution and multiplier accessors, warm-start setters).
+    pub fn workspace(&mut self) -> Workspace<'_, T> {
+        Workspace {
+            dims: Self::DIMS,
+            buf: &mut self.work,
+        }
+    }
+    /// Primal point (solution after a solve; starting point for a warm start).
+    pub fn x(&self) -> &[T] {
+        &self.work[..N]
+    }
+    /// Mutable primal point (to set a warm start).
+    pub fn x_mut(&mut self) -> &mut [T] {
+        &mut self.work[..N]
+    }
+    /// Conic duals, layout of [`Dims`] (`[eq | ineq | upper | lower | cones]`).
+    pub fn z(&self) -> &[T] {
+        let start = super::dims::N_VECTORS * N;
+        &self.work[start..start + Self::DIMS.m()]
+    }
+    /// Mutable conic duals (to set a warm start with [`Start::WarmPrimalDual`]).
+    pub fn z_mut(&mut self) -> &mut [T] {
+        let start = super::dims::N_VECTORS * N;
+        &mut self.work[start..start + Self::DIMS.m()]
+    }
+    /// Multipliers of `A x = b`.
+    pub fn eq_multipliers(&self) -> &[T] {
+        &self.z()[..NE]
+    }
+    /// Multipliers of `G x ≤ h`.
+    pub fn ineq_multipliers(&self) -> &[T] {
+        &self.z()[NE..NE + NI]
+    }
+    /// Multipliers of `x ≤ upper`.
+    pub fn upper_multipliers(&self) -> &[T] {
+        &self.z()[NE + NI..NE + NI + N]
+    }
+    /// Multipliers of `lower ≤ x`.
+    pub fn lower_multipliers(&self) -> &[T] {
+        &self.z()[NE + NI + N..NE + NI + 2 * N]
+    }
+    /// Multiplier `λ_i` of quadratic constraint `i` (`None` if out of range).
+    pub fn quad_multiplier(&self, i: usize) -> Option<T> {
+        if i >= NQ {
+            return None;
+        }
+        let row = Self::DIMS.soc_start() + i * (R + 2);
+        let z = self.z();
+        Some(z[row] - z[row + R + 1])
+    }
+}
+
+impl<T: RealField + Copy, const N: usize, const NE: usize, const NI: usize, const NQ: usize, const R: usize, const W: usize> Default
+    for Qcqp<T, N, NE, NI, NQ, R, W>
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The [`Qcqp`] type for the given scalar and sizes, with the workspace length filled in:
+/// `qcqp_type!(f32; 80, 40, 0, 10, 2)` is
+/// `Qcqp<f32, 80, 40, 0, 10, 2, { workspace_len(80, 40, 0, 10, 2) }>`.
+#[macro_export]
+macro_rules! qcqp_type {
+    ($t:ty; $n:expr, $ne:expr, $ni:expr, $nq:expr, $r:expr) => {
+        $crate::qcqp::Qcqp<$t, { $n }, { $ne }, { $ni }, { $nq }, { $r }, { $crate::qcqp::workspace_len($n, $ne, $ni, $nq, $r) }>
+    };
+}

@@ -1,0 +1,173 @@
+//! Small dense kernels on slices: dot products, axpy, in-place Cholesky and triangular solves.
+//!
+//! Matrices are row-major. Dot products keep four independent accumulators so the compiler can
+//! vectorise them (a single accumulator is a serial dependency chain for floats).
+
+use nalgebra::RealField;
+
+/// `Σ a_i b_i` over the common length.
+#[inline]
+pub fn dot<T: RealField + Copy>(a: &[T], b: &[T]) -> T {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [T::zero(); 4];
+    let chunks_a = a.chunks_exact(4);
+    let chunks_b = b.chunks_exact(4);
+    let (rest_a, rest_b) = (chunks_a.remainder(), chunks_b.remainder());
+    for (x, y) in chunks_a.zip(chunks_b) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in rest_a.iter().zip(rest_b) {
+        sum += *x * *y;
+    }
+    sum
+}
+
+/// `y += alpha x` over the common length.
+#[inline]
+pub fn axpy<T: RealField + Copy>(alpha: T, x: &[T], y: &mut [T]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * *xi;
+    }
+}
+
+/// `max_i |v_i|` (0 for an empty slice; NaN entries propagate as NaN).
+#[inline]
+pub fn norm_inf<T: RealField + Copy>(v: &[T]) -> T {
+    let mut best = T::zero();
+    for x in v {
+        let a = x.abs();
+        if a > best || is_nan(a) {
+            best = a;
+        }
+    }
+    best
+}
+
+/// Whether `x` is NaN (RealField has no `is_nan`).
+#[inline]
+pub fn is_nan<T: PartialOrd>(x: T) -> bool {
+    x.partial_cmp(&x).is_none()
+}
+
+/// Copies `src` into `dst` over the common length.
+#[inline]
+pub fn copy<T: Copy>(src: &[T], dst: &mut [T]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s;
+    }
+}
+
+/// Sets every entry to `value`.
+#[inline]
+pub fn fill<T: Copy>(dst: &mut [T], value: T) {
+    for d in dst.iter_mut() {
+        *d = value;
+    }
+}
+
+/// In-place Cholesky `K = L Lᵀ` of an `n × n` matrix whose strict lower triangle is in `lower`
+/// (row-major, row stride `n`) and whose diagonal is in `diag`. On return the strict lower triangle
+/// of `L` replaces `lower` and `L_ii` replaces `diag`. The upper triangle is never touched.
+///
+/// A pivot that is not above `threshold · |K_ii|` (it lost all but a `threshold` fraction of its
+/// diagonal to cancellation; this includes NaN) is replaced by `replacement · max(|K_ii|, 1)`
+/// (dynamic regularisation, relative to the row so that badly scaled rows are left alone);
+/// the number of replaced pivots is returned.
+pub fn cholesky_in_place<T: RealField + Copy>(
+    lower: &mut [T],
+    diag: &mut [T],
+    n: usize,
+    threshold: T,
+    replacement: T,
+) -> usize {
+    let mut replaced = 0;
+    for i in 0..n.min(diag.len()) {
+        let (done, rest) = lower.split_at_mut((i * n).min(lower.len()));
+        let row_i = match rest.get_mut(..i) {
+            Some(r) => r,
+            None => return replaced + 1,
+        };
+        for j in 0..i {
+            let row_j = &done[j * n..j * n + j];
+            let value = row_i[j] - dot(&row_i[..j], row_j);
+            row_i[j] = value / diag[j];
+        }
+        let original = diag[i].abs();
+        let mut pivot = diag[i] - dot(row_i, row_i);
+        if !(pivot > threshold * original) {
+            pivot = replacement * original.max(T::one());
+            replaced += 1;
+        }
+        diag[i] = pivot.sqrt();
+    }
+    replaced
+}
+
+/// Solves `L y = v` in place (`L` as left by [`cholesky_in_place`]).
+pub fn forward_solve<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, v: &mut [T]) {
+    for i in 0..n.min(v.len()).min(diag.len()) {
+        let row = &lower[i * n..i * n + i];
+        let value = v[i] - dot(row, &v[..i]);
+        v[i] = value / diag[i];
+    }
+}
+
+/// Solves `Lᵀ y = v` in place (`L` as left by [`cholesky_in_place`]).
+pub fn backward_solve<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, v: &mut [T]) {
+    for i in (0..n.min(v.len()).min(diag.len())).rev() {
+        let value = v[i] / diag[i];
+        v[i] = value;
+        let row = &lower[i * n..i * n + i];
+        axpy(-value, row, &mut v[..i]);
+    }
+}
+
+/// `y = S x` for a symmetric `n × n` row-major matrix of which only the diagonal and the upper
+/// triangle are read.
+pub fn symv_upper<T: RealField + Copy>(s: &[T], n: usize, x: &[T], y: &mut [T]) {
+    fill(&mut y[..n], T::zero());
+    for i in 0..n {
+        let row = &s[i * n + i..(i + 1) * n];
+        let xi = x[i];
+        // Row i of the upper triangle contributes to y_i (dot) and, by symmetry, to y_j (axpy).
+        y[i] += row[0] * xi + dot(&row[1..], &x[i + 1..n]);
+        axpy(xi, &row[1..], &mut y[i + 1..n]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_a_small_spd_system() {
+        // K = [[4, 2, 0.4], [2, 5, 1], [0.4, 1, 3]]
+        let full: [f64; 9] = [4.0, 2.0, 0.4, 2.0, 5.0, 1.0, 0.4, 1.0, 3.0];
+        let mut lower = full;
+        let mut diag: [f64; 3] = [4.0, 5.0, 3.0];
+        assert_eq!(cholesky_in_place(&mut lower, &mut diag, 3, 1e-12, 1e-8), 0);
+        let rhs: [f64; 3] = [1.0, -2.0, 0.5];
+        let mut v = rhs;
+        forward_solve(&lower, &diag, 3, &mut v);
+        backward_solve(&lower, &diag, 3, &mut v);
+        let mut back = [0.0; 3];
+        symv_upper(&full, 3, &v, &mut back);
+        for i in 0..3 {
+            assert!((back[i] - rhs[i]).abs() < 1e-12, "{back:?}");
+        }
+        // The upper triangle is left alone.
+        assert_eq!(lower[1], 2.0);
+        assert_eq!(lower[2], 0.4);
+    }
+
+    #[test]
+    fn dot_handles_remainders() {
+        let a: [f64; 7] = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        assert_eq!(dot(&a, &a), 140.0);
+    }
+}

@@ -1,0 +1,268 @@
+//! The problem data as borrowed slices, checks on it, and the constraint operator `A_c`.
+
+use super::dims::Dims;
+use super::linalg::{axpy, dot, is_nan};
+use super::status::DataError;
+use nalgebra::RealField;
+
+/// A QCQP borrowed as row-major slices (run-time sizes):
+///
+/// minimise `½xᵀPx + qᵀx` subject to `A x = b`, `G x ≤ h`, `lower ≤ x ≤ upper`,
+/// `½‖L_iᵀx‖² + q_iᵀx + r_i ≤ 0` for `i < n_quad` (that is `P_i = L_i L_iᵀ`).
+///
+/// `P` is `n × n` row-major; only its diagonal and upper triangle are read. The solver uses the
+/// strict lower triangle as scratch for its Cholesky factor and writes the mirror of the upper
+/// triangle back before it returns, so a symmetric `P` comes back unchanged.
+/// Infinite bounds (`±∞`) mean "no bound".
+pub struct ProblemRef<'a, T> {
+    /// Sizes.
+    pub dims: Dims,
+    /// `P`, `n × n`, row-major, symmetric positive semidefinite.
+    pub p: &'a mut [T],
+    /// Linear cost `q`, length `n`.
+    pub q: &'a [T],
+    /// `A`, `n_eq × n`, row-major.
+    pub a: &'a [T],
+    /// `b`, length `n_eq`.
+    pub b: &'a [T],
+    /// `G`, `n_ineq × n`, row-major.
+    pub g: &'a [T],
+    /// `h`, length `n_ineq`.
+    pub h: &'a [T],
+    /// Lower bounds, length `n` (`−∞` for none).
+    pub lower: &'a [T],
+    /// Upper bounds, length `n` (`+∞` for none).
+    pub upper: &'a [T],
+    /// Factors `L_i`: `n_quad × rank × n`; `quad_l[(i·rank + k)·n ..][..n]` is column `k` of `L_i`.
+    pub quad_l: &'a [T],
+    /// Linear terms `q_i`: `n_quad × n`.
+    pub quad_q: &'a [T],
+    /// Constants `r_i`: `n_quad`.
+    pub quad_r: &'a [T],
+}
+
+/// The read-only part of a problem (everything but `P`), with the operator `A_c` of the conic form.
+#[derive(Clone, Copy)]
+pub(crate) struct Constraints<'a, T> {
+    pub dims: Dims,
+    pub q: &'a [T],
+    pub a: &'a [T],
+    pub b: &'a [T],
+    pub g: &'a [T],
+    pub h: &'a [T],
+    pub lower: &'a [T],
+    pub upper: &'a [T],
+    pub quad_l: &'a [T],
+    pub quad_q: &'a [T],
+    pub quad_r: &'a [T],
+}
+
+fn check_len<T>(field: &'static str, v: &[T], expected: usize) -> Result<(), DataError> {
+    if v.len() == expected {
+        Ok(())
+    } else {
+        Err(DataError::Length { field, expected })
+    }
+}
+
+fn check_finite<T: RealField + Copy>(field: &'static str, v: &[T]) -> Result<(), DataError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(DataError::NonFinite { field, index }),
+    }
+}
+
+impl<'a, T: RealField + Copy> ProblemRef<'a, T> {
+    /// Checks lengths, finiteness (bounds may be infinite) and bound consistency.
+    pub fn validate(&self) -> Result<(), DataError> {
+        let d = self.dims;
+        check_len("P", self.p, d.n * d.n)?;
+        check_len("q", self.q, d.n)?;
+        check_len("A", self.a, d.n_eq * d.n)?;
+        check_len("b", self.b, d.n_eq)?;
+        check_len("G", self.g, d.n_ineq * d.n)?;
+        check_len("h", self.h, d.n_ineq)?;
+        check_len("lower", self.lower, d.n)?;
+        check_len("upper", self.upper, d.n)?;
+        check_len("quad_l", self.quad_l, d.n_quad * d.rank * d.n)?;
+        check_len("quad_q", self.quad_q, d.n_quad * d.n)?;
+        check_len("quad_r", self.quad_r, d.n_quad)?;
+        // Only the upper triangle of P is read.
+        for i in 0..d.n {
+            for j in i..d.n {
+                if !self.p[i * d.n + j].is_finite() {
+                    return Err(DataError::NonFinite {
+                        field: "P",
+                        index: i * d.n + j,
+                    });
+                }
+            }
+        }
+        check_finite("q", self.q)?;
+        check_finite("A", self.a)?;
+        check_finite("b", self.b)?;
+        check_finite("G", self.g)?;
+        check_finite("h", self.h)?;
+        check_finite("quad_l", self.quad_l)?;
+        check_finite("quad_q", self.quad_q)?;
+        check_finite("quad_r", self.quad_r)?;
+        for (index, (lo, up)) in self.lower.iter().zip(self.upper).enumerate() {
+            let bad = is_nan(*lo)
+                || is_nan(*up)
+                || *lo > *up
+                || (!lo.is_finite() && *lo > T::zero())
+                || (!up.is_finite() && *up < T::zero());
+            if bad {
+                return Err(DataError::Bounds { index });
+            }
+        }
+        Ok(())
+    }
+
+    pub(crate) fn split(&mut self) -> (&mut [T], Constraints<'_, T>) {
+        (
+            &mut *self.p,
+            Constraints {
+                dims: self.dims,
+                q: self.q,
+                a: self.a,
+                b: self.b,
+                g: self.g,
+                h: self.h,
+                lower: self.lower,
+                upper: self.upper,
+                quad_l: self.quad_l,
+                quad_q: self.quad_q,
+                quad_r: self.quad_r,
+            },
+        )
+    }
+}
+
+fn sqrt2<T: RealField + Copy>() -> T {
+    nalgebra::convert(core::f64::consts::SQRT_2)
+}
+
+impl<T: RealField + Copy> Constraints<'_, T> {
+    /// Whether upper-bound row `j` exists (finite bound).
+    #[inline]
+    pub fn has_upper(&self, j: usize) -> bool {
+        self.upper[j].is_finite()
+    }
+    /// Whether lower-bound row `j` exists (finite bound).
+    #[inline]
+    pub fn has_lower(&self, j: usize) -> bool {
+        self.lower[j].is_finite()
+    }
+    /// Whether nonnegative-cone row `k` (counted from `ineq_start`) exists.
+    #[inline]
+    pub fn nonneg_active(&self, k: usize) -> bool {
+        let d = self.dims;
+        if k < d.n_ineq {
+            true
+        } else if k < d.n_ineq + d.n {
+            self.has_upper(k - d.n_ineq)
+        } else {
+            self.has_lower(k - d.n_ineq - d.n)
+        }
+    }
+    /// Number of nonnegative rows plus number of cones: the degree `ν` of the cone.
+    pub fn degree(&self) -> usize {
+        let d = self.dims;
+        let bounds = (0..d.n)
+            .map(|j| usize::from(self.has_upper(j)) + usize::from(self.has_lower(j)))
+            .sum::<usize>();
+        d.n_ineq + bounds + d.n_quad
+    }
+    /// Column `k` of `L_i`.
+    #[inline]
+    pub fn l_col(&self, i: usize, k: usize) -> &[T] {
+        let n = self.dims.n;
+        let start = (i * self.dims.rank + k) * n;
+        &self.quad_l[start..start + n]
+    }
+    /// `q_i`.
+    #[inline]
+    pub fn q_quad(&self, i: usize) -> &[T] {
+        let n = self.dims.n;
+        &self.quad_q[i * n..(i + 1) * n]
+    }
+
+    /// The right-hand side `b_c` of the conic form (0 on absent bound rows).
+    pub fn conic_rhs(&self, out: &mut [T]) {
+        let d = self.dims;
+        let one = T::one();
+        out[..d.n_eq].copy_from_slice(self.b);
+        out[d.ineq_start()..d.upper_start()].copy_from_slice(self.h);
+        for j in 0..d.n {
+            out[d.upper_start() + j] = if self.has_upper(j) { self.upper[j] } else { T::zero() };
+            out[d.lower_start() + j] = if self.has_lower(j) { -self.lower[j] } else { T::zero() };
+        }
+        let sd = d.soc_dim();
+        for i in 0..d.n_quad {
+            let row = d.soc_start() + i * sd;
+            let r = self.quad_r[i];
+            for v in &mut out[row..row + sd] {
+                *v = T::zero();
+            }
+            out[row] = one - r;
+            out[row + sd - 1] = one + r;
+        }
+    }
+
+    /// `out = A_c x`.
+    pub fn mul(&self, x: &[T], out: &mut [T]) {
+        let d = self.dims;
+        let n = d.n;
+        for i in 0..d.n_eq {
+            out[i] = dot(&self.a[i * n..(i + 1) * n], x);
+        }
+        for i in 0..d.n_ineq {
+            out[d.ineq_start() + i] = dot(&self.g[i * n..(i + 1) * n], x);
+        }
+        for j in 0..n {
+            out[d.upper_start() + j] = if self.has_upper(j) { x[j] } else { T::zero() };
+            out[d.lower_start() + j] = if self.has_lower(j) { -x[j] } else { T::zero() };
+        }
+        let sd = d.soc_dim();
+        let s2 = sqrt2::<T>();
+        for i in 0..d.n_quad {
+            let row = d.soc_start() + i * sd;
+            let gx = dot(self.q_quad(i), x);
+            out[row] = gx;
+            for k in 0..d.rank {
+                out[row + 1 + k] = -s2 * dot(self.l_col(i, k), x);
+            }
+            out[row + sd - 1] = -gx;
+        }
+    }
+
+    /// `out += A_cᵀ z`, with `z` ignored on absent bound rows.
+    pub fn mul_t_add(&self, z: &[T], out: &mut [T]) {
+        let d = self.dims;
+        let n = d.n;
+        for i in 0..d.n_eq {
+            axpy(z[i], &self.a[i * n..(i + 1) * n], out);
+        }
+        for i in 0..d.n_ineq {
+            axpy(z[d.ineq_start() + i], &self.g[i * n..(i + 1) * n], out);
+        }
+        for j in 0..n {
+            if self.has_upper(j) {
+                out[j] += z[d.upper_start() + j];
+            }
+            if self.has_lower(j) {
+                out[j] -= z[d.lower_start() + j];
+            }
+        }
+        let sd = d.soc_dim();
+        let s2 = sqrt2::<T>();
+        for i in 0..d.n_quad {
+            let row = d.soc_start() + i * sd;
+            axpy(z[row] - z[row + sd - 1], self.q_quad(i), out);
+            for k in 0..d.rank {
+                axpy(-s2 * z[row + 1 + k], self.l_col(i, k), out);
+            }
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! Solver settings with documented defaults and a builder.
+
+use nalgebra::RealField;
+
+/// Solver settings. Build with [`Settings::default`] and the `with_*` methods.
+///
+/// Defaults depend on the precision of `T` (chosen from `T::default_epsilon()`):
+///
+/// | setting | f64 | f32 |
+/// | --- | --- | --- |
+/// | `max_iter` | 50 | 50 |
+/// | `tol_primal_abs`, `tol_primal_rel` | 1e-8 | 1e-5 |
+/// | `tol_dual_abs`, `tol_dual_rel` | 1e-8 | 1e-5 |
+/// | `tol_gap_abs`, `tol_gap_rel` | 1e-8 | 1e-5 |
+/// | `tol_infeasible_abs`, `tol_infeasible_rel` | 1e-8 | 1e-4 |
+/// | `reduced_tol` (for `AlmostSolved`) | 5e-5 | 1e-3 |
+/// | `static_reg` | 1e-9 | 1e-6 |
+/// | `dynamic_reg_threshold`, `dynamic_reg` | 1e-13, 1e-8 | 1e-6, 1e-5 |
+/// | `refine_steps` | 3 | 6 |
+/// | `step_fraction` | 0.99 | 0.99 |
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings<T> {
+    /// Maximum number of interior-point iterations.
+    pub max_iter: usize,
+    /// Absolute tolerance on the primal residual `‖A_c x + s − b_c‖∞`.
+    pub tol_primal_abs: T,
+    /// Relative tolerance on the primal residual (times `max(‖b_c‖∞, ‖A_c x‖∞, ‖s‖∞)`).
+    pub tol_primal_rel: T,
+    /// Absolute tolerance on the dual residual `‖P x + A_cᵀ z + q‖∞`.
+    pub tol_dual_abs: T,
+    /// Relative tolerance on the dual residual (times `max(‖q‖∞, ‖P x‖∞, ‖A_cᵀ z‖∞)`).
+    pub tol_dual_rel: T,
+    /// Absolute tolerance on the duality gap `|primal objective − dual objective|`.
+    pub tol_gap_abs: T,
+    /// Relative tolerance on the gap (times `min(|primal objective|, |dual objective|)`).
+    pub tol_gap_rel: T,
+    /// Absolute threshold for infeasibility certificates (`−bᵀz / ‖z‖∞` resp. `−qᵀx / ‖x‖∞`).
+    pub tol_infeasible_abs: T,
+    /// Relative tolerance of a certificate (`‖A_cᵀ z‖∞ ≤ tol · (−bᵀz)`, similarly for rays).
+    pub tol_infeasible_rel: T,
+    /// Tolerance used in place of all the `tol_*` above to report `AlmostSolved`
+    /// (and loose certificates) when the iteration stops early.
+    pub reduced_tol: T,
+    /// Static regularisation added to the primal block and subtracted from the equality block
+    /// of the KKT matrix (scaled by `max(1, max diag)`); iterative refinement removes its bias.
+    pub static_reg: T,
+    /// A Cholesky pivot at or below this fraction of its diagonal entry is replaced.
+    pub dynamic_reg_threshold: T,
+    /// A replaced pivot becomes this times `max(|diagonal entry|, 1)`.
+    pub dynamic_reg: T,
+    /// Maximum iterative-refinement steps per KKT solve.
+    pub refine_steps: usize,
+    /// Fraction of the distance to the cone boundary a step may go.
+    pub step_fraction: T,
+}
+
+fn c<T: RealField + Copy>(v: f64) -> T {
+    nalgebra::convert(v)
+}
+
+impl<T: RealField + Copy> Default for Settings<T> {
+    fn default() -> Self {
+        let double = T::default_epsilon() < c(1e-10);
+        let pick = |f64_value: f64, f32_value: f64| c::<T>(if double { f64_value } else { f32_value });
+        let tol = pick(1e-8, 1e-5);
+        Settings {
+            max_iter: 50,
+            tol_primal_abs: tol,
+            tol_primal_rel: tol,
+            tol_dual_abs: tol,
+            tol_dual_rel: tol,
+            tol_gap_abs: tol,
+            tol_gap_rel: tol,
+            tol_infeasible_abs: pick(1e-8, 1e-4),
+            tol_infeasible_rel: pick(1e-8, 1e-4),
+            reduced_tol: pick(5e-5, 1e-3),
+            static_reg: pick(1e-9, 1e-6),
+            dynamic_reg_threshold: pick(1e-13, 1e-6),
+            dynamic_reg: pick(1e-8, 1e-5),
+            refine_steps: if double { 3 } else { 6 },
+            step_fraction: c(0.99),
+        }
+    }
+}
+
+impl<T: RealField + Copy> Settings<T> {
+    /// Sets `max_iter`.
+    pub fn with_max_iter(mut self, max_iter: usize) -> Self {
+        self.max_iter = max_iter;
+        self
+    }
+    /// Sets all six feasibility and gap tolerances (absolute and relative) to `tol`.
+    pub fn with_tolerance(mut self, tol: T) -> Self {
+        self.tol_primal_abs = tol;
+        self.tol_primal_rel = tol;
+        self.tol_dual_abs = tol;
+        self.tol_dual_rel = tol;
+        self.tol_gap_abs = tol;
+        self.tol_gap_rel = tol;
+        self
+    }
+    /// Sets the primal residual tolerances.
+    pub fn with_primal_tolerance(mut self, abs: T, rel: T) -> Self {
+        self.tol_primal_abs = abs;
+        self.tol_primal_rel = rel;
+        self
+    }
+    /// Sets the dual residual tolerances.
+    pub fn with_dual_tolerance(mut self, abs: T, rel: T) -> Self {
+        self.tol_dual_abs = abs;
+        self.tol_dual_rel = rel;
+        self
+    }
+    /// Sets the gap tolerances.
+    pub fn with_gap_tolerance(mut self, abs: T, rel: T) -> Self {
+        self.tol_gap_abs = abs;
+        self.tol_gap_rel = rel;
+        self
+    }
+    /// Sets the infeasibility certificate tolerances.
+    pub fn with_infeasible_tolerance(mut self, abs: T, rel: T) -> Self {
+        self.tol_infeasible_abs = abs;
+        self.tol_infeasible_rel = rel;
+        self
+    }
+    /// Sets the tolerance for `AlmostSolved`.
+    pub fn with_reduced_tolerance(mut self, tol: T) -> Self {
+        self.reduced_tol = tol;
+        self
+    }
+    /// Sets the static regularisation.
+    pub fn with_static_reg(mut self, reg: T) -> Self {
+        self.static_reg = reg;
+        self
+    }
+    /// Sets the dynamic regularisation threshold and replacement value.
+    pub fn with_dynamic_reg(mut self, threshold: T, value: T) -> Self {
+        self.dynamic_reg_threshold = threshold;
+        self.dynamic_reg = value;
+        self
+    }
+    /// Sets the maximum number of iterative-refinement steps.
+    pub fn with_refine_steps(mut self, steps: usize) -> Self {
+        self.refine_steps = steps;
+        self
+    }
+    /// Sets the step fraction (in `(0, 1)`).
+    pub fn with_step_fraction(mut self, fraction: T) -> Self {
+        self.step_fraction = fraction;
+        self
+    }
+}
