@@ -1,6 +1,8 @@
 //! The rigid-body algorithms, run on [`Sym`] values so that running them emits their code.
 //!
-//! Everything is expressed in the base frame ("world"): spatial motion vectors are
+//! The recursive Newton–Euler algorithm ([`rnea_local`], for `b` and the inverse dynamics) works
+//! in body coordinates, where inertias and joint axes are constants. Everything else (CRBA,
+//! Jacobians, loop closures, `J̇q̇`) is expressed in the base frame ("world"): spatial motion vectors are
 //! `(ω, v_O)` with `v_O` the velocity of the body point at the base origin, spatial forces are
 //! `(n_O, f)` with the moment about the base origin. In that frame composite inertias are plain
 //! sums and a joint's motion subspace is `S = (z, o × z)` for a revolute joint with axis `z`
@@ -407,42 +409,6 @@ fn project(kin: &Kinematics, j: usize, moment: &V3, force: &V3) -> Sym {
     &dot(&kin.axis[j], moment) + &dot(&kin.lin[j], force)
 }
 
-/// Recursive Newton–Euler: joint torques for the given velocities and accelerations (which
-/// already carry gravity, see [`accelerations`]).
-pub fn rnea(
-    em: &mut Emitter,
-    tree: &Tree,
-    kin: &Kinematics,
-    inertia: &[SpatialInertia],
-    vel: &Motion,
-    acc: &Motion,
-) -> Vec<Sym> {
-    let n = tree.bodies.len();
-    let mut moment = Vec::with_capacity(n);
-    let mut force = Vec::with_capacity(n);
-    for (k, body_inertia) in inertia.iter().enumerate().take(n) {
-        let (ia_n, ia_f) = body_inertia.apply(&acc.ang[k], &acc.lin[k]);
-        let (iv_n, iv_f) = body_inertia.apply(&vel.ang[k], &vel.lin[k]);
-        let (w, v) = (&vel.ang[k], &vel.lin[k]);
-        // f = I a + v ×* I v, with (ω, v) ×* (n, f) = (ω × n + v × f, ω × f).
-        let m = add(&ia_n, &add(&cross(w, &iv_n), &cross(v, &iv_f)));
-        let f = add(&ia_f, &cross(w, &iv_f));
-        moment.push(m);
-        force.push(f);
-    }
-    let mut tau = vec![Sym::num(0.0); n];
-    for k in (0..n).rev() {
-        let m = bind_v(em, &format!("f_ang{k}"), &moment[k]);
-        let f = bind_v(em, &format!("f_lin{k}"), &force[k]);
-        tau[k] = em.bind(&format!("tau{k}"), &project(kin, k, &m, &f));
-        if let Some(p) = tree.bodies[k].parent {
-            moment[p] = add(&moment[p], &m);
-            force[p] = add(&force[p], &f);
-        }
-    }
-    tau
-}
-
 /// Composite-rigid-body algorithm: the mass matrix, row-major `n × n`.
 pub fn crba(
     em: &mut Emitter,
@@ -545,4 +511,106 @@ pub fn point_acceleration(
 /// Name of a coordinate.
 pub fn axis_name(k: usize) -> &'static str {
     AXES[k]
+}
+
+/// Recursive Newton–Euler in body coordinates (Featherstone): each body's velocity,
+/// acceleration and force live in its own frame, where the inertia and the joint axis are
+/// constants, so only the joint rotations depend on `q`. About half the operations of the
+/// world-frame form; used for `b` and the inverse dynamics. `qdd = None` means `q̈ = 0`.
+pub fn rnea_local(
+    em: &mut Emitter,
+    tree: &Tree,
+    joints: &Joints,
+    qd: &[Sym],
+    qdd: Option<&[Sym]>,
+    gravity: f64,
+) -> Vec<Sym> {
+    let n = tree.bodies.len();
+    // Parent-from-child rotation of each joint and the joint origin in the parent frame.
+    let mut rot: Vec<M3> = Vec::with_capacity(n);
+    let mut w: Vec<V3> = Vec::with_capacity(n);
+    let mut v: Vec<V3> = Vec::with_capacity(n);
+    let mut aw: Vec<V3> = Vec::with_capacity(n);
+    let mut av: Vec<V3> = Vec::with_capacity(n);
+    let mut moment: Vec<V3> = Vec::with_capacity(n);
+    let mut force: Vec<V3> = Vec::with_capacity(n);
+    for (k, body) in tree.bodies.iter().enumerate() {
+        let rj = joint_rotation(em, body.axis_kind(), &joints.cos[k], &joints.sin[k], k);
+        let r = bind_m(
+            em,
+            &format!("x{k}"),
+            &mat_mat(&num_m(&body.origin_rot), &rj),
+        );
+        let p = num_v(&body.origin_pos);
+        let axis = num_v(&body.axis);
+        let (pw, pv, paw, pav) = match body.parent {
+            Some(j) => (w[j].clone(), v[j].clone(), aw[j].clone(), av[j].clone()),
+            None => (zero_v(), zero_v(), zero_v(), num_v(&[0.0, 0.0, gravity])),
+        };
+        // Motion transform parent → child: (Rᵀ ω, Rᵀ (v + ω × p)).
+        let wk = add(&mat_t_vec(&r, &pw), &scale(&axis, &qd[k]));
+        let wk = bind_v(em, &format!("w{k}"), &wk);
+        let vk = bind_v(
+            em,
+            &format!("v{k}"),
+            &mat_t_vec(&r, &add(&pv, &cross(&pw, &p))),
+        );
+        let mut awk = mat_t_vec(&r, &paw);
+        let mut avk = mat_t_vec(&r, &add(&pav, &cross(&paw, &p)));
+        // + v × (S q̇) = (ω × axis q̇, v × axis q̇), + S q̈.
+        let sq = scale(&axis, &qd[k]);
+        awk = add(&awk, &cross(&wk, &sq));
+        avk = add(&avk, &cross(&vk, &sq));
+        if let Some(qdd) = qdd {
+            awk = add(&awk, &scale(&axis, &qdd[k]));
+        }
+        let awk = bind_v(em, &format!("aw{k}"), &awk);
+        let avk = bind_v(em, &format!("av{k}"), &avk);
+        // Constant spatial inertia at the body origin.
+        let c = body.com;
+        let m = body.mass;
+        let h = num_v(&crate::geom::scale(&c, m));
+        let cc = crate::geom::dot(&c, &c);
+        let mut ibar = [[0.0; 3]; 3];
+        for (r_, row) in ibar.iter_mut().enumerate() {
+            for (c_, e) in row.iter_mut().enumerate() {
+                let delta = if r_ == c_ { cc } else { 0.0 };
+                *e = body.inertia[r_][c_] + m * (delta - c[r_] * c[c_]);
+            }
+        }
+        let ibar = num_m(&ibar);
+        let mass = Sym::num(m);
+        let apply = |ang: &V3, lin: &V3| {
+            (
+                add(&mat_vec(&ibar, ang), &cross(&h, lin)),
+                sub(&scale(lin, &mass), &cross(&h, ang)),
+            )
+        };
+        let (ia_n, ia_f) = apply(&awk, &avk);
+        let (iv_n, iv_f) = apply(&wk, &vk);
+        let iv_n = bind_v(em, &format!("lw{k}"), &iv_n);
+        let iv_f = bind_v(em, &format!("pv{k}"), &iv_f);
+        moment.push(add(&ia_n, &add(&cross(&wk, &iv_n), &cross(&vk, &iv_f))));
+        force.push(add(&ia_f, &cross(&wk, &iv_f)));
+        rot.push(r);
+        w.push(wk);
+        v.push(vk);
+        aw.push(awk);
+        av.push(avk);
+    }
+    let mut tau = vec![Sym::num(0.0); n];
+    for k in (0..n).rev() {
+        let nk = bind_v(em, &format!("n{k}"), &moment[k]);
+        let fk = bind_v(em, &format!("f{k}"), &force[k]);
+        tau[k] = em.bind(&format!("tau{k}"), &dot(&num_v(&tree.bodies[k].axis), &nk));
+        if let Some(j) = tree.bodies[k].parent {
+            // Force transform child → parent: (R n + p × R f, R f).
+            let rf = bind_v(em, &format!("rf{k}"), &mat_vec(&rot[k], &fk));
+            let rn = mat_vec(&rot[k], &nk);
+            let p = num_v(&tree.bodies[k].origin_pos);
+            moment[j] = add(&moment[j], &add(&rn, &cross(&p, &rf)));
+            force[j] = add(&force[j], &rf);
+        }
+    }
+    tau
 }

@@ -249,19 +249,7 @@ pub fn module(model: &Model, options: &Options) -> String {
         } else {
             None
         };
-        let kin = ctx.kin(&mut em, &j);
-        let inertia = algo::inertias(&mut em, tree, &kin);
-        let vel = ctx.vel(&mut em, &kin, &qd);
-        let acc = algo::accelerations(
-            &mut em,
-            tree,
-            &kin,
-            &vel,
-            &qd,
-            qdd.as_deref(),
-            model.side.gravity,
-        );
-        let tau = algo::rnea(&mut em, tree, &kin, &inertia, &vel, &acc);
+        let tau = algo::rnea_local(&mut em, tree, &j, &qd, qdd.as_deref(), model.side.gravity);
         let target = if with_qdd { "tau" } else { "bias" };
         for (k, t) in tau.iter().enumerate() {
             assign(&mut em, format!("{target}[{k}]"), t);

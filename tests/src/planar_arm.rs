@@ -151,137 +151,60 @@ impl RobotModel<2, 2, 0> for PlanarArm {
         let s1 = q1.sin();
         let qd0 = qd[0];
         let qd1 = qd[1];
-        let omc0 = S::from_f64(1.0) - c0;
-        let rot0_00 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476)
-            - omc0.scale(0.5000000000000001).scale(0.7071067811865475);
-        let rot0_01 = omc0.scale(0.5000000000000001).scale(0.7071067811865476)
-            - (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865475);
-        let rot0_02 = s0.scale(0.7071067811865476).scale(0.7071067811865476)
-            + s0.scale(0.7071067811865476).scale(0.7071067811865475);
-        let rot0_10 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865475)
-            + omc0.scale(0.5000000000000001).scale(0.7071067811865476);
-        let rot0_11 = omc0.scale(0.5000000000000001).scale(0.7071067811865475)
-            + (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476);
-        let rot0_12 = s0.scale(0.7071067811865476).scale(0.7071067811865475)
-            - s0.scale(0.7071067811865476).scale(0.7071067811865476);
-        let neg_rot0_20 = s0.scale(0.7071067811865476);
-        let rj1_00 = rot0_00.scale(0.7071067811865476) - rot0_01.scale(0.7071067811865475);
-        let neg_rj1_02 = rot0_00.scale(0.7071067811865475) + rot0_01.scale(0.7071067811865476);
-        let rj1_10 = rot0_10.scale(0.7071067811865476) - rot0_11.scale(0.7071067811865475);
-        let neg_rj1_12 = rot0_10.scale(0.7071067811865475) + rot0_11.scale(0.7071067811865476);
-        let neg_rj1_20 =
-            neg_rot0_20.scale(0.7071067811865476) + neg_rot0_20.scale(0.7071067811865475);
-        let rj1_22 = neg_rot0_20.scale(0.7071067811865475) - neg_rot0_20.scale(0.7071067811865476);
-        let pos1_x = rot0_00.scale(0.35355339059327373) - rot0_01.scale(0.35355339059327373);
-        let pos1_y = rot0_10.scale(0.35355339059327373) - rot0_11.scale(0.35355339059327373);
-        let neg_pos1_z =
-            neg_rot0_20.scale(0.35355339059327373) + neg_rot0_20.scale(0.35355339059327373);
-        let rot1_00 = rj1_00 * c1 - rot0_02 * s1;
-        let rot1_01 = rj1_00 * s1 + rot0_02 * c1;
-        let rot1_10 = rj1_10 * c1 - rot0_12 * s1;
-        let rot1_11 = rj1_10 * s1 + rot0_12 * c1;
-        let neg_rot1_20 = neg_rj1_20 * c1 + c0 * s1;
-        let rot1_21 = c0 * c1 - neg_rj1_20 * s1;
-        let lin1_x = neg_pos1_z * neg_rj1_12 - pos1_y * rj1_22;
-        let lin1_y = pos1_x * rj1_22 - neg_pos1_z * neg_rj1_02;
-        let lin1_z = pos1_x * neg_rj1_12 - pos1_y * neg_rj1_02;
-        let com0_x = rot0_00.scale(0.1414213562373095) - rot0_01.scale(0.1414213562373095);
-        let h0_x = com0_x.scale(2.0);
-        let com1_x = pos1_x + rot1_00.scale(0.2333333333333333);
-        let com1_y = pos1_y + rot1_10.scale(0.2333333333333333);
-        let neg_com1_z = neg_pos1_z + neg_rot1_20.scale(0.2333333333333333);
-        let h1_x = com1_x.scale(1.5);
-        let h1_y = com1_y.scale(1.5);
-        let neg_h1_z = neg_com1_z.scale(1.5);
-        let ri1_00 = rot1_00.scale(0.00201);
-        let ri1_01 = rot1_01.scale(0.02884333333333334);
-        let neg_ri1_02 = neg_rj1_02.scale(0.03084333333333334);
-        let ri1_10 = rot1_10.scale(0.00201);
-        let ri1_11 = rot1_11.scale(0.02884333333333334);
-        let neg_ri1_12 = neg_rj1_12.scale(0.03084333333333334);
-        let neg_ri1_20 = neg_rot1_20.scale(0.00201);
-        let ri1_21 = rot1_21.scale(0.02884333333333334);
-        let ri1_22 = rj1_22.scale(0.03084333333333334);
-        let hc1 = h1_x * com1_x + h1_y * com1_y + neg_h1_z * neg_com1_z;
-        let in1_ixx =
-            ri1_00 * rot1_00 + ri1_01 * rot1_01 + neg_ri1_02 * neg_rj1_02 + (hc1 - h1_x * com1_x);
-        let in1_iyy =
-            ri1_10 * rot1_10 + ri1_11 * rot1_11 + neg_ri1_12 * neg_rj1_12 + (hc1 - h1_y * com1_y);
-        let in1_izz = neg_ri1_20 * neg_rot1_20
-            + ri1_21 * rot1_21
-            + ri1_22 * rj1_22
-            + (hc1 - neg_h1_z * neg_com1_z);
-        let in1_ixy = ri1_00 * rot1_10 + ri1_01 * rot1_11 + neg_ri1_02 * neg_rj1_12 - h1_x * com1_y;
-        let in1_ixz =
-            ri1_01 * rot1_21 - ri1_00 * neg_rot1_20 - neg_ri1_02 * rj1_22 + h1_x * neg_com1_z;
-        let in1_iyz =
-            ri1_11 * rot1_21 - ri1_10 * neg_rot1_20 - neg_ri1_12 * rj1_22 + h1_y * neg_com1_z;
-        let vel_ang1_x = neg_rj1_02 * qd1;
-        let vel_ang1_y = qd0 + neg_rj1_12 * qd1;
-        let neg_vel_ang1_z = rj1_22 * qd1;
-        let vel_lin1_x = lin1_x * qd1;
-        let vel_lin1_y = lin1_y * qd1;
-        let vel_lin1_z = lin1_z * qd1;
-        let neg_acc_ang1_x = qd0 * rj1_22 * qd1;
-        let neg_acc_ang1_z = qd0 * neg_rj1_02 * qd1;
-        let acc_lin1_x = qd0 * lin1_z * qd1;
-        let acc_lin1_z = S::from_f64(9.81) - qd0 * lin1_x * qd1;
-        let f_ang1_x = h1_y * acc_lin1_z - (in1_ixx * neg_acc_ang1_x + in1_ixz * neg_acc_ang1_z)
-            + (vel_ang1_y
-                * (in1_ixz * vel_ang1_x + in1_iyz * vel_ang1_y - in1_izz * neg_vel_ang1_z
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                + neg_vel_ang1_z
-                    * (in1_ixy * vel_ang1_x + in1_iyy * vel_ang1_y
-                        - in1_iyz * neg_vel_ang1_z
-                        - (neg_h1_z * vel_lin1_x + h1_x * vel_lin1_z))
-                + (vel_lin1_y * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x))
-                    - vel_lin1_z
-                        * (vel_lin1_y.scale(1.5)
-                            - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x))));
-        let f_ang1_y = vel_lin1_z
-            * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z))
-            - vel_lin1_x * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x))
-            - (neg_vel_ang1_z
-                * (in1_ixx * vel_ang1_x + in1_ixy * vel_ang1_y - in1_ixz * neg_vel_ang1_z
-                    + (h1_y * vel_lin1_z + neg_h1_z * vel_lin1_y))
-                + vel_ang1_x
-                    * (in1_ixz * vel_ang1_x + in1_iyz * vel_ang1_y - in1_izz * neg_vel_ang1_z
-                        + (h1_x * vel_lin1_y - h1_y * vel_lin1_x)))
-            - (in1_ixy * neg_acc_ang1_x
-                + in1_iyz * neg_acc_ang1_z
-                + (neg_h1_z * acc_lin1_x + h1_x * acc_lin1_z));
-        let f_ang1_z = vel_ang1_x
-            * (in1_ixy * vel_ang1_x + in1_iyy * vel_ang1_y
-                - in1_iyz * neg_vel_ang1_z
-                - (neg_h1_z * vel_lin1_x + h1_x * vel_lin1_z))
-            - vel_ang1_y
-                * (in1_ixx * vel_ang1_x + in1_ixy * vel_ang1_y - in1_ixz * neg_vel_ang1_z
-                    + (h1_y * vel_lin1_z + neg_h1_z * vel_lin1_y))
-            + (vel_lin1_x
-                * (vel_lin1_y.scale(1.5) - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x))
-                - vel_lin1_y
-                    * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z)))
-            - (in1_ixz * neg_acc_ang1_x + in1_izz * neg_acc_ang1_z + h1_y * acc_lin1_x);
-        let f_lin1_x = acc_lin1_x.scale(1.5)
-            + h1_y * neg_acc_ang1_z
-            + (vel_ang1_y * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x))
-                + neg_vel_ang1_z
-                    * (vel_lin1_y.scale(1.5) - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x)));
-        let neg_f_lin1_y = neg_h1_z * neg_acc_ang1_x
-            + h1_x * neg_acc_ang1_z
-            + (neg_vel_ang1_z
-                * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z))
-                + vel_ang1_x * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x)));
-        let f_lin1_z = acc_lin1_z.scale(1.5) - h1_y * neg_acc_ang1_x
-            + (vel_ang1_x
-                * (vel_lin1_y.scale(1.5) - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x))
-                - vel_ang1_y
-                    * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z)));
-        let tau1 = neg_rj1_02 * f_ang1_x + neg_rj1_12 * f_ang1_y - rj1_22 * f_ang1_z
-            + (lin1_x * f_lin1_x - lin1_y * neg_f_lin1_y + lin1_z * f_lin1_z);
-        let f_ang0_y = f_ang1_y - h0_x.scale(9.81);
-        bias[0] = f_ang0_y;
-        bias[1] = tau1;
+        let neg_x0_20 = s0.scale(0.7071067811865476);
+        let w0_x = qd0.scale(0.7071067811865476);
+        let aw0_z = w0_x * qd0.scale(0.7071067811865476) - w0_x * qd0.scale(0.7071067811865476);
+        let neg_av0_x = neg_x0_20.scale(9.81);
+        let av0_z = c0.scale(9.81);
+        let x1_00 = c1.scale(0.7071067811865476);
+        let x1_01 = s1.scale(0.7071067811865476);
+        let neg_x1_10 = c1.scale(0.7071067811865475);
+        let neg_x1_11 = s1.scale(0.7071067811865475);
+        let w1_x = x1_00 * w0_x - neg_x1_10 * w0_x;
+        let w1_y = x1_01 * w0_x - neg_x1_11 * w0_x;
+        let neg_w1_z = w0_x.scale(0.7071067811865475) + w0_x.scale(0.7071067811865476) + qd1;
+        let v1_x = s1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let neg_v1_y = c1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let neg_aw1_x = s1 * aw0_z + w1_y * qd1;
+        let aw1_y = c1 * aw0_z + w1_x * qd1;
+        let av1_x = x1_00 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_10 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            - s1 * av0_z
+            + neg_v1_y * qd1;
+        let av1_y = x1_01 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_11 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            + c1 * av0_z
+            + v1_x * qd1;
+        let neg_av1_z = (aw0_z.scale(0.35355339059327373) - neg_av0_x).scale(0.7071067811865475)
+            + (neg_av0_x + aw0_z.scale(0.35355339059327373)).scale(0.7071067811865476);
+        let lw1_x = w1_x.scale(0.00201);
+        let lw1_y = w1_y.scale(0.11051);
+        let neg_lw1_z = neg_w1_z.scale(0.11251) + neg_v1_y.scale(0.35);
+        let pv1_x = v1_x.scale(1.5);
+        let neg_pv1_y = neg_v1_y.scale(1.5) + neg_w1_z.scale(0.35);
+        let neg_pv1_z = w1_y.scale(0.35);
+        let n1_x =
+            neg_w1_z * lw1_y - w1_y * neg_lw1_z + neg_v1_y * neg_pv1_z - neg_aw1_x.scale(0.00201);
+        let n1_y = aw1_y.scale(0.11051)
+            + neg_av1_z.scale(0.35)
+            + (w1_x * neg_lw1_z - neg_w1_z * lw1_x + v1_x * neg_pv1_z);
+        let n1_z = av1_y.scale(0.35)
+            + (w1_x * lw1_y - w1_y * lw1_x + (neg_v1_y * pv1_x - v1_x * neg_pv1_y));
+        let f1_x = av1_x.scale(1.5) - (w1_y * neg_pv1_z + neg_w1_z * neg_pv1_y);
+        let f1_y = av1_y.scale(1.5) + (w1_x * neg_pv1_z - neg_w1_z * pv1_x);
+        let rf1_z = c1 * f1_y - s1 * f1_x;
+        let n0_x = x1_00 * n1_x + x1_01 * n1_y
+            - n1_z.scale(0.7071067811865475)
+            - rf1_z.scale(0.35355339059327373)
+            - av0_z.scale(0.282842712474619);
+        let neg_n0_y = av0_z.scale(0.282842712474619)
+            + (neg_x1_10 * n1_x
+                + neg_x1_11 * n1_y
+                + n1_z.scale(0.7071067811865476)
+                + rf1_z.scale(0.35355339059327373));
+        let tau0 = n0_x.scale(0.7071067811865476) - neg_n0_y.scale(0.7071067811865476);
+        bias[0] = tau0;
+        bias[1] = -n1_z;
     }
 
     fn inverse_dynamics<S: Scalar>(
@@ -301,153 +224,63 @@ impl RobotModel<2, 2, 0> for PlanarArm {
         let qd1 = qd[1];
         let qdd0 = qdd[0];
         let qdd1 = qdd[1];
-        let omc0 = S::from_f64(1.0) - c0;
-        let rot0_00 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476)
-            - omc0.scale(0.5000000000000001).scale(0.7071067811865475);
-        let rot0_01 = omc0.scale(0.5000000000000001).scale(0.7071067811865476)
-            - (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865475);
-        let rot0_02 = s0.scale(0.7071067811865476).scale(0.7071067811865476)
-            + s0.scale(0.7071067811865476).scale(0.7071067811865475);
-        let rot0_10 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865475)
-            + omc0.scale(0.5000000000000001).scale(0.7071067811865476);
-        let rot0_11 = omc0.scale(0.5000000000000001).scale(0.7071067811865475)
-            + (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476);
-        let rot0_12 = s0.scale(0.7071067811865476).scale(0.7071067811865475)
-            - s0.scale(0.7071067811865476).scale(0.7071067811865476);
-        let neg_rot0_20 = s0.scale(0.7071067811865476);
-        let rj1_00 = rot0_00.scale(0.7071067811865476) - rot0_01.scale(0.7071067811865475);
-        let neg_rj1_02 = rot0_00.scale(0.7071067811865475) + rot0_01.scale(0.7071067811865476);
-        let rj1_10 = rot0_10.scale(0.7071067811865476) - rot0_11.scale(0.7071067811865475);
-        let neg_rj1_12 = rot0_10.scale(0.7071067811865475) + rot0_11.scale(0.7071067811865476);
-        let neg_rj1_20 =
-            neg_rot0_20.scale(0.7071067811865476) + neg_rot0_20.scale(0.7071067811865475);
-        let rj1_22 = neg_rot0_20.scale(0.7071067811865475) - neg_rot0_20.scale(0.7071067811865476);
-        let pos1_x = rot0_00.scale(0.35355339059327373) - rot0_01.scale(0.35355339059327373);
-        let pos1_y = rot0_10.scale(0.35355339059327373) - rot0_11.scale(0.35355339059327373);
-        let neg_pos1_z =
-            neg_rot0_20.scale(0.35355339059327373) + neg_rot0_20.scale(0.35355339059327373);
-        let rot1_00 = rj1_00 * c1 - rot0_02 * s1;
-        let rot1_01 = rj1_00 * s1 + rot0_02 * c1;
-        let rot1_10 = rj1_10 * c1 - rot0_12 * s1;
-        let rot1_11 = rj1_10 * s1 + rot0_12 * c1;
-        let neg_rot1_20 = neg_rj1_20 * c1 + c0 * s1;
-        let rot1_21 = c0 * c1 - neg_rj1_20 * s1;
-        let lin1_x = neg_pos1_z * neg_rj1_12 - pos1_y * rj1_22;
-        let lin1_y = pos1_x * rj1_22 - neg_pos1_z * neg_rj1_02;
-        let lin1_z = pos1_x * neg_rj1_12 - pos1_y * neg_rj1_02;
-        let com0_x = rot0_00.scale(0.1414213562373095) - rot0_01.scale(0.1414213562373095);
-        let com0_y = rot0_10.scale(0.1414213562373095) - rot0_11.scale(0.1414213562373095);
-        let neg_com0_z =
-            neg_rot0_20.scale(0.1414213562373095) + neg_rot0_20.scale(0.1414213562373095);
-        let h0_x = com0_x.scale(2.0);
-        let h0_y = com0_y.scale(2.0);
-        let neg_h0_z = neg_com0_z.scale(2.0);
-        let ri0_10 = rot0_10.scale(0.019999999999999997) + rot0_11.scale(0.009999999999999998);
-        let ri0_11 = rot0_10.scale(0.009999999999999998) + rot0_11.scale(0.02);
-        let ri0_12 = rot0_12.scale(0.025);
-        let hc0 = h0_x * com0_x + h0_y * com0_y + neg_h0_z * neg_com0_z;
-        let in0_iyy =
-            ri0_10 * rot0_10 + ri0_11 * rot0_11 + ri0_12 * rot0_12 + (hc0 - h0_y * com0_y);
-        let com1_x = pos1_x + rot1_00.scale(0.2333333333333333);
-        let com1_y = pos1_y + rot1_10.scale(0.2333333333333333);
-        let neg_com1_z = neg_pos1_z + neg_rot1_20.scale(0.2333333333333333);
-        let h1_x = com1_x.scale(1.5);
-        let h1_y = com1_y.scale(1.5);
-        let neg_h1_z = neg_com1_z.scale(1.5);
-        let ri1_00 = rot1_00.scale(0.00201);
-        let ri1_01 = rot1_01.scale(0.02884333333333334);
-        let neg_ri1_02 = neg_rj1_02.scale(0.03084333333333334);
-        let ri1_10 = rot1_10.scale(0.00201);
-        let ri1_11 = rot1_11.scale(0.02884333333333334);
-        let neg_ri1_12 = neg_rj1_12.scale(0.03084333333333334);
-        let neg_ri1_20 = neg_rot1_20.scale(0.00201);
-        let ri1_21 = rot1_21.scale(0.02884333333333334);
-        let ri1_22 = rj1_22.scale(0.03084333333333334);
-        let hc1 = h1_x * com1_x + h1_y * com1_y + neg_h1_z * neg_com1_z;
-        let in1_ixx =
-            ri1_00 * rot1_00 + ri1_01 * rot1_01 + neg_ri1_02 * neg_rj1_02 + (hc1 - h1_x * com1_x);
-        let in1_iyy =
-            ri1_10 * rot1_10 + ri1_11 * rot1_11 + neg_ri1_12 * neg_rj1_12 + (hc1 - h1_y * com1_y);
-        let in1_izz = neg_ri1_20 * neg_rot1_20
-            + ri1_21 * rot1_21
-            + ri1_22 * rj1_22
-            + (hc1 - neg_h1_z * neg_com1_z);
-        let in1_ixy = ri1_00 * rot1_10 + ri1_01 * rot1_11 + neg_ri1_02 * neg_rj1_12 - h1_x * com1_y;
-        let in1_ixz =
-            ri1_01 * rot1_21 - ri1_00 * neg_rot1_20 - neg_ri1_02 * rj1_22 + h1_x * neg_com1_z;
-        let in1_iyz =
-            ri1_11 * rot1_21 - ri1_10 * neg_rot1_20 - neg_ri1_12 * rj1_22 + h1_y * neg_com1_z;
-        let vel_ang1_x = neg_rj1_02 * qd1;
-        let vel_ang1_y = qd0 + neg_rj1_12 * qd1;
-        let neg_vel_ang1_z = rj1_22 * qd1;
-        let vel_lin1_x = lin1_x * qd1;
-        let vel_lin1_y = lin1_y * qd1;
-        let vel_lin1_z = lin1_z * qd1;
-        let acc_ang1_x = neg_rj1_02 * qdd1 - qd0 * rj1_22 * qd1;
-        let acc_ang1_y = qdd0 + neg_rj1_12 * qdd1;
-        let neg_acc_ang1_z = qd0 * neg_rj1_02 * qd1 + rj1_22 * qdd1;
-        let acc_lin1_x = qd0 * lin1_z * qd1 + lin1_x * qdd1;
-        let acc_lin1_y = lin1_y * qdd1;
-        let acc_lin1_z = S::from_f64(9.81) - qd0 * lin1_x * qd1 + lin1_z * qdd1;
-        let f_ang1_x = in1_ixx * acc_ang1_x + in1_ixy * acc_ang1_y - in1_ixz * neg_acc_ang1_z
-            + (h1_y * acc_lin1_z + neg_h1_z * acc_lin1_y)
-            + (vel_ang1_y
-                * (in1_ixz * vel_ang1_x + in1_iyz * vel_ang1_y - in1_izz * neg_vel_ang1_z
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                + neg_vel_ang1_z
-                    * (in1_ixy * vel_ang1_x + in1_iyy * vel_ang1_y
-                        - in1_iyz * neg_vel_ang1_z
-                        - (neg_h1_z * vel_lin1_x + h1_x * vel_lin1_z))
-                + (vel_lin1_y * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x))
-                    - vel_lin1_z
-                        * (vel_lin1_y.scale(1.5)
-                            - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x))));
-        let f_ang1_y = in1_ixy * acc_ang1_x + in1_iyy * acc_ang1_y
-            - in1_iyz * neg_acc_ang1_z
-            - (neg_h1_z * acc_lin1_x + h1_x * acc_lin1_z)
-            + (vel_lin1_z
-                * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z))
-                - vel_lin1_x * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x))
-                - (neg_vel_ang1_z
-                    * (in1_ixx * vel_ang1_x + in1_ixy * vel_ang1_y - in1_ixz * neg_vel_ang1_z
-                        + (h1_y * vel_lin1_z + neg_h1_z * vel_lin1_y))
-                    + vel_ang1_x
-                        * (in1_ixz * vel_ang1_x + in1_iyz * vel_ang1_y
-                            - in1_izz * neg_vel_ang1_z
-                            + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))));
-        let f_ang1_z = in1_ixz * acc_ang1_x + in1_iyz * acc_ang1_y - in1_izz * neg_acc_ang1_z
-            + (h1_x * acc_lin1_y - h1_y * acc_lin1_x)
-            + (vel_ang1_x
-                * (in1_ixy * vel_ang1_x + in1_iyy * vel_ang1_y
-                    - in1_iyz * neg_vel_ang1_z
-                    - (neg_h1_z * vel_lin1_x + h1_x * vel_lin1_z))
-                - vel_ang1_y
-                    * (in1_ixx * vel_ang1_x + in1_ixy * vel_ang1_y - in1_ixz * neg_vel_ang1_z
-                        + (h1_y * vel_lin1_z + neg_h1_z * vel_lin1_y))
-                + (vel_lin1_x
-                    * (vel_lin1_y.scale(1.5) - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x))
-                    - vel_lin1_y
-                        * (vel_lin1_x.scale(1.5)
-                            - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z))));
-        let f_lin1_x = acc_lin1_x.scale(1.5) - (neg_h1_z * acc_ang1_y - h1_y * neg_acc_ang1_z)
-            + (vel_ang1_y * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x))
-                + neg_vel_ang1_z
-                    * (vel_lin1_y.scale(1.5) - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x)));
-        let f_lin1_y = acc_lin1_y.scale(1.5)
-            - (h1_x * neg_acc_ang1_z - neg_h1_z * acc_ang1_x)
-            - (neg_vel_ang1_z
-                * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z))
-                + vel_ang1_x * (vel_lin1_z.scale(1.5) - (h1_x * vel_ang1_y - h1_y * vel_ang1_x)));
-        let f_lin1_z = acc_lin1_z.scale(1.5) - (h1_x * acc_ang1_y - h1_y * acc_ang1_x)
-            + (vel_ang1_x
-                * (vel_lin1_y.scale(1.5) - (h1_x * neg_vel_ang1_z - neg_h1_z * vel_ang1_x))
-                - vel_ang1_y
-                    * (vel_lin1_x.scale(1.5) - (neg_h1_z * vel_ang1_y - h1_y * neg_vel_ang1_z)));
-        let tau1 = neg_rj1_02 * f_ang1_x + neg_rj1_12 * f_ang1_y - rj1_22 * f_ang1_z
-            + (lin1_x * f_lin1_x + lin1_y * f_lin1_y + lin1_z * f_lin1_z);
-        let f_ang0_y = in0_iyy * qdd0 - h0_x.scale(9.81) + f_ang1_y;
-        tau[0] = f_ang0_y;
-        tau[1] = tau1;
+        let neg_x0_20 = s0.scale(0.7071067811865476);
+        let w0_x = qd0.scale(0.7071067811865476);
+        let aw0_x = qdd0.scale(0.7071067811865476);
+        let aw0_z = w0_x * qd0.scale(0.7071067811865476) - w0_x * qd0.scale(0.7071067811865476);
+        let neg_av0_x = neg_x0_20.scale(9.81);
+        let av0_z = c0.scale(9.81);
+        let x1_00 = c1.scale(0.7071067811865476);
+        let x1_01 = s1.scale(0.7071067811865476);
+        let neg_x1_10 = c1.scale(0.7071067811865475);
+        let neg_x1_11 = s1.scale(0.7071067811865475);
+        let w1_x = x1_00 * w0_x - neg_x1_10 * w0_x;
+        let w1_y = x1_01 * w0_x - neg_x1_11 * w0_x;
+        let neg_w1_z = w0_x.scale(0.7071067811865475) + w0_x.scale(0.7071067811865476) + qd1;
+        let v1_x = s1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let neg_v1_y = c1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let aw1_x = x1_00 * aw0_x - neg_x1_10 * aw0_x - s1 * aw0_z - w1_y * qd1;
+        let aw1_y = x1_01 * aw0_x - neg_x1_11 * aw0_x + c1 * aw0_z + w1_x * qd1;
+        let neg_aw1_z = aw0_x.scale(0.7071067811865475) + aw0_x.scale(0.7071067811865476) + qdd1;
+        let av1_x = x1_00 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_10 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            - s1 * (av0_z - (aw0_x.scale(0.35355339059327373) + aw0_x.scale(0.35355339059327373)))
+            + neg_v1_y * qd1;
+        let av1_y = x1_01 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_11 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            + c1 * (av0_z - (aw0_x.scale(0.35355339059327373) + aw0_x.scale(0.35355339059327373)))
+            + v1_x * qd1;
+        let neg_av1_z = (aw0_z.scale(0.35355339059327373) - neg_av0_x).scale(0.7071067811865475)
+            + (neg_av0_x + aw0_z.scale(0.35355339059327373)).scale(0.7071067811865476);
+        let lw1_x = w1_x.scale(0.00201);
+        let lw1_y = w1_y.scale(0.11051);
+        let neg_lw1_z = neg_w1_z.scale(0.11251) + neg_v1_y.scale(0.35);
+        let pv1_x = v1_x.scale(1.5);
+        let neg_pv1_y = neg_v1_y.scale(1.5) + neg_w1_z.scale(0.35);
+        let neg_pv1_z = w1_y.scale(0.35);
+        let n1_x =
+            aw1_x.scale(0.00201) + (neg_w1_z * lw1_y - w1_y * neg_lw1_z + neg_v1_y * neg_pv1_z);
+        let n1_y = aw1_y.scale(0.11051)
+            + neg_av1_z.scale(0.35)
+            + (w1_x * neg_lw1_z - neg_w1_z * lw1_x + v1_x * neg_pv1_z);
+        let n1_z = av1_y.scale(0.35) - neg_aw1_z.scale(0.11251)
+            + (w1_x * lw1_y - w1_y * lw1_x + (neg_v1_y * pv1_x - v1_x * neg_pv1_y));
+        let f1_x = av1_x.scale(1.5) - (w1_y * neg_pv1_z + neg_w1_z * neg_pv1_y);
+        let f1_y = av1_y.scale(1.5) - neg_aw1_z.scale(0.35) + (w1_x * neg_pv1_z - neg_w1_z * pv1_x);
+        let rf1_z = c1 * f1_y - s1 * f1_x;
+        let n0_x = aw0_x.scale(0.06) + aw0_x.scale(0.05) - av0_z.scale(0.282842712474619)
+            + (x1_00 * n1_x + x1_01 * n1_y
+                - n1_z.scale(0.7071067811865475)
+                - rf1_z.scale(0.35355339059327373));
+        let n0_y = aw0_x.scale(0.05) + aw0_x.scale(0.06)
+            - av0_z.scale(0.282842712474619)
+            - (neg_x1_10 * n1_x
+                + neg_x1_11 * n1_y
+                + n1_z.scale(0.7071067811865476)
+                + rf1_z.scale(0.35355339059327373));
+        let tau0 = n0_x.scale(0.7071067811865476) + n0_y.scale(0.7071067811865476);
+        tau[0] = tau0;
+        tau[1] = -n1_z;
     }
 
     fn potential_energy<S: Scalar>(&self, q: &SVector<S, 2>) -> S {

@@ -170,9 +170,14 @@ fn check<M: RobotModel<N, A, C>, const N: usize, const A: usize, const C: usize>
 }
 
 fn report(name: &str, w: &Worst) {
+    let f32_text = if w.f32_dynamics.is_nan() {
+        "not run".to_string()
+    } else {
+        format!("{:.1e}", w.f32_dynamics)
+    };
     println!(
-        "{name}: FD rel. errors: dynamics {:.1e}, constraint {:.1e}, tasks {:.1e}; f32 vs f64 dynamics {:.1e}",
-        w.dynamics, w.constraint, w.tasks, w.f32_dynamics
+        "{name}: FD rel. errors: dynamics {:.1e}, constraint {:.1e}, tasks {:.1e}; f32 vs f64 dynamics {f32_text}",
+        w.dynamics, w.constraint, w.tasks
     );
     assert!(w.dynamics < 1e-6, "dynamics derivatives {}", w.dynamics);
     assert!(w.constraint < 1e-7, "constraint terms {}", w.constraint);

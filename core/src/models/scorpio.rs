@@ -894,7 +894,6 @@ impl RobotModel<11, 7, 4> for Scorpio {
     }
 
     fn bias<S: Scalar>(&self, q: &SVector<S, 11>, qd: &SVector<S, 11>, bias: &mut SVector<S, 11>) {
-        let q0 = q[0];
         let q1 = q[1];
         let q2 = q[2];
         let q3 = q[3];
@@ -905,7 +904,6 @@ impl RobotModel<11, 7, 4> for Scorpio {
         let q8 = q[8];
         let q9 = q[9];
         let q10 = q[10];
-        let c0 = q0.cos();
         let c1 = q1.cos();
         let c2 = q2.cos();
         let c3 = q3.cos();
@@ -916,7 +914,6 @@ impl RobotModel<11, 7, 4> for Scorpio {
         let c8 = q8.cos();
         let c9 = q9.cos();
         let c10 = q10.cos();
-        let s0 = q0.sin();
         let s1 = q1.sin();
         let s2 = q2.sin();
         let s3 = q3.sin();
@@ -938,1239 +935,345 @@ impl RobotModel<11, 7, 4> for Scorpio {
         let qd8 = qd[8];
         let qd9 = qd[9];
         let qd10 = qd[10];
-        let pos1_x = c0.scale(0.05);
-        let pos1_y = s0.scale(0.05);
-        let rot1_00 = c0 * c1;
-        let rot1_02 = c0 * s1;
-        let rot1_10 = s0 * c1;
-        let rot1_12 = s0 * s1;
-        let lin1_x = c0.scale(0.1);
-        let lin1_y = s0.scale(0.1);
-        let lin1_z = pos1_x * c0 + pos1_y * s0;
-        let pos2_x = pos1_x + rot1_00.scale(0.4);
-        let pos2_y = pos1_y + rot1_10.scale(0.4);
-        let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
-        let rot2_00 = rot1_00 * c2 - rot1_02 * s2;
-        let rot2_02 = rot1_00 * s2 + rot1_02 * c2;
-        let rot2_10 = rot1_10 * c2 - rot1_12 * s2;
-        let rot2_12 = rot1_10 * s2 + rot1_12 * c2;
-        let neg_rot2_20 = s1 * c2 + c1 * s2;
-        let rot2_22 = c1 * c2 - s1 * s2;
-        let neg_lin2_x = pos2_z * c0;
-        let neg_lin2_y = pos2_z * s0;
-        let lin2_z = pos2_x * c0 + pos2_y * s0;
-        let pos3_x = pos2_x - rot2_02.scale(0.08);
-        let pos3_y = pos2_y - rot2_12.scale(0.08);
-        let pos3_z = pos2_z - rot2_22.scale(0.08);
-        let rot3_00 = rot2_00 * c3 - rot2_02 * s3;
-        let rot3_02 = rot2_00 * s3 + rot2_02 * c3;
-        let rot3_10 = rot2_10 * c3 - rot2_12 * s3;
-        let rot3_12 = rot2_10 * s3 + rot2_12 * c3;
-        let neg_rot3_20 = neg_rot2_20 * c3 + rot2_22 * s3;
-        let rot3_22 = rot2_22 * c3 - neg_rot2_20 * s3;
-        let neg_lin3_x = pos3_z * c0;
-        let neg_lin3_y = pos3_z * s0;
-        let lin3_z = pos3_x * c0 + pos3_y * s0;
-        let pos4_x = pos2_x + rot2_00.scale(0.05);
-        let pos4_y = pos2_y + rot2_10.scale(0.05);
-        let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
-        let rot4_00 = rot2_00 * c4 - s0 * s4;
-        let neg_rot4_01 = rot2_00 * s4 + s0 * c4;
-        let rot4_10 = rot2_10 * c4 + c0 * s4;
-        let rot4_11 = c0 * c4 - rot2_10 * s4;
-        let neg_rot4_20 = neg_rot2_20 * c4;
-        let rot4_21 = neg_rot2_20 * s4;
-        let lin4_x = pos4_y * rot2_22 - pos4_z * rot2_12;
-        let lin4_y = pos4_z * rot2_02 - pos4_x * rot2_22;
-        let lin4_z = pos4_x * rot2_12 - pos4_y * rot2_02;
-        let pos5_x = pos4_x + (rot4_00.scale(0.03) - rot2_02.scale(0.04));
-        let pos5_y = pos4_y + (rot4_10.scale(0.03) - rot2_12.scale(0.04));
-        let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
-        let rot5_00 = rot4_00 * c5 - rot2_02 * s5;
-        let rot5_02 = rot4_00 * s5 + rot2_02 * c5;
-        let rot5_10 = rot4_10 * c5 - rot2_12 * s5;
-        let rot5_12 = rot4_10 * s5 + rot2_12 * c5;
-        let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
-        let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
-        let lin5_x = pos5_y * rot4_21 - pos5_z * rot4_11;
-        let neg_lin5_y = pos5_z * neg_rot4_01 + pos5_x * rot4_21;
-        let lin5_z = pos5_x * rot4_11 + pos5_y * neg_rot4_01;
-        let pos6_x = pos5_x + rot5_00.scale(0.16);
-        let pos6_y = pos5_y + rot5_10.scale(0.16);
-        let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
-        let rot6_00 = rot5_00 * c6 - rot5_02 * s6;
-        let rot6_02 = rot5_00 * s6 + rot5_02 * c6;
-        let rot6_10 = rot5_10 * c6 - rot5_12 * s6;
-        let rot6_12 = rot5_10 * s6 + rot5_12 * c6;
-        let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
-        let rot6_22 = rot5_22 * c6 - neg_rot5_20 * s6;
-        let lin6_x = pos6_y * rot4_21 - pos6_z * rot4_11;
-        let neg_lin6_y = pos6_z * neg_rot4_01 + pos6_x * rot4_21;
-        let lin6_z = pos6_x * rot4_11 + pos6_y * neg_rot4_01;
-        let pos7_x = pos6_x - rot6_02.scale(0.06);
-        let pos7_y = pos6_y - rot6_12.scale(0.06);
-        let pos7_z = pos6_z - rot6_22.scale(0.06);
-        let rot7_00 = rot6_00 * c7 - rot6_02 * s7;
-        let rot7_02 = rot6_00 * s7 + rot6_02 * c7;
-        let rot7_10 = rot6_10 * c7 - rot6_12 * s7;
-        let rot7_12 = rot6_10 * s7 + rot6_12 * c7;
-        let neg_rot7_20 = neg_rot6_20 * c7 + rot6_22 * s7;
-        let rot7_22 = rot6_22 * c7 - neg_rot6_20 * s7;
-        let lin7_x = pos7_y * rot4_21 - pos7_z * rot4_11;
-        let neg_lin7_y = pos7_z * neg_rot4_01 + pos7_x * rot4_21;
-        let lin7_z = pos7_x * rot4_11 + pos7_y * neg_rot4_01;
-        let pos8_x = pos6_x + rot6_00.scale(0.02);
-        let pos8_y = pos6_y + rot6_10.scale(0.02);
-        let pos8_z = pos6_z - neg_rot6_20.scale(0.02);
-        let rot8_00 = rot6_00 * c8 - neg_rot4_01 * s8;
-        let neg_rot8_01 = rot6_00 * s8 + neg_rot4_01 * c8;
-        let rot8_10 = rot6_10 * c8 + rot4_11 * s8;
-        let rot8_11 = rot4_11 * c8 - rot6_10 * s8;
-        let rot8_20 = rot4_21 * s8 - neg_rot6_20 * c8;
-        let rot8_21 = neg_rot6_20 * s8 + rot4_21 * c8;
-        let lin8_x = pos8_y * rot6_22 - pos8_z * rot6_12;
-        let lin8_y = pos8_z * rot6_02 - pos8_x * rot6_22;
-        let lin8_z = pos8_x * rot6_12 - pos8_y * rot6_02;
-        let pos9_x = pos8_x - rot6_02.scale(0.04);
-        let pos9_y = pos8_y - rot6_12.scale(0.04);
-        let pos9_z = pos8_z - rot6_22.scale(0.04);
-        let rot9_00 = rot8_00 * c9 - rot6_02 * s9;
-        let rot9_02 = rot8_00 * s9 + rot6_02 * c9;
-        let rot9_10 = rot8_10 * c9 - rot6_12 * s9;
-        let rot9_12 = rot8_10 * s9 + rot6_12 * c9;
-        let rot9_20 = rot8_20 * c9 - rot6_22 * s9;
-        let rot9_22 = rot8_20 * s9 + rot6_22 * c9;
-        let lin9_x = pos9_y * rot8_21 - pos9_z * rot8_11;
-        let neg_lin9_y = pos9_z * neg_rot8_01 + pos9_x * rot8_21;
-        let lin9_z = pos9_x * rot8_11 + pos9_y * neg_rot8_01;
-        let pos10_x = pos9_x + rot9_00.scale(0.03);
-        let pos10_y = pos9_y + rot9_10.scale(0.03);
-        let pos10_z = pos9_z + rot9_20.scale(0.03);
-        let rot10_01 = rot9_02 * s10 - neg_rot8_01 * c10;
-        let rot10_02 = neg_rot8_01 * s10 + rot9_02 * c10;
-        let rot10_11 = rot8_11 * c10 + rot9_12 * s10;
-        let rot10_12 = rot9_12 * c10 - rot8_11 * s10;
-        let rot10_21 = rot8_21 * c10 + rot9_22 * s10;
-        let rot10_22 = rot9_22 * c10 - rot8_21 * s10;
-        let lin10_x = pos10_y * rot9_20 - pos10_z * rot9_10;
-        let lin10_y = pos10_z * rot9_00 - pos10_x * rot9_20;
-        let lin10_z = pos10_x * rot9_10 - pos10_y * rot9_00;
-        let com1_x = pos1_x + rot1_00.scale(0.2);
-        let com1_y = pos1_y + rot1_10.scale(0.2);
-        let com1_z = S::from_f64(-0.1) - s1.scale(0.2);
-        let h1_x = com1_x.scale(1.2);
-        let h1_y = com1_y.scale(1.2);
-        let h1_z = com1_z.scale(1.2);
-        let ri1_00 = rot1_00.scale(0.0006);
-        let neg_ri1_01 = s0.scale(0.016);
-        let ri1_02 = rot1_02.scale(0.016);
-        let ri1_10 = rot1_10.scale(0.0006);
-        let ri1_11 = c0.scale(0.016);
-        let ri1_12 = rot1_12.scale(0.016);
-        let neg_ri1_20 = s1.scale(0.0006);
-        let ri1_22 = c1.scale(0.016);
-        let hc1 = h1_x * com1_x + h1_y * com1_y + h1_z * com1_z;
-        let in1_ixx = ri1_00 * rot1_00 + neg_ri1_01 * s0 + ri1_02 * rot1_02 + (hc1 - h1_x * com1_x);
-        let in1_iyy = ri1_10 * rot1_10 + ri1_11 * c0 + ri1_12 * rot1_12 + (hc1 - h1_y * com1_y);
-        let in1_izz = neg_ri1_20 * s1 + ri1_22 * c1 + (hc1 - h1_z * com1_z);
-        let in1_ixy = ri1_00 * rot1_10 - neg_ri1_01 * c0 + ri1_02 * rot1_12 - h1_x * com1_y;
-        let in1_ixz = ri1_02 * c1 - ri1_00 * s1 - h1_x * com1_z;
-        let in1_iyz = ri1_12 * c1 - ri1_10 * s1 - h1_y * com1_z;
-        let com2_x = pos2_x + (rot2_00.scale(0.03) - rot2_02.scale(0.04));
-        let com2_y = pos2_y + (rot2_10.scale(0.03) - rot2_12.scale(0.04));
-        let com2_z = pos2_z - (neg_rot2_20.scale(0.03) + rot2_22.scale(0.04));
-        let h2_x = com2_x.scale(1.5);
-        let h2_y = com2_y.scale(1.5);
-        let h2_z = com2_z.scale(1.5);
-        let ri2_00 = rot2_00.scale(0.002);
-        let neg_ri2_01 = s0.scale(0.002);
-        let ri2_02 = rot2_02.scale(0.0015);
-        let ri2_10 = rot2_10.scale(0.002);
-        let ri2_11 = c0.scale(0.002);
-        let ri2_12 = rot2_12.scale(0.0015);
-        let neg_ri2_20 = neg_rot2_20.scale(0.002);
-        let ri2_22 = rot2_22.scale(0.0015);
-        let hc2 = h2_x * com2_x + h2_y * com2_y + h2_z * com2_z;
-        let in2_ixx = ri2_00 * rot2_00 + neg_ri2_01 * s0 + ri2_02 * rot2_02 + (hc2 - h2_x * com2_x);
-        let in2_iyy = ri2_10 * rot2_10 + ri2_11 * c0 + ri2_12 * rot2_12 + (hc2 - h2_y * com2_y);
-        let in2_izz = neg_ri2_20 * neg_rot2_20 + ri2_22 * rot2_22 + (hc2 - h2_z * com2_z);
-        let in2_ixy = ri2_00 * rot2_10 - neg_ri2_01 * c0 + ri2_02 * rot2_12 - h2_x * com2_y;
-        let in2_ixz = ri2_02 * rot2_22 - ri2_00 * neg_rot2_20 - h2_x * com2_z;
-        let in2_iyz = ri2_12 * rot2_22 - ri2_10 * neg_rot2_20 - h2_y * com2_z;
-        let com3_x = pos3_x - rot3_00.scale(0.2);
-        let com3_y = pos3_y - rot3_10.scale(0.2);
-        let com3_z = pos3_z + neg_rot3_20.scale(0.2);
-        let h3_x = com3_x.scale(0.8);
-        let h3_y = com3_y.scale(0.8);
-        let h3_z = com3_z.scale(0.8);
-        let ri3_00 = rot3_00.scale(0.0004);
-        let neg_ri3_01 = s0.scale(0.01067);
-        let ri3_02 = rot3_02.scale(0.01067);
-        let ri3_10 = rot3_10.scale(0.0004);
-        let ri3_11 = c0.scale(0.01067);
-        let ri3_12 = rot3_12.scale(0.01067);
-        let neg_ri3_20 = neg_rot3_20.scale(0.0004);
-        let ri3_22 = rot3_22.scale(0.01067);
-        let hc3 = h3_x * com3_x + h3_y * com3_y + h3_z * com3_z;
-        let in3_ixx = ri3_00 * rot3_00 + neg_ri3_01 * s0 + ri3_02 * rot3_02 + (hc3 - h3_x * com3_x);
-        let in3_iyy = ri3_10 * rot3_10 + ri3_11 * c0 + ri3_12 * rot3_12 + (hc3 - h3_y * com3_y);
-        let in3_izz = neg_ri3_20 * neg_rot3_20 + ri3_22 * rot3_22 + (hc3 - h3_z * com3_z);
-        let in3_ixy = ri3_00 * rot3_10 - neg_ri3_01 * c0 + ri3_02 * rot3_12 - h3_x * com3_y;
-        let in3_ixz = ri3_02 * rot3_22 - ri3_00 * neg_rot3_20 - h3_x * com3_z;
-        let in3_iyz = ri3_12 * rot3_22 - ri3_10 * neg_rot3_20 - h3_y * com3_z;
-        let com4_x = pos4_x + (rot4_00.scale(0.02) - rot2_02.scale(0.05));
-        let com4_y = pos4_y + (rot4_10.scale(0.02) - rot2_12.scale(0.05));
-        let com4_z = pos4_z - (neg_rot4_20.scale(0.02) + rot2_22.scale(0.05));
-        let ri4_00 = rot4_00.scale(0.0015);
-        let neg_ri4_01 = neg_rot4_01.scale(0.0015);
-        let ri4_02 = rot2_02.scale(0.0008);
-        let ri4_10 = rot4_10.scale(0.0015);
-        let ri4_11 = rot4_11.scale(0.0015);
-        let ri4_12 = rot2_12.scale(0.0008);
-        let neg_ri4_20 = neg_rot4_20.scale(0.0015);
-        let ri4_21 = rot4_21.scale(0.0015);
-        let ri4_22 = rot2_22.scale(0.0008);
-        let hc4 = com4_x * com4_x + com4_y * com4_y + com4_z * com4_z;
-        let in4_ixx = ri4_00 * rot4_00
-            + neg_ri4_01 * neg_rot4_01
-            + ri4_02 * rot2_02
-            + (hc4 - com4_x * com4_x);
-        let in4_iyy =
-            ri4_10 * rot4_10 + ri4_11 * rot4_11 + ri4_12 * rot2_12 + (hc4 - com4_y * com4_y);
-        let in4_izz = neg_ri4_20 * neg_rot4_20
-            + ri4_21 * rot4_21
-            + ri4_22 * rot2_22
-            + (hc4 - com4_z * com4_z);
-        let in4_ixy = ri4_00 * rot4_10 - neg_ri4_01 * rot4_11 + ri4_02 * rot2_12 - com4_x * com4_y;
-        let in4_ixz =
-            ri4_02 * rot2_22 - (ri4_00 * neg_rot4_20 + neg_ri4_01 * rot4_21) - com4_x * com4_z;
-        let in4_iyz = ri4_11 * rot4_21 - ri4_10 * neg_rot4_20 + ri4_12 * rot2_22 - com4_y * com4_z;
-        let com5_x = pos5_x + rot5_00.scale(0.08);
-        let com5_y = pos5_y + rot5_10.scale(0.08);
-        let com5_z = pos5_z - neg_rot5_20.scale(0.08);
-        let h5_x = com5_x.scale(0.5);
-        let h5_y = com5_y.scale(0.5);
-        let h5_z = com5_z.scale(0.5);
-        let ri5_00 = rot5_00.scale(0.0002);
-        let neg_ri5_01 = neg_rot4_01.scale(0.00107);
-        let ri5_02 = rot5_02.scale(0.00107);
-        let ri5_10 = rot5_10.scale(0.0002);
-        let ri5_11 = rot4_11.scale(0.00107);
-        let ri5_12 = rot5_12.scale(0.00107);
-        let neg_ri5_20 = neg_rot5_20.scale(0.0002);
-        let ri5_21 = rot4_21.scale(0.00107);
-        let ri5_22 = rot5_22.scale(0.00107);
-        let hc5 = h5_x * com5_x + h5_y * com5_y + h5_z * com5_z;
-        let in5_ixx =
-            ri5_00 * rot5_00 + neg_ri5_01 * neg_rot4_01 + ri5_02 * rot5_02 + (hc5 - h5_x * com5_x);
-        let in5_iyy =
-            ri5_10 * rot5_10 + ri5_11 * rot4_11 + ri5_12 * rot5_12 + (hc5 - h5_y * com5_y);
-        let in5_izz =
-            neg_ri5_20 * neg_rot5_20 + ri5_21 * rot4_21 + ri5_22 * rot5_22 + (hc5 - h5_z * com5_z);
-        let in5_ixy = ri5_00 * rot5_10 - neg_ri5_01 * rot4_11 + ri5_02 * rot5_12 - h5_x * com5_y;
-        let in5_ixz =
-            ri5_02 * rot5_22 - (ri5_00 * neg_rot5_20 + neg_ri5_01 * rot4_21) - h5_x * com5_z;
-        let in5_iyz = ri5_11 * rot4_21 - ri5_10 * neg_rot5_20 + ri5_12 * rot5_22 - h5_y * com5_z;
-        let com6_x = pos6_x + (rot6_00.scale(0.015) - rot6_02.scale(0.03));
-        let com6_y = pos6_y + (rot6_10.scale(0.015) - rot6_12.scale(0.03));
-        let com6_z = pos6_z - (neg_rot6_20.scale(0.015) + rot6_22.scale(0.03));
-        let h6_x = com6_x.scale(0.8);
-        let h6_y = com6_y.scale(0.8);
-        let h6_z = com6_z.scale(0.8);
-        let ri6_00 = rot6_00.scale(0.0008);
-        let neg_ri6_01 = neg_rot4_01.scale(0.0008);
-        let ri6_02 = rot6_02.scale(0.0005);
-        let ri6_10 = rot6_10.scale(0.0008);
-        let ri6_11 = rot4_11.scale(0.0008);
-        let ri6_12 = rot6_12.scale(0.0005);
-        let neg_ri6_20 = neg_rot6_20.scale(0.0008);
-        let ri6_21 = rot4_21.scale(0.0008);
-        let ri6_22 = rot6_22.scale(0.0005);
-        let hc6 = h6_x * com6_x + h6_y * com6_y + h6_z * com6_z;
-        let in6_ixx =
-            ri6_00 * rot6_00 + neg_ri6_01 * neg_rot4_01 + ri6_02 * rot6_02 + (hc6 - h6_x * com6_x);
-        let in6_iyy =
-            ri6_10 * rot6_10 + ri6_11 * rot4_11 + ri6_12 * rot6_12 + (hc6 - h6_y * com6_y);
-        let in6_izz =
-            neg_ri6_20 * neg_rot6_20 + ri6_21 * rot4_21 + ri6_22 * rot6_22 + (hc6 - h6_z * com6_z);
-        let in6_ixy = ri6_00 * rot6_10 - neg_ri6_01 * rot4_11 + ri6_02 * rot6_12 - h6_x * com6_y;
-        let in6_ixz =
-            ri6_02 * rot6_22 - (ri6_00 * neg_rot6_20 + neg_ri6_01 * rot4_21) - h6_x * com6_z;
-        let in6_iyz = ri6_11 * rot4_21 - ri6_10 * neg_rot6_20 + ri6_12 * rot6_22 - h6_y * com6_z;
-        let com7_x = pos7_x - rot7_00.scale(0.08);
-        let com7_y = pos7_y - rot7_10.scale(0.08);
-        let com7_z = pos7_z + neg_rot7_20.scale(0.08);
-        let h7_x = com7_x.scale(0.3);
-        let h7_y = com7_y.scale(0.3);
-        let h7_z = com7_z.scale(0.3);
-        let ri7_00 = rot7_00.scale(0.0001);
-        let neg_ri7_01 = neg_rot4_01.scale(0.00064);
-        let ri7_02 = rot7_02.scale(0.00064);
-        let ri7_10 = rot7_10.scale(0.0001);
-        let ri7_11 = rot4_11.scale(0.00064);
-        let ri7_12 = rot7_12.scale(0.00064);
-        let neg_ri7_20 = neg_rot7_20.scale(0.0001);
-        let ri7_21 = rot4_21.scale(0.00064);
-        let ri7_22 = rot7_22.scale(0.00064);
-        let hc7 = h7_x * com7_x + h7_y * com7_y + h7_z * com7_z;
-        let in7_ixx =
-            ri7_00 * rot7_00 + neg_ri7_01 * neg_rot4_01 + ri7_02 * rot7_02 + (hc7 - h7_x * com7_x);
-        let in7_iyy =
-            ri7_10 * rot7_10 + ri7_11 * rot4_11 + ri7_12 * rot7_12 + (hc7 - h7_y * com7_y);
-        let in7_izz =
-            neg_ri7_20 * neg_rot7_20 + ri7_21 * rot4_21 + ri7_22 * rot7_22 + (hc7 - h7_z * com7_z);
-        let in7_ixy = ri7_00 * rot7_10 - neg_ri7_01 * rot4_11 + ri7_02 * rot7_12 - h7_x * com7_y;
-        let in7_ixz =
-            ri7_02 * rot7_22 - (ri7_00 * neg_rot7_20 + neg_ri7_01 * rot4_21) - h7_x * com7_z;
-        let in7_iyz = ri7_11 * rot4_21 - ri7_10 * neg_rot7_20 + ri7_12 * rot7_22 - h7_y * com7_z;
-        let com8_x = pos8_x - rot6_02.scale(0.02);
-        let com8_y = pos8_y - rot6_12.scale(0.02);
-        let com8_z = pos8_z - rot6_22.scale(0.02);
-        let h8_x = com8_x.scale(0.5);
-        let h8_y = com8_y.scale(0.5);
-        let h8_z = com8_z.scale(0.5);
-        let ri8_00 = rot8_00.scale(0.0004);
-        let neg_ri8_01 = neg_rot8_01.scale(0.0004);
-        let ri8_02 = rot6_02.scale(0.0003);
-        let ri8_10 = rot8_10.scale(0.0004);
-        let ri8_11 = rot8_11.scale(0.0004);
-        let ri8_12 = rot6_12.scale(0.0003);
-        let ri8_20 = rot8_20.scale(0.0004);
-        let ri8_21 = rot8_21.scale(0.0004);
-        let ri8_22 = rot6_22.scale(0.0003);
-        let hc8 = h8_x * com8_x + h8_y * com8_y + h8_z * com8_z;
-        let in8_ixx =
-            ri8_00 * rot8_00 + neg_ri8_01 * neg_rot8_01 + ri8_02 * rot6_02 + (hc8 - h8_x * com8_x);
-        let in8_iyy =
-            ri8_10 * rot8_10 + ri8_11 * rot8_11 + ri8_12 * rot6_12 + (hc8 - h8_y * com8_y);
-        let in8_izz =
-            ri8_20 * rot8_20 + ri8_21 * rot8_21 + ri8_22 * rot6_22 + (hc8 - h8_z * com8_z);
-        let in8_ixy = ri8_00 * rot8_10 - neg_ri8_01 * rot8_11 + ri8_02 * rot6_12 - h8_x * com8_y;
-        let in8_ixz = ri8_00 * rot8_20 - neg_ri8_01 * rot8_21 + ri8_02 * rot6_22 - h8_x * com8_z;
-        let in8_iyz = ri8_10 * rot8_20 + ri8_11 * rot8_21 + ri8_12 * rot6_22 - h8_y * com8_z;
-        let com9_x = pos9_x + rot9_00.scale(0.015);
-        let com9_y = pos9_y + rot9_10.scale(0.015);
-        let com9_z = pos9_z + rot9_20.scale(0.015);
-        let h9_x = com9_x.scale(0.5);
-        let h9_y = com9_y.scale(0.5);
-        let h9_z = com9_z.scale(0.5);
-        let ri9_00 = rot9_00.scale(0.0003);
-        let ri9_02 = rot9_02.scale(0.0004);
-        let ri9_10 = rot9_10.scale(0.0003);
-        let ri9_12 = rot9_12.scale(0.0004);
-        let ri9_20 = rot9_20.scale(0.0003);
-        let ri9_22 = rot9_22.scale(0.0004);
-        let hc9 = h9_x * com9_x + h9_y * com9_y + h9_z * com9_z;
-        let in9_ixx =
-            ri9_00 * rot9_00 + neg_ri8_01 * neg_rot8_01 + ri9_02 * rot9_02 + (hc9 - h9_x * com9_x);
-        let in9_iyy =
-            ri9_10 * rot9_10 + ri8_11 * rot8_11 + ri9_12 * rot9_12 + (hc9 - h9_y * com9_y);
-        let in9_izz =
-            ri9_20 * rot9_20 + ri8_21 * rot8_21 + ri9_22 * rot9_22 + (hc9 - h9_z * com9_z);
-        let in9_ixy = ri9_00 * rot9_10 - neg_ri8_01 * rot8_11 + ri9_02 * rot9_12 - h9_x * com9_y;
-        let in9_ixz = ri9_00 * rot9_20 - neg_ri8_01 * rot8_21 + ri9_02 * rot9_22 - h9_x * com9_z;
-        let in9_iyz = ri9_10 * rot9_20 + ri8_11 * rot8_21 + ri9_12 * rot9_22 - h9_y * com9_z;
-        let com10_x = pos10_x + rot9_00.scale(0.06);
-        let com10_y = pos10_y + rot9_10.scale(0.06);
-        let com10_z = pos10_z + rot9_20.scale(0.06);
-        let h10_x = com10_x.scale(2.5);
-        let h10_y = com10_y.scale(2.5);
-        let h10_z = com10_z.scale(2.5);
-        let ri10_00 = rot9_00.scale(0.003);
-        let ri10_01 = rot10_01.scale(0.004);
-        let ri10_02 = rot10_02.scale(0.004);
-        let ri10_10 = rot9_10.scale(0.003);
-        let ri10_11 = rot10_11.scale(0.004);
-        let ri10_12 = rot10_12.scale(0.004);
-        let ri10_20 = rot9_20.scale(0.003);
-        let ri10_21 = rot10_21.scale(0.004);
-        let ri10_22 = rot10_22.scale(0.004);
-        let hc10 = h10_x * com10_x + h10_y * com10_y + h10_z * com10_z;
-        let in10_ixx =
-            ri10_00 * rot9_00 + ri10_01 * rot10_01 + ri10_02 * rot10_02 + (hc10 - h10_x * com10_x);
-        let in10_iyy =
-            ri10_10 * rot9_10 + ri10_11 * rot10_11 + ri10_12 * rot10_12 + (hc10 - h10_y * com10_y);
-        let in10_izz =
-            ri10_20 * rot9_20 + ri10_21 * rot10_21 + ri10_22 * rot10_22 + (hc10 - h10_z * com10_z);
-        let in10_ixy =
-            ri10_00 * rot9_10 + ri10_01 * rot10_11 + ri10_02 * rot10_12 - h10_x * com10_y;
-        let in10_ixz =
-            ri10_00 * rot9_20 + ri10_01 * rot10_21 + ri10_02 * rot10_22 - h10_x * com10_z;
-        let in10_iyz =
-            ri10_10 * rot9_20 + ri10_11 * rot10_21 + ri10_12 * rot10_22 - h10_y * com10_z;
-        let neg_vel_ang1_x = s0 * qd1;
-        let vel_ang1_y = c0 * qd1;
-        let vel_lin1_x = lin1_x * qd1;
-        let vel_lin1_y = lin1_y * qd1;
-        let vel_lin1_z = lin1_z * qd1;
-        let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
-        let vel_ang2_y = vel_ang1_y + c0 * qd2;
-        let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
-        let vel_lin2_y = vel_lin1_y - neg_lin2_y * qd2;
-        let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
-        let neg_vel_ang3_x = neg_vel_ang2_x + s0 * qd3;
-        let vel_ang3_y = vel_ang2_y + c0 * qd3;
-        let vel_lin3_x = vel_lin2_x - neg_lin3_x * qd3;
-        let vel_lin3_y = vel_lin2_y - neg_lin3_y * qd3;
-        let vel_lin3_z = vel_lin2_z + lin3_z * qd3;
-        let vel_ang4_x = rot2_02 * qd4 - neg_vel_ang2_x;
-        let vel_ang4_y = vel_ang2_y + rot2_12 * qd4;
-        let vel_ang4_z = qd0 + rot2_22 * qd4;
-        let vel_lin4_x = vel_lin2_x + lin4_x * qd4;
-        let vel_lin4_y = vel_lin2_y + lin4_y * qd4;
-        let vel_lin4_z = vel_lin2_z + lin4_z * qd4;
-        let vel_ang5_x = vel_ang4_x - neg_rot4_01 * qd5;
-        let vel_ang5_y = vel_ang4_y + rot4_11 * qd5;
-        let vel_ang5_z = vel_ang4_z + rot4_21 * qd5;
-        let vel_lin5_x = vel_lin4_x + lin5_x * qd5;
-        let vel_lin5_y = vel_lin4_y - neg_lin5_y * qd5;
-        let vel_lin5_z = vel_lin4_z + lin5_z * qd5;
-        let vel_ang6_x = vel_ang5_x - neg_rot4_01 * qd6;
-        let vel_ang6_y = vel_ang5_y + rot4_11 * qd6;
-        let vel_ang6_z = vel_ang5_z + rot4_21 * qd6;
-        let vel_lin6_x = vel_lin5_x + lin6_x * qd6;
-        let vel_lin6_y = vel_lin5_y - neg_lin6_y * qd6;
-        let vel_lin6_z = vel_lin5_z + lin6_z * qd6;
-        let vel_ang7_x = vel_ang6_x - neg_rot4_01 * qd7;
-        let vel_ang7_y = vel_ang6_y + rot4_11 * qd7;
-        let vel_ang7_z = vel_ang6_z + rot4_21 * qd7;
-        let vel_lin7_x = vel_lin6_x + lin7_x * qd7;
-        let vel_lin7_y = vel_lin6_y - neg_lin7_y * qd7;
-        let vel_lin7_z = vel_lin6_z + lin7_z * qd7;
-        let vel_ang8_x = vel_ang6_x + rot6_02 * qd8;
-        let vel_ang8_y = vel_ang6_y + rot6_12 * qd8;
-        let vel_ang8_z = vel_ang6_z + rot6_22 * qd8;
-        let vel_lin8_x = vel_lin6_x + lin8_x * qd8;
-        let vel_lin8_y = vel_lin6_y + lin8_y * qd8;
-        let vel_lin8_z = vel_lin6_z + lin8_z * qd8;
-        let vel_ang9_x = vel_ang8_x - neg_rot8_01 * qd9;
-        let vel_ang9_y = vel_ang8_y + rot8_11 * qd9;
-        let vel_ang9_z = vel_ang8_z + rot8_21 * qd9;
-        let vel_lin9_x = vel_lin8_x + lin9_x * qd9;
-        let vel_lin9_y = vel_lin8_y - neg_lin9_y * qd9;
-        let vel_lin9_z = vel_lin8_z + lin9_z * qd9;
-        let vel_ang10_x = vel_ang9_x + rot9_00 * qd10;
-        let vel_ang10_y = vel_ang9_y + rot9_10 * qd10;
-        let vel_ang10_z = vel_ang9_z + rot9_20 * qd10;
-        let vel_lin10_x = vel_lin9_x + lin10_x * qd10;
-        let vel_lin10_y = vel_lin9_y + lin10_y * qd10;
-        let vel_lin10_z = vel_lin9_z + lin10_z * qd10;
-        let neg_acc_ang1_x = qd0 * c0 * qd1;
-        let neg_acc_ang1_y = qd0 * s0 * qd1;
-        let neg_acc_lin1_x = qd0 * lin1_y * qd1;
-        let acc_lin1_y = qd0 * lin1_x * qd1;
-        let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2;
-        let neg_acc_ang2_y = neg_acc_ang1_y + qd0 * s0 * qd2;
-        let acc_ang2_z = (vel_ang1_y * s0 - neg_vel_ang1_x * c0) * qd2;
-        let acc_lin2_x =
-            (vel_ang1_y * lin2_z + qd0 * neg_lin2_y - vel_lin1_z * c0) * qd2 - neg_acc_lin1_x;
-        let acc_lin2_y =
-            acc_lin1_y + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2;
-        let acc_lin2_z = (neg_vel_ang1_x * neg_lin2_y
-            + vel_ang1_y * neg_lin2_x
-            + (vel_lin1_x * c0 + vel_lin1_y * s0))
-            * qd2
-            + S::from_f64(9.81);
-        let neg_acc_ang3_x = neg_acc_ang2_x + qd0 * c0 * qd3;
-        let neg_acc_ang3_y = neg_acc_ang2_y + qd0 * s0 * qd3;
-        let acc_ang3_z = acc_ang2_z + (vel_ang2_y * s0 - neg_vel_ang2_x * c0) * qd3;
-        let acc_lin3_x =
-            acc_lin2_x + (vel_ang2_y * lin3_z + qd0 * neg_lin3_y - vel_lin2_z * c0) * qd3;
-        let acc_lin3_y =
-            acc_lin2_y + (neg_vel_ang2_x * lin3_z - qd0 * neg_lin3_x - vel_lin2_z * s0) * qd3;
-        let acc_lin3_z = acc_lin2_z
-            + (neg_vel_ang2_x * neg_lin3_y
-                + vel_ang2_y * neg_lin3_x
-                + (vel_lin2_x * c0 + vel_lin2_y * s0))
-                * qd3;
-        let acc_ang4_x = (vel_ang2_y * rot2_22 - qd0 * rot2_12) * qd4 - neg_acc_ang2_x;
-        let acc_ang4_y = (qd0 * rot2_02 + neg_vel_ang2_x * rot2_22) * qd4 - neg_acc_ang2_y;
-        let acc_ang4_z = acc_ang2_z - (neg_vel_ang2_x * rot2_12 + vel_ang2_y * rot2_02) * qd4;
-        let acc_lin4_x = acc_lin2_x
-            + (vel_ang2_y * lin4_z - qd0 * lin4_y + (vel_lin2_y * rot2_22 - vel_lin2_z * rot2_12))
-                * qd4;
-        let acc_lin4_y = acc_lin2_y
-            + (qd0 * lin4_x
-                + neg_vel_ang2_x * lin4_z
-                + (vel_lin2_z * rot2_02 - vel_lin2_x * rot2_22))
-                * qd4;
-        let acc_lin4_z = acc_lin2_z
-            + (vel_lin2_x * rot2_12
-                - vel_lin2_y * rot2_02
-                - (neg_vel_ang2_x * lin4_y + vel_ang2_y * lin4_x))
-                * qd4;
-        let acc_ang5_x = acc_ang4_x + (vel_ang4_y * rot4_21 - vel_ang4_z * rot4_11) * qd5;
-        let acc_ang5_y = acc_ang4_y - (vel_ang4_z * neg_rot4_01 + vel_ang4_x * rot4_21) * qd5;
-        let acc_ang5_z = acc_ang4_z + (vel_ang4_x * rot4_11 + vel_ang4_y * neg_rot4_01) * qd5;
-        let acc_lin5_x = acc_lin4_x
-            + (vel_ang4_y * lin5_z
-                + vel_ang4_z * neg_lin5_y
-                + (vel_lin4_y * rot4_21 - vel_lin4_z * rot4_11))
-                * qd5;
-        let acc_lin5_y = acc_lin4_y
-            + (vel_ang4_z * lin5_x
-                - vel_ang4_x * lin5_z
-                - (vel_lin4_z * neg_rot4_01 + vel_lin4_x * rot4_21))
-                * qd5;
-        let acc_lin5_z = acc_lin4_z
-            + (vel_lin4_x * rot4_11 + vel_lin4_y * neg_rot4_01
-                - (vel_ang4_x * neg_lin5_y + vel_ang4_y * lin5_x))
-                * qd5;
-        let acc_ang6_x = acc_ang5_x + (vel_ang5_y * rot4_21 - vel_ang5_z * rot4_11) * qd6;
-        let acc_ang6_y = acc_ang5_y - (vel_ang5_z * neg_rot4_01 + vel_ang5_x * rot4_21) * qd6;
-        let acc_ang6_z = acc_ang5_z + (vel_ang5_x * rot4_11 + vel_ang5_y * neg_rot4_01) * qd6;
-        let acc_lin6_x = acc_lin5_x
-            + (vel_ang5_y * lin6_z
-                + vel_ang5_z * neg_lin6_y
-                + (vel_lin5_y * rot4_21 - vel_lin5_z * rot4_11))
-                * qd6;
-        let acc_lin6_y = acc_lin5_y
-            + (vel_ang5_z * lin6_x
-                - vel_ang5_x * lin6_z
-                - (vel_lin5_z * neg_rot4_01 + vel_lin5_x * rot4_21))
-                * qd6;
-        let acc_lin6_z = acc_lin5_z
-            + (vel_lin5_x * rot4_11 + vel_lin5_y * neg_rot4_01
-                - (vel_ang5_x * neg_lin6_y + vel_ang5_y * lin6_x))
-                * qd6;
-        let acc_ang7_x = acc_ang6_x + (vel_ang6_y * rot4_21 - vel_ang6_z * rot4_11) * qd7;
-        let acc_ang7_y = acc_ang6_y - (vel_ang6_z * neg_rot4_01 + vel_ang6_x * rot4_21) * qd7;
-        let acc_ang7_z = acc_ang6_z + (vel_ang6_x * rot4_11 + vel_ang6_y * neg_rot4_01) * qd7;
-        let acc_lin7_x = acc_lin6_x
-            + (vel_ang6_y * lin7_z
-                + vel_ang6_z * neg_lin7_y
-                + (vel_lin6_y * rot4_21 - vel_lin6_z * rot4_11))
-                * qd7;
-        let acc_lin7_y = acc_lin6_y
-            + (vel_ang6_z * lin7_x
-                - vel_ang6_x * lin7_z
-                - (vel_lin6_z * neg_rot4_01 + vel_lin6_x * rot4_21))
-                * qd7;
-        let acc_lin7_z = acc_lin6_z
-            + (vel_lin6_x * rot4_11 + vel_lin6_y * neg_rot4_01
-                - (vel_ang6_x * neg_lin7_y + vel_ang6_y * lin7_x))
-                * qd7;
-        let acc_ang8_x = acc_ang6_x + (vel_ang6_y * rot6_22 - vel_ang6_z * rot6_12) * qd8;
-        let acc_ang8_y = acc_ang6_y + (vel_ang6_z * rot6_02 - vel_ang6_x * rot6_22) * qd8;
-        let acc_ang8_z = acc_ang6_z + (vel_ang6_x * rot6_12 - vel_ang6_y * rot6_02) * qd8;
-        let acc_lin8_x = acc_lin6_x
-            + (vel_ang6_y * lin8_z - vel_ang6_z * lin8_y
-                + (vel_lin6_y * rot6_22 - vel_lin6_z * rot6_12))
-                * qd8;
-        let acc_lin8_y = acc_lin6_y
-            + (vel_ang6_z * lin8_x - vel_ang6_x * lin8_z
-                + (vel_lin6_z * rot6_02 - vel_lin6_x * rot6_22))
-                * qd8;
-        let acc_lin8_z = acc_lin6_z
-            + (vel_ang6_x * lin8_y - vel_ang6_y * lin8_x
-                + (vel_lin6_x * rot6_12 - vel_lin6_y * rot6_02))
-                * qd8;
-        let acc_ang9_x = acc_ang8_x + (vel_ang8_y * rot8_21 - vel_ang8_z * rot8_11) * qd9;
-        let acc_ang9_y = acc_ang8_y - (vel_ang8_z * neg_rot8_01 + vel_ang8_x * rot8_21) * qd9;
-        let acc_ang9_z = acc_ang8_z + (vel_ang8_x * rot8_11 + vel_ang8_y * neg_rot8_01) * qd9;
-        let acc_lin9_x = acc_lin8_x
-            + (vel_ang8_y * lin9_z
-                + vel_ang8_z * neg_lin9_y
-                + (vel_lin8_y * rot8_21 - vel_lin8_z * rot8_11))
-                * qd9;
-        let acc_lin9_y = acc_lin8_y
-            + (vel_ang8_z * lin9_x
-                - vel_ang8_x * lin9_z
-                - (vel_lin8_z * neg_rot8_01 + vel_lin8_x * rot8_21))
-                * qd9;
-        let acc_lin9_z = acc_lin8_z
-            + (vel_lin8_x * rot8_11 + vel_lin8_y * neg_rot8_01
-                - (vel_ang8_x * neg_lin9_y + vel_ang8_y * lin9_x))
-                * qd9;
-        let acc_ang10_x = acc_ang9_x + (vel_ang9_y * rot9_20 - vel_ang9_z * rot9_10) * qd10;
-        let acc_ang10_y = acc_ang9_y + (vel_ang9_z * rot9_00 - vel_ang9_x * rot9_20) * qd10;
-        let acc_ang10_z = acc_ang9_z + (vel_ang9_x * rot9_10 - vel_ang9_y * rot9_00) * qd10;
-        let acc_lin10_x = acc_lin9_x
-            + (vel_ang9_y * lin10_z - vel_ang9_z * lin10_y
-                + (vel_lin9_y * rot9_20 - vel_lin9_z * rot9_10))
-                * qd10;
-        let acc_lin10_y = acc_lin9_y
-            + (vel_ang9_z * lin10_x - vel_ang9_x * lin10_z
-                + (vel_lin9_z * rot9_00 - vel_lin9_x * rot9_20))
-                * qd10;
-        let acc_lin10_z = acc_lin9_z
-            + (vel_ang9_x * lin10_y - vel_ang9_y * lin10_x
-                + (vel_lin9_x * rot9_10 - vel_lin9_y * rot9_00))
-                * qd10;
-        let f_ang10_x = in10_ixx * acc_ang10_x
-            + in10_ixy * acc_ang10_y
-            + in10_ixz * acc_ang10_z
-            + (h10_y * acc_lin10_z - h10_z * acc_lin10_y)
-            + (vel_ang10_y
-                * (in10_ixz * vel_ang10_x
-                    + in10_iyz * vel_ang10_y
-                    + in10_izz * vel_ang10_z
-                    + (h10_x * vel_lin10_y - h10_y * vel_lin10_x))
-                - vel_ang10_z
-                    * (in10_ixy * vel_ang10_x
-                        + in10_iyy * vel_ang10_y
-                        + in10_iyz * vel_ang10_z
-                        + (h10_z * vel_lin10_x - h10_x * vel_lin10_z))
-                + (vel_lin10_y
-                    * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x))
-                    - vel_lin10_z
-                        * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z))));
-        let f_ang10_y = in10_ixy * acc_ang10_x
-            + in10_iyy * acc_ang10_y
-            + in10_iyz * acc_ang10_z
-            + (h10_z * acc_lin10_x - h10_x * acc_lin10_z)
-            + (vel_ang10_z
-                * (in10_ixx * vel_ang10_x
-                    + in10_ixy * vel_ang10_y
-                    + in10_ixz * vel_ang10_z
-                    + (h10_y * vel_lin10_z - h10_z * vel_lin10_y))
-                - vel_ang10_x
-                    * (in10_ixz * vel_ang10_x
-                        + in10_iyz * vel_ang10_y
-                        + in10_izz * vel_ang10_z
-                        + (h10_x * vel_lin10_y - h10_y * vel_lin10_x))
-                + (vel_lin10_z
-                    * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y))
-                    - vel_lin10_x
-                        * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x))));
-        let f_ang10_z = in10_ixz * acc_ang10_x
-            + in10_iyz * acc_ang10_y
-            + in10_izz * acc_ang10_z
-            + (h10_x * acc_lin10_y - h10_y * acc_lin10_x)
-            + (vel_ang10_x
-                * (in10_ixy * vel_ang10_x
-                    + in10_iyy * vel_ang10_y
-                    + in10_iyz * vel_ang10_z
-                    + (h10_z * vel_lin10_x - h10_x * vel_lin10_z))
-                - vel_ang10_y
-                    * (in10_ixx * vel_ang10_x
-                        + in10_ixy * vel_ang10_y
-                        + in10_ixz * vel_ang10_z
-                        + (h10_y * vel_lin10_z - h10_z * vel_lin10_y))
-                + (vel_lin10_x
-                    * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z))
-                    - vel_lin10_y
-                        * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y))));
-        let f_lin10_x = acc_lin10_x.scale(2.5) - (h10_y * acc_ang10_z - h10_z * acc_ang10_y)
-            + (vel_ang10_y
-                * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x))
-                - vel_ang10_z
-                    * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z)));
-        let f_lin10_y = acc_lin10_y.scale(2.5) - (h10_z * acc_ang10_x - h10_x * acc_ang10_z)
-            + (vel_ang10_z
-                * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y))
-                - vel_ang10_x
-                    * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x)));
-        let f_lin10_z = acc_lin10_z.scale(2.5) - (h10_x * acc_ang10_y - h10_y * acc_ang10_x)
-            + (vel_ang10_x
-                * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z))
-                - vel_ang10_y
-                    * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y)));
-        let tau10 = rot9_00 * f_ang10_x
-            + rot9_10 * f_ang10_y
-            + rot9_20 * f_ang10_z
-            + (lin10_x * f_lin10_x + lin10_y * f_lin10_y + lin10_z * f_lin10_z);
-        let f_ang9_x = in9_ixx * acc_ang9_x
-            + in9_ixy * acc_ang9_y
-            + in9_ixz * acc_ang9_z
-            + (h9_y * acc_lin9_z - h9_z * acc_lin9_y)
-            + (vel_ang9_y
-                * (in9_ixz * vel_ang9_x
-                    + in9_iyz * vel_ang9_y
-                    + in9_izz * vel_ang9_z
-                    + (h9_x * vel_lin9_y - h9_y * vel_lin9_x))
-                - vel_ang9_z
-                    * (in9_ixy * vel_ang9_x
-                        + in9_iyy * vel_ang9_y
-                        + in9_iyz * vel_ang9_z
-                        + (h9_z * vel_lin9_x - h9_x * vel_lin9_z))
-                + (vel_lin9_y * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x))
-                    - vel_lin9_z
-                        * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z))))
-            + f_ang10_x;
-        let f_ang9_y = in9_ixy * acc_ang9_x
-            + in9_iyy * acc_ang9_y
-            + in9_iyz * acc_ang9_z
-            + (h9_z * acc_lin9_x - h9_x * acc_lin9_z)
-            + (vel_ang9_z
-                * (in9_ixx * vel_ang9_x
-                    + in9_ixy * vel_ang9_y
-                    + in9_ixz * vel_ang9_z
-                    + (h9_y * vel_lin9_z - h9_z * vel_lin9_y))
-                - vel_ang9_x
-                    * (in9_ixz * vel_ang9_x
-                        + in9_iyz * vel_ang9_y
-                        + in9_izz * vel_ang9_z
-                        + (h9_x * vel_lin9_y - h9_y * vel_lin9_x))
-                + (vel_lin9_z * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y))
-                    - vel_lin9_x
-                        * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x))))
-            + f_ang10_y;
-        let f_ang9_z = in9_ixz * acc_ang9_x
-            + in9_iyz * acc_ang9_y
-            + in9_izz * acc_ang9_z
-            + (h9_x * acc_lin9_y - h9_y * acc_lin9_x)
-            + (vel_ang9_x
-                * (in9_ixy * vel_ang9_x
-                    + in9_iyy * vel_ang9_y
-                    + in9_iyz * vel_ang9_z
-                    + (h9_z * vel_lin9_x - h9_x * vel_lin9_z))
-                - vel_ang9_y
-                    * (in9_ixx * vel_ang9_x
-                        + in9_ixy * vel_ang9_y
-                        + in9_ixz * vel_ang9_z
-                        + (h9_y * vel_lin9_z - h9_z * vel_lin9_y))
-                + (vel_lin9_x * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z))
-                    - vel_lin9_y
-                        * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y))))
-            + f_ang10_z;
-        let f_lin9_x = acc_lin9_x.scale(0.5) - (h9_y * acc_ang9_z - h9_z * acc_ang9_y)
-            + (vel_ang9_y * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x))
-                - vel_ang9_z * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z)))
-            + f_lin10_x;
-        let f_lin9_y = acc_lin9_y.scale(0.5) - (h9_z * acc_ang9_x - h9_x * acc_ang9_z)
-            + (vel_ang9_z * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y))
-                - vel_ang9_x * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x)))
-            + f_lin10_y;
-        let f_lin9_z = acc_lin9_z.scale(0.5) - (h9_x * acc_ang9_y - h9_y * acc_ang9_x)
-            + (vel_ang9_x * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z))
-                - vel_ang9_y * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y)))
-            + f_lin10_z;
-        let tau9 = rot8_11 * f_ang9_y - neg_rot8_01 * f_ang9_x
-            + rot8_21 * f_ang9_z
-            + (lin9_x * f_lin9_x - neg_lin9_y * f_lin9_y + lin9_z * f_lin9_z);
-        let f_ang8_x = in8_ixx * acc_ang8_x
-            + in8_ixy * acc_ang8_y
-            + in8_ixz * acc_ang8_z
-            + (h8_y * acc_lin8_z - h8_z * acc_lin8_y)
-            + (vel_ang8_y
-                * (in8_ixz * vel_ang8_x
-                    + in8_iyz * vel_ang8_y
-                    + in8_izz * vel_ang8_z
-                    + (h8_x * vel_lin8_y - h8_y * vel_lin8_x))
-                - vel_ang8_z
-                    * (in8_ixy * vel_ang8_x
-                        + in8_iyy * vel_ang8_y
-                        + in8_iyz * vel_ang8_z
-                        + (h8_z * vel_lin8_x - h8_x * vel_lin8_z))
-                + (vel_lin8_y * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x))
-                    - vel_lin8_z
-                        * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z))))
-            + f_ang9_x;
-        let f_ang8_y = in8_ixy * acc_ang8_x
-            + in8_iyy * acc_ang8_y
-            + in8_iyz * acc_ang8_z
-            + (h8_z * acc_lin8_x - h8_x * acc_lin8_z)
-            + (vel_ang8_z
-                * (in8_ixx * vel_ang8_x
-                    + in8_ixy * vel_ang8_y
-                    + in8_ixz * vel_ang8_z
-                    + (h8_y * vel_lin8_z - h8_z * vel_lin8_y))
-                - vel_ang8_x
-                    * (in8_ixz * vel_ang8_x
-                        + in8_iyz * vel_ang8_y
-                        + in8_izz * vel_ang8_z
-                        + (h8_x * vel_lin8_y - h8_y * vel_lin8_x))
-                + (vel_lin8_z * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y))
-                    - vel_lin8_x
-                        * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x))))
-            + f_ang9_y;
-        let f_ang8_z = in8_ixz * acc_ang8_x
-            + in8_iyz * acc_ang8_y
-            + in8_izz * acc_ang8_z
-            + (h8_x * acc_lin8_y - h8_y * acc_lin8_x)
-            + (vel_ang8_x
-                * (in8_ixy * vel_ang8_x
-                    + in8_iyy * vel_ang8_y
-                    + in8_iyz * vel_ang8_z
-                    + (h8_z * vel_lin8_x - h8_x * vel_lin8_z))
-                - vel_ang8_y
-                    * (in8_ixx * vel_ang8_x
-                        + in8_ixy * vel_ang8_y
-                        + in8_ixz * vel_ang8_z
-                        + (h8_y * vel_lin8_z - h8_z * vel_lin8_y))
-                + (vel_lin8_x * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z))
-                    - vel_lin8_y
-                        * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y))))
-            + f_ang9_z;
-        let f_lin8_x = acc_lin8_x.scale(0.5) - (h8_y * acc_ang8_z - h8_z * acc_ang8_y)
-            + (vel_ang8_y * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x))
-                - vel_ang8_z * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z)))
-            + f_lin9_x;
-        let f_lin8_y = acc_lin8_y.scale(0.5) - (h8_z * acc_ang8_x - h8_x * acc_ang8_z)
-            + (vel_ang8_z * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y))
-                - vel_ang8_x * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x)))
-            + f_lin9_y;
-        let f_lin8_z = acc_lin8_z.scale(0.5) - (h8_x * acc_ang8_y - h8_y * acc_ang8_x)
-            + (vel_ang8_x * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z))
-                - vel_ang8_y * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y)))
-            + f_lin9_z;
-        let tau8 = rot6_02 * f_ang8_x
-            + rot6_12 * f_ang8_y
-            + rot6_22 * f_ang8_z
-            + (lin8_x * f_lin8_x + lin8_y * f_lin8_y + lin8_z * f_lin8_z);
-        let f_ang7_x = in7_ixx * acc_ang7_x
-            + in7_ixy * acc_ang7_y
-            + in7_ixz * acc_ang7_z
-            + (h7_y * acc_lin7_z - h7_z * acc_lin7_y)
-            + (vel_ang7_y
-                * (in7_ixz * vel_ang7_x
-                    + in7_iyz * vel_ang7_y
-                    + in7_izz * vel_ang7_z
-                    + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                - vel_ang7_z
-                    * (in7_ixy * vel_ang7_x
-                        + in7_iyy * vel_ang7_y
-                        + in7_iyz * vel_ang7_z
-                        + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                + (vel_lin7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                    - vel_lin7_z
-                        * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))));
-        let f_ang7_y = in7_ixy * acc_ang7_x
-            + in7_iyy * acc_ang7_y
-            + in7_iyz * acc_ang7_z
-            + (h7_z * acc_lin7_x - h7_x * acc_lin7_z)
-            + (vel_ang7_z
-                * (in7_ixx * vel_ang7_x
-                    + in7_ixy * vel_ang7_y
-                    + in7_ixz * vel_ang7_z
-                    + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                - vel_ang7_x
-                    * (in7_ixz * vel_ang7_x
-                        + in7_iyz * vel_ang7_y
-                        + in7_izz * vel_ang7_z
-                        + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                + (vel_lin7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                    - vel_lin7_x
-                        * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))));
-        let f_ang7_z = in7_ixz * acc_ang7_x
-            + in7_iyz * acc_ang7_y
-            + in7_izz * acc_ang7_z
-            + (h7_x * acc_lin7_y - h7_y * acc_lin7_x)
-            + (vel_ang7_x
-                * (in7_ixy * vel_ang7_x
-                    + in7_iyy * vel_ang7_y
-                    + in7_iyz * vel_ang7_z
-                    + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                - vel_ang7_y
-                    * (in7_ixx * vel_ang7_x
-                        + in7_ixy * vel_ang7_y
-                        + in7_ixz * vel_ang7_z
-                        + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                + (vel_lin7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                    - vel_lin7_y
-                        * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))));
-        let f_lin7_x = acc_lin7_x.scale(0.3) - (h7_y * acc_ang7_z - h7_z * acc_ang7_y)
-            + (vel_ang7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                - vel_ang7_z * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z)));
-        let f_lin7_y = acc_lin7_y.scale(0.3) - (h7_z * acc_ang7_x - h7_x * acc_ang7_z)
-            + (vel_ang7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                - vel_ang7_x * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x)));
-        let f_lin7_z = acc_lin7_z.scale(0.3) - (h7_x * acc_ang7_y - h7_y * acc_ang7_x)
-            + (vel_ang7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                - vel_ang7_y * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y)));
-        let tau7 = rot4_11 * f_ang7_y - neg_rot4_01 * f_ang7_x
-            + rot4_21 * f_ang7_z
-            + (lin7_x * f_lin7_x - neg_lin7_y * f_lin7_y + lin7_z * f_lin7_z);
-        let f_ang6_x = in6_ixx * acc_ang6_x
-            + in6_ixy * acc_ang6_y
-            + in6_ixz * acc_ang6_z
-            + (h6_y * acc_lin6_z - h6_z * acc_lin6_y)
-            + (vel_ang6_y
-                * (in6_ixz * vel_ang6_x
-                    + in6_iyz * vel_ang6_y
-                    + in6_izz * vel_ang6_z
-                    + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                - vel_ang6_z
-                    * (in6_ixy * vel_ang6_x
-                        + in6_iyy * vel_ang6_y
-                        + in6_iyz * vel_ang6_z
-                        + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                + (vel_lin6_y * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                    - vel_lin6_z
-                        * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))))
-            + f_ang8_x
-            + f_ang7_x;
-        let f_ang6_y = in6_ixy * acc_ang6_x
-            + in6_iyy * acc_ang6_y
-            + in6_iyz * acc_ang6_z
-            + (h6_z * acc_lin6_x - h6_x * acc_lin6_z)
-            + (vel_ang6_z
-                * (in6_ixx * vel_ang6_x
-                    + in6_ixy * vel_ang6_y
-                    + in6_ixz * vel_ang6_z
-                    + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                - vel_ang6_x
-                    * (in6_ixz * vel_ang6_x
-                        + in6_iyz * vel_ang6_y
-                        + in6_izz * vel_ang6_z
-                        + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                + (vel_lin6_z * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                    - vel_lin6_x
-                        * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))))
-            + f_ang8_y
-            + f_ang7_y;
-        let f_ang6_z = in6_ixz * acc_ang6_x
-            + in6_iyz * acc_ang6_y
-            + in6_izz * acc_ang6_z
-            + (h6_x * acc_lin6_y - h6_y * acc_lin6_x)
-            + (vel_ang6_x
-                * (in6_ixy * vel_ang6_x
-                    + in6_iyy * vel_ang6_y
-                    + in6_iyz * vel_ang6_z
-                    + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                - vel_ang6_y
-                    * (in6_ixx * vel_ang6_x
-                        + in6_ixy * vel_ang6_y
-                        + in6_ixz * vel_ang6_z
-                        + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                + (vel_lin6_x * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                    - vel_lin6_y
-                        * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))))
-            + f_ang8_z
-            + f_ang7_z;
-        let f_lin6_x = acc_lin6_x.scale(0.8) - (h6_y * acc_ang6_z - h6_z * acc_ang6_y)
-            + (vel_ang6_y * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                - vel_ang6_z * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z)))
-            + f_lin8_x
-            + f_lin7_x;
-        let f_lin6_y = acc_lin6_y.scale(0.8) - (h6_z * acc_ang6_x - h6_x * acc_ang6_z)
-            + (vel_ang6_z * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                - vel_ang6_x * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x)))
-            + f_lin8_y
-            + f_lin7_y;
-        let f_lin6_z = acc_lin6_z.scale(0.8) - (h6_x * acc_ang6_y - h6_y * acc_ang6_x)
-            + (vel_ang6_x * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                - vel_ang6_y * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y)))
-            + f_lin8_z
-            + f_lin7_z;
-        let tau6 = rot4_11 * f_ang6_y - neg_rot4_01 * f_ang6_x
-            + rot4_21 * f_ang6_z
-            + (lin6_x * f_lin6_x - neg_lin6_y * f_lin6_y + lin6_z * f_lin6_z);
-        let f_ang5_x = in5_ixx * acc_ang5_x
-            + in5_ixy * acc_ang5_y
-            + in5_ixz * acc_ang5_z
-            + (h5_y * acc_lin5_z - h5_z * acc_lin5_y)
-            + (vel_ang5_y
-                * (in5_ixz * vel_ang5_x
-                    + in5_iyz * vel_ang5_y
-                    + in5_izz * vel_ang5_z
-                    + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                - vel_ang5_z
-                    * (in5_ixy * vel_ang5_x
-                        + in5_iyy * vel_ang5_y
-                        + in5_iyz * vel_ang5_z
-                        + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                + (vel_lin5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                    - vel_lin5_z
-                        * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))))
-            + f_ang6_x;
-        let f_ang5_y = in5_ixy * acc_ang5_x
-            + in5_iyy * acc_ang5_y
-            + in5_iyz * acc_ang5_z
-            + (h5_z * acc_lin5_x - h5_x * acc_lin5_z)
-            + (vel_ang5_z
-                * (in5_ixx * vel_ang5_x
-                    + in5_ixy * vel_ang5_y
-                    + in5_ixz * vel_ang5_z
-                    + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                - vel_ang5_x
-                    * (in5_ixz * vel_ang5_x
-                        + in5_iyz * vel_ang5_y
-                        + in5_izz * vel_ang5_z
-                        + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                + (vel_lin5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                    - vel_lin5_x
-                        * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))))
-            + f_ang6_y;
-        let f_ang5_z = in5_ixz * acc_ang5_x
-            + in5_iyz * acc_ang5_y
-            + in5_izz * acc_ang5_z
-            + (h5_x * acc_lin5_y - h5_y * acc_lin5_x)
-            + (vel_ang5_x
-                * (in5_ixy * vel_ang5_x
-                    + in5_iyy * vel_ang5_y
-                    + in5_iyz * vel_ang5_z
-                    + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                - vel_ang5_y
-                    * (in5_ixx * vel_ang5_x
-                        + in5_ixy * vel_ang5_y
-                        + in5_ixz * vel_ang5_z
-                        + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                + (vel_lin5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                    - vel_lin5_y
-                        * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))))
-            + f_ang6_z;
-        let f_lin5_x = acc_lin5_x.scale(0.5) - (h5_y * acc_ang5_z - h5_z * acc_ang5_y)
-            + (vel_ang5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                - vel_ang5_z * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z)))
-            + f_lin6_x;
-        let f_lin5_y = acc_lin5_y.scale(0.5) - (h5_z * acc_ang5_x - h5_x * acc_ang5_z)
-            + (vel_ang5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                - vel_ang5_x * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x)))
-            + f_lin6_y;
-        let f_lin5_z = acc_lin5_z.scale(0.5) - (h5_x * acc_ang5_y - h5_y * acc_ang5_x)
-            + (vel_ang5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                - vel_ang5_y * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y)))
-            + f_lin6_z;
-        let tau5 = rot4_11 * f_ang5_y - neg_rot4_01 * f_ang5_x
-            + rot4_21 * f_ang5_z
-            + (lin5_x * f_lin5_x - neg_lin5_y * f_lin5_y + lin5_z * f_lin5_z);
-        let f_ang4_x = in4_ixx * acc_ang4_x
-            + in4_ixy * acc_ang4_y
-            + in4_ixz * acc_ang4_z
-            + (com4_y * acc_lin4_z - com4_z * acc_lin4_y)
-            + (vel_ang4_y
-                * (in4_ixz * vel_ang4_x
-                    + in4_iyz * vel_ang4_y
-                    + in4_izz * vel_ang4_z
-                    + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                - vel_ang4_z
-                    * (in4_ixy * vel_ang4_x
-                        + in4_iyy * vel_ang4_y
-                        + in4_iyz * vel_ang4_z
-                        + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                + (vel_lin4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                    - vel_lin4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))))
-            + f_ang5_x;
-        let f_ang4_y = in4_ixy * acc_ang4_x
-            + in4_iyy * acc_ang4_y
-            + in4_iyz * acc_ang4_z
-            + (com4_z * acc_lin4_x - com4_x * acc_lin4_z)
-            + (vel_ang4_z
-                * (in4_ixx * vel_ang4_x
-                    + in4_ixy * vel_ang4_y
-                    + in4_ixz * vel_ang4_z
-                    + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                - vel_ang4_x
-                    * (in4_ixz * vel_ang4_x
-                        + in4_iyz * vel_ang4_y
-                        + in4_izz * vel_ang4_z
-                        + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                + (vel_lin4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                    - vel_lin4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))))
-            + f_ang5_y;
-        let f_ang4_z = in4_ixz * acc_ang4_x
-            + in4_iyz * acc_ang4_y
-            + in4_izz * acc_ang4_z
-            + (com4_x * acc_lin4_y - com4_y * acc_lin4_x)
-            + (vel_ang4_x
-                * (in4_ixy * vel_ang4_x
-                    + in4_iyy * vel_ang4_y
-                    + in4_iyz * vel_ang4_z
-                    + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                - vel_ang4_y
-                    * (in4_ixx * vel_ang4_x
-                        + in4_ixy * vel_ang4_y
-                        + in4_ixz * vel_ang4_z
-                        + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                + (vel_lin4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                    - vel_lin4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))))
-            + f_ang5_z;
-        let f_lin4_x = acc_lin4_x - (com4_y * acc_ang4_z - com4_z * acc_ang4_y)
-            + (vel_ang4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                - vel_ang4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z)))
-            + f_lin5_x;
-        let f_lin4_y = acc_lin4_y - (com4_z * acc_ang4_x - com4_x * acc_ang4_z)
-            + (vel_ang4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                - vel_ang4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x)))
-            + f_lin5_y;
-        let f_lin4_z = acc_lin4_z - (com4_x * acc_ang4_y - com4_y * acc_ang4_x)
-            + (vel_ang4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                - vel_ang4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y)))
-            + f_lin5_z;
-        let tau4 = rot2_02 * f_ang4_x
-            + rot2_12 * f_ang4_y
-            + rot2_22 * f_ang4_z
-            + (lin4_x * f_lin4_x + lin4_y * f_lin4_y + lin4_z * f_lin4_z);
-        let f_ang3_x = in3_ixz * acc_ang3_z - (in3_ixx * neg_acc_ang3_x + in3_ixy * neg_acc_ang3_y)
-            + (h3_y * acc_lin3_z - h3_z * acc_lin3_y)
-            + (vel_ang3_y
-                * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                    + in3_izz * qd0
-                    + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                - qd0
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                + (vel_lin3_y
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                    - vel_lin3_z * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))));
-        let f_ang3_y = in3_iyz * acc_ang3_z - (in3_ixy * neg_acc_ang3_x + in3_iyy * neg_acc_ang3_y)
-            + (h3_z * acc_lin3_x - h3_x * acc_lin3_z)
-            + (qd0
-                * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                    + in3_ixz * qd0
-                    + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))
-                + neg_vel_ang3_x
-                    * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                        + in3_izz * qd0
-                        + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                + (vel_lin3_z * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                    - vel_lin3_x
-                        * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))));
-        let f_ang3_z = in3_izz * acc_ang3_z - (in3_ixz * neg_acc_ang3_x + in3_iyz * neg_acc_ang3_y)
-            + (h3_x * acc_lin3_y - h3_y * acc_lin3_x)
-            + (vel_lin3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                - vel_lin3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                - (neg_vel_ang3_x
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                    + vel_ang3_y
-                        * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                            + in3_ixz * qd0
-                            + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))));
-        let f_lin3_x = acc_lin3_x.scale(0.8) - (h3_y * acc_ang3_z + h3_z * neg_acc_ang3_y)
-            + (vel_ang3_y * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                - qd0 * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0)));
-        let f_lin3_y = acc_lin3_y.scale(0.8)
-            + (h3_z * neg_acc_ang3_x + h3_x * acc_ang3_z)
-            + (qd0 * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                + neg_vel_ang3_x
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x)));
-        let f_lin3_z = acc_lin3_z.scale(0.8)
-            - (h3_y * neg_acc_ang3_x - h3_x * neg_acc_ang3_y)
-            - (neg_vel_ang3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                + vel_ang3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y)));
-        let tau3 = c0 * f_ang3_y - s0 * f_ang3_x
-            + (lin3_z * f_lin3_z - (neg_lin3_x * f_lin3_x + neg_lin3_y * f_lin3_y));
-        let f_ang2_x = in2_ixz * acc_ang2_z - (in2_ixx * neg_acc_ang2_x + in2_ixy * neg_acc_ang2_y)
-            + (h2_y * acc_lin2_z - h2_z * acc_lin2_y)
-            + (vel_ang2_y
-                * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                    + in2_izz * qd0
-                    + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                - qd0
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                + (vel_lin2_y
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                    - vel_lin2_z * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))))
-            + f_ang4_x
-            + f_ang3_x;
-        let f_ang2_y = in2_iyz * acc_ang2_z - (in2_ixy * neg_acc_ang2_x + in2_iyy * neg_acc_ang2_y)
-            + (h2_z * acc_lin2_x - h2_x * acc_lin2_z)
-            + (qd0
-                * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                    + in2_ixz * qd0
-                    + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))
-                + neg_vel_ang2_x
-                    * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                        + in2_izz * qd0
-                        + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                + (vel_lin2_z * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                    - vel_lin2_x
-                        * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))))
-            + f_ang4_y
-            + f_ang3_y;
-        let f_ang2_z = in2_izz * acc_ang2_z - (in2_ixz * neg_acc_ang2_x + in2_iyz * neg_acc_ang2_y)
-            + (h2_x * acc_lin2_y - h2_y * acc_lin2_x)
-            + (vel_lin2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                - vel_lin2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                - (neg_vel_ang2_x
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                    + vel_ang2_y
-                        * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                            + in2_ixz * qd0
-                            + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))))
-            + f_ang4_z
-            + f_ang3_z;
-        let f_lin2_x = acc_lin2_x.scale(1.5) - (h2_y * acc_ang2_z + h2_z * neg_acc_ang2_y)
-            + (vel_ang2_y * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                - qd0 * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0)))
-            + f_lin4_x
-            + f_lin3_x;
-        let f_lin2_y = acc_lin2_y.scale(1.5)
-            + (h2_z * neg_acc_ang2_x + h2_x * acc_ang2_z)
-            + (qd0 * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                + neg_vel_ang2_x
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x)))
-            + f_lin4_y
-            + f_lin3_y;
-        let f_lin2_z = acc_lin2_z.scale(1.5)
-            - (h2_y * neg_acc_ang2_x - h2_x * neg_acc_ang2_y)
-            - (neg_vel_ang2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                + vel_ang2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y)))
-            + f_lin4_z
-            + f_lin3_z;
-        let tau2 = c0 * f_ang2_y - s0 * f_ang2_x
-            + (lin2_z * f_lin2_z - (neg_lin2_x * f_lin2_x + neg_lin2_y * f_lin2_y));
-        let f_ang1_x = h1_y.scale(9.81)
-            - h1_z * acc_lin1_y
-            - (in1_ixx * neg_acc_ang1_x + in1_ixy * neg_acc_ang1_y)
-            + (vel_ang1_y
-                * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                    + in1_izz * qd0
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                - qd0
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                + (vel_lin1_y
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-                    - vel_lin1_z * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))))
-            + f_ang2_x;
-        let f_ang1_y = qd0
-            * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                + in1_ixz * qd0
-                + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))
-            + neg_vel_ang1_x
-                * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                    + in1_izz * qd0
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-            + (vel_lin1_z * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                - vel_lin1_x
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x)))
-            - (in1_ixy * neg_acc_ang1_x
-                + in1_iyy * neg_acc_ang1_y
-                + (h1_z * neg_acc_lin1_x + h1_x.scale(9.81)))
-            + f_ang2_y;
-        let f_ang1_z = h1_x * acc_lin1_y + h1_y * neg_acc_lin1_x
-            - (in1_ixz * neg_acc_ang1_x + in1_iyz * neg_acc_ang1_y)
-            + (vel_lin1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                - vel_lin1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                - (neg_vel_ang1_x
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                    + vel_ang1_y
-                        * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                            + in1_ixz * qd0
-                            + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))))
-            + f_ang2_z;
-        let f_lin1_x = vel_ang1_y
-            * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-            - qd0 * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-            - (neg_acc_lin1_x.scale(1.2) + h1_z * neg_acc_ang1_y)
-            + f_lin2_x;
-        let f_lin1_y = acc_lin1_y.scale(1.2)
-            + h1_z * neg_acc_ang1_x
-            + (qd0 * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                + neg_vel_ang1_x
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x)))
-            + f_lin2_y;
-        let f_lin1_z = S::from_f64(11.772)
-            - (h1_y * neg_acc_ang1_x - h1_x * neg_acc_ang1_y)
-            - (neg_vel_ang1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                + vel_ang1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y)))
-            + f_lin2_z;
-        let tau1 = c0 * f_ang1_y - s0 * f_ang1_x
-            + (lin1_x * f_lin1_x + lin1_y * f_lin1_y + lin1_z * f_lin1_z);
-        bias[0] = f_ang1_z;
-        bias[1] = tau1;
-        bias[2] = tau2;
-        bias[3] = tau3;
-        bias[4] = tau4;
-        bias[5] = tau5;
-        bias[6] = tau6;
-        bias[7] = tau7;
-        bias[8] = tau8;
-        bias[9] = tau9;
-        bias[10] = tau10;
+        let neg_w1_x = s1 * qd0;
+        let w1_z = c1 * qd0;
+        let v1_y = qd0.scale(0.05);
+        let neg_aw1_x = w1_z * qd1;
+        let neg_aw1_z = neg_w1_x * qd1;
+        let neg_av1_x = s1.scale(9.81);
+        let av1_z = c1.scale(9.81);
+        let neg_lw1_x = neg_w1_x.scale(0.0006);
+        let lw1_y = qd1.scale(0.064);
+        let lw1_z = w1_z.scale(0.064) + v1_y.scale(0.24);
+        let neg_pv1_z = qd1.scale(0.24);
+        let neg_w2_x = c2 * neg_w1_x + s2 * w1_z;
+        let w2_y = qd1 + qd2;
+        let w2_z = c2 * w1_z - s2 * neg_w1_x;
+        let v2_x = s2 * qd1.scale(0.4);
+        let v2_y = v1_y + w1_z.scale(0.4);
+        let neg_v2_z = c2 * qd1.scale(0.4);
+        let aw2_x = s2 * neg_aw1_z - c2 * neg_aw1_x - w2_z * qd2;
+        let neg_aw2_z = s2 * neg_aw1_x + c2 * neg_aw1_z + neg_w2_x * qd2;
+        let av2_x = neg_v2_z * qd2 - (c2 * neg_av1_x + s2 * av1_z);
+        let neg_av2_y = neg_aw1_z.scale(0.4);
+        let av2_z = c2 * av1_z - s2 * neg_av1_x + v2_x * qd2;
+        let lw2_x = w2_z.scale(0.0018) - neg_w2_x.scale(0.0044) + v2_y.scale(0.06);
+        let lw2_y = w2_y.scale(0.00575) + (neg_v2_z.scale(0.045) - v2_x.scale(0.06));
+        let lw2_z = w2_z.scale(0.00285) - neg_w2_x.scale(0.0018) + v2_y.scale(0.045);
+        let pv2_x = v2_x.scale(1.5) - w2_y.scale(0.06);
+        let pv2_y = v2_y.scale(1.5) - (neg_w2_x.scale(0.06) - w2_z.scale(0.045));
+        let neg_pv2_z = neg_v2_z.scale(1.5) + w2_y.scale(0.045);
+        let neg_w3_x = c3 * neg_w2_x + s3 * w2_z;
+        let w3_y = w2_y + qd3;
+        let w3_z = c3 * w2_z - s3 * neg_w2_x;
+        let v3_x = c3 * (v2_x - w2_y.scale(0.08)) + s3 * neg_v2_z;
+        let v3_y = v2_y - neg_w2_x.scale(0.08);
+        let v3_z = s3 * (v2_x - w2_y.scale(0.08)) - c3 * neg_v2_z;
+        let aw3_x = c3 * aw2_x + s3 * neg_aw2_z - w3_z * qd3;
+        let aw3_z = s3 * aw2_x - c3 * neg_aw2_z - neg_w3_x * qd3;
+        let av3_x = c3 * av2_x - s3 * av2_z - v3_z * qd3;
+        let av3_y = aw2_x.scale(0.08) - neg_av2_y;
+        let av3_z = s3 * av2_x + c3 * av2_z + v3_x * qd3;
+        let neg_lw3_x = neg_w3_x.scale(0.0004);
+        let lw3_y = w3_y.scale(0.04267000000000001) + v3_z.scale(0.16000000000000003);
+        let lw3_z = w3_z.scale(0.04267000000000001) - v3_y.scale(0.16000000000000003);
+        let pv3_x = v3_x.scale(0.8);
+        let pv3_y = v3_y.scale(0.8) - w3_z.scale(0.16000000000000003);
+        let pv3_z = v3_z.scale(0.8) + w3_y.scale(0.16000000000000003);
+        let w4_x = s4 * w2_y - c4 * neg_w2_x;
+        let w4_y = s4 * neg_w2_x + c4 * w2_y;
+        let w4_z = w2_z + qd4;
+        let v4_x = c4 * v2_x + s4 * (v2_y + w2_z.scale(0.05));
+        let v4_y = c4 * (v2_y + w2_z.scale(0.05)) - s4 * v2_x;
+        let neg_v4_z = neg_v2_z + w2_y.scale(0.05);
+        let aw4_x = c4 * aw2_x + w4_y * qd4;
+        let neg_aw4_y = s4 * aw2_x + w4_x * qd4;
+        let av4_x = c4 * av2_x - s4 * (neg_av2_y + neg_aw2_z.scale(0.05)) + v4_y * qd4;
+        let neg_av4_y = s4 * av2_x + c4 * (neg_av2_y + neg_aw2_z.scale(0.05)) + v4_x * qd4;
+        let lw4_x = w4_x.scale(0.004) + w4_z.scale(0.001) + v4_y.scale(0.05);
+        let lw4_y = w4_y.scale(0.004400000000000001) + (neg_v4_z.scale(0.02) - v4_x.scale(0.05));
+        let lw4_z = w4_x.scale(0.001) + w4_z.scale(0.0012000000000000001) + v4_y.scale(0.02);
+        let pv4_x = v4_x - w4_y.scale(0.05);
+        let pv4_y = v4_y + (w4_x.scale(0.05) + w4_z.scale(0.02));
+        let neg_pv4_z = neg_v4_z + w4_y.scale(0.02);
+        let w5_x = c5 * w4_x - s5 * w4_z;
+        let w5_y = w4_y + qd5;
+        let w5_z = s5 * w4_x + c5 * w4_z;
+        let v5_x = c5 * (v4_x - w4_y.scale(0.04)) + s5 * (neg_v4_z + w4_y.scale(0.03));
+        let v5_y = v4_y + (w4_z.scale(0.03) + w4_x.scale(0.04));
+        let v5_z = s5 * (v4_x - w4_y.scale(0.04)) - c5 * (neg_v4_z + w4_y.scale(0.03));
+        let aw5_x = c5 * aw4_x + s5 * neg_aw2_z - w5_z * qd5;
+        let aw5_z = s5 * aw4_x - c5 * neg_aw2_z + w5_x * qd5;
+        let av5_x = c5 * (av4_x + neg_aw4_y.scale(0.04))
+            - s5 * (av2_z + neg_aw4_y.scale(0.03))
+            - v5_z * qd5;
+        let av5_y = aw4_x.scale(0.04) - neg_aw2_z.scale(0.03) - neg_av4_y;
+        let av5_z = s5 * (av4_x + neg_aw4_y.scale(0.04))
+            + c5 * (av2_z + neg_aw4_y.scale(0.03))
+            + v5_x * qd5;
+        let lw5_x = w5_x.scale(0.0002);
+        let lw5_y = w5_y.scale(0.00427) - v5_z.scale(0.04);
+        let lw5_z = w5_z.scale(0.00427) + v5_y.scale(0.04);
+        let pv5_x = v5_x.scale(0.5);
+        let pv5_y = v5_y.scale(0.5) + w5_z.scale(0.04);
+        let pv5_z = v5_z.scale(0.5) - w5_y.scale(0.04);
+        let w6_x = c6 * w5_x - s6 * w5_z;
+        let w6_y = w5_y + qd6;
+        let w6_z = s6 * w5_x + c6 * w5_z;
+        let v6_x = c6 * v5_x - s6 * (v5_z - w5_y.scale(0.16));
+        let v6_y = v5_y + w5_z.scale(0.16);
+        let v6_z = s6 * v5_x + c6 * (v5_z - w5_y.scale(0.16));
+        let aw6_x = c6 * aw5_x - s6 * aw5_z - w6_z * qd6;
+        let aw6_z = s6 * aw5_x + c6 * aw5_z + w6_x * qd6;
+        let av6_x = c6 * av5_x - s6 * (av5_z + neg_aw4_y.scale(0.16)) - v6_z * qd6;
+        let av6_y = av5_y + aw5_z.scale(0.16);
+        let av6_z = s6 * av5_x + c6 * (av5_z + neg_aw4_y.scale(0.16)) + v6_x * qd6;
+        let lw6_x = w6_x.scale(0.00152) + w6_z.scale(0.00036) + v6_y.scale(0.024);
+        let lw6_y = w6_y.scale(0.0017000000000000001) - (v6_x.scale(0.024) + v6_z.scale(0.012));
+        let lw6_z = w6_x.scale(0.00036) + w6_z.scale(0.0006799999999999999) + v6_y.scale(0.012);
+        let pv6_x = v6_x.scale(0.8) - w6_y.scale(0.024);
+        let pv6_y = v6_y.scale(0.8) + (w6_x.scale(0.024) + w6_z.scale(0.012));
+        let pv6_z = v6_z.scale(0.8) - w6_y.scale(0.012);
+        let w7_x = c7 * w6_x - s7 * w6_z;
+        let w7_y = w6_y + qd7;
+        let w7_z = s7 * w6_x + c7 * w6_z;
+        let v7_x = c7 * (v6_x - w6_y.scale(0.06)) - s7 * v6_z;
+        let v7_y = v6_y + w6_x.scale(0.06);
+        let v7_z = s7 * (v6_x - w6_y.scale(0.06)) + c7 * v6_z;
+        let aw7_x = c7 * aw6_x - s7 * aw6_z - w7_z * qd7;
+        let aw7_z = s7 * aw6_x + c7 * aw6_z + w7_x * qd7;
+        let av7_x = c7 * (av6_x + neg_aw4_y.scale(0.06)) - s7 * av6_z - v7_z * qd7;
+        let av7_y = av6_y + aw6_x.scale(0.06);
+        let av7_z = s7 * (av6_x + neg_aw4_y.scale(0.06)) + c7 * av6_z + v7_x * qd7;
+        let lw7_x = w7_x.scale(0.0001);
+        let lw7_y = w7_y.scale(0.00256) + v7_z.scale(0.024);
+        let lw7_z = w7_z.scale(0.00256) - v7_y.scale(0.024);
+        let pv7_x = v7_x.scale(0.3);
+        let pv7_y = v7_y.scale(0.3) - w7_z.scale(0.024);
+        let pv7_z = v7_z.scale(0.3) + w7_y.scale(0.024);
+        let w8_x = c8 * w6_x + s8 * w6_y;
+        let w8_y = c8 * w6_y - s8 * w6_x;
+        let w8_z = w6_z + qd8;
+        let v8_x = c8 * v6_x + s8 * (v6_y + w6_z.scale(0.02));
+        let v8_y = c8 * (v6_y + w6_z.scale(0.02)) - s8 * v6_x;
+        let v8_z = v6_z - w6_y.scale(0.02);
+        let aw8_x = c8 * aw6_x - s8 * neg_aw4_y + w8_y * qd8;
+        let neg_aw8_y = s8 * aw6_x + c8 * neg_aw4_y + w8_x * qd8;
+        let av8_x = c8 * av6_x + s8 * (av6_y + aw6_z.scale(0.02)) + v8_y * qd8;
+        let av8_y = c8 * (av6_y + aw6_z.scale(0.02)) - s8 * av6_x - v8_x * qd8;
+        let av8_z = av6_z + neg_aw4_y.scale(0.02);
+        let lw8_x = w8_x.scale(0.0006000000000000001) + v8_y.scale(0.01);
+        let lw8_y = w8_y.scale(0.0006000000000000001) - v8_x.scale(0.01);
+        let lw8_z = w8_z.scale(0.0003);
+        let pv8_x = v8_x.scale(0.5) - w8_y.scale(0.01);
+        let pv8_y = v8_y.scale(0.5) + w8_x.scale(0.01);
+        let pv8_z = v8_z.scale(0.5);
+        let w9_x = c9 * w8_x - s9 * w8_z;
+        let w9_y = w8_y + qd9;
+        let w9_z = s9 * w8_x + c9 * w8_z;
+        let v9_x = c9 * (v8_x - w8_y.scale(0.04)) - s9 * v8_z;
+        let v9_y = v8_y + w8_x.scale(0.04);
+        let v9_z = s9 * (v8_x - w8_y.scale(0.04)) + c9 * v8_z;
+        let aw9_x = c9 * aw8_x - s9 * aw6_z - w9_z * qd9;
+        let aw9_z = s9 * aw8_x + c9 * aw6_z + w9_x * qd9;
+        let av9_x = c9 * (av8_x + neg_aw8_y.scale(0.04)) - s9 * av8_z - v9_z * qd9;
+        let av9_y = av8_y + aw8_x.scale(0.04);
+        let av9_z = s9 * (av8_x + neg_aw8_y.scale(0.04)) + c9 * av8_z + v9_x * qd9;
+        let lw9_x = w9_x.scale(0.0003);
+        let lw9_y = w9_y.scale(0.0005125) - v9_z.scale(0.0075);
+        let lw9_z = w9_z.scale(0.0005125) + v9_y.scale(0.0075);
+        let pv9_x = v9_x.scale(0.5);
+        let pv9_y = v9_y.scale(0.5) + w9_z.scale(0.0075);
+        let pv9_z = v9_z.scale(0.5) - w9_y.scale(0.0075);
+        let w10_x = w9_x + qd10;
+        let w10_y = c10 * w9_y + s10 * w9_z;
+        let w10_z = c10 * w9_z - s10 * w9_y;
+        let v10_y = c10 * (v9_y + w9_z.scale(0.03)) + s10 * (v9_z - w9_y.scale(0.03));
+        let v10_z = c10 * (v9_z - w9_y.scale(0.03)) - s10 * (v9_y + w9_z.scale(0.03));
+        let aw10_y = s10 * aw9_z - c10 * neg_aw8_y + w10_z * qd10;
+        let aw10_z = s10 * neg_aw8_y + c10 * aw9_z - w10_y * qd10;
+        let av10_y = c10 * (av9_y + aw9_z.scale(0.03))
+            + s10 * (av9_z + neg_aw8_y.scale(0.03))
+            + v10_z * qd10;
+        let av10_z = c10 * (av9_z + neg_aw8_y.scale(0.03))
+            - s10 * (av9_y + aw9_z.scale(0.03))
+            - v10_y * qd10;
+        let lw10_x = w10_x.scale(0.003);
+        let lw10_y = w10_y.scale(0.013) - v10_z.scale(0.15);
+        let lw10_z = w10_z.scale(0.013) + v10_y.scale(0.15);
+        let pv10_x = v9_x.scale(2.5);
+        let pv10_y = v10_y.scale(2.5) + w10_z.scale(0.15);
+        let pv10_z = v10_z.scale(2.5) - w10_y.scale(0.15);
+        let n10_x = aw9_x.scale(0.003)
+            + (w10_y * lw10_z - w10_z * lw10_y + (v10_y * pv10_z - v10_z * pv10_y));
+        let n10_y = aw10_y.scale(0.013) - av10_z.scale(0.15)
+            + (w10_z * lw10_x - w10_x * lw10_z + (v10_z * pv10_x - v9_x * pv10_z));
+        let n10_z = aw10_z.scale(0.013)
+            + av10_y.scale(0.15)
+            + (w10_x * lw10_y - w10_y * lw10_x + (v9_x * pv10_y - v10_y * pv10_x));
+        let f10_x = av9_x.scale(2.5) + (w10_y * pv10_z - w10_z * pv10_y);
+        let f10_y = av10_y.scale(2.5) + aw10_z.scale(0.15) + (w10_z * pv10_x - w10_x * pv10_z);
+        let f10_z = av10_z.scale(2.5) - aw10_y.scale(0.15) + (w10_x * pv10_y - w10_y * pv10_x);
+        let rf10_y = c10 * f10_y - s10 * f10_z;
+        let rf10_z = s10 * f10_y + c10 * f10_z;
+        let n9_x = aw9_x.scale(0.0003)
+            + (w9_y * lw9_z - w9_z * lw9_y + (v9_y * pv9_z - v9_z * pv9_y))
+            + n10_x;
+        let n9_y = w9_z * lw9_x - w9_x * lw9_z + (v9_z * pv9_x - v9_x * pv9_z)
+            - (neg_aw8_y.scale(0.0005125) + av9_z.scale(0.0075))
+            + (c10 * n10_y - s10 * n10_z - rf10_z.scale(0.03));
+        let n9_z = aw9_z.scale(0.0005125)
+            + av9_y.scale(0.0075)
+            + (w9_x * lw9_y - w9_y * lw9_x + (v9_x * pv9_y - v9_y * pv9_x))
+            + (s10 * n10_y + c10 * n10_z + rf10_y.scale(0.03));
+        let f9_x = av9_x.scale(0.5) + (w9_y * pv9_z - w9_z * pv9_y) + f10_x;
+        let f9_y = av9_y.scale(0.5) + aw9_z.scale(0.0075) + (w9_z * pv9_x - w9_x * pv9_z) + rf10_y;
+        let f9_z =
+            av9_z.scale(0.5) + neg_aw8_y.scale(0.0075) + (w9_x * pv9_y - w9_y * pv9_x) + rf10_z;
+        let rf9_x = c9 * f9_x + s9 * f9_z;
+        let rf9_z = c9 * f9_z - s9 * f9_x;
+        let n8_x = aw8_x.scale(0.0006000000000000001)
+            + av8_y.scale(0.01)
+            + (w8_y * lw8_z - w8_z * lw8_y + (v8_y * pv8_z - v8_z * pv8_y))
+            + (c9 * n9_x + s9 * n9_z + f9_y.scale(0.04));
+        let n8_y = w8_z * lw8_x - w8_x * lw8_z + (v8_z * pv8_x - v8_x * pv8_z)
+            - (neg_aw8_y.scale(0.0006000000000000001) + av8_x.scale(0.01))
+            + (n9_y - rf9_x.scale(0.04));
+        let n8_z = aw6_z.scale(0.0003)
+            + (w8_x * lw8_y - w8_y * lw8_x + (v8_x * pv8_y - v8_y * pv8_x))
+            + (c9 * n9_z - s9 * n9_x);
+        let f8_x = av8_x.scale(0.5) + neg_aw8_y.scale(0.01) + (w8_y * pv8_z - w8_z * pv8_y) + rf9_x;
+        let f8_y = av8_y.scale(0.5) + aw8_x.scale(0.01) + (w8_z * pv8_x - w8_x * pv8_z) + f9_y;
+        let f8_z = av8_z.scale(0.5) + (w8_x * pv8_y - w8_y * pv8_x) + rf9_z;
+        let rf8_x = c8 * f8_x - s8 * f8_y;
+        let rf8_y = s8 * f8_x + c8 * f8_y;
+        let n7_x =
+            aw7_x.scale(0.0001) + (w7_y * lw7_z - w7_z * lw7_y + (v7_y * pv7_z - v7_z * pv7_y));
+        let n7_y = av7_z.scale(0.024) - neg_aw4_y.scale(0.00256)
+            + (w7_z * lw7_x - w7_x * lw7_z + (v7_z * pv7_x - v7_x * pv7_z));
+        let n7_z = aw7_z.scale(0.00256) - av7_y.scale(0.024)
+            + (w7_x * lw7_y - w7_y * lw7_x + (v7_x * pv7_y - v7_y * pv7_x));
+        let f7_x = av7_x.scale(0.3) + (w7_y * pv7_z - w7_z * pv7_y);
+        let f7_y = av7_y.scale(0.3) - aw7_z.scale(0.024) + (w7_z * pv7_x - w7_x * pv7_z);
+        let f7_z = av7_z.scale(0.3) - neg_aw4_y.scale(0.024) + (w7_x * pv7_y - w7_y * pv7_x);
+        let rf7_x = c7 * f7_x + s7 * f7_z;
+        let rf7_z = c7 * f7_z - s7 * f7_x;
+        let n6_x = aw6_x.scale(0.00152)
+            + aw6_z.scale(0.00036)
+            + av6_y.scale(0.024)
+            + (w6_y * lw6_z - w6_z * lw6_y + (v6_y * pv6_z - v6_z * pv6_y))
+            + (c8 * n8_x - s8 * n8_y)
+            + (c7 * n7_x + s7 * n7_z + f7_y.scale(0.06));
+        let n6_y = w6_z * lw6_x - w6_x * lw6_z + (v6_z * pv6_x - v6_x * pv6_z)
+            - (neg_aw4_y.scale(0.0017000000000000001) + (av6_x.scale(0.024) + av6_z.scale(0.012)))
+            + (s8 * n8_x + c8 * n8_y - f8_z.scale(0.02))
+            + (n7_y - rf7_x.scale(0.06));
+        let n6_z = aw6_x.scale(0.00036)
+            + aw6_z.scale(0.0006799999999999999)
+            + av6_y.scale(0.012)
+            + (w6_x * lw6_y - w6_y * lw6_x + (v6_x * pv6_y - v6_y * pv6_x))
+            + (n8_z + rf8_y.scale(0.02))
+            + (c7 * n7_z - s7 * n7_x);
+        let f6_x = av6_x.scale(0.8)
+            + neg_aw4_y.scale(0.024)
+            + (w6_y * pv6_z - w6_z * pv6_y)
+            + rf8_x
+            + rf7_x;
+        let f6_y = av6_y.scale(0.8)
+            + (aw6_x.scale(0.024) + aw6_z.scale(0.012))
+            + (w6_z * pv6_x - w6_x * pv6_z)
+            + rf8_y
+            + f7_y;
+        let f6_z = av6_z.scale(0.8)
+            + neg_aw4_y.scale(0.012)
+            + (w6_x * pv6_y - w6_y * pv6_x)
+            + f8_z
+            + rf7_z;
+        let rf6_x = c6 * f6_x + s6 * f6_z;
+        let rf6_z = c6 * f6_z - s6 * f6_x;
+        let n5_x = aw5_x.scale(0.0002)
+            + (w5_y * lw5_z - w5_z * lw5_y + (v5_y * pv5_z - v5_z * pv5_y))
+            + (c6 * n6_x + s6 * n6_z);
+        let n5_y = w5_z * lw5_x - w5_x * lw5_z + (v5_z * pv5_x - v5_x * pv5_z)
+            - (neg_aw4_y.scale(0.00427) + av5_z.scale(0.04))
+            + (n6_y - rf6_z.scale(0.16));
+        let n5_z = aw5_z.scale(0.00427)
+            + av5_y.scale(0.04)
+            + (w5_x * lw5_y - w5_y * lw5_x + (v5_x * pv5_y - v5_y * pv5_x))
+            + (c6 * n6_z - s6 * n6_x + f6_y.scale(0.16));
+        let f5_x = av5_x.scale(0.5) + (w5_y * pv5_z - w5_z * pv5_y) + rf6_x;
+        let f5_y = av5_y.scale(0.5) + aw5_z.scale(0.04) + (w5_z * pv5_x - w5_x * pv5_z) + f6_y;
+        let f5_z = av5_z.scale(0.5) + neg_aw4_y.scale(0.04) + (w5_x * pv5_y - w5_y * pv5_x) + rf6_z;
+        let rf5_x = c5 * f5_x + s5 * f5_z;
+        let rf5_z = c5 * f5_z - s5 * f5_x;
+        let n4_x = aw4_x.scale(0.004) - neg_aw2_z.scale(0.001) - neg_av4_y.scale(0.05)
+            + (w4_y * lw4_z - w4_z * lw4_y + (neg_v4_z * pv4_y - v4_y * neg_pv4_z))
+            + (c5 * n5_x + s5 * n5_z + f5_y.scale(0.04));
+        let n4_y = w4_z * lw4_x - w4_x * lw4_z + (v4_x * neg_pv4_z - neg_v4_z * pv4_x)
+            - (neg_aw4_y.scale(0.004400000000000001) + (av4_x.scale(0.05) + av2_z.scale(0.02)))
+            + (n5_y - (rf5_x.scale(0.04) + rf5_z.scale(0.03)));
+        let n4_z =
+            aw4_x.scale(0.001) - neg_aw2_z.scale(0.0012000000000000001) - neg_av4_y.scale(0.02)
+                + (w4_x * lw4_y - w4_y * lw4_x + (v4_x * pv4_y - v4_y * pv4_x))
+                + (c5 * n5_z - s5 * n5_x + f5_y.scale(0.03));
+        let f4_x = av4_x + neg_aw4_y.scale(0.05) - (w4_y * neg_pv4_z + w4_z * pv4_y) + rf5_x;
+        let f4_y = w4_z * pv4_x + w4_x * neg_pv4_z
+            - (neg_av4_y + (neg_aw2_z.scale(0.02) - aw4_x.scale(0.05)))
+            + f5_y;
+        let f4_z = av2_z + neg_aw4_y.scale(0.02) + (w4_x * pv4_y - w4_y * pv4_x) + rf5_z;
+        let rf4_x = c4 * f4_x - s4 * f4_y;
+        let rf4_y = s4 * f4_x + c4 * f4_y;
+        let n3_x =
+            aw3_x.scale(0.0004) + (w3_y * lw3_z - w3_z * lw3_y + (v3_y * pv3_z - v3_z * pv3_y));
+        let n3_y = av3_z.scale(0.16000000000000003)
+            + (neg_w3_x * lw3_z - w3_z * neg_lw3_x + (v3_z * pv3_x - v3_x * pv3_z));
+        let n3_z = aw3_z.scale(0.04267000000000001) - av3_y.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x - neg_w3_x * lw3_y + (v3_x * pv3_y - v3_y * pv3_x));
+        let f3_x = av3_x.scale(0.8) + (w3_y * pv3_z - w3_z * pv3_y);
+        let f3_y =
+            av3_y.scale(0.8) - aw3_z.scale(0.16000000000000003) + (w3_z * pv3_x + neg_w3_x * pv3_z);
+        let f3_z = av3_z.scale(0.8) - (neg_w3_x * pv3_y + w3_y * pv3_x);
+        let rf3_x = c3 * f3_x + s3 * f3_z;
+        let rf3_z = c3 * f3_z - s3 * f3_x;
+        let n2_x = aw2_x.scale(0.0044) - neg_aw2_z.scale(0.0018) - neg_av2_y.scale(0.06)
+            + (w2_y * lw2_z - w2_z * lw2_y + (neg_v2_z * pv2_y - v2_y * neg_pv2_z))
+            + (c4 * n4_x - s4 * n4_y)
+            + (c3 * n3_x + s3 * n3_z + f3_y.scale(0.08));
+        let n2_y = w2_z * lw2_x + neg_w2_x * lw2_z + (v2_x * neg_pv2_z - neg_v2_z * pv2_x)
+            - (av2_x.scale(0.06) + av2_z.scale(0.045))
+            + (s4 * n4_x + c4 * n4_y - f4_z.scale(0.05))
+            + (n3_y - rf3_x.scale(0.08));
+        let n2_z = aw2_x.scale(0.0018) - neg_aw2_z.scale(0.00285) - neg_av2_y.scale(0.045)
+            + (v2_x * pv2_y - v2_y * pv2_x - (neg_w2_x * lw2_y + w2_y * lw2_x))
+            + (n4_z + rf4_y.scale(0.05))
+            + (c3 * n3_z - s3 * n3_x);
+        let f2_x = av2_x.scale(1.5) - (w2_y * neg_pv2_z + w2_z * pv2_y) + rf4_x + rf3_x;
+        let f2_y = w2_z * pv2_x
+            - neg_w2_x * neg_pv2_z
+            - (neg_av2_y.scale(1.5) + (neg_aw2_z.scale(0.045) - aw2_x.scale(0.06)))
+            + rf4_y
+            + f3_y;
+        let f2_z = av2_z.scale(1.5) - (neg_w2_x * pv2_y + w2_y * pv2_x) + f4_z + rf3_z;
+        let rf2_z = c2 * f2_z - s2 * f2_x;
+        let n1_x = qd1 * lw1_z - w1_z * lw1_y - v1_y * neg_pv1_z - neg_aw1_x.scale(0.0006)
+            + (c2 * n2_x + s2 * n2_z);
+        let n1_y =
+            neg_w1_x * lw1_z - w1_z * neg_lw1_x - av1_z.scale(0.24) + (n2_y - rf2_z.scale(0.4));
+        let n1_z = qd1 * neg_lw1_x - neg_w1_x * lw1_y - neg_aw1_z.scale(0.064)
+            + (c2 * n2_z - s2 * n2_x + f2_y.scale(0.4));
+        let f1_y = f2_y - (neg_aw1_z.scale(0.24) + neg_w1_x * neg_pv1_z);
+        let n0_z = c1 * n1_z - s1 * n1_x + f1_y.scale(0.05);
+        bias[0] = n0_z;
+        bias[1] = n1_y;
+        bias[2] = n2_y;
+        bias[3] = n3_y;
+        bias[4] = n4_z;
+        bias[5] = n5_y;
+        bias[6] = n6_y;
+        bias[7] = n7_y;
+        bias[8] = n8_z;
+        bias[9] = n9_y;
+        bias[10] = n10_x;
     }
 
     fn inverse_dynamics<S: Scalar>(
@@ -2180,7 +1283,6 @@ impl RobotModel<11, 7, 4> for Scorpio {
         qdd: &SVector<S, 11>,
         tau: &mut SVector<S, 11>,
     ) {
-        let q0 = q[0];
         let q1 = q[1];
         let q2 = q[2];
         let q3 = q[3];
@@ -2191,7 +1293,6 @@ impl RobotModel<11, 7, 4> for Scorpio {
         let q8 = q[8];
         let q9 = q[9];
         let q10 = q[10];
-        let c0 = q0.cos();
         let c1 = q1.cos();
         let c2 = q2.cos();
         let c3 = q3.cos();
@@ -2202,7 +1303,6 @@ impl RobotModel<11, 7, 4> for Scorpio {
         let c8 = q8.cos();
         let c9 = q9.cos();
         let c10 = q10.cos();
-        let s0 = q0.sin();
         let s1 = q1.sin();
         let s2 = q2.sin();
         let s3 = q3.sin();
@@ -2235,1301 +1335,360 @@ impl RobotModel<11, 7, 4> for Scorpio {
         let qdd8 = qdd[8];
         let qdd9 = qdd[9];
         let qdd10 = qdd[10];
-        let pos1_x = c0.scale(0.05);
-        let pos1_y = s0.scale(0.05);
-        let rot1_00 = c0 * c1;
-        let rot1_02 = c0 * s1;
-        let rot1_10 = s0 * c1;
-        let rot1_12 = s0 * s1;
-        let lin1_x = c0.scale(0.1);
-        let lin1_y = s0.scale(0.1);
-        let lin1_z = pos1_x * c0 + pos1_y * s0;
-        let pos2_x = pos1_x + rot1_00.scale(0.4);
-        let pos2_y = pos1_y + rot1_10.scale(0.4);
-        let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
-        let rot2_00 = rot1_00 * c2 - rot1_02 * s2;
-        let rot2_02 = rot1_00 * s2 + rot1_02 * c2;
-        let rot2_10 = rot1_10 * c2 - rot1_12 * s2;
-        let rot2_12 = rot1_10 * s2 + rot1_12 * c2;
-        let neg_rot2_20 = s1 * c2 + c1 * s2;
-        let rot2_22 = c1 * c2 - s1 * s2;
-        let neg_lin2_x = pos2_z * c0;
-        let neg_lin2_y = pos2_z * s0;
-        let lin2_z = pos2_x * c0 + pos2_y * s0;
-        let pos3_x = pos2_x - rot2_02.scale(0.08);
-        let pos3_y = pos2_y - rot2_12.scale(0.08);
-        let pos3_z = pos2_z - rot2_22.scale(0.08);
-        let rot3_00 = rot2_00 * c3 - rot2_02 * s3;
-        let rot3_02 = rot2_00 * s3 + rot2_02 * c3;
-        let rot3_10 = rot2_10 * c3 - rot2_12 * s3;
-        let rot3_12 = rot2_10 * s3 + rot2_12 * c3;
-        let neg_rot3_20 = neg_rot2_20 * c3 + rot2_22 * s3;
-        let rot3_22 = rot2_22 * c3 - neg_rot2_20 * s3;
-        let neg_lin3_x = pos3_z * c0;
-        let neg_lin3_y = pos3_z * s0;
-        let lin3_z = pos3_x * c0 + pos3_y * s0;
-        let pos4_x = pos2_x + rot2_00.scale(0.05);
-        let pos4_y = pos2_y + rot2_10.scale(0.05);
-        let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
-        let rot4_00 = rot2_00 * c4 - s0 * s4;
-        let neg_rot4_01 = rot2_00 * s4 + s0 * c4;
-        let rot4_10 = rot2_10 * c4 + c0 * s4;
-        let rot4_11 = c0 * c4 - rot2_10 * s4;
-        let neg_rot4_20 = neg_rot2_20 * c4;
-        let rot4_21 = neg_rot2_20 * s4;
-        let lin4_x = pos4_y * rot2_22 - pos4_z * rot2_12;
-        let lin4_y = pos4_z * rot2_02 - pos4_x * rot2_22;
-        let lin4_z = pos4_x * rot2_12 - pos4_y * rot2_02;
-        let pos5_x = pos4_x + (rot4_00.scale(0.03) - rot2_02.scale(0.04));
-        let pos5_y = pos4_y + (rot4_10.scale(0.03) - rot2_12.scale(0.04));
-        let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
-        let rot5_00 = rot4_00 * c5 - rot2_02 * s5;
-        let rot5_02 = rot4_00 * s5 + rot2_02 * c5;
-        let rot5_10 = rot4_10 * c5 - rot2_12 * s5;
-        let rot5_12 = rot4_10 * s5 + rot2_12 * c5;
-        let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
-        let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
-        let lin5_x = pos5_y * rot4_21 - pos5_z * rot4_11;
-        let neg_lin5_y = pos5_z * neg_rot4_01 + pos5_x * rot4_21;
-        let lin5_z = pos5_x * rot4_11 + pos5_y * neg_rot4_01;
-        let pos6_x = pos5_x + rot5_00.scale(0.16);
-        let pos6_y = pos5_y + rot5_10.scale(0.16);
-        let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
-        let rot6_00 = rot5_00 * c6 - rot5_02 * s6;
-        let rot6_02 = rot5_00 * s6 + rot5_02 * c6;
-        let rot6_10 = rot5_10 * c6 - rot5_12 * s6;
-        let rot6_12 = rot5_10 * s6 + rot5_12 * c6;
-        let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
-        let rot6_22 = rot5_22 * c6 - neg_rot5_20 * s6;
-        let lin6_x = pos6_y * rot4_21 - pos6_z * rot4_11;
-        let neg_lin6_y = pos6_z * neg_rot4_01 + pos6_x * rot4_21;
-        let lin6_z = pos6_x * rot4_11 + pos6_y * neg_rot4_01;
-        let pos7_x = pos6_x - rot6_02.scale(0.06);
-        let pos7_y = pos6_y - rot6_12.scale(0.06);
-        let pos7_z = pos6_z - rot6_22.scale(0.06);
-        let rot7_00 = rot6_00 * c7 - rot6_02 * s7;
-        let rot7_02 = rot6_00 * s7 + rot6_02 * c7;
-        let rot7_10 = rot6_10 * c7 - rot6_12 * s7;
-        let rot7_12 = rot6_10 * s7 + rot6_12 * c7;
-        let neg_rot7_20 = neg_rot6_20 * c7 + rot6_22 * s7;
-        let rot7_22 = rot6_22 * c7 - neg_rot6_20 * s7;
-        let lin7_x = pos7_y * rot4_21 - pos7_z * rot4_11;
-        let neg_lin7_y = pos7_z * neg_rot4_01 + pos7_x * rot4_21;
-        let lin7_z = pos7_x * rot4_11 + pos7_y * neg_rot4_01;
-        let pos8_x = pos6_x + rot6_00.scale(0.02);
-        let pos8_y = pos6_y + rot6_10.scale(0.02);
-        let pos8_z = pos6_z - neg_rot6_20.scale(0.02);
-        let rot8_00 = rot6_00 * c8 - neg_rot4_01 * s8;
-        let neg_rot8_01 = rot6_00 * s8 + neg_rot4_01 * c8;
-        let rot8_10 = rot6_10 * c8 + rot4_11 * s8;
-        let rot8_11 = rot4_11 * c8 - rot6_10 * s8;
-        let rot8_20 = rot4_21 * s8 - neg_rot6_20 * c8;
-        let rot8_21 = neg_rot6_20 * s8 + rot4_21 * c8;
-        let lin8_x = pos8_y * rot6_22 - pos8_z * rot6_12;
-        let lin8_y = pos8_z * rot6_02 - pos8_x * rot6_22;
-        let lin8_z = pos8_x * rot6_12 - pos8_y * rot6_02;
-        let pos9_x = pos8_x - rot6_02.scale(0.04);
-        let pos9_y = pos8_y - rot6_12.scale(0.04);
-        let pos9_z = pos8_z - rot6_22.scale(0.04);
-        let rot9_00 = rot8_00 * c9 - rot6_02 * s9;
-        let rot9_02 = rot8_00 * s9 + rot6_02 * c9;
-        let rot9_10 = rot8_10 * c9 - rot6_12 * s9;
-        let rot9_12 = rot8_10 * s9 + rot6_12 * c9;
-        let rot9_20 = rot8_20 * c9 - rot6_22 * s9;
-        let rot9_22 = rot8_20 * s9 + rot6_22 * c9;
-        let lin9_x = pos9_y * rot8_21 - pos9_z * rot8_11;
-        let neg_lin9_y = pos9_z * neg_rot8_01 + pos9_x * rot8_21;
-        let lin9_z = pos9_x * rot8_11 + pos9_y * neg_rot8_01;
-        let pos10_x = pos9_x + rot9_00.scale(0.03);
-        let pos10_y = pos9_y + rot9_10.scale(0.03);
-        let pos10_z = pos9_z + rot9_20.scale(0.03);
-        let rot10_01 = rot9_02 * s10 - neg_rot8_01 * c10;
-        let rot10_02 = neg_rot8_01 * s10 + rot9_02 * c10;
-        let rot10_11 = rot8_11 * c10 + rot9_12 * s10;
-        let rot10_12 = rot9_12 * c10 - rot8_11 * s10;
-        let rot10_21 = rot8_21 * c10 + rot9_22 * s10;
-        let rot10_22 = rot9_22 * c10 - rot8_21 * s10;
-        let lin10_x = pos10_y * rot9_20 - pos10_z * rot9_10;
-        let lin10_y = pos10_z * rot9_00 - pos10_x * rot9_20;
-        let lin10_z = pos10_x * rot9_10 - pos10_y * rot9_00;
-        let com0_x = c0.scale(0.03);
-        let com0_y = s0.scale(0.03);
-        let h0_x = com0_x.scale(2.0);
-        let h0_y = com0_y.scale(2.0);
-        let hc0 = h0_x * com0_x + h0_y * com0_y + S::from_f64(0.0162);
-        let in0_izz = hc0 - S::from_f64(0.0162) + S::from_f64(0.003);
-        let com1_x = pos1_x + rot1_00.scale(0.2);
-        let com1_y = pos1_y + rot1_10.scale(0.2);
-        let com1_z = S::from_f64(-0.1) - s1.scale(0.2);
-        let h1_x = com1_x.scale(1.2);
-        let h1_y = com1_y.scale(1.2);
-        let h1_z = com1_z.scale(1.2);
-        let ri1_00 = rot1_00.scale(0.0006);
-        let neg_ri1_01 = s0.scale(0.016);
-        let ri1_02 = rot1_02.scale(0.016);
-        let ri1_10 = rot1_10.scale(0.0006);
-        let ri1_11 = c0.scale(0.016);
-        let ri1_12 = rot1_12.scale(0.016);
-        let neg_ri1_20 = s1.scale(0.0006);
-        let ri1_22 = c1.scale(0.016);
-        let hc1 = h1_x * com1_x + h1_y * com1_y + h1_z * com1_z;
-        let in1_ixx = ri1_00 * rot1_00 + neg_ri1_01 * s0 + ri1_02 * rot1_02 + (hc1 - h1_x * com1_x);
-        let in1_iyy = ri1_10 * rot1_10 + ri1_11 * c0 + ri1_12 * rot1_12 + (hc1 - h1_y * com1_y);
-        let in1_izz = neg_ri1_20 * s1 + ri1_22 * c1 + (hc1 - h1_z * com1_z);
-        let in1_ixy = ri1_00 * rot1_10 - neg_ri1_01 * c0 + ri1_02 * rot1_12 - h1_x * com1_y;
-        let in1_ixz = ri1_02 * c1 - ri1_00 * s1 - h1_x * com1_z;
-        let in1_iyz = ri1_12 * c1 - ri1_10 * s1 - h1_y * com1_z;
-        let com2_x = pos2_x + (rot2_00.scale(0.03) - rot2_02.scale(0.04));
-        let com2_y = pos2_y + (rot2_10.scale(0.03) - rot2_12.scale(0.04));
-        let com2_z = pos2_z - (neg_rot2_20.scale(0.03) + rot2_22.scale(0.04));
-        let h2_x = com2_x.scale(1.5);
-        let h2_y = com2_y.scale(1.5);
-        let h2_z = com2_z.scale(1.5);
-        let ri2_00 = rot2_00.scale(0.002);
-        let neg_ri2_01 = s0.scale(0.002);
-        let ri2_02 = rot2_02.scale(0.0015);
-        let ri2_10 = rot2_10.scale(0.002);
-        let ri2_11 = c0.scale(0.002);
-        let ri2_12 = rot2_12.scale(0.0015);
-        let neg_ri2_20 = neg_rot2_20.scale(0.002);
-        let ri2_22 = rot2_22.scale(0.0015);
-        let hc2 = h2_x * com2_x + h2_y * com2_y + h2_z * com2_z;
-        let in2_ixx = ri2_00 * rot2_00 + neg_ri2_01 * s0 + ri2_02 * rot2_02 + (hc2 - h2_x * com2_x);
-        let in2_iyy = ri2_10 * rot2_10 + ri2_11 * c0 + ri2_12 * rot2_12 + (hc2 - h2_y * com2_y);
-        let in2_izz = neg_ri2_20 * neg_rot2_20 + ri2_22 * rot2_22 + (hc2 - h2_z * com2_z);
-        let in2_ixy = ri2_00 * rot2_10 - neg_ri2_01 * c0 + ri2_02 * rot2_12 - h2_x * com2_y;
-        let in2_ixz = ri2_02 * rot2_22 - ri2_00 * neg_rot2_20 - h2_x * com2_z;
-        let in2_iyz = ri2_12 * rot2_22 - ri2_10 * neg_rot2_20 - h2_y * com2_z;
-        let com3_x = pos3_x - rot3_00.scale(0.2);
-        let com3_y = pos3_y - rot3_10.scale(0.2);
-        let com3_z = pos3_z + neg_rot3_20.scale(0.2);
-        let h3_x = com3_x.scale(0.8);
-        let h3_y = com3_y.scale(0.8);
-        let h3_z = com3_z.scale(0.8);
-        let ri3_00 = rot3_00.scale(0.0004);
-        let neg_ri3_01 = s0.scale(0.01067);
-        let ri3_02 = rot3_02.scale(0.01067);
-        let ri3_10 = rot3_10.scale(0.0004);
-        let ri3_11 = c0.scale(0.01067);
-        let ri3_12 = rot3_12.scale(0.01067);
-        let neg_ri3_20 = neg_rot3_20.scale(0.0004);
-        let ri3_22 = rot3_22.scale(0.01067);
-        let hc3 = h3_x * com3_x + h3_y * com3_y + h3_z * com3_z;
-        let in3_ixx = ri3_00 * rot3_00 + neg_ri3_01 * s0 + ri3_02 * rot3_02 + (hc3 - h3_x * com3_x);
-        let in3_iyy = ri3_10 * rot3_10 + ri3_11 * c0 + ri3_12 * rot3_12 + (hc3 - h3_y * com3_y);
-        let in3_izz = neg_ri3_20 * neg_rot3_20 + ri3_22 * rot3_22 + (hc3 - h3_z * com3_z);
-        let in3_ixy = ri3_00 * rot3_10 - neg_ri3_01 * c0 + ri3_02 * rot3_12 - h3_x * com3_y;
-        let in3_ixz = ri3_02 * rot3_22 - ri3_00 * neg_rot3_20 - h3_x * com3_z;
-        let in3_iyz = ri3_12 * rot3_22 - ri3_10 * neg_rot3_20 - h3_y * com3_z;
-        let com4_x = pos4_x + (rot4_00.scale(0.02) - rot2_02.scale(0.05));
-        let com4_y = pos4_y + (rot4_10.scale(0.02) - rot2_12.scale(0.05));
-        let com4_z = pos4_z - (neg_rot4_20.scale(0.02) + rot2_22.scale(0.05));
-        let ri4_00 = rot4_00.scale(0.0015);
-        let neg_ri4_01 = neg_rot4_01.scale(0.0015);
-        let ri4_02 = rot2_02.scale(0.0008);
-        let ri4_10 = rot4_10.scale(0.0015);
-        let ri4_11 = rot4_11.scale(0.0015);
-        let ri4_12 = rot2_12.scale(0.0008);
-        let neg_ri4_20 = neg_rot4_20.scale(0.0015);
-        let ri4_21 = rot4_21.scale(0.0015);
-        let ri4_22 = rot2_22.scale(0.0008);
-        let hc4 = com4_x * com4_x + com4_y * com4_y + com4_z * com4_z;
-        let in4_ixx = ri4_00 * rot4_00
-            + neg_ri4_01 * neg_rot4_01
-            + ri4_02 * rot2_02
-            + (hc4 - com4_x * com4_x);
-        let in4_iyy =
-            ri4_10 * rot4_10 + ri4_11 * rot4_11 + ri4_12 * rot2_12 + (hc4 - com4_y * com4_y);
-        let in4_izz = neg_ri4_20 * neg_rot4_20
-            + ri4_21 * rot4_21
-            + ri4_22 * rot2_22
-            + (hc4 - com4_z * com4_z);
-        let in4_ixy = ri4_00 * rot4_10 - neg_ri4_01 * rot4_11 + ri4_02 * rot2_12 - com4_x * com4_y;
-        let in4_ixz =
-            ri4_02 * rot2_22 - (ri4_00 * neg_rot4_20 + neg_ri4_01 * rot4_21) - com4_x * com4_z;
-        let in4_iyz = ri4_11 * rot4_21 - ri4_10 * neg_rot4_20 + ri4_12 * rot2_22 - com4_y * com4_z;
-        let com5_x = pos5_x + rot5_00.scale(0.08);
-        let com5_y = pos5_y + rot5_10.scale(0.08);
-        let com5_z = pos5_z - neg_rot5_20.scale(0.08);
-        let h5_x = com5_x.scale(0.5);
-        let h5_y = com5_y.scale(0.5);
-        let h5_z = com5_z.scale(0.5);
-        let ri5_00 = rot5_00.scale(0.0002);
-        let neg_ri5_01 = neg_rot4_01.scale(0.00107);
-        let ri5_02 = rot5_02.scale(0.00107);
-        let ri5_10 = rot5_10.scale(0.0002);
-        let ri5_11 = rot4_11.scale(0.00107);
-        let ri5_12 = rot5_12.scale(0.00107);
-        let neg_ri5_20 = neg_rot5_20.scale(0.0002);
-        let ri5_21 = rot4_21.scale(0.00107);
-        let ri5_22 = rot5_22.scale(0.00107);
-        let hc5 = h5_x * com5_x + h5_y * com5_y + h5_z * com5_z;
-        let in5_ixx =
-            ri5_00 * rot5_00 + neg_ri5_01 * neg_rot4_01 + ri5_02 * rot5_02 + (hc5 - h5_x * com5_x);
-        let in5_iyy =
-            ri5_10 * rot5_10 + ri5_11 * rot4_11 + ri5_12 * rot5_12 + (hc5 - h5_y * com5_y);
-        let in5_izz =
-            neg_ri5_20 * neg_rot5_20 + ri5_21 * rot4_21 + ri5_22 * rot5_22 + (hc5 - h5_z * com5_z);
-        let in5_ixy = ri5_00 * rot5_10 - neg_ri5_01 * rot4_11 + ri5_02 * rot5_12 - h5_x * com5_y;
-        let in5_ixz =
-            ri5_02 * rot5_22 - (ri5_00 * neg_rot5_20 + neg_ri5_01 * rot4_21) - h5_x * com5_z;
-        let in5_iyz = ri5_11 * rot4_21 - ri5_10 * neg_rot5_20 + ri5_12 * rot5_22 - h5_y * com5_z;
-        let com6_x = pos6_x + (rot6_00.scale(0.015) - rot6_02.scale(0.03));
-        let com6_y = pos6_y + (rot6_10.scale(0.015) - rot6_12.scale(0.03));
-        let com6_z = pos6_z - (neg_rot6_20.scale(0.015) + rot6_22.scale(0.03));
-        let h6_x = com6_x.scale(0.8);
-        let h6_y = com6_y.scale(0.8);
-        let h6_z = com6_z.scale(0.8);
-        let ri6_00 = rot6_00.scale(0.0008);
-        let neg_ri6_01 = neg_rot4_01.scale(0.0008);
-        let ri6_02 = rot6_02.scale(0.0005);
-        let ri6_10 = rot6_10.scale(0.0008);
-        let ri6_11 = rot4_11.scale(0.0008);
-        let ri6_12 = rot6_12.scale(0.0005);
-        let neg_ri6_20 = neg_rot6_20.scale(0.0008);
-        let ri6_21 = rot4_21.scale(0.0008);
-        let ri6_22 = rot6_22.scale(0.0005);
-        let hc6 = h6_x * com6_x + h6_y * com6_y + h6_z * com6_z;
-        let in6_ixx =
-            ri6_00 * rot6_00 + neg_ri6_01 * neg_rot4_01 + ri6_02 * rot6_02 + (hc6 - h6_x * com6_x);
-        let in6_iyy =
-            ri6_10 * rot6_10 + ri6_11 * rot4_11 + ri6_12 * rot6_12 + (hc6 - h6_y * com6_y);
-        let in6_izz =
-            neg_ri6_20 * neg_rot6_20 + ri6_21 * rot4_21 + ri6_22 * rot6_22 + (hc6 - h6_z * com6_z);
-        let in6_ixy = ri6_00 * rot6_10 - neg_ri6_01 * rot4_11 + ri6_02 * rot6_12 - h6_x * com6_y;
-        let in6_ixz =
-            ri6_02 * rot6_22 - (ri6_00 * neg_rot6_20 + neg_ri6_01 * rot4_21) - h6_x * com6_z;
-        let in6_iyz = ri6_11 * rot4_21 - ri6_10 * neg_rot6_20 + ri6_12 * rot6_22 - h6_y * com6_z;
-        let com7_x = pos7_x - rot7_00.scale(0.08);
-        let com7_y = pos7_y - rot7_10.scale(0.08);
-        let com7_z = pos7_z + neg_rot7_20.scale(0.08);
-        let h7_x = com7_x.scale(0.3);
-        let h7_y = com7_y.scale(0.3);
-        let h7_z = com7_z.scale(0.3);
-        let ri7_00 = rot7_00.scale(0.0001);
-        let neg_ri7_01 = neg_rot4_01.scale(0.00064);
-        let ri7_02 = rot7_02.scale(0.00064);
-        let ri7_10 = rot7_10.scale(0.0001);
-        let ri7_11 = rot4_11.scale(0.00064);
-        let ri7_12 = rot7_12.scale(0.00064);
-        let neg_ri7_20 = neg_rot7_20.scale(0.0001);
-        let ri7_21 = rot4_21.scale(0.00064);
-        let ri7_22 = rot7_22.scale(0.00064);
-        let hc7 = h7_x * com7_x + h7_y * com7_y + h7_z * com7_z;
-        let in7_ixx =
-            ri7_00 * rot7_00 + neg_ri7_01 * neg_rot4_01 + ri7_02 * rot7_02 + (hc7 - h7_x * com7_x);
-        let in7_iyy =
-            ri7_10 * rot7_10 + ri7_11 * rot4_11 + ri7_12 * rot7_12 + (hc7 - h7_y * com7_y);
-        let in7_izz =
-            neg_ri7_20 * neg_rot7_20 + ri7_21 * rot4_21 + ri7_22 * rot7_22 + (hc7 - h7_z * com7_z);
-        let in7_ixy = ri7_00 * rot7_10 - neg_ri7_01 * rot4_11 + ri7_02 * rot7_12 - h7_x * com7_y;
-        let in7_ixz =
-            ri7_02 * rot7_22 - (ri7_00 * neg_rot7_20 + neg_ri7_01 * rot4_21) - h7_x * com7_z;
-        let in7_iyz = ri7_11 * rot4_21 - ri7_10 * neg_rot7_20 + ri7_12 * rot7_22 - h7_y * com7_z;
-        let com8_x = pos8_x - rot6_02.scale(0.02);
-        let com8_y = pos8_y - rot6_12.scale(0.02);
-        let com8_z = pos8_z - rot6_22.scale(0.02);
-        let h8_x = com8_x.scale(0.5);
-        let h8_y = com8_y.scale(0.5);
-        let h8_z = com8_z.scale(0.5);
-        let ri8_00 = rot8_00.scale(0.0004);
-        let neg_ri8_01 = neg_rot8_01.scale(0.0004);
-        let ri8_02 = rot6_02.scale(0.0003);
-        let ri8_10 = rot8_10.scale(0.0004);
-        let ri8_11 = rot8_11.scale(0.0004);
-        let ri8_12 = rot6_12.scale(0.0003);
-        let ri8_20 = rot8_20.scale(0.0004);
-        let ri8_21 = rot8_21.scale(0.0004);
-        let ri8_22 = rot6_22.scale(0.0003);
-        let hc8 = h8_x * com8_x + h8_y * com8_y + h8_z * com8_z;
-        let in8_ixx =
-            ri8_00 * rot8_00 + neg_ri8_01 * neg_rot8_01 + ri8_02 * rot6_02 + (hc8 - h8_x * com8_x);
-        let in8_iyy =
-            ri8_10 * rot8_10 + ri8_11 * rot8_11 + ri8_12 * rot6_12 + (hc8 - h8_y * com8_y);
-        let in8_izz =
-            ri8_20 * rot8_20 + ri8_21 * rot8_21 + ri8_22 * rot6_22 + (hc8 - h8_z * com8_z);
-        let in8_ixy = ri8_00 * rot8_10 - neg_ri8_01 * rot8_11 + ri8_02 * rot6_12 - h8_x * com8_y;
-        let in8_ixz = ri8_00 * rot8_20 - neg_ri8_01 * rot8_21 + ri8_02 * rot6_22 - h8_x * com8_z;
-        let in8_iyz = ri8_10 * rot8_20 + ri8_11 * rot8_21 + ri8_12 * rot6_22 - h8_y * com8_z;
-        let com9_x = pos9_x + rot9_00.scale(0.015);
-        let com9_y = pos9_y + rot9_10.scale(0.015);
-        let com9_z = pos9_z + rot9_20.scale(0.015);
-        let h9_x = com9_x.scale(0.5);
-        let h9_y = com9_y.scale(0.5);
-        let h9_z = com9_z.scale(0.5);
-        let ri9_00 = rot9_00.scale(0.0003);
-        let ri9_02 = rot9_02.scale(0.0004);
-        let ri9_10 = rot9_10.scale(0.0003);
-        let ri9_12 = rot9_12.scale(0.0004);
-        let ri9_20 = rot9_20.scale(0.0003);
-        let ri9_22 = rot9_22.scale(0.0004);
-        let hc9 = h9_x * com9_x + h9_y * com9_y + h9_z * com9_z;
-        let in9_ixx =
-            ri9_00 * rot9_00 + neg_ri8_01 * neg_rot8_01 + ri9_02 * rot9_02 + (hc9 - h9_x * com9_x);
-        let in9_iyy =
-            ri9_10 * rot9_10 + ri8_11 * rot8_11 + ri9_12 * rot9_12 + (hc9 - h9_y * com9_y);
-        let in9_izz =
-            ri9_20 * rot9_20 + ri8_21 * rot8_21 + ri9_22 * rot9_22 + (hc9 - h9_z * com9_z);
-        let in9_ixy = ri9_00 * rot9_10 - neg_ri8_01 * rot8_11 + ri9_02 * rot9_12 - h9_x * com9_y;
-        let in9_ixz = ri9_00 * rot9_20 - neg_ri8_01 * rot8_21 + ri9_02 * rot9_22 - h9_x * com9_z;
-        let in9_iyz = ri9_10 * rot9_20 + ri8_11 * rot8_21 + ri9_12 * rot9_22 - h9_y * com9_z;
-        let com10_x = pos10_x + rot9_00.scale(0.06);
-        let com10_y = pos10_y + rot9_10.scale(0.06);
-        let com10_z = pos10_z + rot9_20.scale(0.06);
-        let h10_x = com10_x.scale(2.5);
-        let h10_y = com10_y.scale(2.5);
-        let h10_z = com10_z.scale(2.5);
-        let ri10_00 = rot9_00.scale(0.003);
-        let ri10_01 = rot10_01.scale(0.004);
-        let ri10_02 = rot10_02.scale(0.004);
-        let ri10_10 = rot9_10.scale(0.003);
-        let ri10_11 = rot10_11.scale(0.004);
-        let ri10_12 = rot10_12.scale(0.004);
-        let ri10_20 = rot9_20.scale(0.003);
-        let ri10_21 = rot10_21.scale(0.004);
-        let ri10_22 = rot10_22.scale(0.004);
-        let hc10 = h10_x * com10_x + h10_y * com10_y + h10_z * com10_z;
-        let in10_ixx =
-            ri10_00 * rot9_00 + ri10_01 * rot10_01 + ri10_02 * rot10_02 + (hc10 - h10_x * com10_x);
-        let in10_iyy =
-            ri10_10 * rot9_10 + ri10_11 * rot10_11 + ri10_12 * rot10_12 + (hc10 - h10_y * com10_y);
-        let in10_izz =
-            ri10_20 * rot9_20 + ri10_21 * rot10_21 + ri10_22 * rot10_22 + (hc10 - h10_z * com10_z);
-        let in10_ixy =
-            ri10_00 * rot9_10 + ri10_01 * rot10_11 + ri10_02 * rot10_12 - h10_x * com10_y;
-        let in10_ixz =
-            ri10_00 * rot9_20 + ri10_01 * rot10_21 + ri10_02 * rot10_22 - h10_x * com10_z;
-        let in10_iyz =
-            ri10_10 * rot9_20 + ri10_11 * rot10_21 + ri10_12 * rot10_22 - h10_y * com10_z;
-        let neg_vel_ang1_x = s0 * qd1;
-        let vel_ang1_y = c0 * qd1;
-        let vel_lin1_x = lin1_x * qd1;
-        let vel_lin1_y = lin1_y * qd1;
-        let vel_lin1_z = lin1_z * qd1;
-        let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
-        let vel_ang2_y = vel_ang1_y + c0 * qd2;
-        let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
-        let vel_lin2_y = vel_lin1_y - neg_lin2_y * qd2;
-        let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
-        let neg_vel_ang3_x = neg_vel_ang2_x + s0 * qd3;
-        let vel_ang3_y = vel_ang2_y + c0 * qd3;
-        let vel_lin3_x = vel_lin2_x - neg_lin3_x * qd3;
-        let vel_lin3_y = vel_lin2_y - neg_lin3_y * qd3;
-        let vel_lin3_z = vel_lin2_z + lin3_z * qd3;
-        let vel_ang4_x = rot2_02 * qd4 - neg_vel_ang2_x;
-        let vel_ang4_y = vel_ang2_y + rot2_12 * qd4;
-        let vel_ang4_z = qd0 + rot2_22 * qd4;
-        let vel_lin4_x = vel_lin2_x + lin4_x * qd4;
-        let vel_lin4_y = vel_lin2_y + lin4_y * qd4;
-        let vel_lin4_z = vel_lin2_z + lin4_z * qd4;
-        let vel_ang5_x = vel_ang4_x - neg_rot4_01 * qd5;
-        let vel_ang5_y = vel_ang4_y + rot4_11 * qd5;
-        let vel_ang5_z = vel_ang4_z + rot4_21 * qd5;
-        let vel_lin5_x = vel_lin4_x + lin5_x * qd5;
-        let vel_lin5_y = vel_lin4_y - neg_lin5_y * qd5;
-        let vel_lin5_z = vel_lin4_z + lin5_z * qd5;
-        let vel_ang6_x = vel_ang5_x - neg_rot4_01 * qd6;
-        let vel_ang6_y = vel_ang5_y + rot4_11 * qd6;
-        let vel_ang6_z = vel_ang5_z + rot4_21 * qd6;
-        let vel_lin6_x = vel_lin5_x + lin6_x * qd6;
-        let vel_lin6_y = vel_lin5_y - neg_lin6_y * qd6;
-        let vel_lin6_z = vel_lin5_z + lin6_z * qd6;
-        let vel_ang7_x = vel_ang6_x - neg_rot4_01 * qd7;
-        let vel_ang7_y = vel_ang6_y + rot4_11 * qd7;
-        let vel_ang7_z = vel_ang6_z + rot4_21 * qd7;
-        let vel_lin7_x = vel_lin6_x + lin7_x * qd7;
-        let vel_lin7_y = vel_lin6_y - neg_lin7_y * qd7;
-        let vel_lin7_z = vel_lin6_z + lin7_z * qd7;
-        let vel_ang8_x = vel_ang6_x + rot6_02 * qd8;
-        let vel_ang8_y = vel_ang6_y + rot6_12 * qd8;
-        let vel_ang8_z = vel_ang6_z + rot6_22 * qd8;
-        let vel_lin8_x = vel_lin6_x + lin8_x * qd8;
-        let vel_lin8_y = vel_lin6_y + lin8_y * qd8;
-        let vel_lin8_z = vel_lin6_z + lin8_z * qd8;
-        let vel_ang9_x = vel_ang8_x - neg_rot8_01 * qd9;
-        let vel_ang9_y = vel_ang8_y + rot8_11 * qd9;
-        let vel_ang9_z = vel_ang8_z + rot8_21 * qd9;
-        let vel_lin9_x = vel_lin8_x + lin9_x * qd9;
-        let vel_lin9_y = vel_lin8_y - neg_lin9_y * qd9;
-        let vel_lin9_z = vel_lin8_z + lin9_z * qd9;
-        let vel_ang10_x = vel_ang9_x + rot9_00 * qd10;
-        let vel_ang10_y = vel_ang9_y + rot9_10 * qd10;
-        let vel_ang10_z = vel_ang9_z + rot9_20 * qd10;
-        let vel_lin10_x = vel_lin9_x + lin10_x * qd10;
-        let vel_lin10_y = vel_lin9_y + lin10_y * qd10;
-        let vel_lin10_z = vel_lin9_z + lin10_z * qd10;
-        let neg_acc_ang1_x = qd0 * c0 * qd1 + s0 * qdd1;
-        let acc_ang1_y = c0 * qdd1 - qd0 * s0 * qd1;
-        let acc_lin1_x = lin1_x * qdd1 - qd0 * lin1_y * qd1;
-        let acc_lin1_y = qd0 * lin1_x * qd1 + lin1_y * qdd1;
-        let acc_lin1_z = lin1_z * qdd1 + S::from_f64(9.81);
-        let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2 + s0 * qdd2;
-        let acc_ang2_y = acc_ang1_y - qd0 * s0 * qd2 + c0 * qdd2;
-        let acc_ang2_z = qdd0 + (vel_ang1_y * s0 - neg_vel_ang1_x * c0) * qd2;
-        let acc_lin2_x = acc_lin1_x
-            + (vel_ang1_y * lin2_z + qd0 * neg_lin2_y - vel_lin1_z * c0) * qd2
-            - neg_lin2_x * qdd2;
-        let acc_lin2_y = acc_lin1_y
-            + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2
-            - neg_lin2_y * qdd2;
-        let acc_lin2_z = acc_lin1_z
-            + (neg_vel_ang1_x * neg_lin2_y
-                + vel_ang1_y * neg_lin2_x
-                + (vel_lin1_x * c0 + vel_lin1_y * s0))
-                * qd2
-            + lin2_z * qdd2;
-        let neg_acc_ang3_x = neg_acc_ang2_x + qd0 * c0 * qd3 + s0 * qdd3;
-        let acc_ang3_y = acc_ang2_y - qd0 * s0 * qd3 + c0 * qdd3;
-        let acc_ang3_z = acc_ang2_z + (vel_ang2_y * s0 - neg_vel_ang2_x * c0) * qd3;
-        let acc_lin3_x = acc_lin2_x
-            + (vel_ang2_y * lin3_z + qd0 * neg_lin3_y - vel_lin2_z * c0) * qd3
-            - neg_lin3_x * qdd3;
-        let acc_lin3_y = acc_lin2_y
-            + (neg_vel_ang2_x * lin3_z - qd0 * neg_lin3_x - vel_lin2_z * s0) * qd3
-            - neg_lin3_y * qdd3;
-        let acc_lin3_z = acc_lin2_z
-            + (neg_vel_ang2_x * neg_lin3_y
-                + vel_ang2_y * neg_lin3_x
-                + (vel_lin2_x * c0 + vel_lin2_y * s0))
-                * qd3
-            + lin3_z * qdd3;
-        let acc_ang4_x =
-            (vel_ang2_y * rot2_22 - qd0 * rot2_12) * qd4 - neg_acc_ang2_x + rot2_02 * qdd4;
-        let acc_ang4_y =
-            acc_ang2_y + (qd0 * rot2_02 + neg_vel_ang2_x * rot2_22) * qd4 + rot2_12 * qdd4;
-        let acc_ang4_z =
-            acc_ang2_z - (neg_vel_ang2_x * rot2_12 + vel_ang2_y * rot2_02) * qd4 + rot2_22 * qdd4;
-        let acc_lin4_x = acc_lin2_x
-            + (vel_ang2_y * lin4_z - qd0 * lin4_y + (vel_lin2_y * rot2_22 - vel_lin2_z * rot2_12))
-                * qd4
-            + lin4_x * qdd4;
-        let acc_lin4_y = acc_lin2_y
-            + (qd0 * lin4_x
-                + neg_vel_ang2_x * lin4_z
-                + (vel_lin2_z * rot2_02 - vel_lin2_x * rot2_22))
-                * qd4
-            + lin4_y * qdd4;
-        let acc_lin4_z = acc_lin2_z
-            + (vel_lin2_x * rot2_12
-                - vel_lin2_y * rot2_02
-                - (neg_vel_ang2_x * lin4_y + vel_ang2_y * lin4_x))
-                * qd4
-            + lin4_z * qdd4;
-        let acc_ang5_x =
-            acc_ang4_x + (vel_ang4_y * rot4_21 - vel_ang4_z * rot4_11) * qd5 - neg_rot4_01 * qdd5;
-        let acc_ang5_y =
-            acc_ang4_y - (vel_ang4_z * neg_rot4_01 + vel_ang4_x * rot4_21) * qd5 + rot4_11 * qdd5;
-        let acc_ang5_z =
-            acc_ang4_z + (vel_ang4_x * rot4_11 + vel_ang4_y * neg_rot4_01) * qd5 + rot4_21 * qdd5;
-        let acc_lin5_x = acc_lin4_x
-            + (vel_ang4_y * lin5_z
-                + vel_ang4_z * neg_lin5_y
-                + (vel_lin4_y * rot4_21 - vel_lin4_z * rot4_11))
-                * qd5
-            + lin5_x * qdd5;
-        let acc_lin5_y = acc_lin4_y
-            + (vel_ang4_z * lin5_x
-                - vel_ang4_x * lin5_z
-                - (vel_lin4_z * neg_rot4_01 + vel_lin4_x * rot4_21))
-                * qd5
-            - neg_lin5_y * qdd5;
-        let acc_lin5_z = acc_lin4_z
-            + (vel_lin4_x * rot4_11 + vel_lin4_y * neg_rot4_01
-                - (vel_ang4_x * neg_lin5_y + vel_ang4_y * lin5_x))
-                * qd5
-            + lin5_z * qdd5;
-        let acc_ang6_x =
-            acc_ang5_x + (vel_ang5_y * rot4_21 - vel_ang5_z * rot4_11) * qd6 - neg_rot4_01 * qdd6;
-        let acc_ang6_y =
-            acc_ang5_y - (vel_ang5_z * neg_rot4_01 + vel_ang5_x * rot4_21) * qd6 + rot4_11 * qdd6;
-        let acc_ang6_z =
-            acc_ang5_z + (vel_ang5_x * rot4_11 + vel_ang5_y * neg_rot4_01) * qd6 + rot4_21 * qdd6;
-        let acc_lin6_x = acc_lin5_x
-            + (vel_ang5_y * lin6_z
-                + vel_ang5_z * neg_lin6_y
-                + (vel_lin5_y * rot4_21 - vel_lin5_z * rot4_11))
-                * qd6
-            + lin6_x * qdd6;
-        let acc_lin6_y = acc_lin5_y
-            + (vel_ang5_z * lin6_x
-                - vel_ang5_x * lin6_z
-                - (vel_lin5_z * neg_rot4_01 + vel_lin5_x * rot4_21))
-                * qd6
-            - neg_lin6_y * qdd6;
-        let acc_lin6_z = acc_lin5_z
-            + (vel_lin5_x * rot4_11 + vel_lin5_y * neg_rot4_01
-                - (vel_ang5_x * neg_lin6_y + vel_ang5_y * lin6_x))
-                * qd6
-            + lin6_z * qdd6;
-        let acc_ang7_x =
-            acc_ang6_x + (vel_ang6_y * rot4_21 - vel_ang6_z * rot4_11) * qd7 - neg_rot4_01 * qdd7;
-        let acc_ang7_y =
-            acc_ang6_y - (vel_ang6_z * neg_rot4_01 + vel_ang6_x * rot4_21) * qd7 + rot4_11 * qdd7;
-        let acc_ang7_z =
-            acc_ang6_z + (vel_ang6_x * rot4_11 + vel_ang6_y * neg_rot4_01) * qd7 + rot4_21 * qdd7;
-        let acc_lin7_x = acc_lin6_x
-            + (vel_ang6_y * lin7_z
-                + vel_ang6_z * neg_lin7_y
-                + (vel_lin6_y * rot4_21 - vel_lin6_z * rot4_11))
-                * qd7
-            + lin7_x * qdd7;
-        let acc_lin7_y = acc_lin6_y
-            + (vel_ang6_z * lin7_x
-                - vel_ang6_x * lin7_z
-                - (vel_lin6_z * neg_rot4_01 + vel_lin6_x * rot4_21))
-                * qd7
-            - neg_lin7_y * qdd7;
-        let acc_lin7_z = acc_lin6_z
-            + (vel_lin6_x * rot4_11 + vel_lin6_y * neg_rot4_01
-                - (vel_ang6_x * neg_lin7_y + vel_ang6_y * lin7_x))
-                * qd7
-            + lin7_z * qdd7;
-        let acc_ang8_x =
-            acc_ang6_x + (vel_ang6_y * rot6_22 - vel_ang6_z * rot6_12) * qd8 + rot6_02 * qdd8;
-        let acc_ang8_y =
-            acc_ang6_y + (vel_ang6_z * rot6_02 - vel_ang6_x * rot6_22) * qd8 + rot6_12 * qdd8;
-        let acc_ang8_z =
-            acc_ang6_z + (vel_ang6_x * rot6_12 - vel_ang6_y * rot6_02) * qd8 + rot6_22 * qdd8;
-        let acc_lin8_x = acc_lin6_x
-            + (vel_ang6_y * lin8_z - vel_ang6_z * lin8_y
-                + (vel_lin6_y * rot6_22 - vel_lin6_z * rot6_12))
-                * qd8
-            + lin8_x * qdd8;
-        let acc_lin8_y = acc_lin6_y
-            + (vel_ang6_z * lin8_x - vel_ang6_x * lin8_z
-                + (vel_lin6_z * rot6_02 - vel_lin6_x * rot6_22))
-                * qd8
-            + lin8_y * qdd8;
-        let acc_lin8_z = acc_lin6_z
-            + (vel_ang6_x * lin8_y - vel_ang6_y * lin8_x
-                + (vel_lin6_x * rot6_12 - vel_lin6_y * rot6_02))
-                * qd8
-            + lin8_z * qdd8;
-        let acc_ang9_x =
-            acc_ang8_x + (vel_ang8_y * rot8_21 - vel_ang8_z * rot8_11) * qd9 - neg_rot8_01 * qdd9;
-        let acc_ang9_y =
-            acc_ang8_y - (vel_ang8_z * neg_rot8_01 + vel_ang8_x * rot8_21) * qd9 + rot8_11 * qdd9;
-        let acc_ang9_z =
-            acc_ang8_z + (vel_ang8_x * rot8_11 + vel_ang8_y * neg_rot8_01) * qd9 + rot8_21 * qdd9;
-        let acc_lin9_x = acc_lin8_x
-            + (vel_ang8_y * lin9_z
-                + vel_ang8_z * neg_lin9_y
-                + (vel_lin8_y * rot8_21 - vel_lin8_z * rot8_11))
-                * qd9
-            + lin9_x * qdd9;
-        let acc_lin9_y = acc_lin8_y
-            + (vel_ang8_z * lin9_x
-                - vel_ang8_x * lin9_z
-                - (vel_lin8_z * neg_rot8_01 + vel_lin8_x * rot8_21))
-                * qd9
-            - neg_lin9_y * qdd9;
-        let acc_lin9_z = acc_lin8_z
-            + (vel_lin8_x * rot8_11 + vel_lin8_y * neg_rot8_01
-                - (vel_ang8_x * neg_lin9_y + vel_ang8_y * lin9_x))
-                * qd9
-            + lin9_z * qdd9;
-        let acc_ang10_x =
-            acc_ang9_x + (vel_ang9_y * rot9_20 - vel_ang9_z * rot9_10) * qd10 + rot9_00 * qdd10;
-        let acc_ang10_y =
-            acc_ang9_y + (vel_ang9_z * rot9_00 - vel_ang9_x * rot9_20) * qd10 + rot9_10 * qdd10;
-        let acc_ang10_z =
-            acc_ang9_z + (vel_ang9_x * rot9_10 - vel_ang9_y * rot9_00) * qd10 + rot9_20 * qdd10;
-        let acc_lin10_x = acc_lin9_x
-            + (vel_ang9_y * lin10_z - vel_ang9_z * lin10_y
-                + (vel_lin9_y * rot9_20 - vel_lin9_z * rot9_10))
-                * qd10
-            + lin10_x * qdd10;
-        let acc_lin10_y = acc_lin9_y
-            + (vel_ang9_z * lin10_x - vel_ang9_x * lin10_z
-                + (vel_lin9_z * rot9_00 - vel_lin9_x * rot9_20))
-                * qd10
-            + lin10_y * qdd10;
-        let acc_lin10_z = acc_lin9_z
-            + (vel_ang9_x * lin10_y - vel_ang9_y * lin10_x
-                + (vel_lin9_x * rot9_10 - vel_lin9_y * rot9_00))
-                * qd10
-            + lin10_z * qdd10;
-        let f_ang10_x = in10_ixx * acc_ang10_x
-            + in10_ixy * acc_ang10_y
-            + in10_ixz * acc_ang10_z
-            + (h10_y * acc_lin10_z - h10_z * acc_lin10_y)
-            + (vel_ang10_y
-                * (in10_ixz * vel_ang10_x
-                    + in10_iyz * vel_ang10_y
-                    + in10_izz * vel_ang10_z
-                    + (h10_x * vel_lin10_y - h10_y * vel_lin10_x))
-                - vel_ang10_z
-                    * (in10_ixy * vel_ang10_x
-                        + in10_iyy * vel_ang10_y
-                        + in10_iyz * vel_ang10_z
-                        + (h10_z * vel_lin10_x - h10_x * vel_lin10_z))
-                + (vel_lin10_y
-                    * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x))
-                    - vel_lin10_z
-                        * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z))));
-        let f_ang10_y = in10_ixy * acc_ang10_x
-            + in10_iyy * acc_ang10_y
-            + in10_iyz * acc_ang10_z
-            + (h10_z * acc_lin10_x - h10_x * acc_lin10_z)
-            + (vel_ang10_z
-                * (in10_ixx * vel_ang10_x
-                    + in10_ixy * vel_ang10_y
-                    + in10_ixz * vel_ang10_z
-                    + (h10_y * vel_lin10_z - h10_z * vel_lin10_y))
-                - vel_ang10_x
-                    * (in10_ixz * vel_ang10_x
-                        + in10_iyz * vel_ang10_y
-                        + in10_izz * vel_ang10_z
-                        + (h10_x * vel_lin10_y - h10_y * vel_lin10_x))
-                + (vel_lin10_z
-                    * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y))
-                    - vel_lin10_x
-                        * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x))));
-        let f_ang10_z = in10_ixz * acc_ang10_x
-            + in10_iyz * acc_ang10_y
-            + in10_izz * acc_ang10_z
-            + (h10_x * acc_lin10_y - h10_y * acc_lin10_x)
-            + (vel_ang10_x
-                * (in10_ixy * vel_ang10_x
-                    + in10_iyy * vel_ang10_y
-                    + in10_iyz * vel_ang10_z
-                    + (h10_z * vel_lin10_x - h10_x * vel_lin10_z))
-                - vel_ang10_y
-                    * (in10_ixx * vel_ang10_x
-                        + in10_ixy * vel_ang10_y
-                        + in10_ixz * vel_ang10_z
-                        + (h10_y * vel_lin10_z - h10_z * vel_lin10_y))
-                + (vel_lin10_x
-                    * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z))
-                    - vel_lin10_y
-                        * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y))));
-        let f_lin10_x = acc_lin10_x.scale(2.5) - (h10_y * acc_ang10_z - h10_z * acc_ang10_y)
-            + (vel_ang10_y
-                * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x))
-                - vel_ang10_z
-                    * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z)));
-        let f_lin10_y = acc_lin10_y.scale(2.5) - (h10_z * acc_ang10_x - h10_x * acc_ang10_z)
-            + (vel_ang10_z
-                * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y))
-                - vel_ang10_x
-                    * (vel_lin10_z.scale(2.5) - (h10_x * vel_ang10_y - h10_y * vel_ang10_x)));
-        let f_lin10_z = acc_lin10_z.scale(2.5) - (h10_x * acc_ang10_y - h10_y * acc_ang10_x)
-            + (vel_ang10_x
-                * (vel_lin10_y.scale(2.5) - (h10_z * vel_ang10_x - h10_x * vel_ang10_z))
-                - vel_ang10_y
-                    * (vel_lin10_x.scale(2.5) - (h10_y * vel_ang10_z - h10_z * vel_ang10_y)));
-        let tau10 = rot9_00 * f_ang10_x
-            + rot9_10 * f_ang10_y
-            + rot9_20 * f_ang10_z
-            + (lin10_x * f_lin10_x + lin10_y * f_lin10_y + lin10_z * f_lin10_z);
-        let f_ang9_x = in9_ixx * acc_ang9_x
-            + in9_ixy * acc_ang9_y
-            + in9_ixz * acc_ang9_z
-            + (h9_y * acc_lin9_z - h9_z * acc_lin9_y)
-            + (vel_ang9_y
-                * (in9_ixz * vel_ang9_x
-                    + in9_iyz * vel_ang9_y
-                    + in9_izz * vel_ang9_z
-                    + (h9_x * vel_lin9_y - h9_y * vel_lin9_x))
-                - vel_ang9_z
-                    * (in9_ixy * vel_ang9_x
-                        + in9_iyy * vel_ang9_y
-                        + in9_iyz * vel_ang9_z
-                        + (h9_z * vel_lin9_x - h9_x * vel_lin9_z))
-                + (vel_lin9_y * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x))
-                    - vel_lin9_z
-                        * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z))))
-            + f_ang10_x;
-        let f_ang9_y = in9_ixy * acc_ang9_x
-            + in9_iyy * acc_ang9_y
-            + in9_iyz * acc_ang9_z
-            + (h9_z * acc_lin9_x - h9_x * acc_lin9_z)
-            + (vel_ang9_z
-                * (in9_ixx * vel_ang9_x
-                    + in9_ixy * vel_ang9_y
-                    + in9_ixz * vel_ang9_z
-                    + (h9_y * vel_lin9_z - h9_z * vel_lin9_y))
-                - vel_ang9_x
-                    * (in9_ixz * vel_ang9_x
-                        + in9_iyz * vel_ang9_y
-                        + in9_izz * vel_ang9_z
-                        + (h9_x * vel_lin9_y - h9_y * vel_lin9_x))
-                + (vel_lin9_z * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y))
-                    - vel_lin9_x
-                        * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x))))
-            + f_ang10_y;
-        let f_ang9_z = in9_ixz * acc_ang9_x
-            + in9_iyz * acc_ang9_y
-            + in9_izz * acc_ang9_z
-            + (h9_x * acc_lin9_y - h9_y * acc_lin9_x)
-            + (vel_ang9_x
-                * (in9_ixy * vel_ang9_x
-                    + in9_iyy * vel_ang9_y
-                    + in9_iyz * vel_ang9_z
-                    + (h9_z * vel_lin9_x - h9_x * vel_lin9_z))
-                - vel_ang9_y
-                    * (in9_ixx * vel_ang9_x
-                        + in9_ixy * vel_ang9_y
-                        + in9_ixz * vel_ang9_z
-                        + (h9_y * vel_lin9_z - h9_z * vel_lin9_y))
-                + (vel_lin9_x * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z))
-                    - vel_lin9_y
-                        * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y))))
-            + f_ang10_z;
-        let f_lin9_x = acc_lin9_x.scale(0.5) - (h9_y * acc_ang9_z - h9_z * acc_ang9_y)
-            + (vel_ang9_y * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x))
-                - vel_ang9_z * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z)))
-            + f_lin10_x;
-        let f_lin9_y = acc_lin9_y.scale(0.5) - (h9_z * acc_ang9_x - h9_x * acc_ang9_z)
-            + (vel_ang9_z * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y))
-                - vel_ang9_x * (vel_lin9_z.scale(0.5) - (h9_x * vel_ang9_y - h9_y * vel_ang9_x)))
-            + f_lin10_y;
-        let f_lin9_z = acc_lin9_z.scale(0.5) - (h9_x * acc_ang9_y - h9_y * acc_ang9_x)
-            + (vel_ang9_x * (vel_lin9_y.scale(0.5) - (h9_z * vel_ang9_x - h9_x * vel_ang9_z))
-                - vel_ang9_y * (vel_lin9_x.scale(0.5) - (h9_y * vel_ang9_z - h9_z * vel_ang9_y)))
-            + f_lin10_z;
-        let tau9 = rot8_11 * f_ang9_y - neg_rot8_01 * f_ang9_x
-            + rot8_21 * f_ang9_z
-            + (lin9_x * f_lin9_x - neg_lin9_y * f_lin9_y + lin9_z * f_lin9_z);
-        let f_ang8_x = in8_ixx * acc_ang8_x
-            + in8_ixy * acc_ang8_y
-            + in8_ixz * acc_ang8_z
-            + (h8_y * acc_lin8_z - h8_z * acc_lin8_y)
-            + (vel_ang8_y
-                * (in8_ixz * vel_ang8_x
-                    + in8_iyz * vel_ang8_y
-                    + in8_izz * vel_ang8_z
-                    + (h8_x * vel_lin8_y - h8_y * vel_lin8_x))
-                - vel_ang8_z
-                    * (in8_ixy * vel_ang8_x
-                        + in8_iyy * vel_ang8_y
-                        + in8_iyz * vel_ang8_z
-                        + (h8_z * vel_lin8_x - h8_x * vel_lin8_z))
-                + (vel_lin8_y * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x))
-                    - vel_lin8_z
-                        * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z))))
-            + f_ang9_x;
-        let f_ang8_y = in8_ixy * acc_ang8_x
-            + in8_iyy * acc_ang8_y
-            + in8_iyz * acc_ang8_z
-            + (h8_z * acc_lin8_x - h8_x * acc_lin8_z)
-            + (vel_ang8_z
-                * (in8_ixx * vel_ang8_x
-                    + in8_ixy * vel_ang8_y
-                    + in8_ixz * vel_ang8_z
-                    + (h8_y * vel_lin8_z - h8_z * vel_lin8_y))
-                - vel_ang8_x
-                    * (in8_ixz * vel_ang8_x
-                        + in8_iyz * vel_ang8_y
-                        + in8_izz * vel_ang8_z
-                        + (h8_x * vel_lin8_y - h8_y * vel_lin8_x))
-                + (vel_lin8_z * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y))
-                    - vel_lin8_x
-                        * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x))))
-            + f_ang9_y;
-        let f_ang8_z = in8_ixz * acc_ang8_x
-            + in8_iyz * acc_ang8_y
-            + in8_izz * acc_ang8_z
-            + (h8_x * acc_lin8_y - h8_y * acc_lin8_x)
-            + (vel_ang8_x
-                * (in8_ixy * vel_ang8_x
-                    + in8_iyy * vel_ang8_y
-                    + in8_iyz * vel_ang8_z
-                    + (h8_z * vel_lin8_x - h8_x * vel_lin8_z))
-                - vel_ang8_y
-                    * (in8_ixx * vel_ang8_x
-                        + in8_ixy * vel_ang8_y
-                        + in8_ixz * vel_ang8_z
-                        + (h8_y * vel_lin8_z - h8_z * vel_lin8_y))
-                + (vel_lin8_x * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z))
-                    - vel_lin8_y
-                        * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y))))
-            + f_ang9_z;
-        let f_lin8_x = acc_lin8_x.scale(0.5) - (h8_y * acc_ang8_z - h8_z * acc_ang8_y)
-            + (vel_ang8_y * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x))
-                - vel_ang8_z * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z)))
-            + f_lin9_x;
-        let f_lin8_y = acc_lin8_y.scale(0.5) - (h8_z * acc_ang8_x - h8_x * acc_ang8_z)
-            + (vel_ang8_z * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y))
-                - vel_ang8_x * (vel_lin8_z.scale(0.5) - (h8_x * vel_ang8_y - h8_y * vel_ang8_x)))
-            + f_lin9_y;
-        let f_lin8_z = acc_lin8_z.scale(0.5) - (h8_x * acc_ang8_y - h8_y * acc_ang8_x)
-            + (vel_ang8_x * (vel_lin8_y.scale(0.5) - (h8_z * vel_ang8_x - h8_x * vel_ang8_z))
-                - vel_ang8_y * (vel_lin8_x.scale(0.5) - (h8_y * vel_ang8_z - h8_z * vel_ang8_y)))
-            + f_lin9_z;
-        let tau8 = rot6_02 * f_ang8_x
-            + rot6_12 * f_ang8_y
-            + rot6_22 * f_ang8_z
-            + (lin8_x * f_lin8_x + lin8_y * f_lin8_y + lin8_z * f_lin8_z);
-        let f_ang7_x = in7_ixx * acc_ang7_x
-            + in7_ixy * acc_ang7_y
-            + in7_ixz * acc_ang7_z
-            + (h7_y * acc_lin7_z - h7_z * acc_lin7_y)
-            + (vel_ang7_y
-                * (in7_ixz * vel_ang7_x
-                    + in7_iyz * vel_ang7_y
-                    + in7_izz * vel_ang7_z
-                    + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                - vel_ang7_z
-                    * (in7_ixy * vel_ang7_x
-                        + in7_iyy * vel_ang7_y
-                        + in7_iyz * vel_ang7_z
-                        + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                + (vel_lin7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                    - vel_lin7_z
-                        * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))));
-        let f_ang7_y = in7_ixy * acc_ang7_x
-            + in7_iyy * acc_ang7_y
-            + in7_iyz * acc_ang7_z
-            + (h7_z * acc_lin7_x - h7_x * acc_lin7_z)
-            + (vel_ang7_z
-                * (in7_ixx * vel_ang7_x
-                    + in7_ixy * vel_ang7_y
-                    + in7_ixz * vel_ang7_z
-                    + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                - vel_ang7_x
-                    * (in7_ixz * vel_ang7_x
-                        + in7_iyz * vel_ang7_y
-                        + in7_izz * vel_ang7_z
-                        + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                + (vel_lin7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                    - vel_lin7_x
-                        * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))));
-        let f_ang7_z = in7_ixz * acc_ang7_x
-            + in7_iyz * acc_ang7_y
-            + in7_izz * acc_ang7_z
-            + (h7_x * acc_lin7_y - h7_y * acc_lin7_x)
-            + (vel_ang7_x
-                * (in7_ixy * vel_ang7_x
-                    + in7_iyy * vel_ang7_y
-                    + in7_iyz * vel_ang7_z
-                    + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                - vel_ang7_y
-                    * (in7_ixx * vel_ang7_x
-                        + in7_ixy * vel_ang7_y
-                        + in7_ixz * vel_ang7_z
-                        + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                + (vel_lin7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                    - vel_lin7_y
-                        * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))));
-        let f_lin7_x = acc_lin7_x.scale(0.3) - (h7_y * acc_ang7_z - h7_z * acc_ang7_y)
-            + (vel_ang7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                - vel_ang7_z * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z)));
-        let f_lin7_y = acc_lin7_y.scale(0.3) - (h7_z * acc_ang7_x - h7_x * acc_ang7_z)
-            + (vel_ang7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                - vel_ang7_x * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x)));
-        let f_lin7_z = acc_lin7_z.scale(0.3) - (h7_x * acc_ang7_y - h7_y * acc_ang7_x)
-            + (vel_ang7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                - vel_ang7_y * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y)));
-        let tau7 = rot4_11 * f_ang7_y - neg_rot4_01 * f_ang7_x
-            + rot4_21 * f_ang7_z
-            + (lin7_x * f_lin7_x - neg_lin7_y * f_lin7_y + lin7_z * f_lin7_z);
-        let f_ang6_x = in6_ixx * acc_ang6_x
-            + in6_ixy * acc_ang6_y
-            + in6_ixz * acc_ang6_z
-            + (h6_y * acc_lin6_z - h6_z * acc_lin6_y)
-            + (vel_ang6_y
-                * (in6_ixz * vel_ang6_x
-                    + in6_iyz * vel_ang6_y
-                    + in6_izz * vel_ang6_z
-                    + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                - vel_ang6_z
-                    * (in6_ixy * vel_ang6_x
-                        + in6_iyy * vel_ang6_y
-                        + in6_iyz * vel_ang6_z
-                        + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                + (vel_lin6_y * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                    - vel_lin6_z
-                        * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))))
-            + f_ang8_x
-            + f_ang7_x;
-        let f_ang6_y = in6_ixy * acc_ang6_x
-            + in6_iyy * acc_ang6_y
-            + in6_iyz * acc_ang6_z
-            + (h6_z * acc_lin6_x - h6_x * acc_lin6_z)
-            + (vel_ang6_z
-                * (in6_ixx * vel_ang6_x
-                    + in6_ixy * vel_ang6_y
-                    + in6_ixz * vel_ang6_z
-                    + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                - vel_ang6_x
-                    * (in6_ixz * vel_ang6_x
-                        + in6_iyz * vel_ang6_y
-                        + in6_izz * vel_ang6_z
-                        + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                + (vel_lin6_z * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                    - vel_lin6_x
-                        * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))))
-            + f_ang8_y
-            + f_ang7_y;
-        let f_ang6_z = in6_ixz * acc_ang6_x
-            + in6_iyz * acc_ang6_y
-            + in6_izz * acc_ang6_z
-            + (h6_x * acc_lin6_y - h6_y * acc_lin6_x)
-            + (vel_ang6_x
-                * (in6_ixy * vel_ang6_x
-                    + in6_iyy * vel_ang6_y
-                    + in6_iyz * vel_ang6_z
-                    + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                - vel_ang6_y
-                    * (in6_ixx * vel_ang6_x
-                        + in6_ixy * vel_ang6_y
-                        + in6_ixz * vel_ang6_z
-                        + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                + (vel_lin6_x * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                    - vel_lin6_y
-                        * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))))
-            + f_ang8_z
-            + f_ang7_z;
-        let f_lin6_x = acc_lin6_x.scale(0.8) - (h6_y * acc_ang6_z - h6_z * acc_ang6_y)
-            + (vel_ang6_y * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                - vel_ang6_z * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z)))
-            + f_lin8_x
-            + f_lin7_x;
-        let f_lin6_y = acc_lin6_y.scale(0.8) - (h6_z * acc_ang6_x - h6_x * acc_ang6_z)
-            + (vel_ang6_z * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                - vel_ang6_x * (vel_lin6_z.scale(0.8) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x)))
-            + f_lin8_y
-            + f_lin7_y;
-        let f_lin6_z = acc_lin6_z.scale(0.8) - (h6_x * acc_ang6_y - h6_y * acc_ang6_x)
-            + (vel_ang6_x * (vel_lin6_y.scale(0.8) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                - vel_ang6_y * (vel_lin6_x.scale(0.8) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y)))
-            + f_lin8_z
-            + f_lin7_z;
-        let tau6 = rot4_11 * f_ang6_y - neg_rot4_01 * f_ang6_x
-            + rot4_21 * f_ang6_z
-            + (lin6_x * f_lin6_x - neg_lin6_y * f_lin6_y + lin6_z * f_lin6_z);
-        let f_ang5_x = in5_ixx * acc_ang5_x
-            + in5_ixy * acc_ang5_y
-            + in5_ixz * acc_ang5_z
-            + (h5_y * acc_lin5_z - h5_z * acc_lin5_y)
-            + (vel_ang5_y
-                * (in5_ixz * vel_ang5_x
-                    + in5_iyz * vel_ang5_y
-                    + in5_izz * vel_ang5_z
-                    + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                - vel_ang5_z
-                    * (in5_ixy * vel_ang5_x
-                        + in5_iyy * vel_ang5_y
-                        + in5_iyz * vel_ang5_z
-                        + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                + (vel_lin5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                    - vel_lin5_z
-                        * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))))
-            + f_ang6_x;
-        let f_ang5_y = in5_ixy * acc_ang5_x
-            + in5_iyy * acc_ang5_y
-            + in5_iyz * acc_ang5_z
-            + (h5_z * acc_lin5_x - h5_x * acc_lin5_z)
-            + (vel_ang5_z
-                * (in5_ixx * vel_ang5_x
-                    + in5_ixy * vel_ang5_y
-                    + in5_ixz * vel_ang5_z
-                    + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                - vel_ang5_x
-                    * (in5_ixz * vel_ang5_x
-                        + in5_iyz * vel_ang5_y
-                        + in5_izz * vel_ang5_z
-                        + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                + (vel_lin5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                    - vel_lin5_x
-                        * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))))
-            + f_ang6_y;
-        let f_ang5_z = in5_ixz * acc_ang5_x
-            + in5_iyz * acc_ang5_y
-            + in5_izz * acc_ang5_z
-            + (h5_x * acc_lin5_y - h5_y * acc_lin5_x)
-            + (vel_ang5_x
-                * (in5_ixy * vel_ang5_x
-                    + in5_iyy * vel_ang5_y
-                    + in5_iyz * vel_ang5_z
-                    + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                - vel_ang5_y
-                    * (in5_ixx * vel_ang5_x
-                        + in5_ixy * vel_ang5_y
-                        + in5_ixz * vel_ang5_z
-                        + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                + (vel_lin5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                    - vel_lin5_y
-                        * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))))
-            + f_ang6_z;
-        let f_lin5_x = acc_lin5_x.scale(0.5) - (h5_y * acc_ang5_z - h5_z * acc_ang5_y)
-            + (vel_ang5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                - vel_ang5_z * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z)))
-            + f_lin6_x;
-        let f_lin5_y = acc_lin5_y.scale(0.5) - (h5_z * acc_ang5_x - h5_x * acc_ang5_z)
-            + (vel_ang5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                - vel_ang5_x * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x)))
-            + f_lin6_y;
-        let f_lin5_z = acc_lin5_z.scale(0.5) - (h5_x * acc_ang5_y - h5_y * acc_ang5_x)
-            + (vel_ang5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                - vel_ang5_y * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y)))
-            + f_lin6_z;
-        let tau5 = rot4_11 * f_ang5_y - neg_rot4_01 * f_ang5_x
-            + rot4_21 * f_ang5_z
-            + (lin5_x * f_lin5_x - neg_lin5_y * f_lin5_y + lin5_z * f_lin5_z);
-        let f_ang4_x = in4_ixx * acc_ang4_x
-            + in4_ixy * acc_ang4_y
-            + in4_ixz * acc_ang4_z
-            + (com4_y * acc_lin4_z - com4_z * acc_lin4_y)
-            + (vel_ang4_y
-                * (in4_ixz * vel_ang4_x
-                    + in4_iyz * vel_ang4_y
-                    + in4_izz * vel_ang4_z
-                    + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                - vel_ang4_z
-                    * (in4_ixy * vel_ang4_x
-                        + in4_iyy * vel_ang4_y
-                        + in4_iyz * vel_ang4_z
-                        + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                + (vel_lin4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                    - vel_lin4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))))
-            + f_ang5_x;
-        let f_ang4_y = in4_ixy * acc_ang4_x
-            + in4_iyy * acc_ang4_y
-            + in4_iyz * acc_ang4_z
-            + (com4_z * acc_lin4_x - com4_x * acc_lin4_z)
-            + (vel_ang4_z
-                * (in4_ixx * vel_ang4_x
-                    + in4_ixy * vel_ang4_y
-                    + in4_ixz * vel_ang4_z
-                    + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                - vel_ang4_x
-                    * (in4_ixz * vel_ang4_x
-                        + in4_iyz * vel_ang4_y
-                        + in4_izz * vel_ang4_z
-                        + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                + (vel_lin4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                    - vel_lin4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))))
-            + f_ang5_y;
-        let f_ang4_z = in4_ixz * acc_ang4_x
-            + in4_iyz * acc_ang4_y
-            + in4_izz * acc_ang4_z
-            + (com4_x * acc_lin4_y - com4_y * acc_lin4_x)
-            + (vel_ang4_x
-                * (in4_ixy * vel_ang4_x
-                    + in4_iyy * vel_ang4_y
-                    + in4_iyz * vel_ang4_z
-                    + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                - vel_ang4_y
-                    * (in4_ixx * vel_ang4_x
-                        + in4_ixy * vel_ang4_y
-                        + in4_ixz * vel_ang4_z
-                        + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                + (vel_lin4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                    - vel_lin4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))))
-            + f_ang5_z;
-        let f_lin4_x = acc_lin4_x - (com4_y * acc_ang4_z - com4_z * acc_ang4_y)
-            + (vel_ang4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                - vel_ang4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z)))
-            + f_lin5_x;
-        let f_lin4_y = acc_lin4_y - (com4_z * acc_ang4_x - com4_x * acc_ang4_z)
-            + (vel_ang4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                - vel_ang4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x)))
-            + f_lin5_y;
-        let f_lin4_z = acc_lin4_z - (com4_x * acc_ang4_y - com4_y * acc_ang4_x)
-            + (vel_ang4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                - vel_ang4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y)))
-            + f_lin5_z;
-        let tau4 = rot2_02 * f_ang4_x
-            + rot2_12 * f_ang4_y
-            + rot2_22 * f_ang4_z
-            + (lin4_x * f_lin4_x + lin4_y * f_lin4_y + lin4_z * f_lin4_z);
-        let f_ang3_x = in3_ixy * acc_ang3_y - in3_ixx * neg_acc_ang3_x
-            + in3_ixz * acc_ang3_z
-            + (h3_y * acc_lin3_z - h3_z * acc_lin3_y)
-            + (vel_ang3_y
-                * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                    + in3_izz * qd0
-                    + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                - qd0
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                + (vel_lin3_y
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                    - vel_lin3_z * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))));
-        let f_ang3_y = in3_iyy * acc_ang3_y - in3_ixy * neg_acc_ang3_x
-            + in3_iyz * acc_ang3_z
-            + (h3_z * acc_lin3_x - h3_x * acc_lin3_z)
-            + (qd0
-                * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                    + in3_ixz * qd0
-                    + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))
-                + neg_vel_ang3_x
-                    * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                        + in3_izz * qd0
-                        + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                + (vel_lin3_z * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                    - vel_lin3_x
-                        * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))));
-        let f_ang3_z = in3_iyz * acc_ang3_y - in3_ixz * neg_acc_ang3_x
-            + in3_izz * acc_ang3_z
-            + (h3_x * acc_lin3_y - h3_y * acc_lin3_x)
-            + (vel_lin3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                - vel_lin3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                - (neg_vel_ang3_x
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                    + vel_ang3_y
-                        * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                            + in3_ixz * qd0
-                            + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))));
-        let f_lin3_x = acc_lin3_x.scale(0.8) - (h3_y * acc_ang3_z - h3_z * acc_ang3_y)
-            + (vel_ang3_y * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                - qd0 * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0)));
-        let f_lin3_y = acc_lin3_y.scale(0.8)
-            + (h3_z * neg_acc_ang3_x + h3_x * acc_ang3_z)
-            + (qd0 * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                + neg_vel_ang3_x
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x)));
-        let f_lin3_z = acc_lin3_z.scale(0.8)
-            - (h3_x * acc_ang3_y + h3_y * neg_acc_ang3_x)
-            - (neg_vel_ang3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                + vel_ang3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y)));
-        let tau3 = c0 * f_ang3_y - s0 * f_ang3_x
-            + (lin3_z * f_lin3_z - (neg_lin3_x * f_lin3_x + neg_lin3_y * f_lin3_y));
-        let f_ang2_x = in2_ixy * acc_ang2_y - in2_ixx * neg_acc_ang2_x
-            + in2_ixz * acc_ang2_z
-            + (h2_y * acc_lin2_z - h2_z * acc_lin2_y)
-            + (vel_ang2_y
-                * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                    + in2_izz * qd0
-                    + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                - qd0
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                + (vel_lin2_y
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                    - vel_lin2_z * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))))
-            + f_ang4_x
-            + f_ang3_x;
-        let f_ang2_y = in2_iyy * acc_ang2_y - in2_ixy * neg_acc_ang2_x
-            + in2_iyz * acc_ang2_z
-            + (h2_z * acc_lin2_x - h2_x * acc_lin2_z)
-            + (qd0
-                * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                    + in2_ixz * qd0
-                    + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))
-                + neg_vel_ang2_x
-                    * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                        + in2_izz * qd0
-                        + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                + (vel_lin2_z * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                    - vel_lin2_x
-                        * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))))
-            + f_ang4_y
-            + f_ang3_y;
-        let f_ang2_z = in2_iyz * acc_ang2_y - in2_ixz * neg_acc_ang2_x
-            + in2_izz * acc_ang2_z
-            + (h2_x * acc_lin2_y - h2_y * acc_lin2_x)
-            + (vel_lin2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                - vel_lin2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                - (neg_vel_ang2_x
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                    + vel_ang2_y
-                        * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                            + in2_ixz * qd0
-                            + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))))
-            + f_ang4_z
-            + f_ang3_z;
-        let f_lin2_x = acc_lin2_x.scale(1.5) - (h2_y * acc_ang2_z - h2_z * acc_ang2_y)
-            + (vel_ang2_y * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                - qd0 * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0)))
-            + f_lin4_x
-            + f_lin3_x;
-        let f_lin2_y = acc_lin2_y.scale(1.5)
-            + (h2_z * neg_acc_ang2_x + h2_x * acc_ang2_z)
-            + (qd0 * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                + neg_vel_ang2_x
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x)))
-            + f_lin4_y
-            + f_lin3_y;
-        let f_lin2_z = acc_lin2_z.scale(1.5)
-            - (h2_x * acc_ang2_y + h2_y * neg_acc_ang2_x)
-            - (neg_vel_ang2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                + vel_ang2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y)))
-            + f_lin4_z
-            + f_lin3_z;
-        let tau2 = c0 * f_ang2_y - s0 * f_ang2_x
-            + (lin2_z * f_lin2_z - (neg_lin2_x * f_lin2_x + neg_lin2_y * f_lin2_y));
-        let f_ang1_x = in1_ixy * acc_ang1_y - in1_ixx * neg_acc_ang1_x
-            + in1_ixz * qdd0
-            + (h1_y * acc_lin1_z - h1_z * acc_lin1_y)
-            + (vel_ang1_y
-                * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                    + in1_izz * qd0
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                - qd0
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                + (vel_lin1_y
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-                    - vel_lin1_z * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))))
-            + f_ang2_x;
-        let f_ang1_y = in1_iyy * acc_ang1_y - in1_ixy * neg_acc_ang1_x
-            + in1_iyz * qdd0
-            + (h1_z * acc_lin1_x - h1_x * acc_lin1_z)
-            + (qd0
-                * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                    + in1_ixz * qd0
-                    + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))
-                + neg_vel_ang1_x
-                    * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                        + in1_izz * qd0
-                        + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                + (vel_lin1_z * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                    - vel_lin1_x
-                        * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))))
-            + f_ang2_y;
-        let f_ang1_z = in1_iyz * acc_ang1_y - in1_ixz * neg_acc_ang1_x
-            + in1_izz * qdd0
-            + (h1_x * acc_lin1_y - h1_y * acc_lin1_x)
-            + (vel_lin1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                - vel_lin1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                - (neg_vel_ang1_x
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                    + vel_ang1_y
-                        * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                            + in1_ixz * qd0
-                            + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))))
-            + f_ang2_z;
-        let f_lin1_x = acc_lin1_x.scale(1.2) - (h1_y * qdd0 - h1_z * acc_ang1_y)
-            + (vel_ang1_y * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-                - qd0 * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0)))
-            + f_lin2_x;
-        let f_lin1_y = acc_lin1_y.scale(1.2)
-            + (h1_z * neg_acc_ang1_x + h1_x * qdd0)
-            + (qd0 * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                + neg_vel_ang1_x
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x)))
-            + f_lin2_y;
-        let f_lin1_z = acc_lin1_z.scale(1.2)
-            - (h1_x * acc_ang1_y + h1_y * neg_acc_ang1_x)
-            - (neg_vel_ang1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                + vel_ang1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y)))
-            + f_lin2_z;
-        let tau1 = c0 * f_ang1_y - s0 * f_ang1_x
-            + (lin1_x * f_lin1_x + lin1_y * f_lin1_y + lin1_z * f_lin1_z);
-        let f_ang0_z = in0_izz * qdd0 + f_ang1_z;
-        tau[0] = f_ang0_z;
-        tau[1] = tau1;
-        tau[2] = tau2;
-        tau[3] = tau3;
-        tau[4] = tau4;
-        tau[5] = tau5;
-        tau[6] = tau6;
-        tau[7] = tau7;
-        tau[8] = tau8;
-        tau[9] = tau9;
-        tau[10] = tau10;
+        let neg_w1_x = s1 * qd0;
+        let w1_z = c1 * qd0;
+        let v1_y = qd0.scale(0.05);
+        let neg_aw1_x = s1 * qdd0 + w1_z * qd1;
+        let aw1_z = c1 * qdd0 - neg_w1_x * qd1;
+        let neg_av1_x = s1.scale(9.81);
+        let av1_y = qdd0.scale(0.05);
+        let av1_z = c1.scale(9.81);
+        let neg_lw1_x = neg_w1_x.scale(0.0006);
+        let lw1_y = qd1.scale(0.064);
+        let lw1_z = w1_z.scale(0.064) + v1_y.scale(0.24);
+        let neg_pv1_z = qd1.scale(0.24);
+        let neg_w2_x = c2 * neg_w1_x + s2 * w1_z;
+        let w2_y = qd1 + qd2;
+        let w2_z = c2 * w1_z - s2 * neg_w1_x;
+        let v2_x = s2 * qd1.scale(0.4);
+        let v2_y = v1_y + w1_z.scale(0.4);
+        let neg_v2_z = c2 * qd1.scale(0.4);
+        let neg_aw2_x = c2 * neg_aw1_x + s2 * aw1_z + w2_z * qd2;
+        let aw2_y = qdd1 + qdd2;
+        let aw2_z = c2 * aw1_z - s2 * neg_aw1_x - neg_w2_x * qd2;
+        let av2_x = neg_v2_z * qd2 - (c2 * neg_av1_x + s2 * (av1_z - qdd1.scale(0.4)));
+        let av2_y = av1_y + aw1_z.scale(0.4);
+        let av2_z = c2 * (av1_z - qdd1.scale(0.4)) - s2 * neg_av1_x + v2_x * qd2;
+        let lw2_x = w2_z.scale(0.0018) - neg_w2_x.scale(0.0044) + v2_y.scale(0.06);
+        let lw2_y = w2_y.scale(0.00575) + (neg_v2_z.scale(0.045) - v2_x.scale(0.06));
+        let lw2_z = w2_z.scale(0.00285) - neg_w2_x.scale(0.0018) + v2_y.scale(0.045);
+        let pv2_x = v2_x.scale(1.5) - w2_y.scale(0.06);
+        let pv2_y = v2_y.scale(1.5) - (neg_w2_x.scale(0.06) - w2_z.scale(0.045));
+        let neg_pv2_z = neg_v2_z.scale(1.5) + w2_y.scale(0.045);
+        let neg_w3_x = c3 * neg_w2_x + s3 * w2_z;
+        let w3_y = w2_y + qd3;
+        let w3_z = c3 * w2_z - s3 * neg_w2_x;
+        let v3_x = c3 * (v2_x - w2_y.scale(0.08)) + s3 * neg_v2_z;
+        let v3_y = v2_y - neg_w2_x.scale(0.08);
+        let v3_z = s3 * (v2_x - w2_y.scale(0.08)) - c3 * neg_v2_z;
+        let neg_aw3_x = c3 * neg_aw2_x + s3 * aw2_z + w3_z * qd3;
+        let aw3_y = aw2_y + qdd3;
+        let aw3_z = c3 * aw2_z - s3 * neg_aw2_x - neg_w3_x * qd3;
+        let av3_x = c3 * (av2_x - aw2_y.scale(0.08)) - s3 * av2_z - v3_z * qd3;
+        let av3_y = av2_y - neg_aw2_x.scale(0.08);
+        let av3_z = s3 * (av2_x - aw2_y.scale(0.08)) + c3 * av2_z + v3_x * qd3;
+        let neg_lw3_x = neg_w3_x.scale(0.0004);
+        let lw3_y = w3_y.scale(0.04267000000000001) + v3_z.scale(0.16000000000000003);
+        let lw3_z = w3_z.scale(0.04267000000000001) - v3_y.scale(0.16000000000000003);
+        let pv3_x = v3_x.scale(0.8);
+        let pv3_y = v3_y.scale(0.8) - w3_z.scale(0.16000000000000003);
+        let pv3_z = v3_z.scale(0.8) + w3_y.scale(0.16000000000000003);
+        let w4_x = s4 * w2_y - c4 * neg_w2_x;
+        let w4_y = s4 * neg_w2_x + c4 * w2_y;
+        let w4_z = w2_z + qd4;
+        let v4_x = c4 * v2_x + s4 * (v2_y + w2_z.scale(0.05));
+        let v4_y = c4 * (v2_y + w2_z.scale(0.05)) - s4 * v2_x;
+        let neg_v4_z = neg_v2_z + w2_y.scale(0.05);
+        let aw4_x = s4 * aw2_y - c4 * neg_aw2_x + w4_y * qd4;
+        let aw4_y = s4 * neg_aw2_x + c4 * aw2_y - w4_x * qd4;
+        let aw4_z = aw2_z + qdd4;
+        let av4_x = c4 * av2_x + s4 * (av2_y + aw2_z.scale(0.05)) + v4_y * qd4;
+        let av4_y = c4 * (av2_y + aw2_z.scale(0.05)) - s4 * av2_x - v4_x * qd4;
+        let av4_z = av2_z - aw2_y.scale(0.05);
+        let lw4_x = w4_x.scale(0.004) + w4_z.scale(0.001) + v4_y.scale(0.05);
+        let lw4_y = w4_y.scale(0.004400000000000001) + (neg_v4_z.scale(0.02) - v4_x.scale(0.05));
+        let lw4_z = w4_x.scale(0.001) + w4_z.scale(0.0012000000000000001) + v4_y.scale(0.02);
+        let pv4_x = v4_x - w4_y.scale(0.05);
+        let pv4_y = v4_y + (w4_x.scale(0.05) + w4_z.scale(0.02));
+        let neg_pv4_z = neg_v4_z + w4_y.scale(0.02);
+        let w5_x = c5 * w4_x - s5 * w4_z;
+        let w5_y = w4_y + qd5;
+        let w5_z = s5 * w4_x + c5 * w4_z;
+        let v5_x = c5 * (v4_x - w4_y.scale(0.04)) + s5 * (neg_v4_z + w4_y.scale(0.03));
+        let v5_y = v4_y + (w4_z.scale(0.03) + w4_x.scale(0.04));
+        let v5_z = s5 * (v4_x - w4_y.scale(0.04)) - c5 * (neg_v4_z + w4_y.scale(0.03));
+        let aw5_x = c5 * aw4_x - s5 * aw4_z - w5_z * qd5;
+        let aw5_y = aw4_y + qdd5;
+        let aw5_z = s5 * aw4_x + c5 * aw4_z + w5_x * qd5;
+        let av5_x =
+            c5 * (av4_x - aw4_y.scale(0.04)) - s5 * (av4_z - aw4_y.scale(0.03)) - v5_z * qd5;
+        let av5_y = av4_y + (aw4_z.scale(0.03) + aw4_x.scale(0.04));
+        let av5_z =
+            s5 * (av4_x - aw4_y.scale(0.04)) + c5 * (av4_z - aw4_y.scale(0.03)) + v5_x * qd5;
+        let lw5_x = w5_x.scale(0.0002);
+        let lw5_y = w5_y.scale(0.00427) - v5_z.scale(0.04);
+        let lw5_z = w5_z.scale(0.00427) + v5_y.scale(0.04);
+        let pv5_x = v5_x.scale(0.5);
+        let pv5_y = v5_y.scale(0.5) + w5_z.scale(0.04);
+        let pv5_z = v5_z.scale(0.5) - w5_y.scale(0.04);
+        let w6_x = c6 * w5_x - s6 * w5_z;
+        let w6_y = w5_y + qd6;
+        let w6_z = s6 * w5_x + c6 * w5_z;
+        let v6_x = c6 * v5_x - s6 * (v5_z - w5_y.scale(0.16));
+        let v6_y = v5_y + w5_z.scale(0.16);
+        let v6_z = s6 * v5_x + c6 * (v5_z - w5_y.scale(0.16));
+        let aw6_x = c6 * aw5_x - s6 * aw5_z - w6_z * qd6;
+        let aw6_y = aw5_y + qdd6;
+        let aw6_z = s6 * aw5_x + c6 * aw5_z + w6_x * qd6;
+        let av6_x = c6 * av5_x - s6 * (av5_z - aw5_y.scale(0.16)) - v6_z * qd6;
+        let av6_y = av5_y + aw5_z.scale(0.16);
+        let av6_z = s6 * av5_x + c6 * (av5_z - aw5_y.scale(0.16)) + v6_x * qd6;
+        let lw6_x = w6_x.scale(0.00152) + w6_z.scale(0.00036) + v6_y.scale(0.024);
+        let lw6_y = w6_y.scale(0.0017000000000000001) - (v6_x.scale(0.024) + v6_z.scale(0.012));
+        let lw6_z = w6_x.scale(0.00036) + w6_z.scale(0.0006799999999999999) + v6_y.scale(0.012);
+        let pv6_x = v6_x.scale(0.8) - w6_y.scale(0.024);
+        let pv6_y = v6_y.scale(0.8) + (w6_x.scale(0.024) + w6_z.scale(0.012));
+        let pv6_z = v6_z.scale(0.8) - w6_y.scale(0.012);
+        let w7_x = c7 * w6_x - s7 * w6_z;
+        let w7_y = w6_y + qd7;
+        let w7_z = s7 * w6_x + c7 * w6_z;
+        let v7_x = c7 * (v6_x - w6_y.scale(0.06)) - s7 * v6_z;
+        let v7_y = v6_y + w6_x.scale(0.06);
+        let v7_z = s7 * (v6_x - w6_y.scale(0.06)) + c7 * v6_z;
+        let aw7_x = c7 * aw6_x - s7 * aw6_z - w7_z * qd7;
+        let aw7_y = aw6_y + qdd7;
+        let aw7_z = s7 * aw6_x + c7 * aw6_z + w7_x * qd7;
+        let av7_x = c7 * (av6_x - aw6_y.scale(0.06)) - s7 * av6_z - v7_z * qd7;
+        let av7_y = av6_y + aw6_x.scale(0.06);
+        let av7_z = s7 * (av6_x - aw6_y.scale(0.06)) + c7 * av6_z + v7_x * qd7;
+        let lw7_x = w7_x.scale(0.0001);
+        let lw7_y = w7_y.scale(0.00256) + v7_z.scale(0.024);
+        let lw7_z = w7_z.scale(0.00256) - v7_y.scale(0.024);
+        let pv7_x = v7_x.scale(0.3);
+        let pv7_y = v7_y.scale(0.3) - w7_z.scale(0.024);
+        let pv7_z = v7_z.scale(0.3) + w7_y.scale(0.024);
+        let w8_x = c8 * w6_x + s8 * w6_y;
+        let w8_y = c8 * w6_y - s8 * w6_x;
+        let w8_z = w6_z + qd8;
+        let v8_x = c8 * v6_x + s8 * (v6_y + w6_z.scale(0.02));
+        let v8_y = c8 * (v6_y + w6_z.scale(0.02)) - s8 * v6_x;
+        let v8_z = v6_z - w6_y.scale(0.02);
+        let aw8_x = c8 * aw6_x + s8 * aw6_y + w8_y * qd8;
+        let aw8_y = c8 * aw6_y - s8 * aw6_x - w8_x * qd8;
+        let aw8_z = aw6_z + qdd8;
+        let av8_x = c8 * av6_x + s8 * (av6_y + aw6_z.scale(0.02)) + v8_y * qd8;
+        let av8_y = c8 * (av6_y + aw6_z.scale(0.02)) - s8 * av6_x - v8_x * qd8;
+        let av8_z = av6_z - aw6_y.scale(0.02);
+        let lw8_x = w8_x.scale(0.0006000000000000001) + v8_y.scale(0.01);
+        let lw8_y = w8_y.scale(0.0006000000000000001) - v8_x.scale(0.01);
+        let lw8_z = w8_z.scale(0.0003);
+        let pv8_x = v8_x.scale(0.5) - w8_y.scale(0.01);
+        let pv8_y = v8_y.scale(0.5) + w8_x.scale(0.01);
+        let pv8_z = v8_z.scale(0.5);
+        let w9_x = c9 * w8_x - s9 * w8_z;
+        let w9_y = w8_y + qd9;
+        let w9_z = s9 * w8_x + c9 * w8_z;
+        let v9_x = c9 * (v8_x - w8_y.scale(0.04)) - s9 * v8_z;
+        let v9_y = v8_y + w8_x.scale(0.04);
+        let v9_z = s9 * (v8_x - w8_y.scale(0.04)) + c9 * v8_z;
+        let aw9_x = c9 * aw8_x - s9 * aw8_z - w9_z * qd9;
+        let aw9_y = aw8_y + qdd9;
+        let aw9_z = s9 * aw8_x + c9 * aw8_z + w9_x * qd9;
+        let av9_x = c9 * (av8_x - aw8_y.scale(0.04)) - s9 * av8_z - v9_z * qd9;
+        let av9_y = av8_y + aw8_x.scale(0.04);
+        let av9_z = s9 * (av8_x - aw8_y.scale(0.04)) + c9 * av8_z + v9_x * qd9;
+        let lw9_x = w9_x.scale(0.0003);
+        let lw9_y = w9_y.scale(0.0005125) - v9_z.scale(0.0075);
+        let lw9_z = w9_z.scale(0.0005125) + v9_y.scale(0.0075);
+        let pv9_x = v9_x.scale(0.5);
+        let pv9_y = v9_y.scale(0.5) + w9_z.scale(0.0075);
+        let pv9_z = v9_z.scale(0.5) - w9_y.scale(0.0075);
+        let w10_x = w9_x + qd10;
+        let w10_y = c10 * w9_y + s10 * w9_z;
+        let w10_z = c10 * w9_z - s10 * w9_y;
+        let v10_y = c10 * (v9_y + w9_z.scale(0.03)) + s10 * (v9_z - w9_y.scale(0.03));
+        let v10_z = c10 * (v9_z - w9_y.scale(0.03)) - s10 * (v9_y + w9_z.scale(0.03));
+        let aw10_x = aw9_x + qdd10;
+        let aw10_y = c10 * aw9_y + s10 * aw9_z + w10_z * qd10;
+        let aw10_z = c10 * aw9_z - s10 * aw9_y - w10_y * qd10;
+        let av10_y =
+            c10 * (av9_y + aw9_z.scale(0.03)) + s10 * (av9_z - aw9_y.scale(0.03)) + v10_z * qd10;
+        let av10_z =
+            c10 * (av9_z - aw9_y.scale(0.03)) - s10 * (av9_y + aw9_z.scale(0.03)) - v10_y * qd10;
+        let lw10_x = w10_x.scale(0.003);
+        let lw10_y = w10_y.scale(0.013) - v10_z.scale(0.15);
+        let lw10_z = w10_z.scale(0.013) + v10_y.scale(0.15);
+        let pv10_x = v9_x.scale(2.5);
+        let pv10_y = v10_y.scale(2.5) + w10_z.scale(0.15);
+        let pv10_z = v10_z.scale(2.5) - w10_y.scale(0.15);
+        let n10_x = aw10_x.scale(0.003)
+            + (w10_y * lw10_z - w10_z * lw10_y + (v10_y * pv10_z - v10_z * pv10_y));
+        let n10_y = aw10_y.scale(0.013) - av10_z.scale(0.15)
+            + (w10_z * lw10_x - w10_x * lw10_z + (v10_z * pv10_x - v9_x * pv10_z));
+        let n10_z = aw10_z.scale(0.013)
+            + av10_y.scale(0.15)
+            + (w10_x * lw10_y - w10_y * lw10_x + (v9_x * pv10_y - v10_y * pv10_x));
+        let f10_x = av9_x.scale(2.5) + (w10_y * pv10_z - w10_z * pv10_y);
+        let f10_y = av10_y.scale(2.5) + aw10_z.scale(0.15) + (w10_z * pv10_x - w10_x * pv10_z);
+        let f10_z = av10_z.scale(2.5) - aw10_y.scale(0.15) + (w10_x * pv10_y - w10_y * pv10_x);
+        let rf10_y = c10 * f10_y - s10 * f10_z;
+        let rf10_z = s10 * f10_y + c10 * f10_z;
+        let n9_x = aw9_x.scale(0.0003)
+            + (w9_y * lw9_z - w9_z * lw9_y + (v9_y * pv9_z - v9_z * pv9_y))
+            + n10_x;
+        let n9_y = aw9_y.scale(0.0005125) - av9_z.scale(0.0075)
+            + (w9_z * lw9_x - w9_x * lw9_z + (v9_z * pv9_x - v9_x * pv9_z))
+            + (c10 * n10_y - s10 * n10_z - rf10_z.scale(0.03));
+        let n9_z = aw9_z.scale(0.0005125)
+            + av9_y.scale(0.0075)
+            + (w9_x * lw9_y - w9_y * lw9_x + (v9_x * pv9_y - v9_y * pv9_x))
+            + (s10 * n10_y + c10 * n10_z + rf10_y.scale(0.03));
+        let f9_x = av9_x.scale(0.5) + (w9_y * pv9_z - w9_z * pv9_y) + f10_x;
+        let f9_y = av9_y.scale(0.5) + aw9_z.scale(0.0075) + (w9_z * pv9_x - w9_x * pv9_z) + rf10_y;
+        let f9_z = av9_z.scale(0.5) - aw9_y.scale(0.0075) + (w9_x * pv9_y - w9_y * pv9_x) + rf10_z;
+        let rf9_x = c9 * f9_x + s9 * f9_z;
+        let rf9_z = c9 * f9_z - s9 * f9_x;
+        let n8_x = aw8_x.scale(0.0006000000000000001)
+            + av8_y.scale(0.01)
+            + (w8_y * lw8_z - w8_z * lw8_y + (v8_y * pv8_z - v8_z * pv8_y))
+            + (c9 * n9_x + s9 * n9_z + f9_y.scale(0.04));
+        let n8_y = aw8_y.scale(0.0006000000000000001) - av8_x.scale(0.01)
+            + (w8_z * lw8_x - w8_x * lw8_z + (v8_z * pv8_x - v8_x * pv8_z))
+            + (n9_y - rf9_x.scale(0.04));
+        let n8_z = aw8_z.scale(0.0003)
+            + (w8_x * lw8_y - w8_y * lw8_x + (v8_x * pv8_y - v8_y * pv8_x))
+            + (c9 * n9_z - s9 * n9_x);
+        let f8_x = av8_x.scale(0.5) - aw8_y.scale(0.01) + (w8_y * pv8_z - w8_z * pv8_y) + rf9_x;
+        let f8_y = av8_y.scale(0.5) + aw8_x.scale(0.01) + (w8_z * pv8_x - w8_x * pv8_z) + f9_y;
+        let f8_z = av8_z.scale(0.5) + (w8_x * pv8_y - w8_y * pv8_x) + rf9_z;
+        let rf8_x = c8 * f8_x - s8 * f8_y;
+        let rf8_y = s8 * f8_x + c8 * f8_y;
+        let n7_x =
+            aw7_x.scale(0.0001) + (w7_y * lw7_z - w7_z * lw7_y + (v7_y * pv7_z - v7_z * pv7_y));
+        let n7_y = aw7_y.scale(0.00256)
+            + av7_z.scale(0.024)
+            + (w7_z * lw7_x - w7_x * lw7_z + (v7_z * pv7_x - v7_x * pv7_z));
+        let n7_z = aw7_z.scale(0.00256) - av7_y.scale(0.024)
+            + (w7_x * lw7_y - w7_y * lw7_x + (v7_x * pv7_y - v7_y * pv7_x));
+        let f7_x = av7_x.scale(0.3) + (w7_y * pv7_z - w7_z * pv7_y);
+        let f7_y = av7_y.scale(0.3) - aw7_z.scale(0.024) + (w7_z * pv7_x - w7_x * pv7_z);
+        let f7_z = av7_z.scale(0.3) + aw7_y.scale(0.024) + (w7_x * pv7_y - w7_y * pv7_x);
+        let rf7_x = c7 * f7_x + s7 * f7_z;
+        let rf7_z = c7 * f7_z - s7 * f7_x;
+        let n6_x = aw6_x.scale(0.00152)
+            + aw6_z.scale(0.00036)
+            + av6_y.scale(0.024)
+            + (w6_y * lw6_z - w6_z * lw6_y + (v6_y * pv6_z - v6_z * pv6_y))
+            + (c8 * n8_x - s8 * n8_y)
+            + (c7 * n7_x + s7 * n7_z + f7_y.scale(0.06));
+        let n6_y = aw6_y.scale(0.0017000000000000001) - (av6_x.scale(0.024) + av6_z.scale(0.012))
+            + (w6_z * lw6_x - w6_x * lw6_z + (v6_z * pv6_x - v6_x * pv6_z))
+            + (s8 * n8_x + c8 * n8_y - f8_z.scale(0.02))
+            + (n7_y - rf7_x.scale(0.06));
+        let n6_z = aw6_x.scale(0.00036)
+            + aw6_z.scale(0.0006799999999999999)
+            + av6_y.scale(0.012)
+            + (w6_x * lw6_y - w6_y * lw6_x + (v6_x * pv6_y - v6_y * pv6_x))
+            + (n8_z + rf8_y.scale(0.02))
+            + (c7 * n7_z - s7 * n7_x);
+        let f6_x =
+            av6_x.scale(0.8) - aw6_y.scale(0.024) + (w6_y * pv6_z - w6_z * pv6_y) + rf8_x + rf7_x;
+        let f6_y = av6_y.scale(0.8)
+            + (aw6_x.scale(0.024) + aw6_z.scale(0.012))
+            + (w6_z * pv6_x - w6_x * pv6_z)
+            + rf8_y
+            + f7_y;
+        let f6_z =
+            av6_z.scale(0.8) - aw6_y.scale(0.012) + (w6_x * pv6_y - w6_y * pv6_x) + f8_z + rf7_z;
+        let rf6_x = c6 * f6_x + s6 * f6_z;
+        let rf6_z = c6 * f6_z - s6 * f6_x;
+        let n5_x = aw5_x.scale(0.0002)
+            + (w5_y * lw5_z - w5_z * lw5_y + (v5_y * pv5_z - v5_z * pv5_y))
+            + (c6 * n6_x + s6 * n6_z);
+        let n5_y = aw5_y.scale(0.00427) - av5_z.scale(0.04)
+            + (w5_z * lw5_x - w5_x * lw5_z + (v5_z * pv5_x - v5_x * pv5_z))
+            + (n6_y - rf6_z.scale(0.16));
+        let n5_z = aw5_z.scale(0.00427)
+            + av5_y.scale(0.04)
+            + (w5_x * lw5_y - w5_y * lw5_x + (v5_x * pv5_y - v5_y * pv5_x))
+            + (c6 * n6_z - s6 * n6_x + f6_y.scale(0.16));
+        let f5_x = av5_x.scale(0.5) + (w5_y * pv5_z - w5_z * pv5_y) + rf6_x;
+        let f5_y = av5_y.scale(0.5) + aw5_z.scale(0.04) + (w5_z * pv5_x - w5_x * pv5_z) + f6_y;
+        let f5_z = av5_z.scale(0.5) - aw5_y.scale(0.04) + (w5_x * pv5_y - w5_y * pv5_x) + rf6_z;
+        let rf5_x = c5 * f5_x + s5 * f5_z;
+        let rf5_z = c5 * f5_z - s5 * f5_x;
+        let n4_x = aw4_x.scale(0.004)
+            + aw4_z.scale(0.001)
+            + av4_y.scale(0.05)
+            + (w4_y * lw4_z - w4_z * lw4_y + (neg_v4_z * pv4_y - v4_y * neg_pv4_z))
+            + (c5 * n5_x + s5 * n5_z + f5_y.scale(0.04));
+        let n4_y = aw4_y.scale(0.004400000000000001) - (av4_x.scale(0.05) + av4_z.scale(0.02))
+            + (w4_z * lw4_x - w4_x * lw4_z + (v4_x * neg_pv4_z - neg_v4_z * pv4_x))
+            + (n5_y - (rf5_x.scale(0.04) + rf5_z.scale(0.03)));
+        let n4_z = aw4_x.scale(0.001)
+            + aw4_z.scale(0.0012000000000000001)
+            + av4_y.scale(0.02)
+            + (w4_x * lw4_y - w4_y * lw4_x + (v4_x * pv4_y - v4_y * pv4_x))
+            + (c5 * n5_z - s5 * n5_x + f5_y.scale(0.03));
+        let f4_x = av4_x - aw4_y.scale(0.05) - (w4_y * neg_pv4_z + w4_z * pv4_y) + rf5_x;
+        let f4_y = av4_y
+            + (aw4_x.scale(0.05) + aw4_z.scale(0.02))
+            + (w4_z * pv4_x + w4_x * neg_pv4_z)
+            + f5_y;
+        let f4_z = av4_z - aw4_y.scale(0.02) + (w4_x * pv4_y - w4_y * pv4_x) + rf5_z;
+        let rf4_x = c4 * f4_x - s4 * f4_y;
+        let rf4_y = s4 * f4_x + c4 * f4_y;
+        let n3_x =
+            w3_y * lw3_z - w3_z * lw3_y + (v3_y * pv3_z - v3_z * pv3_y) - neg_aw3_x.scale(0.0004);
+        let n3_y = aw3_y.scale(0.04267000000000001)
+            + av3_z.scale(0.16000000000000003)
+            + (neg_w3_x * lw3_z - w3_z * neg_lw3_x + (v3_z * pv3_x - v3_x * pv3_z));
+        let n3_z = aw3_z.scale(0.04267000000000001) - av3_y.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x - neg_w3_x * lw3_y + (v3_x * pv3_y - v3_y * pv3_x));
+        let f3_x = av3_x.scale(0.8) + (w3_y * pv3_z - w3_z * pv3_y);
+        let f3_y =
+            av3_y.scale(0.8) - aw3_z.scale(0.16000000000000003) + (w3_z * pv3_x + neg_w3_x * pv3_z);
+        let f3_z =
+            av3_z.scale(0.8) + aw3_y.scale(0.16000000000000003) - (neg_w3_x * pv3_y + w3_y * pv3_x);
+        let rf3_x = c3 * f3_x + s3 * f3_z;
+        let rf3_z = c3 * f3_z - s3 * f3_x;
+        let n2_x = aw2_z.scale(0.0018) - neg_aw2_x.scale(0.0044)
+            + av2_y.scale(0.06)
+            + (w2_y * lw2_z - w2_z * lw2_y + (neg_v2_z * pv2_y - v2_y * neg_pv2_z))
+            + (c4 * n4_x - s4 * n4_y)
+            + (c3 * n3_x + s3 * n3_z + f3_y.scale(0.08));
+        let n2_y = aw2_y.scale(0.00575) - (av2_x.scale(0.06) + av2_z.scale(0.045))
+            + (w2_z * lw2_x + neg_w2_x * lw2_z + (v2_x * neg_pv2_z - neg_v2_z * pv2_x))
+            + (s4 * n4_x + c4 * n4_y - f4_z.scale(0.05))
+            + (n3_y - rf3_x.scale(0.08));
+        let n2_z = aw2_z.scale(0.00285) - neg_aw2_x.scale(0.0018)
+            + av2_y.scale(0.045)
+            + (v2_x * pv2_y - v2_y * pv2_x - (neg_w2_x * lw2_y + w2_y * lw2_x))
+            + (n4_z + rf4_y.scale(0.05))
+            + (c3 * n3_z - s3 * n3_x);
+        let f2_x = av2_x.scale(1.5) - aw2_y.scale(0.06) - (w2_y * neg_pv2_z + w2_z * pv2_y)
+            + rf4_x
+            + rf3_x;
+        let f2_y = av2_y.scale(1.5) - (neg_aw2_x.scale(0.06) - aw2_z.scale(0.045))
+            + (w2_z * pv2_x - neg_w2_x * neg_pv2_z)
+            + rf4_y
+            + f3_y;
+        let f2_z = av2_z.scale(1.5) - aw2_y.scale(0.045) - (neg_w2_x * pv2_y + w2_y * pv2_x)
+            + f4_z
+            + rf3_z;
+        let rf2_z = c2 * f2_z - s2 * f2_x;
+        let n1_x = qd1 * lw1_z - w1_z * lw1_y - v1_y * neg_pv1_z - neg_aw1_x.scale(0.0006)
+            + (c2 * n2_x + s2 * n2_z);
+        let n1_y = qdd1.scale(0.064) - av1_z.scale(0.24)
+            + (neg_w1_x * lw1_z - w1_z * neg_lw1_x)
+            + (n2_y - rf2_z.scale(0.4));
+        let n1_z = aw1_z.scale(0.064)
+            + av1_y.scale(0.24)
+            + (qd1 * neg_lw1_x - neg_w1_x * lw1_y)
+            + (c2 * n2_z - s2 * n2_x + f2_y.scale(0.4));
+        let f1_y = av1_y.scale(1.2) + aw1_z.scale(0.24) - neg_w1_x * neg_pv1_z + f2_y;
+        let n0_z = qdd0.scale(0.0048) + (c1 * n1_z - s1 * n1_x + f1_y.scale(0.05));
+        tau[0] = n0_z;
+        tau[1] = n1_y;
+        tau[2] = n2_y;
+        tau[3] = n3_y;
+        tau[4] = n4_z;
+        tau[5] = n5_y;
+        tau[6] = n6_y;
+        tau[7] = n7_y;
+        tau[8] = n8_z;
+        tau[9] = n9_y;
+        tau[10] = n10_x;
     }
 
     fn potential_energy<S: Scalar>(&self, q: &SVector<S, 11>) -> S {

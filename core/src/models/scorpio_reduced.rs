@@ -590,7 +590,6 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
     }
 
     fn bias<S: Scalar>(&self, q: &SVector<S, 8>, qd: &SVector<S, 8>, bias: &mut SVector<S, 8>) {
-        let q0 = q[0];
         let q1 = q[1];
         let q2 = q[2];
         let q3 = q[3];
@@ -598,7 +597,6 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         let q5 = q[5];
         let q6 = q[6];
         let q7 = q[7];
-        let c0 = q0.cos();
         let c1 = q1.cos();
         let c2 = q2.cos();
         let c3 = q3.cos();
@@ -606,7 +604,6 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         let c5 = q5.cos();
         let c6 = q6.cos();
         let c7 = q7.cos();
-        let s0 = q0.sin();
         let s1 = q1.sin();
         let s2 = q2.sin();
         let s3 = q3.sin();
@@ -622,845 +619,236 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         let qd5 = qd[5];
         let qd6 = qd[6];
         let qd7 = qd[7];
-        let pos1_x = c0.scale(0.05);
-        let pos1_y = s0.scale(0.05);
-        let rot1_00 = c0 * c1;
-        let rot1_02 = c0 * s1;
-        let rot1_10 = s0 * c1;
-        let rot1_12 = s0 * s1;
-        let lin1_x = c0.scale(0.1);
-        let lin1_y = s0.scale(0.1);
-        let lin1_z = pos1_x * c0 + pos1_y * s0;
-        let pos2_x = pos1_x + rot1_00.scale(0.4);
-        let pos2_y = pos1_y + rot1_10.scale(0.4);
-        let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
-        let rot2_00 = rot1_00 * c2 - rot1_02 * s2;
-        let rot2_02 = rot1_00 * s2 + rot1_02 * c2;
-        let rot2_10 = rot1_10 * c2 - rot1_12 * s2;
-        let rot2_12 = rot1_10 * s2 + rot1_12 * c2;
-        let neg_rot2_20 = s1 * c2 + c1 * s2;
-        let rot2_22 = c1 * c2 - s1 * s2;
-        let neg_lin2_x = pos2_z * c0;
-        let neg_lin2_y = pos2_z * s0;
-        let lin2_z = pos2_x * c0 + pos2_y * s0;
-        let pos3_x = pos2_x - rot2_02.scale(0.08);
-        let pos3_y = pos2_y - rot2_12.scale(0.08);
-        let pos3_z = pos2_z - rot2_22.scale(0.08);
-        let rot3_00 = rot2_00 * c3 - rot2_02 * s3;
-        let rot3_02 = rot2_00 * s3 + rot2_02 * c3;
-        let rot3_10 = rot2_10 * c3 - rot2_12 * s3;
-        let rot3_12 = rot2_10 * s3 + rot2_12 * c3;
-        let neg_rot3_20 = neg_rot2_20 * c3 + rot2_22 * s3;
-        let rot3_22 = rot2_22 * c3 - neg_rot2_20 * s3;
-        let neg_lin3_x = pos3_z * c0;
-        let neg_lin3_y = pos3_z * s0;
-        let lin3_z = pos3_x * c0 + pos3_y * s0;
-        let pos4_x = pos2_x + rot2_00.scale(0.05);
-        let pos4_y = pos2_y + rot2_10.scale(0.05);
-        let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
-        let rot4_00 = rot2_00 * c4 - s0 * s4;
-        let neg_rot4_01 = rot2_00 * s4 + s0 * c4;
-        let rot4_10 = rot2_10 * c4 + c0 * s4;
-        let rot4_11 = c0 * c4 - rot2_10 * s4;
-        let neg_rot4_20 = neg_rot2_20 * c4;
-        let rot4_21 = neg_rot2_20 * s4;
-        let lin4_x = pos4_y * rot2_22 - pos4_z * rot2_12;
-        let lin4_y = pos4_z * rot2_02 - pos4_x * rot2_22;
-        let lin4_z = pos4_x * rot2_12 - pos4_y * rot2_02;
-        let pos5_x = pos4_x + (rot4_00.scale(0.03) - rot2_02.scale(0.04));
-        let pos5_y = pos4_y + (rot4_10.scale(0.03) - rot2_12.scale(0.04));
-        let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
-        let rot5_00 = rot4_00 * c5 - rot2_02 * s5;
-        let rot5_02 = rot4_00 * s5 + rot2_02 * c5;
-        let rot5_10 = rot4_10 * c5 - rot2_12 * s5;
-        let rot5_12 = rot4_10 * s5 + rot2_12 * c5;
-        let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
-        let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
-        let lin5_x = pos5_y * rot4_21 - pos5_z * rot4_11;
-        let neg_lin5_y = pos5_z * neg_rot4_01 + pos5_x * rot4_21;
-        let lin5_z = pos5_x * rot4_11 + pos5_y * neg_rot4_01;
-        let pos6_x = pos5_x + rot5_00.scale(0.16);
-        let pos6_y = pos5_y + rot5_10.scale(0.16);
-        let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
-        let rot6_00 = rot5_00 * c6 - rot5_02 * s6;
-        let rot6_02 = rot5_00 * s6 + rot5_02 * c6;
-        let rot6_10 = rot5_10 * c6 - rot5_12 * s6;
-        let rot6_12 = rot5_10 * s6 + rot5_12 * c6;
-        let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
-        let rot6_22 = rot5_22 * c6 - neg_rot5_20 * s6;
-        let lin6_x = pos6_y * rot4_21 - pos6_z * rot4_11;
-        let neg_lin6_y = pos6_z * neg_rot4_01 + pos6_x * rot4_21;
-        let lin6_z = pos6_x * rot4_11 + pos6_y * neg_rot4_01;
-        let pos7_x = pos6_x - rot6_02.scale(0.06);
-        let pos7_y = pos6_y - rot6_12.scale(0.06);
-        let pos7_z = pos6_z - rot6_22.scale(0.06);
-        let rot7_00 = rot6_00 * c7 - rot6_02 * s7;
-        let rot7_02 = rot6_00 * s7 + rot6_02 * c7;
-        let rot7_10 = rot6_10 * c7 - rot6_12 * s7;
-        let rot7_12 = rot6_10 * s7 + rot6_12 * c7;
-        let neg_rot7_20 = neg_rot6_20 * c7 + rot6_22 * s7;
-        let rot7_22 = rot6_22 * c7 - neg_rot6_20 * s7;
-        let lin7_x = pos7_y * rot4_21 - pos7_z * rot4_11;
-        let neg_lin7_y = pos7_z * neg_rot4_01 + pos7_x * rot4_21;
-        let lin7_z = pos7_x * rot4_11 + pos7_y * neg_rot4_01;
-        let com1_x = pos1_x + rot1_00.scale(0.2);
-        let com1_y = pos1_y + rot1_10.scale(0.2);
-        let com1_z = S::from_f64(-0.1) - s1.scale(0.2);
-        let h1_x = com1_x.scale(1.2);
-        let h1_y = com1_y.scale(1.2);
-        let h1_z = com1_z.scale(1.2);
-        let ri1_00 = rot1_00.scale(0.0006);
-        let neg_ri1_01 = s0.scale(0.016);
-        let ri1_02 = rot1_02.scale(0.016);
-        let ri1_10 = rot1_10.scale(0.0006);
-        let ri1_11 = c0.scale(0.016);
-        let ri1_12 = rot1_12.scale(0.016);
-        let neg_ri1_20 = s1.scale(0.0006);
-        let ri1_22 = c1.scale(0.016);
-        let hc1 = h1_x * com1_x + h1_y * com1_y + h1_z * com1_z;
-        let in1_ixx = ri1_00 * rot1_00 + neg_ri1_01 * s0 + ri1_02 * rot1_02 + (hc1 - h1_x * com1_x);
-        let in1_iyy = ri1_10 * rot1_10 + ri1_11 * c0 + ri1_12 * rot1_12 + (hc1 - h1_y * com1_y);
-        let in1_izz = neg_ri1_20 * s1 + ri1_22 * c1 + (hc1 - h1_z * com1_z);
-        let in1_ixy = ri1_00 * rot1_10 - neg_ri1_01 * c0 + ri1_02 * rot1_12 - h1_x * com1_y;
-        let in1_ixz = ri1_02 * c1 - ri1_00 * s1 - h1_x * com1_z;
-        let in1_iyz = ri1_12 * c1 - ri1_10 * s1 - h1_y * com1_z;
-        let com2_x = pos2_x + (rot2_00.scale(0.03) - rot2_02.scale(0.04));
-        let com2_y = pos2_y + (rot2_10.scale(0.03) - rot2_12.scale(0.04));
-        let com2_z = pos2_z - (neg_rot2_20.scale(0.03) + rot2_22.scale(0.04));
-        let h2_x = com2_x.scale(1.5);
-        let h2_y = com2_y.scale(1.5);
-        let h2_z = com2_z.scale(1.5);
-        let ri2_00 = rot2_00.scale(0.002);
-        let neg_ri2_01 = s0.scale(0.002);
-        let ri2_02 = rot2_02.scale(0.0015);
-        let ri2_10 = rot2_10.scale(0.002);
-        let ri2_11 = c0.scale(0.002);
-        let ri2_12 = rot2_12.scale(0.0015);
-        let neg_ri2_20 = neg_rot2_20.scale(0.002);
-        let ri2_22 = rot2_22.scale(0.0015);
-        let hc2 = h2_x * com2_x + h2_y * com2_y + h2_z * com2_z;
-        let in2_ixx = ri2_00 * rot2_00 + neg_ri2_01 * s0 + ri2_02 * rot2_02 + (hc2 - h2_x * com2_x);
-        let in2_iyy = ri2_10 * rot2_10 + ri2_11 * c0 + ri2_12 * rot2_12 + (hc2 - h2_y * com2_y);
-        let in2_izz = neg_ri2_20 * neg_rot2_20 + ri2_22 * rot2_22 + (hc2 - h2_z * com2_z);
-        let in2_ixy = ri2_00 * rot2_10 - neg_ri2_01 * c0 + ri2_02 * rot2_12 - h2_x * com2_y;
-        let in2_ixz = ri2_02 * rot2_22 - ri2_00 * neg_rot2_20 - h2_x * com2_z;
-        let in2_iyz = ri2_12 * rot2_22 - ri2_10 * neg_rot2_20 - h2_y * com2_z;
-        let com3_x = pos3_x - rot3_00.scale(0.2);
-        let com3_y = pos3_y - rot3_10.scale(0.2);
-        let com3_z = pos3_z + neg_rot3_20.scale(0.2);
-        let h3_x = com3_x.scale(0.8);
-        let h3_y = com3_y.scale(0.8);
-        let h3_z = com3_z.scale(0.8);
-        let ri3_00 = rot3_00.scale(0.0004);
-        let neg_ri3_01 = s0.scale(0.01067);
-        let ri3_02 = rot3_02.scale(0.01067);
-        let ri3_10 = rot3_10.scale(0.0004);
-        let ri3_11 = c0.scale(0.01067);
-        let ri3_12 = rot3_12.scale(0.01067);
-        let neg_ri3_20 = neg_rot3_20.scale(0.0004);
-        let ri3_22 = rot3_22.scale(0.01067);
-        let hc3 = h3_x * com3_x + h3_y * com3_y + h3_z * com3_z;
-        let in3_ixx = ri3_00 * rot3_00 + neg_ri3_01 * s0 + ri3_02 * rot3_02 + (hc3 - h3_x * com3_x);
-        let in3_iyy = ri3_10 * rot3_10 + ri3_11 * c0 + ri3_12 * rot3_12 + (hc3 - h3_y * com3_y);
-        let in3_izz = neg_ri3_20 * neg_rot3_20 + ri3_22 * rot3_22 + (hc3 - h3_z * com3_z);
-        let in3_ixy = ri3_00 * rot3_10 - neg_ri3_01 * c0 + ri3_02 * rot3_12 - h3_x * com3_y;
-        let in3_ixz = ri3_02 * rot3_22 - ri3_00 * neg_rot3_20 - h3_x * com3_z;
-        let in3_iyz = ri3_12 * rot3_22 - ri3_10 * neg_rot3_20 - h3_y * com3_z;
-        let com4_x = pos4_x + (rot4_00.scale(0.02) - rot2_02.scale(0.05));
-        let com4_y = pos4_y + (rot4_10.scale(0.02) - rot2_12.scale(0.05));
-        let com4_z = pos4_z - (neg_rot4_20.scale(0.02) + rot2_22.scale(0.05));
-        let ri4_00 = rot4_00.scale(0.0015);
-        let neg_ri4_01 = neg_rot4_01.scale(0.0015);
-        let ri4_02 = rot2_02.scale(0.0008);
-        let ri4_10 = rot4_10.scale(0.0015);
-        let ri4_11 = rot4_11.scale(0.0015);
-        let ri4_12 = rot2_12.scale(0.0008);
-        let neg_ri4_20 = neg_rot4_20.scale(0.0015);
-        let ri4_21 = rot4_21.scale(0.0015);
-        let ri4_22 = rot2_22.scale(0.0008);
-        let hc4 = com4_x * com4_x + com4_y * com4_y + com4_z * com4_z;
-        let in4_ixx = ri4_00 * rot4_00
-            + neg_ri4_01 * neg_rot4_01
-            + ri4_02 * rot2_02
-            + (hc4 - com4_x * com4_x);
-        let in4_iyy =
-            ri4_10 * rot4_10 + ri4_11 * rot4_11 + ri4_12 * rot2_12 + (hc4 - com4_y * com4_y);
-        let in4_izz = neg_ri4_20 * neg_rot4_20
-            + ri4_21 * rot4_21
-            + ri4_22 * rot2_22
-            + (hc4 - com4_z * com4_z);
-        let in4_ixy = ri4_00 * rot4_10 - neg_ri4_01 * rot4_11 + ri4_02 * rot2_12 - com4_x * com4_y;
-        let in4_ixz =
-            ri4_02 * rot2_22 - (ri4_00 * neg_rot4_20 + neg_ri4_01 * rot4_21) - com4_x * com4_z;
-        let in4_iyz = ri4_11 * rot4_21 - ri4_10 * neg_rot4_20 + ri4_12 * rot2_22 - com4_y * com4_z;
-        let com5_x = pos5_x + rot5_00.scale(0.08);
-        let com5_y = pos5_y + rot5_10.scale(0.08);
-        let com5_z = pos5_z - neg_rot5_20.scale(0.08);
-        let h5_x = com5_x.scale(0.5);
-        let h5_y = com5_y.scale(0.5);
-        let h5_z = com5_z.scale(0.5);
-        let ri5_00 = rot5_00.scale(0.0002);
-        let neg_ri5_01 = neg_rot4_01.scale(0.00107);
-        let ri5_02 = rot5_02.scale(0.00107);
-        let ri5_10 = rot5_10.scale(0.0002);
-        let ri5_11 = rot4_11.scale(0.00107);
-        let ri5_12 = rot5_12.scale(0.00107);
-        let neg_ri5_20 = neg_rot5_20.scale(0.0002);
-        let ri5_21 = rot4_21.scale(0.00107);
-        let ri5_22 = rot5_22.scale(0.00107);
-        let hc5 = h5_x * com5_x + h5_y * com5_y + h5_z * com5_z;
-        let in5_ixx =
-            ri5_00 * rot5_00 + neg_ri5_01 * neg_rot4_01 + ri5_02 * rot5_02 + (hc5 - h5_x * com5_x);
-        let in5_iyy =
-            ri5_10 * rot5_10 + ri5_11 * rot4_11 + ri5_12 * rot5_12 + (hc5 - h5_y * com5_y);
-        let in5_izz =
-            neg_ri5_20 * neg_rot5_20 + ri5_21 * rot4_21 + ri5_22 * rot5_22 + (hc5 - h5_z * com5_z);
-        let in5_ixy = ri5_00 * rot5_10 - neg_ri5_01 * rot4_11 + ri5_02 * rot5_12 - h5_x * com5_y;
-        let in5_ixz =
-            ri5_02 * rot5_22 - (ri5_00 * neg_rot5_20 + neg_ri5_01 * rot4_21) - h5_x * com5_z;
-        let in5_iyz = ri5_11 * rot4_21 - ri5_10 * neg_rot5_20 + ri5_12 * rot5_22 - h5_y * com5_z;
-        let com6_x =
-            pos6_x + (rot6_00.scale(0.07313953488372094) - rot6_02.scale(0.035813953488372095));
-        let com6_y =
-            pos6_y + (rot6_10.scale(0.07313953488372094) - rot6_12.scale(0.035813953488372095));
-        let com6_z =
-            pos6_z - (neg_rot6_20.scale(0.07313953488372094) + rot6_22.scale(0.035813953488372095));
-        let h6_x = com6_x.scale(4.3);
-        let h6_y = com6_y.scale(4.3);
-        let h6_z = com6_z.scale(4.3);
-        let ri6_00 = rot6_00.scale(0.004704651162790698) + rot6_02.scale(0.0009965116279069763);
-        let neg_ri6_01 = neg_rot4_01.scale(0.014044767441860465);
-        let ri6_02 = rot6_00.scale(0.0009965116279069763) + rot6_02.scale(0.013440116279069766);
-        let ri6_10 = rot6_10.scale(0.004704651162790698) + rot6_12.scale(0.0009965116279069763);
-        let ri6_11 = rot4_11.scale(0.014044767441860465);
-        let ri6_12 = rot6_10.scale(0.0009965116279069763) + rot6_12.scale(0.013440116279069766);
-        let ri6_20 = rot6_22.scale(0.0009965116279069763) - neg_rot6_20.scale(0.004704651162790698);
-        let ri6_21 = rot4_21.scale(0.014044767441860465);
-        let ri6_22 = rot6_22.scale(0.013440116279069766) - neg_rot6_20.scale(0.0009965116279069763);
-        let hc6 = h6_x * com6_x + h6_y * com6_y + h6_z * com6_z;
-        let in6_ixx =
-            ri6_00 * rot6_00 + neg_ri6_01 * neg_rot4_01 + ri6_02 * rot6_02 + (hc6 - h6_x * com6_x);
-        let in6_iyy =
-            ri6_10 * rot6_10 + ri6_11 * rot4_11 + ri6_12 * rot6_12 + (hc6 - h6_y * com6_y);
-        let in6_izz =
-            ri6_21 * rot4_21 - ri6_20 * neg_rot6_20 + ri6_22 * rot6_22 + (hc6 - h6_z * com6_z);
-        let in6_ixy = ri6_00 * rot6_10 - neg_ri6_01 * rot4_11 + ri6_02 * rot6_12 - h6_x * com6_y;
-        let in6_ixz =
-            ri6_02 * rot6_22 - (ri6_00 * neg_rot6_20 + neg_ri6_01 * rot4_21) - h6_x * com6_z;
-        let in6_iyz = ri6_11 * rot4_21 - ri6_10 * neg_rot6_20 + ri6_12 * rot6_22 - h6_y * com6_z;
-        let com7_x = pos7_x - rot7_00.scale(0.08);
-        let com7_y = pos7_y - rot7_10.scale(0.08);
-        let com7_z = pos7_z + neg_rot7_20.scale(0.08);
-        let h7_x = com7_x.scale(0.3);
-        let h7_y = com7_y.scale(0.3);
-        let h7_z = com7_z.scale(0.3);
-        let ri7_00 = rot7_00.scale(0.0001);
-        let neg_ri7_01 = neg_rot4_01.scale(0.00064);
-        let ri7_02 = rot7_02.scale(0.00064);
-        let ri7_10 = rot7_10.scale(0.0001);
-        let ri7_11 = rot4_11.scale(0.00064);
-        let ri7_12 = rot7_12.scale(0.00064);
-        let neg_ri7_20 = neg_rot7_20.scale(0.0001);
-        let ri7_21 = rot4_21.scale(0.00064);
-        let ri7_22 = rot7_22.scale(0.00064);
-        let hc7 = h7_x * com7_x + h7_y * com7_y + h7_z * com7_z;
-        let in7_ixx =
-            ri7_00 * rot7_00 + neg_ri7_01 * neg_rot4_01 + ri7_02 * rot7_02 + (hc7 - h7_x * com7_x);
-        let in7_iyy =
-            ri7_10 * rot7_10 + ri7_11 * rot4_11 + ri7_12 * rot7_12 + (hc7 - h7_y * com7_y);
-        let in7_izz =
-            neg_ri7_20 * neg_rot7_20 + ri7_21 * rot4_21 + ri7_22 * rot7_22 + (hc7 - h7_z * com7_z);
-        let in7_ixy = ri7_00 * rot7_10 - neg_ri7_01 * rot4_11 + ri7_02 * rot7_12 - h7_x * com7_y;
-        let in7_ixz =
-            ri7_02 * rot7_22 - (ri7_00 * neg_rot7_20 + neg_ri7_01 * rot4_21) - h7_x * com7_z;
-        let in7_iyz = ri7_11 * rot4_21 - ri7_10 * neg_rot7_20 + ri7_12 * rot7_22 - h7_y * com7_z;
-        let neg_vel_ang1_x = s0 * qd1;
-        let vel_ang1_y = c0 * qd1;
-        let vel_lin1_x = lin1_x * qd1;
-        let vel_lin1_y = lin1_y * qd1;
-        let vel_lin1_z = lin1_z * qd1;
-        let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
-        let vel_ang2_y = vel_ang1_y + c0 * qd2;
-        let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
-        let vel_lin2_y = vel_lin1_y - neg_lin2_y * qd2;
-        let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
-        let neg_vel_ang3_x = neg_vel_ang2_x + s0 * qd3;
-        let vel_ang3_y = vel_ang2_y + c0 * qd3;
-        let vel_lin3_x = vel_lin2_x - neg_lin3_x * qd3;
-        let vel_lin3_y = vel_lin2_y - neg_lin3_y * qd3;
-        let vel_lin3_z = vel_lin2_z + lin3_z * qd3;
-        let vel_ang4_x = rot2_02 * qd4 - neg_vel_ang2_x;
-        let vel_ang4_y = vel_ang2_y + rot2_12 * qd4;
-        let vel_ang4_z = qd0 + rot2_22 * qd4;
-        let vel_lin4_x = vel_lin2_x + lin4_x * qd4;
-        let vel_lin4_y = vel_lin2_y + lin4_y * qd4;
-        let vel_lin4_z = vel_lin2_z + lin4_z * qd4;
-        let vel_ang5_x = vel_ang4_x - neg_rot4_01 * qd5;
-        let vel_ang5_y = vel_ang4_y + rot4_11 * qd5;
-        let vel_ang5_z = vel_ang4_z + rot4_21 * qd5;
-        let vel_lin5_x = vel_lin4_x + lin5_x * qd5;
-        let vel_lin5_y = vel_lin4_y - neg_lin5_y * qd5;
-        let vel_lin5_z = vel_lin4_z + lin5_z * qd5;
-        let vel_ang6_x = vel_ang5_x - neg_rot4_01 * qd6;
-        let vel_ang6_y = vel_ang5_y + rot4_11 * qd6;
-        let vel_ang6_z = vel_ang5_z + rot4_21 * qd6;
-        let vel_lin6_x = vel_lin5_x + lin6_x * qd6;
-        let vel_lin6_y = vel_lin5_y - neg_lin6_y * qd6;
-        let vel_lin6_z = vel_lin5_z + lin6_z * qd6;
-        let vel_ang7_x = vel_ang6_x - neg_rot4_01 * qd7;
-        let vel_ang7_y = vel_ang6_y + rot4_11 * qd7;
-        let vel_ang7_z = vel_ang6_z + rot4_21 * qd7;
-        let vel_lin7_x = vel_lin6_x + lin7_x * qd7;
-        let vel_lin7_y = vel_lin6_y - neg_lin7_y * qd7;
-        let vel_lin7_z = vel_lin6_z + lin7_z * qd7;
-        let neg_acc_ang1_x = qd0 * c0 * qd1;
-        let neg_acc_ang1_y = qd0 * s0 * qd1;
-        let neg_acc_lin1_x = qd0 * lin1_y * qd1;
-        let acc_lin1_y = qd0 * lin1_x * qd1;
-        let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2;
-        let neg_acc_ang2_y = neg_acc_ang1_y + qd0 * s0 * qd2;
-        let acc_ang2_z = (vel_ang1_y * s0 - neg_vel_ang1_x * c0) * qd2;
-        let acc_lin2_x =
-            (vel_ang1_y * lin2_z + qd0 * neg_lin2_y - vel_lin1_z * c0) * qd2 - neg_acc_lin1_x;
-        let acc_lin2_y =
-            acc_lin1_y + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2;
-        let acc_lin2_z = (neg_vel_ang1_x * neg_lin2_y
-            + vel_ang1_y * neg_lin2_x
-            + (vel_lin1_x * c0 + vel_lin1_y * s0))
-            * qd2
-            + S::from_f64(9.81);
-        let neg_acc_ang3_x = neg_acc_ang2_x + qd0 * c0 * qd3;
-        let neg_acc_ang3_y = neg_acc_ang2_y + qd0 * s0 * qd3;
-        let acc_ang3_z = acc_ang2_z + (vel_ang2_y * s0 - neg_vel_ang2_x * c0) * qd3;
-        let acc_lin3_x =
-            acc_lin2_x + (vel_ang2_y * lin3_z + qd0 * neg_lin3_y - vel_lin2_z * c0) * qd3;
-        let acc_lin3_y =
-            acc_lin2_y + (neg_vel_ang2_x * lin3_z - qd0 * neg_lin3_x - vel_lin2_z * s0) * qd3;
-        let acc_lin3_z = acc_lin2_z
-            + (neg_vel_ang2_x * neg_lin3_y
-                + vel_ang2_y * neg_lin3_x
-                + (vel_lin2_x * c0 + vel_lin2_y * s0))
-                * qd3;
-        let acc_ang4_x = (vel_ang2_y * rot2_22 - qd0 * rot2_12) * qd4 - neg_acc_ang2_x;
-        let acc_ang4_y = (qd0 * rot2_02 + neg_vel_ang2_x * rot2_22) * qd4 - neg_acc_ang2_y;
-        let acc_ang4_z = acc_ang2_z - (neg_vel_ang2_x * rot2_12 + vel_ang2_y * rot2_02) * qd4;
-        let acc_lin4_x = acc_lin2_x
-            + (vel_ang2_y * lin4_z - qd0 * lin4_y + (vel_lin2_y * rot2_22 - vel_lin2_z * rot2_12))
-                * qd4;
-        let acc_lin4_y = acc_lin2_y
-            + (qd0 * lin4_x
-                + neg_vel_ang2_x * lin4_z
-                + (vel_lin2_z * rot2_02 - vel_lin2_x * rot2_22))
-                * qd4;
-        let acc_lin4_z = acc_lin2_z
-            + (vel_lin2_x * rot2_12
-                - vel_lin2_y * rot2_02
-                - (neg_vel_ang2_x * lin4_y + vel_ang2_y * lin4_x))
-                * qd4;
-        let acc_ang5_x = acc_ang4_x + (vel_ang4_y * rot4_21 - vel_ang4_z * rot4_11) * qd5;
-        let acc_ang5_y = acc_ang4_y - (vel_ang4_z * neg_rot4_01 + vel_ang4_x * rot4_21) * qd5;
-        let acc_ang5_z = acc_ang4_z + (vel_ang4_x * rot4_11 + vel_ang4_y * neg_rot4_01) * qd5;
-        let acc_lin5_x = acc_lin4_x
-            + (vel_ang4_y * lin5_z
-                + vel_ang4_z * neg_lin5_y
-                + (vel_lin4_y * rot4_21 - vel_lin4_z * rot4_11))
-                * qd5;
-        let acc_lin5_y = acc_lin4_y
-            + (vel_ang4_z * lin5_x
-                - vel_ang4_x * lin5_z
-                - (vel_lin4_z * neg_rot4_01 + vel_lin4_x * rot4_21))
-                * qd5;
-        let acc_lin5_z = acc_lin4_z
-            + (vel_lin4_x * rot4_11 + vel_lin4_y * neg_rot4_01
-                - (vel_ang4_x * neg_lin5_y + vel_ang4_y * lin5_x))
-                * qd5;
-        let acc_ang6_x = acc_ang5_x + (vel_ang5_y * rot4_21 - vel_ang5_z * rot4_11) * qd6;
-        let acc_ang6_y = acc_ang5_y - (vel_ang5_z * neg_rot4_01 + vel_ang5_x * rot4_21) * qd6;
-        let acc_ang6_z = acc_ang5_z + (vel_ang5_x * rot4_11 + vel_ang5_y * neg_rot4_01) * qd6;
-        let acc_lin6_x = acc_lin5_x
-            + (vel_ang5_y * lin6_z
-                + vel_ang5_z * neg_lin6_y
-                + (vel_lin5_y * rot4_21 - vel_lin5_z * rot4_11))
-                * qd6;
-        let acc_lin6_y = acc_lin5_y
-            + (vel_ang5_z * lin6_x
-                - vel_ang5_x * lin6_z
-                - (vel_lin5_z * neg_rot4_01 + vel_lin5_x * rot4_21))
-                * qd6;
-        let acc_lin6_z = acc_lin5_z
-            + (vel_lin5_x * rot4_11 + vel_lin5_y * neg_rot4_01
-                - (vel_ang5_x * neg_lin6_y + vel_ang5_y * lin6_x))
-                * qd6;
-        let acc_ang7_x = acc_ang6_x + (vel_ang6_y * rot4_21 - vel_ang6_z * rot4_11) * qd7;
-        let acc_ang7_y = acc_ang6_y - (vel_ang6_z * neg_rot4_01 + vel_ang6_x * rot4_21) * qd7;
-        let acc_ang7_z = acc_ang6_z + (vel_ang6_x * rot4_11 + vel_ang6_y * neg_rot4_01) * qd7;
-        let acc_lin7_x = acc_lin6_x
-            + (vel_ang6_y * lin7_z
-                + vel_ang6_z * neg_lin7_y
-                + (vel_lin6_y * rot4_21 - vel_lin6_z * rot4_11))
-                * qd7;
-        let acc_lin7_y = acc_lin6_y
-            + (vel_ang6_z * lin7_x
-                - vel_ang6_x * lin7_z
-                - (vel_lin6_z * neg_rot4_01 + vel_lin6_x * rot4_21))
-                * qd7;
-        let acc_lin7_z = acc_lin6_z
-            + (vel_lin6_x * rot4_11 + vel_lin6_y * neg_rot4_01
-                - (vel_ang6_x * neg_lin7_y + vel_ang6_y * lin7_x))
-                * qd7;
-        let f_ang7_x = in7_ixx * acc_ang7_x
-            + in7_ixy * acc_ang7_y
-            + in7_ixz * acc_ang7_z
-            + (h7_y * acc_lin7_z - h7_z * acc_lin7_y)
-            + (vel_ang7_y
-                * (in7_ixz * vel_ang7_x
-                    + in7_iyz * vel_ang7_y
-                    + in7_izz * vel_ang7_z
-                    + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                - vel_ang7_z
-                    * (in7_ixy * vel_ang7_x
-                        + in7_iyy * vel_ang7_y
-                        + in7_iyz * vel_ang7_z
-                        + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                + (vel_lin7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                    - vel_lin7_z
-                        * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))));
-        let f_ang7_y = in7_ixy * acc_ang7_x
-            + in7_iyy * acc_ang7_y
-            + in7_iyz * acc_ang7_z
-            + (h7_z * acc_lin7_x - h7_x * acc_lin7_z)
-            + (vel_ang7_z
-                * (in7_ixx * vel_ang7_x
-                    + in7_ixy * vel_ang7_y
-                    + in7_ixz * vel_ang7_z
-                    + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                - vel_ang7_x
-                    * (in7_ixz * vel_ang7_x
-                        + in7_iyz * vel_ang7_y
-                        + in7_izz * vel_ang7_z
-                        + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                + (vel_lin7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                    - vel_lin7_x
-                        * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))));
-        let f_ang7_z = in7_ixz * acc_ang7_x
-            + in7_iyz * acc_ang7_y
-            + in7_izz * acc_ang7_z
-            + (h7_x * acc_lin7_y - h7_y * acc_lin7_x)
-            + (vel_ang7_x
-                * (in7_ixy * vel_ang7_x
-                    + in7_iyy * vel_ang7_y
-                    + in7_iyz * vel_ang7_z
-                    + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                - vel_ang7_y
-                    * (in7_ixx * vel_ang7_x
-                        + in7_ixy * vel_ang7_y
-                        + in7_ixz * vel_ang7_z
-                        + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                + (vel_lin7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                    - vel_lin7_y
-                        * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))));
-        let f_lin7_x = acc_lin7_x.scale(0.3) - (h7_y * acc_ang7_z - h7_z * acc_ang7_y)
-            + (vel_ang7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                - vel_ang7_z * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z)));
-        let f_lin7_y = acc_lin7_y.scale(0.3) - (h7_z * acc_ang7_x - h7_x * acc_ang7_z)
-            + (vel_ang7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                - vel_ang7_x * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x)));
-        let f_lin7_z = acc_lin7_z.scale(0.3) - (h7_x * acc_ang7_y - h7_y * acc_ang7_x)
-            + (vel_ang7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                - vel_ang7_y * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y)));
-        let tau7 = rot4_11 * f_ang7_y - neg_rot4_01 * f_ang7_x
-            + rot4_21 * f_ang7_z
-            + (lin7_x * f_lin7_x - neg_lin7_y * f_lin7_y + lin7_z * f_lin7_z);
-        let f_ang6_x = in6_ixx * acc_ang6_x
-            + in6_ixy * acc_ang6_y
-            + in6_ixz * acc_ang6_z
-            + (h6_y * acc_lin6_z - h6_z * acc_lin6_y)
-            + (vel_ang6_y
-                * (in6_ixz * vel_ang6_x
-                    + in6_iyz * vel_ang6_y
-                    + in6_izz * vel_ang6_z
-                    + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                - vel_ang6_z
-                    * (in6_ixy * vel_ang6_x
-                        + in6_iyy * vel_ang6_y
-                        + in6_iyz * vel_ang6_z
-                        + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                + (vel_lin6_y * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                    - vel_lin6_z
-                        * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))))
-            + f_ang7_x;
-        let f_ang6_y = in6_ixy * acc_ang6_x
-            + in6_iyy * acc_ang6_y
-            + in6_iyz * acc_ang6_z
-            + (h6_z * acc_lin6_x - h6_x * acc_lin6_z)
-            + (vel_ang6_z
-                * (in6_ixx * vel_ang6_x
-                    + in6_ixy * vel_ang6_y
-                    + in6_ixz * vel_ang6_z
-                    + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                - vel_ang6_x
-                    * (in6_ixz * vel_ang6_x
-                        + in6_iyz * vel_ang6_y
-                        + in6_izz * vel_ang6_z
-                        + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                + (vel_lin6_z * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                    - vel_lin6_x
-                        * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))))
-            + f_ang7_y;
-        let f_ang6_z = in6_ixz * acc_ang6_x
-            + in6_iyz * acc_ang6_y
-            + in6_izz * acc_ang6_z
-            + (h6_x * acc_lin6_y - h6_y * acc_lin6_x)
-            + (vel_ang6_x
-                * (in6_ixy * vel_ang6_x
-                    + in6_iyy * vel_ang6_y
-                    + in6_iyz * vel_ang6_z
-                    + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                - vel_ang6_y
-                    * (in6_ixx * vel_ang6_x
-                        + in6_ixy * vel_ang6_y
-                        + in6_ixz * vel_ang6_z
-                        + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                + (vel_lin6_x * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                    - vel_lin6_y
-                        * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))))
-            + f_ang7_z;
-        let f_lin6_x = acc_lin6_x.scale(4.3) - (h6_y * acc_ang6_z - h6_z * acc_ang6_y)
-            + (vel_ang6_y * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                - vel_ang6_z * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z)))
-            + f_lin7_x;
-        let f_lin6_y = acc_lin6_y.scale(4.3) - (h6_z * acc_ang6_x - h6_x * acc_ang6_z)
-            + (vel_ang6_z * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                - vel_ang6_x * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x)))
-            + f_lin7_y;
-        let f_lin6_z = acc_lin6_z.scale(4.3) - (h6_x * acc_ang6_y - h6_y * acc_ang6_x)
-            + (vel_ang6_x * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                - vel_ang6_y * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y)))
-            + f_lin7_z;
-        let tau6 = rot4_11 * f_ang6_y - neg_rot4_01 * f_ang6_x
-            + rot4_21 * f_ang6_z
-            + (lin6_x * f_lin6_x - neg_lin6_y * f_lin6_y + lin6_z * f_lin6_z);
-        let f_ang5_x = in5_ixx * acc_ang5_x
-            + in5_ixy * acc_ang5_y
-            + in5_ixz * acc_ang5_z
-            + (h5_y * acc_lin5_z - h5_z * acc_lin5_y)
-            + (vel_ang5_y
-                * (in5_ixz * vel_ang5_x
-                    + in5_iyz * vel_ang5_y
-                    + in5_izz * vel_ang5_z
-                    + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                - vel_ang5_z
-                    * (in5_ixy * vel_ang5_x
-                        + in5_iyy * vel_ang5_y
-                        + in5_iyz * vel_ang5_z
-                        + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                + (vel_lin5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                    - vel_lin5_z
-                        * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))))
-            + f_ang6_x;
-        let f_ang5_y = in5_ixy * acc_ang5_x
-            + in5_iyy * acc_ang5_y
-            + in5_iyz * acc_ang5_z
-            + (h5_z * acc_lin5_x - h5_x * acc_lin5_z)
-            + (vel_ang5_z
-                * (in5_ixx * vel_ang5_x
-                    + in5_ixy * vel_ang5_y
-                    + in5_ixz * vel_ang5_z
-                    + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                - vel_ang5_x
-                    * (in5_ixz * vel_ang5_x
-                        + in5_iyz * vel_ang5_y
-                        + in5_izz * vel_ang5_z
-                        + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                + (vel_lin5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                    - vel_lin5_x
-                        * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))))
-            + f_ang6_y;
-        let f_ang5_z = in5_ixz * acc_ang5_x
-            + in5_iyz * acc_ang5_y
-            + in5_izz * acc_ang5_z
-            + (h5_x * acc_lin5_y - h5_y * acc_lin5_x)
-            + (vel_ang5_x
-                * (in5_ixy * vel_ang5_x
-                    + in5_iyy * vel_ang5_y
-                    + in5_iyz * vel_ang5_z
-                    + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                - vel_ang5_y
-                    * (in5_ixx * vel_ang5_x
-                        + in5_ixy * vel_ang5_y
-                        + in5_ixz * vel_ang5_z
-                        + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                + (vel_lin5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                    - vel_lin5_y
-                        * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))))
-            + f_ang6_z;
-        let f_lin5_x = acc_lin5_x.scale(0.5) - (h5_y * acc_ang5_z - h5_z * acc_ang5_y)
-            + (vel_ang5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                - vel_ang5_z * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z)))
-            + f_lin6_x;
-        let f_lin5_y = acc_lin5_y.scale(0.5) - (h5_z * acc_ang5_x - h5_x * acc_ang5_z)
-            + (vel_ang5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                - vel_ang5_x * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x)))
-            + f_lin6_y;
-        let f_lin5_z = acc_lin5_z.scale(0.5) - (h5_x * acc_ang5_y - h5_y * acc_ang5_x)
-            + (vel_ang5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                - vel_ang5_y * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y)))
-            + f_lin6_z;
-        let tau5 = rot4_11 * f_ang5_y - neg_rot4_01 * f_ang5_x
-            + rot4_21 * f_ang5_z
-            + (lin5_x * f_lin5_x - neg_lin5_y * f_lin5_y + lin5_z * f_lin5_z);
-        let f_ang4_x = in4_ixx * acc_ang4_x
-            + in4_ixy * acc_ang4_y
-            + in4_ixz * acc_ang4_z
-            + (com4_y * acc_lin4_z - com4_z * acc_lin4_y)
-            + (vel_ang4_y
-                * (in4_ixz * vel_ang4_x
-                    + in4_iyz * vel_ang4_y
-                    + in4_izz * vel_ang4_z
-                    + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                - vel_ang4_z
-                    * (in4_ixy * vel_ang4_x
-                        + in4_iyy * vel_ang4_y
-                        + in4_iyz * vel_ang4_z
-                        + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                + (vel_lin4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                    - vel_lin4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))))
-            + f_ang5_x;
-        let f_ang4_y = in4_ixy * acc_ang4_x
-            + in4_iyy * acc_ang4_y
-            + in4_iyz * acc_ang4_z
-            + (com4_z * acc_lin4_x - com4_x * acc_lin4_z)
-            + (vel_ang4_z
-                * (in4_ixx * vel_ang4_x
-                    + in4_ixy * vel_ang4_y
-                    + in4_ixz * vel_ang4_z
-                    + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                - vel_ang4_x
-                    * (in4_ixz * vel_ang4_x
-                        + in4_iyz * vel_ang4_y
-                        + in4_izz * vel_ang4_z
-                        + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                + (vel_lin4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                    - vel_lin4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))))
-            + f_ang5_y;
-        let f_ang4_z = in4_ixz * acc_ang4_x
-            + in4_iyz * acc_ang4_y
-            + in4_izz * acc_ang4_z
-            + (com4_x * acc_lin4_y - com4_y * acc_lin4_x)
-            + (vel_ang4_x
-                * (in4_ixy * vel_ang4_x
-                    + in4_iyy * vel_ang4_y
-                    + in4_iyz * vel_ang4_z
-                    + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                - vel_ang4_y
-                    * (in4_ixx * vel_ang4_x
-                        + in4_ixy * vel_ang4_y
-                        + in4_ixz * vel_ang4_z
-                        + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                + (vel_lin4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                    - vel_lin4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))))
-            + f_ang5_z;
-        let f_lin4_x = acc_lin4_x - (com4_y * acc_ang4_z - com4_z * acc_ang4_y)
-            + (vel_ang4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                - vel_ang4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z)))
-            + f_lin5_x;
-        let f_lin4_y = acc_lin4_y - (com4_z * acc_ang4_x - com4_x * acc_ang4_z)
-            + (vel_ang4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                - vel_ang4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x)))
-            + f_lin5_y;
-        let f_lin4_z = acc_lin4_z - (com4_x * acc_ang4_y - com4_y * acc_ang4_x)
-            + (vel_ang4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                - vel_ang4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y)))
-            + f_lin5_z;
-        let tau4 = rot2_02 * f_ang4_x
-            + rot2_12 * f_ang4_y
-            + rot2_22 * f_ang4_z
-            + (lin4_x * f_lin4_x + lin4_y * f_lin4_y + lin4_z * f_lin4_z);
-        let f_ang3_x = in3_ixz * acc_ang3_z - (in3_ixx * neg_acc_ang3_x + in3_ixy * neg_acc_ang3_y)
-            + (h3_y * acc_lin3_z - h3_z * acc_lin3_y)
-            + (vel_ang3_y
-                * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                    + in3_izz * qd0
-                    + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                - qd0
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                + (vel_lin3_y
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                    - vel_lin3_z * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))));
-        let f_ang3_y = in3_iyz * acc_ang3_z - (in3_ixy * neg_acc_ang3_x + in3_iyy * neg_acc_ang3_y)
-            + (h3_z * acc_lin3_x - h3_x * acc_lin3_z)
-            + (qd0
-                * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                    + in3_ixz * qd0
-                    + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))
-                + neg_vel_ang3_x
-                    * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                        + in3_izz * qd0
-                        + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                + (vel_lin3_z * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                    - vel_lin3_x
-                        * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))));
-        let f_ang3_z = in3_izz * acc_ang3_z - (in3_ixz * neg_acc_ang3_x + in3_iyz * neg_acc_ang3_y)
-            + (h3_x * acc_lin3_y - h3_y * acc_lin3_x)
-            + (vel_lin3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                - vel_lin3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                - (neg_vel_ang3_x
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                    + vel_ang3_y
-                        * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                            + in3_ixz * qd0
-                            + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))));
-        let f_lin3_x = acc_lin3_x.scale(0.8) - (h3_y * acc_ang3_z + h3_z * neg_acc_ang3_y)
-            + (vel_ang3_y * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                - qd0 * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0)));
-        let f_lin3_y = acc_lin3_y.scale(0.8)
-            + (h3_z * neg_acc_ang3_x + h3_x * acc_ang3_z)
-            + (qd0 * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                + neg_vel_ang3_x
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x)));
-        let f_lin3_z = acc_lin3_z.scale(0.8)
-            - (h3_y * neg_acc_ang3_x - h3_x * neg_acc_ang3_y)
-            - (neg_vel_ang3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                + vel_ang3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y)));
-        let tau3 = c0 * f_ang3_y - s0 * f_ang3_x
-            + (lin3_z * f_lin3_z - (neg_lin3_x * f_lin3_x + neg_lin3_y * f_lin3_y));
-        let f_ang2_x = in2_ixz * acc_ang2_z - (in2_ixx * neg_acc_ang2_x + in2_ixy * neg_acc_ang2_y)
-            + (h2_y * acc_lin2_z - h2_z * acc_lin2_y)
-            + (vel_ang2_y
-                * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                    + in2_izz * qd0
-                    + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                - qd0
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                + (vel_lin2_y
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                    - vel_lin2_z * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))))
-            + f_ang4_x
-            + f_ang3_x;
-        let f_ang2_y = in2_iyz * acc_ang2_z - (in2_ixy * neg_acc_ang2_x + in2_iyy * neg_acc_ang2_y)
-            + (h2_z * acc_lin2_x - h2_x * acc_lin2_z)
-            + (qd0
-                * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                    + in2_ixz * qd0
-                    + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))
-                + neg_vel_ang2_x
-                    * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                        + in2_izz * qd0
-                        + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                + (vel_lin2_z * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                    - vel_lin2_x
-                        * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))))
-            + f_ang4_y
-            + f_ang3_y;
-        let f_ang2_z = in2_izz * acc_ang2_z - (in2_ixz * neg_acc_ang2_x + in2_iyz * neg_acc_ang2_y)
-            + (h2_x * acc_lin2_y - h2_y * acc_lin2_x)
-            + (vel_lin2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                - vel_lin2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                - (neg_vel_ang2_x
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                    + vel_ang2_y
-                        * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                            + in2_ixz * qd0
-                            + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))))
-            + f_ang4_z
-            + f_ang3_z;
-        let f_lin2_x = acc_lin2_x.scale(1.5) - (h2_y * acc_ang2_z + h2_z * neg_acc_ang2_y)
-            + (vel_ang2_y * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                - qd0 * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0)))
-            + f_lin4_x
-            + f_lin3_x;
-        let f_lin2_y = acc_lin2_y.scale(1.5)
-            + (h2_z * neg_acc_ang2_x + h2_x * acc_ang2_z)
-            + (qd0 * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                + neg_vel_ang2_x
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x)))
-            + f_lin4_y
-            + f_lin3_y;
-        let f_lin2_z = acc_lin2_z.scale(1.5)
-            - (h2_y * neg_acc_ang2_x - h2_x * neg_acc_ang2_y)
-            - (neg_vel_ang2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                + vel_ang2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y)))
-            + f_lin4_z
-            + f_lin3_z;
-        let tau2 = c0 * f_ang2_y - s0 * f_ang2_x
-            + (lin2_z * f_lin2_z - (neg_lin2_x * f_lin2_x + neg_lin2_y * f_lin2_y));
-        let f_ang1_x = h1_y.scale(9.81)
-            - h1_z * acc_lin1_y
-            - (in1_ixx * neg_acc_ang1_x + in1_ixy * neg_acc_ang1_y)
-            + (vel_ang1_y
-                * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                    + in1_izz * qd0
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                - qd0
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                + (vel_lin1_y
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-                    - vel_lin1_z * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))))
-            + f_ang2_x;
-        let f_ang1_y = qd0
-            * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                + in1_ixz * qd0
-                + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))
-            + neg_vel_ang1_x
-                * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                    + in1_izz * qd0
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-            + (vel_lin1_z * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                - vel_lin1_x
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x)))
-            - (in1_ixy * neg_acc_ang1_x
-                + in1_iyy * neg_acc_ang1_y
-                + (h1_z * neg_acc_lin1_x + h1_x.scale(9.81)))
-            + f_ang2_y;
-        let f_ang1_z = h1_x * acc_lin1_y + h1_y * neg_acc_lin1_x
-            - (in1_ixz * neg_acc_ang1_x + in1_iyz * neg_acc_ang1_y)
-            + (vel_lin1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                - vel_lin1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                - (neg_vel_ang1_x
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                    + vel_ang1_y
-                        * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                            + in1_ixz * qd0
-                            + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))))
-            + f_ang2_z;
-        let f_lin1_x = vel_ang1_y
-            * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-            - qd0 * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-            - (neg_acc_lin1_x.scale(1.2) + h1_z * neg_acc_ang1_y)
-            + f_lin2_x;
-        let f_lin1_y = acc_lin1_y.scale(1.2)
-            + h1_z * neg_acc_ang1_x
-            + (qd0 * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                + neg_vel_ang1_x
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x)))
-            + f_lin2_y;
-        let f_lin1_z = S::from_f64(11.772)
-            - (h1_y * neg_acc_ang1_x - h1_x * neg_acc_ang1_y)
-            - (neg_vel_ang1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                + vel_ang1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y)))
-            + f_lin2_z;
-        let tau1 = c0 * f_ang1_y - s0 * f_ang1_x
-            + (lin1_x * f_lin1_x + lin1_y * f_lin1_y + lin1_z * f_lin1_z);
-        bias[0] = f_ang1_z;
-        bias[1] = tau1;
-        bias[2] = tau2;
-        bias[3] = tau3;
-        bias[4] = tau4;
-        bias[5] = tau5;
-        bias[6] = tau6;
-        bias[7] = tau7;
+        let neg_w1_x = s1 * qd0;
+        let w1_z = c1 * qd0;
+        let v1_y = qd0.scale(0.05);
+        let neg_aw1_x = w1_z * qd1;
+        let neg_aw1_z = neg_w1_x * qd1;
+        let neg_av1_x = s1.scale(9.81);
+        let av1_z = c1.scale(9.81);
+        let neg_lw1_x = neg_w1_x.scale(0.0006);
+        let lw1_y = qd1.scale(0.064);
+        let lw1_z = w1_z.scale(0.064) + v1_y.scale(0.24);
+        let neg_pv1_z = qd1.scale(0.24);
+        let neg_w2_x = c2 * neg_w1_x + s2 * w1_z;
+        let w2_y = qd1 + qd2;
+        let w2_z = c2 * w1_z - s2 * neg_w1_x;
+        let v2_x = s2 * qd1.scale(0.4);
+        let v2_y = v1_y + w1_z.scale(0.4);
+        let neg_v2_z = c2 * qd1.scale(0.4);
+        let aw2_x = s2 * neg_aw1_z - c2 * neg_aw1_x - w2_z * qd2;
+        let neg_aw2_z = s2 * neg_aw1_x + c2 * neg_aw1_z + neg_w2_x * qd2;
+        let av2_x = neg_v2_z * qd2 - (c2 * neg_av1_x + s2 * av1_z);
+        let neg_av2_y = neg_aw1_z.scale(0.4);
+        let av2_z = c2 * av1_z - s2 * neg_av1_x + v2_x * qd2;
+        let lw2_x = w2_z.scale(0.0018) - neg_w2_x.scale(0.0044) + v2_y.scale(0.06);
+        let lw2_y = w2_y.scale(0.00575) + (neg_v2_z.scale(0.045) - v2_x.scale(0.06));
+        let lw2_z = w2_z.scale(0.00285) - neg_w2_x.scale(0.0018) + v2_y.scale(0.045);
+        let pv2_x = v2_x.scale(1.5) - w2_y.scale(0.06);
+        let pv2_y = v2_y.scale(1.5) - (neg_w2_x.scale(0.06) - w2_z.scale(0.045));
+        let neg_pv2_z = neg_v2_z.scale(1.5) + w2_y.scale(0.045);
+        let neg_w3_x = c3 * neg_w2_x + s3 * w2_z;
+        let w3_y = w2_y + qd3;
+        let w3_z = c3 * w2_z - s3 * neg_w2_x;
+        let v3_x = c3 * (v2_x - w2_y.scale(0.08)) + s3 * neg_v2_z;
+        let v3_y = v2_y - neg_w2_x.scale(0.08);
+        let v3_z = s3 * (v2_x - w2_y.scale(0.08)) - c3 * neg_v2_z;
+        let aw3_x = c3 * aw2_x + s3 * neg_aw2_z - w3_z * qd3;
+        let aw3_z = s3 * aw2_x - c3 * neg_aw2_z - neg_w3_x * qd3;
+        let av3_x = c3 * av2_x - s3 * av2_z - v3_z * qd3;
+        let av3_y = aw2_x.scale(0.08) - neg_av2_y;
+        let av3_z = s3 * av2_x + c3 * av2_z + v3_x * qd3;
+        let neg_lw3_x = neg_w3_x.scale(0.0004);
+        let lw3_y = w3_y.scale(0.04267000000000001) + v3_z.scale(0.16000000000000003);
+        let lw3_z = w3_z.scale(0.04267000000000001) - v3_y.scale(0.16000000000000003);
+        let pv3_x = v3_x.scale(0.8);
+        let pv3_y = v3_y.scale(0.8) - w3_z.scale(0.16000000000000003);
+        let pv3_z = v3_z.scale(0.8) + w3_y.scale(0.16000000000000003);
+        let w4_x = s4 * w2_y - c4 * neg_w2_x;
+        let w4_y = s4 * neg_w2_x + c4 * w2_y;
+        let w4_z = w2_z + qd4;
+        let v4_x = c4 * v2_x + s4 * (v2_y + w2_z.scale(0.05));
+        let v4_y = c4 * (v2_y + w2_z.scale(0.05)) - s4 * v2_x;
+        let neg_v4_z = neg_v2_z + w2_y.scale(0.05);
+        let aw4_x = c4 * aw2_x + w4_y * qd4;
+        let neg_aw4_y = s4 * aw2_x + w4_x * qd4;
+        let av4_x = c4 * av2_x - s4 * (neg_av2_y + neg_aw2_z.scale(0.05)) + v4_y * qd4;
+        let neg_av4_y = s4 * av2_x + c4 * (neg_av2_y + neg_aw2_z.scale(0.05)) + v4_x * qd4;
+        let lw4_x = w4_x.scale(0.004) + w4_z.scale(0.001) + v4_y.scale(0.05);
+        let lw4_y = w4_y.scale(0.004400000000000001) + (neg_v4_z.scale(0.02) - v4_x.scale(0.05));
+        let lw4_z = w4_x.scale(0.001) + w4_z.scale(0.0012000000000000001) + v4_y.scale(0.02);
+        let pv4_x = v4_x - w4_y.scale(0.05);
+        let pv4_y = v4_y + (w4_x.scale(0.05) + w4_z.scale(0.02));
+        let neg_pv4_z = neg_v4_z + w4_y.scale(0.02);
+        let w5_x = c5 * w4_x - s5 * w4_z;
+        let w5_y = w4_y + qd5;
+        let w5_z = s5 * w4_x + c5 * w4_z;
+        let v5_x = c5 * (v4_x - w4_y.scale(0.04)) + s5 * (neg_v4_z + w4_y.scale(0.03));
+        let v5_y = v4_y + (w4_z.scale(0.03) + w4_x.scale(0.04));
+        let v5_z = s5 * (v4_x - w4_y.scale(0.04)) - c5 * (neg_v4_z + w4_y.scale(0.03));
+        let aw5_x = c5 * aw4_x + s5 * neg_aw2_z - w5_z * qd5;
+        let aw5_z = s5 * aw4_x - c5 * neg_aw2_z + w5_x * qd5;
+        let av5_x = c5 * (av4_x + neg_aw4_y.scale(0.04))
+            - s5 * (av2_z + neg_aw4_y.scale(0.03))
+            - v5_z * qd5;
+        let av5_y = aw4_x.scale(0.04) - neg_aw2_z.scale(0.03) - neg_av4_y;
+        let av5_z = s5 * (av4_x + neg_aw4_y.scale(0.04))
+            + c5 * (av2_z + neg_aw4_y.scale(0.03))
+            + v5_x * qd5;
+        let lw5_x = w5_x.scale(0.0002);
+        let lw5_y = w5_y.scale(0.00427) - v5_z.scale(0.04);
+        let lw5_z = w5_z.scale(0.00427) + v5_y.scale(0.04);
+        let pv5_x = v5_x.scale(0.5);
+        let pv5_y = v5_y.scale(0.5) + w5_z.scale(0.04);
+        let pv5_z = v5_z.scale(0.5) - w5_y.scale(0.04);
+        let w6_x = c6 * w5_x - s6 * w5_z;
+        let w6_y = w5_y + qd6;
+        let w6_z = s6 * w5_x + c6 * w5_z;
+        let v6_x = c6 * v5_x - s6 * (v5_z - w5_y.scale(0.16));
+        let v6_y = v5_y + w5_z.scale(0.16);
+        let v6_z = s6 * v5_x + c6 * (v5_z - w5_y.scale(0.16));
+        let aw6_x = c6 * aw5_x - s6 * aw5_z - w6_z * qd6;
+        let aw6_z = s6 * aw5_x + c6 * aw5_z + w6_x * qd6;
+        let av6_x = c6 * av5_x - s6 * (av5_z + neg_aw4_y.scale(0.16)) - v6_z * qd6;
+        let av6_y = av5_y + aw5_z.scale(0.16);
+        let av6_z = s6 * av5_x + c6 * (av5_z + neg_aw4_y.scale(0.16)) + v6_x * qd6;
+        let lw6_x = w6_x.scale(0.010220000000000003) + w6_z.scale(0.01226) + v6_y.scale(0.154);
+        let lw6_y = w6_y.scale(0.0425625) - (v6_x.scale(0.154) + v6_z.scale(0.3145));
+        let lw6_z = w6_x.scale(0.01226) + w6_z.scale(0.0364425) + v6_y.scale(0.3145);
+        let pv6_x = v6_x.scale(4.3) - w6_y.scale(0.154);
+        let pv6_y = v6_y.scale(4.3) + (w6_x.scale(0.154) + w6_z.scale(0.3145));
+        let pv6_z = v6_z.scale(4.3) - w6_y.scale(0.3145);
+        let w7_x = c7 * w6_x - s7 * w6_z;
+        let w7_y = w6_y + qd7;
+        let w7_z = s7 * w6_x + c7 * w6_z;
+        let v7_x = c7 * (v6_x - w6_y.scale(0.06)) - s7 * v6_z;
+        let v7_y = v6_y + w6_x.scale(0.06);
+        let v7_z = s7 * (v6_x - w6_y.scale(0.06)) + c7 * v6_z;
+        let aw7_x = c7 * aw6_x - s7 * aw6_z - w7_z * qd7;
+        let aw7_z = s7 * aw6_x + c7 * aw6_z + w7_x * qd7;
+        let av7_x = c7 * (av6_x + neg_aw4_y.scale(0.06)) - s7 * av6_z - v7_z * qd7;
+        let av7_y = av6_y + aw6_x.scale(0.06);
+        let av7_z = s7 * (av6_x + neg_aw4_y.scale(0.06)) + c7 * av6_z + v7_x * qd7;
+        let lw7_x = w7_x.scale(0.0001);
+        let lw7_y = w7_y.scale(0.00256) + v7_z.scale(0.024);
+        let lw7_z = w7_z.scale(0.00256) - v7_y.scale(0.024);
+        let pv7_x = v7_x.scale(0.3);
+        let pv7_y = v7_y.scale(0.3) - w7_z.scale(0.024);
+        let pv7_z = v7_z.scale(0.3) + w7_y.scale(0.024);
+        let n7_x =
+            aw7_x.scale(0.0001) + (w7_y * lw7_z - w7_z * lw7_y + (v7_y * pv7_z - v7_z * pv7_y));
+        let n7_y = av7_z.scale(0.024) - neg_aw4_y.scale(0.00256)
+            + (w7_z * lw7_x - w7_x * lw7_z + (v7_z * pv7_x - v7_x * pv7_z));
+        let n7_z = aw7_z.scale(0.00256) - av7_y.scale(0.024)
+            + (w7_x * lw7_y - w7_y * lw7_x + (v7_x * pv7_y - v7_y * pv7_x));
+        let f7_x = av7_x.scale(0.3) + (w7_y * pv7_z - w7_z * pv7_y);
+        let f7_y = av7_y.scale(0.3) - aw7_z.scale(0.024) + (w7_z * pv7_x - w7_x * pv7_z);
+        let f7_z = av7_z.scale(0.3) - neg_aw4_y.scale(0.024) + (w7_x * pv7_y - w7_y * pv7_x);
+        let rf7_x = c7 * f7_x + s7 * f7_z;
+        let rf7_z = c7 * f7_z - s7 * f7_x;
+        let n6_x = aw6_x.scale(0.010220000000000003)
+            + aw6_z.scale(0.01226)
+            + av6_y.scale(0.154)
+            + (w6_y * lw6_z - w6_z * lw6_y + (v6_y * pv6_z - v6_z * pv6_y))
+            + (c7 * n7_x + s7 * n7_z + f7_y.scale(0.06));
+        let n6_y = w6_z * lw6_x - w6_x * lw6_z + (v6_z * pv6_x - v6_x * pv6_z)
+            - (neg_aw4_y.scale(0.0425625) + (av6_x.scale(0.154) + av6_z.scale(0.3145)))
+            + (n7_y - rf7_x.scale(0.06));
+        let n6_z = aw6_x.scale(0.01226)
+            + aw6_z.scale(0.0364425)
+            + av6_y.scale(0.3145)
+            + (w6_x * lw6_y - w6_y * lw6_x + (v6_x * pv6_y - v6_y * pv6_x))
+            + (c7 * n7_z - s7 * n7_x);
+        let f6_x =
+            av6_x.scale(4.3) + neg_aw4_y.scale(0.154) + (w6_y * pv6_z - w6_z * pv6_y) + rf7_x;
+        let f6_y = av6_y.scale(4.3)
+            + (aw6_x.scale(0.154) + aw6_z.scale(0.3145))
+            + (w6_z * pv6_x - w6_x * pv6_z)
+            + f7_y;
+        let f6_z =
+            av6_z.scale(4.3) + neg_aw4_y.scale(0.3145) + (w6_x * pv6_y - w6_y * pv6_x) + rf7_z;
+        let rf6_x = c6 * f6_x + s6 * f6_z;
+        let rf6_z = c6 * f6_z - s6 * f6_x;
+        let n5_x = aw5_x.scale(0.0002)
+            + (w5_y * lw5_z - w5_z * lw5_y + (v5_y * pv5_z - v5_z * pv5_y))
+            + (c6 * n6_x + s6 * n6_z);
+        let n5_y = w5_z * lw5_x - w5_x * lw5_z + (v5_z * pv5_x - v5_x * pv5_z)
+            - (neg_aw4_y.scale(0.00427) + av5_z.scale(0.04))
+            + (n6_y - rf6_z.scale(0.16));
+        let n5_z = aw5_z.scale(0.00427)
+            + av5_y.scale(0.04)
+            + (w5_x * lw5_y - w5_y * lw5_x + (v5_x * pv5_y - v5_y * pv5_x))
+            + (c6 * n6_z - s6 * n6_x + f6_y.scale(0.16));
+        let f5_x = av5_x.scale(0.5) + (w5_y * pv5_z - w5_z * pv5_y) + rf6_x;
+        let f5_y = av5_y.scale(0.5) + aw5_z.scale(0.04) + (w5_z * pv5_x - w5_x * pv5_z) + f6_y;
+        let f5_z = av5_z.scale(0.5) + neg_aw4_y.scale(0.04) + (w5_x * pv5_y - w5_y * pv5_x) + rf6_z;
+        let rf5_x = c5 * f5_x + s5 * f5_z;
+        let rf5_z = c5 * f5_z - s5 * f5_x;
+        let n4_x = aw4_x.scale(0.004) - neg_aw2_z.scale(0.001) - neg_av4_y.scale(0.05)
+            + (w4_y * lw4_z - w4_z * lw4_y + (neg_v4_z * pv4_y - v4_y * neg_pv4_z))
+            + (c5 * n5_x + s5 * n5_z + f5_y.scale(0.04));
+        let n4_y = w4_z * lw4_x - w4_x * lw4_z + (v4_x * neg_pv4_z - neg_v4_z * pv4_x)
+            - (neg_aw4_y.scale(0.004400000000000001) + (av4_x.scale(0.05) + av2_z.scale(0.02)))
+            + (n5_y - (rf5_x.scale(0.04) + rf5_z.scale(0.03)));
+        let n4_z =
+            aw4_x.scale(0.001) - neg_aw2_z.scale(0.0012000000000000001) - neg_av4_y.scale(0.02)
+                + (w4_x * lw4_y - w4_y * lw4_x + (v4_x * pv4_y - v4_y * pv4_x))
+                + (c5 * n5_z - s5 * n5_x + f5_y.scale(0.03));
+        let f4_x = av4_x + neg_aw4_y.scale(0.05) - (w4_y * neg_pv4_z + w4_z * pv4_y) + rf5_x;
+        let f4_y = w4_z * pv4_x + w4_x * neg_pv4_z
+            - (neg_av4_y + (neg_aw2_z.scale(0.02) - aw4_x.scale(0.05)))
+            + f5_y;
+        let f4_z = av2_z + neg_aw4_y.scale(0.02) + (w4_x * pv4_y - w4_y * pv4_x) + rf5_z;
+        let rf4_x = c4 * f4_x - s4 * f4_y;
+        let rf4_y = s4 * f4_x + c4 * f4_y;
+        let n3_x =
+            aw3_x.scale(0.0004) + (w3_y * lw3_z - w3_z * lw3_y + (v3_y * pv3_z - v3_z * pv3_y));
+        let n3_y = av3_z.scale(0.16000000000000003)
+            + (neg_w3_x * lw3_z - w3_z * neg_lw3_x + (v3_z * pv3_x - v3_x * pv3_z));
+        let n3_z = aw3_z.scale(0.04267000000000001) - av3_y.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x - neg_w3_x * lw3_y + (v3_x * pv3_y - v3_y * pv3_x));
+        let f3_x = av3_x.scale(0.8) + (w3_y * pv3_z - w3_z * pv3_y);
+        let f3_y =
+            av3_y.scale(0.8) - aw3_z.scale(0.16000000000000003) + (w3_z * pv3_x + neg_w3_x * pv3_z);
+        let f3_z = av3_z.scale(0.8) - (neg_w3_x * pv3_y + w3_y * pv3_x);
+        let rf3_x = c3 * f3_x + s3 * f3_z;
+        let rf3_z = c3 * f3_z - s3 * f3_x;
+        let n2_x = aw2_x.scale(0.0044) - neg_aw2_z.scale(0.0018) - neg_av2_y.scale(0.06)
+            + (w2_y * lw2_z - w2_z * lw2_y + (neg_v2_z * pv2_y - v2_y * neg_pv2_z))
+            + (c4 * n4_x - s4 * n4_y)
+            + (c3 * n3_x + s3 * n3_z + f3_y.scale(0.08));
+        let n2_y = w2_z * lw2_x + neg_w2_x * lw2_z + (v2_x * neg_pv2_z - neg_v2_z * pv2_x)
+            - (av2_x.scale(0.06) + av2_z.scale(0.045))
+            + (s4 * n4_x + c4 * n4_y - f4_z.scale(0.05))
+            + (n3_y - rf3_x.scale(0.08));
+        let n2_z = aw2_x.scale(0.0018) - neg_aw2_z.scale(0.00285) - neg_av2_y.scale(0.045)
+            + (v2_x * pv2_y - v2_y * pv2_x - (neg_w2_x * lw2_y + w2_y * lw2_x))
+            + (n4_z + rf4_y.scale(0.05))
+            + (c3 * n3_z - s3 * n3_x);
+        let f2_x = av2_x.scale(1.5) - (w2_y * neg_pv2_z + w2_z * pv2_y) + rf4_x + rf3_x;
+        let f2_y = w2_z * pv2_x
+            - neg_w2_x * neg_pv2_z
+            - (neg_av2_y.scale(1.5) + (neg_aw2_z.scale(0.045) - aw2_x.scale(0.06)))
+            + rf4_y
+            + f3_y;
+        let f2_z = av2_z.scale(1.5) - (neg_w2_x * pv2_y + w2_y * pv2_x) + f4_z + rf3_z;
+        let rf2_z = c2 * f2_z - s2 * f2_x;
+        let n1_x = qd1 * lw1_z - w1_z * lw1_y - v1_y * neg_pv1_z - neg_aw1_x.scale(0.0006)
+            + (c2 * n2_x + s2 * n2_z);
+        let n1_y =
+            neg_w1_x * lw1_z - w1_z * neg_lw1_x - av1_z.scale(0.24) + (n2_y - rf2_z.scale(0.4));
+        let n1_z = qd1 * neg_lw1_x - neg_w1_x * lw1_y - neg_aw1_z.scale(0.064)
+            + (c2 * n2_z - s2 * n2_x + f2_y.scale(0.4));
+        let f1_y = f2_y - (neg_aw1_z.scale(0.24) + neg_w1_x * neg_pv1_z);
+        let n0_z = c1 * n1_z - s1 * n1_x + f1_y.scale(0.05);
+        bias[0] = n0_z;
+        bias[1] = n1_y;
+        bias[2] = n2_y;
+        bias[3] = n3_y;
+        bias[4] = n4_z;
+        bias[5] = n5_y;
+        bias[6] = n6_y;
+        bias[7] = n7_y;
     }
 
     fn inverse_dynamics<S: Scalar>(
@@ -1470,7 +858,6 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         qdd: &SVector<S, 8>,
         tau: &mut SVector<S, 8>,
     ) {
-        let q0 = q[0];
         let q1 = q[1];
         let q2 = q[2];
         let q3 = q[3];
@@ -1478,7 +865,6 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         let q5 = q[5];
         let q6 = q[6];
         let q7 = q[7];
-        let c0 = q0.cos();
         let c1 = q1.cos();
         let c2 = q2.cos();
         let c3 = q3.cos();
@@ -1486,7 +872,6 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         let c5 = q5.cos();
         let c6 = q6.cos();
         let c7 = q7.cos();
-        let s0 = q0.sin();
         let s1 = q1.sin();
         let s2 = q2.sin();
         let s3 = q3.sin();
@@ -1510,889 +895,255 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
         let qdd5 = qdd[5];
         let qdd6 = qdd[6];
         let qdd7 = qdd[7];
-        let pos1_x = c0.scale(0.05);
-        let pos1_y = s0.scale(0.05);
-        let rot1_00 = c0 * c1;
-        let rot1_02 = c0 * s1;
-        let rot1_10 = s0 * c1;
-        let rot1_12 = s0 * s1;
-        let lin1_x = c0.scale(0.1);
-        let lin1_y = s0.scale(0.1);
-        let lin1_z = pos1_x * c0 + pos1_y * s0;
-        let pos2_x = pos1_x + rot1_00.scale(0.4);
-        let pos2_y = pos1_y + rot1_10.scale(0.4);
-        let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
-        let rot2_00 = rot1_00 * c2 - rot1_02 * s2;
-        let rot2_02 = rot1_00 * s2 + rot1_02 * c2;
-        let rot2_10 = rot1_10 * c2 - rot1_12 * s2;
-        let rot2_12 = rot1_10 * s2 + rot1_12 * c2;
-        let neg_rot2_20 = s1 * c2 + c1 * s2;
-        let rot2_22 = c1 * c2 - s1 * s2;
-        let neg_lin2_x = pos2_z * c0;
-        let neg_lin2_y = pos2_z * s0;
-        let lin2_z = pos2_x * c0 + pos2_y * s0;
-        let pos3_x = pos2_x - rot2_02.scale(0.08);
-        let pos3_y = pos2_y - rot2_12.scale(0.08);
-        let pos3_z = pos2_z - rot2_22.scale(0.08);
-        let rot3_00 = rot2_00 * c3 - rot2_02 * s3;
-        let rot3_02 = rot2_00 * s3 + rot2_02 * c3;
-        let rot3_10 = rot2_10 * c3 - rot2_12 * s3;
-        let rot3_12 = rot2_10 * s3 + rot2_12 * c3;
-        let neg_rot3_20 = neg_rot2_20 * c3 + rot2_22 * s3;
-        let rot3_22 = rot2_22 * c3 - neg_rot2_20 * s3;
-        let neg_lin3_x = pos3_z * c0;
-        let neg_lin3_y = pos3_z * s0;
-        let lin3_z = pos3_x * c0 + pos3_y * s0;
-        let pos4_x = pos2_x + rot2_00.scale(0.05);
-        let pos4_y = pos2_y + rot2_10.scale(0.05);
-        let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
-        let rot4_00 = rot2_00 * c4 - s0 * s4;
-        let neg_rot4_01 = rot2_00 * s4 + s0 * c4;
-        let rot4_10 = rot2_10 * c4 + c0 * s4;
-        let rot4_11 = c0 * c4 - rot2_10 * s4;
-        let neg_rot4_20 = neg_rot2_20 * c4;
-        let rot4_21 = neg_rot2_20 * s4;
-        let lin4_x = pos4_y * rot2_22 - pos4_z * rot2_12;
-        let lin4_y = pos4_z * rot2_02 - pos4_x * rot2_22;
-        let lin4_z = pos4_x * rot2_12 - pos4_y * rot2_02;
-        let pos5_x = pos4_x + (rot4_00.scale(0.03) - rot2_02.scale(0.04));
-        let pos5_y = pos4_y + (rot4_10.scale(0.03) - rot2_12.scale(0.04));
-        let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
-        let rot5_00 = rot4_00 * c5 - rot2_02 * s5;
-        let rot5_02 = rot4_00 * s5 + rot2_02 * c5;
-        let rot5_10 = rot4_10 * c5 - rot2_12 * s5;
-        let rot5_12 = rot4_10 * s5 + rot2_12 * c5;
-        let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
-        let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
-        let lin5_x = pos5_y * rot4_21 - pos5_z * rot4_11;
-        let neg_lin5_y = pos5_z * neg_rot4_01 + pos5_x * rot4_21;
-        let lin5_z = pos5_x * rot4_11 + pos5_y * neg_rot4_01;
-        let pos6_x = pos5_x + rot5_00.scale(0.16);
-        let pos6_y = pos5_y + rot5_10.scale(0.16);
-        let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
-        let rot6_00 = rot5_00 * c6 - rot5_02 * s6;
-        let rot6_02 = rot5_00 * s6 + rot5_02 * c6;
-        let rot6_10 = rot5_10 * c6 - rot5_12 * s6;
-        let rot6_12 = rot5_10 * s6 + rot5_12 * c6;
-        let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
-        let rot6_22 = rot5_22 * c6 - neg_rot5_20 * s6;
-        let lin6_x = pos6_y * rot4_21 - pos6_z * rot4_11;
-        let neg_lin6_y = pos6_z * neg_rot4_01 + pos6_x * rot4_21;
-        let lin6_z = pos6_x * rot4_11 + pos6_y * neg_rot4_01;
-        let pos7_x = pos6_x - rot6_02.scale(0.06);
-        let pos7_y = pos6_y - rot6_12.scale(0.06);
-        let pos7_z = pos6_z - rot6_22.scale(0.06);
-        let rot7_00 = rot6_00 * c7 - rot6_02 * s7;
-        let rot7_02 = rot6_00 * s7 + rot6_02 * c7;
-        let rot7_10 = rot6_10 * c7 - rot6_12 * s7;
-        let rot7_12 = rot6_10 * s7 + rot6_12 * c7;
-        let neg_rot7_20 = neg_rot6_20 * c7 + rot6_22 * s7;
-        let rot7_22 = rot6_22 * c7 - neg_rot6_20 * s7;
-        let lin7_x = pos7_y * rot4_21 - pos7_z * rot4_11;
-        let neg_lin7_y = pos7_z * neg_rot4_01 + pos7_x * rot4_21;
-        let lin7_z = pos7_x * rot4_11 + pos7_y * neg_rot4_01;
-        let com0_x = c0.scale(0.03);
-        let com0_y = s0.scale(0.03);
-        let h0_x = com0_x.scale(2.0);
-        let h0_y = com0_y.scale(2.0);
-        let hc0 = h0_x * com0_x + h0_y * com0_y + S::from_f64(0.0162);
-        let in0_izz = hc0 - S::from_f64(0.0162) + S::from_f64(0.003);
-        let com1_x = pos1_x + rot1_00.scale(0.2);
-        let com1_y = pos1_y + rot1_10.scale(0.2);
-        let com1_z = S::from_f64(-0.1) - s1.scale(0.2);
-        let h1_x = com1_x.scale(1.2);
-        let h1_y = com1_y.scale(1.2);
-        let h1_z = com1_z.scale(1.2);
-        let ri1_00 = rot1_00.scale(0.0006);
-        let neg_ri1_01 = s0.scale(0.016);
-        let ri1_02 = rot1_02.scale(0.016);
-        let ri1_10 = rot1_10.scale(0.0006);
-        let ri1_11 = c0.scale(0.016);
-        let ri1_12 = rot1_12.scale(0.016);
-        let neg_ri1_20 = s1.scale(0.0006);
-        let ri1_22 = c1.scale(0.016);
-        let hc1 = h1_x * com1_x + h1_y * com1_y + h1_z * com1_z;
-        let in1_ixx = ri1_00 * rot1_00 + neg_ri1_01 * s0 + ri1_02 * rot1_02 + (hc1 - h1_x * com1_x);
-        let in1_iyy = ri1_10 * rot1_10 + ri1_11 * c0 + ri1_12 * rot1_12 + (hc1 - h1_y * com1_y);
-        let in1_izz = neg_ri1_20 * s1 + ri1_22 * c1 + (hc1 - h1_z * com1_z);
-        let in1_ixy = ri1_00 * rot1_10 - neg_ri1_01 * c0 + ri1_02 * rot1_12 - h1_x * com1_y;
-        let in1_ixz = ri1_02 * c1 - ri1_00 * s1 - h1_x * com1_z;
-        let in1_iyz = ri1_12 * c1 - ri1_10 * s1 - h1_y * com1_z;
-        let com2_x = pos2_x + (rot2_00.scale(0.03) - rot2_02.scale(0.04));
-        let com2_y = pos2_y + (rot2_10.scale(0.03) - rot2_12.scale(0.04));
-        let com2_z = pos2_z - (neg_rot2_20.scale(0.03) + rot2_22.scale(0.04));
-        let h2_x = com2_x.scale(1.5);
-        let h2_y = com2_y.scale(1.5);
-        let h2_z = com2_z.scale(1.5);
-        let ri2_00 = rot2_00.scale(0.002);
-        let neg_ri2_01 = s0.scale(0.002);
-        let ri2_02 = rot2_02.scale(0.0015);
-        let ri2_10 = rot2_10.scale(0.002);
-        let ri2_11 = c0.scale(0.002);
-        let ri2_12 = rot2_12.scale(0.0015);
-        let neg_ri2_20 = neg_rot2_20.scale(0.002);
-        let ri2_22 = rot2_22.scale(0.0015);
-        let hc2 = h2_x * com2_x + h2_y * com2_y + h2_z * com2_z;
-        let in2_ixx = ri2_00 * rot2_00 + neg_ri2_01 * s0 + ri2_02 * rot2_02 + (hc2 - h2_x * com2_x);
-        let in2_iyy = ri2_10 * rot2_10 + ri2_11 * c0 + ri2_12 * rot2_12 + (hc2 - h2_y * com2_y);
-        let in2_izz = neg_ri2_20 * neg_rot2_20 + ri2_22 * rot2_22 + (hc2 - h2_z * com2_z);
-        let in2_ixy = ri2_00 * rot2_10 - neg_ri2_01 * c0 + ri2_02 * rot2_12 - h2_x * com2_y;
-        let in2_ixz = ri2_02 * rot2_22 - ri2_00 * neg_rot2_20 - h2_x * com2_z;
-        let in2_iyz = ri2_12 * rot2_22 - ri2_10 * neg_rot2_20 - h2_y * com2_z;
-        let com3_x = pos3_x - rot3_00.scale(0.2);
-        let com3_y = pos3_y - rot3_10.scale(0.2);
-        let com3_z = pos3_z + neg_rot3_20.scale(0.2);
-        let h3_x = com3_x.scale(0.8);
-        let h3_y = com3_y.scale(0.8);
-        let h3_z = com3_z.scale(0.8);
-        let ri3_00 = rot3_00.scale(0.0004);
-        let neg_ri3_01 = s0.scale(0.01067);
-        let ri3_02 = rot3_02.scale(0.01067);
-        let ri3_10 = rot3_10.scale(0.0004);
-        let ri3_11 = c0.scale(0.01067);
-        let ri3_12 = rot3_12.scale(0.01067);
-        let neg_ri3_20 = neg_rot3_20.scale(0.0004);
-        let ri3_22 = rot3_22.scale(0.01067);
-        let hc3 = h3_x * com3_x + h3_y * com3_y + h3_z * com3_z;
-        let in3_ixx = ri3_00 * rot3_00 + neg_ri3_01 * s0 + ri3_02 * rot3_02 + (hc3 - h3_x * com3_x);
-        let in3_iyy = ri3_10 * rot3_10 + ri3_11 * c0 + ri3_12 * rot3_12 + (hc3 - h3_y * com3_y);
-        let in3_izz = neg_ri3_20 * neg_rot3_20 + ri3_22 * rot3_22 + (hc3 - h3_z * com3_z);
-        let in3_ixy = ri3_00 * rot3_10 - neg_ri3_01 * c0 + ri3_02 * rot3_12 - h3_x * com3_y;
-        let in3_ixz = ri3_02 * rot3_22 - ri3_00 * neg_rot3_20 - h3_x * com3_z;
-        let in3_iyz = ri3_12 * rot3_22 - ri3_10 * neg_rot3_20 - h3_y * com3_z;
-        let com4_x = pos4_x + (rot4_00.scale(0.02) - rot2_02.scale(0.05));
-        let com4_y = pos4_y + (rot4_10.scale(0.02) - rot2_12.scale(0.05));
-        let com4_z = pos4_z - (neg_rot4_20.scale(0.02) + rot2_22.scale(0.05));
-        let ri4_00 = rot4_00.scale(0.0015);
-        let neg_ri4_01 = neg_rot4_01.scale(0.0015);
-        let ri4_02 = rot2_02.scale(0.0008);
-        let ri4_10 = rot4_10.scale(0.0015);
-        let ri4_11 = rot4_11.scale(0.0015);
-        let ri4_12 = rot2_12.scale(0.0008);
-        let neg_ri4_20 = neg_rot4_20.scale(0.0015);
-        let ri4_21 = rot4_21.scale(0.0015);
-        let ri4_22 = rot2_22.scale(0.0008);
-        let hc4 = com4_x * com4_x + com4_y * com4_y + com4_z * com4_z;
-        let in4_ixx = ri4_00 * rot4_00
-            + neg_ri4_01 * neg_rot4_01
-            + ri4_02 * rot2_02
-            + (hc4 - com4_x * com4_x);
-        let in4_iyy =
-            ri4_10 * rot4_10 + ri4_11 * rot4_11 + ri4_12 * rot2_12 + (hc4 - com4_y * com4_y);
-        let in4_izz = neg_ri4_20 * neg_rot4_20
-            + ri4_21 * rot4_21
-            + ri4_22 * rot2_22
-            + (hc4 - com4_z * com4_z);
-        let in4_ixy = ri4_00 * rot4_10 - neg_ri4_01 * rot4_11 + ri4_02 * rot2_12 - com4_x * com4_y;
-        let in4_ixz =
-            ri4_02 * rot2_22 - (ri4_00 * neg_rot4_20 + neg_ri4_01 * rot4_21) - com4_x * com4_z;
-        let in4_iyz = ri4_11 * rot4_21 - ri4_10 * neg_rot4_20 + ri4_12 * rot2_22 - com4_y * com4_z;
-        let com5_x = pos5_x + rot5_00.scale(0.08);
-        let com5_y = pos5_y + rot5_10.scale(0.08);
-        let com5_z = pos5_z - neg_rot5_20.scale(0.08);
-        let h5_x = com5_x.scale(0.5);
-        let h5_y = com5_y.scale(0.5);
-        let h5_z = com5_z.scale(0.5);
-        let ri5_00 = rot5_00.scale(0.0002);
-        let neg_ri5_01 = neg_rot4_01.scale(0.00107);
-        let ri5_02 = rot5_02.scale(0.00107);
-        let ri5_10 = rot5_10.scale(0.0002);
-        let ri5_11 = rot4_11.scale(0.00107);
-        let ri5_12 = rot5_12.scale(0.00107);
-        let neg_ri5_20 = neg_rot5_20.scale(0.0002);
-        let ri5_21 = rot4_21.scale(0.00107);
-        let ri5_22 = rot5_22.scale(0.00107);
-        let hc5 = h5_x * com5_x + h5_y * com5_y + h5_z * com5_z;
-        let in5_ixx =
-            ri5_00 * rot5_00 + neg_ri5_01 * neg_rot4_01 + ri5_02 * rot5_02 + (hc5 - h5_x * com5_x);
-        let in5_iyy =
-            ri5_10 * rot5_10 + ri5_11 * rot4_11 + ri5_12 * rot5_12 + (hc5 - h5_y * com5_y);
-        let in5_izz =
-            neg_ri5_20 * neg_rot5_20 + ri5_21 * rot4_21 + ri5_22 * rot5_22 + (hc5 - h5_z * com5_z);
-        let in5_ixy = ri5_00 * rot5_10 - neg_ri5_01 * rot4_11 + ri5_02 * rot5_12 - h5_x * com5_y;
-        let in5_ixz =
-            ri5_02 * rot5_22 - (ri5_00 * neg_rot5_20 + neg_ri5_01 * rot4_21) - h5_x * com5_z;
-        let in5_iyz = ri5_11 * rot4_21 - ri5_10 * neg_rot5_20 + ri5_12 * rot5_22 - h5_y * com5_z;
-        let com6_x =
-            pos6_x + (rot6_00.scale(0.07313953488372094) - rot6_02.scale(0.035813953488372095));
-        let com6_y =
-            pos6_y + (rot6_10.scale(0.07313953488372094) - rot6_12.scale(0.035813953488372095));
-        let com6_z =
-            pos6_z - (neg_rot6_20.scale(0.07313953488372094) + rot6_22.scale(0.035813953488372095));
-        let h6_x = com6_x.scale(4.3);
-        let h6_y = com6_y.scale(4.3);
-        let h6_z = com6_z.scale(4.3);
-        let ri6_00 = rot6_00.scale(0.004704651162790698) + rot6_02.scale(0.0009965116279069763);
-        let neg_ri6_01 = neg_rot4_01.scale(0.014044767441860465);
-        let ri6_02 = rot6_00.scale(0.0009965116279069763) + rot6_02.scale(0.013440116279069766);
-        let ri6_10 = rot6_10.scale(0.004704651162790698) + rot6_12.scale(0.0009965116279069763);
-        let ri6_11 = rot4_11.scale(0.014044767441860465);
-        let ri6_12 = rot6_10.scale(0.0009965116279069763) + rot6_12.scale(0.013440116279069766);
-        let ri6_20 = rot6_22.scale(0.0009965116279069763) - neg_rot6_20.scale(0.004704651162790698);
-        let ri6_21 = rot4_21.scale(0.014044767441860465);
-        let ri6_22 = rot6_22.scale(0.013440116279069766) - neg_rot6_20.scale(0.0009965116279069763);
-        let hc6 = h6_x * com6_x + h6_y * com6_y + h6_z * com6_z;
-        let in6_ixx =
-            ri6_00 * rot6_00 + neg_ri6_01 * neg_rot4_01 + ri6_02 * rot6_02 + (hc6 - h6_x * com6_x);
-        let in6_iyy =
-            ri6_10 * rot6_10 + ri6_11 * rot4_11 + ri6_12 * rot6_12 + (hc6 - h6_y * com6_y);
-        let in6_izz =
-            ri6_21 * rot4_21 - ri6_20 * neg_rot6_20 + ri6_22 * rot6_22 + (hc6 - h6_z * com6_z);
-        let in6_ixy = ri6_00 * rot6_10 - neg_ri6_01 * rot4_11 + ri6_02 * rot6_12 - h6_x * com6_y;
-        let in6_ixz =
-            ri6_02 * rot6_22 - (ri6_00 * neg_rot6_20 + neg_ri6_01 * rot4_21) - h6_x * com6_z;
-        let in6_iyz = ri6_11 * rot4_21 - ri6_10 * neg_rot6_20 + ri6_12 * rot6_22 - h6_y * com6_z;
-        let com7_x = pos7_x - rot7_00.scale(0.08);
-        let com7_y = pos7_y - rot7_10.scale(0.08);
-        let com7_z = pos7_z + neg_rot7_20.scale(0.08);
-        let h7_x = com7_x.scale(0.3);
-        let h7_y = com7_y.scale(0.3);
-        let h7_z = com7_z.scale(0.3);
-        let ri7_00 = rot7_00.scale(0.0001);
-        let neg_ri7_01 = neg_rot4_01.scale(0.00064);
-        let ri7_02 = rot7_02.scale(0.00064);
-        let ri7_10 = rot7_10.scale(0.0001);
-        let ri7_11 = rot4_11.scale(0.00064);
-        let ri7_12 = rot7_12.scale(0.00064);
-        let neg_ri7_20 = neg_rot7_20.scale(0.0001);
-        let ri7_21 = rot4_21.scale(0.00064);
-        let ri7_22 = rot7_22.scale(0.00064);
-        let hc7 = h7_x * com7_x + h7_y * com7_y + h7_z * com7_z;
-        let in7_ixx =
-            ri7_00 * rot7_00 + neg_ri7_01 * neg_rot4_01 + ri7_02 * rot7_02 + (hc7 - h7_x * com7_x);
-        let in7_iyy =
-            ri7_10 * rot7_10 + ri7_11 * rot4_11 + ri7_12 * rot7_12 + (hc7 - h7_y * com7_y);
-        let in7_izz =
-            neg_ri7_20 * neg_rot7_20 + ri7_21 * rot4_21 + ri7_22 * rot7_22 + (hc7 - h7_z * com7_z);
-        let in7_ixy = ri7_00 * rot7_10 - neg_ri7_01 * rot4_11 + ri7_02 * rot7_12 - h7_x * com7_y;
-        let in7_ixz =
-            ri7_02 * rot7_22 - (ri7_00 * neg_rot7_20 + neg_ri7_01 * rot4_21) - h7_x * com7_z;
-        let in7_iyz = ri7_11 * rot4_21 - ri7_10 * neg_rot7_20 + ri7_12 * rot7_22 - h7_y * com7_z;
-        let neg_vel_ang1_x = s0 * qd1;
-        let vel_ang1_y = c0 * qd1;
-        let vel_lin1_x = lin1_x * qd1;
-        let vel_lin1_y = lin1_y * qd1;
-        let vel_lin1_z = lin1_z * qd1;
-        let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
-        let vel_ang2_y = vel_ang1_y + c0 * qd2;
-        let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
-        let vel_lin2_y = vel_lin1_y - neg_lin2_y * qd2;
-        let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
-        let neg_vel_ang3_x = neg_vel_ang2_x + s0 * qd3;
-        let vel_ang3_y = vel_ang2_y + c0 * qd3;
-        let vel_lin3_x = vel_lin2_x - neg_lin3_x * qd3;
-        let vel_lin3_y = vel_lin2_y - neg_lin3_y * qd3;
-        let vel_lin3_z = vel_lin2_z + lin3_z * qd3;
-        let vel_ang4_x = rot2_02 * qd4 - neg_vel_ang2_x;
-        let vel_ang4_y = vel_ang2_y + rot2_12 * qd4;
-        let vel_ang4_z = qd0 + rot2_22 * qd4;
-        let vel_lin4_x = vel_lin2_x + lin4_x * qd4;
-        let vel_lin4_y = vel_lin2_y + lin4_y * qd4;
-        let vel_lin4_z = vel_lin2_z + lin4_z * qd4;
-        let vel_ang5_x = vel_ang4_x - neg_rot4_01 * qd5;
-        let vel_ang5_y = vel_ang4_y + rot4_11 * qd5;
-        let vel_ang5_z = vel_ang4_z + rot4_21 * qd5;
-        let vel_lin5_x = vel_lin4_x + lin5_x * qd5;
-        let vel_lin5_y = vel_lin4_y - neg_lin5_y * qd5;
-        let vel_lin5_z = vel_lin4_z + lin5_z * qd5;
-        let vel_ang6_x = vel_ang5_x - neg_rot4_01 * qd6;
-        let vel_ang6_y = vel_ang5_y + rot4_11 * qd6;
-        let vel_ang6_z = vel_ang5_z + rot4_21 * qd6;
-        let vel_lin6_x = vel_lin5_x + lin6_x * qd6;
-        let vel_lin6_y = vel_lin5_y - neg_lin6_y * qd6;
-        let vel_lin6_z = vel_lin5_z + lin6_z * qd6;
-        let vel_ang7_x = vel_ang6_x - neg_rot4_01 * qd7;
-        let vel_ang7_y = vel_ang6_y + rot4_11 * qd7;
-        let vel_ang7_z = vel_ang6_z + rot4_21 * qd7;
-        let vel_lin7_x = vel_lin6_x + lin7_x * qd7;
-        let vel_lin7_y = vel_lin6_y - neg_lin7_y * qd7;
-        let vel_lin7_z = vel_lin6_z + lin7_z * qd7;
-        let neg_acc_ang1_x = qd0 * c0 * qd1 + s0 * qdd1;
-        let acc_ang1_y = c0 * qdd1 - qd0 * s0 * qd1;
-        let acc_lin1_x = lin1_x * qdd1 - qd0 * lin1_y * qd1;
-        let acc_lin1_y = qd0 * lin1_x * qd1 + lin1_y * qdd1;
-        let acc_lin1_z = lin1_z * qdd1 + S::from_f64(9.81);
-        let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2 + s0 * qdd2;
-        let acc_ang2_y = acc_ang1_y - qd0 * s0 * qd2 + c0 * qdd2;
-        let acc_ang2_z = qdd0 + (vel_ang1_y * s0 - neg_vel_ang1_x * c0) * qd2;
-        let acc_lin2_x = acc_lin1_x
-            + (vel_ang1_y * lin2_z + qd0 * neg_lin2_y - vel_lin1_z * c0) * qd2
-            - neg_lin2_x * qdd2;
-        let acc_lin2_y = acc_lin1_y
-            + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2
-            - neg_lin2_y * qdd2;
-        let acc_lin2_z = acc_lin1_z
-            + (neg_vel_ang1_x * neg_lin2_y
-                + vel_ang1_y * neg_lin2_x
-                + (vel_lin1_x * c0 + vel_lin1_y * s0))
-                * qd2
-            + lin2_z * qdd2;
-        let neg_acc_ang3_x = neg_acc_ang2_x + qd0 * c0 * qd3 + s0 * qdd3;
-        let acc_ang3_y = acc_ang2_y - qd0 * s0 * qd3 + c0 * qdd3;
-        let acc_ang3_z = acc_ang2_z + (vel_ang2_y * s0 - neg_vel_ang2_x * c0) * qd3;
-        let acc_lin3_x = acc_lin2_x
-            + (vel_ang2_y * lin3_z + qd0 * neg_lin3_y - vel_lin2_z * c0) * qd3
-            - neg_lin3_x * qdd3;
-        let acc_lin3_y = acc_lin2_y
-            + (neg_vel_ang2_x * lin3_z - qd0 * neg_lin3_x - vel_lin2_z * s0) * qd3
-            - neg_lin3_y * qdd3;
-        let acc_lin3_z = acc_lin2_z
-            + (neg_vel_ang2_x * neg_lin3_y
-                + vel_ang2_y * neg_lin3_x
-                + (vel_lin2_x * c0 + vel_lin2_y * s0))
-                * qd3
-            + lin3_z * qdd3;
-        let acc_ang4_x =
-            (vel_ang2_y * rot2_22 - qd0 * rot2_12) * qd4 - neg_acc_ang2_x + rot2_02 * qdd4;
-        let acc_ang4_y =
-            acc_ang2_y + (qd0 * rot2_02 + neg_vel_ang2_x * rot2_22) * qd4 + rot2_12 * qdd4;
-        let acc_ang4_z =
-            acc_ang2_z - (neg_vel_ang2_x * rot2_12 + vel_ang2_y * rot2_02) * qd4 + rot2_22 * qdd4;
-        let acc_lin4_x = acc_lin2_x
-            + (vel_ang2_y * lin4_z - qd0 * lin4_y + (vel_lin2_y * rot2_22 - vel_lin2_z * rot2_12))
-                * qd4
-            + lin4_x * qdd4;
-        let acc_lin4_y = acc_lin2_y
-            + (qd0 * lin4_x
-                + neg_vel_ang2_x * lin4_z
-                + (vel_lin2_z * rot2_02 - vel_lin2_x * rot2_22))
-                * qd4
-            + lin4_y * qdd4;
-        let acc_lin4_z = acc_lin2_z
-            + (vel_lin2_x * rot2_12
-                - vel_lin2_y * rot2_02
-                - (neg_vel_ang2_x * lin4_y + vel_ang2_y * lin4_x))
-                * qd4
-            + lin4_z * qdd4;
-        let acc_ang5_x =
-            acc_ang4_x + (vel_ang4_y * rot4_21 - vel_ang4_z * rot4_11) * qd5 - neg_rot4_01 * qdd5;
-        let acc_ang5_y =
-            acc_ang4_y - (vel_ang4_z * neg_rot4_01 + vel_ang4_x * rot4_21) * qd5 + rot4_11 * qdd5;
-        let acc_ang5_z =
-            acc_ang4_z + (vel_ang4_x * rot4_11 + vel_ang4_y * neg_rot4_01) * qd5 + rot4_21 * qdd5;
-        let acc_lin5_x = acc_lin4_x
-            + (vel_ang4_y * lin5_z
-                + vel_ang4_z * neg_lin5_y
-                + (vel_lin4_y * rot4_21 - vel_lin4_z * rot4_11))
-                * qd5
-            + lin5_x * qdd5;
-        let acc_lin5_y = acc_lin4_y
-            + (vel_ang4_z * lin5_x
-                - vel_ang4_x * lin5_z
-                - (vel_lin4_z * neg_rot4_01 + vel_lin4_x * rot4_21))
-                * qd5
-            - neg_lin5_y * qdd5;
-        let acc_lin5_z = acc_lin4_z
-            + (vel_lin4_x * rot4_11 + vel_lin4_y * neg_rot4_01
-                - (vel_ang4_x * neg_lin5_y + vel_ang4_y * lin5_x))
-                * qd5
-            + lin5_z * qdd5;
-        let acc_ang6_x =
-            acc_ang5_x + (vel_ang5_y * rot4_21 - vel_ang5_z * rot4_11) * qd6 - neg_rot4_01 * qdd6;
-        let acc_ang6_y =
-            acc_ang5_y - (vel_ang5_z * neg_rot4_01 + vel_ang5_x * rot4_21) * qd6 + rot4_11 * qdd6;
-        let acc_ang6_z =
-            acc_ang5_z + (vel_ang5_x * rot4_11 + vel_ang5_y * neg_rot4_01) * qd6 + rot4_21 * qdd6;
-        let acc_lin6_x = acc_lin5_x
-            + (vel_ang5_y * lin6_z
-                + vel_ang5_z * neg_lin6_y
-                + (vel_lin5_y * rot4_21 - vel_lin5_z * rot4_11))
-                * qd6
-            + lin6_x * qdd6;
-        let acc_lin6_y = acc_lin5_y
-            + (vel_ang5_z * lin6_x
-                - vel_ang5_x * lin6_z
-                - (vel_lin5_z * neg_rot4_01 + vel_lin5_x * rot4_21))
-                * qd6
-            - neg_lin6_y * qdd6;
-        let acc_lin6_z = acc_lin5_z
-            + (vel_lin5_x * rot4_11 + vel_lin5_y * neg_rot4_01
-                - (vel_ang5_x * neg_lin6_y + vel_ang5_y * lin6_x))
-                * qd6
-            + lin6_z * qdd6;
-        let acc_ang7_x =
-            acc_ang6_x + (vel_ang6_y * rot4_21 - vel_ang6_z * rot4_11) * qd7 - neg_rot4_01 * qdd7;
-        let acc_ang7_y =
-            acc_ang6_y - (vel_ang6_z * neg_rot4_01 + vel_ang6_x * rot4_21) * qd7 + rot4_11 * qdd7;
-        let acc_ang7_z =
-            acc_ang6_z + (vel_ang6_x * rot4_11 + vel_ang6_y * neg_rot4_01) * qd7 + rot4_21 * qdd7;
-        let acc_lin7_x = acc_lin6_x
-            + (vel_ang6_y * lin7_z
-                + vel_ang6_z * neg_lin7_y
-                + (vel_lin6_y * rot4_21 - vel_lin6_z * rot4_11))
-                * qd7
-            + lin7_x * qdd7;
-        let acc_lin7_y = acc_lin6_y
-            + (vel_ang6_z * lin7_x
-                - vel_ang6_x * lin7_z
-                - (vel_lin6_z * neg_rot4_01 + vel_lin6_x * rot4_21))
-                * qd7
-            - neg_lin7_y * qdd7;
-        let acc_lin7_z = acc_lin6_z
-            + (vel_lin6_x * rot4_11 + vel_lin6_y * neg_rot4_01
-                - (vel_ang6_x * neg_lin7_y + vel_ang6_y * lin7_x))
-                * qd7
-            + lin7_z * qdd7;
-        let f_ang7_x = in7_ixx * acc_ang7_x
-            + in7_ixy * acc_ang7_y
-            + in7_ixz * acc_ang7_z
-            + (h7_y * acc_lin7_z - h7_z * acc_lin7_y)
-            + (vel_ang7_y
-                * (in7_ixz * vel_ang7_x
-                    + in7_iyz * vel_ang7_y
-                    + in7_izz * vel_ang7_z
-                    + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                - vel_ang7_z
-                    * (in7_ixy * vel_ang7_x
-                        + in7_iyy * vel_ang7_y
-                        + in7_iyz * vel_ang7_z
-                        + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                + (vel_lin7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                    - vel_lin7_z
-                        * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))));
-        let f_ang7_y = in7_ixy * acc_ang7_x
-            + in7_iyy * acc_ang7_y
-            + in7_iyz * acc_ang7_z
-            + (h7_z * acc_lin7_x - h7_x * acc_lin7_z)
-            + (vel_ang7_z
-                * (in7_ixx * vel_ang7_x
-                    + in7_ixy * vel_ang7_y
-                    + in7_ixz * vel_ang7_z
-                    + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                - vel_ang7_x
-                    * (in7_ixz * vel_ang7_x
-                        + in7_iyz * vel_ang7_y
-                        + in7_izz * vel_ang7_z
-                        + (h7_x * vel_lin7_y - h7_y * vel_lin7_x))
-                + (vel_lin7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                    - vel_lin7_x
-                        * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))));
-        let f_ang7_z = in7_ixz * acc_ang7_x
-            + in7_iyz * acc_ang7_y
-            + in7_izz * acc_ang7_z
-            + (h7_x * acc_lin7_y - h7_y * acc_lin7_x)
-            + (vel_ang7_x
-                * (in7_ixy * vel_ang7_x
-                    + in7_iyy * vel_ang7_y
-                    + in7_iyz * vel_ang7_z
-                    + (h7_z * vel_lin7_x - h7_x * vel_lin7_z))
-                - vel_ang7_y
-                    * (in7_ixx * vel_ang7_x
-                        + in7_ixy * vel_ang7_y
-                        + in7_ixz * vel_ang7_z
-                        + (h7_y * vel_lin7_z - h7_z * vel_lin7_y))
-                + (vel_lin7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                    - vel_lin7_y
-                        * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))));
-        let f_lin7_x = acc_lin7_x.scale(0.3) - (h7_y * acc_ang7_z - h7_z * acc_ang7_y)
-            + (vel_ang7_y * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x))
-                - vel_ang7_z * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z)));
-        let f_lin7_y = acc_lin7_y.scale(0.3) - (h7_z * acc_ang7_x - h7_x * acc_ang7_z)
-            + (vel_ang7_z * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y))
-                - vel_ang7_x * (vel_lin7_z.scale(0.3) - (h7_x * vel_ang7_y - h7_y * vel_ang7_x)));
-        let f_lin7_z = acc_lin7_z.scale(0.3) - (h7_x * acc_ang7_y - h7_y * acc_ang7_x)
-            + (vel_ang7_x * (vel_lin7_y.scale(0.3) - (h7_z * vel_ang7_x - h7_x * vel_ang7_z))
-                - vel_ang7_y * (vel_lin7_x.scale(0.3) - (h7_y * vel_ang7_z - h7_z * vel_ang7_y)));
-        let tau7 = rot4_11 * f_ang7_y - neg_rot4_01 * f_ang7_x
-            + rot4_21 * f_ang7_z
-            + (lin7_x * f_lin7_x - neg_lin7_y * f_lin7_y + lin7_z * f_lin7_z);
-        let f_ang6_x = in6_ixx * acc_ang6_x
-            + in6_ixy * acc_ang6_y
-            + in6_ixz * acc_ang6_z
-            + (h6_y * acc_lin6_z - h6_z * acc_lin6_y)
-            + (vel_ang6_y
-                * (in6_ixz * vel_ang6_x
-                    + in6_iyz * vel_ang6_y
-                    + in6_izz * vel_ang6_z
-                    + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                - vel_ang6_z
-                    * (in6_ixy * vel_ang6_x
-                        + in6_iyy * vel_ang6_y
-                        + in6_iyz * vel_ang6_z
-                        + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                + (vel_lin6_y * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                    - vel_lin6_z
-                        * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))))
-            + f_ang7_x;
-        let f_ang6_y = in6_ixy * acc_ang6_x
-            + in6_iyy * acc_ang6_y
-            + in6_iyz * acc_ang6_z
-            + (h6_z * acc_lin6_x - h6_x * acc_lin6_z)
-            + (vel_ang6_z
-                * (in6_ixx * vel_ang6_x
-                    + in6_ixy * vel_ang6_y
-                    + in6_ixz * vel_ang6_z
-                    + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                - vel_ang6_x
-                    * (in6_ixz * vel_ang6_x
-                        + in6_iyz * vel_ang6_y
-                        + in6_izz * vel_ang6_z
-                        + (h6_x * vel_lin6_y - h6_y * vel_lin6_x))
-                + (vel_lin6_z * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                    - vel_lin6_x
-                        * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))))
-            + f_ang7_y;
-        let f_ang6_z = in6_ixz * acc_ang6_x
-            + in6_iyz * acc_ang6_y
-            + in6_izz * acc_ang6_z
-            + (h6_x * acc_lin6_y - h6_y * acc_lin6_x)
-            + (vel_ang6_x
-                * (in6_ixy * vel_ang6_x
-                    + in6_iyy * vel_ang6_y
-                    + in6_iyz * vel_ang6_z
-                    + (h6_z * vel_lin6_x - h6_x * vel_lin6_z))
-                - vel_ang6_y
-                    * (in6_ixx * vel_ang6_x
-                        + in6_ixy * vel_ang6_y
-                        + in6_ixz * vel_ang6_z
-                        + (h6_y * vel_lin6_z - h6_z * vel_lin6_y))
-                + (vel_lin6_x * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                    - vel_lin6_y
-                        * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))))
-            + f_ang7_z;
-        let f_lin6_x = acc_lin6_x.scale(4.3) - (h6_y * acc_ang6_z - h6_z * acc_ang6_y)
-            + (vel_ang6_y * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x))
-                - vel_ang6_z * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z)))
-            + f_lin7_x;
-        let f_lin6_y = acc_lin6_y.scale(4.3) - (h6_z * acc_ang6_x - h6_x * acc_ang6_z)
-            + (vel_ang6_z * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y))
-                - vel_ang6_x * (vel_lin6_z.scale(4.3) - (h6_x * vel_ang6_y - h6_y * vel_ang6_x)))
-            + f_lin7_y;
-        let f_lin6_z = acc_lin6_z.scale(4.3) - (h6_x * acc_ang6_y - h6_y * acc_ang6_x)
-            + (vel_ang6_x * (vel_lin6_y.scale(4.3) - (h6_z * vel_ang6_x - h6_x * vel_ang6_z))
-                - vel_ang6_y * (vel_lin6_x.scale(4.3) - (h6_y * vel_ang6_z - h6_z * vel_ang6_y)))
-            + f_lin7_z;
-        let tau6 = rot4_11 * f_ang6_y - neg_rot4_01 * f_ang6_x
-            + rot4_21 * f_ang6_z
-            + (lin6_x * f_lin6_x - neg_lin6_y * f_lin6_y + lin6_z * f_lin6_z);
-        let f_ang5_x = in5_ixx * acc_ang5_x
-            + in5_ixy * acc_ang5_y
-            + in5_ixz * acc_ang5_z
-            + (h5_y * acc_lin5_z - h5_z * acc_lin5_y)
-            + (vel_ang5_y
-                * (in5_ixz * vel_ang5_x
-                    + in5_iyz * vel_ang5_y
-                    + in5_izz * vel_ang5_z
-                    + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                - vel_ang5_z
-                    * (in5_ixy * vel_ang5_x
-                        + in5_iyy * vel_ang5_y
-                        + in5_iyz * vel_ang5_z
-                        + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                + (vel_lin5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                    - vel_lin5_z
-                        * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))))
-            + f_ang6_x;
-        let f_ang5_y = in5_ixy * acc_ang5_x
-            + in5_iyy * acc_ang5_y
-            + in5_iyz * acc_ang5_z
-            + (h5_z * acc_lin5_x - h5_x * acc_lin5_z)
-            + (vel_ang5_z
-                * (in5_ixx * vel_ang5_x
-                    + in5_ixy * vel_ang5_y
-                    + in5_ixz * vel_ang5_z
-                    + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                - vel_ang5_x
-                    * (in5_ixz * vel_ang5_x
-                        + in5_iyz * vel_ang5_y
-                        + in5_izz * vel_ang5_z
-                        + (h5_x * vel_lin5_y - h5_y * vel_lin5_x))
-                + (vel_lin5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                    - vel_lin5_x
-                        * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))))
-            + f_ang6_y;
-        let f_ang5_z = in5_ixz * acc_ang5_x
-            + in5_iyz * acc_ang5_y
-            + in5_izz * acc_ang5_z
-            + (h5_x * acc_lin5_y - h5_y * acc_lin5_x)
-            + (vel_ang5_x
-                * (in5_ixy * vel_ang5_x
-                    + in5_iyy * vel_ang5_y
-                    + in5_iyz * vel_ang5_z
-                    + (h5_z * vel_lin5_x - h5_x * vel_lin5_z))
-                - vel_ang5_y
-                    * (in5_ixx * vel_ang5_x
-                        + in5_ixy * vel_ang5_y
-                        + in5_ixz * vel_ang5_z
-                        + (h5_y * vel_lin5_z - h5_z * vel_lin5_y))
-                + (vel_lin5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                    - vel_lin5_y
-                        * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))))
-            + f_ang6_z;
-        let f_lin5_x = acc_lin5_x.scale(0.5) - (h5_y * acc_ang5_z - h5_z * acc_ang5_y)
-            + (vel_ang5_y * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x))
-                - vel_ang5_z * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z)))
-            + f_lin6_x;
-        let f_lin5_y = acc_lin5_y.scale(0.5) - (h5_z * acc_ang5_x - h5_x * acc_ang5_z)
-            + (vel_ang5_z * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y))
-                - vel_ang5_x * (vel_lin5_z.scale(0.5) - (h5_x * vel_ang5_y - h5_y * vel_ang5_x)))
-            + f_lin6_y;
-        let f_lin5_z = acc_lin5_z.scale(0.5) - (h5_x * acc_ang5_y - h5_y * acc_ang5_x)
-            + (vel_ang5_x * (vel_lin5_y.scale(0.5) - (h5_z * vel_ang5_x - h5_x * vel_ang5_z))
-                - vel_ang5_y * (vel_lin5_x.scale(0.5) - (h5_y * vel_ang5_z - h5_z * vel_ang5_y)))
-            + f_lin6_z;
-        let tau5 = rot4_11 * f_ang5_y - neg_rot4_01 * f_ang5_x
-            + rot4_21 * f_ang5_z
-            + (lin5_x * f_lin5_x - neg_lin5_y * f_lin5_y + lin5_z * f_lin5_z);
-        let f_ang4_x = in4_ixx * acc_ang4_x
-            + in4_ixy * acc_ang4_y
-            + in4_ixz * acc_ang4_z
-            + (com4_y * acc_lin4_z - com4_z * acc_lin4_y)
-            + (vel_ang4_y
-                * (in4_ixz * vel_ang4_x
-                    + in4_iyz * vel_ang4_y
-                    + in4_izz * vel_ang4_z
-                    + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                - vel_ang4_z
-                    * (in4_ixy * vel_ang4_x
-                        + in4_iyy * vel_ang4_y
-                        + in4_iyz * vel_ang4_z
-                        + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                + (vel_lin4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                    - vel_lin4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))))
-            + f_ang5_x;
-        let f_ang4_y = in4_ixy * acc_ang4_x
-            + in4_iyy * acc_ang4_y
-            + in4_iyz * acc_ang4_z
-            + (com4_z * acc_lin4_x - com4_x * acc_lin4_z)
-            + (vel_ang4_z
-                * (in4_ixx * vel_ang4_x
-                    + in4_ixy * vel_ang4_y
-                    + in4_ixz * vel_ang4_z
-                    + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                - vel_ang4_x
-                    * (in4_ixz * vel_ang4_x
-                        + in4_iyz * vel_ang4_y
-                        + in4_izz * vel_ang4_z
-                        + (com4_x * vel_lin4_y - com4_y * vel_lin4_x))
-                + (vel_lin4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                    - vel_lin4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))))
-            + f_ang5_y;
-        let f_ang4_z = in4_ixz * acc_ang4_x
-            + in4_iyz * acc_ang4_y
-            + in4_izz * acc_ang4_z
-            + (com4_x * acc_lin4_y - com4_y * acc_lin4_x)
-            + (vel_ang4_x
-                * (in4_ixy * vel_ang4_x
-                    + in4_iyy * vel_ang4_y
-                    + in4_iyz * vel_ang4_z
-                    + (com4_z * vel_lin4_x - com4_x * vel_lin4_z))
-                - vel_ang4_y
-                    * (in4_ixx * vel_ang4_x
-                        + in4_ixy * vel_ang4_y
-                        + in4_ixz * vel_ang4_z
-                        + (com4_y * vel_lin4_z - com4_z * vel_lin4_y))
-                + (vel_lin4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                    - vel_lin4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))))
-            + f_ang5_z;
-        let f_lin4_x = acc_lin4_x - (com4_y * acc_ang4_z - com4_z * acc_ang4_y)
-            + (vel_ang4_y * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x))
-                - vel_ang4_z * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z)))
-            + f_lin5_x;
-        let f_lin4_y = acc_lin4_y - (com4_z * acc_ang4_x - com4_x * acc_ang4_z)
-            + (vel_ang4_z * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y))
-                - vel_ang4_x * (vel_lin4_z - (com4_x * vel_ang4_y - com4_y * vel_ang4_x)))
-            + f_lin5_y;
-        let f_lin4_z = acc_lin4_z - (com4_x * acc_ang4_y - com4_y * acc_ang4_x)
-            + (vel_ang4_x * (vel_lin4_y - (com4_z * vel_ang4_x - com4_x * vel_ang4_z))
-                - vel_ang4_y * (vel_lin4_x - (com4_y * vel_ang4_z - com4_z * vel_ang4_y)))
-            + f_lin5_z;
-        let tau4 = rot2_02 * f_ang4_x
-            + rot2_12 * f_ang4_y
-            + rot2_22 * f_ang4_z
-            + (lin4_x * f_lin4_x + lin4_y * f_lin4_y + lin4_z * f_lin4_z);
-        let f_ang3_x = in3_ixy * acc_ang3_y - in3_ixx * neg_acc_ang3_x
-            + in3_ixz * acc_ang3_z
-            + (h3_y * acc_lin3_z - h3_z * acc_lin3_y)
-            + (vel_ang3_y
-                * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                    + in3_izz * qd0
-                    + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                - qd0
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                + (vel_lin3_y
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                    - vel_lin3_z * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))));
-        let f_ang3_y = in3_iyy * acc_ang3_y - in3_ixy * neg_acc_ang3_x
-            + in3_iyz * acc_ang3_z
-            + (h3_z * acc_lin3_x - h3_x * acc_lin3_z)
-            + (qd0
-                * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                    + in3_ixz * qd0
-                    + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))
-                + neg_vel_ang3_x
-                    * (in3_iyz * vel_ang3_y - in3_ixz * neg_vel_ang3_x
-                        + in3_izz * qd0
-                        + (h3_x * vel_lin3_y - h3_y * vel_lin3_x))
-                + (vel_lin3_z * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                    - vel_lin3_x
-                        * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))));
-        let f_ang3_z = in3_iyz * acc_ang3_y - in3_ixz * neg_acc_ang3_x
-            + in3_izz * acc_ang3_z
-            + (h3_x * acc_lin3_y - h3_y * acc_lin3_x)
-            + (vel_lin3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                - vel_lin3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                - (neg_vel_ang3_x
-                    * (in3_iyy * vel_ang3_y - in3_ixy * neg_vel_ang3_x
-                        + in3_iyz * qd0
-                        + (h3_z * vel_lin3_x - h3_x * vel_lin3_z))
-                    + vel_ang3_y
-                        * (in3_ixy * vel_ang3_y - in3_ixx * neg_vel_ang3_x
-                            + in3_ixz * qd0
-                            + (h3_y * vel_lin3_z - h3_z * vel_lin3_y))));
-        let f_lin3_x = acc_lin3_x.scale(0.8) - (h3_y * acc_ang3_z - h3_z * acc_ang3_y)
-            + (vel_ang3_y * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x))
-                - qd0 * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0)));
-        let f_lin3_y = acc_lin3_y.scale(0.8)
-            + (h3_z * neg_acc_ang3_x + h3_x * acc_ang3_z)
-            + (qd0 * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y))
-                + neg_vel_ang3_x
-                    * (vel_lin3_z.scale(0.8) - (h3_x * vel_ang3_y + h3_y * neg_vel_ang3_x)));
-        let f_lin3_z = acc_lin3_z.scale(0.8)
-            - (h3_x * acc_ang3_y + h3_y * neg_acc_ang3_x)
-            - (neg_vel_ang3_x * (vel_lin3_y.scale(0.8) + (h3_z * neg_vel_ang3_x + h3_x * qd0))
-                + vel_ang3_y * (vel_lin3_x.scale(0.8) - (h3_y * qd0 - h3_z * vel_ang3_y)));
-        let tau3 = c0 * f_ang3_y - s0 * f_ang3_x
-            + (lin3_z * f_lin3_z - (neg_lin3_x * f_lin3_x + neg_lin3_y * f_lin3_y));
-        let f_ang2_x = in2_ixy * acc_ang2_y - in2_ixx * neg_acc_ang2_x
-            + in2_ixz * acc_ang2_z
-            + (h2_y * acc_lin2_z - h2_z * acc_lin2_y)
-            + (vel_ang2_y
-                * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                    + in2_izz * qd0
-                    + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                - qd0
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                + (vel_lin2_y
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                    - vel_lin2_z * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))))
-            + f_ang4_x
-            + f_ang3_x;
-        let f_ang2_y = in2_iyy * acc_ang2_y - in2_ixy * neg_acc_ang2_x
-            + in2_iyz * acc_ang2_z
-            + (h2_z * acc_lin2_x - h2_x * acc_lin2_z)
-            + (qd0
-                * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                    + in2_ixz * qd0
-                    + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))
-                + neg_vel_ang2_x
-                    * (in2_iyz * vel_ang2_y - in2_ixz * neg_vel_ang2_x
-                        + in2_izz * qd0
-                        + (h2_x * vel_lin2_y - h2_y * vel_lin2_x))
-                + (vel_lin2_z * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                    - vel_lin2_x
-                        * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))))
-            + f_ang4_y
-            + f_ang3_y;
-        let f_ang2_z = in2_iyz * acc_ang2_y - in2_ixz * neg_acc_ang2_x
-            + in2_izz * acc_ang2_z
-            + (h2_x * acc_lin2_y - h2_y * acc_lin2_x)
-            + (vel_lin2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                - vel_lin2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                - (neg_vel_ang2_x
-                    * (in2_iyy * vel_ang2_y - in2_ixy * neg_vel_ang2_x
-                        + in2_iyz * qd0
-                        + (h2_z * vel_lin2_x - h2_x * vel_lin2_z))
-                    + vel_ang2_y
-                        * (in2_ixy * vel_ang2_y - in2_ixx * neg_vel_ang2_x
-                            + in2_ixz * qd0
-                            + (h2_y * vel_lin2_z - h2_z * vel_lin2_y))))
-            + f_ang4_z
-            + f_ang3_z;
-        let f_lin2_x = acc_lin2_x.scale(1.5) - (h2_y * acc_ang2_z - h2_z * acc_ang2_y)
-            + (vel_ang2_y * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x))
-                - qd0 * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0)))
-            + f_lin4_x
-            + f_lin3_x;
-        let f_lin2_y = acc_lin2_y.scale(1.5)
-            + (h2_z * neg_acc_ang2_x + h2_x * acc_ang2_z)
-            + (qd0 * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y))
-                + neg_vel_ang2_x
-                    * (vel_lin2_z.scale(1.5) - (h2_x * vel_ang2_y + h2_y * neg_vel_ang2_x)))
-            + f_lin4_y
-            + f_lin3_y;
-        let f_lin2_z = acc_lin2_z.scale(1.5)
-            - (h2_x * acc_ang2_y + h2_y * neg_acc_ang2_x)
-            - (neg_vel_ang2_x * (vel_lin2_y.scale(1.5) + (h2_z * neg_vel_ang2_x + h2_x * qd0))
-                + vel_ang2_y * (vel_lin2_x.scale(1.5) - (h2_y * qd0 - h2_z * vel_ang2_y)))
-            + f_lin4_z
-            + f_lin3_z;
-        let tau2 = c0 * f_ang2_y - s0 * f_ang2_x
-            + (lin2_z * f_lin2_z - (neg_lin2_x * f_lin2_x + neg_lin2_y * f_lin2_y));
-        let f_ang1_x = in1_ixy * acc_ang1_y - in1_ixx * neg_acc_ang1_x
-            + in1_ixz * qdd0
-            + (h1_y * acc_lin1_z - h1_z * acc_lin1_y)
-            + (vel_ang1_y
-                * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                    + in1_izz * qd0
-                    + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                - qd0
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                + (vel_lin1_y
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-                    - vel_lin1_z * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))))
-            + f_ang2_x;
-        let f_ang1_y = in1_iyy * acc_ang1_y - in1_ixy * neg_acc_ang1_x
-            + in1_iyz * qdd0
-            + (h1_z * acc_lin1_x - h1_x * acc_lin1_z)
-            + (qd0
-                * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                    + in1_ixz * qd0
-                    + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))
-                + neg_vel_ang1_x
-                    * (in1_iyz * vel_ang1_y - in1_ixz * neg_vel_ang1_x
-                        + in1_izz * qd0
-                        + (h1_x * vel_lin1_y - h1_y * vel_lin1_x))
-                + (vel_lin1_z * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                    - vel_lin1_x
-                        * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))))
-            + f_ang2_y;
-        let f_ang1_z = in1_iyz * acc_ang1_y - in1_ixz * neg_acc_ang1_x
-            + in1_izz * qdd0
-            + (h1_x * acc_lin1_y - h1_y * acc_lin1_x)
-            + (vel_lin1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                - vel_lin1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                - (neg_vel_ang1_x
-                    * (in1_iyy * vel_ang1_y - in1_ixy * neg_vel_ang1_x
-                        + in1_iyz * qd0
-                        + (h1_z * vel_lin1_x - h1_x * vel_lin1_z))
-                    + vel_ang1_y
-                        * (in1_ixy * vel_ang1_y - in1_ixx * neg_vel_ang1_x
-                            + in1_ixz * qd0
-                            + (h1_y * vel_lin1_z - h1_z * vel_lin1_y))))
-            + f_ang2_z;
-        let f_lin1_x = acc_lin1_x.scale(1.2) - (h1_y * qdd0 - h1_z * acc_ang1_y)
-            + (vel_ang1_y * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x))
-                - qd0 * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0)))
-            + f_lin2_x;
-        let f_lin1_y = acc_lin1_y.scale(1.2)
-            + (h1_z * neg_acc_ang1_x + h1_x * qdd0)
-            + (qd0 * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y))
-                + neg_vel_ang1_x
-                    * (vel_lin1_z.scale(1.2) - (h1_x * vel_ang1_y + h1_y * neg_vel_ang1_x)))
-            + f_lin2_y;
-        let f_lin1_z = acc_lin1_z.scale(1.2)
-            - (h1_x * acc_ang1_y + h1_y * neg_acc_ang1_x)
-            - (neg_vel_ang1_x * (vel_lin1_y.scale(1.2) + (h1_z * neg_vel_ang1_x + h1_x * qd0))
-                + vel_ang1_y * (vel_lin1_x.scale(1.2) - (h1_y * qd0 - h1_z * vel_ang1_y)))
-            + f_lin2_z;
-        let tau1 = c0 * f_ang1_y - s0 * f_ang1_x
-            + (lin1_x * f_lin1_x + lin1_y * f_lin1_y + lin1_z * f_lin1_z);
-        let f_ang0_z = in0_izz * qdd0 + f_ang1_z;
-        tau[0] = f_ang0_z;
-        tau[1] = tau1;
-        tau[2] = tau2;
-        tau[3] = tau3;
-        tau[4] = tau4;
-        tau[5] = tau5;
-        tau[6] = tau6;
-        tau[7] = tau7;
+        let neg_w1_x = s1 * qd0;
+        let w1_z = c1 * qd0;
+        let v1_y = qd0.scale(0.05);
+        let neg_aw1_x = s1 * qdd0 + w1_z * qd1;
+        let aw1_z = c1 * qdd0 - neg_w1_x * qd1;
+        let neg_av1_x = s1.scale(9.81);
+        let av1_y = qdd0.scale(0.05);
+        let av1_z = c1.scale(9.81);
+        let neg_lw1_x = neg_w1_x.scale(0.0006);
+        let lw1_y = qd1.scale(0.064);
+        let lw1_z = w1_z.scale(0.064) + v1_y.scale(0.24);
+        let neg_pv1_z = qd1.scale(0.24);
+        let neg_w2_x = c2 * neg_w1_x + s2 * w1_z;
+        let w2_y = qd1 + qd2;
+        let w2_z = c2 * w1_z - s2 * neg_w1_x;
+        let v2_x = s2 * qd1.scale(0.4);
+        let v2_y = v1_y + w1_z.scale(0.4);
+        let neg_v2_z = c2 * qd1.scale(0.4);
+        let neg_aw2_x = c2 * neg_aw1_x + s2 * aw1_z + w2_z * qd2;
+        let aw2_y = qdd1 + qdd2;
+        let aw2_z = c2 * aw1_z - s2 * neg_aw1_x - neg_w2_x * qd2;
+        let av2_x = neg_v2_z * qd2 - (c2 * neg_av1_x + s2 * (av1_z - qdd1.scale(0.4)));
+        let av2_y = av1_y + aw1_z.scale(0.4);
+        let av2_z = c2 * (av1_z - qdd1.scale(0.4)) - s2 * neg_av1_x + v2_x * qd2;
+        let lw2_x = w2_z.scale(0.0018) - neg_w2_x.scale(0.0044) + v2_y.scale(0.06);
+        let lw2_y = w2_y.scale(0.00575) + (neg_v2_z.scale(0.045) - v2_x.scale(0.06));
+        let lw2_z = w2_z.scale(0.00285) - neg_w2_x.scale(0.0018) + v2_y.scale(0.045);
+        let pv2_x = v2_x.scale(1.5) - w2_y.scale(0.06);
+        let pv2_y = v2_y.scale(1.5) - (neg_w2_x.scale(0.06) - w2_z.scale(0.045));
+        let neg_pv2_z = neg_v2_z.scale(1.5) + w2_y.scale(0.045);
+        let neg_w3_x = c3 * neg_w2_x + s3 * w2_z;
+        let w3_y = w2_y + qd3;
+        let w3_z = c3 * w2_z - s3 * neg_w2_x;
+        let v3_x = c3 * (v2_x - w2_y.scale(0.08)) + s3 * neg_v2_z;
+        let v3_y = v2_y - neg_w2_x.scale(0.08);
+        let v3_z = s3 * (v2_x - w2_y.scale(0.08)) - c3 * neg_v2_z;
+        let neg_aw3_x = c3 * neg_aw2_x + s3 * aw2_z + w3_z * qd3;
+        let aw3_y = aw2_y + qdd3;
+        let aw3_z = c3 * aw2_z - s3 * neg_aw2_x - neg_w3_x * qd3;
+        let av3_x = c3 * (av2_x - aw2_y.scale(0.08)) - s3 * av2_z - v3_z * qd3;
+        let av3_y = av2_y - neg_aw2_x.scale(0.08);
+        let av3_z = s3 * (av2_x - aw2_y.scale(0.08)) + c3 * av2_z + v3_x * qd3;
+        let neg_lw3_x = neg_w3_x.scale(0.0004);
+        let lw3_y = w3_y.scale(0.04267000000000001) + v3_z.scale(0.16000000000000003);
+        let lw3_z = w3_z.scale(0.04267000000000001) - v3_y.scale(0.16000000000000003);
+        let pv3_x = v3_x.scale(0.8);
+        let pv3_y = v3_y.scale(0.8) - w3_z.scale(0.16000000000000003);
+        let pv3_z = v3_z.scale(0.8) + w3_y.scale(0.16000000000000003);
+        let w4_x = s4 * w2_y - c4 * neg_w2_x;
+        let w4_y = s4 * neg_w2_x + c4 * w2_y;
+        let w4_z = w2_z + qd4;
+        let v4_x = c4 * v2_x + s4 * (v2_y + w2_z.scale(0.05));
+        let v4_y = c4 * (v2_y + w2_z.scale(0.05)) - s4 * v2_x;
+        let neg_v4_z = neg_v2_z + w2_y.scale(0.05);
+        let aw4_x = s4 * aw2_y - c4 * neg_aw2_x + w4_y * qd4;
+        let aw4_y = s4 * neg_aw2_x + c4 * aw2_y - w4_x * qd4;
+        let aw4_z = aw2_z + qdd4;
+        let av4_x = c4 * av2_x + s4 * (av2_y + aw2_z.scale(0.05)) + v4_y * qd4;
+        let av4_y = c4 * (av2_y + aw2_z.scale(0.05)) - s4 * av2_x - v4_x * qd4;
+        let av4_z = av2_z - aw2_y.scale(0.05);
+        let lw4_x = w4_x.scale(0.004) + w4_z.scale(0.001) + v4_y.scale(0.05);
+        let lw4_y = w4_y.scale(0.004400000000000001) + (neg_v4_z.scale(0.02) - v4_x.scale(0.05));
+        let lw4_z = w4_x.scale(0.001) + w4_z.scale(0.0012000000000000001) + v4_y.scale(0.02);
+        let pv4_x = v4_x - w4_y.scale(0.05);
+        let pv4_y = v4_y + (w4_x.scale(0.05) + w4_z.scale(0.02));
+        let neg_pv4_z = neg_v4_z + w4_y.scale(0.02);
+        let w5_x = c5 * w4_x - s5 * w4_z;
+        let w5_y = w4_y + qd5;
+        let w5_z = s5 * w4_x + c5 * w4_z;
+        let v5_x = c5 * (v4_x - w4_y.scale(0.04)) + s5 * (neg_v4_z + w4_y.scale(0.03));
+        let v5_y = v4_y + (w4_z.scale(0.03) + w4_x.scale(0.04));
+        let v5_z = s5 * (v4_x - w4_y.scale(0.04)) - c5 * (neg_v4_z + w4_y.scale(0.03));
+        let aw5_x = c5 * aw4_x - s5 * aw4_z - w5_z * qd5;
+        let aw5_y = aw4_y + qdd5;
+        let aw5_z = s5 * aw4_x + c5 * aw4_z + w5_x * qd5;
+        let av5_x =
+            c5 * (av4_x - aw4_y.scale(0.04)) - s5 * (av4_z - aw4_y.scale(0.03)) - v5_z * qd5;
+        let av5_y = av4_y + (aw4_z.scale(0.03) + aw4_x.scale(0.04));
+        let av5_z =
+            s5 * (av4_x - aw4_y.scale(0.04)) + c5 * (av4_z - aw4_y.scale(0.03)) + v5_x * qd5;
+        let lw5_x = w5_x.scale(0.0002);
+        let lw5_y = w5_y.scale(0.00427) - v5_z.scale(0.04);
+        let lw5_z = w5_z.scale(0.00427) + v5_y.scale(0.04);
+        let pv5_x = v5_x.scale(0.5);
+        let pv5_y = v5_y.scale(0.5) + w5_z.scale(0.04);
+        let pv5_z = v5_z.scale(0.5) - w5_y.scale(0.04);
+        let w6_x = c6 * w5_x - s6 * w5_z;
+        let w6_y = w5_y + qd6;
+        let w6_z = s6 * w5_x + c6 * w5_z;
+        let v6_x = c6 * v5_x - s6 * (v5_z - w5_y.scale(0.16));
+        let v6_y = v5_y + w5_z.scale(0.16);
+        let v6_z = s6 * v5_x + c6 * (v5_z - w5_y.scale(0.16));
+        let aw6_x = c6 * aw5_x - s6 * aw5_z - w6_z * qd6;
+        let aw6_y = aw5_y + qdd6;
+        let aw6_z = s6 * aw5_x + c6 * aw5_z + w6_x * qd6;
+        let av6_x = c6 * av5_x - s6 * (av5_z - aw5_y.scale(0.16)) - v6_z * qd6;
+        let av6_y = av5_y + aw5_z.scale(0.16);
+        let av6_z = s6 * av5_x + c6 * (av5_z - aw5_y.scale(0.16)) + v6_x * qd6;
+        let lw6_x = w6_x.scale(0.010220000000000003) + w6_z.scale(0.01226) + v6_y.scale(0.154);
+        let lw6_y = w6_y.scale(0.0425625) - (v6_x.scale(0.154) + v6_z.scale(0.3145));
+        let lw6_z = w6_x.scale(0.01226) + w6_z.scale(0.0364425) + v6_y.scale(0.3145);
+        let pv6_x = v6_x.scale(4.3) - w6_y.scale(0.154);
+        let pv6_y = v6_y.scale(4.3) + (w6_x.scale(0.154) + w6_z.scale(0.3145));
+        let pv6_z = v6_z.scale(4.3) - w6_y.scale(0.3145);
+        let w7_x = c7 * w6_x - s7 * w6_z;
+        let w7_y = w6_y + qd7;
+        let w7_z = s7 * w6_x + c7 * w6_z;
+        let v7_x = c7 * (v6_x - w6_y.scale(0.06)) - s7 * v6_z;
+        let v7_y = v6_y + w6_x.scale(0.06);
+        let v7_z = s7 * (v6_x - w6_y.scale(0.06)) + c7 * v6_z;
+        let aw7_x = c7 * aw6_x - s7 * aw6_z - w7_z * qd7;
+        let aw7_y = aw6_y + qdd7;
+        let aw7_z = s7 * aw6_x + c7 * aw6_z + w7_x * qd7;
+        let av7_x = c7 * (av6_x - aw6_y.scale(0.06)) - s7 * av6_z - v7_z * qd7;
+        let av7_y = av6_y + aw6_x.scale(0.06);
+        let av7_z = s7 * (av6_x - aw6_y.scale(0.06)) + c7 * av6_z + v7_x * qd7;
+        let lw7_x = w7_x.scale(0.0001);
+        let lw7_y = w7_y.scale(0.00256) + v7_z.scale(0.024);
+        let lw7_z = w7_z.scale(0.00256) - v7_y.scale(0.024);
+        let pv7_x = v7_x.scale(0.3);
+        let pv7_y = v7_y.scale(0.3) - w7_z.scale(0.024);
+        let pv7_z = v7_z.scale(0.3) + w7_y.scale(0.024);
+        let n7_x =
+            aw7_x.scale(0.0001) + (w7_y * lw7_z - w7_z * lw7_y + (v7_y * pv7_z - v7_z * pv7_y));
+        let n7_y = aw7_y.scale(0.00256)
+            + av7_z.scale(0.024)
+            + (w7_z * lw7_x - w7_x * lw7_z + (v7_z * pv7_x - v7_x * pv7_z));
+        let n7_z = aw7_z.scale(0.00256) - av7_y.scale(0.024)
+            + (w7_x * lw7_y - w7_y * lw7_x + (v7_x * pv7_y - v7_y * pv7_x));
+        let f7_x = av7_x.scale(0.3) + (w7_y * pv7_z - w7_z * pv7_y);
+        let f7_y = av7_y.scale(0.3) - aw7_z.scale(0.024) + (w7_z * pv7_x - w7_x * pv7_z);
+        let f7_z = av7_z.scale(0.3) + aw7_y.scale(0.024) + (w7_x * pv7_y - w7_y * pv7_x);
+        let rf7_x = c7 * f7_x + s7 * f7_z;
+        let rf7_z = c7 * f7_z - s7 * f7_x;
+        let n6_x = aw6_x.scale(0.010220000000000003)
+            + aw6_z.scale(0.01226)
+            + av6_y.scale(0.154)
+            + (w6_y * lw6_z - w6_z * lw6_y + (v6_y * pv6_z - v6_z * pv6_y))
+            + (c7 * n7_x + s7 * n7_z + f7_y.scale(0.06));
+        let n6_y = aw6_y.scale(0.0425625) - (av6_x.scale(0.154) + av6_z.scale(0.3145))
+            + (w6_z * lw6_x - w6_x * lw6_z + (v6_z * pv6_x - v6_x * pv6_z))
+            + (n7_y - rf7_x.scale(0.06));
+        let n6_z = aw6_x.scale(0.01226)
+            + aw6_z.scale(0.0364425)
+            + av6_y.scale(0.3145)
+            + (w6_x * lw6_y - w6_y * lw6_x + (v6_x * pv6_y - v6_y * pv6_x))
+            + (c7 * n7_z - s7 * n7_x);
+        let f6_x = av6_x.scale(4.3) - aw6_y.scale(0.154) + (w6_y * pv6_z - w6_z * pv6_y) + rf7_x;
+        let f6_y = av6_y.scale(4.3)
+            + (aw6_x.scale(0.154) + aw6_z.scale(0.3145))
+            + (w6_z * pv6_x - w6_x * pv6_z)
+            + f7_y;
+        let f6_z = av6_z.scale(4.3) - aw6_y.scale(0.3145) + (w6_x * pv6_y - w6_y * pv6_x) + rf7_z;
+        let rf6_x = c6 * f6_x + s6 * f6_z;
+        let rf6_z = c6 * f6_z - s6 * f6_x;
+        let n5_x = aw5_x.scale(0.0002)
+            + (w5_y * lw5_z - w5_z * lw5_y + (v5_y * pv5_z - v5_z * pv5_y))
+            + (c6 * n6_x + s6 * n6_z);
+        let n5_y = aw5_y.scale(0.00427) - av5_z.scale(0.04)
+            + (w5_z * lw5_x - w5_x * lw5_z + (v5_z * pv5_x - v5_x * pv5_z))
+            + (n6_y - rf6_z.scale(0.16));
+        let n5_z = aw5_z.scale(0.00427)
+            + av5_y.scale(0.04)
+            + (w5_x * lw5_y - w5_y * lw5_x + (v5_x * pv5_y - v5_y * pv5_x))
+            + (c6 * n6_z - s6 * n6_x + f6_y.scale(0.16));
+        let f5_x = av5_x.scale(0.5) + (w5_y * pv5_z - w5_z * pv5_y) + rf6_x;
+        let f5_y = av5_y.scale(0.5) + aw5_z.scale(0.04) + (w5_z * pv5_x - w5_x * pv5_z) + f6_y;
+        let f5_z = av5_z.scale(0.5) - aw5_y.scale(0.04) + (w5_x * pv5_y - w5_y * pv5_x) + rf6_z;
+        let rf5_x = c5 * f5_x + s5 * f5_z;
+        let rf5_z = c5 * f5_z - s5 * f5_x;
+        let n4_x = aw4_x.scale(0.004)
+            + aw4_z.scale(0.001)
+            + av4_y.scale(0.05)
+            + (w4_y * lw4_z - w4_z * lw4_y + (neg_v4_z * pv4_y - v4_y * neg_pv4_z))
+            + (c5 * n5_x + s5 * n5_z + f5_y.scale(0.04));
+        let n4_y = aw4_y.scale(0.004400000000000001) - (av4_x.scale(0.05) + av4_z.scale(0.02))
+            + (w4_z * lw4_x - w4_x * lw4_z + (v4_x * neg_pv4_z - neg_v4_z * pv4_x))
+            + (n5_y - (rf5_x.scale(0.04) + rf5_z.scale(0.03)));
+        let n4_z = aw4_x.scale(0.001)
+            + aw4_z.scale(0.0012000000000000001)
+            + av4_y.scale(0.02)
+            + (w4_x * lw4_y - w4_y * lw4_x + (v4_x * pv4_y - v4_y * pv4_x))
+            + (c5 * n5_z - s5 * n5_x + f5_y.scale(0.03));
+        let f4_x = av4_x - aw4_y.scale(0.05) - (w4_y * neg_pv4_z + w4_z * pv4_y) + rf5_x;
+        let f4_y = av4_y
+            + (aw4_x.scale(0.05) + aw4_z.scale(0.02))
+            + (w4_z * pv4_x + w4_x * neg_pv4_z)
+            + f5_y;
+        let f4_z = av4_z - aw4_y.scale(0.02) + (w4_x * pv4_y - w4_y * pv4_x) + rf5_z;
+        let rf4_x = c4 * f4_x - s4 * f4_y;
+        let rf4_y = s4 * f4_x + c4 * f4_y;
+        let n3_x =
+            w3_y * lw3_z - w3_z * lw3_y + (v3_y * pv3_z - v3_z * pv3_y) - neg_aw3_x.scale(0.0004);
+        let n3_y = aw3_y.scale(0.04267000000000001)
+            + av3_z.scale(0.16000000000000003)
+            + (neg_w3_x * lw3_z - w3_z * neg_lw3_x + (v3_z * pv3_x - v3_x * pv3_z));
+        let n3_z = aw3_z.scale(0.04267000000000001) - av3_y.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x - neg_w3_x * lw3_y + (v3_x * pv3_y - v3_y * pv3_x));
+        let f3_x = av3_x.scale(0.8) + (w3_y * pv3_z - w3_z * pv3_y);
+        let f3_y =
+            av3_y.scale(0.8) - aw3_z.scale(0.16000000000000003) + (w3_z * pv3_x + neg_w3_x * pv3_z);
+        let f3_z =
+            av3_z.scale(0.8) + aw3_y.scale(0.16000000000000003) - (neg_w3_x * pv3_y + w3_y * pv3_x);
+        let rf3_x = c3 * f3_x + s3 * f3_z;
+        let rf3_z = c3 * f3_z - s3 * f3_x;
+        let n2_x = aw2_z.scale(0.0018) - neg_aw2_x.scale(0.0044)
+            + av2_y.scale(0.06)
+            + (w2_y * lw2_z - w2_z * lw2_y + (neg_v2_z * pv2_y - v2_y * neg_pv2_z))
+            + (c4 * n4_x - s4 * n4_y)
+            + (c3 * n3_x + s3 * n3_z + f3_y.scale(0.08));
+        let n2_y = aw2_y.scale(0.00575) - (av2_x.scale(0.06) + av2_z.scale(0.045))
+            + (w2_z * lw2_x + neg_w2_x * lw2_z + (v2_x * neg_pv2_z - neg_v2_z * pv2_x))
+            + (s4 * n4_x + c4 * n4_y - f4_z.scale(0.05))
+            + (n3_y - rf3_x.scale(0.08));
+        let n2_z = aw2_z.scale(0.00285) - neg_aw2_x.scale(0.0018)
+            + av2_y.scale(0.045)
+            + (v2_x * pv2_y - v2_y * pv2_x - (neg_w2_x * lw2_y + w2_y * lw2_x))
+            + (n4_z + rf4_y.scale(0.05))
+            + (c3 * n3_z - s3 * n3_x);
+        let f2_x = av2_x.scale(1.5) - aw2_y.scale(0.06) - (w2_y * neg_pv2_z + w2_z * pv2_y)
+            + rf4_x
+            + rf3_x;
+        let f2_y = av2_y.scale(1.5) - (neg_aw2_x.scale(0.06) - aw2_z.scale(0.045))
+            + (w2_z * pv2_x - neg_w2_x * neg_pv2_z)
+            + rf4_y
+            + f3_y;
+        let f2_z = av2_z.scale(1.5) - aw2_y.scale(0.045) - (neg_w2_x * pv2_y + w2_y * pv2_x)
+            + f4_z
+            + rf3_z;
+        let rf2_z = c2 * f2_z - s2 * f2_x;
+        let n1_x = qd1 * lw1_z - w1_z * lw1_y - v1_y * neg_pv1_z - neg_aw1_x.scale(0.0006)
+            + (c2 * n2_x + s2 * n2_z);
+        let n1_y = qdd1.scale(0.064) - av1_z.scale(0.24)
+            + (neg_w1_x * lw1_z - w1_z * neg_lw1_x)
+            + (n2_y - rf2_z.scale(0.4));
+        let n1_z = aw1_z.scale(0.064)
+            + av1_y.scale(0.24)
+            + (qd1 * neg_lw1_x - neg_w1_x * lw1_y)
+            + (c2 * n2_z - s2 * n2_x + f2_y.scale(0.4));
+        let f1_y = av1_y.scale(1.2) + aw1_z.scale(0.24) - neg_w1_x * neg_pv1_z + f2_y;
+        let n0_z = qdd0.scale(0.0048) + (c1 * n1_z - s1 * n1_x + f1_y.scale(0.05));
+        tau[0] = n0_z;
+        tau[1] = n1_y;
+        tau[2] = n2_y;
+        tau[3] = n3_y;
+        tau[4] = n4_z;
+        tau[5] = n5_y;
+        tau[6] = n6_y;
+        tau[7] = n7_y;
     }
 
     fn potential_energy<S: Scalar>(&self, q: &SVector<S, 8>) -> S {
