@@ -54,3 +54,39 @@ fn unforced_six_bar_conserves_energy() {
     assert!(drift < 2e-4, "energy drift {drift}");
     assert!(residual < 1e-6, "loop residual {residual}");
 }
+
+#[test]
+fn projection_holds_the_loop_and_bad_settings_are_errors() {
+    // Six-bar (its loop is not a linear subspace, so drift is real): with projection after every
+    // step the residual stays at round-off, and the M-weighted velocity projection keeps the
+    // energy within the same bound as Baumgarte alone.
+    let model = six_bar();
+    let q0 = six_bar_closed([0.9, -0.6, -0.8, -0.9, -1.0]);
+    let settings = PlantSettings {
+        projection: true,
+        ..PlantSettings::default()
+    };
+    let e0 = energy(&model, &q0, &SVector::zeros());
+    let mut plant = Plant::new(model.clone(), q0, SVector::zeros(), settings).unwrap();
+    let mut drift: f64 = 0.0;
+    for _ in 0..200 {
+        plant.advance(&SVector::<f64, 3>::zeros(), 0.01).unwrap();
+        drift = drift.max((energy(&model, plant.q(), plant.qd()) - e0).abs());
+    }
+    println!(
+        "six-bar with projection: max |ΔE| = {drift:.3e} J, max loop residual = {:.3e} m",
+        plant.max_loop_residual()
+    );
+    assert!(plant.max_loop_residual() < 1e-12);
+    assert!(drift < 2e-4, "{drift}");
+    let bad = PlantSettings {
+        step: 0.0,
+        ..PlantSettings::default()
+    };
+    assert!(Plant::new(model.clone(), q0, SVector::zeros(), bad).is_err());
+    let mut plant = Plant::new(model, q0, SVector::zeros(), PlantSettings::default()).unwrap();
+    assert!(plant
+        .advance(&SVector::from([f64::NAN, 0.0, 0.0]), 0.01)
+        .is_err());
+    assert!(plant.advance(&SVector::zeros(), -1.0).is_err());
+}
