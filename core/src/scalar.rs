@@ -105,7 +105,7 @@ pub struct Dual<S, const N: usize> {
 
 impl<S: Scalar, const N: usize> Dual<S, N> {
     /// A constant (all derivatives zero).
-    #[inline]
+    #[inline(always)]
     pub fn constant(value: S) -> Self {
         Self {
             value,
@@ -115,7 +115,7 @@ impl<S: Scalar, const N: usize> Dual<S, N> {
 
     /// A variable seeded along direction `k` (derivative 1 there, 0 elsewhere).
     /// An out-of-range `k` gives a constant.
-    #[inline]
+    #[inline(always)]
     pub fn variable(value: S, k: usize) -> Self {
         let mut d = Self::constant(value);
         if let Some(slot) = d.deriv.get_mut(k) {
@@ -124,7 +124,7 @@ impl<S: Scalar, const N: usize> Dual<S, N> {
         d
     }
 
-    #[inline]
+    #[inline(always)]
     fn chain(self, value: S, slope: S) -> Self {
         let mut deriv = self.deriv;
         for d in deriv.iter_mut() {
@@ -136,7 +136,7 @@ impl<S: Scalar, const N: usize> Dual<S, N> {
 
 impl<S: Scalar, const N: usize> Add for Dual<S, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(mut self, rhs: Self) -> Self {
         self.value += rhs.value;
         for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
@@ -148,7 +148,7 @@ impl<S: Scalar, const N: usize> Add for Dual<S, N> {
 
 impl<S: Scalar, const N: usize> Sub for Dual<S, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(mut self, rhs: Self) -> Self {
         self.value -= rhs.value;
         for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
@@ -160,7 +160,7 @@ impl<S: Scalar, const N: usize> Sub for Dual<S, N> {
 
 impl<S: Scalar, const N: usize> Mul for Dual<S, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(mut self, rhs: Self) -> Self {
         for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
             *a = *a * rhs.value + self.value * *b;
@@ -172,7 +172,7 @@ impl<S: Scalar, const N: usize> Mul for Dual<S, N> {
 
 impl<S: Scalar, const N: usize> Div for Dual<S, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn div(mut self, rhs: Self) -> Self {
         let inv = S::one() / rhs.value;
         let value = self.value * inv;
@@ -186,7 +186,7 @@ impl<S: Scalar, const N: usize> Div for Dual<S, N> {
 
 impl<S: Scalar, const N: usize> Neg for Dual<S, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn neg(mut self) -> Self {
         self.value = -self.value;
         for a in self.deriv.iter_mut() {
@@ -197,32 +197,32 @@ impl<S: Scalar, const N: usize> Neg for Dual<S, N> {
 }
 
 impl<S: Scalar, const N: usize> AddAssign for Dual<S, N> {
-    #[inline]
+    #[inline(always)]
     fn add_assign(&mut self, rhs: Self) {
         *self = *self + rhs;
     }
 }
 
 impl<S: Scalar, const N: usize> SubAssign for Dual<S, N> {
-    #[inline]
+    #[inline(always)]
     fn sub_assign(&mut self, rhs: Self) {
         *self = *self - rhs;
     }
 }
 
 impl<S: Scalar, const N: usize> MulAssign for Dual<S, N> {
-    #[inline]
+    #[inline(always)]
     fn mul_assign(&mut self, rhs: Self) {
         *self = *self * rhs;
     }
 }
 
 impl<S: Scalar, const N: usize> Scalar for Dual<S, N> {
-    #[inline]
+    #[inline(always)]
     fn from_f64(value: f64) -> Self {
         Self::constant(S::from_f64(value))
     }
-    #[inline]
+    #[inline(always)]
     fn scale(mut self, factor: f64) -> Self {
         self.value = self.value.scale(factor);
         for d in self.deriv.iter_mut() {
@@ -230,20 +230,20 @@ impl<S: Scalar, const N: usize> Scalar for Dual<S, N> {
         }
         self
     }
-    #[inline]
+    #[inline(always)]
     fn sin(self) -> Self {
         self.chain(self.value.sin(), self.value.cos())
     }
-    #[inline]
+    #[inline(always)]
     fn cos(self) -> Self {
         self.chain(self.value.cos(), -self.value.sin())
     }
-    #[inline]
+    #[inline(always)]
     fn sqrt(self) -> Self {
         let root = self.value.sqrt();
         self.chain(root, S::one() / (S::from_f64(2.0) * root))
     }
-    #[inline]
+    #[inline(always)]
     fn real(self) -> f64 {
         self.value.real()
     }

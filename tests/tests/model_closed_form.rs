@@ -67,10 +67,10 @@ fn planar_arm_mass_matrix_and_bias_match_closed_form() {
                 [0.0, 0.0],
                 [-L1 * t1.cos() - L2 * t12.cos(), -L2 * t12.cos()],
             ];
-            for r in 0..3 {
-                worst_tip = worst_tip.max((fk.position[r] - tip[r]).abs());
-                for c in 0..2 {
-                    worst_tip = worst_tip.max((fk.jacobian[(r, c)] - jac[r][c]).abs());
+            for (r, (tip_r, jac_r)) in tip.iter().zip(&jac).enumerate() {
+                worst_tip = worst_tip.max((fk.position[r] - tip_r).abs());
+                for (c, expected) in jac_r.iter().enumerate() {
+                    worst_tip = worst_tip.max((fk.jacobian[(r, c)] - expected).abs());
                 }
             }
         }
