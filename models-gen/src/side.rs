@@ -1,5 +1,34 @@
 //! The side file (TOML): what a URDF cannot say — loop closures, actuation, task frames and
 //! named configurations.
+//!
+//! ```toml
+//! name = "scorpio-reduced"          # RobotModel::NAME
+//! type_name = "ScorpioReduced"      # the generated unit struct
+//! doc = "Rustdoc of the generated module and type."
+//! urdf = "scorpio-reduced.urdf"     # relative to this file
+//! gravity = 9.81                    # along -z of the root link (default 9.81)
+//! actuated = ["yaw1", "pitch1"]     # URDF joint names, in the order of RobotModel::ACTUATED
+//!
+//! [[loop]]                          # rows of R_frameᵀ (p_a − p_b) that must vanish
+//! name = "parallelogram1"           # also LOOP_PARALLELOGRAM1, its first residual row
+//! frame = "yaw1_link"
+//! rows = ["x", "z"]
+//! point_a = { link = "upper_arm_b", xyz = [-0.40, 0.0, 0.0] }
+//! point_b = { link = "yaw1_link", xyz = [0.05, 0.0, -0.18] }
+//!
+//! [[task]]                          # a point whose position, Jacobian and J̇q̇ are generated
+//! name = "elbow"                    # TASK_FRAMES entry, and the index constant ELBOW
+//! link = "elbow_link"
+//! xyz = [0.05, 0.0, 0.0]
+//!
+//! [configurations.paper-initial]    # the constant PAPER_INITIAL: [f64; NQ]
+//! doc = "Its rustdoc."
+//! q = { yaw1 = -1.37, pitch1 = 0.71 }   # every moving joint, by name (rad)
+//! ```
+//!
+//! Links may be ones merged away by fixed joints: points are re-expressed in the body they
+//! were merged into. Every name is checked against the URDF and every number for finiteness;
+//! unknown keys are errors.
 
 use crate::error::GenError;
 use crate::tree::{LinkPlace, Tree};
