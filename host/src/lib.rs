@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod metrics;
+pub mod mpc_run;
 pub mod plant;
 pub mod plots;
 pub mod scenario;

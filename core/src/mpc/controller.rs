@@ -194,6 +194,10 @@ pub struct Mpc<
     plan_valid: bool,
     plan_solved: bool,
     has_solution: bool,
+    /// Stages of the horizon starting at `cache_start` are valid for `cache_settings`.
+    cache_valid: bool,
+    cache_start: usize,
+    cache_settings: MpcSettings<T, NT>,
 }
 
 impl<
@@ -249,6 +253,9 @@ impl<
             plan_valid: false,
             plan_solved: false,
             has_solution: false,
+            cache_valid: false,
+            cache_start: 0,
+            cache_settings: settings,
         }
     }
 
@@ -257,6 +264,7 @@ impl<
         self.plan_valid = false;
         self.plan_solved = false;
         self.has_solution = false;
+        self.cache_valid = false;
         self.solution.fill(lit(0.0));
         self.warm.fill(lit(0.0));
     }
@@ -373,9 +381,36 @@ impl<
         }
         self.nominal_initial = self.current.state;
         self.horizon.initial_deviation = state - self.current.state;
+        // Stages depend only on the nominal (not on the state): keep those of the previous
+        // plan that overlap this one and linearise only the new ones (`N_e` per re-plan).
+        let same_model = self.cache_valid
+            && self.cache_settings.linearisation == self.settings.linearisation
+            && self.cache_settings.force_weight == self.settings.force_weight;
+        let first_new = if same_model && index >= self.cache_start && index - self.cache_start < NP
+        {
+            let shift = index - self.cache_start;
+            self.horizon.stages.rotate_left(shift);
+            self.horizon.geometry.rotate_left(shift);
+            self.horizon.nominal_velocity.rotate_left(shift);
+            self.nominal_torque.rotate_left(shift);
+            self.nominal_states.rotate_left(shift);
+            if shift == 0 {
+                NP
+            } else {
+                NP - shift
+            }
+        } else {
+            0
+        };
+        self.cache_valid = false;
         let lin = &self.settings.linearisation;
         let drop_cross = matches!(lin.cost_form, crate::linearise::CostForm::Paper);
-        for i in 0..NP {
+        if first_new < NP && !nominal.point(index + first_new, &mut self.current) {
+            return Err(MpcError::Nominal {
+                index: index + first_new,
+            });
+        }
+        for i in first_new..NP {
             if !nominal.point(index + i + 1, &mut self.next) {
                 return Err(MpcError::Nominal {
                     index: index + i + 1,
@@ -414,18 +449,8 @@ impl<
             if i >= 1 {
                 self.horizon.geometry[i - 1] = self.stage_lin.geometry;
             }
-            // Input bounds and nominal torque of stage i.
             for a in 0..NA {
                 self.nominal_torque[i][a] = self.current.input[a];
-            }
-            let inf = infinity::<T>();
-            self.horizon.input_lower[i].fill(-inf);
-            self.horizon.input_upper[i].fill(inf);
-            if let Some(limit) = self.settings.torque_limit {
-                for a in 0..NA.min(NV) {
-                    self.horizon.input_lower[i][a] = -limit - self.current.input[a];
-                    self.horizon.input_upper[i][a] = limit - self.current.input[a];
-                }
             }
             for j in 0..NQ {
                 self.horizon.nominal_velocity[i][j] = self.next.state[NQ + j];
@@ -433,15 +458,32 @@ impl<
             self.nominal_states[i] = self.next.state;
             core::mem::swap(&mut self.current, &mut self.next);
         }
-        // `current` is now the nominal at index + NP.
-        linearise_terminal::<Model, T, NQ, NA, NC, NX, NT>(
-            model,
-            lin,
-            &self.current.state,
-            &self.current.reference,
-            &mut self.horizon.terminal,
-        )?;
-        self.horizon.geometry[NP - 1] = self.horizon.terminal.geometry;
+        // Input bounds (they may change between plans).
+        let inf = infinity::<T>();
+        for i in 0..NP {
+            self.horizon.input_lower[i].fill(-inf);
+            self.horizon.input_upper[i].fill(inf);
+            if let Some(limit) = self.settings.torque_limit {
+                for a in 0..NA.min(NV) {
+                    self.horizon.input_lower[i][a] = -limit - self.nominal_torque[i][a];
+                    self.horizon.input_upper[i][a] = limit - self.nominal_torque[i][a];
+                }
+            }
+        }
+        if first_new < NP {
+            // `current` is now the nominal at index + NP.
+            linearise_terminal::<Model, T, NQ, NA, NC, NX, NT>(
+                model,
+                lin,
+                &self.current.state,
+                &self.current.reference,
+                &mut self.horizon.terminal,
+            )?;
+            self.horizon.geometry[NP - 1] = self.horizon.terminal.geometry;
+        }
+        self.cache_valid = true;
+        self.cache_start = index;
+        self.cache_settings = self.settings;
         let settings: CondenseSettings<T> = self.settings.condense;
         condense(
             &settings,

@@ -11,8 +11,15 @@ use crate::real::{lit, Real};
 use crate::task::{TaskSet, TaskTrajectory};
 
 /// Precomputed nominal stages plus the trajectory their references come from.
-pub struct NominalTable<'a, T: Real, Tr, const NQ: usize, const NA: usize, const NC: usize, const K: usize>
-{
+pub struct NominalTable<
+    'a,
+    T: Real,
+    Tr,
+    const NQ: usize,
+    const NA: usize,
+    const NC: usize,
+    const K: usize,
+> {
     /// Stages by sample index (`stages[i].index == i`).
     pub stages: &'a [NominalStage<T, NQ, NA, NC, K>],
     /// The tasks, highest priority first.

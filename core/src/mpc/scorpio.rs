@@ -51,13 +51,8 @@ pub const SAMPLES: usize = 80;
 pub const EXECUTION_STEPS: usize = 3;
 
 /// MPC over `NP` stages, force eliminated: `Mpc<T, …, NP, NZ = 4 NP + 1, 0, 0, NH = NP − 1, 2, 2 NH>`.
-pub type ScorpioMpc<
-    T,
-    const NP: usize,
-    const NZ: usize,
-    const NH: usize,
-    const NQL: usize,
-> = Mpc<T, NQ, NA, NC, NX, NU, NA, 0, NT, K, NP, NZ, 0, 0, NH, NRH, NQL>;
+pub type ScorpioMpc<T, const NP: usize, const NZ: usize, const NH: usize, const NQL: usize> =
+    Mpc<T, NQ, NA, NC, NX, NU, NA, 0, NT, K, NP, NZ, 0, 0, NH, NRH, NQL>;
 
 /// The paper's horizon `N_p = 10`.
 pub type ScorpioMpc10<T> = ScorpioMpc<T, 10, 41, 9, 18>;
@@ -66,7 +61,8 @@ pub type ScorpioMpc5<T> = ScorpioMpc<T, 5, 21, 4, 8>;
 /// `N_p = 20`.
 pub type ScorpioMpc20<T> = ScorpioMpc<T, 20, 81, 19, 38>;
 /// `N_p = 10` with `F_c` kept as variables and the loop closure as `4 N_p` equalities.
-pub type ScorpioForceMpc10<T> = Mpc<T, NQ, NA, NC, NX, NU, NU, NC, NT, K, 10, 81, 40, 0, 9, NRH, 18>;
+pub type ScorpioForceMpc10<T> =
+    Mpc<T, NQ, NA, NC, NX, NU, NU, NC, NT, K, 10, 81, 40, 0, 9, NRH, 18>;
 
 /// Solver for [`ScorpioMpc10`].
 pub type ScorpioSolver10<T> = IpmSolver<T, { workspace_len(41, 0, 0, 9, NRH) }>;
@@ -138,16 +134,14 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
             dt: lit(DT),
             baumgarte: lit(20.0),
             cost_form: CostForm::Exact,
-            weight: TaskWeight::TaskInertia {
-                regularisation: lit(1e-6),
-            },
+            // Identity per task: the stacked task inertia grows without bound as the elbow
+            // reaches its limit (t ≈ 0.6 s), see docs/paper-notes.md.
+            weight: TaskWeight::PerLevel([lit(1.0); 4]),
         },
         condense: CondenseSettings {
             input_regularisation: lit(1e-6),
-            terminal_weight: lit(1.0),
-            hierarchy: HierarchyMode::Elastic {
-                penalty: lit(1e4),
-            },
+            terminal_weight: lit(10.0),
+            hierarchy: HierarchyMode::Elastic { penalty: lit(1e4) },
             hierarchy_margin: lit(0.0),
             velocity_limit: None,
         },

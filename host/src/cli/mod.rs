@@ -4,3 +4,4 @@ pub mod model;
 pub mod paper;
 pub mod qcqp;
 pub mod simulate;
+pub mod simulate_mpc;

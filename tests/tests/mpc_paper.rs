@@ -1,0 +1,66 @@
+//! End-to-end: the MPC on the paper's scenario, closed loop with the nonlinear plant, against
+//! the WBC on the same plant (issue 5's acceptance numbers), and determinism of the run.
+
+use hmpc::cli::simulate_mpc::{simulate_mpc, summary_json};
+use hmpc::metrics::Metrics;
+use hmpc::mpc_run::Mode;
+use hmpc::scenario::{run, Scenario, WbcController};
+
+#[test]
+fn mpc_beats_wbc_closed_loop_keeps_the_hierarchy_and_agrees_with_clarabel() {
+    let scenario = Scenario::paper();
+    let wbc = Metrics::of(&run(&scenario, &mut WbcController::new(), &mut |_, _| {}).unwrap());
+    let (mpc_run, mpc) = simulate_mpc(&scenario, Mode::ClosedLoop, true, None, true).unwrap();
+    let m = Metrics::of(&mpc_run);
+    let ratio = m.accumulated_error_norm / wbc.accumulated_error_norm;
+    println!(
+        "{}\n{}\nratio {ratio}\n{}",
+        wbc.summary(),
+        m.summary(),
+        mpc.stats_json()
+    );
+    assert_eq!(mpc.fallback_steps, 0);
+    assert_eq!(mpc.solver.status_counts.get("solved"), Some(&27));
+    assert!(
+        m.hierarchy_held_fraction >= 0.95,
+        "{}",
+        m.hierarchy_held_fraction
+    );
+    assert!(ratio <= 0.75, "ratio {ratio}");
+    let a = &mpc.solver.agreement;
+    assert!(a.problems >= 20, "{a:?}");
+    assert!(a.max_objective_rel_diff <= 1e-6, "{a:?}");
+}
+
+#[test]
+fn mpc_run_is_deterministic() {
+    let scenario = Scenario::paper();
+    let strip = |mut v: serde_json::Value| {
+        // Wall-clock timings differ between runs; everything else must not.
+        if let Some(o) = v.as_object_mut() {
+            o.remove("solve_time_us");
+            o.remove("step_time_us");
+        }
+        v
+    };
+    let (r1, m1) = simulate_mpc(&scenario, Mode::ClosedLoop, false, None, true).unwrap();
+    let (r2, m2) = simulate_mpc(&scenario, Mode::ClosedLoop, false, None, true).unwrap();
+    assert_eq!(
+        strip(summary_json(&r1, &m1, Mode::ClosedLoop)),
+        strip(summary_json(&r2, &m2, Mode::ClosedLoop))
+    );
+    assert_eq!(r1.samples, r2.samples);
+}
+
+#[test]
+fn paper_open_loop_mode_runs_on_the_prediction() {
+    let scenario = Scenario::paper();
+    let (r, m) = simulate_mpc(&scenario, Mode::PaperOpenLoop, false, None, true).unwrap();
+    assert_eq!(r.samples.len(), scenario.steps + 1);
+    // The linearised prediction drifts from the nominal without feedback; nearly all plans
+    // must still solve (a failed one falls back to WBC for its window, counted).
+    let solved = m.solver.status_counts.get("solved").copied().unwrap_or(0);
+    assert!(solved >= 25, "{:?}", m.solver.status_counts);
+    let metrics = Metrics::of(&r);
+    assert!(metrics.accumulated_error_norm.is_finite());
+}

@@ -1,0 +1,323 @@
+//! Properties of the horizon QCQP the MPC builds on the paper's scenario: convexity, the
+//! first predicted step against the nonlinear dynamics, the weak hierarchy, the effect of the
+//! hierarchy constraints, determinism, and f32 against f64.
+
+use hmpc::mpc_run::nominal_stages;
+use hmpc::plant::Plant;
+use hmpc::scenario::Scenario;
+use hmpc_core::linearise::TaskWeight;
+use hmpc_core::mpc::condense::HierarchyMode;
+use hmpc_core::mpc::controller::MpcSettings;
+use hmpc_core::mpc::nominal_table::NominalTable;
+use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
+use hmpc_core::qcqp::{Settings, Status};
+use nalgebra::{DMatrix, SVector};
+
+type X = SVector<f64, 16>;
+
+fn nominal_state(stages: &[hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>], i: usize) -> X {
+    let mut x = X::zeros();
+    x.fixed_rows_mut::<8>(0).copy_from(&stages[i].q);
+    x.fixed_rows_mut::<8>(8).copy_from(&stages[i].qd);
+    x
+}
+
+/// A perturbation along the loop-closure null space (keeps the loops closed to first order).
+fn perturbation(scale: f64) -> X {
+    let mut d = X::zeros();
+    // yaw1, pitch1 (+ its passive followers), yaw2, pitch2 (+ followers)
+    let dq = [0.02, 0.015, -0.015, 0.015, -0.01, 0.02, -0.02, 0.02];
+    for j in 0..8 {
+        d[j] = scale * dq[j];
+        d[8 + j] = scale * 5.0 * dq[j];
+    }
+    d
+}
+
+struct Setup {
+    scenario: Scenario,
+    stages: Vec<hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>>,
+}
+
+impl Setup {
+    fn new() -> Self {
+        let scenario = Scenario::paper();
+        let stages = nominal_stages(&scenario).unwrap();
+        Self { scenario, stages }
+    }
+    fn table(
+        &self,
+    ) -> NominalTable<'_, f64, hmpc_core::task::LinearTrajectory<f64, 2>, 8, 4, 4, 2> {
+        NominalTable {
+            stages: &self.stages,
+            tasks: &self.scenario.tasks,
+            trajectory: &self.scenario.trajectory,
+            t0: 0.0,
+            dt: self.scenario.dt,
+        }
+    }
+    /// Builds and solves one plan at sample `index` from `x`.
+    fn plan(
+        &self,
+        settings: MpcSettings<f64, 4>,
+        index: usize,
+        x: &X,
+    ) -> (Box<ScorpioMpc10<f64>>, Status) {
+        let mut mpc = Box::new(ScorpioMpc10::new(settings, scorpio::paper_tasks().unwrap()));
+        let mut solver = Box::new(ScorpioSolver10::<f64>::new(Settings::default()));
+        let s = mpc
+            .plan(
+                &self.scenario.model,
+                &self.table(),
+                solver.as_mut(),
+                index,
+                x,
+            )
+            .unwrap();
+        (mpc, s.status)
+    }
+}
+
+fn min_eigenvalue(m: &DMatrix<f64>) -> f64 {
+    let sym = (m + m.transpose()) * 0.5;
+    sym.symmetric_eigenvalues().min()
+}
+
+#[test]
+fn every_quadratic_form_of_the_qcqp_is_convex() {
+    let s = Setup::new();
+    for (index, scale) in [(0, 0.0), (30, 1.0), (60, -1.0), (78, 0.5)] {
+        let x = nominal_state(&s.stages, index) + perturbation(scale);
+        let (mpc, status) = s.plan(scorpio::paper_settings(), index, &x);
+        assert_eq!(status, Status::Solved, "index {index}");
+        let q = &mpc.qcqp;
+        let p = DMatrix::from_column_slice(41, 41, q.p.as_slice());
+        let scale_p = p.abs().max();
+        assert!(
+            min_eigenvalue(&p) > -1e-10 * scale_p,
+            "P not PSD at index {index}"
+        );
+        // Strictly convex in the inputs thanks to the regularisation.
+        assert!(min_eigenvalue(&p) > 0.0);
+        assert_eq!(q.active_hierarchy, 9, "states 2..=10 carry a constraint");
+        for i in 0..q.active_hierarchy {
+            let l = DMatrix::from_column_slice(41, 2, &q.quad_l.as_slice()[i * 82..(i + 1) * 82]);
+            let pi = &l * l.transpose();
+            assert!(min_eigenvalue(&pi) > -1e-12 * (1.0 + pi.abs().max()));
+            assert!(l.norm() > 0.0, "constraint {i} depends on the inputs");
+        }
+    }
+}
+
+#[test]
+fn first_predicted_step_matches_the_nonlinear_dynamics_to_first_order() {
+    let s = Setup::new();
+    let index = 20;
+    let x_nom = nominal_state(&s.stages, index);
+    let (mpc, status) = s.plan(scorpio::paper_settings(), index, &x_nom);
+    assert_eq!(status, Status::Solved);
+    let stage = &mpc.horizon.stages[0];
+    let x1_nom = nominal_state(&s.stages, index + 1);
+    let alpha = scorpio::paper_settings::<f64>().linearisation.baumgarte;
+    let gamma_dir = SVector::<f64, 4>::new(1.0, -2.0, 0.5, 1.0);
+    // Linear prediction x^d_1 + A δx + B δΓ + d against the nonlinear explicit-Euler step of
+    // the constrained dynamics (same Baumgarte closure, F_c from the KKT system).
+    let miss = |scale: f64| {
+        let dx = perturbation(scale);
+        let dg = gamma_dir * scale;
+        let predicted = x1_nom + stage.a * dx + stage.b * dg + stage.d;
+        let x0 = x_nom + dx;
+        let q = x0.fixed_rows::<8>(0).into_owned();
+        let qd = x0.fixed_rows::<8>(8).into_owned();
+        let gamma = s.stages[index].gamma + dg;
+        let tau = hmpc::plant::joint_torque::<hmpc_core::models::ScorpioReduced, 8, 4, 4>(&gamma);
+        let tau: SVector<f64, 8> = tau;
+        let (qdd, _) = hmpc::plant::constrained_acceleration::<
+            hmpc_core::models::ScorpioReduced,
+            8,
+            4,
+            4,
+        >(&s.scenario.model, &q, &qd, &tau, alpha)
+        .unwrap();
+        let mut euler = x0;
+        for j in 0..8 {
+            euler[j] += 0.01 * qd[j];
+            euler[8 + j] += 0.01 * qdd[j];
+        }
+        ((predicted - euler).norm(), (euler - x0).norm())
+    };
+    let (e0, _) = miss(0.0);
+    let (e1, step1) = miss(1.0);
+    let (e2, _) = miss(0.5);
+    let (e4, _) = miss(0.25);
+    assert!(e0 < 1e-12, "exact at the nominal: {e0:e}");
+    // Second-order remainder: halving the perturbation quarters the error.
+    assert!(e1 / e2 > 3.0 && e2 / e4 > 3.0, "{e1:e} {e2:e} {e4:e}");
+    assert!(e1 < 2e-2 * step1, "{e1:e} vs step {step1:e}");
+
+    // And against the plant (RK4 at 1 ms, its own Baumgarte rate) with the planned torque:
+    // the remaining miss is the Euler discretisation of the 10 ms step.
+    let x0 = x_nom + perturbation(0.5);
+    let (mpc, _) = s.plan(scorpio::paper_settings(), index, &x0);
+    let predicted = mpc.predicted_state(1).unwrap();
+    let gamma = s.stages[index].gamma + mpc.solution.fixed_rows::<4>(0);
+    let q0 = x0.fixed_rows::<8>(0).into_owned();
+    let qd0 = x0.fixed_rows::<8>(8).into_owned();
+    let mut plant = Plant::new(s.scenario.model, q0, qd0, s.scenario.plant).unwrap();
+    plant.advance(&gamma, 0.01).unwrap();
+    let mut x_plant = X::zeros();
+    x_plant.fixed_rows_mut::<8>(0).copy_from(plant.q());
+    x_plant.fixed_rows_mut::<8>(8).copy_from(plant.qd());
+    let moved = (x_plant - x0).norm();
+    let off = (predicted - x_plant).norm();
+    assert!(
+        off < 0.2 * moved,
+        "plant: miss {off:.3e} vs step {moved:.3e}"
+    );
+}
+
+#[test]
+fn weak_hierarchy_is_tight_where_the_cost_prefers_the_lower_task() {
+    let s = Setup::new();
+    let index = 30;
+    let x0 = nominal_state(&s.stages, index) + perturbation(1.0);
+    // Make the elbow far more important than the wrist in the cost: without the hierarchy
+    // the plan trades wrist error for elbow error.
+    let mut settings = scorpio::paper_settings();
+    settings.linearisation.weight = TaskWeight::PerLevel([1.0, 1e4, 1.0, 1.0]);
+    settings.condense.terminal_weight = 0.0;
+    settings.condense.hierarchy = HierarchyMode::Off;
+    let (free, status) = s.plan(settings, index, &x0);
+    assert_eq!(status, Status::Solved);
+    settings.condense.hierarchy = HierarchyMode::Hard;
+    let (held, status) = s.plan(settings, index, &x0);
+    assert_eq!(status, Status::Solved);
+    // The hierarchy constraints are built the same way in both (Off only drops them):
+    // evaluate the hard problem's constraints at both solutions.
+    let violated = held.qcqp.max_hierarchy_value(&free.solution).unwrap();
+    let tight = held.qcqp.max_hierarchy_value(&held.solution).unwrap();
+    assert!(
+        violated > 1e-6,
+        "free plan violates the hierarchy: {violated:e}"
+    );
+    assert!(tight <= 1e-9, "constrained plan satisfies it: {tight:e}");
+    assert!(
+        tight >= -1e-7,
+        "and the weak constraint is active: {tight:e}"
+    );
+}
+
+#[test]
+fn hierarchy_constraints_change_the_plan_with_equal_task_weights() {
+    let s = Setup::new();
+    let index = 30;
+    // A state where the wrist lags more than the elbow: the constraints have work to do.
+    let mut x0 = nominal_state(&s.stages, index);
+    x0[4] += 0.03; // yaw2 moves the wrist, not the elbow
+    let mut settings = scorpio::paper_settings();
+    settings.linearisation.weight = TaskWeight::PerLevel([1.0; 4]);
+    settings.condense.hierarchy = HierarchyMode::Off;
+    let (free, status) = s.plan(settings, index, &x0);
+    assert_eq!(status, Status::Solved);
+    settings.condense.hierarchy = HierarchyMode::Elastic { penalty: 1e4 };
+    let (held, status) = s.plan(settings, index, &x0);
+    assert_eq!(status, Status::Solved);
+    let diff = (free.solution.rows(0, 40) - held.solution.rows(0, 40)).amax();
+    assert!(diff > 1e-3, "torque plans differ by {diff:e}");
+    let before = held.qcqp.max_hierarchy_value(&free.solution).unwrap();
+    let after = held.qcqp.max_hierarchy_value(&held.solution).unwrap();
+    assert!(
+        after < before,
+        "the constrained plan is closer to the hierarchy"
+    );
+}
+
+#[test]
+fn planning_is_deterministic() {
+    let s = Setup::new();
+    let x0 = nominal_state(&s.stages, 40) + perturbation(0.7);
+    let (a, _) = s.plan(scorpio::paper_settings(), 40, &x0);
+    let (b, _) = s.plan(scorpio::paper_settings(), 40, &x0);
+    assert_eq!(a.solution.as_slice(), b.solution.as_slice());
+    assert_eq!(a.qcqp.p.as_slice(), b.qcqp.p.as_slice());
+}
+
+#[test]
+fn f32_plan_agrees_with_f64() {
+    let s = Setup::new();
+    let index = 30;
+    let x0 = nominal_state(&s.stages, index) + perturbation(0.5);
+    let (a, status) = s.plan(scorpio::paper_settings(), index, &x0);
+    assert_eq!(status, Status::Solved);
+    // The same plan in f32: nominal, settings and state cast.
+    let stages32: Vec<_> = s
+        .stages
+        .iter()
+        .map(|st| hmpc_core::nominal::NominalStage::<f32, 8, 4, 4, 2> {
+            index: st.index,
+            time: st.time as f32,
+            q: st.q.cast(),
+            qd: st.qd.cast(),
+            gamma: st.gamma.cast(),
+            constraint_force: st.constraint_force.cast(),
+            task_position: st.task_position.map(|v| v.cast()),
+            task_residual: st.task_residual.map(|v| v.cast()),
+            loop_residual: st.loop_residual as f32,
+        })
+        .collect();
+    let tasks32 = scorpio::paper_tasks::<f32>().unwrap();
+    let traj32 = scorpio::paper_trajectory::<f32>();
+    let table = NominalTable {
+        stages: &stages32,
+        tasks: &tasks32,
+        trajectory: &traj32,
+        t0: 0.0f32,
+        dt: 0.01f32,
+    };
+    let mut mpc = Box::new(ScorpioMpc10::<f32>::new(
+        scorpio::paper_settings(),
+        tasks32.clone(),
+    ));
+    mpc.build(&s.scenario.model, &table, index, &x0.cast::<f32>())
+        .unwrap();
+    // The f32 linearisation and condensing give the same QCQP as f64.
+    let rel = |x: &[f32], y: &[f64]| {
+        let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        x.iter()
+            .zip(y)
+            .fold(0.0f64, |m, (a, b)| m.max((*a as f64 - b).abs()))
+            / scale.max(1e-30)
+    };
+    let p_err = rel(mpc.qcqp.p.as_slice(), a.qcqp.p.as_slice());
+    let q_err = rel(mpc.qcqp.q.as_slice(), a.qcqp.q.as_slice());
+    let l_err = rel(mpc.qcqp.quad_l.as_slice(), a.qcqp.quad_l.as_slice());
+    assert!(
+        p_err < 1e-3 && q_err < 1e-3 && l_err < 1e-3,
+        "{p_err:e} {q_err:e} {l_err:e}"
+    );
+    // Solve status in f32 is reported (the f32 solve is the solver's concern, see notes).
+    let mut solver = Box::new(ScorpioSolver10::<f32>::new(Settings::default()));
+    let out = mpc
+        .plan(
+            &s.scenario.model,
+            &table,
+            solver.as_mut(),
+            index,
+            &x0.cast::<f32>(),
+        )
+        .unwrap();
+    println!(
+        "f32 solve: {:?} after {} iterations",
+        out.status, out.iterations
+    );
+    if out.status.has_solution() {
+        let torque64 = a.solution.fixed_rows::<4>(0).into_owned();
+        let torque32 = mpc.solution.fixed_rows::<4>(0).into_owned().cast::<f64>();
+        let err = (torque64 - torque32).amax();
+        let gamma = s.stages[index].gamma;
+        assert!(
+            err < 1e-2 * (1.0 + (gamma + torque64).amax()),
+            "first torque differs by {err}"
+        );
+    }
+}
