@@ -35,7 +35,11 @@ fn soc_blocks(con: &Constraints<'_, impl Copy>) -> impl Iterator<Item = (usize, 
 }
 
 /// `Σ s_i z_i` over cone rows (the complementarity sum).
-pub(crate) fn complementarity<T: RealField + Copy>(con: &Constraints<'_, T>, s: &[T], z: &[T]) -> T {
+pub(crate) fn complementarity<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    s: &[T],
+    z: &[T],
+) -> T {
     let d = con.dims;
     dot(&s[d.ineq_start()..d.m()], &z[d.ineq_start()..d.m()])
 }
@@ -65,7 +69,11 @@ pub(crate) fn margin<T: RealField + Copy>(con: &Constraints<'_, T>, v: &[T]) -> 
 
 /// Moves `v` into the interior: adds `(floor − margin) e` if the margin is below `floor`
 /// (`e` = ones on nonnegative rows, `(1, 0, …)` on cones). Absent bound rows are set to 0.
-pub(crate) fn shift_into_interior<T: RealField + Copy>(con: &Constraints<'_, T>, v: &mut [T], floor: T) {
+pub(crate) fn shift_into_interior<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    v: &mut [T],
+    floor: T,
+) {
     let d = con.dims;
     let shift = match margin(con, v) {
         Some(m) if m < floor => floor - m,
@@ -73,7 +81,11 @@ pub(crate) fn shift_into_interior<T: RealField + Copy>(con: &Constraints<'_, T>,
     };
     for k in 0..d.soc_start() - d.ineq_start() {
         let row = d.ineq_start() + k;
-        v[row] = if con.nonneg_active(k) { v[row] + shift } else { T::zero() };
+        v[row] = if con.nonneg_active(k) {
+            v[row] + shift
+        } else {
+            T::zero()
+        };
     }
     for (row, _, _) in soc_blocks(con) {
         v[row] += shift;
@@ -130,7 +142,11 @@ pub(crate) fn compute_scaling<T: RealField + Copy>(
 #[inline]
 fn soc_w_mul<T: RealField + Copy>(w: &[T], eta: T, v: &[T], out: &mut [T], inverse: bool) {
     let tail_dot = dot(&w[1..], &v[1..]);
-    let (sign, scale) = if inverse { (-T::one(), T::one() / eta) } else { (T::one(), eta) };
+    let (sign, scale) = if inverse {
+        (-T::one(), T::one() / eta)
+    } else {
+        (T::one(), eta)
+    };
     let head = w[0] * v[0] + sign * tail_dot;
     let coef = sign * v[0] + tail_dot / (T::one() + w[0]);
     out[0] = scale * head;
@@ -172,7 +188,12 @@ pub(crate) fn w_mul<T: RealField + Copy>(
 }
 
 /// Jordan product `out = u ∘ v` on cone rows.
-pub(crate) fn jordan_mul<T: RealField + Copy>(con: &Constraints<'_, T>, u: &[T], v: &[T], out: &mut [T]) {
+pub(crate) fn jordan_mul<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    u: &[T],
+    v: &[T],
+    out: &mut [T],
+) {
     let d = con.dims;
     for row in d.ineq_start()..d.soc_start() {
         out[row] = u[row] * v[row];
@@ -187,7 +208,12 @@ pub(crate) fn jordan_mul<T: RealField + Copy>(con: &Constraints<'_, T>, u: &[T],
 }
 
 /// Solves `λ ∘ out = v` on cone rows (0 on absent bound rows).
-pub(crate) fn jordan_div<T: RealField + Copy>(con: &Constraints<'_, T>, lambda: &[T], v: &[T], out: &mut [T]) {
+pub(crate) fn jordan_div<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    lambda: &[T],
+    v: &[T],
+    out: &mut [T],
+) {
     let d = con.dims;
     for row in d.ineq_start()..d.soc_start() {
         let l = lambda[row];
@@ -218,7 +244,12 @@ pub(crate) fn sub_identity<T: RealField + Copy>(con: &Constraints<'_, T>, v: &mu
 }
 
 /// Largest `α ≤ cap` with `v + α dv` in the (closed) cone, over cone rows.
-pub(crate) fn max_step<T: RealField + Copy>(con: &Constraints<'_, T>, v: &[T], dv: &[T], cap: T) -> T {
+pub(crate) fn max_step<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    v: &[T],
+    dv: &[T],
+    cap: T,
+) -> T {
     let d = con.dims;
     let mut alpha = cap;
     for k in 0..d.soc_start() - d.ineq_start() {
@@ -266,7 +297,11 @@ fn soc_max_step<T: RealField + Copy>(v: &[T], d: &[T]) -> T {
         let disc = b * b - a * c;
         if disc >= T::zero() {
             let root = disc.sqrt();
-            let qq = if b >= T::zero() { -(b + root) } else { -(b - root) };
+            let qq = if b >= T::zero() {
+                -(b + root)
+            } else {
+                -(b - root)
+            };
             if qq != T::zero() {
                 consider(qq / a);
                 consider(c / qq);

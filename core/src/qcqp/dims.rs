@@ -42,7 +42,13 @@ pub const fn schur_rows(n_eq: usize, n_ineq: usize, n_quad: usize) -> usize {
 /// Scalars of workspace the solver needs for these sizes:
 /// `13n + 18m + 3k + k·n + k² + n_quad·n + 4·n_quad` with `m` = [`cone_rows`] and
 /// `k` = [`schur_rows`].
-pub const fn workspace_len(n: usize, n_eq: usize, n_ineq: usize, n_quad: usize, rank: usize) -> usize {
+pub const fn workspace_len(
+    n: usize,
+    n_eq: usize,
+    n_ineq: usize,
+    n_quad: usize,
+    rank: usize,
+) -> usize {
     let m = cone_rows(n, n_eq, n_ineq, n_quad, rank);
     let k = schur_rows(n_eq, n_ineq, n_quad);
     N_VECTORS * n + M_VECTORS * m + K_VECTORS * k + k * n + k * k + n_quad * n + Q_VECTORS * n_quad

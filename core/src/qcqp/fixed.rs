@@ -25,7 +25,15 @@ use nalgebra::RealField;
 ///
 /// The struct is large; on a microcontroller keep it in a `static` (an all-zero bit pattern is
 /// a valid value, e.g. `MaybeUninit::zeroed()`, then call [`Qcqp::clear`]) rather than on the stack.
-pub struct Qcqp<T, const N: usize, const NE: usize, const NI: usize, const NQ: usize, const R: usize, const W: usize> {
+pub struct Qcqp<
+    T,
+    const N: usize,
+    const NE: usize,
+    const NI: usize,
+    const NQ: usize,
+    const R: usize,
+    const W: usize,
+> {
     /// `P` (symmetric PSD; only the diagonal and upper triangle are read; see [`ProblemRef`]).
     pub p: [[T; N]; N],
     /// Linear cost.
@@ -51,10 +59,20 @@ pub struct Qcqp<T, const N: usize, const NE: usize, const NI: usize, const NQ: u
     work: [T; W],
 }
 
-impl<T: RealField + Copy, const N: usize, const NE: usize, const NI: usize, const NQ: usize, const R: usize, const W: usize>
-    Qcqp<T, N, NE, NI, NQ, R, W>
+impl<
+        T: RealField + Copy,
+        const N: usize,
+        const NE: usize,
+        const NI: usize,
+        const NQ: usize,
+        const R: usize,
+        const W: usize,
+    > Qcqp<T, N, NE, NI, NQ, R, W>
 {
-    const CHECK_W: () = assert!(W == workspace_len(N, NE, NI, NQ, R), "W must equal workspace_len(N, NE, NI, NQ, R)");
+    const CHECK_W: () = assert!(
+        W == workspace_len(N, NE, NI, NQ, R),
+        "W must equal workspace_len(N, NE, NI, NQ, R)"
+    );
 
     /// The dimensions.
     pub const DIMS: Dims = Dims {
@@ -92,7 +110,12 @@ impl<T: RealField + Copy, const N: usize, const NE: usize, const NI: usize, cons
     /// Zeroes all problem data and removes all bounds, in place.
     pub fn clear(&mut self) {
         let z = T::zero();
-        for row in self.p.iter_mut().chain(self.a.iter_mut()).chain(self.g.iter_mut()) {
+        for row in self
+            .p
+            .iter_mut()
+            .chain(self.a.iter_mut())
+            .chain(self.g.iter_mut())
+        {
             row.fill(z);
         }
         self.q.fill(z);
@@ -191,8 +214,15 @@ impl<T: RealField + Copy, const N: usize, const NE: usize, const NI: usize, cons
     }
 }
 
-impl<T: RealField + Copy, const N: usize, const NE: usize, const NI: usize, const NQ: usize, const R: usize, const W: usize> Default
-    for Qcqp<T, N, NE, NI, NQ, R, W>
+impl<
+        T: RealField + Copy,
+        const N: usize,
+        const NE: usize,
+        const NI: usize,
+        const NQ: usize,
+        const R: usize,
+        const W: usize,
+    > Default for Qcqp<T, N, NE, NI, NQ, R, W>
 {
     fn default() -> Self {
         Self::new()

@@ -201,14 +201,26 @@ fn converged<T: RealField + Copy>(mm: &Measures<T>, st: &Settings<T>, reduced: O
         && (gap <= ga || gap <= gr * gap_scale)
 }
 
-fn primal_infeasible<T: RealField + Copy>(mm: &Measures<T>, st: &Settings<T>, reduced: Option<T>) -> bool {
+fn primal_infeasible<T: RealField + Copy>(
+    mm: &Measures<T>,
+    st: &Settings<T>,
+    reduced: Option<T>,
+) -> bool {
     let (abs, rel) = reduced.map_or((st.tol_infeasible_abs, st.tol_infeasible_rel), |t| (t, t));
     mm.bz < T::zero() && -mm.bz >= abs * mm.norm_z && mm.norm_atz <= rel * -mm.bz
 }
 
-fn dual_infeasible<T: RealField + Copy>(mm: &Measures<T>, st: &Settings<T>, px_norm: T, reduced: Option<T>) -> bool {
+fn dual_infeasible<T: RealField + Copy>(
+    mm: &Measures<T>,
+    st: &Settings<T>,
+    px_norm: T,
+    reduced: Option<T>,
+) -> bool {
     let (abs, rel) = reduced.map_or((st.tol_infeasible_abs, st.tol_infeasible_rel), |t| (t, t));
-    mm.qx < T::zero() && -mm.qx >= abs * mm.norm_x && px_norm <= rel * -mm.qx && mm.norm_ax_s <= rel * -mm.qx
+    mm.qx < T::zero()
+        && -mm.qx >= abs * mm.norm_x
+        && px_norm <= rel * -mm.qx
+        && mm.norm_ax_s <= rel * -mm.qx
 }
 
 struct State<T> {
@@ -217,7 +229,13 @@ struct State<T> {
 }
 
 /// Residuals, objectives and norms at the current iterate (fills `px`, `rx`, `rz`, `tmp_n`, `tmp_a`).
-fn measure<T: RealField + Copy>(p: &[T], con: &Constraints<'_, T>, vec: &mut Vectors<'_, T>, st: &State<T>, nu: usize) -> Measures<T> {
+fn measure<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    st: &State<T>,
+    nu: usize,
+) -> Measures<T> {
     let d = con.dims;
     let (tau, kappa) = (st.tau, st.kappa);
     let half = c::<T>(0.5);
@@ -251,7 +269,9 @@ fn measure<T: RealField + Copy>(p: &[T], con: &Constraints<'_, T>, vec: &mut Vec
         dobj,
         pres: norm_inf(vec.rz) / tau,
         dres: norm_inf(vec.rx) / tau,
-        pres_scale: norm_inf(vec.bc).max(norm_ax / tau).max(norm_inf(vec.s) / tau),
+        pres_scale: norm_inf(vec.bc)
+            .max(norm_ax / tau)
+            .max(norm_inf(vec.s) / tau),
         dres_scale: norm_inf(con.q)
             .max(norm_inf(vec.px) / tau)
             .max(norm_inf(vec.tmp_n) / tau),
@@ -294,7 +314,9 @@ fn direction<T: RealField + Copy, K: KktSystem<T>>(
     for i in 0..d.n {
         vec.rhs_x[i] = -weight * vec.rx[i];
     }
-    kkt.solve(p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x2, vec.z2);
+    kkt.solve(
+        p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x2, vec.z2,
+    );
     // Δτ = (w r_τ − d_κ/τ + (q + 2Px/τ)ᵀx2 + b_cᵀz2) / (‖x1 − x/τ‖²_P + ‖W z1‖² + κ/τ).
     let tau = st.tau;
     let two = c::<T>(2.0);
@@ -309,18 +331,29 @@ fn direction<T: RealField + Copy, K: KktSystem<T>>(
     for i in 0..m {
         vec.dz[i] = vec.z2[i] + d_tau * vec.z1[i];
     }
-    // Δs = −W(λ \ d_s) − W² Δz on cone rows; 0 on equality rows.
-    w_mul(con, &scaling, vec.dz, vec.tmp_a, false);
-    w_mul(con, &scaling, vec.tmp_a, vec.ds, false);
+    // Δs from the linearised primal equation A_c Δx + Δs − b_c Δτ = −w r_z (equal to
+    // −W(λ \ d_s) − W² Δz in exact arithmetic, but this keeps primal feasibility exact when the
+    // cone rows of the KKT solve are ill-conditioned near the boundary); 0 on equality rows.
+    con.mul(vec.dx, vec.ds);
     for i in 0..m {
-        vec.ds[i] = if i >= ne { -vec.tmp_b[i] - vec.ds[i] } else { T::zero() };
+        vec.ds[i] = if i >= ne {
+            -weight * vec.rz[i] - vec.ds[i] + vec.bc[i] * d_tau
+        } else {
+            T::zero()
+        };
     }
     let d_kappa_step = -(d_kappa + st.kappa * d_tau) / tau;
     (d_tau, d_kappa_step)
 }
 
 /// Largest step in (0, 1] keeping `s, z, τ, κ` in their cones.
-fn step_limit<T: RealField + Copy>(con: &Constraints<'_, T>, vec: &Vectors<'_, T>, st: &State<T>, d_tau: T, d_kappa: T) -> T {
+fn step_limit<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    vec: &Vectors<'_, T>,
+    st: &State<T>,
+    d_tau: T,
+    d_kappa: T,
+) -> T {
     let mut alpha = max_step(con, vec.s, vec.ds, T::one());
     alpha = max_step(con, vec.z, vec.dz, alpha);
     if d_tau < T::zero() {
@@ -336,7 +369,13 @@ fn infinity<T: RealField + Copy>() -> T {
     T::one() / T::zero()
 }
 
-fn finish<T: RealField + Copy>(status: Status, iterations: usize, mm: &Measures<T>, replaced: usize, px_norm: T) -> Info<T> {
+fn finish<T: RealField + Copy>(
+    status: Status,
+    iterations: usize,
+    mm: &Measures<T>,
+    replaced: usize,
+    px_norm: T,
+) -> Info<T> {
     let _ = px_norm;
     let objective = match status {
         Status::PrimalInfeasible => infinity(),
@@ -370,7 +409,10 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
     let nu = con.degree();
     con.conic_rhs(vec.bc);
     let mut replaced = 0;
-    let mut st = State { tau: one, kappa: one };
+    let mut st = State {
+        tau: one,
+        kappa: one,
+    };
 
     // ---- Starting point.
     match start {
@@ -378,7 +420,10 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             // W = I: solve [P, A_cᵀ; A_c, −I_c] [x; z] = [−q; b_c]; then s = −z on cone rows.
             set_identity_scaling(con, vec.w, vec.eta);
             let ok = {
-                let scaling = Scaling { w: &*vec.w, eta: &*vec.eta };
+                let scaling = Scaling {
+                    w: &*vec.w,
+                    eta: &*vec.eta,
+                };
                 kkt.factor(p, con, &scaling, settings)
             };
             let Some(r) = ok else {
@@ -391,8 +436,13 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             }
             copy(vec.bc, vec.rhs_z);
             {
-                let scaling = Scaling { w: &*vec.w, eta: &*vec.eta };
-                kkt.solve(p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x, vec.z);
+                let scaling = Scaling {
+                    w: &*vec.w,
+                    eta: &*vec.eta,
+                };
+                kkt.solve(
+                    p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x, vec.z,
+                );
             }
             for i in 0..m {
                 vec.s[i] = if i >= ne { -vec.z[i] } else { T::zero() };
@@ -403,7 +453,11 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
         Start::WarmPrimal | Start::WarmPrimalDual => {
             con.mul(vec.x, vec.tmp_a);
             for i in 0..m {
-                vec.s[i] = if i >= ne { vec.bc[i] - vec.tmp_a[i] } else { T::zero() };
+                vec.s[i] = if i >= ne {
+                    vec.bc[i] - vec.tmp_a[i]
+                } else {
+                    T::zero()
+                };
             }
             if start == Start::WarmPrimal {
                 fill(&mut vec.z[ne..], T::zero());
@@ -425,7 +479,8 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
     loop {
         let mm = measure(p, con, vec, &st, nu);
         let px_norm = norm_inf(vec.px);
-        let finite = mm.r_tau.is_finite() && mm.mu.is_finite() && mm.pres.is_finite() && mm.dres.is_finite();
+        let finite =
+            mm.r_tau.is_finite() && mm.mu.is_finite() && mm.pres.is_finite() && mm.dres.is_finite();
         if !finite {
             return finish(Status::NumericalError, iter, &mm, replaced, px_norm);
         }
@@ -456,7 +511,10 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             return stop_early(vec, Status::NumericalError, replaced);
         }
         let factored = {
-            let scaling = Scaling { w: &*vec.w, eta: &*vec.eta };
+            let scaling = Scaling {
+                w: &*vec.w,
+                eta: &*vec.eta,
+            };
             kkt.factor(p, con, &scaling, settings)
         };
         let Some(r) = factored else {
@@ -471,8 +529,13 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
         }
         copy(vec.bc, vec.rhs_z);
         {
-            let scaling = Scaling { w: &*vec.w, eta: &*vec.eta };
-            kkt.solve(p_read, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x1, vec.z1);
+            let scaling = Scaling {
+                w: &*vec.w,
+                eta: &*vec.eta,
+            };
+            kkt.solve(
+                p_read, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x1, vec.z1,
+            );
             for i in 0..n {
                 vec.tmp_n[i] = vec.x1[i] - vec.x[i] / st.tau;
             }
@@ -486,14 +549,19 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             // ---- Predictor (affine) step.
             jordan_mul(con, vec.lambda, vec.lambda, vec.d_s);
             let tk = st.tau * st.kappa;
-            let (dt_a, dk_a) = direction(p_read, con, vec, kkt, settings, &st, mm.r_tau, tk, one, tau_den);
+            let (dt_a, dk_a) = direction(
+                p_read, con, vec, kkt, settings, &st, mm.r_tau, tk, one, tau_den,
+            );
             let alpha_aff = step_limit(con, vec, &st, dt_a, dk_a);
             let sigma = {
                 let t = one - alpha_aff;
                 t * t * t
             };
             // ---- Corrector: d_s = λ∘λ + (W⁻¹Δs_a)∘(WΔz_a) − σµe.
-            let scaling = Scaling { w: &*vec.w, eta: &*vec.eta };
+            let scaling = Scaling {
+                w: &*vec.w,
+                eta: &*vec.eta,
+            };
             w_mul(con, &scaling, vec.ds, vec.tmp_a, true);
             w_mul(con, &scaling, vec.dz, vec.tmp_b, false);
             jordan_mul(con, vec.tmp_a, vec.tmp_b, vec.rhs_z);
@@ -503,7 +571,18 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             }
             sub_identity(con, vec.d_s, sigma * mm.mu);
             let d_kappa = tk + dt_a * dk_a - sigma * mm.mu;
-            let (dt, dk) = direction(p_read, con, vec, kkt, settings, &st, mm.r_tau, d_kappa, one - sigma, tau_den);
+            let (dt, dk) = direction(
+                p_read,
+                con,
+                vec,
+                kkt,
+                settings,
+                &st,
+                mm.r_tau,
+                d_kappa,
+                one - sigma,
+                tau_den,
+            );
             let alpha = (settings.step_fraction * step_limit(con, vec, &st, dt, dk)).min(one);
             super::trace!(
                 "it {iter} mu {:?} tau {:?} kappa {:?} pres {:?} dres {:?} pobj {:?} dobj {:?} a_aff {:?} sigma {:?} alpha {:?}",
@@ -577,7 +656,12 @@ fn set_identity_scaling<T: RealField + Copy>(con: &Constraints<'_, T>, w: &mut [
 /// Turns the embedding's iterate into the solution `x/τ, z/τ, s/τ`.
 fn unscale_all<T: RealField + Copy>(vec: &mut Vectors<'_, T>, st: &State<T>) {
     let inv = T::one() / st.tau;
-    for v in vec.x.iter_mut().chain(vec.z.iter_mut()).chain(vec.s.iter_mut()) {
+    for v in vec
+        .x
+        .iter_mut()
+        .chain(vec.z.iter_mut())
+        .chain(vec.s.iter_mut())
+    {
         *v *= inv;
     }
 }

@@ -26,7 +26,9 @@
 //! removes the bias of `ε`.
 
 use super::cones::{w_mul, Scaling};
-use super::linalg::{axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve, norm_inf, symv_upper};
+use super::linalg::{
+    axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve, norm_inf, symv_upper,
+};
 use super::problem::Constraints;
 use super::settings::Settings;
 use nalgebra::RealField;
@@ -84,7 +86,13 @@ pub(crate) struct DenseKkt<'a, T> {
 
 /// `K += Σ_k c_k c_kᵀ` on the strict lower triangle (stride `n`) and the diagonal, for up to
 /// four vectors `c_k` stored back to back in `c` (`count × n`), in one pass over `K`.
-fn rank_update<T: RealField + Copy>(lower: &mut [T], diag: &mut [T], n: usize, c: &[T], count: usize) {
+fn rank_update<T: RealField + Copy>(
+    lower: &mut [T],
+    diag: &mut [T],
+    n: usize,
+    c: &[T],
+    count: usize,
+) {
     if count == 4 {
         let (c0, rest) = c.split_at(n);
         let (c1, rest) = rest.split_at(n);
@@ -141,7 +149,12 @@ fn c_row<'a, T>(con: &Constraints<'a, T>, u: &'a [T], r: usize) -> &'a [T] {
 
 /// The unregularised `E` of row `r` (0 for equalities, `W²` for inequalities, `1/ρ̂` for cones).
 #[inline]
-fn e_true<T: RealField + Copy>(con: &Constraints<'_, T>, scaling: &Scaling<'_, T>, qvec: &[T], r: usize) -> T {
+fn e_true<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    scaling: &Scaling<'_, T>,
+    qvec: &[T],
+    r: usize,
+) -> T {
     let d = con.dims;
     if r < d.n_eq {
         T::zero()
@@ -296,17 +309,6 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
         if !schur_diag.iter().all(|v| v.is_finite()) {
             return None;
         }
-        if nq > 7 {
-            let row = d.soc_start() + 7 * sd;
-            super::trace!(
-                "   factor: replaced {} cone7 rho {:?} rho_hat {:?} norm_u {:?} w {:?}",
-                replaced,
-                self.qvec[7],
-                self.qvec[nq + 7],
-                self.qvec[2 * nq + 7],
-                &scaling.w[row..row + sd]
-            );
-        }
         Some(replaced)
     }
 
@@ -345,19 +347,13 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
             }
             con.mul(dx, err_z);
             w_mul(con, scaling, dz, tmp_m, false);
-            w_mul(con, scaling, tmp_m, corr_z, false);
+            w_mul(con, scaling, tmp_m, inner_m, false);
             for i in 0..m {
-                let h_dz = if i >= d.n_eq { corr_z[i] } else { T::zero() };
+                let h_dz = if i >= d.n_eq { inner_m[i] } else { T::zero() };
                 err_z[i] = rz[i] - err_z[i] + h_dz;
             }
             let err = norm_inf(err_x).max(norm_inf(err_z));
-            super::trace!(
-                "   refine err {:?} target {:?} argmax_x {:?} argmax_z {:?}",
-                err,
-                target,
-                err_x.iter().enumerate().fold((0, T::zero()), |b, (i, v)| if v.abs() > b.1 { (i, v.abs()) } else { b }),
-                err_z.iter().enumerate().fold((0, T::zero()), |b, (i, v)| if v.abs() > b.1 { (i, v.abs()) } else { b })
-            );
+            super::trace!("   refine err {:?} target {:?}", err, target);
             if let Some(previous) = last_err {
                 if !(err < previous) {
                     // The last correction did not help: undo it and stop.
@@ -438,7 +434,11 @@ impl<T: RealField + Copy> DenseKkt<'_, T> {
             // Row û: ûᵀdx − t̂/ρ̂ = w̄ᵀ J r / ‖u‖.
             let wjr = w[0] * r[0] - dot(&w[1..], &r[1..]);
             let norm = qvec[2 * nq + i];
-            ry[ne + d.n_ineq + i] = if norm > T::zero() { wjr / norm } else { T::zero() };
+            ry[ne + d.n_ineq + i] = if norm > T::zero() {
+                wjr / norm
+            } else {
+                T::zero()
+            };
         }
         factored_solve(p, kx_diag, v, schur, schur_diag, n, k, dx, ry, y);
 
@@ -463,7 +463,11 @@ impl<T: RealField + Copy> DenseKkt<'_, T> {
             let eta = scaling.eta[i];
             let inv_eta2 = T::one() / (eta * eta);
             let norm = qvec[2 * nq + i];
-            let t = if norm > T::zero() { y[ne + d.n_ineq + i] / norm } else { T::zero() };
+            let t = if norm > T::zero() {
+                y[ne + d.n_ineq + i] / norm
+            } else {
+                T::zero()
+            };
             let out = &mut dz[row..row + sd];
             out[0] = w[0] * t - inv_eta2 * (bdx[row] - rz[row]);
             for j in 1..sd {
@@ -483,7 +487,10 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         }
     }
@@ -500,7 +507,8 @@ mod tests {
         let pm = p.clone();
         for i in 0..n {
             for j in 0..n {
-                p[i * n + j] = (0..n).map(|r| pm[r * n + i] * pm[r * n + j]).sum::<f64>() / n as f64;
+                p[i * n + j] =
+                    (0..n).map(|r| pm[r * n + i] * pm[r * n + j]).sum::<f64>() / n as f64;
             }
         }
         let q = vals(&mut rng, n);
@@ -513,7 +521,19 @@ mod tests {
         let quad_l = vals(&mut rng, dims.n_quad * dims.rank * n);
         let quad_q = vals(&mut rng, dims.n_quad * n);
         let quad_r = vals(&mut rng, dims.n_quad);
-        let con = Constraints { dims, q: &q, a: &a, b: &b, g: &g, h: &h, lower: &lower, upper: &upper, quad_l: &quad_l, quad_q: &quad_q, quad_r: &quad_r };
+        let con = Constraints {
+            dims,
+            q: &q,
+            a: &a,
+            b: &b,
+            g: &g,
+            h: &h,
+            lower: &lower,
+            upper: &upper,
+            quad_l: &quad_l,
+            quad_q: &quad_q,
+            quad_r: &quad_r,
+        };
         // Interior s, z with entries spread over many orders of magnitude.
         let mut s = std::vec![0.0; m];
         let mut z = std::vec![0.0; m];
@@ -535,8 +555,16 @@ mod tests {
                     z[j] = -scale * s[j];
                 }
             }
-            let ns: f64 = s[row + 1..row + dims.soc_dim()].iter().map(|v| v * v).sum::<f64>().sqrt();
-            let nz: f64 = z[row + 1..row + dims.soc_dim()].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let ns: f64 = s[row + 1..row + dims.soc_dim()]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt();
+            let nz: f64 = z[row + 1..row + dims.soc_dim()]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt();
             s[row] = ns * (1.0 + 10f64.powf(-spread * rng.next().abs()));
             z[row] = nz * (1.0 + 10f64.powf(-spread * rng.next().abs()));
         }
@@ -553,7 +581,16 @@ mod tests {
         let mut kvec = std::vec![0.0; 3 * k];
         let mut u = std::vec![0.0; dims.n_quad * n];
         let mut qvec = std::vec![0.0; 3 * dims.n_quad];
-        let mut kkt = DenseKkt { kx_diag: &mut kx_diag, scratch_n: &mut scratch_n, scratch_m: &mut scratch_m, v: &mut v, schur: &mut schur, kvec: &mut kvec, u: &mut u, qvec: &mut qvec };
+        let mut kkt = DenseKkt {
+            kx_diag: &mut kx_diag,
+            scratch_n: &mut scratch_n,
+            scratch_m: &mut scratch_m,
+            v: &mut v,
+            schur: &mut schur,
+            kvec: &mut kvec,
+            u: &mut u,
+            qvec: &mut qvec,
+        };
         let settings = Settings::<f64>::default().with_refine_steps(0);
         kkt.factor(&mut p, &con, &scaling, &settings).unwrap();
         let rx = vals(&mut rng, n);
@@ -588,11 +625,41 @@ mod tests {
     #[test]
     fn dense_kkt_solves_the_exact_system() {
         let cases = [
-            Dims { n: 6, n_eq: 0, n_ineq: 0, n_quad: 0, rank: 0 },
-            Dims { n: 6, n_eq: 2, n_ineq: 0, n_quad: 0, rank: 0 },
-            Dims { n: 6, n_eq: 0, n_ineq: 3, n_quad: 0, rank: 0 },
-            Dims { n: 6, n_eq: 0, n_ineq: 0, n_quad: 1, rank: 2 },
-            Dims { n: 6, n_eq: 2, n_ineq: 2, n_quad: 2, rank: 2 },
+            Dims {
+                n: 6,
+                n_eq: 0,
+                n_ineq: 0,
+                n_quad: 0,
+                rank: 0,
+            },
+            Dims {
+                n: 6,
+                n_eq: 2,
+                n_ineq: 0,
+                n_quad: 0,
+                rank: 0,
+            },
+            Dims {
+                n: 6,
+                n_eq: 0,
+                n_ineq: 3,
+                n_quad: 0,
+                rank: 0,
+            },
+            Dims {
+                n: 6,
+                n_eq: 0,
+                n_ineq: 0,
+                n_quad: 1,
+                rank: 2,
+            },
+            Dims {
+                n: 6,
+                n_eq: 2,
+                n_ineq: 2,
+                n_quad: 2,
+                rank: 2,
+            },
         ];
         for dims in cases {
             for spread in [0.0, 2.0, 5.0] {

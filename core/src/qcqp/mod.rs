@@ -15,6 +15,10 @@
 //! Fronts, one algorithm: [`Qcqp`] (compile-time sizes, owns everything) and
 //! [`solve`] on a [`ProblemRef`] + [`Workspace`] (run-time sizes, borrowed buffers).
 
+// Index loops over several parallel slices read more clearly than zipped iterators here, and
+// negated comparisons (`!(a > b)`) are deliberate: they are also true for NaN.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 /// Development tracing: compiled only with `RUSTFLAGS="--cfg qcqp_trace"`.
 macro_rules! trace {
     ($($t:tt)*) => {

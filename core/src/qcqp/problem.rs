@@ -195,8 +195,16 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         out[..d.n_eq].copy_from_slice(self.b);
         out[d.ineq_start()..d.upper_start()].copy_from_slice(self.h);
         for j in 0..d.n {
-            out[d.upper_start() + j] = if self.has_upper(j) { self.upper[j] } else { T::zero() };
-            out[d.lower_start() + j] = if self.has_lower(j) { -self.lower[j] } else { T::zero() };
+            out[d.upper_start() + j] = if self.has_upper(j) {
+                self.upper[j]
+            } else {
+                T::zero()
+            };
+            out[d.lower_start() + j] = if self.has_lower(j) {
+                -self.lower[j]
+            } else {
+                T::zero()
+            };
         }
         let sd = d.soc_dim();
         for i in 0..d.n_quad {

@@ -61,7 +61,8 @@ fn c<T: RealField + Copy>(v: f64) -> T {
 impl<T: RealField + Copy> Default for Settings<T> {
     fn default() -> Self {
         let double = T::default_epsilon() < c(1e-10);
-        let pick = |f64_value: f64, f32_value: f64| c::<T>(if double { f64_value } else { f32_value });
+        let pick =
+            |f64_value: f64, f32_value: f64| c::<T>(if double { f64_value } else { f32_value });
         let tol = pick(1e-8, 1e-5);
         Settings {
             max_iter: 50,
