@@ -50,3 +50,22 @@ fn full_model_reaches_paper_initial_task_positions_with_loops_closed() {
     assert!(task < TOLERANCE, "task error {task}");
     assert!(loops < 1e-12, "loop residual {loops}");
 }
+
+#[test]
+fn f32_kinematics_agree_with_f64_at_paper_initial() {
+    let q64 = SVector::<f64, 8>::from(ScorpioReduced::PAPER_INITIAL);
+    let q32 = q64.cast::<f32>();
+    let mut worst = 0.0f64;
+    for frame in 0..ScorpioReduced::TASK_FRAMES.len() {
+        let p64 = ScorpioReduced.frame_position(frame, &q64).expect("f64");
+        let p32 = ScorpioReduced.frame_position(frame, &q32).expect("f32");
+        worst = worst.max((p32.cast::<f64>() - p64).amax());
+    }
+    let mut jc64 = nalgebra::SMatrix::<f64, 4, 8>::zeros();
+    let mut jc32 = nalgebra::SMatrix::<f32, 4, 8>::zeros();
+    ScorpioReduced.constraint_jacobian(&q64, &mut jc64);
+    ScorpioReduced.constraint_jacobian(&q32, &mut jc32);
+    worst = worst.max((jc32.cast::<f64>() - jc64).amax());
+    println!("f32 vs f64 task positions and J_c at paper-initial: {worst:.1e}");
+    assert!(worst < 1e-6, "{worst}");
+}
