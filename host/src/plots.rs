@@ -4,23 +4,15 @@
 //! * `task_errors`: `x^d − x` per task axis vs time;
 //! * `error_norms`: `‖e_k‖` per task vs time (left) and the accumulated norms (right).
 //!
-//! Each is written as PNG and SVG. Text is laid out with `ab_glyph` from a TrueType file loaded
-//! at run time (no system fontconfig): `$HMPC_FONT` if set, else DejaVu Sans from the Debian
-//! package `fonts-dejavu-core`. Without a font the figures fail with an error naming the files
-//! tried (plotters needs the font metrics for SVG too); the CSV and summary are unaffected.
+//! Each is written as PNG and SVG. Text is laid out with `ab_glyph` (no system fontconfig) in
+//! DejaVu Sans, embedded in the binary by the `dejavu` crate so figures work on a machine with no
+//! fonts installed; `$HMPC_FONT` names another TrueType file to use instead.
 
 use crate::scenario::{Run, NT, TASK_DIM};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-
-/// Font candidates, in order, when `$HMPC_FONT` is not set.
-pub const FONT_CANDIDATES: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
 
 const RUN_COLOURS: [RGBColor; 4] = [
     RGBColor(200, 30, 30),
@@ -32,24 +24,20 @@ const DESIRED: RGBColor = RGBColor(110, 110, 110);
 
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 
-/// Registers the PNG font once; `Err` names the files tried.
+/// Registers the figure font once: `$HMPC_FONT` if set, else the embedded DejaVu Sans.
+/// `Err` names the file that could not be used.
 pub fn ensure_font() -> Result<(), String> {
     FONT.get_or_init(|| {
-        let candidates: Vec<String> = match std::env::var("HMPC_FONT") {
-            Ok(p) if !p.is_empty() => vec![p],
-            _ => FONT_CANDIDATES.iter().map(|s| s.to_string()).collect(),
-        };
-        for path in &candidates {
-            if let Ok(bytes) = std::fs::read(path) {
-                let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                return plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
-                    .map_err(|_| format!("{path} is not a usable TrueType font"));
+        let bytes: &'static [u8] = match std::env::var("HMPC_FONT") {
+            Ok(path) if !path.is_empty() => {
+                let bytes = std::fs::read(&path)
+                    .map_err(|e| format!("HMPC_FONT={path}: cannot read the font: {e}"))?;
+                Box::leak(bytes.into_boxed_slice())
             }
-        }
-        Err(format!(
-            "no font for PNG text: tried {} (install Debian's fonts-dejavu-core or set HMPC_FONT)",
-            candidates.join(", ")
-        ))
+            _ => dejavu::sans::regular(),
+        };
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| "the figure font is not a usable TrueType font".to_string())
     })
     .clone()
 }
