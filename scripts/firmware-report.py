@@ -110,7 +110,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--log", required=True)
     ap.add_argument("--qemu-rc", type=int, required=True)
-    ap.add_argument("--elf-board", required=True)
+    ap.add_argument("--elf-board", help="board build (defmt); without it sizes are the QEMU build's")
     ap.add_argument("--elf-qemu", required=True)
     ap.add_argument("--reference", default=None)
     ap.add_argument("--json", required=True)
@@ -119,7 +119,8 @@ def main():
     args = ap.parse_args()
 
     meta = dict(item.split("=", 1) for item in args.meta)
-    board = elf_sections(args.elf_board)
+    board = elf_sections(args.elf_board or args.elf_qemu)
+    meta.setdefault("sizes_from", "board" if args.elf_board else "qemu")
     qemu_sections = elf_sections(args.elf_qemu)
     log_text = Path(args.log).read_text(errors="replace")
     run = parse_log(log_text)
@@ -224,9 +225,15 @@ def render_md(r, run, rel_note):
     goal_row("MPC step, instructions (max)", None if mpc is None else mpc["max"],
              BUDGETS["mpc_step_instructions"])
     lines.append("")
-    lines.append("Sizes are of the board build (defmt over RTT); the QEMU build, which formats text for")
-    lines.append(f"semihosting, has {r['qemu_flash_bytes']:,} bytes of flash and {r['qemu_static_ram_bytes']:,} of static RAM."
-                 " Peak stack is measured on the QEMU build (it includes `core::fmt`).")
+    if meta.get("sizes_from") == "qemu":
+        lines.append("Sizes are of the QEMU build (text over semihosting, includes `core::fmt`; the board build"
+                     " with defmt is some 20 KB smaller). Peak stack is measured on the QEMU build.")
+    else:
+        lines.append("Sizes are of the board build (defmt over RTT); the QEMU build, which formats text for")
+        lines.append(f"semihosting, has {r['qemu_flash_bytes']:,} bytes of flash and {r['qemu_static_ram_bytes']:,} of static RAM."
+                     " Peak stack is measured on the QEMU build (it includes `core::fmt`).")
+    if meta.get("note"):
+        lines += ["", meta["note"]]
     lines += ["", "## Instructions per step", "",
               "| workload | what is timed | steps | median | max | stack, bytes |",
               "| --- | --- | --- | --- | --- | --- |"]
