@@ -4,7 +4,7 @@
 host's f64 torques for the same states as `firmware-example/data/host-reference.json` (compared
 by scripts/firmware-report.py).
 
-    cargo run --release -p hmpc -- simulate --controller mpc --scenario paper --out out/fw --quiet
+    cargo run --release -p hmpc -- paper --check-against none --out out/fw --quiet
     scripts/firmware-data.py out/fw/mpc.csv
 
 The CSV is `hmpc simulate`'s: `t, q0..q7, qd0..qd7, gamma0..gamma3, ...`, one row per sample
