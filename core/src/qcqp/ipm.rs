@@ -476,8 +476,44 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
 
     let mut small_steps = 0;
     let mut iter = 0;
+    // The last step (α, Δτ, Δκ) and whether the point before it met `reduced_tol`, with its
+    // residual quality: a step that makes a good point much worse (a breakdown of the last
+    // digits, mostly in f32) is taken back.
+    let mut last_step: Option<(T, T, T, T)> = None;
     loop {
-        let mm = measure(p, con, vec, &st, nu);
+        let mut mm = measure(p, con, vec, &st, nu);
+        let quality = residual_quality(&mm);
+        if let Some((alpha, dt, dk, previous)) = last_step {
+            let blew_up = !(quality <= c::<T>(10.0) * previous);
+            if blew_up {
+                for i in 0..n {
+                    vec.x[i] -= alpha * vec.dx[i];
+                }
+                for i in 0..m {
+                    vec.z[i] -= alpha * vec.dz[i];
+                    vec.s[i] -= alpha * vec.ds[i];
+                }
+                st.tau -= alpha * dt;
+                st.kappa -= alpha * dk;
+                iter -= 1;
+                mm = measure(p, con, vec, &st, nu);
+                let px_norm = norm_inf(vec.px);
+                if converged(&mm, settings, None) {
+                    unscale_all(vec, &st);
+                    return finish(Status::Solved, iter, &mm, replaced, px_norm);
+                }
+                return stop_early(
+                    vec,
+                    &st,
+                    &mm,
+                    settings,
+                    px_norm,
+                    iter,
+                    replaced,
+                    Status::NumericalError,
+                );
+            }
+        }
         let px_norm = norm_inf(vec.px);
         let finite =
             mm.r_tau.is_finite() && mm.mu.is_finite() && mm.pres.is_finite() && mm.dres.is_finite();
@@ -606,6 +642,11 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             }
             st.tau += alpha * dt;
             st.kappa += alpha * dk;
+            last_step = if converged(&mm, settings, Some(settings.reduced_tol)) {
+                Some((alpha, dt, dk, quality))
+            } else {
+                None
+            };
         }
         iter += 1;
     }
@@ -637,6 +678,11 @@ fn stop_early<T: RealField + Copy>(
         fallback
     };
     finish(status, iter, mm, replaced, px_norm)
+}
+
+/// Scaled residual size used to notice a step that ruins a good point.
+fn residual_quality<T: RealField + Copy>(mm: &Measures<T>) -> T {
+    (mm.pres / (T::one() + mm.pres_scale)).max(mm.dres / (T::one() + mm.dres_scale))
 }
 
 fn set_identity_scaling<T: RealField + Copy>(con: &Constraints<'_, T>, w: &mut [T], eta: &mut [T]) {

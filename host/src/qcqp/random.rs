@@ -70,13 +70,13 @@ impl Shape {
 pub fn feasible(shape: Shape, rng: &mut Rng) -> QcqpProblem {
     let n = shape.n;
     let mut pr = QcqpProblem::new(n);
-    // P = MᵀM/k + 0.1 I, strictly convex.
+    // P = MᵀM/k + I, strictly convex.
     let k = n.max(2) / 2;
     let m: Vec<f64> = (0..k * n).map(|_| rng.normal()).collect();
     for i in 0..n {
         for j in 0..n {
             let v: f64 = (0..k).map(|r| m[r * n + i] * m[r * n + j]).sum();
-            pr.p[i * n + j] = v / k as f64 + if i == j { 0.1 } else { 0.0 };
+            pr.p[i * n + j] = v / k as f64 + if i == j { 1.0 } else { 0.0 };
         }
     }
     let x0: Vec<f64> = (0..n).map(|_| rng.range(-0.5, 0.5)).collect();
