@@ -49,6 +49,7 @@ pub fn map_status(status: SolverStatus) -> Status {
 }
 
 /// The problem in Clarabel's form: `(P upper triangle, q, A, b, cones)`.
+#[allow(clippy::type_complexity)]
 pub fn to_clarabel(
     problem: &QcqpProblem,
 ) -> (

@@ -1,13 +1,103 @@
-//! `hmpc qcqp`: Solve a QCQP from a JSON file.
+//! `hmpc qcqp solve FILE.json [--solver hmpc|clarabel] [--precision f64|f32] [--json]`:
+//! solve a QCQP from a file (format: README, "QCQP file format").
 
+use crate::clarabel_ref::{reference_settings, solve_clarabel};
+use crate::qcqp::{QcqpProblem, QcqpResult};
+use hmpc_core::qcqp::Settings;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Arguments of `hmpc qcqp`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Solve the QCQP in a JSON file.
+    Solve(SolveArgs),
+}
+
+/// Which solver runs.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Solver {
+    Hmpc,
+    Clarabel,
+}
+
+/// Scalar precision of the hmpc solver.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Precision {
+    F64,
+    F32,
+}
+
+#[derive(clap::Args, Debug)]
+struct SolveArgs {
+    /// The problem file.
+    file: PathBuf,
+    /// Solver to use.
+    #[arg(long, value_enum, default_value = "hmpc")]
+    solver: Solver,
+    /// Precision of the hmpc solver (Clarabel always runs in f64).
+    #[arg(long, value_enum, default_value = "f64")]
+    precision: Precision,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn number(v: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
+}
+
+fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
+    let text = std::fs::read_to_string(&args.file)
+        .map_err(|e| format!("cannot read {}: {e}", args.file.display()))?;
+    let problem = QcqpProblem::from_json(&text)?;
+    match (args.solver, args.precision) {
+        (Solver::Clarabel, _) => solve_clarabel(&problem, reference_settings(1e-8)),
+        (Solver::Hmpc, Precision::F64) => problem
+            .solve_hmpc::<f64>(&Settings::default())
+            .map_err(|e| e.to_string()),
+        (Solver::Hmpc, Precision::F32) => problem
+            .solve_hmpc::<f32>(&Settings::default())
+            .map_err(|e| e.to_string()),
+    }
+}
 
 /// Runs `hmpc qcqp`.
-pub fn run(_args: Args) -> ExitCode {
-    eprintln!("hmpc qcqp: not implemented yet");
-    ExitCode::FAILURE
+pub fn run(args: Args) -> ExitCode {
+    let Command::Solve(args) = args.command;
+    match solve(&args) {
+        Err(message) => {
+            eprintln!("hmpc qcqp solve: {message}");
+            ExitCode::from(2)
+        }
+        Ok(result) => {
+            if args.json {
+                let out = serde_json::json!({
+                    "status": result.status.name(),
+                    "x": result.x.iter().map(|v| number(*v)).collect::<Vec<_>>(),
+                    "objective": number(result.objective),
+                    "iterations": result.iterations,
+                    "solver": result.solver,
+                });
+                println!("{out}");
+            } else {
+                println!("solver:     {}", result.solver);
+                println!("status:     {}", result.status.name());
+                println!("objective:  {}", result.objective);
+                println!("iterations: {}", result.iterations);
+                println!("x:          {:?}", result.x);
+            }
+            if result.status.has_solution() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
 }

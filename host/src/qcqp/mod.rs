@@ -3,6 +3,8 @@
 //!
 //! The Clarabel reference lives in [`crate::clarabel_ref`] and returns the same [`QcqpResult`].
 
+#![allow(clippy::needless_range_loop)]
+
 use hmpc_core::qcqp::{
     self, DataError, Dims, Info, ProblemRef, Settings, Start, Status, Workspace,
 };

@@ -1,4 +1,5 @@
 //! Random feasible, strictly convex QCQPs for tests and benchmarks (deterministic from a seed).
+#![allow(clippy::needless_range_loop)]
 
 use super::{QcqpProblem, QuadConstraint};
 
