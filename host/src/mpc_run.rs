@@ -431,3 +431,46 @@ pub fn run_open_loop(scenario: &Scenario, mpc: &mut MpcController) -> Result<Run
         steps: scenario.steps,
     })
 }
+
+/// Clarabel as a [`HorizonSolver`] (the condensed problem, built fresh per solve as an MPC
+/// step would): the reference back end of the benchmark.
+pub struct ClarabelSolver {
+    /// Gap and feasibility tolerance.
+    pub tolerance: f64,
+}
+
+impl<
+        const Z: usize,
+        const E: usize,
+        const G: usize,
+        const H: usize,
+        const R: usize,
+        const L: usize,
+    > HorizonSolver<f64, Z, E, G, H, R, L> for ClarabelSolver
+{
+    fn solve(
+        &mut self,
+        problem: &mut HorizonQcqp<f64, Z, E, G, H, R, L>,
+        _warm_start: &SVector<f64, Z>,
+        solution: &mut SVector<f64, Z>,
+    ) -> Result<SolveSummary<f64>, DataError> {
+        let p = to_problem(problem);
+        match solve_clarabel(&p, reference_settings(self.tolerance)) {
+            Ok(r) => {
+                for (s, x) in solution.iter_mut().zip(&r.x) {
+                    *s = *x;
+                }
+                Ok(SolveSummary {
+                    status: r.status,
+                    iterations: r.iterations,
+                    objective: r.objective,
+                })
+            }
+            Err(_) => Ok(SolveSummary {
+                status: Status::NumericalError,
+                iterations: 0,
+                objective: f64::NAN,
+            }),
+        }
+    }
+}

@@ -256,7 +256,7 @@ fn set_diagonal_factor<T: Real, const R: usize>(
     factor: &mut SMatrix<T, R, R>,
     weight: T,
 ) -> Result<(), StageError> {
-    if !(weight >= lit(0.0)) {
+    if !crate::real::is_nonnegative(weight) {
         return Err(StageError::WeightNotPositiveDefinite);
     }
     factor.fill(lit(0.0));

@@ -1,0 +1,160 @@
+//! One MPC re-plan (linearise + condense + solve) on states of the paper's closed-loop run,
+//! with the hmpc solver and with Clarabel side by side, and the hmpc step for N_p = 5, 10, 20.
+//!
+//! `cargo bench -p hmpc --bench mpc`. Two patterns:
+//! - `receding/*`: the 27 re-plans of the run in order (the controller re-linearises only the
+//!   `N_e` new stages per plan, warm start from the shifted solution); time per run of 27;
+//! - `cold/*`: one plan from scratch (all `N_p` stages linearised) at a mid-run state.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hmpc::mpc_run::{nominal_stages, ClarabelSolver, MpcController};
+use hmpc::scenario::{run, Scenario};
+use hmpc_core::mpc::nominal_table::NominalTable;
+use hmpc_core::mpc::scorpio::{
+    self, ScorpioMpc10, ScorpioMpc20, ScorpioMpc5, ScorpioSolver10, ScorpioSolver20, ScorpioSolver5,
+};
+use hmpc_core::qcqp::Settings;
+use nalgebra::SVector;
+use std::time::Duration;
+
+fn replan_states(scenario: &Scenario) -> Vec<(usize, SVector<f64, 16>)> {
+    let mut mpc = MpcController::new(scorpio::paper_settings(), false, None).unwrap();
+    let r = run(scenario, &mut mpc, &mut |_, _| {}).unwrap();
+    r.samples
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % scorpio::EXECUTION_STEPS == 0 && *i < scenario.steps)
+        .map(|(i, s)| {
+            let mut x = SVector::<f64, 16>::zeros();
+            for j in 0..8 {
+                x[j] = s.q[j];
+                x[8 + j] = s.qd[j];
+            }
+            (i, x)
+        })
+        .collect()
+}
+
+macro_rules! bench_np {
+    ($c:expr, $name:expr, $mpc:ty, $solver:ty, $scenario:expr, $table:expr, $states:expr, $clarabel:expr) => {{
+        let mut mpc = Box::new(<$mpc>::new(
+            scorpio::paper_settings(),
+            scorpio::paper_tasks().unwrap(),
+        ));
+        let mut solver = Box::new(<$solver>::new(Settings::default()));
+        let model = $scenario.model;
+        $c.bench_function(&format!("receding/hmpc/np{}", $name), |b| {
+            b.iter(|| {
+                mpc.reset();
+                for (i, x) in $states.iter() {
+                    mpc.plan(&model, &$table, solver.as_mut(), *i, x).unwrap();
+                }
+            })
+        });
+        let (mid, xm) = $states[$states.len() / 2];
+        $c.bench_function(&format!("cold/hmpc/np{}", $name), |b| {
+            b.iter(|| {
+                mpc.reset();
+                mpc.plan(&model, &$table, solver.as_mut(), mid, &xm)
+                    .unwrap();
+            })
+        });
+        if $clarabel {
+            let mut clarabel = ClarabelSolver { tolerance: 1e-8 };
+            $c.bench_function(&format!("receding/clarabel-condensed/np{}", $name), |b| {
+                b.iter(|| {
+                    mpc.reset();
+                    for (i, x) in $states.iter() {
+                        mpc.plan(&model, &$table, &mut clarabel, *i, x).unwrap();
+                    }
+                })
+            });
+            $c.bench_function(&format!("cold/clarabel-condensed/np{}", $name), |b| {
+                b.iter(|| {
+                    mpc.reset();
+                    mpc.plan(&model, &$table, &mut clarabel, mid, &xm).unwrap();
+                })
+            });
+        }
+    }};
+}
+
+fn bench(c: &mut Criterion) {
+    let scenario = Scenario::paper();
+    let mut stages = nominal_stages(&scenario).unwrap();
+    // Long enough for N_p = 20.
+    let extra = nominal_for_horizon(&scenario, 20);
+    if extra.len() > stages.len() {
+        stages = extra;
+    }
+    let table = NominalTable {
+        stages: &stages,
+        tasks: &scenario.tasks,
+        trajectory: &scenario.trajectory,
+        t0: 0.0,
+        dt: scenario.dt,
+    };
+    let states = replan_states(&scenario);
+    bench_np!(
+        c,
+        10,
+        ScorpioMpc10<f64>,
+        ScorpioSolver10<f64>,
+        scenario,
+        table,
+        states,
+        true
+    );
+    bench_np!(
+        c,
+        5,
+        ScorpioMpc5<f64>,
+        ScorpioSolver5<f64>,
+        scenario,
+        table,
+        states,
+        false
+    );
+    bench_np!(
+        c,
+        20,
+        ScorpioMpc20<f64>,
+        ScorpioSolver20<f64>,
+        scenario,
+        table,
+        states,
+        false
+    );
+}
+
+/// Nominal stages covering `N + np + 1` samples.
+fn nominal_for_horizon(
+    scenario: &Scenario,
+    np: usize,
+) -> Vec<hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>> {
+    let settings = hmpc_core::nominal::NominalSettings::with_period(scenario.dt);
+    let mut g =
+        hmpc_core::nominal::NominalGenerator::<f64, 8, 4, 4, 2>::new(scenario.q0, scenario.qd0);
+    let mut stages = vec![hmpc_core::nominal::NominalStage::zeros(); scenario.steps + np + 1];
+    g.fill_window(
+        &scenario.model,
+        &scenario.tasks,
+        &scenario.trajectory,
+        &settings,
+        0,
+        &mut stages,
+    )
+    .unwrap();
+    stages
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .without_plots()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);
