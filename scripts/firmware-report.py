@@ -84,8 +84,11 @@ def step_ok(step):
     return step.get("ok", "1") == "1"
 
 
-def torque_rel_diff(firmware_outputs, reference_path):
-    """Max over steps of ||tau_fw - tau_host||_inf / max(||tau_host||_inf, floor)."""
+PER_STEP_REL_DIFF = {}
+
+
+def torque_rel_diff(firmware_outputs, reference_path, steps=None):
+    """Max over steps (all, or those in `steps`) of ||tau_fw - tau_host||_inf / max(||tau_host||_inf, floor)."""
     if reference_path is None or not Path(reference_path).exists():
         return None, "no host reference file"
     reference = json.loads(Path(reference_path).read_text())
@@ -94,11 +97,12 @@ def torque_rel_diff(firmware_outputs, reference_path):
     compared = 0
     for k, host in enumerate(reference["torques"]):
         fw = firmware_outputs.get(k)
-        if fw is None:
+        if fw is None or (steps is not None and k not in steps):
             continue
         fw_vec = [fw.get(j, float("nan")) for j in range(len(host))]
         diff = max(abs(a - b) for a, b in zip(fw_vec, host))
         scale = max(floor, max(abs(b) for b in host))
+        PER_STEP_REL_DIFF[k] = diff / scale
         worst = max(worst, diff / scale)
         compared += 1
     if compared == 0:
@@ -151,12 +155,15 @@ def main():
                 "stack_bytes": None if stack is None else int(stack)}
 
     def replanned(step):
-        return step["status"] != "planned"
+        return step["status"] not in ("planned", "fallback")
 
     flash = sum(board.get(s, 0) for s in FLASH_SECTIONS)
     static_ram = sum(board.get(s, 0) for s in RAM_SECTIONS)
     peak_stack = int(run["stack"]["peak_bytes"]) if run["stack"] else None
     rel_diff, rel_note = torque_rel_diff(run["outputs"].get("mpc", {}), args.reference)
+    # Steps whose torque came from a solved plan (not the WBC fallback).
+    planned_ok = {int(s["k"]) for s in run["steps"].get("mpc", []) if step_ok(s)}
+    rel_diff_ok, _ = torque_rel_diff(run["outputs"].get("mpc", {}), args.reference, planned_ok)
 
     report = {
         "flash_bytes": flash,
@@ -169,6 +176,7 @@ def main():
         "solver_instructions": summary("solver"),
         "wbc_step_instructions": summary("wbc"),
         "max_torque_rel_diff_vs_host": rel_diff,
+        "max_torque_rel_diff_vs_host_planned_steps": rel_diff_ok,
         "workloads": {name: summary(name) for name in run["steps"]},
         "mpc_setup": run["mpc_setup"],
         "sections_board_build": board,
@@ -269,11 +277,17 @@ def render_md(r, run, rel_note):
     else:
         lines.append(f"`max_torque_rel_diff_vs_host` = {r['max_torque_rel_diff_vs_host']:.3e} ({rel_note}):"
                      " max over steps of ‖τ_fw − τ_host‖∞ / max(‖τ_host‖∞, floor).")
-    lines += ["", "## Steps", "", "| workload | k | status | iterations | instructions |",
-              "| --- | --- | --- | --- | --- |"]
+        if r.get("max_torque_rel_diff_vs_host_planned_steps") is not None:
+            lines.append("Over the steps whose torque came from a solved plan (no WBC fallback): "
+                         f"{r['max_torque_rel_diff_vs_host_planned_steps']:.3e}.")
+    lines += ["", "## Steps", "",
+              "| workload | k | status | iterations | instructions | torque rel. diff vs host |",
+              "| --- | --- | --- | --- | --- | --- |"]
     for name, steps in run["steps"].items():
         for s in steps:
-            lines.append(f"| {name} | {s['k']} | {s['status']} | {s['iterations']} | {int(s['count']):,} |")
+            diff = PER_STEP_REL_DIFF.get(int(s["k"])) if name == "mpc" else None
+            diff_text = "" if diff is None else f"{diff:.1e}"
+            lines.append(f"| {name} | {s['k']} | {s['status']} | {s['iterations']} | {int(s['count']):,} | {diff_text} |")
     lines += ["", "## Result", ""]
     lines.append("**pass**" if r["passed"] else "**FAIL**: " + "; ".join(r["problems"]))
     return "\n".join(lines) + "\n"

@@ -206,9 +206,10 @@ impl Workload for MpcRun {
                 for (t, v) in self.torque.iter_mut().zip(out.torque.iter()) {
                     *t = *v;
                 }
-                let (status, iterations) = match out.solve {
-                    Some(summary) => (summary.status.name(), summary.iterations as u32),
-                    None => ("planned", 0),
+                let (status, iterations) = match (out.solve, out.source) {
+                    (Some(summary), _) => (summary.status.name(), summary.iterations as u32),
+                    (None, StepSource::Fallback) => ("fallback", 0),
+                    (None, _) => ("planned", 0),
                 };
                 StepReport {
                     status,
