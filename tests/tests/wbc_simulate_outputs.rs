@@ -1,5 +1,5 @@
 //! `hmpc simulate` outputs: CSV and figures (PNG + SVG) written, two runs overlay on one set of
-//! axes, unknown or unavailable controllers are clear errors.
+//! axes, unknown controllers are clear errors.
 
 use hmpc::cli::simulate::{make_controller, write_csv};
 use hmpc::plots::write_figures;
@@ -38,10 +38,10 @@ fn csv_and_overlaid_figures_are_written() {
 }
 
 #[test]
-fn unavailable_and_unknown_controllers_are_errors() {
-    // Until the MPC lands, asking for it is a clear error naming it.
-    if let Err(e) = make_controller("mpc") {
-        assert!(e.contains("mpc") && e.contains("not available"), "{e}");
+fn known_controllers_build_and_unknown_ones_are_errors() {
+    for name in ["wbc", "mpc"] {
+        let controller = make_controller(name);
+        assert!(controller.is_ok(), "{name}: {:?}", controller.err());
     }
     let unknown = make_controller("pid").err().unwrap_or_default();
     assert!(

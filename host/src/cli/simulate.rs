@@ -34,14 +34,24 @@ pub struct Args {
     /// No progress line.
     #[arg(long)]
     pub quiet: bool,
+    /// MPC only: `closed-loop` (re-plan from the measured plant state) or `paper-open-loop`
+    /// (re-plan from the QCQP's own prediction, as the paper's Algorithm 1).
+    #[arg(long, default_value = "closed-loop")]
+    pub mode: String,
+    /// MPC only: write every QCQP of the run to DIR, one `hmpc qcqp solve` file per solve.
+    #[arg(long, value_name = "DIR")]
+    pub export_qcqp: Option<PathBuf>,
 }
 
 /// The controller called `name`, or an error saying which names exist.
 pub fn make_controller(name: &str) -> Result<Box<dyn Controller>, String> {
     match name {
         "wbc" => Ok(Box::new(WbcController::new())),
-        // Once the MPC lands: `"mpc" => Ok(Box::new(crate::mpc_controller::MpcController::new())),`
-        "mpc" => Err("controller 'mpc' is not available yet (the MPC has not landed)".into()),
+        "mpc" => Ok(Box::new(crate::mpc_run::MpcController::new(
+            hmpc_core::mpc::scorpio::paper_settings(),
+            false,
+            None,
+        )?)),
         other => Err(format!(
             "unknown controller '{other}' (known: {})",
             CONTROLLERS.join(", ")
@@ -85,6 +95,21 @@ pub fn write_csv(run: &Run, dir: &std::path::Path) -> Result<PathBuf, String> {
 }
 
 fn execute(args: &Args) -> Result<(), String> {
+    if args.controller == "mpc" {
+        return crate::cli::simulate_mpc::execute_with(
+            &crate::cli::simulate_mpc::MpcSimulateOptions {
+                scenario: args.scenario.clone(),
+                mode: args.mode.clone(),
+                out: args.out.clone(),
+                json: args.json,
+                quiet: args.quiet,
+                export_qcqp: args.export_qcqp.clone(),
+            },
+        );
+    }
+    if args.mode != "closed-loop" || args.export_qcqp.is_some() {
+        return Err("--mode and --export-qcqp apply to --controller mpc only".into());
+    }
     let scenario = Scenario::by_name(&args.scenario)?;
     let mut controller = make_controller(&args.controller)?;
     let result = run_with_progress(&scenario, controller.as_mut(), args.quiet)?;
