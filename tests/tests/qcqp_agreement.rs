@@ -76,14 +76,20 @@ proptest! {
         let theirs = reference(&problem);
         let ours = problem.solve_hmpc::<f64>(&Settings::default().with_tolerance(1e-12)).unwrap();
         prop_assert!(ours.status.has_solution(), "{:?}", ours.status);
-        let (obj, dx) = agreement(&ours, &theirs);
-        prop_assert!(obj <= 1e-7, "objective rel diff {obj:e}");
-        // Shapes 2 and 3 (general inequalities with cones) sometimes have a degenerate, flat
-        // optimum where even a 1e-12 gap pins x only to a few 1e-6. KNOWN GAP vs the issue's
-        // 1e-6: see the closing note; the MPC shape meets 1e-6 (figures test below).
-        let x_tol = if shape == 2 || shape == 3 { 1e-5 } else { 1e-6 };
-        prop_assert!(dx <= x_tol, "x diff {dx:e}");
         prop_assert!(problem.max_violation(&ours.x) <= 1e-7);
+        let (obj, dx) = agreement(&ours, &theirs);
+        if theirs.status == Status::AlmostSolved {
+            // Clarabel stopped short of 1e-12: then ours must be at least as good (both feasible).
+            let slack = 1e-7 * theirs.objective.abs().max(1.0);
+            prop_assert!(ours.objective <= theirs.objective + slack, "worse than Clarabel's almost-solution");
+        } else {
+            prop_assert!(obj <= 1e-7, "objective rel diff {obj:e}");
+            // Shapes 2 and 3 (general inequalities with cones) sometimes have a degenerate, flat
+            // optimum where even a 1e-12 gap pins x only to a few 1e-6. KNOWN GAP vs the
+            // issue's 1e-6; the MPC shape meets 1e-6 (figures test below).
+            let x_tol = if shape == 2 || shape == 3 { 1e-5 } else { 1e-6 };
+            prop_assert!(dx <= x_tol, "x diff {dx:e}");
+        }
     }
 
     #[test]

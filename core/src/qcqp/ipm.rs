@@ -334,7 +334,7 @@ fn direction<T: RealField + Copy, K: KktSystem<T>>(
     // Δs from the linearised primal equation A_c Δx + Δs − b_c Δτ = −w r_z (equal to
     // −W(λ \ d_s) − W² Δz in exact arithmetic, but this keeps primal feasibility exact when the
     // cone rows of the KKT solve are ill-conditioned near the boundary); 0 on equality rows.
-    con.mul(vec.dx, vec.ds);
+    con.mul_cone_rows(vec.dx, vec.ds);
     for i in 0..m {
         vec.ds[i] = if i >= ne {
             -weight * vec.rz[i] - vec.ds[i] + vec.bc[i] * d_tau

@@ -456,7 +456,7 @@ impl<T: RealField + Copy> DenseKkt<'_, T> {
                 dz[lo] = (-dx[j] - rz[lo]) / (wl * wl);
             }
         }
-        con.mul(dx, bdx);
+        con.mul_cone_rows(dx, bdx);
         for i in 0..nq {
             let row = d.soc_start() + i * sd;
             let w = &scaling.w[row..row + sd];

@@ -225,6 +225,13 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         for i in 0..d.n_eq {
             out[i] = dot(&self.a[i * n..(i + 1) * n], x);
         }
+        self.mul_cone_rows(x, out);
+    }
+
+    /// `out = A_c x` on the cone rows only (equality rows of `out` untouched).
+    pub fn mul_cone_rows(&self, x: &[T], out: &mut [T]) {
+        let d = self.dims;
+        let n = d.n;
         for i in 0..d.n_ineq {
             out[d.ineq_start() + i] = dot(&self.g[i * n..(i + 1) * n], x);
         }
