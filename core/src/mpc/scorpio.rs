@@ -141,7 +141,7 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
         condense: CondenseSettings {
             input_regularisation: lit(1e-6),
             terminal_weight: lit(10.0),
-            hierarchy: HierarchyMode::Elastic { penalty: lit(1e4) },
+            hierarchy: HierarchyMode::Elastic { penalty: lit(1e2) },
             hierarchy_margin: lit(0.0),
             velocity_limit: None,
         },
