@@ -27,7 +27,8 @@
 
 use super::cones::{w_mul, Scaling};
 use super::linalg::{
-    axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve, norm_inf, symv_upper,
+    axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve, forward_solve_rows,
+    norm_inf, symv_upper,
 };
 use super::problem::Constraints;
 use super::settings::Settings;
@@ -284,10 +285,9 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
         }
         // S = V Vᵀ + E + ε with V = L⁻¹ Cᵀ (rows).
         for r in 0..k {
-            let vr = &mut self.v[r * n..(r + 1) * n];
-            copy(c_row(con, self.u, r), vr);
-            forward_solve(p, self.kx_diag, n, vr);
+            copy(c_row(con, self.u, r), &mut self.v[r * n..(r + 1) * n]);
         }
+        forward_solve_rows(p, self.kx_diag, n, &mut self.v[..k * n]);
         let schur_diag = &mut self.kvec[..k];
         for r in 0..k {
             let vr = &self.v[r * n..(r + 1) * n];

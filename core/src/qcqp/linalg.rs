@@ -117,6 +117,46 @@ pub fn forward_solve<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, v: 
     }
 }
 
+/// Solves `L y_r = v_r` in place for the `rows.len() / n` rows `v_r` stored back to back in
+/// `rows`, four at a time so that each row of `L` is read once per four right-hand sides.
+pub fn forward_solve_rows<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, rows: &mut [T]) {
+    if n == 0 {
+        return;
+    }
+    for group in rows.chunks_mut(4 * n) {
+        if group.len() < 4 * n {
+            for row in group.chunks_exact_mut(n) {
+                forward_solve(lower, diag, n, row);
+            }
+            continue;
+        }
+        let (v0, rest) = group.split_at_mut(n);
+        let (v1, rest) = rest.split_at_mut(n);
+        let (v2, v3) = rest.split_at_mut(n);
+        for i in 0..n.min(diag.len()) {
+            let l = &lower[i * n..i * n + i];
+            let (mut a0, mut a1, mut a2, mut a3) = (T::zero(), T::zero(), T::zero(), T::zero());
+            for ((((lj, x0), x1), x2), x3) in l
+                .iter()
+                .zip(&v0[..i])
+                .zip(&v1[..i])
+                .zip(&v2[..i])
+                .zip(&v3[..i])
+            {
+                a0 += *lj * *x0;
+                a1 += *lj * *x1;
+                a2 += *lj * *x2;
+                a3 += *lj * *x3;
+            }
+            let inv = T::one() / diag[i];
+            v0[i] = (v0[i] - a0) * inv;
+            v1[i] = (v1[i] - a1) * inv;
+            v2[i] = (v2[i] - a2) * inv;
+            v3[i] = (v3[i] - a3) * inv;
+        }
+    }
+}
+
 /// Solves `Lᵀ y = v` in place (`L` as left by [`cholesky_in_place`]).
 pub fn backward_solve<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, v: &mut [T]) {
     for i in (0..n.min(v.len()).min(diag.len())).rev() {
