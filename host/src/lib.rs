@@ -4,11 +4,11 @@
 //! the paper's scenario, and the Clarabel reference adapter.
 #![deny(missing_docs)]
 
+pub mod clarabel_ref;
 pub mod cli;
 pub mod metrics;
 pub mod mpc_run;
 pub mod plant;
 pub mod plots;
-pub mod scenario;
-pub mod clarabel_ref;
 pub mod qcqp;
+pub mod scenario;
