@@ -3,8 +3,9 @@
 
 use crate::real::Real;
 use hmpc_core::models::ScorpioReduced;
+use hmpc_core::mpc::scorpio;
 use hmpc_core::scalar::Scalar;
-use hmpc_core::task::{Axis, LinearTrajectory, Task, TaskError, TaskSet};
+use hmpc_core::task::{LinearTrajectory, TaskError, TaskSet};
 use nalgebra::SVector;
 
 /// Tasks in the hierarchy.
@@ -14,37 +15,14 @@ pub const DT: f64 = 0.01;
 /// Samples over `[0, 0.8]` s.
 pub const SAMPLES: usize = 80;
 
-/// The paper's task hierarchy.
+/// The paper's task hierarchy (the definition in `hmpc_core::mpc::scorpio`).
 pub fn tasks() -> Result<TaskSet<Real, TASKS>, TaskError> {
-    let kp = [Real::from_f64(40.0); 2];
-    let kv = [Real::from_f64(2.0); 2];
-    let mut set = TaskSet::new();
-    set.push(Task::new(
-        "wrist",
-        ScorpioReduced::WRIST,
-        &[Axis::X, Axis::Y],
-        &kp,
-        &kv,
-    )?)?;
-    set.push(Task::new(
-        "elbow",
-        ScorpioReduced::ELBOW,
-        &[Axis::X, Axis::Z],
-        &kp,
-        &kv,
-    )?)?;
-    Ok(set)
+    scorpio::paper_tasks::<Real>()
 }
 
 /// The paper's references: straight lines from the initial task positions, held afterwards.
 pub fn trajectory() -> LinearTrajectory<Real, TASKS> {
-    let point = |a: f64, b: f64| SVector::<Real, 3>::new(Real::from_f64(a), Real::from_f64(b), 0.0);
-    LinearTrajectory {
-        start: [point(0.0531, -0.4634), point(0.0780, -0.3622)],
-        end: [point(-0.0469, -0.5634), point(0.1780, -0.1597)],
-        t0: 0.0,
-        tf: 0.8,
-    }
+    scorpio::paper_trajectory::<Real>()
 }
 
 /// The paper's initial configuration (loops closed), at rest.

@@ -13,7 +13,8 @@
 use crate::plant::{Plant, PlantError, PlantSettings};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
-use hmpc_core::task::{Axis, LinearTrajectory, Task, TaskSet, TaskTrajectory};
+use hmpc_core::mpc::scorpio;
+use hmpc_core::task::{LinearTrajectory, TaskSet, TaskTrajectory};
 use hmpc_core::wbc::{Wbc, WbcSettings};
 use nalgebra::{SVector, Vector3};
 
@@ -58,41 +59,11 @@ pub struct Scenario {
 impl Scenario {
     /// The paper's §IV scenario.
     pub fn paper() -> Self {
-        let gains = [40.0, 40.0];
-        let damping = [2.0, 2.0];
-        let mut tasks = TaskSet::new();
-        // Both constructions are static and valid; errors here would be programming errors
-        // caught by the tests, so fall back to an empty set rather than panic.
-        if let Ok(w) = Task::new(
-            "wrist",
-            ScorpioReduced::WRIST,
-            &[Axis::X, Axis::Y],
-            &gains,
-            &damping,
-        ) {
-            let _ = tasks.push(w);
-        }
-        if let Ok(e) = Task::new(
-            "elbow",
-            ScorpioReduced::ELBOW,
-            &[Axis::X, Axis::Z],
-            &gains,
-            &damping,
-        ) {
-            let _ = tasks.push(e);
-        }
-        let trajectory = LinearTrajectory {
-            start: [
-                Vector3::new(0.0531, -0.4634, 0.0),
-                Vector3::new(0.0780, -0.3622, 0.0),
-            ],
-            end: [
-                Vector3::new(-0.0469, -0.5634, 0.0),
-                Vector3::new(0.1780, -0.1597, 0.0),
-            ],
-            t0: 0.0,
-            tf: 0.8,
-        };
+        // One definition of the paper's tasks and references, shared with the MPC and firmware.
+        // The construction is static and valid (the tests run it); an error would leave the
+        // task set empty rather than panic.
+        let tasks = scorpio::paper_tasks::<f64>().unwrap_or_else(|_| TaskSet::new());
+        let trajectory = scorpio::paper_trajectory::<f64>();
         Self {
             name: "paper",
             model: ScorpioReduced,
