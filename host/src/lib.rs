@@ -8,6 +8,7 @@ pub mod clarabel_ref;
 pub mod cli;
 pub mod metrics;
 pub mod mpc_run;
+pub mod mpc_sparse;
 pub mod plant;
 pub mod plots;
 pub mod qcqp;

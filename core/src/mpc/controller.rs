@@ -545,6 +545,12 @@ impl<
         self.plan_start
     }
 
+    /// The warm start and hierarchy linearisation point `z̄` of the last [`Self::build`] (the
+    /// previous solution shifted to the new start): what another form of the same QCQP needs.
+    pub fn linearisation_point(&self) -> &SVector<T, NZ> {
+        &self.warm
+    }
+
     /// WBC at `state`, tracking the nominal's task references at `index`.
     fn fallback<Model, Source>(
         &mut self,
