@@ -4,8 +4,8 @@
 //! 40 equalities, 160 bound rows, 10 rank-2 quadratic constraints) and a small one. Clarabel is
 //! built fresh for every solve, as an MPC step would; hmpc solves from a cold start on a fresh
 //! copy of the data through the run-time front (the same code the firmware runs with
-//! compile-time sizes). Before the criterion groups it prints mean times, the ratio and the
-//! iterations per solve.
+//! compile-time sizes). Before the criterion groups it prints mean times (thread CPU time on
+//! Linux, robust to other load on the machine), the ratio and the iterations per solve.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
@@ -30,11 +30,21 @@ fn problems(shape: Shape, count: u64) -> Vec<QcqpProblem> {
         .collect()
 }
 
-/// Mean wall time per solve and mean iterations, over all problems, `reps` rounds.
+/// CPU time of this thread (Linux `/proc/thread-self/schedstat`, nanoseconds), so that the
+/// summary is not skewed by other processes on a loaded machine; `None` elsewhere.
+fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Mean time per solve (thread CPU time if available, else wall time) and mean iterations,
+/// over all problems, `reps` rounds.
 fn measure(problems: &[QcqpProblem], reps: usize, hmpc: bool) -> (f64, f64) {
     let settings = Settings::<f64>::default();
     let mut iterations = 0usize;
     let start = Instant::now();
+    let cpu_start = thread_cpu_seconds();
     for _ in 0..reps {
         for p in problems {
             let r = if hmpc {
@@ -47,10 +57,11 @@ fn measure(problems: &[QcqpProblem], reps: usize, hmpc: bool) -> (f64, f64) {
         }
     }
     let solves = (reps * problems.len()) as f64;
-    (
-        start.elapsed().as_secs_f64() / solves,
-        iterations as f64 / solves,
-    )
+    let elapsed = match (cpu_start, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => start.elapsed().as_secs_f64(),
+    };
+    (elapsed / solves, iterations as f64 / solves)
 }
 
 fn summary(name: &str, problems: &[QcqpProblem], reps: usize) {

@@ -619,6 +619,16 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
                 one - sigma,
                 tau_den,
             );
+            // A non-finite direction (a breakdown in the last digits, mostly in f32) must not
+            // reach the iterate: stop at the current point instead.
+            let finite_direction = dt.is_finite()
+                && dk.is_finite()
+                && norm_inf(vec.dx).is_finite()
+                && norm_inf(vec.dz).is_finite()
+                && norm_inf(vec.ds).is_finite();
+            if !finite_direction {
+                return stop_early(vec, Status::NumericalError, replaced);
+            }
             let alpha = (settings.step_fraction * step_limit(con, vec, &st, dt, dk)).min(one);
             super::trace!(
                 "it {iter} mu {:?} tau {:?} kappa {:?} pres {:?} dres {:?} pobj {:?} dobj {:?} a_aff {:?} sigma {:?} alpha {:?}",

@@ -87,7 +87,7 @@ pub(crate) struct DenseKkt<'a, T> {
 
 /// `K += Σ_k c_k c_kᵀ` on the strict lower triangle (stride `n`) and the diagonal, for up to
 /// four vectors `c_k` stored back to back in `c` (`count × n`), in one pass over `K`.
-fn rank_update<T: RealField + Copy>(
+pub(crate) fn rank_update<T: RealField + Copy>(
     lower: &mut [T],
     diag: &mut [T],
     n: usize,
@@ -128,7 +128,7 @@ fn rank_update<T: RealField + Copy>(
     }
 }
 
-fn sqrt2<T: RealField + Copy>() -> T {
+pub(crate) fn sqrt2<T: RealField + Copy>() -> T {
     nalgebra::convert(core::f64::consts::SQRT_2)
 }
 
@@ -169,7 +169,7 @@ fn e_true<T: RealField + Copy>(
 
 /// Solves `[K₀, Cᵀ; C, −(E+ε)] [x; y] = [rx; ry]` with the factors; `x` holds `rx` on entry.
 #[allow(clippy::too_many_arguments)]
-fn factored_solve<T: RealField + Copy>(
+pub(crate) fn factored_solve<T: RealField + Copy>(
     p_lower: &[T],
     kx_diag: &[T],
     v: &[T],
@@ -203,10 +203,8 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
     ) -> Option<usize> {
         let d = con.dims;
         let (n, k, nq) = (d.n, d.k(), d.n_quad);
-        let one = T::one();
-        let two = one + one;
         // K₀ starts as P: mirror the upper triangle into the strict lower one.
-        let mut p_scale = one;
+        let mut p_scale = T::one();
         for i in 0..n {
             self.kx_diag[i] = p[i * n + i];
             p_scale = p_scale.max(p[i * n + i].abs());
@@ -216,26 +214,15 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
         }
         // Bounds: diagonal terms z/s = 1/W².
         for j in 0..n {
-            for row in [d.upper_start() + j, d.lower_start() + j] {
-                let w = scaling.w[row];
-                if w > T::zero() {
-                    self.kx_diag[j] += one / (w * w);
-                }
-            }
+            self.kx_diag[j] += bound_diag(con, scaling, j);
         }
         // Cones: ρ_i L_i L_iᵀ into K₀ (up to four columns per pass), û_i and ρ̂_i for C.
-        let sd = d.soc_dim();
-        let s2 = sqrt2::<T>();
+        cone_directions(con, scaling, self.u, self.qvec);
         let mut filled = 0;
         let total = nq * d.rank;
         let mut done = 0;
         for i in 0..nq {
-            let row = d.soc_start() + i * sd;
-            let w = &scaling.w[row..row + sd];
-            let eta = scaling.eta[i];
-            let rho = two / (eta * eta);
-            self.qvec[i] = rho;
-            let root = rho.sqrt();
+            let root = self.qvec[i].sqrt();
             for l in 0..d.rank {
                 let c = &mut self.scratch_n[filled * n..(filled + 1) * n];
                 for (ci, li) in c.iter_mut().zip(con.l_col(i, l)) {
@@ -248,25 +235,6 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
                     filled = 0;
                 }
             }
-            // u = Bᵀ J w̄ = q_i (w̄₀ + w̄_last) + √2 Σ_l w̄_{1+l} L_l.
-            let u = &mut self.u[i * n..(i + 1) * n];
-            let coef = w[0] + w[sd - 1];
-            for (ui, qi) in u.iter_mut().zip(con.q_quad(i)) {
-                *ui = coef * *qi;
-            }
-            for l in 0..d.rank {
-                axpy(s2 * w[1 + l], con.l_col(i, l), u);
-            }
-            let norm = dot(u, u).sqrt();
-            if norm > T::zero() {
-                for ui in u.iter_mut() {
-                    *ui /= norm;
-                }
-                self.qvec[nq + i] = rho * norm * norm;
-            } else {
-                self.qvec[nq + i] = rho;
-            }
-            self.qvec[2 * nq + i] = norm;
         }
         // Static regularisation, then Cholesky with dynamic regularisation of tiny pivots.
         let reg = settings.static_reg * p_scale;
@@ -323,63 +291,253 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
         dx: &mut [T],
         dz: &mut [T],
     ) {
-        let d = con.dims;
-        let (n, m) = (d.n, d.m());
         let scratch_m = core::mem::take(&mut self.scratch_m);
         let scratch_n = core::mem::take(&mut self.scratch_n);
-        let (err_z, rest) = scratch_m.split_at_mut(m);
-        let (corr_z, rest) = rest.split_at_mut(m);
-        let (tmp_m, rest) = rest.split_at_mut(m);
-        let inner_m = &mut rest[..m];
-        let (err_x, corr_x) = scratch_n.split_at_mut(n);
-        let corr_x = &mut corr_x[..n];
-        self.solve_once(p, con, scaling, rx, rz, dx, dz, inner_m);
-        // Refine against the exact (unregularised, unreduced) system.
-        let scale = T::one() + norm_inf(rx).max(norm_inf(rz));
-        let target = T::default_epsilon() * nalgebra::convert(10.0) * scale;
-        let mut last_err: Option<T> = None;
-        for _ in 0..settings.refine_steps {
-            // err = (rx, rz) − [P, A_cᵀ; A_c, −H] (dx, dz).
-            symv_upper(p, n, dx, err_x);
-            con.mul_t_add(dz, err_x);
-            for i in 0..n {
-                err_x[i] = rx[i] - err_x[i];
-            }
-            con.mul(dx, err_z);
-            w_mul(con, scaling, dz, tmp_m, false);
-            w_mul(con, scaling, tmp_m, inner_m, false);
-            for i in 0..m {
-                let h_dz = if i >= d.n_eq { inner_m[i] } else { T::zero() };
-                err_z[i] = rz[i] - err_z[i] + h_dz;
-            }
-            let err = norm_inf(err_x).max(norm_inf(err_z));
-            super::trace!("   refine err {:?} target {:?}", err, target);
-            if let Some(previous) = last_err {
-                if !(err < previous) {
-                    // The last correction did not help: undo it and stop.
-                    for i in 0..n {
-                        dx[i] -= corr_x[i];
-                    }
-                    for i in 0..m {
-                        dz[i] -= corr_z[i];
-                    }
-                    break;
-                }
-            }
-            if err <= target {
-                break;
-            }
-            last_err = Some(err);
-            self.solve_once(p, con, scaling, err_x, err_z, corr_x, corr_z, inner_m);
-            for i in 0..n {
-                dx[i] += corr_x[i];
-            }
-            for i in 0..m {
-                dz[i] += corr_z[i];
-            }
-        }
+        refined_solve(
+            p,
+            con,
+            scaling,
+            settings,
+            Rhs { rx, rz },
+            dx,
+            dz,
+            scratch_n,
+            scratch_m,
+            |rx, rz, dx, dz, scratch| self.solve_once(p, con, scaling, rx, rz, dx, dz, scratch),
+        );
         self.scratch_m = scratch_m;
         self.scratch_n = scratch_n;
+    }
+}
+
+/// `Σ 1/W²` over the bounds of variable `j` (the diagonal the bound rows add to `K₀`).
+#[inline]
+pub(crate) fn bound_diag<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    scaling: &Scaling<'_, T>,
+    j: usize,
+) -> T {
+    let d = con.dims;
+    let mut sum = T::zero();
+    for row in [d.upper_start() + j, d.lower_start() + j] {
+        let w = scaling.w[row];
+        if w > T::zero() {
+            sum += T::one() / (w * w);
+        }
+    }
+    sum
+}
+
+/// Per cone `i`: `ρ_i = 2/η_i²` (`qvec[i]`), the normalised row `û_i` (`u`, `n_quad × n`),
+/// `ρ̂_i = ρ_i ‖u_i‖²` (`qvec[n_quad + i]`) and `‖u_i‖` (`qvec[2 n_quad + i]`).
+pub(crate) fn cone_directions<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    scaling: &Scaling<'_, T>,
+    u_all: &mut [T],
+    qvec: &mut [T],
+) {
+    let d = con.dims;
+    let (n, nq, sd) = (d.n, d.n_quad, d.soc_dim());
+    let two = T::one() + T::one();
+    let s2 = sqrt2::<T>();
+    for i in 0..nq {
+        let row = d.soc_start() + i * sd;
+        let w = &scaling.w[row..row + sd];
+        let eta = scaling.eta[i];
+        let rho = two / (eta * eta);
+        qvec[i] = rho;
+        // u = Bᵀ J w̄ = q_i (w̄₀ + w̄_last) + √2 Σ_l w̄_{1+l} L_l.
+        let u = &mut u_all[i * n..(i + 1) * n];
+        let coef = w[0] + w[sd - 1];
+        for (ui, qi) in u.iter_mut().zip(con.q_quad(i)) {
+            *ui = coef * *qi;
+        }
+        for l in 0..d.rank {
+            axpy(s2 * w[1 + l], con.l_col(i, l), u);
+        }
+        let norm = dot(u, u).sqrt();
+        if norm > T::zero() {
+            for ui in u.iter_mut() {
+                *ui /= norm;
+            }
+            qvec[nq + i] = rho * norm * norm;
+        } else {
+            qvec[nq + i] = rho;
+        }
+        qvec[2 * nq + i] = norm;
+    }
+}
+
+/// The reduced right-hand side: bound and cone rows of `(rx, rz)` eliminated into `f` (`n`),
+/// and `ry` (`k`: equality, inequality, then one per cone) for the rows kept.
+pub(crate) fn reduce_rhs<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    scaling: &Scaling<'_, T>,
+    qvec: &[T],
+    rx: &[T],
+    rz: &[T],
+    f: &mut [T],
+    ry: &mut [T],
+) {
+    let d = con.dims;
+    let (n, ne, nq, sd) = (d.n, d.n_eq, d.n_quad, d.soc_dim());
+    let s2 = sqrt2::<T>();
+    copy(rx, f);
+    for j in 0..n {
+        let (up, lo) = (d.upper_start() + j, d.lower_start() + j);
+        let (wu, wl) = (scaling.w[up], scaling.w[lo]);
+        if wu > T::zero() {
+            f[j] += rz[up] / (wu * wu);
+        }
+        if wl > T::zero() {
+            f[j] -= rz[lo] / (wl * wl);
+        }
+    }
+    copy(&rz[..ne + d.n_ineq], &mut ry[..ne + d.n_ineq]);
+    for i in 0..nq {
+        let row = d.soc_start() + i * sd;
+        let (w, r) = (&scaling.w[row..row + sd], &rz[row..row + sd]);
+        let eta = scaling.eta[i];
+        // −η⁻² Bᵀ J r = −η⁻² (q_i (r₀ + r_last) + √2 Σ r_{1+l} L_l).
+        let inv_eta2 = T::one() / (eta * eta);
+        axpy(-inv_eta2 * (r[0] + r[sd - 1]), con.q_quad(i), f);
+        for l in 0..d.rank {
+            axpy(-inv_eta2 * s2 * r[1 + l], con.l_col(i, l), f);
+        }
+        // Row û: ûᵀdx − t̂/ρ̂ = w̄ᵀ J r / ‖u‖.
+        let wjr = w[0] * r[0] - dot(&w[1..], &r[1..]);
+        let norm = qvec[2 * nq + i];
+        ry[ne + d.n_ineq + i] = if norm > T::zero() {
+            wjr / norm
+        } else {
+            T::zero()
+        };
+    }
+}
+
+/// Recovers `dz` from `dx` and the kept rows' unknowns `y` (`k`): equalities and inequalities
+/// directly, bounds `dz = W⁻²(±dx − rz)`, cones `dz = J w̄ t − η⁻² J (B dx − rz)` with
+/// `t = t̂/‖u‖`. `bdx` is an m-vector of scratch.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn recover_dz<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    scaling: &Scaling<'_, T>,
+    qvec: &[T],
+    rz: &[T],
+    dx: &[T],
+    y: &[T],
+    dz: &mut [T],
+    bdx: &mut [T],
+) {
+    let d = con.dims;
+    let (n, ne, m, nq, sd) = (d.n, d.n_eq, d.m(), d.n_quad, d.soc_dim());
+    fill(&mut dz[..m], T::zero());
+    copy(&y[..ne + d.n_ineq], &mut dz[..ne + d.n_ineq]);
+    for j in 0..n {
+        let (up, lo) = (d.upper_start() + j, d.lower_start() + j);
+        let (wu, wl) = (scaling.w[up], scaling.w[lo]);
+        if wu > T::zero() {
+            dz[up] = (dx[j] - rz[up]) / (wu * wu);
+        }
+        if wl > T::zero() {
+            dz[lo] = (-dx[j] - rz[lo]) / (wl * wl);
+        }
+    }
+    con.mul_soc_rows(dx, bdx);
+    for i in 0..nq {
+        let row = d.soc_start() + i * sd;
+        let w = &scaling.w[row..row + sd];
+        let eta = scaling.eta[i];
+        let inv_eta2 = T::one() / (eta * eta);
+        let norm = qvec[2 * nq + i];
+        let t = if norm > T::zero() {
+            y[ne + d.n_ineq + i] / norm
+        } else {
+            T::zero()
+        };
+        let out = &mut dz[row..row + sd];
+        out[0] = w[0] * t - inv_eta2 * (bdx[row] - rz[row]);
+        for j in 1..sd {
+            out[j] = -w[j] * t + inv_eta2 * (bdx[row + j] - rz[row + j]);
+        }
+    }
+}
+
+/// A right-hand side `(rx, rz)` of the KKT system.
+#[derive(Clone, Copy)]
+pub(crate) struct Rhs<'a, T> {
+    pub rx: &'a [T],
+    pub rz: &'a [T],
+}
+
+/// Solves with `once` (one solve with the factors) and refines against the exact
+/// (unregularised, unreduced) system. `scratch_n` holds two n-vectors, `scratch_m` four m-vectors;
+/// `once(rx, rz, dx, dz, scratch_m1)` gets one m-vector of scratch.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn refined_solve<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    scaling: &Scaling<'_, T>,
+    settings: &Settings<T>,
+    rhs: Rhs<'_, T>,
+    dx: &mut [T],
+    dz: &mut [T],
+    scratch_n: &mut [T],
+    scratch_m: &mut [T],
+    mut once: impl FnMut(&[T], &[T], &mut [T], &mut [T], &mut [T]),
+) {
+    let d = con.dims;
+    let (n, m) = (d.n, d.m());
+    let (rx, rz) = (rhs.rx, rhs.rz);
+    let (err_z, rest) = scratch_m.split_at_mut(m);
+    let (corr_z, rest) = rest.split_at_mut(m);
+    let (tmp_m, rest) = rest.split_at_mut(m);
+    let inner_m = &mut rest[..m];
+    let (err_x, corr_x) = scratch_n.split_at_mut(n);
+    let corr_x = &mut corr_x[..n];
+    once(rx, rz, dx, dz, inner_m);
+    let scale = T::one() + norm_inf(rx).max(norm_inf(rz));
+    let target = settings.refine_tolerance * scale;
+    let mut last_err: Option<T> = None;
+    for _ in 0..settings.refine_steps {
+        // err = (rx, rz) − [P, A_cᵀ; A_c, −H] (dx, dz).
+        symv_upper(p, n, dx, err_x);
+        con.mul_t_add(dz, err_x);
+        for i in 0..n {
+            err_x[i] = rx[i] - err_x[i];
+        }
+        con.mul(dx, err_z);
+        w_mul(con, scaling, dz, tmp_m, false);
+        w_mul(con, scaling, tmp_m, inner_m, false);
+        for i in 0..m {
+            let h_dz = if i >= d.n_eq { inner_m[i] } else { T::zero() };
+            err_z[i] = rz[i] - err_z[i] + h_dz;
+        }
+        let err = norm_inf(err_x).max(norm_inf(err_z));
+        super::trace!("   refine err {:?} target {:?}", err, target);
+        if let Some(previous) = last_err {
+            if !(err < previous) {
+                // The last correction did not help: undo it and stop.
+                for i in 0..n {
+                    dx[i] -= corr_x[i];
+                }
+                for i in 0..m {
+                    dz[i] -= corr_z[i];
+                }
+                break;
+            }
+        }
+        if err <= target {
+            break;
+        }
+        last_err = Some(err);
+        once(err_x, err_z, corr_x, corr_z, inner_m);
+        for i in 0..n {
+            dx[i] += corr_x[i];
+        }
+        for i in 0..m {
+            dz[i] += corr_z[i];
+        }
     }
 }
 
@@ -399,81 +557,14 @@ impl<T: RealField + Copy> DenseKkt<'_, T> {
         scratch_m: &mut [T],
     ) {
         let d = con.dims;
-        let (n, ne, m, k, nq, sd) = (d.n, d.n_eq, d.m(), d.k(), d.n_quad, d.soc_dim());
-        let s2 = sqrt2::<T>();
+        let (n, k) = (d.n, d.k());
         let (kx_diag, v, schur, qvec) = (&*self.kx_diag, &*self.v, &*self.schur, &*self.qvec);
         let (schur_diag, rest) = self.kvec.split_at_mut(k);
         let (ry, rest) = rest.split_at_mut(k);
         let y = &mut rest[..k];
-        let schur_diag = &*schur_diag;
-        let bdx = &mut scratch_m[..m];
-
-        // Right-hand side of the reduced system (dx holds it).
-        copy(rx, dx);
-        for j in 0..n {
-            let (up, lo) = (d.upper_start() + j, d.lower_start() + j);
-            let (wu, wl) = (scaling.w[up], scaling.w[lo]);
-            if wu > T::zero() {
-                dx[j] += rz[up] / (wu * wu);
-            }
-            if wl > T::zero() {
-                dx[j] -= rz[lo] / (wl * wl);
-            }
-        }
-        copy(&rz[..ne + d.n_ineq], &mut ry[..ne + d.n_ineq]);
-        for i in 0..nq {
-            let row = d.soc_start() + i * sd;
-            let (w, r) = (&scaling.w[row..row + sd], &rz[row..row + sd]);
-            let eta = scaling.eta[i];
-            // −η⁻² Bᵀ J r = −η⁻² (q_i (r₀ + r_last) + √2 Σ r_{1+l} L_l).
-            let inv_eta2 = T::one() / (eta * eta);
-            axpy(-inv_eta2 * (r[0] + r[sd - 1]), con.q_quad(i), dx);
-            for l in 0..d.rank {
-                axpy(-inv_eta2 * s2 * r[1 + l], con.l_col(i, l), dx);
-            }
-            // Row û: ûᵀdx − t̂/ρ̂ = w̄ᵀ J r / ‖u‖.
-            let wjr = w[0] * r[0] - dot(&w[1..], &r[1..]);
-            let norm = qvec[2 * nq + i];
-            ry[ne + d.n_ineq + i] = if norm > T::zero() {
-                wjr / norm
-            } else {
-                T::zero()
-            };
-        }
+        reduce_rhs(con, scaling, qvec, rx, rz, dx, ry);
         factored_solve(p, kx_diag, v, schur, schur_diag, n, k, dx, ry, y);
-
-        // Recover dz: equalities and inequalities directly, bounds dz = W⁻²(±dx − rz),
-        // cones dz = J w̄ t − η⁻² J (B dx − rz) with t = t̂/‖u‖.
-        fill(&mut dz[..m], T::zero());
-        copy(&y[..ne + d.n_ineq], &mut dz[..ne + d.n_ineq]);
-        for j in 0..n {
-            let (up, lo) = (d.upper_start() + j, d.lower_start() + j);
-            let (wu, wl) = (scaling.w[up], scaling.w[lo]);
-            if wu > T::zero() {
-                dz[up] = (dx[j] - rz[up]) / (wu * wu);
-            }
-            if wl > T::zero() {
-                dz[lo] = (-dx[j] - rz[lo]) / (wl * wl);
-            }
-        }
-        con.mul_cone_rows(dx, bdx);
-        for i in 0..nq {
-            let row = d.soc_start() + i * sd;
-            let w = &scaling.w[row..row + sd];
-            let eta = scaling.eta[i];
-            let inv_eta2 = T::one() / (eta * eta);
-            let norm = qvec[2 * nq + i];
-            let t = if norm > T::zero() {
-                y[ne + d.n_ineq + i] / norm
-            } else {
-                T::zero()
-            };
-            let out = &mut dz[row..row + sd];
-            out[0] = w[0] * t - inv_eta2 * (bdx[row] - rz[row]);
-            for j in 1..sd {
-                out[j] = -w[j] * t + inv_eta2 * (bdx[row + j] - rz[row + j]);
-            }
-        }
+        recover_dz(con, scaling, qvec, rz, dx, y, dz, scratch_m);
     }
 }
 

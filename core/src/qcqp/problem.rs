@@ -252,6 +252,22 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         }
     }
 
+    /// `out = A_c x` on the second-order-cone rows only (other rows of `out` untouched).
+    pub fn mul_soc_rows(&self, x: &[T], out: &mut [T]) {
+        let d = self.dims;
+        let sd = d.soc_dim();
+        let s2 = sqrt2::<T>();
+        for i in 0..d.n_quad {
+            let row = d.soc_start() + i * sd;
+            let gx = dot(self.q_quad(i), x);
+            out[row] = gx;
+            for k in 0..d.rank {
+                out[row + 1 + k] = -s2 * dot(self.l_col(i, k), x);
+            }
+            out[row + sd - 1] = -gx;
+        }
+    }
+
     /// `out += A_cᵀ z`, with `z` ignored on absent bound rows.
     pub fn mul_t_add(&self, z: &[T], out: &mut [T]) {
         let d = self.dims;

@@ -14,9 +14,10 @@ use nalgebra::RealField;
 /// | `tol_gap_abs`, `tol_gap_rel` | 1e-8 | 1e-5 |
 /// | `tol_infeasible_abs`, `tol_infeasible_rel` | 1e-8 | 1e-4 |
 /// | `reduced_tol` (for `AlmostSolved`) | 5e-5 | 1e-3 |
-/// | `static_reg` | 1e-9 | 1e-6 |
+/// | `static_reg` | 1e-12 | 1e-6 |
 /// | `dynamic_reg_threshold`, `dynamic_reg` | 1e-13, 1e-8 | 1e-6, 1e-5 |
 /// | `refine_steps` | 3 | 6 |
+/// | `refine_tolerance` | 1e-11 | 10 ε (1.2e-6) |
 /// | `step_fraction` | 0.99 | 0.99 |
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings<T> {
@@ -50,6 +51,8 @@ pub struct Settings<T> {
     pub dynamic_reg: T,
     /// Maximum iterative-refinement steps per KKT solve.
     pub refine_steps: usize,
+    /// Refinement stops once the KKT residual is at most this times `1 + ‖rhs‖∞`.
+    pub refine_tolerance: T,
     /// Fraction of the distance to the cone boundary a step may go.
     pub step_fraction: T,
 }
@@ -75,10 +78,15 @@ impl<T: RealField + Copy> Default for Settings<T> {
             tol_infeasible_abs: pick(1e-8, 1e-4),
             tol_infeasible_rel: pick(1e-8, 1e-4),
             reduced_tol: pick(5e-5, 1e-3),
-            static_reg: pick(1e-9, 1e-6),
+            static_reg: pick(1e-12, 1e-6),
             dynamic_reg_threshold: pick(1e-13, 1e-6),
             dynamic_reg: pick(1e-8, 1e-5),
             refine_steps: if double { 3 } else { 6 },
+            refine_tolerance: if double {
+                c(1e-11)
+            } else {
+                T::default_epsilon() * c(10.0)
+            },
             step_fraction: c(0.99),
         }
     }
@@ -143,6 +151,11 @@ impl<T: RealField + Copy> Settings<T> {
     /// Sets the maximum number of iterative-refinement steps.
     pub fn with_refine_steps(mut self, steps: usize) -> Self {
         self.refine_steps = steps;
+        self
+    }
+    /// Sets the refinement tolerance (relative to `1 + ‖rhs‖∞`).
+    pub fn with_refine_tolerance(mut self, tol: T) -> Self {
+        self.refine_tolerance = tol;
         self
     }
     /// Sets the step fraction (in `(0, 1)`).
