@@ -4,6 +4,8 @@
 //! lets the same code run on `f32`, `f64` and on forward-mode [`Dual`] numbers, which is how
 //! exact derivatives of the dynamics are obtained (no finite differences).
 
+mod f32_trig;
+
 use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// Arithmetic plus the three transcendental functions the dynamics use.
@@ -39,6 +41,11 @@ pub trait Scalar:
     fn sin(self) -> Self;
     /// Cosine.
     fn cos(self) -> Self;
+    /// Sine and cosine together (one range reduction where the implementation shares it).
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     /// Square root.
     fn sqrt(self) -> Self;
     /// The real (non-derivative) part, as `f64`, for checks such as finiteness.
@@ -68,6 +75,9 @@ impl Scalar for f64 {
     }
 }
 
+/// `sin`/`cos` are computed in `f32` (Cody–Waite reduction and polynomials; absolute error
+/// ≤ 1e-7 for `|x| < 8192`, NaN for NaN and infinities): `libm::sinf`/`cosf` work in `f64`,
+/// which is software on single-precision FPUs such as the Cortex-M4F's.
 impl Scalar for f32 {
     #[inline]
     fn from_f64(value: f64) -> Self {
@@ -75,11 +85,15 @@ impl Scalar for f32 {
     }
     #[inline]
     fn sin(self) -> Self {
-        libm::sinf(self)
+        f32_trig::sin_cos(self).0
     }
     #[inline]
     fn cos(self) -> Self {
-        libm::cosf(self)
+        f32_trig::sin_cos(self).1
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        f32_trig::sin_cos(self)
     }
     #[inline]
     fn sqrt(self) -> Self {
@@ -95,6 +109,10 @@ impl Scalar for f32 {
 ///
 /// Evaluating a function on duals seeded with `deriv = e_k` gives its value and its exact
 /// partial derivatives in one pass.
+///
+/// With the crate feature `compact-duals` the arithmetic and `sin`/`cos`/`sqrt` are not inlined:
+/// the generated model then calls one copy of each operation instead of repeating its `N`-lane
+/// loop at every use, which shrinks firmware several-fold (see `reports/firmware.md`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual<S, const N: usize> {
     /// The value.
@@ -124,96 +142,168 @@ impl<S: Scalar, const N: usize> Dual<S, N> {
         d
     }
 
+    // The kernels below take their operands by reference so that, when they are out of line
+    // (`compact-duals`), callers pass addresses instead of copying `N + 1` lanes per operand.
+
     #[inline(always)]
-    fn chain(self, value: S, slope: S) -> Self {
+    fn chain(&self, value: S, slope: S) -> Self {
         let mut deriv = self.deriv;
         for d in deriv.iter_mut() {
             *d *= slope;
         }
         Self { value, deriv }
     }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn add_ref(&self, rhs: &Self) -> Self {
+        let mut out = *self;
+        out.value += rhs.value;
+        for (a, b) in out.deriv.iter_mut().zip(rhs.deriv.iter()) {
+            *a += *b;
+        }
+        out
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn sub_ref(&self, rhs: &Self) -> Self {
+        let mut out = *self;
+        out.value -= rhs.value;
+        for (a, b) in out.deriv.iter_mut().zip(rhs.deriv.iter()) {
+            *a -= *b;
+        }
+        out
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn mul_ref(&self, rhs: &Self) -> Self {
+        let mut out = *self;
+        for (a, b) in out.deriv.iter_mut().zip(rhs.deriv.iter()) {
+            *a = *a * rhs.value + self.value * *b;
+        }
+        out.value = self.value * rhs.value;
+        out
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn div_ref(&self, rhs: &Self) -> Self {
+        let inv = S::one() / rhs.value;
+        let value = self.value * inv;
+        let mut out = *self;
+        for (a, b) in out.deriv.iter_mut().zip(rhs.deriv.iter()) {
+            *a = (*a - value * *b) * inv;
+        }
+        out.value = value;
+        out
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn neg_ref(&self) -> Self {
+        let mut out = *self;
+        out.value = -out.value;
+        for a in out.deriv.iter_mut() {
+            *a = -*a;
+        }
+        out
+    }
+
+    /// Scales by a factor already converted to `S` (the conversion stays at the call site,
+    /// where the factor is a constant).
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn scale_ref(&self, factor: S) -> Self {
+        let mut out = *self;
+        out.value *= factor;
+        for d in out.deriv.iter_mut() {
+            *d *= factor;
+        }
+        out
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn sin_ref(&self) -> Self {
+        let (sin, cos) = self.value.sin_cos();
+        self.chain(sin, cos)
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn cos_ref(&self) -> Self {
+        let (sin, cos) = self.value.sin_cos();
+        self.chain(cos, -sin)
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn sqrt_ref(&self) -> Self {
+        let root = self.value.sqrt();
+        self.chain(root, S::one() / (S::from_f64(2.0) * root))
+    }
 }
 
 impl<S: Scalar, const N: usize> Add for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
-    fn add(mut self, rhs: Self) -> Self {
-        self.value += rhs.value;
-        for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
-            *a += *b;
-        }
-        self
+    fn add(self, rhs: Self) -> Self {
+        self.add_ref(&rhs)
     }
 }
 
 impl<S: Scalar, const N: usize> Sub for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
-    fn sub(mut self, rhs: Self) -> Self {
-        self.value -= rhs.value;
-        for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
-            *a -= *b;
-        }
-        self
+    fn sub(self, rhs: Self) -> Self {
+        self.sub_ref(&rhs)
     }
 }
 
 impl<S: Scalar, const N: usize> Mul for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
-    fn mul(mut self, rhs: Self) -> Self {
-        for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
-            *a = *a * rhs.value + self.value * *b;
-        }
-        self.value *= rhs.value;
-        self
+    fn mul(self, rhs: Self) -> Self {
+        self.mul_ref(&rhs)
     }
 }
 
 impl<S: Scalar, const N: usize> Div for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
-    fn div(mut self, rhs: Self) -> Self {
-        let inv = S::one() / rhs.value;
-        let value = self.value * inv;
-        for (a, b) in self.deriv.iter_mut().zip(rhs.deriv.iter()) {
-            *a = (*a - value * *b) * inv;
-        }
-        self.value = value;
-        self
+    fn div(self, rhs: Self) -> Self {
+        self.div_ref(&rhs)
     }
 }
 
 impl<S: Scalar, const N: usize> Neg for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
-    fn neg(mut self) -> Self {
-        self.value = -self.value;
-        for a in self.deriv.iter_mut() {
-            *a = -*a;
-        }
-        self
+    fn neg(self) -> Self {
+        self.neg_ref()
     }
 }
 
 impl<S: Scalar, const N: usize> AddAssign for Dual<S, N> {
     #[inline(always)]
     fn add_assign(&mut self, rhs: Self) {
-        *self = *self + rhs;
+        *self = self.add_ref(&rhs);
     }
 }
 
 impl<S: Scalar, const N: usize> SubAssign for Dual<S, N> {
     #[inline(always)]
     fn sub_assign(&mut self, rhs: Self) {
-        *self = *self - rhs;
+        *self = self.sub_ref(&rhs);
     }
 }
 
 impl<S: Scalar, const N: usize> MulAssign for Dual<S, N> {
     #[inline(always)]
     fn mul_assign(&mut self, rhs: Self) {
-        *self = *self * rhs;
+        *self = self.mul_ref(&rhs);
     }
 }
 
@@ -223,25 +313,25 @@ impl<S: Scalar, const N: usize> Scalar for Dual<S, N> {
         Self::constant(S::from_f64(value))
     }
     #[inline(always)]
-    fn scale(mut self, factor: f64) -> Self {
-        self.value = self.value.scale(factor);
-        for d in self.deriv.iter_mut() {
-            *d = d.scale(factor);
-        }
-        self
+    fn scale(self, factor: f64) -> Self {
+        self.scale_ref(S::from_f64(factor))
     }
     #[inline(always)]
     fn sin(self) -> Self {
-        self.chain(self.value.sin(), self.value.cos())
+        self.sin_ref()
     }
     #[inline(always)]
     fn cos(self) -> Self {
-        self.chain(self.value.cos(), -self.value.sin())
+        self.cos_ref()
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (sin, cos) = self.value.sin_cos();
+        (self.chain(sin, cos), self.chain(cos, -sin))
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
-        let root = self.value.sqrt();
-        self.chain(root, S::one() / (S::from_f64(2.0) * root))
+        self.sqrt_ref()
     }
     #[inline(always)]
     fn real(self) -> f64 {
