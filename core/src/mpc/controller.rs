@@ -19,16 +19,18 @@ use super::condense::{
     condense, infinity, CondenseError, CondenseSettings, CondenseWorkspace, Horizon, HorizonQcqp,
 };
 use super::solver::{HorizonSolver, SolveSummary};
-use super::stage::StageError;
+use super::stage::{Stage, StageError};
 use crate::linearise::{
     linearise_stage, linearise_terminal, LinearisationError, LinearisationSettings,
-    StackedReference, StageLinearisation,
+    StackedReference, StageLinearisation, TaskGeometry, TerminalLinearisation,
 };
 use crate::model::RobotModel;
 use crate::qcqp::{DataError, Status};
 use crate::real::{all_finite, lit, Real};
 use crate::task::{TaskReference, TaskSet, MAX_TASK_DIM};
 use crate::wbc::{Wbc, WbcError, WbcSettings};
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
 use nalgebra::SVector;
 
 /// The nominal at one control sample: state `x^d`, input `u^d = [Γ^d; F^d_c]` and the
@@ -220,9 +222,9 @@ impl<
         const NQL: usize,
     > Mpc<T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
 {
-    /// A controller with zeroed buffers and no plan. On a small stack, construct it in a
-    /// `static` cell rather than by value.
-    pub fn new(settings: MpcSettings<T, NT>, tasks: TaskSet<T, K>) -> Self {
+    /// Compile-time checks of the const parameters (see the module docs).
+    #[inline(always)]
+    fn check_dimensions() {
         const { assert!(NX == 2 * NQ, "NX must be 2 NQ") };
         const { assert!(NU == NA + NC, "NU must be NA + NC") };
         const { assert!(NZ == NP * NV + 1, "NZ must be NP NV + 1") };
@@ -234,6 +236,12 @@ impl<
                 "stage form: (NV, NE) = (NA + NC, NC) or (NA, 0)"
             )
         };
+    }
+
+    /// A controller with zeroed buffers and no plan. On a small stack, construct it in a
+    /// `static` with [`Self::init_in`] rather than by value.
+    pub fn new(settings: MpcSettings<T, NT>, tasks: TaskSet<T, K>) -> Self {
+        Self::check_dimensions();
         Self {
             settings,
             tasks,
@@ -256,6 +264,96 @@ impl<
             cache_valid: false,
             cache_start: 0,
             cache_settings: settings,
+        }
+    }
+
+    /// Builds the controller directly in `slot` (e.g. a `static`), field by field, and returns
+    /// it: the same controller as [`Self::new`], but never as a whole on the stack (`new`
+    /// returns tens of kilobytes by value, which a microcontroller's stack may not hold).
+    #[inline(never)]
+    pub fn init_in(
+        slot: &mut MaybeUninit<Self>,
+        settings: MpcSettings<T, NT>,
+        tasks: TaskSet<T, K>,
+    ) -> &mut Self {
+        Self::check_dimensions();
+        let p = slot.as_mut_ptr();
+        // SAFETY: `p` points to `slot`, exclusively borrowed and large enough for `Self`;
+        // every field (and every field of `horizon`) is written exactly once below before the
+        // reference is formed; the exhaustive pattern at the end keeps the list complete.
+        unsafe {
+            addr_of_mut!((*p).settings).write(settings);
+            addr_of_mut!((*p).tasks).write(tasks);
+            // `Horizon::zeros` would build its stage arrays on the stack: fill them stage by stage.
+            let horizon = addr_of_mut!((*p).horizon);
+            let stages = addr_of_mut!((*horizon).stages).cast::<Stage<T, NX, NV, NE, NT, NC>>();
+            let geometry = addr_of_mut!((*horizon).geometry).cast::<TaskGeometry<T, NT, NQ>>();
+            for i in 0..NP {
+                emplace(stages.add(i), Stage::zeros);
+                emplace(geometry.add(i), TaskGeometry::zeros);
+            }
+            emplace(
+                addr_of_mut!((*horizon).terminal),
+                TerminalLinearisation::zeros,
+            );
+            addr_of_mut!((*horizon).input_lower).write([SVector::zeros(); NP]);
+            addr_of_mut!((*horizon).input_upper).write([SVector::zeros(); NP]);
+            addr_of_mut!((*horizon).nominal_velocity).write([SVector::zeros(); NP]);
+            addr_of_mut!((*horizon).initial_deviation).write(SVector::zeros());
+            emplace(addr_of_mut!((*p).qcqp), HorizonQcqp::zeros);
+            addr_of_mut!((*p).solution).write(SVector::zeros());
+            addr_of_mut!((*p).warm).write(SVector::zeros());
+            emplace(addr_of_mut!((*p).condense_ws), CondenseWorkspace::new);
+            emplace(addr_of_mut!((*p).stage_lin), StageLinearisation::zeros);
+            addr_of_mut!((*p).current).write(NominalPoint::zeros());
+            addr_of_mut!((*p).next).write(NominalPoint::zeros());
+            addr_of_mut!((*p).nominal_states).write([SVector::zeros(); NP]);
+            addr_of_mut!((*p).nominal_initial).write(SVector::zeros());
+            addr_of_mut!((*p).nominal_torque).write([SVector::zeros(); NP]);
+            emplace(addr_of_mut!((*p).wbc), Wbc::new);
+            addr_of_mut!((*p).plan_start).write(0);
+            addr_of_mut!((*p).plan_valid).write(false);
+            addr_of_mut!((*p).plan_solved).write(false);
+            addr_of_mut!((*p).has_solution).write(false);
+            addr_of_mut!((*p).cache_valid).write(false);
+            addr_of_mut!((*p).cache_start).write(0);
+            addr_of_mut!((*p).cache_settings).write(settings);
+            let mpc = &mut *p;
+            // Exhaustive patterns: adding a field to `Mpc` or `Horizon` fails to compile here
+            // until it is initialised above.
+            let Self {
+                settings: _,
+                tasks: _,
+                horizon:
+                    Horizon {
+                        stages: _,
+                        geometry: _,
+                        terminal: _,
+                        input_lower: _,
+                        input_upper: _,
+                        nominal_velocity: _,
+                        initial_deviation: _,
+                    },
+                qcqp: _,
+                solution: _,
+                warm: _,
+                condense_ws: _,
+                stage_lin: _,
+                current: _,
+                next: _,
+                nominal_states: _,
+                nominal_initial: _,
+                nominal_torque: _,
+                wbc: _,
+                plan_start: _,
+                plan_valid: _,
+                plan_solved: _,
+                has_solution: _,
+                cache_valid: _,
+                cache_start: _,
+                cache_settings: _,
+            } = mpc;
+            mpc
         }
     }
 
@@ -615,4 +713,15 @@ fn reinterpret_lin<
     }
     let any: &dyn core::any::Any = lin;
     any.downcast_ref()
+}
+
+/// Writes `make()` to `dst` in a frame of its own, so that building several large fields in
+/// turn needs stack for one of them at a time, not for all.
+///
+/// # Safety
+/// `dst` must be valid for writes and aligned; its old contents are overwritten, not dropped.
+#[inline(never)]
+unsafe fn emplace<V>(dst: *mut V, make: impl FnOnce() -> V) {
+    // SAFETY: guaranteed by the caller.
+    unsafe { dst.write(make()) }
 }

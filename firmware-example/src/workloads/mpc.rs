@@ -88,9 +88,9 @@ pub struct MpcRun {
 }
 
 impl MpcRun {
-    /// Builds the paper's MPC (default solver settings) in `slot`, field by field, so that only
-    /// the controller (`Mpc::new` returns it by value) and not the whole workload passes through
-    /// the stack; call [`MpcRun::generate_nominal`] next.
+    /// Builds the paper's MPC (default solver settings) in `slot`, field by field (the
+    /// controller with `Mpc::init_in`), so that the workspaces never pass through the stack;
+    /// call [`MpcRun::generate_nominal`] next.
     #[inline(never)]
     pub fn init(
         slot: &'static mut MaybeUninit<Self>,
@@ -102,10 +102,11 @@ impl MpcRun {
         // and `slot` is exclusively borrowed for 'static.
         unsafe {
             // Without the paper's tasks the controller gets none and every step fails.
-            addr_of_mut!((*p).mpc).write(ScorpioMpc10::new(
+            ScorpioMpc10::init_in(
+                &mut *addr_of_mut!((*p).mpc).cast::<MaybeUninit<ScorpioMpc10<Real>>>(),
                 scorpio::paper_settings(),
                 tasks.clone().unwrap_or_default(),
-            ));
+            );
             addr_of_mut!((*p).tasks).write(tasks);
             addr_of_mut!((*p).trajectory).write(scorpio::paper_trajectory());
             let stages = addr_of_mut!((*p).stages).cast::<NominalStage<Real, NQ, NA, NC, K>>();
