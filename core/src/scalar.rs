@@ -76,7 +76,7 @@ impl Scalar for f64 {
 }
 
 /// `sin`/`cos` are computed in `f32` (Cody–Waite reduction and polynomials; absolute error
-/// ≤ 1e-7 for `|x| < 8192`, NaN for NaN and infinities): `libm::sinf`/`cosf` work in `f64`,
+/// ≤ 1e-7 for `|x| ≤ 4e8`, NaN for NaN and infinities): `libm::sinf`/`cosf` work in `f64`,
 /// which is software on single-precision FPUs such as the Cortex-M4F's.
 impl Scalar for f32 {
     #[inline]

@@ -487,11 +487,13 @@ impl<
         let first_new = if same_model && index >= self.cache_start && index - self.cache_start < NP
         {
             let shift = index - self.cache_start;
-            self.horizon.stages.rotate_left(shift);
-            self.horizon.geometry.rotate_left(shift);
-            self.horizon.nominal_velocity.rotate_left(shift);
-            self.nominal_torque.rotate_left(shift);
-            self.nominal_states.rotate_left(shift);
+            // Move the kept stages to the front; the `shift` at the end are rebuilt below
+            // (a copy, not a rotation: `rotate_left` costs 4 KB of code and stack buffer).
+            self.horizon.stages.copy_within(shift.., 0);
+            self.horizon.geometry.copy_within(shift.., 0);
+            self.horizon.nominal_velocity.copy_within(shift.., 0);
+            self.nominal_torque.copy_within(shift.., 0);
+            self.nominal_states.copy_within(shift.., 0);
             if shift == 0 {
                 NP
             } else {

@@ -145,7 +145,7 @@ pub fn run<W: Workload>(
         }
     }
     let recorded = &mut counts[..steps];
-    recorded.sort_unstable();
+    insertion_sort(recorded);
     let median = match steps {
         0 => 0,
         n if n % 2 == 1 => recorded[n / 2],
@@ -163,4 +163,15 @@ pub fn run<W: Workload>(
         crate::stack::phase_peak_bytes()
     );
     failed
+}
+
+/// Sorts a few hundred counts in place (`core`'s sort would add some 5 KB of flash).
+fn insertion_sort(values: &mut [u32]) {
+    for i in 1..values.len() {
+        let mut j = i;
+        while j > 0 && values[j - 1] > values[j] {
+            values.swap(j - 1, j);
+            j -= 1;
+        }
+    }
 }

@@ -63,9 +63,10 @@ impl Workload for ModelTerms {
     fn prepare(&mut self, k: usize) -> bool {
         let phase = k as f64 * 0.37;
         for (j, (q, qd)) in self.q.iter_mut().zip(self.qd.iter_mut()).enumerate() {
-            let angle = phase + j as f64;
-            *q = Real::from_f64(ScorpioReduced::PAPER_INITIAL[j] + 0.2 * libm::sin(angle));
-            *qd = Real::from_f64(0.5 * libm::cos(angle));
+            // `Real`'s own sin/cos: f64 `libm` would add its range reduction to the f32 build.
+            let (sin, cos) = Real::from_f64(phase + j as f64).sin_cos();
+            *q = Real::from_f64(ScorpioReduced::PAPER_INITIAL[j]) + Real::from_f64(0.2) * sin;
+            *qd = Real::from_f64(0.5) * cos;
         }
         true
     }
