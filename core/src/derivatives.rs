@@ -120,6 +120,50 @@ impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWor
     }
 }
 
+impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWorkspace<T, NQ, NC> {
+    /// `J_c(q)` with `∂J_c/∂q_k` in derivative lane `k`, from the last successful
+    /// [`forward_dynamics_derivatives`] (it is evaluated there anyway; the MPC linearisation
+    /// reuses it for the loop-closure rows).
+    pub fn constraint_jacobian_partials(&self) -> &SMatrix<Dual<T, NQ>, NC, NQ> {
+        &self.jacobian_dual
+    }
+
+    /// Evaluates `M(q)` and `J_c(q)` and factorises `M` (no dynamics): what a caller needs for
+    /// [`Self::solve_mass_mut`] at a state where no forward dynamics are wanted.
+    pub fn load_mass<M, const NA: usize>(
+        &mut self,
+        model: &M,
+        q: &SVector<T, NQ>,
+    ) -> Result<(), DynamicsError>
+    where
+        M: RobotModel<NQ, NA, NC>,
+    {
+        if !all_finite(q) {
+            return Err(DynamicsError::NonFiniteInput);
+        }
+        model.mass_matrix(q, &mut self.mass);
+        model.constraint_jacobian(q, &mut self.constraint_jacobian);
+        factor_mass(self)
+    }
+}
+
+/// `q` as duals seeded with one derivative direction per joint (lane `k` is `∂/∂q_k`): all a
+/// function of `q` alone needs, and, with `q̇` held constant, the `q` half of a state derivative.
+pub fn position_duals<T: Scalar, const NQ: usize>(q: &SVector<T, NQ>) -> SVector<Dual<T, NQ>, NQ> {
+    let mut out = SVector::<Dual<T, NQ>, NQ>::from_element(Dual::constant(T::zero()));
+    for k in 0..NQ {
+        out[k] = Dual::variable(q[k], k);
+    }
+    out
+}
+
+/// `v` as constant duals (all derivative lanes zero).
+pub fn constant_duals<T: Scalar, const NQ: usize, const N: usize>(
+    v: &SVector<T, NQ>,
+) -> SVector<Dual<T, N>, NQ> {
+    v.map(Dual::constant)
+}
+
 /// Forward dynamics and their partial derivatives (row `i` is `q̈_i`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ForwardDynamicsDerivatives<T: Scalar, const NQ: usize> {
@@ -238,11 +282,9 @@ where
     out.qdd.copy_from(&ws.qdd);
 
     // ∂/∂q of ID(q, q̇, q̈) + J_c(q)ᵀ F_c, q seeded along every joint.
-    for k in 0..NQ {
-        ws.q_dual[k] = Dual::variable(q[k], k);
-        ws.qd_dual[k] = Dual::constant(qd[k]);
-        ws.qdd_dual[k] = Dual::constant(ws.qdd[k]);
-    }
+    ws.q_dual = position_duals(q);
+    ws.qd_dual = constant_duals(qd);
+    ws.qdd_dual = constant_duals(&ws.qdd);
     model.inverse_dynamics(&ws.q_dual, &ws.qd_dual, &ws.qdd_dual, &mut ws.tau_dual);
     model.constraint_jacobian(&ws.q_dual, &mut ws.jacobian_dual);
     for i in 0..NQ {

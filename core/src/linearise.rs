@@ -7,7 +7,8 @@
 //! (an IK nominal is not dynamically consistent):
 //! `δx_{i+1} = A_i δx_i + B_i δu_i + d_i`.
 //!
-//! Derivatives are exact, from forward-mode [`Dual`] numbers through the model: with
+//! Derivatives are exact, from forward-mode [`Dual`] numbers through the model (the dual passes
+//! of [`crate::derivatives`], `NQ` lanes each, shared with the rest of the stage): with
 //! `ID(q, q̇, q̈) = M q̈ + b`, differentiating `ID(q, q̇, q̈(q, q̇)) = UᵀΓ − J_c(q)ᵀF_c` gives
 //! `∂q̈/∂x = −M⁻¹ (∂ID/∂x + ∂(J_cᵀF_c)/∂x)` at fixed `q̈`, and `∂q̈/∂u = M⁻¹ [Uᵀ, −J_cᵀ]`.
 //!
@@ -16,9 +17,17 @@
 //! acceleration error of the cost, and the task positions and Jacobians of the hierarchy
 //! constraints.
 
-use crate::model::{FrameKinematics, ModelError, RobotModel};
-use crate::scalar::{Dual, Scalar};
+mod rows;
+
+use crate::derivatives::{
+    constant_duals, forward_dynamics_derivatives, position_duals, DynamicsError, DynamicsWorkspace,
+    ForwardDynamicsDerivatives,
+};
+use crate::model::{ModelError, RobotModel};
+use crate::real::{all_finite, lit, Real};
+use crate::scalar::Dual;
 use nalgebra::{RealField, SMatrix, SVector};
+use rows::{row_kinematics, task_weight};
 
 /// Why a linearisation could not be computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -266,34 +275,7 @@ pub struct LinearisationSettings<T, const NT: usize> {
     pub weight: TaskWeight<T>,
 }
 
-fn cst<T: Scalar>(v: f64) -> T {
-    <T as Scalar>::from_f64(v)
-}
-
-fn zero<T: Scalar>() -> T {
-    <T as Scalar>::zero()
-}
-
-fn one<T: Scalar>() -> T {
-    <T as Scalar>::one()
-}
-
-type D<T, const N: usize> = Dual<T, N>;
-
-/// The `q` part of `x` as seeded duals (directions `0..NQ` for `q`, `NQ..2NQ` for `q̇`).
-fn seeded_state<T: Scalar, const NQ: usize, const NX: usize>(
-    x: &SVector<T, NX>,
-) -> (SVector<D<T, NX>, NQ>, SVector<D<T, NX>, NQ>) {
-    let mut q = SVector::<D<T, NX>, NQ>::from_element(D::constant(zero::<T>()));
-    let mut qd = q;
-    for j in 0..NQ {
-        q[j] = D::variable(x[j], j);
-        qd[j] = D::variable(x[NQ + j], NQ + j);
-    }
-    (q, qd)
-}
-
-fn split_state<T: RealField + Copy, const NQ: usize, const NX: usize>(
+fn split_state<T: Real, const NQ: usize, const NX: usize>(
     x: &SVector<T, NX>,
 ) -> (SVector<T, NQ>, SVector<T, NQ>) {
     let mut q = SVector::<T, NQ>::zeros();
@@ -305,12 +287,17 @@ fn split_state<T: RealField + Copy, const NQ: usize, const NX: usize>(
     (q, qd)
 }
 
-fn all_finite<T: Scalar, const R: usize, const C: usize>(m: &SMatrix<T, R, C>) -> bool {
-    m.iter().all(|v| v.real().is_finite())
+impl From<DynamicsError> for LinearisationError {
+    fn from(e: DynamicsError) -> Self {
+        match e {
+            DynamicsError::NonFiniteInput => Self::Model(ModelError::NonFiniteInput),
+            DynamicsError::MassNotPositiveDefinite => Self::SingularMassMatrix,
+            DynamicsError::NonFiniteResult => Self::NonFinite,
+        }
+    }
 }
 
-/// Exact `q̈` and its derivatives at `(x, u)`; also returns `J_c` and the Cholesky factor
-/// of `M` via `out`-style buffers the caller does not need to keep.
+/// Exact `q̈` and its derivatives at `(x, u)` (see the module docs).
 pub fn acceleration_derivatives<
     Model,
     T,
@@ -327,7 +314,32 @@ pub fn acceleration_derivatives<
 ) -> Result<(), LinearisationError>
 where
     Model: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
+    T: Real,
+{
+    let mut ws = DynamicsWorkspace::<T, NQ, NC>::new();
+    acceleration_derivatives_in::<Model, T, NQ, NA, NC, NX, NU>(model, x, u, &mut ws, out)
+}
+
+/// [`acceleration_derivatives`] with caller buffers: afterwards `ws` holds `M`'s factor, `J_c`
+/// and its `q` partials at `x`.
+fn acceleration_derivatives_in<
+    Model,
+    T,
+    const NQ: usize,
+    const NA: usize,
+    const NC: usize,
+    const NX: usize,
+    const NU: usize,
+>(
+    model: &Model,
+    x: &SVector<T, NX>,
+    u: &SVector<T, NU>,
+    ws: &mut DynamicsWorkspace<T, NQ, NC>,
+    out: &mut AccelerationDerivatives<T, NQ, NX, NU>,
+) -> Result<(), LinearisationError>
+where
+    Model: RobotModel<NQ, NA, NC>,
+    T: Real,
 {
     const { assert!(NX == 2 * NQ, "NX must be 2 NQ") };
     const { assert!(NU == NA + NC, "NU must be NA + NC") };
@@ -335,178 +347,104 @@ where
         return Err(LinearisationError::Model(ModelError::NonFiniteInput));
     }
     let (q, qd) = split_state::<T, NQ, NX>(x);
-    let mut mass = SMatrix::<T, NQ, NQ>::zeros();
-    model.mass_matrix(&q, &mut mass);
-    let mut bias = SVector::<T, NQ>::zeros();
-    model.bias(&q, &qd, &mut bias);
-    let mut jc = SMatrix::<T, NC, NQ>::zeros();
-    model.constraint_jacobian(&q, &mut jc);
-    let chol = mass
-        .cholesky()
-        .ok_or(LinearisationError::SingularMassMatrix)?;
-
-    // rhs = UᵀΓ − J_cᵀF_c − b
-    let mut rhs = -bias;
+    // τ = UᵀΓ, F_c from the input.
+    let mut tau = SVector::<T, NQ>::zeros();
     for (k, &joint) in Model::ACTUATED.iter().enumerate() {
-        if let Some(r) = rhs.get_mut(joint) {
-            *r += u[k];
+        if let Some(t) = tau.get_mut(joint) {
+            *t += u[k];
         }
     }
+    let mut force = SVector::<T, NC>::zeros();
     for r in 0..NC {
-        let f = u[NA + r];
-        for j in 0..NQ {
-            rhs[j] -= jc[(r, j)] * f;
-        }
+        force[r] = u[NA + r];
     }
-    out.qdd = rhs;
-    chol.solve_mut(&mut out.qdd);
-
-    // Partials at fixed q̈: ∂ID/∂x + ∂(J_cᵀF_c)/∂x, as an NQ × NX matrix.
-    let (qdual, qddual) = seeded_state::<T, NQ, NX>(x);
-    let qdd_const = out.qdd.map(D::<T, NX>::constant);
-    let mut id = SVector::<D<T, NX>, NQ>::from_element(D::constant(zero::<T>()));
-    model.inverse_dynamics(&qdual, &qddual, &qdd_const, &mut id);
-    let mut jc_dual = SMatrix::<D<T, NX>, NC, NQ>::from_element(D::constant(zero::<T>()));
-    model.constraint_jacobian(&qdual, &mut jc_dual);
+    let mut partials = ForwardDynamicsDerivatives::<T, NQ>::new();
+    forward_dynamics_derivatives(model, &q, &qd, &tau, &force, ws, &mut partials)?;
+    out.qdd = partials.qdd;
     for j in 0..NQ {
-        let mut g = id[j];
-        for r in 0..NC {
-            g += jc_dual[(r, j)] * D::constant(u[NA + r]);
-        }
-        for k in 0..NX {
-            out.dqdd_dx[(j, k)] = -g.deriv[k];
+        for k in 0..NQ {
+            out.dqdd_dx[(j, k)] = partials.dqdd_dq[(j, k)];
+            out.dqdd_dx[(j, NQ + k)] = partials.dqdd_dqd[(j, k)];
         }
     }
-    chol.solve_mut(&mut out.dqdd_dx);
 
     // ∂q̈/∂u = M⁻¹ [Uᵀ, −J_cᵀ]
-    out.dqdd_du.fill(zero::<T>());
+    out.dqdd_du.fill(lit(0.0));
     for (k, &joint) in Model::ACTUATED.iter().enumerate() {
         if joint < NQ {
-            out.dqdd_du[(joint, k)] = one::<T>();
+            out.dqdd_du[(joint, k)] = lit(1.0);
         }
     }
     for r in 0..NC {
         for j in 0..NQ {
-            out.dqdd_du[(j, NA + r)] = -jc[(r, j)];
+            out.dqdd_du[(j, NA + r)] = -ws.constraint_jacobian[(r, j)];
         }
     }
-    chol.solve_mut(&mut out.dqdd_du);
-
-    if !all_finite(&out.qdd) || !all_finite(&out.dqdd_dx) || !all_finite(&out.dqdd_du) {
+    if !ws.solve_mass_mut(&mut out.dqdd_du) {
+        return Err(LinearisationError::SingularMassMatrix);
+    }
+    if !all_finite(&out.dqdd_du) {
         return Err(LinearisationError::NonFinite);
     }
     Ok(())
 }
 
-/// Dual-number kinematics of every task row at one state: position, Jacobian row and
-/// velocity `J q̇` with derivatives in `x`, plus `J̇ q̇`.
-struct RowKinematics<T: Scalar, const NT: usize, const NQ: usize, const NX: usize> {
-    position: [D<T, NX>; NT],
-    velocity: [D<T, NX>; NT],
-    /// `J(q) q̈_const + J̇ q̇` when an acceleration was given, else `J̇q̇`.
-    acceleration: [D<T, NX>; NT],
-    jacobian: SMatrix<T, NT, NQ>,
-}
-
-fn row_kinematics<
+/// Loop closure `h = J_c q̈ + J̇_c q̇ + 2α J_c q̇ + α² f_c` and its partials at fixed `q̈`
+/// (`NC × NX`). `ws` holds `J_c` and its `q` partials at `q`. Only `q` is differentiated by
+/// duals: `∂f_c/∂q = J_c`, and `J̇_c q̇` is quadratic in `q̇` (`∂/∂q̇ = 2 ∂(J_c q̇)/∂q`).
+#[allow(clippy::too_many_arguments)]
+fn closure_partials<
     Model,
     T,
     const NQ: usize,
     const NA: usize,
     const NC: usize,
     const NX: usize,
+    const NU: usize,
     const NT: usize,
 >(
     model: &Model,
-    tasks: &[TaskRow<T>; NT],
-    x: &SVector<T, NX>,
-    qdd: &SVector<T, NQ>,
-) -> Result<RowKinematics<T, NT, NQ, NX>, LinearisationError>
-where
-    Model: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
-{
-    let (qdual, qddual) = seeded_state::<T, NQ, NX>(x);
-    let dzero = D::<T, NX>::constant(zero::<T>());
-    let mut out = RowKinematics {
-        position: [dzero; NT],
-        velocity: [dzero; NT],
-        acceleration: [dzero; NT],
-        jacobian: SMatrix::zeros(),
-    };
-    let mut kin = FrameKinematics::<D<T, NX>, NQ>::zeros();
-    let mut loaded: Option<usize> = None;
-    for (r, row) in tasks.iter().enumerate() {
-        if row.axis > 2 {
-            return Err(LinearisationError::BadTaskAxis);
-        }
-        if loaded != Some(row.frame) {
-            model.frame_kinematics(row.frame, &qdual, &qddual, &mut kin)?;
-            loaded = Some(row.frame);
-        }
-        out.position[r] = kin.position[row.axis];
-        let mut vel = dzero;
-        let mut acc = kin.bias[row.axis];
-        for j in 0..NQ {
-            let jj = kin.jacobian[(row.axis, j)];
-            vel += jj * qddual[j];
-            acc += jj * D::constant(qdd[j]);
-            out.jacobian[(r, j)] = jj.value;
-        }
-        out.velocity[r] = vel;
-        out.acceleration[r] = acc;
-    }
-    Ok(out)
-}
-
-/// `Λ = (J M⁻¹ N_cᵀ Jᵀ + μI)⁻¹` for the stacked task rows, or the per-level diagonal.
-fn task_weight<Model, T, const NQ: usize, const NA: usize, const NC: usize, const NT: usize>(
-    model: &Model,
-    settings_weight: &TaskWeight<T>,
-    tasks: &[TaskRow<T>; NT],
+    alpha: T,
     q: &SVector<T, NQ>,
-    jacobian: &SMatrix<T, NT, NQ>,
-    out: &mut SMatrix<T, NT, NT>,
-) -> Result<(), LinearisationError>
-where
+    qd: &SVector<T, NQ>,
+    qdd: &SVector<T, NQ>,
+    ws: &DynamicsWorkspace<T, NQ, NC>,
+    value: &mut SVector<T, NC>,
+    dx: &mut SMatrix<T, NC, NX>,
+) where
     Model: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
+    T: Real,
 {
-    match settings_weight {
-        TaskWeight::PerLevel(levels) => {
-            out.fill(zero::<T>());
-            for (r, row) in tasks.iter().enumerate() {
-                out[(r, r)] = levels.get(row.level).copied().unwrap_or(one::<T>());
-            }
-            Ok(())
+    let jc_dual = ws.constraint_jacobian_partials();
+    let mut jcdot_qd = SVector::<Dual<T, NQ>, NC>::from_element(Dual::constant(lit(0.0)));
+    model.constraint_bias(
+        &position_duals(q),
+        &constant_duals::<T, NQ, NQ>(qd),
+        &mut jcdot_qd,
+    );
+    let mut fc = SVector::<T, NC>::zeros();
+    model.loop_residual(q, &mut fc);
+    let two_alpha = lit::<T>(2.0) * alpha;
+    let alpha_sq = alpha * alpha;
+    for r in 0..NC {
+        let mut h = jcdot_qd[r].value + alpha_sq * fc[r];
+        for j in 0..NQ {
+            let jj = jc_dual[(r, j)].value;
+            h += jj * qdd[j] + two_alpha * jj * qd[j];
         }
-        TaskWeight::TaskInertia { regularisation } => {
-            let mut mass = SMatrix::<T, NQ, NQ>::zeros();
-            model.mass_matrix(q, &mut mass);
-            let chol = mass
-                .cholesky()
-                .ok_or(LinearisationError::SingularMassMatrix)?;
-            let mut jc = SMatrix::<T, NC, NQ>::zeros();
-            model.constraint_jacobian(q, &mut jc);
-            let minv_jt = chol.solve(&jacobian.transpose()); // NQ × NT
-            let minv_jct = chol.solve(&jc.transpose()); // NQ × NC
-            let lambda_c_inv = jc * minv_jct; // NC × NC
-            let lambda_c_chol = lambda_c_inv
-                .cholesky()
-                .ok_or(LinearisationError::SingularTaskInertia)?;
-            let jc_minv_jt = jc * minv_jt; // NC × NT
-            let corr = lambda_c_chol.solve(&jc_minv_jt); // NC × NT
-            let mut inv = jacobian * minv_jt - jc_minv_jt.transpose() * corr;
-            for r in 0..NT {
-                inv[(r, r)] += *regularisation;
+        value[r] = h;
+        for k in 0..NQ {
+            // ∂(J_c q̈)/∂q_k and ∂(J_c q̇)/∂q_k.
+            let mut jc_qdd_dq = lit::<T>(0.0);
+            let mut jc_qd_dq = lit::<T>(0.0);
+            for j in 0..NQ {
+                let djj = jc_dual[(r, j)].deriv[k];
+                jc_qdd_dq += djj * qdd[j];
+                jc_qd_dq += djj * qd[j];
             }
-            let inv = (inv + inv.transpose()) * cst::<T>(0.5);
-            let chol = inv
-                .cholesky()
-                .ok_or(LinearisationError::SingularTaskInertia)?;
-            *out = chol.inverse();
-            Ok(())
+            let jk = jc_dual[(r, k)].value;
+            dx[(r, k)] = jcdot_qd[r].deriv[k] + jc_qdd_dq + two_alpha * jc_qd_dq + alpha_sq * jk;
+            dx[(r, NQ + k)] = lit::<T>(2.0) * jc_qd_dq + two_alpha * jk;
         }
     }
 }
@@ -533,17 +471,19 @@ pub fn linearise_stage<
 ) -> Result<(), LinearisationError>
 where
     Model: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
+    T: Real,
 {
+    let mut ws = DynamicsWorkspace::<T, NQ, NC>::new();
     let mut acc = AccelerationDerivatives::<T, NQ, NX, NU>::zeros();
-    acceleration_derivatives::<Model, T, NQ, NA, NC, NX, NU>(model, x, u, &mut acc)?;
+    acceleration_derivatives_in::<Model, T, NQ, NA, NC, NX, NU>(model, x, u, &mut ws, &mut acc)?;
     let dt = settings.dt;
+    let (q, qd) = split_state::<T, NQ, NX>(x);
 
     // Dynamics: A = I + Δt [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = Δt [[0], [∂q̈/∂u]].
-    out.a.fill(zero::<T>());
-    out.b.fill(zero::<T>());
+    out.a.fill(lit(0.0));
+    out.b.fill(lit(0.0));
     for k in 0..NX {
-        out.a[(k, k)] = one::<T>();
+        out.a[(k, k)] = lit(1.0);
     }
     for j in 0..NQ {
         out.a[(j, NQ + j)] += dt;
@@ -557,87 +497,58 @@ where
         out.defect[NQ + j] = x[NQ + j] + dt * acc.qdd[j] - x_next[NQ + j];
     }
 
-    // Loop closure: h = J_c q̈ + J̇_c q̇ + 2α J_c q̇ + α² f_c, partials at fixed q̈ by duals.
-    let (qdual, qddual) = seeded_state::<T, NQ, NX>(x);
-    let dzero = D::<T, NX>::constant(zero::<T>());
-    let mut jc_dual = SMatrix::<D<T, NX>, NC, NQ>::from_element(dzero);
-    model.constraint_jacobian(&qdual, &mut jc_dual);
-    let mut jcdot_qd = SVector::<D<T, NX>, NC>::from_element(dzero);
-    model.constraint_bias(&qdual, &qddual, &mut jcdot_qd);
-    let mut fc = SVector::<D<T, NX>, NC>::from_element(dzero);
-    model.loop_residual(&qdual, &mut fc);
-    let alpha = D::<T, NX>::constant(settings.baumgarte);
-    let two = D::<T, NX>::constant(cst(2.0));
-    for r in 0..NC {
-        let mut h = jcdot_qd[r] + alpha * alpha * fc[r];
-        let mut jc_qd = dzero;
-        for j in 0..NQ {
-            h += jc_dual[(r, j)] * D::constant(acc.qdd[j]);
-            jc_qd += jc_dual[(r, j)] * qddual[j];
-        }
-        h += two * alpha * jc_qd;
-        out.closure.value[r] = h.value;
-        for k in 0..NX {
-            let mut total = h.deriv[k];
-            for j in 0..NQ {
-                total += jc_dual[(r, j)].value * acc.dqdd_dx[(j, k)];
-            }
-            out.closure.dx[(r, k)] = total;
-        }
-        for k in 0..NU {
-            let mut total = zero::<T>();
-            for j in 0..NQ {
-                total += jc_dual[(r, j)].value * acc.dqdd_du[(j, k)];
-            }
-            out.closure.du[(r, k)] = total;
-        }
-    }
+    // Loop closure, then the chain rule through q̈(x, u): ∂h/∂x += J_c ∂q̈/∂x, ∂h/∂u = J_c ∂q̈/∂u.
+    closure_partials::<Model, T, NQ, NA, NC, NX, NU, NT>(
+        model,
+        settings.baumgarte,
+        &q,
+        &qd,
+        &acc.qdd,
+        &ws,
+        &mut out.closure.value,
+        &mut out.closure.dx,
+    );
+    let jc = &ws.constraint_jacobian;
+    out.closure.dx.gemm(lit(1.0), jc, &acc.dqdd_dx, lit(1.0));
+    out.closure.du.gemm(lit(1.0), jc, &acc.dqdd_du, lit(0.0));
 
-    // Task acceleration error ρ = J q̈ + J̇ q̇ − (ẍ_ref + K_p (x^d − x) + K_v (ẋ^d − ẋ)).
-    let kin = row_kinematics::<Model, T, NQ, NA, NC, NX, NT>(model, &settings.tasks, x, &acc.qdd)?;
+    // Task acceleration error ρ = J q̈ + J̇ q̇ − (ẍ_ref + K_p (x^d − p) + K_v (ẋ^d − J q̇)).
+    let kin =
+        row_kinematics::<Model, T, NQ, NA, NC, NT>(model, &settings.tasks, &q, &qd, &acc.qdd)?;
+    out.task_error
+        .du
+        .gemm(lit(1.0), &kin.jacobian, &acc.dqdd_du, lit(0.0));
     for (r, row) in settings.tasks.iter().enumerate() {
-        let kp = D::<T, NX>::constant(row.kp);
-        let kv = D::<T, NX>::constant(row.kv);
-        let desired = D::constant(reference.acceleration[r])
-            + kp * (D::constant(reference.position[r]) - kin.position[r])
-            + kv * (D::constant(reference.velocity[r]) - kin.velocity[r]);
-        let err = kin.acceleration[r] - desired;
-        out.task_error.value[r] = err.value;
-        for k in 0..NU {
-            let mut total = zero::<T>();
-            for j in 0..NQ {
-                total += kin.jacobian[(r, j)] * acc.dqdd_du[(j, k)];
-            }
-            out.task_error.du[(r, k)] = total;
-        }
-        for k in 0..NX {
-            out.task_error.dx[(r, k)] = match settings.cost_form {
-                CostForm::Exact => {
-                    let mut total = err.deriv[k];
-                    for j in 0..NQ {
-                        total += kin.jacobian[(r, j)] * acc.dqdd_dx[(j, k)];
-                    }
-                    total
-                }
-                CostForm::Paper => {
-                    if k < NQ {
-                        row.kp * kin.jacobian[(r, k)]
-                    } else {
-                        row.kv * kin.jacobian[(r, k - NQ)]
-                    }
-                }
+        let desired = reference.acceleration[r]
+            + row.kp * (reference.position[r] - kin.position[r])
+            + row.kv * (reference.velocity[r] - kin.velocity[r]);
+        out.task_error.value[r] = kin.acceleration[r] - desired;
+        for k in 0..NQ {
+            let (dq, dqd) = match settings.cost_form {
+                CostForm::Exact => (
+                    kin.acceleration_dq[(r, k)]
+                        + row.kp * kin.position_dq[(r, k)]
+                        + row.kv * kin.velocity_dq[(r, k)],
+                    lit::<T>(2.0) * kin.velocity_dq[(r, k)] + row.kv * kin.jacobian[(r, k)],
+                ),
+                CostForm::Paper => (row.kp * kin.jacobian[(r, k)], row.kv * kin.jacobian[(r, k)]),
             };
+            out.task_error.dx[(r, k)] = dq;
+            out.task_error.dx[(r, NQ + k)] = dqd;
         }
-        out.geometry.residual[r] = reference.position[r] - kin.position[r].value;
+        out.geometry.residual[r] = reference.position[r] - kin.position[r];
+    }
+    if settings.cost_form == CostForm::Exact {
+        out.task_error
+            .dx
+            .gemm(lit(1.0), &kin.jacobian, &acc.dqdd_dx, lit(1.0));
     }
     out.geometry.jacobian = kin.jacobian;
-    let (q, _) = split_state::<T, NQ, NX>(x);
-    task_weight::<Model, T, NQ, NA, NC, NT>(
-        model,
+    task_weight(
         &settings.weight,
         &settings.tasks,
-        &q,
         &kin.jacobian,
+        &ws,
         &mut out.weight,
     )?;
 
@@ -677,33 +588,34 @@ pub fn linearise_terminal<
 ) -> Result<(), LinearisationError>
 where
     Model: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
+    T: Real,
 {
     const { assert!(NX == 2 * NQ, "NX must be 2 NQ") };
     if !all_finite(x) {
         return Err(LinearisationError::Model(ModelError::NonFiniteInput));
     }
+    let (q, qd) = split_state::<T, NQ, NX>(x);
     let qdd = SVector::<T, NQ>::zeros();
-    let kin = row_kinematics::<Model, T, NQ, NA, NC, NX, NT>(model, &settings.tasks, x, &qdd)?;
+    let kin = row_kinematics::<Model, T, NQ, NA, NC, NT>(model, &settings.tasks, &q, &qd, &qdd)?;
     for (r, row) in settings.tasks.iter().enumerate() {
-        let kp = D::<T, NX>::constant(row.kp);
-        let kv = D::<T, NX>::constant(row.kv);
-        let pd = kp * (D::constant(reference.position[r]) - kin.position[r])
-            + kv * (D::constant(reference.velocity[r]) - kin.velocity[r]);
-        out.value[r] = pd.value;
-        for k in 0..NX {
-            out.dx[(r, k)] = pd.deriv[k];
+        out.value[r] = row.kp * (reference.position[r] - kin.position[r])
+            + row.kv * (reference.velocity[r] - kin.velocity[r]);
+        for k in 0..NQ {
+            out.dx[(r, k)] = -(row.kp * kin.position_dq[(r, k)] + row.kv * kin.velocity_dq[(r, k)]);
+            out.dx[(r, NQ + k)] = -(row.kv * kin.jacobian[(r, k)]);
         }
-        out.geometry.residual[r] = reference.position[r] - kin.position[r].value;
+        out.geometry.residual[r] = reference.position[r] - kin.position[r];
     }
     out.geometry.jacobian = kin.jacobian;
-    let (q, _) = split_state::<T, NQ, NX>(x);
-    task_weight::<Model, T, NQ, NA, NC, NT>(
-        model,
+    let mut ws = DynamicsWorkspace::<T, NQ, NC>::new();
+    if matches!(settings.weight, TaskWeight::TaskInertia { .. }) {
+        ws.load_mass::<Model, NA>(model, &q)?;
+    }
+    task_weight(
         &settings.weight,
         &settings.tasks,
-        &q,
         &kin.jacobian,
+        &ws,
         &mut out.weight,
     )?;
     if all_finite(&out.value) && all_finite(&out.dx) && all_finite(&out.weight) {

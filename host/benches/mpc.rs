@@ -4,10 +4,12 @@
 //! `cargo bench -p hmpc --bench mpc`. Two patterns:
 //! - `receding/*`: the 27 re-plans of the run in order (the controller re-linearises only the
 //!   `N_e` new stages per plan, warm start from the shifted solution); time per run of 27;
-//! - `cold/*`: one plan from scratch (all `N_p` stages linearised) at a mid-run state.
+//! - `cold/*`: one plan from scratch (all `N_p` stages linearised) at a mid-run state;
+//! - `*/build/*`: the same without the solve (linearise + condense only).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hmpc::mpc_run::{nominal_stages, ClarabelSolver, MpcController};
+use hmpc::mpc_sparse::plan_clarabel_sparse;
 use hmpc::scenario::{run, Scenario};
 use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{
@@ -51,7 +53,22 @@ macro_rules! bench_np {
                 }
             })
         });
+        // Linearise + condense only (no solve): the part the solver does not own.
+        $c.bench_function(&format!("receding/build/np{}", $name), |b| {
+            b.iter(|| {
+                mpc.reset();
+                for (i, x) in $states.iter() {
+                    mpc.build(&model, &$table, *i, x).unwrap();
+                }
+            })
+        });
         let (mid, xm) = $states[$states.len() / 2];
+        $c.bench_function(&format!("cold/build/np{}", $name), |b| {
+            b.iter(|| {
+                mpc.reset();
+                mpc.build(&model, &$table, mid, &xm).unwrap();
+            })
+        });
         $c.bench_function(&format!("cold/hmpc/np{}", $name), |b| {
             b.iter(|| {
                 mpc.reset();
@@ -73,6 +90,21 @@ macro_rules! bench_np {
                 b.iter(|| {
                     mpc.reset();
                     mpc.plan(&model, &$table, &mut clarabel, mid, &xm).unwrap();
+                })
+            });
+            // Clarabel's other form: the states kept as variables (sparse KKT).
+            $c.bench_function(&format!("receding/clarabel-sparse/np{}", $name), |b| {
+                b.iter(|| {
+                    mpc.reset();
+                    for (i, x) in $states.iter() {
+                        plan_clarabel_sparse(mpc.as_mut(), &model, &$table, *i, x, 1e-8).unwrap();
+                    }
+                })
+            });
+            $c.bench_function(&format!("cold/clarabel-sparse/np{}", $name), |b| {
+                b.iter(|| {
+                    mpc.reset();
+                    plan_clarabel_sparse(mpc.as_mut(), &model, &$table, mid, &xm, 1e-8).unwrap();
                 })
             });
         }
