@@ -271,7 +271,7 @@ def render_md(r, run, rel_note):
     if missing:
         lines += ["", "Not measured (the workload is not in this build; the JSON has `null`): "
                   + ", ".join(f"`{HEADLINE_KEYS[n]}`" for n in missing) + "."]
-    lines += ["", "## f32 firmware vs f64 host", ""]
+    lines += ["", f"## {meta.get('real', 'f32')} firmware vs f64 host", ""]
     if r["max_torque_rel_diff_vs_host"] is None:
         lines.append(f"`max_torque_rel_diff_vs_host`: null ({rel_note}).")
     else:
@@ -280,6 +280,12 @@ def render_md(r, run, rel_note):
         if r.get("max_torque_rel_diff_vs_host_planned_steps") is not None:
             lines.append("Over the steps whose torque came from a solved plan (no WBC fallback): "
                          f"{r['max_torque_rel_diff_vs_host_planned_steps']:.3e}.")
+        # Where the two runs part (first step off by more than 1e-3), and how close they were before.
+        apart = sorted(k for k, d in PER_STEP_REL_DIFF.items() if d > 1e-3)
+        if apart:
+            before = [d for k, d in PER_STEP_REL_DIFF.items() if k < apart[0]]
+            close = f" (≤ {max(before):.1e} over steps 0–{apart[0] - 1})" if before else ""
+            lines.append(f"The difference first exceeds 1e-3 at step {apart[0]}{close}.")
     lines += ["", "## Steps", "",
               "| workload | k | status | iterations | instructions | torque rel. diff vs host |",
               "| --- | --- | --- | --- | --- | --- |"]

@@ -51,6 +51,9 @@ if [ "$ci" = 1 ] && ! command -v qemu-system-arm >/dev/null && command -v apt-ge
     || log "warning: qemu-system-arm did not install"
 fi
 
+# The firmware is its own workspace with its own target directory (a CARGO_TARGET_DIR from the
+# environment would put the ELF elsewhere and leave a stale one at $elf).
+export CARGO_TARGET_DIR="$fw/target"
 out="$fw/target/report"
 mkdir -p "$out"
 elf="$fw/target/thumbv7em-none-eabihf/release/hmpc-firmware"

@@ -33,6 +33,7 @@ command -v qemu-system-arm >/dev/null || {
 }
 
 if [ -z "$elf" ]; then
+  export CARGO_TARGET_DIR="$root/firmware-example/target"
   (cd "$root/firmware-example" && cargo build --release --quiet --no-default-features --features "$features" "${build_config[@]}")
   elf="$root/firmware-example/target/thumbv7em-none-eabihf/release/hmpc-firmware"
 fi

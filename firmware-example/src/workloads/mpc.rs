@@ -39,6 +39,24 @@ const STEPS: usize = scorpio::SAMPLES;
 /// Nominal stages a run reads.
 const STAGES: usize = STEPS + NP + 1;
 
+/// The recorded states in [`Real`], converted at compile time (in f32 this halves their flash).
+static RECORDED_STATES: [[Real; NX]; recorded::STATES.len()] = to_real(&recorded::STATES);
+
+/// Rounds every value to [`Real`] (as `Real::from_f64` does).
+const fn to_real<const N: usize>(states: &[[f64; NX]; N]) -> [[Real; NX]; N] {
+    let mut out = [[0.0; NX]; N];
+    let mut i = 0;
+    while i < N {
+        let mut j = 0;
+        while j < NX {
+            out[i][j] = states[i][j] as Real;
+            j += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
 /// Wraps a solver and counts the ticks of its last solve.
 pub struct TimedSolver<S> {
     inner: S,
@@ -170,12 +188,12 @@ impl Workload for MpcRun {
         if !self.nominal_ok {
             return false;
         }
-        if let Some(x) = recorded::STATES
+        if let Some(x) = RECORDED_STATES
             .get(k)
-            .filter(|_| recorded::STATES.len() >= STEPS)
+            .filter(|_| RECORDED_STATES.len() >= STEPS)
         {
             for (s, v) in self.state.iter_mut().zip(x.iter()) {
-                *s = Real::from_f64(*v);
+                *s = *v;
             }
             return true;
         }
