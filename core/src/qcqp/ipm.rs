@@ -484,7 +484,9 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
         let mut mm = measure(p, con, vec, &st, nu);
         let quality = residual_quality(&mm);
         if let Some((alpha, dt, dk, previous)) = last_step {
-            let blew_up = !(quality <= c::<T>(10.0) * previous);
+            // Residuals that stay within the tolerances are f32 noise, not a breakdown.
+            let floor = settings.tol_primal_rel.min(settings.tol_dual_rel);
+            let blew_up = !(quality <= c::<T>(10.0) * previous.max(floor));
             if blew_up {
                 for i in 0..n {
                     vec.x[i] -= alpha * vec.dx[i];

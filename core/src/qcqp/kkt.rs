@@ -27,8 +27,8 @@
 
 use super::cones::{w_mul, Scaling};
 use super::linalg::{
-    axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve, forward_solve_rows,
-    norm_inf, symv_upper,
+    axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve,
+    forward_solve_transposed, norm_inf, symv_upper,
 };
 use super::problem::Constraints;
 use super::settings::Settings;
@@ -73,7 +73,7 @@ pub(crate) struct DenseKkt<'a, T> {
     pub scratch_n: &'a mut [T],
     /// Four m-vectors of scratch.
     pub scratch_m: &'a mut [T],
-    /// Rows `v_r = L⁻¹ c_r` (`k × n`).
+    /// `V = L⁻¹ Cᵀ` stored row-major as `n × k` (row `i` holds entry `i` of every `v_r`).
     pub v: &'a mut [T],
     /// Schur complement, strict lower triangle then factor (`k × k`).
     pub schur: &'a mut [T],
@@ -167,7 +167,8 @@ fn e_true<T: RealField + Copy>(
     }
 }
 
-/// Solves `[K₀, Cᵀ; C, −(E+ε)] [x; y] = [rx; ry]` with the factors; `x` holds `rx` on entry.
+/// Solves `[K₀, Cᵀ; C, −(E+ε)] [x; y] = [rx; ry]` with the factors (`v` = `L⁻¹Cᵀ`, `n × k`);
+/// `x` holds `rx` on entry.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn factored_solve<T: RealField + Copy>(
     p_lower: &[T],
@@ -183,12 +184,15 @@ pub(crate) fn factored_solve<T: RealField + Copy>(
 ) {
     forward_solve(p_lower, kx_diag, n, x);
     for r in 0..k {
-        y[r] = dot(&v[r * n..(r + 1) * n], x) - ry[r];
+        y[r] = -ry[r];
+    }
+    for i in 0..n {
+        axpy(x[i], &v[i * k..(i + 1) * k], &mut y[..k]);
     }
     forward_solve(schur, schur_diag, k, y);
     backward_solve(schur, schur_diag, k, y);
-    for r in 0..k {
-        axpy(-y[r], &v[r * n..(r + 1) * n], x);
+    for i in 0..n {
+        x[i] -= dot(&v[i * k..(i + 1) * k], &y[..k]);
     }
     backward_solve(p_lower, kx_diag, n, x);
 }
@@ -251,21 +255,36 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
         if !self.kx_diag.iter().all(|v| v.is_finite()) {
             return None;
         }
-        // S = V Vᵀ + E + ε with V = L⁻¹ Cᵀ (rows).
+        // S = V Vᵀ + E + ε with V = L⁻¹ Cᵀ, kept transposed (`vt`, n × k).
         for r in 0..k {
-            copy(c_row(con, self.u, r), &mut self.v[r * n..(r + 1) * n]);
+            let row = c_row(con, self.u, r);
+            for i in 0..n {
+                self.v[i * k + r] = row[i];
+            }
         }
-        forward_solve_rows(p, self.kx_diag, n, &mut self.v[..k * n]);
+        forward_solve_transposed(p, self.kx_diag, n, k, &mut self.v[..k * n]);
         let schur_diag = &mut self.kvec[..k];
         for r in 0..k {
-            let vr = &self.v[r * n..(r + 1) * n];
-            for c in 0..r {
-                self.schur[r * k + c] = dot(vr, &self.v[c * n..(c + 1) * n]);
-            }
             // Only equality rows need the regularisation (redundant rows); the others have
             // E > 0, and regularising a tiny E = 1/ρ̂ of an active cone would swamp it.
             let e_reg = if r < d.n_eq { reg } else { T::zero() };
-            schur_diag[r] = dot(vr, vr) + e_true(con, scaling, self.qvec, r) + e_reg;
+            schur_diag[r] = e_true(con, scaling, self.qvec, r) + e_reg;
+            for c in 0..r {
+                self.schur[r * k + c] = T::zero();
+            }
+        }
+        // Σ_i (row i of Vᵀ)(row i of Vᵀ)ᵀ, four rows per pass over S.
+        let mut i = 0;
+        while i < n {
+            let count = (n - i).min(4);
+            rank_update(
+                self.schur,
+                schur_diag,
+                k,
+                &self.v[i * k..(i + count) * k],
+                count,
+            );
+            i += count;
         }
         replaced += cholesky_in_place(
             self.schur,

@@ -85,27 +85,108 @@ pub fn cholesky_in_place<T: RealField + Copy>(
     threshold: T,
     replacement: T,
 ) -> usize {
+    let n = n.min(diag.len());
+    if lower.len() < n * n {
+        return n;
+    }
     let mut replaced = 0;
-    for i in 0..n.min(diag.len()) {
-        let (done, rest) = lower.split_at_mut((i * n).min(lower.len()));
-        let row_i = match rest.get_mut(..i) {
-            Some(r) => r,
-            None => return replaced + 1,
-        };
-        for j in 0..i {
-            let row_j = &done[j * n..j * n + j];
-            let value = row_i[j] - dot(&row_i[..j], row_j);
-            row_i[j] = value / diag[j];
+    // Rows in blocks of four: the part left of the block is a forward solve with the rows
+    // already factored, done for the four rows at once so each factored row is read once.
+    let mut i0 = 0;
+    while i0 < n {
+        let bs = (n - i0).min(4);
+        let (done, rest) = lower.split_at_mut(i0 * n);
+        if bs == 4 {
+            let (r0, rest) = rest.split_at_mut(n);
+            let (r1, rest) = rest.split_at_mut(n);
+            let (r2, r3) = rest.split_at_mut(n);
+            for j in 0..i0 {
+                let l = &done[j * n..j * n + j];
+                let (mut a0, mut a1, mut a2, mut a3) = (T::zero(), T::zero(), T::zero(), T::zero());
+                for ((((lj, x0), x1), x2), x3) in l
+                    .iter()
+                    .zip(&r0[..j])
+                    .zip(&r1[..j])
+                    .zip(&r2[..j])
+                    .zip(&r3[..j])
+                {
+                    a0 += *lj * *x0;
+                    a1 += *lj * *x1;
+                    a2 += *lj * *x2;
+                    a3 += *lj * *x3;
+                }
+                let inv = T::one() / diag[j];
+                r0[j] = (r0[j] - a0) * inv;
+                r1[j] = (r1[j] - a1) * inv;
+                r2[j] = (r2[j] - a2) * inv;
+                r3[j] = (r3[j] - a3) * inv;
+            }
+        } else {
+            for r in 0..bs {
+                let row = &mut rest[r * n..r * n + i0];
+                for j in 0..i0 {
+                    let value = row[j] - dot(&row[..j], &done[j * n..j * n + j]);
+                    row[j] = value / diag[j];
+                }
+            }
         }
-        let original = diag[i].abs();
-        let mut pivot = diag[i] - dot(row_i, row_i);
-        if !(pivot > threshold * original) {
-            pivot = replacement * original.max(T::one());
-            replaced += 1;
+        // The block's own triangle, row by row.
+        for i in i0..i0 + bs {
+            let (done, rest) = lower.split_at_mut(i * n);
+            let row_i = &mut rest[..i];
+            for j in i0..i {
+                let value = row_i[j] - dot(&row_i[..j], &done[j * n..j * n + j]);
+                row_i[j] = value / diag[j];
+            }
+            let original = diag[i].abs();
+            let mut pivot = diag[i] - dot(row_i, row_i);
+            if !(pivot > threshold * original) {
+                pivot = replacement * original.max(T::one());
+                replaced += 1;
+            }
+            diag[i] = pivot.sqrt();
         }
-        diag[i] = pivot.sqrt();
+        i0 += bs;
     }
     replaced
+}
+
+/// Solves `L V = B` in place for `B` stored transposed: `vt` is `n × k` row-major (row `i`
+/// holds entry `i` of all `k` right-hand sides), so every update is an axpy over the `k`
+/// contiguous columns (four rows of `L` at a time).
+pub fn forward_solve_transposed<T: RealField + Copy>(
+    lower: &[T],
+    diag: &[T],
+    n: usize,
+    k: usize,
+    vt: &mut [T],
+) {
+    for i in 0..n.min(diag.len()) {
+        let (done, rest) = vt.split_at_mut(i * k);
+        let target = &mut rest[..k];
+        let l = &lower[i * n..i * n + i];
+        let mut j = 0;
+        while j + 4 <= i {
+            let (c0, c1, c2, c3) = (l[j], l[j + 1], l[j + 2], l[j + 3]);
+            let (x0, x1) = (&done[j * k..(j + 1) * k], &done[(j + 1) * k..(j + 2) * k]);
+            let (x2, x3) = (
+                &done[(j + 2) * k..(j + 3) * k],
+                &done[(j + 3) * k..(j + 4) * k],
+            );
+            for ((((t, a), b), c), d) in target.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+                *t -= c0 * *a + c1 * *b + c2 * *c + c3 * *d;
+            }
+            j += 4;
+        }
+        while j < i {
+            axpy(-l[j], &done[j * k..(j + 1) * k], target);
+            j += 1;
+        }
+        let inv = T::one() / diag[i];
+        for t in target.iter_mut() {
+            *t *= inv;
+        }
+    }
 }
 
 /// Solves `L y = v` in place (`L` as left by [`cholesky_in_place`]).
@@ -114,46 +195,6 @@ pub fn forward_solve<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, v: 
         let row = &lower[i * n..i * n + i];
         let value = v[i] - dot(row, &v[..i]);
         v[i] = value / diag[i];
-    }
-}
-
-/// Solves `L y_r = v_r` in place for the `rows.len() / n` rows `v_r` stored back to back in
-/// `rows`, four at a time so that each row of `L` is read once per four right-hand sides.
-pub fn forward_solve_rows<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, rows: &mut [T]) {
-    if n == 0 {
-        return;
-    }
-    for group in rows.chunks_mut(4 * n) {
-        if group.len() < 4 * n {
-            for row in group.chunks_exact_mut(n) {
-                forward_solve(lower, diag, n, row);
-            }
-            continue;
-        }
-        let (v0, rest) = group.split_at_mut(n);
-        let (v1, rest) = rest.split_at_mut(n);
-        let (v2, v3) = rest.split_at_mut(n);
-        for i in 0..n.min(diag.len()) {
-            let l = &lower[i * n..i * n + i];
-            let (mut a0, mut a1, mut a2, mut a3) = (T::zero(), T::zero(), T::zero(), T::zero());
-            for ((((lj, x0), x1), x2), x3) in l
-                .iter()
-                .zip(&v0[..i])
-                .zip(&v1[..i])
-                .zip(&v2[..i])
-                .zip(&v3[..i])
-            {
-                a0 += *lj * *x0;
-                a1 += *lj * *x1;
-                a2 += *lj * *x2;
-                a3 += *lj * *x3;
-            }
-            let inv = T::one() / diag[i];
-            v0[i] = (v0[i] - a0) * inv;
-            v1[i] = (v1[i] - a1) * inv;
-            v2[i] = (v2[i] - a2) * inv;
-            v3[i] = (v3[i] - a3) * inv;
-        }
     }
 }
 

@@ -16,7 +16,7 @@ use nalgebra::RealField;
 /// | `reduced_tol` (for `AlmostSolved`) | 5e-5 | 1e-3 |
 /// | `static_reg` | 1e-12 | 1e-6 |
 /// | `dynamic_reg_threshold`, `dynamic_reg` | 1e-13, 1e-8 | 1e-6, 1e-5 |
-/// | `refine_steps` | 3 | 6 |
+/// | `refine_steps` | 3 | 8 |
 /// | `refine_tolerance` | 1e-11 | 10 ε (1.2e-6) |
 /// | `step_fraction` | 0.99 | 0.99 |
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,7 +81,7 @@ impl<T: RealField + Copy> Default for Settings<T> {
             static_reg: pick(1e-12, 1e-6),
             dynamic_reg_threshold: pick(1e-13, 1e-6),
             dynamic_reg: pick(1e-8, 1e-5),
-            refine_steps: if double { 3 } else { 6 },
+            refine_steps: if double { 3 } else { 8 },
             refine_tolerance: if double {
                 c(1e-11)
             } else {
