@@ -16,9 +16,12 @@
 //! `½ zᵀ L Lᵀ z` with `L = √2 G_kᵀ` (rank = rows of task `k`). States whose `δq` does not
 //! depend on `δV` (`δq_1` under explicit Euler) carry no constraint.
 
+mod kernels;
+
 use super::stage::{CostBlock, Stage};
 use crate::linearise::{TaskGeometry, TaskRow, TerminalLinearisation};
 use crate::real::{lit, sqrt, Real};
+use kernels::{add_cost_block, propagate_sensitivity, BlockColumns};
 use nalgebra::{SMatrix, SVector};
 
 /// Why the horizon QCQP could not be assembled.
@@ -189,11 +192,7 @@ pub struct CondenseWorkspace<T, const NX: usize, const NZ: usize, const NT: usiz
     offset: SVector<T, NX>,
     offset_next: SVector<T, NX>,
     task_rows: SMatrix<T, NT, NZ>,
-    task_scaled: SMatrix<T, NT, NZ>,
-    task_rows_u: SMatrix<T, NT, NZ>,
     force_rows: SMatrix<T, NC, NZ>,
-    force_scaled: SMatrix<T, NC, NZ>,
-    force_rows_u: SMatrix<T, NC, NZ>,
     geometry_rows: SMatrix<T, NT, NZ>,
 }
 
@@ -208,11 +207,7 @@ impl<T: Real, const NX: usize, const NZ: usize, const NT: usize, const NC: usize
             offset: SVector::zeros(),
             offset_next: SVector::zeros(),
             task_rows: SMatrix::zeros(),
-            task_scaled: SMatrix::zeros(),
-            task_rows_u: SMatrix::zeros(),
             force_rows: SMatrix::zeros(),
-            force_scaled: SMatrix::zeros(),
-            force_rows_u: SMatrix::zeros(),
             geometry_rows: SMatrix::zeros(),
         }
     }
@@ -232,55 +227,6 @@ impl<T: Real, const NX: usize, const NZ: usize, const NT: usize, const NC: usize
     fn default() -> Self {
         Self::new()
     }
-}
-
-/// Adds the block's cost, with residual rows `rows_x` (`= C_x S`, already including the
-/// `C_v E_i` columns when the cross term is kept, else held separately in `rows_u`).
-#[allow(clippy::too_many_arguments)]
-fn add_cost_block<T: Real, const R: usize, const NX: usize, const NV: usize, const NZ: usize>(
-    block: &CostBlock<T, R, NX, NV>,
-    sens: &SMatrix<T, NX, NZ>,
-    offset: &SVector<T, NX>,
-    column: usize,
-    rows: &mut SMatrix<T, R, NZ>,
-    scaled: &mut SMatrix<T, R, NZ>,
-    rows_u: &mut SMatrix<T, R, NZ>,
-    p: &mut SMatrix<T, NZ, NZ>,
-    q: &mut SVector<T, NZ>,
-    constant: &mut T,
-    scale: T,
-) {
-    let two = lit::<T>(2.0) * scale;
-    // g_x = Lᵀ (C_x σ + c)
-    let mut g = block.value;
-    g.gemv(lit(1.0), &block.dx, offset, lit(1.0));
-    let g_scaled = block.weight_factor.tr_mul(&g);
-    // rows = C_x S
-    rows.gemm(lit(1.0), &block.dx, sens, lit(0.0));
-    rows_u.fill(lit(0.0));
-    for r in 0..R {
-        for c in 0..NV {
-            if let Some(v) = rows_u.get_mut((r, column + c)) {
-                *v = block.dv[(r, c)];
-            }
-        }
-    }
-    if block.drop_cross_term {
-        // ‖Lᵀ(C_x δx + c)‖² + ‖Lᵀ C_v δv‖² + 2 cᵀ W C_v δv
-        scaled.gemm_tr(lit(1.0), &block.weight_factor, rows, lit(0.0));
-        p.gemm_tr(two, scaled, scaled, lit(1.0));
-        q.gemv_tr(two, scaled, &g_scaled, lit(1.0));
-        scaled.gemm_tr(lit(1.0), &block.weight_factor, rows_u, lit(0.0));
-        p.gemm_tr(two, scaled, scaled, lit(1.0));
-        let c_scaled = block.weight_factor.tr_mul(&block.value);
-        q.gemv_tr(two, scaled, &c_scaled, lit(1.0));
-    } else {
-        *rows += &*rows_u;
-        scaled.gemm_tr(lit(1.0), &block.weight_factor, rows, lit(0.0));
-        p.gemm_tr(two, scaled, scaled, lit(1.0));
-        q.gemv_tr(two, scaled, &g_scaled, lit(1.0));
-    }
-    *constant += scale * g_scaled.norm_squared();
 }
 
 /// The horizon's data in stage form: what [`condense`] reads.
@@ -384,6 +330,7 @@ pub fn condense<
     out.quad_r.fill(lit(0.0));
     out.active_hierarchy = 0;
     ws.sens.fill(lit(0.0));
+    ws.sens_next.fill(lit(0.0));
     ws.offset = horizon.initial_deviation;
 
     for (i, stage) in horizon.stages.iter().enumerate() {
@@ -391,7 +338,7 @@ pub fn condense<
         // Hierarchy at state i (geometry index i − 1), for i ≥ 1.
         if i >= 1 {
             if let Some(geo) = horizon.geometry.get(i - 1) {
-                add_hierarchy(settings, tasks, geo, ws, point, i, out)?;
+                add_hierarchy(settings, tasks, geo, ws, point, i, column, out)?;
             }
         }
         // Equalities of stage i: E_x (S δV + σ) + E_v δv_i + e = 0.
@@ -413,14 +360,17 @@ pub fn condense<
             }
             out.b[row] = rhs;
         }
+        // S_i is non-zero only in the columns of the inputs before it.
+        let columns = BlockColumns {
+            state_columns: column,
+            input_column: Some(column),
+        };
         add_cost_block(
             &stage.task,
             &ws.sens,
             &ws.offset,
-            column,
+            columns,
             &mut ws.task_rows,
-            &mut ws.task_scaled,
-            &mut ws.task_rows_u,
             &mut out.p,
             &mut out.q,
             &mut out.cost_constant,
@@ -430,22 +380,22 @@ pub fn condense<
             &stage.force,
             &ws.sens,
             &ws.offset,
-            column,
+            columns,
             &mut ws.force_rows,
-            &mut ws.force_scaled,
-            &mut ws.force_rows_u,
             &mut out.p,
             &mut out.q,
             &mut out.cost_constant,
             lit(1.0),
         );
         // Propagate: S ← A S + B E_i, σ ← A σ + d.
-        ws.sens_next.gemm(lit(1.0), &stage.a, &ws.sens, lit(0.0));
-        for r in 0..NX {
-            for c in 0..NV {
-                ws.sens_next[(r, column + c)] += stage.b[(r, c)];
-            }
-        }
+        propagate_sensitivity(
+            &stage.a,
+            &stage.b,
+            &ws.sens,
+            &mut ws.sens_next,
+            column,
+            column,
+        );
         core::mem::swap(&mut ws.sens, &mut ws.sens_next);
         ws.offset_next = stage.d;
         ws.offset_next
@@ -480,6 +430,7 @@ pub fn condense<
         ws,
         point,
         NP,
+        slack,
         out,
     )?;
     let mut term = CostBlock::<T, NT, NX, 1>::zeros();
@@ -495,10 +446,11 @@ pub fn condense<
         &term,
         &ws.sens,
         &ws.offset,
-        NZ, // no input columns
+        BlockColumns {
+            state_columns: slack,
+            input_column: None,
+        },
         &mut ws.task_rows,
-        &mut ws.task_scaled,
-        &mut ws.task_rows_u,
         &mut out.p,
         &mut out.q,
         &mut out.cost_constant,
@@ -523,12 +475,10 @@ pub fn condense<
             out.upper[slack] = infinity();
         }
     }
-    // Symmetrise (accumulated rounding may differ slightly between the triangles).
-    for r in 0..NZ {
-        for c in (r + 1)..NZ {
-            let v = lit::<T>(0.5) * (out.p[(r, c)] + out.p[(c, r)]);
-            out.p[(r, c)] = v;
-            out.p[(c, r)] = v;
+    // The cost blocks filled the lower triangle: mirror it.
+    for c in 0..NZ {
+        for r in (c + 1)..NZ {
+            out.p[(c, r)] = out.p[(r, c)];
         }
     }
     Ok(())
@@ -539,6 +489,7 @@ pub fn infinity<T: Real>() -> T {
     lit::<T>(1.0) / lit::<T>(0.0)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn add_hierarchy<
     T: Real,
     const NQ: usize,
@@ -558,15 +509,17 @@ fn add_hierarchy<
     ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC>,
     point: &SVector<T, NZ>,
     state: usize,
+    columns: usize,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<(), CondenseError> {
     if matches!(settings.hierarchy, HierarchyMode::Off) {
         return Ok(());
     }
-    // G = J S^q (NT × NZ), a = r − J σ^q.
+    // G = J S^q (NT × NZ), a = r − J σ^q; S_i (so G) is zero past its first `columns`.
+    let columns = columns.min(NZ);
     let mut depends = false;
     for r in 0..NT {
-        for c in 0..NZ {
+        for c in 0..columns {
             let mut v = lit::<T>(0.0);
             for j in 0..NQ {
                 v += geo.jacobian[(r, j)] * ws.sens[(j, c)];
@@ -586,7 +539,11 @@ fn add_hierarchy<
     }
     // ē = a − G z̄
     let mut e_bar = a;
-    e_bar.gemv(lit(-1.0), &ws.geometry_rows, point, lit(1.0));
+    for r in 0..NT {
+        for c in 0..columns {
+            e_bar[r] -= ws.geometry_rows[(r, c)] * point[c];
+        }
+    }
     let levels = tasks.iter().map(|t| t.level).max().unwrap_or(0);
     let two = lit::<T>(2.0);
     let root_two = sqrt(two);
@@ -603,7 +560,7 @@ fn add_hierarchy<
                 if rank >= NRH {
                     return Err(CondenseError::HierarchyCapacity);
                 }
-                for col in 0..NZ {
+                for col in 0..columns {
                     let g = ws.geometry_rows[(r, col)];
                     out.quad_l[(col, index * NRH + rank)] = root_two * g;
                     out.quad_q[(col, index)] -= two * a[r] * g;
@@ -613,7 +570,7 @@ fn add_hierarchy<
             } else if task.level == level + 1 {
                 // −‖ē_r‖² + 2 ē_r G_r (z − z̄)
                 let mut g_dot_point = lit::<T>(0.0);
-                for col in 0..NZ {
+                for col in 0..columns {
                     let g = ws.geometry_rows[(r, col)];
                     out.quad_q[(col, index)] += two * e_bar[r] * g;
                     g_dot_point += g * point[col];

@@ -1,0 +1,211 @@
+//! Kernels of the condenser that exploit the structure of the prediction.
+//!
+//! The state sensitivity `S_i = ∂δx_i/∂δV` of state `i` is lower block-triangular: only its
+//! first `i·NV` columns (the inputs before state `i`) can be non-zero. Every product with it
+//! runs over those columns only, and each cost block adds to the leading
+//! `(i+1)·NV × (i+1)·NV` block of `P`, lower triangle only (mirrored once at the end). This
+//! cuts the condensing work by about 3× at `N_p = 10` against full `NZ`-wide products.
+
+use super::super::stage::CostBlock;
+use crate::real::{lit, Real};
+use nalgebra::{SMatrix, SVector};
+
+/// `rows[:, c] = Lᵀ rows[:, c]` for `c` in `from..to` (`L` lower triangular, so `Lᵀ` upper).
+fn scale_columns<T: Real, const R: usize, const NZ: usize>(
+    factor: &SMatrix<T, R, R>,
+    rows: &mut SMatrix<T, R, NZ>,
+    from: usize,
+    to: usize,
+) {
+    for c in from..to.min(NZ) {
+        let mut column = SVector::<T, R>::zeros();
+        for r in 0..R {
+            let mut v = lit::<T>(0.0);
+            for k in r..R {
+                v += factor[(k, r)] * rows[(k, c)];
+            }
+            column[r] = v;
+        }
+        for r in 0..R {
+            rows[(r, c)] = column[r];
+        }
+    }
+}
+
+/// `P[a, b] += f · rows[:, a] · rows[:, b]` for `from ≤ b ≤ a < to` (lower triangle).
+fn add_gram<T: Real, const R: usize, const NZ: usize>(
+    p: &mut SMatrix<T, NZ, NZ>,
+    rows: &SMatrix<T, R, NZ>,
+    from: usize,
+    to: usize,
+    f: T,
+) {
+    let to = to.min(NZ);
+    for b in from..to {
+        for a in b..to {
+            let mut v = lit::<T>(0.0);
+            for r in 0..R {
+                v += rows[(r, a)] * rows[(r, b)];
+            }
+            p[(a, b)] += f * v;
+        }
+    }
+}
+
+/// `q[c] += f · rows[:, c] · g` for `c` in `from..to`.
+fn add_linear<T: Real, const R: usize, const NZ: usize>(
+    q: &mut SVector<T, NZ>,
+    rows: &SMatrix<T, R, NZ>,
+    g: &SVector<T, R>,
+    from: usize,
+    to: usize,
+    f: T,
+) {
+    for c in from..to.min(NZ) {
+        let mut v = lit::<T>(0.0);
+        for r in 0..R {
+            v += rows[(r, c)] * g[r];
+        }
+        q[c] += f * v;
+    }
+}
+
+/// `Lᵀ v`.
+fn scaled<T: Real, const R: usize>(factor: &SMatrix<T, R, R>, v: &SVector<T, R>) -> SVector<T, R> {
+    let mut out = SVector::<T, R>::zeros();
+    for r in 0..R {
+        let mut s = lit::<T>(0.0);
+        for k in r..R {
+            s += factor[(k, r)] * v[k];
+        }
+        out[r] = s;
+    }
+    out
+}
+
+/// Where a cost block's residual depends on `z`: the first `state_columns` columns through
+/// the state, and `NV` columns from `input_column` through the stage's own input (if any).
+#[derive(Clone, Copy)]
+pub(super) struct BlockColumns {
+    /// Columns `0..state_columns` of the state sensitivity that may be non-zero.
+    pub state_columns: usize,
+    /// First column of the stage's input, at or after `state_columns`.
+    pub input_column: Option<usize>,
+}
+
+/// Adds `scale · ‖Lᵀ (C_x (S z + σ) + C_v δv + c)‖²` (or, with the cross term dropped,
+/// `scale · (‖Lᵀ(C_x δx + c)‖² + ‖Lᵀ C_v δv‖² + 2 cᵀ W C_v δv)`) to `½ zᵀ P z + qᵀ z +
+/// constant`, lower triangle of `P` only. `rows` is scratch.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn add_cost_block<
+    T: Real,
+    const R: usize,
+    const NX: usize,
+    const NV: usize,
+    const NZ: usize,
+>(
+    block: &CostBlock<T, R, NX, NV>,
+    sens: &SMatrix<T, NX, NZ>,
+    offset: &SVector<T, NX>,
+    columns: BlockColumns,
+    rows: &mut SMatrix<T, R, NZ>,
+    p: &mut SMatrix<T, NZ, NZ>,
+    q: &mut SVector<T, NZ>,
+    constant: &mut T,
+    scale: T,
+) {
+    let two = lit::<T>(2.0) * scale;
+    let factor = &block.weight_factor;
+    let states = columns.state_columns.min(NZ);
+    // g = Lᵀ (C_x σ + c)
+    let mut g = block.value;
+    g.gemv(lit(1.0), &block.dx, offset, lit(1.0));
+    let g_scaled = scaled(factor, &g);
+    // rows = C_x S on the state columns.
+    for c in 0..states {
+        for r in 0..R {
+            rows[(r, c)] = lit(0.0);
+        }
+        for k in 0..NX {
+            let s = sens[(k, c)];
+            for r in 0..R {
+                rows[(r, c)] += block.dx[(r, k)] * s;
+            }
+        }
+    }
+    let set_input = |rows: &mut SMatrix<T, R, NZ>, first: usize| {
+        for c in 0..NV {
+            for r in 0..R {
+                if let Some(v) = rows.get_mut((r, first + c)) {
+                    *v = block.dv[(r, c)];
+                }
+            }
+        }
+    };
+    match columns.input_column {
+        Some(first) if block.drop_cross_term => {
+            scale_columns(factor, rows, 0, states);
+            add_gram(p, rows, 0, states, two);
+            add_linear(q, rows, &g_scaled, 0, states, two);
+            set_input(rows, first);
+            scale_columns(factor, rows, first, first + NV);
+            add_gram(p, rows, first, first + NV, two);
+            let c_scaled = scaled(factor, &block.value);
+            add_linear(q, rows, &c_scaled, first, first + NV, two);
+        }
+        Some(first) => {
+            // State and input columns form one contiguous range (zeros between them).
+            for c in states..first.min(NZ) {
+                for r in 0..R {
+                    rows[(r, c)] = lit(0.0);
+                }
+            }
+            set_input(rows, first);
+            let end = first + NV;
+            scale_columns(factor, rows, 0, end);
+            add_gram(p, rows, 0, end, two);
+            add_linear(q, rows, &g_scaled, 0, end, two);
+        }
+        None => {
+            scale_columns(factor, rows, 0, states);
+            add_gram(p, rows, 0, states, two);
+            add_linear(q, rows, &g_scaled, 0, states, two);
+        }
+    }
+    *constant += scale * g_scaled.norm_squared();
+}
+
+/// `S_{i+1} = A S_i + B E_i` on the columns that can be non-zero: `S_i` lives in columns
+/// `0..state_columns`, `B` enters at `input_column` (later columns of both stay zero).
+pub(super) fn propagate_sensitivity<T: Real, const NX: usize, const NV: usize, const NZ: usize>(
+    a: &SMatrix<T, NX, NX>,
+    b: &SMatrix<T, NX, NV>,
+    sens: &SMatrix<T, NX, NZ>,
+    next: &mut SMatrix<T, NX, NZ>,
+    state_columns: usize,
+    input_column: usize,
+) {
+    for c in 0..state_columns.min(NZ) {
+        for r in 0..NX {
+            next[(r, c)] = lit(0.0);
+        }
+        for k in 0..NX {
+            let s = sens[(k, c)];
+            for r in 0..NX {
+                next[(r, c)] += a[(r, k)] * s;
+            }
+        }
+    }
+    for c in state_columns.min(NZ)..input_column.min(NZ) {
+        for r in 0..NX {
+            next[(r, c)] = lit(0.0);
+        }
+    }
+    for c in 0..NV {
+        for r in 0..NX {
+            if let Some(v) = next.get_mut((r, input_column + c)) {
+                *v = b[(r, c)];
+            }
+        }
+    }
+}
