@@ -85,6 +85,12 @@ pub(crate) struct DenseKkt<'a, T> {
     pub qvec: &'a mut [T],
 }
 
+/// One past the last nonzero entry of `v` (0 if all zero).
+#[inline]
+fn support_end<T: RealField + Copy>(v: &[T]) -> usize {
+    v.iter().rposition(|x| *x != T::zero()).map_or(0, |i| i + 1)
+}
+
 /// `K += Σ_k c_k c_kᵀ` on the strict lower triangle (stride `n`) and the diagonal, for up to
 /// four vectors `c_k` stored back to back in `c` (`count × n`), in one pass over `K`.
 pub(crate) fn rank_update<T: RealField + Copy>(
@@ -94,11 +100,17 @@ pub(crate) fn rank_update<T: RealField + Copy>(
     c: &[T],
     count: usize,
 ) {
+    // Rows past the last nonzero of every vector get nothing: skip them (the MPC's cone
+    // factors are supported on a prefix of the variables, the stages up to the constraint's).
+    let rows = (0..count)
+        .map(|k| support_end(&c[k * n..(k + 1) * n]))
+        .max()
+        .unwrap_or(0);
     if count == 4 {
         let (c0, rest) = c.split_at(n);
         let (c1, rest) = rest.split_at(n);
         let (c2, c3) = rest.split_at(n);
-        for i in 0..n {
+        for i in 0..rows {
             let row = &mut lower[i * n..i * n + i];
             let (a0, a1, a2, a3) = (c0[i], c1[i], c2[i], c3[i]);
             for ((((r, x0), x1), x2), x3) in row.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
@@ -109,7 +121,7 @@ pub(crate) fn rank_update<T: RealField + Copy>(
     } else if count == 2 {
         let (c0, rest) = c.split_at(n);
         let c1 = &rest[..n];
-        for i in 0..n {
+        for i in 0..rows {
             let row = &mut lower[i * n..i * n + i];
             let (a0, a1) = (c0[i], c1[i]);
             for ((r, x0), x1) in row.iter_mut().zip(c0).zip(c1) {
@@ -120,7 +132,7 @@ pub(crate) fn rank_update<T: RealField + Copy>(
     } else {
         for k in 0..count {
             let ck = &c[k * n..(k + 1) * n];
-            for i in 0..n {
+            for i in 0..rows {
                 axpy(ck[i], &ck[..i], &mut lower[i * n..i * n + i]);
                 diag[i] += ck[i] * ck[i];
             }
