@@ -301,3 +301,51 @@ fn f32_linearisation_agrees_with_f64() {
     close(&l32.closure.dx.cast::<f64>(), &l64.closure.dx, 1e-4);
     close(&l32.task_error.dx.cast::<f64>(), &l64.task_error.dx, 1e-4);
 }
+
+/// `Λ = (J M⁻¹ N_cᵀ Jᵀ + μ I)⁻¹` from plain model calls and nalgebra inverses.
+fn task_inertia(m: &SixBar, q: &SVector<f64, NQ>, mu: f64) -> SMatrix<f64, NT, NT> {
+    let mut mass = SMatrix::<f64, NQ, NQ>::zeros();
+    m.mass_matrix(q, &mut mass);
+    let minv = mass.try_inverse().unwrap();
+    let mut jc = SMatrix::<f64, NC, NQ>::zeros();
+    m.constraint_jacobian(q, &mut jc);
+    let lambda_c = (jc * minv * jc.transpose()).try_inverse().unwrap();
+    let projected = minv - minv * jc.transpose() * lambda_c * jc * minv;
+    let mut j = SMatrix::<f64, NT, NQ>::zeros();
+    for (i, row) in tasks().iter().enumerate() {
+        let mut kin = FrameKinematics::<f64, NQ>::zeros();
+        m.frame_kinematics(row.frame, q, q, &mut kin).unwrap();
+        j.set_row(i, &kin.jacobian.row(row.axis));
+    }
+    (j * projected * j.transpose() + SMatrix::<f64, NT, NT>::identity() * mu)
+        .try_inverse()
+        .unwrap()
+}
+
+#[test]
+fn task_inertia_weight_matches_direct_inverse_on_stage_and_terminal() {
+    let m = six_bar();
+    let (x, u) = point();
+    let s = settings(CostForm::Exact);
+    let q = x.fixed_rows::<NQ>(0).into_owned();
+    let expected = task_inertia(&m, &q, 1e-6);
+    let mut lin = StageLinearisation::<f64, NQ, NX, NU, NC, NT>::zeros();
+    linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(&m, &s, &x, &u, &x, &reference(), &mut lin)
+        .unwrap();
+    close(&lin.weight, &expected, 1e-9);
+    let mut t = TerminalLinearisation::<f64, NQ, NX, NT>::zeros();
+    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &s, &x, &reference(), &mut t).unwrap();
+    close(&t.weight, &expected, 1e-9);
+    // The per-level weight is the diagonal of the levels.
+    let per_level = LinearisationSettings {
+        weight: TaskWeight::PerLevel([2.0, 0.5, 1.0, 1.0]),
+        ..s
+    };
+    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &per_level, &x, &reference(), &mut t)
+        .unwrap();
+    close(
+        &t.weight,
+        &SMatrix::<f64, NT, NT>::from_diagonal(&SVector::from([2.0, 2.0, 0.5])),
+        0.0,
+    );
+}
