@@ -587,8 +587,23 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             // ---- Predictor (affine) step.
             jordan_mul(con, vec.lambda, vec.lambda, vec.d_s);
             let tk = st.tau * st.kappa;
+            // The affine direction only sets the centring σ and the second-order term, so
+            // it gets `refine_steps_predictor` refinement steps.
+            let predictor_settings = Settings {
+                refine_steps: settings.refine_steps_predictor.min(settings.refine_steps),
+                ..*settings
+            };
             let (dt_a, dk_a) = direction(
-                p_read, con, vec, kkt, settings, &st, mm.r_tau, tk, one, tau_den,
+                p_read,
+                con,
+                vec,
+                kkt,
+                &predictor_settings,
+                &st,
+                mm.r_tau,
+                tk,
+                one,
+                tau_den,
             );
             let alpha_aff = step_limit(con, vec, &st, dt_a, dk_a);
             let sigma = {

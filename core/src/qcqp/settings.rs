@@ -17,6 +17,7 @@ use nalgebra::RealField;
 /// | `static_reg` | 1e-12 | 1e-6 |
 /// | `dynamic_reg_threshold`, `dynamic_reg` | 1e-13, 1e-8 | 1e-6, 1e-5 |
 /// | `refine_steps` | 3 | 8 |
+/// | `refine_steps_predictor` | 0 | 8 |
 /// | `refine_tolerance` | 1e-11 | 10 ε (1.2e-6) |
 /// | `step_fraction` | 0.99 | 0.99 |
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,6 +52,9 @@ pub struct Settings<T> {
     pub dynamic_reg: T,
     /// Maximum iterative-refinement steps per KKT solve.
     pub refine_steps: usize,
+    /// Maximum iterative-refinement steps for the predictor (affine) direction, which only
+    /// sets the centring and the corrector's second-order term (capped by `refine_steps`).
+    pub refine_steps_predictor: usize,
     /// Refinement stops once the KKT residual is at most this times `1 + ‖rhs‖∞`.
     pub refine_tolerance: T,
     /// Fraction of the distance to the cone boundary a step may go.
@@ -82,6 +86,7 @@ impl<T: RealField + Copy> Default for Settings<T> {
             dynamic_reg_threshold: pick(1e-13, 1e-6),
             dynamic_reg: pick(1e-8, 1e-5),
             refine_steps: if double { 3 } else { 8 },
+            refine_steps_predictor: if double { 0 } else { 8 },
             refine_tolerance: if double {
                 c(1e-11)
             } else {
@@ -151,6 +156,11 @@ impl<T: RealField + Copy> Settings<T> {
     /// Sets the maximum number of iterative-refinement steps.
     pub fn with_refine_steps(mut self, steps: usize) -> Self {
         self.refine_steps = steps;
+        self
+    }
+    /// Sets the maximum refinement steps of the predictor direction.
+    pub fn with_refine_steps_predictor(mut self, steps: usize) -> Self {
+        self.refine_steps_predictor = steps;
         self
     }
     /// Sets the refinement tolerance (relative to `1 + ‖rhs‖∞`).
