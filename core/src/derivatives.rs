@@ -194,7 +194,8 @@ impl<T: RealField + Scalar + Copy, const NQ: usize> ForwardDynamicsDerivatives<T
 }
 
 fn all_finite<T: Scalar, const R: usize, const C: usize>(m: &SMatrix<T, R, C>) -> bool {
-    m.iter().all(|v| v.real().is_finite())
+    // Over the storage slice: nalgebra's strided `iter` is several times slower here.
+    m.as_slice().iter().all(|v| v.real().is_finite())
 }
 
 /// Factorises `M` into the workspace, rejecting matrices that are not safely definite.

@@ -24,7 +24,7 @@ use crate::derivatives::{
     ForwardDynamicsDerivatives,
 };
 use crate::model::{ModelError, RobotModel};
-use crate::real::{all_finite, lit, Real};
+use crate::real::{all_finite, fill, lit, Real};
 use crate::scalar::Dual;
 use nalgebra::{RealField, SMatrix, SVector};
 use rows::{row_kinematics, task_weight};
@@ -369,7 +369,7 @@ where
     }
 
     // ∂q̈/∂u = M⁻¹ [Uᵀ, −J_cᵀ]
-    out.dqdd_du.fill(lit(0.0));
+    fill(&mut out.dqdd_du, lit(0.0));
     for (k, &joint) in Model::ACTUATED.iter().enumerate() {
         if joint < NQ {
             out.dqdd_du[(joint, k)] = lit(1.0);
@@ -480,8 +480,8 @@ where
     let (q, qd) = split_state::<T, NQ, NX>(x);
 
     // Dynamics: A = I + Δt [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = Δt [[0], [∂q̈/∂u]].
-    out.a.fill(lit(0.0));
-    out.b.fill(lit(0.0));
+    fill(&mut out.a, lit(0.0));
+    fill(&mut out.b, lit(0.0));
     for k in 0..NX {
         out.a[(k, k)] = lit(1.0);
     }

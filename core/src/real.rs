@@ -38,9 +38,18 @@ pub fn is_finite<T: Real>(x: T) -> bool {
     <T as Scalar>::real(x).is_finite()
 }
 
-/// True when every entry of `m` is finite.
+/// True when every entry of `m` is finite (over the storage slice: nalgebra's `iter` steps a
+/// strided iterator entry by entry, several times slower on these small fixed matrices).
 pub fn all_finite<T: Real, const R: usize, const C: usize>(m: &nalgebra::SMatrix<T, R, C>) -> bool {
-    m.iter().all(|x| is_finite(*x))
+    m.as_slice().iter().all(|x| is_finite(*x))
+}
+
+/// Sets every entry of `m` to `value` in one contiguous pass (a `memset` for zero), where
+/// nalgebra's `fill` walks its strided iterator: on the condensed QCQP's matrices that was
+/// several µs per plan.
+#[inline]
+pub fn fill<T: Real, const R: usize, const C: usize>(m: &mut nalgebra::SMatrix<T, R, C>, value: T) {
+    m.as_mut_slice().fill(value);
 }
 
 /// Machine epsilon of `T` (`f64::EPSILON` or `f32::EPSILON`).

@@ -20,7 +20,7 @@ mod kernels;
 
 use super::stage::{CostBlock, Stage};
 use crate::linearise::{TaskGeometry, TaskRow, TerminalLinearisation};
-use crate::real::{lit, sqrt, Real};
+use crate::real::{fill, lit, sqrt, Real};
 use kernels::{add_cost_block, propagate_sensitivity, BlockColumns};
 use nalgebra::{SMatrix, SVector};
 
@@ -320,17 +320,17 @@ pub fn condense<
         return Err(CondenseError::Dimensions);
     }
     let slack = NP * NV;
-    out.p.fill(lit(0.0));
-    out.q.fill(lit(0.0));
+    fill(&mut out.p, lit(0.0));
+    fill(&mut out.q, lit(0.0));
     out.cost_constant = lit(0.0);
-    out.a_t.fill(lit(0.0));
-    out.b.fill(lit(0.0));
-    out.quad_l.fill(lit(0.0));
-    out.quad_q.fill(lit(0.0));
-    out.quad_r.fill(lit(0.0));
+    fill(&mut out.a_t, lit(0.0));
+    fill(&mut out.b, lit(0.0));
+    fill(&mut out.quad_l, lit(0.0));
+    fill(&mut out.quad_q, lit(0.0));
+    fill(&mut out.quad_r, lit(0.0));
     out.active_hierarchy = 0;
-    ws.sens.fill(lit(0.0));
-    ws.sens_next.fill(lit(0.0));
+    fill(&mut ws.sens, lit(0.0));
+    fill(&mut ws.sens_next, lit(0.0));
     ws.offset = horizon.initial_deviation;
 
     for (i, stage) in horizon.stages.iter().enumerate() {

@@ -259,7 +259,7 @@ fn set_diagonal_factor<T: Real, const R: usize>(
     if !crate::real::is_nonnegative(weight) {
         return Err(StageError::WeightNotPositiveDefinite);
     }
-    factor.fill(lit(0.0));
+    crate::real::fill(factor, lit(0.0));
     let s = crate::real::sqrt(weight);
     for r in 0..R {
         factor[(r, r)] = s;
