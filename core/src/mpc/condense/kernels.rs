@@ -185,14 +185,34 @@ pub(super) fn propagate_sensitivity<T: Real, const NX: usize, const NV: usize, c
     state_columns: usize,
     input_column: usize,
 ) {
+    // Explicit Euler's position rows are `[I, Δt I]`: where every other entry of the top half
+    // is an exact zero, those rows take two products each (the skipped terms would add exact
+    // zeros, so every entry is unchanged). Loop bounds stay constants so the rest vectorises.
+    let half = NX / 2;
+    let euler =
+        (0..half).all(|r| (0..NX).all(|k| k == r || k == r + half || a[(r, k)] == lit(0.0)));
     for c in 0..state_columns.min(NZ) {
-        for r in 0..NX {
-            next[(r, c)] = lit(0.0);
-        }
-        for k in 0..NX {
-            let s = sens[(k, c)];
+        if euler {
+            for r in 0..half {
+                next[(r, c)] = (lit::<T>(0.0) + a[(r, r)] * sens[(r, c)])
+                    + a[(r, r + half)] * sens[(r + half, c)];
+                next[(half + r, c)] = lit(0.0);
+            }
+            for k in 0..NX {
+                let s = sens[(k, c)];
+                for r in 0..half {
+                    next[(half + r, c)] += a[(half + r, k)] * s;
+                }
+            }
+        } else {
             for r in 0..NX {
-                next[(r, c)] += a[(r, k)] * s;
+                next[(r, c)] = lit(0.0);
+            }
+            for k in 0..NX {
+                let s = sens[(k, c)];
+                for r in 0..NX {
+                    next[(r, c)] += a[(r, k)] * s;
+                }
             }
         }
     }
