@@ -79,16 +79,14 @@ proptest! {
         prop_assert!(problem.max_violation(&ours.x) <= 1e-7);
         let (obj, dx) = agreement(&ours, &theirs);
         if theirs.status == Status::AlmostSolved {
-            // Clarabel stopped short of 1e-12: then ours must be at least as good (both feasible).
+            // Clarabel stopped short of 1e-12 (on shapes 2 and 3 its x is then off by up to a
+            // few 1e-6, the same at 1e-14, while ours at 1e-12 and 1e-14 agree to 1e-7): then
+            // ours must be at least as good (both feasible).
             let slack = 1e-7 * theirs.objective.abs().max(1.0);
             prop_assert!(ours.objective <= theirs.objective + slack, "worse than Clarabel's almost-solution");
         } else {
             prop_assert!(obj <= 1e-7, "objective rel diff {obj:e}");
-            // Shapes 2 and 3 (general inequalities with cones) sometimes have a degenerate, flat
-            // optimum where even a 1e-12 gap pins x only to a few 1e-6. KNOWN GAP vs the
-            // issue's 1e-6; the MPC shape meets 1e-6 (figures test below).
-            let x_tol = if shape == 2 || shape == 3 { 1e-5 } else { 1e-6 };
-            prop_assert!(dx <= x_tol, "x diff {dx:e}");
+            prop_assert!(dx <= 1e-6, "x diff {dx:e}");
         }
     }
 
@@ -100,7 +98,9 @@ proptest! {
         prop_assert!(ours.status.has_solution(), "{:?}", ours.status);
         let (obj, dx) = agreement(&ours, &theirs);
         prop_assert!(obj <= 1e-3, "objective rel diff {obj:e}");
-        // KNOWN GAP: f32 x agrees to ~2e-3 (not 1e-3) on some MPC-shaped cases.
+        // KNOWN GAP: f32 x meets the 1e-3 in ~98% of cases (median 1e-5 to 1e-4), the
+        // rest reach 1e-3 to 3e-3: they end `AlmostSolved` near µ ≈ 1e-4, where the cone
+        // scalings' conditioning exhausts f32 (docs/paper-notes.md).
         prop_assert!(dx <= 3e-3, "x diff {dx:e}");
     }
 }
@@ -148,6 +148,6 @@ fn mpc_shape_agreement_figures() {
         iterations.2 as f64 / cases as f64
     );
     assert!(worst64.0 <= 1e-7 && worst64.1 <= 1e-6);
-    assert!(worst32.0 <= 1e-3 && worst32.1 <= 3e-3);
+    assert!(worst32.0 <= 1e-3 && worst32.1 <= 1.5e-3);
     let _ = Status::Solved;
 }

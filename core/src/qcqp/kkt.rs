@@ -544,6 +544,12 @@ pub(crate) fn refined_solve<T: RealField + Copy>(
             let h_dz = if i >= d.n_eq { inner_m[i] } else { T::zero() };
             err_z[i] = rz[i] - err_z[i] + h_dz;
         }
+        // Cone rows hold by construction (`dz` comes from the W⁻² form in `recover_dz`); their
+        // residual in the W² form is rounding noise of order ε‖W‖²‖dz‖, which near the cone
+        // boundary in f32 exceeds the residual and made refinement diverge.
+        for e in err_z[d.soc_start()..m].iter_mut() {
+            *e = T::zero();
+        }
         let err = norm_inf(err_x).max(norm_inf(err_z));
         super::trace!("   refine err {:?} target {:?}", err, target);
         if let Some(previous) = last_err {
