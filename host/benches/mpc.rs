@@ -15,7 +15,6 @@ use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{
     self, ScorpioMpc10, ScorpioMpc20, ScorpioMpc5, ScorpioSolver10, ScorpioSolver20, ScorpioSolver5,
 };
-use hmpc_core::qcqp::Settings;
 use nalgebra::SVector;
 use std::time::Duration;
 
@@ -43,7 +42,7 @@ macro_rules! bench_np {
             scorpio::paper_settings(),
             scorpio::paper_tasks().unwrap(),
         ));
-        let mut solver = Box::new(<$solver>::new(Settings::default()));
+        let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
         let model = $scenario.model;
         $c.bench_function(&format!("receding/hmpc/np{}", $name), |b| {
             b.iter(|| {

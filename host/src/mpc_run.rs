@@ -279,7 +279,7 @@ impl MpcController {
         let tasks = scorpio::paper_tasks().map_err(|e| format!("tasks: {e:?}"))?;
         Ok(Self {
             mpc: Box::new(ScorpioMpc10::new(settings, tasks)),
-            solver: CheckedSolver::new(Settings::default(), check, export_dir),
+            solver: CheckedSolver::new(scorpio::solver_settings(), check, export_dir),
             stages: Vec::new(),
             fallback_steps: 0,
             max_hierarchy_slack: 0.0,

@@ -21,6 +21,7 @@ use super::controller::{Mpc, MpcSettings};
 use super::solver::{workspace_len, IpmSolver};
 use crate::linearise::{CostForm, LinearisationSettings, TaskRow, TaskWeight};
 use crate::models::ScorpioReduced;
+use crate::qcqp::Settings;
 use crate::real::{lit, Real};
 use crate::task::{Axis, LinearTrajectory, Task, TaskError, TaskSet};
 use crate::wbc::WbcSettings;
@@ -149,5 +150,19 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
         execution_steps: EXECUTION_STEPS,
         torque_limit: None,
         wbc: WbcSettings::default(),
+    }
+}
+
+/// Solver settings for the paper's MPC: the defaults, with one iterative-refinement step per KKT
+/// solve in f64 instead of three. On the paper run 0, 1 and 3 steps give the same 27 plans
+/// (Clarabel agreement 7.3e-10 either way), and the extra steps cost ≈ 15% of a re-plan; one
+/// step stays as a guard for regularised pivots. f32 keeps its default (refinement is what lets it
+/// converge there).
+pub fn solver_settings<T: Real>() -> Settings<T> {
+    let defaults = Settings::<T>::default();
+    if T::default_epsilon() < lit(1e-10) {
+        defaults.with_refine_steps(1)
+    } else {
+        defaults
     }
 }

@@ -18,7 +18,7 @@ use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
-use hmpc_core::qcqp::{DataError, Settings};
+use hmpc_core::qcqp::DataError;
 use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::SVector;
@@ -133,7 +133,7 @@ impl MpcRun {
             }
             addr_of_mut!((*p).nominal_ok).write(false);
             addr_of_mut!((*p).solver).write(TimedSolver {
-                inner: ScorpioSolver10::new(Settings::default()),
+                inner: ScorpioSolver10::new(scorpio::solver_settings()),
                 counter: Some(counter),
                 last_ticks: 0,
                 last: None,
