@@ -122,8 +122,8 @@ impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWor
 
 impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWorkspace<T, NQ, NC> {
     /// `J_c(q)` with `∂J_c/∂q_k` in derivative lane `k`, from the last successful
-    /// [`forward_dynamics_derivatives`] (evaluated there, or as given to
-    /// [`forward_dynamics_derivatives_with_jacobian`]).
+    /// [`forward_dynamics_derivatives`] (it is evaluated there anyway; the MPC linearisation
+    /// reuses it for the loop-closure rows).
     pub fn constraint_jacobian_partials(&self) -> &SMatrix<Dual<T, NQ>, NC, NQ> {
         &self.jacobian_dual
     }
@@ -279,60 +279,6 @@ where
     M: RobotModel<NQ, NA, NC>,
     T: RealField + Scalar + Copy,
 {
-    derivatives_in(model, q, qd, tau, constraint_force, None, ws, out)
-}
-
-/// [`forward_dynamics_derivatives`] with `J_c(q)` and its `q` partials (lane `k` is `∂/∂q_k`)
-/// supplied by a caller that already has them from a dual pass of its own (the MPC
-/// linearisation's hyper-dual pass of `J_c`), so that `J_c` is not evaluated in duals twice.
-#[allow(clippy::too_many_arguments)]
-pub fn forward_dynamics_derivatives_with_jacobian<
-    M,
-    T,
-    const NQ: usize,
-    const NA: usize,
-    const NC: usize,
->(
-    model: &M,
-    q: &SVector<T, NQ>,
-    qd: &SVector<T, NQ>,
-    tau: &SVector<T, NQ>,
-    constraint_force: &SVector<T, NC>,
-    jacobian_partials: &SMatrix<Dual<T, NQ>, NC, NQ>,
-    ws: &mut DynamicsWorkspace<T, NQ, NC>,
-    out: &mut ForwardDynamicsDerivatives<T, NQ>,
-) -> Result<(), DynamicsError>
-where
-    M: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
-{
-    derivatives_in(
-        model,
-        q,
-        qd,
-        tau,
-        constraint_force,
-        Some(jacobian_partials),
-        ws,
-        out,
-    )
-}
-
-#[allow(clippy::too_many_arguments)]
-fn derivatives_in<M, T, const NQ: usize, const NA: usize, const NC: usize>(
-    model: &M,
-    q: &SVector<T, NQ>,
-    qd: &SVector<T, NQ>,
-    tau: &SVector<T, NQ>,
-    constraint_force: &SVector<T, NC>,
-    jacobian_partials: Option<&SMatrix<Dual<T, NQ>, NC, NQ>>,
-    ws: &mut DynamicsWorkspace<T, NQ, NC>,
-    out: &mut ForwardDynamicsDerivatives<T, NQ>,
-) -> Result<(), DynamicsError>
-where
-    M: RobotModel<NQ, NA, NC>,
-    T: RealField + Scalar + Copy,
-{
     forward_dynamics(model, q, qd, tau, constraint_force, ws)?;
     out.qdd.copy_from(&ws.qdd);
 
@@ -341,10 +287,7 @@ where
     ws.qd_dual = constant_duals(qd);
     ws.qdd_dual = constant_duals(&ws.qdd);
     model.inverse_dynamics(&ws.q_dual, &ws.qd_dual, &ws.qdd_dual, &mut ws.tau_dual);
-    match jacobian_partials {
-        Some(given) => ws.jacobian_dual = *given,
-        None => model.constraint_jacobian(&ws.q_dual, &mut ws.jacobian_dual),
-    }
+    model.constraint_jacobian(&ws.q_dual, &mut ws.jacobian_dual);
     for i in 0..NQ {
         let mut row = ws.tau_dual[i];
         for r in 0..NC {

@@ -8,8 +8,7 @@
 //! `δx_{i+1} = A_i δx_i + B_i δu_i + d_i`.
 //!
 //! Derivatives are exact, from forward-mode [`Dual`] numbers through the model (the dual passes
-//! of [`crate::derivatives`], `NQ` lanes each, shared with the rest of the stage; `J_c` and
-//! `J̇_c q̇` with their `q` partials come from one hyper-dual pass of `J_c`): with
+//! of [`crate::derivatives`], `NQ` lanes each, shared with the rest of the stage): with
 //! `ID(q, q̇, q̈) = M q̈ + b`, differentiating `ID(q, q̇, q̈(q, q̇)) = UᵀΓ − J_c(q)ᵀF_c` gives
 //! `∂q̈/∂x = −M⁻¹ (∂ID/∂x + ∂(J_cᵀF_c)/∂x)` at fixed `q̈`, and `∂q̈/∂u = M⁻¹ [Uᵀ, −J_cᵀ]`.
 //!
@@ -21,8 +20,8 @@
 mod rows;
 
 use crate::derivatives::{
-    forward_dynamics_derivatives, forward_dynamics_derivatives_with_jacobian, DynamicsError,
-    DynamicsWorkspace, ForwardDynamicsDerivatives,
+    constant_duals, forward_dynamics_derivatives, position_duals, DynamicsError, DynamicsWorkspace,
+    ForwardDynamicsDerivatives,
 };
 use crate::model::{ModelError, RobotModel};
 use crate::real::{all_finite, fill, lit, Real};
@@ -318,7 +317,7 @@ where
     T: Real,
 {
     let mut ws = DynamicsWorkspace::<T, NQ, NC>::new();
-    acceleration_derivatives_in::<Model, T, NQ, NA, NC, NX, NU>(model, x, u, None, &mut ws, out)
+    acceleration_derivatives_in::<Model, T, NQ, NA, NC, NX, NU>(model, x, u, &mut ws, out)
 }
 
 /// [`acceleration_derivatives`] with caller buffers: afterwards `ws` holds `M`'s factor, `J_c`
@@ -335,7 +334,6 @@ fn acceleration_derivatives_in<
     model: &Model,
     x: &SVector<T, NX>,
     u: &SVector<T, NU>,
-    jacobian_partials: Option<&SMatrix<Dual<T, NQ>, NC, NQ>>,
     ws: &mut DynamicsWorkspace<T, NQ, NC>,
     out: &mut AccelerationDerivatives<T, NQ, NX, NU>,
 ) -> Result<(), LinearisationError>
@@ -361,19 +359,7 @@ where
         force[r] = u[NA + r];
     }
     let mut partials = ForwardDynamicsDerivatives::<T, NQ>::new();
-    match jacobian_partials {
-        Some(jc) => forward_dynamics_derivatives_with_jacobian(
-            model,
-            &q,
-            &qd,
-            &tau,
-            &force,
-            jc,
-            ws,
-            &mut partials,
-        )?,
-        None => forward_dynamics_derivatives(model, &q, &qd, &tau, &force, ws, &mut partials)?,
-    }
+    forward_dynamics_derivatives(model, &q, &qd, &tau, &force, ws, &mut partials)?;
     out.qdd = partials.qdd;
     for j in 0..NQ {
         for k in 0..NQ {
@@ -403,48 +389,6 @@ where
     Ok(())
 }
 
-/// `J_c` and `J̇_c q̇`, each with its `q` partials (lane `k` is `∂/∂q_k`, at fixed `q̇`), from
-/// one hyper-dual pass of `J_c`: the inner lane follows `q̇` (giving `J̇_c`), the outer lanes
-/// `q`. `J_c` is about half the generated code of `J̇_c q̇`, so this costs less than dual passes
-/// of both.
-#[allow(clippy::type_complexity)]
-fn constraint_partials<Model, T, const NQ: usize, const NA: usize, const NC: usize>(
-    model: &Model,
-    q: &SVector<T, NQ>,
-    qd: &SVector<T, NQ>,
-) -> (SMatrix<Dual<T, NQ>, NC, NQ>, SVector<Dual<T, NQ>, NC>)
-where
-    Model: RobotModel<NQ, NA, NC>,
-    T: Real,
-{
-    let zero = Dual::<Dual<T, 1>, NQ>::constant(Dual::constant(lit(0.0)));
-    let mut q_h = SVector::<Dual<Dual<T, 1>, NQ>, NQ>::from_element(zero);
-    for k in 0..NQ {
-        let along_qd = Dual {
-            value: q[k],
-            deriv: [qd[k]],
-        };
-        q_h[k] = Dual::variable(along_qd, k);
-    }
-    let mut jc_h = SMatrix::<Dual<Dual<T, 1>, NQ>, NC, NQ>::from_element(zero);
-    model.constraint_jacobian(&q_h, &mut jc_h);
-    let mut jc = SMatrix::<Dual<T, NQ>, NC, NQ>::from_element(Dual::constant(lit(0.0)));
-    let mut jcdot_qd = SVector::<Dual<T, NQ>, NC>::from_element(Dual::constant(lit(0.0)));
-    for r in 0..NC {
-        for j in 0..NQ {
-            let e = &jc_h[(r, j)];
-            let out = &mut jc[(r, j)];
-            out.value = e.value.value;
-            jcdot_qd[r].value += e.value.deriv[0] * qd[j];
-            for k in 0..NQ {
-                out.deriv[k] = e.deriv[k].value;
-                jcdot_qd[r].deriv[k] += e.deriv[k].deriv[0] * qd[j];
-            }
-        }
-    }
-    (jc, jcdot_qd)
-}
-
 /// Loop closure `h = J_c q̈ + J̇_c q̇ + 2α J_c q̇ + α² f_c` and its partials at fixed `q̈`
 /// (`NC × NX`). `ws` holds `J_c` and its `q` partials at `q`. Only `q` is differentiated by
 /// duals: `∂f_c/∂q = J_c`, and `J̇_c q̇` is quadratic in `q̇` (`∂/∂q̇ = 2 ∂(J_c q̇)/∂q`).
@@ -465,7 +409,6 @@ fn closure_partials<
     qd: &SVector<T, NQ>,
     qdd: &SVector<T, NQ>,
     ws: &DynamicsWorkspace<T, NQ, NC>,
-    jcdot_qd: &SVector<Dual<T, NQ>, NC>,
     value: &mut SVector<T, NC>,
     dx: &mut SMatrix<T, NC, NX>,
 ) where
@@ -473,6 +416,12 @@ fn closure_partials<
     T: Real,
 {
     let jc_dual = ws.constraint_jacobian_partials();
+    let mut jcdot_qd = SVector::<Dual<T, NQ>, NC>::from_element(Dual::constant(lit(0.0)));
+    model.constraint_bias(
+        &position_duals(q),
+        &constant_duals::<T, NQ, NQ>(qd),
+        &mut jcdot_qd,
+    );
     let mut fc = SVector::<T, NC>::zeros();
     model.loop_residual(q, &mut fc);
     let two_alpha = lit::<T>(2.0) * alpha;
@@ -526,19 +475,9 @@ where
 {
     let mut ws = DynamicsWorkspace::<T, NQ, NC>::new();
     let mut acc = AccelerationDerivatives::<T, NQ, NX, NU>::zeros();
-    let (q, qd) = split_state::<T, NQ, NX>(x);
-    // One hyper-dual pass of J_c gives J_c's q partials (for the dynamics) and J̇_c q̇ with its
-    // q partials (for the loop closure).
-    let (jc_partials, jcdot_qd) = constraint_partials::<Model, T, NQ, NA, NC>(model, &q, &qd);
-    acceleration_derivatives_in::<Model, T, NQ, NA, NC, NX, NU>(
-        model,
-        x,
-        u,
-        Some(&jc_partials),
-        &mut ws,
-        &mut acc,
-    )?;
+    acceleration_derivatives_in::<Model, T, NQ, NA, NC, NX, NU>(model, x, u, &mut ws, &mut acc)?;
     let dt = settings.dt;
+    let (q, qd) = split_state::<T, NQ, NX>(x);
 
     // Dynamics: A = I + Δt [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]], B = Δt [[0], [∂q̈/∂u]].
     fill(&mut out.a, lit(0.0));
@@ -566,7 +505,6 @@ where
         &qd,
         &acc.qdd,
         &ws,
-        &jcdot_qd,
         &mut out.closure.value,
         &mut out.closure.dx,
     );
