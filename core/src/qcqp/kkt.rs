@@ -25,7 +25,7 @@
 //! Cholesky; `S` is positive definite). Iterative refinement against the unregularised system
 //! removes the bias of `ε`.
 
-use super::cones::{w_mul, Scaling};
+use super::cones::Scaling;
 use super::linalg::{
     axpy, backward_solve, cholesky_in_place, copy, dot, fill, forward_solve,
     forward_solve_transposed, norm_inf, symv_upper,
@@ -379,14 +379,11 @@ pub(crate) fn cone_directions<T: RealField + Copy>(
         qvec[i] = rho;
         // u = Bᵀ J w̄ = q_i (w̄₀ + w̄_last) + √2 Σ_l w̄_{1+l} L_l.
         let u = &mut u_all[i * n..(i + 1) * n];
-        let coef = w[0] + w[sd - 1];
-        for (ui, qi) in u.iter_mut().zip(con.q_quad(i)) {
-            *ui = coef * *qi;
-        }
+        con.cone_scale(i, w[0] + w[sd - 1], con.q_quad(i), u);
         for l in 0..d.rank {
-            axpy(s2 * w[1 + l], con.l_col(i, l), u);
+            con.cone_axpy(i, s2 * w[1 + l], con.l_col(i, l), u);
         }
-        let norm = dot(u, u).sqrt();
+        let norm = con.cone_dot(i, u, u).sqrt();
         if norm > T::zero() {
             for ui in u.iter_mut() {
                 *ui /= norm;
@@ -431,9 +428,9 @@ pub(crate) fn reduce_rhs<T: RealField + Copy>(
         let eta = scaling.eta[i];
         // −η⁻² Bᵀ J r = −η⁻² (q_i (r₀ + r_last) + √2 Σ r_{1+l} L_l).
         let inv_eta2 = T::one() / (eta * eta);
-        axpy(-inv_eta2 * (r[0] + r[sd - 1]), con.q_quad(i), f);
+        con.cone_axpy(i, -inv_eta2 * (r[0] + r[sd - 1]), con.q_quad(i), f);
         for l in 0..d.rank {
-            axpy(-inv_eta2 * s2 * r[1 + l], con.l_col(i, l), f);
+            con.cone_axpy(i, -inv_eta2 * s2 * r[1 + l], con.l_col(i, l), f);
         }
         // Row û: ûᵀdx − t̂/ρ̂ = w̄ᵀ J r / ‖u‖.
         let wjr = w[0] * r[0] - dot(&w[1..], &r[1..]);
@@ -522,8 +519,7 @@ pub(crate) fn refined_solve<T: RealField + Copy>(
     let (rx, rz) = (rhs.rx, rhs.rz);
     let (err_z, rest) = scratch_m.split_at_mut(m);
     let (corr_z, rest) = rest.split_at_mut(m);
-    let (tmp_m, rest) = rest.split_at_mut(m);
-    let inner_m = &mut rest[..m];
+    let inner_m = &mut rest[m..2 * m];
     let (err_x, corr_x) = scratch_n.split_at_mut(n);
     let corr_x = &mut corr_x[..n];
     once(rx, rz, dx, dz, inner_m);
@@ -537,19 +533,23 @@ pub(crate) fn refined_solve<T: RealField + Copy>(
         for i in 0..n {
             err_x[i] = rx[i] - err_x[i];
         }
-        con.mul(dx, err_z);
-        w_mul(con, scaling, dz, tmp_m, false);
-        w_mul(con, scaling, tmp_m, inner_m, false);
-        for i in 0..m {
-            let h_dz = if i >= d.n_eq { inner_m[i] } else { T::zero() };
+        // Second-order-cone rows hold by construction (`dz` comes from the W⁻² form in
+        // `recover_dz`); their residual in the W² form is rounding noise of order ε‖W‖²‖dz‖,
+        // which near the cone boundary in f32 exceeds the residual and made refinement
+        // diverge. So they count as 0 and are not evaluated at all.
+        con.mul_linear_rows(dx, err_z);
+        for i in 0..d.soc_start() {
+            // H dz = W(W dz) on nonnegative rows (same rounding as two `w_mul`s), 0 on
+            // equality rows and absent bounds.
+            let w = scaling.w[i];
+            let h_dz = if i >= d.n_eq && w > T::zero() {
+                dz[i] * w * w
+            } else {
+                T::zero()
+            };
             err_z[i] = rz[i] - err_z[i] + h_dz;
         }
-        // Cone rows hold by construction (`dz` comes from the W⁻² form in `recover_dz`); their
-        // residual in the W² form is rounding noise of order ε‖W‖²‖dz‖, which near the cone
-        // boundary in f32 exceeds the residual and made refinement diverge.
-        for e in err_z[d.soc_start()..m].iter_mut() {
-            *e = T::zero();
-        }
+        fill(&mut err_z[d.soc_start()..m], T::zero());
         let err = norm_inf(err_x).max(norm_inf(err_z));
         super::trace!("   refine err {:?} target {:?}", err, target);
         if let Some(previous) = last_err {
@@ -609,8 +609,9 @@ impl<T: RealField + Copy> DenseKkt<'_, T> {
 mod tests {
     extern crate std;
     use super::*;
-    use crate::qcqp::cones::compute_scaling;
+    use crate::qcqp::cones::{compute_scaling, w_mul};
     use crate::qcqp::dims::Dims;
+    use crate::qcqp::problem::{Support, MAX_SUPPORTS};
 
     struct Lcg(u64);
     impl Lcg {
@@ -661,7 +662,9 @@ mod tests {
             quad_l: &quad_l,
             quad_q: &quad_q,
             quad_r: &quad_r,
-        };
+            supports: [Support::DENSE; MAX_SUPPORTS],
+        }
+        .with_supports();
         // Interior s, z with entries spread over many orders of magnitude.
         let mut s = std::vec![0.0; m];
         let mut z = std::vec![0.0; m];

@@ -1,7 +1,7 @@
 //! The problem data as borrowed slices, checks on it, and the constraint operator `A_c`.
 
 use super::dims::Dims;
-use super::linalg::{axpy, dot, is_nan};
+use super::linalg::{axpy, dot, fill, is_nan};
 use super::status::DataError;
 use nalgebra::RealField;
 
@@ -55,6 +55,31 @@ pub(crate) struct Constraints<'a, T> {
     pub quad_l: &'a [T],
     pub quad_q: &'a [T],
     pub quad_r: &'a [T],
+    /// Where each cone's data can be nonzero (see [`Support`]); filled by [`Constraints::with_supports`].
+    pub supports: [Support; MAX_SUPPORTS],
+}
+
+/// Cones whose [`Support`] is recorded; later cones are treated as dense (correct, only slower).
+pub(crate) const MAX_SUPPORTS: usize = 32;
+
+/// Where cone `i`'s vectors (`q_i` and the columns of `L_i`) can be nonzero: indices
+/// `[0, head) ∪ [tail, end)`. A condensed horizon puts a stage constraint on a prefix of the
+/// variables (plus the elastic slack, the last variable), so every product with these vectors
+/// can skip the zero gap.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Support {
+    head: u32,
+    tail: u32,
+    end: u32,
+}
+
+impl Support {
+    /// Unknown: everything may be nonzero (clamped to `n` on use).
+    pub const DENSE: Support = Support {
+        head: u32::MAX,
+        tail: u32::MAX,
+        end: u32::MAX,
+    };
 }
 
 fn check_len<T>(field: &'static str, v: &[T], expected: usize) -> Result<(), DataError> {
@@ -134,7 +159,9 @@ impl<'a, T: RealField + Copy> ProblemRef<'a, T> {
                 quad_l: self.quad_l,
                 quad_q: self.quad_q,
                 quad_r: self.quad_r,
-            },
+                supports: [Support::DENSE; MAX_SUPPORTS],
+            }
+            .with_supports(),
         )
     }
 }
@@ -144,6 +171,81 @@ fn sqrt2<T: RealField + Copy>() -> T {
 }
 
 impl<T: RealField + Copy> Constraints<'_, T> {
+    /// Records the [`Support`] of the first [`MAX_SUPPORTS`] cones (one scan of the data).
+    pub fn with_supports(mut self) -> Self {
+        let d = self.dims;
+        let n = d.n;
+        for i in 0..d.n_quad.min(MAX_SUPPORTS) {
+            let nonzero = |j: usize| {
+                self.q_quad(i)[j] != T::zero()
+                    || (0..d.rank).any(|l| self.l_col(i, l)[j] != T::zero())
+            };
+            // Last nonzero, the start of the run that ends there, and the end of the
+            // nonzeros before the gap in front of that run.
+            let mut end = n;
+            while end > 0 && !nonzero(end - 1) {
+                end -= 1;
+            }
+            let mut tail = end;
+            while tail > 0 && nonzero(tail - 1) {
+                tail -= 1;
+            }
+            let mut head = tail;
+            while head > 0 && !nonzero(head - 1) {
+                head -= 1;
+            }
+            // Sizes beyond u32 stay dense.
+            let narrow = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+            self.supports[i] = Support {
+                head: narrow(head),
+                tail: narrow(tail),
+                end: narrow(end),
+            };
+        }
+        self
+    }
+
+    /// Cone `i`'s support as `(head, tail, end)`: its vectors vanish outside
+    /// `[0, head) ∪ [tail, end)`.
+    #[inline]
+    fn support(&self, i: usize) -> (usize, usize, usize) {
+        let n = self.dims.n;
+        match self.supports.get(i) {
+            Some(s) => {
+                let clamp = |v: u32| usize::try_from(v).map_or(n, |v| v.min(n));
+                let (head, end) = (clamp(s.head), clamp(s.end));
+                let tail = clamp(s.tail).clamp(head, end);
+                (head, tail, end)
+            }
+            None => (n, n, n),
+        }
+    }
+
+    /// `vᵀx` for a vector `v` of cone `i` (`q_i`, a column of `L_i`, or a combination).
+    #[inline]
+    pub fn cone_dot(&self, i: usize, v: &[T], x: &[T]) -> T {
+        let (head, tail, end) = self.support(i);
+        dot(&v[..head], &x[..head]) + dot(&v[tail..end], &x[tail..end])
+    }
+
+    /// `y += alpha v` for a vector `v` of cone `i`.
+    #[inline]
+    pub fn cone_axpy(&self, i: usize, alpha: T, v: &[T], y: &mut [T]) {
+        let (head, tail, end) = self.support(i);
+        axpy(alpha, &v[..head], &mut y[..head]);
+        axpy(alpha, &v[tail..end], &mut y[tail..end]);
+    }
+
+    /// `y = alpha v` on cone `i`'s support, 0 elsewhere.
+    #[inline]
+    pub fn cone_scale(&self, i: usize, alpha: T, v: &[T], y: &mut [T]) {
+        let (head, tail, end) = self.support(i);
+        fill(y, T::zero());
+        for j in (0..head).chain(tail..end) {
+            y[j] = alpha * v[j];
+        }
+    }
+
     /// Whether upper-bound row `j` exists (finite bound).
     #[inline]
     pub fn has_upper(&self, j: usize) -> bool {
@@ -220,16 +322,28 @@ impl<T: RealField + Copy> Constraints<'_, T> {
 
     /// `out = A_c x`.
     pub fn mul(&self, x: &[T], out: &mut [T]) {
+        self.mul_linear_rows(x, out);
+        self.mul_soc_rows(x, out);
+    }
+
+    /// `out = A_c x` on the equality, inequality and bound rows (cone rows of `out` untouched).
+    pub fn mul_linear_rows(&self, x: &[T], out: &mut [T]) {
         let d = self.dims;
         let n = d.n;
         for i in 0..d.n_eq {
             out[i] = dot(&self.a[i * n..(i + 1) * n], x);
         }
-        self.mul_cone_rows(x, out);
+        self.mul_nonneg_rows(x, out);
     }
 
     /// `out = A_c x` on the cone rows only (equality rows of `out` untouched).
     pub fn mul_cone_rows(&self, x: &[T], out: &mut [T]) {
+        self.mul_nonneg_rows(x, out);
+        self.mul_soc_rows(x, out);
+    }
+
+    /// `out = A_c x` on the inequality and bound rows only.
+    fn mul_nonneg_rows(&self, x: &[T], out: &mut [T]) {
         let d = self.dims;
         let n = d.n;
         for i in 0..d.n_ineq {
@@ -238,17 +352,6 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         for j in 0..n {
             out[d.upper_start() + j] = if self.has_upper(j) { x[j] } else { T::zero() };
             out[d.lower_start() + j] = if self.has_lower(j) { -x[j] } else { T::zero() };
-        }
-        let sd = d.soc_dim();
-        let s2 = sqrt2::<T>();
-        for i in 0..d.n_quad {
-            let row = d.soc_start() + i * sd;
-            let gx = dot(self.q_quad(i), x);
-            out[row] = gx;
-            for k in 0..d.rank {
-                out[row + 1 + k] = -s2 * dot(self.l_col(i, k), x);
-            }
-            out[row + sd - 1] = -gx;
         }
     }
 
@@ -259,10 +362,10 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         let s2 = sqrt2::<T>();
         for i in 0..d.n_quad {
             let row = d.soc_start() + i * sd;
-            let gx = dot(self.q_quad(i), x);
+            let gx = self.cone_dot(i, self.q_quad(i), x);
             out[row] = gx;
             for k in 0..d.rank {
-                out[row + 1 + k] = -s2 * dot(self.l_col(i, k), x);
+                out[row + 1 + k] = -s2 * self.cone_dot(i, self.l_col(i, k), x);
             }
             out[row + sd - 1] = -gx;
         }
@@ -290,9 +393,9 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         let s2 = sqrt2::<T>();
         for i in 0..d.n_quad {
             let row = d.soc_start() + i * sd;
-            axpy(z[row] - z[row + sd - 1], self.q_quad(i), out);
+            self.cone_axpy(i, z[row] - z[row + sd - 1], self.q_quad(i), out);
             for k in 0..d.rank {
-                axpy(-s2 * z[row + 1 + k], self.l_col(i, k), out);
+                self.cone_axpy(i, -s2 * z[row + 1 + k], self.l_col(i, k), out);
             }
         }
     }
