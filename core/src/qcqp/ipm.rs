@@ -19,7 +19,7 @@ use super::cones::{
 use super::dims::Dims;
 use super::dims::{K_VECTORS, M_VECTORS, N_VECTORS, Q_VECTORS};
 use super::kkt::{DenseKkt, KktSystem, KKT_M_VECTORS};
-use super::linalg::{copy, dot, fill, norm_inf, symv_upper};
+use super::linalg::{copy, dot, fill, is_nan, norm_inf, symv_upper};
 use super::problem::{Constraints, ProblemRef};
 use super::settings::Settings;
 use super::status::{DataError, Info, Status};
@@ -179,6 +179,7 @@ struct Measures<T> {
     norm_ax_s: T,
     norm_x: T,
     norm_z: T,
+    norm_px: T,
 }
 
 /// Conditions that end the iteration, at tolerance `tol` (or the individual settings if `None`).
@@ -226,6 +227,20 @@ fn dual_infeasible<T: RealField + Copy>(
 struct State<T> {
     tau: T,
     kappa: T,
+    /// `‖b_c‖∞` and `‖q‖∞`, fixed for the solve.
+    norm_bc: T,
+    norm_q: T,
+}
+
+/// `max(best, |x|)` with [`norm_inf`]'s NaN propagation (a NaN `x` sticks).
+#[inline]
+fn max_abs<T: RealField + Copy>(best: T, x: T) -> T {
+    let a = x.abs();
+    if a > best || is_nan(a) {
+        a
+    } else {
+        best
+    }
 }
 
 /// Residuals, objectives and norms at the current iterate (fills `px`, `rx`, `rz`, `tmp_n`, `tmp_a`).
@@ -240,20 +255,30 @@ fn measure<T: RealField + Copy>(
     let (tau, kappa) = (st.tau, st.kappa);
     let half = c::<T>(0.5);
     symv_upper(p, d.n, vec.x, vec.px);
-    // A_cᵀ z and r_x.
+    // A_cᵀ z and r_x, with their norms in the same pass.
     fill(vec.tmp_n, T::zero());
     con.mul_t_add(vec.z, vec.tmp_n);
+    let (mut norm_rx, mut norm_px, mut norm_atz, mut norm_x) =
+        (T::zero(), T::zero(), T::zero(), T::zero());
     for i in 0..d.n {
         vec.rx[i] = vec.px[i] + vec.tmp_n[i] + con.q[i] * tau;
+        norm_rx = max_abs(norm_rx, vec.rx[i]);
+        norm_px = max_abs(norm_px, vec.px[i]);
+        norm_atz = max_abs(norm_atz, vec.tmp_n[i]);
+        norm_x = max_abs(norm_x, vec.x[i]);
     }
     // A_c x and r_z.
     con.mul(vec.x, vec.tmp_a);
-    let norm_ax = norm_inf(vec.tmp_a);
-    let mut norm_ax_s = T::zero();
+    let (mut norm_ax, mut norm_ax_s, mut norm_rz, mut norm_s, mut norm_z) =
+        (T::zero(), T::zero(), T::zero(), T::zero(), T::zero());
     for i in 0..d.m() {
         let ax_s = vec.tmp_a[i] + vec.s[i];
+        norm_ax = max_abs(norm_ax, vec.tmp_a[i]);
         norm_ax_s = norm_ax_s.max(ax_s.abs());
         vec.rz[i] = ax_s - vec.bc[i] * tau;
+        norm_rz = max_abs(norm_rz, vec.rz[i]);
+        norm_s = max_abs(norm_s, vec.s[i]);
+        norm_z = max_abs(norm_z, vec.z[i]);
     }
     let xpx = dot(vec.x, vec.px);
     let qx = dot(con.q, vec.x);
@@ -267,20 +292,17 @@ fn measure<T: RealField + Copy>(
         mu,
         pobj,
         dobj,
-        pres: norm_inf(vec.rz) / tau,
-        dres: norm_inf(vec.rx) / tau,
-        pres_scale: norm_inf(vec.bc)
-            .max(norm_ax / tau)
-            .max(norm_inf(vec.s) / tau),
-        dres_scale: norm_inf(con.q)
-            .max(norm_inf(vec.px) / tau)
-            .max(norm_inf(vec.tmp_n) / tau),
+        pres: norm_rz / tau,
+        dres: norm_rx / tau,
+        pres_scale: st.norm_bc.max(norm_ax / tau).max(norm_s / tau),
+        dres_scale: st.norm_q.max(norm_px / tau).max(norm_atz / tau),
         qx,
         bz,
-        norm_atz: norm_inf(vec.tmp_n),
+        norm_atz,
         norm_ax_s,
-        norm_x: norm_inf(vec.x),
-        norm_z: norm_inf(vec.z),
+        norm_x,
+        norm_z,
+        norm_px,
     }
 }
 
@@ -412,6 +434,8 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
     let mut st = State {
         tau: one,
         kappa: one,
+        norm_bc: norm_inf(vec.bc),
+        norm_q: norm_inf(con.q),
     };
 
     // ---- Starting point.
@@ -499,7 +523,7 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
                 st.kappa -= alpha * dk;
                 iter -= 1;
                 mm = measure(p, con, vec, &st, nu);
-                let px_norm = norm_inf(vec.px);
+                let px_norm = mm.norm_px;
                 if converged(&mm, settings, None) {
                     unscale_all(vec, &st);
                     return finish(Status::Solved, iter, &mm, replaced, px_norm);
@@ -516,7 +540,7 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
                 );
             }
         }
-        let px_norm = norm_inf(vec.px);
+        let px_norm = mm.norm_px;
         let finite =
             mm.r_tau.is_finite() && mm.mu.is_finite() && mm.pres.is_finite() && mm.dres.is_finite();
         if !finite {
