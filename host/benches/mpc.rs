@@ -6,6 +6,10 @@
 //!   `N_e` new stages per plan, warm start from the shifted solution); time per run of 27;
 //! - `cold/*`: one plan from scratch (all `N_p` stages linearised) at a mid-run state;
 //! - `*/build/*`: the same without the solve (linearise + condense only).
+//!
+//! Before the criterion groups it prints, per re-plan of the receding run, the median and max
+//! (each plan's best of several repeats, wall time: the minimum filters out other load) for
+//! hmpc and for Clarabel in both forms, and the ratios.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hmpc::mpc_run::{nominal_stages, ClarabelSolver, MpcController};
@@ -16,7 +20,36 @@ use hmpc_core::mpc::scorpio::{
     self, ScorpioMpc10, ScorpioMpc20, ScorpioMpc5, ScorpioSolver10, ScorpioSolver20, ScorpioSolver5,
 };
 use nalgebra::SVector;
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// Each plan's best time (µs) over `reps` repeats of the run; `run(None)` resets,
+/// `run(Some(k))` does plan `k`.
+fn per_plan_us(reps: usize, plans: usize, mut run: impl FnMut(Option<usize>)) -> Vec<f64> {
+    let mut best = vec![f64::INFINITY; plans];
+    for _ in 0..reps {
+        run(None);
+        for (k, b) in best.iter_mut().enumerate() {
+            let t0 = Instant::now();
+            run(Some(k));
+            *b = b.min(t0.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    best
+}
+
+/// `(median, max, mean)` of `times`.
+fn stats(times: &[f64]) -> (f64, f64, f64) {
+    let mut v = times.to_vec();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    (v[v.len() / 2], v[v.len() - 1], mean)
+}
+
+fn print_stats(name: &str, times: &[f64]) -> (f64, f64, f64) {
+    let (median, max, mean) = stats(times);
+    println!("{name}: per re-plan median {median:.1} µs, max {max:.1} µs, mean {mean:.1} µs");
+    (median, max, mean)
+}
 
 fn replan_states(scenario: &Scenario) -> Vec<(usize, SVector<f64, 16>)> {
     let mut mpc = MpcController::new(scorpio::paper_settings(), false, None).unwrap();
@@ -44,6 +77,41 @@ macro_rules! bench_np {
         ));
         let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
         let model = $scenario.model;
+        let plans = $states.len();
+        let hmpc_times = per_plan_us(30, plans, |k| match k {
+            None => mpc.reset(),
+            Some(k) => {
+                let (i, x) = &$states[k];
+                mpc.plan(&model, &$table, solver.as_mut(), *i, x).unwrap();
+            }
+        });
+        let h = print_stats(&format!("hmpc np{}", $name), &hmpc_times);
+        if $clarabel {
+            let mut clarabel = ClarabelSolver { tolerance: 1e-8 };
+            let condensed = per_plan_us(10, plans, |k| match k {
+                None => mpc.reset(),
+                Some(k) => {
+                    let (i, x) = &$states[k];
+                    mpc.plan(&model, &$table, &mut clarabel, *i, x).unwrap();
+                }
+            });
+            let sparse = per_plan_us(10, plans, |k| match k {
+                None => mpc.reset(),
+                Some(k) => {
+                    let (i, x) = &$states[k];
+                    plan_clarabel_sparse(mpc.as_mut(), &model, &$table, *i, x, 1e-8).unwrap();
+                }
+            });
+            let c = print_stats(&format!("clarabel-condensed np{}", $name), &condensed);
+            let s = print_stats(&format!("clarabel-sparse np{}", $name), &sparse);
+            println!(
+                "np{}: clarabel-condensed/hmpc = {:.2}x (median), {:.2}x (mean); clarabel-sparse/hmpc = {:.2}x (median)",
+                $name,
+                c.0 / h.0,
+                c.2 / h.2,
+                s.0 / h.0
+            );
+        }
         $c.bench_function(&format!("receding/hmpc/np{}", $name), |b| {
             b.iter(|| {
                 mpc.reset();
