@@ -211,11 +211,51 @@ pub fn backward_solve<T: RealField + Copy>(lower: &[T], diag: &[T], n: usize, v:
 /// `y = S x` for a symmetric `n × n` row-major matrix of which only the diagonal and the upper
 /// triangle are read.
 pub fn symv_upper<T: RealField + Copy>(s: &[T], n: usize, x: &[T], y: &mut [T]) {
+    let n = n.min(x.len()).min(y.len());
+    if s.len() < n * n {
+        return;
+    }
     fill(&mut y[..n], T::zero());
-    for i in 0..n {
+    // Four rows at a time: row i of the upper triangle contributes to y_i (dot) and, by
+    // symmetry, to y_j for j > i (axpy); the four rows share one pass over x and y.
+    let mut i = 0;
+    while i + 4 <= n {
+        let (r0, r1) = (&s[i * n..(i + 1) * n], &s[(i + 1) * n..(i + 2) * n]);
+        let (r2, r3) = (&s[(i + 2) * n..(i + 3) * n], &s[(i + 3) * n..(i + 4) * n]);
+        let (x0, x1, x2, x3) = (x[i], x[i + 1], x[i + 2], x[i + 3]);
+        // The 4 × 4 diagonal block from its upper triangle.
+        let (s01, s02, s03) = (r0[i + 1], r0[i + 2], r0[i + 3]);
+        let (s12, s13, s23) = (r1[i + 2], r1[i + 3], r2[i + 3]);
+        let (mut a0, mut a1, mut a2, mut a3) = (
+            r0[i] * x0 + s01 * x1 + s02 * x2 + s03 * x3,
+            s01 * x0 + r1[i + 1] * x1 + s12 * x2 + s13 * x3,
+            s02 * x0 + s12 * x1 + r2[i + 2] * x2 + s23 * x3,
+            s03 * x0 + s13 * x1 + s23 * x2 + r3[i + 3] * x3,
+        );
+        let rest = i + 4..n;
+        for (((((yj, xj), p0), p1), p2), p3) in y[rest.clone()]
+            .iter_mut()
+            .zip(&x[rest.clone()])
+            .zip(&r0[rest.clone()])
+            .zip(&r1[rest.clone()])
+            .zip(&r2[rest.clone()])
+            .zip(&r3[rest])
+        {
+            a0 += *p0 * *xj;
+            a1 += *p1 * *xj;
+            a2 += *p2 * *xj;
+            a3 += *p3 * *xj;
+            *yj += x0 * *p0 + x1 * *p1 + x2 * *p2 + x3 * *p3;
+        }
+        y[i] += a0;
+        y[i + 1] += a1;
+        y[i + 2] += a2;
+        y[i + 3] += a3;
+        i += 4;
+    }
+    for i in i..n {
         let row = &s[i * n + i..(i + 1) * n];
         let xi = x[i];
-        // Row i of the upper triangle contributes to y_i (dot) and, by symmetry, to y_j (axpy).
         y[i] += row[0] * xi + dot(&row[1..], &x[i + 1..n]);
         axpy(xi, &row[1..], &mut y[i + 1..n]);
     }
@@ -244,6 +284,41 @@ mod tests {
         // The upper triangle is left alone.
         assert_eq!(lower[1], 2.0);
         assert_eq!(lower[2], 0.4);
+    }
+
+    #[test]
+    fn blocked_kernels_match_plain_loops() {
+        extern crate std;
+        use std::vec::Vec;
+        for n in [1usize, 4, 5, 8, 11] {
+            // K = M Mᵀ + n I, symmetric positive definite.
+            let m: Vec<f64> = (0..n * n)
+                .map(|i| ((i * 7 + 3) % 11) as f64 / 5.0 - 1.0)
+                .collect();
+            let mut k = std::vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    k[i * n + j] = (0..n).map(|r| m[i * n + r] * m[j * n + r]).sum::<f64>()
+                        + if i == j { n as f64 } else { 0.0 };
+                }
+            }
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let mut y = std::vec![0.0; n];
+            symv_upper(&k, n, &x, &mut y);
+            for i in 0..n {
+                let exact: f64 = (0..n).map(|j| k[i * n + j] * x[j]).sum();
+                assert!((y[i] - exact).abs() < 1e-12, "symv n {n}");
+            }
+            let mut lower = k.clone();
+            let mut diag: Vec<f64> = (0..n).map(|i| k[i * n + i]).collect();
+            assert_eq!(cholesky_in_place(&mut lower, &mut diag, n, 1e-12, 1e-8), 0);
+            let mut v = y.clone();
+            forward_solve(&lower, &diag, n, &mut v);
+            backward_solve(&lower, &diag, n, &mut v);
+            for i in 0..n {
+                assert!((v[i] - x[i]).abs() < 1e-10, "solve n {n}: {v:?} vs {x:?}");
+            }
+        }
     }
 
     #[test]

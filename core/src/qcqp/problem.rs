@@ -207,7 +207,7 @@ impl<T: RealField + Copy> Constraints<'_, T> {
 
     /// Cone `i`'s support as `(head, tail, end)`: its vectors vanish outside
     /// `[0, head) ∪ [tail, end)`.
-    #[inline]
+    #[inline(always)]
     fn support(&self, i: usize) -> (usize, usize, usize) {
         let n = self.dims.n;
         match self.supports.get(i) {
@@ -222,14 +222,14 @@ impl<T: RealField + Copy> Constraints<'_, T> {
     }
 
     /// `vᵀx` for a vector `v` of cone `i` (`q_i`, a column of `L_i`, or a combination).
-    #[inline]
+    #[inline(always)]
     pub fn cone_dot(&self, i: usize, v: &[T], x: &[T]) -> T {
         let (head, tail, end) = self.support(i);
         dot(&v[..head], &x[..head]) + dot(&v[tail..end], &x[tail..end])
     }
 
     /// `y += alpha v` for a vector `v` of cone `i`.
-    #[inline]
+    #[inline(always)]
     pub fn cone_axpy(&self, i: usize, alpha: T, v: &[T], y: &mut [T]) {
         let (head, tail, end) = self.support(i);
         axpy(alpha, &v[..head], &mut y[..head]);
@@ -241,8 +241,11 @@ impl<T: RealField + Copy> Constraints<'_, T> {
     pub fn cone_scale(&self, i: usize, alpha: T, v: &[T], y: &mut [T]) {
         let (head, tail, end) = self.support(i);
         fill(y, T::zero());
-        for j in (0..head).chain(tail..end) {
-            y[j] = alpha * v[j];
+        for (yj, vj) in y[..head].iter_mut().zip(&v[..head]) {
+            *yj = alpha * *vj;
+        }
+        for (yj, vj) in y[tail..end].iter_mut().zip(&v[tail..end]) {
+            *yj = alpha * *vj;
         }
     }
 
