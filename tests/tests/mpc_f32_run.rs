@@ -11,6 +11,7 @@ use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::Status;
 use nalgebra::SVector;
 
+#[allow(dead_code)] // the recording also names its source, unused here
 mod recorded {
     include!("../../firmware-example/data/mpc_states.rs");
 }
