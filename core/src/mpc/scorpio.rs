@@ -155,16 +155,18 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
 
 /// Solver settings for the paper's MPC, by precision (measured on the paper run, see
 /// `docs/paper-notes.md`):
-/// - f64: the defaults with one iterative-refinement step per KKT solve instead of three. 0, 1
-///   and 3 steps give the same 27 plans (Clarabel agreement 7.3e-10 either way); the extra steps
-///   cost ≈ 15% of a re-plan, one stays as a guard for regularised pivots.
+/// - f64: the defaults without iterative refinement (three steps by default). 0, 1 and 3 steps
+///   give the same 27 plans (Clarabel agreement 7.2e-10 either way): with the static
+///   regularisation at 1e-12 the one-shot residual is under the refinement target at every
+///   solve of the run, so the residual evaluations (≈ 15% of a re-plan at three steps) buy
+///   nothing here.
 /// - f32: feasibility and gap tolerances 1e-4 instead of 1e-5. At 1e-5 the re-plan where the
 ///   elbow reaches its limit (sample 57) runs out of f32 digits and ends `almost_solved` (WBC
 ///   fallback); at 1e-4 all 27 re-plans end `solved` in at most 7 iterations.
 pub fn solver_settings<T: Real>() -> Settings<T> {
     let defaults = Settings::<T>::default();
     if T::default_epsilon() < lit(1e-10) {
-        defaults.with_refine_steps(1)
+        defaults.with_refine_steps(0)
     } else {
         defaults.with_tolerance(lit(1e-4))
     }
