@@ -15,7 +15,6 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use hmpc::mpc_run::{nominal_stages, ClarabelSolver, MpcController};
 use hmpc::mpc_sparse::plan_clarabel_sparse;
 use hmpc::scenario::{run, Scenario};
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{
     self, ScorpioMpc10, ScorpioMpc20, ScorpioMpc5, ScorpioSolver10, ScorpioSolver20, ScorpioSolver5,
 };
@@ -186,13 +185,7 @@ fn bench(c: &mut Criterion) {
     if extra.len() > stages.len() {
         stages = extra;
     }
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &scenario.tasks,
-        trajectory: &scenario.trajectory,
-        t0: 0.0,
-        dt: scenario.dt,
-    };
+    let table = scenario.nominal_table(&stages);
     let states = replan_states(&scenario);
     bench_np!(
         c,

@@ -7,7 +7,6 @@ use crate::qcqp::{QcqpProblem, QuadConstraint};
 use crate::scenario::{Controller, Run, Sample, Scenario, NA, NC, NQ};
 use hmpc_core::mpc::condense::HorizonQcqp;
 use hmpc_core::mpc::controller::{MpcSettings, StepSource};
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
@@ -294,13 +293,7 @@ impl MpcController {
         step: usize,
         x: &SVector<f64, 16>,
     ) -> Result<SVector<f64, NA>, String> {
-        let table = NominalTable {
-            stages: &self.stages,
-            tasks: &scenario.tasks,
-            trajectory: &scenario.trajectory,
-            t0: 0.0,
-            dt: scenario.dt,
-        };
+        let table = scenario.nominal_table(&self.stages);
         let start = Instant::now();
         let out = self
             .mpc

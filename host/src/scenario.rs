@@ -13,7 +13,9 @@
 use crate::plant::{Plant, PlantError, PlantSettings};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
+use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio;
+use hmpc_core::nominal::NominalStage;
 use hmpc_core::task::{LinearTrajectory, TaskSet, TaskTrajectory};
 use hmpc_core::wbc::{Wbc, WbcSettings};
 use nalgebra::{SVector, Vector3};
@@ -57,6 +59,21 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// The MPC's view of nominal `stages` of this scenario: its tasks and references, sample 0
+    /// at t = 0, its control period.
+    pub fn nominal_table<'a>(
+        &'a self,
+        stages: &'a [NominalStage<f64, NQ, NA, NC, NT>],
+    ) -> NominalTable<'a, f64, LinearTrajectory<f64, NT>, NQ, NA, NC, NT> {
+        NominalTable {
+            stages,
+            tasks: &self.tasks,
+            trajectory: &self.trajectory,
+            t0: 0.0,
+            dt: self.dt,
+        }
+    }
+
     /// The paper's §IV scenario.
     pub fn paper() -> Self {
         // One definition of the paper's tasks and references, shared with the MPC and firmware.

@@ -4,7 +4,6 @@
 
 use hmpc::mpc_run::nominal_stages;
 use hmpc::scenario::Scenario;
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::qcqp::Settings;
 use nalgebra::SVector;
@@ -14,13 +13,7 @@ use std::mem::MaybeUninit;
 fn init_in_gives_the_same_controller_as_new() {
     let scenario = Scenario::paper();
     let stages = nominal_stages(&scenario).unwrap();
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &scenario.tasks,
-        trajectory: &scenario.trajectory,
-        t0: 0.0,
-        dt: scenario.dt,
-    };
+    let table = scenario.nominal_table(&stages);
     let tasks = scorpio::paper_tasks().unwrap();
     let mut by_value = Box::new(ScorpioMpc10::<f64>::new(
         scorpio::paper_settings(),

@@ -48,13 +48,7 @@ impl Setup {
     fn table(
         &self,
     ) -> NominalTable<'_, f64, hmpc_core::task::LinearTrajectory<f64, 2>, 8, 4, 4, 2> {
-        NominalTable {
-            stages: &self.stages,
-            tasks: &self.scenario.tasks,
-            trajectory: &self.scenario.trajectory,
-            t0: 0.0,
-            dt: self.scenario.dt,
-        }
+        self.scenario.nominal_table(&self.stages)
     }
     /// Builds and solves one plan at sample `index` from `x`.
     fn plan(

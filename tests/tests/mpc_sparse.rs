@@ -9,7 +9,6 @@ use hmpc::scenario::Scenario;
 use hmpc_core::linearise::CostForm;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcSettings};
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::qcqp::{Settings, Status};
 use nalgebra::SVector;
@@ -39,13 +38,7 @@ fn compare<const NG: usize>(
 ) -> Diff {
     let scenario = Scenario::paper();
     let stages = nominal_stages(&scenario).unwrap();
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &scenario.tasks,
-        trajectory: &scenario.trajectory,
-        t0: 0.0,
-        dt: scenario.dt,
-    };
+    let table = scenario.nominal_table(&stages);
     let mut mpc: Box<Mpc10<NG>> = Box::new(Mpc::new(settings, scorpio::paper_tasks().unwrap()));
     mpc.build(&scenario.model, &table, index, &state(&stages, index))
         .unwrap();
@@ -149,13 +142,7 @@ fn clarabel_sparse_re_plan_matches_the_hmpc_re_plan() {
     use hmpc_core::mpc::scorpio::{ScorpioMpc10, ScorpioSolver10};
     let scenario = Scenario::paper();
     let stages = nominal_stages(&scenario).unwrap();
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &scenario.tasks,
-        trajectory: &scenario.trajectory,
-        t0: 0.0,
-        dt: scenario.dt,
-    };
+    let table = scenario.nominal_table(&stages);
     let settings = scorpio::paper_settings();
     let mut mpc = Box::new(ScorpioMpc10::new(settings, scorpio::paper_tasks().unwrap()));
     let mut solver = Box::new(ScorpioSolver10::<f64>::new(Settings::default()));
