@@ -21,7 +21,7 @@ use super::controller::{Mpc, MpcSettings};
 use super::solver::{workspace_len, IpmSolver};
 use crate::linearise::{CostForm, LinearisationSettings, TaskRow, TaskWeight};
 use crate::models::ScorpioReduced;
-use crate::qcqp::Settings;
+use crate::qcqp::{is_double_precision, Settings};
 use crate::real::{lit, Real};
 use crate::task::{Axis, LinearTrajectory, Task, TaskError, TaskSet};
 use crate::wbc::WbcSettings;
@@ -165,7 +165,7 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
 ///   fallback); at 1e-4 all 27 re-plans end `solved` in at most 7 iterations.
 pub fn solver_settings<T: Real>() -> Settings<T> {
     let defaults = Settings::<T>::default();
-    if T::default_epsilon() < lit(1e-10) {
+    if is_double_precision::<T>() {
         defaults.with_refine_steps(0)
     } else {
         defaults.with_tolerance(lit(1e-4))

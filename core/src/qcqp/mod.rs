@@ -49,6 +49,6 @@ pub use dims::{cone_rows, schur_rows, workspace_len, Dims};
 pub use fixed::Qcqp;
 pub use ipm::{solve, Start};
 pub use problem::ProblemRef;
-pub use settings::Settings;
+pub use settings::{is_double_precision, Settings};
 pub use status::{DataError, Info, Status};
 pub use workspace::Workspace;

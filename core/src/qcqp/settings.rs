@@ -65,9 +65,15 @@ fn c<T: RealField + Copy>(v: f64) -> T {
     nalgebra::convert(v)
 }
 
+/// True when `T` has double precision (machine epsilon below 1e-10): the precision whose
+/// column of the defaults table [`Settings::default`] picks.
+pub fn is_double_precision<T: RealField + Copy>() -> bool {
+    T::default_epsilon() < c(1e-10)
+}
+
 impl<T: RealField + Copy> Default for Settings<T> {
     fn default() -> Self {
-        let double = T::default_epsilon() < c(1e-10);
+        let double = is_double_precision::<T>();
         let pick =
             |f64_value: f64, f32_value: f64| c::<T>(if double { f64_value } else { f32_value });
         let tol = pick(1e-8, 1e-5);
