@@ -196,5 +196,6 @@ pub fn solve_clarabel(
         primal_residual: sol.r_prim,
         dual_residual: sol.r_dual,
         quad_multipliers,
+        polished: false,
     })
 }

@@ -98,10 +98,9 @@ proptest! {
         prop_assert!(ours.status.has_solution(), "{:?}", ours.status);
         let (obj, dx) = agreement(&ours, &theirs);
         prop_assert!(obj <= 1e-3, "objective rel diff {obj:e}");
-        // KNOWN GAP: f32 x meets the 1e-3 in ~98% of cases (median 1e-5 to 1e-4), the
-        // rest reach 1e-3 to 3e-3: they end `AlmostSolved` near µ ≈ 1e-4, where the cone
-        // scalings' conditioning exhausts f32 (docs/paper-notes.md).
-        prop_assert!(dx <= 3e-3, "x diff {dx:e}");
+        // Without the active-set polish about 2% of cases (10% of the MPC shape) reached 1e-3
+        // to 3e-3 (the iteration runs out of f32 digits near µ ≈ 1e-4, docs/paper-notes.md).
+        prop_assert!(dx <= 1e-3, "x diff {dx:e}");
     }
 }
 
@@ -148,6 +147,6 @@ fn mpc_shape_agreement_figures() {
         iterations.2 as f64 / cases as f64
     );
     assert!(worst64.0 <= 1e-7 && worst64.1 <= 1e-6);
-    assert!(worst32.0 <= 1e-3 && worst32.1 <= 1.5e-3);
+    assert!(worst32.0 <= 1e-3 && worst32.1 <= 1e-3);
     let _ = Status::Solved;
 }

@@ -163,8 +163,10 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
 /// - f32: feasibility and gap tolerances 1e-4 instead of 1e-5. At 1e-5 the re-plan where the
 ///   elbow reaches its limit (sample 57) runs out of f32 digits and ends `almost_solved` (WBC
 ///   fallback); at 1e-4 all 27 re-plans end `solved` in at most 7 iterations.
+/// - both: no active-set polish. Every plan of the run already ends `solved`, so it would
+///   cost a factorisation or two per re-plan for digits the controller does not use.
 pub fn solver_settings<T: Real>() -> Settings<T> {
-    let defaults = Settings::<T>::default();
+    let defaults = Settings::<T>::default().with_polish(false);
     if is_double_precision::<T>() {
         defaults.with_refine_steps(0)
     } else {

@@ -20,6 +20,8 @@ use super::dims::Dims;
 use super::dims::{K_VECTORS, M_VECTORS, N_VECTORS, Q_VECTORS};
 use super::kkt::{DenseKkt, KktSystem, KKT_M_VECTORS};
 use super::linalg::{copy, dot, fill, is_nan, norm_inf, symv_upper};
+#[cfg(feature = "polish")]
+use super::polish;
 use super::problem::{Constraints, ProblemRef};
 use super::settings::Settings;
 use super::status::{DataError, Info, Status};
@@ -87,7 +89,12 @@ pub fn solve<T: RealField + Copy>(
         qvec,
     };
     let mut vectors = Vectors::carve(d, vectors_n, vectors_m, eta);
-    let info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
+    #[allow(unused_mut)] // Only the polish changes it.
+    let mut info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
+    #[cfg(feature = "polish")]
+    if settings.polish && info.status.has_solution() {
+        polish_solution(p, &con, &mut vectors, kkt, settings, &mut info);
+    }
     // Give P back whole: mirror the upper triangle over the scratch lower one.
     for i in 0..n {
         for j in 0..i {
@@ -95,6 +102,72 @@ pub fn solve<T: RealField + Copy>(
         }
     }
     Ok(info)
+}
+
+#[cfg(feature = "polish")]
+/// Runs [`polish::polish`] on the solution in `vec` with the iteration's spare buffers and,
+/// if it took, updates `info` (and upgrades `AlmostSolved` to `Solved` when the polished point
+/// meets the tolerances).
+fn polish_solution<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: DenseKkt<'_, T>,
+    settings: &Settings<T>,
+    info: &mut Info<T>,
+) {
+    let (n, m) = (con.dims.n, con.dims.m());
+    let mut spare_n = kkt.scratch_n.chunks_exact_mut(n);
+    let (Some(fixed), Some(hv)) = (spare_n.next(), spare_n.next()) else {
+        return;
+    };
+    let mut spare_m = kkt.scratch_m.chunks_exact_mut(m);
+    let (Some(corr_y), Some(active)) = (spare_m.next(), spare_m.next()) else {
+        return;
+    };
+    let (lam, _) = kkt.qvec.split_at_mut(con.dims.n_quad);
+    let (schur_diag, _) = kkt.kvec.split_at_mut(con.dims.k());
+    let mut sc = polish::PolishScratch {
+        x: &mut *vec.x1,
+        dx: &mut *vec.dx,
+        rhs_x: &mut *vec.rhs_x,
+        err_x: &mut *vec.rx,
+        corr_x: &mut *vec.px,
+        hv,
+        fixed,
+        kx_diag: kkt.kx_diag,
+        active,
+        nu: &mut *vec.z1,
+        ry: &mut *vec.z2,
+        err_y: &mut *vec.dz,
+        corr_y,
+        z: &mut *vec.ds,
+        s: &mut *vec.d_s,
+        bc: &*vec.bc,
+        grads: kkt.u,
+        lam,
+        v: kkt.v,
+        schur: kkt.schur,
+        schur_diag,
+    };
+    let before = polish::kkt_error(p, con, sc.bc, vec.x, vec.z, sc.s, sc.err_x);
+    let Some(after) = polish::polish(p, con, settings, vec.x, vec.z, vec.s, before, &mut sc) else {
+        return;
+    };
+    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
+    let met = after.primal <= settings.tol_primal_abs + settings.tol_primal_rel * bc_norm
+        && after.dual <= settings.tol_dual_abs + settings.tol_dual_rel * q_norm
+        && (after.gap <= settings.tol_gap_abs
+            || after.gap <= settings.tol_gap_rel * after.objective.abs());
+    if met {
+        info.status = Status::Solved;
+    }
+    info.polished = true;
+    info.objective = after.objective;
+    info.dual_objective = after.objective - after.gap;
+    info.primal_residual = after.primal;
+    info.dual_residual = after.dual;
+    info.gap = after.gap;
 }
 
 /// The iteration's named vectors.
@@ -414,6 +487,7 @@ fn finish<T: RealField + Copy>(
         gap: (mm.pobj - mm.dobj).abs(),
         mu: mm.mu,
         regularized_pivots: replaced,
+        polished: false,
     }
 }
 

@@ -40,6 +40,8 @@ mod fixed;
 mod ipm;
 mod kkt;
 mod linalg;
+#[cfg(feature = "polish")]
+mod polish;
 mod problem;
 mod settings;
 mod status;

@@ -20,6 +20,7 @@ use nalgebra::RealField;
 /// | `refine_steps_predictor` | 0 | 8 |
 /// | `refine_tolerance` | 1e-11 | 10 ε (1.2e-6) |
 /// | `step_fraction` | 0.99 | 0.99 |
+/// | `polish` | true | true |
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings<T> {
     /// Maximum number of interior-point iterations.
@@ -59,6 +60,11 @@ pub struct Settings<T> {
     pub refine_tolerance: T,
     /// Fraction of the distance to the cone boundary a step may go.
     pub step_fraction: T,
+    /// Polish a solved or almost solved point on its active set (a few Newton steps on the
+    /// KKT system with the active constraints as equalities), kept only if it lowers the KKT
+    /// error. Costs about one factorisation per Newton step. Needs the crate feature `polish`
+    /// (on by default); without it the setting is ignored.
+    pub polish: bool,
 }
 
 fn c<T: RealField + Copy>(v: f64) -> T {
@@ -99,6 +105,7 @@ impl<T: RealField + Copy> Default for Settings<T> {
                 T::default_epsilon() * c(10.0)
             },
             step_fraction: c(0.99),
+            polish: true,
         }
     }
 }
@@ -172,6 +179,11 @@ impl<T: RealField + Copy> Settings<T> {
     /// Sets the refinement tolerance (relative to `1 + ‖rhs‖∞`).
     pub fn with_refine_tolerance(mut self, tol: T) -> Self {
         self.refine_tolerance = tol;
+        self
+    }
+    /// Turns the active-set polish on or off.
+    pub fn with_polish(mut self, polish: bool) -> Self {
+        self.polish = polish;
         self
     }
     /// Sets the step fraction (in `(0, 1)`).

@@ -62,6 +62,9 @@ pub struct Info<T> {
     pub mu: T,
     /// Cholesky pivots replaced by dynamic regularisation over the solve.
     pub regularized_pivots: usize,
+    /// Whether the returned point is the active-set polish of the interior-point solution
+    /// (then the residuals, gap and objective are the polished point's).
+    pub polished: bool,
 }
 
 /// The problem data is unusable; the variant names the field and the element.

@@ -67,6 +67,8 @@ pub struct QcqpResult {
     pub dual_residual: f64,
     /// Multipliers of the quadratic constraints (empty if unavailable).
     pub quad_multipliers: Vec<f64>,
+    /// hmpc only: the point is the active-set polish of the interior-point solution.
+    pub polished: bool,
 }
 
 impl QcqpProblem {
@@ -237,6 +239,7 @@ impl QcqpProblem {
             quad_multipliers: (0..dims.n_quad)
                 .map(|i| ws.quad_multiplier(i).map_or(f64::NAN, back))
                 .collect(),
+            polished: info.polished,
         })
     }
 }

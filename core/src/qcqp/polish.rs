@@ -1,0 +1,723 @@
+//! Active-set polishing of the interior-point solution (OSQP's idea, carried to QCQPs).
+//!
+//! The interior-point iterate is only `µ`-close to the solution. In f32 the iteration runs out
+//! of digits near `µ ≈ 1e-4` (a second-order cone's scaling `W` is then too badly
+//! conditioned, see `docs/paper-notes.md`), which leaves `x` 1e-3 off on some problems. By
+//! then the iterate has found which constraints are active, and the solution is the root of
+//! the KKT system with those constraints as equalities: no barrier, no scaling, a system
+//! only as ill-conditioned as the problem itself.
+//!
+//! The guess: a constraint is active where its multiplier exceeds its slack. Active bounds fix
+//! their variable; equalities, active rows of `G` and active quadratic constraints (gradient
+//! rows `(P_i x + q_i)ᵀ`) form `C`. Each Newton (SQP) step solves
+//!
+//! ```text
+//! [ H_ff  C_fᵀ ] [dx_f]   [ −∇f_f − H_fF dx_F ]
+//! [ C_f   0    ] [ ν   ] = [ −c(x) − C_F dx_F  ]      H = P + Σ_active λ_i P_i
+//! ```
+//!
+//! (`f` free, `F` fixed variables) with the Cholesky + Schur complement of the interior-point
+//! KKT system and iterative refinement against the unregularised matrix. The result is kept
+//! only if its multipliers have the right sign and its KKT error (constraint violation, dual
+//! residual, complementarity) is no larger than the interior-point point's.
+
+use super::kkt::{factored_solve, rank_update};
+use super::linalg::{
+    cholesky_in_place, copy, dot, fill, forward_solve_transposed, norm_inf, symv_upper,
+};
+use super::problem::Constraints;
+use super::settings::Settings;
+use nalgebra::RealField;
+
+/// Newton steps on the active-set system (each with a new factorisation).
+const NEWTON_STEPS: usize = 3;
+/// Corrections of the active-set guess (each followed by the Newton steps again).
+const ACTIVE_SET_PASSES: usize = 4;
+
+/// Buffers the polish borrows from the workspace once the iteration is over.
+pub(crate) struct PolishScratch<'a, T> {
+    /// Candidate point (`n`).
+    pub x: &'a mut [T],
+    /// Newton step, first the fixed part then the whole (`n`).
+    pub dx: &'a mut [T],
+    /// Right-hand side, then the free part of the step (`n`).
+    pub rhs_x: &'a mut [T],
+    /// Refinement residual and correction, and `H v` products (three n-vectors).
+    pub err_x: &'a mut [T],
+    /// See `err_x`.
+    pub corr_x: &'a mut [T],
+    /// See `err_x`.
+    pub hv: &'a mut [T],
+    /// Per variable: `0` free, `1` fixed at its upper bound, `−1` at its lower bound (`n`).
+    pub fixed: &'a mut [T],
+    /// Diagonal of `K₀`, then of its factor (`n`).
+    pub kx_diag: &'a mut [T],
+    /// Per conic row: `1` where the row of `G` (or the first row of the cone) is active (`m`).
+    pub active: &'a mut [T],
+    /// Multipliers of the rows of `C` (`m`, first `k` used).
+    pub nu: &'a mut [T],
+    /// Right-hand side of the `C` rows, refinement residual, correction (three m-vectors).
+    pub ry: &'a mut [T],
+    /// See `ry`.
+    pub err_y: &'a mut [T],
+    /// See `ry`.
+    pub corr_y: &'a mut [T],
+    /// Conic duals of the candidate (`m`).
+    pub z: &'a mut [T],
+    /// Conic slacks of the candidate, `b_c − A_c x` (`m`).
+    pub s: &'a mut [T],
+    /// `b_c` (`m`, filled by the iteration).
+    pub bc: &'a [T],
+    /// Gradients `P_i x + q_i` of the quadratic constraints (`n_quad × n`).
+    pub grads: &'a mut [T],
+    /// Multipliers `λ_i` of the quadratic constraints in `H` (`n_quad`).
+    pub lam: &'a mut [T],
+    /// `L⁻¹ C_fᵀ`, `n × k` row-major.
+    pub v: &'a mut [T],
+    /// Schur complement and its factor (`k × k`).
+    pub schur: &'a mut [T],
+    /// Its diagonal (`k`).
+    pub schur_diag: &'a mut [T],
+}
+
+/// KKT error measures of a point with its conic duals.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct KktError<T> {
+    /// Largest violation of any constraint of the original problem.
+    pub primal: T,
+    /// `‖P x + q + A_cᵀ z‖∞`.
+    pub dual: T,
+    /// `|zᵀ s|` over the inequality and cone rows.
+    pub gap: T,
+    /// `½xᵀPx + qᵀx`.
+    pub objective: T,
+}
+
+impl<T: RealField + Copy> KktError<T> {
+    /// One scaled number: the largest of the three, each relative to its problem scale.
+    fn scaled(&self, bc_norm: T, q_norm: T) -> T {
+        let one = T::one();
+        (self.primal / (one + bc_norm))
+            .max(self.dual / (one + q_norm))
+            .max(self.gap / (one + self.objective.abs()))
+    }
+}
+
+/// One row of `C`.
+#[derive(Clone, Copy)]
+enum Row {
+    Eq(usize),
+    Ineq(usize),
+    Quad(usize),
+}
+
+/// Calls `f(r, row)` for the rows of `C` in order (equalities, active `G` rows, active cones)
+/// and returns their number.
+fn for_rows<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    active: &[T],
+    mut f: impl FnMut(usize, Row),
+) -> usize {
+    let d = con.dims;
+    let mut r = 0;
+    for i in 0..d.n_eq {
+        f(r, Row::Eq(i));
+        r += 1;
+    }
+    for i in 0..d.n_ineq {
+        if active[d.ineq_start() + i] > T::zero() {
+            f(r, Row::Ineq(i));
+            r += 1;
+        }
+    }
+    for i in 0..d.n_quad {
+        if active[d.soc_start() + i * d.soc_dim()] > T::zero() {
+            f(r, Row::Quad(i));
+            r += 1;
+        }
+    }
+    r
+}
+
+/// The gradient of a row of `C` (for a cone: `P_i x + q_i` as last filled in `grads`).
+fn row_vector<'b, T: RealField + Copy>(
+    con: &Constraints<'b, T>,
+    grads: &'b [T],
+    row: Row,
+) -> &'b [T] {
+    let n = con.dims.n;
+    match row {
+        Row::Eq(i) => &con.a[i * n..(i + 1) * n],
+        Row::Ineq(i) => &con.g[i * n..(i + 1) * n],
+        Row::Quad(i) => &grads[i * n..(i + 1) * n],
+    }
+}
+
+/// `½‖L_iᵀx‖² + q_iᵀx + r_i`.
+fn quad_value<T: RealField + Copy>(con: &Constraints<'_, T>, i: usize, x: &[T]) -> T {
+    let mut sum = T::zero();
+    for l in 0..con.dims.rank {
+        let t = con.cone_dot(i, con.l_col(i, l), x);
+        sum += t * t;
+    }
+    sum * nalgebra::convert(0.5) + con.cone_dot(i, con.q_quad(i), x) + con.quad_r[i]
+}
+
+/// The constraint value `c(x)` of a row (0 at an active solution).
+fn row_value<T: RealField + Copy>(con: &Constraints<'_, T>, row: Row, x: &[T]) -> T {
+    let n = con.dims.n;
+    match row {
+        Row::Eq(i) => dot(&con.a[i * n..(i + 1) * n], x) - con.b[i],
+        Row::Ineq(i) => dot(&con.g[i * n..(i + 1) * n], x) - con.h[i],
+        Row::Quad(i) => quad_value(con, i, x),
+    }
+}
+
+/// Largest violation of any constraint at `x`.
+pub(crate) fn max_violation<T: RealField + Copy>(con: &Constraints<'_, T>, x: &[T]) -> T {
+    let d = con.dims;
+    let mut worst = T::zero();
+    let mut see = |v: T| {
+        if v > worst || !v.is_finite() {
+            worst = if v.is_finite() {
+                v
+            } else {
+                T::one() / T::zero()
+            };
+        }
+    };
+    for i in 0..d.n_eq {
+        see(row_value(con, Row::Eq(i), x).abs());
+    }
+    for i in 0..d.n_ineq {
+        see(row_value(con, Row::Ineq(i), x));
+    }
+    for j in 0..d.n {
+        if con.has_upper(j) {
+            see(x[j] - con.upper[j]);
+        }
+        if con.has_lower(j) {
+            see(con.lower[j] - x[j]);
+        }
+    }
+    for i in 0..d.n_quad {
+        see(quad_value(con, i, x));
+    }
+    worst
+}
+
+/// The KKT error of `(x, z)`; fills `s` with `b_c − A_c x` and `r` (n) with `P x + q + A_cᵀ z`.
+pub(crate) fn kkt_error<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    bc: &[T],
+    x: &[T],
+    z: &[T],
+    s: &mut [T],
+    r: &mut [T],
+) -> KktError<T> {
+    let d = con.dims;
+    symv_upper(p, d.n, x, r);
+    let objective = dot(x, r) * nalgebra::convert(0.5) + dot(con.q, x);
+    for i in 0..d.n {
+        r[i] += con.q[i];
+    }
+    con.mul_t_add(z, r);
+    con.mul(x, s);
+    for i in 0..d.m() {
+        s[i] = bc[i] - s[i];
+    }
+    let gap = dot(&z[d.n_eq..], &s[d.n_eq..]).abs();
+    KktError {
+        primal: max_violation(con, x),
+        dual: norm_inf(r),
+        gap,
+        objective,
+    }
+}
+
+/// `out = H v`, `H = P + Σ_active λ_i L_i L_iᵀ`.
+fn hess_mul<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    active: &[T],
+    lam: &[T],
+    v: &[T],
+    out: &mut [T],
+) {
+    let d = con.dims;
+    symv_upper(p, d.n, v, out);
+    for i in 0..d.n_quad {
+        if active[d.soc_start() + i * d.soc_dim()] > T::zero() {
+            for l in 0..d.rank {
+                let t = con.cone_dot(i, con.l_col(i, l), v);
+                con.cone_axpy(i, lam[i] * t, con.l_col(i, l), out);
+            }
+        }
+    }
+}
+
+/// Guesses the active set from the interior-point solution `(x, z, s)`: fills `fixed`,
+/// `active` and `lam`.
+fn guess_active_set<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    z: &[T],
+    s: &[T],
+    sc: &mut PolishScratch<'_, T>,
+) {
+    let d = con.dims;
+    fill(sc.active, T::zero());
+    for i in 0..d.n_ineq {
+        let row = d.ineq_start() + i;
+        if z[row] > s[row] {
+            sc.active[row] = T::one();
+        }
+    }
+    for j in 0..d.n {
+        let (up, lo) = (d.upper_start() + j, d.lower_start() + j);
+        let at_upper = con.has_upper(j) && z[up] > s[up];
+        let at_lower = con.has_lower(j) && z[lo] > s[lo];
+        sc.fixed[j] = match (at_upper, at_lower) {
+            (true, true) if z[up] >= z[lo] => T::one(),
+            (true, true) => -T::one(),
+            (true, false) => T::one(),
+            (false, true) => -T::one(),
+            (false, false) => T::zero(),
+        };
+    }
+    let sd = d.soc_dim();
+    for i in 0..d.n_quad {
+        let row = d.soc_start() + i * sd;
+        let lambda = z[row] - z[row + sd - 1];
+        // −g(x) = (s₀² − ‖s₁..‖²)/4 on the cone (see the module docs of `qcqp`).
+        let mut slack = s[row] * s[row];
+        for v in &s[row + 1..row + sd] {
+            slack -= *v * *v;
+        }
+        slack *= nalgebra::convert(0.25);
+        sc.lam[i] = lambda.max(T::zero());
+        if lambda > slack {
+            sc.active[row] = T::one();
+        }
+    }
+}
+
+/// Factors the active-set KKT matrix at the current `lam` (rows of `C` from `grads`);
+/// returns the number of rows of `C`, or `None` on a breakdown.
+fn factor<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    sc: &mut PolishScratch<'_, T>,
+) -> Option<usize> {
+    let d = con.dims;
+    let n = d.n;
+    let mut p_scale = T::one();
+    for i in 0..n {
+        let free_i = sc.fixed[i] == T::zero();
+        sc.kx_diag[i] = if free_i { p[i * n + i] } else { T::one() };
+        p_scale = p_scale.max(p[i * n + i].abs());
+        for j in 0..i {
+            let free = free_i && sc.fixed[j] == T::zero();
+            p[i * n + j] = if free { p[j * n + i] } else { T::zero() };
+        }
+    }
+    for i in 0..d.n_quad {
+        if sc.active[d.soc_start() + i * d.soc_dim()] > T::zero() && sc.lam[i] > T::zero() {
+            let root = sc.lam[i].sqrt();
+            for l in 0..d.rank {
+                for (j, (c, li)) in sc.hv.iter_mut().zip(con.l_col(i, l)).enumerate() {
+                    *c = if sc.fixed[j] == T::zero() {
+                        root * *li
+                    } else {
+                        T::zero()
+                    };
+                }
+                rank_update(p, sc.kx_diag, n, sc.hv, 1);
+            }
+        }
+    }
+    let reg = settings.static_reg * p_scale;
+    for (dj, fj) in sc.kx_diag.iter_mut().zip(sc.fixed.iter()) {
+        if *fj == T::zero() {
+            *dj += reg;
+        }
+    }
+    cholesky_in_place(
+        p,
+        sc.kx_diag,
+        n,
+        settings.dynamic_reg_threshold,
+        settings.dynamic_reg,
+    );
+    // The number of rows first, then V = L⁻¹ C_fᵀ (n × k).
+    let k = for_rows(con, sc.active, |_, _| {});
+    {
+        let (v, fixed, grads) = (&mut *sc.v, &*sc.fixed, &*sc.grads);
+        for_rows(con, sc.active, |r, row| {
+            let vec = row_vector(con, grads, row);
+            for i in 0..n {
+                v[i * k + r] = if fixed[i] == T::zero() {
+                    vec[i]
+                } else {
+                    T::zero()
+                };
+            }
+        });
+    }
+    forward_solve_transposed(p, sc.kx_diag, n, k, &mut sc.v[..k * n]);
+    // S = V Vᵀ + ε (the ε keeps redundant rows factorable; refinement removes it).
+    for r in 0..k {
+        sc.schur_diag[r] = reg;
+        for c in 0..r {
+            sc.schur[r * k + c] = T::zero();
+        }
+    }
+    let mut i = 0;
+    while i < n {
+        let count = (n - i).min(4);
+        rank_update(
+            sc.schur,
+            sc.schur_diag,
+            k,
+            &sc.v[i * k..(i + count) * k],
+            count,
+        );
+        i += count;
+    }
+    cholesky_in_place(
+        sc.schur,
+        sc.schur_diag,
+        k,
+        settings.dynamic_reg_threshold,
+        settings.dynamic_reg,
+    );
+    let finite = sc.kx_diag.iter().all(|v| v.is_finite())
+        && sc.schur_diag[..k].iter().all(|v| v.is_finite());
+    finite.then_some(k)
+}
+
+/// `err = rhs − [H_ff, C_fᵀ; C_f, 0] (dx, ν)` on the free variables and the rows of `C`.
+fn residual<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    sc: &mut PolishScratch<'_, T>,
+    dx: &[T],
+    nu: &[T],
+) {
+    let n = con.dims.n;
+    hess_mul(p, con, sc.active, sc.lam, dx, sc.err_x);
+    {
+        let (err_x, grads) = (&mut *sc.err_x, &*sc.grads);
+        for_rows(con, sc.active, |r, row| {
+            let vec = row_vector(con, grads, row);
+            for i in 0..n {
+                err_x[i] += nu[r] * vec[i];
+            }
+        });
+    }
+    for i in 0..n {
+        sc.err_x[i] = if sc.fixed[i] == T::zero() {
+            sc.rhs_x[i] - sc.err_x[i]
+        } else {
+            T::zero()
+        };
+    }
+    let (err_y, ry, grads) = (&mut *sc.err_y, &*sc.ry, &*sc.grads);
+    for_rows(con, sc.active, |r, row| {
+        err_y[r] = ry[r] - dot(row_vector(con, grads, row), dx);
+    });
+}
+
+/// One Newton step from `sc.x`: solves for the step (into `sc.dx`) and the multipliers
+/// (`sc.nu`). Returns the number of rows of `C`, or `None` on a breakdown.
+fn newton_step<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    sc: &mut PolishScratch<'_, T>,
+) -> Option<usize> {
+    let d = con.dims;
+    let n = d.n;
+    // Gradients of the active cones at x.
+    for i in 0..d.n_quad {
+        if sc.active[d.soc_start() + i * d.soc_dim()] > T::zero() {
+            let g = &mut sc.grads[i * n..(i + 1) * n];
+            copy(con.q_quad(i), g);
+            for l in 0..d.rank {
+                let t = con.cone_dot(i, con.l_col(i, l), sc.x);
+                con.cone_axpy(i, t, con.l_col(i, l), g);
+            }
+        }
+    }
+    // The fixed part of the step: onto the bounds.
+    for j in 0..n {
+        sc.dx[j] = if sc.fixed[j] > T::zero() {
+            con.upper[j] - sc.x[j]
+        } else if sc.fixed[j] < T::zero() {
+            con.lower[j] - sc.x[j]
+        } else {
+            T::zero()
+        };
+    }
+    // rhs_x = −(P x + q) − H dx_F on the free variables.
+    symv_upper(p, n, sc.x, sc.rhs_x);
+    hess_mul(p, con, sc.active, sc.lam, sc.dx, sc.hv);
+    for j in 0..n {
+        sc.rhs_x[j] = if sc.fixed[j] == T::zero() {
+            -(sc.rhs_x[j] + con.q[j] + sc.hv[j])
+        } else {
+            T::zero()
+        };
+    }
+    {
+        let (ry, x, dx, grads) = (&mut *sc.ry, &*sc.x, &*sc.dx, &*sc.grads);
+        for_rows(con, sc.active, |r, row| {
+            ry[r] = -row_value(con, row, x) - dot(row_vector(con, grads, row), dx);
+        });
+    }
+    let k = factor(p, con, settings, sc)?;
+    // Solve, then refine against the unregularised matrix (dx_f in `corr_x` meanwhile).
+    copy(sc.rhs_x, sc.corr_x);
+    factored_solve(
+        p,
+        sc.kx_diag,
+        sc.v,
+        sc.schur,
+        sc.schur_diag,
+        n,
+        k,
+        sc.corr_x,
+        sc.ry,
+        sc.nu,
+    );
+    let mut last = T::one() / T::zero();
+    for _ in 0..settings.refine_steps.max(2) {
+        let (dxf, nu) = (core::mem::take(&mut sc.corr_x), core::mem::take(&mut sc.nu));
+        residual(p, con, sc, dxf, nu);
+        sc.corr_x = dxf;
+        sc.nu = nu;
+        let err = norm_inf(sc.err_x).max(norm_inf(&sc.err_y[..k]));
+        if !(err < last) {
+            break;
+        }
+        last = err;
+        copy(sc.err_x, sc.hv);
+        factored_solve(
+            p,
+            sc.kx_diag,
+            sc.v,
+            sc.schur,
+            sc.schur_diag,
+            n,
+            k,
+            sc.hv,
+            sc.err_y,
+            sc.corr_y,
+        );
+        for i in 0..n {
+            sc.corr_x[i] += sc.hv[i];
+        }
+        for r in 0..k {
+            sc.nu[r] += sc.corr_y[r];
+        }
+    }
+    for j in 0..n {
+        if sc.fixed[j] == T::zero() {
+            sc.dx[j] = sc.corr_x[j];
+        }
+    }
+    Some(k)
+}
+
+/// Fills the candidate's conic duals `sc.z` from the multipliers `sc.nu` of the last step
+/// (bound duals from the stationarity residual on the fixed variables) and its slacks
+/// `sc.s`; leaves the dual residual `P x + q + A_cᵀ z` in `sc.err_x`. Inequalities whose
+/// multiplier has the wrong sign (beyond `tol`) are dropped from the active set; returns how
+/// many were.
+fn candidate_duals<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    sc: &mut PolishScratch<'_, T>,
+    tol: T,
+) -> usize {
+    let d = con.dims;
+    let sd = d.soc_dim();
+    fill(sc.z, T::zero());
+    con.mul(sc.x, sc.s);
+    for i in 0..d.m() {
+        sc.s[i] = sc.bc[i] - sc.s[i];
+    }
+    let mut dropped = 0;
+    {
+        let (z, s, nu, active) = (&mut *sc.z, &*sc.s, &*sc.nu, &mut *sc.err_y);
+        let half: T = nalgebra::convert(0.5);
+        // Drop decisions go to `err_y` first (`for_rows` reads `active`).
+        fill(active, T::zero());
+        for_rows(con, sc.active, |r, row| match row {
+            Row::Eq(i) => z[i] = nu[r],
+            Row::Ineq(i) => {
+                if nu[r] < -tol {
+                    active[d.ineq_start() + i] = T::one();
+                }
+                z[d.ineq_start() + i] = nu[r].max(T::zero());
+            }
+            Row::Quad(i) => {
+                // z = (λ/2)(s₀, −s₁.., −s_last): in the dual cone, complementary to s, and
+                // with Bᵀz = λ(P_i x + q_i).
+                let row = d.soc_start() + i * sd;
+                if nu[r] < -tol {
+                    active[row] = T::one();
+                }
+                let c = half * nu[r].max(T::zero());
+                z[row] = c * s[row];
+                for j in 1..sd {
+                    z[row + j] = -c * s[row + j];
+                }
+            }
+        });
+    }
+    for (a, drop) in sc.active.iter_mut().zip(sc.err_y.iter()) {
+        if *drop > T::zero() {
+            *a = T::zero();
+            dropped += 1;
+        }
+    }
+    symv_upper(p, d.n, sc.x, sc.err_x);
+    for i in 0..d.n {
+        sc.err_x[i] += con.q[i];
+    }
+    con.mul_t_add(sc.z, sc.err_x);
+    for j in 0..d.n {
+        let g = sc.err_x[j];
+        if sc.fixed[j] > T::zero() {
+            // Row x_j ≤ u_j enters A_cᵀz as +z_u.
+            sc.z[d.upper_start() + j] = (-g).max(T::zero());
+            sc.err_x[j] += sc.z[d.upper_start() + j];
+            if -g < -tol {
+                sc.fixed[j] = T::zero();
+                dropped += 1;
+            }
+        } else if sc.fixed[j] < T::zero() {
+            sc.z[d.lower_start() + j] = g.max(T::zero());
+            sc.err_x[j] -= sc.z[d.lower_start() + j];
+            if g < -tol {
+                sc.fixed[j] = T::zero();
+                dropped += 1;
+            }
+        }
+    }
+    dropped
+}
+
+/// Adds the inactive inequalities the candidate violates by more than `tol` to the active
+/// set; returns how many.
+fn add_violated<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    sc: &mut PolishScratch<'_, T>,
+    tol: T,
+) -> usize {
+    let d = con.dims;
+    let mut added = 0;
+    for i in 0..d.n_ineq {
+        let row = d.ineq_start() + i;
+        if sc.active[row] == T::zero() && row_value(con, Row::Ineq(i), sc.x) > tol {
+            sc.active[row] = T::one();
+            added += 1;
+        }
+    }
+    for j in 0..d.n {
+        if sc.fixed[j] == T::zero() {
+            if con.has_upper(j) && sc.x[j] - con.upper[j] > tol {
+                sc.fixed[j] = T::one();
+                added += 1;
+            } else if con.has_lower(j) && con.lower[j] - sc.x[j] > tol {
+                sc.fixed[j] = -T::one();
+                added += 1;
+            }
+        }
+    }
+    for i in 0..d.n_quad {
+        let row = d.soc_start() + i * d.soc_dim();
+        if sc.active[row] == T::zero() && quad_value(con, i, sc.x) > tol {
+            sc.active[row] = T::one();
+            added += 1;
+        }
+    }
+    added
+}
+
+/// Polishes `(x, z, s)` in place if that lowers the KKT error `before` (measured with
+/// [`kkt_error`]). `p`'s strict lower triangle is used as scratch. Returns the new error,
+/// or `None` if the point was kept.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn polish<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    x: &mut [T],
+    z: &mut [T],
+    s: &mut [T],
+    before: KktError<T>,
+    sc: &mut PolishScratch<'_, T>,
+) -> Option<KktError<T>> {
+    guess_active_set(con, z, s, sc);
+    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
+    let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
+    let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
+    let step_floor = T::default_epsilon().sqrt() * (T::one() + norm_inf(x));
+    let mut settled = false;
+    for _ in 0..ACTIVE_SET_PASSES {
+        // Newton from the interior-point point on the current guess.
+        copy(x, sc.x);
+        for _ in 0..NEWTON_STEPS {
+            newton_step(p, con, settings, sc)?;
+            for j in 0..con.dims.n {
+                sc.x[j] += sc.dx[j];
+            }
+            let (lam, nu) = (&mut *sc.lam, &*sc.nu);
+            for_rows(con, sc.active, |r, row| {
+                if let Row::Quad(i) = row {
+                    lam[i] = nu[r].max(T::zero());
+                }
+            });
+            // Newton converges quadratically: after a step of √ε the error is at rounding.
+            if !(norm_inf(sc.dx) > step_floor) {
+                break;
+            }
+        }
+        // Correct the guess: wrong-signed multipliers out, violated constraints in.
+        let dropped = candidate_duals(p, con, sc, tol_dual);
+        let added = if dropped == 0 {
+            add_violated(con, sc, tol_primal)
+        } else {
+            0
+        };
+        super::trace!("polish pass: dropped {dropped} added {added}");
+        if dropped == 0 && added == 0 {
+            settled = true;
+            break;
+        }
+    }
+    if !settled {
+        return None;
+    }
+    let after = KktError {
+        primal: max_violation(con, sc.x),
+        dual: norm_inf(sc.err_x),
+        gap: dot(&sc.z[con.dims.n_eq..], &sc.s[con.dims.n_eq..]).abs(),
+        objective: {
+            symv_upper(p, con.dims.n, sc.x, sc.hv);
+            dot(sc.x, sc.hv) * nalgebra::convert(0.5) + dot(con.q, sc.x)
+        },
+    };
+    let better = after.scaled(bc_norm, q_norm) <= before.scaled(bc_norm, q_norm);
+    super::trace!("polish before {before:?} after {after:?}");
+    if !(better && after.objective.is_finite()) {
+        return None;
+    }
+    copy(sc.x, x);
+    copy(sc.z, z);
+    copy(sc.s, s);
+    Some(after)
+}

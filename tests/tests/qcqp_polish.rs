@@ -1,0 +1,133 @@
+//! The active-set polish (`Settings::polish`): what it buys in f32 on the MPC shape, that it
+//! never costs f64 accuracy, and hand-solved active constraints to f32 rounding.
+
+use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
+use hmpc::qcqp::random::{feasible, Rng, Shape};
+use hmpc::qcqp::{QcqpProblem, QcqpResult};
+use hmpc_core::qcqp::{Settings, Status};
+
+/// `‖x − x_ref‖∞ / (1 + ‖x_ref‖∞)`.
+fn x_error(ours: &QcqpResult, reference: &[f64]) -> f64 {
+    let scale = 1.0 + reference.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    ours.x
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn polish_brings_f32_within_1e3_of_clarabel_on_the_mpc_shape() {
+    let (mut with, mut without) = (vec![], vec![]);
+    let mut polished = 0;
+    for seed in 0..60u64 {
+        let problem = feasible(Shape::MPC, &mut Rng::new(seed * 7919 + 13));
+        let reference = solve_clarabel(&problem, reference_settings(1e-12)).unwrap();
+        // Clarabel mostly ends `AlmostSolved` here at 1e-12; its x is then still 1e-5-close.
+        assert!(reference.status.has_solution(), "seed {seed}");
+        let settings = Settings::<f32>::default().with_tolerance(1e-6);
+        let on = problem.solve_hmpc::<f32>(&settings).unwrap();
+        let off = problem
+            .solve_hmpc::<f32>(&settings.with_polish(false))
+            .unwrap();
+        assert!(
+            on.status.has_solution() && off.status.has_solution(),
+            "seed {seed}"
+        );
+        polished += usize::from(on.polished);
+        with.push(x_error(&on, &reference.x));
+        without.push(x_error(&off, &reference.x));
+    }
+    let worst = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "f32, MPC shape, {} cases: x error median {:.1e} worst {:.1e} with the polish \
+         ({polished} of {} kept), median {:.1e} worst {:.1e} without",
+        with.len(),
+        median(with.clone()),
+        worst(&with),
+        with.len(),
+        median(without.clone()),
+        worst(&without)
+    );
+    assert!(worst(&with) <= 1e-3, "worst {:e}", worst(&with));
+    // The interior point alone stops 1e-4-close; the polish gets to f32 rounding.
+    assert!(
+        polished * 10 >= with.len() * 9,
+        "polish kept in {polished} of {}",
+        with.len()
+    );
+    assert!(median(with) * 100.0 <= median(without));
+}
+
+#[test]
+fn polish_never_costs_f64_accuracy() {
+    let shapes = [
+        Shape {
+            n: 6,
+            n_eq: 1,
+            n_ineq: 2,
+            bounds: true,
+            n_quad: 1,
+            rank: 2,
+        },
+        Shape {
+            n: 20,
+            n_eq: 5,
+            n_ineq: 6,
+            bounds: true,
+            n_quad: 3,
+            rank: 3,
+        },
+        Shape::MPC,
+    ];
+    for shape in shapes {
+        for seed in 0..20u64 {
+            let problem = feasible(shape, &mut Rng::new(seed));
+            let settings = Settings::<f64>::default().with_tolerance(1e-10);
+            let on = problem.solve_hmpc::<f64>(&settings).unwrap();
+            let off = problem
+                .solve_hmpc::<f64>(&settings.with_polish(false))
+                .unwrap();
+            assert!(on.status.has_solution() && off.status.has_solution());
+            // No worse in objective, and feasible.
+            let slack = 1e-9 * off.objective.abs().max(1.0);
+            assert!(on.objective <= off.objective + slack, "seed {seed}");
+            // Where Clarabel is exact, no further from it.
+            let reference = solve_clarabel(&problem, reference_settings(1e-12)).unwrap();
+            if reference.status == Status::Solved {
+                let (e_on, e_off) = (x_error(&on, &reference.x), x_error(&off, &reference.x));
+                assert!(e_on <= e_off.max(1e-9), "seed {seed}: {e_on:e} > {e_off:e}");
+            }
+            assert!(problem.max_violation(&on.x) <= 1e-9);
+        }
+    }
+}
+
+#[test]
+fn active_ball_and_bound_are_hit_to_f32_rounding() {
+    // min −x₀ − x₁ − x₂ on the unit ball with x₂ ≤ 0.25: x₂ = 0.25 and (x₀, x₁) on the circle
+    // of radius √(1 − 1/16), along (1, 1).
+    let mut pr = QcqpProblem::new(3);
+    pr.q = vec![-1.0, -1.0, -1.0];
+    pr.upper = vec![f64::INFINITY, f64::INFINITY, 0.25];
+    let eye = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+    pr.push_dense_quadratic("ball", &eye, vec![0.0; 3], -0.5)
+        .unwrap();
+    let r = (1.0f64 - 0.0625).sqrt() / 2f64.sqrt();
+    let exact = [r, r, 0.25];
+    let on = pr.solve_hmpc::<f32>(&Settings::default()).unwrap();
+    let off = pr
+        .solve_hmpc::<f32>(&Settings::default().with_polish(false))
+        .unwrap();
+    assert_eq!(on.status, Status::Solved);
+    assert!(on.polished);
+    let err = x_error(&on, &exact);
+    assert!(err <= 1e-6, "polished error {err:e}");
+    assert!(err <= x_error(&off, &exact));
+}
