@@ -131,3 +131,23 @@ fn active_ball_and_bound_are_hit_to_f32_rounding() {
     assert!(err <= 1e-6, "polished error {err:e}");
     assert!(err <= x_error(&off, &exact));
 }
+
+#[test]
+fn polish_finishes_a_solve_cut_short_by_max_iter() {
+    // Five iterations are not enough for the MPC shape (it needs about 12 in f64), but they
+    // find the active set: the polish then lands on the solution.
+    let problem = feasible(Shape::MPC, &mut Rng::new(3));
+    let reference = solve_clarabel(&problem, reference_settings(1e-12)).unwrap();
+    assert!(reference.status.has_solution());
+    let settings = Settings::<f64>::default().with_max_iter(5);
+    let off = problem
+        .solve_hmpc::<f64>(&settings.with_polish(false))
+        .unwrap();
+    assert_eq!(off.status, Status::MaxIterations);
+    let on = problem.solve_hmpc::<f64>(&settings).unwrap();
+    assert!(on.polished);
+    assert_eq!(on.status, Status::Solved);
+    let err = x_error(&on, &reference.x);
+    assert!(err <= 1e-5, "x error {err:e}");
+    assert!(problem.max_violation(&on.x) <= 1e-8);
+}

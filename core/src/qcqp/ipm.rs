@@ -92,7 +92,9 @@ pub fn solve<T: RealField + Copy>(
     #[allow(unused_mut)] // Only the polish changes it.
     let mut info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
     #[cfg(feature = "polish")]
-    if settings.polish && info.status.has_solution() {
+    let polishable = info.status.has_solution()
+        || matches!(info.status, Status::NumericalError | Status::MaxIterations);
+    if settings.polish && polishable {
         polish_solution(p, &con, &mut vectors, kkt, settings, &mut info);
     }
     // Give P back whole: mirror the upper triangle over the scratch lower one.
@@ -105,9 +107,10 @@ pub fn solve<T: RealField + Copy>(
 }
 
 #[cfg(feature = "polish")]
-/// Runs [`polish::polish`] on the solution in `vec` with the iteration's spare buffers and,
-/// if it took, updates `info` (and upgrades `AlmostSolved` to `Solved` when the polished point
-/// meets the tolerances).
+/// Runs [`polish::polish`] on the point in `vec` (a solution, or where the iteration broke
+/// down or ran out of iterations) with the iteration's spare buffers and, if it took, updates
+/// `info`: the status becomes `Solved` when the polished point meets the tolerances, else
+/// `AlmostSolved` when it meets `reduced_tol`.
 fn polish_solution<T: RealField + Copy>(
     p: &mut [T],
     con: &Constraints<'_, T>,
@@ -155,12 +158,24 @@ fn polish_solution<T: RealField + Copy>(
         return;
     };
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
-    let met = after.primal <= settings.tol_primal_abs + settings.tol_primal_rel * bc_norm
-        && after.dual <= settings.tol_dual_abs + settings.tol_dual_rel * q_norm
-        && (after.gap <= settings.tol_gap_abs
-            || after.gap <= settings.tol_gap_rel * after.objective.abs());
-    if met {
+    let meets = |abs_p: T, rel_p: T, abs_d: T, rel_d: T, abs_g: T, rel_g: T| {
+        after.primal <= abs_p + rel_p * bc_norm
+            && after.dual <= abs_d + rel_d * q_norm
+            && (after.gap <= abs_g || after.gap <= rel_g * after.objective.abs())
+    };
+    let st = settings;
+    let r = st.reduced_tol;
+    if meets(
+        st.tol_primal_abs,
+        st.tol_primal_rel,
+        st.tol_dual_abs,
+        st.tol_dual_rel,
+        st.tol_gap_abs,
+        st.tol_gap_rel,
+    ) {
         info.status = Status::Solved;
+    } else if info.status != Status::Solved && meets(r, r, r, r, r, r) {
+        info.status = Status::AlmostSolved;
     }
     info.polished = true;
     info.objective = after.objective;
@@ -800,6 +815,10 @@ fn stop_early<T: RealField + Copy>(
         normalise_certificate(vec.x, -mm.qx);
         Status::DualInfeasible
     } else {
+        // Leave the best primal–dual estimate (what the polish starts from).
+        if st.tau > T::zero() && st.tau.is_finite() {
+            unscale_all(vec, st);
+        }
         fallback
     };
     finish(status, iter, mm, replaced, px_norm)
