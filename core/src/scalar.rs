@@ -240,6 +240,13 @@ impl<S: Scalar, const N: usize> Dual<S, N> {
 
     #[cfg_attr(feature = "compact-duals", inline(never))]
     #[cfg_attr(not(feature = "compact-duals"), inline(always))]
+    fn sin_cos_ref(&self) -> (Self, Self) {
+        let (sin, cos) = self.value.sin_cos();
+        (self.chain(sin, cos), self.chain(cos, -sin))
+    }
+
+    #[cfg_attr(feature = "compact-duals", inline(never))]
+    #[cfg_attr(not(feature = "compact-duals"), inline(always))]
     fn sqrt_ref(&self) -> Self {
         let root = self.value.sqrt();
         self.chain(root, S::one() / (S::from_f64(2.0) * root))
@@ -326,8 +333,7 @@ impl<S: Scalar, const N: usize> Scalar for Dual<S, N> {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (sin, cos) = self.value.sin_cos();
-        (self.chain(sin, cos), self.chain(cos, -sin))
+        self.sin_cos_ref()
     }
     #[inline(always)]
     fn sqrt(self) -> Self {

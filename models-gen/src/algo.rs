@@ -135,12 +135,11 @@ pub fn read_joints(em: &mut Emitter, n: usize) -> Joints {
     let q: Vec<Sym> = (0..n)
         .map(|k| em.input(&format!("q{k}"), &format!("q[{k}]")))
         .collect();
-    let cos = (0..n)
-        .map(|k| em.bind(&format!("c{k}"), &q[k].cos()))
-        .collect();
-    let sin = (0..n)
-        .map(|k| em.bind(&format!("s{k}"), &q[k].sin()))
-        .collect();
+    let (sin, cos) = q
+        .iter()
+        .enumerate()
+        .map(|(k, qk)| em.bind_sin_cos(&format!("s{k}"), &format!("c{k}"), qk))
+        .unzip();
     Joints { q, cos, sin }
 }
 

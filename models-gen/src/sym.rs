@@ -235,7 +235,16 @@ impl Neg for &Sym {
 
 /// One line of a generated function body.
 enum Line {
-    Let { name: String, expr: String },
+    Let {
+        name: String,
+        expr: String,
+    },
+    /// `sin` and `cos` of one argument: one `sin_cos()` call when both are used.
+    SinCos {
+        sin: String,
+        cos: String,
+        arg: String,
+    },
     Stmt(String),
 }
 
@@ -285,6 +294,32 @@ impl Emitter {
         }
     }
 
+    /// Binds `sin` and `cos` of `arg` to `let`s called `sin_name` and `cos_name` (made
+    /// unique); where both are used they come from one `sin_cos()` call, which shares the
+    /// range reduction (and, for duals, the value part) between the two.
+    pub fn bind_sin_cos(&mut self, sin_name: &str, cos_name: &str, arg: &Sym) -> (Sym, Sym) {
+        if let Sym::Num(x) = arg {
+            return (Sym::num(x.sin()), Sym::num(x.cos()));
+        }
+        let (sin_text, cos_text) = match (arg.sin(), arg.cos()) {
+            (Sym::Code { text: s, .. }, Sym::Code { text: c, .. }) => (s, c),
+            (s, c) => return (s, c),
+        };
+        if let (Some(s), Some(c)) = (self.by_expr.get(&sin_text), self.by_expr.get(&cos_text)) {
+            return (Sym::var(s), Sym::var(c));
+        }
+        let sin = self.unique(sin_name);
+        let cos = self.unique(cos_name);
+        self.by_expr.insert(sin_text, sin.clone());
+        self.by_expr.insert(cos_text, cos.clone());
+        self.lines.push(Line::SinCos {
+            sin: sin.clone(),
+            cos: cos.clone(),
+            arg: arg.render_atom(),
+        });
+        (Sym::var(&sin), Sym::var(&cos))
+    }
+
     /// Introduces a run-time value with a fixed name (e.g. `let q3 = q[3];`).
     pub fn input(&mut self, name: &str, expr: &str) -> Sym {
         self.names.insert(name.to_string());
@@ -327,6 +362,12 @@ impl Emitter {
                         live.extend(identifiers(expr));
                     }
                 }
+                Line::SinCos { sin, cos, arg } => {
+                    if live.contains(sin) || live.contains(cos) {
+                        keep[k] = true;
+                        live.extend(identifiers(arg));
+                    }
+                }
             }
         }
         let pad = " ".repeat(indent);
@@ -339,6 +380,17 @@ impl Emitter {
                 Line::Let { name, expr } => {
                     let _ = writeln!(out, "{pad}let {name} = {expr};");
                 }
+                Line::SinCos { sin, cos, arg } => match (live.contains(sin), live.contains(cos)) {
+                    (true, true) => {
+                        let _ = writeln!(out, "{pad}let ({sin}, {cos}) = {arg}.sin_cos();");
+                    }
+                    (true, false) => {
+                        let _ = writeln!(out, "{pad}let {sin} = {arg}.sin();");
+                    }
+                    _ => {
+                        let _ = writeln!(out, "{pad}let {cos} = {arg}.cos();");
+                    }
+                },
                 Line::Stmt(text) => {
                     let _ = writeln!(out, "{pad}{text}");
                 }

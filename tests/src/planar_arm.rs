@@ -43,10 +43,8 @@ impl RobotModel<2, 2, 0> for PlanarArm {
     fn mass_matrix<S: Scalar>(&self, q: &SVector<S, 2>, mass: &mut SMatrix<S, 2, 2>) {
         let q0 = q[0];
         let q1 = q[1];
-        let c0 = q0.cos();
-        let c1 = q1.cos();
-        let s0 = q0.sin();
-        let s1 = q1.sin();
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
         let omc0 = S::from_f64(1.0) - c0;
         let rot0_00 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476)
             - omc0.scale(0.5000000000000001).scale(0.7071067811865475);
@@ -145,10 +143,8 @@ impl RobotModel<2, 2, 0> for PlanarArm {
     fn bias<S: Scalar>(&self, q: &SVector<S, 2>, qd: &SVector<S, 2>, bias: &mut SVector<S, 2>) {
         let q0 = q[0];
         let q1 = q[1];
-        let c0 = q0.cos();
-        let c1 = q1.cos();
-        let s0 = q0.sin();
-        let s1 = q1.sin();
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
         let qd0 = qd[0];
         let qd1 = qd[1];
         let neg_x0_20 = s0.scale(0.7071067811865476);
@@ -216,10 +212,8 @@ impl RobotModel<2, 2, 0> for PlanarArm {
     ) {
         let q0 = q[0];
         let q1 = q[1];
-        let c0 = q0.cos();
-        let c1 = q1.cos();
-        let s0 = q0.sin();
-        let s1 = q1.sin();
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
         let qd0 = qd[0];
         let qd1 = qd[1];
         let qdd0 = qdd[0];
@@ -286,10 +280,8 @@ impl RobotModel<2, 2, 0> for PlanarArm {
     fn potential_energy<S: Scalar>(&self, q: &SVector<S, 2>) -> S {
         let q0 = q[0];
         let q1 = q[1];
-        let c0 = q0.cos();
-        let c1 = q1.cos();
-        let s0 = q0.sin();
-        let s1 = q1.sin();
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
         let neg_rot0_20 = s0.scale(0.7071067811865476);
         let neg_rj1_20 =
             neg_rot0_20.scale(0.7071067811865476) + neg_rot0_20.scale(0.7071067811865475);
@@ -335,10 +327,8 @@ impl RobotModel<2, 2, 0> for PlanarArm {
             0 => {
                 let q0 = q[0];
                 let q1 = q[1];
-                let c0 = q0.cos();
-                let c1 = q1.cos();
-                let s0 = q0.sin();
-                let s1 = q1.sin();
+                let (s0, c0) = q0.sin_cos();
+                let (s1, c1) = q1.sin_cos();
                 let omc0 = S::from_f64(1.0) - c0;
                 let rot0_00 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476)
                     - omc0.scale(0.5000000000000001).scale(0.7071067811865475);
@@ -389,10 +379,8 @@ impl RobotModel<2, 2, 0> for PlanarArm {
             0 => {
                 let q0 = q[0];
                 let q1 = q[1];
-                let c0 = q0.cos();
-                let c1 = q1.cos();
-                let s0 = q0.sin();
-                let s1 = q1.sin();
+                let (s0, c0) = q0.sin_cos();
+                let (s1, c1) = q1.sin_cos();
                 let omc0 = S::from_f64(1.0) - c0;
                 let rot0_00 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476)
                     - omc0.scale(0.5000000000000001).scale(0.7071067811865475);
