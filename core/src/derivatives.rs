@@ -241,6 +241,16 @@ where
     model.mass_matrix(q, &mut ws.mass);
     model.bias(q, qd, &mut ws.bias);
     model.constraint_jacobian(q, &mut ws.constraint_jacobian);
+    solve_accelerations(tau, constraint_force, ws)
+}
+
+/// Factorises `ws.mass` and solves `M q̈ = τ − b − J_cᵀ F_c` into `ws.qdd` (`ws` holds `M`, `b`
+/// and `J_c` at the state).
+fn solve_accelerations<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize>(
+    tau: &SVector<T, NQ>,
+    constraint_force: &SVector<T, NC>,
+    ws: &mut DynamicsWorkspace<T, NQ, NC>,
+) -> Result<(), DynamicsError> {
     factor_mass(ws)?;
     // rhs = τ − b − J_cᵀ F_c, solved in place.
     ws.qdd.copy_from(tau);
@@ -264,8 +274,10 @@ where
 
 /// Forward dynamics and their exact partials `∂q̈/∂q`, `∂q̈/∂q̇` (see the module docs).
 ///
-/// Cost: the plain forward dynamics, one dual pass (NQ directions) through the inverse
-/// dynamics and the constraint Jacobian, one through the bias, and `2 NQ` triangular solves.
+/// Cost: the mass matrix and its factorisation, one dual pass (NQ directions) through the
+/// inverse dynamics and the constraint Jacobian, one through the bias (these two also give `b`
+/// and `J_c`), and `2 NQ` triangular solves. `ws` afterwards holds what [`forward_dynamics`]
+/// leaves there, with the same values.
 pub fn forward_dynamics_derivatives<M, T, const NQ: usize, const NA: usize, const NC: usize>(
     model: &M,
     q: &SVector<T, NQ>,
@@ -279,15 +291,40 @@ where
     M: RobotModel<NQ, NA, NC>,
     T: RealField + Scalar + Copy,
 {
-    forward_dynamics(model, q, qd, tau, constraint_force, ws)?;
+    if !(all_finite(q) && all_finite(qd) && all_finite(tau) && all_finite(constraint_force)) {
+        return Err(DynamicsError::NonFiniteInput);
+    }
+    // The passes that do not need q̈ go first: the value part of a dual evaluation is the plain
+    // one, operation for operation, so they also give `b(q, q̇)` and `J_c(q)` (the same numbers
+    // as `forward_dynamics`, without evaluating those functions twice).
+    // ∂b/∂q̇, q̇ seeded.
+    ws.q_dual = constant_duals(q);
+    for k in 0..NQ {
+        ws.qd_dual[k] = Dual::variable(qd[k], k);
+    }
+    model.bias(&ws.q_dual, &ws.qd_dual, &mut ws.tau_dual);
+    for i in 0..NQ {
+        ws.bias[i] = ws.tau_dual[i].value;
+        for k in 0..NQ {
+            out.dqdd_dqd[(i, k)] = -ws.tau_dual[i].deriv[k];
+        }
+    }
+    // J_c(q) with its q partials.
+    ws.q_dual = position_duals(q);
+    model.constraint_jacobian(&ws.q_dual, &mut ws.jacobian_dual);
+    for r in 0..NC {
+        for j in 0..NQ {
+            ws.constraint_jacobian[(r, j)] = ws.jacobian_dual[(r, j)].value;
+        }
+    }
+    model.mass_matrix(q, &mut ws.mass);
+    solve_accelerations(tau, constraint_force, ws)?;
     out.qdd.copy_from(&ws.qdd);
 
-    // ∂/∂q of ID(q, q̇, q̈) + J_c(q)ᵀ F_c, q seeded along every joint.
-    ws.q_dual = position_duals(q);
+    // ∂/∂q of ID(q, q̇, q̈) + J_c(q)ᵀ F_c at the q̈ just found, q seeded along every joint.
     ws.qd_dual = constant_duals(qd);
     ws.qdd_dual = constant_duals(&ws.qdd);
     model.inverse_dynamics(&ws.q_dual, &ws.qd_dual, &ws.qdd_dual, &mut ws.tau_dual);
-    model.constraint_jacobian(&ws.q_dual, &mut ws.jacobian_dual);
     for i in 0..NQ {
         let mut row = ws.tau_dual[i];
         for r in 0..NC {
@@ -295,18 +332,6 @@ where
         }
         for k in 0..NQ {
             out.dqdd_dq[(i, k)] = -row.deriv[k];
-        }
-    }
-
-    // ∂b/∂q̇, q̇ seeded.
-    for k in 0..NQ {
-        ws.q_dual[k] = Dual::constant(q[k]);
-        ws.qd_dual[k] = Dual::variable(qd[k], k);
-    }
-    model.bias(&ws.q_dual, &ws.qd_dual, &mut ws.tau_dual);
-    for i in 0..NQ {
-        for k in 0..NQ {
-            out.dqdd_dqd[(i, k)] = -ws.tau_dual[i].deriv[k];
         }
     }
 
