@@ -92,10 +92,12 @@ pub fn solve<T: RealField + Copy>(
     #[allow(unused_mut)] // Only the polish changes it.
     let mut info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
     #[cfg(feature = "polish")]
-    let polishable = info.status.has_solution()
-        || matches!(info.status, Status::NumericalError | Status::MaxIterations);
-    if settings.polish && polishable {
-        polish_solution(p, &con, &mut vectors, kkt, settings, &mut info);
+    {
+        let polishable = info.status.has_solution()
+            || matches!(info.status, Status::NumericalError | Status::MaxIterations);
+        if settings.polish && polishable {
+            polish_solution(p, &con, &mut vectors, kkt, settings, &mut info);
+        }
     }
     // Give P back whole: mirror the upper triangle over the scratch lower one.
     for i in 0..n {
