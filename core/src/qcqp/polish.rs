@@ -32,7 +32,7 @@ use nalgebra::RealField;
 /// Newton steps on the active-set system (each with a new factorisation).
 const NEWTON_STEPS: usize = 3;
 /// Corrections of the active-set guess (each followed by the Newton steps again).
-const ACTIVE_SET_PASSES: usize = 4;
+const ACTIVE_SET_PASSES: usize = 8;
 
 /// Buffers the polish borrows from the workspace once the iteration is over.
 pub(crate) struct PolishScratch<'a, T> {
@@ -533,8 +533,8 @@ fn newton_step<T: RealField + Copy>(
 /// Fills the candidate's conic duals `sc.z` from the multipliers `sc.nu` of the last step
 /// (bound duals from the stationarity residual on the fixed variables) and its slacks
 /// `sc.s`; leaves the dual residual `P x + q + A_cᵀ z` in `sc.err_x`. Inequalities whose
-/// multiplier has the wrong sign (beyond `tol`) are dropped from the active set; returns how
-/// many were.
+/// multiplier has the most wrong sign (beyond `tol`) is dropped from the active set; returns
+/// 1 if one was, else 0.
 fn candidate_duals<T: RealField + Copy>(
     p: &[T],
     con: &Constraints<'_, T>,
@@ -558,7 +558,7 @@ fn candidate_duals<T: RealField + Copy>(
             Row::Eq(i) => z[i] = nu[r],
             Row::Ineq(i) => {
                 if nu[r] < -tol {
-                    active[d.ineq_start() + i] = T::one();
+                    active[d.ineq_start() + i] = -nu[r];
                 }
                 z[d.ineq_start() + i] = nu[r].max(T::zero());
             }
@@ -567,7 +567,7 @@ fn candidate_duals<T: RealField + Copy>(
                 // with Bᵀz = λ(P_i x + q_i).
                 let row = d.soc_start() + i * sd;
                 if nu[r] < -tol {
-                    active[row] = T::one();
+                    active[row] = -nu[r];
                 }
                 let c = half * nu[r].max(T::zero());
                 z[row] = c * s[row];
@@ -577,35 +577,47 @@ fn candidate_duals<T: RealField + Copy>(
             }
         });
     }
-    for (a, drop) in sc.active.iter_mut().zip(sc.err_y.iter()) {
-        if *drop > T::zero() {
-            *a = T::zero();
-            dropped += 1;
-        }
-    }
     symv_upper(p, d.n, sc.x, sc.err_x);
     for i in 0..d.n {
         sc.err_x[i] += con.q[i];
     }
     con.mul_t_add(sc.z, sc.err_x);
+    // The most wrong-signed multiplier: (how wrong, conic row or n + variable).
+    let mut worst: Option<(T, usize)> = None;
+    let mut consider = |wrong: T, at: usize| {
+        let worse = match worst {
+            Some((w, _)) => wrong > w,
+            None => true,
+        };
+        if wrong > tol && worse {
+            worst = Some((wrong, at));
+        }
+    };
+    for (row, wrong) in sc.err_y.iter().enumerate() {
+        consider(*wrong, row);
+    }
     for j in 0..d.n {
         let g = sc.err_x[j];
         if sc.fixed[j] > T::zero() {
             // Row x_j ≤ u_j enters A_cᵀz as +z_u.
             sc.z[d.upper_start() + j] = (-g).max(T::zero());
             sc.err_x[j] += sc.z[d.upper_start() + j];
-            if -g < -tol {
-                sc.fixed[j] = T::zero();
-                dropped += 1;
-            }
+            consider(g, d.m() + j);
         } else if sc.fixed[j] < T::zero() {
             sc.z[d.lower_start() + j] = g.max(T::zero());
             sc.err_x[j] -= sc.z[d.lower_start() + j];
-            if g < -tol {
-                sc.fixed[j] = T::zero();
-                dropped += 1;
-            }
+            consider(-g, d.m() + j);
         }
+    }
+    // Drop only that one: the others' multipliers change once it is gone (dropping them all
+    // at once cycles on degenerate problems, e.g. the MPC's hierarchy constraints).
+    if let Some((_, at)) = worst {
+        if at < d.m() {
+            sc.active[at] = T::zero();
+        } else {
+            sc.fixed[at - d.m()] = T::zero();
+        }
+        dropped = 1;
     }
     dropped
 }
