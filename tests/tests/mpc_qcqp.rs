@@ -13,26 +13,8 @@ use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::qcqp::{Settings, Status};
 use nalgebra::{DMatrix, SVector};
 
-type X = SVector<f64, 16>;
-
-fn nominal_state(stages: &[hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>], i: usize) -> X {
-    let mut x = X::zeros();
-    x.fixed_rows_mut::<8>(0).copy_from(&stages[i].q);
-    x.fixed_rows_mut::<8>(8).copy_from(&stages[i].qd);
-    x
-}
-
-/// A perturbation along the loop-closure null space (keeps the loops closed to first order).
-fn perturbation(scale: f64) -> X {
-    let mut d = X::zeros();
-    // yaw1, pitch1 (+ its passive followers), yaw2, pitch2 (+ followers)
-    let dq = [0.02, 0.015, -0.015, 0.015, -0.01, 0.02, -0.02, 0.02];
-    for j in 0..8 {
-        d[j] = scale * dq[j];
-        d[8 + j] = scale * 5.0 * dq[j];
-    }
-    d
-}
+mod common;
+use common::{nominal_state, perturbation, X};
 
 struct Setup {
     scenario: Scenario,

@@ -13,20 +13,17 @@ use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::qcqp::{Settings, Status};
 use nalgebra::SVector;
 
+mod common;
+
 /// `N_p = 10`, force eliminated, `NG` general rows (0, or 160 with velocity limits).
 type Mpc10<const NG: usize> = Mpc<f64, NQ, NA, NC, NX, NU, NA, 0, NT, 2, 10, 41, 0, NG, 9, NRH, 18>;
 
+/// A state near the nominal at sample `i`.
 fn state(
     stages: &[hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>],
     i: usize,
 ) -> SVector<f64, 16> {
-    let mut x = SVector::<f64, 16>::zeros();
-    let dq = [0.02, 0.015, -0.015, 0.015, -0.01, 0.02, -0.02, 0.02];
-    for j in 0..8 {
-        x[j] = stages[i].q[j] + 0.5 * dq[j];
-        x[8 + j] = stages[i].qd[j] + 2.5 * dq[j];
-    }
-    x
+    common::nominal_state(stages, i) + common::perturbation(0.5)
 }
 
 /// Builds the plan at `index`, condenses it at `point`, solves both forms with Clarabel and

@@ -8,41 +8,8 @@ use hmpc::qcqp::{QcqpProblem, QcqpResult};
 use hmpc_core::qcqp::{Settings, Status};
 use proptest::prelude::*;
 
-const SHAPES: [Shape; 5] = [
-    Shape {
-        n: 3,
-        n_eq: 0,
-        n_ineq: 0,
-        bounds: false,
-        n_quad: 0,
-        rank: 0,
-    },
-    Shape {
-        n: 6,
-        n_eq: 1,
-        n_ineq: 2,
-        bounds: true,
-        n_quad: 1,
-        rank: 2,
-    },
-    Shape {
-        n: 15,
-        n_eq: 4,
-        n_ineq: 8,
-        bounds: false,
-        n_quad: 3,
-        rank: 1,
-    },
-    Shape {
-        n: 20,
-        n_eq: 5,
-        n_ineq: 6,
-        bounds: true,
-        n_quad: 3,
-        rank: 3,
-    },
-    Shape::MPC,
-];
+mod common;
+use common::SHAPES;
 
 fn reference(problem: &QcqpProblem) -> QcqpResult {
     let r =

@@ -6,6 +6,9 @@ use hmpc::qcqp::random::{feasible, Rng, Shape};
 use hmpc::qcqp::{QcqpProblem, QcqpResult};
 use hmpc_core::qcqp::{Settings, Status};
 
+mod common;
+use common::SHAPES;
+
 /// `‖x − x_ref‖∞ / (1 + ‖x_ref‖∞)`.
 fn x_error(ours: &QcqpResult, reference: &[f64]) -> f64 {
     let scale = 1.0 + reference.iter().fold(0.0f64, |a, b| a.max(b.abs()));
@@ -67,25 +70,9 @@ fn polish_brings_f32_within_1e3_of_clarabel_on_the_mpc_shape() {
 
 #[test]
 fn polish_never_costs_f64_accuracy() {
-    let shapes = [
-        Shape {
-            n: 6,
-            n_eq: 1,
-            n_ineq: 2,
-            bounds: true,
-            n_quad: 1,
-            rank: 2,
-        },
-        Shape {
-            n: 20,
-            n_eq: 5,
-            n_ineq: 6,
-            bounds: true,
-            n_quad: 3,
-            rank: 3,
-        },
-        Shape::MPC,
-    ];
+    // The shapes with inequalities of every kind, and the MPC's.
+    let shapes = [SHAPES[1], SHAPES[3], SHAPES[4]];
+
     for shape in shapes {
         for seed in 0..20u64 {
             let problem = feasible(shape, &mut Rng::new(seed));

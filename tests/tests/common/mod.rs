@@ -1,0 +1,67 @@
+//! Helpers shared by several integration-test binaries (each binary uses only some of them).
+#![allow(dead_code)]
+
+use hmpc::qcqp::random::Shape;
+use hmpc_core::nominal::NominalStage;
+use nalgebra::SVector;
+
+/// Scorpio's (rigid-wrist) state `[q; q̇]`.
+pub type X = SVector<f64, 16>;
+
+/// The nominal state at sample `i`.
+pub fn nominal_state(stages: &[NominalStage<f64, 8, 4, 4, 2>], i: usize) -> X {
+    let mut x = X::zeros();
+    x.fixed_rows_mut::<8>(0).copy_from(&stages[i].q);
+    x.fixed_rows_mut::<8>(8).copy_from(&stages[i].qd);
+    x
+}
+
+/// A perturbation along the loop-closure null space (keeps the loops closed to first order):
+/// yaw1, pitch1 (+ its passive followers), yaw2, pitch2 (+ followers), velocities 5× as large.
+pub fn perturbation(scale: f64) -> X {
+    let mut d = X::zeros();
+    let dq = [0.02, 0.015, -0.015, 0.015, -0.01, 0.02, -0.02, 0.02];
+    for j in 0..8 {
+        d[j] = scale * dq[j];
+        d[8 + j] = scale * 5.0 * dq[j];
+    }
+    d
+}
+
+/// The random QCQP shapes the solver is checked on against Clarabel: tiny unconstrained,
+/// small with every kind of constraint, medium rank 1 and rank 3, and the MPC's.
+pub const SHAPES: [Shape; 5] = [
+    Shape {
+        n: 3,
+        n_eq: 0,
+        n_ineq: 0,
+        bounds: false,
+        n_quad: 0,
+        rank: 0,
+    },
+    Shape {
+        n: 6,
+        n_eq: 1,
+        n_ineq: 2,
+        bounds: true,
+        n_quad: 1,
+        rank: 2,
+    },
+    Shape {
+        n: 15,
+        n_eq: 4,
+        n_ineq: 8,
+        bounds: false,
+        n_quad: 3,
+        rank: 1,
+    },
+    Shape {
+        n: 20,
+        n_eq: 5,
+        n_ineq: 6,
+        bounds: true,
+        n_quad: 3,
+        rank: 3,
+    },
+    Shape::MPC,
+];
