@@ -6,6 +6,9 @@ use hmpc::qcqp::random::{feasible, Rng, Shape};
 use hmpc::qcqp::{QcqpProblem, QuadConstraint};
 use hmpc_core::qcqp::{Settings, Start, Status};
 
+mod common;
+use common::SHAPES;
+
 fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
 }
@@ -280,17 +283,7 @@ fn warm_start_from_the_solution_converges_to_it() {
 fn const_generic_front_matches_the_run_time_front() {
     type Small = hmpc_core::qcqp_type!(f64; 6, 1, 2, 1, 2);
     type Small32 = hmpc_core::qcqp_type!(f32; 6, 1, 2, 1, 2);
-    let pr = feasible(
-        Shape {
-            n: 6,
-            n_eq: 1,
-            n_ineq: 2,
-            bounds: true,
-            n_quad: 1,
-            rank: 2,
-        },
-        &mut Rng::new(9),
-    );
+    let pr = feasible(SHAPES[1], &mut Rng::new(9));
     let reference = solve64(&pr);
     let mut s = Box::new(Small::new());
     let mut s32 = Box::new(Small32::new());

@@ -160,23 +160,15 @@ fn polish_solution<T: RealField + Copy>(
         return;
     };
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
-    let meets = |abs_p: T, rel_p: T, abs_d: T, rel_d: T, abs_g: T, rel_g: T| {
-        after.primal <= abs_p + rel_p * bc_norm
-            && after.dual <= abs_d + rel_d * q_norm
-            && (after.gap <= abs_g || after.gap <= rel_g * after.objective.abs())
+    let meets = |reduced: Option<T>| {
+        let (pa, pr, da, dr, ga, gr) = tolerances(settings, reduced);
+        after.primal <= pa + pr * bc_norm
+            && after.dual <= da + dr * q_norm
+            && (after.gap <= ga || after.gap <= gr * after.objective.abs())
     };
-    let st = settings;
-    let r = st.reduced_tol;
-    if meets(
-        st.tol_primal_abs,
-        st.tol_primal_rel,
-        st.tol_dual_abs,
-        st.tol_dual_rel,
-        st.tol_gap_abs,
-        st.tol_gap_rel,
-    ) {
+    if meets(None) {
         info.status = Status::Solved;
-    } else if info.status != Status::Solved && meets(r, r, r, r, r, r) {
+    } else if info.status != Status::Solved && meets(Some(settings.reduced_tol)) {
         info.status = Status::AlmostSolved;
     }
     info.polished = true;
@@ -272,9 +264,10 @@ struct Measures<T> {
     norm_px: T,
 }
 
-/// Conditions that end the iteration, at tolerance `tol` (or the individual settings if `None`).
-fn converged<T: RealField + Copy>(mm: &Measures<T>, st: &Settings<T>, reduced: Option<T>) -> bool {
-    let (pa, pr, da, dr, ga, gr) = match reduced {
+/// The stopping tolerances (primal abs, rel, dual abs, rel, gap abs, rel): the settings', or
+/// all `t` for `Some(t)`.
+fn tolerances<T: RealField + Copy>(st: &Settings<T>, reduced: Option<T>) -> (T, T, T, T, T, T) {
+    match reduced {
         Some(t) => (t, t, t, t, t, t),
         None => (
             st.tol_primal_abs,
@@ -284,7 +277,12 @@ fn converged<T: RealField + Copy>(mm: &Measures<T>, st: &Settings<T>, reduced: O
             st.tol_gap_abs,
             st.tol_gap_rel,
         ),
-    };
+    }
+}
+
+/// Conditions that end the iteration, at tolerance `tol` (or the individual settings if `None`).
+fn converged<T: RealField + Copy>(mm: &Measures<T>, st: &Settings<T>, reduced: Option<T>) -> bool {
+    let (pa, pr, da, dr, ga, gr) = tolerances(st, reduced);
     let gap = (mm.pobj - mm.dobj).abs();
     let gap_scale = mm.pobj.abs().min(mm.dobj.abs());
     mm.pres <= pa + pr * mm.pres_scale
