@@ -329,3 +329,40 @@ fn const_generic_front_matches_the_run_time_front() {
     let err = s.solve(&Settings::default(), Start::Cold).unwrap_err();
     assert!(err.to_string().contains("`q`"), "{err}");
 }
+
+#[test]
+fn zero_variables_return_without_panicking() {
+    use hmpc_core::qcqp::{solve, Dims, ProblemRef, Workspace};
+    let dims = Dims {
+        n: 0,
+        n_eq: 0,
+        n_ineq: 0,
+        n_quad: 0,
+        rank: 0,
+    };
+    let mut buffer = vec![0.0f64; dims.workspace_len()];
+    let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
+    let mut p: [f64; 0] = [];
+    let mut problem = ProblemRef {
+        dims,
+        p: &mut p,
+        q: &[],
+        a: &[],
+        b: &[],
+        g: &[],
+        h: &[],
+        lower: &[],
+        upper: &[],
+        quad_l: &[],
+        quad_q: &[],
+        quad_r: &[],
+    };
+    for polish in [false, true] {
+        let settings = Settings::default().with_polish(polish);
+        let info = solve(&mut problem, &mut ws, &settings, Start::Cold).unwrap();
+        // The empty problem is solved at objective 0 (the polish, which works on chunks of
+        // n, must step aside rather than panic).
+        assert_eq!(info.status, Status::Solved, "polish {polish}");
+        assert_eq!(info.objective, 0.0);
+    }
+}

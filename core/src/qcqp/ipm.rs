@@ -122,6 +122,9 @@ fn polish_solution<T: RealField + Copy>(
     info: &mut Info<T>,
 ) {
     let (n, m) = (con.dims.n, con.dims.m());
+    if n == 0 {
+        return; // Nothing to polish (and no chunks of length 0).
+    }
     let mut spare_n = kkt.scratch_n.chunks_exact_mut(n);
     let (Some(fixed), Some(hv)) = (spare_n.next(), spare_n.next()) else {
         return;
