@@ -89,16 +89,17 @@ pub fn solve<T: RealField + Copy>(
         qvec,
     };
     let mut vectors = Vectors::carve(d, vectors_n, vectors_m, eta);
-    #[allow(unused_mut)] // Only the polish changes it.
-    let mut info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
+    let info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
     #[cfg(feature = "polish")]
-    {
+    let info = {
+        let mut info = info;
         let polishable = info.status.has_solution()
             || matches!(info.status, Status::NumericalError | Status::MaxIterations);
         if settings.polish && polishable {
             polish_solution(p, &con, &mut vectors, kkt, settings, &mut info);
         }
-    }
+        info
+    };
     // Give P back whole: mirror the upper triangle over the scratch lower one.
     for i in 0..n {
         for j in 0..i {
@@ -122,19 +123,12 @@ fn polish_solution<T: RealField + Copy>(
     info: &mut Info<T>,
 ) {
     let (n, m) = (con.dims.n, con.dims.m());
-    if n == 0 {
-        return; // Nothing to polish (and no chunks of length 0).
-    }
-    let mut spare_n = kkt.scratch_n.chunks_exact_mut(n);
-    let (Some(fixed), Some(hv)) = (spare_n.next(), spare_n.next()) else {
-        return;
-    };
-    let mut spare_m = kkt.scratch_m.chunks_exact_mut(m);
-    let (Some(corr_y), Some(active)) = (spare_m.next(), spare_m.next()) else {
-        return;
-    };
-    let (lam, _) = kkt.qvec.split_at_mut(con.dims.n_quad);
-    let (schur_diag, _) = kkt.kvec.split_at_mut(con.dims.k());
+    let (mut spare_n, mut spare_m) = (kkt.scratch_n, kkt.scratch_m);
+    let (fixed, hv) = (next(&mut spare_n, n), next(&mut spare_n, n));
+    let (corr_y, active) = (next(&mut spare_m, m), next(&mut spare_m, m));
+    let (mut qvec, mut kvec) = (kkt.qvec, kkt.kvec);
+    let lam = next(&mut qvec, con.dims.n_quad);
+    let schur_diag = next(&mut kvec, con.dims.k());
     let mut sc = polish::PolishScratch {
         x: &mut *vec.x1,
         dx: &mut *vec.dx,

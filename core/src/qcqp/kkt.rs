@@ -179,6 +179,38 @@ fn e_true<T: RealField + Copy>(
     }
 }
 
+/// Forms `S = V Vᵀ + diag` (`V` is `n × k` row-major, `schur_diag` holds the diagonal term on
+/// entry) and factors it in place (strict lower triangle of `schur`, `k × k`, and
+/// `schur_diag`); returns the number of regularised pivots.
+pub(crate) fn factor_schur<T: RealField + Copy>(
+    v: &[T],
+    n: usize,
+    k: usize,
+    schur: &mut [T],
+    schur_diag: &mut [T],
+    settings: &Settings<T>,
+) -> usize {
+    for r in 0..k {
+        for c in 0..r {
+            schur[r * k + c] = T::zero();
+        }
+    }
+    // Σ_i (row i of V)(row i of V)ᵀ, four rows per pass over S.
+    let mut i = 0;
+    while i < n {
+        let count = (n - i).min(4);
+        rank_update(schur, schur_diag, k, &v[i * k..(i + count) * k], count);
+        i += count;
+    }
+    cholesky_in_place(
+        schur,
+        schur_diag,
+        k,
+        settings.dynamic_reg_threshold,
+        settings.dynamic_reg,
+    )
+}
+
 /// Solves `[K₀, Cᵀ; C, −(E+ε)] [x; y] = [rx; ry]` with the factors (`v` = `L⁻¹Cᵀ`, `n × k`);
 /// `x` holds `rx` on entry.
 #[allow(clippy::too_many_arguments)]
@@ -281,30 +313,8 @@ impl<T: RealField + Copy> KktSystem<T> for DenseKkt<'_, T> {
             // E > 0, and regularising a tiny E = 1/ρ̂ of an active cone would swamp it.
             let e_reg = if r < d.n_eq { reg } else { T::zero() };
             schur_diag[r] = e_true(con, scaling, self.qvec, r) + e_reg;
-            for c in 0..r {
-                self.schur[r * k + c] = T::zero();
-            }
         }
-        // Σ_i (row i of Vᵀ)(row i of Vᵀ)ᵀ, four rows per pass over S.
-        let mut i = 0;
-        while i < n {
-            let count = (n - i).min(4);
-            rank_update(
-                self.schur,
-                schur_diag,
-                k,
-                &self.v[i * k..(i + count) * k],
-                count,
-            );
-            i += count;
-        }
-        replaced += cholesky_in_place(
-            self.schur,
-            schur_diag,
-            k,
-            settings.dynamic_reg_threshold,
-            settings.dynamic_reg,
-        );
+        replaced += factor_schur(self.v, n, k, self.schur, schur_diag, settings);
         if !schur_diag.iter().all(|v| v.is_finite()) {
             return None;
         }

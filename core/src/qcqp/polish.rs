@@ -21,7 +21,7 @@
 //! only if its multipliers have the right sign and its KKT error (constraint violation, dual
 //! residual, complementarity) is no larger than the interior-point point's.
 
-use super::kkt::{factored_solve, rank_update};
+use super::kkt::{factor_schur, factored_solve, rank_update};
 use super::linalg::{
     cholesky_in_place, copy, dot, fill, forward_solve_transposed, norm_inf, symv_upper,
 };
@@ -217,8 +217,7 @@ pub(crate) fn kkt_error<T: RealField + Copy>(
     r: &mut [T],
 ) -> KktError<T> {
     let d = con.dims;
-    symv_upper(p, d.n, x, r);
-    let objective = dot(x, r) * nalgebra::convert(0.5) + dot(con.q, x);
+    let objective = objective(p, con, x, r);
     for i in 0..d.n {
         r[i] += con.q[i];
     }
@@ -227,13 +226,24 @@ pub(crate) fn kkt_error<T: RealField + Copy>(
     for i in 0..d.m() {
         s[i] = bc[i] - s[i];
     }
-    let gap = dot(&z[d.n_eq..], &s[d.n_eq..]).abs();
     KktError {
         primal: max_violation(con, x),
         dual: norm_inf(r),
-        gap,
+        gap: complementarity_gap(con, z, s),
         objective,
     }
+}
+
+/// `½xᵀPx + qᵀx`, leaving `P x` in `px`.
+fn objective<T: RealField + Copy>(p: &[T], con: &Constraints<'_, T>, x: &[T], px: &mut [T]) -> T {
+    symv_upper(p, con.dims.n, x, px);
+    dot(x, px) * nalgebra::convert(0.5) + dot(con.q, x)
+}
+
+/// `|zᵀ s|` over the inequality and cone rows.
+fn complementarity_gap<T: RealField + Copy>(con: &Constraints<'_, T>, z: &[T], s: &[T]) -> T {
+    let ne = con.dims.n_eq;
+    dot(&z[ne..], &s[ne..]).abs()
 }
 
 /// `out = H v`, `H = P + Σ_active λ_i L_i L_iᵀ`.
@@ -367,31 +377,8 @@ fn factor<T: RealField + Copy>(
     }
     forward_solve_transposed(p, sc.kx_diag, n, k, &mut sc.v[..k * n]);
     // S = V Vᵀ + ε (the ε keeps redundant rows factorable; refinement removes it).
-    for r in 0..k {
-        sc.schur_diag[r] = reg;
-        for c in 0..r {
-            sc.schur[r * k + c] = T::zero();
-        }
-    }
-    let mut i = 0;
-    while i < n {
-        let count = (n - i).min(4);
-        rank_update(
-            sc.schur,
-            sc.schur_diag,
-            k,
-            &sc.v[i * k..(i + count) * k],
-            count,
-        );
-        i += count;
-    }
-    cholesky_in_place(
-        sc.schur,
-        sc.schur_diag,
-        k,
-        settings.dynamic_reg_threshold,
-        settings.dynamic_reg,
-    );
+    fill(&mut sc.schur_diag[..k], reg);
+    factor_schur(sc.v, n, k, sc.schur, sc.schur_diag, settings);
     let finite = sc.kx_diag.iter().all(|v| v.is_finite())
         && sc.schur_diag[..k].iter().all(|v| v.is_finite());
     finite.then_some(k)
@@ -717,11 +704,8 @@ pub(crate) fn polish<T: RealField + Copy>(
     let after = KktError {
         primal: max_violation(con, sc.x),
         dual: norm_inf(sc.err_x),
-        gap: dot(&sc.z[con.dims.n_eq..], &sc.s[con.dims.n_eq..]).abs(),
-        objective: {
-            symv_upper(p, con.dims.n, sc.x, sc.hv);
-            dot(sc.x, sc.hv) * nalgebra::convert(0.5) + dot(con.q, sc.x)
-        },
+        gap: complementarity_gap(con, sc.z, sc.s),
+        objective: objective(p, con, sc.x, sc.hv),
     };
     let better = after.scaled(bc_norm, q_norm) <= before.scaled(bc_norm, q_norm);
     super::trace!("polish before {before:?} after {after:?}");
