@@ -9,7 +9,7 @@ use hmpc_core::qcqp::{Settings, Status};
 use proptest::prelude::*;
 
 mod common;
-use common::SHAPES;
+use common::{x_error, SHAPES};
 
 fn reference(problem: &QcqpProblem) -> QcqpResult {
     let r =
@@ -18,20 +18,10 @@ fn reference(problem: &QcqpProblem) -> QcqpResult {
     r
 }
 
-fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |a, b| a.max(b.abs()))
-}
-
 /// `(objective relative difference, ‖x − x_ref‖∞ / (1 + ‖x_ref‖∞))`.
 fn agreement(ours: &QcqpResult, theirs: &QcqpResult) -> (f64, f64) {
     let obj = (ours.objective - theirs.objective).abs() / theirs.objective.abs().max(1.0);
-    let dx = ours
-        .x
-        .iter()
-        .zip(&theirs.x)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    (obj, dx / (1.0 + inf_norm(&theirs.x)))
+    (obj, x_error(ours, &theirs.x))
 }
 
 proptest! {

@@ -3,22 +3,11 @@
 
 use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
 use hmpc::qcqp::random::{feasible, Rng, Shape};
-use hmpc::qcqp::{QcqpProblem, QcqpResult};
+use hmpc::qcqp::QcqpProblem;
 use hmpc_core::qcqp::{Settings, Status};
 
 mod common;
-use common::SHAPES;
-
-/// `‖x − x_ref‖∞ / (1 + ‖x_ref‖∞)`.
-fn x_error(ours: &QcqpResult, reference: &[f64]) -> f64 {
-    let scale = 1.0 + reference.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-    ours.x
-        .iter()
-        .zip(reference)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max)
-        / scale
-}
+use common::{x_error, SHAPES};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use hmpc::qcqp::random::Shape;
+use hmpc::qcqp::QcqpResult;
 use hmpc_core::nominal::NominalStage;
 use nalgebra::SVector;
 
@@ -65,3 +66,14 @@ pub const SHAPES: [Shape; 5] = [
     },
     Shape::MPC,
 ];
+
+/// `‖x − x_ref‖∞ / (1 + ‖x_ref‖∞)`, the agreement measure of the solver tests.
+pub fn x_error(ours: &QcqpResult, reference: &[f64]) -> f64 {
+    let scale = 1.0 + reference.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    ours.x
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
