@@ -197,5 +197,6 @@ pub fn solve_clarabel(
         dual_residual: sol.r_dual,
         quad_multipliers,
         polished: false,
+        active_set: false,
     })
 }

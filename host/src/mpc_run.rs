@@ -132,6 +132,8 @@ pub struct CheckedSolver {
     pub times_us: Vec<f64>,
     /// Iterations per solve.
     pub iterations: Vec<usize>,
+    /// Solves the active-set method finished without interior-point iterations.
+    pub active_set_solves: usize,
     /// Status counts by name.
     pub status_counts: BTreeMap<String, usize>,
     /// Cross-check against Clarabel.
@@ -153,6 +155,7 @@ impl CheckedSolver {
             inner: Box::new(ScorpioSolver10::new(settings)),
             times_us: Vec::new(),
             iterations: Vec::new(),
+            active_set_solves: 0,
             status_counts: BTreeMap::new(),
             check,
             agreement: Agreement::default(),
@@ -174,6 +177,7 @@ impl HorizonSolver<f64, NZ, 0, 0, NH, 2, NQL> for CheckedSolver {
         let summary = self.inner.solve(problem, warm_start, solution)?;
         self.times_us.push(start.elapsed().as_secs_f64() * 1e6);
         self.iterations.push(summary.iterations);
+        self.active_set_solves += usize::from(summary.active_set);
         *self
             .status_counts
             .entry(summary.status.name().to_string())
@@ -321,6 +325,7 @@ impl MpcController {
                 "max": self.solver.iterations.iter().copied().max().unwrap_or(0),
             },
             "solves": self.solver.times_us.len(),
+            "active_set_solves": self.solver.active_set_solves,
             "max_hierarchy_slack": self.max_hierarchy_slack,
         })
     }
@@ -456,12 +461,14 @@ impl<
                 Ok(SolveSummary {
                     status: r.status,
                     iterations: r.iterations,
+                    active_set: false,
                     objective: r.objective,
                 })
             }
             Err(_) => Ok(SolveSummary {
                 status: Status::NumericalError,
                 iterations: 0,
+                active_set: false,
                 objective: f64::NAN,
             }),
         }

@@ -163,10 +163,16 @@ pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
 /// - f32: feasibility and gap tolerances 1e-4 instead of 1e-5. At 1e-5 the re-plan where the
 ///   elbow reaches its limit (sample 57) runs out of f32 digits and ends `almost_solved` (WBC
 ///   fallback); at 1e-4 all 27 re-plans end `solved` in at most 7 iterations.
-/// - both: no active-set polish. Every plan of the run already ends `solved`, so it would
-///   cost a factorisation or two per re-plan for digits the controller does not use.
+/// - both: the active-set method first ([`Settings::active_set`]). At the solution of every
+///   plan of the paper run no hierarchy constraint is active (the slack sits at 0), so one
+///   factorisation of the condensed Hessian solves it; the interior point stays as the
+///   fallback for a working set that does not settle in its passes.
+/// - both: no active-set polish after an interior-point solve: those plans end `solved`, so
+///   it would cost a factorisation or two per re-plan for digits the controller does not use.
 pub fn solver_settings<T: Real>() -> Settings<T> {
-    let defaults = Settings::<T>::default().with_polish(false);
+    let defaults = Settings::<T>::default()
+        .with_polish(false)
+        .with_active_set(true);
     if is_double_precision::<T>() {
         defaults.with_refine_steps(0)
     } else {

@@ -13,8 +13,11 @@ use nalgebra::SVector;
 pub struct SolveSummary<T> {
     /// How the solve ended.
     pub status: Status,
-    /// Interior-point iterations.
+    /// Interior-point iterations (0 when the active-set method solved it).
     pub iterations: usize,
+    /// Whether the active-set method tried before the interior point solved it
+    /// ([`crate::qcqp::Settings::active_set`]).
+    pub active_set: bool,
     /// Objective `½zᵀPz + qᵀz` (without the constant).
     pub objective: T,
 }
@@ -137,6 +140,7 @@ impl<
         Ok(SolveSummary {
             status: info.status,
             iterations: info.iterations,
+            active_set: info.active_set,
             objective: info.objective,
         })
     }

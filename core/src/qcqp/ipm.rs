@@ -89,15 +89,28 @@ pub fn solve<T: RealField + Copy>(
         qvec,
     };
     let mut vectors = Vectors::carve(d, vectors_n, vectors_m, eta);
-    let info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
     #[cfg(feature = "polish")]
-    let info = {
-        let mut info = info;
-        let polishable = info.status.has_solution()
-            || matches!(info.status, Status::NumericalError | Status::MaxIterations);
-        if settings.polish && polishable {
-            polish_solution(p, &con, &mut vectors, kkt, settings, &mut info);
-        }
+    let early = if settings.active_set {
+        active_set_first(p, &con, &mut vectors, &mut kkt, settings, start)
+    } else {
+        None
+    };
+    #[cfg(not(feature = "polish"))]
+    let early: Option<Info<T>> = None;
+    let info = if let Some(info) = early {
+        info
+    } else {
+        let info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
+        #[cfg(feature = "polish")]
+        let info = {
+            let mut info = info;
+            let polishable = info.status.has_solution()
+                || matches!(info.status, Status::NumericalError | Status::MaxIterations);
+            if settings.polish && polishable {
+                polish_solution(p, &con, &mut vectors, &mut kkt, settings, &mut info);
+            }
+            info
+        };
         info
     };
     // Give P back whole: mirror the upper triangle over the scratch lower one.
@@ -110,26 +123,21 @@ pub fn solve<T: RealField + Copy>(
 }
 
 #[cfg(feature = "polish")]
-/// Runs [`polish::polish`] on the point in `vec` (a solution, or where the iteration broke
-/// down or ran out of iterations) with the iteration's spare buffers and, if it took, updates
-/// `info`: the status becomes `Solved` when the polished point meets the tolerances, else
-/// `AlmostSolved` when it meets `reduced_tol`.
-fn polish_solution<T: RealField + Copy>(
-    p: &mut [T],
-    con: &Constraints<'_, T>,
-    vec: &mut Vectors<'_, T>,
-    kkt: DenseKkt<'_, T>,
-    settings: &Settings<T>,
-    info: &mut Info<T>,
-) {
-    let (n, m) = (con.dims.n, con.dims.m());
-    let (mut spare_n, mut spare_m) = (kkt.scratch_n, kkt.scratch_m);
+/// The polish's and the active-set method's buffers: the iteration's vectors and the KKT
+/// solver's, which both are free of while they run.
+fn polish_scratch<'b, T: RealField + Copy>(
+    dims: Dims,
+    vec: &'b mut Vectors<'_, T>,
+    kkt: &'b mut DenseKkt<'_, T>,
+) -> polish::PolishScratch<'b, T> {
+    let (n, m) = (dims.n, dims.m());
+    let (mut spare_n, mut spare_m): (&mut [T], &mut [T]) = (kkt.scratch_n, kkt.scratch_m);
     let (fixed, hv) = (next(&mut spare_n, n), next(&mut spare_n, n));
     let (corr_y, active) = (next(&mut spare_m, m), next(&mut spare_m, m));
-    let (mut qvec, mut kvec) = (kkt.qvec, kkt.kvec);
-    let lam = next(&mut qvec, con.dims.n_quad);
-    let schur_diag = next(&mut kvec, con.dims.k());
-    let mut sc = polish::PolishScratch {
+    let (mut qvec, mut kvec): (&mut [T], &mut [T]) = (kkt.qvec, kkt.kvec);
+    let lam = next(&mut qvec, dims.n_quad);
+    let schur_diag = next(&mut kvec, dims.k());
+    polish::PolishScratch {
         x: &mut *vec.x1,
         dx: &mut *vec.dx,
         rhs_x: &mut *vec.rhs_x,
@@ -151,21 +159,112 @@ fn polish_solution<T: RealField + Copy>(
         v: kkt.v,
         schur: kkt.schur,
         schur_diag,
+    }
+}
+
+#[cfg(feature = "polish")]
+/// Whether a point with KKT error `e` meets the stopping tolerances (`reduced`: all `t`).
+fn meets_tolerances<T: RealField + Copy>(
+    settings: &Settings<T>,
+    reduced: Option<T>,
+    e: &polish::KktError<T>,
+    bc_norm: T,
+    q_norm: T,
+) -> bool {
+    let (pa, pr, da, dr, ga, gr) = tolerances(settings, reduced);
+    e.primal <= pa + pr * bc_norm
+        && e.dual <= da + dr * q_norm
+        && (e.gap <= ga || e.gap <= gr * e.objective.abs())
+}
+
+#[cfg(feature = "polish")]
+/// The active-set method before the iteration ([`Settings::active_set`]): from `x` in the
+/// workspace for a warm start, zeros for a cold one. If it finds a point meeting the
+/// `Solved` tolerances, leaves it in `vec` and returns its `Info`; otherwise `vec.x` and
+/// `vec.z` are as they were (the iteration's start).
+fn active_set_first<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut DenseKkt<'_, T>,
+    settings: &Settings<T>,
+    start: Start,
+) -> Option<Info<T>> {
+    con.conic_rhs(vec.bc);
+    if start == Start::Cold {
+        fill(vec.x, T::zero());
+    }
+    let (bc_norm, q_norm) = (norm_inf(vec.bc), norm_inf(con.q));
+    let accept = |e: &polish::KktError<T>| meets_tolerances(settings, None, e, bc_norm, q_norm);
+    let (x, z, s) = (
+        core::mem::take(&mut vec.x),
+        core::mem::take(&mut vec.z),
+        core::mem::take(&mut vec.s),
+    );
+    let found = {
+        let mut sc = polish_scratch(con.dims, vec, kkt);
+        polish::active_set_solve(p, con, settings, x, z, s, &mut sc, accept)
     };
-    let before = polish::kkt_error(p, con, sc.bc, vec.x, vec.z, sc.s, sc.err_x);
-    let Some(after) = polish::polish(p, con, settings, vec.x, vec.z, vec.s, before, &mut sc) else {
+    vec.x = x;
+    vec.z = z;
+    vec.s = s;
+    let e = found?;
+    Some(Info {
+        status: Status::Solved,
+        iterations: 0,
+        objective: e.objective,
+        dual_objective: e.objective - e.gap,
+        primal_residual: e.primal,
+        dual_residual: e.dual,
+        gap: e.gap,
+        mu: T::zero(),
+        regularized_pivots: 0,
+        polished: false,
+        active_set: true,
+    })
+}
+
+#[cfg(feature = "polish")]
+/// Runs [`polish::polish`] on the point in `vec` (a solution, or where the iteration broke
+/// down or ran out of iterations) with the iteration's spare buffers and, if it took, updates
+/// `info`: the status becomes `Solved` when the polished point meets the tolerances, else
+/// `AlmostSolved` when it meets `reduced_tol`.
+fn polish_solution<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut DenseKkt<'_, T>,
+    settings: &Settings<T>,
+    info: &mut Info<T>,
+) {
+    let (x, z, s) = (
+        core::mem::take(&mut vec.x),
+        core::mem::take(&mut vec.z),
+        core::mem::take(&mut vec.s),
+    );
+    let (after, bc_norm, q_norm) = {
+        let mut sc = polish_scratch(con.dims, vec, kkt);
+        let before = polish::kkt_error(p, con, sc.bc, x, z, sc.s, sc.err_x);
+        let after = polish::polish(p, con, settings, x, z, s, before, &mut sc);
+        (after, norm_inf(sc.bc), norm_inf(con.q))
+    };
+    vec.x = x;
+    vec.z = z;
+    vec.s = s;
+    let Some(after) = after else {
         return;
     };
-    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
-    let meets = |reduced: Option<T>| {
-        let (pa, pr, da, dr, ga, gr) = tolerances(settings, reduced);
-        after.primal <= pa + pr * bc_norm
-            && after.dual <= da + dr * q_norm
-            && (after.gap <= ga || after.gap <= gr * after.objective.abs())
-    };
-    if meets(None) {
+    if meets_tolerances(settings, None, &after, bc_norm, q_norm) {
         info.status = Status::Solved;
-    } else if info.status != Status::Solved && meets(Some(settings.reduced_tol)) {
+    } else if info.status != Status::Solved
+        && meets_tolerances(
+            settings,
+            Some(settings.reduced_tol),
+            &after,
+            bc_norm,
+            q_norm,
+        )
+    {
         info.status = Status::AlmostSolved;
     }
     info.polished = true;
@@ -500,6 +599,7 @@ fn finish<T: RealField + Copy>(
         mu: mm.mu,
         regularized_pivots: replaced,
         polished: false,
+        active_set: false,
     }
 }
 

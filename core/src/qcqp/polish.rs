@@ -1,4 +1,6 @@
-//! Active-set polishing of the interior-point solution (OSQP's idea, carried to QCQPs).
+//! Active-set Newton on the KKT system: the polish of the interior-point solution (OSQP's
+//! idea, carried to QCQPs) and the active-set method tried before the iteration
+//! ([`Settings::active_set`]).
 //!
 //! The interior-point iterate is only `µ`-close to the solution. In f32 the iteration runs out
 //! of digits near `µ ≈ 1e-4` (a second-order cone's scaling `W` is then too badly
@@ -20,6 +22,13 @@
 //! KKT system and iterative refinement against the unregularised matrix. The result is kept
 //! only if its multipliers have the right sign and its KKT error (constraint violation, dual
 //! residual, complementarity) is no larger than the interior-point point's.
+//!
+//! The active-set method runs the same passes from a primal point alone: the working set
+//! starts empty (bar the bounds the point sits on) and grows by the most violated constraint
+//! per pass, dual active-set style, since the MPC's hierarchy constraints come in nearly
+//! parallel runs along the horizon where adding every violated one at once over-constrains.
+//! Its point is used only if it meets the interior point's own `Solved` tolerances: a KKT
+//! point of a convex problem is its solution, so nothing is taken on trust.
 
 use super::kkt::{factor_schur, factored_solve, rank_update};
 use super::linalg::{
@@ -609,41 +618,185 @@ fn candidate_duals<T: RealField + Copy>(
     dropped
 }
 
-/// Adds the inactive inequalities the candidate violates by more than `tol` to the active
-/// set; returns how many.
+/// A constraint to add to the working set.
+#[derive(Clone, Copy)]
+enum Addition {
+    /// The conic row (a row of `G`, or the first row of a cone).
+    Row(usize),
+    /// Variable `j` at its upper (`1`) or lower (`−1`) bound.
+    Bound(usize, i8),
+}
+
+/// Adds inactive constraints the candidate violates by more than `tol` to the working set:
+/// all of them (`all`), or only the most violated one. Returns how many were added.
 fn add_violated<T: RealField + Copy>(
     con: &Constraints<'_, T>,
     sc: &mut PolishScratch<'_, T>,
     tol: T,
+    all: bool,
 ) -> usize {
     let d = con.dims;
     let mut added = 0;
+    let mut worst: Option<(T, Addition)> = None;
+    let mut see = |violation: T, what: Addition, sc: &mut PolishScratch<'_, T>| {
+        if !(violation > tol) {
+            return;
+        }
+        if all {
+            apply(sc, what);
+            added += 1;
+        } else if worst.is_none_or(|(w, _)| violation > w) {
+            worst = Some((violation, what));
+        }
+    };
     for i in 0..d.n_ineq {
         let row = d.ineq_start() + i;
-        if sc.active[row] == T::zero() && row_value(con, Row::Ineq(i), sc.x) > tol {
-            sc.active[row] = T::one();
-            added += 1;
+        if sc.active[row] == T::zero() {
+            see(row_value(con, Row::Ineq(i), sc.x), Addition::Row(row), sc);
         }
     }
     for j in 0..d.n {
         if sc.fixed[j] == T::zero() {
-            if con.has_upper(j) && sc.x[j] - con.upper[j] > tol {
-                sc.fixed[j] = T::one();
-                added += 1;
-            } else if con.has_lower(j) && con.lower[j] - sc.x[j] > tol {
-                sc.fixed[j] = -T::one();
-                added += 1;
+            if con.has_upper(j) {
+                see(sc.x[j] - con.upper[j], Addition::Bound(j, 1), sc);
+            }
+            if con.has_lower(j) {
+                see(con.lower[j] - sc.x[j], Addition::Bound(j, -1), sc);
             }
         }
     }
     for i in 0..d.n_quad {
         let row = d.soc_start() + i * d.soc_dim();
-        if sc.active[row] == T::zero() && quad_value(con, i, sc.x) > tol {
-            sc.active[row] = T::one();
-            added += 1;
+        if sc.active[row] == T::zero() {
+            see(quad_value(con, i, sc.x), Addition::Row(row), sc);
         }
     }
+    if let Some((_, what)) = worst {
+        apply(sc, what);
+        added += 1;
+    }
     added
+}
+
+/// Puts `what` into the working set.
+fn apply<T: RealField + Copy>(sc: &mut PolishScratch<'_, T>, what: Addition) {
+    match what {
+        Addition::Row(row) => sc.active[row] = T::one(),
+        Addition::Bound(j, side) => {
+            // A variable can be fixed only once (its upper and lower violations exclude
+            // each other for lower ≤ upper).
+            if sc.fixed[j] == T::zero() {
+                sc.fixed[j] = if side > 0 { T::one() } else { -T::one() };
+            }
+        }
+    }
+}
+
+/// The working set the active-set method starts from: no inequality or cone, and each
+/// variable fixed at a bound that `x` sits on or beyond (an elastic slack at 0, say: left
+/// free with no curvature of its own, it would make the first system singular).
+fn initial_working_set<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    x: &[T],
+    sc: &mut PolishScratch<'_, T>,
+) {
+    fill(sc.active, T::zero());
+    fill(sc.lam, T::zero());
+    for j in 0..con.dims.n {
+        sc.fixed[j] = if con.has_upper(j) && x[j] >= con.upper[j] {
+            T::one()
+        } else if con.has_lower(j) && x[j] <= con.lower[j] {
+            -T::one()
+        } else {
+            T::zero()
+        };
+    }
+}
+
+/// Whether any cone is in the working set (else the KKT system is linear and one Newton step
+/// solves it).
+fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, active: &[T]) -> bool {
+    let d = con.dims;
+    (0..d.n_quad).any(|i| active[d.soc_start() + i * d.soc_dim()] > T::zero())
+}
+
+/// Runs the active-set passes from `x` on the working set in `sc` until no multiplier has the
+/// wrong sign and no constraint is violated (`Some(true)`, candidate in `sc.x`, `sc.z`,
+/// `sc.s`, its dual residual in `sc.err_x`), the passes run out (`Some(false)`) or a
+/// factorisation breaks down (`None`).
+fn settle<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    x: &[T],
+    sc: &mut PolishScratch<'_, T>,
+    add_all: bool,
+) -> Option<bool> {
+    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
+    let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
+    let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
+    let step_floor = T::default_epsilon().sqrt() * (T::one() + norm_inf(x));
+    // Each pass goes on from the last candidate: there the gradients of the constraints just
+    // added are informative (at the centre of a ball they vanish).
+    copy(x, sc.x);
+    for _ in 0..ACTIVE_SET_PASSES {
+        let mut converged = false;
+        for _ in 0..NEWTON_STEPS {
+            newton_step(p, con, settings, sc)?;
+            for j in 0..con.dims.n {
+                sc.x[j] += sc.dx[j];
+            }
+            let (lam, nu) = (&mut *sc.lam, &*sc.nu);
+            for_rows(con, sc.active, |r, row| {
+                if let Row::Quad(i) = row {
+                    lam[i] = nu[r].max(T::zero());
+                }
+            });
+            // Newton converges quadratically: after a step of √ε the error is at rounding.
+            converged = !any_cone_active(con, sc.active) || !(norm_inf(sc.dx) > step_floor);
+            if converged {
+                break;
+            }
+        }
+        // Correct the working set: wrong-signed multipliers out, violated constraints in.
+        let dropped = candidate_duals(p, con, sc, tol_dual);
+        let added = if dropped == 0 {
+            add_violated(con, sc, tol_primal, add_all)
+        } else {
+            0
+        };
+        super::trace!("active-set pass: dropped {dropped} added {added} converged {converged}");
+        if dropped == 0 && added == 0 && converged {
+            return Some(true);
+        }
+    }
+    Some(false)
+}
+
+/// The KKT error of the settled candidate in `sc`.
+fn candidate_error<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    sc: &mut PolishScratch<'_, T>,
+) -> KktError<T> {
+    KktError {
+        primal: max_violation(con, sc.x),
+        dual: norm_inf(sc.err_x),
+        gap: complementarity_gap(con, sc.z, sc.s),
+        objective: objective(p, con, sc.x, sc.hv),
+    }
+}
+
+/// Copies the candidate in `sc` to `(x, z, s)`.
+fn take_candidate<T: RealField + Copy>(
+    sc: &PolishScratch<'_, T>,
+    x: &mut [T],
+    z: &mut [T],
+    s: &mut [T],
+) {
+    copy(sc.x, x);
+    copy(sc.z, z);
+    copy(sc.s, s);
 }
 
 /// Polishes `(x, z, s)` in place if that lowers the KKT error `before` (measured with
@@ -661,59 +814,44 @@ pub(crate) fn polish<T: RealField + Copy>(
     sc: &mut PolishScratch<'_, T>,
 ) -> Option<KktError<T>> {
     guess_active_set(con, z, s, sc);
-    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
-    let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
-    let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
-    let step_floor = T::default_epsilon().sqrt() * (T::one() + norm_inf(x));
-    let mut settled = false;
-    for _ in 0..ACTIVE_SET_PASSES {
-        // Newton from the interior-point point on the current guess.
-        copy(x, sc.x);
-        for _ in 0..NEWTON_STEPS {
-            newton_step(p, con, settings, sc)?;
-            for j in 0..con.dims.n {
-                sc.x[j] += sc.dx[j];
-            }
-            let (lam, nu) = (&mut *sc.lam, &*sc.nu);
-            for_rows(con, sc.active, |r, row| {
-                if let Row::Quad(i) = row {
-                    lam[i] = nu[r].max(T::zero());
-                }
-            });
-            // Newton converges quadratically: after a step of √ε the error is at rounding.
-            if !(norm_inf(sc.dx) > step_floor) {
-                break;
-            }
-        }
-        // Correct the guess: wrong-signed multipliers out, violated constraints in.
-        let dropped = candidate_duals(p, con, sc, tol_dual);
-        let added = if dropped == 0 {
-            add_violated(con, sc, tol_primal)
-        } else {
-            0
-        };
-        super::trace!("polish pass: dropped {dropped} added {added}");
-        if dropped == 0 && added == 0 {
-            settled = true;
-            break;
-        }
-    }
-    if !settled {
+    if !settle(p, con, settings, x, sc, true)? {
         return None;
     }
-    let after = KktError {
-        primal: max_violation(con, sc.x),
-        dual: norm_inf(sc.err_x),
-        gap: complementarity_gap(con, sc.z, sc.s),
-        objective: objective(p, con, sc.x, sc.hv),
-    };
+    let after = candidate_error(p, con, sc);
+    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let better = after.scaled(bc_norm, q_norm) <= before.scaled(bc_norm, q_norm);
     super::trace!("polish before {before:?} after {after:?}");
     if !(better && after.objective.is_finite()) {
         return None;
     }
-    copy(sc.x, x);
-    copy(sc.z, z);
-    copy(sc.s, s);
+    take_candidate(sc, x, z, s);
+    Some(after)
+}
+
+/// The active-set method on its own (see [`Settings::active_set`]): from `x` and the
+/// [`initial_working_set`], writes the settled point to `(x, z, s)` and returns its KKT
+/// error if `accept` takes it; otherwise leaves `(x, z, s)` as they were. `sc.bc` must hold
+/// `b_c`; `p`'s strict lower triangle is used as scratch.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn active_set_solve<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    x: &mut [T],
+    z: &mut [T],
+    s: &mut [T],
+    sc: &mut PolishScratch<'_, T>,
+    accept: impl Fn(&KktError<T>) -> bool,
+) -> Option<KktError<T>> {
+    initial_working_set(con, x, sc);
+    if !settle(p, con, settings, x, sc, false)? {
+        return None;
+    }
+    let after = candidate_error(p, con, sc);
+    super::trace!("active set: {after:?}");
+    if !(after.objective.is_finite() && accept(&after)) {
+        return None;
+    }
+    take_candidate(sc, x, z, s);
     Some(after)
 }

@@ -65,6 +65,16 @@ pub struct Settings<T> {
     /// error. Costs about one factorisation per Newton step. Needs the crate feature `polish`
     /// (on by default); without it the setting is ignored.
     pub polish: bool,
+    /// Try the active-set method before the interior-point iteration: from the primal point
+    /// of a warm start (zeros for a cold one) with no inequality in the working set and the
+    /// variables that sit on a bound fixed there, Newton steps on the KKT system of the
+    /// working set, adding violated constraints and dropping wrong-signed multipliers one at a
+    /// time (at most 8 corrections). Its point is returned (`Info::active_set`, zero
+    /// interior-point iterations) only if it meets the `Solved` tolerances; otherwise the
+    /// interior-point iteration runs from the given start as without it. Pays when few
+    /// constraints are active, as in the MPC's re-plans; costs a factorisation or more per
+    /// solve where many are. Needs the crate feature `polish`; without it, ignored.
+    pub active_set: bool,
 }
 
 fn c<T: RealField + Copy>(v: f64) -> T {
@@ -106,6 +116,7 @@ impl<T: RealField + Copy> Default for Settings<T> {
             },
             step_fraction: c(0.99),
             polish: true,
+            active_set: false,
         }
     }
 }
@@ -179,6 +190,11 @@ impl<T: RealField + Copy> Settings<T> {
     /// Sets the refinement tolerance (relative to `1 + ‖rhs‖∞`).
     pub fn with_refine_tolerance(mut self, tol: T) -> Self {
         self.refine_tolerance = tol;
+        self
+    }
+    /// Turns the active-set method before the interior-point iteration on or off.
+    pub fn with_active_set(mut self, active_set: bool) -> Self {
+        self.active_set = active_set;
         self
     }
     /// Turns the active-set polish on or off.

@@ -65,6 +65,9 @@ pub struct Info<T> {
     /// Whether the returned point is the active-set polish of the interior-point solution
     /// (then the residuals, gap and objective are the polished point's).
     pub polished: bool,
+    /// Whether the returned point came from the active-set method tried before the
+    /// interior-point iteration ([`crate::qcqp::Settings::active_set`]; `iterations` is then 0).
+    pub active_set: bool,
 }
 
 /// The problem data is unusable; the variant names the field and the element.

@@ -148,7 +148,7 @@ fn execute(args: &Args) -> Result<(), String> {
         let stats = mpc.stats_json();
         println!(
             "MPC: {} solves, status {}, fallback steps {}, solve time median {:.0} µs (max {:.0}), \
-             iterations median {} (max {})",
+             iterations median {} (max {}), {} solved by the active-set method",
             stats["solves"],
             stats["solve_status_counts"],
             stats["fallback_steps"],
@@ -156,6 +156,7 @@ fn execute(args: &Args) -> Result<(), String> {
             stats["solve_time_us"]["max"].as_f64().unwrap_or(0.0),
             stats["solver_iterations"]["median"],
             stats["solver_iterations"]["max"],
+            stats["active_set_solves"],
         );
         if check {
             let a = &mpc.solver.agreement;

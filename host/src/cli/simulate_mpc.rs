@@ -3,6 +3,7 @@
 //!
 //! Same summary keys and files as the WBC run, plus `mode`, `solve_status_counts`,
 //! `fallback_steps`, `solve_time_us` (median, max), `solver_iterations` (median, max),
+//! `active_set_solves` (re-plans the active-set method solved without interior-point iterations),
 //! `step_time_us` (linearise + condense + solve of a re-planning step) and `max_hierarchy_slack`.
 
 use crate::cli::simulate::{run_with_progress, write_csv};

@@ -69,6 +69,8 @@ pub struct QcqpResult {
     pub quad_multipliers: Vec<f64>,
     /// hmpc only: the point is the active-set polish of the interior-point solution.
     pub polished: bool,
+    /// hmpc only: the point came from the active-set method tried before the interior point.
+    pub active_set: bool,
 }
 
 impl QcqpProblem {
@@ -240,6 +242,7 @@ impl QcqpProblem {
                 .map(|i| ws.quad_multiplier(i).map_or(f64::NAN, back))
                 .collect(),
             polished: info.polished,
+            active_set: info.active_set,
         })
     }
 }
