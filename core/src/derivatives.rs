@@ -8,7 +8,8 @@
 //!
 //! where `ID(q, q̇, q̈) = M q̈ + b` is the generated inverse dynamics. Both partials come from
 //! one forward-mode [`Dual`] pass each, with one derivative direction per joint, through the
-//! generated code: exact to rounding, no finite differences.
+//! generated code: exact to rounding, no finite differences. (Generated models unroll those
+//! passes lane by lane and skip the lanes known to be zero; see [`RobotModel::bias_dqd`].)
 //!
 //! ```
 //! use hmpc_core::derivatives::{forward_dynamics_derivatives, DynamicsWorkspace, ForwardDynamicsDerivatives};
@@ -23,6 +24,8 @@
 //!     .expect("Scorpio's mass matrix is positive definite");
 //! assert!(out.qdd.iter().all(|a| a.is_finite()));
 //! ```
+
+pub(crate) mod passes;
 
 use crate::model::RobotModel;
 use crate::scalar::{Dual, Scalar};
@@ -57,9 +60,6 @@ pub struct DynamicsWorkspace<T: Scalar, const NQ: usize, const NC: usize> {
     /// Lower Cholesky factor `L` of `M` (valid when `factored`).
     factor: SMatrix<T, NQ, NQ>,
     factored: bool,
-    q_dual: SVector<Dual<T, NQ>, NQ>,
-    qd_dual: SVector<Dual<T, NQ>, NQ>,
-    qdd_dual: SVector<Dual<T, NQ>, NQ>,
     tau_dual: SVector<Dual<T, NQ>, NQ>,
     jacobian_dual: SMatrix<Dual<T, NQ>, NC, NQ>,
 }
@@ -84,9 +84,6 @@ impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWor
             qdd: SVector::from_element(zero),
             factor: SMatrix::from_element(zero),
             factored: false,
-            q_dual: SVector::from_element(dual_zero),
-            qd_dual: SVector::from_element(dual_zero),
-            qdd_dual: SVector::from_element(dual_zero),
             tau_dual: SVector::from_element(dual_zero),
             jacobian_dual: SMatrix::from_element(dual_zero),
         }
@@ -298,11 +295,7 @@ where
     // one, operation for operation, so they also give `b(q, q̇)` and `J_c(q)` (the same numbers
     // as `forward_dynamics`, without evaluating those functions twice).
     // ∂b/∂q̇, q̇ seeded.
-    ws.q_dual = constant_duals(q);
-    for k in 0..NQ {
-        ws.qd_dual[k] = Dual::variable(qd[k], k);
-    }
-    model.bias(&ws.q_dual, &ws.qd_dual, &mut ws.tau_dual);
+    passes::bias_dqd(model, q, qd, &mut ws.tau_dual);
     for i in 0..NQ {
         ws.bias[i] = ws.tau_dual[i].value;
         for k in 0..NQ {
@@ -310,8 +303,7 @@ where
         }
     }
     // J_c(q) with its q partials.
-    ws.q_dual = position_duals(q);
-    model.constraint_jacobian(&ws.q_dual, &mut ws.jacobian_dual);
+    passes::constraint_jacobian_dq(model, q, &mut ws.jacobian_dual);
     for r in 0..NC {
         for j in 0..NQ {
             ws.constraint_jacobian[(r, j)] = ws.jacobian_dual[(r, j)].value;
@@ -322,9 +314,8 @@ where
     out.qdd.copy_from(&ws.qdd);
 
     // ∂/∂q of ID(q, q̇, q̈) + J_c(q)ᵀ F_c at the q̈ just found, q seeded along every joint.
-    ws.qd_dual = constant_duals(qd);
-    ws.qdd_dual = constant_duals(&ws.qdd);
-    model.inverse_dynamics(&ws.q_dual, &ws.qd_dual, &ws.qdd_dual, &mut ws.tau_dual);
+    let qdd = ws.qdd;
+    passes::inverse_dynamics_dq(model, q, qd, &qdd, &mut ws.tau_dual);
     for i in 0..NQ {
         let mut row = ws.tau_dual[i];
         for r in 0..NC {

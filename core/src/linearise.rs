@@ -20,7 +20,7 @@
 mod rows;
 
 use crate::derivatives::{
-    constant_duals, forward_dynamics_derivatives, position_duals, DynamicsError, DynamicsWorkspace,
+    forward_dynamics_derivatives, passes, DynamicsError, DynamicsWorkspace,
     ForwardDynamicsDerivatives,
 };
 use crate::model::{ModelError, RobotModel};
@@ -417,11 +417,7 @@ fn closure_partials<
 {
     let jc_dual = ws.constraint_jacobian_partials();
     let mut jcdot_qd = SVector::<Dual<T, NQ>, NC>::from_element(Dual::constant(lit(0.0)));
-    model.constraint_bias(
-        &position_duals(q),
-        &constant_duals::<T, NQ, NQ>(qd),
-        &mut jcdot_qd,
-    );
+    passes::constraint_bias_dq(model, q, qd, &mut jcdot_qd);
     let mut fc = SVector::<T, NC>::zeros();
     model.loop_residual(q, &mut fc);
     let two_alpha = lit::<T>(2.0) * alpha;

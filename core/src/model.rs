@@ -7,7 +7,8 @@
 //! All kinematic quantities are expressed in the base frame (gravity along its −z), except the
 //! loop-closure residual, whose rows are expressed in the body frame the side file names.
 
-use crate::scalar::Scalar;
+use crate::derivatives::{constant_duals, position_duals};
+use crate::scalar::{Dual, Scalar};
 use nalgebra::{SMatrix, SVector, Vector3};
 
 /// Errors a model query can return instead of panicking.
@@ -106,6 +107,66 @@ pub trait RobotModel<const NQ: usize, const NA: usize, const NC: usize> {
         qd: &SVector<S, NQ>,
         out: &mut FrameKinematics<S, NQ>,
     ) -> Result<(), ModelError>;
+
+    /// [`Self::bias`] with its `q̇` partials: lane `k` of `bias[i]` is `∂b_i/∂q̇_k` at fixed `q`.
+    ///
+    /// The default runs [`Self::bias`] on dual numbers; generated models override this (and the
+    /// other `_dq`/`_dqd` methods) with code that skips the derivative lanes known to be zero,
+    /// giving the same numbers with fewer operations.
+    fn bias_dqd<S: Scalar>(
+        &self,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        bias: &mut SVector<Dual<S, NQ>, NQ>,
+    ) {
+        self.bias(&constant_duals(q), &position_duals(qd), bias);
+    }
+
+    /// [`Self::inverse_dynamics`] with its `q` partials (lane `k` = `∂/∂q_k` at fixed `q̇`, `q̈`).
+    fn inverse_dynamics_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        qdd: &SVector<S, NQ>,
+        tau: &mut SVector<Dual<S, NQ>, NQ>,
+    ) {
+        self.inverse_dynamics(
+            &position_duals(q),
+            &constant_duals(qd),
+            &constant_duals(qdd),
+            tau,
+        );
+    }
+
+    /// [`Self::constraint_jacobian`] with its `q` partials (lane `k` = `∂J_c/∂q_k`).
+    fn constraint_jacobian_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, NQ>,
+        jacobian: &mut SMatrix<Dual<S, NQ>, NC, NQ>,
+    ) {
+        self.constraint_jacobian(&position_duals(q), jacobian);
+    }
+
+    /// [`Self::constraint_bias`] with its `q` partials (lane `k` = `∂/∂q_k` at fixed `q̇`).
+    fn constraint_bias_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        bias: &mut SVector<Dual<S, NQ>, NC>,
+    ) {
+        self.constraint_bias(&position_duals(q), &constant_duals(qd), bias);
+    }
+
+    /// [`Self::frame_kinematics`] with its `q` partials (lane `k` = `∂/∂q_k` at fixed `q̇`).
+    fn frame_kinematics_dq<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, NQ>,
+        qd: &SVector<S, NQ>,
+        out: &mut FrameKinematics<Dual<S, NQ>, NQ>,
+    ) -> Result<(), ModelError> {
+        self.frame_kinematics(frame, &position_duals(q), &constant_duals(qd), out)
+    }
 
     /// Index of the task frame called `name`, if any.
     fn frame_index(name: &str) -> Option<usize> {

@@ -130,11 +130,10 @@ pub struct Joints {
     pub sin: Vec<Sym>,
 }
 
-/// Reads `q` (and its trig functions, bound lazily: unused ones are removed).
-pub fn read_joints(em: &mut Emitter, n: usize) -> Joints {
-    let q: Vec<Sym> = (0..n)
-        .map(|k| em.input(&format!("q{k}"), &format!("q[{k}]")))
-        .collect();
+/// Reads `q` (and its trig functions, bound lazily: unused ones are removed); `seeded`: with
+/// one derivative lane per joint.
+pub fn read_joints(em: &mut Emitter, n: usize, seeded: bool) -> Joints {
+    let q = read_vector(em, "q", n, seeded);
     let (sin, cos) = q
         .iter()
         .enumerate()
@@ -143,10 +142,17 @@ pub fn read_joints(em: &mut Emitter, n: usize) -> Joints {
     Joints { q, cos, sin }
 }
 
-/// Reads a velocity-like input vector called `name`.
-pub fn read_vector(em: &mut Emitter, name: &str, n: usize) -> Vec<Sym> {
+/// Reads an input vector called `name`; `seeded`: entry `k` in derivative lane `k`.
+pub fn read_vector(em: &mut Emitter, name: &str, n: usize, seeded: bool) -> Vec<Sym> {
     (0..n)
-        .map(|k| em.input(&format!("{name}{k}"), &format!("{name}[{k}]")))
+        .map(|k| {
+            let (var, expr) = (format!("{name}{k}"), format!("{name}[{k}]"));
+            if seeded {
+                em.input_seeded(&var, &expr, k, n)
+            } else {
+                em.input(&var, &expr)
+            }
+        })
         .collect()
 }
 

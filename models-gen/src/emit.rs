@@ -19,9 +19,36 @@ struct Ctx<'a> {
     n: usize,
 }
 
+/// Which input a derivative function seeds with one lane per joint (`None`: the plain one).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Seed {
+    None,
+    Q,
+    Qd,
+}
+
 impl Ctx<'_> {
-    fn joints(&self, em: &mut Emitter) -> Joints {
-        algo::read_joints(em, self.n)
+    fn joints(&self, em: &mut Emitter, seed: Seed) -> Joints {
+        algo::read_joints(em, self.n, seed == Seed::Q)
+    }
+
+    fn vector(&self, em: &mut Emitter, name: &str, seed: Seed) -> Vec<Sym> {
+        algo::read_vector(em, name, self.n, seed == Seed::Qd && name == "qd")
+    }
+
+    /// Assigns `value` to `target`, or with a seed its value and lanes to the dual `target`.
+    fn put(&self, em: &mut Emitter, target: String, value: &Sym, seed: Seed) {
+        if seed == Seed::None {
+            assign(em, target, value);
+            return;
+        }
+        em.stmt(format!("{target}.value = {};", value.render()));
+        let lanes: Vec<String> = (0..self.n).map(|k| value.lane(k).render()).collect();
+        if (0..self.n).all(|k| value.lane(k).is_zero()) {
+            em.stmt(format!("{target}.deriv = [S::zero(); {}];", self.n));
+        } else {
+            em.stmt(format!("{target}.deriv = [{}];", lanes.join(", ")));
+        }
     }
 
     fn kin(&self, em: &mut Emitter, joints: &Joints) -> Kinematics {
@@ -113,9 +140,11 @@ pub fn module(model: &Model, options: &Options) -> String {
     }
     let _ = writeln!(
         out,
-        "#![allow(clippy::approx_constant, clippy::neg_multiply)]\n\n\
+        "// `eq_op`: a derivative lane can read `x - x` (a term like `ω × ω`); it is kept because\n\
+         // the dual numbers compute it too, so both give the same numbers.\n\
+         #![allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]\n\n\
          use {core}::model::{{FrameKinematics, ModelError, RobotModel}};\n\
-         use {core}::scalar::Scalar;\n\
+         use {core}::scalar::{{Dual, Scalar}};\n\
          use nalgebra::{{SMatrix, SVector, Vector3}};\n"
     );
 
@@ -223,7 +252,7 @@ pub fn module(model: &Model, options: &Options) -> String {
     // M(q)
     {
         let mut em = Emitter::new();
-        let j = ctx.joints(&mut em);
+        let j = ctx.joints(&mut em, Seed::None);
         let kin = ctx.kin(&mut em, &j);
         let inertia = algo::inertias(&mut em, tree, &kin);
         let m = algo::crba(&mut em, tree, &kin, &inertia);
@@ -240,42 +269,13 @@ pub fn module(model: &Model, options: &Options) -> String {
     }
 
     // b(q, q̇) and τ = ID(q, q̇, q̈)
-    for with_qdd in [false, true] {
-        let mut em = Emitter::new();
-        let j = ctx.joints(&mut em);
-        let qd = algo::read_vector(&mut em, "qd", n);
-        let qdd = if with_qdd {
-            Some(algo::read_vector(&mut em, "qdd", n))
-        } else {
-            None
-        };
-        let tau = algo::rnea_local(&mut em, tree, &j, &qd, qdd.as_deref(), model.side.gravity);
-        let target = if with_qdd { "tau" } else { "bias" };
-        for (k, t) in tau.iter().enumerate() {
-            assign(&mut em, format!("{target}[{k}]"), t);
-        }
-        let text = if with_qdd {
-            body(em, 8, &["q", "qd", "qdd", "tau"])
-        } else {
-            body(em, 8, &["q", "qd", "bias"])
-        };
-        if with_qdd {
-            let _ = writeln!(
-                out,
-                "    fn inverse_dynamics<S: Scalar>(\n        &self,\n        q: &{vq},\n        qd: &{vq},\n        qdd: &{vq},\n        tau: &mut {vq},\n    ) {{\n{text}    }}\n"
-            );
-        } else {
-            let _ = writeln!(
-                out,
-                "    fn bias<S: Scalar>(&self, q: &{vq}, qd: &{vq}, bias: &mut {vq}) {{\n{text}    }}\n"
-            );
-        }
-    }
+    out.push_str(&rnea_fn(&ctx, false, Seed::None));
+    out.push_str(&rnea_fn(&ctx, true, Seed::None));
 
     // Potential energy.
     {
         let mut em = Emitter::new();
-        let j = ctx.joints(&mut em);
+        let j = ctx.joints(&mut em, Seed::None);
         let kin = ctx.kin(&mut em, &j);
         let mut total = Sym::num(0.0);
         for (k, body) in tree.bodies.iter().enumerate() {
@@ -296,10 +296,90 @@ pub fn module(model: &Model, options: &Options) -> String {
 
     // Loop residual, Jacobian and J̇_c q̇.
     for part in 0..3 {
+        out.push_str(&constraint_fn(&ctx, part, Seed::None));
+        out.push('\n');
+    }
+
+    // Task frames.
+    out.push_str(&frame_fn(&ctx, false, Seed::None));
+    out.push_str(&frame_fn(&ctx, true, Seed::None));
+
+    // The derivative passes of the linearisation, with the known-zero lanes skipped.
+    out.push_str(&rnea_fn(&ctx, false, Seed::Qd));
+    out.push_str(&rnea_fn(&ctx, true, Seed::Q));
+    out.push_str(&constraint_fn(&ctx, 1, Seed::Q));
+    out.push('\n');
+    out.push_str(&constraint_fn(&ctx, 2, Seed::Q));
+    out.push('\n');
+    out.push_str(&frame_fn(&ctx, true, Seed::Q));
+    out.push_str("}\n");
+    out
+}
+
+/// `b(q, q̇)` (or `τ = ID(q, q̇, q̈)` with `with_qdd`), plain or with the lanes of `seed`.
+fn rnea_fn(ctx: &Ctx, with_qdd: bool, seed: Seed) -> String {
+    let (model, n) = (ctx.model, ctx.n);
+    let tree = &model.tree;
+    let vq = format!("SVector<S, {n}>");
+    let vd = format!("SVector<Dual<S, {n}>, {n}>");
+    let mut out = String::new();
+    {
         let mut em = Emitter::new();
-        let j = ctx.joints(&mut em);
+        let j = ctx.joints(&mut em, seed);
+        let qd = ctx.vector(&mut em, "qd", seed);
+        let qdd = if with_qdd {
+            Some(ctx.vector(&mut em, "qdd", seed))
+        } else {
+            None
+        };
+        let tau = algo::rnea_local(&mut em, tree, &j, &qd, qdd.as_deref(), model.side.gravity);
+        let target = if with_qdd { "tau" } else { "bias" };
+        for (k, t) in tau.iter().enumerate() {
+            ctx.put(&mut em, format!("{target}[{k}]"), t, seed);
+        }
+        let text = if with_qdd {
+            body(em, 8, &["q", "qd", "qdd", "tau"])
+        } else {
+            body(em, 8, &["q", "qd", "bias"])
+        };
+        let (suffix, ty) = match seed {
+            Seed::None => ("", vq.clone()),
+            Seed::Q => ("_dq", vd),
+            Seed::Qd => ("_dqd", vd),
+        };
+        if with_qdd {
+            let _ = writeln!(
+                out,
+                "    fn inverse_dynamics{suffix}<S: Scalar>(\n        &self,\n        q: &{vq},\n        qd: &{vq},\n        qdd: &{vq},\n        tau: &mut {ty},\n    ) {{\n{text}    }}\n"
+            );
+        } else {
+            let _ = writeln!(
+                out,
+                "    fn bias{suffix}<S: Scalar>(&self, q: &{vq}, qd: &{vq}, bias: &mut {ty}) {{\n{text}    }}\n"
+            );
+        }
+    }
+    out
+}
+
+/// Loop residual (`part` 0), constraint Jacobian (1) or `J̇_c q̇` (2), plain or with the
+/// lanes of `seed`.
+fn constraint_fn(ctx: &Ctx, part: usize, seed: Seed) -> String {
+    let (model, n) = (ctx.model, ctx.n);
+    let tree = &model.tree;
+    let nc: usize = model.loops.iter().map(|l| l.rows.len()).sum();
+    let vq = format!("SVector<S, {n}>");
+    let el = if seed == Seed::None {
+        "S".to_string()
+    } else {
+        format!("Dual<S, {n}>")
+    };
+    let suffix = if seed == Seed::None { "" } else { "_dq" };
+    {
+        let mut em = Emitter::new();
+        let j = ctx.joints(&mut em, seed);
         let qd = if part == 2 {
-            algo::read_vector(&mut em, "qd", n)
+            ctx.vector(&mut em, "qd", seed)
         } else {
             Vec::new()
         };
@@ -321,7 +401,7 @@ pub fn module(model: &Model, options: &Options) -> String {
                 0 => {
                     let res = algo::mat_t_vec(&rf, &d);
                     for (i, &r) in l.rows.iter().enumerate() {
-                        assign(&mut em, format!("residual[{}]", row + i), &res[r]);
+                        ctx.put(&mut em, format!("residual[{}]", row + i), &res[r], seed);
                     }
                 }
                 1 => {
@@ -354,7 +434,12 @@ pub fn module(model: &Model, options: &Options) -> String {
                                 algo::mat_t_vec(&rf, &v)
                             };
                         for (i, &r) in l.rows.iter().enumerate() {
-                            assign(&mut em, format!("jacobian[({}, {c})]", row + i), &col[r]);
+                            ctx.put(
+                                &mut em,
+                                format!("jacobian[({}, {c})]", row + i),
+                                &col[r],
+                                seed,
+                            );
                         }
                     }
                 }
@@ -405,7 +490,7 @@ pub fn module(model: &Model, options: &Options) -> String {
                     let gd = algo::bind_v(&mut em, &format!("loop{k}_gd"), &gd);
                     let res = algo::mat_t_vec(&rf, &algo::sub(&gd, &algo::cross(&w, &g)));
                     for (i, &r) in l.rows.iter().enumerate() {
-                        assign(&mut em, format!("bias[{}]", row + i), &res[r]);
+                        ctx.put(&mut em, format!("bias[{}]", row + i), &res[r], seed);
                     }
                 }
             }
@@ -418,44 +503,54 @@ pub fn module(model: &Model, options: &Options) -> String {
         };
         let text = match part {
             0 => format!(
-                "    fn loop_residual<S: Scalar>(&self, q: &{vq}, residual: &mut SVector<S, {nc}>) {{\n{body}    }}\n"
+                "    fn loop_residual{suffix}<S: Scalar>(&self, q: &{vq}, residual: &mut SVector<{el}, {nc}>) {{\n{body}    }}\n"
             ),
             1 => format!(
-                "    fn constraint_jacobian<S: Scalar>(&self, q: &{vq}, jacobian: &mut SMatrix<S, {nc}, {n}>) {{\n{body}    }}\n"
+                "    fn constraint_jacobian{suffix}<S: Scalar>(&self, q: &{vq}, jacobian: &mut SMatrix<{el}, {nc}, {n}>) {{\n{body}    }}\n"
             ),
             _ => format!(
-                "    fn constraint_bias<S: Scalar>(\n        &self,\n        q: &{vq},\n        qd: &{vq},\n        bias: &mut SVector<S, {nc}>,\n    ) {{\n{body}    }}\n"
+                "    fn constraint_bias{suffix}<S: Scalar>(\n        &self,\n        q: &{vq},\n        qd: &{vq},\n        bias: &mut SVector<{el}, {nc}>,\n    ) {{\n{body}    }}\n"
             ),
         };
-        out.push_str(&text);
-        out.push('\n');
+        text
     }
+}
 
-    // Task frames.
-    for full in [false, true] {
+/// Task frame positions (`full`: and Jacobian, `J̇ q̇`), plain or with the lanes of `seed`.
+fn frame_fn(ctx: &Ctx, full: bool, seed: Seed) -> String {
+    let (model, n) = (ctx.model, ctx.n);
+    let tree = &model.tree;
+    let vq = format!("SVector<S, {n}>");
+    let (suffix, el) = if seed == Seed::None {
+        ("", "S".to_string())
+    } else {
+        ("_dq", format!("Dual<S, {n}>"))
+    };
+    let mut out = String::new();
+    {
         let mut arms = String::new();
         for (k, t) in model.tasks.iter().enumerate() {
             let mut em = Emitter::new();
-            let j = ctx.joints(&mut em);
+            let j = ctx.joints(&mut em, seed);
             let kin = ctx.kin(&mut em, &j);
             let p = algo::point_position(&mut em, &kin, &t.point, "p");
             if full {
-                let qd = algo::read_vector(&mut em, "qd", n);
+                let qd = ctx.vector(&mut em, "qd", seed);
                 let jac = algo::point_jacobian(&mut em, tree, &kin, t.point.body, &p, "j");
                 let vel = ctx.vel(&mut em, &kin, &qd);
                 let acc = ctx.acc_vp(&mut em, &kin, &vel, &qd);
                 let pv = algo::point_velocity(&mut em, &vel, t.point.body, &p, "pv");
                 let pa = algo::point_acceleration(&mut em, &vel, &acc, t.point.body, &p, &pv, "pa");
                 for (r, value) in p.iter().enumerate() {
-                    assign(&mut em, format!("out.position[{r}]"), value);
+                    ctx.put(&mut em, format!("out.position[{r}]"), value, seed);
                 }
                 for (c, col) in jac.iter().enumerate() {
                     for (r, value) in col.iter().enumerate() {
-                        assign(&mut em, format!("out.jacobian[({r}, {c})]"), value);
+                        ctx.put(&mut em, format!("out.jacobian[({r}, {c})]"), value, seed);
                     }
                 }
                 for (r, value) in pa.iter().enumerate() {
-                    assign(&mut em, format!("out.bias[{r}]"), value);
+                    ctx.put(&mut em, format!("out.bias[{r}]"), value, seed);
                 }
             } else {
                 em.stmt(format!(
@@ -474,7 +569,7 @@ pub fn module(model: &Model, options: &Options) -> String {
         if full {
             let _ = writeln!(
                 out,
-                "    fn frame_kinematics<S: Scalar>(\n        &self,\n        frame: usize,\n        q: &{vq},\n        qd: &{vq},\n        out: &mut FrameKinematics<S, {n}>,\n    ) -> Result<(), ModelError> {{\n        \
+                "    fn frame_kinematics{suffix}<S: Scalar>(\n        &self,\n        frame: usize,\n        q: &{vq},\n        qd: &{vq},\n        out: &mut FrameKinematics<{el}, {n}>,\n    ) -> Result<(), ModelError> {{\n        \
                  if q.iter().chain(qd.iter()).any(|v| !v.real().is_finite()) {{\n            return Err(ModelError::NonFiniteInput);\n        }}\n        \
                  match frame {{\n{arms}            _ => return Err(ModelError::UnknownFrame),\n        }}\n        Ok(())\n    }}\n"
             );
@@ -487,6 +582,5 @@ pub fn module(model: &Model, options: &Options) -> String {
             );
         }
     }
-    out.push_str("}\n");
     out
 }

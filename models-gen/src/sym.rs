@@ -1,6 +1,13 @@
 //! Partial evaluation: numbers known at generation time are folded, everything else becomes
 //! Rust source text. Running an algorithm on [`Sym`] values emits its straight-line code with
 //! the constants folded in and the known zeros skipped.
+//!
+//! A [`Sym`] can also carry forward-mode derivative lanes (one [`Expr`] per seeded direction):
+//! the algorithm then emits its derivative code too, with every lane that is known to be zero
+//! (a joint that does not move a body, a factor that does not depend on the seed) skipped.
+//! Each lane is computed as the run-time dual numbers of `hmpc_core::scalar::Dual` would
+//! (`(a b)' = a' b + a b'`, `sin' = a' cos`, …, in that order), so the values are the same;
+//! only operations on exact zeros are left out.
 
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
@@ -17,9 +24,9 @@ pub enum Prec {
     Atom,
 }
 
-/// A value during generation: a known number, or (the negation of) a Rust expression.
+/// A scalar during generation: a known number, or (the negation of) a Rust expression.
 #[derive(Clone, Debug)]
-pub enum Sym {
+pub enum Expr {
     /// Known at generation time.
     Num(f64),
     /// Known only at run time: `text` (negated when `neg`), of scalar type `S`.
@@ -58,15 +65,15 @@ pub fn literal(x: f64) -> String {
     }
 }
 
-impl Sym {
+impl Expr {
     /// A known number.
     pub fn num(x: f64) -> Self {
-        Sym::Num(snap(x))
+        Expr::Num(snap(x))
     }
 
     /// A run-time variable called `name`.
     pub fn var(name: &str) -> Self {
-        Sym::Code {
+        Expr::Code {
             text: name.to_string(),
             prec: Prec::Atom,
             neg: false,
@@ -75,29 +82,29 @@ impl Sym {
 
     /// Whether this is the known number zero.
     pub fn is_zero(&self) -> bool {
-        matches!(self, Sym::Num(x) if *x == 0.0)
+        matches!(self, Expr::Num(x) if *x == 0.0)
     }
 
-    fn abs_code(&self) -> Sym {
+    fn abs_code(&self) -> Expr {
         match self {
-            Sym::Code { text, prec, .. } => Sym::Code {
+            Expr::Code { text, prec, .. } => Expr::Code {
                 text: text.clone(),
                 prec: *prec,
                 neg: false,
             },
-            Sym::Num(x) => Sym::Num(x.abs()),
+            Expr::Num(x) => Expr::Num(x.abs()),
         }
     }
 
     fn is_neg(&self) -> bool {
-        matches!(self, Sym::Code { neg: true, .. })
+        matches!(self, Expr::Code { neg: true, .. })
     }
 
     /// The expression without its sign, parenthesised if its precedence is below `min`.
     fn wrapped(&self, min: Prec) -> String {
         match self {
-            Sym::Num(x) => format!("S::from_f64({})", literal(*x)),
-            Sym::Code { text, prec, .. } => {
+            Expr::Num(x) => format!("S::from_f64({})", literal(*x)),
+            Expr::Code { text, prec, .. } => {
                 if *prec < min {
                     format!("({text})")
                 } else {
@@ -110,40 +117,40 @@ impl Sym {
     /// Full Rust text, including the sign.
     pub fn render(&self) -> String {
         match self {
-            Sym::Num(x) if *x == 0.0 => "S::zero()".to_string(),
-            Sym::Num(x) if *x == 1.0 => "S::one()".to_string(),
-            Sym::Num(x) => format!("S::from_f64({})", literal(*x)),
-            Sym::Code {
+            Expr::Num(x) if *x == 0.0 => "S::zero()".to_string(),
+            Expr::Num(x) if *x == 1.0 => "S::one()".to_string(),
+            Expr::Num(x) => format!("S::from_f64({})", literal(*x)),
+            Expr::Code {
                 neg: false, text, ..
             } => text.clone(),
-            Sym::Code { neg: true, .. } => format!("-{}", self.wrapped(Prec::Atom)),
+            Expr::Code { neg: true, .. } => format!("-{}", self.wrapped(Prec::Atom)),
         }
     }
 
-    fn code(text: String, prec: Prec, neg: bool) -> Sym {
-        Sym::Code { text, prec, neg }
+    fn code(text: String, prec: Prec, neg: bool) -> Expr {
+        Expr::Code { text, prec, neg }
     }
 
     /// `cos` of this value.
-    pub fn cos(&self) -> Sym {
+    pub fn cos(&self) -> Expr {
         match self {
-            Sym::Num(x) => Sym::num(x.cos()),
-            _ => Sym::code(format!("{}.cos()", self.render_atom()), Prec::Atom, false),
+            Expr::Num(x) => Expr::num(x.cos()),
+            _ => Expr::code(format!("{}.cos()", self.render_atom()), Prec::Atom, false),
         }
     }
 
     /// `sin` of this value.
-    pub fn sin(&self) -> Sym {
+    pub fn sin(&self) -> Expr {
         match self {
-            Sym::Num(x) => Sym::num(x.sin()),
-            _ => Sym::code(format!("{}.sin()", self.render_atom()), Prec::Atom, false),
+            Expr::Num(x) => Expr::num(x.sin()),
+            _ => Expr::code(format!("{}.sin()", self.render_atom()), Prec::Atom, false),
         }
     }
 
     fn render_atom(&self) -> String {
         let r = self.render();
         match self {
-            Sym::Code {
+            Expr::Code {
                 prec: Prec::Atom,
                 neg: false,
                 ..
@@ -153,19 +160,19 @@ impl Sym {
     }
 }
 
-impl Add for &Sym {
-    type Output = Sym;
-    fn add(self, rhs: &Sym) -> Sym {
+impl Add for &Expr {
+    type Output = Expr;
+    fn add(self, rhs: &Expr) -> Expr {
         match (self, rhs) {
-            (Sym::Num(a), Sym::Num(b)) => Sym::num(a + b),
-            (Sym::Num(a), b) if *a == 0.0 => b.clone(),
-            (a, Sym::Num(b)) if *b == 0.0 => a.clone(),
+            (Expr::Num(a), Expr::Num(b)) => Expr::num(a + b),
+            (Expr::Num(a), b) if *a == 0.0 => b.clone(),
+            (a, Expr::Num(b)) if *b == 0.0 => a.clone(),
             (a, b) if b.is_neg() => a - &b.abs_code(),
             (a, b) if a.is_neg() => b - &a.abs_code(),
-            (Sym::Num(a), b) if *a < 0.0 => b - &Sym::Num(-a),
-            (a, Sym::Num(b)) if *b < 0.0 => a - &Sym::Num(-b),
-            (Sym::Num(_), b) => b + self,
-            (a, b) => Sym::code(
+            (Expr::Num(a), b) if *a < 0.0 => b - &Expr::Num(-a),
+            (a, Expr::Num(b)) if *b < 0.0 => a - &Expr::Num(-b),
+            (Expr::Num(_), b) => b + self,
+            (a, b) => Expr::code(
                 format!("{} + {}", a.wrapped(Prec::Sum), b.wrapped(Prec::Product)),
                 Prec::Sum,
                 false,
@@ -174,17 +181,17 @@ impl Add for &Sym {
     }
 }
 
-impl Sub for &Sym {
-    type Output = Sym;
-    fn sub(self, rhs: &Sym) -> Sym {
+impl Sub for &Expr {
+    type Output = Expr;
+    fn sub(self, rhs: &Expr) -> Expr {
         match (self, rhs) {
-            (Sym::Num(a), Sym::Num(b)) => Sym::num(a - b),
-            (a, Sym::Num(b)) if *b == 0.0 => a.clone(),
-            (Sym::Num(a), b) if *a == 0.0 => -b,
+            (Expr::Num(a), Expr::Num(b)) => Expr::num(a - b),
+            (a, Expr::Num(b)) if *b == 0.0 => a.clone(),
+            (Expr::Num(a), b) if *a == 0.0 => -b,
             (a, b) if b.is_neg() => a + &b.abs_code(),
             (a, b) if a.is_neg() => -&(&a.abs_code() + b),
-            (a, Sym::Num(b)) if *b < 0.0 => a + &Sym::Num(-b),
-            (a, b) => Sym::code(
+            (a, Expr::Num(b)) if *b < 0.0 => a + &Expr::Num(-b),
+            (a, b) => Expr::code(
                 format!("{} - {}", a.wrapped(Prec::Sum), b.wrapped(Prec::Product)),
                 Prec::Sum,
                 false,
@@ -193,28 +200,28 @@ impl Sub for &Sym {
     }
 }
 
-impl Mul for &Sym {
-    type Output = Sym;
-    fn mul(self, rhs: &Sym) -> Sym {
+impl Mul for &Expr {
+    type Output = Expr;
+    fn mul(self, rhs: &Expr) -> Expr {
         match (self, rhs) {
-            (Sym::Num(a), Sym::Num(b)) => Sym::num(a * b),
-            (Sym::Num(a), b) | (b, Sym::Num(a)) => {
+            (Expr::Num(a), Expr::Num(b)) => Expr::num(a * b),
+            (Expr::Num(a), b) | (b, Expr::Num(a)) => {
                 if *a == 0.0 {
-                    Sym::Num(0.0)
+                    Expr::Num(0.0)
                 } else if *a == 1.0 {
                     b.clone()
                 } else if *a == -1.0 {
                     -b
                 } else {
                     let neg = b.is_neg() ^ (*a < 0.0);
-                    Sym::code(
+                    Expr::code(
                         format!("{}.scale({})", b.wrapped(Prec::Atom), literal(a.abs())),
                         Prec::Atom,
                         neg,
                     )
                 }
             }
-            (a, b) => Sym::code(
+            (a, b) => Expr::code(
                 format!("{} * {}", a.wrapped(Prec::Product), b.wrapped(Prec::Atom)),
                 Prec::Product,
                 a.is_neg() ^ b.is_neg(),
@@ -223,12 +230,99 @@ impl Mul for &Sym {
     }
 }
 
+impl Neg for &Expr {
+    type Output = Expr;
+    fn neg(self) -> Expr {
+        match self {
+            Expr::Num(x) => Expr::num(-x),
+            Expr::Code { text, prec, neg } => Expr::code(text.clone(), *prec, !neg),
+        }
+    }
+}
+
+/// A value during generation: an [`Expr`] and, where derivatives are generated, one [`Expr`]
+/// per derivative direction (none stored means all zero).
+#[derive(Clone, Debug)]
+pub struct Sym {
+    value: Expr,
+    lanes: Vec<Expr>,
+}
+
+impl Sym {
+    /// A known number (no derivatives).
+    pub fn num(x: f64) -> Self {
+        Expr::num(x).into()
+    }
+
+    /// A run-time variable called `name` (no derivatives).
+    pub fn var(name: &str) -> Self {
+        Expr::var(name).into()
+    }
+
+    /// Whether this is the known number zero with zero derivatives.
+    pub fn is_zero(&self) -> bool {
+        self.value.is_zero() && self.lanes.iter().all(Expr::is_zero)
+    }
+
+    /// The value's Rust text.
+    pub fn render(&self) -> String {
+        self.value.render()
+    }
+
+    /// Derivative lane `k` (zero where none is stored).
+    pub fn lane(&self, k: usize) -> Expr {
+        self.lanes.get(k).cloned().unwrap_or(Expr::Num(0.0))
+    }
+
+    fn zip(&self, rhs: &Sym, value: Expr, lane: impl Fn(&Expr, &Expr) -> Expr) -> Sym {
+        let n = self.lanes.len().max(rhs.lanes.len());
+        Sym {
+            value,
+            lanes: (0..n).map(|k| lane(&self.lane(k), &rhs.lane(k))).collect(),
+        }
+    }
+}
+
+impl From<Expr> for Sym {
+    fn from(value: Expr) -> Self {
+        Sym {
+            value,
+            lanes: Vec::new(),
+        }
+    }
+}
+
+impl Add for &Sym {
+    type Output = Sym;
+    fn add(self, rhs: &Sym) -> Sym {
+        self.zip(rhs, &self.value + &rhs.value, |a, b| a + b)
+    }
+}
+
+impl Sub for &Sym {
+    type Output = Sym;
+    fn sub(self, rhs: &Sym) -> Sym {
+        self.zip(rhs, &self.value - &rhs.value, |a, b| a - b)
+    }
+}
+
+impl Mul for &Sym {
+    type Output = Sym;
+    // The product rule's lanes are sums.
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, rhs: &Sym) -> Sym {
+        // Dual's order: a' b + a b'.
+        let (a, b) = (&self.value, &rhs.value);
+        self.zip(rhs, a * b, |da, db| &(da * b) + &(a * db))
+    }
+}
+
 impl Neg for &Sym {
     type Output = Sym;
     fn neg(self) -> Sym {
-        match self {
-            Sym::Num(x) => Sym::num(-x),
-            Sym::Code { text, prec, neg } => Sym::code(text.clone(), *prec, !neg),
+        Sym {
+            value: -&self.value,
+            lanes: self.lanes.iter().map(|l| -l).collect(),
         }
     }
 }
@@ -262,17 +356,30 @@ impl Emitter {
         Self::default()
     }
 
-    /// Binds `value` to a `let` called `name` (made unique) unless it is a number or a
-    /// plain variable; identical expressions share one binding. The sign stays symbolic.
+    /// Binds `value` (and each of its derivative lanes, as `{name}_d{k}`) to a `let` called
+    /// `name` (made unique) unless it is a number or a plain variable; identical expressions
+    /// share one binding. The sign stays symbolic.
     pub fn bind(&mut self, name: &str, value: &Sym) -> Sym {
+        Sym {
+            value: self.bind_expr(name, &value.value),
+            lanes: value
+                .lanes
+                .iter()
+                .enumerate()
+                .map(|(k, lane)| self.bind_expr(&format!("{name}_d{k}"), lane))
+                .collect(),
+        }
+    }
+
+    fn bind_expr(&mut self, name: &str, value: &Expr) -> Expr {
         match value {
-            Sym::Num(_) => value.clone(),
-            Sym::Code {
+            Expr::Num(_) => value.clone(),
+            Expr::Code {
                 prec: Prec::Atom,
                 text,
                 ..
             } if is_identifier(text) => value.clone(),
-            Sym::Code { text, neg, .. } => {
+            Expr::Code { text, neg, .. } => {
                 let bound = if let Some(existing) = self.by_expr.get(text) {
                     existing.clone()
                 } else {
@@ -289,24 +396,50 @@ impl Emitter {
                     });
                     unique
                 };
-                Sym::code(bound, Prec::Atom, *neg)
+                Expr::code(bound, Prec::Atom, *neg)
             }
         }
     }
 
     /// Binds `sin` and `cos` of `arg` to `let`s called `sin_name` and `cos_name` (made
     /// unique); where both are used they come from one `sin_cos()` call, which shares the
-    /// range reduction (and, for duals, the value part) between the two.
+    /// range reduction (and, for duals, the value part) between the two. Derivative lanes
+    /// follow the chain rule: `sin' = a' cos`, `cos' = a' (−sin)`.
     pub fn bind_sin_cos(&mut self, sin_name: &str, cos_name: &str, arg: &Sym) -> (Sym, Sym) {
-        if let Sym::Num(x) = arg {
-            return (Sym::num(x.sin()), Sym::num(x.cos()));
+        let (sin, cos) = self.bind_sin_cos_expr(sin_name, cos_name, &arg.value);
+        let neg_sin = -&sin;
+        let chain = |em: &mut Self, name: &str, slope: &Expr| -> Vec<Expr> {
+            let lanes: Vec<Expr> = arg.lanes.iter().map(|a| a * slope).collect();
+            lanes
+                .iter()
+                .enumerate()
+                .map(|(k, lane)| em.bind_expr(&format!("{name}_d{k}"), lane))
+                .collect()
+        };
+        let sin_lanes = chain(self, sin_name, &cos);
+        let cos_lanes = chain(self, cos_name, &neg_sin);
+        (
+            Sym {
+                value: sin,
+                lanes: sin_lanes,
+            },
+            Sym {
+                value: cos,
+                lanes: cos_lanes,
+            },
+        )
+    }
+
+    fn bind_sin_cos_expr(&mut self, sin_name: &str, cos_name: &str, arg: &Expr) -> (Expr, Expr) {
+        if let Expr::Num(x) = arg {
+            return (Expr::num(x.sin()), Expr::num(x.cos()));
         }
         let (sin_text, cos_text) = match (arg.sin(), arg.cos()) {
-            (Sym::Code { text: s, .. }, Sym::Code { text: c, .. }) => (s, c),
+            (Expr::Code { text: s, .. }, Expr::Code { text: c, .. }) => (s, c),
             (s, c) => return (s, c),
         };
         if let (Some(s), Some(c)) = (self.by_expr.get(&sin_text), self.by_expr.get(&cos_text)) {
-            return (Sym::var(s), Sym::var(c));
+            return (Expr::var(s), Expr::var(c));
         }
         let sin = self.unique(sin_name);
         let cos = self.unique(cos_name);
@@ -317,7 +450,7 @@ impl Emitter {
             cos: cos.clone(),
             arg: arg.render_atom(),
         });
-        (Sym::var(&sin), Sym::var(&cos))
+        (Expr::var(&sin), Expr::var(&cos))
     }
 
     /// Introduces a run-time value with a fixed name (e.g. `let q3 = q[3];`).
@@ -328,6 +461,16 @@ impl Emitter {
             expr: expr.to_string(),
         });
         Sym::var(name)
+    }
+
+    /// [`Self::input`] seeded as derivative direction `lane` of `lanes` (derivative 1 there,
+    /// 0 in the others).
+    pub fn input_seeded(&mut self, name: &str, expr: &str, lane: usize, lanes: usize) -> Sym {
+        let mut value = self.input(name, expr);
+        value.lanes = (0..lanes)
+            .map(|k| Expr::num(if k == lane { 1.0 } else { 0.0 }))
+            .collect();
+        value
     }
 
     /// A statement that is always kept (an output assignment, a return).
@@ -420,6 +563,7 @@ mod tests {
         let zero = Sym::num(0.0);
         let two = Sym::num(2.0);
         assert!((&x * &zero).is_zero());
+        assert!((&Expr::var("x") * &Expr::num(0.0)).is_zero());
         assert_eq!((&(&x * &two) + &zero).render(), "x.scale(2.0)");
         assert_eq!((&x - &(-&x)).render(), "x + x");
         assert_eq!((&(-&x) * &(-&x)).render(), "x * x");
@@ -437,5 +581,20 @@ mod tests {
         let text = em.finish(0);
         assert!(text.contains("let a = q0 * q0;"));
         assert!(!text.contains("let b"));
+    }
+
+    #[test]
+    fn lanes_follow_the_product_rule_and_skip_zeros() {
+        let mut em = Emitter::new();
+        let x = em.input_seeded("x", "q[0]", 0, 2);
+        let c = em.input("c", "qd[0]");
+        let (s, _) = em.bind_sin_cos("s", "co", &x);
+        let y = em.bind("y", &(&(&s * &c) * &x));
+        assert_eq!(y.lane(0).render(), "y_d0");
+        assert!(y.lane(1).is_zero());
+        em.stmt(format!("out = {};", y.lane(0).render()));
+        let text = em.finish(0);
+        assert!(text.contains("let y_d0 = co * c * x + s * c;"), "{text}");
+        assert!(!text.contains("_d1"), "{text}");
     }
 }

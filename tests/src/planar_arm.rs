@@ -9,10 +9,12 @@
 //! | --- | --- | --- | --- |
 //! | 0 | `shoulder` | `link1` | yes |
 //! | 1 | `elbow` | `link2` | yes |
-#![allow(clippy::approx_constant, clippy::neg_multiply)]
+// `eq_op`: a derivative lane can read `x - x` (a term like `ω × ω`); it is kept because
+// the dual numbers compute it too, so both give the same numbers.
+#![allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 
 use hmpc_core::model::{FrameKinematics, ModelError, RobotModel};
-use hmpc_core::scalar::Scalar;
+use hmpc_core::scalar::{Dual, Scalar};
 use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The `planar-arm` model (see the module documentation).
@@ -457,6 +459,512 @@ impl RobotModel<2, 2, 0> for PlanarArm {
                 out.bias[0] = pa_x;
                 out.bias[1] = -neg_pa_y;
                 out.bias[2] = pa_z;
+            }
+            _ => return Err(ModelError::UnknownFrame),
+        }
+        Ok(())
+    }
+
+    fn bias_dqd<S: Scalar>(
+        &self,
+        q: &SVector<S, 2>,
+        qd: &SVector<S, 2>,
+        bias: &mut SVector<Dual<S, 2>, 2>,
+    ) {
+        let q0 = q[0];
+        let q1 = q[1];
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
+        let qd0 = qd[0];
+        let qd1 = qd[1];
+        let neg_x0_20 = s0.scale(0.7071067811865476);
+        let w0_x = qd0.scale(0.7071067811865476);
+        let aw0_z = w0_x * qd0.scale(0.7071067811865476) - w0_x * qd0.scale(0.7071067811865476);
+        let aw0_z_d0 = qd0.scale(0.7071067811865476).scale(0.7071067811865476)
+            + w0_x.scale(0.7071067811865476)
+            - (qd0.scale(0.7071067811865476).scale(0.7071067811865476)
+                + w0_x.scale(0.7071067811865476));
+        let neg_av0_x = neg_x0_20.scale(9.81);
+        let av0_z = c0.scale(9.81);
+        let x1_00 = c1.scale(0.7071067811865476);
+        let x1_01 = s1.scale(0.7071067811865476);
+        let neg_x1_10 = c1.scale(0.7071067811865475);
+        let neg_x1_11 = s1.scale(0.7071067811865475);
+        let w1_x = x1_00 * w0_x - neg_x1_10 * w0_x;
+        let w1_x_d0 = x1_00.scale(0.7071067811865476) - neg_x1_10.scale(0.7071067811865476);
+        let w1_y = x1_01 * w0_x - neg_x1_11 * w0_x;
+        let w1_y_d0 = x1_01.scale(0.7071067811865476) - neg_x1_11.scale(0.7071067811865476);
+        let neg_w1_z = w0_x.scale(0.7071067811865475) + w0_x.scale(0.7071067811865476) + qd1;
+        let v1_x = s1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let v1_x_d0 = s1.scale(0.5);
+        let neg_v1_y = c1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let neg_v1_y_d0 = c1.scale(0.5);
+        let neg_aw1_x = s1 * aw0_z + w1_y * qd1;
+        let neg_aw1_x_d0 = s1 * aw0_z_d0 + w1_y_d0 * qd1;
+        let aw1_y = c1 * aw0_z + w1_x * qd1;
+        let aw1_y_d0 = c1 * aw0_z_d0 + w1_x_d0 * qd1;
+        let av1_x = x1_00 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_10 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            - s1 * av0_z
+            + neg_v1_y * qd1;
+        let av1_x_d0 = x1_00 * aw0_z_d0.scale(0.35355339059327373)
+            - neg_x1_10 * aw0_z_d0.scale(0.35355339059327373)
+            + neg_v1_y_d0 * qd1;
+        let av1_y = x1_01 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_11 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            + c1 * av0_z
+            + v1_x * qd1;
+        let av1_y_d0 = x1_01 * aw0_z_d0.scale(0.35355339059327373)
+            - neg_x1_11 * aw0_z_d0.scale(0.35355339059327373)
+            + v1_x_d0 * qd1;
+        let neg_av1_z = (aw0_z.scale(0.35355339059327373) - neg_av0_x).scale(0.7071067811865475)
+            + (neg_av0_x + aw0_z.scale(0.35355339059327373)).scale(0.7071067811865476);
+        let neg_av1_z_d0 = aw0_z_d0
+            .scale(0.35355339059327373)
+            .scale(0.7071067811865475)
+            + aw0_z_d0
+                .scale(0.35355339059327373)
+                .scale(0.7071067811865476);
+        let lw1_x = w1_x.scale(0.00201);
+        let lw1_x_d0 = w1_x_d0.scale(0.00201);
+        let lw1_y = w1_y.scale(0.11051);
+        let lw1_y_d0 = w1_y_d0.scale(0.11051);
+        let neg_lw1_z = neg_w1_z.scale(0.11251) + neg_v1_y.scale(0.35);
+        let lw1_z_d0 = S::from_f64(-0.11251) - neg_v1_y_d0.scale(0.35);
+        let pv1_x = v1_x.scale(1.5);
+        let pv1_x_d0 = v1_x_d0.scale(1.5);
+        let neg_pv1_y = neg_v1_y.scale(1.5) + neg_w1_z.scale(0.35);
+        let neg_pv1_y_d0 = neg_v1_y_d0.scale(1.5) + S::from_f64(0.35);
+        let neg_pv1_z = w1_y.scale(0.35);
+        let neg_pv1_z_d0 = w1_y_d0.scale(0.35);
+        let n1_x =
+            neg_w1_z * lw1_y - w1_y * neg_lw1_z + neg_v1_y * neg_pv1_z - neg_aw1_x.scale(0.00201);
+        let n1_x_d0 = w1_y * lw1_z_d0 - w1_y_d0 * neg_lw1_z
+            + (lw1_y + neg_w1_z * lw1_y_d0)
+            + (neg_v1_y_d0 * neg_pv1_z + neg_v1_y * neg_pv1_z_d0)
+            - neg_aw1_x_d0.scale(0.00201);
+        let n1_x_d1 = lw1_y - w1_y.scale(0.11251) - w1_y.scale(0.00201);
+        let n1_y = aw1_y.scale(0.11051)
+            + neg_av1_z.scale(0.35)
+            + (w1_x * neg_lw1_z - neg_w1_z * lw1_x + v1_x * neg_pv1_z);
+        let n1_y_d0 = aw1_y_d0.scale(0.11051)
+            + neg_av1_z_d0.scale(0.35)
+            + (v1_x_d0 * neg_pv1_z + v1_x * neg_pv1_z_d0
+                - (lw1_x + neg_w1_z * lw1_x_d0 + (w1_x * lw1_z_d0 - w1_x_d0 * neg_lw1_z)));
+        let n1_y_d1 = w1_x.scale(0.11051) + (w1_x.scale(0.11251) - lw1_x);
+        let n1_z = av1_y.scale(0.35)
+            + (w1_x * lw1_y - w1_y * lw1_x + (neg_v1_y * pv1_x - v1_x * neg_pv1_y));
+        let n1_z_d0 = av1_y_d0.scale(0.35)
+            + (w1_x_d0 * lw1_y + w1_x * lw1_y_d0 - (w1_y_d0 * lw1_x + w1_y * lw1_x_d0)
+                + (neg_v1_y_d0 * pv1_x + neg_v1_y * pv1_x_d0
+                    - (v1_x_d0 * neg_pv1_y + v1_x * neg_pv1_y_d0)));
+        let n1_z_d1 = v1_x.scale(0.35) - v1_x.scale(0.35);
+        let f1_x = av1_x.scale(1.5) - (w1_y * neg_pv1_z + neg_w1_z * neg_pv1_y);
+        let f1_x_d0 = av1_x_d0.scale(1.5)
+            - (w1_y_d0 * neg_pv1_z + w1_y * neg_pv1_z_d0 + (neg_pv1_y + neg_w1_z * neg_pv1_y_d0));
+        let f1_x_d1 = neg_v1_y.scale(1.5) - (neg_pv1_y + neg_w1_z.scale(0.35));
+        let f1_y = av1_y.scale(1.5) + (w1_x * neg_pv1_z - neg_w1_z * pv1_x);
+        let f1_y_d0 = av1_y_d0.scale(1.5)
+            + (w1_x_d0 * neg_pv1_z + w1_x * neg_pv1_z_d0 - (pv1_x + neg_w1_z * pv1_x_d0));
+        let f1_y_d1 = v1_x.scale(1.5) - pv1_x;
+        let rf1_z = c1 * f1_y - s1 * f1_x;
+        let rf1_z_d0 = c1 * f1_y_d0 - s1 * f1_x_d0;
+        let rf1_z_d1 = c1 * f1_y_d1 - s1 * f1_x_d1;
+        let n0_x = x1_00 * n1_x + x1_01 * n1_y
+            - n1_z.scale(0.7071067811865475)
+            - rf1_z.scale(0.35355339059327373)
+            - av0_z.scale(0.282842712474619);
+        let n0_x_d0 = x1_00 * n1_x_d0 + x1_01 * n1_y_d0
+            - n1_z_d0.scale(0.7071067811865475)
+            - rf1_z_d0.scale(0.35355339059327373);
+        let n0_x_d1 = x1_00 * n1_x_d1 + x1_01 * n1_y_d1
+            - n1_z_d1.scale(0.7071067811865475)
+            - rf1_z_d1.scale(0.35355339059327373);
+        let neg_n0_y = av0_z.scale(0.282842712474619)
+            + (neg_x1_10 * n1_x
+                + neg_x1_11 * n1_y
+                + n1_z.scale(0.7071067811865476)
+                + rf1_z.scale(0.35355339059327373));
+        let neg_n0_y_d0 = neg_x1_10 * n1_x_d0
+            + neg_x1_11 * n1_y_d0
+            + n1_z_d0.scale(0.7071067811865476)
+            + rf1_z_d0.scale(0.35355339059327373);
+        let neg_n0_y_d1 = neg_x1_10 * n1_x_d1
+            + neg_x1_11 * n1_y_d1
+            + n1_z_d1.scale(0.7071067811865476)
+            + rf1_z_d1.scale(0.35355339059327373);
+        let tau0 = n0_x.scale(0.7071067811865476) - neg_n0_y.scale(0.7071067811865476);
+        let tau0_d0 = n0_x_d0.scale(0.7071067811865476) - neg_n0_y_d0.scale(0.7071067811865476);
+        let tau0_d1 = n0_x_d1.scale(0.7071067811865476) - neg_n0_y_d1.scale(0.7071067811865476);
+        bias[0].value = tau0;
+        bias[0].deriv = [tau0_d0, tau0_d1];
+        bias[1].value = -n1_z;
+        bias[1].deriv = [-n1_z_d0, -n1_z_d1];
+    }
+
+    fn inverse_dynamics_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, 2>,
+        qd: &SVector<S, 2>,
+        qdd: &SVector<S, 2>,
+        tau: &mut SVector<Dual<S, 2>, 2>,
+    ) {
+        let q0 = q[0];
+        let q1 = q[1];
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
+        let qd0 = qd[0];
+        let qd1 = qd[1];
+        let qdd0 = qdd[0];
+        let qdd1 = qdd[1];
+        let neg_x0_20 = s0.scale(0.7071067811865476);
+        let neg_x0_20_d0 = c0.scale(0.7071067811865476);
+        let w0_x = qd0.scale(0.7071067811865476);
+        let aw0_x = qdd0.scale(0.7071067811865476);
+        let aw0_z = w0_x * qd0.scale(0.7071067811865476) - w0_x * qd0.scale(0.7071067811865476);
+        let neg_av0_x = neg_x0_20.scale(9.81);
+        let neg_av0_x_d0 = neg_x0_20_d0.scale(9.81);
+        let av0_z = c0.scale(9.81);
+        let neg_av0_z_d0 = s0.scale(9.81);
+        let x1_00 = c1.scale(0.7071067811865476);
+        let neg_x1_00_d1 = s1.scale(0.7071067811865476);
+        let neg_x1_10 = c1.scale(0.7071067811865475);
+        let x1_10_d1 = s1.scale(0.7071067811865475);
+        let w1_x = x1_00 * w0_x - neg_x1_10 * w0_x;
+        let w1_x_d1 = x1_10_d1 * w0_x - neg_x1_00_d1 * w0_x;
+        let w1_y = neg_x1_00_d1 * w0_x - x1_10_d1 * w0_x;
+        let neg_w1_z = w0_x.scale(0.7071067811865475) + w0_x.scale(0.7071067811865476) + qd1;
+        let v1_x = s1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let v1_x_d1 = c1 * (w0_x.scale(0.35355339059327373) + w0_x.scale(0.35355339059327373));
+        let aw1_x = x1_00 * aw0_x - neg_x1_10 * aw0_x - s1 * aw0_z - w1_y * qd1;
+        let aw1_x_d1 = x1_10_d1 * aw0_x - neg_x1_00_d1 * aw0_x - c1 * aw0_z - w1_x * qd1;
+        let aw1_y = neg_x1_00_d1 * aw0_x - x1_10_d1 * aw0_x + c1 * aw0_z + w1_x * qd1;
+        let aw1_y_d1 = x1_00 * aw0_x - neg_x1_10 * aw0_x - s1 * aw0_z + w1_x_d1 * qd1;
+        let neg_aw1_z = aw0_x.scale(0.7071067811865475) + aw0_x.scale(0.7071067811865476) + qdd1;
+        let av1_x = x1_00 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - neg_x1_10 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            - s1 * (av0_z - (aw0_x.scale(0.35355339059327373) + aw0_x.scale(0.35355339059327373)))
+            + v1_x_d1 * qd1;
+        let av1_x_d0 = s1 * neg_av0_z_d0 - (x1_00 * neg_av0_x_d0 + neg_x1_10 * neg_av0_x_d0);
+        let av1_x_d1 = x1_10_d1 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            - neg_x1_00_d1 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - c1 * (av0_z - (aw0_x.scale(0.35355339059327373) + aw0_x.scale(0.35355339059327373)))
+            - v1_x * qd1;
+        let av1_y = neg_x1_00_d1 * (aw0_z.scale(0.35355339059327373) - neg_av0_x)
+            - x1_10_d1 * (neg_av0_x + aw0_z.scale(0.35355339059327373))
+            + c1 * (av0_z - (aw0_x.scale(0.35355339059327373) + aw0_x.scale(0.35355339059327373)))
+            + v1_x * qd1;
+        let neg_av1_y_d0 =
+            neg_x1_00_d1 * neg_av0_x_d0 + x1_10_d1 * neg_av0_x_d0 + c1 * neg_av0_z_d0;
+        let neg_av1_z = (aw0_z.scale(0.35355339059327373) - neg_av0_x).scale(0.7071067811865475)
+            + (neg_av0_x + aw0_z.scale(0.35355339059327373)).scale(0.7071067811865476);
+        let av1_z_d0 =
+            neg_av0_x_d0.scale(0.7071067811865475) - neg_av0_x_d0.scale(0.7071067811865476);
+        let lw1_x = w1_x.scale(0.00201);
+        let lw1_x_d1 = w1_x_d1.scale(0.00201);
+        let lw1_y = w1_y.scale(0.11051);
+        let lw1_y_d1 = w1_x.scale(0.11051);
+        let neg_lw1_z = neg_w1_z.scale(0.11251) + v1_x_d1.scale(0.35);
+        let lw1_z_d1 = v1_x.scale(0.35);
+        let pv1_x = v1_x.scale(1.5);
+        let pv1_x_d1 = v1_x_d1.scale(1.5);
+        let neg_pv1_y = v1_x_d1.scale(1.5) + neg_w1_z.scale(0.35);
+        let neg_pv1_z = w1_y.scale(0.35);
+        let neg_pv1_z_d1 = w1_x.scale(0.35);
+        let n1_x =
+            aw1_x.scale(0.00201) + (neg_w1_z * lw1_y - w1_y * neg_lw1_z + v1_x_d1 * neg_pv1_z);
+        let n1_x_d1 = aw1_x_d1.scale(0.00201)
+            + (w1_y * lw1_z_d1 - w1_x * neg_lw1_z
+                + neg_w1_z * lw1_y_d1
+                + (v1_x_d1 * neg_pv1_z_d1 - v1_x * neg_pv1_z));
+        let n1_y = aw1_y.scale(0.11051)
+            + neg_av1_z.scale(0.35)
+            + (w1_x * neg_lw1_z - neg_w1_z * lw1_x + v1_x * neg_pv1_z);
+        let neg_n1_y_d0 = av1_z_d0.scale(0.35);
+        let n1_y_d1 = aw1_y_d1.scale(0.11051)
+            + (v1_x_d1 * neg_pv1_z + v1_x * neg_pv1_z_d1
+                - (neg_w1_z * lw1_x_d1 + (w1_x * lw1_z_d1 - w1_x_d1 * neg_lw1_z)));
+        let n1_z = av1_y.scale(0.35) - neg_aw1_z.scale(0.11251)
+            + (w1_x * lw1_y - w1_y * lw1_x + (v1_x_d1 * pv1_x - v1_x * neg_pv1_y));
+        let neg_n1_z_d0 = neg_av1_y_d0.scale(0.35);
+        let n1_z_d1 = av1_x.scale(0.35)
+            + (w1_x_d1 * lw1_y + w1_x * lw1_y_d1 - (w1_x * lw1_x + w1_y * lw1_x_d1)
+                + (v1_x * pv1_x - v1_x_d1 * neg_pv1_y - (v1_x * pv1_x - v1_x_d1 * pv1_x_d1)));
+        let f1_x = av1_x.scale(1.5) - (w1_y * neg_pv1_z + neg_w1_z * neg_pv1_y);
+        let f1_x_d0 = av1_x_d0.scale(1.5);
+        let f1_x_d1 =
+            av1_x_d1.scale(1.5) + (neg_w1_z * pv1_x - (w1_x * neg_pv1_z + w1_y * neg_pv1_z_d1));
+        let f1_y = av1_y.scale(1.5) - neg_aw1_z.scale(0.35) + (w1_x * neg_pv1_z - neg_w1_z * pv1_x);
+        let neg_f1_y_d0 = neg_av1_y_d0.scale(1.5);
+        let f1_y_d1 =
+            av1_x.scale(1.5) + (w1_x_d1 * neg_pv1_z + w1_x * neg_pv1_z_d1 - neg_w1_z * pv1_x_d1);
+        let rf1_z = c1 * f1_y - s1 * f1_x;
+        let neg_rf1_z_d0 = s1 * f1_x_d0 + c1 * neg_f1_y_d0;
+        let rf1_z_d1 = c1 * f1_y_d1 - s1 * f1_y - (c1 * f1_x + s1 * f1_x_d1);
+        let n0_x = aw0_x.scale(0.06) + aw0_x.scale(0.05) - av0_z.scale(0.282842712474619)
+            + (x1_00 * n1_x + neg_x1_00_d1 * n1_y
+                - n1_z.scale(0.7071067811865475)
+                - rf1_z.scale(0.35355339059327373));
+        let n0_x_d0 = neg_av0_z_d0.scale(0.282842712474619)
+            + (neg_n1_z_d0.scale(0.7071067811865475) - neg_x1_00_d1 * neg_n1_y_d0
+                + neg_rf1_z_d0.scale(0.35355339059327373));
+        let n0_x_d1 = x1_00 * n1_x_d1 - neg_x1_00_d1 * n1_x
+            + (x1_00 * n1_y + neg_x1_00_d1 * n1_y_d1)
+            - n1_z_d1.scale(0.7071067811865475)
+            - rf1_z_d1.scale(0.35355339059327373);
+        let n0_y = aw0_x.scale(0.05) + aw0_x.scale(0.06)
+            - av0_z.scale(0.282842712474619)
+            - (neg_x1_10 * n1_x
+                + x1_10_d1 * n1_y
+                + n1_z.scale(0.7071067811865476)
+                + rf1_z.scale(0.35355339059327373));
+        let n0_y_d0 = neg_av0_z_d0.scale(0.282842712474619)
+            + (x1_10_d1 * neg_n1_y_d0
+                + neg_n1_z_d0.scale(0.7071067811865476)
+                + neg_rf1_z_d0.scale(0.35355339059327373));
+        let n0_y_d1 = x1_10_d1 * n1_x
+            - neg_x1_10 * n1_x_d1
+            - (neg_x1_10 * n1_y + x1_10_d1 * n1_y_d1)
+            - n1_z_d1.scale(0.7071067811865476)
+            - rf1_z_d1.scale(0.35355339059327373);
+        let tau0 = n0_x.scale(0.7071067811865476) + n0_y.scale(0.7071067811865476);
+        let tau0_d0 = n0_x_d0.scale(0.7071067811865476) + n0_y_d0.scale(0.7071067811865476);
+        let tau0_d1 = n0_x_d1.scale(0.7071067811865476) + n0_y_d1.scale(0.7071067811865476);
+        tau[0].value = tau0;
+        tau[0].deriv = [tau0_d0, tau0_d1];
+        tau[1].value = -n1_z;
+        tau[1].deriv = [neg_n1_z_d0, -n1_z_d1];
+    }
+
+    fn constraint_jacobian_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, 2>,
+        jacobian: &mut SMatrix<Dual<S, 2>, 0, 2>,
+    ) {
+        let _ = q;
+        let _ = jacobian;
+    }
+
+    fn constraint_bias_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, 2>,
+        qd: &SVector<S, 2>,
+        bias: &mut SVector<Dual<S, 2>, 0>,
+    ) {
+        let _ = q;
+        let _ = qd;
+        let _ = bias;
+    }
+
+    fn frame_kinematics_dq<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, 2>,
+        qd: &SVector<S, 2>,
+        out: &mut FrameKinematics<Dual<S, 2>, 2>,
+    ) -> Result<(), ModelError> {
+        if q.iter().chain(qd.iter()).any(|v| !v.real().is_finite()) {
+            return Err(ModelError::NonFiniteInput);
+        }
+        match frame {
+            0 => {
+                let q0 = q[0];
+                let q1 = q[1];
+                let (s0, c0) = q0.sin_cos();
+                let (s1, c1) = q1.sin_cos();
+                let omc0 = S::from_f64(1.0) - c0;
+                let rot0_00 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476)
+                    - omc0.scale(0.5000000000000001).scale(0.7071067811865475);
+                let rot0_00_d0 = (s0.scale(0.5000000000000001) - s0).scale(0.7071067811865476)
+                    - s0.scale(0.5000000000000001).scale(0.7071067811865475);
+                let rot0_01 = omc0.scale(0.5000000000000001).scale(0.7071067811865476)
+                    - (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865475);
+                let rot0_01_d0 = s0.scale(0.5000000000000001).scale(0.7071067811865476)
+                    - (s0.scale(0.5000000000000001) - s0).scale(0.7071067811865475);
+                let rot0_02 = s0.scale(0.7071067811865476).scale(0.7071067811865476)
+                    + s0.scale(0.7071067811865476).scale(0.7071067811865475);
+                let rot0_02_d0 = c0.scale(0.7071067811865476).scale(0.7071067811865476)
+                    + c0.scale(0.7071067811865476).scale(0.7071067811865475);
+                let rot0_10 = (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865475)
+                    + omc0.scale(0.5000000000000001).scale(0.7071067811865476);
+                let rot0_10_d0 = (s0.scale(0.5000000000000001) - s0).scale(0.7071067811865475)
+                    + s0.scale(0.5000000000000001).scale(0.7071067811865476);
+                let rot0_11 = omc0.scale(0.5000000000000001).scale(0.7071067811865475)
+                    + (c0 + omc0.scale(0.5000000000000001)).scale(0.7071067811865476);
+                let rot0_11_d0 = s0.scale(0.5000000000000001).scale(0.7071067811865475)
+                    + (s0.scale(0.5000000000000001) - s0).scale(0.7071067811865476);
+                let rot0_12 = s0.scale(0.7071067811865476).scale(0.7071067811865475)
+                    - s0.scale(0.7071067811865476).scale(0.7071067811865476);
+                let rot0_12_d0 = c0.scale(0.7071067811865476).scale(0.7071067811865475)
+                    - c0.scale(0.7071067811865476).scale(0.7071067811865476);
+                let neg_rot0_20 = s0.scale(0.7071067811865476);
+                let neg_rot0_20_d0 = c0.scale(0.7071067811865476);
+                let rj1_00 = rot0_00.scale(0.7071067811865476) - rot0_01.scale(0.7071067811865475);
+                let rj1_00_d0 =
+                    rot0_00_d0.scale(0.7071067811865476) - rot0_01_d0.scale(0.7071067811865475);
+                let neg_rj1_02 =
+                    rot0_00.scale(0.7071067811865475) + rot0_01.scale(0.7071067811865476);
+                let neg_rj1_02_d0 =
+                    rot0_00_d0.scale(0.7071067811865475) + rot0_01_d0.scale(0.7071067811865476);
+                let rj1_10 = rot0_10.scale(0.7071067811865476) - rot0_11.scale(0.7071067811865475);
+                let rj1_10_d0 =
+                    rot0_10_d0.scale(0.7071067811865476) - rot0_11_d0.scale(0.7071067811865475);
+                let neg_rj1_12 =
+                    rot0_10.scale(0.7071067811865475) + rot0_11.scale(0.7071067811865476);
+                let neg_rj1_12_d0 =
+                    rot0_10_d0.scale(0.7071067811865475) + rot0_11_d0.scale(0.7071067811865476);
+                let neg_rj1_20 =
+                    neg_rot0_20.scale(0.7071067811865476) + neg_rot0_20.scale(0.7071067811865475);
+                let neg_rj1_20_d0 = neg_rot0_20_d0.scale(0.7071067811865476)
+                    + neg_rot0_20_d0.scale(0.7071067811865475);
+                let rj1_22 =
+                    neg_rot0_20.scale(0.7071067811865475) - neg_rot0_20.scale(0.7071067811865476);
+                let rj1_22_d0 = neg_rot0_20_d0.scale(0.7071067811865475)
+                    - neg_rot0_20_d0.scale(0.7071067811865476);
+                let pos1_x =
+                    rot0_00.scale(0.35355339059327373) - rot0_01.scale(0.35355339059327373);
+                let pos1_x_d0 =
+                    rot0_00_d0.scale(0.35355339059327373) - rot0_01_d0.scale(0.35355339059327373);
+                let pos1_y =
+                    rot0_10.scale(0.35355339059327373) - rot0_11.scale(0.35355339059327373);
+                let pos1_y_d0 =
+                    rot0_10_d0.scale(0.35355339059327373) - rot0_11_d0.scale(0.35355339059327373);
+                let neg_pos1_z =
+                    neg_rot0_20.scale(0.35355339059327373) + neg_rot0_20.scale(0.35355339059327373);
+                let neg_pos1_z_d0 = neg_rot0_20_d0.scale(0.35355339059327373)
+                    + neg_rot0_20_d0.scale(0.35355339059327373);
+                let rot1_00 = rj1_00 * c1 - rot0_02 * s1;
+                let rot1_00_d0 = rj1_00_d0 * c1 - rot0_02_d0 * s1;
+                let neg_rot1_00_d1 = rj1_00 * s1 + rot0_02 * c1;
+                let rot1_10 = rj1_10 * c1 - rot0_12 * s1;
+                let rot1_10_d0 = rj1_10_d0 * c1 - rot0_12_d0 * s1;
+                let neg_rot1_10_d1 = rj1_10 * s1 + rot0_12 * c1;
+                let neg_rot1_20 = neg_rj1_20 * c1 + c0 * s1;
+                let rot1_20_d0 = s0 * s1 - neg_rj1_20_d0 * c1;
+                let rot1_20_d1 = neg_rj1_20 * s1 - c0 * c1;
+                let lin1_x = neg_pos1_z * neg_rj1_12 - pos1_y * rj1_22;
+                let lin1_x_d0 = neg_pos1_z_d0 * neg_rj1_12 + neg_pos1_z * neg_rj1_12_d0
+                    - (pos1_y_d0 * rj1_22 + pos1_y * rj1_22_d0);
+                let lin1_y = pos1_x * rj1_22 - neg_pos1_z * neg_rj1_02;
+                let lin1_y_d0 = pos1_x_d0 * rj1_22 + pos1_x * rj1_22_d0
+                    - (neg_pos1_z_d0 * neg_rj1_02 + neg_pos1_z * neg_rj1_02_d0);
+                let lin1_z = pos1_x * neg_rj1_12 - pos1_y * neg_rj1_02;
+                let lin1_z_d0 = pos1_x_d0 * neg_rj1_12 + pos1_x * neg_rj1_12_d0
+                    - (pos1_y_d0 * neg_rj1_02 + pos1_y * neg_rj1_02_d0);
+                let p_x = pos1_x + rot1_00.scale(0.4);
+                let p_x_d0 = pos1_x_d0 + rot1_00_d0.scale(0.4);
+                let neg_p_x_d1 = neg_rot1_00_d1.scale(0.4);
+                let p_y = pos1_y + rot1_10.scale(0.4);
+                let p_y_d0 = pos1_y_d0 + rot1_10_d0.scale(0.4);
+                let neg_p_y_d1 = neg_rot1_10_d1.scale(0.4);
+                let neg_p_z = neg_pos1_z + neg_rot1_20.scale(0.4);
+                let p_z_d0 = rot1_20_d0.scale(0.4) - neg_pos1_z_d0;
+                let p_z_d1 = rot1_20_d1.scale(0.4);
+                let qd0 = qd[0];
+                let qd1 = qd[1];
+                let j_col1_x = neg_rj1_12 * (neg_pos1_z - neg_p_z) + rj1_22 * (p_y - pos1_y);
+                let j_col1_x_d0 = neg_rj1_12_d0 * (neg_pos1_z - neg_p_z)
+                    + neg_rj1_12 * (p_z_d0 + neg_pos1_z_d0)
+                    + (rj1_22_d0 * (p_y - pos1_y) + rj1_22 * (p_y_d0 - pos1_y_d0));
+                let j_col1_x_d1 = neg_rj1_12 * p_z_d1 - rj1_22 * neg_p_y_d1;
+                let neg_j_col1_y = rj1_22 * (p_x - pos1_x) + neg_rj1_02 * (neg_pos1_z - neg_p_z);
+                let neg_j_col1_y_d0 = rj1_22_d0 * (p_x - pos1_x)
+                    + rj1_22 * (p_x_d0 - pos1_x_d0)
+                    + (neg_rj1_02_d0 * (neg_pos1_z - neg_p_z)
+                        + neg_rj1_02 * (p_z_d0 + neg_pos1_z_d0));
+                let j_col1_y_d1 = rj1_22 * neg_p_x_d1 - neg_rj1_02 * p_z_d1;
+                let j_col1_z = neg_rj1_02 * (p_y - pos1_y) - neg_rj1_12 * (p_x - pos1_x);
+                let j_col1_z_d0 = neg_rj1_02_d0 * (p_y - pos1_y)
+                    + neg_rj1_02 * (p_y_d0 - pos1_y_d0)
+                    - (neg_rj1_12_d0 * (p_x - pos1_x) + neg_rj1_12 * (p_x_d0 - pos1_x_d0));
+                let j_col1_z_d1 = neg_rj1_12 * neg_p_x_d1 - neg_rj1_02 * neg_p_y_d1;
+                let vel_ang1_x = neg_rj1_02 * qd1;
+                let vel_ang1_x_d0 = neg_rj1_02_d0 * qd1;
+                let vel_ang1_y = qd0 + neg_rj1_12 * qd1;
+                let vel_ang1_y_d0 = neg_rj1_12_d0 * qd1;
+                let neg_vel_ang1_z = rj1_22 * qd1;
+                let neg_vel_ang1_z_d0 = rj1_22_d0 * qd1;
+                let vel_lin1_x = lin1_x * qd1;
+                let vel_lin1_x_d0 = lin1_x_d0 * qd1;
+                let vel_lin1_y = lin1_y * qd1;
+                let vel_lin1_y_d0 = lin1_y_d0 * qd1;
+                let vel_lin1_z = lin1_z * qd1;
+                let vel_lin1_z_d0 = lin1_z_d0 * qd1;
+                let neg_acc_ang1_x = qd0 * rj1_22 * qd1;
+                let neg_acc_ang1_x_d0 = qd0 * rj1_22_d0 * qd1;
+                let neg_acc_ang1_z = qd0 * neg_rj1_02 * qd1;
+                let neg_acc_ang1_z_d0 = qd0 * neg_rj1_02_d0 * qd1;
+                let acc_lin1_x = qd0 * lin1_z * qd1;
+                let acc_lin1_x_d0 = qd0 * lin1_z_d0 * qd1;
+                let neg_acc_lin1_z = qd0 * lin1_x * qd1;
+                let neg_acc_lin1_z_d0 = qd0 * lin1_x_d0 * qd1;
+                let pv_x = vel_lin1_x + (neg_vel_ang1_z * p_y - vel_ang1_y * neg_p_z);
+                let pv_x_d0 = vel_lin1_x_d0
+                    + (vel_ang1_y * p_z_d0 - vel_ang1_y_d0 * neg_p_z
+                        + (neg_vel_ang1_z_d0 * p_y + neg_vel_ang1_z * p_y_d0));
+                let pv_x_d1 = vel_ang1_y * p_z_d1 - neg_vel_ang1_z * neg_p_y_d1;
+                let pv_y = vel_lin1_y + (vel_ang1_x * neg_p_z - neg_vel_ang1_z * p_x);
+                let pv_y_d0 = vel_lin1_y_d0
+                    - (neg_vel_ang1_z_d0 * p_x
+                        + neg_vel_ang1_z * p_x_d0
+                        + (vel_ang1_x * p_z_d0 - vel_ang1_x_d0 * neg_p_z));
+                let pv_y_d1 = neg_vel_ang1_z * neg_p_x_d1 - vel_ang1_x * p_z_d1;
+                let pv_z = vel_lin1_z + (vel_ang1_x * p_y - vel_ang1_y * p_x);
+                let pv_z_d0 = vel_lin1_z_d0
+                    + (vel_ang1_x_d0 * p_y + vel_ang1_x * p_y_d0
+                        - (vel_ang1_y_d0 * p_x + vel_ang1_y * p_x_d0));
+                let pv_z_d1 = vel_ang1_y * neg_p_x_d1 - vel_ang1_x * neg_p_y_d1;
+                let pa_x =
+                    acc_lin1_x + neg_acc_ang1_z * p_y + (vel_ang1_y * pv_z + neg_vel_ang1_z * pv_y);
+                let pa_x_d0 = acc_lin1_x_d0
+                    + (neg_acc_ang1_z_d0 * p_y + neg_acc_ang1_z * p_y_d0)
+                    + (vel_ang1_y_d0 * pv_z
+                        + vel_ang1_y * pv_z_d0
+                        + (neg_vel_ang1_z_d0 * pv_y + neg_vel_ang1_z * pv_y_d0));
+                let pa_x_d1 =
+                    vel_ang1_y * pv_z_d1 + neg_vel_ang1_z * pv_y_d1 - neg_acc_ang1_z * neg_p_y_d1;
+                let neg_pa_y = neg_acc_ang1_z * p_x
+                    + neg_acc_ang1_x * neg_p_z
+                    + (neg_vel_ang1_z * pv_x + vel_ang1_x * pv_z);
+                let neg_pa_y_d0 = neg_acc_ang1_z_d0 * p_x
+                    + neg_acc_ang1_z * p_x_d0
+                    + (neg_acc_ang1_x_d0 * neg_p_z - neg_acc_ang1_x * p_z_d0)
+                    + (neg_vel_ang1_z_d0 * pv_x
+                        + neg_vel_ang1_z * pv_x_d0
+                        + (vel_ang1_x_d0 * pv_z + vel_ang1_x * pv_z_d0));
+                let pa_y_d1 = neg_acc_ang1_z * neg_p_x_d1 + neg_acc_ang1_x * p_z_d1
+                    - (neg_vel_ang1_z * pv_x_d1 + vel_ang1_x * pv_z_d1);
+                let pa_z =
+                    vel_ang1_x * pv_y - vel_ang1_y * pv_x - (neg_acc_lin1_z + neg_acc_ang1_x * p_y);
+                let pa_z_d0 = vel_ang1_x_d0 * pv_y + vel_ang1_x * pv_y_d0
+                    - (vel_ang1_y_d0 * pv_x + vel_ang1_y * pv_x_d0)
+                    - (neg_acc_lin1_z_d0 + (neg_acc_ang1_x_d0 * p_y + neg_acc_ang1_x * p_y_d0));
+                let pa_z_d1 =
+                    neg_acc_ang1_x * neg_p_y_d1 + (vel_ang1_x * pv_y_d1 - vel_ang1_y * pv_x_d1);
+                out.position[0].value = p_x;
+                out.position[0].deriv = [p_x_d0, -neg_p_x_d1];
+                out.position[1].value = p_y;
+                out.position[1].deriv = [p_y_d0, -neg_p_y_d1];
+                out.position[2].value = -neg_p_z;
+                out.position[2].deriv = [p_z_d0, p_z_d1];
+                out.jacobian[(0, 0)].value = -neg_p_z;
+                out.jacobian[(0, 0)].deriv = [p_z_d0, p_z_d1];
+                out.jacobian[(1, 0)].value = S::zero();
+                out.jacobian[(1, 0)].deriv = [S::zero(); 2];
+                out.jacobian[(2, 0)].value = -p_x;
+                out.jacobian[(2, 0)].deriv = [-p_x_d0, neg_p_x_d1];
+                out.jacobian[(0, 1)].value = j_col1_x;
+                out.jacobian[(0, 1)].deriv = [j_col1_x_d0, j_col1_x_d1];
+                out.jacobian[(1, 1)].value = -neg_j_col1_y;
+                out.jacobian[(1, 1)].deriv = [-neg_j_col1_y_d0, j_col1_y_d1];
+                out.jacobian[(2, 1)].value = j_col1_z;
+                out.jacobian[(2, 1)].deriv = [j_col1_z_d0, j_col1_z_d1];
+                out.bias[0].value = pa_x;
+                out.bias[0].deriv = [pa_x_d0, pa_x_d1];
+                out.bias[1].value = -neg_pa_y;
+                out.bias[1].deriv = [-neg_pa_y_d0, pa_y_d1];
+                out.bias[2].value = pa_z;
+                out.bias[2].deriv = [pa_z_d0, pa_z_d1];
             }
             _ => return Err(ModelError::UnknownFrame),
         }

@@ -6,7 +6,7 @@
 //! `∂(J̇ q̇)/∂q̇ = 2 ∂(J q̇)/∂q` (the Hessian is symmetric).
 
 use super::{LinearisationError, TaskRow, TaskWeight};
-use crate::derivatives::{constant_duals, position_duals, DynamicsWorkspace};
+use crate::derivatives::{passes, DynamicsWorkspace};
 use crate::model::{FrameKinematics, RobotModel};
 use crate::real::{lit, Real};
 use crate::scalar::Dual;
@@ -50,8 +50,6 @@ where
     Model: RobotModel<NQ, NA, NC>,
     T: Real,
 {
-    let q_dual = position_duals(q);
-    let qd_dual = constant_duals::<T, NQ, NQ>(qd);
     let mut out = RowKinematics {
         position: SVector::zeros(),
         position_dq: SMatrix::zeros(),
@@ -68,7 +66,7 @@ where
             return Err(LinearisationError::BadTaskAxis);
         }
         if loaded != Some(row.frame) {
-            model.frame_kinematics(row.frame, &q_dual, &qd_dual, &mut kin)?;
+            passes::frame_kinematics_dq(model, row.frame, q, qd, &mut kin)?;
             loaded = Some(row.frame);
         }
         let position = kin.position[row.axis];

@@ -19,10 +19,12 @@
 //! | 8 | `wrist_yaw` | `wrist_yaw_link` | yes |
 //! | 9 | `wrist_pitch` | `wrist_pitch_link` | yes |
 //! | 10 | `wrist_roll` | `hand_link` | yes |
-#![allow(clippy::approx_constant, clippy::neg_multiply)]
+// `eq_op`: a derivative lane can read `x - x` (a term like `ω × ω`); it is kept because
+// the dual numbers compute it too, so both give the same numbers.
+#![allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 
 use crate::model::{FrameKinematics, ModelError, RobotModel};
-use crate::scalar::Scalar;
+use crate::scalar::{Dual, Scalar};
 use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The `scorpio` model (see the module documentation).
@@ -2743,6 +2745,9580 @@ impl RobotModel<11, 7, 4> for Scorpio {
                 out.bias[0] = pa_x;
                 out.bias[1] = pa_y;
                 out.bias[2] = pa_z;
+            }
+            _ => return Err(ModelError::UnknownFrame),
+        }
+        Ok(())
+    }
+
+    fn bias_dqd<S: Scalar>(
+        &self,
+        q: &SVector<S, 11>,
+        qd: &SVector<S, 11>,
+        bias: &mut SVector<Dual<S, 11>, 11>,
+    ) {
+        let q1 = q[1];
+        let q2 = q[2];
+        let q3 = q[3];
+        let q4 = q[4];
+        let q5 = q[5];
+        let q6 = q[6];
+        let q7 = q[7];
+        let q8 = q[8];
+        let q9 = q[9];
+        let q10 = q[10];
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        let (s3, c3) = q3.sin_cos();
+        let (s4, c4) = q4.sin_cos();
+        let (s5, c5) = q5.sin_cos();
+        let (s6, c6) = q6.sin_cos();
+        let (s7, c7) = q7.sin_cos();
+        let (s8, c8) = q8.sin_cos();
+        let (s9, c9) = q9.sin_cos();
+        let (s10, c10) = q10.sin_cos();
+        let qd0 = qd[0];
+        let qd1 = qd[1];
+        let qd2 = qd[2];
+        let qd3 = qd[3];
+        let qd4 = qd[4];
+        let qd5 = qd[5];
+        let qd6 = qd[6];
+        let qd7 = qd[7];
+        let qd8 = qd[8];
+        let qd9 = qd[9];
+        let qd10 = qd[10];
+        let neg_w1_x = s1 * qd0;
+        let w1_z = c1 * qd0;
+        let v1_y = qd0.scale(0.05);
+        let neg_aw1_x = w1_z * qd1;
+        let neg_aw1_x_d0 = c1 * qd1;
+        let neg_aw1_z = neg_w1_x * qd1;
+        let neg_aw1_z_d0 = s1 * qd1;
+        let neg_av1_x = s1.scale(9.81);
+        let av1_z = c1.scale(9.81);
+        let neg_lw1_x = neg_w1_x.scale(0.0006);
+        let neg_lw1_x_d0 = s1.scale(0.0006);
+        let lw1_y = qd1.scale(0.064);
+        let lw1_z = w1_z.scale(0.064) + v1_y.scale(0.24);
+        let lw1_z_d0 = c1.scale(0.064) + S::from_f64(0.012);
+        let neg_pv1_z = qd1.scale(0.24);
+        let neg_w2_x = c2 * neg_w1_x + s2 * w1_z;
+        let neg_w2_x_d0 = c2 * s1 + s2 * c1;
+        let w2_y = qd1 + qd2;
+        let w2_z = c2 * w1_z - s2 * neg_w1_x;
+        let w2_z_d0 = c2 * c1 - s2 * s1;
+        let v2_x = s2 * qd1.scale(0.4);
+        let v2_x_d1 = s2.scale(0.4);
+        let v2_y = v1_y + w1_z.scale(0.4);
+        let v2_y_d0 = c1.scale(0.4) + S::from_f64(0.05);
+        let neg_v2_z = c2 * qd1.scale(0.4);
+        let neg_v2_z_d1 = c2.scale(0.4);
+        let aw2_x = s2 * neg_aw1_z - c2 * neg_aw1_x - w2_z * qd2;
+        let aw2_x_d0 = s2 * neg_aw1_z_d0 - c2 * neg_aw1_x_d0 - w2_z_d0 * qd2;
+        let aw2_x_d1 = s2 * neg_w1_x - c2 * w1_z;
+        let neg_aw2_z = s2 * neg_aw1_x + c2 * neg_aw1_z + neg_w2_x * qd2;
+        let neg_aw2_z_d0 = s2 * neg_aw1_x_d0 + c2 * neg_aw1_z_d0 + neg_w2_x_d0 * qd2;
+        let neg_aw2_z_d1 = s2 * w1_z + c2 * neg_w1_x;
+        let av2_x = neg_v2_z * qd2 - (c2 * neg_av1_x + s2 * av1_z);
+        let av2_x_d1 = neg_v2_z_d1 * qd2;
+        let neg_av2_y = neg_aw1_z.scale(0.4);
+        let neg_av2_y_d0 = neg_aw1_z_d0.scale(0.4);
+        let neg_av2_y_d1 = neg_w1_x.scale(0.4);
+        let av2_z = c2 * av1_z - s2 * neg_av1_x + v2_x * qd2;
+        let av2_z_d1 = v2_x_d1 * qd2;
+        let lw2_x = w2_z.scale(0.0018) - neg_w2_x.scale(0.0044) + v2_y.scale(0.06);
+        let lw2_x_d0 = w2_z_d0.scale(0.0018) - neg_w2_x_d0.scale(0.0044) + v2_y_d0.scale(0.06);
+        let lw2_y = w2_y.scale(0.00575) + (neg_v2_z.scale(0.045) - v2_x.scale(0.06));
+        let lw2_y_d1 = neg_v2_z_d1.scale(0.045) - v2_x_d1.scale(0.06) + S::from_f64(0.00575);
+        let lw2_z = w2_z.scale(0.00285) - neg_w2_x.scale(0.0018) + v2_y.scale(0.045);
+        let lw2_z_d0 = w2_z_d0.scale(0.00285) - neg_w2_x_d0.scale(0.0018) + v2_y_d0.scale(0.045);
+        let pv2_x = v2_x.scale(1.5) - w2_y.scale(0.06);
+        let pv2_x_d1 = v2_x_d1.scale(1.5) - S::from_f64(0.06);
+        let pv2_y = v2_y.scale(1.5) - (neg_w2_x.scale(0.06) - w2_z.scale(0.045));
+        let pv2_y_d0 = v2_y_d0.scale(1.5) - (neg_w2_x_d0.scale(0.06) - w2_z_d0.scale(0.045));
+        let neg_pv2_z = neg_v2_z.scale(1.5) + w2_y.scale(0.045);
+        let neg_pv2_z_d1 = neg_v2_z_d1.scale(1.5) + S::from_f64(0.045);
+        let neg_w3_x = c3 * neg_w2_x + s3 * w2_z;
+        let neg_w3_x_d0 = c3 * neg_w2_x_d0 + s3 * w2_z_d0;
+        let w3_y = w2_y + qd3;
+        let w3_z = c3 * w2_z - s3 * neg_w2_x;
+        let w3_z_d0 = c3 * w2_z_d0 - s3 * neg_w2_x_d0;
+        let v3_x = c3 * (v2_x - w2_y.scale(0.08)) + s3 * neg_v2_z;
+        let v3_x_d1 = c3 * (v2_x_d1 - S::from_f64(0.08)) + s3 * neg_v2_z_d1;
+        let neg_v3_x_d2 = c3.scale(0.08);
+        let v3_y = v2_y - neg_w2_x.scale(0.08);
+        let v3_y_d0 = v2_y_d0 - neg_w2_x_d0.scale(0.08);
+        let v3_z = s3 * (v2_x - w2_y.scale(0.08)) - c3 * neg_v2_z;
+        let v3_z_d1 = s3 * (v2_x_d1 - S::from_f64(0.08)) - c3 * neg_v2_z_d1;
+        let neg_v3_z_d2 = s3.scale(0.08);
+        let aw3_x = c3 * aw2_x + s3 * neg_aw2_z - w3_z * qd3;
+        let aw3_x_d0 = c3 * aw2_x_d0 + s3 * neg_aw2_z_d0 - w3_z_d0 * qd3;
+        let aw3_x_d1 = c3 * aw2_x_d1 + s3 * neg_aw2_z_d1;
+        let aw3_x_d2 = s3 * neg_w2_x - c3 * w2_z;
+        let aw3_z = s3 * aw2_x - c3 * neg_aw2_z - neg_w3_x * qd3;
+        let aw3_z_d0 = s3 * aw2_x_d0 - c3 * neg_aw2_z_d0 - neg_w3_x_d0 * qd3;
+        let aw3_z_d1 = s3 * aw2_x_d1 - c3 * neg_aw2_z_d1;
+        let neg_aw3_z_d2 = s3 * w2_z + c3 * neg_w2_x;
+        let av3_x = c3 * av2_x - s3 * av2_z - v3_z * qd3;
+        let av3_x_d1 = c3 * av2_x_d1 - s3 * av2_z_d1 - v3_z_d1 * qd3;
+        let av3_x_d2 = c3 * neg_v2_z - s3 * v2_x + neg_v3_z_d2 * qd3;
+        let av3_y = aw2_x.scale(0.08) - neg_av2_y;
+        let av3_y_d0 = aw2_x_d0.scale(0.08) - neg_av2_y_d0;
+        let av3_y_d1 = aw2_x_d1.scale(0.08) - neg_av2_y_d1;
+        let neg_av3_y_d2 = w2_z.scale(0.08);
+        let av3_z = s3 * av2_x + c3 * av2_z + v3_x * qd3;
+        let av3_z_d1 = s3 * av2_x_d1 + c3 * av2_z_d1 + v3_x_d1 * qd3;
+        let av3_z_d2 = s3 * neg_v2_z + c3 * v2_x - neg_v3_x_d2 * qd3;
+        let neg_lw3_x = neg_w3_x.scale(0.0004);
+        let neg_lw3_x_d0 = neg_w3_x_d0.scale(0.0004);
+        let lw3_y = w3_y.scale(0.04267000000000001) + v3_z.scale(0.16000000000000003);
+        let lw3_y_d1 = v3_z_d1.scale(0.16000000000000003) + S::from_f64(0.04267000000000001);
+        let lw3_y_d2 = S::from_f64(0.04267000000000001) - neg_v3_z_d2.scale(0.16000000000000003);
+        let lw3_z = w3_z.scale(0.04267000000000001) - v3_y.scale(0.16000000000000003);
+        let lw3_z_d0 = w3_z_d0.scale(0.04267000000000001) - v3_y_d0.scale(0.16000000000000003);
+        let pv3_x = v3_x.scale(0.8);
+        let pv3_x_d1 = v3_x_d1.scale(0.8);
+        let neg_pv3_x_d2 = neg_v3_x_d2.scale(0.8);
+        let pv3_y = v3_y.scale(0.8) - w3_z.scale(0.16000000000000003);
+        let pv3_y_d0 = v3_y_d0.scale(0.8) - w3_z_d0.scale(0.16000000000000003);
+        let pv3_z = v3_z.scale(0.8) + w3_y.scale(0.16000000000000003);
+        let pv3_z_d1 = v3_z_d1.scale(0.8) + S::from_f64(0.16000000000000003);
+        let neg_pv3_z_d2 = neg_v3_z_d2.scale(0.8) - S::from_f64(0.16000000000000003);
+        let w4_x = s4 * w2_y - c4 * neg_w2_x;
+        let neg_w4_x_d0 = c4 * neg_w2_x_d0;
+        let w4_y = s4 * neg_w2_x + c4 * w2_y;
+        let w4_y_d0 = s4 * neg_w2_x_d0;
+        let w4_z = w2_z + qd4;
+        let v4_x = c4 * v2_x + s4 * (v2_y + w2_z.scale(0.05));
+        let v4_x_d0 = s4 * (v2_y_d0 + w2_z_d0.scale(0.05));
+        let v4_x_d1 = c4 * v2_x_d1;
+        let v4_y = c4 * (v2_y + w2_z.scale(0.05)) - s4 * v2_x;
+        let v4_y_d0 = c4 * (v2_y_d0 + w2_z_d0.scale(0.05));
+        let neg_v4_y_d1 = s4 * v2_x_d1;
+        let neg_v4_z = neg_v2_z + w2_y.scale(0.05);
+        let v4_z_d1 = S::from_f64(-0.05) - neg_v2_z_d1;
+        let aw4_x = c4 * aw2_x + w4_y * qd4;
+        let aw4_x_d0 = c4 * aw2_x_d0 + w4_y_d0 * qd4;
+        let aw4_x_d1 = c4 * aw2_x_d1 + c4 * qd4;
+        let aw4_x_d2 = c4 * qd4 - c4 * w2_z;
+        let neg_aw4_y = s4 * aw2_x + w4_x * qd4;
+        let aw4_y_d0 = neg_w4_x_d0 * qd4 - s4 * aw2_x_d0;
+        let neg_aw4_y_d1 = s4 * aw2_x_d1 + s4 * qd4;
+        let aw4_y_d2 = s4 * w2_z - s4 * qd4;
+        let av4_x = c4 * av2_x - s4 * (neg_av2_y + neg_aw2_z.scale(0.05)) + v4_y * qd4;
+        let av4_x_d0 = v4_y_d0 * qd4 - s4 * (neg_av2_y_d0 + neg_aw2_z_d0.scale(0.05));
+        let av4_x_d1 =
+            c4 * av2_x_d1 - s4 * (neg_av2_y_d1 + neg_aw2_z_d1.scale(0.05)) - neg_v4_y_d1 * qd4;
+        let av4_x_d2 = c4 * neg_v2_z - s4 * neg_w2_x.scale(0.05);
+        let neg_av4_y = s4 * av2_x + c4 * (neg_av2_y + neg_aw2_z.scale(0.05)) + v4_x * qd4;
+        let neg_av4_y_d0 = c4 * (neg_av2_y_d0 + neg_aw2_z_d0.scale(0.05)) + v4_x_d0 * qd4;
+        let neg_av4_y_d1 =
+            s4 * av2_x_d1 + c4 * (neg_av2_y_d1 + neg_aw2_z_d1.scale(0.05)) + v4_x_d1 * qd4;
+        let neg_av4_y_d2 = s4 * neg_v2_z + c4 * neg_w2_x.scale(0.05);
+        let lw4_x = w4_x.scale(0.004) + w4_z.scale(0.001) + v4_y.scale(0.05);
+        let lw4_x_d0 = w2_z_d0.scale(0.001) - neg_w4_x_d0.scale(0.004) + v4_y_d0.scale(0.05);
+        let lw4_x_d1 = s4.scale(0.004) - neg_v4_y_d1.scale(0.05);
+        let lw4_x_d2 = s4.scale(0.004);
+        let lw4_y = w4_y.scale(0.004400000000000001) + (neg_v4_z.scale(0.02) - v4_x.scale(0.05));
+        let lw4_y_d0 = w4_y_d0.scale(0.004400000000000001) - v4_x_d0.scale(0.05);
+        let lw4_y_d1 = c4.scale(0.004400000000000001) - (v4_x_d1.scale(0.05) + v4_z_d1.scale(0.02));
+        let lw4_y_d2 = c4.scale(0.004400000000000001) + S::from_f64(0.001);
+        let lw4_z = w4_x.scale(0.001) + w4_z.scale(0.0012000000000000001) + v4_y.scale(0.02);
+        let lw4_z_d0 =
+            w2_z_d0.scale(0.0012000000000000001) - neg_w4_x_d0.scale(0.001) + v4_y_d0.scale(0.02);
+        let lw4_z_d1 = s4.scale(0.001) - neg_v4_y_d1.scale(0.02);
+        let lw4_z_d2 = s4.scale(0.001);
+        let pv4_x = v4_x - w4_y.scale(0.05);
+        let pv4_x_d0 = v4_x_d0 - w4_y_d0.scale(0.05);
+        let pv4_x_d1 = v4_x_d1 - c4.scale(0.05);
+        let neg_pv4_x_d2 = c4.scale(0.05);
+        let pv4_y = v4_y + (w4_x.scale(0.05) + w4_z.scale(0.02));
+        let pv4_y_d0 = v4_y_d0 - (neg_w4_x_d0.scale(0.05) - w2_z_d0.scale(0.02));
+        let pv4_y_d1 = s4.scale(0.05) - neg_v4_y_d1;
+        let pv4_y_d2 = s4.scale(0.05);
+        let neg_pv4_z = neg_v4_z + w4_y.scale(0.02);
+        let neg_pv4_z_d0 = w4_y_d0.scale(0.02);
+        let pv4_z_d1 = v4_z_d1 - c4.scale(0.02);
+        let pv4_z_d2 = S::from_f64(-0.05) - c4.scale(0.02);
+        let w5_x = c5 * w4_x - s5 * w4_z;
+        let neg_w5_x_d0 = c5 * neg_w4_x_d0 + s5 * w2_z_d0;
+        let w5_x_d1 = c5 * s4;
+        let w5_y = w4_y + qd5;
+        let w5_z = s5 * w4_x + c5 * w4_z;
+        let w5_z_d0 = c5 * w2_z_d0 - s5 * neg_w4_x_d0;
+        let w5_z_d1 = s5 * s4;
+        let v5_x = c5 * (v4_x - w4_y.scale(0.04)) + s5 * (neg_v4_z + w4_y.scale(0.03));
+        let v5_x_d0 = c5 * (v4_x_d0 - w4_y_d0.scale(0.04)) + s5 * w4_y_d0.scale(0.03);
+        let v5_x_d1 = c5 * (v4_x_d1 - c4.scale(0.04)) - s5 * (v4_z_d1 - c4.scale(0.03));
+        let neg_v5_x_d2 = c5 * c4.scale(0.04) + s5 * (S::from_f64(-0.05) - c4.scale(0.03));
+        let v5_y = v4_y + (w4_z.scale(0.03) + w4_x.scale(0.04));
+        let v5_y_d0 = v4_y_d0 + (w2_z_d0.scale(0.03) - neg_w4_x_d0.scale(0.04));
+        let v5_y_d1 = s4.scale(0.04) - neg_v4_y_d1;
+        let v5_y_d2 = s4.scale(0.04);
+        let v5_z = s5 * (v4_x - w4_y.scale(0.04)) - c5 * (neg_v4_z + w4_y.scale(0.03));
+        let v5_z_d0 = s5 * (v4_x_d0 - w4_y_d0.scale(0.04)) - c5 * w4_y_d0.scale(0.03);
+        let v5_z_d1 = s5 * (v4_x_d1 - c4.scale(0.04)) + c5 * (v4_z_d1 - c4.scale(0.03));
+        let v5_z_d2 = c5 * (S::from_f64(-0.05) - c4.scale(0.03)) - s5 * c4.scale(0.04);
+        let aw5_x = c5 * aw4_x + s5 * neg_aw2_z - w5_z * qd5;
+        let aw5_x_d0 = c5 * aw4_x_d0 + s5 * neg_aw2_z_d0 - w5_z_d0 * qd5;
+        let aw5_x_d1 = c5 * aw4_x_d1 + s5 * neg_aw2_z_d1 - w5_z_d1 * qd5;
+        let aw5_x_d2 = c5 * aw4_x_d2 + s5 * neg_w2_x - w5_z_d1 * qd5;
+        let aw5_x_d4 = c5 * w4_y - c5 * qd5;
+        let aw5_z = s5 * aw4_x - c5 * neg_aw2_z + w5_x * qd5;
+        let aw5_z_d0 = s5 * aw4_x_d0 - c5 * neg_aw2_z_d0 - neg_w5_x_d0 * qd5;
+        let aw5_z_d1 = s5 * aw4_x_d1 - c5 * neg_aw2_z_d1 + w5_x_d1 * qd5;
+        let aw5_z_d2 = s5 * aw4_x_d2 - c5 * neg_w2_x + w5_x_d1 * qd5;
+        let aw5_z_d4 = s5 * w4_y - s5 * qd5;
+        let av5_x = c5 * (av4_x + neg_aw4_y.scale(0.04))
+            - s5 * (av2_z + neg_aw4_y.scale(0.03))
+            - v5_z * qd5;
+        let av5_x_d0 =
+            c5 * (av4_x_d0 - aw4_y_d0.scale(0.04)) + s5 * aw4_y_d0.scale(0.03) - v5_z_d0 * qd5;
+        let av5_x_d1 = c5 * (av4_x_d1 + neg_aw4_y_d1.scale(0.04))
+            - s5 * (av2_z_d1 + neg_aw4_y_d1.scale(0.03))
+            - v5_z_d1 * qd5;
+        let av5_x_d2 = c5 * (av4_x_d2 - aw4_y_d2.scale(0.04))
+            - s5 * (v2_x - aw4_y_d2.scale(0.03))
+            - v5_z_d2 * qd5;
+        let av5_x_d4 = c5 * (v4_y + w4_x.scale(0.04)) - s5 * w4_x.scale(0.03);
+        let av5_y = aw4_x.scale(0.04) - neg_aw2_z.scale(0.03) - neg_av4_y;
+        let av5_y_d0 = aw4_x_d0.scale(0.04) - neg_aw2_z_d0.scale(0.03) - neg_av4_y_d0;
+        let av5_y_d1 = aw4_x_d1.scale(0.04) - neg_aw2_z_d1.scale(0.03) - neg_av4_y_d1;
+        let av5_y_d2 = aw4_x_d2.scale(0.04) - neg_w2_x.scale(0.03) - neg_av4_y_d2;
+        let av5_y_d4 = w4_y.scale(0.04) - v4_x;
+        let av5_z = s5 * (av4_x + neg_aw4_y.scale(0.04))
+            + c5 * (av2_z + neg_aw4_y.scale(0.03))
+            + v5_x * qd5;
+        let av5_z_d0 =
+            s5 * (av4_x_d0 - aw4_y_d0.scale(0.04)) - c5 * aw4_y_d0.scale(0.03) + v5_x_d0 * qd5;
+        let av5_z_d1 = s5 * (av4_x_d1 + neg_aw4_y_d1.scale(0.04))
+            + c5 * (av2_z_d1 + neg_aw4_y_d1.scale(0.03))
+            + v5_x_d1 * qd5;
+        let av5_z_d2 = s5 * (av4_x_d2 - aw4_y_d2.scale(0.04)) + c5 * (v2_x - aw4_y_d2.scale(0.03))
+            - neg_v5_x_d2 * qd5;
+        let av5_z_d4 = s5 * (v4_y + w4_x.scale(0.04)) + c5 * w4_x.scale(0.03);
+        let lw5_x = w5_x.scale(0.0002);
+        let neg_lw5_x_d0 = neg_w5_x_d0.scale(0.0002);
+        let lw5_x_d1 = w5_x_d1.scale(0.0002);
+        let neg_lw5_x_d4 = s5.scale(0.0002);
+        let lw5_y = w5_y.scale(0.00427) - v5_z.scale(0.04);
+        let lw5_y_d0 = w4_y_d0.scale(0.00427) - v5_z_d0.scale(0.04);
+        let lw5_y_d1 = c4.scale(0.00427) - v5_z_d1.scale(0.04);
+        let lw5_y_d2 = c4.scale(0.00427) - v5_z_d2.scale(0.04);
+        let lw5_z = w5_z.scale(0.00427) + v5_y.scale(0.04);
+        let lw5_z_d0 = w5_z_d0.scale(0.00427) + v5_y_d0.scale(0.04);
+        let lw5_z_d1 = w5_z_d1.scale(0.00427) + v5_y_d1.scale(0.04);
+        let lw5_z_d2 = w5_z_d1.scale(0.00427) + v5_y_d2.scale(0.04);
+        let lw5_z_d4 = c5.scale(0.00427) + S::from_f64(0.0012);
+        let pv5_x = v5_x.scale(0.5);
+        let pv5_x_d0 = v5_x_d0.scale(0.5);
+        let pv5_x_d1 = v5_x_d1.scale(0.5);
+        let neg_pv5_x_d2 = neg_v5_x_d2.scale(0.5);
+        let pv5_y = v5_y.scale(0.5) + w5_z.scale(0.04);
+        let pv5_y_d0 = v5_y_d0.scale(0.5) + w5_z_d0.scale(0.04);
+        let pv5_y_d1 = v5_y_d1.scale(0.5) + w5_z_d1.scale(0.04);
+        let pv5_y_d2 = v5_y_d2.scale(0.5) + w5_z_d1.scale(0.04);
+        let pv5_y_d4 = c5.scale(0.04) + S::from_f64(0.015);
+        let pv5_z = v5_z.scale(0.5) - w5_y.scale(0.04);
+        let pv5_z_d0 = v5_z_d0.scale(0.5) - w4_y_d0.scale(0.04);
+        let pv5_z_d1 = v5_z_d1.scale(0.5) - c4.scale(0.04);
+        let pv5_z_d2 = v5_z_d2.scale(0.5) - c4.scale(0.04);
+        let w6_x = c6 * w5_x - s6 * w5_z;
+        let neg_w6_x_d0 = c6 * neg_w5_x_d0 + s6 * w5_z_d0;
+        let w6_x_d1 = c6 * w5_x_d1 - s6 * w5_z_d1;
+        let neg_w6_x_d4 = c6 * s5 + s6 * c5;
+        let w6_y = w5_y + qd6;
+        let w6_z = s6 * w5_x + c6 * w5_z;
+        let w6_z_d0 = c6 * w5_z_d0 - s6 * neg_w5_x_d0;
+        let w6_z_d1 = s6 * w5_x_d1 + c6 * w5_z_d1;
+        let w6_z_d4 = c6 * c5 - s6 * s5;
+        let v6_x = c6 * v5_x - s6 * (v5_z - w5_y.scale(0.16));
+        let v6_x_d0 = c6 * v5_x_d0 - s6 * (v5_z_d0 - w4_y_d0.scale(0.16));
+        let v6_x_d1 = c6 * v5_x_d1 - s6 * (v5_z_d1 - c4.scale(0.16));
+        let neg_v6_x_d2 = c6 * neg_v5_x_d2 + s6 * (v5_z_d2 - c4.scale(0.16));
+        let v6_x_d5 = s6.scale(0.16);
+        let v6_y = v5_y + w5_z.scale(0.16);
+        let v6_y_d0 = v5_y_d0 + w5_z_d0.scale(0.16);
+        let v6_y_d1 = v5_y_d1 + w5_z_d1.scale(0.16);
+        let v6_y_d2 = v5_y_d2 + w5_z_d1.scale(0.16);
+        let v6_y_d4 = c5.scale(0.16) + S::from_f64(0.03);
+        let v6_z = s6 * v5_x + c6 * (v5_z - w5_y.scale(0.16));
+        let v6_z_d0 = s6 * v5_x_d0 + c6 * (v5_z_d0 - w4_y_d0.scale(0.16));
+        let v6_z_d1 = s6 * v5_x_d1 + c6 * (v5_z_d1 - c4.scale(0.16));
+        let v6_z_d2 = c6 * (v5_z_d2 - c4.scale(0.16)) - s6 * neg_v5_x_d2;
+        let neg_v6_z_d5 = c6.scale(0.16);
+        let aw6_x = c6 * aw5_x - s6 * aw5_z - w6_z * qd6;
+        let aw6_x_d0 = c6 * aw5_x_d0 - s6 * aw5_z_d0 - w6_z_d0 * qd6;
+        let aw6_x_d1 = c6 * aw5_x_d1 - s6 * aw5_z_d1 - w6_z_d1 * qd6;
+        let aw6_x_d2 = c6 * aw5_x_d2 - s6 * aw5_z_d2 - w6_z_d1 * qd6;
+        let aw6_x_d4 = c6 * aw5_x_d4 - s6 * aw5_z_d4 - w6_z_d4 * qd6;
+        let neg_aw6_x_d5 = c6 * w5_z + s6 * w5_x;
+        let aw6_z = s6 * aw5_x + c6 * aw5_z + w6_x * qd6;
+        let aw6_z_d0 = s6 * aw5_x_d0 + c6 * aw5_z_d0 - neg_w6_x_d0 * qd6;
+        let aw6_z_d1 = s6 * aw5_x_d1 + c6 * aw5_z_d1 + w6_x_d1 * qd6;
+        let aw6_z_d2 = s6 * aw5_x_d2 + c6 * aw5_z_d2 + w6_x_d1 * qd6;
+        let aw6_z_d4 = s6 * aw5_x_d4 + c6 * aw5_z_d4 - neg_w6_x_d4 * qd6;
+        let av6_x = c6 * av5_x - s6 * (av5_z + neg_aw4_y.scale(0.16)) - v6_z * qd6;
+        let av6_x_d0 = c6 * av5_x_d0 - s6 * (av5_z_d0 - aw4_y_d0.scale(0.16)) - v6_z_d0 * qd6;
+        let av6_x_d1 = c6 * av5_x_d1 - s6 * (av5_z_d1 + neg_aw4_y_d1.scale(0.16)) - v6_z_d1 * qd6;
+        let av6_x_d2 = c6 * av5_x_d2 - s6 * (av5_z_d2 - aw4_y_d2.scale(0.16)) - v6_z_d2 * qd6;
+        let av6_x_d4 = c6 * av5_x_d4 - s6 * (av5_z_d4 + w4_x.scale(0.16));
+        let av6_x_d5 = neg_v6_z_d5 * qd6 - (c6 * v5_z + s6 * v5_x);
+        let av6_y = av5_y + aw5_z.scale(0.16);
+        let av6_y_d0 = av5_y_d0 + aw5_z_d0.scale(0.16);
+        let av6_y_d1 = av5_y_d1 + aw5_z_d1.scale(0.16);
+        let av6_y_d2 = av5_y_d2 + aw5_z_d2.scale(0.16);
+        let av6_y_d4 = av5_y_d4 + aw5_z_d4.scale(0.16);
+        let av6_y_d5 = w5_x.scale(0.16);
+        let av6_z = s6 * av5_x + c6 * (av5_z + neg_aw4_y.scale(0.16)) + v6_x * qd6;
+        let av6_z_d0 = s6 * av5_x_d0 + c6 * (av5_z_d0 - aw4_y_d0.scale(0.16)) + v6_x_d0 * qd6;
+        let av6_z_d1 = s6 * av5_x_d1 + c6 * (av5_z_d1 + neg_aw4_y_d1.scale(0.16)) + v6_x_d1 * qd6;
+        let av6_z_d2 = s6 * av5_x_d2 + c6 * (av5_z_d2 - aw4_y_d2.scale(0.16)) - neg_v6_x_d2 * qd6;
+        let av6_z_d4 = s6 * av5_x_d4 + c6 * (av5_z_d4 + w4_x.scale(0.16));
+        let av6_z_d5 = c6 * v5_x - s6 * v5_z + v6_x_d5 * qd6;
+        let lw6_x = w6_x.scale(0.00152) + w6_z.scale(0.00036) + v6_y.scale(0.024);
+        let lw6_x_d0 = w6_z_d0.scale(0.00036) - neg_w6_x_d0.scale(0.00152) + v6_y_d0.scale(0.024);
+        let lw6_x_d1 = w6_x_d1.scale(0.00152) + w6_z_d1.scale(0.00036) + v6_y_d1.scale(0.024);
+        let lw6_x_d2 = w6_x_d1.scale(0.00152) + w6_z_d1.scale(0.00036) + v6_y_d2.scale(0.024);
+        let lw6_x_d4 = w6_z_d4.scale(0.00036) - neg_w6_x_d4.scale(0.00152) + v6_y_d4.scale(0.024);
+        let lw6_y = w6_y.scale(0.0017000000000000001) - (v6_x.scale(0.024) + v6_z.scale(0.012));
+        let lw6_y_d0 =
+            w4_y_d0.scale(0.0017000000000000001) - (v6_x_d0.scale(0.024) + v6_z_d0.scale(0.012));
+        let lw6_y_d1 =
+            c4.scale(0.0017000000000000001) - (v6_x_d1.scale(0.024) + v6_z_d1.scale(0.012));
+        let lw6_y_d2 =
+            c4.scale(0.0017000000000000001) + (neg_v6_x_d2.scale(0.024) - v6_z_d2.scale(0.012));
+        let lw6_y_d5 =
+            neg_v6_z_d5.scale(0.012) - v6_x_d5.scale(0.024) + S::from_f64(0.0017000000000000001);
+        let lw6_z = w6_x.scale(0.00036) + w6_z.scale(0.0006799999999999999) + v6_y.scale(0.012);
+        let lw6_z_d0 = w6_z_d0.scale(0.0006799999999999999) - neg_w6_x_d0.scale(0.00036)
+            + v6_y_d0.scale(0.012);
+        let lw6_z_d1 =
+            w6_x_d1.scale(0.00036) + w6_z_d1.scale(0.0006799999999999999) + v6_y_d1.scale(0.012);
+        let lw6_z_d2 =
+            w6_x_d1.scale(0.00036) + w6_z_d1.scale(0.0006799999999999999) + v6_y_d2.scale(0.012);
+        let lw6_z_d4 = w6_z_d4.scale(0.0006799999999999999) - neg_w6_x_d4.scale(0.00036)
+            + v6_y_d4.scale(0.012);
+        let pv6_x = v6_x.scale(0.8) - w6_y.scale(0.024);
+        let pv6_x_d0 = v6_x_d0.scale(0.8) - w4_y_d0.scale(0.024);
+        let pv6_x_d1 = v6_x_d1.scale(0.8) - c4.scale(0.024);
+        let neg_pv6_x_d2 = neg_v6_x_d2.scale(0.8) + c4.scale(0.024);
+        let pv6_x_d5 = v6_x_d5.scale(0.8) - S::from_f64(0.024);
+        let pv6_y = v6_y.scale(0.8) + (w6_x.scale(0.024) + w6_z.scale(0.012));
+        let pv6_y_d0 = v6_y_d0.scale(0.8) - (neg_w6_x_d0.scale(0.024) - w6_z_d0.scale(0.012));
+        let pv6_y_d1 = v6_y_d1.scale(0.8) + (w6_x_d1.scale(0.024) + w6_z_d1.scale(0.012));
+        let pv6_y_d2 = v6_y_d2.scale(0.8) + (w6_x_d1.scale(0.024) + w6_z_d1.scale(0.012));
+        let pv6_y_d4 = v6_y_d4.scale(0.8) - (neg_w6_x_d4.scale(0.024) - w6_z_d4.scale(0.012));
+        let pv6_z = v6_z.scale(0.8) - w6_y.scale(0.012);
+        let pv6_z_d0 = v6_z_d0.scale(0.8) - w4_y_d0.scale(0.012);
+        let pv6_z_d1 = v6_z_d1.scale(0.8) - c4.scale(0.012);
+        let pv6_z_d2 = v6_z_d2.scale(0.8) - c4.scale(0.012);
+        let neg_pv6_z_d5 = neg_v6_z_d5.scale(0.8) + S::from_f64(0.012);
+        let w7_x = c7 * w6_x - s7 * w6_z;
+        let neg_w7_x_d0 = c7 * neg_w6_x_d0 + s7 * w6_z_d0;
+        let w7_x_d1 = c7 * w6_x_d1 - s7 * w6_z_d1;
+        let neg_w7_x_d4 = c7 * neg_w6_x_d4 + s7 * w6_z_d4;
+        let w7_y = w6_y + qd7;
+        let w7_z = s7 * w6_x + c7 * w6_z;
+        let w7_z_d0 = c7 * w6_z_d0 - s7 * neg_w6_x_d0;
+        let w7_z_d1 = s7 * w6_x_d1 + c7 * w6_z_d1;
+        let w7_z_d4 = c7 * w6_z_d4 - s7 * neg_w6_x_d4;
+        let v7_x = c7 * (v6_x - w6_y.scale(0.06)) - s7 * v6_z;
+        let v7_x_d0 = c7 * (v6_x_d0 - w4_y_d0.scale(0.06)) - s7 * v6_z_d0;
+        let v7_x_d1 = c7 * (v6_x_d1 - c4.scale(0.06)) - s7 * v6_z_d1;
+        let neg_v7_x_d2 = c7 * (neg_v6_x_d2 + c4.scale(0.06)) + s7 * v6_z_d2;
+        let v7_x_d5 = c7 * (v6_x_d5 - S::from_f64(0.06)) + s7 * neg_v6_z_d5;
+        let neg_v7_x_d6 = c7.scale(0.06);
+        let v7_y = v6_y + w6_x.scale(0.06);
+        let v7_y_d0 = v6_y_d0 - neg_w6_x_d0.scale(0.06);
+        let v7_y_d1 = v6_y_d1 + w6_x_d1.scale(0.06);
+        let v7_y_d2 = v6_y_d2 + w6_x_d1.scale(0.06);
+        let v7_y_d4 = v6_y_d4 - neg_w6_x_d4.scale(0.06);
+        let v7_z = s7 * (v6_x - w6_y.scale(0.06)) + c7 * v6_z;
+        let v7_z_d0 = s7 * (v6_x_d0 - w4_y_d0.scale(0.06)) + c7 * v6_z_d0;
+        let v7_z_d1 = s7 * (v6_x_d1 - c4.scale(0.06)) + c7 * v6_z_d1;
+        let v7_z_d2 = c7 * v6_z_d2 - s7 * (neg_v6_x_d2 + c4.scale(0.06));
+        let v7_z_d5 = s7 * (v6_x_d5 - S::from_f64(0.06)) - c7 * neg_v6_z_d5;
+        let neg_v7_z_d6 = s7.scale(0.06);
+        let aw7_x = c7 * aw6_x - s7 * aw6_z - w7_z * qd7;
+        let aw7_x_d0 = c7 * aw6_x_d0 - s7 * aw6_z_d0 - w7_z_d0 * qd7;
+        let aw7_x_d1 = c7 * aw6_x_d1 - s7 * aw6_z_d1 - w7_z_d1 * qd7;
+        let aw7_x_d2 = c7 * aw6_x_d2 - s7 * aw6_z_d2 - w7_z_d1 * qd7;
+        let aw7_x_d4 = c7 * aw6_x_d4 - s7 * aw6_z_d4 - w7_z_d4 * qd7;
+        let neg_aw7_x_d5 = c7 * neg_aw6_x_d5 + s7 * w6_x;
+        let neg_aw7_x_d6 = c7 * w6_z + s7 * w6_x;
+        let aw7_z = s7 * aw6_x + c7 * aw6_z + w7_x * qd7;
+        let aw7_z_d0 = s7 * aw6_x_d0 + c7 * aw6_z_d0 - neg_w7_x_d0 * qd7;
+        let aw7_z_d1 = s7 * aw6_x_d1 + c7 * aw6_z_d1 + w7_x_d1 * qd7;
+        let aw7_z_d2 = s7 * aw6_x_d2 + c7 * aw6_z_d2 + w7_x_d1 * qd7;
+        let aw7_z_d4 = s7 * aw6_x_d4 + c7 * aw6_z_d4 - neg_w7_x_d4 * qd7;
+        let aw7_z_d5 = c7 * w6_x - s7 * neg_aw6_x_d5;
+        let av7_x = c7 * (av6_x + neg_aw4_y.scale(0.06)) - s7 * av6_z - v7_z * qd7;
+        let av7_x_d0 = c7 * (av6_x_d0 - aw4_y_d0.scale(0.06)) - s7 * av6_z_d0 - v7_z_d0 * qd7;
+        let av7_x_d1 = c7 * (av6_x_d1 + neg_aw4_y_d1.scale(0.06)) - s7 * av6_z_d1 - v7_z_d1 * qd7;
+        let av7_x_d2 = c7 * (av6_x_d2 - aw4_y_d2.scale(0.06)) - s7 * av6_z_d2 - v7_z_d2 * qd7;
+        let av7_x_d4 = c7 * (av6_x_d4 + w4_x.scale(0.06)) - s7 * av6_z_d4;
+        let av7_x_d5 = c7 * av6_x_d5 - s7 * av6_z_d5 - v7_z_d5 * qd7;
+        let av7_x_d6 = neg_v7_z_d6 * qd7 - (c7 * v6_z + s7 * v6_x);
+        let av7_y = av6_y + aw6_x.scale(0.06);
+        let av7_y_d0 = av6_y_d0 + aw6_x_d0.scale(0.06);
+        let av7_y_d1 = av6_y_d1 + aw6_x_d1.scale(0.06);
+        let av7_y_d2 = av6_y_d2 + aw6_x_d2.scale(0.06);
+        let av7_y_d4 = av6_y_d4 + aw6_x_d4.scale(0.06);
+        let av7_y_d5 = av6_y_d5 - neg_aw6_x_d5.scale(0.06);
+        let neg_av7_y_d6 = w6_z.scale(0.06);
+        let av7_z = s7 * (av6_x + neg_aw4_y.scale(0.06)) + c7 * av6_z + v7_x * qd7;
+        let av7_z_d0 = s7 * (av6_x_d0 - aw4_y_d0.scale(0.06)) + c7 * av6_z_d0 + v7_x_d0 * qd7;
+        let av7_z_d1 = s7 * (av6_x_d1 + neg_aw4_y_d1.scale(0.06)) + c7 * av6_z_d1 + v7_x_d1 * qd7;
+        let av7_z_d2 = s7 * (av6_x_d2 - aw4_y_d2.scale(0.06)) + c7 * av6_z_d2 - neg_v7_x_d2 * qd7;
+        let av7_z_d4 = s7 * (av6_x_d4 + w4_x.scale(0.06)) + c7 * av6_z_d4;
+        let av7_z_d5 = s7 * av6_x_d5 + c7 * av6_z_d5 + v7_x_d5 * qd7;
+        let av7_z_d6 = c7 * v6_x - s7 * v6_z - neg_v7_x_d6 * qd7;
+        let lw7_x = w7_x.scale(0.0001);
+        let neg_lw7_x_d0 = neg_w7_x_d0.scale(0.0001);
+        let lw7_x_d1 = w7_x_d1.scale(0.0001);
+        let neg_lw7_x_d4 = neg_w7_x_d4.scale(0.0001);
+        let lw7_y = w7_y.scale(0.00256) + v7_z.scale(0.024);
+        let lw7_y_d0 = w4_y_d0.scale(0.00256) + v7_z_d0.scale(0.024);
+        let lw7_y_d1 = c4.scale(0.00256) + v7_z_d1.scale(0.024);
+        let lw7_y_d2 = c4.scale(0.00256) + v7_z_d2.scale(0.024);
+        let lw7_y_d5 = v7_z_d5.scale(0.024) + S::from_f64(0.00256);
+        let lw7_y_d6 = S::from_f64(0.00256) - neg_v7_z_d6.scale(0.024);
+        let lw7_z = w7_z.scale(0.00256) - v7_y.scale(0.024);
+        let lw7_z_d0 = w7_z_d0.scale(0.00256) - v7_y_d0.scale(0.024);
+        let lw7_z_d1 = w7_z_d1.scale(0.00256) - v7_y_d1.scale(0.024);
+        let lw7_z_d2 = w7_z_d1.scale(0.00256) - v7_y_d2.scale(0.024);
+        let lw7_z_d4 = w7_z_d4.scale(0.00256) - v7_y_d4.scale(0.024);
+        let pv7_x = v7_x.scale(0.3);
+        let pv7_x_d0 = v7_x_d0.scale(0.3);
+        let pv7_x_d1 = v7_x_d1.scale(0.3);
+        let neg_pv7_x_d2 = neg_v7_x_d2.scale(0.3);
+        let pv7_x_d5 = v7_x_d5.scale(0.3);
+        let neg_pv7_x_d6 = neg_v7_x_d6.scale(0.3);
+        let pv7_y = v7_y.scale(0.3) - w7_z.scale(0.024);
+        let pv7_y_d0 = v7_y_d0.scale(0.3) - w7_z_d0.scale(0.024);
+        let pv7_y_d1 = v7_y_d1.scale(0.3) - w7_z_d1.scale(0.024);
+        let pv7_y_d2 = v7_y_d2.scale(0.3) - w7_z_d1.scale(0.024);
+        let pv7_y_d4 = v7_y_d4.scale(0.3) - w7_z_d4.scale(0.024);
+        let pv7_z = v7_z.scale(0.3) + w7_y.scale(0.024);
+        let pv7_z_d0 = v7_z_d0.scale(0.3) + w4_y_d0.scale(0.024);
+        let pv7_z_d1 = v7_z_d1.scale(0.3) + c4.scale(0.024);
+        let pv7_z_d2 = v7_z_d2.scale(0.3) + c4.scale(0.024);
+        let pv7_z_d5 = v7_z_d5.scale(0.3) + S::from_f64(0.024);
+        let neg_pv7_z_d6 = neg_v7_z_d6.scale(0.3) - S::from_f64(0.024);
+        let w8_x = c8 * w6_x + s8 * w6_y;
+        let w8_x_d0 = s8 * w4_y_d0 - c8 * neg_w6_x_d0;
+        let w8_x_d1 = c8 * w6_x_d1 + s8 * c4;
+        let neg_w8_x_d4 = c8 * neg_w6_x_d4;
+        let w8_y = c8 * w6_y - s8 * w6_x;
+        let w8_y_d0 = s8 * neg_w6_x_d0 + c8 * w4_y_d0;
+        let w8_y_d1 = c8 * c4 - s8 * w6_x_d1;
+        let w8_y_d4 = s8 * neg_w6_x_d4;
+        let w8_z = w6_z + qd8;
+        let v8_x = c8 * v6_x + s8 * (v6_y + w6_z.scale(0.02));
+        let v8_x_d0 = c8 * v6_x_d0 + s8 * (v6_y_d0 + w6_z_d0.scale(0.02));
+        let v8_x_d1 = c8 * v6_x_d1 + s8 * (v6_y_d1 + w6_z_d1.scale(0.02));
+        let v8_x_d2 = s8 * (v6_y_d2 + w6_z_d1.scale(0.02)) - c8 * neg_v6_x_d2;
+        let v8_x_d4 = s8 * (v6_y_d4 + w6_z_d4.scale(0.02));
+        let v8_x_d5 = c8 * v6_x_d5;
+        let v8_y = c8 * (v6_y + w6_z.scale(0.02)) - s8 * v6_x;
+        let v8_y_d0 = c8 * (v6_y_d0 + w6_z_d0.scale(0.02)) - s8 * v6_x_d0;
+        let v8_y_d1 = c8 * (v6_y_d1 + w6_z_d1.scale(0.02)) - s8 * v6_x_d1;
+        let v8_y_d2 = s8 * neg_v6_x_d2 + c8 * (v6_y_d2 + w6_z_d1.scale(0.02));
+        let v8_y_d4 = c8 * (v6_y_d4 + w6_z_d4.scale(0.02));
+        let neg_v8_y_d5 = s8 * v6_x_d5;
+        let v8_z = v6_z - w6_y.scale(0.02);
+        let v8_z_d0 = v6_z_d0 - w4_y_d0.scale(0.02);
+        let v8_z_d1 = v6_z_d1 - c4.scale(0.02);
+        let v8_z_d2 = v6_z_d2 - c4.scale(0.02);
+        let v8_z_d5 = S::from_f64(-0.02) - neg_v6_z_d5;
+        let aw8_x = c8 * aw6_x - s8 * neg_aw4_y + w8_y * qd8;
+        let aw8_x_d0 = c8 * aw6_x_d0 + s8 * aw4_y_d0 + w8_y_d0 * qd8;
+        let aw8_x_d1 = c8 * aw6_x_d1 - s8 * neg_aw4_y_d1 + w8_y_d1 * qd8;
+        let aw8_x_d2 = c8 * aw6_x_d2 + s8 * aw4_y_d2 + w8_y_d1 * qd8;
+        let aw8_x_d4 = c8 * aw6_x_d4 - s8 * w4_x + w8_y_d4 * qd8;
+        let aw8_x_d5 = c8 * qd8 - c8 * neg_aw6_x_d5;
+        let aw8_x_d6 = c8 * qd8 - c8 * w6_z;
+        let neg_aw8_y = s8 * aw6_x + c8 * neg_aw4_y + w8_x * qd8;
+        let aw8_y_d0 = c8 * aw4_y_d0 - s8 * aw6_x_d0 - w8_x_d0 * qd8;
+        let neg_aw8_y_d1 = s8 * aw6_x_d1 + c8 * neg_aw4_y_d1 + w8_x_d1 * qd8;
+        let aw8_y_d2 = c8 * aw4_y_d2 - s8 * aw6_x_d2 - w8_x_d1 * qd8;
+        let aw8_y_d4 = neg_w8_x_d4 * qd8 - (s8 * aw6_x_d4 + c8 * w4_x);
+        let aw8_y_d5 = s8 * neg_aw6_x_d5 - s8 * qd8;
+        let aw8_y_d6 = s8 * w6_z - s8 * qd8;
+        let av8_x = c8 * av6_x + s8 * (av6_y + aw6_z.scale(0.02)) + v8_y * qd8;
+        let av8_x_d0 = c8 * av6_x_d0 + s8 * (av6_y_d0 + aw6_z_d0.scale(0.02)) + v8_y_d0 * qd8;
+        let av8_x_d1 = c8 * av6_x_d1 + s8 * (av6_y_d1 + aw6_z_d1.scale(0.02)) + v8_y_d1 * qd8;
+        let av8_x_d2 = c8 * av6_x_d2 + s8 * (av6_y_d2 + aw6_z_d2.scale(0.02)) + v8_y_d2 * qd8;
+        let av8_x_d4 = c8 * av6_x_d4 + s8 * (av6_y_d4 + aw6_z_d4.scale(0.02)) + v8_y_d4 * qd8;
+        let av8_x_d5 = c8 * av6_x_d5 + s8 * (av6_y_d5 + w6_x.scale(0.02)) - neg_v8_y_d5 * qd8;
+        let av8_x_d6 = s8 * w6_x.scale(0.02) - c8 * v6_z;
+        let av8_y = c8 * (av6_y + aw6_z.scale(0.02)) - s8 * av6_x - v8_x * qd8;
+        let av8_y_d0 = c8 * (av6_y_d0 + aw6_z_d0.scale(0.02)) - s8 * av6_x_d0 - v8_x_d0 * qd8;
+        let av8_y_d1 = c8 * (av6_y_d1 + aw6_z_d1.scale(0.02)) - s8 * av6_x_d1 - v8_x_d1 * qd8;
+        let av8_y_d2 = c8 * (av6_y_d2 + aw6_z_d2.scale(0.02)) - s8 * av6_x_d2 - v8_x_d2 * qd8;
+        let av8_y_d4 = c8 * (av6_y_d4 + aw6_z_d4.scale(0.02)) - s8 * av6_x_d4 - v8_x_d4 * qd8;
+        let av8_y_d5 = c8 * (av6_y_d5 + w6_x.scale(0.02)) - s8 * av6_x_d5 - v8_x_d5 * qd8;
+        let av8_y_d6 = s8 * v6_z + c8 * w6_x.scale(0.02);
+        let av8_z = av6_z + neg_aw4_y.scale(0.02);
+        let av8_z_d0 = av6_z_d0 - aw4_y_d0.scale(0.02);
+        let av8_z_d1 = av6_z_d1 + neg_aw4_y_d1.scale(0.02);
+        let av8_z_d2 = av6_z_d2 - aw4_y_d2.scale(0.02);
+        let av8_z_d4 = av6_z_d4 + w4_x.scale(0.02);
+        let lw8_x = w8_x.scale(0.0006000000000000001) + v8_y.scale(0.01);
+        let lw8_x_d0 = w8_x_d0.scale(0.0006000000000000001) + v8_y_d0.scale(0.01);
+        let lw8_x_d1 = w8_x_d1.scale(0.0006000000000000001) + v8_y_d1.scale(0.01);
+        let lw8_x_d2 = w8_x_d1.scale(0.0006000000000000001) + v8_y_d2.scale(0.01);
+        let lw8_x_d4 = v8_y_d4.scale(0.01) - neg_w8_x_d4.scale(0.0006000000000000001);
+        let lw8_x_d5 = s8.scale(0.0006000000000000001) - neg_v8_y_d5.scale(0.01);
+        let lw8_x_d6 = s8.scale(0.0006000000000000001);
+        let lw8_y = w8_y.scale(0.0006000000000000001) - v8_x.scale(0.01);
+        let lw8_y_d0 = w8_y_d0.scale(0.0006000000000000001) - v8_x_d0.scale(0.01);
+        let lw8_y_d1 = w8_y_d1.scale(0.0006000000000000001) - v8_x_d1.scale(0.01);
+        let lw8_y_d2 = w8_y_d1.scale(0.0006000000000000001) - v8_x_d2.scale(0.01);
+        let lw8_y_d4 = w8_y_d4.scale(0.0006000000000000001) - v8_x_d4.scale(0.01);
+        let lw8_y_d5 = c8.scale(0.0006000000000000001) - v8_x_d5.scale(0.01);
+        let lw8_y_d6 = c8.scale(0.0006000000000000001);
+        let lw8_z = w8_z.scale(0.0003);
+        let lw8_z_d0 = w6_z_d0.scale(0.0003);
+        let lw8_z_d1 = w6_z_d1.scale(0.0003);
+        let lw8_z_d4 = w6_z_d4.scale(0.0003);
+        let pv8_x = v8_x.scale(0.5) - w8_y.scale(0.01);
+        let pv8_x_d0 = v8_x_d0.scale(0.5) - w8_y_d0.scale(0.01);
+        let pv8_x_d1 = v8_x_d1.scale(0.5) - w8_y_d1.scale(0.01);
+        let pv8_x_d2 = v8_x_d2.scale(0.5) - w8_y_d1.scale(0.01);
+        let pv8_x_d4 = v8_x_d4.scale(0.5) - w8_y_d4.scale(0.01);
+        let pv8_x_d5 = v8_x_d5.scale(0.5) - c8.scale(0.01);
+        let neg_pv8_x_d6 = c8.scale(0.01);
+        let pv8_y = v8_y.scale(0.5) + w8_x.scale(0.01);
+        let pv8_y_d0 = v8_y_d0.scale(0.5) + w8_x_d0.scale(0.01);
+        let pv8_y_d1 = v8_y_d1.scale(0.5) + w8_x_d1.scale(0.01);
+        let pv8_y_d2 = v8_y_d2.scale(0.5) + w8_x_d1.scale(0.01);
+        let pv8_y_d4 = v8_y_d4.scale(0.5) - neg_w8_x_d4.scale(0.01);
+        let pv8_y_d5 = s8.scale(0.01) - neg_v8_y_d5.scale(0.5);
+        let pv8_y_d6 = s8.scale(0.01);
+        let pv8_z = v8_z.scale(0.5);
+        let pv8_z_d0 = v8_z_d0.scale(0.5);
+        let pv8_z_d1 = v8_z_d1.scale(0.5);
+        let pv8_z_d2 = v8_z_d2.scale(0.5);
+        let pv8_z_d5 = v8_z_d5.scale(0.5);
+        let w9_x = c9 * w8_x - s9 * w8_z;
+        let w9_x_d0 = c9 * w8_x_d0 - s9 * w6_z_d0;
+        let w9_x_d1 = c9 * w8_x_d1 - s9 * w6_z_d1;
+        let neg_w9_x_d4 = c9 * neg_w8_x_d4 + s9 * w6_z_d4;
+        let w9_x_d5 = c9 * s8;
+        let w9_y = w8_y + qd9;
+        let w9_z = s9 * w8_x + c9 * w8_z;
+        let w9_z_d0 = s9 * w8_x_d0 + c9 * w6_z_d0;
+        let w9_z_d1 = s9 * w8_x_d1 + c9 * w6_z_d1;
+        let w9_z_d4 = c9 * w6_z_d4 - s9 * neg_w8_x_d4;
+        let w9_z_d5 = s9 * s8;
+        let v9_x = c9 * (v8_x - w8_y.scale(0.04)) - s9 * v8_z;
+        let v9_x_d0 = c9 * (v8_x_d0 - w8_y_d0.scale(0.04)) - s9 * v8_z_d0;
+        let v9_x_d1 = c9 * (v8_x_d1 - w8_y_d1.scale(0.04)) - s9 * v8_z_d1;
+        let v9_x_d2 = c9 * (v8_x_d2 - w8_y_d1.scale(0.04)) - s9 * v8_z_d2;
+        let v9_x_d4 = c9 * (v8_x_d4 - w8_y_d4.scale(0.04));
+        let v9_x_d5 = c9 * (v8_x_d5 - c8.scale(0.04)) - s9 * v8_z_d5;
+        let v9_x_d6 = s9.scale(0.02) - c9 * c8.scale(0.04);
+        let v9_y = v8_y + w8_x.scale(0.04);
+        let v9_y_d0 = v8_y_d0 + w8_x_d0.scale(0.04);
+        let v9_y_d1 = v8_y_d1 + w8_x_d1.scale(0.04);
+        let v9_y_d2 = v8_y_d2 + w8_x_d1.scale(0.04);
+        let v9_y_d4 = v8_y_d4 - neg_w8_x_d4.scale(0.04);
+        let v9_y_d5 = s8.scale(0.04) - neg_v8_y_d5;
+        let v9_y_d6 = s8.scale(0.04);
+        let v9_z = s9 * (v8_x - w8_y.scale(0.04)) + c9 * v8_z;
+        let v9_z_d0 = s9 * (v8_x_d0 - w8_y_d0.scale(0.04)) + c9 * v8_z_d0;
+        let v9_z_d1 = s9 * (v8_x_d1 - w8_y_d1.scale(0.04)) + c9 * v8_z_d1;
+        let v9_z_d2 = s9 * (v8_x_d2 - w8_y_d1.scale(0.04)) + c9 * v8_z_d2;
+        let v9_z_d4 = s9 * (v8_x_d4 - w8_y_d4.scale(0.04));
+        let v9_z_d5 = s9 * (v8_x_d5 - c8.scale(0.04)) + c9 * v8_z_d5;
+        let neg_v9_z_d6 = s9 * c8.scale(0.04) + c9.scale(0.02);
+        let aw9_x = c9 * aw8_x - s9 * aw6_z - w9_z * qd9;
+        let aw9_x_d0 = c9 * aw8_x_d0 - s9 * aw6_z_d0 - w9_z_d0 * qd9;
+        let aw9_x_d1 = c9 * aw8_x_d1 - s9 * aw6_z_d1 - w9_z_d1 * qd9;
+        let aw9_x_d2 = c9 * aw8_x_d2 - s9 * aw6_z_d2 - w9_z_d1 * qd9;
+        let aw9_x_d4 = c9 * aw8_x_d4 - s9 * aw6_z_d4 - w9_z_d4 * qd9;
+        let aw9_x_d5 = c9 * aw8_x_d5 - s9 * w6_x - w9_z_d5 * qd9;
+        let aw9_x_d6 = c9 * aw8_x_d6 - s9 * w6_x - w9_z_d5 * qd9;
+        let aw9_x_d8 = c9 * w8_y - c9 * qd9;
+        let aw9_z = s9 * aw8_x + c9 * aw6_z + w9_x * qd9;
+        let aw9_z_d0 = s9 * aw8_x_d0 + c9 * aw6_z_d0 + w9_x_d0 * qd9;
+        let aw9_z_d1 = s9 * aw8_x_d1 + c9 * aw6_z_d1 + w9_x_d1 * qd9;
+        let aw9_z_d2 = s9 * aw8_x_d2 + c9 * aw6_z_d2 + w9_x_d1 * qd9;
+        let aw9_z_d4 = s9 * aw8_x_d4 + c9 * aw6_z_d4 - neg_w9_x_d4 * qd9;
+        let aw9_z_d5 = s9 * aw8_x_d5 + c9 * w6_x + w9_x_d5 * qd9;
+        let aw9_z_d6 = s9 * aw8_x_d6 + c9 * w6_x + w9_x_d5 * qd9;
+        let aw9_z_d8 = s9 * w8_y - s9 * qd9;
+        let av9_x = c9 * (av8_x + neg_aw8_y.scale(0.04)) - s9 * av8_z - v9_z * qd9;
+        let av9_x_d0 = c9 * (av8_x_d0 - aw8_y_d0.scale(0.04)) - s9 * av8_z_d0 - v9_z_d0 * qd9;
+        let av9_x_d1 = c9 * (av8_x_d1 + neg_aw8_y_d1.scale(0.04)) - s9 * av8_z_d1 - v9_z_d1 * qd9;
+        let av9_x_d2 = c9 * (av8_x_d2 - aw8_y_d2.scale(0.04)) - s9 * av8_z_d2 - v9_z_d2 * qd9;
+        let av9_x_d4 = c9 * (av8_x_d4 - aw8_y_d4.scale(0.04)) - s9 * av8_z_d4 - v9_z_d4 * qd9;
+        let av9_x_d5 = c9 * (av8_x_d5 - aw8_y_d5.scale(0.04)) - s9 * av6_z_d5 - v9_z_d5 * qd9;
+        let av9_x_d6 = c9 * (av8_x_d6 - aw8_y_d6.scale(0.04)) - s9 * v6_x + neg_v9_z_d6 * qd9;
+        let av9_x_d8 = c9 * (v8_y + w8_x.scale(0.04));
+        let av9_y = av8_y + aw8_x.scale(0.04);
+        let av9_y_d0 = av8_y_d0 + aw8_x_d0.scale(0.04);
+        let av9_y_d1 = av8_y_d1 + aw8_x_d1.scale(0.04);
+        let av9_y_d2 = av8_y_d2 + aw8_x_d2.scale(0.04);
+        let av9_y_d4 = av8_y_d4 + aw8_x_d4.scale(0.04);
+        let av9_y_d5 = av8_y_d5 + aw8_x_d5.scale(0.04);
+        let av9_y_d6 = av8_y_d6 + aw8_x_d6.scale(0.04);
+        let av9_y_d8 = w8_y.scale(0.04) - v8_x;
+        let av9_z = s9 * (av8_x + neg_aw8_y.scale(0.04)) + c9 * av8_z + v9_x * qd9;
+        let av9_z_d0 = s9 * (av8_x_d0 - aw8_y_d0.scale(0.04)) + c9 * av8_z_d0 + v9_x_d0 * qd9;
+        let av9_z_d1 = s9 * (av8_x_d1 + neg_aw8_y_d1.scale(0.04)) + c9 * av8_z_d1 + v9_x_d1 * qd9;
+        let av9_z_d2 = s9 * (av8_x_d2 - aw8_y_d2.scale(0.04)) + c9 * av8_z_d2 + v9_x_d2 * qd9;
+        let av9_z_d4 = s9 * (av8_x_d4 - aw8_y_d4.scale(0.04)) + c9 * av8_z_d4 + v9_x_d4 * qd9;
+        let av9_z_d5 = s9 * (av8_x_d5 - aw8_y_d5.scale(0.04)) + c9 * av6_z_d5 + v9_x_d5 * qd9;
+        let av9_z_d6 = s9 * (av8_x_d6 - aw8_y_d6.scale(0.04)) + c9 * v6_x + v9_x_d6 * qd9;
+        let av9_z_d8 = s9 * (v8_y + w8_x.scale(0.04));
+        let lw9_x = w9_x.scale(0.0003);
+        let lw9_x_d0 = w9_x_d0.scale(0.0003);
+        let lw9_x_d1 = w9_x_d1.scale(0.0003);
+        let neg_lw9_x_d4 = neg_w9_x_d4.scale(0.0003);
+        let lw9_x_d5 = w9_x_d5.scale(0.0003);
+        let neg_lw9_x_d8 = s9.scale(0.0003);
+        let lw9_y = w9_y.scale(0.0005125) - v9_z.scale(0.0075);
+        let lw9_y_d0 = w8_y_d0.scale(0.0005125) - v9_z_d0.scale(0.0075);
+        let lw9_y_d1 = w8_y_d1.scale(0.0005125) - v9_z_d1.scale(0.0075);
+        let lw9_y_d2 = w8_y_d1.scale(0.0005125) - v9_z_d2.scale(0.0075);
+        let lw9_y_d4 = w8_y_d4.scale(0.0005125) - v9_z_d4.scale(0.0075);
+        let lw9_y_d5 = c8.scale(0.0005125) - v9_z_d5.scale(0.0075);
+        let lw9_y_d6 = c8.scale(0.0005125) + neg_v9_z_d6.scale(0.0075);
+        let lw9_z = w9_z.scale(0.0005125) + v9_y.scale(0.0075);
+        let lw9_z_d0 = w9_z_d0.scale(0.0005125) + v9_y_d0.scale(0.0075);
+        let lw9_z_d1 = w9_z_d1.scale(0.0005125) + v9_y_d1.scale(0.0075);
+        let lw9_z_d2 = w9_z_d1.scale(0.0005125) + v9_y_d2.scale(0.0075);
+        let lw9_z_d4 = w9_z_d4.scale(0.0005125) + v9_y_d4.scale(0.0075);
+        let lw9_z_d5 = w9_z_d5.scale(0.0005125) + v9_y_d5.scale(0.0075);
+        let lw9_z_d6 = w9_z_d5.scale(0.0005125) + v9_y_d6.scale(0.0075);
+        let lw9_z_d8 = c9.scale(0.0005125);
+        let pv9_x = v9_x.scale(0.5);
+        let pv9_x_d0 = v9_x_d0.scale(0.5);
+        let pv9_x_d1 = v9_x_d1.scale(0.5);
+        let pv9_x_d2 = v9_x_d2.scale(0.5);
+        let pv9_x_d4 = v9_x_d4.scale(0.5);
+        let pv9_x_d5 = v9_x_d5.scale(0.5);
+        let pv9_x_d6 = v9_x_d6.scale(0.5);
+        let pv9_y = v9_y.scale(0.5) + w9_z.scale(0.0075);
+        let pv9_y_d0 = v9_y_d0.scale(0.5) + w9_z_d0.scale(0.0075);
+        let pv9_y_d1 = v9_y_d1.scale(0.5) + w9_z_d1.scale(0.0075);
+        let pv9_y_d2 = v9_y_d2.scale(0.5) + w9_z_d1.scale(0.0075);
+        let pv9_y_d4 = v9_y_d4.scale(0.5) + w9_z_d4.scale(0.0075);
+        let pv9_y_d5 = v9_y_d5.scale(0.5) + w9_z_d5.scale(0.0075);
+        let pv9_y_d6 = v9_y_d6.scale(0.5) + w9_z_d5.scale(0.0075);
+        let pv9_y_d8 = c9.scale(0.0075);
+        let pv9_z = v9_z.scale(0.5) - w9_y.scale(0.0075);
+        let pv9_z_d0 = v9_z_d0.scale(0.5) - w8_y_d0.scale(0.0075);
+        let pv9_z_d1 = v9_z_d1.scale(0.5) - w8_y_d1.scale(0.0075);
+        let pv9_z_d2 = v9_z_d2.scale(0.5) - w8_y_d1.scale(0.0075);
+        let pv9_z_d4 = v9_z_d4.scale(0.5) - w8_y_d4.scale(0.0075);
+        let pv9_z_d5 = v9_z_d5.scale(0.5) - c8.scale(0.0075);
+        let neg_pv9_z_d6 = neg_v9_z_d6.scale(0.5) + c8.scale(0.0075);
+        let w10_x = w9_x + qd10;
+        let w10_y = c10 * w9_y + s10 * w9_z;
+        let w10_y_d0 = c10 * w8_y_d0 + s10 * w9_z_d0;
+        let w10_y_d1 = c10 * w8_y_d1 + s10 * w9_z_d1;
+        let w10_y_d4 = c10 * w8_y_d4 + s10 * w9_z_d4;
+        let w10_y_d5 = c10 * c8 + s10 * w9_z_d5;
+        let w10_y_d8 = s10 * c9;
+        let w10_z = c10 * w9_z - s10 * w9_y;
+        let w10_z_d0 = c10 * w9_z_d0 - s10 * w8_y_d0;
+        let w10_z_d1 = c10 * w9_z_d1 - s10 * w8_y_d1;
+        let w10_z_d4 = c10 * w9_z_d4 - s10 * w8_y_d4;
+        let w10_z_d5 = c10 * w9_z_d5 - s10 * c8;
+        let w10_z_d8 = c10 * c9;
+        let v10_y = c10 * (v9_y + w9_z.scale(0.03)) + s10 * (v9_z - w9_y.scale(0.03));
+        let v10_y_d0 =
+            c10 * (v9_y_d0 + w9_z_d0.scale(0.03)) + s10 * (v9_z_d0 - w8_y_d0.scale(0.03));
+        let v10_y_d1 =
+            c10 * (v9_y_d1 + w9_z_d1.scale(0.03)) + s10 * (v9_z_d1 - w8_y_d1.scale(0.03));
+        let v10_y_d2 =
+            c10 * (v9_y_d2 + w9_z_d1.scale(0.03)) + s10 * (v9_z_d2 - w8_y_d1.scale(0.03));
+        let v10_y_d4 =
+            c10 * (v9_y_d4 + w9_z_d4.scale(0.03)) + s10 * (v9_z_d4 - w8_y_d4.scale(0.03));
+        let v10_y_d5 = c10 * (v9_y_d5 + w9_z_d5.scale(0.03)) + s10 * (v9_z_d5 - c8.scale(0.03));
+        let v10_y_d6 = c10 * (v9_y_d6 + w9_z_d5.scale(0.03)) - s10 * (neg_v9_z_d6 + c8.scale(0.03));
+        let v10_y_d8 = c10 * c9.scale(0.03);
+        let neg_v10_y_d9 = s10.scale(0.03);
+        let v10_z = c10 * (v9_z - w9_y.scale(0.03)) - s10 * (v9_y + w9_z.scale(0.03));
+        let v10_z_d0 =
+            c10 * (v9_z_d0 - w8_y_d0.scale(0.03)) - s10 * (v9_y_d0 + w9_z_d0.scale(0.03));
+        let v10_z_d1 =
+            c10 * (v9_z_d1 - w8_y_d1.scale(0.03)) - s10 * (v9_y_d1 + w9_z_d1.scale(0.03));
+        let v10_z_d2 =
+            c10 * (v9_z_d2 - w8_y_d1.scale(0.03)) - s10 * (v9_y_d2 + w9_z_d1.scale(0.03));
+        let v10_z_d4 =
+            c10 * (v9_z_d4 - w8_y_d4.scale(0.03)) - s10 * (v9_y_d4 + w9_z_d4.scale(0.03));
+        let v10_z_d5 = c10 * (v9_z_d5 - c8.scale(0.03)) - s10 * (v9_y_d5 + w9_z_d5.scale(0.03));
+        let neg_v10_z_d6 =
+            s10 * (v9_y_d6 + w9_z_d5.scale(0.03)) + c10 * (neg_v9_z_d6 + c8.scale(0.03));
+        let neg_v10_z_d8 = s10 * c9.scale(0.03);
+        let neg_v10_z_d9 = c10.scale(0.03);
+        let aw10_y = s10 * aw9_z - c10 * neg_aw8_y + w10_z * qd10;
+        let aw10_y_d0 = c10 * aw8_y_d0 + s10 * aw9_z_d0 + w10_z_d0 * qd10;
+        let aw10_y_d1 = s10 * aw9_z_d1 - c10 * neg_aw8_y_d1 + w10_z_d1 * qd10;
+        let aw10_y_d2 = c10 * aw8_y_d2 + s10 * aw9_z_d2 + w10_z_d1 * qd10;
+        let aw10_y_d4 = c10 * aw8_y_d4 + s10 * aw9_z_d4 + w10_z_d4 * qd10;
+        let aw10_y_d5 = c10 * aw8_y_d5 + s10 * aw9_z_d5 + w10_z_d5 * qd10;
+        let aw10_y_d6 = c10 * aw8_y_d6 + s10 * aw9_z_d6 + w10_z_d5 * qd10;
+        let aw10_y_d8 = s10 * aw9_z_d8 - c10 * w8_x + w10_z_d8 * qd10;
+        let aw10_y_d9 = s10 * w9_x - s10 * qd10;
+        let aw10_z = s10 * neg_aw8_y + c10 * aw9_z - w10_y * qd10;
+        let aw10_z_d0 = c10 * aw9_z_d0 - s10 * aw8_y_d0 - w10_y_d0 * qd10;
+        let aw10_z_d1 = s10 * neg_aw8_y_d1 + c10 * aw9_z_d1 - w10_y_d1 * qd10;
+        let aw10_z_d2 = c10 * aw9_z_d2 - s10 * aw8_y_d2 - w10_y_d1 * qd10;
+        let aw10_z_d4 = c10 * aw9_z_d4 - s10 * aw8_y_d4 - w10_y_d4 * qd10;
+        let aw10_z_d5 = c10 * aw9_z_d5 - s10 * aw8_y_d5 - w10_y_d5 * qd10;
+        let aw10_z_d6 = c10 * aw9_z_d6 - s10 * aw8_y_d6 - w10_y_d5 * qd10;
+        let aw10_z_d8 = s10 * w8_x + c10 * aw9_z_d8 - w10_y_d8 * qd10;
+        let aw10_z_d9 = c10 * w9_x - c10 * qd10;
+        let av10_y = c10 * (av9_y + aw9_z.scale(0.03))
+            + s10 * (av9_z + neg_aw8_y.scale(0.03))
+            + v10_z * qd10;
+        let av10_y_d0 = c10 * (av9_y_d0 + aw9_z_d0.scale(0.03))
+            + s10 * (av9_z_d0 - aw8_y_d0.scale(0.03))
+            + v10_z_d0 * qd10;
+        let av10_y_d1 = c10 * (av9_y_d1 + aw9_z_d1.scale(0.03))
+            + s10 * (av9_z_d1 + neg_aw8_y_d1.scale(0.03))
+            + v10_z_d1 * qd10;
+        let av10_y_d2 = c10 * (av9_y_d2 + aw9_z_d2.scale(0.03))
+            + s10 * (av9_z_d2 - aw8_y_d2.scale(0.03))
+            + v10_z_d2 * qd10;
+        let av10_y_d4 = c10 * (av9_y_d4 + aw9_z_d4.scale(0.03))
+            + s10 * (av9_z_d4 - aw8_y_d4.scale(0.03))
+            + v10_z_d4 * qd10;
+        let av10_y_d5 = c10 * (av9_y_d5 + aw9_z_d5.scale(0.03))
+            + s10 * (av9_z_d5 - aw8_y_d5.scale(0.03))
+            + v10_z_d5 * qd10;
+        let av10_y_d6 = c10 * (av9_y_d6 + aw9_z_d6.scale(0.03))
+            + s10 * (av9_z_d6 - aw8_y_d6.scale(0.03))
+            - neg_v10_z_d6 * qd10;
+        let av10_y_d8 = c10 * (av9_y_d8 + aw9_z_d8.scale(0.03))
+            + s10 * (av9_z_d8 + w8_x.scale(0.03))
+            - neg_v10_z_d8 * qd10;
+        let av10_y_d9 = c10 * w9_x.scale(0.03) + s10 * v9_x - neg_v10_z_d9 * qd10;
+        let av10_z = c10 * (av9_z + neg_aw8_y.scale(0.03))
+            - s10 * (av9_y + aw9_z.scale(0.03))
+            - v10_y * qd10;
+        let av10_z_d0 = c10 * (av9_z_d0 - aw8_y_d0.scale(0.03))
+            - s10 * (av9_y_d0 + aw9_z_d0.scale(0.03))
+            - v10_y_d0 * qd10;
+        let av10_z_d1 = c10 * (av9_z_d1 + neg_aw8_y_d1.scale(0.03))
+            - s10 * (av9_y_d1 + aw9_z_d1.scale(0.03))
+            - v10_y_d1 * qd10;
+        let av10_z_d2 = c10 * (av9_z_d2 - aw8_y_d2.scale(0.03))
+            - s10 * (av9_y_d2 + aw9_z_d2.scale(0.03))
+            - v10_y_d2 * qd10;
+        let av10_z_d4 = c10 * (av9_z_d4 - aw8_y_d4.scale(0.03))
+            - s10 * (av9_y_d4 + aw9_z_d4.scale(0.03))
+            - v10_y_d4 * qd10;
+        let av10_z_d5 = c10 * (av9_z_d5 - aw8_y_d5.scale(0.03))
+            - s10 * (av9_y_d5 + aw9_z_d5.scale(0.03))
+            - v10_y_d5 * qd10;
+        let av10_z_d6 = c10 * (av9_z_d6 - aw8_y_d6.scale(0.03))
+            - s10 * (av9_y_d6 + aw9_z_d6.scale(0.03))
+            - v10_y_d6 * qd10;
+        let av10_z_d8 = c10 * (av9_z_d8 + w8_x.scale(0.03))
+            - s10 * (av9_y_d8 + aw9_z_d8.scale(0.03))
+            - v10_y_d8 * qd10;
+        let av10_z_d9 = c10 * v9_x - s10 * w9_x.scale(0.03) + neg_v10_y_d9 * qd10;
+        let lw10_x = w10_x.scale(0.003);
+        let lw10_x_d0 = w9_x_d0.scale(0.003);
+        let lw10_x_d1 = w9_x_d1.scale(0.003);
+        let neg_lw10_x_d4 = neg_w9_x_d4.scale(0.003);
+        let lw10_x_d5 = w9_x_d5.scale(0.003);
+        let neg_lw10_x_d8 = s9.scale(0.003);
+        let lw10_y = w10_y.scale(0.013) - v10_z.scale(0.15);
+        let lw10_y_d0 = w10_y_d0.scale(0.013) - v10_z_d0.scale(0.15);
+        let lw10_y_d1 = w10_y_d1.scale(0.013) - v10_z_d1.scale(0.15);
+        let lw10_y_d2 = w10_y_d1.scale(0.013) - v10_z_d2.scale(0.15);
+        let lw10_y_d4 = w10_y_d4.scale(0.013) - v10_z_d4.scale(0.15);
+        let lw10_y_d5 = w10_y_d5.scale(0.013) - v10_z_d5.scale(0.15);
+        let lw10_y_d6 = w10_y_d5.scale(0.013) + neg_v10_z_d6.scale(0.15);
+        let lw10_y_d8 = w10_y_d8.scale(0.013) + neg_v10_z_d8.scale(0.15);
+        let lw10_y_d9 = c10.scale(0.013) + neg_v10_z_d9.scale(0.15);
+        let lw10_z = w10_z.scale(0.013) + v10_y.scale(0.15);
+        let lw10_z_d0 = w10_z_d0.scale(0.013) + v10_y_d0.scale(0.15);
+        let lw10_z_d1 = w10_z_d1.scale(0.013) + v10_y_d1.scale(0.15);
+        let lw10_z_d2 = w10_z_d1.scale(0.013) + v10_y_d2.scale(0.15);
+        let lw10_z_d4 = w10_z_d4.scale(0.013) + v10_y_d4.scale(0.15);
+        let lw10_z_d5 = w10_z_d5.scale(0.013) + v10_y_d5.scale(0.15);
+        let lw10_z_d6 = w10_z_d5.scale(0.013) + v10_y_d6.scale(0.15);
+        let lw10_z_d8 = w10_z_d8.scale(0.013) + v10_y_d8.scale(0.15);
+        let neg_lw10_z_d9 = s10.scale(0.013) + neg_v10_y_d9.scale(0.15);
+        let pv10_x = v9_x.scale(2.5);
+        let pv10_x_d0 = v9_x_d0.scale(2.5);
+        let pv10_x_d1 = v9_x_d1.scale(2.5);
+        let pv10_x_d2 = v9_x_d2.scale(2.5);
+        let pv10_x_d4 = v9_x_d4.scale(2.5);
+        let pv10_x_d5 = v9_x_d5.scale(2.5);
+        let pv10_x_d6 = v9_x_d6.scale(2.5);
+        let pv10_y = v10_y.scale(2.5) + w10_z.scale(0.15);
+        let pv10_y_d0 = v10_y_d0.scale(2.5) + w10_z_d0.scale(0.15);
+        let pv10_y_d1 = v10_y_d1.scale(2.5) + w10_z_d1.scale(0.15);
+        let pv10_y_d2 = v10_y_d2.scale(2.5) + w10_z_d1.scale(0.15);
+        let pv10_y_d4 = v10_y_d4.scale(2.5) + w10_z_d4.scale(0.15);
+        let pv10_y_d5 = v10_y_d5.scale(2.5) + w10_z_d5.scale(0.15);
+        let pv10_y_d6 = v10_y_d6.scale(2.5) + w10_z_d5.scale(0.15);
+        let pv10_y_d8 = v10_y_d8.scale(2.5) + w10_z_d8.scale(0.15);
+        let neg_pv10_y_d9 = neg_v10_y_d9.scale(2.5) + s10.scale(0.15);
+        let pv10_z = v10_z.scale(2.5) - w10_y.scale(0.15);
+        let pv10_z_d0 = v10_z_d0.scale(2.5) - w10_y_d0.scale(0.15);
+        let pv10_z_d1 = v10_z_d1.scale(2.5) - w10_y_d1.scale(0.15);
+        let pv10_z_d2 = v10_z_d2.scale(2.5) - w10_y_d1.scale(0.15);
+        let pv10_z_d4 = v10_z_d4.scale(2.5) - w10_y_d4.scale(0.15);
+        let pv10_z_d5 = v10_z_d5.scale(2.5) - w10_y_d5.scale(0.15);
+        let neg_pv10_z_d6 = neg_v10_z_d6.scale(2.5) + w10_y_d5.scale(0.15);
+        let neg_pv10_z_d8 = neg_v10_z_d8.scale(2.5) + w10_y_d8.scale(0.15);
+        let neg_pv10_z_d9 = neg_v10_z_d9.scale(2.5) + c10.scale(0.15);
+        let n10_x = aw9_x.scale(0.003)
+            + (w10_y * lw10_z - w10_z * lw10_y + (v10_y * pv10_z - v10_z * pv10_y));
+        let n10_x_d0 = aw9_x_d0.scale(0.003)
+            + (w10_y_d0 * lw10_z + w10_y * lw10_z_d0 - (w10_z_d0 * lw10_y + w10_z * lw10_y_d0)
+                + (v10_y_d0 * pv10_z + v10_y * pv10_z_d0
+                    - (v10_z_d0 * pv10_y + v10_z * pv10_y_d0)));
+        let n10_x_d1 = aw9_x_d1.scale(0.003)
+            + (w10_y_d1 * lw10_z + w10_y * lw10_z_d1 - (w10_z_d1 * lw10_y + w10_z * lw10_y_d1)
+                + (v10_y_d1 * pv10_z + v10_y * pv10_z_d1
+                    - (v10_z_d1 * pv10_y + v10_z * pv10_y_d1)));
+        let n10_x_d2 = aw9_x_d2.scale(0.003)
+            + (w10_y_d1 * lw10_z + w10_y * lw10_z_d2 - (w10_z_d1 * lw10_y + w10_z * lw10_y_d2)
+                + (v10_y_d2 * pv10_z + v10_y * pv10_z_d2
+                    - (v10_z_d2 * pv10_y + v10_z * pv10_y_d2)));
+        let n10_x_d4 = aw9_x_d4.scale(0.003)
+            + (w10_y_d4 * lw10_z + w10_y * lw10_z_d4 - (w10_z_d4 * lw10_y + w10_z * lw10_y_d4)
+                + (v10_y_d4 * pv10_z + v10_y * pv10_z_d4
+                    - (v10_z_d4 * pv10_y + v10_z * pv10_y_d4)));
+        let n10_x_d5 = aw9_x_d5.scale(0.003)
+            + (w10_y_d5 * lw10_z + w10_y * lw10_z_d5 - (w10_z_d5 * lw10_y + w10_z * lw10_y_d5)
+                + (v10_y_d5 * pv10_z + v10_y * pv10_z_d5
+                    - (v10_z_d5 * pv10_y + v10_z * pv10_y_d5)));
+        let n10_x_d6 = aw9_x_d6.scale(0.003)
+            + (w10_y_d5 * lw10_z + w10_y * lw10_z_d6 - (w10_z_d5 * lw10_y + w10_z * lw10_y_d6)
+                + (v10_y_d6 * pv10_z
+                    - v10_y * neg_pv10_z_d6
+                    - (v10_z * pv10_y_d6 - neg_v10_z_d6 * pv10_y)));
+        let n10_x_d8 = aw9_x_d8.scale(0.003)
+            + (w10_y_d8 * lw10_z + w10_y * lw10_z_d8 - (w10_z_d8 * lw10_y + w10_z * lw10_y_d8)
+                + (v10_y_d8 * pv10_z
+                    - v10_y * neg_pv10_z_d8
+                    - (v10_z * pv10_y_d8 - neg_v10_z_d8 * pv10_y)));
+        let n10_x_d9 = c10 * lw10_z - w10_y * neg_lw10_z_d9 - (w10_z * lw10_y_d9 - s10 * lw10_y)
+            + (neg_v10_z_d9 * pv10_y + v10_z * neg_pv10_y_d9
+                - (neg_v10_y_d9 * pv10_z + v10_y * neg_pv10_z_d9))
+            - w9_z.scale(0.003);
+        let n10_y = aw10_y.scale(0.013) - av10_z.scale(0.15)
+            + (w10_z * lw10_x - w10_x * lw10_z + (v10_z * pv10_x - v9_x * pv10_z));
+        let n10_y_d0 = aw10_y_d0.scale(0.013) - av10_z_d0.scale(0.15)
+            + (w10_z_d0 * lw10_x + w10_z * lw10_x_d0 - (w9_x_d0 * lw10_z + w10_x * lw10_z_d0)
+                + (v10_z_d0 * pv10_x + v10_z * pv10_x_d0 - (v9_x_d0 * pv10_z + v9_x * pv10_z_d0)));
+        let n10_y_d1 = aw10_y_d1.scale(0.013) - av10_z_d1.scale(0.15)
+            + (w10_z_d1 * lw10_x + w10_z * lw10_x_d1 - (w9_x_d1 * lw10_z + w10_x * lw10_z_d1)
+                + (v10_z_d1 * pv10_x + v10_z * pv10_x_d1 - (v9_x_d1 * pv10_z + v9_x * pv10_z_d1)));
+        let n10_y_d2 = aw10_y_d2.scale(0.013) - av10_z_d2.scale(0.15)
+            + (w10_z_d1 * lw10_x + w10_z * lw10_x_d1 - (w9_x_d1 * lw10_z + w10_x * lw10_z_d2)
+                + (v10_z_d2 * pv10_x + v10_z * pv10_x_d2 - (v9_x_d2 * pv10_z + v9_x * pv10_z_d2)));
+        let n10_y_d4 = aw10_y_d4.scale(0.013) - av10_z_d4.scale(0.15)
+            + (w10_z_d4 * lw10_x
+                - w10_z * neg_lw10_x_d4
+                - (w10_x * lw10_z_d4 - neg_w9_x_d4 * lw10_z)
+                + (v10_z_d4 * pv10_x + v10_z * pv10_x_d4 - (v9_x_d4 * pv10_z + v9_x * pv10_z_d4)));
+        let n10_y_d5 = aw10_y_d5.scale(0.013) - av10_z_d5.scale(0.15)
+            + (w10_z_d5 * lw10_x + w10_z * lw10_x_d5 - (w9_x_d5 * lw10_z + w10_x * lw10_z_d5)
+                + (v10_z_d5 * pv10_x + v10_z * pv10_x_d5 - (v9_x_d5 * pv10_z + v9_x * pv10_z_d5)));
+        let n10_y_d6 = aw10_y_d6.scale(0.013) - av10_z_d6.scale(0.15)
+            + (w10_z_d5 * lw10_x + w10_z * lw10_x_d5 - (w9_x_d5 * lw10_z + w10_x * lw10_z_d6)
+                + (v10_z * pv10_x_d6
+                    - neg_v10_z_d6 * pv10_x
+                    - (v9_x_d6 * pv10_z - v9_x * neg_pv10_z_d6)));
+        let n10_y_d8 = aw10_y_d8.scale(0.013) - av10_z_d8.scale(0.15)
+            + (w10_z_d8 * lw10_x - w10_z * neg_lw10_x_d8 - (w10_x * lw10_z_d8 - s9 * lw10_z)
+                + (v9_x * neg_pv10_z_d8 - neg_v10_z_d8 * pv10_x));
+        let n10_y_d9 = aw10_y_d9.scale(0.013) - av10_z_d9.scale(0.15)
+            + (w10_x * neg_lw10_z_d9 - s10 * lw10_x
+                + (v9_x * neg_pv10_z_d9 - neg_v10_z_d9 * pv10_x));
+        let n10_y_d10 = w10_z.scale(0.013) + v10_y.scale(0.15) + (w10_z.scale(0.003) - lw10_z);
+        let n10_z = aw10_z.scale(0.013)
+            + av10_y.scale(0.15)
+            + (w10_x * lw10_y - w10_y * lw10_x + (v9_x * pv10_y - v10_y * pv10_x));
+        let n10_z_d0 = aw10_z_d0.scale(0.013)
+            + av10_y_d0.scale(0.15)
+            + (w9_x_d0 * lw10_y + w10_x * lw10_y_d0 - (w10_y_d0 * lw10_x + w10_y * lw10_x_d0)
+                + (v9_x_d0 * pv10_y + v9_x * pv10_y_d0 - (v10_y_d0 * pv10_x + v10_y * pv10_x_d0)));
+        let n10_z_d1 = aw10_z_d1.scale(0.013)
+            + av10_y_d1.scale(0.15)
+            + (w9_x_d1 * lw10_y + w10_x * lw10_y_d1 - (w10_y_d1 * lw10_x + w10_y * lw10_x_d1)
+                + (v9_x_d1 * pv10_y + v9_x * pv10_y_d1 - (v10_y_d1 * pv10_x + v10_y * pv10_x_d1)));
+        let n10_z_d2 = aw10_z_d2.scale(0.013)
+            + av10_y_d2.scale(0.15)
+            + (w9_x_d1 * lw10_y + w10_x * lw10_y_d2 - (w10_y_d1 * lw10_x + w10_y * lw10_x_d1)
+                + (v9_x_d2 * pv10_y + v9_x * pv10_y_d2 - (v10_y_d2 * pv10_x + v10_y * pv10_x_d2)));
+        let n10_z_d4 = aw10_z_d4.scale(0.013)
+            + av10_y_d4.scale(0.15)
+            + (w10_x * lw10_y_d4
+                - neg_w9_x_d4 * lw10_y
+                - (w10_y_d4 * lw10_x - w10_y * neg_lw10_x_d4)
+                + (v9_x_d4 * pv10_y + v9_x * pv10_y_d4 - (v10_y_d4 * pv10_x + v10_y * pv10_x_d4)));
+        let n10_z_d5 = aw10_z_d5.scale(0.013)
+            + av10_y_d5.scale(0.15)
+            + (w9_x_d5 * lw10_y + w10_x * lw10_y_d5 - (w10_y_d5 * lw10_x + w10_y * lw10_x_d5)
+                + (v9_x_d5 * pv10_y + v9_x * pv10_y_d5 - (v10_y_d5 * pv10_x + v10_y * pv10_x_d5)));
+        let n10_z_d6 = aw10_z_d6.scale(0.013)
+            + av10_y_d6.scale(0.15)
+            + (w9_x_d5 * lw10_y + w10_x * lw10_y_d6 - (w10_y_d5 * lw10_x + w10_y * lw10_x_d5)
+                + (v9_x_d6 * pv10_y + v9_x * pv10_y_d6 - (v10_y_d6 * pv10_x + v10_y * pv10_x_d6)));
+        let n10_z_d8 = aw10_z_d8.scale(0.013)
+            + av10_y_d8.scale(0.15)
+            + (w10_x * lw10_y_d8 - s9 * lw10_y - (w10_y_d8 * lw10_x - w10_y * neg_lw10_x_d8)
+                + (v9_x * pv10_y_d8 - v10_y_d8 * pv10_x));
+        let n10_z_d9 = aw10_z_d9.scale(0.013)
+            + av10_y_d9.scale(0.15)
+            + (w10_x * lw10_y_d9 - c10 * lw10_x + (neg_v10_y_d9 * pv10_x - v9_x * neg_pv10_y_d9));
+        let n10_z_d10 = v10_z.scale(0.15) - w10_y.scale(0.013) + (lw10_y - w10_y.scale(0.003));
+        let f10_x = av9_x.scale(2.5) + (w10_y * pv10_z - w10_z * pv10_y);
+        let f10_x_d0 = av9_x_d0.scale(2.5)
+            + (w10_y_d0 * pv10_z + w10_y * pv10_z_d0 - (w10_z_d0 * pv10_y + w10_z * pv10_y_d0));
+        let f10_x_d1 = av9_x_d1.scale(2.5)
+            + (w10_y_d1 * pv10_z + w10_y * pv10_z_d1 - (w10_z_d1 * pv10_y + w10_z * pv10_y_d1));
+        let f10_x_d2 = av9_x_d2.scale(2.5)
+            + (w10_y_d1 * pv10_z + w10_y * pv10_z_d2 - (w10_z_d1 * pv10_y + w10_z * pv10_y_d2));
+        let f10_x_d4 = av9_x_d4.scale(2.5)
+            + (w10_y_d4 * pv10_z + w10_y * pv10_z_d4 - (w10_z_d4 * pv10_y + w10_z * pv10_y_d4));
+        let f10_x_d5 = av9_x_d5.scale(2.5)
+            + (w10_y_d5 * pv10_z + w10_y * pv10_z_d5 - (w10_z_d5 * pv10_y + w10_z * pv10_y_d5));
+        let f10_x_d6 = av9_x_d6.scale(2.5)
+            + (w10_y_d5 * pv10_z - w10_y * neg_pv10_z_d6 - (w10_z_d5 * pv10_y + w10_z * pv10_y_d6));
+        let f10_x_d8 = av9_x_d8.scale(2.5)
+            + (w10_y_d8 * pv10_z - w10_y * neg_pv10_z_d8 - (w10_z_d8 * pv10_y + w10_z * pv10_y_d8));
+        let f10_x_d9 = c10 * pv10_z - w10_y * neg_pv10_z_d9
+            + (s10 * pv10_y + w10_z * neg_pv10_y_d9)
+            - v9_z.scale(2.5);
+        let f10_y = av10_y.scale(2.5) + aw10_z.scale(0.15) + (w10_z * pv10_x - w10_x * pv10_z);
+        let f10_y_d0 = av10_y_d0.scale(2.5)
+            + aw10_z_d0.scale(0.15)
+            + (w10_z_d0 * pv10_x + w10_z * pv10_x_d0 - (w9_x_d0 * pv10_z + w10_x * pv10_z_d0));
+        let f10_y_d1 = av10_y_d1.scale(2.5)
+            + aw10_z_d1.scale(0.15)
+            + (w10_z_d1 * pv10_x + w10_z * pv10_x_d1 - (w9_x_d1 * pv10_z + w10_x * pv10_z_d1));
+        let f10_y_d2 = av10_y_d2.scale(2.5)
+            + aw10_z_d2.scale(0.15)
+            + (w10_z_d1 * pv10_x + w10_z * pv10_x_d2 - (w9_x_d1 * pv10_z + w10_x * pv10_z_d2));
+        let f10_y_d4 = av10_y_d4.scale(2.5)
+            + aw10_z_d4.scale(0.15)
+            + (w10_z_d4 * pv10_x + w10_z * pv10_x_d4 - (w10_x * pv10_z_d4 - neg_w9_x_d4 * pv10_z));
+        let f10_y_d5 = av10_y_d5.scale(2.5)
+            + aw10_z_d5.scale(0.15)
+            + (w10_z_d5 * pv10_x + w10_z * pv10_x_d5 - (w9_x_d5 * pv10_z + w10_x * pv10_z_d5));
+        let f10_y_d6 = av10_y_d6.scale(2.5)
+            + aw10_z_d6.scale(0.15)
+            + (w10_z_d5 * pv10_x + w10_z * pv10_x_d6 - (w9_x_d5 * pv10_z - w10_x * neg_pv10_z_d6));
+        let f10_y_d8 = av10_y_d8.scale(2.5)
+            + aw10_z_d8.scale(0.15)
+            + (w10_z_d8 * pv10_x + (s9 * pv10_z + w10_x * neg_pv10_z_d8));
+        let f10_y_d9 =
+            av10_y_d9.scale(2.5) + aw10_z_d9.scale(0.15) + (w10_x * neg_pv10_z_d9 - s10 * pv10_x);
+        let f10_y_d10 = v10_z.scale(2.5) - w10_y.scale(0.15) - pv10_z;
+        let f10_z = av10_z.scale(2.5) - aw10_y.scale(0.15) + (w10_x * pv10_y - w10_y * pv10_x);
+        let f10_z_d0 = av10_z_d0.scale(2.5) - aw10_y_d0.scale(0.15)
+            + (w9_x_d0 * pv10_y + w10_x * pv10_y_d0 - (w10_y_d0 * pv10_x + w10_y * pv10_x_d0));
+        let f10_z_d1 = av10_z_d1.scale(2.5) - aw10_y_d1.scale(0.15)
+            + (w9_x_d1 * pv10_y + w10_x * pv10_y_d1 - (w10_y_d1 * pv10_x + w10_y * pv10_x_d1));
+        let f10_z_d2 = av10_z_d2.scale(2.5) - aw10_y_d2.scale(0.15)
+            + (w9_x_d1 * pv10_y + w10_x * pv10_y_d2 - (w10_y_d1 * pv10_x + w10_y * pv10_x_d2));
+        let f10_z_d4 = av10_z_d4.scale(2.5) - aw10_y_d4.scale(0.15)
+            + (w10_x * pv10_y_d4 - neg_w9_x_d4 * pv10_y - (w10_y_d4 * pv10_x + w10_y * pv10_x_d4));
+        let f10_z_d5 = av10_z_d5.scale(2.5) - aw10_y_d5.scale(0.15)
+            + (w9_x_d5 * pv10_y + w10_x * pv10_y_d5 - (w10_y_d5 * pv10_x + w10_y * pv10_x_d5));
+        let f10_z_d6 = av10_z_d6.scale(2.5) - aw10_y_d6.scale(0.15)
+            + (w9_x_d5 * pv10_y + w10_x * pv10_y_d6 - (w10_y_d5 * pv10_x + w10_y * pv10_x_d6));
+        let f10_z_d8 = av10_z_d8.scale(2.5) - aw10_y_d8.scale(0.15)
+            + (w10_x * pv10_y_d8 - s9 * pv10_y - w10_y_d8 * pv10_x);
+        let f10_z_d9 =
+            av10_z_d9.scale(2.5) - aw10_y_d9.scale(0.15) - (w10_x * neg_pv10_y_d9 + c10 * pv10_x);
+        let f10_z_d10 = pv10_y - (v10_y.scale(2.5) + w10_z.scale(0.15));
+        let rf10_y = c10 * f10_y - s10 * f10_z;
+        let rf10_y_d0 = c10 * f10_y_d0 - s10 * f10_z_d0;
+        let rf10_y_d1 = c10 * f10_y_d1 - s10 * f10_z_d1;
+        let rf10_y_d2 = c10 * f10_y_d2 - s10 * f10_z_d2;
+        let rf10_y_d4 = c10 * f10_y_d4 - s10 * f10_z_d4;
+        let rf10_y_d5 = c10 * f10_y_d5 - s10 * f10_z_d5;
+        let rf10_y_d6 = c10 * f10_y_d6 - s10 * f10_z_d6;
+        let rf10_y_d8 = c10 * f10_y_d8 - s10 * f10_z_d8;
+        let rf10_y_d9 = c10 * f10_y_d9 - s10 * f10_z_d9;
+        let rf10_y_d10 = c10 * f10_y_d10 - s10 * f10_z_d10;
+        let rf10_z = s10 * f10_y + c10 * f10_z;
+        let rf10_z_d0 = s10 * f10_y_d0 + c10 * f10_z_d0;
+        let rf10_z_d1 = s10 * f10_y_d1 + c10 * f10_z_d1;
+        let rf10_z_d2 = s10 * f10_y_d2 + c10 * f10_z_d2;
+        let rf10_z_d4 = s10 * f10_y_d4 + c10 * f10_z_d4;
+        let rf10_z_d5 = s10 * f10_y_d5 + c10 * f10_z_d5;
+        let rf10_z_d6 = s10 * f10_y_d6 + c10 * f10_z_d6;
+        let rf10_z_d8 = s10 * f10_y_d8 + c10 * f10_z_d8;
+        let rf10_z_d9 = s10 * f10_y_d9 + c10 * f10_z_d9;
+        let rf10_z_d10 = s10 * f10_y_d10 + c10 * f10_z_d10;
+        let n9_x = aw9_x.scale(0.0003)
+            + (w9_y * lw9_z - w9_z * lw9_y + (v9_y * pv9_z - v9_z * pv9_y))
+            + n10_x;
+        let n9_x_d0 = aw9_x_d0.scale(0.0003)
+            + (w8_y_d0 * lw9_z + w9_y * lw9_z_d0 - (w9_z_d0 * lw9_y + w9_z * lw9_y_d0)
+                + (v9_y_d0 * pv9_z + v9_y * pv9_z_d0 - (v9_z_d0 * pv9_y + v9_z * pv9_y_d0)))
+            + n10_x_d0;
+        let n9_x_d1 = aw9_x_d1.scale(0.0003)
+            + (w8_y_d1 * lw9_z + w9_y * lw9_z_d1 - (w9_z_d1 * lw9_y + w9_z * lw9_y_d1)
+                + (v9_y_d1 * pv9_z + v9_y * pv9_z_d1 - (v9_z_d1 * pv9_y + v9_z * pv9_y_d1)))
+            + n10_x_d1;
+        let n9_x_d2 = aw9_x_d2.scale(0.0003)
+            + (w8_y_d1 * lw9_z + w9_y * lw9_z_d2 - (w9_z_d1 * lw9_y + w9_z * lw9_y_d2)
+                + (v9_y_d2 * pv9_z + v9_y * pv9_z_d2 - (v9_z_d2 * pv9_y + v9_z * pv9_y_d2)))
+            + n10_x_d2;
+        let n9_x_d4 = aw9_x_d4.scale(0.0003)
+            + (w8_y_d4 * lw9_z + w9_y * lw9_z_d4 - (w9_z_d4 * lw9_y + w9_z * lw9_y_d4)
+                + (v9_y_d4 * pv9_z + v9_y * pv9_z_d4 - (v9_z_d4 * pv9_y + v9_z * pv9_y_d4)))
+            + n10_x_d4;
+        let n9_x_d5 = aw9_x_d5.scale(0.0003)
+            + (c8 * lw9_z + w9_y * lw9_z_d5 - (w9_z_d5 * lw9_y + w9_z * lw9_y_d5)
+                + (v9_y_d5 * pv9_z + v9_y * pv9_z_d5 - (v9_z_d5 * pv9_y + v9_z * pv9_y_d5)))
+            + n10_x_d5;
+        let n9_x_d6 = aw9_x_d6.scale(0.0003)
+            + (c8 * lw9_z + w9_y * lw9_z_d6 - (w9_z_d5 * lw9_y + w9_z * lw9_y_d6)
+                + (v9_y_d6 * pv9_z
+                    - v9_y * neg_pv9_z_d6
+                    - (v9_z * pv9_y_d6 - neg_v9_z_d6 * pv9_y)))
+            + n10_x_d6;
+        let n9_x_d8 =
+            aw9_x_d8.scale(0.0003) + (w9_y * lw9_z_d8 - c9 * lw9_y - v9_z * pv9_y_d8) + n10_x_d8;
+        let n9_x_d9 =
+            lw9_z - w9_z.scale(0.0005125) - v9_y.scale(0.0075) - w9_z.scale(0.0003) + n10_x_d9;
+        let n9_y = w9_z * lw9_x - w9_x * lw9_z + (v9_z * pv9_x - v9_x * pv9_z)
+            - (neg_aw8_y.scale(0.0005125) + av9_z.scale(0.0075))
+            + (c10 * n10_y - s10 * n10_z - rf10_z.scale(0.03));
+        let n9_y_d0 = aw8_y_d0.scale(0.0005125) - av9_z_d0.scale(0.0075)
+            + (w9_z_d0 * lw9_x + w9_z * lw9_x_d0 - (w9_x_d0 * lw9_z + w9_x * lw9_z_d0)
+                + (v9_z_d0 * pv9_x + v9_z * pv9_x_d0 - (v9_x_d0 * pv9_z + v9_x * pv9_z_d0)))
+            + (c10 * n10_y_d0 - s10 * n10_z_d0 - rf10_z_d0.scale(0.03));
+        let n9_y_d1 = w9_z_d1 * lw9_x + w9_z * lw9_x_d1 - (w9_x_d1 * lw9_z + w9_x * lw9_z_d1)
+            + (v9_z_d1 * pv9_x + v9_z * pv9_x_d1 - (v9_x_d1 * pv9_z + v9_x * pv9_z_d1))
+            - (neg_aw8_y_d1.scale(0.0005125) + av9_z_d1.scale(0.0075))
+            + (c10 * n10_y_d1 - s10 * n10_z_d1 - rf10_z_d1.scale(0.03));
+        let n9_y_d2 = aw8_y_d2.scale(0.0005125) - av9_z_d2.scale(0.0075)
+            + (w9_z_d1 * lw9_x + w9_z * lw9_x_d1 - (w9_x_d1 * lw9_z + w9_x * lw9_z_d2)
+                + (v9_z_d2 * pv9_x + v9_z * pv9_x_d2 - (v9_x_d2 * pv9_z + v9_x * pv9_z_d2)))
+            + (c10 * n10_y_d2 - s10 * n10_z_d2 - rf10_z_d2.scale(0.03));
+        let n9_y_d4 = aw8_y_d4.scale(0.0005125) - av9_z_d4.scale(0.0075)
+            + (w9_z_d4 * lw9_x - w9_z * neg_lw9_x_d4 - (w9_x * lw9_z_d4 - neg_w9_x_d4 * lw9_z)
+                + (v9_z_d4 * pv9_x + v9_z * pv9_x_d4 - (v9_x_d4 * pv9_z + v9_x * pv9_z_d4)))
+            + (c10 * n10_y_d4 - s10 * n10_z_d4 - rf10_z_d4.scale(0.03));
+        let n9_y_d5 = aw8_y_d5.scale(0.0005125) - av9_z_d5.scale(0.0075)
+            + (w9_z_d5 * lw9_x + w9_z * lw9_x_d5 - (w9_x_d5 * lw9_z + w9_x * lw9_z_d5)
+                + (v9_z_d5 * pv9_x + v9_z * pv9_x_d5 - (v9_x_d5 * pv9_z + v9_x * pv9_z_d5)))
+            + (c10 * n10_y_d5 - s10 * n10_z_d5 - rf10_z_d5.scale(0.03));
+        let n9_y_d6 = aw8_y_d6.scale(0.0005125) - av9_z_d6.scale(0.0075)
+            + (w9_z_d5 * lw9_x + w9_z * lw9_x_d5 - (w9_x_d5 * lw9_z + w9_x * lw9_z_d6)
+                + (v9_z * pv9_x_d6
+                    - neg_v9_z_d6 * pv9_x
+                    - (v9_x_d6 * pv9_z - v9_x * neg_pv9_z_d6)))
+            + (c10 * n10_y_d6 - s10 * n10_z_d6 - rf10_z_d6.scale(0.03));
+        let n9_y_d8 = c9 * lw9_x
+            - w9_z * neg_lw9_x_d8
+            - (w9_x * lw9_z_d8 - s9 * lw9_z)
+            - (w8_x.scale(0.0005125) + av9_z_d8.scale(0.0075))
+            + (c10 * n10_y_d8 - s10 * n10_z_d8 - rf10_z_d8.scale(0.03));
+        let n9_y_d9 = v9_x.scale(0.0075) - v9_x.scale(0.0075)
+            + (c10 * n10_y_d9 - s10 * n10_z_d9 - rf10_z_d9.scale(0.03));
+        let n9_y_d10 = c10 * n10_y_d10 - s10 * n10_z_d10 - rf10_z_d10.scale(0.03);
+        let n9_z = aw9_z.scale(0.0005125)
+            + av9_y.scale(0.0075)
+            + (w9_x * lw9_y - w9_y * lw9_x + (v9_x * pv9_y - v9_y * pv9_x))
+            + (s10 * n10_y + c10 * n10_z + rf10_y.scale(0.03));
+        let n9_z_d0 = aw9_z_d0.scale(0.0005125)
+            + av9_y_d0.scale(0.0075)
+            + (w9_x_d0 * lw9_y + w9_x * lw9_y_d0 - (w8_y_d0 * lw9_x + w9_y * lw9_x_d0)
+                + (v9_x_d0 * pv9_y + v9_x * pv9_y_d0 - (v9_y_d0 * pv9_x + v9_y * pv9_x_d0)))
+            + (s10 * n10_y_d0 + c10 * n10_z_d0 + rf10_y_d0.scale(0.03));
+        let n9_z_d1 = aw9_z_d1.scale(0.0005125)
+            + av9_y_d1.scale(0.0075)
+            + (w9_x_d1 * lw9_y + w9_x * lw9_y_d1 - (w8_y_d1 * lw9_x + w9_y * lw9_x_d1)
+                + (v9_x_d1 * pv9_y + v9_x * pv9_y_d1 - (v9_y_d1 * pv9_x + v9_y * pv9_x_d1)))
+            + (s10 * n10_y_d1 + c10 * n10_z_d1 + rf10_y_d1.scale(0.03));
+        let n9_z_d2 = aw9_z_d2.scale(0.0005125)
+            + av9_y_d2.scale(0.0075)
+            + (w9_x_d1 * lw9_y + w9_x * lw9_y_d2 - (w8_y_d1 * lw9_x + w9_y * lw9_x_d1)
+                + (v9_x_d2 * pv9_y + v9_x * pv9_y_d2 - (v9_y_d2 * pv9_x + v9_y * pv9_x_d2)))
+            + (s10 * n10_y_d2 + c10 * n10_z_d2 + rf10_y_d2.scale(0.03));
+        let n9_z_d4 = aw9_z_d4.scale(0.0005125)
+            + av9_y_d4.scale(0.0075)
+            + (w9_x * lw9_y_d4 - neg_w9_x_d4 * lw9_y - (w8_y_d4 * lw9_x - w9_y * neg_lw9_x_d4)
+                + (v9_x_d4 * pv9_y + v9_x * pv9_y_d4 - (v9_y_d4 * pv9_x + v9_y * pv9_x_d4)))
+            + (s10 * n10_y_d4 + c10 * n10_z_d4 + rf10_y_d4.scale(0.03));
+        let n9_z_d5 = aw9_z_d5.scale(0.0005125)
+            + av9_y_d5.scale(0.0075)
+            + (w9_x_d5 * lw9_y + w9_x * lw9_y_d5 - (c8 * lw9_x + w9_y * lw9_x_d5)
+                + (v9_x_d5 * pv9_y + v9_x * pv9_y_d5 - (v9_y_d5 * pv9_x + v9_y * pv9_x_d5)))
+            + (s10 * n10_y_d5 + c10 * n10_z_d5 + rf10_y_d5.scale(0.03));
+        let n9_z_d6 = aw9_z_d6.scale(0.0005125)
+            + av9_y_d6.scale(0.0075)
+            + (w9_x_d5 * lw9_y + w9_x * lw9_y_d6 - (c8 * lw9_x + w9_y * lw9_x_d5)
+                + (v9_x_d6 * pv9_y + v9_x * pv9_y_d6 - (v9_y_d6 * pv9_x + v9_y * pv9_x_d6)))
+            + (s10 * n10_y_d6 + c10 * n10_z_d6 + rf10_y_d6.scale(0.03));
+        let n9_z_d8 = aw9_z_d8.scale(0.0005125)
+            + av9_y_d8.scale(0.0075)
+            + (w9_y * neg_lw9_x_d8 - s9 * lw9_y + v9_x * pv9_y_d8)
+            + (s10 * n10_y_d8 + c10 * n10_z_d8 + rf10_y_d8.scale(0.03));
+        let n9_z_d9 = w9_x.scale(0.0005125)
+            + (w9_x.scale(0.0005125) - lw9_x)
+            + (s10 * n10_y_d9 + c10 * n10_z_d9 + rf10_y_d9.scale(0.03));
+        let n9_z_d10 = s10 * n10_y_d10 + c10 * n10_z_d10 + rf10_y_d10.scale(0.03);
+        let f9_x = av9_x.scale(0.5) + (w9_y * pv9_z - w9_z * pv9_y) + f10_x;
+        let f9_x_d0 = av9_x_d0.scale(0.5)
+            + (w8_y_d0 * pv9_z + w9_y * pv9_z_d0 - (w9_z_d0 * pv9_y + w9_z * pv9_y_d0))
+            + f10_x_d0;
+        let f9_x_d1 = av9_x_d1.scale(0.5)
+            + (w8_y_d1 * pv9_z + w9_y * pv9_z_d1 - (w9_z_d1 * pv9_y + w9_z * pv9_y_d1))
+            + f10_x_d1;
+        let f9_x_d2 = av9_x_d2.scale(0.5)
+            + (w8_y_d1 * pv9_z + w9_y * pv9_z_d2 - (w9_z_d1 * pv9_y + w9_z * pv9_y_d2))
+            + f10_x_d2;
+        let f9_x_d4 = av9_x_d4.scale(0.5)
+            + (w8_y_d4 * pv9_z + w9_y * pv9_z_d4 - (w9_z_d4 * pv9_y + w9_z * pv9_y_d4))
+            + f10_x_d4;
+        let f9_x_d5 = av9_x_d5.scale(0.5)
+            + (c8 * pv9_z + w9_y * pv9_z_d5 - (w9_z_d5 * pv9_y + w9_z * pv9_y_d5))
+            + f10_x_d5;
+        let f9_x_d6 = av9_x_d6.scale(0.5)
+            + (c8 * pv9_z - w9_y * neg_pv9_z_d6 - (w9_z_d5 * pv9_y + w9_z * pv9_y_d6))
+            + f10_x_d6;
+        let f9_x_d8 = av9_x_d8.scale(0.5) - (c9 * pv9_y + w9_z * pv9_y_d8) + f10_x_d8;
+        let f9_x_d9 = pv9_z - w9_y.scale(0.0075) - v9_z.scale(0.5) + f10_x_d9;
+        let f9_y = av9_y.scale(0.5) + aw9_z.scale(0.0075) + (w9_z * pv9_x - w9_x * pv9_z) + rf10_y;
+        let f9_y_d0 = av9_y_d0.scale(0.5)
+            + aw9_z_d0.scale(0.0075)
+            + (w9_z_d0 * pv9_x + w9_z * pv9_x_d0 - (w9_x_d0 * pv9_z + w9_x * pv9_z_d0))
+            + rf10_y_d0;
+        let f9_y_d1 = av9_y_d1.scale(0.5)
+            + aw9_z_d1.scale(0.0075)
+            + (w9_z_d1 * pv9_x + w9_z * pv9_x_d1 - (w9_x_d1 * pv9_z + w9_x * pv9_z_d1))
+            + rf10_y_d1;
+        let f9_y_d2 = av9_y_d2.scale(0.5)
+            + aw9_z_d2.scale(0.0075)
+            + (w9_z_d1 * pv9_x + w9_z * pv9_x_d2 - (w9_x_d1 * pv9_z + w9_x * pv9_z_d2))
+            + rf10_y_d2;
+        let f9_y_d4 = av9_y_d4.scale(0.5)
+            + aw9_z_d4.scale(0.0075)
+            + (w9_z_d4 * pv9_x + w9_z * pv9_x_d4 - (w9_x * pv9_z_d4 - neg_w9_x_d4 * pv9_z))
+            + rf10_y_d4;
+        let f9_y_d5 = av9_y_d5.scale(0.5)
+            + aw9_z_d5.scale(0.0075)
+            + (w9_z_d5 * pv9_x + w9_z * pv9_x_d5 - (w9_x_d5 * pv9_z + w9_x * pv9_z_d5))
+            + rf10_y_d5;
+        let f9_y_d6 = av9_y_d6.scale(0.5)
+            + aw9_z_d6.scale(0.0075)
+            + (w9_z_d5 * pv9_x + w9_z * pv9_x_d6 - (w9_x_d5 * pv9_z - w9_x * neg_pv9_z_d6))
+            + rf10_y_d6;
+        let f9_y_d8 =
+            av9_y_d8.scale(0.5) + aw9_z_d8.scale(0.0075) + (c9 * pv9_x + s9 * pv9_z) + rf10_y_d8;
+        let f9_y_d9 = w9_x.scale(0.0075) + w9_x.scale(0.0075) + rf10_y_d9;
+        let f9_z =
+            av9_z.scale(0.5) + neg_aw8_y.scale(0.0075) + (w9_x * pv9_y - w9_y * pv9_x) + rf10_z;
+        let f9_z_d0 = av9_z_d0.scale(0.5) - aw8_y_d0.scale(0.0075)
+            + (w9_x_d0 * pv9_y + w9_x * pv9_y_d0 - (w8_y_d0 * pv9_x + w9_y * pv9_x_d0))
+            + rf10_z_d0;
+        let f9_z_d1 = av9_z_d1.scale(0.5)
+            + neg_aw8_y_d1.scale(0.0075)
+            + (w9_x_d1 * pv9_y + w9_x * pv9_y_d1 - (w8_y_d1 * pv9_x + w9_y * pv9_x_d1))
+            + rf10_z_d1;
+        let f9_z_d2 = av9_z_d2.scale(0.5) - aw8_y_d2.scale(0.0075)
+            + (w9_x_d1 * pv9_y + w9_x * pv9_y_d2 - (w8_y_d1 * pv9_x + w9_y * pv9_x_d2))
+            + rf10_z_d2;
+        let f9_z_d4 = av9_z_d4.scale(0.5) - aw8_y_d4.scale(0.0075)
+            + (w9_x * pv9_y_d4 - neg_w9_x_d4 * pv9_y - (w8_y_d4 * pv9_x + w9_y * pv9_x_d4))
+            + rf10_z_d4;
+        let f9_z_d5 = av9_z_d5.scale(0.5) - aw8_y_d5.scale(0.0075)
+            + (w9_x_d5 * pv9_y + w9_x * pv9_y_d5 - (c8 * pv9_x + w9_y * pv9_x_d5))
+            + rf10_z_d5;
+        let f9_z_d6 = av9_z_d6.scale(0.5) - aw8_y_d6.scale(0.0075)
+            + (w9_x_d5 * pv9_y + w9_x * pv9_y_d6 - (c8 * pv9_x + w9_y * pv9_x_d6))
+            + rf10_z_d6;
+        let f9_z_d8 =
+            av9_z_d8.scale(0.5) + w8_x.scale(0.0075) + (w9_x * pv9_y_d8 - s9 * pv9_y) + rf10_z_d8;
+        let f9_z_d9 = v9_x.scale(0.5) - pv9_x + rf10_z_d9;
+        let rf9_x = c9 * f9_x + s9 * f9_z;
+        let rf9_x_d0 = c9 * f9_x_d0 + s9 * f9_z_d0;
+        let rf9_x_d1 = c9 * f9_x_d1 + s9 * f9_z_d1;
+        let rf9_x_d2 = c9 * f9_x_d2 + s9 * f9_z_d2;
+        let rf9_x_d4 = c9 * f9_x_d4 + s9 * f9_z_d4;
+        let rf9_x_d5 = c9 * f9_x_d5 + s9 * f9_z_d5;
+        let rf9_x_d6 = c9 * f9_x_d6 + s9 * f9_z_d6;
+        let rf9_x_d8 = c9 * f9_x_d8 + s9 * f9_z_d8;
+        let rf9_x_d9 = c9 * f9_x_d9 + s9 * f9_z_d9;
+        let rf9_x_d10 = s9 * rf10_z_d10;
+        let rf9_z = c9 * f9_z - s9 * f9_x;
+        let rf9_z_d0 = c9 * f9_z_d0 - s9 * f9_x_d0;
+        let rf9_z_d1 = c9 * f9_z_d1 - s9 * f9_x_d1;
+        let rf9_z_d2 = c9 * f9_z_d2 - s9 * f9_x_d2;
+        let rf9_z_d4 = c9 * f9_z_d4 - s9 * f9_x_d4;
+        let rf9_z_d5 = c9 * f9_z_d5 - s9 * f9_x_d5;
+        let rf9_z_d6 = c9 * f9_z_d6 - s9 * f9_x_d6;
+        let rf9_z_d8 = c9 * f9_z_d8 - s9 * f9_x_d8;
+        let rf9_z_d9 = c9 * f9_z_d9 - s9 * f9_x_d9;
+        let rf9_z_d10 = c9 * rf10_z_d10;
+        let n8_x = aw8_x.scale(0.0006000000000000001)
+            + av8_y.scale(0.01)
+            + (w8_y * lw8_z - w8_z * lw8_y + (v8_y * pv8_z - v8_z * pv8_y))
+            + (c9 * n9_x + s9 * n9_z + f9_y.scale(0.04));
+        let n8_x_d0 = aw8_x_d0.scale(0.0006000000000000001)
+            + av8_y_d0.scale(0.01)
+            + (w8_y_d0 * lw8_z + w8_y * lw8_z_d0 - (w6_z_d0 * lw8_y + w8_z * lw8_y_d0)
+                + (v8_y_d0 * pv8_z + v8_y * pv8_z_d0 - (v8_z_d0 * pv8_y + v8_z * pv8_y_d0)))
+            + (c9 * n9_x_d0 + s9 * n9_z_d0 + f9_y_d0.scale(0.04));
+        let n8_x_d1 = aw8_x_d1.scale(0.0006000000000000001)
+            + av8_y_d1.scale(0.01)
+            + (w8_y_d1 * lw8_z + w8_y * lw8_z_d1 - (w6_z_d1 * lw8_y + w8_z * lw8_y_d1)
+                + (v8_y_d1 * pv8_z + v8_y * pv8_z_d1 - (v8_z_d1 * pv8_y + v8_z * pv8_y_d1)))
+            + (c9 * n9_x_d1 + s9 * n9_z_d1 + f9_y_d1.scale(0.04));
+        let n8_x_d2 = aw8_x_d2.scale(0.0006000000000000001)
+            + av8_y_d2.scale(0.01)
+            + (w8_y_d1 * lw8_z + w8_y * lw8_z_d1 - (w6_z_d1 * lw8_y + w8_z * lw8_y_d2)
+                + (v8_y_d2 * pv8_z + v8_y * pv8_z_d2 - (v8_z_d2 * pv8_y + v8_z * pv8_y_d2)))
+            + (c9 * n9_x_d2 + s9 * n9_z_d2 + f9_y_d2.scale(0.04));
+        let n8_x_d4 = aw8_x_d4.scale(0.0006000000000000001)
+            + av8_y_d4.scale(0.01)
+            + (w8_y_d4 * lw8_z + w8_y * lw8_z_d4 - (w6_z_d4 * lw8_y + w8_z * lw8_y_d4)
+                + (v8_y_d4 * pv8_z - v8_z * pv8_y_d4))
+            + (c9 * n9_x_d4 + s9 * n9_z_d4 + f9_y_d4.scale(0.04));
+        let n8_x_d5 = aw8_x_d5.scale(0.0006000000000000001)
+            + av8_y_d5.scale(0.01)
+            + (c8 * lw8_z - w8_z * lw8_y_d5
+                + (v8_y * pv8_z_d5 - neg_v8_y_d5 * pv8_z - (v8_z_d5 * pv8_y + v8_z * pv8_y_d5)))
+            + (c9 * n9_x_d5 + s9 * n9_z_d5 + f9_y_d5.scale(0.04));
+        let n8_x_d6 = aw8_x_d6.scale(0.0006000000000000001)
+            + av8_y_d6.scale(0.01)
+            + (c8 * lw8_z
+                - w8_z * lw8_y_d6
+                - (v8_y.scale(0.01) + (v8_z * pv8_y_d6 - pv8_y.scale(0.02))))
+            + (c9 * n9_x_d6 + s9 * n9_z_d6 + f9_y_d6.scale(0.04));
+        let n8_x_d8 = w8_y.scale(0.0006000000000000001) - v8_x.scale(0.01)
+            + (w8_y.scale(0.0003) - lw8_y)
+            + (c9 * n9_x_d8 + s9 * n9_z_d8 + f9_y_d8.scale(0.04));
+        let n8_x_d9 = c9 * n9_x_d9 + s9 * n9_z_d9 + f9_y_d9.scale(0.04);
+        let n8_x_d10 = s9 * n9_z_d10 + rf10_y_d10.scale(0.04);
+        let n8_y = w8_z * lw8_x - w8_x * lw8_z + (v8_z * pv8_x - v8_x * pv8_z)
+            - (neg_aw8_y.scale(0.0006000000000000001) + av8_x.scale(0.01))
+            + (n9_y - rf9_x.scale(0.04));
+        let n8_y_d0 = aw8_y_d0.scale(0.0006000000000000001) - av8_x_d0.scale(0.01)
+            + (w6_z_d0 * lw8_x + w8_z * lw8_x_d0 - (w8_x_d0 * lw8_z + w8_x * lw8_z_d0)
+                + (v8_z_d0 * pv8_x + v8_z * pv8_x_d0 - (v8_x_d0 * pv8_z + v8_x * pv8_z_d0)))
+            + (n9_y_d0 - rf9_x_d0.scale(0.04));
+        let n8_y_d1 = w6_z_d1 * lw8_x + w8_z * lw8_x_d1 - (w8_x_d1 * lw8_z + w8_x * lw8_z_d1)
+            + (v8_z_d1 * pv8_x + v8_z * pv8_x_d1 - (v8_x_d1 * pv8_z + v8_x * pv8_z_d1))
+            - (neg_aw8_y_d1.scale(0.0006000000000000001) + av8_x_d1.scale(0.01))
+            + (n9_y_d1 - rf9_x_d1.scale(0.04));
+        let n8_y_d2 = aw8_y_d2.scale(0.0006000000000000001) - av8_x_d2.scale(0.01)
+            + (w6_z_d1 * lw8_x + w8_z * lw8_x_d2 - (w8_x_d1 * lw8_z + w8_x * lw8_z_d1)
+                + (v8_z_d2 * pv8_x + v8_z * pv8_x_d2 - (v8_x_d2 * pv8_z + v8_x * pv8_z_d2)))
+            + (n9_y_d2 - rf9_x_d2.scale(0.04));
+        let n8_y_d4 = aw8_y_d4.scale(0.0006000000000000001) - av8_x_d4.scale(0.01)
+            + (w6_z_d4 * lw8_x + w8_z * lw8_x_d4 - (w8_x * lw8_z_d4 - neg_w8_x_d4 * lw8_z)
+                + (v8_z * pv8_x_d4 - v8_x_d4 * pv8_z))
+            + (n9_y_d4 - rf9_x_d4.scale(0.04));
+        let n8_y_d5 = aw8_y_d5.scale(0.0006000000000000001) - av8_x_d5.scale(0.01)
+            + (w8_z * lw8_x_d5 - s8 * lw8_z
+                + (v8_z_d5 * pv8_x + v8_z * pv8_x_d5 - (v8_x_d5 * pv8_z + v8_x * pv8_z_d5)))
+            + (n9_y_d5 - rf9_x_d5.scale(0.04));
+        let n8_y_d6 = aw8_y_d6.scale(0.0006000000000000001) - av8_x_d6.scale(0.01)
+            + (w8_z * lw8_x_d6 - s8 * lw8_z
+                + (v8_x.scale(0.01) - (pv8_x.scale(0.02) + v8_z * neg_pv8_x_d6)))
+            + (n9_y_d6 - rf9_x_d6.scale(0.04));
+        let n8_y_d8 =
+            lw8_x - w8_x.scale(0.0003) - (w8_x.scale(0.0006000000000000001) + v8_y.scale(0.01))
+                + (n9_y_d8 - rf9_x_d8.scale(0.04));
+        let n8_y_d9 = n9_y_d9 - rf9_x_d9.scale(0.04);
+        let n8_y_d10 = n9_y_d10 - rf9_x_d10.scale(0.04);
+        let n8_z = aw6_z.scale(0.0003)
+            + (w8_x * lw8_y - w8_y * lw8_x + (v8_x * pv8_y - v8_y * pv8_x))
+            + (c9 * n9_z - s9 * n9_x);
+        let n8_z_d0 = aw6_z_d0.scale(0.0003)
+            + (w8_x_d0 * lw8_y + w8_x * lw8_y_d0 - (w8_y_d0 * lw8_x + w8_y * lw8_x_d0)
+                + (v8_x_d0 * pv8_y + v8_x * pv8_y_d0 - (v8_y_d0 * pv8_x + v8_y * pv8_x_d0)))
+            + (c9 * n9_z_d0 - s9 * n9_x_d0);
+        let n8_z_d1 = aw6_z_d1.scale(0.0003)
+            + (w8_x_d1 * lw8_y + w8_x * lw8_y_d1 - (w8_y_d1 * lw8_x + w8_y * lw8_x_d1)
+                + (v8_x_d1 * pv8_y + v8_x * pv8_y_d1 - (v8_y_d1 * pv8_x + v8_y * pv8_x_d1)))
+            + (c9 * n9_z_d1 - s9 * n9_x_d1);
+        let n8_z_d2 = aw6_z_d2.scale(0.0003)
+            + (w8_x_d1 * lw8_y + w8_x * lw8_y_d2 - (w8_y_d1 * lw8_x + w8_y * lw8_x_d2)
+                + (v8_x_d2 * pv8_y + v8_x * pv8_y_d2 - (v8_y_d2 * pv8_x + v8_y * pv8_x_d2)))
+            + (c9 * n9_z_d2 - s9 * n9_x_d2);
+        let n8_z_d4 = aw6_z_d4.scale(0.0003)
+            + (w8_x * lw8_y_d4 - neg_w8_x_d4 * lw8_y - (w8_y_d4 * lw8_x + w8_y * lw8_x_d4)
+                + (v8_x_d4 * pv8_y + v8_x * pv8_y_d4 - (v8_y_d4 * pv8_x + v8_y * pv8_x_d4)))
+            + (c9 * n9_z_d4 - s9 * n9_x_d4);
+        let n8_z_d5 = w6_x.scale(0.0003)
+            + (s8 * lw8_y + w8_x * lw8_y_d5 - (c8 * lw8_x + w8_y * lw8_x_d5)
+                + (v8_x_d5 * pv8_y + v8_x * pv8_y_d5 - (v8_y * pv8_x_d5 - neg_v8_y_d5 * pv8_x)))
+            + (c9 * n9_z_d5 - s9 * n9_x_d5);
+        let n8_z_d6 = w6_x.scale(0.0003)
+            + (s8 * lw8_y + w8_x * lw8_y_d6 - (c8 * lw8_x + w8_y * lw8_x_d6)
+                + (v8_x * pv8_y_d6 + v8_y * neg_pv8_x_d6))
+            + (c9 * n9_z_d6 - s9 * n9_x_d6);
+        let n8_z_d8 = c9 * n9_z_d8 - s9 * n9_x_d8;
+        let n8_z_d9 = c9 * n9_z_d9 - s9 * n9_x_d9;
+        let n8_z_d10 = c9 * n9_z_d10;
+        let f8_x = av8_x.scale(0.5) + neg_aw8_y.scale(0.01) + (w8_y * pv8_z - w8_z * pv8_y) + rf9_x;
+        let f8_x_d0 = av8_x_d0.scale(0.5) - aw8_y_d0.scale(0.01)
+            + (w8_y_d0 * pv8_z + w8_y * pv8_z_d0 - (w6_z_d0 * pv8_y + w8_z * pv8_y_d0))
+            + rf9_x_d0;
+        let f8_x_d1 = av8_x_d1.scale(0.5)
+            + neg_aw8_y_d1.scale(0.01)
+            + (w8_y_d1 * pv8_z + w8_y * pv8_z_d1 - (w6_z_d1 * pv8_y + w8_z * pv8_y_d1))
+            + rf9_x_d1;
+        let f8_x_d2 = av8_x_d2.scale(0.5) - aw8_y_d2.scale(0.01)
+            + (w8_y_d1 * pv8_z + w8_y * pv8_z_d2 - (w6_z_d1 * pv8_y + w8_z * pv8_y_d2))
+            + rf9_x_d2;
+        let f8_x_d4 = av8_x_d4.scale(0.5) - aw8_y_d4.scale(0.01)
+            + (w8_y_d4 * pv8_z - (w6_z_d4 * pv8_y + w8_z * pv8_y_d4))
+            + rf9_x_d4;
+        let f8_x_d5 = av8_x_d5.scale(0.5) - aw8_y_d5.scale(0.01)
+            + (c8 * pv8_z + w8_y * pv8_z_d5 - w8_z * pv8_y_d5)
+            + rf9_x_d5;
+        let f8_x_d6 = av8_x_d6.scale(0.5) - aw8_y_d6.scale(0.01)
+            + (c8 * pv8_z - w8_y.scale(0.01) - w8_z * pv8_y_d6)
+            + rf9_x_d6;
+        let f8_x_d8 = v8_y.scale(0.5) + w8_x.scale(0.01) - pv8_y + rf9_x_d8;
+        let f8_y = av8_y.scale(0.5) + aw8_x.scale(0.01) + (w8_z * pv8_x - w8_x * pv8_z) + f9_y;
+        let f8_y_d0 = av8_y_d0.scale(0.5)
+            + aw8_x_d0.scale(0.01)
+            + (w6_z_d0 * pv8_x + w8_z * pv8_x_d0 - (w8_x_d0 * pv8_z + w8_x * pv8_z_d0))
+            + f9_y_d0;
+        let f8_y_d1 = av8_y_d1.scale(0.5)
+            + aw8_x_d1.scale(0.01)
+            + (w6_z_d1 * pv8_x + w8_z * pv8_x_d1 - (w8_x_d1 * pv8_z + w8_x * pv8_z_d1))
+            + f9_y_d1;
+        let f8_y_d2 = av8_y_d2.scale(0.5)
+            + aw8_x_d2.scale(0.01)
+            + (w6_z_d1 * pv8_x + w8_z * pv8_x_d2 - (w8_x_d1 * pv8_z + w8_x * pv8_z_d2))
+            + f9_y_d2;
+        let f8_y_d4 = av8_y_d4.scale(0.5)
+            + aw8_x_d4.scale(0.01)
+            + (w6_z_d4 * pv8_x + w8_z * pv8_x_d4 + neg_w8_x_d4 * pv8_z)
+            + f9_y_d4;
+        let f8_y_d5 = av8_y_d5.scale(0.5)
+            + aw8_x_d5.scale(0.01)
+            + (w8_z * pv8_x_d5 - (s8 * pv8_z + w8_x * pv8_z_d5))
+            + f9_y_d5;
+        let f8_y_d6 = av8_y_d6.scale(0.5) + aw8_x_d6.scale(0.01)
+            - (w8_z * neg_pv8_x_d6 + (s8 * pv8_z - w8_x.scale(0.01)))
+            + f9_y_d6;
+        let f8_y_d8 = w8_y.scale(0.01) - v8_x.scale(0.5) + pv8_x + f9_y_d8;
+        let f8_z = av8_z.scale(0.5) + (w8_x * pv8_y - w8_y * pv8_x) + rf9_z;
+        let f8_z_d0 = av8_z_d0.scale(0.5)
+            + (w8_x_d0 * pv8_y + w8_x * pv8_y_d0 - (w8_y_d0 * pv8_x + w8_y * pv8_x_d0))
+            + rf9_z_d0;
+        let f8_z_d1 = av8_z_d1.scale(0.5)
+            + (w8_x_d1 * pv8_y + w8_x * pv8_y_d1 - (w8_y_d1 * pv8_x + w8_y * pv8_x_d1))
+            + rf9_z_d1;
+        let f8_z_d2 = av8_z_d2.scale(0.5)
+            + (w8_x_d1 * pv8_y + w8_x * pv8_y_d2 - (w8_y_d1 * pv8_x + w8_y * pv8_x_d2))
+            + rf9_z_d2;
+        let f8_z_d4 = av8_z_d4.scale(0.5)
+            + (w8_x * pv8_y_d4 - neg_w8_x_d4 * pv8_y - (w8_y_d4 * pv8_x + w8_y * pv8_x_d4))
+            + rf9_z_d4;
+        let f8_z_d5 = av6_z_d5.scale(0.5)
+            + (s8 * pv8_y + w8_x * pv8_y_d5 - (c8 * pv8_x + w8_y * pv8_x_d5))
+            + rf9_z_d5;
+        let f8_z_d6 = v6_x.scale(0.5)
+            + (s8 * pv8_y + w8_x * pv8_y_d6 - (c8 * pv8_x - w8_y * neg_pv8_x_d6))
+            + rf9_z_d6;
+        let rf8_x = c8 * f8_x - s8 * f8_y;
+        let rf8_x_d0 = c8 * f8_x_d0 - s8 * f8_y_d0;
+        let rf8_x_d1 = c8 * f8_x_d1 - s8 * f8_y_d1;
+        let rf8_x_d2 = c8 * f8_x_d2 - s8 * f8_y_d2;
+        let rf8_x_d4 = c8 * f8_x_d4 - s8 * f8_y_d4;
+        let rf8_x_d5 = c8 * f8_x_d5 - s8 * f8_y_d5;
+        let rf8_x_d6 = c8 * f8_x_d6 - s8 * f8_y_d6;
+        let rf8_x_d8 = c8 * f8_x_d8 - s8 * f8_y_d8;
+        let rf8_x_d9 = c8 * rf9_x_d9 - s8 * f9_y_d9;
+        let rf8_x_d10 = c8 * rf9_x_d10 - s8 * rf10_y_d10;
+        let rf8_y = s8 * f8_x + c8 * f8_y;
+        let rf8_y_d0 = s8 * f8_x_d0 + c8 * f8_y_d0;
+        let rf8_y_d1 = s8 * f8_x_d1 + c8 * f8_y_d1;
+        let rf8_y_d2 = s8 * f8_x_d2 + c8 * f8_y_d2;
+        let rf8_y_d4 = s8 * f8_x_d4 + c8 * f8_y_d4;
+        let rf8_y_d5 = s8 * f8_x_d5 + c8 * f8_y_d5;
+        let rf8_y_d6 = s8 * f8_x_d6 + c8 * f8_y_d6;
+        let rf8_y_d8 = s8 * f8_x_d8 + c8 * f8_y_d8;
+        let rf8_y_d9 = s8 * rf9_x_d9 + c8 * f9_y_d9;
+        let rf8_y_d10 = s8 * rf9_x_d10 + c8 * rf10_y_d10;
+        let n7_x =
+            aw7_x.scale(0.0001) + (w7_y * lw7_z - w7_z * lw7_y + (v7_y * pv7_z - v7_z * pv7_y));
+        let n7_x_d0 = aw7_x_d0.scale(0.0001)
+            + (w4_y_d0 * lw7_z + w7_y * lw7_z_d0 - (w7_z_d0 * lw7_y + w7_z * lw7_y_d0)
+                + (v7_y_d0 * pv7_z + v7_y * pv7_z_d0 - (v7_z_d0 * pv7_y + v7_z * pv7_y_d0)));
+        let n7_x_d1 = aw7_x_d1.scale(0.0001)
+            + (c4 * lw7_z + w7_y * lw7_z_d1 - (w7_z_d1 * lw7_y + w7_z * lw7_y_d1)
+                + (v7_y_d1 * pv7_z + v7_y * pv7_z_d1 - (v7_z_d1 * pv7_y + v7_z * pv7_y_d1)));
+        let n7_x_d2 = aw7_x_d2.scale(0.0001)
+            + (c4 * lw7_z + w7_y * lw7_z_d2 - (w7_z_d1 * lw7_y + w7_z * lw7_y_d2)
+                + (v7_y_d2 * pv7_z + v7_y * pv7_z_d2 - (v7_z_d2 * pv7_y + v7_z * pv7_y_d2)));
+        let n7_x_d4 = aw7_x_d4.scale(0.0001)
+            + (w7_y * lw7_z_d4 - w7_z_d4 * lw7_y + (v7_y_d4 * pv7_z - v7_z * pv7_y_d4));
+        let n7_x_d5 = lw7_z - w7_z * lw7_y_d5 + (v7_y * pv7_z_d5 - v7_z_d5 * pv7_y)
+            - neg_aw7_x_d5.scale(0.0001);
+        let n7_x_d6 = lw7_z - w7_z * lw7_y_d6 + (neg_v7_z_d6 * pv7_y - v7_y * neg_pv7_z_d6)
+            - neg_aw7_x_d6.scale(0.0001);
+        let n7_x_d7 = lw7_z - w7_z.scale(0.00256) + v7_y.scale(0.024) - w7_z.scale(0.0001);
+        let n7_y = av7_z.scale(0.024) - neg_aw4_y.scale(0.00256)
+            + (w7_z * lw7_x - w7_x * lw7_z + (v7_z * pv7_x - v7_x * pv7_z));
+        let n7_y_d0 = aw4_y_d0.scale(0.00256)
+            + av7_z_d0.scale(0.024)
+            + (w7_z_d0 * lw7_x - w7_z * neg_lw7_x_d0 - (w7_x * lw7_z_d0 - neg_w7_x_d0 * lw7_z)
+                + (v7_z_d0 * pv7_x + v7_z * pv7_x_d0 - (v7_x_d0 * pv7_z + v7_x * pv7_z_d0)));
+        let n7_y_d1 = av7_z_d1.scale(0.024) - neg_aw4_y_d1.scale(0.00256)
+            + (w7_z_d1 * lw7_x + w7_z * lw7_x_d1 - (w7_x_d1 * lw7_z + w7_x * lw7_z_d1)
+                + (v7_z_d1 * pv7_x + v7_z * pv7_x_d1 - (v7_x_d1 * pv7_z + v7_x * pv7_z_d1)));
+        let n7_y_d2 = aw4_y_d2.scale(0.00256)
+            + av7_z_d2.scale(0.024)
+            + (w7_z_d1 * lw7_x + w7_z * lw7_x_d1 - (w7_x_d1 * lw7_z + w7_x * lw7_z_d2)
+                + (v7_z_d2 * pv7_x
+                    - v7_z * neg_pv7_x_d2
+                    - (v7_x * pv7_z_d2 - neg_v7_x_d2 * pv7_z)));
+        let n7_y_d4 = av7_z_d4.scale(0.024) - w4_x.scale(0.00256)
+            + (w7_z_d4 * lw7_x - w7_z * neg_lw7_x_d4 - (w7_x * lw7_z_d4 - neg_w7_x_d4 * lw7_z));
+        let n7_y_d5 = av7_z_d5.scale(0.024)
+            + (v7_z_d5 * pv7_x + v7_z * pv7_x_d5 - (v7_x_d5 * pv7_z + v7_x * pv7_z_d5));
+        let n7_y_d6 = av7_z_d6.scale(0.024)
+            + (neg_v7_x_d6 * pv7_z + v7_x * neg_pv7_z_d6
+                - (neg_v7_z_d6 * pv7_x + v7_z * neg_pv7_x_d6));
+        let n7_y_d7 = v7_x.scale(0.024) - v7_x.scale(0.024);
+        let n7_z = aw7_z.scale(0.00256) - av7_y.scale(0.024)
+            + (w7_x * lw7_y - w7_y * lw7_x + (v7_x * pv7_y - v7_y * pv7_x));
+        let n7_z_d0 = aw7_z_d0.scale(0.00256) - av7_y_d0.scale(0.024)
+            + (w7_x * lw7_y_d0 - neg_w7_x_d0 * lw7_y - (w4_y_d0 * lw7_x - w7_y * neg_lw7_x_d0)
+                + (v7_x_d0 * pv7_y + v7_x * pv7_y_d0 - (v7_y_d0 * pv7_x + v7_y * pv7_x_d0)));
+        let n7_z_d1 = aw7_z_d1.scale(0.00256) - av7_y_d1.scale(0.024)
+            + (w7_x_d1 * lw7_y + w7_x * lw7_y_d1 - (c4 * lw7_x + w7_y * lw7_x_d1)
+                + (v7_x_d1 * pv7_y + v7_x * pv7_y_d1 - (v7_y_d1 * pv7_x + v7_y * pv7_x_d1)));
+        let n7_z_d2 = aw7_z_d2.scale(0.00256) - av7_y_d2.scale(0.024)
+            + (w7_x_d1 * lw7_y + w7_x * lw7_y_d2 - (c4 * lw7_x + w7_y * lw7_x_d1)
+                + (v7_x * pv7_y_d2
+                    - neg_v7_x_d2 * pv7_y
+                    - (v7_y_d2 * pv7_x - v7_y * neg_pv7_x_d2)));
+        let n7_z_d4 = aw7_z_d4.scale(0.00256) - av7_y_d4.scale(0.024)
+            + (w7_y * neg_lw7_x_d4 - neg_w7_x_d4 * lw7_y + (v7_x * pv7_y_d4 - v7_y_d4 * pv7_x));
+        let n7_z_d5 = aw7_z_d5.scale(0.00256) - av7_y_d5.scale(0.024)
+            + (w7_x * lw7_y_d5 - lw7_x + (v7_x_d5 * pv7_y - v7_y * pv7_x_d5));
+        let n7_z_d6 = w7_x.scale(0.00256)
+            + neg_av7_y_d6.scale(0.024)
+            + (w7_x * lw7_y_d6 - lw7_x + (v7_y * neg_pv7_x_d6 - neg_v7_x_d6 * pv7_y));
+        let n7_z_d7 = w7_x.scale(0.00256) + (w7_x.scale(0.00256) - lw7_x);
+        let f7_x = av7_x.scale(0.3) + (w7_y * pv7_z - w7_z * pv7_y);
+        let f7_x_d0 = av7_x_d0.scale(0.3)
+            + (w4_y_d0 * pv7_z + w7_y * pv7_z_d0 - (w7_z_d0 * pv7_y + w7_z * pv7_y_d0));
+        let f7_x_d1 = av7_x_d1.scale(0.3)
+            + (c4 * pv7_z + w7_y * pv7_z_d1 - (w7_z_d1 * pv7_y + w7_z * pv7_y_d1));
+        let f7_x_d2 = av7_x_d2.scale(0.3)
+            + (c4 * pv7_z + w7_y * pv7_z_d2 - (w7_z_d1 * pv7_y + w7_z * pv7_y_d2));
+        let f7_x_d4 = av7_x_d4.scale(0.3) - (w7_z_d4 * pv7_y + w7_z * pv7_y_d4);
+        let f7_x_d5 = av7_x_d5.scale(0.3) + (pv7_z + w7_y * pv7_z_d5);
+        let f7_x_d6 = av7_x_d6.scale(0.3) + (pv7_z - w7_y * neg_pv7_z_d6);
+        let f7_x_d7 = pv7_z + w7_y.scale(0.024) - v7_z.scale(0.3);
+        let f7_y = av7_y.scale(0.3) - aw7_z.scale(0.024) + (w7_z * pv7_x - w7_x * pv7_z);
+        let f7_y_d0 = av7_y_d0.scale(0.3) - aw7_z_d0.scale(0.024)
+            + (w7_z_d0 * pv7_x + w7_z * pv7_x_d0 - (w7_x * pv7_z_d0 - neg_w7_x_d0 * pv7_z));
+        let f7_y_d1 = av7_y_d1.scale(0.3) - aw7_z_d1.scale(0.024)
+            + (w7_z_d1 * pv7_x + w7_z * pv7_x_d1 - (w7_x_d1 * pv7_z + w7_x * pv7_z_d1));
+        let f7_y_d2 = av7_y_d2.scale(0.3) - aw7_z_d2.scale(0.024)
+            + (w7_z_d1 * pv7_x - w7_z * neg_pv7_x_d2 - (w7_x_d1 * pv7_z + w7_x * pv7_z_d2));
+        let f7_y_d4 =
+            av7_y_d4.scale(0.3) - aw7_z_d4.scale(0.024) + (w7_z_d4 * pv7_x + neg_w7_x_d4 * pv7_z);
+        let f7_y_d5 =
+            av7_y_d5.scale(0.3) - aw7_z_d5.scale(0.024) + (w7_z * pv7_x_d5 - w7_x * pv7_z_d5);
+        let f7_y_d6 = w7_x * neg_pv7_z_d6
+            - w7_z * neg_pv7_x_d6
+            - (neg_av7_y_d6.scale(0.3) + w7_x.scale(0.024));
+        let neg_f7_y_d7 = w7_x.scale(0.024) + w7_x.scale(0.024);
+        let f7_z = av7_z.scale(0.3) - neg_aw4_y.scale(0.024) + (w7_x * pv7_y - w7_y * pv7_x);
+        let f7_z_d0 = av7_z_d0.scale(0.3)
+            + aw4_y_d0.scale(0.024)
+            + (w7_x * pv7_y_d0 - neg_w7_x_d0 * pv7_y - (w4_y_d0 * pv7_x + w7_y * pv7_x_d0));
+        let f7_z_d1 = av7_z_d1.scale(0.3) - neg_aw4_y_d1.scale(0.024)
+            + (w7_x_d1 * pv7_y + w7_x * pv7_y_d1 - (c4 * pv7_x + w7_y * pv7_x_d1));
+        let f7_z_d2 = av7_z_d2.scale(0.3)
+            + aw4_y_d2.scale(0.024)
+            + (w7_x_d1 * pv7_y + w7_x * pv7_y_d2 - (c4 * pv7_x - w7_y * neg_pv7_x_d2));
+        let f7_z_d4 =
+            av7_z_d4.scale(0.3) - w4_x.scale(0.024) + (w7_x * pv7_y_d4 - neg_w7_x_d4 * pv7_y);
+        let f7_z_d5 = av7_z_d5.scale(0.3) - (pv7_x + w7_y * pv7_x_d5);
+        let f7_z_d6 = av7_z_d6.scale(0.3) - (pv7_x - w7_y * neg_pv7_x_d6);
+        let f7_z_d7 = v7_x.scale(0.3) - pv7_x;
+        let rf7_x = c7 * f7_x + s7 * f7_z;
+        let rf7_x_d0 = c7 * f7_x_d0 + s7 * f7_z_d0;
+        let rf7_x_d1 = c7 * f7_x_d1 + s7 * f7_z_d1;
+        let rf7_x_d2 = c7 * f7_x_d2 + s7 * f7_z_d2;
+        let rf7_x_d4 = c7 * f7_x_d4 + s7 * f7_z_d4;
+        let rf7_x_d5 = c7 * f7_x_d5 + s7 * f7_z_d5;
+        let rf7_x_d6 = c7 * f7_x_d6 + s7 * f7_z_d6;
+        let rf7_x_d7 = c7 * f7_x_d7 + s7 * f7_z_d7;
+        let rf7_z = c7 * f7_z - s7 * f7_x;
+        let rf7_z_d0 = c7 * f7_z_d0 - s7 * f7_x_d0;
+        let rf7_z_d1 = c7 * f7_z_d1 - s7 * f7_x_d1;
+        let rf7_z_d2 = c7 * f7_z_d2 - s7 * f7_x_d2;
+        let rf7_z_d4 = c7 * f7_z_d4 - s7 * f7_x_d4;
+        let rf7_z_d5 = c7 * f7_z_d5 - s7 * f7_x_d5;
+        let rf7_z_d6 = c7 * f7_z_d6 - s7 * f7_x_d6;
+        let rf7_z_d7 = c7 * f7_z_d7 - s7 * f7_x_d7;
+        let n6_x = aw6_x.scale(0.00152)
+            + aw6_z.scale(0.00036)
+            + av6_y.scale(0.024)
+            + (w6_y * lw6_z - w6_z * lw6_y + (v6_y * pv6_z - v6_z * pv6_y))
+            + (c8 * n8_x - s8 * n8_y)
+            + (c7 * n7_x + s7 * n7_z + f7_y.scale(0.06));
+        let n6_x_d0 = aw6_x_d0.scale(0.00152)
+            + aw6_z_d0.scale(0.00036)
+            + av6_y_d0.scale(0.024)
+            + (w4_y_d0 * lw6_z + w6_y * lw6_z_d0 - (w6_z_d0 * lw6_y + w6_z * lw6_y_d0)
+                + (v6_y_d0 * pv6_z + v6_y * pv6_z_d0 - (v6_z_d0 * pv6_y + v6_z * pv6_y_d0)))
+            + (c8 * n8_x_d0 - s8 * n8_y_d0)
+            + (c7 * n7_x_d0 + s7 * n7_z_d0 + f7_y_d0.scale(0.06));
+        let n6_x_d1 = aw6_x_d1.scale(0.00152)
+            + aw6_z_d1.scale(0.00036)
+            + av6_y_d1.scale(0.024)
+            + (c4 * lw6_z + w6_y * lw6_z_d1 - (w6_z_d1 * lw6_y + w6_z * lw6_y_d1)
+                + (v6_y_d1 * pv6_z + v6_y * pv6_z_d1 - (v6_z_d1 * pv6_y + v6_z * pv6_y_d1)))
+            + (c8 * n8_x_d1 - s8 * n8_y_d1)
+            + (c7 * n7_x_d1 + s7 * n7_z_d1 + f7_y_d1.scale(0.06));
+        let n6_x_d2 = aw6_x_d2.scale(0.00152)
+            + aw6_z_d2.scale(0.00036)
+            + av6_y_d2.scale(0.024)
+            + (c4 * lw6_z + w6_y * lw6_z_d2 - (w6_z_d1 * lw6_y + w6_z * lw6_y_d2)
+                + (v6_y_d2 * pv6_z + v6_y * pv6_z_d2 - (v6_z_d2 * pv6_y + v6_z * pv6_y_d2)))
+            + (c8 * n8_x_d2 - s8 * n8_y_d2)
+            + (c7 * n7_x_d2 + s7 * n7_z_d2 + f7_y_d2.scale(0.06));
+        let n6_x_d4 = aw6_x_d4.scale(0.00152)
+            + aw6_z_d4.scale(0.00036)
+            + av6_y_d4.scale(0.024)
+            + (w6_y * lw6_z_d4 - w6_z_d4 * lw6_y + (v6_y_d4 * pv6_z - v6_z * pv6_y_d4))
+            + (c8 * n8_x_d4 - s8 * n8_y_d4)
+            + (c7 * n7_x_d4 + s7 * n7_z_d4 + f7_y_d4.scale(0.06));
+        let n6_x_d5 = w6_x.scale(0.00036) - neg_aw6_x_d5.scale(0.00152)
+            + av6_y_d5.scale(0.024)
+            + (lw6_z - w6_z * lw6_y_d5 + (neg_v6_z_d5 * pv6_y - v6_y * neg_pv6_z_d5))
+            + (c8 * n8_x_d5 - s8 * n8_y_d5)
+            + (c7 * n7_x_d5 + s7 * n7_z_d5 + f7_y_d5.scale(0.06));
+        let n6_x_d6 = w6_x.scale(0.00036) - w6_z.scale(0.00152)
+            + (lw6_z - w6_z.scale(0.0017000000000000001) - v6_y.scale(0.012))
+            + (c8 * n8_x_d6 - s8 * n8_y_d6)
+            + (c7 * n7_x_d6 + s7 * n7_z_d6 + f7_y_d6.scale(0.06));
+        let n6_x_d7 = c7 * n7_x_d7 + s7 * n7_z_d7 - neg_f7_y_d7.scale(0.06);
+        let n6_x_d8 = c8 * n8_x_d8 - s8 * n8_y_d8;
+        let n6_x_d9 = c8 * n8_x_d9 - s8 * n8_y_d9;
+        let n6_x_d10 = c8 * n8_x_d10 - s8 * n8_y_d10;
+        let n6_y = w6_z * lw6_x - w6_x * lw6_z + (v6_z * pv6_x - v6_x * pv6_z)
+            - (neg_aw4_y.scale(0.0017000000000000001) + (av6_x.scale(0.024) + av6_z.scale(0.012)))
+            + (s8 * n8_x + c8 * n8_y - f8_z.scale(0.02))
+            + (n7_y - rf7_x.scale(0.06));
+        let n6_y_d0 = aw4_y_d0.scale(0.0017000000000000001)
+            - (av6_x_d0.scale(0.024) + av6_z_d0.scale(0.012))
+            + (w6_z_d0 * lw6_x + w6_z * lw6_x_d0 - (w6_x * lw6_z_d0 - neg_w6_x_d0 * lw6_z)
+                + (v6_z_d0 * pv6_x + v6_z * pv6_x_d0 - (v6_x_d0 * pv6_z + v6_x * pv6_z_d0)))
+            + (s8 * n8_x_d0 + c8 * n8_y_d0 - f8_z_d0.scale(0.02))
+            + (n7_y_d0 - rf7_x_d0.scale(0.06));
+        let n6_y_d1 = w6_z_d1 * lw6_x + w6_z * lw6_x_d1 - (w6_x_d1 * lw6_z + w6_x * lw6_z_d1)
+            + (v6_z_d1 * pv6_x + v6_z * pv6_x_d1 - (v6_x_d1 * pv6_z + v6_x * pv6_z_d1))
+            - (neg_aw4_y_d1.scale(0.0017000000000000001)
+                + (av6_x_d1.scale(0.024) + av6_z_d1.scale(0.012)))
+            + (s8 * n8_x_d1 + c8 * n8_y_d1 - f8_z_d1.scale(0.02))
+            + (n7_y_d1 - rf7_x_d1.scale(0.06));
+        let n6_y_d2 = aw4_y_d2.scale(0.0017000000000000001)
+            - (av6_x_d2.scale(0.024) + av6_z_d2.scale(0.012))
+            + (w6_z_d1 * lw6_x + w6_z * lw6_x_d2 - (w6_x_d1 * lw6_z + w6_x * lw6_z_d2)
+                + (v6_z_d2 * pv6_x
+                    - v6_z * neg_pv6_x_d2
+                    - (v6_x * pv6_z_d2 - neg_v6_x_d2 * pv6_z)))
+            + (s8 * n8_x_d2 + c8 * n8_y_d2 - f8_z_d2.scale(0.02))
+            + (n7_y_d2 - rf7_x_d2.scale(0.06));
+        let n6_y_d4 = w6_z_d4 * lw6_x + w6_z * lw6_x_d4
+            - (w6_x * lw6_z_d4 - neg_w6_x_d4 * lw6_z)
+            - (w4_x.scale(0.0017000000000000001) + (av6_x_d4.scale(0.024) + av6_z_d4.scale(0.012)))
+            + (s8 * n8_x_d4 + c8 * n8_y_d4 - f8_z_d4.scale(0.02))
+            + (n7_y_d4 - rf7_x_d4.scale(0.06));
+        let n6_y_d5 = v6_z * pv6_x_d5
+            - neg_v6_z_d5 * pv6_x
+            - (v6_x_d5 * pv6_z - v6_x * neg_pv6_z_d5)
+            - (av6_x_d5.scale(0.024) + av6_z_d5.scale(0.012))
+            + (s8 * n8_x_d5 + c8 * n8_y_d5 - f8_z_d5.scale(0.02))
+            + (n7_y_d5 - rf7_x_d5.scale(0.06));
+        let n6_y_d6 = v6_z.scale(0.024) - v6_x.scale(0.012)
+            + (v6_x.scale(0.012) - v6_z.scale(0.024))
+            + (s8 * n8_x_d6 + c8 * n8_y_d6 - f8_z_d6.scale(0.02))
+            + (n7_y_d6 - rf7_x_d6.scale(0.06));
+        let n6_y_d7 = n7_y_d7 - rf7_x_d7.scale(0.06);
+        let n6_y_d8 = s8 * n8_x_d8 + c8 * n8_y_d8 - rf9_z_d8.scale(0.02);
+        let n6_y_d9 = s8 * n8_x_d9 + c8 * n8_y_d9 - rf9_z_d9.scale(0.02);
+        let n6_y_d10 = s8 * n8_x_d10 + c8 * n8_y_d10 - rf9_z_d10.scale(0.02);
+        let n6_z = aw6_x.scale(0.00036)
+            + aw6_z.scale(0.0006799999999999999)
+            + av6_y.scale(0.012)
+            + (w6_x * lw6_y - w6_y * lw6_x + (v6_x * pv6_y - v6_y * pv6_x))
+            + (n8_z + rf8_y.scale(0.02))
+            + (c7 * n7_z - s7 * n7_x);
+        let n6_z_d0 = aw6_x_d0.scale(0.00036)
+            + aw6_z_d0.scale(0.0006799999999999999)
+            + av6_y_d0.scale(0.012)
+            + (w6_x * lw6_y_d0 - neg_w6_x_d0 * lw6_y - (w4_y_d0 * lw6_x + w6_y * lw6_x_d0)
+                + (v6_x_d0 * pv6_y + v6_x * pv6_y_d0 - (v6_y_d0 * pv6_x + v6_y * pv6_x_d0)))
+            + (n8_z_d0 + rf8_y_d0.scale(0.02))
+            + (c7 * n7_z_d0 - s7 * n7_x_d0);
+        let n6_z_d1 = aw6_x_d1.scale(0.00036)
+            + aw6_z_d1.scale(0.0006799999999999999)
+            + av6_y_d1.scale(0.012)
+            + (w6_x_d1 * lw6_y + w6_x * lw6_y_d1 - (c4 * lw6_x + w6_y * lw6_x_d1)
+                + (v6_x_d1 * pv6_y + v6_x * pv6_y_d1 - (v6_y_d1 * pv6_x + v6_y * pv6_x_d1)))
+            + (n8_z_d1 + rf8_y_d1.scale(0.02))
+            + (c7 * n7_z_d1 - s7 * n7_x_d1);
+        let n6_z_d2 = aw6_x_d2.scale(0.00036)
+            + aw6_z_d2.scale(0.0006799999999999999)
+            + av6_y_d2.scale(0.012)
+            + (w6_x_d1 * lw6_y + w6_x * lw6_y_d2 - (c4 * lw6_x + w6_y * lw6_x_d2)
+                + (v6_x * pv6_y_d2
+                    - neg_v6_x_d2 * pv6_y
+                    - (v6_y_d2 * pv6_x - v6_y * neg_pv6_x_d2)))
+            + (n8_z_d2 + rf8_y_d2.scale(0.02))
+            + (c7 * n7_z_d2 - s7 * n7_x_d2);
+        let n6_z_d4 = aw6_x_d4.scale(0.00036)
+            + aw6_z_d4.scale(0.0006799999999999999)
+            + av6_y_d4.scale(0.012)
+            + (v6_x * pv6_y_d4 - v6_y_d4 * pv6_x - (neg_w6_x_d4 * lw6_y + w6_y * lw6_x_d4))
+            + (n8_z_d4 + rf8_y_d4.scale(0.02))
+            + (c7 * n7_z_d4 - s7 * n7_x_d4);
+        let n6_z_d5 = w6_x.scale(0.0006799999999999999) - neg_aw6_x_d5.scale(0.00036)
+            + av6_y_d5.scale(0.012)
+            + (w6_x * lw6_y_d5 - lw6_x + (v6_x_d5 * pv6_y - v6_y * pv6_x_d5))
+            + (n8_z_d5 + rf8_y_d5.scale(0.02))
+            + (c7 * n7_z_d5 - s7 * n7_x_d5);
+        let n6_z_d6 = w6_x.scale(0.0006799999999999999) - w6_z.scale(0.00036)
+            + (w6_x.scale(0.0017000000000000001) - lw6_x + v6_y.scale(0.024))
+            + (n8_z_d6 + rf8_y_d6.scale(0.02))
+            + (c7 * n7_z_d6 - s7 * n7_x_d6);
+        let n6_z_d7 = c7 * n7_z_d7 - s7 * n7_x_d7;
+        let n6_z_d8 = n8_z_d8 + rf8_y_d8.scale(0.02);
+        let n6_z_d9 = n8_z_d9 + rf8_y_d9.scale(0.02);
+        let n6_z_d10 = n8_z_d10 + rf8_y_d10.scale(0.02);
+        let f6_x = av6_x.scale(0.8)
+            + neg_aw4_y.scale(0.024)
+            + (w6_y * pv6_z - w6_z * pv6_y)
+            + rf8_x
+            + rf7_x;
+        let f6_x_d0 = av6_x_d0.scale(0.8) - aw4_y_d0.scale(0.024)
+            + (w4_y_d0 * pv6_z + w6_y * pv6_z_d0 - (w6_z_d0 * pv6_y + w6_z * pv6_y_d0))
+            + rf8_x_d0
+            + rf7_x_d0;
+        let f6_x_d1 = av6_x_d1.scale(0.8)
+            + neg_aw4_y_d1.scale(0.024)
+            + (c4 * pv6_z + w6_y * pv6_z_d1 - (w6_z_d1 * pv6_y + w6_z * pv6_y_d1))
+            + rf8_x_d1
+            + rf7_x_d1;
+        let f6_x_d2 = av6_x_d2.scale(0.8) - aw4_y_d2.scale(0.024)
+            + (c4 * pv6_z + w6_y * pv6_z_d2 - (w6_z_d1 * pv6_y + w6_z * pv6_y_d2))
+            + rf8_x_d2
+            + rf7_x_d2;
+        let f6_x_d4 = av6_x_d4.scale(0.8) + w4_x.scale(0.024) - (w6_z_d4 * pv6_y + w6_z * pv6_y_d4)
+            + rf8_x_d4
+            + rf7_x_d4;
+        let f6_x_d5 = av6_x_d5.scale(0.8) + (pv6_z - w6_y * neg_pv6_z_d5) + rf8_x_d5 + rf7_x_d5;
+        let f6_x_d6 = pv6_z - w6_y.scale(0.012) - v6_z.scale(0.8) + rf8_x_d6 + rf7_x_d6;
+        let f6_y = av6_y.scale(0.8)
+            + (aw6_x.scale(0.024) + aw6_z.scale(0.012))
+            + (w6_z * pv6_x - w6_x * pv6_z)
+            + rf8_y
+            + f7_y;
+        let f6_y_d0 = av6_y_d0.scale(0.8)
+            + (aw6_x_d0.scale(0.024) + aw6_z_d0.scale(0.012))
+            + (w6_z_d0 * pv6_x + w6_z * pv6_x_d0 - (w6_x * pv6_z_d0 - neg_w6_x_d0 * pv6_z))
+            + rf8_y_d0
+            + f7_y_d0;
+        let f6_y_d1 = av6_y_d1.scale(0.8)
+            + (aw6_x_d1.scale(0.024) + aw6_z_d1.scale(0.012))
+            + (w6_z_d1 * pv6_x + w6_z * pv6_x_d1 - (w6_x_d1 * pv6_z + w6_x * pv6_z_d1))
+            + rf8_y_d1
+            + f7_y_d1;
+        let f6_y_d2 = av6_y_d2.scale(0.8)
+            + (aw6_x_d2.scale(0.024) + aw6_z_d2.scale(0.012))
+            + (w6_z_d1 * pv6_x - w6_z * neg_pv6_x_d2 - (w6_x_d1 * pv6_z + w6_x * pv6_z_d2))
+            + rf8_y_d2
+            + f7_y_d2;
+        let f6_y_d4 = av6_y_d4.scale(0.8)
+            + (aw6_x_d4.scale(0.024) + aw6_z_d4.scale(0.012))
+            + (w6_z_d4 * pv6_x + neg_w6_x_d4 * pv6_z)
+            + rf8_y_d4
+            + f7_y_d4;
+        let f6_y_d5 = av6_y_d5.scale(0.8) - (neg_aw6_x_d5.scale(0.024) - w6_x.scale(0.012))
+            + (w6_z * pv6_x_d5 + w6_x * neg_pv6_z_d5)
+            + rf8_y_d5
+            + f7_y_d5;
+        let f6_y_d6 =
+            w6_x.scale(0.012) - w6_z.scale(0.024) - (w6_z.scale(0.024) - w6_x.scale(0.012))
+                + rf8_y_d6
+                + f7_y_d6;
+        let f6_z = av6_z.scale(0.8)
+            + neg_aw4_y.scale(0.012)
+            + (w6_x * pv6_y - w6_y * pv6_x)
+            + f8_z
+            + rf7_z;
+        let f6_z_d0 = av6_z_d0.scale(0.8) - aw4_y_d0.scale(0.012)
+            + (w6_x * pv6_y_d0 - neg_w6_x_d0 * pv6_y - (w4_y_d0 * pv6_x + w6_y * pv6_x_d0))
+            + f8_z_d0
+            + rf7_z_d0;
+        let f6_z_d1 = av6_z_d1.scale(0.8)
+            + neg_aw4_y_d1.scale(0.012)
+            + (w6_x_d1 * pv6_y + w6_x * pv6_y_d1 - (c4 * pv6_x + w6_y * pv6_x_d1))
+            + f8_z_d1
+            + rf7_z_d1;
+        let f6_z_d2 = av6_z_d2.scale(0.8) - aw4_y_d2.scale(0.012)
+            + (w6_x_d1 * pv6_y + w6_x * pv6_y_d2 - (c4 * pv6_x - w6_y * neg_pv6_x_d2))
+            + f8_z_d2
+            + rf7_z_d2;
+        let f6_z_d4 = av6_z_d4.scale(0.8)
+            + w4_x.scale(0.012)
+            + (w6_x * pv6_y_d4 - neg_w6_x_d4 * pv6_y)
+            + f8_z_d4
+            + rf7_z_d4;
+        let f6_z_d5 = av6_z_d5.scale(0.8) - (pv6_x + w6_y * pv6_x_d5) + f8_z_d5 + rf7_z_d5;
+        let f6_z_d6 = v6_x.scale(0.8) - (pv6_x - w6_y.scale(0.024)) + f8_z_d6 + rf7_z_d6;
+        let rf6_x = c6 * f6_x + s6 * f6_z;
+        let rf6_x_d0 = c6 * f6_x_d0 + s6 * f6_z_d0;
+        let rf6_x_d1 = c6 * f6_x_d1 + s6 * f6_z_d1;
+        let rf6_x_d2 = c6 * f6_x_d2 + s6 * f6_z_d2;
+        let rf6_x_d4 = c6 * f6_x_d4 + s6 * f6_z_d4;
+        let rf6_x_d5 = c6 * f6_x_d5 + s6 * f6_z_d5;
+        let rf6_x_d6 = c6 * f6_x_d6 + s6 * f6_z_d6;
+        let rf6_x_d7 = c6 * rf7_x_d7 + s6 * rf7_z_d7;
+        let rf6_x_d8 = c6 * rf8_x_d8 + s6 * rf9_z_d8;
+        let rf6_x_d9 = c6 * rf8_x_d9 + s6 * rf9_z_d9;
+        let rf6_x_d10 = c6 * rf8_x_d10 + s6 * rf9_z_d10;
+        let rf6_z = c6 * f6_z - s6 * f6_x;
+        let rf6_z_d0 = c6 * f6_z_d0 - s6 * f6_x_d0;
+        let rf6_z_d1 = c6 * f6_z_d1 - s6 * f6_x_d1;
+        let rf6_z_d2 = c6 * f6_z_d2 - s6 * f6_x_d2;
+        let rf6_z_d4 = c6 * f6_z_d4 - s6 * f6_x_d4;
+        let rf6_z_d5 = c6 * f6_z_d5 - s6 * f6_x_d5;
+        let rf6_z_d6 = c6 * f6_z_d6 - s6 * f6_x_d6;
+        let rf6_z_d7 = c6 * rf7_z_d7 - s6 * rf7_x_d7;
+        let rf6_z_d8 = c6 * rf9_z_d8 - s6 * rf8_x_d8;
+        let rf6_z_d9 = c6 * rf9_z_d9 - s6 * rf8_x_d9;
+        let rf6_z_d10 = c6 * rf9_z_d10 - s6 * rf8_x_d10;
+        let n5_x = aw5_x.scale(0.0002)
+            + (w5_y * lw5_z - w5_z * lw5_y + (v5_y * pv5_z - v5_z * pv5_y))
+            + (c6 * n6_x + s6 * n6_z);
+        let n5_x_d0 = aw5_x_d0.scale(0.0002)
+            + (w4_y_d0 * lw5_z + w5_y * lw5_z_d0 - (w5_z_d0 * lw5_y + w5_z * lw5_y_d0)
+                + (v5_y_d0 * pv5_z + v5_y * pv5_z_d0 - (v5_z_d0 * pv5_y + v5_z * pv5_y_d0)))
+            + (c6 * n6_x_d0 + s6 * n6_z_d0);
+        let n5_x_d1 = aw5_x_d1.scale(0.0002)
+            + (c4 * lw5_z + w5_y * lw5_z_d1 - (w5_z_d1 * lw5_y + w5_z * lw5_y_d1)
+                + (v5_y_d1 * pv5_z + v5_y * pv5_z_d1 - (v5_z_d1 * pv5_y + v5_z * pv5_y_d1)))
+            + (c6 * n6_x_d1 + s6 * n6_z_d1);
+        let n5_x_d2 = aw5_x_d2.scale(0.0002)
+            + (c4 * lw5_z + w5_y * lw5_z_d2 - (w5_z_d1 * lw5_y + w5_z * lw5_y_d2)
+                + (v5_y_d2 * pv5_z + v5_y * pv5_z_d2 - (v5_z_d2 * pv5_y + v5_z * pv5_y_d2)))
+            + (c6 * n6_x_d2 + s6 * n6_z_d2);
+        let n5_x_d4 = aw5_x_d4.scale(0.0002)
+            + (w5_y * lw5_z_d4 - c5 * lw5_y + (pv5_z.scale(0.03) - v5_z * pv5_y_d4))
+            + (c6 * n6_x_d4 + s6 * n6_z_d4);
+        let n5_x_d5 = lw5_z - w5_z.scale(0.00427) - v5_y.scale(0.04) - w5_z.scale(0.0002)
+            + (c6 * n6_x_d5 + s6 * n6_z_d5);
+        let n5_x_d6 = c6 * n6_x_d6 + s6 * n6_z_d6;
+        let n5_x_d7 = c6 * n6_x_d7 + s6 * n6_z_d7;
+        let n5_x_d8 = c6 * n6_x_d8 + s6 * n6_z_d8;
+        let n5_x_d9 = c6 * n6_x_d9 + s6 * n6_z_d9;
+        let n5_x_d10 = c6 * n6_x_d10 + s6 * n6_z_d10;
+        let n5_y = w5_z * lw5_x - w5_x * lw5_z + (v5_z * pv5_x - v5_x * pv5_z)
+            - (neg_aw4_y.scale(0.00427) + av5_z.scale(0.04))
+            + (n6_y - rf6_z.scale(0.16));
+        let n5_y_d0 = aw4_y_d0.scale(0.00427) - av5_z_d0.scale(0.04)
+            + (w5_z_d0 * lw5_x - w5_z * neg_lw5_x_d0 - (w5_x * lw5_z_d0 - neg_w5_x_d0 * lw5_z)
+                + (v5_z_d0 * pv5_x + v5_z * pv5_x_d0 - (v5_x_d0 * pv5_z + v5_x * pv5_z_d0)))
+            + (n6_y_d0 - rf6_z_d0.scale(0.16));
+        let n5_y_d1 = w5_z_d1 * lw5_x + w5_z * lw5_x_d1 - (w5_x_d1 * lw5_z + w5_x * lw5_z_d1)
+            + (v5_z_d1 * pv5_x + v5_z * pv5_x_d1 - (v5_x_d1 * pv5_z + v5_x * pv5_z_d1))
+            - (neg_aw4_y_d1.scale(0.00427) + av5_z_d1.scale(0.04))
+            + (n6_y_d1 - rf6_z_d1.scale(0.16));
+        let n5_y_d2 = aw4_y_d2.scale(0.00427) - av5_z_d2.scale(0.04)
+            + (w5_z_d1 * lw5_x + w5_z * lw5_x_d1 - (w5_x_d1 * lw5_z + w5_x * lw5_z_d2)
+                + (v5_z_d2 * pv5_x
+                    - v5_z * neg_pv5_x_d2
+                    - (v5_x * pv5_z_d2 - neg_v5_x_d2 * pv5_z)))
+            + (n6_y_d2 - rf6_z_d2.scale(0.16));
+        let n5_y_d4 = c5 * lw5_x
+            - w5_z * neg_lw5_x_d4
+            - (w5_x * lw5_z_d4 - s5 * lw5_z)
+            - (w4_x.scale(0.00427) + av5_z_d4.scale(0.04))
+            + (n6_y_d4 - rf6_z_d4.scale(0.16));
+        let n5_y_d5 = v5_x.scale(0.04) - v5_x.scale(0.04) + (n6_y_d5 - rf6_z_d5.scale(0.16));
+        let n5_y_d6 = n6_y_d6 - rf6_z_d6.scale(0.16);
+        let n5_y_d7 = n6_y_d7 - rf6_z_d7.scale(0.16);
+        let n5_y_d8 = n6_y_d8 - rf6_z_d8.scale(0.16);
+        let n5_y_d9 = n6_y_d9 - rf6_z_d9.scale(0.16);
+        let n5_y_d10 = n6_y_d10 - rf6_z_d10.scale(0.16);
+        let n5_z = aw5_z.scale(0.00427)
+            + av5_y.scale(0.04)
+            + (w5_x * lw5_y - w5_y * lw5_x + (v5_x * pv5_y - v5_y * pv5_x))
+            + (c6 * n6_z - s6 * n6_x + f6_y.scale(0.16));
+        let n5_z_d0 = aw5_z_d0.scale(0.00427)
+            + av5_y_d0.scale(0.04)
+            + (w5_x * lw5_y_d0 - neg_w5_x_d0 * lw5_y - (w4_y_d0 * lw5_x - w5_y * neg_lw5_x_d0)
+                + (v5_x_d0 * pv5_y + v5_x * pv5_y_d0 - (v5_y_d0 * pv5_x + v5_y * pv5_x_d0)))
+            + (c6 * n6_z_d0 - s6 * n6_x_d0 + f6_y_d0.scale(0.16));
+        let n5_z_d1 = aw5_z_d1.scale(0.00427)
+            + av5_y_d1.scale(0.04)
+            + (w5_x_d1 * lw5_y + w5_x * lw5_y_d1 - (c4 * lw5_x + w5_y * lw5_x_d1)
+                + (v5_x_d1 * pv5_y + v5_x * pv5_y_d1 - (v5_y_d1 * pv5_x + v5_y * pv5_x_d1)))
+            + (c6 * n6_z_d1 - s6 * n6_x_d1 + f6_y_d1.scale(0.16));
+        let n5_z_d2 = aw5_z_d2.scale(0.00427)
+            + av5_y_d2.scale(0.04)
+            + (w5_x_d1 * lw5_y + w5_x * lw5_y_d2 - (c4 * lw5_x + w5_y * lw5_x_d1)
+                + (v5_x * pv5_y_d2
+                    - neg_v5_x_d2 * pv5_y
+                    - (v5_y_d2 * pv5_x - v5_y * neg_pv5_x_d2)))
+            + (c6 * n6_z_d2 - s6 * n6_x_d2 + f6_y_d2.scale(0.16));
+        let n5_z_d4 = aw5_z_d4.scale(0.00427)
+            + av5_y_d4.scale(0.04)
+            + (w5_y * neg_lw5_x_d4 - s5 * lw5_y + (v5_x * pv5_y_d4 - pv5_x.scale(0.03)))
+            + (c6 * n6_z_d4 - s6 * n6_x_d4 + f6_y_d4.scale(0.16));
+        let n5_z_d5 = w5_x.scale(0.00427)
+            + (w5_x.scale(0.00427) - lw5_x)
+            + (c6 * n6_z_d5 - s6 * n6_x_d5 + f6_y_d5.scale(0.16));
+        let n5_z_d6 = c6 * n6_z_d6 - s6 * n6_x_d6 + f6_y_d6.scale(0.16);
+        let n5_z_d7 = c6 * n6_z_d7 - s6 * n6_x_d7 - neg_f7_y_d7.scale(0.16);
+        let n5_z_d8 = c6 * n6_z_d8 - s6 * n6_x_d8 + rf8_y_d8.scale(0.16);
+        let n5_z_d9 = c6 * n6_z_d9 - s6 * n6_x_d9 + rf8_y_d9.scale(0.16);
+        let n5_z_d10 = c6 * n6_z_d10 - s6 * n6_x_d10 + rf8_y_d10.scale(0.16);
+        let f5_x = av5_x.scale(0.5) + (w5_y * pv5_z - w5_z * pv5_y) + rf6_x;
+        let f5_x_d0 = av5_x_d0.scale(0.5)
+            + (w4_y_d0 * pv5_z + w5_y * pv5_z_d0 - (w5_z_d0 * pv5_y + w5_z * pv5_y_d0))
+            + rf6_x_d0;
+        let f5_x_d1 = av5_x_d1.scale(0.5)
+            + (c4 * pv5_z + w5_y * pv5_z_d1 - (w5_z_d1 * pv5_y + w5_z * pv5_y_d1))
+            + rf6_x_d1;
+        let f5_x_d2 = av5_x_d2.scale(0.5)
+            + (c4 * pv5_z + w5_y * pv5_z_d2 - (w5_z_d1 * pv5_y + w5_z * pv5_y_d2))
+            + rf6_x_d2;
+        let f5_x_d4 = av5_x_d4.scale(0.5) - (c5 * pv5_y + w5_z * pv5_y_d4) + rf6_x_d4;
+        let f5_x_d5 = pv5_z - w5_y.scale(0.04) - v5_z.scale(0.5) + rf6_x_d5;
+        let f5_y = av5_y.scale(0.5) + aw5_z.scale(0.04) + (w5_z * pv5_x - w5_x * pv5_z) + f6_y;
+        let f5_y_d0 = av5_y_d0.scale(0.5)
+            + aw5_z_d0.scale(0.04)
+            + (w5_z_d0 * pv5_x + w5_z * pv5_x_d0 - (w5_x * pv5_z_d0 - neg_w5_x_d0 * pv5_z))
+            + f6_y_d0;
+        let f5_y_d1 = av5_y_d1.scale(0.5)
+            + aw5_z_d1.scale(0.04)
+            + (w5_z_d1 * pv5_x + w5_z * pv5_x_d1 - (w5_x_d1 * pv5_z + w5_x * pv5_z_d1))
+            + f6_y_d1;
+        let f5_y_d2 = av5_y_d2.scale(0.5)
+            + aw5_z_d2.scale(0.04)
+            + (w5_z_d1 * pv5_x - w5_z * neg_pv5_x_d2 - (w5_x_d1 * pv5_z + w5_x * pv5_z_d2))
+            + f6_y_d2;
+        let f5_y_d4 =
+            av5_y_d4.scale(0.5) + aw5_z_d4.scale(0.04) + (c5 * pv5_x + s5 * pv5_z) + f6_y_d4;
+        let f5_y_d5 = w5_x.scale(0.04) + w5_x.scale(0.04) + f6_y_d5;
+        let f5_z = av5_z.scale(0.5) + neg_aw4_y.scale(0.04) + (w5_x * pv5_y - w5_y * pv5_x) + rf6_z;
+        let f5_z_d0 = av5_z_d0.scale(0.5) - aw4_y_d0.scale(0.04)
+            + (w5_x * pv5_y_d0 - neg_w5_x_d0 * pv5_y - (w4_y_d0 * pv5_x + w5_y * pv5_x_d0))
+            + rf6_z_d0;
+        let f5_z_d1 = av5_z_d1.scale(0.5)
+            + neg_aw4_y_d1.scale(0.04)
+            + (w5_x_d1 * pv5_y + w5_x * pv5_y_d1 - (c4 * pv5_x + w5_y * pv5_x_d1))
+            + rf6_z_d1;
+        let f5_z_d2 = av5_z_d2.scale(0.5) - aw4_y_d2.scale(0.04)
+            + (w5_x_d1 * pv5_y + w5_x * pv5_y_d2 - (c4 * pv5_x - w5_y * neg_pv5_x_d2))
+            + rf6_z_d2;
+        let f5_z_d4 =
+            av5_z_d4.scale(0.5) + w4_x.scale(0.04) + (w5_x * pv5_y_d4 - s5 * pv5_y) + rf6_z_d4;
+        let f5_z_d5 = v5_x.scale(0.5) - pv5_x + rf6_z_d5;
+        let rf5_x = c5 * f5_x + s5 * f5_z;
+        let rf5_x_d0 = c5 * f5_x_d0 + s5 * f5_z_d0;
+        let rf5_x_d1 = c5 * f5_x_d1 + s5 * f5_z_d1;
+        let rf5_x_d2 = c5 * f5_x_d2 + s5 * f5_z_d2;
+        let rf5_x_d4 = c5 * f5_x_d4 + s5 * f5_z_d4;
+        let rf5_x_d5 = c5 * f5_x_d5 + s5 * f5_z_d5;
+        let rf5_x_d6 = c5 * rf6_x_d6 + s5 * rf6_z_d6;
+        let rf5_x_d7 = c5 * rf6_x_d7 + s5 * rf6_z_d7;
+        let rf5_x_d8 = c5 * rf6_x_d8 + s5 * rf6_z_d8;
+        let rf5_x_d9 = c5 * rf6_x_d9 + s5 * rf6_z_d9;
+        let rf5_x_d10 = c5 * rf6_x_d10 + s5 * rf6_z_d10;
+        let rf5_z = c5 * f5_z - s5 * f5_x;
+        let rf5_z_d0 = c5 * f5_z_d0 - s5 * f5_x_d0;
+        let rf5_z_d1 = c5 * f5_z_d1 - s5 * f5_x_d1;
+        let rf5_z_d2 = c5 * f5_z_d2 - s5 * f5_x_d2;
+        let rf5_z_d4 = c5 * f5_z_d4 - s5 * f5_x_d4;
+        let rf5_z_d5 = c5 * f5_z_d5 - s5 * f5_x_d5;
+        let rf5_z_d6 = c5 * rf6_z_d6 - s5 * rf6_x_d6;
+        let rf5_z_d7 = c5 * rf6_z_d7 - s5 * rf6_x_d7;
+        let rf5_z_d8 = c5 * rf6_z_d8 - s5 * rf6_x_d8;
+        let rf5_z_d9 = c5 * rf6_z_d9 - s5 * rf6_x_d9;
+        let rf5_z_d10 = c5 * rf6_z_d10 - s5 * rf6_x_d10;
+        let n4_x = aw4_x.scale(0.004) - neg_aw2_z.scale(0.001) - neg_av4_y.scale(0.05)
+            + (w4_y * lw4_z - w4_z * lw4_y + (neg_v4_z * pv4_y - v4_y * neg_pv4_z))
+            + (c5 * n5_x + s5 * n5_z + f5_y.scale(0.04));
+        let n4_x_d0 = aw4_x_d0.scale(0.004) - neg_aw2_z_d0.scale(0.001) - neg_av4_y_d0.scale(0.05)
+            + (w4_y_d0 * lw4_z + w4_y * lw4_z_d0 - (w2_z_d0 * lw4_y + w4_z * lw4_y_d0)
+                + (neg_v4_z * pv4_y_d0 - (v4_y_d0 * neg_pv4_z + v4_y * neg_pv4_z_d0)))
+            + (c5 * n5_x_d0 + s5 * n5_z_d0 + f5_y_d0.scale(0.04));
+        let n4_x_d1 = aw4_x_d1.scale(0.004) - neg_aw2_z_d1.scale(0.001) - neg_av4_y_d1.scale(0.05)
+            + (c4 * lw4_z + w4_y * lw4_z_d1 - w4_z * lw4_y_d1
+                + (neg_v4_y_d1 * neg_pv4_z + v4_y * pv4_z_d1
+                    - (v4_z_d1 * pv4_y - neg_v4_z * pv4_y_d1)))
+            + (c5 * n5_x_d1 + s5 * n5_z_d1 + f5_y_d1.scale(0.04));
+        let n4_x_d2 = aw4_x_d2.scale(0.004) - neg_w2_x.scale(0.001) - neg_av4_y_d2.scale(0.05)
+            + (c4 * lw4_z + w4_y * lw4_z_d2 - w4_z * lw4_y_d2
+                + (v4_y * pv4_z_d2 + (pv4_y.scale(0.05) + neg_v4_z * pv4_y_d2)))
+            + (c5 * n5_x_d2 + s5 * n5_z_d2 + f5_y_d2.scale(0.04));
+        let n4_x_d4 = w4_y.scale(0.004) - v4_x.scale(0.05)
+            + (w4_y.scale(0.0012000000000000001) - lw4_y + neg_v4_z.scale(0.02))
+            + (c5 * n5_x_d4 + s5 * n5_z_d4 + f5_y_d4.scale(0.04));
+        let n4_x_d5 = c5 * n5_x_d5 + s5 * n5_z_d5 + f5_y_d5.scale(0.04);
+        let n4_x_d6 = c5 * n5_x_d6 + s5 * n5_z_d6 + f6_y_d6.scale(0.04);
+        let n4_x_d7 = c5 * n5_x_d7 + s5 * n5_z_d7 - neg_f7_y_d7.scale(0.04);
+        let n4_x_d8 = c5 * n5_x_d8 + s5 * n5_z_d8 + rf8_y_d8.scale(0.04);
+        let n4_x_d9 = c5 * n5_x_d9 + s5 * n5_z_d9 + rf8_y_d9.scale(0.04);
+        let n4_x_d10 = c5 * n5_x_d10 + s5 * n5_z_d10 + rf8_y_d10.scale(0.04);
+        let n4_y = w4_z * lw4_x - w4_x * lw4_z + (v4_x * neg_pv4_z - neg_v4_z * pv4_x)
+            - (neg_aw4_y.scale(0.004400000000000001) + (av4_x.scale(0.05) + av2_z.scale(0.02)))
+            + (n5_y - (rf5_x.scale(0.04) + rf5_z.scale(0.03)));
+        let n4_y_d0 = aw4_y_d0.scale(0.004400000000000001) - av4_x_d0.scale(0.05)
+            + (w2_z_d0 * lw4_x + w4_z * lw4_x_d0 - (w4_x * lw4_z_d0 - neg_w4_x_d0 * lw4_z)
+                + (v4_x_d0 * neg_pv4_z + v4_x * neg_pv4_z_d0 - neg_v4_z * pv4_x_d0))
+            + (n5_y_d0 - (rf5_x_d0.scale(0.04) + rf5_z_d0.scale(0.03)));
+        let n4_y_d1 = w4_z * lw4_x_d1 - (s4 * lw4_z + w4_x * lw4_z_d1)
+            + (v4_z_d1 * pv4_x - neg_v4_z * pv4_x_d1 - (v4_x * pv4_z_d1 - v4_x_d1 * neg_pv4_z))
+            - (neg_aw4_y_d1.scale(0.004400000000000001)
+                + (av4_x_d1.scale(0.05) + av2_z_d1.scale(0.02)))
+            + (n5_y_d1 - (rf5_x_d1.scale(0.04) + rf5_z_d1.scale(0.03)));
+        let n4_y_d2 = aw4_y_d2.scale(0.004400000000000001)
+            - (av4_x_d2.scale(0.05) + v2_x.scale(0.02))
+            + (w4_z * lw4_x_d2 - (s4 * lw4_z + w4_x * lw4_z_d2)
+                + (neg_v4_z * neg_pv4_x_d2 - pv4_x.scale(0.05) - v4_x * pv4_z_d2))
+            + (n5_y_d2 - (rf5_x_d2.scale(0.04) + rf5_z_d2.scale(0.03)));
+        let n4_y_d4 = lw4_x + w4_z.scale(0.001)
+            - w4_x.scale(0.0012000000000000001)
+            - (w4_x.scale(0.004400000000000001) + v4_y.scale(0.05))
+            + (n5_y_d4 - (rf5_x_d4.scale(0.04) + rf5_z_d4.scale(0.03)));
+        let n4_y_d5 = n5_y_d5 - (rf5_x_d5.scale(0.04) + rf5_z_d5.scale(0.03));
+        let n4_y_d6 = n5_y_d6 - (rf5_x_d6.scale(0.04) + rf5_z_d6.scale(0.03));
+        let n4_y_d7 = n5_y_d7 - (rf5_x_d7.scale(0.04) + rf5_z_d7.scale(0.03));
+        let n4_y_d8 = n5_y_d8 - (rf5_x_d8.scale(0.04) + rf5_z_d8.scale(0.03));
+        let n4_y_d9 = n5_y_d9 - (rf5_x_d9.scale(0.04) + rf5_z_d9.scale(0.03));
+        let n4_y_d10 = n5_y_d10 - (rf5_x_d10.scale(0.04) + rf5_z_d10.scale(0.03));
+        let n4_z =
+            aw4_x.scale(0.001) - neg_aw2_z.scale(0.0012000000000000001) - neg_av4_y.scale(0.02)
+                + (w4_x * lw4_y - w4_y * lw4_x + (v4_x * pv4_y - v4_y * pv4_x))
+                + (c5 * n5_z - s5 * n5_x + f5_y.scale(0.03));
+        let n4_z_d0 = aw4_x_d0.scale(0.001)
+            - neg_aw2_z_d0.scale(0.0012000000000000001)
+            - neg_av4_y_d0.scale(0.02)
+            + (w4_x * lw4_y_d0 - neg_w4_x_d0 * lw4_y - (w4_y_d0 * lw4_x + w4_y * lw4_x_d0)
+                + (v4_x_d0 * pv4_y + v4_x * pv4_y_d0 - (v4_y_d0 * pv4_x + v4_y * pv4_x_d0)))
+            + (c5 * n5_z_d0 - s5 * n5_x_d0 + f5_y_d0.scale(0.03));
+        let n4_z_d1 = aw4_x_d1.scale(0.001)
+            - neg_aw2_z_d1.scale(0.0012000000000000001)
+            - neg_av4_y_d1.scale(0.02)
+            + (s4 * lw4_y + w4_x * lw4_y_d1 - (c4 * lw4_x + w4_y * lw4_x_d1)
+                + (v4_x_d1 * pv4_y + v4_x * pv4_y_d1 - (v4_y * pv4_x_d1 - neg_v4_y_d1 * pv4_x)))
+            + (c5 * n5_z_d1 - s5 * n5_x_d1 + f5_y_d1.scale(0.03));
+        let n4_z_d2 = aw4_x_d2.scale(0.001)
+            - neg_w2_x.scale(0.0012000000000000001)
+            - neg_av4_y_d2.scale(0.02)
+            + (s4 * lw4_y + w4_x * lw4_y_d2 - (c4 * lw4_x + w4_y * lw4_x_d2)
+                + (v4_x * pv4_y_d2 + v4_y * neg_pv4_x_d2))
+            + (c5 * n5_z_d2 - s5 * n5_x_d2 + f5_y_d2.scale(0.03));
+        let n4_z_d4 = w4_y.scale(0.001) - v4_x.scale(0.02)
+            + (v4_x.scale(0.02) - w4_y.scale(0.001))
+            + (c5 * n5_z_d4 - s5 * n5_x_d4 + f5_y_d4.scale(0.03));
+        let n4_z_d5 = c5 * n5_z_d5 - s5 * n5_x_d5 + f5_y_d5.scale(0.03);
+        let n4_z_d6 = c5 * n5_z_d6 - s5 * n5_x_d6 + f6_y_d6.scale(0.03);
+        let n4_z_d7 = c5 * n5_z_d7 - s5 * n5_x_d7 - neg_f7_y_d7.scale(0.03);
+        let n4_z_d8 = c5 * n5_z_d8 - s5 * n5_x_d8 + rf8_y_d8.scale(0.03);
+        let n4_z_d9 = c5 * n5_z_d9 - s5 * n5_x_d9 + rf8_y_d9.scale(0.03);
+        let n4_z_d10 = c5 * n5_z_d10 - s5 * n5_x_d10 + rf8_y_d10.scale(0.03);
+        let f4_x = av4_x + neg_aw4_y.scale(0.05) - (w4_y * neg_pv4_z + w4_z * pv4_y) + rf5_x;
+        let f4_x_d0 = av4_x_d0
+            - aw4_y_d0.scale(0.05)
+            - (w4_y_d0 * neg_pv4_z + w4_y * neg_pv4_z_d0 + (w2_z_d0 * pv4_y + w4_z * pv4_y_d0))
+            + rf5_x_d0;
+        let f4_x_d1 = av4_x_d1
+            + neg_aw4_y_d1.scale(0.05)
+            + (w4_y * pv4_z_d1 - c4 * neg_pv4_z - w4_z * pv4_y_d1)
+            + rf5_x_d1;
+        let f4_x_d2 = av4_x_d2 - aw4_y_d2.scale(0.05)
+            + (w4_y * pv4_z_d2 - c4 * neg_pv4_z - w4_z * pv4_y_d2)
+            + rf5_x_d2;
+        let f4_x_d4 = v4_y + w4_x.scale(0.05) - (pv4_y + w4_z.scale(0.02)) + rf5_x_d4;
+        let f4_y = w4_z * pv4_x + w4_x * neg_pv4_z
+            - (neg_av4_y + (neg_aw2_z.scale(0.02) - aw4_x.scale(0.05)))
+            + f5_y;
+        let f4_y_d0 = w2_z_d0 * pv4_x + w4_z * pv4_x_d0
+            - (neg_w4_x_d0 * neg_pv4_z - w4_x * neg_pv4_z_d0)
+            - (neg_av4_y_d0 + (neg_aw2_z_d0.scale(0.02) - aw4_x_d0.scale(0.05)))
+            + f5_y_d0;
+        let f4_y_d1 = w4_z * pv4_x_d1
+            - (w4_x * pv4_z_d1 - s4 * neg_pv4_z)
+            - (neg_av4_y_d1 + (neg_aw2_z_d1.scale(0.02) - aw4_x_d1.scale(0.05)))
+            + f5_y_d1;
+        let f4_y_d2 = f5_y_d2
+            - (neg_av4_y_d2
+                + (neg_w2_x.scale(0.02) - aw4_x_d2.scale(0.05))
+                + (w4_z * neg_pv4_x_d2 + (w4_x * pv4_z_d2 - s4 * neg_pv4_z)));
+        let f4_y_d4 = w4_y.scale(0.05) - v4_x + pv4_x + f5_y_d4;
+        let f4_z = av2_z + neg_aw4_y.scale(0.02) + (w4_x * pv4_y - w4_y * pv4_x) + rf5_z;
+        let f4_z_d0 = w4_x * pv4_y_d0
+            - neg_w4_x_d0 * pv4_y
+            - (w4_y_d0 * pv4_x + w4_y * pv4_x_d0)
+            - aw4_y_d0.scale(0.02)
+            + rf5_z_d0;
+        let f4_z_d1 = av2_z_d1
+            + neg_aw4_y_d1.scale(0.02)
+            + (s4 * pv4_y + w4_x * pv4_y_d1 - (c4 * pv4_x + w4_y * pv4_x_d1))
+            + rf5_z_d1;
+        let f4_z_d2 = v2_x - aw4_y_d2.scale(0.02)
+            + (s4 * pv4_y + w4_x * pv4_y_d2 - (c4 * pv4_x - w4_y * neg_pv4_x_d2))
+            + rf5_z_d2;
+        let f4_z_d4 = w4_x.scale(0.02) + w4_x.scale(0.02) + rf5_z_d4;
+        let rf4_x = c4 * f4_x - s4 * f4_y;
+        let rf4_x_d0 = c4 * f4_x_d0 - s4 * f4_y_d0;
+        let rf4_x_d1 = c4 * f4_x_d1 - s4 * f4_y_d1;
+        let rf4_x_d2 = c4 * f4_x_d2 - s4 * f4_y_d2;
+        let rf4_x_d4 = c4 * f4_x_d4 - s4 * f4_y_d4;
+        let rf4_x_d5 = c4 * rf5_x_d5 - s4 * f5_y_d5;
+        let rf4_x_d6 = c4 * rf5_x_d6 - s4 * f6_y_d6;
+        let rf4_x_d7 = c4 * rf5_x_d7 + s4 * neg_f7_y_d7;
+        let rf4_x_d8 = c4 * rf5_x_d8 - s4 * rf8_y_d8;
+        let rf4_x_d9 = c4 * rf5_x_d9 - s4 * rf8_y_d9;
+        let rf4_x_d10 = c4 * rf5_x_d10 - s4 * rf8_y_d10;
+        let rf4_y = s4 * f4_x + c4 * f4_y;
+        let rf4_y_d0 = s4 * f4_x_d0 + c4 * f4_y_d0;
+        let rf4_y_d1 = s4 * f4_x_d1 + c4 * f4_y_d1;
+        let rf4_y_d2 = s4 * f4_x_d2 + c4 * f4_y_d2;
+        let rf4_y_d4 = s4 * f4_x_d4 + c4 * f4_y_d4;
+        let rf4_y_d5 = s4 * rf5_x_d5 + c4 * f5_y_d5;
+        let rf4_y_d6 = s4 * rf5_x_d6 + c4 * f6_y_d6;
+        let rf4_y_d7 = s4 * rf5_x_d7 - c4 * neg_f7_y_d7;
+        let rf4_y_d8 = s4 * rf5_x_d8 + c4 * rf8_y_d8;
+        let rf4_y_d9 = s4 * rf5_x_d9 + c4 * rf8_y_d9;
+        let rf4_y_d10 = s4 * rf5_x_d10 + c4 * rf8_y_d10;
+        let n3_x =
+            aw3_x.scale(0.0004) + (w3_y * lw3_z - w3_z * lw3_y + (v3_y * pv3_z - v3_z * pv3_y));
+        let n3_x_d0 = aw3_x_d0.scale(0.0004)
+            + (w3_y * lw3_z_d0 - w3_z_d0 * lw3_y + (v3_y_d0 * pv3_z - v3_z * pv3_y_d0));
+        let n3_x_d1 = aw3_x_d1.scale(0.0004)
+            + (lw3_z - w3_z * lw3_y_d1 + (v3_y * pv3_z_d1 - v3_z_d1 * pv3_y));
+        let n3_x_d2 = aw3_x_d2.scale(0.0004)
+            + (lw3_z - w3_z * lw3_y_d2 + (neg_v3_z_d2 * pv3_y - v3_y * neg_pv3_z_d2));
+        let n3_x_d3 = lw3_z - w3_z.scale(0.04267000000000001) + v3_y.scale(0.16000000000000003)
+            - w3_z.scale(0.0004);
+        let n3_y = av3_z.scale(0.16000000000000003)
+            + (neg_w3_x * lw3_z - w3_z * neg_lw3_x + (v3_z * pv3_x - v3_x * pv3_z));
+        let n3_y_d0 =
+            neg_w3_x_d0 * lw3_z + neg_w3_x * lw3_z_d0 - (w3_z_d0 * neg_lw3_x + w3_z * neg_lw3_x_d0);
+        let n3_y_d1 = av3_z_d1.scale(0.16000000000000003)
+            + (v3_z_d1 * pv3_x + v3_z * pv3_x_d1 - (v3_x_d1 * pv3_z + v3_x * pv3_z_d1));
+        let n3_y_d2 = av3_z_d2.scale(0.16000000000000003)
+            + (neg_v3_x_d2 * pv3_z + v3_x * neg_pv3_z_d2
+                - (neg_v3_z_d2 * pv3_x + v3_z * neg_pv3_x_d2));
+        let n3_y_d3 = v3_x.scale(0.16000000000000003) - v3_x.scale(0.16000000000000003);
+        let n3_z = aw3_z.scale(0.04267000000000001) - av3_y.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x - neg_w3_x * lw3_y + (v3_x * pv3_y - v3_y * pv3_x));
+        let n3_z_d0 = aw3_z_d0.scale(0.04267000000000001) - av3_y_d0.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x_d0 - neg_w3_x_d0 * lw3_y + (v3_x * pv3_y_d0 - v3_y_d0 * pv3_x));
+        let n3_z_d1 = aw3_z_d1.scale(0.04267000000000001) - av3_y_d1.scale(0.16000000000000003)
+            + (neg_lw3_x - neg_w3_x * lw3_y_d1 + (v3_x_d1 * pv3_y - v3_y * pv3_x_d1));
+        let n3_z_d2 = neg_av3_y_d2.scale(0.16000000000000003)
+            - neg_aw3_z_d2.scale(0.04267000000000001)
+            + (neg_lw3_x - neg_w3_x * lw3_y_d2 + (v3_y * neg_pv3_x_d2 - neg_v3_x_d2 * pv3_y));
+        let n3_z_d3 =
+            neg_lw3_x - neg_w3_x.scale(0.04267000000000001) - neg_w3_x.scale(0.04267000000000001);
+        let f3_x = av3_x.scale(0.8) + (w3_y * pv3_z - w3_z * pv3_y);
+        let neg_f3_x_d0 = w3_z_d0 * pv3_y + w3_z * pv3_y_d0;
+        let f3_x_d1 = av3_x_d1.scale(0.8) + (pv3_z + w3_y * pv3_z_d1);
+        let f3_x_d2 = av3_x_d2.scale(0.8) + (pv3_z - w3_y * neg_pv3_z_d2);
+        let f3_x_d3 = pv3_z + w3_y.scale(0.16000000000000003) - v3_z.scale(0.8);
+        let f3_y =
+            av3_y.scale(0.8) - aw3_z.scale(0.16000000000000003) + (w3_z * pv3_x + neg_w3_x * pv3_z);
+        let f3_y_d0 = av3_y_d0.scale(0.8) - aw3_z_d0.scale(0.16000000000000003)
+            + (w3_z_d0 * pv3_x + neg_w3_x_d0 * pv3_z);
+        let f3_y_d1 = av3_y_d1.scale(0.8) - aw3_z_d1.scale(0.16000000000000003)
+            + (w3_z * pv3_x_d1 + neg_w3_x * pv3_z_d1);
+        let f3_y_d2 = neg_aw3_z_d2.scale(0.16000000000000003)
+            - neg_av3_y_d2.scale(0.8)
+            - (w3_z * neg_pv3_x_d2 + neg_w3_x * neg_pv3_z_d2);
+        let f3_y_d3 = neg_w3_x.scale(0.16000000000000003) + neg_w3_x.scale(0.16000000000000003);
+        let f3_z = av3_z.scale(0.8) - (neg_w3_x * pv3_y + w3_y * pv3_x);
+        let neg_f3_z_d0 = neg_w3_x_d0 * pv3_y + neg_w3_x * pv3_y_d0;
+        let f3_z_d1 = av3_z_d1.scale(0.8) - (pv3_x + w3_y * pv3_x_d1);
+        let f3_z_d2 = av3_z_d2.scale(0.8) - (pv3_x - w3_y * neg_pv3_x_d2);
+        let f3_z_d3 = v3_x.scale(0.8) - pv3_x;
+        let rf3_x = c3 * f3_x + s3 * f3_z;
+        let neg_rf3_x_d0 = c3 * neg_f3_x_d0 + s3 * neg_f3_z_d0;
+        let rf3_x_d1 = c3 * f3_x_d1 + s3 * f3_z_d1;
+        let rf3_x_d2 = c3 * f3_x_d2 + s3 * f3_z_d2;
+        let rf3_x_d3 = c3 * f3_x_d3 + s3 * f3_z_d3;
+        let rf3_z = c3 * f3_z - s3 * f3_x;
+        let rf3_z_d0 = s3 * neg_f3_x_d0 - c3 * neg_f3_z_d0;
+        let rf3_z_d1 = c3 * f3_z_d1 - s3 * f3_x_d1;
+        let rf3_z_d2 = c3 * f3_z_d2 - s3 * f3_x_d2;
+        let rf3_z_d3 = c3 * f3_z_d3 - s3 * f3_x_d3;
+        let n2_x = aw2_x.scale(0.0044) - neg_aw2_z.scale(0.0018) - neg_av2_y.scale(0.06)
+            + (w2_y * lw2_z - w2_z * lw2_y + (neg_v2_z * pv2_y - v2_y * neg_pv2_z))
+            + (c4 * n4_x - s4 * n4_y)
+            + (c3 * n3_x + s3 * n3_z + f3_y.scale(0.08));
+        let n2_x_d0 =
+            aw2_x_d0.scale(0.0044) - neg_aw2_z_d0.scale(0.0018) - neg_av2_y_d0.scale(0.06)
+                + (w2_y * lw2_z_d0 - w2_z_d0 * lw2_y + (neg_v2_z * pv2_y_d0 - v2_y_d0 * neg_pv2_z))
+                + (c4 * n4_x_d0 - s4 * n4_y_d0)
+                + (c3 * n3_x_d0 + s3 * n3_z_d0 + f3_y_d0.scale(0.08));
+        let n2_x_d1 =
+            aw2_x_d1.scale(0.0044) - neg_aw2_z_d1.scale(0.0018) - neg_av2_y_d1.scale(0.06)
+                + (lw2_z - w2_z * lw2_y_d1 + (neg_v2_z_d1 * pv2_y - v2_y * neg_pv2_z_d1))
+                + (c4 * n4_x_d1 - s4 * n4_y_d1)
+                + (c3 * n3_x_d1 + s3 * n3_z_d1 + f3_y_d1.scale(0.08));
+        let n2_x_d2 = lw2_z
+            - w2_z.scale(0.00575)
+            - v2_y.scale(0.045)
+            - (w2_z.scale(0.0044) + neg_w2_x.scale(0.0018))
+            + (c4 * n4_x_d2 - s4 * n4_y_d2)
+            + (c3 * n3_x_d2 + s3 * n3_z_d2 + f3_y_d2.scale(0.08));
+        let n2_x_d3 = c3 * n3_x_d3 + s3 * n3_z_d3 + f3_y_d3.scale(0.08);
+        let n2_x_d4 = c4 * n4_x_d4 - s4 * n4_y_d4;
+        let n2_x_d5 = c4 * n4_x_d5 - s4 * n4_y_d5;
+        let n2_x_d6 = c4 * n4_x_d6 - s4 * n4_y_d6;
+        let n2_x_d7 = c4 * n4_x_d7 - s4 * n4_y_d7;
+        let n2_x_d8 = c4 * n4_x_d8 - s4 * n4_y_d8;
+        let n2_x_d9 = c4 * n4_x_d9 - s4 * n4_y_d9;
+        let n2_x_d10 = c4 * n4_x_d10 - s4 * n4_y_d10;
+        let n2_y = w2_z * lw2_x + neg_w2_x * lw2_z + (v2_x * neg_pv2_z - neg_v2_z * pv2_x)
+            - (av2_x.scale(0.06) + av2_z.scale(0.045))
+            + (s4 * n4_x + c4 * n4_y - f4_z.scale(0.05))
+            + (n3_y - rf3_x.scale(0.08));
+        let n2_y_d0 = w2_z_d0 * lw2_x
+            + w2_z * lw2_x_d0
+            + (neg_w2_x_d0 * lw2_z + neg_w2_x * lw2_z_d0)
+            + (s4 * n4_x_d0 + c4 * n4_y_d0 - f4_z_d0.scale(0.05))
+            + (n3_y_d0 + neg_rf3_x_d0.scale(0.08));
+        let n2_y_d1 = v2_x_d1 * neg_pv2_z + v2_x * neg_pv2_z_d1
+            - (neg_v2_z_d1 * pv2_x + neg_v2_z * pv2_x_d1)
+            - (av2_x_d1.scale(0.06) + av2_z_d1.scale(0.045))
+            + (s4 * n4_x_d1 + c4 * n4_y_d1 - f4_z_d1.scale(0.05))
+            + (n3_y_d1 - rf3_x_d1.scale(0.08));
+        let n2_y_d2 = neg_v2_z.scale(0.06) + v2_x.scale(0.045)
+            - (neg_v2_z.scale(0.06) + v2_x.scale(0.045))
+            + (s4 * n4_x_d2 + c4 * n4_y_d2 - f4_z_d2.scale(0.05))
+            + (n3_y_d2 - rf3_x_d2.scale(0.08));
+        let n2_y_d3 = n3_y_d3 - rf3_x_d3.scale(0.08);
+        let n2_y_d4 = s4 * n4_x_d4 + c4 * n4_y_d4 - f4_z_d4.scale(0.05);
+        let n2_y_d5 = s4 * n4_x_d5 + c4 * n4_y_d5 - rf5_z_d5.scale(0.05);
+        let n2_y_d6 = s4 * n4_x_d6 + c4 * n4_y_d6 - rf5_z_d6.scale(0.05);
+        let n2_y_d7 = s4 * n4_x_d7 + c4 * n4_y_d7 - rf5_z_d7.scale(0.05);
+        let n2_y_d8 = s4 * n4_x_d8 + c4 * n4_y_d8 - rf5_z_d8.scale(0.05);
+        let n2_y_d9 = s4 * n4_x_d9 + c4 * n4_y_d9 - rf5_z_d9.scale(0.05);
+        let n2_y_d10 = s4 * n4_x_d10 + c4 * n4_y_d10 - rf5_z_d10.scale(0.05);
+        let n2_z = aw2_x.scale(0.0018) - neg_aw2_z.scale(0.00285) - neg_av2_y.scale(0.045)
+            + (v2_x * pv2_y - v2_y * pv2_x - (neg_w2_x * lw2_y + w2_y * lw2_x))
+            + (n4_z + rf4_y.scale(0.05))
+            + (c3 * n3_z - s3 * n3_x);
+        let n2_z_d0 =
+            aw2_x_d0.scale(0.0018) - neg_aw2_z_d0.scale(0.00285) - neg_av2_y_d0.scale(0.045)
+                + (v2_x * pv2_y_d0 - v2_y_d0 * pv2_x - (neg_w2_x_d0 * lw2_y + w2_y * lw2_x_d0))
+                + (n4_z_d0 + rf4_y_d0.scale(0.05))
+                + (c3 * n3_z_d0 - s3 * n3_x_d0);
+        let n2_z_d1 =
+            aw2_x_d1.scale(0.0018) - neg_aw2_z_d1.scale(0.00285) - neg_av2_y_d1.scale(0.045)
+                + (v2_x_d1 * pv2_y - v2_y * pv2_x_d1 - (neg_w2_x * lw2_y_d1 + lw2_x))
+                + (n4_z_d1 + rf4_y_d1.scale(0.05))
+                + (c3 * n3_z_d1 - s3 * n3_x_d1);
+        let n2_z_d2 = v2_y.scale(0.06)
+            - (neg_w2_x.scale(0.00575) + lw2_x)
+            - (w2_z.scale(0.0018) + neg_w2_x.scale(0.00285))
+            + (n4_z_d2 + rf4_y_d2.scale(0.05))
+            + (c3 * n3_z_d2 - s3 * n3_x_d2);
+        let n2_z_d3 = c3 * n3_z_d3 - s3 * n3_x_d3;
+        let n2_z_d4 = n4_z_d4 + rf4_y_d4.scale(0.05);
+        let n2_z_d5 = n4_z_d5 + rf4_y_d5.scale(0.05);
+        let n2_z_d6 = n4_z_d6 + rf4_y_d6.scale(0.05);
+        let n2_z_d7 = n4_z_d7 + rf4_y_d7.scale(0.05);
+        let n2_z_d8 = n4_z_d8 + rf4_y_d8.scale(0.05);
+        let n2_z_d9 = n4_z_d9 + rf4_y_d9.scale(0.05);
+        let n2_z_d10 = n4_z_d10 + rf4_y_d10.scale(0.05);
+        let f2_x = av2_x.scale(1.5) - (w2_y * neg_pv2_z + w2_z * pv2_y) + rf4_x + rf3_x;
+        let f2_x_d0 = rf4_x_d0 - (w2_z_d0 * pv2_y + w2_z * pv2_y_d0) - neg_rf3_x_d0;
+        let f2_x_d1 = av2_x_d1.scale(1.5) - (neg_pv2_z + w2_y * neg_pv2_z_d1) + rf4_x_d1 + rf3_x_d1;
+        let f2_x_d2 = neg_v2_z.scale(1.5) - (neg_pv2_z + w2_y.scale(0.045)) + rf4_x_d2 + rf3_x_d2;
+        let f2_y = w2_z * pv2_x
+            - neg_w2_x * neg_pv2_z
+            - (neg_av2_y.scale(1.5) + (neg_aw2_z.scale(0.045) - aw2_x.scale(0.06)))
+            + rf4_y
+            + f3_y;
+        let f2_y_d0 = w2_z_d0 * pv2_x
+            - neg_w2_x_d0 * neg_pv2_z
+            - (neg_av2_y_d0.scale(1.5) + (neg_aw2_z_d0.scale(0.045) - aw2_x_d0.scale(0.06)))
+            + rf4_y_d0
+            + f3_y_d0;
+        let f2_y_d1 = w2_z * pv2_x_d1
+            - neg_w2_x * neg_pv2_z_d1
+            - (neg_av2_y_d1.scale(1.5) + (neg_aw2_z_d1.scale(0.045) - aw2_x_d1.scale(0.06)))
+            + rf4_y_d1
+            + f3_y_d1;
+        let f2_y_d2 = rf4_y_d2
+            - (w2_z.scale(0.06)
+                + neg_w2_x.scale(0.045)
+                + (w2_z.scale(0.06) + neg_w2_x.scale(0.045)))
+            + f3_y_d2;
+        let f2_z = av2_z.scale(1.5) - (neg_w2_x * pv2_y + w2_y * pv2_x) + f4_z + rf3_z;
+        let f2_z_d0 = f4_z_d0 - (neg_w2_x_d0 * pv2_y + neg_w2_x * pv2_y_d0) + rf3_z_d0;
+        let f2_z_d1 = av2_z_d1.scale(1.5) - (pv2_x + w2_y * pv2_x_d1) + f4_z_d1 + rf3_z_d1;
+        let f2_z_d2 = v2_x.scale(1.5) - (pv2_x - w2_y.scale(0.06)) + f4_z_d2 + rf3_z_d2;
+        let rf2_z = c2 * f2_z - s2 * f2_x;
+        let rf2_z_d0 = c2 * f2_z_d0 - s2 * f2_x_d0;
+        let rf2_z_d1 = c2 * f2_z_d1 - s2 * f2_x_d1;
+        let rf2_z_d2 = c2 * f2_z_d2 - s2 * f2_x_d2;
+        let rf2_z_d3 = c2 * rf3_z_d3 - s2 * rf3_x_d3;
+        let rf2_z_d4 = c2 * f4_z_d4 - s2 * rf4_x_d4;
+        let rf2_z_d5 = c2 * rf5_z_d5 - s2 * rf4_x_d5;
+        let rf2_z_d6 = c2 * rf5_z_d6 - s2 * rf4_x_d6;
+        let rf2_z_d7 = c2 * rf5_z_d7 - s2 * rf4_x_d7;
+        let rf2_z_d8 = c2 * rf5_z_d8 - s2 * rf4_x_d8;
+        let rf2_z_d9 = c2 * rf5_z_d9 - s2 * rf4_x_d9;
+        let rf2_z_d10 = c2 * rf5_z_d10 - s2 * rf4_x_d10;
+        let n1_x = qd1 * lw1_z - w1_z * lw1_y - v1_y * neg_pv1_z - neg_aw1_x.scale(0.0006)
+            + (c2 * n2_x + s2 * n2_z);
+        let n1_x_d0 =
+            qd1 * lw1_z_d0 - c1 * lw1_y - neg_pv1_z.scale(0.05) - neg_aw1_x_d0.scale(0.0006)
+                + (c2 * n2_x_d0 + s2 * n2_z_d0);
+        let n1_x_d1 = lw1_z - w1_z.scale(0.064) - v1_y.scale(0.24) - w1_z.scale(0.0006)
+            + (c2 * n2_x_d1 + s2 * n2_z_d1);
+        let n1_x_d2 = c2 * n2_x_d2 + s2 * n2_z_d2;
+        let n1_x_d3 = c2 * n2_x_d3 + s2 * n2_z_d3;
+        let n1_x_d4 = c2 * n2_x_d4 + s2 * n2_z_d4;
+        let n1_x_d5 = c2 * n2_x_d5 + s2 * n2_z_d5;
+        let n1_x_d6 = c2 * n2_x_d6 + s2 * n2_z_d6;
+        let n1_x_d7 = c2 * n2_x_d7 + s2 * n2_z_d7;
+        let n1_x_d8 = c2 * n2_x_d8 + s2 * n2_z_d8;
+        let n1_x_d9 = c2 * n2_x_d9 + s2 * n2_z_d9;
+        let n1_x_d10 = c2 * n2_x_d10 + s2 * n2_z_d10;
+        let n1_y =
+            neg_w1_x * lw1_z - w1_z * neg_lw1_x - av1_z.scale(0.24) + (n2_y - rf2_z.scale(0.4));
+        let n1_y_d0 = s1 * lw1_z + neg_w1_x * lw1_z_d0 - (c1 * neg_lw1_x + w1_z * neg_lw1_x_d0)
+            + (n2_y_d0 - rf2_z_d0.scale(0.4));
+        let n1_y_d1 = n2_y_d1 - rf2_z_d1.scale(0.4);
+        let n1_y_d2 = n2_y_d2 - rf2_z_d2.scale(0.4);
+        let n1_y_d3 = n2_y_d3 - rf2_z_d3.scale(0.4);
+        let n1_y_d4 = n2_y_d4 - rf2_z_d4.scale(0.4);
+        let n1_y_d5 = n2_y_d5 - rf2_z_d5.scale(0.4);
+        let n1_y_d6 = n2_y_d6 - rf2_z_d6.scale(0.4);
+        let n1_y_d7 = n2_y_d7 - rf2_z_d7.scale(0.4);
+        let n1_y_d8 = n2_y_d8 - rf2_z_d8.scale(0.4);
+        let n1_y_d9 = n2_y_d9 - rf2_z_d9.scale(0.4);
+        let n1_y_d10 = n2_y_d10 - rf2_z_d10.scale(0.4);
+        let n1_z = qd1 * neg_lw1_x - neg_w1_x * lw1_y - neg_aw1_z.scale(0.064)
+            + (c2 * n2_z - s2 * n2_x + f2_y.scale(0.4));
+        let n1_z_d0 = qd1 * neg_lw1_x_d0 - s1 * lw1_y - neg_aw1_z_d0.scale(0.064)
+            + (c2 * n2_z_d0 - s2 * n2_x_d0 + f2_y_d0.scale(0.4));
+        let n1_z_d1 = neg_lw1_x - neg_w1_x.scale(0.064) - neg_w1_x.scale(0.064)
+            + (c2 * n2_z_d1 - s2 * n2_x_d1 + f2_y_d1.scale(0.4));
+        let n1_z_d2 = c2 * n2_z_d2 - s2 * n2_x_d2 + f2_y_d2.scale(0.4);
+        let n1_z_d3 = c2 * n2_z_d3 - s2 * n2_x_d3 + f3_y_d3.scale(0.4);
+        let n1_z_d4 = c2 * n2_z_d4 - s2 * n2_x_d4 + rf4_y_d4.scale(0.4);
+        let n1_z_d5 = c2 * n2_z_d5 - s2 * n2_x_d5 + rf4_y_d5.scale(0.4);
+        let n1_z_d6 = c2 * n2_z_d6 - s2 * n2_x_d6 + rf4_y_d6.scale(0.4);
+        let n1_z_d7 = c2 * n2_z_d7 - s2 * n2_x_d7 + rf4_y_d7.scale(0.4);
+        let n1_z_d8 = c2 * n2_z_d8 - s2 * n2_x_d8 + rf4_y_d8.scale(0.4);
+        let n1_z_d9 = c2 * n2_z_d9 - s2 * n2_x_d9 + rf4_y_d9.scale(0.4);
+        let n1_z_d10 = c2 * n2_z_d10 - s2 * n2_x_d10 + rf4_y_d10.scale(0.4);
+        let f1_y = f2_y - (neg_aw1_z.scale(0.24) + neg_w1_x * neg_pv1_z);
+        let f1_y_d0 = f2_y_d0 - (neg_aw1_z_d0.scale(0.24) + s1 * neg_pv1_z);
+        let f1_y_d1 = f2_y_d1 - (neg_w1_x.scale(0.24) + neg_w1_x.scale(0.24));
+        let n0_z = c1 * n1_z - s1 * n1_x + f1_y.scale(0.05);
+        let n0_z_d0 = c1 * n1_z_d0 - s1 * n1_x_d0 + f1_y_d0.scale(0.05);
+        let n0_z_d1 = c1 * n1_z_d1 - s1 * n1_x_d1 + f1_y_d1.scale(0.05);
+        let n0_z_d2 = c1 * n1_z_d2 - s1 * n1_x_d2 + f2_y_d2.scale(0.05);
+        let n0_z_d3 = c1 * n1_z_d3 - s1 * n1_x_d3 + f3_y_d3.scale(0.05);
+        let n0_z_d4 = c1 * n1_z_d4 - s1 * n1_x_d4 + rf4_y_d4.scale(0.05);
+        let n0_z_d5 = c1 * n1_z_d5 - s1 * n1_x_d5 + rf4_y_d5.scale(0.05);
+        let n0_z_d6 = c1 * n1_z_d6 - s1 * n1_x_d6 + rf4_y_d6.scale(0.05);
+        let n0_z_d7 = c1 * n1_z_d7 - s1 * n1_x_d7 + rf4_y_d7.scale(0.05);
+        let n0_z_d8 = c1 * n1_z_d8 - s1 * n1_x_d8 + rf4_y_d8.scale(0.05);
+        let n0_z_d9 = c1 * n1_z_d9 - s1 * n1_x_d9 + rf4_y_d9.scale(0.05);
+        let n0_z_d10 = c1 * n1_z_d10 - s1 * n1_x_d10 + rf4_y_d10.scale(0.05);
+        bias[0].value = n0_z;
+        bias[0].deriv = [
+            n0_z_d0, n0_z_d1, n0_z_d2, n0_z_d3, n0_z_d4, n0_z_d5, n0_z_d6, n0_z_d7, n0_z_d8,
+            n0_z_d9, n0_z_d10,
+        ];
+        bias[1].value = n1_y;
+        bias[1].deriv = [
+            n1_y_d0, n1_y_d1, n1_y_d2, n1_y_d3, n1_y_d4, n1_y_d5, n1_y_d6, n1_y_d7, n1_y_d8,
+            n1_y_d9, n1_y_d10,
+        ];
+        bias[2].value = n2_y;
+        bias[2].deriv = [
+            n2_y_d0, n2_y_d1, n2_y_d2, n2_y_d3, n2_y_d4, n2_y_d5, n2_y_d6, n2_y_d7, n2_y_d8,
+            n2_y_d9, n2_y_d10,
+        ];
+        bias[3].value = n3_y;
+        bias[3].deriv = [
+            n3_y_d0,
+            n3_y_d1,
+            n3_y_d2,
+            n3_y_d3,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        bias[4].value = n4_z;
+        bias[4].deriv = [
+            n4_z_d0,
+            n4_z_d1,
+            n4_z_d2,
+            S::zero(),
+            n4_z_d4,
+            n4_z_d5,
+            n4_z_d6,
+            n4_z_d7,
+            n4_z_d8,
+            n4_z_d9,
+            n4_z_d10,
+        ];
+        bias[5].value = n5_y;
+        bias[5].deriv = [
+            n5_y_d0,
+            n5_y_d1,
+            n5_y_d2,
+            S::zero(),
+            n5_y_d4,
+            n5_y_d5,
+            n5_y_d6,
+            n5_y_d7,
+            n5_y_d8,
+            n5_y_d9,
+            n5_y_d10,
+        ];
+        bias[6].value = n6_y;
+        bias[6].deriv = [
+            n6_y_d0,
+            n6_y_d1,
+            n6_y_d2,
+            S::zero(),
+            n6_y_d4,
+            n6_y_d5,
+            n6_y_d6,
+            n6_y_d7,
+            n6_y_d8,
+            n6_y_d9,
+            n6_y_d10,
+        ];
+        bias[7].value = n7_y;
+        bias[7].deriv = [
+            n7_y_d0,
+            n7_y_d1,
+            n7_y_d2,
+            S::zero(),
+            n7_y_d4,
+            n7_y_d5,
+            n7_y_d6,
+            n7_y_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        bias[8].value = n8_z;
+        bias[8].deriv = [
+            n8_z_d0,
+            n8_z_d1,
+            n8_z_d2,
+            S::zero(),
+            n8_z_d4,
+            n8_z_d5,
+            n8_z_d6,
+            S::zero(),
+            n8_z_d8,
+            n8_z_d9,
+            n8_z_d10,
+        ];
+        bias[9].value = n9_y;
+        bias[9].deriv = [
+            n9_y_d0,
+            n9_y_d1,
+            n9_y_d2,
+            S::zero(),
+            n9_y_d4,
+            n9_y_d5,
+            n9_y_d6,
+            S::zero(),
+            n9_y_d8,
+            n9_y_d9,
+            n9_y_d10,
+        ];
+        bias[10].value = n10_x;
+        bias[10].deriv = [
+            n10_x_d0,
+            n10_x_d1,
+            n10_x_d2,
+            S::zero(),
+            n10_x_d4,
+            n10_x_d5,
+            n10_x_d6,
+            S::zero(),
+            n10_x_d8,
+            n10_x_d9,
+            S::zero(),
+        ];
+    }
+
+    fn inverse_dynamics_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, 11>,
+        qd: &SVector<S, 11>,
+        qdd: &SVector<S, 11>,
+        tau: &mut SVector<Dual<S, 11>, 11>,
+    ) {
+        let q1 = q[1];
+        let q2 = q[2];
+        let q3 = q[3];
+        let q4 = q[4];
+        let q5 = q[5];
+        let q6 = q[6];
+        let q7 = q[7];
+        let q8 = q[8];
+        let q9 = q[9];
+        let q10 = q[10];
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        let (s3, c3) = q3.sin_cos();
+        let (s4, c4) = q4.sin_cos();
+        let (s5, c5) = q5.sin_cos();
+        let (s6, c6) = q6.sin_cos();
+        let (s7, c7) = q7.sin_cos();
+        let (s8, c8) = q8.sin_cos();
+        let (s9, c9) = q9.sin_cos();
+        let (s10, c10) = q10.sin_cos();
+        let qd0 = qd[0];
+        let qd1 = qd[1];
+        let qd2 = qd[2];
+        let qd3 = qd[3];
+        let qd4 = qd[4];
+        let qd5 = qd[5];
+        let qd6 = qd[6];
+        let qd7 = qd[7];
+        let qd8 = qd[8];
+        let qd9 = qd[9];
+        let qd10 = qd[10];
+        let qdd0 = qdd[0];
+        let qdd1 = qdd[1];
+        let qdd2 = qdd[2];
+        let qdd3 = qdd[3];
+        let qdd4 = qdd[4];
+        let qdd5 = qdd[5];
+        let qdd6 = qdd[6];
+        let qdd7 = qdd[7];
+        let qdd8 = qdd[8];
+        let qdd9 = qdd[9];
+        let qdd10 = qdd[10];
+        let neg_w1_x = s1 * qd0;
+        let neg_w1_x_d1 = c1 * qd0;
+        let v1_y = qd0.scale(0.05);
+        let neg_aw1_x = s1 * qdd0 + neg_w1_x_d1 * qd1;
+        let aw1_x_d1 = neg_w1_x * qd1 - c1 * qdd0;
+        let aw1_z = c1 * qdd0 - neg_w1_x * qd1;
+        let neg_av1_x = s1.scale(9.81);
+        let neg_av1_x_d1 = c1.scale(9.81);
+        let av1_y = qdd0.scale(0.05);
+        let neg_lw1_x = neg_w1_x.scale(0.0006);
+        let neg_lw1_x_d1 = neg_w1_x_d1.scale(0.0006);
+        let lw1_y = qd1.scale(0.064);
+        let lw1_z = neg_w1_x_d1.scale(0.064) + v1_y.scale(0.24);
+        let neg_lw1_z_d1 = neg_w1_x.scale(0.064);
+        let neg_pv1_z = qd1.scale(0.24);
+        let neg_w2_x = c2 * neg_w1_x + s2 * neg_w1_x_d1;
+        let w2_x_d1 = s2 * neg_w1_x - c2 * neg_w1_x_d1;
+        let w2_y = qd1 + qd2;
+        let w2_z = c2 * neg_w1_x_d1 - s2 * neg_w1_x;
+        let neg_w2_z_d1 = s2 * neg_w1_x_d1 + c2 * neg_w1_x;
+        let v2_x = s2 * qd1.scale(0.4);
+        let v2_x_d2 = c2 * qd1.scale(0.4);
+        let v2_y = v1_y + neg_w1_x_d1.scale(0.4);
+        let neg_v2_y_d1 = neg_w1_x.scale(0.4);
+        let neg_aw2_x = c2 * neg_aw1_x + s2 * aw1_z + w2_z * qd2;
+        let aw2_x_d1 = c2 * aw1_x_d1 + s2 * neg_aw1_x + neg_w2_z_d1 * qd2;
+        let aw2_x_d2 = s2 * neg_aw1_x - c2 * aw1_z + neg_w2_x * qd2;
+        let aw2_y = qdd1 + qdd2;
+        let aw2_z = c2 * aw1_z - s2 * neg_aw1_x - neg_w2_x * qd2;
+        let aw2_z_d1 = s2 * aw1_x_d1 - c2 * neg_aw1_x + w2_x_d1 * qd2;
+        let aw2_z_d2 = w2_x_d1 * qd2 - (c2 * neg_aw1_x + s2 * aw1_z);
+        let av2_x = v2_x_d2 * qd2 - (c2 * neg_av1_x + s2 * (neg_av1_x_d1 - qdd1.scale(0.4)));
+        let av2_x_d1 = s2 * neg_av1_x - c2 * neg_av1_x_d1;
+        let av2_x_d2 = s2 * neg_av1_x - c2 * (neg_av1_x_d1 - qdd1.scale(0.4)) - v2_x * qd2;
+        let av2_y = av1_y + aw1_z.scale(0.4);
+        let neg_av2_y_d1 = neg_aw1_x.scale(0.4);
+        let av2_z = c2 * (neg_av1_x_d1 - qdd1.scale(0.4)) - s2 * neg_av1_x + v2_x * qd2;
+        let neg_av2_z_d1 = s2 * neg_av1_x_d1 + c2 * neg_av1_x;
+        let lw2_x = w2_z.scale(0.0018) - neg_w2_x.scale(0.0044) + v2_y.scale(0.06);
+        let lw2_x_d1 = w2_x_d1.scale(0.0044) - neg_w2_z_d1.scale(0.0018) - neg_v2_y_d1.scale(0.06);
+        let lw2_x_d2 = w2_x_d1.scale(0.0044) - neg_w2_x.scale(0.0018);
+        let lw2_y = w2_y.scale(0.00575) + (v2_x_d2.scale(0.045) - v2_x.scale(0.06));
+        let neg_lw2_y_d2 = v2_x_d2.scale(0.06) + v2_x.scale(0.045);
+        let lw2_z = w2_z.scale(0.00285) - neg_w2_x.scale(0.0018) + v2_y.scale(0.045);
+        let lw2_z_d1 =
+            w2_x_d1.scale(0.0018) - neg_w2_z_d1.scale(0.00285) - neg_v2_y_d1.scale(0.045);
+        let lw2_z_d2 = w2_x_d1.scale(0.0018) - neg_w2_x.scale(0.00285);
+        let pv2_x = v2_x.scale(1.5) - w2_y.scale(0.06);
+        let pv2_x_d2 = v2_x_d2.scale(1.5);
+        let pv2_y = v2_y.scale(1.5) - (neg_w2_x.scale(0.06) - w2_z.scale(0.045));
+        let neg_pv2_y_d1 =
+            neg_v2_y_d1.scale(1.5) + (neg_w2_z_d1.scale(0.045) - w2_x_d1.scale(0.06));
+        let neg_pv2_y_d2 = neg_w2_x.scale(0.045) - w2_x_d1.scale(0.06);
+        let neg_pv2_z = v2_x_d2.scale(1.5) + w2_y.scale(0.045);
+        let pv2_z_d2 = v2_x.scale(1.5);
+        let neg_w3_x = c3 * neg_w2_x + s3 * w2_z;
+        let w3_x_d1 = c3 * w2_x_d1 + s3 * neg_w2_z_d1;
+        let w3_x_d2 = c3 * w2_x_d1 + s3 * neg_w2_x;
+        let w3_x_d3 = s3 * neg_w2_x - c3 * w2_z;
+        let w3_y = w2_y + qd3;
+        let w3_z = c3 * w2_z - s3 * neg_w2_x;
+        let w3_z_d1 = s3 * w2_x_d1 - c3 * neg_w2_z_d1;
+        let w3_z_d2 = s3 * w2_x_d1 - c3 * neg_w2_x;
+        let v3_x = c3 * (v2_x - w2_y.scale(0.08)) + s3 * v2_x_d2;
+        let v3_x_d2 = c3 * v2_x_d2 - s3 * v2_x;
+        let v3_x_d3 = c3 * v2_x_d2 - s3 * (v2_x - w2_y.scale(0.08));
+        let v3_y = v2_y - neg_w2_x.scale(0.08);
+        let v3_y_d1 = w2_x_d1.scale(0.08) - neg_v2_y_d1;
+        let v3_y_d2 = w2_x_d1.scale(0.08);
+        let v3_z = s3 * (v2_x - w2_y.scale(0.08)) - c3 * v2_x_d2;
+        let v3_z_d2 = s3 * v2_x_d2 + c3 * v2_x;
+        let neg_aw3_x = c3 * neg_aw2_x + s3 * aw2_z + w3_z * qd3;
+        let aw3_x_d1 = c3 * aw2_x_d1 - s3 * aw2_z_d1 - w3_z_d1 * qd3;
+        let aw3_x_d2 = c3 * aw2_x_d2 - s3 * aw2_z_d2 - w3_z_d2 * qd3;
+        let aw3_x_d3 = s3 * neg_aw2_x - c3 * aw2_z + neg_w3_x * qd3;
+        let aw3_y = aw2_y + qdd3;
+        let aw3_z = c3 * aw2_z - s3 * neg_aw2_x - neg_w3_x * qd3;
+        let aw3_z_d1 = s3 * aw2_x_d1 + c3 * aw2_z_d1 + w3_x_d1 * qd3;
+        let aw3_z_d2 = s3 * aw2_x_d2 + c3 * aw2_z_d2 + w3_x_d2 * qd3;
+        let aw3_z_d3 = w3_x_d3 * qd3 - (c3 * neg_aw2_x + s3 * aw2_z);
+        let av3_x = c3 * (av2_x - aw2_y.scale(0.08)) - s3 * av2_z - v3_z * qd3;
+        let av3_x_d1 = c3 * av2_x_d1 + s3 * neg_av2_z_d1;
+        let av3_x_d2 = c3 * av2_x_d2 - s3 * av2_x - v3_z_d2 * qd3;
+        let neg_av3_x_d3 = s3 * (av2_x - aw2_y.scale(0.08)) + c3 * av2_z + v3_x * qd3;
+        let av3_y = av2_y - neg_aw2_x.scale(0.08);
+        let av3_y_d1 = aw2_x_d1.scale(0.08) - neg_av2_y_d1;
+        let av3_y_d2 = aw2_x_d2.scale(0.08);
+        let av3_z_d1 = s3 * av2_x_d1 - c3 * neg_av2_z_d1;
+        let av3_z_d2 = s3 * av2_x_d2 + c3 * av2_x + v3_x_d2 * qd3;
+        let av3_z_d3 = c3 * (av2_x - aw2_y.scale(0.08)) - s3 * av2_z + v3_x_d3 * qd3;
+        let neg_lw3_x = neg_w3_x.scale(0.0004);
+        let lw3_x_d1 = w3_x_d1.scale(0.0004);
+        let lw3_x_d2 = w3_x_d2.scale(0.0004);
+        let lw3_x_d3 = w3_x_d3.scale(0.0004);
+        let lw3_y = w3_y.scale(0.04267000000000001) + v3_z.scale(0.16000000000000003);
+        let lw3_y_d2 = v3_z_d2.scale(0.16000000000000003);
+        let lw3_y_d3 = v3_x.scale(0.16000000000000003);
+        let lw3_z = w3_z.scale(0.04267000000000001) - v3_y.scale(0.16000000000000003);
+        let lw3_z_d1 = w3_z_d1.scale(0.04267000000000001) - v3_y_d1.scale(0.16000000000000003);
+        let lw3_z_d2 = w3_z_d2.scale(0.04267000000000001) - v3_y_d2.scale(0.16000000000000003);
+        let neg_lw3_z_d3 = neg_w3_x.scale(0.04267000000000001);
+        let pv3_x = v3_x.scale(0.8);
+        let pv3_x_d2 = v3_x_d2.scale(0.8);
+        let pv3_x_d3 = v3_x_d3.scale(0.8);
+        let pv3_y = v3_y.scale(0.8) - w3_z.scale(0.16000000000000003);
+        let pv3_y_d1 = v3_y_d1.scale(0.8) - w3_z_d1.scale(0.16000000000000003);
+        let pv3_y_d2 = v3_y_d2.scale(0.8) - w3_z_d2.scale(0.16000000000000003);
+        let pv3_y_d3 = neg_w3_x.scale(0.16000000000000003);
+        let pv3_z = v3_z.scale(0.8) + w3_y.scale(0.16000000000000003);
+        let pv3_z_d2 = v3_z_d2.scale(0.8);
+        let w4_x = s4 * w2_y - c4 * neg_w2_x;
+        let w4_x_d1 = c4 * w2_x_d1;
+        let w4_x_d4 = s4 * neg_w2_x + c4 * w2_y;
+        let neg_w4_y_d1 = s4 * w2_x_d1;
+        let w4_y_d4 = c4 * neg_w2_x - s4 * w2_y;
+        let w4_z = w2_z + qd4;
+        let v4_x = c4 * v2_x + s4 * (v2_y + w2_z.scale(0.05));
+        let neg_v4_x_d1 = s4 * (neg_v2_y_d1 + neg_w2_z_d1.scale(0.05));
+        let v4_x_d2 = c4 * v2_x_d2 - s4 * neg_w2_x.scale(0.05);
+        let v4_x_d4 = c4 * (v2_y + w2_z.scale(0.05)) - s4 * v2_x;
+        let neg_v4_y_d1 = c4 * (neg_v2_y_d1 + neg_w2_z_d1.scale(0.05));
+        let neg_v4_y_d2 = s4 * v2_x_d2 + c4 * neg_w2_x.scale(0.05);
+        let neg_v4_z = v2_x_d2 + w2_y.scale(0.05);
+        let aw4_x = s4 * aw2_y - c4 * neg_aw2_x + w4_x_d4 * qd4;
+        let aw4_x_d1 = c4 * aw2_x_d1 - neg_w4_y_d1 * qd4;
+        let aw4_x_d2 = c4 * aw2_x_d2 - neg_w4_y_d1 * qd4;
+        let aw4_x_d4 = s4 * neg_aw2_x + c4 * aw2_y + w4_y_d4 * qd4;
+        let aw4_y = s4 * neg_aw2_x + c4 * aw2_y - w4_x * qd4;
+        let neg_aw4_y_d1 = s4 * aw2_x_d1 + w4_x_d1 * qd4;
+        let neg_aw4_y_d2 = s4 * aw2_x_d2 + w4_x_d1 * qd4;
+        let aw4_y_d4 = c4 * neg_aw2_x - s4 * aw2_y - w4_x_d4 * qd4;
+        let aw4_z = aw2_z + qdd4;
+        let av4_x = c4 * av2_x + s4 * (av2_y + aw2_z.scale(0.05)) + v4_x_d4 * qd4;
+        let av4_x_d1 =
+            c4 * av2_x_d1 + s4 * (aw2_z_d1.scale(0.05) - neg_av2_y_d1) - neg_v4_y_d1 * qd4;
+        let av4_x_d2 = c4 * av2_x_d2 + s4 * aw2_z_d2.scale(0.05) - neg_v4_y_d2 * qd4;
+        let av4_x_d4 = c4 * (av2_y + aw2_z.scale(0.05)) - s4 * av2_x - v4_x * qd4;
+        let av4_y_d1 =
+            c4 * (aw2_z_d1.scale(0.05) - neg_av2_y_d1) - s4 * av2_x_d1 + neg_v4_x_d1 * qd4;
+        let av4_y_d2 = c4 * aw2_z_d2.scale(0.05) - s4 * av2_x_d2 - v4_x_d2 * qd4;
+        let av4_z = av2_z - aw2_y.scale(0.05);
+        let lw4_x = w4_x.scale(0.004) + w4_z.scale(0.001) + v4_x_d4.scale(0.05);
+        let lw4_x_d1 = w4_x_d1.scale(0.004) - neg_w2_z_d1.scale(0.001) - neg_v4_y_d1.scale(0.05);
+        let lw4_x_d2 = w4_x_d1.scale(0.004) - neg_w2_x.scale(0.001) - neg_v4_y_d2.scale(0.05);
+        let lw4_x_d4 = w4_x_d4.scale(0.004) - v4_x.scale(0.05);
+        let lw4_y = w4_x_d4.scale(0.004400000000000001) + (neg_v4_z.scale(0.02) - v4_x.scale(0.05));
+        let lw4_y_d1 = neg_v4_x_d1.scale(0.05) - neg_w4_y_d1.scale(0.004400000000000001);
+        let neg_lw4_y_d2 =
+            neg_w4_y_d1.scale(0.004400000000000001) + (v4_x_d2.scale(0.05) + v2_x.scale(0.02));
+        let lw4_y_d4 = w4_y_d4.scale(0.004400000000000001) - v4_x_d4.scale(0.05);
+        let lw4_z = w4_x.scale(0.001) + w4_z.scale(0.0012000000000000001) + v4_x_d4.scale(0.02);
+        let lw4_z_d1 = w4_x_d1.scale(0.001)
+            - neg_w2_z_d1.scale(0.0012000000000000001)
+            - neg_v4_y_d1.scale(0.02);
+        let lw4_z_d2 =
+            w4_x_d1.scale(0.001) - neg_w2_x.scale(0.0012000000000000001) - neg_v4_y_d2.scale(0.02);
+        let lw4_z_d4 = w4_x_d4.scale(0.001) - v4_x.scale(0.02);
+        let pv4_x = v4_x - w4_x_d4.scale(0.05);
+        let pv4_x_d1 = neg_w4_y_d1.scale(0.05) - neg_v4_x_d1;
+        let pv4_x_d2 = v4_x_d2 + neg_w4_y_d1.scale(0.05);
+        let pv4_x_d4 = v4_x_d4 - w4_y_d4.scale(0.05);
+        let pv4_y = v4_x_d4 + (w4_x.scale(0.05) + w4_z.scale(0.02));
+        let neg_pv4_y_d1 = neg_v4_y_d1 + (neg_w2_z_d1.scale(0.02) - w4_x_d1.scale(0.05));
+        let neg_pv4_y_d2 = neg_v4_y_d2 + (neg_w2_x.scale(0.02) - w4_x_d1.scale(0.05));
+        let pv4_y_d4 = w4_x_d4.scale(0.05) - v4_x;
+        let neg_pv4_z = neg_v4_z + w4_x_d4.scale(0.02);
+        let pv4_z_d1 = neg_w4_y_d1.scale(0.02);
+        let pv4_z_d2 = v2_x + neg_w4_y_d1.scale(0.02);
+        let neg_pv4_z_d4 = w4_y_d4.scale(0.02);
+        let w5_x = c5 * w4_x - s5 * w4_z;
+        let w5_x_d1 = c5 * w4_x_d1 + s5 * neg_w2_z_d1;
+        let w5_x_d2 = c5 * w4_x_d1 + s5 * neg_w2_x;
+        let w5_x_d4 = c5 * w4_x_d4;
+        let neg_w5_x_d5 = s5 * w4_x + c5 * w4_z;
+        let w5_y = w4_x_d4 + qd5;
+        let w5_z_d1 = s5 * w4_x_d1 - c5 * neg_w2_z_d1;
+        let w5_z_d2 = s5 * w4_x_d1 - c5 * neg_w2_x;
+        let w5_z_d4 = s5 * w4_x_d4;
+        let v5_x = c5 * (v4_x - w4_x_d4.scale(0.04)) + s5 * (neg_v4_z + w4_x_d4.scale(0.03));
+        let v5_x_d1 = c5 * (neg_w4_y_d1.scale(0.04) - neg_v4_x_d1) - s5 * neg_w4_y_d1.scale(0.03);
+        let v5_x_d2 =
+            c5 * (v4_x_d2 + neg_w4_y_d1.scale(0.04)) - s5 * (v2_x + neg_w4_y_d1.scale(0.03));
+        let v5_x_d4 = c5 * (v4_x_d4 - w4_y_d4.scale(0.04)) + s5 * w4_y_d4.scale(0.03);
+        let v5_x_d5 = c5 * (neg_v4_z + w4_x_d4.scale(0.03)) - s5 * (v4_x - w4_x_d4.scale(0.04));
+        let v5_y = v4_x_d4 + (w4_z.scale(0.03) + w4_x.scale(0.04));
+        let v5_y_d1 = w4_x_d1.scale(0.04) - neg_w2_z_d1.scale(0.03) - neg_v4_y_d1;
+        let v5_y_d2 = w4_x_d1.scale(0.04) - neg_w2_x.scale(0.03) - neg_v4_y_d2;
+        let v5_y_d4 = w4_x_d4.scale(0.04) - v4_x;
+        let v5_z = s5 * (v4_x - w4_x_d4.scale(0.04)) - c5 * (neg_v4_z + w4_x_d4.scale(0.03));
+        let v5_z_d1 = s5 * (neg_w4_y_d1.scale(0.04) - neg_v4_x_d1) + c5 * neg_w4_y_d1.scale(0.03);
+        let v5_z_d2 =
+            s5 * (v4_x_d2 + neg_w4_y_d1.scale(0.04)) + c5 * (v2_x + neg_w4_y_d1.scale(0.03));
+        let v5_z_d4 = s5 * (v4_x_d4 - w4_y_d4.scale(0.04)) - c5 * w4_y_d4.scale(0.03);
+        let aw5_x = c5 * aw4_x - s5 * aw4_z - neg_w5_x_d5 * qd5;
+        let aw5_x_d1 = c5 * aw4_x_d1 - s5 * aw2_z_d1 - w5_z_d1 * qd5;
+        let aw5_x_d2 = c5 * aw4_x_d2 - s5 * aw2_z_d2 - w5_z_d2 * qd5;
+        let aw5_x_d4 = c5 * aw4_x_d4 - w5_z_d4 * qd5;
+        let neg_aw5_x_d5 = s5 * aw4_x + c5 * aw4_z + w5_x * qd5;
+        let aw5_y = aw4_y + qdd5;
+        let aw5_z_d1 = s5 * aw4_x_d1 + c5 * aw2_z_d1 + w5_x_d1 * qd5;
+        let aw5_z_d2 = s5 * aw4_x_d2 + c5 * aw2_z_d2 + w5_x_d2 * qd5;
+        let aw5_z_d4 = s5 * aw4_x_d4 + w5_x_d4 * qd5;
+        let av5_x =
+            c5 * (av4_x - aw4_y.scale(0.04)) - s5 * (av4_z - aw4_y.scale(0.03)) - v5_z * qd5;
+        let av5_x_d1 = c5 * (av4_x_d1 + neg_aw4_y_d1.scale(0.04))
+            - s5 * (neg_aw4_y_d1.scale(0.03) - neg_av2_z_d1)
+            - v5_z_d1 * qd5;
+        let av5_x_d2 = c5 * (av4_x_d2 + neg_aw4_y_d2.scale(0.04))
+            - s5 * (av2_x + neg_aw4_y_d2.scale(0.03))
+            - v5_z_d2 * qd5;
+        let av5_x_d4 =
+            c5 * (av4_x_d4 - aw4_y_d4.scale(0.04)) + s5 * aw4_y_d4.scale(0.03) - v5_z_d4 * qd5;
+        let neg_av5_x_d5 =
+            s5 * (av4_x - aw4_y.scale(0.04)) + c5 * (av4_z - aw4_y.scale(0.03)) + v5_x * qd5;
+        let av5_y = av4_x_d4 + (aw4_z.scale(0.03) + aw4_x.scale(0.04));
+        let av5_y_d1 = av4_y_d1 + (aw2_z_d1.scale(0.03) + aw4_x_d1.scale(0.04));
+        let av5_y_d2 = av4_y_d2 + (aw2_z_d2.scale(0.03) + aw4_x_d2.scale(0.04));
+        let av5_y_d4 = aw4_x_d4.scale(0.04) - av4_x;
+        let av5_z_d1 = s5 * (av4_x_d1 + neg_aw4_y_d1.scale(0.04))
+            + c5 * (neg_aw4_y_d1.scale(0.03) - neg_av2_z_d1)
+            + v5_x_d1 * qd5;
+        let av5_z_d2 = s5 * (av4_x_d2 + neg_aw4_y_d2.scale(0.04))
+            + c5 * (av2_x + neg_aw4_y_d2.scale(0.03))
+            + v5_x_d2 * qd5;
+        let av5_z_d4 =
+            s5 * (av4_x_d4 - aw4_y_d4.scale(0.04)) - c5 * aw4_y_d4.scale(0.03) + v5_x_d4 * qd5;
+        let av5_z_d5 =
+            c5 * (av4_x - aw4_y.scale(0.04)) - s5 * (av4_z - aw4_y.scale(0.03)) + v5_x_d5 * qd5;
+        let lw5_x = w5_x.scale(0.0002);
+        let lw5_x_d1 = w5_x_d1.scale(0.0002);
+        let lw5_x_d2 = w5_x_d2.scale(0.0002);
+        let lw5_x_d4 = w5_x_d4.scale(0.0002);
+        let neg_lw5_x_d5 = neg_w5_x_d5.scale(0.0002);
+        let lw5_y = w5_y.scale(0.00427) - v5_z.scale(0.04);
+        let neg_lw5_y_d1 = neg_w4_y_d1.scale(0.00427) + v5_z_d1.scale(0.04);
+        let neg_lw5_y_d2 = neg_w4_y_d1.scale(0.00427) + v5_z_d2.scale(0.04);
+        let lw5_y_d4 = w4_y_d4.scale(0.00427) - v5_z_d4.scale(0.04);
+        let neg_lw5_y_d5 = v5_x.scale(0.04);
+        let lw5_z = neg_w5_x_d5.scale(0.00427) + v5_y.scale(0.04);
+        let lw5_z_d1 = w5_z_d1.scale(0.00427) + v5_y_d1.scale(0.04);
+        let lw5_z_d2 = w5_z_d2.scale(0.00427) + v5_y_d2.scale(0.04);
+        let lw5_z_d4 = w5_z_d4.scale(0.00427) + v5_y_d4.scale(0.04);
+        let lw5_z_d5 = w5_x.scale(0.00427);
+        let pv5_x = v5_x.scale(0.5);
+        let pv5_x_d1 = v5_x_d1.scale(0.5);
+        let pv5_x_d2 = v5_x_d2.scale(0.5);
+        let pv5_x_d4 = v5_x_d4.scale(0.5);
+        let pv5_x_d5 = v5_x_d5.scale(0.5);
+        let pv5_y = v5_y.scale(0.5) + neg_w5_x_d5.scale(0.04);
+        let pv5_y_d1 = v5_y_d1.scale(0.5) + w5_z_d1.scale(0.04);
+        let pv5_y_d2 = v5_y_d2.scale(0.5) + w5_z_d2.scale(0.04);
+        let pv5_y_d4 = v5_y_d4.scale(0.5) + w5_z_d4.scale(0.04);
+        let pv5_y_d5 = w5_x.scale(0.04);
+        let pv5_z = v5_z.scale(0.5) - w5_y.scale(0.04);
+        let pv5_z_d1 = v5_z_d1.scale(0.5) + neg_w4_y_d1.scale(0.04);
+        let pv5_z_d2 = v5_z_d2.scale(0.5) + neg_w4_y_d1.scale(0.04);
+        let pv5_z_d4 = v5_z_d4.scale(0.5) - w4_y_d4.scale(0.04);
+        let w6_x = c6 * w5_x - s6 * neg_w5_x_d5;
+        let w6_x_d1 = c6 * w5_x_d1 - s6 * w5_z_d1;
+        let w6_x_d2 = c6 * w5_x_d2 - s6 * w5_z_d2;
+        let w6_x_d4 = c6 * w5_x_d4 - s6 * w5_z_d4;
+        let neg_w6_x_d5 = c6 * neg_w5_x_d5 + s6 * w5_x;
+        let neg_w6_x_d6 = s6 * w5_x + c6 * neg_w5_x_d5;
+        let w6_y = w5_y + qd6;
+        let w6_z_d1 = s6 * w5_x_d1 + c6 * w5_z_d1;
+        let w6_z_d2 = s6 * w5_x_d2 + c6 * w5_z_d2;
+        let w6_z_d4 = s6 * w5_x_d4 + c6 * w5_z_d4;
+        let v6_x = c6 * v5_x - s6 * (v5_z - w5_y.scale(0.16));
+        let v6_x_d1 = c6 * v5_x_d1 - s6 * (v5_z_d1 + neg_w4_y_d1.scale(0.16));
+        let v6_x_d2 = c6 * v5_x_d2 - s6 * (v5_z_d2 + neg_w4_y_d1.scale(0.16));
+        let v6_x_d4 = c6 * v5_x_d4 - s6 * (v5_z_d4 - w4_y_d4.scale(0.16));
+        let v6_x_d5 = c6 * v5_x_d5 - s6 * v5_x;
+        let neg_v6_x_d6 = s6 * v5_x + c6 * (v5_z - w5_y.scale(0.16));
+        let v6_y = v5_y + neg_w5_x_d5.scale(0.16);
+        let v6_y_d1 = v5_y_d1 + w5_z_d1.scale(0.16);
+        let v6_y_d2 = v5_y_d2 + w5_z_d2.scale(0.16);
+        let v6_y_d4 = v5_y_d4 + w5_z_d4.scale(0.16);
+        let v6_y_d5 = w5_x.scale(0.16);
+        let v6_z_d1 = s6 * v5_x_d1 + c6 * (v5_z_d1 + neg_w4_y_d1.scale(0.16));
+        let v6_z_d2 = s6 * v5_x_d2 + c6 * (v5_z_d2 + neg_w4_y_d1.scale(0.16));
+        let v6_z_d4 = s6 * v5_x_d4 + c6 * (v5_z_d4 - w4_y_d4.scale(0.16));
+        let v6_z_d5 = s6 * v5_x_d5 + c6 * v5_x;
+        let aw6_x = c6 * aw5_x - s6 * neg_aw5_x_d5 - neg_w6_x_d6 * qd6;
+        let aw6_x_d1 = c6 * aw5_x_d1 - s6 * aw5_z_d1 - w6_z_d1 * qd6;
+        let aw6_x_d2 = c6 * aw5_x_d2 - s6 * aw5_z_d2 - w6_z_d2 * qd6;
+        let aw6_x_d4 = c6 * aw5_x_d4 - s6 * aw5_z_d4 - w6_z_d4 * qd6;
+        let neg_aw6_x_d5 = c6 * neg_aw5_x_d5 + s6 * aw5_x + w6_x * qd6;
+        let neg_aw6_x_d6 = s6 * aw5_x + c6 * neg_aw5_x_d5 + w6_x * qd6;
+        let aw6_y = aw5_y + qdd6;
+        let aw6_z_d1 = s6 * aw5_x_d1 + c6 * aw5_z_d1 + w6_x_d1 * qd6;
+        let aw6_z_d2 = s6 * aw5_x_d2 + c6 * aw5_z_d2 + w6_x_d2 * qd6;
+        let aw6_z_d4 = s6 * aw5_x_d4 + c6 * aw5_z_d4 + w6_x_d4 * qd6;
+        let aw6_z_d5 = c6 * aw5_x - s6 * neg_aw5_x_d5 - neg_w6_x_d5 * qd6;
+        let av6_x = c6 * av5_x - s6 * (neg_av5_x_d5 - aw5_y.scale(0.16)) - neg_v6_x_d6 * qd6;
+        let av6_x_d1 = c6 * av5_x_d1 - s6 * (av5_z_d1 + neg_aw4_y_d1.scale(0.16)) - v6_z_d1 * qd6;
+        let av6_x_d2 = c6 * av5_x_d2 - s6 * (av5_z_d2 + neg_aw4_y_d2.scale(0.16)) - v6_z_d2 * qd6;
+        let av6_x_d4 = c6 * av5_x_d4 - s6 * (av5_z_d4 - aw4_y_d4.scale(0.16)) - v6_z_d4 * qd6;
+        let neg_av6_x_d5 = c6 * neg_av5_x_d5 + s6 * av5_z_d5 + v6_z_d5 * qd6;
+        let neg_av6_x_d6 = s6 * av5_x + c6 * (neg_av5_x_d5 - aw5_y.scale(0.16)) + v6_x * qd6;
+        let av6_y = av5_y + neg_aw5_x_d5.scale(0.16);
+        let av6_y_d1 = av5_y_d1 + aw5_z_d1.scale(0.16);
+        let av6_y_d2 = av5_y_d2 + aw5_z_d2.scale(0.16);
+        let av6_y_d4 = av5_y_d4 + aw5_z_d4.scale(0.16);
+        let av6_y_d5 = aw5_x.scale(0.16);
+        let av6_z_d1 = s6 * av5_x_d1 + c6 * (av5_z_d1 + neg_aw4_y_d1.scale(0.16)) + v6_x_d1 * qd6;
+        let av6_z_d2 = s6 * av5_x_d2 + c6 * (av5_z_d2 + neg_aw4_y_d2.scale(0.16)) + v6_x_d2 * qd6;
+        let av6_z_d4 = s6 * av5_x_d4 + c6 * (av5_z_d4 - aw4_y_d4.scale(0.16)) + v6_x_d4 * qd6;
+        let av6_z_d5 = c6 * av5_z_d5 - s6 * neg_av5_x_d5 + v6_x_d5 * qd6;
+        let lw6_x = w6_x.scale(0.00152) + neg_w6_x_d6.scale(0.00036) + v6_y.scale(0.024);
+        let lw6_x_d1 = w6_x_d1.scale(0.00152) + w6_z_d1.scale(0.00036) + v6_y_d1.scale(0.024);
+        let lw6_x_d2 = w6_x_d2.scale(0.00152) + w6_z_d2.scale(0.00036) + v6_y_d2.scale(0.024);
+        let lw6_x_d4 = w6_x_d4.scale(0.00152) + w6_z_d4.scale(0.00036) + v6_y_d4.scale(0.024);
+        let lw6_x_d5 = w6_x.scale(0.00036) - neg_w6_x_d5.scale(0.00152) + v6_y_d5.scale(0.024);
+        let lw6_x_d6 = w6_x.scale(0.00036) - neg_w6_x_d6.scale(0.00152);
+        let lw6_y =
+            w6_y.scale(0.0017000000000000001) - (v6_x.scale(0.024) + neg_v6_x_d6.scale(0.012));
+        let neg_lw6_y_d1 = neg_w4_y_d1.scale(0.0017000000000000001)
+            + (v6_x_d1.scale(0.024) + v6_z_d1.scale(0.012));
+        let neg_lw6_y_d2 = neg_w4_y_d1.scale(0.0017000000000000001)
+            + (v6_x_d2.scale(0.024) + v6_z_d2.scale(0.012));
+        let lw6_y_d4 =
+            w4_y_d4.scale(0.0017000000000000001) - (v6_x_d4.scale(0.024) + v6_z_d4.scale(0.012));
+        let neg_lw6_y_d5 = v6_x_d5.scale(0.024) + v6_z_d5.scale(0.012);
+        let lw6_y_d6 = neg_v6_x_d6.scale(0.024) - v6_x.scale(0.012);
+        let lw6_z =
+            w6_x.scale(0.00036) + neg_w6_x_d6.scale(0.0006799999999999999) + v6_y.scale(0.012);
+        let lw6_z_d1 =
+            w6_x_d1.scale(0.00036) + w6_z_d1.scale(0.0006799999999999999) + v6_y_d1.scale(0.012);
+        let lw6_z_d2 =
+            w6_x_d2.scale(0.00036) + w6_z_d2.scale(0.0006799999999999999) + v6_y_d2.scale(0.012);
+        let lw6_z_d4 =
+            w6_x_d4.scale(0.00036) + w6_z_d4.scale(0.0006799999999999999) + v6_y_d4.scale(0.012);
+        let lw6_z_d5 =
+            w6_x.scale(0.0006799999999999999) - neg_w6_x_d5.scale(0.00036) + v6_y_d5.scale(0.012);
+        let lw6_z_d6 = w6_x.scale(0.0006799999999999999) - neg_w6_x_d6.scale(0.00036);
+        let pv6_x = v6_x.scale(0.8) - w6_y.scale(0.024);
+        let pv6_x_d1 = v6_x_d1.scale(0.8) + neg_w4_y_d1.scale(0.024);
+        let pv6_x_d2 = v6_x_d2.scale(0.8) + neg_w4_y_d1.scale(0.024);
+        let pv6_x_d4 = v6_x_d4.scale(0.8) - w4_y_d4.scale(0.024);
+        let pv6_x_d5 = v6_x_d5.scale(0.8);
+        let neg_pv6_x_d6 = neg_v6_x_d6.scale(0.8);
+        let pv6_y = v6_y.scale(0.8) + (w6_x.scale(0.024) + neg_w6_x_d6.scale(0.012));
+        let pv6_y_d1 = v6_y_d1.scale(0.8) + (w6_x_d1.scale(0.024) + w6_z_d1.scale(0.012));
+        let pv6_y_d2 = v6_y_d2.scale(0.8) + (w6_x_d2.scale(0.024) + w6_z_d2.scale(0.012));
+        let pv6_y_d4 = v6_y_d4.scale(0.8) + (w6_x_d4.scale(0.024) + w6_z_d4.scale(0.012));
+        let pv6_y_d5 = v6_y_d5.scale(0.8) - (neg_w6_x_d5.scale(0.024) - w6_x.scale(0.012));
+        let neg_pv6_y_d6 = neg_w6_x_d6.scale(0.024) - w6_x.scale(0.012);
+        let pv6_z = neg_v6_x_d6.scale(0.8) - w6_y.scale(0.012);
+        let pv6_z_d1 = v6_z_d1.scale(0.8) + neg_w4_y_d1.scale(0.012);
+        let pv6_z_d2 = v6_z_d2.scale(0.8) + neg_w4_y_d1.scale(0.012);
+        let pv6_z_d4 = v6_z_d4.scale(0.8) - w4_y_d4.scale(0.012);
+        let pv6_z_d5 = v6_z_d5.scale(0.8);
+        let pv6_z_d6 = v6_x.scale(0.8);
+        let w7_x = c7 * w6_x - s7 * neg_w6_x_d6;
+        let w7_x_d1 = c7 * w6_x_d1 - s7 * w6_z_d1;
+        let w7_x_d2 = c7 * w6_x_d2 - s7 * w6_z_d2;
+        let w7_x_d4 = c7 * w6_x_d4 - s7 * w6_z_d4;
+        let neg_w7_x_d5 = c7 * neg_w6_x_d5 + s7 * w6_x;
+        let neg_w7_x_d6 = c7 * neg_w6_x_d6 + s7 * w6_x;
+        let neg_w7_x_d7 = s7 * w6_x + c7 * neg_w6_x_d6;
+        let w7_y = w6_y + qd7;
+        let w7_z_d1 = s7 * w6_x_d1 + c7 * w6_z_d1;
+        let w7_z_d2 = s7 * w6_x_d2 + c7 * w6_z_d2;
+        let w7_z_d4 = s7 * w6_x_d4 + c7 * w6_z_d4;
+        let w7_z_d5 = c7 * w6_x - s7 * neg_w6_x_d5;
+        let v7_x = c7 * (v6_x - w6_y.scale(0.06)) - s7 * neg_v6_x_d6;
+        let v7_x_d1 = c7 * (v6_x_d1 + neg_w4_y_d1.scale(0.06)) - s7 * v6_z_d1;
+        let v7_x_d2 = c7 * (v6_x_d2 + neg_w4_y_d1.scale(0.06)) - s7 * v6_z_d2;
+        let v7_x_d4 = c7 * (v6_x_d4 - w4_y_d4.scale(0.06)) - s7 * v6_z_d4;
+        let v7_x_d5 = c7 * v6_x_d5 - s7 * v6_z_d5;
+        let neg_v7_x_d6 = c7 * neg_v6_x_d6 + s7 * v6_x;
+        let neg_v7_x_d7 = s7 * (v6_x - w6_y.scale(0.06)) + c7 * neg_v6_x_d6;
+        let v7_y = v6_y + w6_x.scale(0.06);
+        let v7_y_d1 = v6_y_d1 + w6_x_d1.scale(0.06);
+        let v7_y_d2 = v6_y_d2 + w6_x_d2.scale(0.06);
+        let v7_y_d4 = v6_y_d4 + w6_x_d4.scale(0.06);
+        let v7_y_d5 = v6_y_d5 - neg_w6_x_d5.scale(0.06);
+        let neg_v7_y_d6 = neg_w6_x_d6.scale(0.06);
+        let v7_z_d1 = s7 * (v6_x_d1 + neg_w4_y_d1.scale(0.06)) + c7 * v6_z_d1;
+        let v7_z_d2 = s7 * (v6_x_d2 + neg_w4_y_d1.scale(0.06)) + c7 * v6_z_d2;
+        let v7_z_d4 = s7 * (v6_x_d4 - w4_y_d4.scale(0.06)) + c7 * v6_z_d4;
+        let v7_z_d5 = s7 * v6_x_d5 + c7 * v6_z_d5;
+        let v7_z_d6 = c7 * v6_x - s7 * neg_v6_x_d6;
+        let aw7_x = c7 * aw6_x - s7 * neg_aw6_x_d6 - neg_w7_x_d7 * qd7;
+        let aw7_x_d1 = c7 * aw6_x_d1 - s7 * aw6_z_d1 - w7_z_d1 * qd7;
+        let aw7_x_d2 = c7 * aw6_x_d2 - s7 * aw6_z_d2 - w7_z_d2 * qd7;
+        let aw7_x_d4 = c7 * aw6_x_d4 - s7 * aw6_z_d4 - w7_z_d4 * qd7;
+        let neg_aw7_x_d5 = c7 * neg_aw6_x_d5 + s7 * aw6_z_d5 + w7_z_d5 * qd7;
+        let neg_aw7_x_d6 = c7 * neg_aw6_x_d6 + s7 * aw6_x + w7_x * qd7;
+        let neg_aw7_x_d7 = s7 * aw6_x + c7 * neg_aw6_x_d6 + w7_x * qd7;
+        let aw7_y = aw6_y + qdd7;
+        let aw7_z_d1 = s7 * aw6_x_d1 + c7 * aw6_z_d1 + w7_x_d1 * qd7;
+        let aw7_z_d2 = s7 * aw6_x_d2 + c7 * aw6_z_d2 + w7_x_d2 * qd7;
+        let aw7_z_d4 = s7 * aw6_x_d4 + c7 * aw6_z_d4 + w7_x_d4 * qd7;
+        let aw7_z_d5 = c7 * aw6_z_d5 - s7 * neg_aw6_x_d5 - neg_w7_x_d5 * qd7;
+        let aw7_z_d6 = c7 * aw6_x - s7 * neg_aw6_x_d6 - neg_w7_x_d6 * qd7;
+        let av7_x = c7 * (av6_x - aw6_y.scale(0.06)) - s7 * neg_av6_x_d6 - neg_v7_x_d7 * qd7;
+        let av7_x_d1 = c7 * (av6_x_d1 + neg_aw4_y_d1.scale(0.06)) - s7 * av6_z_d1 - v7_z_d1 * qd7;
+        let av7_x_d2 = c7 * (av6_x_d2 + neg_aw4_y_d2.scale(0.06)) - s7 * av6_z_d2 - v7_z_d2 * qd7;
+        let av7_x_d4 = c7 * (av6_x_d4 - aw4_y_d4.scale(0.06)) - s7 * av6_z_d4 - v7_z_d4 * qd7;
+        let neg_av7_x_d5 = c7 * neg_av6_x_d5 + s7 * av6_z_d5 + v7_z_d5 * qd7;
+        let neg_av7_x_d6 = c7 * neg_av6_x_d6 + s7 * av6_x + v7_z_d6 * qd7;
+        let neg_av7_x_d7 = s7 * (av6_x - aw6_y.scale(0.06)) + c7 * neg_av6_x_d6 + v7_x * qd7;
+        let av7_y = av6_y + aw6_x.scale(0.06);
+        let av7_y_d1 = av6_y_d1 + aw6_x_d1.scale(0.06);
+        let av7_y_d2 = av6_y_d2 + aw6_x_d2.scale(0.06);
+        let av7_y_d4 = av6_y_d4 + aw6_x_d4.scale(0.06);
+        let av7_y_d5 = av6_y_d5 - neg_aw6_x_d5.scale(0.06);
+        let neg_av7_y_d6 = neg_aw6_x_d6.scale(0.06);
+        let av7_z_d1 = s7 * (av6_x_d1 + neg_aw4_y_d1.scale(0.06)) + c7 * av6_z_d1 + v7_x_d1 * qd7;
+        let av7_z_d2 = s7 * (av6_x_d2 + neg_aw4_y_d2.scale(0.06)) + c7 * av6_z_d2 + v7_x_d2 * qd7;
+        let av7_z_d4 = s7 * (av6_x_d4 - aw4_y_d4.scale(0.06)) + c7 * av6_z_d4 + v7_x_d4 * qd7;
+        let av7_z_d5 = c7 * av6_z_d5 - s7 * neg_av6_x_d5 + v7_x_d5 * qd7;
+        let av7_z_d6 = c7 * av6_x - s7 * neg_av6_x_d6 - neg_v7_x_d6 * qd7;
+        let lw7_x = w7_x.scale(0.0001);
+        let lw7_x_d1 = w7_x_d1.scale(0.0001);
+        let lw7_x_d2 = w7_x_d2.scale(0.0001);
+        let lw7_x_d4 = w7_x_d4.scale(0.0001);
+        let neg_lw7_x_d5 = neg_w7_x_d5.scale(0.0001);
+        let neg_lw7_x_d6 = neg_w7_x_d6.scale(0.0001);
+        let neg_lw7_x_d7 = neg_w7_x_d7.scale(0.0001);
+        let lw7_y = w7_y.scale(0.00256) + neg_v7_x_d7.scale(0.024);
+        let lw7_y_d1 = v7_z_d1.scale(0.024) - neg_w4_y_d1.scale(0.00256);
+        let lw7_y_d2 = v7_z_d2.scale(0.024) - neg_w4_y_d1.scale(0.00256);
+        let lw7_y_d4 = w4_y_d4.scale(0.00256) + v7_z_d4.scale(0.024);
+        let lw7_y_d5 = v7_z_d5.scale(0.024);
+        let lw7_y_d6 = v7_z_d6.scale(0.024);
+        let lw7_y_d7 = v7_x.scale(0.024);
+        let lw7_z = neg_w7_x_d7.scale(0.00256) - v7_y.scale(0.024);
+        let lw7_z_d1 = w7_z_d1.scale(0.00256) - v7_y_d1.scale(0.024);
+        let lw7_z_d2 = w7_z_d2.scale(0.00256) - v7_y_d2.scale(0.024);
+        let lw7_z_d4 = w7_z_d4.scale(0.00256) - v7_y_d4.scale(0.024);
+        let lw7_z_d5 = w7_z_d5.scale(0.00256) - v7_y_d5.scale(0.024);
+        let lw7_z_d6 = w7_x.scale(0.00256) + neg_v7_y_d6.scale(0.024);
+        let lw7_z_d7 = w7_x.scale(0.00256);
+        let pv7_x = v7_x.scale(0.3);
+        let pv7_x_d1 = v7_x_d1.scale(0.3);
+        let pv7_x_d2 = v7_x_d2.scale(0.3);
+        let pv7_x_d4 = v7_x_d4.scale(0.3);
+        let pv7_x_d5 = v7_x_d5.scale(0.3);
+        let neg_pv7_x_d6 = neg_v7_x_d6.scale(0.3);
+        let neg_pv7_x_d7 = neg_v7_x_d7.scale(0.3);
+        let pv7_y = v7_y.scale(0.3) - neg_w7_x_d7.scale(0.024);
+        let pv7_y_d1 = v7_y_d1.scale(0.3) - w7_z_d1.scale(0.024);
+        let pv7_y_d2 = v7_y_d2.scale(0.3) - w7_z_d2.scale(0.024);
+        let pv7_y_d4 = v7_y_d4.scale(0.3) - w7_z_d4.scale(0.024);
+        let pv7_y_d5 = v7_y_d5.scale(0.3) - w7_z_d5.scale(0.024);
+        let neg_pv7_y_d6 = neg_v7_y_d6.scale(0.3) + w7_x.scale(0.024);
+        let neg_pv7_y_d7 = w7_x.scale(0.024);
+        let pv7_z = neg_v7_x_d7.scale(0.3) + w7_y.scale(0.024);
+        let pv7_z_d1 = v7_z_d1.scale(0.3) - neg_w4_y_d1.scale(0.024);
+        let pv7_z_d2 = v7_z_d2.scale(0.3) - neg_w4_y_d1.scale(0.024);
+        let pv7_z_d4 = v7_z_d4.scale(0.3) + w4_y_d4.scale(0.024);
+        let pv7_z_d5 = v7_z_d5.scale(0.3);
+        let pv7_z_d6 = v7_z_d6.scale(0.3);
+        let w8_x = c8 * w6_x + s8 * w6_y;
+        let w8_x_d1 = c8 * w6_x_d1 - s8 * neg_w4_y_d1;
+        let w8_x_d2 = c8 * w6_x_d2 - s8 * neg_w4_y_d1;
+        let w8_x_d4 = c8 * w6_x_d4 + s8 * w4_y_d4;
+        let neg_w8_x_d5 = c8 * neg_w6_x_d5;
+        let neg_w8_x_d6 = c8 * neg_w6_x_d6;
+        let w8_x_d8 = c8 * w6_y - s8 * w6_x;
+        let neg_w8_y_d1 = s8 * w6_x_d1 + c8 * neg_w4_y_d1;
+        let neg_w8_y_d2 = s8 * w6_x_d2 + c8 * neg_w4_y_d1;
+        let w8_y_d4 = c8 * w4_y_d4 - s8 * w6_x_d4;
+        let w8_y_d5 = s8 * neg_w6_x_d5;
+        let w8_y_d6 = s8 * neg_w6_x_d6;
+        let w8_z = neg_w6_x_d6 + qd8;
+        let v8_x = c8 * v6_x + s8 * (v6_y + neg_w6_x_d6.scale(0.02));
+        let v8_x_d1 = c8 * v6_x_d1 + s8 * (v6_y_d1 + w6_z_d1.scale(0.02));
+        let v8_x_d2 = c8 * v6_x_d2 + s8 * (v6_y_d2 + w6_z_d2.scale(0.02));
+        let v8_x_d4 = c8 * v6_x_d4 + s8 * (v6_y_d4 + w6_z_d4.scale(0.02));
+        let v8_x_d5 = c8 * v6_x_d5 + s8 * (v6_y_d5 + w6_x.scale(0.02));
+        let v8_x_d6 = s8 * w6_x.scale(0.02) - c8 * neg_v6_x_d6;
+        let v8_x_d8 = c8 * (v6_y + neg_w6_x_d6.scale(0.02)) - s8 * v6_x;
+        let v8_y_d1 = c8 * (v6_y_d1 + w6_z_d1.scale(0.02)) - s8 * v6_x_d1;
+        let v8_y_d2 = c8 * (v6_y_d2 + w6_z_d2.scale(0.02)) - s8 * v6_x_d2;
+        let v8_y_d4 = c8 * (v6_y_d4 + w6_z_d4.scale(0.02)) - s8 * v6_x_d4;
+        let v8_y_d5 = c8 * (v6_y_d5 + w6_x.scale(0.02)) - s8 * v6_x_d5;
+        let v8_y_d6 = s8 * neg_v6_x_d6 + c8 * w6_x.scale(0.02);
+        let v8_z = neg_v6_x_d6 - w6_y.scale(0.02);
+        let v8_z_d1 = v6_z_d1 + neg_w4_y_d1.scale(0.02);
+        let v8_z_d2 = v6_z_d2 + neg_w4_y_d1.scale(0.02);
+        let v8_z_d4 = v6_z_d4 - w4_y_d4.scale(0.02);
+        let aw8_x = c8 * aw6_x + s8 * aw6_y + w8_x_d8 * qd8;
+        let aw8_x_d1 = c8 * aw6_x_d1 - s8 * neg_aw4_y_d1 - neg_w8_y_d1 * qd8;
+        let aw8_x_d2 = c8 * aw6_x_d2 - s8 * neg_aw4_y_d2 - neg_w8_y_d2 * qd8;
+        let aw8_x_d4 = c8 * aw6_x_d4 + s8 * aw4_y_d4 + w8_y_d4 * qd8;
+        let aw8_x_d5 = w8_y_d5 * qd8 - c8 * neg_aw6_x_d5;
+        let aw8_x_d6 = w8_y_d6 * qd8 - c8 * neg_aw6_x_d6;
+        let aw8_x_d8 = c8 * aw6_y - s8 * aw6_x - w8_x * qd8;
+        let neg_aw8_y_d1 = s8 * aw6_x_d1 + c8 * neg_aw4_y_d1 + w8_x_d1 * qd8;
+        let neg_aw8_y_d2 = s8 * aw6_x_d2 + c8 * neg_aw4_y_d2 + w8_x_d2 * qd8;
+        let aw8_y_d4 = c8 * aw4_y_d4 - s8 * aw6_x_d4 - w8_x_d4 * qd8;
+        let aw8_y_d5 = s8 * neg_aw6_x_d5 + neg_w8_x_d5 * qd8;
+        let aw8_y_d6 = s8 * neg_aw6_x_d6 + neg_w8_x_d6 * qd8;
+        let aw8_z = neg_aw6_x_d6 + qdd8;
+        let av8_x = c8 * av6_x + s8 * (av6_y + neg_aw6_x_d6.scale(0.02)) + v8_x_d8 * qd8;
+        let av8_x_d1 = c8 * av6_x_d1 + s8 * (av6_y_d1 + aw6_z_d1.scale(0.02)) + v8_y_d1 * qd8;
+        let av8_x_d2 = c8 * av6_x_d2 + s8 * (av6_y_d2 + aw6_z_d2.scale(0.02)) + v8_y_d2 * qd8;
+        let av8_x_d4 = c8 * av6_x_d4 + s8 * (av6_y_d4 + aw6_z_d4.scale(0.02)) + v8_y_d4 * qd8;
+        let av8_x_d5 = s8 * (av6_y_d5 + aw6_z_d5.scale(0.02)) - c8 * neg_av6_x_d5 + v8_y_d5 * qd8;
+        let av8_x_d6 = s8 * aw6_x.scale(0.02) - c8 * neg_av6_x_d6 + v8_y_d6 * qd8;
+        let av8_x_d8 = c8 * (av6_y + neg_aw6_x_d6.scale(0.02)) - s8 * av6_x - v8_x * qd8;
+        let av8_y_d1 = c8 * (av6_y_d1 + aw6_z_d1.scale(0.02)) - s8 * av6_x_d1 - v8_x_d1 * qd8;
+        let av8_y_d2 = c8 * (av6_y_d2 + aw6_z_d2.scale(0.02)) - s8 * av6_x_d2 - v8_x_d2 * qd8;
+        let av8_y_d4 = c8 * (av6_y_d4 + aw6_z_d4.scale(0.02)) - s8 * av6_x_d4 - v8_x_d4 * qd8;
+        let av8_y_d5 = s8 * neg_av6_x_d5 + c8 * (av6_y_d5 + aw6_z_d5.scale(0.02)) - v8_x_d5 * qd8;
+        let av8_y_d6 = s8 * neg_av6_x_d6 + c8 * aw6_x.scale(0.02) - v8_x_d6 * qd8;
+        let av8_z = neg_av6_x_d6 - aw6_y.scale(0.02);
+        let av8_z_d1 = av6_z_d1 + neg_aw4_y_d1.scale(0.02);
+        let av8_z_d2 = av6_z_d2 + neg_aw4_y_d2.scale(0.02);
+        let av8_z_d4 = av6_z_d4 - aw4_y_d4.scale(0.02);
+        let lw8_x = w8_x.scale(0.0006000000000000001) + v8_x_d8.scale(0.01);
+        let lw8_x_d1 = w8_x_d1.scale(0.0006000000000000001) + v8_y_d1.scale(0.01);
+        let lw8_x_d2 = w8_x_d2.scale(0.0006000000000000001) + v8_y_d2.scale(0.01);
+        let lw8_x_d4 = w8_x_d4.scale(0.0006000000000000001) + v8_y_d4.scale(0.01);
+        let lw8_x_d5 = v8_y_d5.scale(0.01) - neg_w8_x_d5.scale(0.0006000000000000001);
+        let lw8_x_d6 = v8_y_d6.scale(0.01) - neg_w8_x_d6.scale(0.0006000000000000001);
+        let lw8_x_d8 = w8_x_d8.scale(0.0006000000000000001) - v8_x.scale(0.01);
+        let neg_lw8_y_d1 = neg_w8_y_d1.scale(0.0006000000000000001) + v8_x_d1.scale(0.01);
+        let neg_lw8_y_d2 = neg_w8_y_d2.scale(0.0006000000000000001) + v8_x_d2.scale(0.01);
+        let lw8_y_d4 = w8_y_d4.scale(0.0006000000000000001) - v8_x_d4.scale(0.01);
+        let lw8_y_d5 = w8_y_d5.scale(0.0006000000000000001) - v8_x_d5.scale(0.01);
+        let lw8_y_d6 = w8_y_d6.scale(0.0006000000000000001) - v8_x_d6.scale(0.01);
+        let lw8_z = w8_z.scale(0.0003);
+        let lw8_z_d1 = w6_z_d1.scale(0.0003);
+        let lw8_z_d2 = w6_z_d2.scale(0.0003);
+        let lw8_z_d4 = w6_z_d4.scale(0.0003);
+        let lw8_z_d5 = w6_x.scale(0.0003);
+        let pv8_x = v8_x.scale(0.5) - w8_x_d8.scale(0.01);
+        let pv8_x_d1 = v8_x_d1.scale(0.5) + neg_w8_y_d1.scale(0.01);
+        let pv8_x_d2 = v8_x_d2.scale(0.5) + neg_w8_y_d2.scale(0.01);
+        let pv8_x_d4 = v8_x_d4.scale(0.5) - w8_y_d4.scale(0.01);
+        let pv8_x_d5 = v8_x_d5.scale(0.5) - w8_y_d5.scale(0.01);
+        let pv8_x_d6 = v8_x_d6.scale(0.5) - w8_y_d6.scale(0.01);
+        let pv8_x_d8 = v8_x_d8.scale(0.5) + w8_x.scale(0.01);
+        let pv8_y_d1 = v8_y_d1.scale(0.5) + w8_x_d1.scale(0.01);
+        let pv8_y_d2 = v8_y_d2.scale(0.5) + w8_x_d2.scale(0.01);
+        let pv8_y_d4 = v8_y_d4.scale(0.5) + w8_x_d4.scale(0.01);
+        let pv8_y_d5 = v8_y_d5.scale(0.5) - neg_w8_x_d5.scale(0.01);
+        let pv8_y_d6 = v8_y_d6.scale(0.5) - neg_w8_x_d6.scale(0.01);
+        let pv8_y_d8 = w8_x_d8.scale(0.01) - v8_x.scale(0.5);
+        let pv8_z = v8_z.scale(0.5);
+        let pv8_z_d1 = v8_z_d1.scale(0.5);
+        let pv8_z_d2 = v8_z_d2.scale(0.5);
+        let pv8_z_d4 = v8_z_d4.scale(0.5);
+        let pv8_z_d5 = v6_z_d5.scale(0.5);
+        let pv8_z_d6 = v6_x.scale(0.5);
+        let w9_x = c9 * w8_x - s9 * w8_z;
+        let w9_x_d1 = c9 * w8_x_d1 - s9 * w6_z_d1;
+        let w9_x_d2 = c9 * w8_x_d2 - s9 * w6_z_d2;
+        let w9_x_d4 = c9 * w8_x_d4 - s9 * w6_z_d4;
+        let neg_w9_x_d5 = c9 * neg_w8_x_d5 + s9 * w6_x;
+        let neg_w9_x_d6 = c9 * neg_w8_x_d6 + s9 * w6_x;
+        let w9_x_d8 = c9 * w8_x_d8;
+        let neg_w9_x_d9 = s9 * w8_x + c9 * w8_z;
+        let w9_y = w8_x_d8 + qd9;
+        let w9_z_d1 = s9 * w8_x_d1 + c9 * w6_z_d1;
+        let w9_z_d2 = s9 * w8_x_d2 + c9 * w6_z_d2;
+        let w9_z_d4 = s9 * w8_x_d4 + c9 * w6_z_d4;
+        let w9_z_d5 = c9 * w6_x - s9 * neg_w8_x_d5;
+        let w9_z_d6 = c9 * w6_x - s9 * neg_w8_x_d6;
+        let w9_z_d8 = s9 * w8_x_d8;
+        let v9_x = c9 * (v8_x - w8_x_d8.scale(0.04)) - s9 * v8_z;
+        let v9_x_d1 = c9 * (v8_x_d1 + neg_w8_y_d1.scale(0.04)) - s9 * v8_z_d1;
+        let v9_x_d2 = c9 * (v8_x_d2 + neg_w8_y_d2.scale(0.04)) - s9 * v8_z_d2;
+        let v9_x_d4 = c9 * (v8_x_d4 - w8_y_d4.scale(0.04)) - s9 * v8_z_d4;
+        let v9_x_d5 = c9 * (v8_x_d5 - w8_y_d5.scale(0.04)) - s9 * v6_z_d5;
+        let v9_x_d6 = c9 * (v8_x_d6 - w8_y_d6.scale(0.04)) - s9 * v6_x;
+        let v9_x_d8 = c9 * (v8_x_d8 + w8_x.scale(0.04));
+        let neg_v9_x_d9 = s9 * (v8_x - w8_x_d8.scale(0.04)) + c9 * v8_z;
+        let v9_y = v8_x_d8 + w8_x.scale(0.04);
+        let v9_y_d1 = v8_y_d1 + w8_x_d1.scale(0.04);
+        let v9_y_d2 = v8_y_d2 + w8_x_d2.scale(0.04);
+        let v9_y_d4 = v8_y_d4 + w8_x_d4.scale(0.04);
+        let v9_y_d5 = v8_y_d5 - neg_w8_x_d5.scale(0.04);
+        let v9_y_d6 = v8_y_d6 - neg_w8_x_d6.scale(0.04);
+        let v9_y_d8 = w8_x_d8.scale(0.04) - v8_x;
+        let v9_z_d1 = s9 * (v8_x_d1 + neg_w8_y_d1.scale(0.04)) + c9 * v8_z_d1;
+        let v9_z_d2 = s9 * (v8_x_d2 + neg_w8_y_d2.scale(0.04)) + c9 * v8_z_d2;
+        let v9_z_d4 = s9 * (v8_x_d4 - w8_y_d4.scale(0.04)) + c9 * v8_z_d4;
+        let v9_z_d5 = s9 * (v8_x_d5 - w8_y_d5.scale(0.04)) + c9 * v6_z_d5;
+        let v9_z_d6 = s9 * (v8_x_d6 - w8_y_d6.scale(0.04)) + c9 * v6_x;
+        let v9_z_d8 = s9 * (v8_x_d8 + w8_x.scale(0.04));
+        let aw9_x = c9 * aw8_x - s9 * aw8_z - neg_w9_x_d9 * qd9;
+        let aw9_x_d1 = c9 * aw8_x_d1 - s9 * aw6_z_d1 - w9_z_d1 * qd9;
+        let aw9_x_d2 = c9 * aw8_x_d2 - s9 * aw6_z_d2 - w9_z_d2 * qd9;
+        let aw9_x_d4 = c9 * aw8_x_d4 - s9 * aw6_z_d4 - w9_z_d4 * qd9;
+        let aw9_x_d5 = c9 * aw8_x_d5 - s9 * aw6_z_d5 - w9_z_d5 * qd9;
+        let aw9_x_d6 = c9 * aw8_x_d6 - s9 * aw6_x - w9_z_d6 * qd9;
+        let aw9_x_d8 = c9 * aw8_x_d8 - w9_z_d8 * qd9;
+        let neg_aw9_x_d9 = s9 * aw8_x + c9 * aw8_z + w9_x * qd9;
+        let aw9_y = aw8_x_d8 + qdd9;
+        let aw9_z_d1 = s9 * aw8_x_d1 + c9 * aw6_z_d1 + w9_x_d1 * qd9;
+        let aw9_z_d2 = s9 * aw8_x_d2 + c9 * aw6_z_d2 + w9_x_d2 * qd9;
+        let aw9_z_d4 = s9 * aw8_x_d4 + c9 * aw6_z_d4 + w9_x_d4 * qd9;
+        let aw9_z_d5 = s9 * aw8_x_d5 + c9 * aw6_z_d5 - neg_w9_x_d5 * qd9;
+        let aw9_z_d6 = s9 * aw8_x_d6 + c9 * aw6_x - neg_w9_x_d6 * qd9;
+        let aw9_z_d8 = s9 * aw8_x_d8 + w9_x_d8 * qd9;
+        let av9_x = c9 * (av8_x - aw8_x_d8.scale(0.04)) - s9 * av8_z - neg_v9_x_d9 * qd9;
+        let av9_x_d1 = c9 * (av8_x_d1 + neg_aw8_y_d1.scale(0.04)) - s9 * av8_z_d1 - v9_z_d1 * qd9;
+        let av9_x_d2 = c9 * (av8_x_d2 + neg_aw8_y_d2.scale(0.04)) - s9 * av8_z_d2 - v9_z_d2 * qd9;
+        let av9_x_d4 = c9 * (av8_x_d4 - aw8_y_d4.scale(0.04)) - s9 * av8_z_d4 - v9_z_d4 * qd9;
+        let av9_x_d5 = c9 * (av8_x_d5 - aw8_y_d5.scale(0.04)) - s9 * av6_z_d5 - v9_z_d5 * qd9;
+        let av9_x_d6 = c9 * (av8_x_d6 - aw8_y_d6.scale(0.04)) - s9 * av6_x - v9_z_d6 * qd9;
+        let av9_x_d8 = c9 * (av8_x_d8 + aw8_x.scale(0.04)) - v9_z_d8 * qd9;
+        let neg_av9_x_d9 = s9 * (av8_x - aw8_x_d8.scale(0.04)) + c9 * av8_z + v9_x * qd9;
+        let av9_y = av8_x_d8 + aw8_x.scale(0.04);
+        let av9_y_d1 = av8_y_d1 + aw8_x_d1.scale(0.04);
+        let av9_y_d2 = av8_y_d2 + aw8_x_d2.scale(0.04);
+        let av9_y_d4 = av8_y_d4 + aw8_x_d4.scale(0.04);
+        let av9_y_d5 = av8_y_d5 + aw8_x_d5.scale(0.04);
+        let av9_y_d6 = av8_y_d6 + aw8_x_d6.scale(0.04);
+        let av9_y_d8 = aw8_x_d8.scale(0.04) - av8_x;
+        let av9_z_d1 = s9 * (av8_x_d1 + neg_aw8_y_d1.scale(0.04)) + c9 * av8_z_d1 + v9_x_d1 * qd9;
+        let av9_z_d2 = s9 * (av8_x_d2 + neg_aw8_y_d2.scale(0.04)) + c9 * av8_z_d2 + v9_x_d2 * qd9;
+        let av9_z_d4 = s9 * (av8_x_d4 - aw8_y_d4.scale(0.04)) + c9 * av8_z_d4 + v9_x_d4 * qd9;
+        let av9_z_d5 = s9 * (av8_x_d5 - aw8_y_d5.scale(0.04)) + c9 * av6_z_d5 + v9_x_d5 * qd9;
+        let av9_z_d6 = s9 * (av8_x_d6 - aw8_y_d6.scale(0.04)) + c9 * av6_x + v9_x_d6 * qd9;
+        let av9_z_d8 = s9 * (av8_x_d8 + aw8_x.scale(0.04)) + v9_x_d8 * qd9;
+        let lw9_x = w9_x.scale(0.0003);
+        let lw9_x_d1 = w9_x_d1.scale(0.0003);
+        let lw9_x_d2 = w9_x_d2.scale(0.0003);
+        let lw9_x_d4 = w9_x_d4.scale(0.0003);
+        let neg_lw9_x_d5 = neg_w9_x_d5.scale(0.0003);
+        let neg_lw9_x_d6 = neg_w9_x_d6.scale(0.0003);
+        let lw9_x_d8 = w9_x_d8.scale(0.0003);
+        let neg_lw9_x_d9 = neg_w9_x_d9.scale(0.0003);
+        let lw9_y = w9_y.scale(0.0005125) - neg_v9_x_d9.scale(0.0075);
+        let neg_lw9_y_d1 = neg_w8_y_d1.scale(0.0005125) + v9_z_d1.scale(0.0075);
+        let neg_lw9_y_d2 = neg_w8_y_d2.scale(0.0005125) + v9_z_d2.scale(0.0075);
+        let lw9_y_d4 = w8_y_d4.scale(0.0005125) - v9_z_d4.scale(0.0075);
+        let lw9_y_d5 = w8_y_d5.scale(0.0005125) - v9_z_d5.scale(0.0075);
+        let lw9_y_d6 = w8_y_d6.scale(0.0005125) - v9_z_d6.scale(0.0075);
+        let neg_lw9_y_d8 = w8_x.scale(0.0005125) + v9_z_d8.scale(0.0075);
+        let neg_lw9_y_d9 = v9_x.scale(0.0075);
+        let lw9_z = neg_w9_x_d9.scale(0.0005125) + v9_y.scale(0.0075);
+        let lw9_z_d1 = w9_z_d1.scale(0.0005125) + v9_y_d1.scale(0.0075);
+        let lw9_z_d2 = w9_z_d2.scale(0.0005125) + v9_y_d2.scale(0.0075);
+        let lw9_z_d4 = w9_z_d4.scale(0.0005125) + v9_y_d4.scale(0.0075);
+        let lw9_z_d5 = w9_z_d5.scale(0.0005125) + v9_y_d5.scale(0.0075);
+        let lw9_z_d6 = w9_z_d6.scale(0.0005125) + v9_y_d6.scale(0.0075);
+        let lw9_z_d8 = w9_z_d8.scale(0.0005125) + v9_y_d8.scale(0.0075);
+        let lw9_z_d9 = w9_x.scale(0.0005125);
+        let pv9_x = v9_x.scale(0.5);
+        let pv9_x_d1 = v9_x_d1.scale(0.5);
+        let pv9_x_d2 = v9_x_d2.scale(0.5);
+        let pv9_x_d4 = v9_x_d4.scale(0.5);
+        let pv9_x_d5 = v9_x_d5.scale(0.5);
+        let pv9_x_d6 = v9_x_d6.scale(0.5);
+        let pv9_x_d8 = v9_x_d8.scale(0.5);
+        let neg_pv9_x_d9 = neg_v9_x_d9.scale(0.5);
+        let pv9_y = v9_y.scale(0.5) + neg_w9_x_d9.scale(0.0075);
+        let pv9_y_d1 = v9_y_d1.scale(0.5) + w9_z_d1.scale(0.0075);
+        let pv9_y_d2 = v9_y_d2.scale(0.5) + w9_z_d2.scale(0.0075);
+        let pv9_y_d4 = v9_y_d4.scale(0.5) + w9_z_d4.scale(0.0075);
+        let pv9_y_d5 = v9_y_d5.scale(0.5) + w9_z_d5.scale(0.0075);
+        let pv9_y_d6 = v9_y_d6.scale(0.5) + w9_z_d6.scale(0.0075);
+        let pv9_y_d8 = v9_y_d8.scale(0.5) + w9_z_d8.scale(0.0075);
+        let pv9_y_d9 = w9_x.scale(0.0075);
+        let pv9_z = neg_v9_x_d9.scale(0.5) - w9_y.scale(0.0075);
+        let pv9_z_d1 = v9_z_d1.scale(0.5) + neg_w8_y_d1.scale(0.0075);
+        let pv9_z_d2 = v9_z_d2.scale(0.5) + neg_w8_y_d2.scale(0.0075);
+        let pv9_z_d4 = v9_z_d4.scale(0.5) - w8_y_d4.scale(0.0075);
+        let pv9_z_d5 = v9_z_d5.scale(0.5) - w8_y_d5.scale(0.0075);
+        let pv9_z_d6 = v9_z_d6.scale(0.5) - w8_y_d6.scale(0.0075);
+        let pv9_z_d8 = v9_z_d8.scale(0.5) + w8_x.scale(0.0075);
+        let w10_x = w9_x + qd10;
+        let w10_y = c10 * w9_y + s10 * neg_w9_x_d9;
+        let w10_y_d1 = s10 * w9_z_d1 - c10 * neg_w8_y_d1;
+        let w10_y_d2 = s10 * w9_z_d2 - c10 * neg_w8_y_d2;
+        let w10_y_d4 = c10 * w8_y_d4 + s10 * w9_z_d4;
+        let w10_y_d5 = c10 * w8_y_d5 + s10 * w9_z_d5;
+        let w10_y_d6 = c10 * w8_y_d6 + s10 * w9_z_d6;
+        let w10_y_d8 = s10 * w9_z_d8 - c10 * w8_x;
+        let w10_y_d9 = s10 * w9_x;
+        let w10_y_d10 = c10 * neg_w9_x_d9 - s10 * w9_y;
+        let w10_z_d1 = s10 * neg_w8_y_d1 + c10 * w9_z_d1;
+        let w10_z_d2 = s10 * neg_w8_y_d2 + c10 * w9_z_d2;
+        let w10_z_d4 = c10 * w9_z_d4 - s10 * w8_y_d4;
+        let w10_z_d5 = c10 * w9_z_d5 - s10 * w8_y_d5;
+        let w10_z_d6 = c10 * w9_z_d6 - s10 * w8_y_d6;
+        let w10_z_d8 = s10 * w8_x + c10 * w9_z_d8;
+        let w10_z_d9 = c10 * w9_x;
+        let v10_y = c10 * (v9_y + neg_w9_x_d9.scale(0.03)) + s10 * (neg_v9_x_d9 - w9_y.scale(0.03));
+        let v10_y_d1 =
+            c10 * (v9_y_d1 + w9_z_d1.scale(0.03)) + s10 * (v9_z_d1 + neg_w8_y_d1.scale(0.03));
+        let v10_y_d2 =
+            c10 * (v9_y_d2 + w9_z_d2.scale(0.03)) + s10 * (v9_z_d2 + neg_w8_y_d2.scale(0.03));
+        let v10_y_d4 =
+            c10 * (v9_y_d4 + w9_z_d4.scale(0.03)) + s10 * (v9_z_d4 - w8_y_d4.scale(0.03));
+        let v10_y_d5 =
+            c10 * (v9_y_d5 + w9_z_d5.scale(0.03)) + s10 * (v9_z_d5 - w8_y_d5.scale(0.03));
+        let v10_y_d6 =
+            c10 * (v9_y_d6 + w9_z_d6.scale(0.03)) + s10 * (v9_z_d6 - w8_y_d6.scale(0.03));
+        let v10_y_d8 = c10 * (v9_y_d8 + w9_z_d8.scale(0.03)) + s10 * (v9_z_d8 + w8_x.scale(0.03));
+        let v10_y_d9 = c10 * w9_x.scale(0.03) + s10 * v9_x;
+        let v10_y_d10 =
+            c10 * (neg_v9_x_d9 - w9_y.scale(0.03)) - s10 * (v9_y + neg_w9_x_d9.scale(0.03));
+        let v10_z_d1 =
+            c10 * (v9_z_d1 + neg_w8_y_d1.scale(0.03)) - s10 * (v9_y_d1 + w9_z_d1.scale(0.03));
+        let v10_z_d2 =
+            c10 * (v9_z_d2 + neg_w8_y_d2.scale(0.03)) - s10 * (v9_y_d2 + w9_z_d2.scale(0.03));
+        let v10_z_d4 =
+            c10 * (v9_z_d4 - w8_y_d4.scale(0.03)) - s10 * (v9_y_d4 + w9_z_d4.scale(0.03));
+        let v10_z_d5 =
+            c10 * (v9_z_d5 - w8_y_d5.scale(0.03)) - s10 * (v9_y_d5 + w9_z_d5.scale(0.03));
+        let v10_z_d6 =
+            c10 * (v9_z_d6 - w8_y_d6.scale(0.03)) - s10 * (v9_y_d6 + w9_z_d6.scale(0.03));
+        let v10_z_d8 = c10 * (v9_z_d8 + w8_x.scale(0.03)) - s10 * (v9_y_d8 + w9_z_d8.scale(0.03));
+        let v10_z_d9 = c10 * v9_x - s10 * w9_x.scale(0.03);
+        let aw10_x = aw9_x + qdd10;
+        let aw10_y = c10 * aw9_y + s10 * neg_aw9_x_d9 + w10_y_d10 * qd10;
+        let aw10_y_d1 = s10 * aw9_z_d1 - c10 * neg_aw8_y_d1 + w10_z_d1 * qd10;
+        let aw10_y_d2 = s10 * aw9_z_d2 - c10 * neg_aw8_y_d2 + w10_z_d2 * qd10;
+        let aw10_y_d4 = c10 * aw8_y_d4 + s10 * aw9_z_d4 + w10_z_d4 * qd10;
+        let aw10_y_d5 = c10 * aw8_y_d5 + s10 * aw9_z_d5 + w10_z_d5 * qd10;
+        let aw10_y_d6 = c10 * aw8_y_d6 + s10 * aw9_z_d6 + w10_z_d6 * qd10;
+        let aw10_y_d8 = s10 * aw9_z_d8 - c10 * aw8_x + w10_z_d8 * qd10;
+        let aw10_y_d9 = s10 * aw9_x + w10_z_d9 * qd10;
+        let aw10_y_d10 = c10 * neg_aw9_x_d9 - s10 * aw9_y - w10_y * qd10;
+        let aw10_z_d1 = s10 * neg_aw8_y_d1 + c10 * aw9_z_d1 - w10_y_d1 * qd10;
+        let aw10_z_d2 = s10 * neg_aw8_y_d2 + c10 * aw9_z_d2 - w10_y_d2 * qd10;
+        let aw10_z_d4 = c10 * aw9_z_d4 - s10 * aw8_y_d4 - w10_y_d4 * qd10;
+        let aw10_z_d5 = c10 * aw9_z_d5 - s10 * aw8_y_d5 - w10_y_d5 * qd10;
+        let aw10_z_d6 = c10 * aw9_z_d6 - s10 * aw8_y_d6 - w10_y_d6 * qd10;
+        let aw10_z_d8 = s10 * aw8_x + c10 * aw9_z_d8 - w10_y_d8 * qd10;
+        let aw10_z_d9 = c10 * aw9_x - w10_y_d9 * qd10;
+        let av10_y = c10 * (av9_y + neg_aw9_x_d9.scale(0.03))
+            + s10 * (neg_av9_x_d9 - aw9_y.scale(0.03))
+            + v10_y_d10 * qd10;
+        let av10_y_d1 = c10 * (av9_y_d1 + aw9_z_d1.scale(0.03))
+            + s10 * (av9_z_d1 + neg_aw8_y_d1.scale(0.03))
+            + v10_z_d1 * qd10;
+        let av10_y_d2 = c10 * (av9_y_d2 + aw9_z_d2.scale(0.03))
+            + s10 * (av9_z_d2 + neg_aw8_y_d2.scale(0.03))
+            + v10_z_d2 * qd10;
+        let av10_y_d4 = c10 * (av9_y_d4 + aw9_z_d4.scale(0.03))
+            + s10 * (av9_z_d4 - aw8_y_d4.scale(0.03))
+            + v10_z_d4 * qd10;
+        let av10_y_d5 = c10 * (av9_y_d5 + aw9_z_d5.scale(0.03))
+            + s10 * (av9_z_d5 - aw8_y_d5.scale(0.03))
+            + v10_z_d5 * qd10;
+        let av10_y_d6 = c10 * (av9_y_d6 + aw9_z_d6.scale(0.03))
+            + s10 * (av9_z_d6 - aw8_y_d6.scale(0.03))
+            + v10_z_d6 * qd10;
+        let av10_y_d8 = c10 * (av9_y_d8 + aw9_z_d8.scale(0.03))
+            + s10 * (av9_z_d8 + aw8_x.scale(0.03))
+            + v10_z_d8 * qd10;
+        let av10_y_d9 = c10 * aw9_x.scale(0.03) + s10 * av9_x + v10_z_d9 * qd10;
+        let av10_y_d10 = c10 * (neg_av9_x_d9 - aw9_y.scale(0.03))
+            - s10 * (av9_y + neg_aw9_x_d9.scale(0.03))
+            - v10_y * qd10;
+        let av10_z_d1 = c10 * (av9_z_d1 + neg_aw8_y_d1.scale(0.03))
+            - s10 * (av9_y_d1 + aw9_z_d1.scale(0.03))
+            - v10_y_d1 * qd10;
+        let av10_z_d2 = c10 * (av9_z_d2 + neg_aw8_y_d2.scale(0.03))
+            - s10 * (av9_y_d2 + aw9_z_d2.scale(0.03))
+            - v10_y_d2 * qd10;
+        let av10_z_d4 = c10 * (av9_z_d4 - aw8_y_d4.scale(0.03))
+            - s10 * (av9_y_d4 + aw9_z_d4.scale(0.03))
+            - v10_y_d4 * qd10;
+        let av10_z_d5 = c10 * (av9_z_d5 - aw8_y_d5.scale(0.03))
+            - s10 * (av9_y_d5 + aw9_z_d5.scale(0.03))
+            - v10_y_d5 * qd10;
+        let av10_z_d6 = c10 * (av9_z_d6 - aw8_y_d6.scale(0.03))
+            - s10 * (av9_y_d6 + aw9_z_d6.scale(0.03))
+            - v10_y_d6 * qd10;
+        let av10_z_d8 = c10 * (av9_z_d8 + aw8_x.scale(0.03))
+            - s10 * (av9_y_d8 + aw9_z_d8.scale(0.03))
+            - v10_y_d8 * qd10;
+        let av10_z_d9 = c10 * av9_x - s10 * aw9_x.scale(0.03) - v10_y_d9 * qd10;
+        let lw10_x = w10_x.scale(0.003);
+        let lw10_x_d1 = w9_x_d1.scale(0.003);
+        let lw10_x_d2 = w9_x_d2.scale(0.003);
+        let lw10_x_d4 = w9_x_d4.scale(0.003);
+        let neg_lw10_x_d5 = neg_w9_x_d5.scale(0.003);
+        let neg_lw10_x_d6 = neg_w9_x_d6.scale(0.003);
+        let lw10_x_d8 = w9_x_d8.scale(0.003);
+        let neg_lw10_x_d9 = neg_w9_x_d9.scale(0.003);
+        let lw10_y = w10_y.scale(0.013) - v10_y_d10.scale(0.15);
+        let lw10_y_d1 = w10_y_d1.scale(0.013) - v10_z_d1.scale(0.15);
+        let lw10_y_d2 = w10_y_d2.scale(0.013) - v10_z_d2.scale(0.15);
+        let lw10_y_d4 = w10_y_d4.scale(0.013) - v10_z_d4.scale(0.15);
+        let lw10_y_d5 = w10_y_d5.scale(0.013) - v10_z_d5.scale(0.15);
+        let lw10_y_d6 = w10_y_d6.scale(0.013) - v10_z_d6.scale(0.15);
+        let lw10_y_d8 = w10_y_d8.scale(0.013) - v10_z_d8.scale(0.15);
+        let lw10_y_d9 = w10_y_d9.scale(0.013) - v10_z_d9.scale(0.15);
+        let lw10_y_d10 = w10_y_d10.scale(0.013) + v10_y.scale(0.15);
+        let lw10_z_d1 = w10_z_d1.scale(0.013) + v10_y_d1.scale(0.15);
+        let lw10_z_d2 = w10_z_d2.scale(0.013) + v10_y_d2.scale(0.15);
+        let lw10_z_d4 = w10_z_d4.scale(0.013) + v10_y_d4.scale(0.15);
+        let lw10_z_d5 = w10_z_d5.scale(0.013) + v10_y_d5.scale(0.15);
+        let lw10_z_d6 = w10_z_d6.scale(0.013) + v10_y_d6.scale(0.15);
+        let lw10_z_d8 = w10_z_d8.scale(0.013) + v10_y_d8.scale(0.15);
+        let lw10_z_d9 = w10_z_d9.scale(0.013) + v10_y_d9.scale(0.15);
+        let lw10_z_d10 = v10_y_d10.scale(0.15) - w10_y.scale(0.013);
+        let pv10_x = v9_x.scale(2.5);
+        let pv10_x_d1 = v9_x_d1.scale(2.5);
+        let pv10_x_d2 = v9_x_d2.scale(2.5);
+        let pv10_x_d4 = v9_x_d4.scale(2.5);
+        let pv10_x_d5 = v9_x_d5.scale(2.5);
+        let pv10_x_d6 = v9_x_d6.scale(2.5);
+        let pv10_x_d8 = v9_x_d8.scale(2.5);
+        let neg_pv10_x_d9 = neg_v9_x_d9.scale(2.5);
+        let pv10_y = v10_y.scale(2.5) + w10_y_d10.scale(0.15);
+        let pv10_y_d1 = v10_y_d1.scale(2.5) + w10_z_d1.scale(0.15);
+        let pv10_y_d2 = v10_y_d2.scale(2.5) + w10_z_d2.scale(0.15);
+        let pv10_y_d4 = v10_y_d4.scale(2.5) + w10_z_d4.scale(0.15);
+        let pv10_y_d5 = v10_y_d5.scale(2.5) + w10_z_d5.scale(0.15);
+        let pv10_y_d6 = v10_y_d6.scale(2.5) + w10_z_d6.scale(0.15);
+        let pv10_y_d8 = v10_y_d8.scale(2.5) + w10_z_d8.scale(0.15);
+        let pv10_y_d9 = v10_y_d9.scale(2.5) + w10_z_d9.scale(0.15);
+        let pv10_y_d10 = v10_y_d10.scale(2.5) - w10_y.scale(0.15);
+        let pv10_z_d1 = v10_z_d1.scale(2.5) - w10_y_d1.scale(0.15);
+        let pv10_z_d2 = v10_z_d2.scale(2.5) - w10_y_d2.scale(0.15);
+        let pv10_z_d4 = v10_z_d4.scale(2.5) - w10_y_d4.scale(0.15);
+        let pv10_z_d5 = v10_z_d5.scale(2.5) - w10_y_d5.scale(0.15);
+        let pv10_z_d6 = v10_z_d6.scale(2.5) - w10_y_d6.scale(0.15);
+        let pv10_z_d8 = v10_z_d8.scale(2.5) - w10_y_d8.scale(0.15);
+        let pv10_z_d9 = v10_z_d9.scale(2.5) - w10_y_d9.scale(0.15);
+        let n10_x = aw10_x.scale(0.003)
+            + (w10_y * lw10_y_d10 - w10_y_d10 * lw10_y + (v10_y * pv10_y_d10 - v10_y_d10 * pv10_y));
+        let n10_x_d1 = aw9_x_d1.scale(0.003)
+            + (w10_y_d1 * lw10_y_d10 + w10_y * lw10_z_d1
+                - (w10_z_d1 * lw10_y + w10_y_d10 * lw10_y_d1)
+                + (v10_y_d1 * pv10_y_d10 + v10_y * pv10_z_d1
+                    - (v10_z_d1 * pv10_y + v10_y_d10 * pv10_y_d1)));
+        let n10_x_d2 = aw9_x_d2.scale(0.003)
+            + (w10_y_d2 * lw10_y_d10 + w10_y * lw10_z_d2
+                - (w10_z_d2 * lw10_y + w10_y_d10 * lw10_y_d2)
+                + (v10_y_d2 * pv10_y_d10 + v10_y * pv10_z_d2
+                    - (v10_z_d2 * pv10_y + v10_y_d10 * pv10_y_d2)));
+        let n10_x_d4 = aw9_x_d4.scale(0.003)
+            + (w10_y_d4 * lw10_y_d10 + w10_y * lw10_z_d4
+                - (w10_z_d4 * lw10_y + w10_y_d10 * lw10_y_d4)
+                + (v10_y_d4 * pv10_y_d10 + v10_y * pv10_z_d4
+                    - (v10_z_d4 * pv10_y + v10_y_d10 * pv10_y_d4)));
+        let n10_x_d5 = aw9_x_d5.scale(0.003)
+            + (w10_y_d5 * lw10_y_d10 + w10_y * lw10_z_d5
+                - (w10_z_d5 * lw10_y + w10_y_d10 * lw10_y_d5)
+                + (v10_y_d5 * pv10_y_d10 + v10_y * pv10_z_d5
+                    - (v10_z_d5 * pv10_y + v10_y_d10 * pv10_y_d5)));
+        let n10_x_d6 = aw9_x_d6.scale(0.003)
+            + (w10_y_d6 * lw10_y_d10 + w10_y * lw10_z_d6
+                - (w10_z_d6 * lw10_y + w10_y_d10 * lw10_y_d6)
+                + (v10_y_d6 * pv10_y_d10 + v10_y * pv10_z_d6
+                    - (v10_z_d6 * pv10_y + v10_y_d10 * pv10_y_d6)));
+        let n10_x_d8 = aw9_x_d8.scale(0.003)
+            + (w10_y_d8 * lw10_y_d10 + w10_y * lw10_z_d8
+                - (w10_z_d8 * lw10_y + w10_y_d10 * lw10_y_d8)
+                + (v10_y_d8 * pv10_y_d10 + v10_y * pv10_z_d8
+                    - (v10_z_d8 * pv10_y + v10_y_d10 * pv10_y_d8)));
+        let n10_x_d9 = w10_y_d9 * lw10_y_d10 + w10_y * lw10_z_d9
+            - (w10_z_d9 * lw10_y + w10_y_d10 * lw10_y_d9)
+            + (v10_y_d9 * pv10_y_d10 + v10_y * pv10_z_d9
+                - (v10_z_d9 * pv10_y + v10_y_d10 * pv10_y_d9))
+            - neg_aw9_x_d9.scale(0.003);
+        let n10_x_d10 = w10_y_d10 * lw10_y_d10 + w10_y * lw10_z_d10
+            - (w10_y_d10 * lw10_y_d10 - w10_y * lw10_y)
+            + (v10_y_d10 * pv10_y_d10 - v10_y * pv10_y - (v10_y_d10 * pv10_y_d10 - v10_y * pv10_y));
+        let n10_y = aw10_y.scale(0.013) - av10_y_d10.scale(0.15)
+            + (w10_y_d10 * lw10_x - w10_x * lw10_y_d10 + (v10_y_d10 * pv10_x - v9_x * pv10_y_d10));
+        let n10_y_d1 = aw10_y_d1.scale(0.013) - av10_z_d1.scale(0.15)
+            + (w10_z_d1 * lw10_x + w10_y_d10 * lw10_x_d1
+                - (w9_x_d1 * lw10_y_d10 + w10_x * lw10_z_d1)
+                + (v10_z_d1 * pv10_x + v10_y_d10 * pv10_x_d1
+                    - (v9_x_d1 * pv10_y_d10 + v9_x * pv10_z_d1)));
+        let n10_y_d2 = aw10_y_d2.scale(0.013) - av10_z_d2.scale(0.15)
+            + (w10_z_d2 * lw10_x + w10_y_d10 * lw10_x_d2
+                - (w9_x_d2 * lw10_y_d10 + w10_x * lw10_z_d2)
+                + (v10_z_d2 * pv10_x + v10_y_d10 * pv10_x_d2
+                    - (v9_x_d2 * pv10_y_d10 + v9_x * pv10_z_d2)));
+        let n10_y_d4 = aw10_y_d4.scale(0.013) - av10_z_d4.scale(0.15)
+            + (w10_z_d4 * lw10_x + w10_y_d10 * lw10_x_d4
+                - (w9_x_d4 * lw10_y_d10 + w10_x * lw10_z_d4)
+                + (v10_z_d4 * pv10_x + v10_y_d10 * pv10_x_d4
+                    - (v9_x_d4 * pv10_y_d10 + v9_x * pv10_z_d4)));
+        let n10_y_d5 = aw10_y_d5.scale(0.013) - av10_z_d5.scale(0.15)
+            + (w10_z_d5 * lw10_x
+                - w10_y_d10 * neg_lw10_x_d5
+                - (w10_x * lw10_z_d5 - neg_w9_x_d5 * lw10_y_d10)
+                + (v10_z_d5 * pv10_x + v10_y_d10 * pv10_x_d5
+                    - (v9_x_d5 * pv10_y_d10 + v9_x * pv10_z_d5)));
+        let n10_y_d6 = aw10_y_d6.scale(0.013) - av10_z_d6.scale(0.15)
+            + (w10_z_d6 * lw10_x
+                - w10_y_d10 * neg_lw10_x_d6
+                - (w10_x * lw10_z_d6 - neg_w9_x_d6 * lw10_y_d10)
+                + (v10_z_d6 * pv10_x + v10_y_d10 * pv10_x_d6
+                    - (v9_x_d6 * pv10_y_d10 + v9_x * pv10_z_d6)));
+        let n10_y_d8 = aw10_y_d8.scale(0.013) - av10_z_d8.scale(0.15)
+            + (w10_z_d8 * lw10_x + w10_y_d10 * lw10_x_d8
+                - (w9_x_d8 * lw10_y_d10 + w10_x * lw10_z_d8)
+                + (v10_z_d8 * pv10_x + v10_y_d10 * pv10_x_d8
+                    - (v9_x_d8 * pv10_y_d10 + v9_x * pv10_z_d8)));
+        let n10_y_d9 = aw10_y_d9.scale(0.013) - av10_z_d9.scale(0.15)
+            + (w10_z_d9 * lw10_x
+                - w10_y_d10 * neg_lw10_x_d9
+                - (w10_x * lw10_z_d9 - neg_w9_x_d9 * lw10_y_d10)
+                + (v10_z_d9 * pv10_x
+                    - v10_y_d10 * neg_pv10_x_d9
+                    - (v9_x * pv10_z_d9 - neg_v9_x_d9 * pv10_y_d10)));
+        let n10_y_d10 = aw10_y_d10.scale(0.013)
+            + av10_y.scale(0.15)
+            + (v9_x * pv10_y - v10_y * pv10_x - (w10_y * lw10_x + w10_x * lw10_z_d10));
+        let n10_z = aw10_y_d10.scale(0.013)
+            + av10_y.scale(0.15)
+            + (w10_x * lw10_y - w10_y * lw10_x + (v9_x * pv10_y - v10_y * pv10_x));
+        let n10_z_d1 = aw10_z_d1.scale(0.013)
+            + av10_y_d1.scale(0.15)
+            + (w9_x_d1 * lw10_y + w10_x * lw10_y_d1 - (w10_y_d1 * lw10_x + w10_y * lw10_x_d1)
+                + (v9_x_d1 * pv10_y + v9_x * pv10_y_d1 - (v10_y_d1 * pv10_x + v10_y * pv10_x_d1)));
+        let n10_z_d2 = aw10_z_d2.scale(0.013)
+            + av10_y_d2.scale(0.15)
+            + (w9_x_d2 * lw10_y + w10_x * lw10_y_d2 - (w10_y_d2 * lw10_x + w10_y * lw10_x_d2)
+                + (v9_x_d2 * pv10_y + v9_x * pv10_y_d2 - (v10_y_d2 * pv10_x + v10_y * pv10_x_d2)));
+        let n10_z_d4 = aw10_z_d4.scale(0.013)
+            + av10_y_d4.scale(0.15)
+            + (w9_x_d4 * lw10_y + w10_x * lw10_y_d4 - (w10_y_d4 * lw10_x + w10_y * lw10_x_d4)
+                + (v9_x_d4 * pv10_y + v9_x * pv10_y_d4 - (v10_y_d4 * pv10_x + v10_y * pv10_x_d4)));
+        let n10_z_d5 = aw10_z_d5.scale(0.013)
+            + av10_y_d5.scale(0.15)
+            + (w10_x * lw10_y_d5
+                - neg_w9_x_d5 * lw10_y
+                - (w10_y_d5 * lw10_x - w10_y * neg_lw10_x_d5)
+                + (v9_x_d5 * pv10_y + v9_x * pv10_y_d5 - (v10_y_d5 * pv10_x + v10_y * pv10_x_d5)));
+        let n10_z_d6 = aw10_z_d6.scale(0.013)
+            + av10_y_d6.scale(0.15)
+            + (w10_x * lw10_y_d6
+                - neg_w9_x_d6 * lw10_y
+                - (w10_y_d6 * lw10_x - w10_y * neg_lw10_x_d6)
+                + (v9_x_d6 * pv10_y + v9_x * pv10_y_d6 - (v10_y_d6 * pv10_x + v10_y * pv10_x_d6)));
+        let n10_z_d8 = aw10_z_d8.scale(0.013)
+            + av10_y_d8.scale(0.15)
+            + (w9_x_d8 * lw10_y + w10_x * lw10_y_d8 - (w10_y_d8 * lw10_x + w10_y * lw10_x_d8)
+                + (v9_x_d8 * pv10_y + v9_x * pv10_y_d8 - (v10_y_d8 * pv10_x + v10_y * pv10_x_d8)));
+        let n10_z_d9 = aw10_z_d9.scale(0.013)
+            + av10_y_d9.scale(0.15)
+            + (w10_x * lw10_y_d9
+                - neg_w9_x_d9 * lw10_y
+                - (w10_y_d9 * lw10_x - w10_y * neg_lw10_x_d9)
+                + (v9_x * pv10_y_d9
+                    - neg_v9_x_d9 * pv10_y
+                    - (v10_y_d9 * pv10_x - v10_y * neg_pv10_x_d9)));
+        let n10_z_d10 = av10_y_d10.scale(0.15) - aw10_y.scale(0.013)
+            + (w10_x * lw10_y_d10 - w10_y_d10 * lw10_x + (v9_x * pv10_y_d10 - v10_y_d10 * pv10_x));
+        let f10_x = av9_x.scale(2.5) + (w10_y * pv10_y_d10 - w10_y_d10 * pv10_y);
+        let f10_x_d1 = av9_x_d1.scale(2.5)
+            + (w10_y_d1 * pv10_y_d10 + w10_y * pv10_z_d1
+                - (w10_z_d1 * pv10_y + w10_y_d10 * pv10_y_d1));
+        let f10_x_d2 = av9_x_d2.scale(2.5)
+            + (w10_y_d2 * pv10_y_d10 + w10_y * pv10_z_d2
+                - (w10_z_d2 * pv10_y + w10_y_d10 * pv10_y_d2));
+        let f10_x_d4 = av9_x_d4.scale(2.5)
+            + (w10_y_d4 * pv10_y_d10 + w10_y * pv10_z_d4
+                - (w10_z_d4 * pv10_y + w10_y_d10 * pv10_y_d4));
+        let f10_x_d5 = av9_x_d5.scale(2.5)
+            + (w10_y_d5 * pv10_y_d10 + w10_y * pv10_z_d5
+                - (w10_z_d5 * pv10_y + w10_y_d10 * pv10_y_d5));
+        let f10_x_d6 = av9_x_d6.scale(2.5)
+            + (w10_y_d6 * pv10_y_d10 + w10_y * pv10_z_d6
+                - (w10_z_d6 * pv10_y + w10_y_d10 * pv10_y_d6));
+        let f10_x_d8 = av9_x_d8.scale(2.5)
+            + (w10_y_d8 * pv10_y_d10 + w10_y * pv10_z_d8
+                - (w10_z_d8 * pv10_y + w10_y_d10 * pv10_y_d8));
+        let f10_x_d9 = w10_y_d9 * pv10_y_d10 + w10_y * pv10_z_d9
+            - (w10_z_d9 * pv10_y + w10_y_d10 * pv10_y_d9)
+            - neg_av9_x_d9.scale(2.5);
+        let f10_x_d10 =
+            w10_y_d10 * pv10_y_d10 - w10_y * pv10_y - (w10_y_d10 * pv10_y_d10 - w10_y * pv10_y);
+        let f10_y =
+            av10_y.scale(2.5) + aw10_y_d10.scale(0.15) + (w10_y_d10 * pv10_x - w10_x * pv10_y_d10);
+        let f10_y_d1 = av10_y_d1.scale(2.5)
+            + aw10_z_d1.scale(0.15)
+            + (w10_z_d1 * pv10_x + w10_y_d10 * pv10_x_d1
+                - (w9_x_d1 * pv10_y_d10 + w10_x * pv10_z_d1));
+        let f10_y_d2 = av10_y_d2.scale(2.5)
+            + aw10_z_d2.scale(0.15)
+            + (w10_z_d2 * pv10_x + w10_y_d10 * pv10_x_d2
+                - (w9_x_d2 * pv10_y_d10 + w10_x * pv10_z_d2));
+        let f10_y_d4 = av10_y_d4.scale(2.5)
+            + aw10_z_d4.scale(0.15)
+            + (w10_z_d4 * pv10_x + w10_y_d10 * pv10_x_d4
+                - (w9_x_d4 * pv10_y_d10 + w10_x * pv10_z_d4));
+        let f10_y_d5 = av10_y_d5.scale(2.5)
+            + aw10_z_d5.scale(0.15)
+            + (w10_z_d5 * pv10_x + w10_y_d10 * pv10_x_d5
+                - (w10_x * pv10_z_d5 - neg_w9_x_d5 * pv10_y_d10));
+        let f10_y_d6 = av10_y_d6.scale(2.5)
+            + aw10_z_d6.scale(0.15)
+            + (w10_z_d6 * pv10_x + w10_y_d10 * pv10_x_d6
+                - (w10_x * pv10_z_d6 - neg_w9_x_d6 * pv10_y_d10));
+        let f10_y_d8 = av10_y_d8.scale(2.5)
+            + aw10_z_d8.scale(0.15)
+            + (w10_z_d8 * pv10_x + w10_y_d10 * pv10_x_d8
+                - (w9_x_d8 * pv10_y_d10 + w10_x * pv10_z_d8));
+        let f10_y_d9 = av10_y_d9.scale(2.5)
+            + aw10_z_d9.scale(0.15)
+            + (w10_z_d9 * pv10_x
+                - w10_y_d10 * neg_pv10_x_d9
+                - (w10_x * pv10_z_d9 - neg_w9_x_d9 * pv10_y_d10));
+        let f10_y_d10 =
+            av10_y_d10.scale(2.5) - aw10_y.scale(0.15) + (w10_x * pv10_y - w10_y * pv10_x);
+        let f10_z_d1 = av10_z_d1.scale(2.5) - aw10_y_d1.scale(0.15)
+            + (w9_x_d1 * pv10_y + w10_x * pv10_y_d1 - (w10_y_d1 * pv10_x + w10_y * pv10_x_d1));
+        let f10_z_d2 = av10_z_d2.scale(2.5) - aw10_y_d2.scale(0.15)
+            + (w9_x_d2 * pv10_y + w10_x * pv10_y_d2 - (w10_y_d2 * pv10_x + w10_y * pv10_x_d2));
+        let f10_z_d4 = av10_z_d4.scale(2.5) - aw10_y_d4.scale(0.15)
+            + (w9_x_d4 * pv10_y + w10_x * pv10_y_d4 - (w10_y_d4 * pv10_x + w10_y * pv10_x_d4));
+        let f10_z_d5 = av10_z_d5.scale(2.5) - aw10_y_d5.scale(0.15)
+            + (w10_x * pv10_y_d5 - neg_w9_x_d5 * pv10_y - (w10_y_d5 * pv10_x + w10_y * pv10_x_d5));
+        let f10_z_d6 = av10_z_d6.scale(2.5) - aw10_y_d6.scale(0.15)
+            + (w10_x * pv10_y_d6 - neg_w9_x_d6 * pv10_y - (w10_y_d6 * pv10_x + w10_y * pv10_x_d6));
+        let f10_z_d8 = av10_z_d8.scale(2.5) - aw10_y_d8.scale(0.15)
+            + (w9_x_d8 * pv10_y + w10_x * pv10_y_d8 - (w10_y_d8 * pv10_x + w10_y * pv10_x_d8));
+        let f10_z_d9 = av10_z_d9.scale(2.5) - aw10_y_d9.scale(0.15)
+            + (w10_x * pv10_y_d9
+                - neg_w9_x_d9 * pv10_y
+                - (w10_y_d9 * pv10_x - w10_y * neg_pv10_x_d9));
+        let f10_z_d10 =
+            w10_x * pv10_y_d10 - w10_y_d10 * pv10_x - (av10_y.scale(2.5) + aw10_y_d10.scale(0.15));
+        let rf10_y = c10 * f10_y - s10 * f10_y_d10;
+        let rf10_y_d1 = c10 * f10_y_d1 - s10 * f10_z_d1;
+        let rf10_y_d2 = c10 * f10_y_d2 - s10 * f10_z_d2;
+        let rf10_y_d4 = c10 * f10_y_d4 - s10 * f10_z_d4;
+        let rf10_y_d5 = c10 * f10_y_d5 - s10 * f10_z_d5;
+        let rf10_y_d6 = c10 * f10_y_d6 - s10 * f10_z_d6;
+        let rf10_y_d8 = c10 * f10_y_d8 - s10 * f10_z_d8;
+        let rf10_y_d9 = c10 * f10_y_d9 - s10 * f10_z_d9;
+        let rf10_y_d10 = c10 * f10_y_d10 - s10 * f10_y - (c10 * f10_y_d10 + s10 * f10_z_d10);
+        let rf10_z = s10 * f10_y + c10 * f10_y_d10;
+        let rf10_z_d1 = s10 * f10_y_d1 + c10 * f10_z_d1;
+        let rf10_z_d2 = s10 * f10_y_d2 + c10 * f10_z_d2;
+        let rf10_z_d4 = s10 * f10_y_d4 + c10 * f10_z_d4;
+        let rf10_z_d5 = s10 * f10_y_d5 + c10 * f10_z_d5;
+        let rf10_z_d6 = s10 * f10_y_d6 + c10 * f10_z_d6;
+        let rf10_z_d8 = s10 * f10_y_d8 + c10 * f10_z_d8;
+        let rf10_z_d9 = s10 * f10_y_d9 + c10 * f10_z_d9;
+        let rf10_z_d10 = c10 * f10_y + s10 * f10_y_d10 + (c10 * f10_z_d10 - s10 * f10_y_d10);
+        let n9_x = aw9_x.scale(0.0003)
+            + (w9_y * lw9_z - neg_w9_x_d9 * lw9_y + (v9_y * pv9_z - neg_v9_x_d9 * pv9_y))
+            + n10_x;
+        let n9_x_d1 = aw9_x_d1.scale(0.0003)
+            + (w9_y * lw9_z_d1
+                - neg_w8_y_d1 * lw9_z
+                - (w9_z_d1 * lw9_y - neg_w9_x_d9 * neg_lw9_y_d1)
+                + (v9_y_d1 * pv9_z + v9_y * pv9_z_d1 - (v9_z_d1 * pv9_y + neg_v9_x_d9 * pv9_y_d1)))
+            + n10_x_d1;
+        let n9_x_d2 = aw9_x_d2.scale(0.0003)
+            + (w9_y * lw9_z_d2
+                - neg_w8_y_d2 * lw9_z
+                - (w9_z_d2 * lw9_y - neg_w9_x_d9 * neg_lw9_y_d2)
+                + (v9_y_d2 * pv9_z + v9_y * pv9_z_d2 - (v9_z_d2 * pv9_y + neg_v9_x_d9 * pv9_y_d2)))
+            + n10_x_d2;
+        let n9_x_d4 = aw9_x_d4.scale(0.0003)
+            + (w8_y_d4 * lw9_z + w9_y * lw9_z_d4 - (w9_z_d4 * lw9_y + neg_w9_x_d9 * lw9_y_d4)
+                + (v9_y_d4 * pv9_z + v9_y * pv9_z_d4 - (v9_z_d4 * pv9_y + neg_v9_x_d9 * pv9_y_d4)))
+            + n10_x_d4;
+        let n9_x_d5 = aw9_x_d5.scale(0.0003)
+            + (w8_y_d5 * lw9_z + w9_y * lw9_z_d5 - (w9_z_d5 * lw9_y + neg_w9_x_d9 * lw9_y_d5)
+                + (v9_y_d5 * pv9_z + v9_y * pv9_z_d5 - (v9_z_d5 * pv9_y + neg_v9_x_d9 * pv9_y_d5)))
+            + n10_x_d5;
+        let n9_x_d6 = aw9_x_d6.scale(0.0003)
+            + (w8_y_d6 * lw9_z + w9_y * lw9_z_d6 - (w9_z_d6 * lw9_y + neg_w9_x_d9 * lw9_y_d6)
+                + (v9_y_d6 * pv9_z + v9_y * pv9_z_d6 - (v9_z_d6 * pv9_y + neg_v9_x_d9 * pv9_y_d6)))
+            + n10_x_d6;
+        let n9_x_d8 = aw9_x_d8.scale(0.0003)
+            + (w9_y * lw9_z_d8 - w8_x * lw9_z - (w9_z_d8 * lw9_y - neg_w9_x_d9 * neg_lw9_y_d8)
+                + (v9_y_d8 * pv9_z + v9_y * pv9_z_d8 - (v9_z_d8 * pv9_y + neg_v9_x_d9 * pv9_y_d8)))
+            + n10_x_d8;
+        let n9_x_d9 = w9_y * lw9_z_d9 - (w9_x * lw9_y - neg_w9_x_d9 * neg_lw9_y_d9)
+            + (v9_y * pv9_x - (v9_x * pv9_y + neg_v9_x_d9 * pv9_y_d9))
+            - neg_aw9_x_d9.scale(0.0003)
+            + n10_x_d9;
+        let n9_y = aw9_y.scale(0.0005125) - neg_av9_x_d9.scale(0.0075)
+            + (neg_w9_x_d9 * lw9_x - w9_x * lw9_z + (neg_v9_x_d9 * pv9_x - v9_x * pv9_z))
+            + (c10 * n10_y - s10 * n10_z - rf10_z.scale(0.03));
+        let n9_y_d1 = w9_z_d1 * lw9_x + neg_w9_x_d9 * lw9_x_d1
+            - (w9_x_d1 * lw9_z + w9_x * lw9_z_d1)
+            + (v9_z_d1 * pv9_x + neg_v9_x_d9 * pv9_x_d1 - (v9_x_d1 * pv9_z + v9_x * pv9_z_d1))
+            - (neg_aw8_y_d1.scale(0.0005125) + av9_z_d1.scale(0.0075))
+            + (c10 * n10_y_d1 - s10 * n10_z_d1 - rf10_z_d1.scale(0.03));
+        let n9_y_d2 = w9_z_d2 * lw9_x + neg_w9_x_d9 * lw9_x_d2
+            - (w9_x_d2 * lw9_z + w9_x * lw9_z_d2)
+            + (v9_z_d2 * pv9_x + neg_v9_x_d9 * pv9_x_d2 - (v9_x_d2 * pv9_z + v9_x * pv9_z_d2))
+            - (neg_aw8_y_d2.scale(0.0005125) + av9_z_d2.scale(0.0075))
+            + (c10 * n10_y_d2 - s10 * n10_z_d2 - rf10_z_d2.scale(0.03));
+        let n9_y_d4 = aw8_y_d4.scale(0.0005125) - av9_z_d4.scale(0.0075)
+            + (w9_z_d4 * lw9_x + neg_w9_x_d9 * lw9_x_d4 - (w9_x_d4 * lw9_z + w9_x * lw9_z_d4)
+                + (v9_z_d4 * pv9_x + neg_v9_x_d9 * pv9_x_d4 - (v9_x_d4 * pv9_z + v9_x * pv9_z_d4)))
+            + (c10 * n10_y_d4 - s10 * n10_z_d4 - rf10_z_d4.scale(0.03));
+        let n9_y_d5 = aw8_y_d5.scale(0.0005125) - av9_z_d5.scale(0.0075)
+            + (w9_z_d5 * lw9_x
+                - neg_w9_x_d9 * neg_lw9_x_d5
+                - (w9_x * lw9_z_d5 - neg_w9_x_d5 * lw9_z)
+                + (v9_z_d5 * pv9_x + neg_v9_x_d9 * pv9_x_d5 - (v9_x_d5 * pv9_z + v9_x * pv9_z_d5)))
+            + (c10 * n10_y_d5 - s10 * n10_z_d5 - rf10_z_d5.scale(0.03));
+        let n9_y_d6 = aw8_y_d6.scale(0.0005125) - av9_z_d6.scale(0.0075)
+            + (w9_z_d6 * lw9_x
+                - neg_w9_x_d9 * neg_lw9_x_d6
+                - (w9_x * lw9_z_d6 - neg_w9_x_d6 * lw9_z)
+                + (v9_z_d6 * pv9_x + neg_v9_x_d9 * pv9_x_d6 - (v9_x_d6 * pv9_z + v9_x * pv9_z_d6)))
+            + (c10 * n10_y_d6 - s10 * n10_z_d6 - rf10_z_d6.scale(0.03));
+        let n9_y_d8 = w9_z_d8 * lw9_x + neg_w9_x_d9 * lw9_x_d8
+            - (w9_x_d8 * lw9_z + w9_x * lw9_z_d8)
+            + (v9_z_d8 * pv9_x + neg_v9_x_d9 * pv9_x_d8 - (v9_x_d8 * pv9_z + v9_x * pv9_z_d8))
+            - (aw8_x.scale(0.0005125) + av9_z_d8.scale(0.0075))
+            + (c10 * n10_y_d8 - s10 * n10_z_d8 - rf10_z_d8.scale(0.03));
+        let n9_y_d9 = w9_x * lw9_x
+            - neg_w9_x_d9 * neg_lw9_x_d9
+            - (w9_x * lw9_z_d9 - neg_w9_x_d9 * lw9_z)
+            + (v9_x * pv9_x - neg_v9_x_d9 * neg_pv9_x_d9 - (v9_x * pv9_x - neg_v9_x_d9 * pv9_z))
+            - av9_x.scale(0.0075)
+            + (c10 * n10_y_d9 - s10 * n10_z_d9 - rf10_z_d9.scale(0.03));
+        let n9_y_d10 = c10 * n10_y_d10
+            - s10 * n10_y
+            - (c10 * n10_z + s10 * n10_z_d10)
+            - rf10_z_d10.scale(0.03);
+        let n9_z = neg_aw9_x_d9.scale(0.0005125)
+            + av9_y.scale(0.0075)
+            + (w9_x * lw9_y - w9_y * lw9_x + (v9_x * pv9_y - v9_y * pv9_x))
+            + (s10 * n10_y + c10 * n10_z + rf10_y.scale(0.03));
+        let n9_z_d1 = aw9_z_d1.scale(0.0005125)
+            + av9_y_d1.scale(0.0075)
+            + (w9_x_d1 * lw9_y - w9_x * neg_lw9_y_d1 - (w9_y * lw9_x_d1 - neg_w8_y_d1 * lw9_x)
+                + (v9_x_d1 * pv9_y + v9_x * pv9_y_d1 - (v9_y_d1 * pv9_x + v9_y * pv9_x_d1)))
+            + (s10 * n10_y_d1 + c10 * n10_z_d1 + rf10_y_d1.scale(0.03));
+        let n9_z_d2 = aw9_z_d2.scale(0.0005125)
+            + av9_y_d2.scale(0.0075)
+            + (w9_x_d2 * lw9_y - w9_x * neg_lw9_y_d2 - (w9_y * lw9_x_d2 - neg_w8_y_d2 * lw9_x)
+                + (v9_x_d2 * pv9_y + v9_x * pv9_y_d2 - (v9_y_d2 * pv9_x + v9_y * pv9_x_d2)))
+            + (s10 * n10_y_d2 + c10 * n10_z_d2 + rf10_y_d2.scale(0.03));
+        let n9_z_d4 = aw9_z_d4.scale(0.0005125)
+            + av9_y_d4.scale(0.0075)
+            + (w9_x_d4 * lw9_y + w9_x * lw9_y_d4 - (w8_y_d4 * lw9_x + w9_y * lw9_x_d4)
+                + (v9_x_d4 * pv9_y + v9_x * pv9_y_d4 - (v9_y_d4 * pv9_x + v9_y * pv9_x_d4)))
+            + (s10 * n10_y_d4 + c10 * n10_z_d4 + rf10_y_d4.scale(0.03));
+        let n9_z_d5 = aw9_z_d5.scale(0.0005125)
+            + av9_y_d5.scale(0.0075)
+            + (w9_x * lw9_y_d5 - neg_w9_x_d5 * lw9_y - (w8_y_d5 * lw9_x - w9_y * neg_lw9_x_d5)
+                + (v9_x_d5 * pv9_y + v9_x * pv9_y_d5 - (v9_y_d5 * pv9_x + v9_y * pv9_x_d5)))
+            + (s10 * n10_y_d5 + c10 * n10_z_d5 + rf10_y_d5.scale(0.03));
+        let n9_z_d6 = aw9_z_d6.scale(0.0005125)
+            + av9_y_d6.scale(0.0075)
+            + (w9_x * lw9_y_d6 - neg_w9_x_d6 * lw9_y - (w8_y_d6 * lw9_x - w9_y * neg_lw9_x_d6)
+                + (v9_x_d6 * pv9_y + v9_x * pv9_y_d6 - (v9_y_d6 * pv9_x + v9_y * pv9_x_d6)))
+            + (s10 * n10_y_d6 + c10 * n10_z_d6 + rf10_y_d6.scale(0.03));
+        let n9_z_d8 = aw9_z_d8.scale(0.0005125)
+            + av9_y_d8.scale(0.0075)
+            + (w9_x_d8 * lw9_y - w9_x * neg_lw9_y_d8 - (w9_y * lw9_x_d8 - w8_x * lw9_x)
+                + (v9_x_d8 * pv9_y + v9_x * pv9_y_d8 - (v9_y_d8 * pv9_x + v9_y * pv9_x_d8)))
+            + (s10 * n10_y_d8 + c10 * n10_z_d8 + rf10_y_d8.scale(0.03));
+        let n9_z_d9 = aw9_x.scale(0.0005125)
+            + (w9_y * neg_lw9_x_d9 - (neg_w9_x_d9 * lw9_y + w9_x * neg_lw9_y_d9)
+                + (v9_x * pv9_y_d9 - neg_v9_x_d9 * pv9_y + v9_y * neg_pv9_x_d9))
+            + (s10 * n10_y_d9 + c10 * n10_z_d9 + rf10_y_d9.scale(0.03));
+        let n9_z_d10 = c10 * n10_y
+            + s10 * n10_y_d10
+            + (c10 * n10_z_d10 - s10 * n10_z)
+            + rf10_y_d10.scale(0.03);
+        let f9_x = av9_x.scale(0.5) + (w9_y * pv9_z - neg_w9_x_d9 * pv9_y) + f10_x;
+        let f9_x_d1 = av9_x_d1.scale(0.5)
+            + (w9_y * pv9_z_d1 - neg_w8_y_d1 * pv9_z - (w9_z_d1 * pv9_y + neg_w9_x_d9 * pv9_y_d1))
+            + f10_x_d1;
+        let f9_x_d2 = av9_x_d2.scale(0.5)
+            + (w9_y * pv9_z_d2 - neg_w8_y_d2 * pv9_z - (w9_z_d2 * pv9_y + neg_w9_x_d9 * pv9_y_d2))
+            + f10_x_d2;
+        let f9_x_d4 = av9_x_d4.scale(0.5)
+            + (w8_y_d4 * pv9_z + w9_y * pv9_z_d4 - (w9_z_d4 * pv9_y + neg_w9_x_d9 * pv9_y_d4))
+            + f10_x_d4;
+        let f9_x_d5 = av9_x_d5.scale(0.5)
+            + (w8_y_d5 * pv9_z + w9_y * pv9_z_d5 - (w9_z_d5 * pv9_y + neg_w9_x_d9 * pv9_y_d5))
+            + f10_x_d5;
+        let f9_x_d6 = av9_x_d6.scale(0.5)
+            + (w8_y_d6 * pv9_z + w9_y * pv9_z_d6 - (w9_z_d6 * pv9_y + neg_w9_x_d9 * pv9_y_d6))
+            + f10_x_d6;
+        let f9_x_d8 = av9_x_d8.scale(0.5)
+            + (w9_y * pv9_z_d8 - w8_x * pv9_z - (w9_z_d8 * pv9_y + neg_w9_x_d9 * pv9_y_d8))
+            + f10_x_d8;
+        let f9_x_d9 =
+            w9_y * pv9_x - (w9_x * pv9_y + neg_w9_x_d9 * pv9_y_d9) - neg_av9_x_d9.scale(0.5)
+                + f10_x_d9;
+        let f9_y = av9_y.scale(0.5)
+            + neg_aw9_x_d9.scale(0.0075)
+            + (neg_w9_x_d9 * pv9_x - w9_x * pv9_z)
+            + rf10_y;
+        let f9_y_d1 = av9_y_d1.scale(0.5)
+            + aw9_z_d1.scale(0.0075)
+            + (w9_z_d1 * pv9_x + neg_w9_x_d9 * pv9_x_d1 - (w9_x_d1 * pv9_z + w9_x * pv9_z_d1))
+            + rf10_y_d1;
+        let f9_y_d2 = av9_y_d2.scale(0.5)
+            + aw9_z_d2.scale(0.0075)
+            + (w9_z_d2 * pv9_x + neg_w9_x_d9 * pv9_x_d2 - (w9_x_d2 * pv9_z + w9_x * pv9_z_d2))
+            + rf10_y_d2;
+        let f9_y_d4 = av9_y_d4.scale(0.5)
+            + aw9_z_d4.scale(0.0075)
+            + (w9_z_d4 * pv9_x + neg_w9_x_d9 * pv9_x_d4 - (w9_x_d4 * pv9_z + w9_x * pv9_z_d4))
+            + rf10_y_d4;
+        let f9_y_d5 = av9_y_d5.scale(0.5)
+            + aw9_z_d5.scale(0.0075)
+            + (w9_z_d5 * pv9_x + neg_w9_x_d9 * pv9_x_d5 - (w9_x * pv9_z_d5 - neg_w9_x_d5 * pv9_z))
+            + rf10_y_d5;
+        let f9_y_d6 = av9_y_d6.scale(0.5)
+            + aw9_z_d6.scale(0.0075)
+            + (w9_z_d6 * pv9_x + neg_w9_x_d9 * pv9_x_d6 - (w9_x * pv9_z_d6 - neg_w9_x_d6 * pv9_z))
+            + rf10_y_d6;
+        let f9_y_d8 = av9_y_d8.scale(0.5)
+            + aw9_z_d8.scale(0.0075)
+            + (w9_z_d8 * pv9_x + neg_w9_x_d9 * pv9_x_d8 - (w9_x_d8 * pv9_z + w9_x * pv9_z_d8))
+            + rf10_y_d8;
+        let f9_y_d9 = aw9_x.scale(0.0075)
+            + (w9_x * pv9_x - neg_w9_x_d9 * neg_pv9_x_d9 - (w9_x * pv9_x - neg_w9_x_d9 * pv9_z))
+            + rf10_y_d9;
+        let f9_z =
+            neg_av9_x_d9.scale(0.5) - aw9_y.scale(0.0075) + (w9_x * pv9_y - w9_y * pv9_x) + rf10_z;
+        let f9_z_d1 = av9_z_d1.scale(0.5)
+            + neg_aw8_y_d1.scale(0.0075)
+            + (w9_x_d1 * pv9_y + w9_x * pv9_y_d1 - (w9_y * pv9_x_d1 - neg_w8_y_d1 * pv9_x))
+            + rf10_z_d1;
+        let f9_z_d2 = av9_z_d2.scale(0.5)
+            + neg_aw8_y_d2.scale(0.0075)
+            + (w9_x_d2 * pv9_y + w9_x * pv9_y_d2 - (w9_y * pv9_x_d2 - neg_w8_y_d2 * pv9_x))
+            + rf10_z_d2;
+        let f9_z_d4 = av9_z_d4.scale(0.5) - aw8_y_d4.scale(0.0075)
+            + (w9_x_d4 * pv9_y + w9_x * pv9_y_d4 - (w8_y_d4 * pv9_x + w9_y * pv9_x_d4))
+            + rf10_z_d4;
+        let f9_z_d5 = av9_z_d5.scale(0.5) - aw8_y_d5.scale(0.0075)
+            + (w9_x * pv9_y_d5 - neg_w9_x_d5 * pv9_y - (w8_y_d5 * pv9_x + w9_y * pv9_x_d5))
+            + rf10_z_d5;
+        let f9_z_d6 = av9_z_d6.scale(0.5) - aw8_y_d6.scale(0.0075)
+            + (w9_x * pv9_y_d6 - neg_w9_x_d6 * pv9_y - (w8_y_d6 * pv9_x + w9_y * pv9_x_d6))
+            + rf10_z_d6;
+        let f9_z_d8 = av9_z_d8.scale(0.5)
+            + aw8_x.scale(0.0075)
+            + (w9_x_d8 * pv9_y + w9_x * pv9_y_d8 - (w9_y * pv9_x_d8 - w8_x * pv9_x))
+            + rf10_z_d8;
+        let f9_z_d9 = av9_x.scale(0.5)
+            + (w9_x * pv9_y_d9 - neg_w9_x_d9 * pv9_y + w9_y * neg_pv9_x_d9)
+            + rf10_z_d9;
+        let rf9_x = c9 * f9_x + s9 * f9_z;
+        let rf9_x_d1 = c9 * f9_x_d1 + s9 * f9_z_d1;
+        let rf9_x_d2 = c9 * f9_x_d2 + s9 * f9_z_d2;
+        let rf9_x_d4 = c9 * f9_x_d4 + s9 * f9_z_d4;
+        let rf9_x_d5 = c9 * f9_x_d5 + s9 * f9_z_d5;
+        let rf9_x_d6 = c9 * f9_x_d6 + s9 * f9_z_d6;
+        let rf9_x_d8 = c9 * f9_x_d8 + s9 * f9_z_d8;
+        let rf9_x_d9 = c9 * f9_x_d9 - s9 * f9_x + (c9 * f9_z + s9 * f9_z_d9);
+        let rf9_x_d10 = c9 * f10_x_d10 + s9 * rf10_z_d10;
+        let rf9_z = c9 * f9_z - s9 * f9_x;
+        let rf9_z_d1 = c9 * f9_z_d1 - s9 * f9_x_d1;
+        let rf9_z_d2 = c9 * f9_z_d2 - s9 * f9_x_d2;
+        let rf9_z_d4 = c9 * f9_z_d4 - s9 * f9_x_d4;
+        let rf9_z_d5 = c9 * f9_z_d5 - s9 * f9_x_d5;
+        let rf9_z_d6 = c9 * f9_z_d6 - s9 * f9_x_d6;
+        let rf9_z_d8 = c9 * f9_z_d8 - s9 * f9_x_d8;
+        let rf9_z_d9 = c9 * f9_z_d9 - s9 * f9_z - (c9 * f9_x + s9 * f9_x_d9);
+        let rf9_z_d10 = c9 * rf10_z_d10 - s9 * f10_x_d10;
+        let n8_x = aw8_x.scale(0.0006000000000000001)
+            + av8_x_d8.scale(0.01)
+            + (w8_x_d8 * lw8_z - w8_z * lw8_x_d8 + (v8_x_d8 * pv8_z - v8_z * pv8_x_d8))
+            + (c9 * n9_x + s9 * n9_z + f9_y.scale(0.04));
+        let n8_x_d1 = aw8_x_d1.scale(0.0006000000000000001)
+            + av8_y_d1.scale(0.01)
+            + (w8_x_d8 * lw8_z_d1
+                - neg_w8_y_d1 * lw8_z
+                - (w6_z_d1 * lw8_x_d8 - w8_z * neg_lw8_y_d1)
+                + (v8_y_d1 * pv8_z + v8_x_d8 * pv8_z_d1 - (v8_z_d1 * pv8_x_d8 + v8_z * pv8_y_d1)))
+            + (c9 * n9_x_d1 + s9 * n9_z_d1 + f9_y_d1.scale(0.04));
+        let n8_x_d2 = aw8_x_d2.scale(0.0006000000000000001)
+            + av8_y_d2.scale(0.01)
+            + (w8_x_d8 * lw8_z_d2
+                - neg_w8_y_d2 * lw8_z
+                - (w6_z_d2 * lw8_x_d8 - w8_z * neg_lw8_y_d2)
+                + (v8_y_d2 * pv8_z + v8_x_d8 * pv8_z_d2 - (v8_z_d2 * pv8_x_d8 + v8_z * pv8_y_d2)))
+            + (c9 * n9_x_d2 + s9 * n9_z_d2 + f9_y_d2.scale(0.04));
+        let n8_x_d4 = aw8_x_d4.scale(0.0006000000000000001)
+            + av8_y_d4.scale(0.01)
+            + (w8_y_d4 * lw8_z + w8_x_d8 * lw8_z_d4 - (w6_z_d4 * lw8_x_d8 + w8_z * lw8_y_d4)
+                + (v8_y_d4 * pv8_z + v8_x_d8 * pv8_z_d4 - (v8_z_d4 * pv8_x_d8 + v8_z * pv8_y_d4)))
+            + (c9 * n9_x_d4 + s9 * n9_z_d4 + f9_y_d4.scale(0.04));
+        let n8_x_d5 = aw8_x_d5.scale(0.0006000000000000001)
+            + av8_y_d5.scale(0.01)
+            + (w8_y_d5 * lw8_z + w8_x_d8 * lw8_z_d5 - (w6_x * lw8_x_d8 + w8_z * lw8_y_d5)
+                + (v8_y_d5 * pv8_z + v8_x_d8 * pv8_z_d5 - (v6_z_d5 * pv8_x_d8 + v8_z * pv8_y_d5)))
+            + (c9 * n9_x_d5 + s9 * n9_z_d5 + f9_y_d5.scale(0.04));
+        let n8_x_d6 = aw8_x_d6.scale(0.0006000000000000001)
+            + av8_y_d6.scale(0.01)
+            + (w8_y_d6 * lw8_z + w8_x_d8 * lw8_z_d5 - (w6_x * lw8_x_d8 + w8_z * lw8_y_d6)
+                + (v8_y_d6 * pv8_z + v8_x_d8 * pv8_z_d6 - (v6_x * pv8_x_d8 + v8_z * pv8_y_d6)))
+            + (c9 * n9_x_d6 + s9 * n9_z_d6 + f9_y_d6.scale(0.04));
+        let n8_x_d8 = aw8_x_d8.scale(0.0006000000000000001) - av8_x.scale(0.01)
+            + (w8_z * lw8_x - w8_x * lw8_z - (v8_x * pv8_z + v8_z * pv8_y_d8))
+            + (c9 * n9_x_d8 + s9 * n9_z_d8 + f9_y_d8.scale(0.04));
+        let n8_x_d9 = c9 * n9_x_d9 - s9 * n9_x + (c9 * n9_z + s9 * n9_z_d9) + f9_y_d9.scale(0.04);
+        let n8_x_d10 = c9 * n10_x_d10 + s9 * n9_z_d10 + rf10_y_d10.scale(0.04);
+        let n8_y = aw8_x_d8.scale(0.0006000000000000001) - av8_x.scale(0.01)
+            + (w8_z * lw8_x - w8_x * lw8_z + (v8_z * pv8_x - v8_x * pv8_z))
+            + (n9_y - rf9_x.scale(0.04));
+        let n8_y_d1 = w6_z_d1 * lw8_x + w8_z * lw8_x_d1 - (w8_x_d1 * lw8_z + w8_x * lw8_z_d1)
+            + (v8_z_d1 * pv8_x + v8_z * pv8_x_d1 - (v8_x_d1 * pv8_z + v8_x * pv8_z_d1))
+            - (neg_aw8_y_d1.scale(0.0006000000000000001) + av8_x_d1.scale(0.01))
+            + (n9_y_d1 - rf9_x_d1.scale(0.04));
+        let n8_y_d2 = w6_z_d2 * lw8_x + w8_z * lw8_x_d2 - (w8_x_d2 * lw8_z + w8_x * lw8_z_d2)
+            + (v8_z_d2 * pv8_x + v8_z * pv8_x_d2 - (v8_x_d2 * pv8_z + v8_x * pv8_z_d2))
+            - (neg_aw8_y_d2.scale(0.0006000000000000001) + av8_x_d2.scale(0.01))
+            + (n9_y_d2 - rf9_x_d2.scale(0.04));
+        let n8_y_d4 = aw8_y_d4.scale(0.0006000000000000001) - av8_x_d4.scale(0.01)
+            + (w6_z_d4 * lw8_x + w8_z * lw8_x_d4 - (w8_x_d4 * lw8_z + w8_x * lw8_z_d4)
+                + (v8_z_d4 * pv8_x + v8_z * pv8_x_d4 - (v8_x_d4 * pv8_z + v8_x * pv8_z_d4)))
+            + (n9_y_d4 - rf9_x_d4.scale(0.04));
+        let n8_y_d5 = aw8_y_d5.scale(0.0006000000000000001) - av8_x_d5.scale(0.01)
+            + (w6_x * lw8_x + w8_z * lw8_x_d5 - (w8_x * lw8_z_d5 - neg_w8_x_d5 * lw8_z)
+                + (v6_z_d5 * pv8_x + v8_z * pv8_x_d5 - (v8_x_d5 * pv8_z + v8_x * pv8_z_d5)))
+            + (n9_y_d5 - rf9_x_d5.scale(0.04));
+        let n8_y_d6 = aw8_y_d6.scale(0.0006000000000000001) - av8_x_d6.scale(0.01)
+            + (w6_x * lw8_x + w8_z * lw8_x_d6 - (w8_x * lw8_z_d5 - neg_w8_x_d6 * lw8_z)
+                + (v6_x * pv8_x + v8_z * pv8_x_d6 - (v8_x_d6 * pv8_z + v8_x * pv8_z_d6)))
+            + (n9_y_d6 - rf9_x_d6.scale(0.04));
+        let n8_y_d8 = w8_z * lw8_x_d8 - w8_x_d8 * lw8_z + (v8_z * pv8_x_d8 - v8_x_d8 * pv8_z)
+            - (aw8_x.scale(0.0006000000000000001) + av8_x_d8.scale(0.01))
+            + (n9_y_d8 - rf9_x_d8.scale(0.04));
+        let n8_y_d9 = n9_y_d9 - rf9_x_d9.scale(0.04);
+        let n8_y_d10 = n9_y_d10 - rf9_x_d10.scale(0.04);
+        let n8_z = aw8_z.scale(0.0003)
+            + (w8_x * lw8_x_d8 - w8_x_d8 * lw8_x + (v8_x * pv8_x_d8 - v8_x_d8 * pv8_x))
+            + (c9 * n9_z - s9 * n9_x);
+        let n8_z_d1 = aw6_z_d1.scale(0.0003)
+            + (w8_x_d1 * lw8_x_d8
+                - w8_x * neg_lw8_y_d1
+                - (w8_x_d8 * lw8_x_d1 - neg_w8_y_d1 * lw8_x)
+                + (v8_x_d1 * pv8_x_d8 + v8_x * pv8_y_d1 - (v8_y_d1 * pv8_x + v8_x_d8 * pv8_x_d1)))
+            + (c9 * n9_z_d1 - s9 * n9_x_d1);
+        let n8_z_d2 = aw6_z_d2.scale(0.0003)
+            + (w8_x_d2 * lw8_x_d8
+                - w8_x * neg_lw8_y_d2
+                - (w8_x_d8 * lw8_x_d2 - neg_w8_y_d2 * lw8_x)
+                + (v8_x_d2 * pv8_x_d8 + v8_x * pv8_y_d2 - (v8_y_d2 * pv8_x + v8_x_d8 * pv8_x_d2)))
+            + (c9 * n9_z_d2 - s9 * n9_x_d2);
+        let n8_z_d4 = aw6_z_d4.scale(0.0003)
+            + (w8_x_d4 * lw8_x_d8 + w8_x * lw8_y_d4 - (w8_y_d4 * lw8_x + w8_x_d8 * lw8_x_d4)
+                + (v8_x_d4 * pv8_x_d8 + v8_x * pv8_y_d4 - (v8_y_d4 * pv8_x + v8_x_d8 * pv8_x_d4)))
+            + (c9 * n9_z_d4 - s9 * n9_x_d4);
+        let n8_z_d5 = aw6_z_d5.scale(0.0003)
+            + (w8_x * lw8_y_d5 - neg_w8_x_d5 * lw8_x_d8 - (w8_y_d5 * lw8_x + w8_x_d8 * lw8_x_d5)
+                + (v8_x_d5 * pv8_x_d8 + v8_x * pv8_y_d5 - (v8_y_d5 * pv8_x + v8_x_d8 * pv8_x_d5)))
+            + (c9 * n9_z_d5 - s9 * n9_x_d5);
+        let n8_z_d6 = aw6_x.scale(0.0003)
+            + (w8_x * lw8_y_d6 - neg_w8_x_d6 * lw8_x_d8 - (w8_y_d6 * lw8_x + w8_x_d8 * lw8_x_d6)
+                + (v8_x_d6 * pv8_x_d8 + v8_x * pv8_y_d6 - (v8_y_d6 * pv8_x + v8_x_d8 * pv8_x_d6)))
+            + (c9 * n9_z_d6 - s9 * n9_x_d6);
+        let n8_z_d8 = w8_x_d8 * lw8_x_d8 - w8_x * lw8_x - (w8_x_d8 * lw8_x_d8 - w8_x * lw8_x)
+            + (v8_x_d8 * pv8_x_d8 + v8_x * pv8_y_d8 - (v8_x_d8 * pv8_x_d8 - v8_x * pv8_x))
+            + (c9 * n9_z_d8 - s9 * n9_x_d8);
+        let n8_z_d9 = c9 * n9_z_d9 - s9 * n9_z - (c9 * n9_x + s9 * n9_x_d9);
+        let n8_z_d10 = c9 * n9_z_d10 - s9 * n10_x_d10;
+        let f8_x =
+            av8_x.scale(0.5) - aw8_x_d8.scale(0.01) + (w8_x_d8 * pv8_z - w8_z * pv8_x_d8) + rf9_x;
+        let f8_x_d1 = av8_x_d1.scale(0.5)
+            + neg_aw8_y_d1.scale(0.01)
+            + (w8_x_d8 * pv8_z_d1 - neg_w8_y_d1 * pv8_z - (w6_z_d1 * pv8_x_d8 + w8_z * pv8_y_d1))
+            + rf9_x_d1;
+        let f8_x_d2 = av8_x_d2.scale(0.5)
+            + neg_aw8_y_d2.scale(0.01)
+            + (w8_x_d8 * pv8_z_d2 - neg_w8_y_d2 * pv8_z - (w6_z_d2 * pv8_x_d8 + w8_z * pv8_y_d2))
+            + rf9_x_d2;
+        let f8_x_d4 = av8_x_d4.scale(0.5) - aw8_y_d4.scale(0.01)
+            + (w8_y_d4 * pv8_z + w8_x_d8 * pv8_z_d4 - (w6_z_d4 * pv8_x_d8 + w8_z * pv8_y_d4))
+            + rf9_x_d4;
+        let f8_x_d5 = av8_x_d5.scale(0.5) - aw8_y_d5.scale(0.01)
+            + (w8_y_d5 * pv8_z + w8_x_d8 * pv8_z_d5 - (w6_x * pv8_x_d8 + w8_z * pv8_y_d5))
+            + rf9_x_d5;
+        let f8_x_d6 = av8_x_d6.scale(0.5) - aw8_y_d6.scale(0.01)
+            + (w8_y_d6 * pv8_z + w8_x_d8 * pv8_z_d6 - (w6_x * pv8_x_d8 + w8_z * pv8_y_d6))
+            + rf9_x_d6;
+        let f8_x_d8 =
+            av8_x_d8.scale(0.5) + aw8_x.scale(0.01) - (w8_x * pv8_z + w8_z * pv8_y_d8) + rf9_x_d8;
+        let f8_y = av8_x_d8.scale(0.5) + aw8_x.scale(0.01) + (w8_z * pv8_x - w8_x * pv8_z) + f9_y;
+        let f8_y_d1 = av8_y_d1.scale(0.5)
+            + aw8_x_d1.scale(0.01)
+            + (w6_z_d1 * pv8_x + w8_z * pv8_x_d1 - (w8_x_d1 * pv8_z + w8_x * pv8_z_d1))
+            + f9_y_d1;
+        let f8_y_d2 = av8_y_d2.scale(0.5)
+            + aw8_x_d2.scale(0.01)
+            + (w6_z_d2 * pv8_x + w8_z * pv8_x_d2 - (w8_x_d2 * pv8_z + w8_x * pv8_z_d2))
+            + f9_y_d2;
+        let f8_y_d4 = av8_y_d4.scale(0.5)
+            + aw8_x_d4.scale(0.01)
+            + (w6_z_d4 * pv8_x + w8_z * pv8_x_d4 - (w8_x_d4 * pv8_z + w8_x * pv8_z_d4))
+            + f9_y_d4;
+        let f8_y_d5 = av8_y_d5.scale(0.5)
+            + aw8_x_d5.scale(0.01)
+            + (w6_x * pv8_x + w8_z * pv8_x_d5 - (w8_x * pv8_z_d5 - neg_w8_x_d5 * pv8_z))
+            + f9_y_d5;
+        let f8_y_d6 = av8_y_d6.scale(0.5)
+            + aw8_x_d6.scale(0.01)
+            + (w6_x * pv8_x + w8_z * pv8_x_d6 - (w8_x * pv8_z_d6 - neg_w8_x_d6 * pv8_z))
+            + f9_y_d6;
+        let f8_y_d8 =
+            aw8_x_d8.scale(0.01) - av8_x.scale(0.5) + (w8_z * pv8_x_d8 - w8_x_d8 * pv8_z) + f9_y_d8;
+        let f8_z = av8_z.scale(0.5) + (w8_x * pv8_x_d8 - w8_x_d8 * pv8_x) + rf9_z;
+        let f8_z_d1 = av8_z_d1.scale(0.5)
+            + (w8_x_d1 * pv8_x_d8 + w8_x * pv8_y_d1 - (w8_x_d8 * pv8_x_d1 - neg_w8_y_d1 * pv8_x))
+            + rf9_z_d1;
+        let f8_z_d2 = av8_z_d2.scale(0.5)
+            + (w8_x_d2 * pv8_x_d8 + w8_x * pv8_y_d2 - (w8_x_d8 * pv8_x_d2 - neg_w8_y_d2 * pv8_x))
+            + rf9_z_d2;
+        let f8_z_d4 = av8_z_d4.scale(0.5)
+            + (w8_x_d4 * pv8_x_d8 + w8_x * pv8_y_d4 - (w8_y_d4 * pv8_x + w8_x_d8 * pv8_x_d4))
+            + rf9_z_d4;
+        let f8_z_d5 = av6_z_d5.scale(0.5)
+            + (w8_x * pv8_y_d5 - neg_w8_x_d5 * pv8_x_d8 - (w8_y_d5 * pv8_x + w8_x_d8 * pv8_x_d5))
+            + rf9_z_d5;
+        let f8_z_d6 = av6_x.scale(0.5)
+            + (w8_x * pv8_y_d6 - neg_w8_x_d6 * pv8_x_d8 - (w8_y_d6 * pv8_x + w8_x_d8 * pv8_x_d6))
+            + rf9_z_d6;
+        let f8_z_d8 =
+            w8_x_d8 * pv8_x_d8 + w8_x * pv8_y_d8 - (w8_x_d8 * pv8_x_d8 - w8_x * pv8_x) + rf9_z_d8;
+        let rf8_x = c8 * f8_x - s8 * f8_y;
+        let rf8_x_d1 = c8 * f8_x_d1 - s8 * f8_y_d1;
+        let rf8_x_d2 = c8 * f8_x_d2 - s8 * f8_y_d2;
+        let rf8_x_d4 = c8 * f8_x_d4 - s8 * f8_y_d4;
+        let rf8_x_d5 = c8 * f8_x_d5 - s8 * f8_y_d5;
+        let rf8_x_d6 = c8 * f8_x_d6 - s8 * f8_y_d6;
+        let rf8_x_d8 = c8 * f8_x_d8 - s8 * f8_x - (c8 * f8_y + s8 * f8_y_d8);
+        let rf8_x_d9 = c8 * rf9_x_d9 - s8 * f9_y_d9;
+        let rf8_x_d10 = c8 * rf9_x_d10 - s8 * rf10_y_d10;
+        let rf8_y = s8 * f8_x + c8 * f8_y;
+        let rf8_y_d1 = s8 * f8_x_d1 + c8 * f8_y_d1;
+        let rf8_y_d2 = s8 * f8_x_d2 + c8 * f8_y_d2;
+        let rf8_y_d4 = s8 * f8_x_d4 + c8 * f8_y_d4;
+        let rf8_y_d5 = s8 * f8_x_d5 + c8 * f8_y_d5;
+        let rf8_y_d6 = s8 * f8_x_d6 + c8 * f8_y_d6;
+        let rf8_y_d8 = c8 * f8_x + s8 * f8_x_d8 + (c8 * f8_y_d8 - s8 * f8_y);
+        let rf8_y_d9 = s8 * rf9_x_d9 + c8 * f9_y_d9;
+        let rf8_y_d10 = s8 * rf9_x_d10 + c8 * rf10_y_d10;
+        let n7_x = aw7_x.scale(0.0001)
+            + (w7_y * lw7_z - neg_w7_x_d7 * lw7_y + (v7_y * pv7_z - neg_v7_x_d7 * pv7_y));
+        let n7_x_d1 = aw7_x_d1.scale(0.0001)
+            + (w7_y * lw7_z_d1 - neg_w4_y_d1 * lw7_z - (w7_z_d1 * lw7_y + neg_w7_x_d7 * lw7_y_d1)
+                + (v7_y_d1 * pv7_z + v7_y * pv7_z_d1 - (v7_z_d1 * pv7_y + neg_v7_x_d7 * pv7_y_d1)));
+        let n7_x_d2 = aw7_x_d2.scale(0.0001)
+            + (w7_y * lw7_z_d2 - neg_w4_y_d1 * lw7_z - (w7_z_d2 * lw7_y + neg_w7_x_d7 * lw7_y_d2)
+                + (v7_y_d2 * pv7_z + v7_y * pv7_z_d2 - (v7_z_d2 * pv7_y + neg_v7_x_d7 * pv7_y_d2)));
+        let n7_x_d4 = aw7_x_d4.scale(0.0001)
+            + (w4_y_d4 * lw7_z + w7_y * lw7_z_d4 - (w7_z_d4 * lw7_y + neg_w7_x_d7 * lw7_y_d4)
+                + (v7_y_d4 * pv7_z + v7_y * pv7_z_d4 - (v7_z_d4 * pv7_y + neg_v7_x_d7 * pv7_y_d4)));
+        let n7_x_d5 = w7_y * lw7_z_d5 - (w7_z_d5 * lw7_y + neg_w7_x_d7 * lw7_y_d5)
+            + (v7_y_d5 * pv7_z + v7_y * pv7_z_d5 - (v7_z_d5 * pv7_y + neg_v7_x_d7 * pv7_y_d5))
+            - neg_aw7_x_d5.scale(0.0001);
+        let n7_x_d6 = w7_y * lw7_z_d6 - (w7_x * lw7_y + neg_w7_x_d7 * lw7_y_d6)
+            + (v7_y * pv7_z_d6
+                - neg_v7_y_d6 * pv7_z
+                - (v7_z_d6 * pv7_y - neg_v7_x_d7 * neg_pv7_y_d6))
+            - neg_aw7_x_d6.scale(0.0001);
+        let n7_x_d7 = w7_y * lw7_z_d7 - (w7_x * lw7_y + neg_w7_x_d7 * lw7_y_d7)
+            + (v7_y * pv7_x - (v7_x * pv7_y - neg_v7_x_d7 * neg_pv7_y_d7))
+            - neg_aw7_x_d7.scale(0.0001);
+        let n7_y = aw7_y.scale(0.00256)
+            + neg_av7_x_d7.scale(0.024)
+            + (neg_w7_x_d7 * lw7_x - w7_x * lw7_z + (neg_v7_x_d7 * pv7_x - v7_x * pv7_z));
+        let n7_y_d1 = av7_z_d1.scale(0.024) - neg_aw4_y_d1.scale(0.00256)
+            + (w7_z_d1 * lw7_x + neg_w7_x_d7 * lw7_x_d1 - (w7_x_d1 * lw7_z + w7_x * lw7_z_d1)
+                + (v7_z_d1 * pv7_x + neg_v7_x_d7 * pv7_x_d1 - (v7_x_d1 * pv7_z + v7_x * pv7_z_d1)));
+        let n7_y_d2 = av7_z_d2.scale(0.024) - neg_aw4_y_d2.scale(0.00256)
+            + (w7_z_d2 * lw7_x + neg_w7_x_d7 * lw7_x_d2 - (w7_x_d2 * lw7_z + w7_x * lw7_z_d2)
+                + (v7_z_d2 * pv7_x + neg_v7_x_d7 * pv7_x_d2 - (v7_x_d2 * pv7_z + v7_x * pv7_z_d2)));
+        let n7_y_d4 = aw4_y_d4.scale(0.00256)
+            + av7_z_d4.scale(0.024)
+            + (w7_z_d4 * lw7_x + neg_w7_x_d7 * lw7_x_d4 - (w7_x_d4 * lw7_z + w7_x * lw7_z_d4)
+                + (v7_z_d4 * pv7_x + neg_v7_x_d7 * pv7_x_d4 - (v7_x_d4 * pv7_z + v7_x * pv7_z_d4)));
+        let n7_y_d5 = av7_z_d5.scale(0.024)
+            + (w7_z_d5 * lw7_x
+                - neg_w7_x_d7 * neg_lw7_x_d5
+                - (w7_x * lw7_z_d5 - neg_w7_x_d5 * lw7_z)
+                + (v7_z_d5 * pv7_x + neg_v7_x_d7 * pv7_x_d5 - (v7_x_d5 * pv7_z + v7_x * pv7_z_d5)));
+        let n7_y_d6 = av7_z_d6.scale(0.024)
+            + (w7_x * lw7_x - neg_w7_x_d7 * neg_lw7_x_d6 - (w7_x * lw7_z_d6 - neg_w7_x_d6 * lw7_z)
+                + (v7_z_d6 * pv7_x
+                    - neg_v7_x_d7 * neg_pv7_x_d6
+                    - (v7_x * pv7_z_d6 - neg_v7_x_d6 * pv7_z)));
+        let n7_y_d7 = av7_x.scale(0.024)
+            + (w7_x * lw7_x - neg_w7_x_d7 * neg_lw7_x_d7 - (w7_x * lw7_z_d7 - neg_w7_x_d7 * lw7_z)
+                + (v7_x * pv7_x
+                    - neg_v7_x_d7 * neg_pv7_x_d7
+                    - (v7_x * pv7_x - neg_v7_x_d7 * pv7_z)));
+        let n7_z = neg_aw7_x_d7.scale(0.00256) - av7_y.scale(0.024)
+            + (w7_x * lw7_y - w7_y * lw7_x + (v7_x * pv7_y - v7_y * pv7_x));
+        let n7_z_d1 = aw7_z_d1.scale(0.00256) - av7_y_d1.scale(0.024)
+            + (w7_x_d1 * lw7_y + w7_x * lw7_y_d1 - (w7_y * lw7_x_d1 - neg_w4_y_d1 * lw7_x)
+                + (v7_x_d1 * pv7_y + v7_x * pv7_y_d1 - (v7_y_d1 * pv7_x + v7_y * pv7_x_d1)));
+        let n7_z_d2 = aw7_z_d2.scale(0.00256) - av7_y_d2.scale(0.024)
+            + (w7_x_d2 * lw7_y + w7_x * lw7_y_d2 - (w7_y * lw7_x_d2 - neg_w4_y_d1 * lw7_x)
+                + (v7_x_d2 * pv7_y + v7_x * pv7_y_d2 - (v7_y_d2 * pv7_x + v7_y * pv7_x_d2)));
+        let n7_z_d4 = aw7_z_d4.scale(0.00256) - av7_y_d4.scale(0.024)
+            + (w7_x_d4 * lw7_y + w7_x * lw7_y_d4 - (w4_y_d4 * lw7_x + w7_y * lw7_x_d4)
+                + (v7_x_d4 * pv7_y + v7_x * pv7_y_d4 - (v7_y_d4 * pv7_x + v7_y * pv7_x_d4)));
+        let n7_z_d5 = aw7_z_d5.scale(0.00256) - av7_y_d5.scale(0.024)
+            + (w7_x * lw7_y_d5 - neg_w7_x_d5 * lw7_y
+                + w7_y * neg_lw7_x_d5
+                + (v7_x_d5 * pv7_y + v7_x * pv7_y_d5 - (v7_y_d5 * pv7_x + v7_y * pv7_x_d5)));
+        let n7_z_d6 = aw7_z_d6.scale(0.00256)
+            + neg_av7_y_d6.scale(0.024)
+            + (w7_x * lw7_y_d6 - neg_w7_x_d6 * lw7_y
+                + w7_y * neg_lw7_x_d6
+                + (neg_v7_y_d6 * pv7_x + v7_y * neg_pv7_x_d6
+                    - (neg_v7_x_d6 * pv7_y + v7_x * neg_pv7_y_d6)));
+        let n7_z_d7 = aw7_x.scale(0.00256)
+            + (w7_x * lw7_y_d7 - neg_w7_x_d7 * lw7_y
+                + w7_y * neg_lw7_x_d7
+                + (v7_y * neg_pv7_x_d7 - (neg_v7_x_d7 * pv7_y + v7_x * neg_pv7_y_d7)));
+        let f7_x = av7_x.scale(0.3) + (w7_y * pv7_z - neg_w7_x_d7 * pv7_y);
+        let f7_x_d1 = av7_x_d1.scale(0.3)
+            + (w7_y * pv7_z_d1 - neg_w4_y_d1 * pv7_z - (w7_z_d1 * pv7_y + neg_w7_x_d7 * pv7_y_d1));
+        let f7_x_d2 = av7_x_d2.scale(0.3)
+            + (w7_y * pv7_z_d2 - neg_w4_y_d1 * pv7_z - (w7_z_d2 * pv7_y + neg_w7_x_d7 * pv7_y_d2));
+        let f7_x_d4 = av7_x_d4.scale(0.3)
+            + (w4_y_d4 * pv7_z + w7_y * pv7_z_d4 - (w7_z_d4 * pv7_y + neg_w7_x_d7 * pv7_y_d4));
+        let f7_x_d5 =
+            w7_y * pv7_z_d5 - (w7_z_d5 * pv7_y + neg_w7_x_d7 * pv7_y_d5) - neg_av7_x_d5.scale(0.3);
+        let f7_x_d6 =
+            w7_y * pv7_z_d6 - (w7_x * pv7_y - neg_w7_x_d7 * neg_pv7_y_d6) - neg_av7_x_d6.scale(0.3);
+        let f7_x_d7 =
+            w7_y * pv7_x - (w7_x * pv7_y - neg_w7_x_d7 * neg_pv7_y_d7) - neg_av7_x_d7.scale(0.3);
+        let f7_y =
+            av7_y.scale(0.3) - neg_aw7_x_d7.scale(0.024) + (neg_w7_x_d7 * pv7_x - w7_x * pv7_z);
+        let f7_y_d1 = av7_y_d1.scale(0.3) - aw7_z_d1.scale(0.024)
+            + (w7_z_d1 * pv7_x + neg_w7_x_d7 * pv7_x_d1 - (w7_x_d1 * pv7_z + w7_x * pv7_z_d1));
+        let f7_y_d2 = av7_y_d2.scale(0.3) - aw7_z_d2.scale(0.024)
+            + (w7_z_d2 * pv7_x + neg_w7_x_d7 * pv7_x_d2 - (w7_x_d2 * pv7_z + w7_x * pv7_z_d2));
+        let f7_y_d4 = av7_y_d4.scale(0.3) - aw7_z_d4.scale(0.024)
+            + (w7_z_d4 * pv7_x + neg_w7_x_d7 * pv7_x_d4 - (w7_x_d4 * pv7_z + w7_x * pv7_z_d4));
+        let f7_y_d5 = av7_y_d5.scale(0.3) - aw7_z_d5.scale(0.024)
+            + (w7_z_d5 * pv7_x + neg_w7_x_d7 * pv7_x_d5 - (w7_x * pv7_z_d5 - neg_w7_x_d5 * pv7_z));
+        let f7_y_d6 = w7_x * pv7_x
+            - neg_w7_x_d7 * neg_pv7_x_d6
+            - (w7_x * pv7_z_d6 - neg_w7_x_d6 * pv7_z)
+            - (neg_av7_y_d6.scale(0.3) + aw7_z_d6.scale(0.024));
+        let f7_y_d7 = w7_x * pv7_x
+            - neg_w7_x_d7 * neg_pv7_x_d7
+            - (w7_x * pv7_x - neg_w7_x_d7 * pv7_z)
+            - aw7_x.scale(0.024);
+        let f7_z = neg_av7_x_d7.scale(0.3) + aw7_y.scale(0.024) + (w7_x * pv7_y - w7_y * pv7_x);
+        let f7_z_d1 = av7_z_d1.scale(0.3) - neg_aw4_y_d1.scale(0.024)
+            + (w7_x_d1 * pv7_y + w7_x * pv7_y_d1 - (w7_y * pv7_x_d1 - neg_w4_y_d1 * pv7_x));
+        let f7_z_d2 = av7_z_d2.scale(0.3) - neg_aw4_y_d2.scale(0.024)
+            + (w7_x_d2 * pv7_y + w7_x * pv7_y_d2 - (w7_y * pv7_x_d2 - neg_w4_y_d1 * pv7_x));
+        let f7_z_d4 = av7_z_d4.scale(0.3)
+            + aw4_y_d4.scale(0.024)
+            + (w7_x_d4 * pv7_y + w7_x * pv7_y_d4 - (w4_y_d4 * pv7_x + w7_y * pv7_x_d4));
+        let f7_z_d5 =
+            av7_z_d5.scale(0.3) + (w7_x * pv7_y_d5 - neg_w7_x_d5 * pv7_y - w7_y * pv7_x_d5);
+        let f7_z_d6 = av7_z_d6.scale(0.3)
+            + (w7_y * neg_pv7_x_d6 - (neg_w7_x_d6 * pv7_y + w7_x * neg_pv7_y_d6));
+        let f7_z_d7 =
+            av7_x.scale(0.3) + (w7_y * neg_pv7_x_d7 - (neg_w7_x_d7 * pv7_y + w7_x * neg_pv7_y_d7));
+        let rf7_x = c7 * f7_x + s7 * f7_z;
+        let rf7_x_d1 = c7 * f7_x_d1 + s7 * f7_z_d1;
+        let rf7_x_d2 = c7 * f7_x_d2 + s7 * f7_z_d2;
+        let rf7_x_d4 = c7 * f7_x_d4 + s7 * f7_z_d4;
+        let rf7_x_d5 = c7 * f7_x_d5 + s7 * f7_z_d5;
+        let rf7_x_d6 = c7 * f7_x_d6 + s7 * f7_z_d6;
+        let rf7_x_d7 = c7 * f7_x_d7 - s7 * f7_x + (c7 * f7_z + s7 * f7_z_d7);
+        let rf7_z = c7 * f7_z - s7 * f7_x;
+        let rf7_z_d1 = c7 * f7_z_d1 - s7 * f7_x_d1;
+        let rf7_z_d2 = c7 * f7_z_d2 - s7 * f7_x_d2;
+        let rf7_z_d4 = c7 * f7_z_d4 - s7 * f7_x_d4;
+        let rf7_z_d5 = c7 * f7_z_d5 - s7 * f7_x_d5;
+        let rf7_z_d6 = c7 * f7_z_d6 - s7 * f7_x_d6;
+        let rf7_z_d7 = c7 * f7_z_d7 - s7 * f7_z - (c7 * f7_x + s7 * f7_x_d7);
+        let n6_x = aw6_x.scale(0.00152)
+            + neg_aw6_x_d6.scale(0.00036)
+            + av6_y.scale(0.024)
+            + (w6_y * lw6_z - neg_w6_x_d6 * lw6_y + (v6_y * pv6_z - neg_v6_x_d6 * pv6_y))
+            + (c8 * n8_x - s8 * n8_y)
+            + (c7 * n7_x + s7 * n7_z + f7_y.scale(0.06));
+        let n6_x_d1 = aw6_x_d1.scale(0.00152)
+            + aw6_z_d1.scale(0.00036)
+            + av6_y_d1.scale(0.024)
+            + (w6_y * lw6_z_d1
+                - neg_w4_y_d1 * lw6_z
+                - (w6_z_d1 * lw6_y - neg_w6_x_d6 * neg_lw6_y_d1)
+                + (v6_y_d1 * pv6_z + v6_y * pv6_z_d1 - (v6_z_d1 * pv6_y + neg_v6_x_d6 * pv6_y_d1)))
+            + (c8 * n8_x_d1 - s8 * n8_y_d1)
+            + (c7 * n7_x_d1 + s7 * n7_z_d1 + f7_y_d1.scale(0.06));
+        let n6_x_d2 = aw6_x_d2.scale(0.00152)
+            + aw6_z_d2.scale(0.00036)
+            + av6_y_d2.scale(0.024)
+            + (w6_y * lw6_z_d2
+                - neg_w4_y_d1 * lw6_z
+                - (w6_z_d2 * lw6_y - neg_w6_x_d6 * neg_lw6_y_d2)
+                + (v6_y_d2 * pv6_z + v6_y * pv6_z_d2 - (v6_z_d2 * pv6_y + neg_v6_x_d6 * pv6_y_d2)))
+            + (c8 * n8_x_d2 - s8 * n8_y_d2)
+            + (c7 * n7_x_d2 + s7 * n7_z_d2 + f7_y_d2.scale(0.06));
+        let n6_x_d4 = aw6_x_d4.scale(0.00152)
+            + aw6_z_d4.scale(0.00036)
+            + av6_y_d4.scale(0.024)
+            + (w4_y_d4 * lw6_z + w6_y * lw6_z_d4 - (w6_z_d4 * lw6_y + neg_w6_x_d6 * lw6_y_d4)
+                + (v6_y_d4 * pv6_z + v6_y * pv6_z_d4 - (v6_z_d4 * pv6_y + neg_v6_x_d6 * pv6_y_d4)))
+            + (c8 * n8_x_d4 - s8 * n8_y_d4)
+            + (c7 * n7_x_d4 + s7 * n7_z_d4 + f7_y_d4.scale(0.06));
+        let n6_x_d5 = aw6_z_d5.scale(0.00036) - neg_aw6_x_d5.scale(0.00152)
+            + av6_y_d5.scale(0.024)
+            + (w6_y * lw6_z_d5 - (w6_x * lw6_y - neg_w6_x_d6 * neg_lw6_y_d5)
+                + (v6_y_d5 * pv6_z + v6_y * pv6_z_d5 - (v6_z_d5 * pv6_y + neg_v6_x_d6 * pv6_y_d5)))
+            + (c8 * n8_x_d5 - s8 * n8_y_d5)
+            + (c7 * n7_x_d5 + s7 * n7_z_d5 + f7_y_d5.scale(0.06));
+        let n6_x_d6 = aw6_x.scale(0.00036) - neg_aw6_x_d6.scale(0.00152)
+            + (w6_y * lw6_z_d6 - (w6_x * lw6_y + neg_w6_x_d6 * lw6_y_d6)
+                + (v6_y * pv6_z_d6 - (v6_x * pv6_y - neg_v6_x_d6 * neg_pv6_y_d6)))
+            + (c8 * n8_x_d6 - s8 * n8_y_d6)
+            + (c7 * n7_x_d6 + s7 * n7_z_d6 + f7_y_d6.scale(0.06));
+        let n6_x_d7 = c7 * n7_x_d7 - s7 * n7_x + (c7 * n7_z + s7 * n7_z_d7) + f7_y_d7.scale(0.06);
+        let n6_x_d8 = c8 * n8_x_d8 - s8 * n8_x - (c8 * n8_y + s8 * n8_y_d8);
+        let n6_x_d9 = c8 * n8_x_d9 - s8 * n8_y_d9;
+        let n6_x_d10 = c8 * n8_x_d10 - s8 * n8_y_d10;
+        let n6_y = aw6_y.scale(0.0017000000000000001)
+            - (av6_x.scale(0.024) + neg_av6_x_d6.scale(0.012))
+            + (neg_w6_x_d6 * lw6_x - w6_x * lw6_z + (neg_v6_x_d6 * pv6_x - v6_x * pv6_z))
+            + (s8 * n8_x + c8 * n8_y - f8_z.scale(0.02))
+            + (n7_y - rf7_x.scale(0.06));
+        let n6_y_d1 = w6_z_d1 * lw6_x + neg_w6_x_d6 * lw6_x_d1
+            - (w6_x_d1 * lw6_z + w6_x * lw6_z_d1)
+            + (v6_z_d1 * pv6_x + neg_v6_x_d6 * pv6_x_d1 - (v6_x_d1 * pv6_z + v6_x * pv6_z_d1))
+            - (neg_aw4_y_d1.scale(0.0017000000000000001)
+                + (av6_x_d1.scale(0.024) + av6_z_d1.scale(0.012)))
+            + (s8 * n8_x_d1 + c8 * n8_y_d1 - f8_z_d1.scale(0.02))
+            + (n7_y_d1 - rf7_x_d1.scale(0.06));
+        let n6_y_d2 = w6_z_d2 * lw6_x + neg_w6_x_d6 * lw6_x_d2
+            - (w6_x_d2 * lw6_z + w6_x * lw6_z_d2)
+            + (v6_z_d2 * pv6_x + neg_v6_x_d6 * pv6_x_d2 - (v6_x_d2 * pv6_z + v6_x * pv6_z_d2))
+            - (neg_aw4_y_d2.scale(0.0017000000000000001)
+                + (av6_x_d2.scale(0.024) + av6_z_d2.scale(0.012)))
+            + (s8 * n8_x_d2 + c8 * n8_y_d2 - f8_z_d2.scale(0.02))
+            + (n7_y_d2 - rf7_x_d2.scale(0.06));
+        let n6_y_d4 = aw4_y_d4.scale(0.0017000000000000001)
+            - (av6_x_d4.scale(0.024) + av6_z_d4.scale(0.012))
+            + (w6_z_d4 * lw6_x + neg_w6_x_d6 * lw6_x_d4 - (w6_x_d4 * lw6_z + w6_x * lw6_z_d4)
+                + (v6_z_d4 * pv6_x + neg_v6_x_d6 * pv6_x_d4 - (v6_x_d4 * pv6_z + v6_x * pv6_z_d4)))
+            + (s8 * n8_x_d4 + c8 * n8_y_d4 - f8_z_d4.scale(0.02))
+            + (n7_y_d4 - rf7_x_d4.scale(0.06));
+        let n6_y_d5 = neg_av6_x_d5.scale(0.024) - av6_z_d5.scale(0.012)
+            + (w6_x * lw6_x + neg_w6_x_d6 * lw6_x_d5 - (w6_x * lw6_z_d5 - neg_w6_x_d5 * lw6_z)
+                + (v6_z_d5 * pv6_x + neg_v6_x_d6 * pv6_x_d5 - (v6_x_d5 * pv6_z + v6_x * pv6_z_d5)))
+            + (s8 * n8_x_d5 + c8 * n8_y_d5 - f8_z_d5.scale(0.02))
+            + (n7_y_d5 - rf7_x_d5.scale(0.06));
+        let n6_y_d6 = neg_av6_x_d6.scale(0.024) - av6_x.scale(0.012)
+            + (w6_x * lw6_x + neg_w6_x_d6 * lw6_x_d6 - (w6_x * lw6_z_d6 - neg_w6_x_d6 * lw6_z)
+                + (v6_x * pv6_x
+                    - neg_v6_x_d6 * neg_pv6_x_d6
+                    - (v6_x * pv6_z_d6 - neg_v6_x_d6 * pv6_z)))
+            + (s8 * n8_x_d6 + c8 * n8_y_d6 - f8_z_d6.scale(0.02))
+            + (n7_y_d6 - rf7_x_d6.scale(0.06));
+        let n6_y_d7 = n7_y_d7 - rf7_x_d7.scale(0.06);
+        let n6_y_d8 = c8 * n8_x + s8 * n8_x_d8 + (c8 * n8_y_d8 - s8 * n8_y) - f8_z_d8.scale(0.02);
+        let n6_y_d9 = s8 * n8_x_d9 + c8 * n8_y_d9 - rf9_z_d9.scale(0.02);
+        let n6_y_d10 = s8 * n8_x_d10 + c8 * n8_y_d10 - rf9_z_d10.scale(0.02);
+        let n6_z = aw6_x.scale(0.00036)
+            + neg_aw6_x_d6.scale(0.0006799999999999999)
+            + av6_y.scale(0.012)
+            + (w6_x * lw6_y - w6_y * lw6_x + (v6_x * pv6_y - v6_y * pv6_x))
+            + (n8_z + rf8_y.scale(0.02))
+            + (c7 * n7_z - s7 * n7_x);
+        let n6_z_d1 = aw6_x_d1.scale(0.00036)
+            + aw6_z_d1.scale(0.0006799999999999999)
+            + av6_y_d1.scale(0.012)
+            + (w6_x_d1 * lw6_y - w6_x * neg_lw6_y_d1 - (w6_y * lw6_x_d1 - neg_w4_y_d1 * lw6_x)
+                + (v6_x_d1 * pv6_y + v6_x * pv6_y_d1 - (v6_y_d1 * pv6_x + v6_y * pv6_x_d1)))
+            + (n8_z_d1 + rf8_y_d1.scale(0.02))
+            + (c7 * n7_z_d1 - s7 * n7_x_d1);
+        let n6_z_d2 = aw6_x_d2.scale(0.00036)
+            + aw6_z_d2.scale(0.0006799999999999999)
+            + av6_y_d2.scale(0.012)
+            + (w6_x_d2 * lw6_y - w6_x * neg_lw6_y_d2 - (w6_y * lw6_x_d2 - neg_w4_y_d1 * lw6_x)
+                + (v6_x_d2 * pv6_y + v6_x * pv6_y_d2 - (v6_y_d2 * pv6_x + v6_y * pv6_x_d2)))
+            + (n8_z_d2 + rf8_y_d2.scale(0.02))
+            + (c7 * n7_z_d2 - s7 * n7_x_d2);
+        let n6_z_d4 = aw6_x_d4.scale(0.00036)
+            + aw6_z_d4.scale(0.0006799999999999999)
+            + av6_y_d4.scale(0.012)
+            + (w6_x_d4 * lw6_y + w6_x * lw6_y_d4 - (w4_y_d4 * lw6_x + w6_y * lw6_x_d4)
+                + (v6_x_d4 * pv6_y + v6_x * pv6_y_d4 - (v6_y_d4 * pv6_x + v6_y * pv6_x_d4)))
+            + (n8_z_d4 + rf8_y_d4.scale(0.02))
+            + (c7 * n7_z_d4 - s7 * n7_x_d4);
+        let n6_z_d5 = aw6_z_d5.scale(0.0006799999999999999) - neg_aw6_x_d5.scale(0.00036)
+            + av6_y_d5.scale(0.012)
+            + (v6_x_d5 * pv6_y + v6_x * pv6_y_d5
+                - (v6_y_d5 * pv6_x + v6_y * pv6_x_d5)
+                - (neg_w6_x_d5 * lw6_y + w6_x * neg_lw6_y_d5 + w6_y * lw6_x_d5))
+            + (n8_z_d5 + rf8_y_d5.scale(0.02))
+            + (c7 * n7_z_d5 - s7 * n7_x_d5);
+        let n6_z_d6 = aw6_x.scale(0.0006799999999999999) - neg_aw6_x_d6.scale(0.00036)
+            + (w6_x * lw6_y_d6 - neg_w6_x_d6 * lw6_y - w6_y * lw6_x_d6
+                + (v6_y * neg_pv6_x_d6 - (neg_v6_x_d6 * pv6_y + v6_x * neg_pv6_y_d6)))
+            + (n8_z_d6 + rf8_y_d6.scale(0.02))
+            + (c7 * n7_z_d6 - s7 * n7_x_d6);
+        let n6_z_d7 = c7 * n7_z_d7 - s7 * n7_z - (c7 * n7_x + s7 * n7_x_d7);
+        let n6_z_d8 = n8_z_d8 + rf8_y_d8.scale(0.02);
+        let n6_z_d9 = n8_z_d9 + rf8_y_d9.scale(0.02);
+        let n6_z_d10 = n8_z_d10 + rf8_y_d10.scale(0.02);
+        let f6_x = av6_x.scale(0.8) - aw6_y.scale(0.024)
+            + (w6_y * pv6_z - neg_w6_x_d6 * pv6_y)
+            + rf8_x
+            + rf7_x;
+        let f6_x_d1 = av6_x_d1.scale(0.8)
+            + neg_aw4_y_d1.scale(0.024)
+            + (w6_y * pv6_z_d1 - neg_w4_y_d1 * pv6_z - (w6_z_d1 * pv6_y + neg_w6_x_d6 * pv6_y_d1))
+            + rf8_x_d1
+            + rf7_x_d1;
+        let f6_x_d2 = av6_x_d2.scale(0.8)
+            + neg_aw4_y_d2.scale(0.024)
+            + (w6_y * pv6_z_d2 - neg_w4_y_d1 * pv6_z - (w6_z_d2 * pv6_y + neg_w6_x_d6 * pv6_y_d2))
+            + rf8_x_d2
+            + rf7_x_d2;
+        let f6_x_d4 = av6_x_d4.scale(0.8) - aw4_y_d4.scale(0.024)
+            + (w4_y_d4 * pv6_z + w6_y * pv6_z_d4 - (w6_z_d4 * pv6_y + neg_w6_x_d6 * pv6_y_d4))
+            + rf8_x_d4
+            + rf7_x_d4;
+        let f6_x_d5 =
+            w6_y * pv6_z_d5 - (w6_x * pv6_y + neg_w6_x_d6 * pv6_y_d5) - neg_av6_x_d5.scale(0.8)
+                + rf8_x_d5
+                + rf7_x_d5;
+        let f6_x_d6 =
+            w6_y * pv6_z_d6 - (w6_x * pv6_y - neg_w6_x_d6 * neg_pv6_y_d6) - neg_av6_x_d6.scale(0.8)
+                + rf8_x_d6
+                + rf7_x_d6;
+        let f6_y = av6_y.scale(0.8)
+            + (aw6_x.scale(0.024) + neg_aw6_x_d6.scale(0.012))
+            + (neg_w6_x_d6 * pv6_x - w6_x * pv6_z)
+            + rf8_y
+            + f7_y;
+        let f6_y_d1 = av6_y_d1.scale(0.8)
+            + (aw6_x_d1.scale(0.024) + aw6_z_d1.scale(0.012))
+            + (w6_z_d1 * pv6_x + neg_w6_x_d6 * pv6_x_d1 - (w6_x_d1 * pv6_z + w6_x * pv6_z_d1))
+            + rf8_y_d1
+            + f7_y_d1;
+        let f6_y_d2 = av6_y_d2.scale(0.8)
+            + (aw6_x_d2.scale(0.024) + aw6_z_d2.scale(0.012))
+            + (w6_z_d2 * pv6_x + neg_w6_x_d6 * pv6_x_d2 - (w6_x_d2 * pv6_z + w6_x * pv6_z_d2))
+            + rf8_y_d2
+            + f7_y_d2;
+        let f6_y_d4 = av6_y_d4.scale(0.8)
+            + (aw6_x_d4.scale(0.024) + aw6_z_d4.scale(0.012))
+            + (w6_z_d4 * pv6_x + neg_w6_x_d6 * pv6_x_d4 - (w6_x_d4 * pv6_z + w6_x * pv6_z_d4))
+            + rf8_y_d4
+            + f7_y_d4;
+        let f6_y_d5 = av6_y_d5.scale(0.8) - (neg_aw6_x_d5.scale(0.024) - aw6_z_d5.scale(0.012))
+            + (w6_x * pv6_x + neg_w6_x_d6 * pv6_x_d5 - (w6_x * pv6_z_d5 - neg_w6_x_d5 * pv6_z))
+            + rf8_y_d5
+            + f7_y_d5;
+        let f6_y_d6 = w6_x * pv6_x
+            - neg_w6_x_d6 * neg_pv6_x_d6
+            - (w6_x * pv6_z_d6 - neg_w6_x_d6 * pv6_z)
+            - (neg_aw6_x_d6.scale(0.024) - aw6_x.scale(0.012))
+            + rf8_y_d6
+            + f7_y_d6;
+        let f6_z = neg_av6_x_d6.scale(0.8) - aw6_y.scale(0.012)
+            + (w6_x * pv6_y - w6_y * pv6_x)
+            + f8_z
+            + rf7_z;
+        let f6_z_d1 = av6_z_d1.scale(0.8)
+            + neg_aw4_y_d1.scale(0.012)
+            + (w6_x_d1 * pv6_y + w6_x * pv6_y_d1 - (w6_y * pv6_x_d1 - neg_w4_y_d1 * pv6_x))
+            + f8_z_d1
+            + rf7_z_d1;
+        let f6_z_d2 = av6_z_d2.scale(0.8)
+            + neg_aw4_y_d2.scale(0.012)
+            + (w6_x_d2 * pv6_y + w6_x * pv6_y_d2 - (w6_y * pv6_x_d2 - neg_w4_y_d1 * pv6_x))
+            + f8_z_d2
+            + rf7_z_d2;
+        let f6_z_d4 = av6_z_d4.scale(0.8) - aw4_y_d4.scale(0.012)
+            + (w6_x_d4 * pv6_y + w6_x * pv6_y_d4 - (w4_y_d4 * pv6_x + w6_y * pv6_x_d4))
+            + f8_z_d4
+            + rf7_z_d4;
+        let f6_z_d5 = av6_z_d5.scale(0.8)
+            + (w6_x * pv6_y_d5 - neg_w6_x_d5 * pv6_y - w6_y * pv6_x_d5)
+            + f8_z_d5
+            + rf7_z_d5;
+        let f6_z_d6 = av6_x.scale(0.8)
+            + (w6_y * neg_pv6_x_d6 - (neg_w6_x_d6 * pv6_y + w6_x * neg_pv6_y_d6))
+            + f8_z_d6
+            + rf7_z_d6;
+        let rf6_x = c6 * f6_x + s6 * f6_z;
+        let rf6_x_d1 = c6 * f6_x_d1 + s6 * f6_z_d1;
+        let rf6_x_d2 = c6 * f6_x_d2 + s6 * f6_z_d2;
+        let rf6_x_d4 = c6 * f6_x_d4 + s6 * f6_z_d4;
+        let rf6_x_d5 = c6 * f6_x_d5 + s6 * f6_z_d5;
+        let rf6_x_d6 = c6 * f6_x_d6 - s6 * f6_x + (c6 * f6_z + s6 * f6_z_d6);
+        let rf6_x_d7 = c6 * rf7_x_d7 + s6 * rf7_z_d7;
+        let rf6_x_d8 = c6 * rf8_x_d8 + s6 * f8_z_d8;
+        let rf6_x_d9 = c6 * rf8_x_d9 + s6 * rf9_z_d9;
+        let rf6_x_d10 = c6 * rf8_x_d10 + s6 * rf9_z_d10;
+        let rf6_z = c6 * f6_z - s6 * f6_x;
+        let rf6_z_d1 = c6 * f6_z_d1 - s6 * f6_x_d1;
+        let rf6_z_d2 = c6 * f6_z_d2 - s6 * f6_x_d2;
+        let rf6_z_d4 = c6 * f6_z_d4 - s6 * f6_x_d4;
+        let rf6_z_d5 = c6 * f6_z_d5 - s6 * f6_x_d5;
+        let rf6_z_d6 = c6 * f6_z_d6 - s6 * f6_z - (c6 * f6_x + s6 * f6_x_d6);
+        let rf6_z_d7 = c6 * rf7_z_d7 - s6 * rf7_x_d7;
+        let rf6_z_d8 = c6 * f8_z_d8 - s6 * rf8_x_d8;
+        let rf6_z_d9 = c6 * rf9_z_d9 - s6 * rf8_x_d9;
+        let rf6_z_d10 = c6 * rf9_z_d10 - s6 * rf8_x_d10;
+        let n5_x = aw5_x.scale(0.0002)
+            + (w5_y * lw5_z - neg_w5_x_d5 * lw5_y + (v5_y * pv5_z - v5_z * pv5_y))
+            + (c6 * n6_x + s6 * n6_z);
+        let n5_x_d1 = aw5_x_d1.scale(0.0002)
+            + (w5_y * lw5_z_d1
+                - neg_w4_y_d1 * lw5_z
+                - (w5_z_d1 * lw5_y - neg_w5_x_d5 * neg_lw5_y_d1)
+                + (v5_y_d1 * pv5_z + v5_y * pv5_z_d1 - (v5_z_d1 * pv5_y + v5_z * pv5_y_d1)))
+            + (c6 * n6_x_d1 + s6 * n6_z_d1);
+        let n5_x_d2 = aw5_x_d2.scale(0.0002)
+            + (w5_y * lw5_z_d2
+                - neg_w4_y_d1 * lw5_z
+                - (w5_z_d2 * lw5_y - neg_w5_x_d5 * neg_lw5_y_d2)
+                + (v5_y_d2 * pv5_z + v5_y * pv5_z_d2 - (v5_z_d2 * pv5_y + v5_z * pv5_y_d2)))
+            + (c6 * n6_x_d2 + s6 * n6_z_d2);
+        let n5_x_d4 = aw5_x_d4.scale(0.0002)
+            + (w4_y_d4 * lw5_z + w5_y * lw5_z_d4 - (w5_z_d4 * lw5_y + neg_w5_x_d5 * lw5_y_d4)
+                + (v5_y_d4 * pv5_z + v5_y * pv5_z_d4 - (v5_z_d4 * pv5_y + v5_z * pv5_y_d4)))
+            + (c6 * n6_x_d4 + s6 * n6_z_d4);
+        let n5_x_d5 = w5_y * lw5_z_d5 - (w5_x * lw5_y - neg_w5_x_d5 * neg_lw5_y_d5)
+            + (v5_y * pv5_x - (v5_x * pv5_y + v5_z * pv5_y_d5))
+            - neg_aw5_x_d5.scale(0.0002)
+            + (c6 * n6_x_d5 + s6 * n6_z_d5);
+        let n5_x_d6 = c6 * n6_x_d6 - s6 * n6_x + (c6 * n6_z + s6 * n6_z_d6);
+        let n5_x_d7 = c6 * n6_x_d7 + s6 * n6_z_d7;
+        let n5_x_d8 = c6 * n6_x_d8 + s6 * n6_z_d8;
+        let n5_x_d9 = c6 * n6_x_d9 + s6 * n6_z_d9;
+        let n5_x_d10 = c6 * n6_x_d10 + s6 * n6_z_d10;
+        let n5_y = aw5_y.scale(0.00427) - neg_av5_x_d5.scale(0.04)
+            + (neg_w5_x_d5 * lw5_x - w5_x * lw5_z + (v5_z * pv5_x - v5_x * pv5_z))
+            + (n6_y - rf6_z.scale(0.16));
+        let n5_y_d1 = w5_z_d1 * lw5_x + neg_w5_x_d5 * lw5_x_d1
+            - (w5_x_d1 * lw5_z + w5_x * lw5_z_d1)
+            + (v5_z_d1 * pv5_x + v5_z * pv5_x_d1 - (v5_x_d1 * pv5_z + v5_x * pv5_z_d1))
+            - (neg_aw4_y_d1.scale(0.00427) + av5_z_d1.scale(0.04))
+            + (n6_y_d1 - rf6_z_d1.scale(0.16));
+        let n5_y_d2 = w5_z_d2 * lw5_x + neg_w5_x_d5 * lw5_x_d2
+            - (w5_x_d2 * lw5_z + w5_x * lw5_z_d2)
+            + (v5_z_d2 * pv5_x + v5_z * pv5_x_d2 - (v5_x_d2 * pv5_z + v5_x * pv5_z_d2))
+            - (neg_aw4_y_d2.scale(0.00427) + av5_z_d2.scale(0.04))
+            + (n6_y_d2 - rf6_z_d2.scale(0.16));
+        let n5_y_d4 = aw4_y_d4.scale(0.00427) - av5_z_d4.scale(0.04)
+            + (w5_z_d4 * lw5_x + neg_w5_x_d5 * lw5_x_d4 - (w5_x_d4 * lw5_z + w5_x * lw5_z_d4)
+                + (v5_z_d4 * pv5_x + v5_z * pv5_x_d4 - (v5_x_d4 * pv5_z + v5_x * pv5_z_d4)))
+            + (n6_y_d4 - rf6_z_d4.scale(0.16));
+        let n5_y_d5 =
+            w5_x * lw5_x - neg_w5_x_d5 * neg_lw5_x_d5 - (w5_x * lw5_z_d5 - neg_w5_x_d5 * lw5_z)
+                + (v5_x * pv5_x + v5_z * pv5_x_d5 - (v5_x_d5 * pv5_z + v5_x * pv5_x))
+                - av5_z_d5.scale(0.04)
+                + (n6_y_d5 - rf6_z_d5.scale(0.16));
+        let n5_y_d6 = n6_y_d6 - rf6_z_d6.scale(0.16);
+        let n5_y_d7 = n6_y_d7 - rf6_z_d7.scale(0.16);
+        let n5_y_d8 = n6_y_d8 - rf6_z_d8.scale(0.16);
+        let n5_y_d9 = n6_y_d9 - rf6_z_d9.scale(0.16);
+        let n5_y_d10 = n6_y_d10 - rf6_z_d10.scale(0.16);
+        let n5_z = neg_aw5_x_d5.scale(0.00427)
+            + av5_y.scale(0.04)
+            + (w5_x * lw5_y - w5_y * lw5_x + (v5_x * pv5_y - v5_y * pv5_x))
+            + (c6 * n6_z - s6 * n6_x + f6_y.scale(0.16));
+        let n5_z_d1 = aw5_z_d1.scale(0.00427)
+            + av5_y_d1.scale(0.04)
+            + (w5_x_d1 * lw5_y - w5_x * neg_lw5_y_d1 - (w5_y * lw5_x_d1 - neg_w4_y_d1 * lw5_x)
+                + (v5_x_d1 * pv5_y + v5_x * pv5_y_d1 - (v5_y_d1 * pv5_x + v5_y * pv5_x_d1)))
+            + (c6 * n6_z_d1 - s6 * n6_x_d1 + f6_y_d1.scale(0.16));
+        let n5_z_d2 = aw5_z_d2.scale(0.00427)
+            + av5_y_d2.scale(0.04)
+            + (w5_x_d2 * lw5_y - w5_x * neg_lw5_y_d2 - (w5_y * lw5_x_d2 - neg_w4_y_d1 * lw5_x)
+                + (v5_x_d2 * pv5_y + v5_x * pv5_y_d2 - (v5_y_d2 * pv5_x + v5_y * pv5_x_d2)))
+            + (c6 * n6_z_d2 - s6 * n6_x_d2 + f6_y_d2.scale(0.16));
+        let n5_z_d4 = aw5_z_d4.scale(0.00427)
+            + av5_y_d4.scale(0.04)
+            + (w5_x_d4 * lw5_y + w5_x * lw5_y_d4 - (w4_y_d4 * lw5_x + w5_y * lw5_x_d4)
+                + (v5_x_d4 * pv5_y + v5_x * pv5_y_d4 - (v5_y_d4 * pv5_x + v5_y * pv5_x_d4)))
+            + (c6 * n6_z_d4 - s6 * n6_x_d4 + f6_y_d4.scale(0.16));
+        let n5_z_d5 = aw5_x.scale(0.00427)
+            + (w5_y * neg_lw5_x_d5 - (neg_w5_x_d5 * lw5_y + w5_x * neg_lw5_y_d5)
+                + (v5_x_d5 * pv5_y + v5_x * pv5_y_d5 - v5_y * pv5_x_d5))
+            + (c6 * n6_z_d5 - s6 * n6_x_d5 + f6_y_d5.scale(0.16));
+        let n5_z_d6 = c6 * n6_z_d6 - s6 * n6_z - (c6 * n6_x + s6 * n6_x_d6) + f6_y_d6.scale(0.16);
+        let n5_z_d7 = c6 * n6_z_d7 - s6 * n6_x_d7 + f7_y_d7.scale(0.16);
+        let n5_z_d8 = c6 * n6_z_d8 - s6 * n6_x_d8 + rf8_y_d8.scale(0.16);
+        let n5_z_d9 = c6 * n6_z_d9 - s6 * n6_x_d9 + rf8_y_d9.scale(0.16);
+        let n5_z_d10 = c6 * n6_z_d10 - s6 * n6_x_d10 + rf8_y_d10.scale(0.16);
+        let f5_x = av5_x.scale(0.5) + (w5_y * pv5_z - neg_w5_x_d5 * pv5_y) + rf6_x;
+        let f5_x_d1 = av5_x_d1.scale(0.5)
+            + (w5_y * pv5_z_d1 - neg_w4_y_d1 * pv5_z - (w5_z_d1 * pv5_y + neg_w5_x_d5 * pv5_y_d1))
+            + rf6_x_d1;
+        let f5_x_d2 = av5_x_d2.scale(0.5)
+            + (w5_y * pv5_z_d2 - neg_w4_y_d1 * pv5_z - (w5_z_d2 * pv5_y + neg_w5_x_d5 * pv5_y_d2))
+            + rf6_x_d2;
+        let f5_x_d4 = av5_x_d4.scale(0.5)
+            + (w4_y_d4 * pv5_z + w5_y * pv5_z_d4 - (w5_z_d4 * pv5_y + neg_w5_x_d5 * pv5_y_d4))
+            + rf6_x_d4;
+        let f5_x_d5 =
+            w5_y * pv5_x - (w5_x * pv5_y + neg_w5_x_d5 * pv5_y_d5) - neg_av5_x_d5.scale(0.5)
+                + rf6_x_d5;
+        let f5_y = av5_y.scale(0.5)
+            + neg_aw5_x_d5.scale(0.04)
+            + (neg_w5_x_d5 * pv5_x - w5_x * pv5_z)
+            + f6_y;
+        let f5_y_d1 = av5_y_d1.scale(0.5)
+            + aw5_z_d1.scale(0.04)
+            + (w5_z_d1 * pv5_x + neg_w5_x_d5 * pv5_x_d1 - (w5_x_d1 * pv5_z + w5_x * pv5_z_d1))
+            + f6_y_d1;
+        let f5_y_d2 = av5_y_d2.scale(0.5)
+            + aw5_z_d2.scale(0.04)
+            + (w5_z_d2 * pv5_x + neg_w5_x_d5 * pv5_x_d2 - (w5_x_d2 * pv5_z + w5_x * pv5_z_d2))
+            + f6_y_d2;
+        let f5_y_d4 = av5_y_d4.scale(0.5)
+            + aw5_z_d4.scale(0.04)
+            + (w5_z_d4 * pv5_x + neg_w5_x_d5 * pv5_x_d4 - (w5_x_d4 * pv5_z + w5_x * pv5_z_d4))
+            + f6_y_d4;
+        let f5_y_d5 = aw5_x.scale(0.04)
+            + (w5_x * pv5_x + neg_w5_x_d5 * pv5_x_d5 - (w5_x * pv5_x - neg_w5_x_d5 * pv5_z))
+            + f6_y_d5;
+        let f5_z =
+            neg_av5_x_d5.scale(0.5) - aw5_y.scale(0.04) + (w5_x * pv5_y - w5_y * pv5_x) + rf6_z;
+        let f5_z_d1 = av5_z_d1.scale(0.5)
+            + neg_aw4_y_d1.scale(0.04)
+            + (w5_x_d1 * pv5_y + w5_x * pv5_y_d1 - (w5_y * pv5_x_d1 - neg_w4_y_d1 * pv5_x))
+            + rf6_z_d1;
+        let f5_z_d2 = av5_z_d2.scale(0.5)
+            + neg_aw4_y_d2.scale(0.04)
+            + (w5_x_d2 * pv5_y + w5_x * pv5_y_d2 - (w5_y * pv5_x_d2 - neg_w4_y_d1 * pv5_x))
+            + rf6_z_d2;
+        let f5_z_d4 = av5_z_d4.scale(0.5) - aw4_y_d4.scale(0.04)
+            + (w5_x_d4 * pv5_y + w5_x * pv5_y_d4 - (w4_y_d4 * pv5_x + w5_y * pv5_x_d4))
+            + rf6_z_d4;
+        let f5_z_d5 = av5_z_d5.scale(0.5)
+            + (w5_x * pv5_y_d5 - neg_w5_x_d5 * pv5_y - w5_y * pv5_x_d5)
+            + rf6_z_d5;
+        let rf5_x = c5 * f5_x + s5 * f5_z;
+        let rf5_x_d1 = c5 * f5_x_d1 + s5 * f5_z_d1;
+        let rf5_x_d2 = c5 * f5_x_d2 + s5 * f5_z_d2;
+        let rf5_x_d4 = c5 * f5_x_d4 + s5 * f5_z_d4;
+        let rf5_x_d5 = c5 * f5_x_d5 - s5 * f5_x + (c5 * f5_z + s5 * f5_z_d5);
+        let rf5_x_d6 = c5 * rf6_x_d6 + s5 * rf6_z_d6;
+        let rf5_x_d7 = c5 * rf6_x_d7 + s5 * rf6_z_d7;
+        let rf5_x_d8 = c5 * rf6_x_d8 + s5 * rf6_z_d8;
+        let rf5_x_d9 = c5 * rf6_x_d9 + s5 * rf6_z_d9;
+        let rf5_x_d10 = c5 * rf6_x_d10 + s5 * rf6_z_d10;
+        let rf5_z = c5 * f5_z - s5 * f5_x;
+        let rf5_z_d1 = c5 * f5_z_d1 - s5 * f5_x_d1;
+        let rf5_z_d2 = c5 * f5_z_d2 - s5 * f5_x_d2;
+        let rf5_z_d4 = c5 * f5_z_d4 - s5 * f5_x_d4;
+        let rf5_z_d5 = c5 * f5_z_d5 - s5 * f5_z - (c5 * f5_x + s5 * f5_x_d5);
+        let rf5_z_d6 = c5 * rf6_z_d6 - s5 * rf6_x_d6;
+        let rf5_z_d7 = c5 * rf6_z_d7 - s5 * rf6_x_d7;
+        let rf5_z_d8 = c5 * rf6_z_d8 - s5 * rf6_x_d8;
+        let rf5_z_d9 = c5 * rf6_z_d9 - s5 * rf6_x_d9;
+        let rf5_z_d10 = c5 * rf6_z_d10 - s5 * rf6_x_d10;
+        let n4_x = aw4_x.scale(0.004)
+            + aw4_z.scale(0.001)
+            + av4_x_d4.scale(0.05)
+            + (w4_x_d4 * lw4_z - w4_z * lw4_y + (neg_v4_z * pv4_y - v4_x_d4 * neg_pv4_z))
+            + (c5 * n5_x + s5 * n5_z + f5_y.scale(0.04));
+        let n4_x_d1 = aw4_x_d1.scale(0.004)
+            + aw2_z_d1.scale(0.001)
+            + av4_y_d1.scale(0.05)
+            + (w4_x_d4 * lw4_z_d1 - neg_w4_y_d1 * lw4_z - (w4_z * lw4_y_d1 - neg_w2_z_d1 * lw4_y)
+                + (neg_v4_y_d1 * neg_pv4_z + v4_x_d4 * pv4_z_d1 - neg_v4_z * neg_pv4_y_d1))
+            + (c5 * n5_x_d1 + s5 * n5_z_d1 + f5_y_d1.scale(0.04));
+        let n4_x_d2 = aw4_x_d2.scale(0.004)
+            + aw2_z_d2.scale(0.001)
+            + av4_y_d2.scale(0.05)
+            + (w4_x_d4 * lw4_z_d2 - neg_w4_y_d1 * lw4_z
+                + (neg_w2_x * lw4_y + w4_z * neg_lw4_y_d2)
+                + (neg_v4_y_d2 * neg_pv4_z + v4_x_d4 * pv4_z_d2
+                    - (v2_x * pv4_y + neg_v4_z * neg_pv4_y_d2)))
+            + (c5 * n5_x_d2 + s5 * n5_z_d2 + f5_y_d2.scale(0.04));
+        let n4_x_d4 = aw4_x_d4.scale(0.004) - av4_x.scale(0.05)
+            + (w4_y_d4 * lw4_z + w4_x_d4 * lw4_z_d4 - w4_z * lw4_y_d4
+                + (v4_x * neg_pv4_z - v4_x_d4 * neg_pv4_z_d4 + neg_v4_z * pv4_y_d4))
+            + (c5 * n5_x_d4 + s5 * n5_z_d4 + f5_y_d4.scale(0.04));
+        let n4_x_d5 = c5 * n5_x_d5 - s5 * n5_x + (c5 * n5_z + s5 * n5_z_d5) + f5_y_d5.scale(0.04);
+        let n4_x_d6 = c5 * n5_x_d6 + s5 * n5_z_d6 + f6_y_d6.scale(0.04);
+        let n4_x_d7 = c5 * n5_x_d7 + s5 * n5_z_d7 + f7_y_d7.scale(0.04);
+        let n4_x_d8 = c5 * n5_x_d8 + s5 * n5_z_d8 + rf8_y_d8.scale(0.04);
+        let n4_x_d9 = c5 * n5_x_d9 + s5 * n5_z_d9 + rf8_y_d9.scale(0.04);
+        let n4_x_d10 = c5 * n5_x_d10 + s5 * n5_z_d10 + rf8_y_d10.scale(0.04);
+        let n4_y = aw4_y.scale(0.004400000000000001) - (av4_x.scale(0.05) + av4_z.scale(0.02))
+            + (w4_z * lw4_x - w4_x * lw4_z + (v4_x * neg_pv4_z - neg_v4_z * pv4_x))
+            + (n5_y - (rf5_x.scale(0.04) + rf5_z.scale(0.03)));
+        let n4_y_d1 = neg_av2_z_d1.scale(0.02)
+            - av4_x_d1.scale(0.05)
+            - neg_aw4_y_d1.scale(0.004400000000000001)
+            + (w4_z * lw4_x_d1
+                - neg_w2_z_d1 * lw4_x
+                - (w4_x_d1 * lw4_z + w4_x * lw4_z_d1)
+                - (neg_v4_z * pv4_x_d1 + (neg_v4_x_d1 * neg_pv4_z + v4_x * pv4_z_d1)))
+            + (n5_y_d1 - (rf5_x_d1.scale(0.04) + rf5_z_d1.scale(0.03)));
+        let n4_y_d2 = w4_z * lw4_x_d2 - neg_w2_x * lw4_x - (w4_x_d1 * lw4_z + w4_x * lw4_z_d2)
+            + (v2_x * pv4_x - neg_v4_z * pv4_x_d2 - (v4_x * pv4_z_d2 - v4_x_d2 * neg_pv4_z))
+            - (neg_aw4_y_d2.scale(0.004400000000000001)
+                + (av4_x_d2.scale(0.05) + av2_x.scale(0.02)))
+            + (n5_y_d2 - (rf5_x_d2.scale(0.04) + rf5_z_d2.scale(0.03)));
+        let n4_y_d4 = aw4_y_d4.scale(0.004400000000000001) - av4_x_d4.scale(0.05)
+            + (w4_z * lw4_x_d4 - (w4_x_d4 * lw4_z + w4_x * lw4_z_d4)
+                + (v4_x_d4 * neg_pv4_z + v4_x * neg_pv4_z_d4 - neg_v4_z * pv4_x_d4))
+            + (n5_y_d4 - (rf5_x_d4.scale(0.04) + rf5_z_d4.scale(0.03)));
+        let n4_y_d5 = n5_y_d5 - (rf5_x_d5.scale(0.04) + rf5_z_d5.scale(0.03));
+        let n4_y_d6 = n5_y_d6 - (rf5_x_d6.scale(0.04) + rf5_z_d6.scale(0.03));
+        let n4_y_d7 = n5_y_d7 - (rf5_x_d7.scale(0.04) + rf5_z_d7.scale(0.03));
+        let n4_y_d8 = n5_y_d8 - (rf5_x_d8.scale(0.04) + rf5_z_d8.scale(0.03));
+        let n4_y_d9 = n5_y_d9 - (rf5_x_d9.scale(0.04) + rf5_z_d9.scale(0.03));
+        let n4_y_d10 = n5_y_d10 - (rf5_x_d10.scale(0.04) + rf5_z_d10.scale(0.03));
+        let n4_z = aw4_x.scale(0.001)
+            + aw4_z.scale(0.0012000000000000001)
+            + av4_x_d4.scale(0.02)
+            + (w4_x * lw4_y - w4_x_d4 * lw4_x + (v4_x * pv4_y - v4_x_d4 * pv4_x))
+            + (c5 * n5_z - s5 * n5_x + f5_y.scale(0.03));
+        let n4_z_d1 = aw4_x_d1.scale(0.001)
+            + aw2_z_d1.scale(0.0012000000000000001)
+            + av4_y_d1.scale(0.02)
+            + (w4_x_d1 * lw4_y + w4_x * lw4_y_d1
+                - (w4_x_d4 * lw4_x_d1 - neg_w4_y_d1 * lw4_x)
+                - (neg_v4_x_d1 * pv4_y
+                    + v4_x * neg_pv4_y_d1
+                    + (v4_x_d4 * pv4_x_d1 - neg_v4_y_d1 * pv4_x)))
+            + (c5 * n5_z_d1 - s5 * n5_x_d1 + f5_y_d1.scale(0.03));
+        let n4_z_d2 = aw4_x_d2.scale(0.001)
+            + aw2_z_d2.scale(0.0012000000000000001)
+            + av4_y_d2.scale(0.02)
+            + (w4_x_d1 * lw4_y - w4_x * neg_lw4_y_d2 - (w4_x_d4 * lw4_x_d2 - neg_w4_y_d1 * lw4_x)
+                + (v4_x_d2 * pv4_y
+                    - v4_x * neg_pv4_y_d2
+                    - (v4_x_d4 * pv4_x_d2 - neg_v4_y_d2 * pv4_x)))
+            + (c5 * n5_z_d2 - s5 * n5_x_d2 + f5_y_d2.scale(0.03));
+        let n4_z_d4 = aw4_x_d4.scale(0.001) - av4_x.scale(0.02)
+            + (w4_x_d4 * lw4_y + w4_x * lw4_y_d4 - (w4_y_d4 * lw4_x + w4_x_d4 * lw4_x_d4)
+                + (v4_x_d4 * pv4_y + v4_x * pv4_y_d4 - (v4_x_d4 * pv4_x_d4 - v4_x * pv4_x)))
+            + (c5 * n5_z_d4 - s5 * n5_x_d4 + f5_y_d4.scale(0.03));
+        let n4_z_d5 = c5 * n5_z_d5 - s5 * n5_z - (c5 * n5_x + s5 * n5_x_d5) + f5_y_d5.scale(0.03);
+        let n4_z_d6 = c5 * n5_z_d6 - s5 * n5_x_d6 + f6_y_d6.scale(0.03);
+        let n4_z_d7 = c5 * n5_z_d7 - s5 * n5_x_d7 + f7_y_d7.scale(0.03);
+        let n4_z_d8 = c5 * n5_z_d8 - s5 * n5_x_d8 + rf8_y_d8.scale(0.03);
+        let n4_z_d9 = c5 * n5_z_d9 - s5 * n5_x_d9 + rf8_y_d9.scale(0.03);
+        let n4_z_d10 = c5 * n5_z_d10 - s5 * n5_x_d10 + rf8_y_d10.scale(0.03);
+        let f4_x = av4_x - aw4_y.scale(0.05) - (w4_x_d4 * neg_pv4_z + w4_z * pv4_y) + rf5_x;
+        let f4_x_d1 = av4_x_d1
+            + neg_aw4_y_d1.scale(0.05)
+            + (neg_w4_y_d1 * neg_pv4_z
+                + w4_x_d4 * pv4_z_d1
+                + (neg_w2_z_d1 * pv4_y + w4_z * neg_pv4_y_d1))
+            + rf5_x_d1;
+        let f4_x_d2 = av4_x_d2
+            + neg_aw4_y_d2.scale(0.05)
+            + (neg_w4_y_d1 * neg_pv4_z
+                + w4_x_d4 * pv4_z_d2
+                + (neg_w2_x * pv4_y + w4_z * neg_pv4_y_d2))
+            + rf5_x_d2;
+        let f4_x_d4 = av4_x_d4
+            - aw4_y_d4.scale(0.05)
+            - (w4_y_d4 * neg_pv4_z + w4_x_d4 * neg_pv4_z_d4 + w4_z * pv4_y_d4)
+            + rf5_x_d4;
+        let f4_y = av4_x_d4
+            + (aw4_x.scale(0.05) + aw4_z.scale(0.02))
+            + (w4_z * pv4_x + w4_x * neg_pv4_z)
+            + f5_y;
+        let f4_y_d1 = av4_y_d1
+            + (aw4_x_d1.scale(0.05) + aw2_z_d1.scale(0.02))
+            + (w4_z * pv4_x_d1 - neg_w2_z_d1 * pv4_x - (w4_x * pv4_z_d1 - w4_x_d1 * neg_pv4_z))
+            + f5_y_d1;
+        let f4_y_d2 = av4_y_d2
+            + (aw4_x_d2.scale(0.05) + aw2_z_d2.scale(0.02))
+            + (w4_z * pv4_x_d2 - neg_w2_x * pv4_x - (w4_x * pv4_z_d2 - w4_x_d1 * neg_pv4_z))
+            + f5_y_d2;
+        let f4_y_d4 = aw4_x_d4.scale(0.05) - av4_x
+            + (w4_z * pv4_x_d4 + (w4_x_d4 * neg_pv4_z + w4_x * neg_pv4_z_d4))
+            + f5_y_d4;
+        let f4_z = av4_z - aw4_y.scale(0.02) + (w4_x * pv4_y - w4_x_d4 * pv4_x) + rf5_z;
+        let f4_z_d1 = neg_aw4_y_d1.scale(0.02) - neg_av2_z_d1
+            + (w4_x_d1 * pv4_y - w4_x * neg_pv4_y_d1 - (w4_x_d4 * pv4_x_d1 - neg_w4_y_d1 * pv4_x))
+            + rf5_z_d1;
+        let f4_z_d2 = av2_x
+            + neg_aw4_y_d2.scale(0.02)
+            + (w4_x_d1 * pv4_y - w4_x * neg_pv4_y_d2 - (w4_x_d4 * pv4_x_d2 - neg_w4_y_d1 * pv4_x))
+            + rf5_z_d2;
+        let f4_z_d4 = w4_x_d4 * pv4_y + w4_x * pv4_y_d4
+            - (w4_y_d4 * pv4_x + w4_x_d4 * pv4_x_d4)
+            - aw4_y_d4.scale(0.02)
+            + rf5_z_d4;
+        let rf4_x = c4 * f4_x - s4 * f4_y;
+        let rf4_x_d1 = c4 * f4_x_d1 - s4 * f4_y_d1;
+        let rf4_x_d2 = c4 * f4_x_d2 - s4 * f4_y_d2;
+        let rf4_x_d4 = c4 * f4_x_d4 - s4 * f4_x - (c4 * f4_y + s4 * f4_y_d4);
+        let rf4_x_d5 = c4 * rf5_x_d5 - s4 * f5_y_d5;
+        let rf4_x_d6 = c4 * rf5_x_d6 - s4 * f6_y_d6;
+        let rf4_x_d7 = c4 * rf5_x_d7 - s4 * f7_y_d7;
+        let rf4_x_d8 = c4 * rf5_x_d8 - s4 * rf8_y_d8;
+        let rf4_x_d9 = c4 * rf5_x_d9 - s4 * rf8_y_d9;
+        let rf4_x_d10 = c4 * rf5_x_d10 - s4 * rf8_y_d10;
+        let rf4_y = s4 * f4_x + c4 * f4_y;
+        let rf4_y_d1 = s4 * f4_x_d1 + c4 * f4_y_d1;
+        let rf4_y_d2 = s4 * f4_x_d2 + c4 * f4_y_d2;
+        let rf4_y_d4 = c4 * f4_x + s4 * f4_x_d4 + (c4 * f4_y_d4 - s4 * f4_y);
+        let rf4_y_d5 = s4 * rf5_x_d5 + c4 * f5_y_d5;
+        let rf4_y_d6 = s4 * rf5_x_d6 + c4 * f6_y_d6;
+        let rf4_y_d7 = s4 * rf5_x_d7 + c4 * f7_y_d7;
+        let rf4_y_d8 = s4 * rf5_x_d8 + c4 * rf8_y_d8;
+        let rf4_y_d9 = s4 * rf5_x_d9 + c4 * rf8_y_d9;
+        let rf4_y_d10 = s4 * rf5_x_d10 + c4 * rf8_y_d10;
+        let n3_x =
+            w3_y * lw3_z - w3_z * lw3_y + (v3_y * pv3_z - v3_z * pv3_y) - neg_aw3_x.scale(0.0004);
+        let n3_x_d1 = aw3_x_d1.scale(0.0004)
+            + (w3_y * lw3_z_d1 - w3_z_d1 * lw3_y + (v3_y_d1 * pv3_z - v3_z * pv3_y_d1));
+        let n3_x_d2 = aw3_x_d2.scale(0.0004)
+            + (w3_y * lw3_z_d2 - (w3_z_d2 * lw3_y + w3_z * lw3_y_d2)
+                + (v3_y_d2 * pv3_z + v3_y * pv3_z_d2 - (v3_z_d2 * pv3_y + v3_z * pv3_y_d2)));
+        let n3_x_d3 = aw3_x_d3.scale(0.0004)
+            + (v3_y * pv3_x
+                - (v3_x * pv3_y + v3_z * pv3_y_d3)
+                - (w3_y * neg_lw3_z_d3 + (w3_z * lw3_y_d3 - neg_w3_x * lw3_y)));
+        let n3_y = aw3_y.scale(0.04267000000000001)
+            + neg_av3_x_d3.scale(0.16000000000000003)
+            + (neg_w3_x * lw3_z - w3_z * neg_lw3_x + (v3_z * pv3_x - v3_x * pv3_z));
+        let n3_y_d1 = av3_z_d1.scale(0.16000000000000003)
+            + (w3_z * lw3_x_d1 - w3_z_d1 * neg_lw3_x - (w3_x_d1 * lw3_z - neg_w3_x * lw3_z_d1));
+        let n3_y_d2 = av3_z_d2.scale(0.16000000000000003)
+            + (w3_z * lw3_x_d2 - w3_z_d2 * neg_lw3_x - (w3_x_d2 * lw3_z - neg_w3_x * lw3_z_d2)
+                + (v3_z_d2 * pv3_x + v3_z * pv3_x_d2 - (v3_x_d2 * pv3_z + v3_x * pv3_z_d2)));
+        let n3_y_d3 = av3_z_d3.scale(0.16000000000000003)
+            + (neg_w3_x * neg_lw3_x + w3_z * lw3_x_d3
+                - (w3_x_d3 * lw3_z + neg_w3_x * neg_lw3_z_d3)
+                + (v3_x * pv3_x + v3_z * pv3_x_d3 - (v3_x_d3 * pv3_z + v3_x * pv3_x)));
+        let n3_z = aw3_z.scale(0.04267000000000001) - av3_y.scale(0.16000000000000003)
+            + (w3_y * neg_lw3_x - neg_w3_x * lw3_y + (v3_x * pv3_y - v3_y * pv3_x));
+        let n3_z_d1 = aw3_z_d1.scale(0.04267000000000001) - av3_y_d1.scale(0.16000000000000003)
+            + (w3_x_d1 * lw3_y - w3_y * lw3_x_d1 + (v3_x * pv3_y_d1 - v3_y_d1 * pv3_x));
+        let n3_z_d2 = aw3_z_d2.scale(0.04267000000000001) - av3_y_d2.scale(0.16000000000000003)
+            + (w3_x_d2 * lw3_y - neg_w3_x * lw3_y_d2 - w3_y * lw3_x_d2
+                + (v3_x_d2 * pv3_y + v3_x * pv3_y_d2 - (v3_y_d2 * pv3_x + v3_y * pv3_x_d2)));
+        let n3_z_d3 = aw3_z_d3.scale(0.04267000000000001)
+            + (w3_x_d3 * lw3_y - neg_w3_x * lw3_y_d3 - w3_y * lw3_x_d3
+                + (v3_x_d3 * pv3_y + v3_x * pv3_y_d3 - v3_y * pv3_x_d3));
+        let f3_x = av3_x.scale(0.8) + (w3_y * pv3_z - w3_z * pv3_y);
+        let f3_x_d1 = av3_x_d1.scale(0.8) - (w3_z_d1 * pv3_y + w3_z * pv3_y_d1);
+        let f3_x_d2 = av3_x_d2.scale(0.8) + (w3_y * pv3_z_d2 - (w3_z_d2 * pv3_y + w3_z * pv3_y_d2));
+        let f3_x_d3 = w3_y * pv3_x - (w3_z * pv3_y_d3 - neg_w3_x * pv3_y) - neg_av3_x_d3.scale(0.8);
+        let f3_y =
+            av3_y.scale(0.8) - aw3_z.scale(0.16000000000000003) + (w3_z * pv3_x + neg_w3_x * pv3_z);
+        let f3_y_d1 = av3_y_d1.scale(0.8) - aw3_z_d1.scale(0.16000000000000003)
+            + (w3_z_d1 * pv3_x - w3_x_d1 * pv3_z);
+        let f3_y_d2 = av3_y_d2.scale(0.8) - aw3_z_d2.scale(0.16000000000000003)
+            + (w3_z_d2 * pv3_x + w3_z * pv3_x_d2 - (w3_x_d2 * pv3_z - neg_w3_x * pv3_z_d2));
+        let f3_y_d3 = w3_z * pv3_x_d3
+            - neg_w3_x * pv3_x
+            - (w3_x_d3 * pv3_z - neg_w3_x * pv3_x)
+            - aw3_z_d3.scale(0.16000000000000003);
+        let f3_z = neg_av3_x_d3.scale(0.8) + aw3_y.scale(0.16000000000000003)
+            - (neg_w3_x * pv3_y + w3_y * pv3_x);
+        let f3_z_d1 = av3_z_d1.scale(0.8) + (w3_x_d1 * pv3_y - neg_w3_x * pv3_y_d1);
+        let f3_z_d2 =
+            av3_z_d2.scale(0.8) + (w3_x_d2 * pv3_y - neg_w3_x * pv3_y_d2 - w3_y * pv3_x_d2);
+        let f3_z_d3 =
+            av3_z_d3.scale(0.8) + (w3_x_d3 * pv3_y - neg_w3_x * pv3_y_d3 - w3_y * pv3_x_d3);
+        let rf3_x = c3 * f3_x + s3 * f3_z;
+        let rf3_x_d1 = c3 * f3_x_d1 + s3 * f3_z_d1;
+        let rf3_x_d2 = c3 * f3_x_d2 + s3 * f3_z_d2;
+        let rf3_x_d3 = c3 * f3_x_d3 - s3 * f3_x + (c3 * f3_z + s3 * f3_z_d3);
+        let rf3_z = c3 * f3_z - s3 * f3_x;
+        let rf3_z_d1 = c3 * f3_z_d1 - s3 * f3_x_d1;
+        let rf3_z_d2 = c3 * f3_z_d2 - s3 * f3_x_d2;
+        let rf3_z_d3 = c3 * f3_z_d3 - s3 * f3_z - (c3 * f3_x + s3 * f3_x_d3);
+        let n2_x = aw2_z.scale(0.0018) - neg_aw2_x.scale(0.0044)
+            + av2_y.scale(0.06)
+            + (w2_y * lw2_z - w2_z * lw2_y + (v2_x_d2 * pv2_y - v2_y * neg_pv2_z))
+            + (c4 * n4_x - s4 * n4_y)
+            + (c3 * n3_x + s3 * n3_z + f3_y.scale(0.08));
+        let n2_x_d1 = aw2_x_d1.scale(0.0044) + aw2_z_d1.scale(0.0018) - neg_av2_y_d1.scale(0.06)
+            + (w2_y * lw2_z_d1
+                + neg_w2_z_d1 * lw2_y
+                + (neg_v2_y_d1 * neg_pv2_z - v2_x_d2 * neg_pv2_y_d1))
+            + (c4 * n4_x_d1 - s4 * n4_y_d1)
+            + (c3 * n3_x_d1 + s3 * n3_z_d1 + f3_y_d1.scale(0.08));
+        let n2_x_d2 = aw2_x_d2.scale(0.0044)
+            + aw2_z_d2.scale(0.0018)
+            + (w2_y * lw2_z_d2
+                + (neg_w2_x * lw2_y + w2_z * neg_lw2_y_d2)
+                + (v2_y * pv2_z_d2 - (v2_x * pv2_y + v2_x_d2 * neg_pv2_y_d2)))
+            + (c4 * n4_x_d2 - s4 * n4_y_d2)
+            + (c3 * n3_x_d2 + s3 * n3_z_d2 + f3_y_d2.scale(0.08));
+        let n2_x_d3 = c3 * n3_x_d3 - s3 * n3_x + (c3 * n3_z + s3 * n3_z_d3) + f3_y_d3.scale(0.08);
+        let n2_x_d4 = c4 * n4_x_d4 - s4 * n4_x - (c4 * n4_y + s4 * n4_y_d4);
+        let n2_x_d5 = c4 * n4_x_d5 - s4 * n4_y_d5;
+        let n2_x_d6 = c4 * n4_x_d6 - s4 * n4_y_d6;
+        let n2_x_d7 = c4 * n4_x_d7 - s4 * n4_y_d7;
+        let n2_x_d8 = c4 * n4_x_d8 - s4 * n4_y_d8;
+        let n2_x_d9 = c4 * n4_x_d9 - s4 * n4_y_d9;
+        let n2_x_d10 = c4 * n4_x_d10 - s4 * n4_y_d10;
+        let n2_y = aw2_y.scale(0.00575) - (av2_x.scale(0.06) + av2_z.scale(0.045))
+            + (w2_z * lw2_x + neg_w2_x * lw2_z + (v2_x * neg_pv2_z - v2_x_d2 * pv2_x))
+            + (s4 * n4_x + c4 * n4_y - f4_z.scale(0.05))
+            + (n3_y - rf3_x.scale(0.08));
+        let n2_y_d1 = neg_av2_z_d1.scale(0.045) - av2_x_d1.scale(0.06)
+            + (w2_z * lw2_x_d1 - neg_w2_z_d1 * lw2_x - (w2_x_d1 * lw2_z - neg_w2_x * lw2_z_d1))
+            + (s4 * n4_x_d1 + c4 * n4_y_d1 - f4_z_d1.scale(0.05))
+            + (n3_y_d1 - rf3_x_d1.scale(0.08));
+        let n2_y_d2 = w2_z * lw2_x_d2 - neg_w2_x * lw2_x - (w2_x_d1 * lw2_z - neg_w2_x * lw2_z_d2)
+            + (v2_x * pv2_x - v2_x_d2 * pv2_x_d2 - (v2_x * pv2_z_d2 - v2_x_d2 * neg_pv2_z))
+            - (av2_x_d2.scale(0.06) + av2_x.scale(0.045))
+            + (s4 * n4_x_d2 + c4 * n4_y_d2 - f4_z_d2.scale(0.05))
+            + (n3_y_d2 - rf3_x_d2.scale(0.08));
+        let n2_y_d3 = n3_y_d3 - rf3_x_d3.scale(0.08);
+        let n2_y_d4 = c4 * n4_x + s4 * n4_x_d4 + (c4 * n4_y_d4 - s4 * n4_y) - f4_z_d4.scale(0.05);
+        let n2_y_d5 = s4 * n4_x_d5 + c4 * n4_y_d5 - rf5_z_d5.scale(0.05);
+        let n2_y_d6 = s4 * n4_x_d6 + c4 * n4_y_d6 - rf5_z_d6.scale(0.05);
+        let n2_y_d7 = s4 * n4_x_d7 + c4 * n4_y_d7 - rf5_z_d7.scale(0.05);
+        let n2_y_d8 = s4 * n4_x_d8 + c4 * n4_y_d8 - rf5_z_d8.scale(0.05);
+        let n2_y_d9 = s4 * n4_x_d9 + c4 * n4_y_d9 - rf5_z_d9.scale(0.05);
+        let n2_y_d10 = s4 * n4_x_d10 + c4 * n4_y_d10 - rf5_z_d10.scale(0.05);
+        let n2_z = aw2_z.scale(0.00285) - neg_aw2_x.scale(0.0018)
+            + av2_y.scale(0.045)
+            + (v2_x * pv2_y - v2_y * pv2_x - (neg_w2_x * lw2_y + w2_y * lw2_x))
+            + (n4_z + rf4_y.scale(0.05))
+            + (c3 * n3_z - s3 * n3_x);
+        let n2_z_d1 = aw2_x_d1.scale(0.0018) + aw2_z_d1.scale(0.00285) - neg_av2_y_d1.scale(0.045)
+            + (w2_x_d1 * lw2_y - w2_y * lw2_x_d1 + (neg_v2_y_d1 * pv2_x - v2_x * neg_pv2_y_d1))
+            + (n4_z_d1 + rf4_y_d1.scale(0.05))
+            + (c3 * n3_z_d1 - s3 * n3_x_d1);
+        let n2_z_d2 = aw2_x_d2.scale(0.0018)
+            + aw2_z_d2.scale(0.00285)
+            + (w2_x_d1 * lw2_y + neg_w2_x * neg_lw2_y_d2 - w2_y * lw2_x_d2
+                + (v2_x_d2 * pv2_y - v2_x * neg_pv2_y_d2 - v2_y * pv2_x_d2))
+            + (n4_z_d2 + rf4_y_d2.scale(0.05))
+            + (c3 * n3_z_d2 - s3 * n3_x_d2);
+        let n2_z_d3 = c3 * n3_z_d3 - s3 * n3_z - (c3 * n3_x + s3 * n3_x_d3);
+        let n2_z_d4 = n4_z_d4 + rf4_y_d4.scale(0.05);
+        let n2_z_d5 = n4_z_d5 + rf4_y_d5.scale(0.05);
+        let n2_z_d6 = n4_z_d6 + rf4_y_d6.scale(0.05);
+        let n2_z_d7 = n4_z_d7 + rf4_y_d7.scale(0.05);
+        let n2_z_d8 = n4_z_d8 + rf4_y_d8.scale(0.05);
+        let n2_z_d9 = n4_z_d9 + rf4_y_d9.scale(0.05);
+        let n2_z_d10 = n4_z_d10 + rf4_y_d10.scale(0.05);
+        let f2_x = av2_x.scale(1.5) - aw2_y.scale(0.06) - (w2_y * neg_pv2_z + w2_z * pv2_y)
+            + rf4_x
+            + rf3_x;
+        let f2_x_d1 =
+            av2_x_d1.scale(1.5) + (neg_w2_z_d1 * pv2_y + w2_z * neg_pv2_y_d1) + rf4_x_d1 + rf3_x_d1;
+        let f2_x_d2 = av2_x_d2.scale(1.5)
+            + (w2_y * pv2_z_d2 + (neg_w2_x * pv2_y + w2_z * neg_pv2_y_d2))
+            + rf4_x_d2
+            + rf3_x_d2;
+        let f2_y = av2_y.scale(1.5) - (neg_aw2_x.scale(0.06) - aw2_z.scale(0.045))
+            + (w2_z * pv2_x - neg_w2_x * neg_pv2_z)
+            + rf4_y
+            + f3_y;
+        let f2_y_d1 = aw2_x_d1.scale(0.06) + aw2_z_d1.scale(0.045) - neg_av2_y_d1.scale(1.5)
+            + (w2_x_d1 * neg_pv2_z - neg_w2_z_d1 * pv2_x)
+            + rf4_y_d1
+            + f3_y_d1;
+        let f2_y_d2 = aw2_x_d2.scale(0.06)
+            + aw2_z_d2.scale(0.045)
+            + (w2_z * pv2_x_d2 - neg_w2_x * pv2_x + (w2_x_d1 * neg_pv2_z + neg_w2_x * pv2_z_d2))
+            + rf4_y_d2
+            + f3_y_d2;
+        let f2_z = av2_z.scale(1.5) - aw2_y.scale(0.045) - (neg_w2_x * pv2_y + w2_y * pv2_x)
+            + f4_z
+            + rf3_z;
+        let f2_z_d1 = w2_x_d1 * pv2_y + neg_w2_x * neg_pv2_y_d1 - neg_av2_z_d1.scale(1.5)
+            + f4_z_d1
+            + rf3_z_d1;
+        let f2_z_d2 = av2_x.scale(1.5)
+            + (w2_x_d1 * pv2_y + neg_w2_x * neg_pv2_y_d2 - w2_y * pv2_x_d2)
+            + f4_z_d2
+            + rf3_z_d2;
+        let rf2_z = c2 * f2_z - s2 * f2_x;
+        let rf2_z_d1 = c2 * f2_z_d1 - s2 * f2_x_d1;
+        let rf2_z_d2 = c2 * f2_z_d2 - s2 * f2_z - (c2 * f2_x + s2 * f2_x_d2);
+        let rf2_z_d3 = c2 * rf3_z_d3 - s2 * rf3_x_d3;
+        let rf2_z_d4 = c2 * f4_z_d4 - s2 * rf4_x_d4;
+        let rf2_z_d5 = c2 * rf5_z_d5 - s2 * rf4_x_d5;
+        let rf2_z_d6 = c2 * rf5_z_d6 - s2 * rf4_x_d6;
+        let rf2_z_d7 = c2 * rf5_z_d7 - s2 * rf4_x_d7;
+        let rf2_z_d8 = c2 * rf5_z_d8 - s2 * rf4_x_d8;
+        let rf2_z_d9 = c2 * rf5_z_d9 - s2 * rf4_x_d9;
+        let rf2_z_d10 = c2 * rf5_z_d10 - s2 * rf4_x_d10;
+        let n1_x = qd1 * lw1_z - neg_w1_x_d1 * lw1_y - v1_y * neg_pv1_z - neg_aw1_x.scale(0.0006)
+            + (c2 * n2_x + s2 * n2_z);
+        let n1_x_d1 = aw1_x_d1.scale(0.0006)
+            + (neg_w1_x * lw1_y - qd1 * neg_lw1_z_d1)
+            + (c2 * n2_x_d1 + s2 * n2_z_d1);
+        let n1_x_d2 = c2 * n2_x_d2 - s2 * n2_x + (c2 * n2_z + s2 * n2_z_d2);
+        let n1_x_d3 = c2 * n2_x_d3 + s2 * n2_z_d3;
+        let n1_x_d4 = c2 * n2_x_d4 + s2 * n2_z_d4;
+        let n1_x_d5 = c2 * n2_x_d5 + s2 * n2_z_d5;
+        let n1_x_d6 = c2 * n2_x_d6 + s2 * n2_z_d6;
+        let n1_x_d7 = c2 * n2_x_d7 + s2 * n2_z_d7;
+        let n1_x_d8 = c2 * n2_x_d8 + s2 * n2_z_d8;
+        let n1_x_d9 = c2 * n2_x_d9 + s2 * n2_z_d9;
+        let n1_x_d10 = c2 * n2_x_d10 + s2 * n2_z_d10;
+        let n1_y = qdd1.scale(0.064) - neg_av1_x_d1.scale(0.24)
+            + (neg_w1_x * lw1_z - neg_w1_x_d1 * neg_lw1_x)
+            + (n2_y - rf2_z.scale(0.4));
+        let n1_y_d1 = neg_av1_x.scale(0.24)
+            + (neg_w1_x * neg_lw1_x
+                - neg_w1_x_d1 * neg_lw1_x_d1
+                - (neg_w1_x * neg_lw1_z_d1 - neg_w1_x_d1 * lw1_z))
+            + (n2_y_d1 - rf2_z_d1.scale(0.4));
+        let n1_y_d2 = n2_y_d2 - rf2_z_d2.scale(0.4);
+        let n1_y_d3 = n2_y_d3 - rf2_z_d3.scale(0.4);
+        let n1_y_d4 = n2_y_d4 - rf2_z_d4.scale(0.4);
+        let n1_y_d5 = n2_y_d5 - rf2_z_d5.scale(0.4);
+        let n1_y_d6 = n2_y_d6 - rf2_z_d6.scale(0.4);
+        let n1_y_d7 = n2_y_d7 - rf2_z_d7.scale(0.4);
+        let n1_y_d8 = n2_y_d8 - rf2_z_d8.scale(0.4);
+        let n1_y_d9 = n2_y_d9 - rf2_z_d9.scale(0.4);
+        let n1_y_d10 = n2_y_d10 - rf2_z_d10.scale(0.4);
+        let n1_z = aw1_z.scale(0.064)
+            + av1_y.scale(0.24)
+            + (qd1 * neg_lw1_x - neg_w1_x * lw1_y)
+            + (c2 * n2_z - s2 * n2_x + f2_y.scale(0.4));
+        let n1_z_d1 = qd1 * neg_lw1_x_d1 - neg_w1_x_d1 * lw1_y - neg_aw1_x.scale(0.064)
+            + (c2 * n2_z_d1 - s2 * n2_x_d1 + f2_y_d1.scale(0.4));
+        let n1_z_d2 = c2 * n2_z_d2 - s2 * n2_z - (c2 * n2_x + s2 * n2_x_d2) + f2_y_d2.scale(0.4);
+        let n1_z_d3 = c2 * n2_z_d3 - s2 * n2_x_d3 + f3_y_d3.scale(0.4);
+        let n1_z_d4 = c2 * n2_z_d4 - s2 * n2_x_d4 + rf4_y_d4.scale(0.4);
+        let n1_z_d5 = c2 * n2_z_d5 - s2 * n2_x_d5 + rf4_y_d5.scale(0.4);
+        let n1_z_d6 = c2 * n2_z_d6 - s2 * n2_x_d6 + rf4_y_d6.scale(0.4);
+        let n1_z_d7 = c2 * n2_z_d7 - s2 * n2_x_d7 + rf4_y_d7.scale(0.4);
+        let n1_z_d8 = c2 * n2_z_d8 - s2 * n2_x_d8 + rf4_y_d8.scale(0.4);
+        let n1_z_d9 = c2 * n2_z_d9 - s2 * n2_x_d9 + rf4_y_d9.scale(0.4);
+        let n1_z_d10 = c2 * n2_z_d10 - s2 * n2_x_d10 + rf4_y_d10.scale(0.4);
+        let f1_y = av1_y.scale(1.2) + aw1_z.scale(0.24) - neg_w1_x * neg_pv1_z + f2_y;
+        let f1_y_d1 = f2_y_d1 - (neg_aw1_x.scale(0.24) + neg_w1_x_d1 * neg_pv1_z);
+        let n0_z = qdd0.scale(0.0048) + (c1 * n1_z - s1 * n1_x + f1_y.scale(0.05));
+        let n0_z_d1 = c1 * n1_z_d1 - s1 * n1_z - (c1 * n1_x + s1 * n1_x_d1) + f1_y_d1.scale(0.05);
+        let n0_z_d2 = c1 * n1_z_d2 - s1 * n1_x_d2 + f2_y_d2.scale(0.05);
+        let n0_z_d3 = c1 * n1_z_d3 - s1 * n1_x_d3 + f3_y_d3.scale(0.05);
+        let n0_z_d4 = c1 * n1_z_d4 - s1 * n1_x_d4 + rf4_y_d4.scale(0.05);
+        let n0_z_d5 = c1 * n1_z_d5 - s1 * n1_x_d5 + rf4_y_d5.scale(0.05);
+        let n0_z_d6 = c1 * n1_z_d6 - s1 * n1_x_d6 + rf4_y_d6.scale(0.05);
+        let n0_z_d7 = c1 * n1_z_d7 - s1 * n1_x_d7 + rf4_y_d7.scale(0.05);
+        let n0_z_d8 = c1 * n1_z_d8 - s1 * n1_x_d8 + rf4_y_d8.scale(0.05);
+        let n0_z_d9 = c1 * n1_z_d9 - s1 * n1_x_d9 + rf4_y_d9.scale(0.05);
+        let n0_z_d10 = c1 * n1_z_d10 - s1 * n1_x_d10 + rf4_y_d10.scale(0.05);
+        tau[0].value = n0_z;
+        tau[0].deriv = [
+            S::zero(),
+            n0_z_d1,
+            n0_z_d2,
+            n0_z_d3,
+            n0_z_d4,
+            n0_z_d5,
+            n0_z_d6,
+            n0_z_d7,
+            n0_z_d8,
+            n0_z_d9,
+            n0_z_d10,
+        ];
+        tau[1].value = n1_y;
+        tau[1].deriv = [
+            S::zero(),
+            n1_y_d1,
+            n1_y_d2,
+            n1_y_d3,
+            n1_y_d4,
+            n1_y_d5,
+            n1_y_d6,
+            n1_y_d7,
+            n1_y_d8,
+            n1_y_d9,
+            n1_y_d10,
+        ];
+        tau[2].value = n2_y;
+        tau[2].deriv = [
+            S::zero(),
+            n2_y_d1,
+            n2_y_d2,
+            n2_y_d3,
+            n2_y_d4,
+            n2_y_d5,
+            n2_y_d6,
+            n2_y_d7,
+            n2_y_d8,
+            n2_y_d9,
+            n2_y_d10,
+        ];
+        tau[3].value = n3_y;
+        tau[3].deriv = [
+            S::zero(),
+            n3_y_d1,
+            n3_y_d2,
+            n3_y_d3,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        tau[4].value = n4_z;
+        tau[4].deriv = [
+            S::zero(),
+            n4_z_d1,
+            n4_z_d2,
+            S::zero(),
+            n4_z_d4,
+            n4_z_d5,
+            n4_z_d6,
+            n4_z_d7,
+            n4_z_d8,
+            n4_z_d9,
+            n4_z_d10,
+        ];
+        tau[5].value = n5_y;
+        tau[5].deriv = [
+            S::zero(),
+            n5_y_d1,
+            n5_y_d2,
+            S::zero(),
+            n5_y_d4,
+            n5_y_d5,
+            n5_y_d6,
+            n5_y_d7,
+            n5_y_d8,
+            n5_y_d9,
+            n5_y_d10,
+        ];
+        tau[6].value = n6_y;
+        tau[6].deriv = [
+            S::zero(),
+            n6_y_d1,
+            n6_y_d2,
+            S::zero(),
+            n6_y_d4,
+            n6_y_d5,
+            n6_y_d6,
+            n6_y_d7,
+            n6_y_d8,
+            n6_y_d9,
+            n6_y_d10,
+        ];
+        tau[7].value = n7_y;
+        tau[7].deriv = [
+            S::zero(),
+            n7_y_d1,
+            n7_y_d2,
+            S::zero(),
+            n7_y_d4,
+            n7_y_d5,
+            n7_y_d6,
+            n7_y_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        tau[8].value = n8_z;
+        tau[8].deriv = [
+            S::zero(),
+            n8_z_d1,
+            n8_z_d2,
+            S::zero(),
+            n8_z_d4,
+            n8_z_d5,
+            n8_z_d6,
+            S::zero(),
+            n8_z_d8,
+            n8_z_d9,
+            n8_z_d10,
+        ];
+        tau[9].value = n9_y;
+        tau[9].deriv = [
+            S::zero(),
+            n9_y_d1,
+            n9_y_d2,
+            S::zero(),
+            n9_y_d4,
+            n9_y_d5,
+            n9_y_d6,
+            S::zero(),
+            n9_y_d8,
+            n9_y_d9,
+            n9_y_d10,
+        ];
+        tau[10].value = n10_x;
+        tau[10].deriv = [
+            S::zero(),
+            n10_x_d1,
+            n10_x_d2,
+            S::zero(),
+            n10_x_d4,
+            n10_x_d5,
+            n10_x_d6,
+            S::zero(),
+            n10_x_d8,
+            n10_x_d9,
+            n10_x_d10,
+        ];
+    }
+
+    fn constraint_jacobian_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, 11>,
+        jacobian: &mut SMatrix<Dual<S, 11>, 4, 11>,
+    ) {
+        let q0 = q[0];
+        let q1 = q[1];
+        let q2 = q[2];
+        let q3 = q[3];
+        let q4 = q[4];
+        let q5 = q[5];
+        let q6 = q[6];
+        let q7 = q[7];
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        let (s3, c3) = q3.sin_cos();
+        let (s4, c4) = q4.sin_cos();
+        let (s5, c5) = q5.sin_cos();
+        let (s6, c6) = q6.sin_cos();
+        let (s7, c7) = q7.sin_cos();
+        let pos1_x = c0.scale(0.05);
+        let neg_pos1_x_d0 = s0.scale(0.05);
+        let rot1_00 = c0 * c1;
+        let neg_rot1_00_d0 = s0 * c1;
+        let neg_rot1_00_d1 = c0 * s1;
+        let neg_rot1_02_d0 = s0 * s1;
+        let pos2_x = pos1_x + rot1_00.scale(0.4);
+        let neg_pos2_x_d0 = neg_pos1_x_d0 + neg_rot1_00_d0.scale(0.4);
+        let neg_pos2_x_d1 = neg_rot1_00_d1.scale(0.4);
+        let neg_pos2_y_d1 = neg_rot1_02_d0.scale(0.4);
+        let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
+        let neg_pos2_z_d1 = c1.scale(0.4);
+        let rot2_00 = rot1_00 * c2 - neg_rot1_00_d1 * s2;
+        let rot2_00_d0 = neg_rot1_02_d0 * s2 - neg_rot1_00_d0 * c2;
+        let neg_rot2_00_d1 = neg_rot1_00_d1 * c2 + rot1_00 * s2;
+        let neg_rot2_00_d2 = rot1_00 * s2 + neg_rot1_00_d1 * c2;
+        let neg_rot2_02_d0 = neg_rot1_00_d0 * s2 + neg_rot1_02_d0 * c2;
+        let rot2_10 = neg_rot1_00_d0 * c2 - neg_rot1_02_d0 * s2;
+        let neg_rot2_10_d1 = neg_rot1_02_d0 * c2 + neg_rot1_00_d0 * s2;
+        let neg_rot2_20 = s1 * c2 + c1 * s2;
+        let rot2_20_d1 = s1 * s2 - c1 * c2;
+        let rot2_22 = c1 * c2 - s1 * s2;
+        let neg_rot2_22_d1 = c1 * s2 + s1 * c2;
+        let pos3_x = pos2_x - neg_rot2_00_d2.scale(0.08);
+        let pos3_x_d0 = neg_rot2_02_d0.scale(0.08) - neg_pos2_x_d0;
+        let neg_pos3_x_d1 = neg_pos2_x_d1 + rot2_00.scale(0.08);
+        let neg_pos3_x_d2 = rot2_00.scale(0.08);
+        let pos3_y = neg_pos2_x_d0 - neg_rot2_02_d0.scale(0.08);
+        let neg_pos3_y_d1 = neg_pos2_y_d1 + rot2_10.scale(0.08);
+        let neg_pos3_y_d2 = rot2_10.scale(0.08);
+        let pos3_z = pos2_z - rot2_22.scale(0.08);
+        let pos3_z_d1 = neg_rot2_22_d1.scale(0.08) - neg_pos2_z_d1;
+        let pos3_z_d2 = neg_rot2_20.scale(0.08);
+        let rot3_00 = rot2_00 * c3 - neg_rot2_00_d2 * s3;
+        let rot3_00_d0 = rot2_00_d0 * c3 + neg_rot2_02_d0 * s3;
+        let neg_rot3_00_d1 = neg_rot2_00_d1 * c3 + rot2_00 * s3;
+        let neg_rot3_00_d2 = neg_rot2_00_d2 * c3 + rot2_00 * s3;
+        let neg_rot3_00_d3 = rot2_00 * s3 + neg_rot2_00_d2 * c3;
+        let rot3_10 = rot2_10 * c3 - neg_rot2_02_d0 * s3;
+        let neg_rot3_10_d1 = neg_rot2_10_d1 * c3 + rot2_10 * s3;
+        let neg_rot3_10_d2 = neg_rot2_02_d0 * c3 + rot2_10 * s3;
+        let neg_rot3_10_d3 = rot2_10 * s3 + neg_rot2_02_d0 * c3;
+        let neg_rot3_20 = neg_rot2_20 * c3 + rot2_22 * s3;
+        let rot3_20_d1 = rot2_20_d1 * c3 + neg_rot2_22_d1 * s3;
+        let rot3_20_d2 = rot2_20_d1 * c3 + neg_rot2_20 * s3;
+        let rot3_20_d3 = neg_rot2_20 * s3 - rot2_22 * c3;
+        let pos4_x = pos2_x + rot2_00.scale(0.05);
+        let pos4_x_d0 = rot2_00_d0.scale(0.05) - neg_pos2_x_d0;
+        let neg_pos4_x_d1 = neg_pos2_x_d1 + neg_rot2_00_d1.scale(0.05);
+        let neg_pos4_x_d2 = neg_rot2_00_d2.scale(0.05);
+        let pos4_y = neg_pos2_x_d0 + rot2_10.scale(0.05);
+        let neg_pos4_y_d1 = neg_pos2_y_d1 + neg_rot2_10_d1.scale(0.05);
+        let neg_pos4_y_d2 = neg_rot2_02_d0.scale(0.05);
+        let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
+        let pos4_z_d1 = rot2_20_d1.scale(0.05) - neg_pos2_z_d1;
+        let pos4_z_d2 = rot2_20_d1.scale(0.05);
+        let rot4_00 = rot2_00 * c4 - s0 * s4;
+        let rot4_00_d0 = rot2_00_d0 * c4 - c0 * s4;
+        let neg_rot4_00_d1 = neg_rot2_00_d1 * c4;
+        let neg_rot4_00_d2 = neg_rot2_00_d2 * c4;
+        let neg_rot4_00_d4 = rot2_00 * s4 + s0 * c4;
+        let neg_rot4_01_d0 = rot2_00_d0 * s4 + c0 * c4;
+        let rot4_01_d1 = neg_rot2_00_d1 * s4;
+        let rot4_01_d2 = neg_rot2_00_d2 * s4;
+        let rot4_01_d4 = s0 * s4 - rot2_00 * c4;
+        let rot4_10 = rot2_10 * c4 + c0 * s4;
+        let neg_rot4_10_d1 = neg_rot2_10_d1 * c4;
+        let neg_rot4_10_d2 = neg_rot2_02_d0 * c4;
+        let rot4_10_d4 = c0 * c4 - rot2_10 * s4;
+        let rot4_11_d1 = neg_rot2_10_d1 * s4;
+        let rot4_11_d2 = neg_rot2_02_d0 * s4;
+        let neg_rot4_20 = neg_rot2_20 * c4;
+        let rot4_20_d1 = rot2_20_d1 * c4;
+        let rot4_20_d4 = neg_rot2_20 * s4;
+        let neg_rot4_21_d1 = rot2_20_d1 * s4;
+        let pos5_x = pos4_x + (rot4_00.scale(0.03) - neg_rot2_00_d2.scale(0.04));
+        let pos5_x_d0 = pos4_x_d0 + (rot4_00_d0.scale(0.03) + neg_rot2_02_d0.scale(0.04));
+        let neg_pos5_x_d1 = neg_pos4_x_d1 + (neg_rot4_00_d1.scale(0.03) + rot2_00.scale(0.04));
+        let neg_pos5_x_d2 = neg_pos4_x_d2 + (neg_rot4_00_d2.scale(0.03) + rot2_00.scale(0.04));
+        let neg_pos5_x_d4 = neg_rot4_00_d4.scale(0.03);
+        let pos5_y = pos4_y + (rot4_10.scale(0.03) - neg_rot2_02_d0.scale(0.04));
+        let neg_pos5_y_d1 = neg_pos4_y_d1 + (neg_rot4_10_d1.scale(0.03) + rot2_10.scale(0.04));
+        let neg_pos5_y_d2 = neg_pos4_y_d2 + (neg_rot4_10_d2.scale(0.03) + rot2_10.scale(0.04));
+        let pos5_y_d4 = rot4_10_d4.scale(0.03);
+        let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
+        let pos5_z_d1 = pos4_z_d1 + (rot4_20_d1.scale(0.03) + neg_rot2_22_d1.scale(0.04));
+        let pos5_z_d2 = pos4_z_d2 + (rot4_20_d1.scale(0.03) + neg_rot2_20.scale(0.04));
+        let pos5_z_d4 = rot4_20_d4.scale(0.03);
+        let rot5_00 = rot4_00 * c5 - neg_rot2_00_d2 * s5;
+        let rot5_00_d0 = rot4_00_d0 * c5 + neg_rot2_02_d0 * s5;
+        let neg_rot5_00_d1 = neg_rot4_00_d1 * c5 + rot2_00 * s5;
+        let neg_rot5_00_d2 = neg_rot4_00_d2 * c5 + rot2_00 * s5;
+        let neg_rot5_00_d4 = neg_rot4_00_d4 * c5;
+        let neg_rot5_00_d5 = rot4_00 * s5 + neg_rot2_00_d2 * c5;
+        let rot5_02_d0 = rot4_00_d0 * s5 - neg_rot2_02_d0 * c5;
+        let rot5_02_d1 = rot2_00 * c5 - neg_rot4_00_d1 * s5;
+        let rot5_02_d2 = rot2_00 * c5 - neg_rot4_00_d2 * s5;
+        let neg_rot5_02_d4 = neg_rot4_00_d4 * s5;
+        let rot5_10 = rot4_10 * c5 - neg_rot2_02_d0 * s5;
+        let neg_rot5_10_d1 = neg_rot4_10_d1 * c5 + rot2_10 * s5;
+        let neg_rot5_10_d2 = neg_rot4_10_d2 * c5 + rot2_10 * s5;
+        let rot5_10_d4 = rot4_10_d4 * c5;
+        let neg_rot5_10_d5 = rot4_10 * s5 + neg_rot2_02_d0 * c5;
+        let rot5_12_d1 = rot2_10 * c5 - neg_rot4_10_d1 * s5;
+        let rot5_12_d2 = rot2_10 * c5 - neg_rot4_10_d2 * s5;
+        let rot5_12_d4 = rot4_10_d4 * s5;
+        let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
+        let rot5_20_d1 = rot4_20_d1 * c5 + neg_rot2_22_d1 * s5;
+        let rot5_20_d2 = rot4_20_d1 * c5 + neg_rot2_20 * s5;
+        let rot5_20_d4 = rot4_20_d4 * c5;
+        let rot5_20_d5 = neg_rot4_20 * s5 - rot2_22 * c5;
+        let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
+        let rot5_22_d1 = rot4_20_d1 * s5 - neg_rot2_22_d1 * c5;
+        let rot5_22_d2 = rot4_20_d1 * s5 - neg_rot2_20 * c5;
+        let rot5_22_d4 = rot4_20_d4 * s5;
+        let pos6_x = pos5_x + rot5_00.scale(0.16);
+        let pos6_x_d0 = pos5_x_d0 + rot5_00_d0.scale(0.16);
+        let neg_pos6_x_d1 = neg_pos5_x_d1 + neg_rot5_00_d1.scale(0.16);
+        let neg_pos6_x_d2 = neg_pos5_x_d2 + neg_rot5_00_d2.scale(0.16);
+        let neg_pos6_x_d4 = neg_pos5_x_d4 + neg_rot5_00_d4.scale(0.16);
+        let neg_pos6_x_d5 = neg_rot5_00_d5.scale(0.16);
+        let pos6_y = pos5_y + rot5_10.scale(0.16);
+        let neg_pos6_y_d1 = neg_pos5_y_d1 + neg_rot5_10_d1.scale(0.16);
+        let neg_pos6_y_d2 = neg_pos5_y_d2 + neg_rot5_10_d2.scale(0.16);
+        let pos6_y_d4 = pos5_y_d4 + rot5_10_d4.scale(0.16);
+        let neg_pos6_y_d5 = neg_rot5_10_d5.scale(0.16);
+        let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
+        let pos6_z_d1 = pos5_z_d1 + rot5_20_d1.scale(0.16);
+        let pos6_z_d2 = pos5_z_d2 + rot5_20_d2.scale(0.16);
+        let pos6_z_d4 = pos5_z_d4 + rot5_20_d4.scale(0.16);
+        let pos6_z_d5 = rot5_20_d5.scale(0.16);
+        let rot6_00 = rot5_00 * c6 - neg_rot5_00_d5 * s6;
+        let rot6_00_d0 = rot5_00_d0 * c6 - rot5_02_d0 * s6;
+        let neg_rot6_00_d1 = neg_rot5_00_d1 * c6 + rot5_02_d1 * s6;
+        let neg_rot6_00_d2 = neg_rot5_00_d2 * c6 + rot5_02_d2 * s6;
+        let rot6_00_d4 = neg_rot5_02_d4 * s6 - neg_rot5_00_d4 * c6;
+        let neg_rot6_00_d5 = neg_rot5_00_d5 * c6 + rot5_00 * s6;
+        let neg_rot6_00_d6 = rot5_00 * s6 + neg_rot5_00_d5 * c6;
+        let rot6_02_d0 = rot5_00_d0 * s6 + rot5_02_d0 * c6;
+        let rot6_02_d1 = rot5_02_d1 * c6 - neg_rot5_00_d1 * s6;
+        let rot6_02_d2 = rot5_02_d2 * c6 - neg_rot5_00_d2 * s6;
+        let neg_rot6_02_d4 = neg_rot5_00_d4 * s6 + neg_rot5_02_d4 * c6;
+        let rot6_10 = rot5_10 * c6 - neg_rot5_10_d5 * s6;
+        let neg_rot6_10_d1 = neg_rot5_10_d1 * c6 + rot5_12_d1 * s6;
+        let neg_rot6_10_d2 = neg_rot5_10_d2 * c6 + rot5_12_d2 * s6;
+        let rot6_10_d4 = rot5_10_d4 * c6 - rot5_12_d4 * s6;
+        let neg_rot6_10_d5 = neg_rot5_10_d5 * c6 + rot5_10 * s6;
+        let neg_rot6_10_d6 = rot5_10 * s6 + neg_rot5_10_d5 * c6;
+        let rot6_12_d1 = rot5_12_d1 * c6 - neg_rot5_10_d1 * s6;
+        let rot6_12_d2 = rot5_12_d2 * c6 - neg_rot5_10_d2 * s6;
+        let rot6_12_d4 = rot5_10_d4 * s6 + rot5_12_d4 * c6;
+        let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
+        let rot6_20_d1 = rot5_20_d1 * c6 - rot5_22_d1 * s6;
+        let rot6_20_d2 = rot5_20_d2 * c6 - rot5_22_d2 * s6;
+        let rot6_20_d4 = rot5_20_d4 * c6 - rot5_22_d4 * s6;
+        let rot6_20_d5 = rot5_20_d5 * c6 + neg_rot5_20 * s6;
+        let rot6_20_d6 = neg_rot5_20 * s6 - rot5_22 * c6;
+        let rot6_22 = rot5_22 * c6 - neg_rot5_20 * s6;
+        let rot6_22_d1 = rot5_20_d1 * s6 + rot5_22_d1 * c6;
+        let rot6_22_d2 = rot5_20_d2 * s6 + rot5_22_d2 * c6;
+        let rot6_22_d4 = rot5_20_d4 * s6 + rot5_22_d4 * c6;
+        let rot6_22_d5 = rot5_20_d5 * s6 - neg_rot5_20 * c6;
+        let pos7_x = pos6_x - neg_rot6_00_d6.scale(0.06);
+        let pos7_x_d0 = pos6_x_d0 - rot6_02_d0.scale(0.06);
+        let neg_pos7_x_d1 = neg_pos6_x_d1 + rot6_02_d1.scale(0.06);
+        let neg_pos7_x_d2 = neg_pos6_x_d2 + rot6_02_d2.scale(0.06);
+        let pos7_x_d4 = neg_rot6_02_d4.scale(0.06) - neg_pos6_x_d4;
+        let neg_pos7_x_d5 = neg_pos6_x_d5 + rot6_00.scale(0.06);
+        let neg_pos7_x_d6 = rot6_00.scale(0.06);
+        let pos7_y = pos6_y - neg_rot6_10_d6.scale(0.06);
+        let neg_pos7_y_d1 = neg_pos6_y_d1 + rot6_12_d1.scale(0.06);
+        let neg_pos7_y_d2 = neg_pos6_y_d2 + rot6_12_d2.scale(0.06);
+        let pos7_y_d4 = pos6_y_d4 - rot6_12_d4.scale(0.06);
+        let neg_pos7_y_d5 = neg_pos6_y_d5 + rot6_10.scale(0.06);
+        let neg_pos7_y_d6 = rot6_10.scale(0.06);
+        let pos7_z = pos6_z - rot6_22.scale(0.06);
+        let pos7_z_d1 = pos6_z_d1 - rot6_22_d1.scale(0.06);
+        let pos7_z_d2 = pos6_z_d2 - rot6_22_d2.scale(0.06);
+        let pos7_z_d4 = pos6_z_d4 - rot6_22_d4.scale(0.06);
+        let pos7_z_d5 = pos6_z_d5 - rot6_22_d5.scale(0.06);
+        let pos7_z_d6 = neg_rot6_20.scale(0.06);
+        let rot7_00 = rot6_00 * c7 - neg_rot6_00_d6 * s7;
+        let rot7_00_d0 = rot6_00_d0 * c7 - rot6_02_d0 * s7;
+        let neg_rot7_00_d1 = neg_rot6_00_d1 * c7 + rot6_02_d1 * s7;
+        let neg_rot7_00_d2 = neg_rot6_00_d2 * c7 + rot6_02_d2 * s7;
+        let rot7_00_d4 = rot6_00_d4 * c7 + neg_rot6_02_d4 * s7;
+        let neg_rot7_00_d5 = neg_rot6_00_d5 * c7 + rot6_00 * s7;
+        let neg_rot7_00_d6 = neg_rot6_00_d6 * c7 + rot6_00 * s7;
+        let neg_rot7_00_d7 = rot6_00 * s7 + neg_rot6_00_d6 * c7;
+        let rot7_10 = rot6_10 * c7 - neg_rot6_10_d6 * s7;
+        let neg_rot7_10_d1 = neg_rot6_10_d1 * c7 + rot6_12_d1 * s7;
+        let neg_rot7_10_d2 = neg_rot6_10_d2 * c7 + rot6_12_d2 * s7;
+        let rot7_10_d4 = rot6_10_d4 * c7 - rot6_12_d4 * s7;
+        let neg_rot7_10_d5 = neg_rot6_10_d5 * c7 + rot6_10 * s7;
+        let neg_rot7_10_d6 = neg_rot6_10_d6 * c7 + rot6_10 * s7;
+        let neg_rot7_10_d7 = rot6_10 * s7 + neg_rot6_10_d6 * c7;
+        let neg_rot7_20 = neg_rot6_20 * c7 + rot6_22 * s7;
+        let rot7_20_d1 = rot6_20_d1 * c7 - rot6_22_d1 * s7;
+        let rot7_20_d2 = rot6_20_d2 * c7 - rot6_22_d2 * s7;
+        let rot7_20_d4 = rot6_20_d4 * c7 - rot6_22_d4 * s7;
+        let rot7_20_d5 = rot6_20_d5 * c7 - rot6_22_d5 * s7;
+        let rot7_20_d6 = rot6_20_d6 * c7 + neg_rot6_20 * s7;
+        let rot7_20_d7 = neg_rot6_20 * s7 - rot6_22 * c7;
+        let loop0_a_x = pos3_x - rot3_00.scale(0.4);
+        let loop0_a_x_d0 = pos3_x_d0 - rot3_00_d0.scale(0.4);
+        let loop0_a_x_d1 = neg_rot3_00_d1.scale(0.4) - neg_pos3_x_d1;
+        let loop0_a_x_d2 = neg_rot3_00_d2.scale(0.4) - neg_pos3_x_d2;
+        let loop0_a_x_d3 = neg_rot3_00_d3.scale(0.4);
+        let loop0_a_y = pos3_y - rot3_10.scale(0.4);
+        let loop0_a_y_d1 = neg_rot3_10_d1.scale(0.4) - neg_pos3_y_d1;
+        let loop0_a_y_d2 = neg_rot3_10_d2.scale(0.4) - neg_pos3_y_d2;
+        let loop0_a_y_d3 = neg_rot3_10_d3.scale(0.4);
+        let loop0_a_z = pos3_z + neg_rot3_20.scale(0.4);
+        let loop0_a_z_d1 = pos3_z_d1 - rot3_20_d1.scale(0.4);
+        let loop0_a_z_d2 = pos3_z_d2 - rot3_20_d2.scale(0.4);
+        let neg_loop0_a_z_d3 = rot3_20_d3.scale(0.4);
+        let loop0_ja_col1_x = c0 * (loop0_a_z + S::from_f64(0.1));
+        let neg_loop0_ja_col1_x_d0 = s0 * (loop0_a_z + S::from_f64(0.1));
+        let loop0_ja_col1_x_d1 = c0 * loop0_a_z_d1;
+        let loop0_ja_col1_x_d2 = c0 * loop0_a_z_d2;
+        let neg_loop0_ja_col1_x_d3 = c0 * neg_loop0_a_z_d3;
+        let loop0_ja_col1_y_d1 = s0 * loop0_a_z_d1;
+        let loop0_ja_col1_y_d2 = s0 * loop0_a_z_d2;
+        let neg_loop0_ja_col1_y_d3 = s0 * neg_loop0_a_z_d3;
+        let neg_loop0_ja_col1_z = s0 * (loop0_a_y - neg_pos1_x_d0) + c0 * (loop0_a_x - pos1_x);
+        let neg_loop0_ja_col1_z_d0 = c0 * (loop0_a_y - neg_pos1_x_d0)
+            + s0 * (loop0_a_x - pos1_x)
+            + (c0 * (loop0_a_x_d0 + neg_pos1_x_d0) - s0 * (loop0_a_x - pos1_x));
+        let neg_loop0_ja_col1_z_d1 = s0 * loop0_a_y_d1 + c0 * loop0_a_x_d1;
+        let neg_loop0_ja_col1_z_d2 = s0 * loop0_a_y_d2 + c0 * loop0_a_x_d2;
+        let neg_loop0_ja_col1_z_d3 = s0 * loop0_a_y_d3 + c0 * loop0_a_x_d3;
+        let loop0_ja_col2_x = c0 * (loop0_a_z - pos2_z);
+        let neg_loop0_ja_col2_x_d0 = s0 * (loop0_a_z - pos2_z);
+        let loop0_ja_col2_x_d1 = c0 * (loop0_a_z_d1 + neg_pos2_z_d1);
+        let loop0_ja_col2_y_d1 = s0 * (loop0_a_z_d1 + neg_pos2_z_d1);
+        let neg_loop0_ja_col2_z = s0 * (loop0_a_y - neg_pos2_x_d0) + c0 * (loop0_a_x - pos2_x);
+        let neg_loop0_ja_col2_z_d0 = c0 * (loop0_a_y - neg_pos2_x_d0)
+            + s0 * (loop0_a_x - pos2_x)
+            + (c0 * (loop0_a_x_d0 + neg_pos2_x_d0) - s0 * (loop0_a_x - pos2_x));
+        let neg_loop0_ja_col2_z_d1 =
+            s0 * (loop0_a_y_d1 + neg_pos2_y_d1) + c0 * (loop0_a_x_d1 + neg_pos2_x_d1);
+        let loop0_ja_col3_x = c0 * (loop0_a_z - pos3_z);
+        let neg_loop0_ja_col3_x_d0 = s0 * (loop0_a_z - pos3_z);
+        let loop0_ja_col3_x_d1 = c0 * (loop0_a_z_d1 - pos3_z_d1);
+        let loop0_ja_col3_x_d2 = c0 * (loop0_a_z_d2 - pos3_z_d2);
+        let loop0_ja_col3_y_d1 = s0 * (loop0_a_z_d1 - pos3_z_d1);
+        let loop0_ja_col3_y_d2 = s0 * (loop0_a_z_d2 - pos3_z_d2);
+        let neg_loop0_ja_col3_z = s0 * (loop0_a_y - pos3_y) + c0 * (loop0_a_x - pos3_x);
+        let neg_loop0_ja_col3_z_d0 = c0 * (loop0_a_y - pos3_y)
+            + s0 * (loop0_a_x - pos3_x)
+            + (c0 * (loop0_a_x_d0 - pos3_x_d0) - s0 * (loop0_a_x - pos3_x));
+        let neg_loop0_ja_col3_z_d1 =
+            s0 * (loop0_a_y_d1 + neg_pos3_y_d1) + c0 * (loop0_a_x_d1 + neg_pos3_x_d1);
+        let neg_loop0_ja_col3_z_d2 =
+            s0 * (loop0_a_y_d2 + neg_pos3_y_d2) + c0 * (loop0_a_x_d2 + neg_pos3_x_d2);
+        jacobian[(0, 0)].value = S::zero();
+        jacobian[(0, 0)].deriv = [S::zero(); 11];
+        jacobian[(1, 0)].value = S::zero();
+        jacobian[(1, 0)].deriv = [S::zero(); 11];
+        jacobian[(0, 1)].value = c0 * loop0_ja_col1_x + s0 * neg_loop0_ja_col1_x_d0;
+        jacobian[(0, 1)].deriv = [
+            c0 * neg_loop0_ja_col1_x_d0 + s0 * loop0_ja_col1_x
+                - (s0 * loop0_ja_col1_x + c0 * neg_loop0_ja_col1_x_d0),
+            c0 * loop0_ja_col1_x_d1 + s0 * loop0_ja_col1_y_d1,
+            c0 * loop0_ja_col1_x_d2 + s0 * loop0_ja_col1_y_d2,
+            -(c0 * neg_loop0_ja_col1_x_d3 + s0 * neg_loop0_ja_col1_y_d3),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(1, 1)].value = -neg_loop0_ja_col1_z;
+        jacobian[(1, 1)].deriv = [
+            -neg_loop0_ja_col1_z_d0,
+            -neg_loop0_ja_col1_z_d1,
+            -neg_loop0_ja_col1_z_d2,
+            -neg_loop0_ja_col1_z_d3,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(0, 2)].value = c0 * loop0_ja_col2_x + s0 * neg_loop0_ja_col2_x_d0;
+        jacobian[(0, 2)].deriv = [
+            c0 * neg_loop0_ja_col2_x_d0 + s0 * loop0_ja_col2_x
+                - (s0 * loop0_ja_col2_x + c0 * neg_loop0_ja_col2_x_d0),
+            c0 * loop0_ja_col2_x_d1 + s0 * loop0_ja_col2_y_d1,
+            c0 * loop0_ja_col1_x_d2 + s0 * loop0_ja_col1_y_d2,
+            -(c0 * neg_loop0_ja_col1_x_d3 + s0 * neg_loop0_ja_col1_y_d3),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(1, 2)].value = -neg_loop0_ja_col2_z;
+        jacobian[(1, 2)].deriv = [
+            -neg_loop0_ja_col2_z_d0,
+            -neg_loop0_ja_col2_z_d1,
+            -neg_loop0_ja_col1_z_d2,
+            -neg_loop0_ja_col1_z_d3,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(0, 3)].value = c0 * loop0_ja_col3_x + s0 * neg_loop0_ja_col3_x_d0;
+        jacobian[(0, 3)].deriv = [
+            c0 * neg_loop0_ja_col3_x_d0 + s0 * loop0_ja_col3_x
+                - (s0 * loop0_ja_col3_x + c0 * neg_loop0_ja_col3_x_d0),
+            c0 * loop0_ja_col3_x_d1 + s0 * loop0_ja_col3_y_d1,
+            c0 * loop0_ja_col3_x_d2 + s0 * loop0_ja_col3_y_d2,
+            -(c0 * neg_loop0_ja_col1_x_d3 + s0 * neg_loop0_ja_col1_y_d3),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(1, 3)].value = -neg_loop0_ja_col3_z;
+        jacobian[(1, 3)].deriv = [
+            -neg_loop0_ja_col3_z_d0,
+            -neg_loop0_ja_col3_z_d1,
+            -neg_loop0_ja_col3_z_d2,
+            -neg_loop0_ja_col1_z_d3,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(0, 4)].value = S::zero();
+        jacobian[(0, 4)].deriv = [S::zero(); 11];
+        jacobian[(1, 4)].value = S::zero();
+        jacobian[(1, 4)].deriv = [S::zero(); 11];
+        jacobian[(0, 5)].value = S::zero();
+        jacobian[(0, 5)].deriv = [S::zero(); 11];
+        jacobian[(1, 5)].value = S::zero();
+        jacobian[(1, 5)].deriv = [S::zero(); 11];
+        jacobian[(0, 6)].value = S::zero();
+        jacobian[(0, 6)].deriv = [S::zero(); 11];
+        jacobian[(1, 6)].value = S::zero();
+        jacobian[(1, 6)].deriv = [S::zero(); 11];
+        jacobian[(0, 7)].value = S::zero();
+        jacobian[(0, 7)].deriv = [S::zero(); 11];
+        jacobian[(1, 7)].value = S::zero();
+        jacobian[(1, 7)].deriv = [S::zero(); 11];
+        jacobian[(0, 8)].value = S::zero();
+        jacobian[(0, 8)].deriv = [S::zero(); 11];
+        jacobian[(1, 8)].value = S::zero();
+        jacobian[(1, 8)].deriv = [S::zero(); 11];
+        jacobian[(0, 9)].value = S::zero();
+        jacobian[(0, 9)].deriv = [S::zero(); 11];
+        jacobian[(1, 9)].value = S::zero();
+        jacobian[(1, 9)].deriv = [S::zero(); 11];
+        jacobian[(0, 10)].value = S::zero();
+        jacobian[(0, 10)].deriv = [S::zero(); 11];
+        jacobian[(1, 10)].value = S::zero();
+        jacobian[(1, 10)].deriv = [S::zero(); 11];
+        let loop1_a_x = pos7_x - rot7_00.scale(0.16);
+        let loop1_a_x_d0 = pos7_x_d0 - rot7_00_d0.scale(0.16);
+        let loop1_a_x_d1 = neg_rot7_00_d1.scale(0.16) - neg_pos7_x_d1;
+        let loop1_a_x_d2 = neg_rot7_00_d2.scale(0.16) - neg_pos7_x_d2;
+        let loop1_a_x_d4 = pos7_x_d4 - rot7_00_d4.scale(0.16);
+        let loop1_a_x_d5 = neg_rot7_00_d5.scale(0.16) - neg_pos7_x_d5;
+        let loop1_a_x_d6 = neg_rot7_00_d6.scale(0.16) - neg_pos7_x_d6;
+        let loop1_a_x_d7 = neg_rot7_00_d7.scale(0.16);
+        let loop1_a_y = pos7_y - rot7_10.scale(0.16);
+        let loop1_a_y_d1 = neg_rot7_10_d1.scale(0.16) - neg_pos7_y_d1;
+        let loop1_a_y_d2 = neg_rot7_10_d2.scale(0.16) - neg_pos7_y_d2;
+        let loop1_a_y_d4 = pos7_y_d4 - rot7_10_d4.scale(0.16);
+        let loop1_a_y_d5 = neg_rot7_10_d5.scale(0.16) - neg_pos7_y_d5;
+        let loop1_a_y_d6 = neg_rot7_10_d6.scale(0.16) - neg_pos7_y_d6;
+        let loop1_a_y_d7 = neg_rot7_10_d7.scale(0.16);
+        let loop1_a_z = pos7_z + neg_rot7_20.scale(0.16);
+        let loop1_a_z_d1 = pos7_z_d1 - rot7_20_d1.scale(0.16);
+        let loop1_a_z_d2 = pos7_z_d2 - rot7_20_d2.scale(0.16);
+        let loop1_a_z_d4 = pos7_z_d4 - rot7_20_d4.scale(0.16);
+        let loop1_a_z_d5 = pos7_z_d5 - rot7_20_d5.scale(0.16);
+        let loop1_a_z_d6 = pos7_z_d6 - rot7_20_d6.scale(0.16);
+        let neg_loop1_a_z_d7 = rot7_20_d7.scale(0.16);
+        let loop1_ja_col5_x = rot4_10_d4 * (loop1_a_z - pos5_z) - rot4_20_d4 * (loop1_a_y - pos5_y);
+        let neg_loop1_ja_col5_x_d0 =
+            neg_rot4_00_d4 * (loop1_a_z - pos5_z) + rot4_20_d4 * (loop1_a_x - pos5_x);
+        let loop1_ja_col5_x_d1 = rot4_11_d1 * (loop1_a_z - pos5_z)
+            + rot4_10_d4 * (loop1_a_z_d1 - pos5_z_d1)
+            - (rot4_20_d4 * (loop1_a_y_d1 + neg_pos5_y_d1) - neg_rot4_21_d1 * (loop1_a_y - pos5_y));
+        let loop1_ja_col5_x_d2 = rot4_11_d2 * (loop1_a_z - pos5_z)
+            + rot4_10_d4 * (loop1_a_z_d2 - pos5_z_d2)
+            - (rot4_20_d4 * (loop1_a_y_d2 + neg_pos5_y_d2) - neg_rot4_21_d1 * (loop1_a_y - pos5_y));
+        let loop1_ja_col5_x_d4 = rot4_10_d4 * (loop1_a_z_d4 - pos5_z_d4)
+            - rot4_10 * (loop1_a_z - pos5_z)
+            - (neg_rot4_20 * (loop1_a_y - pos5_y) + rot4_20_d4 * (loop1_a_y_d4 - pos5_y_d4));
+        let loop1_ja_col5_x_d5 = rot4_10_d4 * loop1_a_z_d5 - rot4_20_d4 * loop1_a_y_d5;
+        let loop1_ja_col5_x_d6 = rot4_10_d4 * loop1_a_z_d6 - rot4_20_d4 * loop1_a_y_d6;
+        let neg_loop1_ja_col5_x_d7 = rot4_10_d4 * neg_loop1_a_z_d7 + rot4_20_d4 * loop1_a_y_d7;
+        let loop1_ja_col5_y =
+            rot4_20_d4 * (loop1_a_x - pos5_x) + neg_rot4_00_d4 * (loop1_a_z - pos5_z);
+        let loop1_ja_col5_y_d0 =
+            rot4_20_d4 * (loop1_a_x_d0 - pos5_x_d0) + neg_rot4_01_d0 * (loop1_a_z - pos5_z);
+        let loop1_ja_col5_y_d1 = rot4_20_d4 * (loop1_a_x_d1 + neg_pos5_x_d1)
+            - neg_rot4_21_d1 * (loop1_a_x - pos5_x)
+            - (rot4_01_d1 * (loop1_a_z - pos5_z) - neg_rot4_00_d4 * (loop1_a_z_d1 - pos5_z_d1));
+        let loop1_ja_col5_y_d2 = rot4_20_d4 * (loop1_a_x_d2 + neg_pos5_x_d2)
+            - neg_rot4_21_d1 * (loop1_a_x - pos5_x)
+            - (rot4_01_d2 * (loop1_a_z - pos5_z) - neg_rot4_00_d4 * (loop1_a_z_d2 - pos5_z_d2));
+        let loop1_ja_col5_y_d4 = neg_rot4_20 * (loop1_a_x - pos5_x)
+            + rot4_20_d4 * (loop1_a_x_d4 + neg_pos5_x_d4)
+            - (rot4_01_d4 * (loop1_a_z - pos5_z) - neg_rot4_00_d4 * (loop1_a_z_d4 - pos5_z_d4));
+        let loop1_ja_col5_y_d5 = rot4_20_d4 * loop1_a_x_d5 + neg_rot4_00_d4 * loop1_a_z_d5;
+        let loop1_ja_col5_y_d6 = rot4_20_d4 * loop1_a_x_d6 + neg_rot4_00_d4 * loop1_a_z_d6;
+        let loop1_ja_col5_y_d7 = rot4_20_d4 * loop1_a_x_d7 - neg_rot4_00_d4 * neg_loop1_a_z_d7;
+        let neg_loop1_ja_col5_z =
+            neg_rot4_00_d4 * (loop1_a_y - pos5_y) + rot4_10_d4 * (loop1_a_x - pos5_x);
+        let neg_loop1_ja_col5_z_d0 = neg_rot4_01_d0 * (loop1_a_y - pos5_y)
+            + neg_rot4_00_d4 * (loop1_a_x - pos5_x)
+            + (rot4_10_d4 * (loop1_a_x_d0 - pos5_x_d0) - neg_rot4_00_d4 * (loop1_a_x - pos5_x));
+        let loop1_ja_col5_z_d1 = rot4_01_d1 * (loop1_a_y - pos5_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d1 + neg_pos5_y_d1)
+            - (rot4_11_d1 * (loop1_a_x - pos5_x) + rot4_10_d4 * (loop1_a_x_d1 + neg_pos5_x_d1));
+        let loop1_ja_col5_z_d2 = rot4_01_d2 * (loop1_a_y - pos5_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d2 + neg_pos5_y_d2)
+            - (rot4_11_d2 * (loop1_a_x - pos5_x) + rot4_10_d4 * (loop1_a_x_d2 + neg_pos5_x_d2));
+        let loop1_ja_col5_z_d4 = rot4_01_d4 * (loop1_a_y - pos5_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d4 - pos5_y_d4)
+            - (rot4_10_d4 * (loop1_a_x_d4 + neg_pos5_x_d4) - rot4_10 * (loop1_a_x - pos5_x));
+        let neg_loop1_ja_col5_z_d5 = neg_rot4_00_d4 * loop1_a_y_d5 + rot4_10_d4 * loop1_a_x_d5;
+        let neg_loop1_ja_col5_z_d6 = neg_rot4_00_d4 * loop1_a_y_d6 + rot4_10_d4 * loop1_a_x_d6;
+        let neg_loop1_ja_col5_z_d7 = neg_rot4_00_d4 * loop1_a_y_d7 + rot4_10_d4 * loop1_a_x_d7;
+        let loop1_ja_col6_x = rot4_10_d4 * (loop1_a_z - pos6_z) - rot4_20_d4 * (loop1_a_y - pos6_y);
+        let neg_loop1_ja_col6_x_d0 =
+            neg_rot4_00_d4 * (loop1_a_z - pos6_z) + rot4_20_d4 * (loop1_a_x - pos6_x);
+        let loop1_ja_col6_x_d1 = rot4_11_d1 * (loop1_a_z - pos6_z)
+            + rot4_10_d4 * (loop1_a_z_d1 - pos6_z_d1)
+            - (rot4_20_d4 * (loop1_a_y_d1 + neg_pos6_y_d1) - neg_rot4_21_d1 * (loop1_a_y - pos6_y));
+        let loop1_ja_col6_x_d2 = rot4_11_d2 * (loop1_a_z - pos6_z)
+            + rot4_10_d4 * (loop1_a_z_d2 - pos6_z_d2)
+            - (rot4_20_d4 * (loop1_a_y_d2 + neg_pos6_y_d2) - neg_rot4_21_d1 * (loop1_a_y - pos6_y));
+        let loop1_ja_col6_x_d4 = rot4_10_d4 * (loop1_a_z_d4 - pos6_z_d4)
+            - rot4_10 * (loop1_a_z - pos6_z)
+            - (neg_rot4_20 * (loop1_a_y - pos6_y) + rot4_20_d4 * (loop1_a_y_d4 - pos6_y_d4));
+        let loop1_ja_col6_x_d5 =
+            rot4_10_d4 * (loop1_a_z_d5 - pos6_z_d5) - rot4_20_d4 * (loop1_a_y_d5 + neg_pos6_y_d5);
+        let loop1_ja_col6_y =
+            rot4_20_d4 * (loop1_a_x - pos6_x) + neg_rot4_00_d4 * (loop1_a_z - pos6_z);
+        let loop1_ja_col6_y_d0 =
+            rot4_20_d4 * (loop1_a_x_d0 - pos6_x_d0) + neg_rot4_01_d0 * (loop1_a_z - pos6_z);
+        let loop1_ja_col6_y_d1 = rot4_20_d4 * (loop1_a_x_d1 + neg_pos6_x_d1)
+            - neg_rot4_21_d1 * (loop1_a_x - pos6_x)
+            - (rot4_01_d1 * (loop1_a_z - pos6_z) - neg_rot4_00_d4 * (loop1_a_z_d1 - pos6_z_d1));
+        let loop1_ja_col6_y_d2 = rot4_20_d4 * (loop1_a_x_d2 + neg_pos6_x_d2)
+            - neg_rot4_21_d1 * (loop1_a_x - pos6_x)
+            - (rot4_01_d2 * (loop1_a_z - pos6_z) - neg_rot4_00_d4 * (loop1_a_z_d2 - pos6_z_d2));
+        let loop1_ja_col6_y_d4 = neg_rot4_20 * (loop1_a_x - pos6_x)
+            + rot4_20_d4 * (loop1_a_x_d4 + neg_pos6_x_d4)
+            - (rot4_01_d4 * (loop1_a_z - pos6_z) - neg_rot4_00_d4 * (loop1_a_z_d4 - pos6_z_d4));
+        let loop1_ja_col6_y_d5 = rot4_20_d4 * (loop1_a_x_d5 + neg_pos6_x_d5)
+            + neg_rot4_00_d4 * (loop1_a_z_d5 - pos6_z_d5);
+        let neg_loop1_ja_col6_z =
+            neg_rot4_00_d4 * (loop1_a_y - pos6_y) + rot4_10_d4 * (loop1_a_x - pos6_x);
+        let neg_loop1_ja_col6_z_d0 = neg_rot4_01_d0 * (loop1_a_y - pos6_y)
+            + neg_rot4_00_d4 * (loop1_a_x - pos6_x)
+            + (rot4_10_d4 * (loop1_a_x_d0 - pos6_x_d0) - neg_rot4_00_d4 * (loop1_a_x - pos6_x));
+        let loop1_ja_col6_z_d1 = rot4_01_d1 * (loop1_a_y - pos6_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d1 + neg_pos6_y_d1)
+            - (rot4_11_d1 * (loop1_a_x - pos6_x) + rot4_10_d4 * (loop1_a_x_d1 + neg_pos6_x_d1));
+        let loop1_ja_col6_z_d2 = rot4_01_d2 * (loop1_a_y - pos6_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d2 + neg_pos6_y_d2)
+            - (rot4_11_d2 * (loop1_a_x - pos6_x) + rot4_10_d4 * (loop1_a_x_d2 + neg_pos6_x_d2));
+        let loop1_ja_col6_z_d4 = rot4_01_d4 * (loop1_a_y - pos6_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d4 - pos6_y_d4)
+            - (rot4_10_d4 * (loop1_a_x_d4 + neg_pos6_x_d4) - rot4_10 * (loop1_a_x - pos6_x));
+        let neg_loop1_ja_col6_z_d5 = neg_rot4_00_d4 * (loop1_a_y_d5 + neg_pos6_y_d5)
+            + rot4_10_d4 * (loop1_a_x_d5 + neg_pos6_x_d5);
+        let loop1_ja_col7_x = rot4_10_d4 * (loop1_a_z - pos7_z) - rot4_20_d4 * (loop1_a_y - pos7_y);
+        let neg_loop1_ja_col7_x_d0 =
+            neg_rot4_00_d4 * (loop1_a_z - pos7_z) + rot4_20_d4 * (loop1_a_x - pos7_x);
+        let loop1_ja_col7_x_d1 = rot4_11_d1 * (loop1_a_z - pos7_z)
+            + rot4_10_d4 * (loop1_a_z_d1 - pos7_z_d1)
+            - (rot4_20_d4 * (loop1_a_y_d1 + neg_pos7_y_d1) - neg_rot4_21_d1 * (loop1_a_y - pos7_y));
+        let loop1_ja_col7_x_d2 = rot4_11_d2 * (loop1_a_z - pos7_z)
+            + rot4_10_d4 * (loop1_a_z_d2 - pos7_z_d2)
+            - (rot4_20_d4 * (loop1_a_y_d2 + neg_pos7_y_d2) - neg_rot4_21_d1 * (loop1_a_y - pos7_y));
+        let loop1_ja_col7_x_d4 = rot4_10_d4 * (loop1_a_z_d4 - pos7_z_d4)
+            - rot4_10 * (loop1_a_z - pos7_z)
+            - (neg_rot4_20 * (loop1_a_y - pos7_y) + rot4_20_d4 * (loop1_a_y_d4 - pos7_y_d4));
+        let loop1_ja_col7_x_d5 =
+            rot4_10_d4 * (loop1_a_z_d5 - pos7_z_d5) - rot4_20_d4 * (loop1_a_y_d5 + neg_pos7_y_d5);
+        let loop1_ja_col7_x_d6 =
+            rot4_10_d4 * (loop1_a_z_d6 - pos7_z_d6) - rot4_20_d4 * (loop1_a_y_d6 + neg_pos7_y_d6);
+        let loop1_ja_col7_y =
+            rot4_20_d4 * (loop1_a_x - pos7_x) + neg_rot4_00_d4 * (loop1_a_z - pos7_z);
+        let loop1_ja_col7_y_d0 =
+            rot4_20_d4 * (loop1_a_x_d0 - pos7_x_d0) + neg_rot4_01_d0 * (loop1_a_z - pos7_z);
+        let loop1_ja_col7_y_d1 = rot4_20_d4 * (loop1_a_x_d1 + neg_pos7_x_d1)
+            - neg_rot4_21_d1 * (loop1_a_x - pos7_x)
+            - (rot4_01_d1 * (loop1_a_z - pos7_z) - neg_rot4_00_d4 * (loop1_a_z_d1 - pos7_z_d1));
+        let loop1_ja_col7_y_d2 = rot4_20_d4 * (loop1_a_x_d2 + neg_pos7_x_d2)
+            - neg_rot4_21_d1 * (loop1_a_x - pos7_x)
+            - (rot4_01_d2 * (loop1_a_z - pos7_z) - neg_rot4_00_d4 * (loop1_a_z_d2 - pos7_z_d2));
+        let loop1_ja_col7_y_d4 = neg_rot4_20 * (loop1_a_x - pos7_x)
+            + rot4_20_d4 * (loop1_a_x_d4 - pos7_x_d4)
+            - (rot4_01_d4 * (loop1_a_z - pos7_z) - neg_rot4_00_d4 * (loop1_a_z_d4 - pos7_z_d4));
+        let loop1_ja_col7_y_d5 = rot4_20_d4 * (loop1_a_x_d5 + neg_pos7_x_d5)
+            + neg_rot4_00_d4 * (loop1_a_z_d5 - pos7_z_d5);
+        let loop1_ja_col7_y_d6 = rot4_20_d4 * (loop1_a_x_d6 + neg_pos7_x_d6)
+            + neg_rot4_00_d4 * (loop1_a_z_d6 - pos7_z_d6);
+        let neg_loop1_ja_col7_z =
+            neg_rot4_00_d4 * (loop1_a_y - pos7_y) + rot4_10_d4 * (loop1_a_x - pos7_x);
+        let neg_loop1_ja_col7_z_d0 = neg_rot4_01_d0 * (loop1_a_y - pos7_y)
+            + neg_rot4_00_d4 * (loop1_a_x - pos7_x)
+            + (rot4_10_d4 * (loop1_a_x_d0 - pos7_x_d0) - neg_rot4_00_d4 * (loop1_a_x - pos7_x));
+        let loop1_ja_col7_z_d1 = rot4_01_d1 * (loop1_a_y - pos7_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d1 + neg_pos7_y_d1)
+            - (rot4_11_d1 * (loop1_a_x - pos7_x) + rot4_10_d4 * (loop1_a_x_d1 + neg_pos7_x_d1));
+        let loop1_ja_col7_z_d2 = rot4_01_d2 * (loop1_a_y - pos7_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d2 + neg_pos7_y_d2)
+            - (rot4_11_d2 * (loop1_a_x - pos7_x) + rot4_10_d4 * (loop1_a_x_d2 + neg_pos7_x_d2));
+        let loop1_ja_col7_z_d4 = rot4_01_d4 * (loop1_a_y - pos7_y)
+            - neg_rot4_00_d4 * (loop1_a_y_d4 - pos7_y_d4)
+            - (rot4_10_d4 * (loop1_a_x_d4 - pos7_x_d4) - rot4_10 * (loop1_a_x - pos7_x));
+        let neg_loop1_ja_col7_z_d5 = neg_rot4_00_d4 * (loop1_a_y_d5 + neg_pos7_y_d5)
+            + rot4_10_d4 * (loop1_a_x_d5 + neg_pos7_x_d5);
+        let neg_loop1_ja_col7_z_d6 = neg_rot4_00_d4 * (loop1_a_y_d6 + neg_pos7_y_d6)
+            + rot4_10_d4 * (loop1_a_x_d6 + neg_pos7_x_d6);
+        jacobian[(2, 0)].value = S::zero();
+        jacobian[(2, 0)].deriv = [S::zero(); 11];
+        jacobian[(3, 0)].value = S::zero();
+        jacobian[(3, 0)].deriv = [S::zero(); 11];
+        jacobian[(2, 1)].value = S::zero();
+        jacobian[(2, 1)].deriv = [S::zero(); 11];
+        jacobian[(3, 1)].value = S::zero();
+        jacobian[(3, 1)].deriv = [S::zero(); 11];
+        jacobian[(2, 2)].value = S::zero();
+        jacobian[(2, 2)].deriv = [S::zero(); 11];
+        jacobian[(3, 2)].value = S::zero();
+        jacobian[(3, 2)].deriv = [S::zero(); 11];
+        jacobian[(2, 3)].value = S::zero();
+        jacobian[(2, 3)].deriv = [S::zero(); 11];
+        jacobian[(3, 3)].value = S::zero();
+        jacobian[(3, 3)].deriv = [S::zero(); 11];
+        jacobian[(2, 4)].value = S::zero();
+        jacobian[(2, 4)].deriv = [S::zero(); 11];
+        jacobian[(3, 4)].value = S::zero();
+        jacobian[(3, 4)].deriv = [S::zero(); 11];
+        jacobian[(2, 5)].value = rot4_00 * loop1_ja_col5_x
+            + rot4_10 * loop1_ja_col5_y
+            + neg_rot4_20 * neg_loop1_ja_col5_z;
+        jacobian[(2, 5)].deriv = [
+            rot4_00_d0 * loop1_ja_col5_x - rot4_00 * neg_loop1_ja_col5_x_d0
+                + (rot4_00 * loop1_ja_col5_y + rot4_10 * loop1_ja_col5_y_d0)
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d0,
+            rot4_00 * loop1_ja_col5_x_d1 - neg_rot4_00_d1 * loop1_ja_col5_x
+                + (rot4_10 * loop1_ja_col5_y_d1 - neg_rot4_10_d1 * loop1_ja_col5_y)
+                - (rot4_20_d1 * neg_loop1_ja_col5_z + neg_rot4_20 * loop1_ja_col5_z_d1),
+            rot4_00 * loop1_ja_col5_x_d2 - neg_rot4_00_d2 * loop1_ja_col5_x
+                + (rot4_10 * loop1_ja_col5_y_d2 - neg_rot4_10_d2 * loop1_ja_col5_y)
+                - (rot4_20_d1 * neg_loop1_ja_col5_z + neg_rot4_20 * loop1_ja_col5_z_d2),
+            S::zero(),
+            rot4_00 * loop1_ja_col5_x_d4 - neg_rot4_00_d4 * loop1_ja_col5_x
+                + (rot4_10_d4 * loop1_ja_col5_y + rot4_10 * loop1_ja_col5_y_d4)
+                - (rot4_20_d4 * neg_loop1_ja_col5_z + neg_rot4_20 * loop1_ja_col5_z_d4),
+            rot4_00 * loop1_ja_col5_x_d5
+                + rot4_10 * loop1_ja_col5_y_d5
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d5,
+            rot4_00 * loop1_ja_col5_x_d6
+                + rot4_10 * loop1_ja_col5_y_d6
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d6,
+            rot4_10 * loop1_ja_col5_y_d7 - rot4_00 * neg_loop1_ja_col5_x_d7
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(3, 5)].value = neg_rot2_00_d2 * loop1_ja_col5_x
+            + neg_rot2_02_d0 * loop1_ja_col5_y
+            - rot2_22 * neg_loop1_ja_col5_z;
+        jacobian[(3, 5)].deriv = [
+            neg_rot2_00_d2 * loop1_ja_col5_y + neg_rot2_02_d0 * loop1_ja_col5_y_d0
+                - (neg_rot2_02_d0 * loop1_ja_col5_x + neg_rot2_00_d2 * neg_loop1_ja_col5_x_d0)
+                - rot2_22 * neg_loop1_ja_col5_z_d0,
+            rot2_00 * loop1_ja_col5_x
+                + neg_rot2_00_d2 * loop1_ja_col5_x_d1
+                + (rot2_10 * loop1_ja_col5_y + neg_rot2_02_d0 * loop1_ja_col5_y_d1)
+                + (neg_rot2_22_d1 * neg_loop1_ja_col5_z + rot2_22 * loop1_ja_col5_z_d1),
+            rot2_00 * loop1_ja_col5_x
+                + neg_rot2_00_d2 * loop1_ja_col5_x_d2
+                + (rot2_10 * loop1_ja_col5_y + neg_rot2_02_d0 * loop1_ja_col5_y_d2)
+                + (neg_rot2_20 * neg_loop1_ja_col5_z + rot2_22 * loop1_ja_col5_z_d2),
+            S::zero(),
+            neg_rot2_00_d2 * loop1_ja_col5_x_d4
+                + neg_rot2_02_d0 * loop1_ja_col5_y_d4
+                + rot2_22 * loop1_ja_col5_z_d4,
+            neg_rot2_00_d2 * loop1_ja_col5_x_d5 + neg_rot2_02_d0 * loop1_ja_col5_y_d5
+                - rot2_22 * neg_loop1_ja_col5_z_d5,
+            neg_rot2_00_d2 * loop1_ja_col5_x_d6 + neg_rot2_02_d0 * loop1_ja_col5_y_d6
+                - rot2_22 * neg_loop1_ja_col5_z_d6,
+            neg_rot2_02_d0 * loop1_ja_col5_y_d7
+                - neg_rot2_00_d2 * neg_loop1_ja_col5_x_d7
+                - rot2_22 * neg_loop1_ja_col5_z_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(2, 6)].value = rot4_00 * loop1_ja_col6_x
+            + rot4_10 * loop1_ja_col6_y
+            + neg_rot4_20 * neg_loop1_ja_col6_z;
+        jacobian[(2, 6)].deriv = [
+            rot4_00_d0 * loop1_ja_col6_x - rot4_00 * neg_loop1_ja_col6_x_d0
+                + (rot4_00 * loop1_ja_col6_y + rot4_10 * loop1_ja_col6_y_d0)
+                + neg_rot4_20 * neg_loop1_ja_col6_z_d0,
+            rot4_00 * loop1_ja_col6_x_d1 - neg_rot4_00_d1 * loop1_ja_col6_x
+                + (rot4_10 * loop1_ja_col6_y_d1 - neg_rot4_10_d1 * loop1_ja_col6_y)
+                - (rot4_20_d1 * neg_loop1_ja_col6_z + neg_rot4_20 * loop1_ja_col6_z_d1),
+            rot4_00 * loop1_ja_col6_x_d2 - neg_rot4_00_d2 * loop1_ja_col6_x
+                + (rot4_10 * loop1_ja_col6_y_d2 - neg_rot4_10_d2 * loop1_ja_col6_y)
+                - (rot4_20_d1 * neg_loop1_ja_col6_z + neg_rot4_20 * loop1_ja_col6_z_d2),
+            S::zero(),
+            rot4_00 * loop1_ja_col6_x_d4 - neg_rot4_00_d4 * loop1_ja_col6_x
+                + (rot4_10_d4 * loop1_ja_col6_y + rot4_10 * loop1_ja_col6_y_d4)
+                - (rot4_20_d4 * neg_loop1_ja_col6_z + neg_rot4_20 * loop1_ja_col6_z_d4),
+            rot4_00 * loop1_ja_col6_x_d5
+                + rot4_10 * loop1_ja_col6_y_d5
+                + neg_rot4_20 * neg_loop1_ja_col6_z_d5,
+            rot4_00 * loop1_ja_col5_x_d6
+                + rot4_10 * loop1_ja_col5_y_d6
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d6,
+            rot4_10 * loop1_ja_col5_y_d7 - rot4_00 * neg_loop1_ja_col5_x_d7
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(3, 6)].value = neg_rot2_00_d2 * loop1_ja_col6_x
+            + neg_rot2_02_d0 * loop1_ja_col6_y
+            - rot2_22 * neg_loop1_ja_col6_z;
+        jacobian[(3, 6)].deriv = [
+            neg_rot2_00_d2 * loop1_ja_col6_y + neg_rot2_02_d0 * loop1_ja_col6_y_d0
+                - (neg_rot2_02_d0 * loop1_ja_col6_x + neg_rot2_00_d2 * neg_loop1_ja_col6_x_d0)
+                - rot2_22 * neg_loop1_ja_col6_z_d0,
+            rot2_00 * loop1_ja_col6_x
+                + neg_rot2_00_d2 * loop1_ja_col6_x_d1
+                + (rot2_10 * loop1_ja_col6_y + neg_rot2_02_d0 * loop1_ja_col6_y_d1)
+                + (neg_rot2_22_d1 * neg_loop1_ja_col6_z + rot2_22 * loop1_ja_col6_z_d1),
+            rot2_00 * loop1_ja_col6_x
+                + neg_rot2_00_d2 * loop1_ja_col6_x_d2
+                + (rot2_10 * loop1_ja_col6_y + neg_rot2_02_d0 * loop1_ja_col6_y_d2)
+                + (neg_rot2_20 * neg_loop1_ja_col6_z + rot2_22 * loop1_ja_col6_z_d2),
+            S::zero(),
+            neg_rot2_00_d2 * loop1_ja_col6_x_d4
+                + neg_rot2_02_d0 * loop1_ja_col6_y_d4
+                + rot2_22 * loop1_ja_col6_z_d4,
+            neg_rot2_00_d2 * loop1_ja_col6_x_d5 + neg_rot2_02_d0 * loop1_ja_col6_y_d5
+                - rot2_22 * neg_loop1_ja_col6_z_d5,
+            neg_rot2_00_d2 * loop1_ja_col5_x_d6 + neg_rot2_02_d0 * loop1_ja_col5_y_d6
+                - rot2_22 * neg_loop1_ja_col5_z_d6,
+            neg_rot2_02_d0 * loop1_ja_col5_y_d7
+                - neg_rot2_00_d2 * neg_loop1_ja_col5_x_d7
+                - rot2_22 * neg_loop1_ja_col5_z_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(2, 7)].value = rot4_00 * loop1_ja_col7_x
+            + rot4_10 * loop1_ja_col7_y
+            + neg_rot4_20 * neg_loop1_ja_col7_z;
+        jacobian[(2, 7)].deriv = [
+            rot4_00_d0 * loop1_ja_col7_x - rot4_00 * neg_loop1_ja_col7_x_d0
+                + (rot4_00 * loop1_ja_col7_y + rot4_10 * loop1_ja_col7_y_d0)
+                + neg_rot4_20 * neg_loop1_ja_col7_z_d0,
+            rot4_00 * loop1_ja_col7_x_d1 - neg_rot4_00_d1 * loop1_ja_col7_x
+                + (rot4_10 * loop1_ja_col7_y_d1 - neg_rot4_10_d1 * loop1_ja_col7_y)
+                - (rot4_20_d1 * neg_loop1_ja_col7_z + neg_rot4_20 * loop1_ja_col7_z_d1),
+            rot4_00 * loop1_ja_col7_x_d2 - neg_rot4_00_d2 * loop1_ja_col7_x
+                + (rot4_10 * loop1_ja_col7_y_d2 - neg_rot4_10_d2 * loop1_ja_col7_y)
+                - (rot4_20_d1 * neg_loop1_ja_col7_z + neg_rot4_20 * loop1_ja_col7_z_d2),
+            S::zero(),
+            rot4_00 * loop1_ja_col7_x_d4 - neg_rot4_00_d4 * loop1_ja_col7_x
+                + (rot4_10_d4 * loop1_ja_col7_y + rot4_10 * loop1_ja_col7_y_d4)
+                - (rot4_20_d4 * neg_loop1_ja_col7_z + neg_rot4_20 * loop1_ja_col7_z_d4),
+            rot4_00 * loop1_ja_col7_x_d5
+                + rot4_10 * loop1_ja_col7_y_d5
+                + neg_rot4_20 * neg_loop1_ja_col7_z_d5,
+            rot4_00 * loop1_ja_col7_x_d6
+                + rot4_10 * loop1_ja_col7_y_d6
+                + neg_rot4_20 * neg_loop1_ja_col7_z_d6,
+            rot4_10 * loop1_ja_col5_y_d7 - rot4_00 * neg_loop1_ja_col5_x_d7
+                + neg_rot4_20 * neg_loop1_ja_col5_z_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(3, 7)].value = neg_rot2_00_d2 * loop1_ja_col7_x
+            + neg_rot2_02_d0 * loop1_ja_col7_y
+            - rot2_22 * neg_loop1_ja_col7_z;
+        jacobian[(3, 7)].deriv = [
+            neg_rot2_00_d2 * loop1_ja_col7_y + neg_rot2_02_d0 * loop1_ja_col7_y_d0
+                - (neg_rot2_02_d0 * loop1_ja_col7_x + neg_rot2_00_d2 * neg_loop1_ja_col7_x_d0)
+                - rot2_22 * neg_loop1_ja_col7_z_d0,
+            rot2_00 * loop1_ja_col7_x
+                + neg_rot2_00_d2 * loop1_ja_col7_x_d1
+                + (rot2_10 * loop1_ja_col7_y + neg_rot2_02_d0 * loop1_ja_col7_y_d1)
+                + (neg_rot2_22_d1 * neg_loop1_ja_col7_z + rot2_22 * loop1_ja_col7_z_d1),
+            rot2_00 * loop1_ja_col7_x
+                + neg_rot2_00_d2 * loop1_ja_col7_x_d2
+                + (rot2_10 * loop1_ja_col7_y + neg_rot2_02_d0 * loop1_ja_col7_y_d2)
+                + (neg_rot2_20 * neg_loop1_ja_col7_z + rot2_22 * loop1_ja_col7_z_d2),
+            S::zero(),
+            neg_rot2_00_d2 * loop1_ja_col7_x_d4
+                + neg_rot2_02_d0 * loop1_ja_col7_y_d4
+                + rot2_22 * loop1_ja_col7_z_d4,
+            neg_rot2_00_d2 * loop1_ja_col7_x_d5 + neg_rot2_02_d0 * loop1_ja_col7_y_d5
+                - rot2_22 * neg_loop1_ja_col7_z_d5,
+            neg_rot2_00_d2 * loop1_ja_col7_x_d6 + neg_rot2_02_d0 * loop1_ja_col7_y_d6
+                - rot2_22 * neg_loop1_ja_col7_z_d6,
+            neg_rot2_02_d0 * loop1_ja_col5_y_d7
+                - neg_rot2_00_d2 * neg_loop1_ja_col5_x_d7
+                - rot2_22 * neg_loop1_ja_col5_z_d7,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        jacobian[(2, 8)].value = S::zero();
+        jacobian[(2, 8)].deriv = [S::zero(); 11];
+        jacobian[(3, 8)].value = S::zero();
+        jacobian[(3, 8)].deriv = [S::zero(); 11];
+        jacobian[(2, 9)].value = S::zero();
+        jacobian[(2, 9)].deriv = [S::zero(); 11];
+        jacobian[(3, 9)].value = S::zero();
+        jacobian[(3, 9)].deriv = [S::zero(); 11];
+        jacobian[(2, 10)].value = S::zero();
+        jacobian[(2, 10)].deriv = [S::zero(); 11];
+        jacobian[(3, 10)].value = S::zero();
+        jacobian[(3, 10)].deriv = [S::zero(); 11];
+    }
+
+    fn constraint_bias_dq<S: Scalar>(
+        &self,
+        q: &SVector<S, 11>,
+        qd: &SVector<S, 11>,
+        bias: &mut SVector<Dual<S, 11>, 4>,
+    ) {
+        let q0 = q[0];
+        let q1 = q[1];
+        let q2 = q[2];
+        let q3 = q[3];
+        let q4 = q[4];
+        let q5 = q[5];
+        let q6 = q[6];
+        let q7 = q[7];
+        let (s0, c0) = q0.sin_cos();
+        let (s1, c1) = q1.sin_cos();
+        let (s2, c2) = q2.sin_cos();
+        let (s3, c3) = q3.sin_cos();
+        let (s4, c4) = q4.sin_cos();
+        let (s5, c5) = q5.sin_cos();
+        let (s6, c6) = q6.sin_cos();
+        let (s7, c7) = q7.sin_cos();
+        let qd0 = qd[0];
+        let qd1 = qd[1];
+        let qd2 = qd[2];
+        let qd3 = qd[3];
+        let qd4 = qd[4];
+        let qd5 = qd[5];
+        let qd6 = qd[6];
+        let qd7 = qd[7];
+        let pos1_x = c0.scale(0.05);
+        let neg_pos1_x_d0 = s0.scale(0.05);
+        let rot1_00 = c0 * c1;
+        let neg_rot1_00_d0 = s0 * c1;
+        let neg_rot1_00_d1 = c0 * s1;
+        let neg_rot1_02_d0 = s0 * s1;
+        let lin1_x = c0.scale(0.1);
+        let neg_lin1_x_d0 = s0.scale(0.1);
+        let lin1_z = pos1_x * c0 + neg_pos1_x_d0 * s0;
+        let lin1_z_d0 = pos1_x * s0 + neg_pos1_x_d0 * c0 - (neg_pos1_x_d0 * c0 + pos1_x * s0);
+        let pos2_x = pos1_x + rot1_00.scale(0.4);
+        let neg_pos2_x_d0 = neg_pos1_x_d0 + neg_rot1_00_d0.scale(0.4);
+        let neg_pos2_x_d1 = neg_rot1_00_d1.scale(0.4);
+        let neg_pos2_y_d1 = neg_rot1_02_d0.scale(0.4);
+        let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
+        let neg_pos2_z_d1 = c1.scale(0.4);
+        let rot2_00 = rot1_00 * c2 - neg_rot1_00_d1 * s2;
+        let rot2_00_d0 = neg_rot1_02_d0 * s2 - neg_rot1_00_d0 * c2;
+        let neg_rot2_00_d1 = neg_rot1_00_d1 * c2 + rot1_00 * s2;
+        let neg_rot2_00_d2 = rot1_00 * s2 + neg_rot1_00_d1 * c2;
+        let neg_rot2_02_d0 = neg_rot1_00_d0 * s2 + neg_rot1_02_d0 * c2;
+        let rot2_10 = neg_rot1_00_d0 * c2 - neg_rot1_02_d0 * s2;
+        let neg_rot2_10_d1 = neg_rot1_02_d0 * c2 + neg_rot1_00_d0 * s2;
+        let neg_rot2_20 = s1 * c2 + c1 * s2;
+        let rot2_20_d1 = s1 * s2 - c1 * c2;
+        let rot2_22 = c1 * c2 - s1 * s2;
+        let neg_rot2_22_d1 = c1 * s2 + s1 * c2;
+        let neg_lin2_x = pos2_z * c0;
+        let lin2_x_d0 = pos2_z * s0;
+        let lin2_x_d1 = neg_pos2_z_d1 * c0;
+        let lin2_y_d1 = neg_pos2_z_d1 * s0;
+        let lin2_z = pos2_x * c0 + neg_pos2_x_d0 * s0;
+        let lin2_z_d0 = pos2_x * s0 + neg_pos2_x_d0 * c0 - (neg_pos2_x_d0 * c0 + pos2_x * s0);
+        let neg_lin2_z_d1 = neg_pos2_x_d1 * c0 + neg_pos2_y_d1 * s0;
+        let pos3_x = pos2_x - neg_rot2_00_d2.scale(0.08);
+        let pos3_x_d0 = neg_rot2_02_d0.scale(0.08) - neg_pos2_x_d0;
+        let neg_pos3_x_d1 = neg_pos2_x_d1 + rot2_00.scale(0.08);
+        let neg_pos3_x_d2 = rot2_00.scale(0.08);
+        let pos3_y = neg_pos2_x_d0 - neg_rot2_02_d0.scale(0.08);
+        let neg_pos3_y_d1 = neg_pos2_y_d1 + rot2_10.scale(0.08);
+        let neg_pos3_y_d2 = rot2_10.scale(0.08);
+        let pos3_z = pos2_z - rot2_22.scale(0.08);
+        let pos3_z_d1 = neg_rot2_22_d1.scale(0.08) - neg_pos2_z_d1;
+        let pos3_z_d2 = neg_rot2_20.scale(0.08);
+        let rot3_00 = rot2_00 * c3 - neg_rot2_00_d2 * s3;
+        let rot3_00_d0 = rot2_00_d0 * c3 + neg_rot2_02_d0 * s3;
+        let neg_rot3_00_d1 = neg_rot2_00_d1 * c3 + rot2_00 * s3;
+        let neg_rot3_00_d2 = neg_rot2_00_d2 * c3 + rot2_00 * s3;
+        let neg_rot3_00_d3 = rot2_00 * s3 + neg_rot2_00_d2 * c3;
+        let rot3_10 = rot2_10 * c3 - neg_rot2_02_d0 * s3;
+        let neg_rot3_10_d1 = neg_rot2_10_d1 * c3 + rot2_10 * s3;
+        let neg_rot3_10_d2 = neg_rot2_02_d0 * c3 + rot2_10 * s3;
+        let neg_rot3_10_d3 = rot2_10 * s3 + neg_rot2_02_d0 * c3;
+        let neg_rot3_20 = neg_rot2_20 * c3 + rot2_22 * s3;
+        let rot3_20_d1 = rot2_20_d1 * c3 + neg_rot2_22_d1 * s3;
+        let rot3_20_d2 = rot2_20_d1 * c3 + neg_rot2_20 * s3;
+        let rot3_20_d3 = neg_rot2_20 * s3 - rot2_22 * c3;
+        let neg_lin3_x = pos3_z * c0;
+        let lin3_x_d0 = pos3_z * s0;
+        let neg_lin3_x_d1 = pos3_z_d1 * c0;
+        let neg_lin3_x_d2 = pos3_z_d2 * c0;
+        let neg_lin3_y_d1 = pos3_z_d1 * s0;
+        let neg_lin3_y_d2 = pos3_z_d2 * s0;
+        let lin3_z = pos3_x * c0 + pos3_y * s0;
+        let lin3_z_d0 = pos3_x_d0 * c0 - pos3_x * s0 + (pos3_x * s0 + pos3_y * c0);
+        let neg_lin3_z_d1 = neg_pos3_x_d1 * c0 + neg_pos3_y_d1 * s0;
+        let neg_lin3_z_d2 = neg_pos3_x_d2 * c0 + neg_pos3_y_d2 * s0;
+        let pos4_x = pos2_x + rot2_00.scale(0.05);
+        let pos4_x_d0 = rot2_00_d0.scale(0.05) - neg_pos2_x_d0;
+        let neg_pos4_x_d1 = neg_pos2_x_d1 + neg_rot2_00_d1.scale(0.05);
+        let neg_pos4_x_d2 = neg_rot2_00_d2.scale(0.05);
+        let pos4_y = neg_pos2_x_d0 + rot2_10.scale(0.05);
+        let neg_pos4_y_d1 = neg_pos2_y_d1 + neg_rot2_10_d1.scale(0.05);
+        let neg_pos4_y_d2 = neg_rot2_02_d0.scale(0.05);
+        let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
+        let pos4_z_d1 = rot2_20_d1.scale(0.05) - neg_pos2_z_d1;
+        let pos4_z_d2 = rot2_20_d1.scale(0.05);
+        let rot4_00 = rot2_00 * c4 - s0 * s4;
+        let rot4_00_d0 = rot2_00_d0 * c4 - c0 * s4;
+        let neg_rot4_00_d1 = neg_rot2_00_d1 * c4;
+        let neg_rot4_00_d2 = neg_rot2_00_d2 * c4;
+        let neg_rot4_00_d4 = rot2_00 * s4 + s0 * c4;
+        let neg_rot4_01_d0 = rot2_00_d0 * s4 + c0 * c4;
+        let rot4_01_d1 = neg_rot2_00_d1 * s4;
+        let rot4_01_d2 = neg_rot2_00_d2 * s4;
+        let rot4_01_d4 = s0 * s4 - rot2_00 * c4;
+        let rot4_10 = rot2_10 * c4 + c0 * s4;
+        let neg_rot4_10_d1 = neg_rot2_10_d1 * c4;
+        let neg_rot4_10_d2 = neg_rot2_02_d0 * c4;
+        let rot4_10_d4 = c0 * c4 - rot2_10 * s4;
+        let rot4_11_d1 = neg_rot2_10_d1 * s4;
+        let rot4_11_d2 = neg_rot2_02_d0 * s4;
+        let neg_rot4_20 = neg_rot2_20 * c4;
+        let rot4_20_d1 = rot2_20_d1 * c4;
+        let rot4_20_d4 = neg_rot2_20 * s4;
+        let neg_rot4_21_d1 = rot2_20_d1 * s4;
+        let lin4_x = pos4_y * rot2_22 - pos4_z * neg_rot2_02_d0;
+        let lin4_x_d0 = pos4_x * rot2_22 - pos4_z * neg_rot2_00_d2;
+        let neg_lin4_x_d1 = neg_pos4_y_d1 * rot2_22
+            + pos4_y * neg_rot2_22_d1
+            + (pos4_z_d1 * neg_rot2_02_d0 + pos4_z * rot2_10);
+        let neg_lin4_x_d2 = neg_pos4_y_d2 * rot2_22
+            + pos4_y * neg_rot2_20
+            + (pos4_z_d2 * neg_rot2_02_d0 + pos4_z * rot2_10);
+        let lin4_y = pos4_z * neg_rot2_00_d2 - pos4_x * rot2_22;
+        let neg_lin4_y_d0 = pos4_z * neg_rot2_02_d0 + pos4_x_d0 * rot2_22;
+        let lin4_y_d1 = pos4_z_d1 * neg_rot2_00_d2
+            + pos4_z * rot2_00
+            + (neg_pos4_x_d1 * rot2_22 + pos4_x * neg_rot2_22_d1);
+        let lin4_y_d2 = pos4_z_d2 * neg_rot2_00_d2
+            + pos4_z * rot2_00
+            + (neg_pos4_x_d2 * rot2_22 + pos4_x * neg_rot2_20);
+        let lin4_z = pos4_x * neg_rot2_02_d0 - pos4_y * neg_rot2_00_d2;
+        let lin4_z_d0 = pos4_x_d0 * neg_rot2_02_d0 + pos4_x * neg_rot2_00_d2
+            - (pos4_x * neg_rot2_00_d2 - pos4_y * neg_rot2_02_d0);
+        let lin4_z_d1 = pos4_x * rot2_10
+            - neg_pos4_x_d1 * neg_rot2_02_d0
+            - (pos4_y * rot2_00 - neg_pos4_y_d1 * neg_rot2_00_d2);
+        let lin4_z_d2 = pos4_x * rot2_10
+            - neg_pos4_x_d2 * neg_rot2_02_d0
+            - (pos4_y * rot2_00 - neg_pos4_y_d2 * neg_rot2_00_d2);
+        let pos5_x = pos4_x + (rot4_00.scale(0.03) - neg_rot2_00_d2.scale(0.04));
+        let pos5_x_d0 = pos4_x_d0 + (rot4_00_d0.scale(0.03) + neg_rot2_02_d0.scale(0.04));
+        let neg_pos5_x_d1 = neg_pos4_x_d1 + (neg_rot4_00_d1.scale(0.03) + rot2_00.scale(0.04));
+        let neg_pos5_x_d2 = neg_pos4_x_d2 + (neg_rot4_00_d2.scale(0.03) + rot2_00.scale(0.04));
+        let neg_pos5_x_d4 = neg_rot4_00_d4.scale(0.03);
+        let pos5_y = pos4_y + (rot4_10.scale(0.03) - neg_rot2_02_d0.scale(0.04));
+        let neg_pos5_y_d1 = neg_pos4_y_d1 + (neg_rot4_10_d1.scale(0.03) + rot2_10.scale(0.04));
+        let neg_pos5_y_d2 = neg_pos4_y_d2 + (neg_rot4_10_d2.scale(0.03) + rot2_10.scale(0.04));
+        let pos5_y_d4 = rot4_10_d4.scale(0.03);
+        let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
+        let pos5_z_d1 = pos4_z_d1 + (rot4_20_d1.scale(0.03) + neg_rot2_22_d1.scale(0.04));
+        let pos5_z_d2 = pos4_z_d2 + (rot4_20_d1.scale(0.03) + neg_rot2_20.scale(0.04));
+        let pos5_z_d4 = rot4_20_d4.scale(0.03);
+        let rot5_00 = rot4_00 * c5 - neg_rot2_00_d2 * s5;
+        let rot5_00_d0 = rot4_00_d0 * c5 + neg_rot2_02_d0 * s5;
+        let neg_rot5_00_d1 = neg_rot4_00_d1 * c5 + rot2_00 * s5;
+        let neg_rot5_00_d2 = neg_rot4_00_d2 * c5 + rot2_00 * s5;
+        let neg_rot5_00_d4 = neg_rot4_00_d4 * c5;
+        let neg_rot5_00_d5 = rot4_00 * s5 + neg_rot2_00_d2 * c5;
+        let rot5_02_d0 = rot4_00_d0 * s5 - neg_rot2_02_d0 * c5;
+        let rot5_02_d1 = rot2_00 * c5 - neg_rot4_00_d1 * s5;
+        let rot5_02_d2 = rot2_00 * c5 - neg_rot4_00_d2 * s5;
+        let neg_rot5_02_d4 = neg_rot4_00_d4 * s5;
+        let rot5_10 = rot4_10 * c5 - neg_rot2_02_d0 * s5;
+        let neg_rot5_10_d1 = neg_rot4_10_d1 * c5 + rot2_10 * s5;
+        let neg_rot5_10_d2 = neg_rot4_10_d2 * c5 + rot2_10 * s5;
+        let rot5_10_d4 = rot4_10_d4 * c5;
+        let neg_rot5_10_d5 = rot4_10 * s5 + neg_rot2_02_d0 * c5;
+        let rot5_12_d1 = rot2_10 * c5 - neg_rot4_10_d1 * s5;
+        let rot5_12_d2 = rot2_10 * c5 - neg_rot4_10_d2 * s5;
+        let rot5_12_d4 = rot4_10_d4 * s5;
+        let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
+        let rot5_20_d1 = rot4_20_d1 * c5 + neg_rot2_22_d1 * s5;
+        let rot5_20_d2 = rot4_20_d1 * c5 + neg_rot2_20 * s5;
+        let rot5_20_d4 = rot4_20_d4 * c5;
+        let rot5_20_d5 = neg_rot4_20 * s5 - rot2_22 * c5;
+        let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
+        let rot5_22_d1 = rot4_20_d1 * s5 - neg_rot2_22_d1 * c5;
+        let rot5_22_d2 = rot4_20_d1 * s5 - neg_rot2_20 * c5;
+        let rot5_22_d4 = rot4_20_d4 * s5;
+        let lin5_x = pos5_y * rot4_20_d4 - pos5_z * rot4_10_d4;
+        let lin5_x_d0 = pos5_x * rot4_20_d4 + pos5_z * neg_rot4_00_d4;
+        let neg_lin5_x_d1 = neg_pos5_y_d1 * rot4_20_d4
+            + pos5_y * neg_rot4_21_d1
+            + (pos5_z_d1 * rot4_10_d4 + pos5_z * rot4_11_d1);
+        let neg_lin5_x_d2 = neg_pos5_y_d2 * rot4_20_d4
+            + pos5_y * neg_rot4_21_d1
+            + (pos5_z_d2 * rot4_10_d4 + pos5_z * rot4_11_d2);
+        let lin5_x_d4 = pos5_y_d4 * rot4_20_d4 + pos5_y * neg_rot4_20
+            - (pos5_z_d4 * rot4_10_d4 - pos5_z * rot4_10);
+        let neg_lin5_y = pos5_z * neg_rot4_00_d4 + pos5_x * rot4_20_d4;
+        let neg_lin5_y_d0 = pos5_z * neg_rot4_01_d0 + pos5_x_d0 * rot4_20_d4;
+        let lin5_y_d1 = pos5_z * rot4_01_d1 - pos5_z_d1 * neg_rot4_00_d4
+            + (neg_pos5_x_d1 * rot4_20_d4 + pos5_x * neg_rot4_21_d1);
+        let lin5_y_d2 = pos5_z * rot4_01_d2 - pos5_z_d2 * neg_rot4_00_d4
+            + (neg_pos5_x_d2 * rot4_20_d4 + pos5_x * neg_rot4_21_d1);
+        let lin5_y_d4 = pos5_z * rot4_01_d4
+            - pos5_z_d4 * neg_rot4_00_d4
+            - (pos5_x * neg_rot4_20 - neg_pos5_x_d4 * rot4_20_d4);
+        let lin5_z = pos5_x * rot4_10_d4 + pos5_y * neg_rot4_00_d4;
+        let lin5_z_d0 = pos5_x_d0 * rot4_10_d4 - pos5_x * neg_rot4_00_d4
+            + (pos5_x * neg_rot4_00_d4 + pos5_y * neg_rot4_01_d0);
+        let lin5_z_d1 = pos5_x * rot4_11_d1
+            - neg_pos5_x_d1 * rot4_10_d4
+            - (neg_pos5_y_d1 * neg_rot4_00_d4 + pos5_y * rot4_01_d1);
+        let lin5_z_d2 = pos5_x * rot4_11_d2
+            - neg_pos5_x_d2 * rot4_10_d4
+            - (neg_pos5_y_d2 * neg_rot4_00_d4 + pos5_y * rot4_01_d2);
+        let neg_lin5_z_d4 = neg_pos5_x_d4 * rot4_10_d4
+            + pos5_x * rot4_10
+            + (pos5_y * rot4_01_d4 - pos5_y_d4 * neg_rot4_00_d4);
+        let pos6_x = pos5_x + rot5_00.scale(0.16);
+        let pos6_x_d0 = pos5_x_d0 + rot5_00_d0.scale(0.16);
+        let neg_pos6_x_d1 = neg_pos5_x_d1 + neg_rot5_00_d1.scale(0.16);
+        let neg_pos6_x_d2 = neg_pos5_x_d2 + neg_rot5_00_d2.scale(0.16);
+        let neg_pos6_x_d4 = neg_pos5_x_d4 + neg_rot5_00_d4.scale(0.16);
+        let neg_pos6_x_d5 = neg_rot5_00_d5.scale(0.16);
+        let pos6_y = pos5_y + rot5_10.scale(0.16);
+        let neg_pos6_y_d1 = neg_pos5_y_d1 + neg_rot5_10_d1.scale(0.16);
+        let neg_pos6_y_d2 = neg_pos5_y_d2 + neg_rot5_10_d2.scale(0.16);
+        let pos6_y_d4 = pos5_y_d4 + rot5_10_d4.scale(0.16);
+        let neg_pos6_y_d5 = neg_rot5_10_d5.scale(0.16);
+        let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
+        let pos6_z_d1 = pos5_z_d1 + rot5_20_d1.scale(0.16);
+        let pos6_z_d2 = pos5_z_d2 + rot5_20_d2.scale(0.16);
+        let pos6_z_d4 = pos5_z_d4 + rot5_20_d4.scale(0.16);
+        let pos6_z_d5 = rot5_20_d5.scale(0.16);
+        let rot6_00 = rot5_00 * c6 - neg_rot5_00_d5 * s6;
+        let rot6_00_d0 = rot5_00_d0 * c6 - rot5_02_d0 * s6;
+        let neg_rot6_00_d1 = neg_rot5_00_d1 * c6 + rot5_02_d1 * s6;
+        let neg_rot6_00_d2 = neg_rot5_00_d2 * c6 + rot5_02_d2 * s6;
+        let rot6_00_d4 = neg_rot5_02_d4 * s6 - neg_rot5_00_d4 * c6;
+        let neg_rot6_00_d5 = neg_rot5_00_d5 * c6 + rot5_00 * s6;
+        let neg_rot6_00_d6 = rot5_00 * s6 + neg_rot5_00_d5 * c6;
+        let rot6_02_d0 = rot5_00_d0 * s6 + rot5_02_d0 * c6;
+        let rot6_02_d1 = rot5_02_d1 * c6 - neg_rot5_00_d1 * s6;
+        let rot6_02_d2 = rot5_02_d2 * c6 - neg_rot5_00_d2 * s6;
+        let neg_rot6_02_d4 = neg_rot5_00_d4 * s6 + neg_rot5_02_d4 * c6;
+        let rot6_10 = rot5_10 * c6 - neg_rot5_10_d5 * s6;
+        let neg_rot6_10_d1 = neg_rot5_10_d1 * c6 + rot5_12_d1 * s6;
+        let neg_rot6_10_d2 = neg_rot5_10_d2 * c6 + rot5_12_d2 * s6;
+        let rot6_10_d4 = rot5_10_d4 * c6 - rot5_12_d4 * s6;
+        let neg_rot6_10_d5 = neg_rot5_10_d5 * c6 + rot5_10 * s6;
+        let neg_rot6_10_d6 = rot5_10 * s6 + neg_rot5_10_d5 * c6;
+        let rot6_12_d1 = rot5_12_d1 * c6 - neg_rot5_10_d1 * s6;
+        let rot6_12_d2 = rot5_12_d2 * c6 - neg_rot5_10_d2 * s6;
+        let rot6_12_d4 = rot5_10_d4 * s6 + rot5_12_d4 * c6;
+        let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
+        let rot6_20_d1 = rot5_20_d1 * c6 - rot5_22_d1 * s6;
+        let rot6_20_d2 = rot5_20_d2 * c6 - rot5_22_d2 * s6;
+        let rot6_20_d4 = rot5_20_d4 * c6 - rot5_22_d4 * s6;
+        let rot6_20_d5 = rot5_20_d5 * c6 + neg_rot5_20 * s6;
+        let rot6_20_d6 = neg_rot5_20 * s6 - rot5_22 * c6;
+        let rot6_22 = rot5_22 * c6 - neg_rot5_20 * s6;
+        let rot6_22_d1 = rot5_20_d1 * s6 + rot5_22_d1 * c6;
+        let rot6_22_d2 = rot5_20_d2 * s6 + rot5_22_d2 * c6;
+        let rot6_22_d4 = rot5_20_d4 * s6 + rot5_22_d4 * c6;
+        let rot6_22_d5 = rot5_20_d5 * s6 - neg_rot5_20 * c6;
+        let lin6_x = pos6_y * rot4_20_d4 - pos6_z * rot4_10_d4;
+        let lin6_x_d0 = pos6_x * rot4_20_d4 + pos6_z * neg_rot4_00_d4;
+        let neg_lin6_x_d1 = neg_pos6_y_d1 * rot4_20_d4
+            + pos6_y * neg_rot4_21_d1
+            + (pos6_z_d1 * rot4_10_d4 + pos6_z * rot4_11_d1);
+        let neg_lin6_x_d2 = neg_pos6_y_d2 * rot4_20_d4
+            + pos6_y * neg_rot4_21_d1
+            + (pos6_z_d2 * rot4_10_d4 + pos6_z * rot4_11_d2);
+        let lin6_x_d4 = pos6_y_d4 * rot4_20_d4 + pos6_y * neg_rot4_20
+            - (pos6_z_d4 * rot4_10_d4 - pos6_z * rot4_10);
+        let neg_lin6_x_d5 = neg_pos6_y_d5 * rot4_20_d4 + pos6_z_d5 * rot4_10_d4;
+        let neg_lin6_y = pos6_z * neg_rot4_00_d4 + pos6_x * rot4_20_d4;
+        let neg_lin6_y_d0 = pos6_z * neg_rot4_01_d0 + pos6_x_d0 * rot4_20_d4;
+        let lin6_y_d1 = pos6_z * rot4_01_d1 - pos6_z_d1 * neg_rot4_00_d4
+            + (neg_pos6_x_d1 * rot4_20_d4 + pos6_x * neg_rot4_21_d1);
+        let lin6_y_d2 = pos6_z * rot4_01_d2 - pos6_z_d2 * neg_rot4_00_d4
+            + (neg_pos6_x_d2 * rot4_20_d4 + pos6_x * neg_rot4_21_d1);
+        let lin6_y_d4 = pos6_z * rot4_01_d4
+            - pos6_z_d4 * neg_rot4_00_d4
+            - (pos6_x * neg_rot4_20 - neg_pos6_x_d4 * rot4_20_d4);
+        let lin6_y_d5 = neg_pos6_x_d5 * rot4_20_d4 - pos6_z_d5 * neg_rot4_00_d4;
+        let lin6_z = pos6_x * rot4_10_d4 + pos6_y * neg_rot4_00_d4;
+        let lin6_z_d0 = pos6_x_d0 * rot4_10_d4 - pos6_x * neg_rot4_00_d4
+            + (pos6_x * neg_rot4_00_d4 + pos6_y * neg_rot4_01_d0);
+        let lin6_z_d1 = pos6_x * rot4_11_d1
+            - neg_pos6_x_d1 * rot4_10_d4
+            - (neg_pos6_y_d1 * neg_rot4_00_d4 + pos6_y * rot4_01_d1);
+        let lin6_z_d2 = pos6_x * rot4_11_d2
+            - neg_pos6_x_d2 * rot4_10_d4
+            - (neg_pos6_y_d2 * neg_rot4_00_d4 + pos6_y * rot4_01_d2);
+        let neg_lin6_z_d4 = neg_pos6_x_d4 * rot4_10_d4
+            + pos6_x * rot4_10
+            + (pos6_y * rot4_01_d4 - pos6_y_d4 * neg_rot4_00_d4);
+        let neg_lin6_z_d5 = neg_pos6_x_d5 * rot4_10_d4 + neg_pos6_y_d5 * neg_rot4_00_d4;
+        let pos7_x = pos6_x - neg_rot6_00_d6.scale(0.06);
+        let pos7_x_d0 = pos6_x_d0 - rot6_02_d0.scale(0.06);
+        let neg_pos7_x_d1 = neg_pos6_x_d1 + rot6_02_d1.scale(0.06);
+        let neg_pos7_x_d2 = neg_pos6_x_d2 + rot6_02_d2.scale(0.06);
+        let pos7_x_d4 = neg_rot6_02_d4.scale(0.06) - neg_pos6_x_d4;
+        let neg_pos7_x_d5 = neg_pos6_x_d5 + rot6_00.scale(0.06);
+        let neg_pos7_x_d6 = rot6_00.scale(0.06);
+        let pos7_y = pos6_y - neg_rot6_10_d6.scale(0.06);
+        let neg_pos7_y_d1 = neg_pos6_y_d1 + rot6_12_d1.scale(0.06);
+        let neg_pos7_y_d2 = neg_pos6_y_d2 + rot6_12_d2.scale(0.06);
+        let pos7_y_d4 = pos6_y_d4 - rot6_12_d4.scale(0.06);
+        let neg_pos7_y_d5 = neg_pos6_y_d5 + rot6_10.scale(0.06);
+        let neg_pos7_y_d6 = rot6_10.scale(0.06);
+        let pos7_z = pos6_z - rot6_22.scale(0.06);
+        let pos7_z_d1 = pos6_z_d1 - rot6_22_d1.scale(0.06);
+        let pos7_z_d2 = pos6_z_d2 - rot6_22_d2.scale(0.06);
+        let pos7_z_d4 = pos6_z_d4 - rot6_22_d4.scale(0.06);
+        let pos7_z_d5 = pos6_z_d5 - rot6_22_d5.scale(0.06);
+        let pos7_z_d6 = neg_rot6_20.scale(0.06);
+        let rot7_00 = rot6_00 * c7 - neg_rot6_00_d6 * s7;
+        let rot7_00_d0 = rot6_00_d0 * c7 - rot6_02_d0 * s7;
+        let neg_rot7_00_d1 = neg_rot6_00_d1 * c7 + rot6_02_d1 * s7;
+        let neg_rot7_00_d2 = neg_rot6_00_d2 * c7 + rot6_02_d2 * s7;
+        let rot7_00_d4 = rot6_00_d4 * c7 + neg_rot6_02_d4 * s7;
+        let neg_rot7_00_d5 = neg_rot6_00_d5 * c7 + rot6_00 * s7;
+        let neg_rot7_00_d6 = neg_rot6_00_d6 * c7 + rot6_00 * s7;
+        let neg_rot7_00_d7 = rot6_00 * s7 + neg_rot6_00_d6 * c7;
+        let rot7_10 = rot6_10 * c7 - neg_rot6_10_d6 * s7;
+        let neg_rot7_10_d1 = neg_rot6_10_d1 * c7 + rot6_12_d1 * s7;
+        let neg_rot7_10_d2 = neg_rot6_10_d2 * c7 + rot6_12_d2 * s7;
+        let rot7_10_d4 = rot6_10_d4 * c7 - rot6_12_d4 * s7;
+        let neg_rot7_10_d5 = neg_rot6_10_d5 * c7 + rot6_10 * s7;
+        let neg_rot7_10_d6 = neg_rot6_10_d6 * c7 + rot6_10 * s7;
+        let neg_rot7_10_d7 = rot6_10 * s7 + neg_rot6_10_d6 * c7;
+        let neg_rot7_20 = neg_rot6_20 * c7 + rot6_22 * s7;
+        let rot7_20_d1 = rot6_20_d1 * c7 - rot6_22_d1 * s7;
+        let rot7_20_d2 = rot6_20_d2 * c7 - rot6_22_d2 * s7;
+        let rot7_20_d4 = rot6_20_d4 * c7 - rot6_22_d4 * s7;
+        let rot7_20_d5 = rot6_20_d5 * c7 - rot6_22_d5 * s7;
+        let rot7_20_d6 = rot6_20_d6 * c7 + neg_rot6_20 * s7;
+        let rot7_20_d7 = neg_rot6_20 * s7 - rot6_22 * c7;
+        let lin7_x = pos7_y * rot4_20_d4 - pos7_z * rot4_10_d4;
+        let lin7_x_d0 = pos7_x * rot4_20_d4 + pos7_z * neg_rot4_00_d4;
+        let neg_lin7_x_d1 = neg_pos7_y_d1 * rot4_20_d4
+            + pos7_y * neg_rot4_21_d1
+            + (pos7_z_d1 * rot4_10_d4 + pos7_z * rot4_11_d1);
+        let neg_lin7_x_d2 = neg_pos7_y_d2 * rot4_20_d4
+            + pos7_y * neg_rot4_21_d1
+            + (pos7_z_d2 * rot4_10_d4 + pos7_z * rot4_11_d2);
+        let lin7_x_d4 = pos7_y_d4 * rot4_20_d4 + pos7_y * neg_rot4_20
+            - (pos7_z_d4 * rot4_10_d4 - pos7_z * rot4_10);
+        let neg_lin7_x_d5 = neg_pos7_y_d5 * rot4_20_d4 + pos7_z_d5 * rot4_10_d4;
+        let neg_lin7_x_d6 = neg_pos7_y_d6 * rot4_20_d4 + pos7_z_d6 * rot4_10_d4;
+        let neg_lin7_y = pos7_z * neg_rot4_00_d4 + pos7_x * rot4_20_d4;
+        let neg_lin7_y_d0 = pos7_z * neg_rot4_01_d0 + pos7_x_d0 * rot4_20_d4;
+        let lin7_y_d1 = pos7_z * rot4_01_d1 - pos7_z_d1 * neg_rot4_00_d4
+            + (neg_pos7_x_d1 * rot4_20_d4 + pos7_x * neg_rot4_21_d1);
+        let lin7_y_d2 = pos7_z * rot4_01_d2 - pos7_z_d2 * neg_rot4_00_d4
+            + (neg_pos7_x_d2 * rot4_20_d4 + pos7_x * neg_rot4_21_d1);
+        let lin7_y_d4 = pos7_z * rot4_01_d4
+            - pos7_z_d4 * neg_rot4_00_d4
+            - (pos7_x_d4 * rot4_20_d4 + pos7_x * neg_rot4_20);
+        let lin7_y_d5 = neg_pos7_x_d5 * rot4_20_d4 - pos7_z_d5 * neg_rot4_00_d4;
+        let lin7_y_d6 = neg_pos7_x_d6 * rot4_20_d4 - pos7_z_d6 * neg_rot4_00_d4;
+        let lin7_z = pos7_x * rot4_10_d4 + pos7_y * neg_rot4_00_d4;
+        let lin7_z_d0 = pos7_x_d0 * rot4_10_d4 - pos7_x * neg_rot4_00_d4
+            + (pos7_x * neg_rot4_00_d4 + pos7_y * neg_rot4_01_d0);
+        let lin7_z_d1 = pos7_x * rot4_11_d1
+            - neg_pos7_x_d1 * rot4_10_d4
+            - (neg_pos7_y_d1 * neg_rot4_00_d4 + pos7_y * rot4_01_d1);
+        let lin7_z_d2 = pos7_x * rot4_11_d2
+            - neg_pos7_x_d2 * rot4_10_d4
+            - (neg_pos7_y_d2 * neg_rot4_00_d4 + pos7_y * rot4_01_d2);
+        let lin7_z_d4 = pos7_x_d4 * rot4_10_d4
+            - pos7_x * rot4_10
+            - (pos7_y * rot4_01_d4 - pos7_y_d4 * neg_rot4_00_d4);
+        let neg_lin7_z_d5 = neg_pos7_x_d5 * rot4_10_d4 + neg_pos7_y_d5 * neg_rot4_00_d4;
+        let neg_lin7_z_d6 = neg_pos7_x_d6 * rot4_10_d4 + neg_pos7_y_d6 * neg_rot4_00_d4;
+        let neg_vel_ang1_x = s0 * qd1;
+        let neg_vel_ang1_x_d0 = c0 * qd1;
+        let vel_lin1_x = lin1_x * qd1;
+        let neg_vel_lin1_x_d0 = neg_lin1_x_d0 * qd1;
+        let vel_lin1_z = lin1_z * qd1;
+        let vel_lin1_z_d0 = lin1_z_d0 * qd1;
+        let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
+        let neg_vel_ang2_x_d0 = neg_vel_ang1_x_d0 + c0 * qd2;
+        let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
+        let vel_lin2_x_d0 = lin2_x_d0 * qd2 - neg_vel_lin1_x_d0;
+        let vel_lin2_x_d1 = lin2_x_d1 * qd2;
+        let vel_lin2_y = neg_vel_lin1_x_d0 - lin2_x_d0 * qd2;
+        let vel_lin2_y_d1 = lin2_y_d1 * qd2;
+        let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
+        let vel_lin2_z_d0 = vel_lin1_z_d0 + lin2_z_d0 * qd2;
+        let neg_vel_lin2_z_d1 = neg_lin2_z_d1 * qd2;
+        let neg_vel_ang3_x = neg_vel_ang2_x + s0 * qd3;
+        let neg_vel_ang3_x_d0 = neg_vel_ang2_x_d0 + c0 * qd3;
+        let vel_lin3_x = vel_lin2_x - neg_lin3_x * qd3;
+        let vel_lin3_x_d0 = vel_lin2_x_d0 + lin3_x_d0 * qd3;
+        let vel_lin3_x_d1 = vel_lin2_x_d1 - neg_lin3_x_d1 * qd3;
+        let neg_vel_lin3_x_d2 = neg_lin3_x_d2 * qd3;
+        let vel_lin3_y = vel_lin2_y - lin3_x_d0 * qd3;
+        let vel_lin3_y_d1 = vel_lin2_y_d1 - neg_lin3_y_d1 * qd3;
+        let neg_vel_lin3_y_d2 = neg_lin3_y_d2 * qd3;
+        let vel_lin3_z = vel_lin2_z + lin3_z * qd3;
+        let vel_lin3_z_d0 = vel_lin2_z_d0 + lin3_z_d0 * qd3;
+        let neg_vel_lin3_z_d1 = neg_vel_lin2_z_d1 + neg_lin3_z_d1 * qd3;
+        let neg_vel_lin3_z_d2 = neg_lin3_z_d2 * qd3;
+        let vel_ang4_x = neg_rot2_00_d2 * qd4 - neg_vel_ang2_x;
+        let neg_vel_ang4_x_d0 = neg_vel_ang2_x_d0 + neg_rot2_02_d0 * qd4;
+        let vel_ang4_x_d1 = rot2_00 * qd4;
+        let vel_ang4_y_d1 = rot2_10 * qd4;
+        let vel_ang4_z = qd0 + rot2_22 * qd4;
+        let neg_vel_ang4_z_d1 = neg_rot2_22_d1 * qd4;
+        let neg_vel_ang4_z_d2 = neg_rot2_20 * qd4;
+        let vel_lin4_x = vel_lin2_x + lin4_x * qd4;
+        let vel_lin4_x_d0 = vel_lin2_x_d0 + lin4_x_d0 * qd4;
+        let vel_lin4_x_d1 = vel_lin2_x_d1 - neg_lin4_x_d1 * qd4;
+        let neg_vel_lin4_x_d2 = neg_lin4_x_d2 * qd4;
+        let vel_lin4_y = vel_lin2_y + lin4_y * qd4;
+        let vel_lin4_y_d0 = vel_lin2_x - neg_lin4_y_d0 * qd4;
+        let vel_lin4_y_d1 = vel_lin2_y_d1 + lin4_y_d1 * qd4;
+        let vel_lin4_y_d2 = lin4_y_d2 * qd4;
+        let vel_lin4_z = vel_lin2_z + lin4_z * qd4;
+        let vel_lin4_z_d0 = vel_lin2_z_d0 + lin4_z_d0 * qd4;
+        let vel_lin4_z_d1 = lin4_z_d1 * qd4 - neg_vel_lin2_z_d1;
+        let vel_lin4_z_d2 = lin4_z_d2 * qd4;
+        let vel_ang5_x = vel_ang4_x - neg_rot4_00_d4 * qd5;
+        let neg_vel_ang5_x_d0 = neg_vel_ang4_x_d0 + neg_rot4_01_d0 * qd5;
+        let vel_ang5_x_d1 = vel_ang4_x_d1 + rot4_01_d1 * qd5;
+        let vel_ang5_x_d2 = vel_ang4_x_d1 + rot4_01_d2 * qd5;
+        let vel_ang5_x_d4 = rot4_01_d4 * qd5;
+        let vel_ang5_y = neg_vel_ang4_x_d0 + rot4_10_d4 * qd5;
+        let vel_ang5_y_d1 = vel_ang4_y_d1 + rot4_11_d1 * qd5;
+        let vel_ang5_y_d2 = vel_ang4_y_d1 + rot4_11_d2 * qd5;
+        let neg_vel_ang5_y_d4 = rot4_10 * qd5;
+        let vel_ang5_z = vel_ang4_z + rot4_20_d4 * qd5;
+        let neg_vel_ang5_z_d1 = neg_vel_ang4_z_d1 + neg_rot4_21_d1 * qd5;
+        let neg_vel_ang5_z_d2 = neg_vel_ang4_z_d2 + neg_rot4_21_d1 * qd5;
+        let vel_ang5_z_d4 = neg_rot4_20 * qd5;
+        let vel_lin5_x = vel_lin4_x + lin5_x * qd5;
+        let vel_lin5_x_d0 = vel_lin4_x_d0 + lin5_x_d0 * qd5;
+        let vel_lin5_x_d1 = vel_lin4_x_d1 - neg_lin5_x_d1 * qd5;
+        let neg_vel_lin5_x_d2 = neg_vel_lin4_x_d2 + neg_lin5_x_d2 * qd5;
+        let vel_lin5_x_d4 = lin5_x_d4 * qd5;
+        let vel_lin5_y = vel_lin4_y - neg_lin5_y * qd5;
+        let vel_lin5_y_d0 = vel_lin4_y_d0 - neg_lin5_y_d0 * qd5;
+        let vel_lin5_y_d1 = vel_lin4_y_d1 + lin5_y_d1 * qd5;
+        let vel_lin5_y_d2 = vel_lin4_y_d2 + lin5_y_d2 * qd5;
+        let vel_lin5_y_d4 = lin5_y_d4 * qd5;
+        let vel_lin5_z = vel_lin4_z + lin5_z * qd5;
+        let vel_lin5_z_d0 = vel_lin4_z_d0 + lin5_z_d0 * qd5;
+        let vel_lin5_z_d1 = vel_lin4_z_d1 + lin5_z_d1 * qd5;
+        let vel_lin5_z_d2 = vel_lin4_z_d2 + lin5_z_d2 * qd5;
+        let neg_vel_lin5_z_d4 = neg_lin5_z_d4 * qd5;
+        let vel_ang6_x = vel_ang5_x - neg_rot4_00_d4 * qd6;
+        let neg_vel_ang6_x_d0 = neg_vel_ang5_x_d0 + neg_rot4_01_d0 * qd6;
+        let vel_ang6_x_d1 = vel_ang5_x_d1 + rot4_01_d1 * qd6;
+        let vel_ang6_x_d2 = vel_ang5_x_d2 + rot4_01_d2 * qd6;
+        let vel_ang6_x_d4 = vel_ang5_x_d4 + rot4_01_d4 * qd6;
+        let vel_ang6_y = vel_ang5_y + rot4_10_d4 * qd6;
+        let vel_ang6_y_d1 = vel_ang5_y_d1 + rot4_11_d1 * qd6;
+        let vel_ang6_y_d2 = vel_ang5_y_d2 + rot4_11_d2 * qd6;
+        let neg_vel_ang6_y_d4 = neg_vel_ang5_y_d4 + rot4_10 * qd6;
+        let vel_ang6_z = vel_ang5_z + rot4_20_d4 * qd6;
+        let neg_vel_ang6_z_d1 = neg_vel_ang5_z_d1 + neg_rot4_21_d1 * qd6;
+        let neg_vel_ang6_z_d2 = neg_vel_ang5_z_d2 + neg_rot4_21_d1 * qd6;
+        let vel_ang6_z_d4 = vel_ang5_z_d4 + neg_rot4_20 * qd6;
+        let vel_lin6_x = vel_lin5_x + lin6_x * qd6;
+        let vel_lin6_x_d0 = vel_lin5_x_d0 + lin6_x_d0 * qd6;
+        let vel_lin6_x_d1 = vel_lin5_x_d1 - neg_lin6_x_d1 * qd6;
+        let neg_vel_lin6_x_d2 = neg_vel_lin5_x_d2 + neg_lin6_x_d2 * qd6;
+        let vel_lin6_x_d4 = vel_lin5_x_d4 + lin6_x_d4 * qd6;
+        let neg_vel_lin6_x_d5 = neg_lin6_x_d5 * qd6;
+        let vel_lin6_y = vel_lin5_y - neg_lin6_y * qd6;
+        let vel_lin6_y_d0 = vel_lin5_y_d0 - neg_lin6_y_d0 * qd6;
+        let vel_lin6_y_d1 = vel_lin5_y_d1 + lin6_y_d1 * qd6;
+        let vel_lin6_y_d2 = vel_lin5_y_d2 + lin6_y_d2 * qd6;
+        let vel_lin6_y_d4 = vel_lin5_y_d4 + lin6_y_d4 * qd6;
+        let vel_lin6_y_d5 = lin6_y_d5 * qd6;
+        let vel_lin6_z = vel_lin5_z + lin6_z * qd6;
+        let vel_lin6_z_d0 = vel_lin5_z_d0 + lin6_z_d0 * qd6;
+        let vel_lin6_z_d1 = vel_lin5_z_d1 + lin6_z_d1 * qd6;
+        let vel_lin6_z_d2 = vel_lin5_z_d2 + lin6_z_d2 * qd6;
+        let neg_vel_lin6_z_d4 = neg_vel_lin5_z_d4 + neg_lin6_z_d4 * qd6;
+        let neg_vel_lin6_z_d5 = neg_lin6_z_d5 * qd6;
+        let vel_ang7_x = vel_ang6_x - neg_rot4_00_d4 * qd7;
+        let neg_vel_ang7_x_d0 = neg_vel_ang6_x_d0 + neg_rot4_01_d0 * qd7;
+        let vel_ang7_x_d1 = vel_ang6_x_d1 + rot4_01_d1 * qd7;
+        let vel_ang7_x_d2 = vel_ang6_x_d2 + rot4_01_d2 * qd7;
+        let vel_ang7_x_d4 = vel_ang6_x_d4 + rot4_01_d4 * qd7;
+        let vel_ang7_y = vel_ang6_y + rot4_10_d4 * qd7;
+        let vel_ang7_y_d1 = vel_ang6_y_d1 + rot4_11_d1 * qd7;
+        let vel_ang7_y_d2 = vel_ang6_y_d2 + rot4_11_d2 * qd7;
+        let neg_vel_ang7_y_d4 = neg_vel_ang6_y_d4 + rot4_10 * qd7;
+        let vel_ang7_z = vel_ang6_z + rot4_20_d4 * qd7;
+        let neg_vel_ang7_z_d1 = neg_vel_ang6_z_d1 + neg_rot4_21_d1 * qd7;
+        let neg_vel_ang7_z_d2 = neg_vel_ang6_z_d2 + neg_rot4_21_d1 * qd7;
+        let vel_ang7_z_d4 = vel_ang6_z_d4 + neg_rot4_20 * qd7;
+        let vel_lin7_x = vel_lin6_x + lin7_x * qd7;
+        let vel_lin7_x_d0 = vel_lin6_x_d0 + lin7_x_d0 * qd7;
+        let vel_lin7_x_d1 = vel_lin6_x_d1 - neg_lin7_x_d1 * qd7;
+        let neg_vel_lin7_x_d2 = neg_vel_lin6_x_d2 + neg_lin7_x_d2 * qd7;
+        let vel_lin7_x_d4 = vel_lin6_x_d4 + lin7_x_d4 * qd7;
+        let neg_vel_lin7_x_d5 = neg_vel_lin6_x_d5 + neg_lin7_x_d5 * qd7;
+        let neg_vel_lin7_x_d6 = neg_lin7_x_d6 * qd7;
+        let vel_lin7_y = vel_lin6_y - neg_lin7_y * qd7;
+        let vel_lin7_y_d0 = vel_lin6_y_d0 - neg_lin7_y_d0 * qd7;
+        let vel_lin7_y_d1 = vel_lin6_y_d1 + lin7_y_d1 * qd7;
+        let vel_lin7_y_d2 = vel_lin6_y_d2 + lin7_y_d2 * qd7;
+        let vel_lin7_y_d4 = vel_lin6_y_d4 + lin7_y_d4 * qd7;
+        let vel_lin7_y_d5 = vel_lin6_y_d5 + lin7_y_d5 * qd7;
+        let vel_lin7_y_d6 = lin7_y_d6 * qd7;
+        let vel_lin7_z = vel_lin6_z + lin7_z * qd7;
+        let vel_lin7_z_d0 = vel_lin6_z_d0 + lin7_z_d0 * qd7;
+        let vel_lin7_z_d1 = vel_lin6_z_d1 + lin7_z_d1 * qd7;
+        let vel_lin7_z_d2 = vel_lin6_z_d2 + lin7_z_d2 * qd7;
+        let vel_lin7_z_d4 = lin7_z_d4 * qd7 - neg_vel_lin6_z_d4;
+        let neg_vel_lin7_z_d5 = neg_vel_lin6_z_d5 + neg_lin7_z_d5 * qd7;
+        let neg_vel_lin7_z_d6 = neg_lin7_z_d6 * qd7;
+        let neg_acc_ang1_x = qd0 * c0 * qd1;
+        let acc_ang1_x_d0 = qd0 * s0 * qd1;
+        let neg_acc_lin1_x = qd0 * neg_lin1_x_d0 * qd1;
+        let neg_acc_lin1_x_d0 = qd0 * lin1_x * qd1;
+        let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2;
+        let acc_ang2_x_d0 = acc_ang1_x_d0 + qd0 * s0 * qd2;
+        let acc_ang2_z = (neg_vel_ang1_x_d0 * s0 - neg_vel_ang1_x * c0) * qd2;
+        let acc_ang2_z_d0 = (neg_vel_ang1_x * s0
+            - neg_vel_ang1_x_d0 * c0
+            - (neg_vel_ang1_x * s0 - neg_vel_ang1_x_d0 * c0))
+            * qd2;
+        let acc_lin2_x =
+            (neg_vel_ang1_x_d0 * lin2_z + qd0 * lin2_x_d0 - vel_lin1_z * c0) * qd2 - neg_acc_lin1_x;
+        let acc_lin2_x_d0 = (neg_vel_ang1_x_d0 * lin2_z_d0 - neg_vel_ang1_x * lin2_z
+            + qd0 * neg_lin2_x
+            - (vel_lin1_z_d0 * c0 - vel_lin1_z * s0))
+            * qd2
+            - neg_acc_lin1_x_d0;
+        let neg_acc_lin2_x_d1 = (neg_vel_ang1_x_d0 * neg_lin2_z_d1 + qd0 * lin2_y_d1) * qd2;
+        let acc_lin2_y = neg_acc_lin1_x_d0
+            + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2;
+        let acc_lin2_y_d0 = (qd0 * lin2_x_d0
+            + (neg_vel_ang1_x_d0 * lin2_z + neg_vel_ang1_x * lin2_z_d0)
+            - (vel_lin1_z_d0 * s0 + vel_lin1_z * c0))
+            * qd2
+            - neg_acc_lin1_x;
+        let acc_lin2_y_d1 = (qd0 * lin2_x_d1 - neg_vel_ang1_x * neg_lin2_z_d1) * qd2;
+        let acc_lin2_z = (neg_vel_ang1_x * lin2_x_d0
+            + neg_vel_ang1_x_d0 * neg_lin2_x
+            + (vel_lin1_x * c0 + neg_vel_lin1_x_d0 * s0))
+            * qd2;
+        let acc_lin2_z_d0 = (neg_vel_ang1_x_d0 * lin2_x_d0 + neg_vel_ang1_x * neg_lin2_x
+            - (neg_vel_ang1_x * neg_lin2_x + neg_vel_ang1_x_d0 * lin2_x_d0)
+            + (vel_lin1_x * s0 + neg_vel_lin1_x_d0 * c0
+                - (neg_vel_lin1_x_d0 * c0 + vel_lin1_x * s0)))
+            * qd2;
+        let neg_acc_lin2_z_d1 = (neg_vel_ang1_x * lin2_y_d1 + neg_vel_ang1_x_d0 * lin2_x_d1) * qd2;
+        let neg_acc_ang3_x = neg_acc_ang2_x + qd0 * c0 * qd3;
+        let acc_ang3_x_d0 = acc_ang2_x_d0 + qd0 * s0 * qd3;
+        let acc_ang3_z = acc_ang2_z + (neg_vel_ang2_x_d0 * s0 - neg_vel_ang2_x * c0) * qd3;
+        let acc_ang3_z_d0 = acc_ang2_z_d0
+            + (neg_vel_ang2_x * s0
+                - neg_vel_ang2_x_d0 * c0
+                - (neg_vel_ang2_x * s0 - neg_vel_ang2_x_d0 * c0))
+                * qd3;
+        let acc_lin3_x =
+            acc_lin2_x + (neg_vel_ang2_x_d0 * lin3_z + qd0 * lin3_x_d0 - vel_lin2_z * c0) * qd3;
+        let acc_lin3_x_d0 = acc_lin2_x_d0
+            + (neg_vel_ang2_x_d0 * lin3_z_d0 - neg_vel_ang2_x * lin3_z + qd0 * neg_lin3_x
+                - (vel_lin2_z_d0 * c0 - vel_lin2_z * s0))
+                * qd3;
+        let acc_lin3_x_d1 = (qd0 * neg_lin3_y_d1 - neg_vel_ang2_x_d0 * neg_lin3_z_d1
+            + neg_vel_lin2_z_d1 * c0)
+            * qd3
+            - neg_acc_lin2_x_d1;
+        let acc_lin3_x_d2 = (qd0 * neg_lin3_y_d2 - neg_vel_ang2_x_d0 * neg_lin3_z_d2) * qd3;
+        let acc_lin3_y =
+            acc_lin2_y + (neg_vel_ang2_x * lin3_z - qd0 * neg_lin3_x - vel_lin2_z * s0) * qd3;
+        let acc_lin3_y_d0 = acc_lin2_y_d0
+            + (qd0 * lin3_x_d0 + (neg_vel_ang2_x_d0 * lin3_z + neg_vel_ang2_x * lin3_z_d0)
+                - (vel_lin2_z_d0 * s0 + vel_lin2_z * c0))
+                * qd3;
+        let acc_lin3_y_d1 = acc_lin2_y_d1
+            + (neg_vel_lin2_z_d1 * s0 - (qd0 * neg_lin3_x_d1 + neg_vel_ang2_x * neg_lin3_z_d1))
+                * qd3;
+        let neg_acc_lin3_y_d2 = (qd0 * neg_lin3_x_d2 + neg_vel_ang2_x * neg_lin3_z_d2) * qd3;
+        let acc_lin3_z = acc_lin2_z
+            + (neg_vel_ang2_x * lin3_x_d0
+                + neg_vel_ang2_x_d0 * neg_lin3_x
+                + (vel_lin2_x * c0 + vel_lin2_y * s0))
+                * qd3;
+        let acc_lin3_z_d0 = acc_lin2_z_d0
+            + (neg_vel_ang2_x_d0 * lin3_x_d0 + neg_vel_ang2_x * neg_lin3_x
+                - (neg_vel_ang2_x * neg_lin3_x + neg_vel_ang2_x_d0 * lin3_x_d0)
+                + (vel_lin2_x_d0 * c0 - vel_lin2_x * s0 + (vel_lin2_x * s0 + vel_lin2_y * c0)))
+                * qd3;
+        let acc_lin3_z_d1 = (neg_vel_ang2_x * neg_lin3_y_d1
+            + neg_vel_ang2_x_d0 * neg_lin3_x_d1
+            + (vel_lin2_x_d1 * c0 + vel_lin2_y_d1 * s0))
+            * qd3
+            - neg_acc_lin2_z_d1;
+        let acc_lin3_z_d2 =
+            (neg_vel_ang2_x * neg_lin3_y_d2 + neg_vel_ang2_x_d0 * neg_lin3_x_d2) * qd3;
+        let acc_ang4_x =
+            (neg_vel_ang2_x_d0 * rot2_22 - qd0 * neg_rot2_02_d0) * qd4 - neg_acc_ang2_x;
+        let acc_ang4_x_d0 = acc_ang2_x_d0 - (neg_vel_ang2_x * rot2_22 + qd0 * neg_rot2_00_d2) * qd4;
+        let neg_acc_ang4_x_d1 = (neg_vel_ang2_x_d0 * neg_rot2_22_d1 + qd0 * rot2_10) * qd4;
+        let neg_acc_ang4_x_d2 = (neg_vel_ang2_x_d0 * neg_rot2_20 + qd0 * rot2_10) * qd4;
+        let acc_ang4_y = (qd0 * neg_rot2_00_d2 + neg_vel_ang2_x * rot2_22) * qd4 - acc_ang2_x_d0;
+        let acc_ang4_y_d1 = (qd0 * rot2_00 - neg_vel_ang2_x * neg_rot2_22_d1) * qd4;
+        let acc_ang4_y_d2 = (qd0 * rot2_00 - neg_vel_ang2_x * neg_rot2_20) * qd4;
+        let acc_ang4_z = acc_ang2_z
+            - (neg_vel_ang2_x * neg_rot2_02_d0 + neg_vel_ang2_x_d0 * neg_rot2_00_d2) * qd4;
+        let acc_ang4_z_d0 = acc_ang2_z_d0
+            + (neg_vel_ang2_x * neg_rot2_00_d2 + neg_vel_ang2_x_d0 * neg_rot2_02_d0
+                - (neg_vel_ang2_x_d0 * neg_rot2_02_d0 + neg_vel_ang2_x * neg_rot2_00_d2))
+                * qd4;
+        let neg_acc_ang4_z_d1 = (neg_vel_ang2_x * rot2_10 + neg_vel_ang2_x_d0 * rot2_00) * qd4;
+        let acc_lin4_x = acc_lin2_x
+            + (neg_vel_ang2_x_d0 * lin4_z - qd0 * lin4_y
+                + (vel_lin2_y * rot2_22 - vel_lin2_z * neg_rot2_02_d0))
+                * qd4;
+        let acc_lin4_x_d0 = acc_lin2_x_d0
+            + (neg_vel_ang2_x_d0 * lin4_z_d0 - neg_vel_ang2_x * lin4_z
+                + qd0 * neg_lin4_y_d0
+                + (vel_lin2_x * rot2_22
+                    - (vel_lin2_z_d0 * neg_rot2_02_d0 + vel_lin2_z * neg_rot2_00_d2)))
+                * qd4;
+        let acc_lin4_x_d1 = (neg_vel_ang2_x_d0 * lin4_z_d1 - qd0 * lin4_y_d1
+            + (vel_lin2_y_d1 * rot2_22
+                - vel_lin2_y * neg_rot2_22_d1
+                - (vel_lin2_z * rot2_10 - neg_vel_lin2_z_d1 * neg_rot2_02_d0)))
+            * qd4
+            - neg_acc_lin2_x_d1;
+        let acc_lin4_x_d2 = (neg_vel_ang2_x_d0 * lin4_z_d2
+            - qd0 * lin4_y_d2
+            - (vel_lin2_y * neg_rot2_20 + vel_lin2_z * rot2_10))
+            * qd4;
+        let acc_lin4_y = acc_lin2_y
+            + (qd0 * lin4_x
+                + neg_vel_ang2_x * lin4_z
+                + (vel_lin2_z * neg_rot2_00_d2 - vel_lin2_x * rot2_22))
+                * qd4;
+        let acc_lin4_y_d0 = acc_lin2_y_d0
+            + (qd0 * lin4_x_d0
+                + (neg_vel_ang2_x_d0 * lin4_z + neg_vel_ang2_x * lin4_z_d0)
+                + (vel_lin2_z_d0 * neg_rot2_00_d2
+                    - vel_lin2_z * neg_rot2_02_d0
+                    - vel_lin2_x_d0 * rot2_22))
+                * qd4;
+        let acc_lin4_y_d1 = acc_lin2_y_d1
+            + (neg_vel_ang2_x * lin4_z_d1 - qd0 * neg_lin4_x_d1
+                + (vel_lin2_z * rot2_00
+                    - neg_vel_lin2_z_d1 * neg_rot2_00_d2
+                    - (vel_lin2_x_d1 * rot2_22 - vel_lin2_x * neg_rot2_22_d1)))
+                * qd4;
+        let acc_lin4_y_d2 = (neg_vel_ang2_x * lin4_z_d2 - qd0 * neg_lin4_x_d2
+            + (vel_lin2_z * rot2_00 + vel_lin2_x * neg_rot2_20))
+            * qd4;
+        let acc_lin4_z = acc_lin2_z
+            + (vel_lin2_x * neg_rot2_02_d0
+                - vel_lin2_y * neg_rot2_00_d2
+                - (neg_vel_ang2_x * lin4_y + neg_vel_ang2_x_d0 * lin4_x))
+                * qd4;
+        let acc_lin4_z_d0 = acc_lin2_z_d0
+            + (neg_vel_ang2_x * neg_lin4_y_d0
+                - neg_vel_ang2_x_d0 * lin4_y
+                - (neg_vel_ang2_x_d0 * lin4_x_d0 - neg_vel_ang2_x * lin4_x)
+                + (vel_lin2_x_d0 * neg_rot2_02_d0 + vel_lin2_x * neg_rot2_00_d2
+                    - (vel_lin2_x * neg_rot2_00_d2 - vel_lin2_y * neg_rot2_02_d0)))
+                * qd4;
+        let acc_lin4_z_d1 = (neg_vel_ang2_x_d0 * neg_lin4_x_d1 - neg_vel_ang2_x * lin4_y_d1
+            + (vel_lin2_x_d1 * neg_rot2_02_d0 + vel_lin2_x * rot2_10
+                - (vel_lin2_y_d1 * neg_rot2_00_d2 + vel_lin2_y * rot2_00)))
+            * qd4
+            - neg_acc_lin2_z_d1;
+        let acc_lin4_z_d2 = (neg_vel_ang2_x_d0 * neg_lin4_x_d2 - neg_vel_ang2_x * lin4_y_d2
+            + (vel_lin2_x * rot2_10 - vel_lin2_y * rot2_00))
+            * qd4;
+        let acc_ang5_x =
+            acc_ang4_x + (neg_vel_ang4_x_d0 * rot4_20_d4 - vel_ang4_z * rot4_10_d4) * qd5;
+        let acc_ang5_x_d0 =
+            acc_ang4_x_d0 + (vel_ang4_x * rot4_20_d4 + vel_ang4_z * neg_rot4_00_d4) * qd5;
+        let acc_ang5_x_d1 = (vel_ang4_y_d1 * rot4_20_d4
+            - neg_vel_ang4_x_d0 * neg_rot4_21_d1
+            - (vel_ang4_z * rot4_11_d1 - neg_vel_ang4_z_d1 * rot4_10_d4))
+            * qd5
+            - neg_acc_ang4_x_d1;
+        let acc_ang5_x_d2 = (vel_ang4_y_d1 * rot4_20_d4
+            - neg_vel_ang4_x_d0 * neg_rot4_21_d1
+            - (vel_ang4_z * rot4_11_d2 - neg_vel_ang4_z_d2 * rot4_10_d4))
+            * qd5
+            - neg_acc_ang4_x_d2;
+        let acc_ang5_x_d4 = (neg_vel_ang4_x_d0 * neg_rot4_20 + vel_ang4_z * rot4_10) * qd5;
+        let acc_ang5_y = acc_ang4_y - (vel_ang4_z * neg_rot4_00_d4 + vel_ang4_x * rot4_20_d4) * qd5;
+        let acc_ang5_y_d0 =
+            acc_ang4_x + (neg_vel_ang4_x_d0 * rot4_20_d4 - vel_ang4_z * neg_rot4_01_d0) * qd5;
+        let acc_ang5_y_d1 = acc_ang4_y_d1
+            + (neg_vel_ang4_z_d1 * neg_rot4_00_d4 + vel_ang4_z * rot4_01_d1
+                - (vel_ang4_x_d1 * rot4_20_d4 - vel_ang4_x * neg_rot4_21_d1))
+                * qd5;
+        let acc_ang5_y_d2 = acc_ang4_y_d2
+            + (neg_vel_ang4_z_d2 * neg_rot4_00_d4 + vel_ang4_z * rot4_01_d2
+                - (vel_ang4_x_d1 * rot4_20_d4 - vel_ang4_x * neg_rot4_21_d1))
+                * qd5;
+        let acc_ang5_y_d4 = (vel_ang4_z * rot4_01_d4 - vel_ang4_x * neg_rot4_20) * qd5;
+        let acc_ang5_z =
+            acc_ang4_z + (vel_ang4_x * rot4_10_d4 + neg_vel_ang4_x_d0 * neg_rot4_00_d4) * qd5;
+        let acc_ang5_z_d0 = acc_ang4_z_d0
+            + (vel_ang4_x * neg_rot4_00_d4 + neg_vel_ang4_x_d0 * neg_rot4_01_d0
+                - (neg_vel_ang4_x_d0 * rot4_10_d4 + vel_ang4_x * neg_rot4_00_d4))
+                * qd5;
+        let acc_ang5_z_d1 = (vel_ang4_x_d1 * rot4_10_d4 + vel_ang4_x * rot4_11_d1
+            - (neg_vel_ang4_x_d0 * rot4_01_d1 - vel_ang4_y_d1 * neg_rot4_00_d4))
+            * qd5
+            - neg_acc_ang4_z_d1;
+        let acc_ang5_z_d2 = (vel_ang4_x_d1 * rot4_10_d4 + vel_ang4_x * rot4_11_d2
+            - (neg_vel_ang4_x_d0 * rot4_01_d2 - vel_ang4_y_d1 * neg_rot4_00_d4))
+            * qd5
+            - neg_acc_ang4_z_d1;
+        let neg_acc_ang5_z_d4 = (vel_ang4_x * rot4_10 + neg_vel_ang4_x_d0 * rot4_01_d4) * qd5;
+        let acc_lin5_x = acc_lin4_x
+            + (neg_vel_ang4_x_d0 * lin5_z
+                + vel_ang4_z * neg_lin5_y
+                + (vel_lin4_y * rot4_20_d4 - vel_lin4_z * rot4_10_d4))
+                * qd5;
+        let acc_lin5_x_d0 = acc_lin4_x_d0
+            + (vel_ang4_x * lin5_z
+                + neg_vel_ang4_x_d0 * lin5_z_d0
+                + vel_ang4_z * neg_lin5_y_d0
+                + (vel_lin4_y_d0 * rot4_20_d4
+                    - (vel_lin4_z_d0 * rot4_10_d4 - vel_lin4_z * neg_rot4_00_d4)))
+                * qd5;
+        let acc_lin5_x_d1 = acc_lin4_x_d1
+            + (vel_ang4_y_d1 * lin5_z + neg_vel_ang4_x_d0 * lin5_z_d1
+                - (neg_vel_ang4_z_d1 * neg_lin5_y + vel_ang4_z * lin5_y_d1)
+                + (vel_lin4_y_d1 * rot4_20_d4
+                    - vel_lin4_y * neg_rot4_21_d1
+                    - (vel_lin4_z_d1 * rot4_10_d4 + vel_lin4_z * rot4_11_d1)))
+                * qd5;
+        let acc_lin5_x_d2 = acc_lin4_x_d2
+            + (vel_ang4_y_d1 * lin5_z + neg_vel_ang4_x_d0 * lin5_z_d2
+                - (neg_vel_ang4_z_d2 * neg_lin5_y + vel_ang4_z * lin5_y_d2)
+                + (vel_lin4_y_d2 * rot4_20_d4
+                    - vel_lin4_y * neg_rot4_21_d1
+                    - (vel_lin4_z_d2 * rot4_10_d4 + vel_lin4_z * rot4_11_d2)))
+                * qd5;
+        let acc_lin5_x_d4 = (vel_lin4_y * neg_rot4_20 + vel_lin4_z * rot4_10
+            - (neg_vel_ang4_x_d0 * neg_lin5_z_d4 + vel_ang4_z * lin5_y_d4))
+            * qd5;
+        let acc_lin5_y = acc_lin4_y
+            + (vel_ang4_z * lin5_x
+                - vel_ang4_x * lin5_z
+                - (vel_lin4_z * neg_rot4_00_d4 + vel_lin4_x * rot4_20_d4))
+                * qd5;
+        let acc_lin5_y_d0 = acc_lin4_y_d0
+            + (vel_ang4_z * lin5_x_d0
+                - (vel_ang4_x * lin5_z_d0 - neg_vel_ang4_x_d0 * lin5_z)
+                - (vel_lin4_z_d0 * neg_rot4_00_d4
+                    + vel_lin4_z * neg_rot4_01_d0
+                    + vel_lin4_x_d0 * rot4_20_d4))
+                * qd5;
+        let acc_lin5_y_d1 = acc_lin4_y_d1
+            + (vel_lin4_z * rot4_01_d1
+                - vel_lin4_z_d1 * neg_rot4_00_d4
+                - (vel_lin4_x_d1 * rot4_20_d4 - vel_lin4_x * neg_rot4_21_d1)
+                - (neg_vel_ang4_z_d1 * lin5_x
+                    + vel_ang4_z * neg_lin5_x_d1
+                    + (vel_ang4_x_d1 * lin5_z + vel_ang4_x * lin5_z_d1)))
+                * qd5;
+        let acc_lin5_y_d2 = acc_lin4_y_d2
+            + (vel_lin4_z * rot4_01_d2 - vel_lin4_z_d2 * neg_rot4_00_d4
+                + (neg_vel_lin4_x_d2 * rot4_20_d4 + vel_lin4_x * neg_rot4_21_d1)
+                - (neg_vel_ang4_z_d2 * lin5_x
+                    + vel_ang4_z * neg_lin5_x_d2
+                    + (vel_ang4_x_d1 * lin5_z + vel_ang4_x * lin5_z_d2)))
+                * qd5;
+        let acc_lin5_y_d4 = (vel_ang4_z * lin5_x_d4
+            + vel_ang4_x * neg_lin5_z_d4
+            + (vel_lin4_z * rot4_01_d4 - vel_lin4_x * neg_rot4_20))
+            * qd5;
+        let acc_lin5_z = acc_lin4_z
+            + (vel_lin4_x * rot4_10_d4 + vel_lin4_y * neg_rot4_00_d4
+                - (vel_ang4_x * neg_lin5_y + neg_vel_ang4_x_d0 * lin5_x))
+                * qd5;
+        let acc_lin5_z_d0 = acc_lin4_z_d0
+            + (neg_vel_ang4_x_d0 * neg_lin5_y
+                - vel_ang4_x * neg_lin5_y_d0
+                - (vel_ang4_x * lin5_x + neg_vel_ang4_x_d0 * lin5_x_d0)
+                + (vel_lin4_x_d0 * rot4_10_d4 - vel_lin4_x * neg_rot4_00_d4
+                    + (vel_lin4_y_d0 * neg_rot4_00_d4 + vel_lin4_y * neg_rot4_01_d0)))
+                * qd5;
+        let acc_lin5_z_d1 = acc_lin4_z_d1
+            + (vel_ang4_x * lin5_y_d1
+                - vel_ang4_x_d1 * neg_lin5_y
+                - (vel_ang4_y_d1 * lin5_x - neg_vel_ang4_x_d0 * neg_lin5_x_d1)
+                + (vel_lin4_x_d1 * rot4_10_d4 + vel_lin4_x * rot4_11_d1
+                    - (vel_lin4_y * rot4_01_d1 - vel_lin4_y_d1 * neg_rot4_00_d4)))
+                * qd5;
+        let acc_lin5_z_d2 = acc_lin4_z_d2
+            + (vel_ang4_x * lin5_y_d2
+                - vel_ang4_x_d1 * neg_lin5_y
+                - (vel_ang4_y_d1 * lin5_x - neg_vel_ang4_x_d0 * neg_lin5_x_d2)
+                + (vel_lin4_x * rot4_11_d2
+                    - neg_vel_lin4_x_d2 * rot4_10_d4
+                    - (vel_lin4_y * rot4_01_d2 - vel_lin4_y_d2 * neg_rot4_00_d4)))
+                * qd5;
+        let acc_lin5_z_d4 = (vel_ang4_x * lin5_y_d4
+            - neg_vel_ang4_x_d0 * lin5_x_d4
+            - (vel_lin4_x * rot4_10 + vel_lin4_y * rot4_01_d4))
+            * qd5;
+        let acc_ang6_x = acc_ang5_x + (vel_ang5_y * rot4_20_d4 - vel_ang5_z * rot4_10_d4) * qd6;
+        let acc_ang6_x_d0 =
+            acc_ang5_x_d0 + (vel_ang5_x * rot4_20_d4 + vel_ang5_z * neg_rot4_00_d4) * qd6;
+        let acc_ang6_x_d1 = acc_ang5_x_d1
+            + (vel_ang5_y_d1 * rot4_20_d4
+                - vel_ang5_y * neg_rot4_21_d1
+                - (vel_ang5_z * rot4_11_d1 - neg_vel_ang5_z_d1 * rot4_10_d4))
+                * qd6;
+        let acc_ang6_x_d2 = acc_ang5_x_d2
+            + (vel_ang5_y_d2 * rot4_20_d4
+                - vel_ang5_y * neg_rot4_21_d1
+                - (vel_ang5_z * rot4_11_d2 - neg_vel_ang5_z_d2 * rot4_10_d4))
+                * qd6;
+        let acc_ang6_x_d4 = acc_ang5_x_d4
+            + (vel_ang5_y * neg_rot4_20
+                - neg_vel_ang5_y_d4 * rot4_20_d4
+                - (vel_ang5_z_d4 * rot4_10_d4 - vel_ang5_z * rot4_10))
+                * qd6;
+        let acc_ang6_y = acc_ang5_y - (vel_ang5_z * neg_rot4_00_d4 + vel_ang5_x * rot4_20_d4) * qd6;
+        let acc_ang6_y_d0 =
+            acc_ang5_y_d0 + (neg_vel_ang5_x_d0 * rot4_20_d4 - vel_ang5_z * neg_rot4_01_d0) * qd6;
+        let acc_ang6_y_d1 = acc_ang5_y_d1
+            + (neg_vel_ang5_z_d1 * neg_rot4_00_d4 + vel_ang5_z * rot4_01_d1
+                - (vel_ang5_x_d1 * rot4_20_d4 - vel_ang5_x * neg_rot4_21_d1))
+                * qd6;
+        let acc_ang6_y_d2 = acc_ang5_y_d2
+            + (neg_vel_ang5_z_d2 * neg_rot4_00_d4 + vel_ang5_z * rot4_01_d2
+                - (vel_ang5_x_d2 * rot4_20_d4 - vel_ang5_x * neg_rot4_21_d1))
+                * qd6;
+        let acc_ang6_y_d4 = acc_ang5_y_d4
+            + (vel_ang5_z * rot4_01_d4
+                - vel_ang5_z_d4 * neg_rot4_00_d4
+                - (vel_ang5_x_d4 * rot4_20_d4 + vel_ang5_x * neg_rot4_20))
+                * qd6;
+        let acc_ang6_z = acc_ang5_z + (vel_ang5_x * rot4_10_d4 + vel_ang5_y * neg_rot4_00_d4) * qd6;
+        let acc_ang6_z_d0 = acc_ang5_z_d0
+            + (vel_ang5_x * neg_rot4_00_d4 + vel_ang5_y * neg_rot4_01_d0
+                - (neg_vel_ang5_x_d0 * rot4_10_d4 + vel_ang5_x * neg_rot4_00_d4))
+                * qd6;
+        let acc_ang6_z_d1 = acc_ang5_z_d1
+            + (vel_ang5_x_d1 * rot4_10_d4 + vel_ang5_x * rot4_11_d1
+                - (vel_ang5_y * rot4_01_d1 - vel_ang5_y_d1 * neg_rot4_00_d4))
+                * qd6;
+        let acc_ang6_z_d2 = acc_ang5_z_d2
+            + (vel_ang5_x_d2 * rot4_10_d4 + vel_ang5_x * rot4_11_d2
+                - (vel_ang5_y * rot4_01_d2 - vel_ang5_y_d2 * neg_rot4_00_d4))
+                * qd6;
+        let acc_ang6_z_d4 = (vel_ang5_x_d4 * rot4_10_d4
+            - vel_ang5_x * rot4_10
+            - (neg_vel_ang5_y_d4 * neg_rot4_00_d4 + vel_ang5_y * rot4_01_d4))
+            * qd6
+            - neg_acc_ang5_z_d4;
+        let acc_lin6_x = acc_lin5_x
+            + (vel_ang5_y * lin6_z
+                + vel_ang5_z * neg_lin6_y
+                + (vel_lin5_y * rot4_20_d4 - vel_lin5_z * rot4_10_d4))
+                * qd6;
+        let acc_lin6_x_d0 = acc_lin5_x_d0
+            + (vel_ang5_x * lin6_z
+                + vel_ang5_y * lin6_z_d0
+                + vel_ang5_z * neg_lin6_y_d0
+                + (vel_lin5_y_d0 * rot4_20_d4
+                    - (vel_lin5_z_d0 * rot4_10_d4 - vel_lin5_z * neg_rot4_00_d4)))
+                * qd6;
+        let acc_lin6_x_d1 = acc_lin5_x_d1
+            + (vel_ang5_y_d1 * lin6_z + vel_ang5_y * lin6_z_d1
+                - (neg_vel_ang5_z_d1 * neg_lin6_y + vel_ang5_z * lin6_y_d1)
+                + (vel_lin5_y_d1 * rot4_20_d4
+                    - vel_lin5_y * neg_rot4_21_d1
+                    - (vel_lin5_z_d1 * rot4_10_d4 + vel_lin5_z * rot4_11_d1)))
+                * qd6;
+        let acc_lin6_x_d2 = acc_lin5_x_d2
+            + (vel_ang5_y_d2 * lin6_z + vel_ang5_y * lin6_z_d2
+                - (neg_vel_ang5_z_d2 * neg_lin6_y + vel_ang5_z * lin6_y_d2)
+                + (vel_lin5_y_d2 * rot4_20_d4
+                    - vel_lin5_y * neg_rot4_21_d1
+                    - (vel_lin5_z_d2 * rot4_10_d4 + vel_lin5_z * rot4_11_d2)))
+                * qd6;
+        let acc_lin6_x_d4 = acc_lin5_x_d4
+            + (vel_lin5_y_d4 * rot4_20_d4
+                + vel_lin5_y * neg_rot4_20
+                + (neg_vel_lin5_z_d4 * rot4_10_d4 + vel_lin5_z * rot4_10)
+                - (neg_vel_ang5_y_d4 * lin6_z
+                    + vel_ang5_y * neg_lin6_z_d4
+                    + (vel_ang5_z * lin6_y_d4 - vel_ang5_z_d4 * neg_lin6_y)))
+                * qd6;
+        let neg_acc_lin6_x_d5 = (vel_ang5_y * neg_lin6_z_d5 + vel_ang5_z * lin6_y_d5) * qd6;
+        let acc_lin6_y = acc_lin5_y
+            + (vel_ang5_z * lin6_x
+                - vel_ang5_x * lin6_z
+                - (vel_lin5_z * neg_rot4_00_d4 + vel_lin5_x * rot4_20_d4))
+                * qd6;
+        let acc_lin6_y_d0 = acc_lin5_y_d0
+            + (vel_ang5_z * lin6_x_d0
+                - (vel_ang5_x * lin6_z_d0 - neg_vel_ang5_x_d0 * lin6_z)
+                - (vel_lin5_z_d0 * neg_rot4_00_d4
+                    + vel_lin5_z * neg_rot4_01_d0
+                    + vel_lin5_x_d0 * rot4_20_d4))
+                * qd6;
+        let acc_lin6_y_d1 = acc_lin5_y_d1
+            + (vel_lin5_z * rot4_01_d1
+                - vel_lin5_z_d1 * neg_rot4_00_d4
+                - (vel_lin5_x_d1 * rot4_20_d4 - vel_lin5_x * neg_rot4_21_d1)
+                - (neg_vel_ang5_z_d1 * lin6_x
+                    + vel_ang5_z * neg_lin6_x_d1
+                    + (vel_ang5_x_d1 * lin6_z + vel_ang5_x * lin6_z_d1)))
+                * qd6;
+        let acc_lin6_y_d2 = acc_lin5_y_d2
+            + (vel_lin5_z * rot4_01_d2 - vel_lin5_z_d2 * neg_rot4_00_d4
+                + (neg_vel_lin5_x_d2 * rot4_20_d4 + vel_lin5_x * neg_rot4_21_d1)
+                - (neg_vel_ang5_z_d2 * lin6_x
+                    + vel_ang5_z * neg_lin6_x_d2
+                    + (vel_ang5_x_d2 * lin6_z + vel_ang5_x * lin6_z_d2)))
+                * qd6;
+        let acc_lin6_y_d4 = acc_lin5_y_d4
+            + (vel_ang5_z_d4 * lin6_x + vel_ang5_z * lin6_x_d4
+                - (vel_ang5_x_d4 * lin6_z - vel_ang5_x * neg_lin6_z_d4)
+                + (neg_vel_lin5_z_d4 * neg_rot4_00_d4 + vel_lin5_z * rot4_01_d4
+                    - (vel_lin5_x_d4 * rot4_20_d4 + vel_lin5_x * neg_rot4_20)))
+                * qd6;
+        let acc_lin6_y_d5 = (vel_ang5_x * neg_lin6_z_d5 - vel_ang5_z * neg_lin6_x_d5) * qd6;
+        let acc_lin6_z = acc_lin5_z
+            + (vel_lin5_x * rot4_10_d4 + vel_lin5_y * neg_rot4_00_d4
+                - (vel_ang5_x * neg_lin6_y + vel_ang5_y * lin6_x))
+                * qd6;
+        let acc_lin6_z_d0 = acc_lin5_z_d0
+            + (neg_vel_ang5_x_d0 * neg_lin6_y
+                - vel_ang5_x * neg_lin6_y_d0
+                - (vel_ang5_x * lin6_x + vel_ang5_y * lin6_x_d0)
+                + (vel_lin5_x_d0 * rot4_10_d4 - vel_lin5_x * neg_rot4_00_d4
+                    + (vel_lin5_y_d0 * neg_rot4_00_d4 + vel_lin5_y * neg_rot4_01_d0)))
+                * qd6;
+        let acc_lin6_z_d1 = acc_lin5_z_d1
+            + (vel_ang5_x * lin6_y_d1
+                - vel_ang5_x_d1 * neg_lin6_y
+                - (vel_ang5_y_d1 * lin6_x - vel_ang5_y * neg_lin6_x_d1)
+                + (vel_lin5_x_d1 * rot4_10_d4 + vel_lin5_x * rot4_11_d1
+                    - (vel_lin5_y * rot4_01_d1 - vel_lin5_y_d1 * neg_rot4_00_d4)))
+                * qd6;
+        let acc_lin6_z_d2 = acc_lin5_z_d2
+            + (vel_ang5_x * lin6_y_d2
+                - vel_ang5_x_d2 * neg_lin6_y
+                - (vel_ang5_y_d2 * lin6_x - vel_ang5_y * neg_lin6_x_d2)
+                + (vel_lin5_x * rot4_11_d2
+                    - neg_vel_lin5_x_d2 * rot4_10_d4
+                    - (vel_lin5_y * rot4_01_d2 - vel_lin5_y_d2 * neg_rot4_00_d4)))
+                * qd6;
+        let acc_lin6_z_d4 = acc_lin5_z_d4
+            + (vel_ang5_x * lin6_y_d4
+                - vel_ang5_x_d4 * neg_lin6_y
+                - (vel_ang5_y * lin6_x_d4 - neg_vel_ang5_y_d4 * lin6_x)
+                + (vel_lin5_x_d4 * rot4_10_d4
+                    - vel_lin5_x * rot4_10
+                    - (vel_lin5_y * rot4_01_d4 - vel_lin5_y_d4 * neg_rot4_00_d4)))
+                * qd6;
+        let acc_lin6_z_d5 = (vel_ang5_x * lin6_y_d5 + vel_ang5_y * neg_lin6_x_d5) * qd6;
+        let acc_ang7_x = acc_ang6_x + (vel_ang6_y * rot4_20_d4 - vel_ang6_z * rot4_10_d4) * qd7;
+        let acc_ang7_x_d0 =
+            acc_ang6_x_d0 + (vel_ang6_x * rot4_20_d4 + vel_ang6_z * neg_rot4_00_d4) * qd7;
+        let acc_ang7_x_d1 = acc_ang6_x_d1
+            + (vel_ang6_y_d1 * rot4_20_d4
+                - vel_ang6_y * neg_rot4_21_d1
+                - (vel_ang6_z * rot4_11_d1 - neg_vel_ang6_z_d1 * rot4_10_d4))
+                * qd7;
+        let acc_ang7_x_d2 = acc_ang6_x_d2
+            + (vel_ang6_y_d2 * rot4_20_d4
+                - vel_ang6_y * neg_rot4_21_d1
+                - (vel_ang6_z * rot4_11_d2 - neg_vel_ang6_z_d2 * rot4_10_d4))
+                * qd7;
+        let acc_ang7_x_d4 = acc_ang6_x_d4
+            + (vel_ang6_y * neg_rot4_20
+                - neg_vel_ang6_y_d4 * rot4_20_d4
+                - (vel_ang6_z_d4 * rot4_10_d4 - vel_ang6_z * rot4_10))
+                * qd7;
+        let acc_ang7_y = acc_ang6_y - (vel_ang6_z * neg_rot4_00_d4 + vel_ang6_x * rot4_20_d4) * qd7;
+        let acc_ang7_y_d0 =
+            acc_ang6_y_d0 + (neg_vel_ang6_x_d0 * rot4_20_d4 - vel_ang6_z * neg_rot4_01_d0) * qd7;
+        let acc_ang7_y_d1 = acc_ang6_y_d1
+            + (neg_vel_ang6_z_d1 * neg_rot4_00_d4 + vel_ang6_z * rot4_01_d1
+                - (vel_ang6_x_d1 * rot4_20_d4 - vel_ang6_x * neg_rot4_21_d1))
+                * qd7;
+        let acc_ang7_y_d2 = acc_ang6_y_d2
+            + (neg_vel_ang6_z_d2 * neg_rot4_00_d4 + vel_ang6_z * rot4_01_d2
+                - (vel_ang6_x_d2 * rot4_20_d4 - vel_ang6_x * neg_rot4_21_d1))
+                * qd7;
+        let acc_ang7_y_d4 = acc_ang6_y_d4
+            + (vel_ang6_z * rot4_01_d4
+                - vel_ang6_z_d4 * neg_rot4_00_d4
+                - (vel_ang6_x_d4 * rot4_20_d4 + vel_ang6_x * neg_rot4_20))
+                * qd7;
+        let acc_ang7_z = acc_ang6_z + (vel_ang6_x * rot4_10_d4 + vel_ang6_y * neg_rot4_00_d4) * qd7;
+        let acc_ang7_z_d0 = acc_ang6_z_d0
+            + (vel_ang6_x * neg_rot4_00_d4 + vel_ang6_y * neg_rot4_01_d0
+                - (neg_vel_ang6_x_d0 * rot4_10_d4 + vel_ang6_x * neg_rot4_00_d4))
+                * qd7;
+        let acc_ang7_z_d1 = acc_ang6_z_d1
+            + (vel_ang6_x_d1 * rot4_10_d4 + vel_ang6_x * rot4_11_d1
+                - (vel_ang6_y * rot4_01_d1 - vel_ang6_y_d1 * neg_rot4_00_d4))
+                * qd7;
+        let acc_ang7_z_d2 = acc_ang6_z_d2
+            + (vel_ang6_x_d2 * rot4_10_d4 + vel_ang6_x * rot4_11_d2
+                - (vel_ang6_y * rot4_01_d2 - vel_ang6_y_d2 * neg_rot4_00_d4))
+                * qd7;
+        let acc_ang7_z_d4 = acc_ang6_z_d4
+            + (vel_ang6_x_d4 * rot4_10_d4
+                - vel_ang6_x * rot4_10
+                - (neg_vel_ang6_y_d4 * neg_rot4_00_d4 + vel_ang6_y * rot4_01_d4))
+                * qd7;
+        let acc_lin7_x = acc_lin6_x
+            + (vel_ang6_y * lin7_z
+                + vel_ang6_z * neg_lin7_y
+                + (vel_lin6_y * rot4_20_d4 - vel_lin6_z * rot4_10_d4))
+                * qd7;
+        let acc_lin7_x_d0 = acc_lin6_x_d0
+            + (vel_ang6_x * lin7_z
+                + vel_ang6_y * lin7_z_d0
+                + vel_ang6_z * neg_lin7_y_d0
+                + (vel_lin6_y_d0 * rot4_20_d4
+                    - (vel_lin6_z_d0 * rot4_10_d4 - vel_lin6_z * neg_rot4_00_d4)))
+                * qd7;
+        let acc_lin7_x_d1 = acc_lin6_x_d1
+            + (vel_ang6_y_d1 * lin7_z + vel_ang6_y * lin7_z_d1
+                - (neg_vel_ang6_z_d1 * neg_lin7_y + vel_ang6_z * lin7_y_d1)
+                + (vel_lin6_y_d1 * rot4_20_d4
+                    - vel_lin6_y * neg_rot4_21_d1
+                    - (vel_lin6_z_d1 * rot4_10_d4 + vel_lin6_z * rot4_11_d1)))
+                * qd7;
+        let acc_lin7_x_d2 = acc_lin6_x_d2
+            + (vel_ang6_y_d2 * lin7_z + vel_ang6_y * lin7_z_d2
+                - (neg_vel_ang6_z_d2 * neg_lin7_y + vel_ang6_z * lin7_y_d2)
+                + (vel_lin6_y_d2 * rot4_20_d4
+                    - vel_lin6_y * neg_rot4_21_d1
+                    - (vel_lin6_z_d2 * rot4_10_d4 + vel_lin6_z * rot4_11_d2)))
+                * qd7;
+        let acc_lin7_x_d4 = acc_lin6_x_d4
+            + (vel_ang6_y * lin7_z_d4
+                - neg_vel_ang6_y_d4 * lin7_z
+                - (vel_ang6_z * lin7_y_d4 - vel_ang6_z_d4 * neg_lin7_y)
+                + (vel_lin6_y_d4 * rot4_20_d4
+                    + vel_lin6_y * neg_rot4_20
+                    + (neg_vel_lin6_z_d4 * rot4_10_d4 + vel_lin6_z * rot4_10)))
+                * qd7;
+        let acc_lin7_x_d5 = (vel_lin6_y_d5 * rot4_20_d4 + neg_vel_lin6_z_d5 * rot4_10_d4
+            - (vel_ang6_y * neg_lin7_z_d5 + vel_ang6_z * lin7_y_d5))
+            * qd7
+            - neg_acc_lin6_x_d5;
+        let neg_acc_lin7_x_d6 = (vel_ang6_y * neg_lin7_z_d6 + vel_ang6_z * lin7_y_d6) * qd7;
+        let acc_lin7_y = acc_lin6_y
+            + (vel_ang6_z * lin7_x
+                - vel_ang6_x * lin7_z
+                - (vel_lin6_z * neg_rot4_00_d4 + vel_lin6_x * rot4_20_d4))
+                * qd7;
+        let acc_lin7_y_d0 = acc_lin6_y_d0
+            + (vel_ang6_z * lin7_x_d0
+                - (vel_ang6_x * lin7_z_d0 - neg_vel_ang6_x_d0 * lin7_z)
+                - (vel_lin6_z_d0 * neg_rot4_00_d4
+                    + vel_lin6_z * neg_rot4_01_d0
+                    + vel_lin6_x_d0 * rot4_20_d4))
+                * qd7;
+        let acc_lin7_y_d1 = acc_lin6_y_d1
+            + (vel_lin6_z * rot4_01_d1
+                - vel_lin6_z_d1 * neg_rot4_00_d4
+                - (vel_lin6_x_d1 * rot4_20_d4 - vel_lin6_x * neg_rot4_21_d1)
+                - (neg_vel_ang6_z_d1 * lin7_x
+                    + vel_ang6_z * neg_lin7_x_d1
+                    + (vel_ang6_x_d1 * lin7_z + vel_ang6_x * lin7_z_d1)))
+                * qd7;
+        let acc_lin7_y_d2 = acc_lin6_y_d2
+            + (vel_lin6_z * rot4_01_d2 - vel_lin6_z_d2 * neg_rot4_00_d4
+                + (neg_vel_lin6_x_d2 * rot4_20_d4 + vel_lin6_x * neg_rot4_21_d1)
+                - (neg_vel_ang6_z_d2 * lin7_x
+                    + vel_ang6_z * neg_lin7_x_d2
+                    + (vel_ang6_x_d2 * lin7_z + vel_ang6_x * lin7_z_d2)))
+                * qd7;
+        let acc_lin7_y_d4 = acc_lin6_y_d4
+            + (vel_ang6_z_d4 * lin7_x + vel_ang6_z * lin7_x_d4
+                - (vel_ang6_x_d4 * lin7_z + vel_ang6_x * lin7_z_d4)
+                + (neg_vel_lin6_z_d4 * neg_rot4_00_d4 + vel_lin6_z * rot4_01_d4
+                    - (vel_lin6_x_d4 * rot4_20_d4 + vel_lin6_x * neg_rot4_20)))
+                * qd7;
+        let acc_lin7_y_d5 = acc_lin6_y_d5
+            + (vel_ang6_x * neg_lin7_z_d5 - vel_ang6_z * neg_lin7_x_d5
+                + (neg_vel_lin6_z_d5 * neg_rot4_00_d4 + neg_vel_lin6_x_d5 * rot4_20_d4))
+                * qd7;
+        let acc_lin7_y_d6 = (vel_ang6_x * neg_lin7_z_d6 - vel_ang6_z * neg_lin7_x_d6) * qd7;
+        let acc_lin7_z = acc_lin6_z
+            + (vel_lin6_x * rot4_10_d4 + vel_lin6_y * neg_rot4_00_d4
+                - (vel_ang6_x * neg_lin7_y + vel_ang6_y * lin7_x))
+                * qd7;
+        let acc_lin7_z_d0 = acc_lin6_z_d0
+            + (neg_vel_ang6_x_d0 * neg_lin7_y
+                - vel_ang6_x * neg_lin7_y_d0
+                - (vel_ang6_x * lin7_x + vel_ang6_y * lin7_x_d0)
+                + (vel_lin6_x_d0 * rot4_10_d4 - vel_lin6_x * neg_rot4_00_d4
+                    + (vel_lin6_y_d0 * neg_rot4_00_d4 + vel_lin6_y * neg_rot4_01_d0)))
+                * qd7;
+        let acc_lin7_z_d1 = acc_lin6_z_d1
+            + (vel_ang6_x * lin7_y_d1
+                - vel_ang6_x_d1 * neg_lin7_y
+                - (vel_ang6_y_d1 * lin7_x - vel_ang6_y * neg_lin7_x_d1)
+                + (vel_lin6_x_d1 * rot4_10_d4 + vel_lin6_x * rot4_11_d1
+                    - (vel_lin6_y * rot4_01_d1 - vel_lin6_y_d1 * neg_rot4_00_d4)))
+                * qd7;
+        let acc_lin7_z_d2 = acc_lin6_z_d2
+            + (vel_ang6_x * lin7_y_d2
+                - vel_ang6_x_d2 * neg_lin7_y
+                - (vel_ang6_y_d2 * lin7_x - vel_ang6_y * neg_lin7_x_d2)
+                + (vel_lin6_x * rot4_11_d2
+                    - neg_vel_lin6_x_d2 * rot4_10_d4
+                    - (vel_lin6_y * rot4_01_d2 - vel_lin6_y_d2 * neg_rot4_00_d4)))
+                * qd7;
+        let acc_lin7_z_d4 = acc_lin6_z_d4
+            + (vel_ang6_x * lin7_y_d4
+                - vel_ang6_x_d4 * neg_lin7_y
+                - (vel_ang6_y * lin7_x_d4 - neg_vel_ang6_y_d4 * lin7_x)
+                + (vel_lin6_x_d4 * rot4_10_d4
+                    - vel_lin6_x * rot4_10
+                    - (vel_lin6_y * rot4_01_d4 - vel_lin6_y_d4 * neg_rot4_00_d4)))
+                * qd7;
+        let acc_lin7_z_d5 = acc_lin6_z_d5
+            + (vel_ang6_x * lin7_y_d5
+                + vel_ang6_y * neg_lin7_x_d5
+                + (vel_lin6_y_d5 * neg_rot4_00_d4 - neg_vel_lin6_x_d5 * rot4_10_d4))
+                * qd7;
+        let acc_lin7_z_d6 = (vel_ang6_x * lin7_y_d6 + vel_ang6_y * neg_lin7_x_d6) * qd7;
+        let loop0_a_x = pos3_x - rot3_00.scale(0.4);
+        let loop0_a_x_d0 = pos3_x_d0 - rot3_00_d0.scale(0.4);
+        let loop0_a_x_d1 = neg_rot3_00_d1.scale(0.4) - neg_pos3_x_d1;
+        let loop0_a_x_d2 = neg_rot3_00_d2.scale(0.4) - neg_pos3_x_d2;
+        let loop0_a_x_d3 = neg_rot3_00_d3.scale(0.4);
+        let loop0_a_y = pos3_y - rot3_10.scale(0.4);
+        let loop0_a_y_d1 = neg_rot3_10_d1.scale(0.4) - neg_pos3_y_d1;
+        let loop0_a_y_d2 = neg_rot3_10_d2.scale(0.4) - neg_pos3_y_d2;
+        let loop0_a_y_d3 = neg_rot3_10_d3.scale(0.4);
+        let loop0_a_z = pos3_z + neg_rot3_20.scale(0.4);
+        let loop0_a_z_d1 = pos3_z_d1 - rot3_20_d1.scale(0.4);
+        let loop0_a_z_d2 = pos3_z_d2 - rot3_20_d2.scale(0.4);
+        let neg_loop0_a_z_d3 = rot3_20_d3.scale(0.4);
+        let loop0_d_x = loop0_a_x - pos1_x;
+        let loop0_d_x_d0 = loop0_a_x_d0 + neg_pos1_x_d0;
+        let loop0_d_y = loop0_a_y - neg_pos1_x_d0;
+        let loop0_va_x = vel_lin3_x + (neg_vel_ang3_x_d0 * loop0_a_z - qd0 * loop0_a_y);
+        let loop0_va_x_d0 = vel_lin3_x_d0 - (neg_vel_ang3_x * loop0_a_z + qd0 * loop0_a_x);
+        let loop0_va_x_d1 = vel_lin3_x_d1 + (neg_vel_ang3_x_d0 * loop0_a_z_d1 - qd0 * loop0_a_y_d1);
+        let loop0_va_x_d2 =
+            neg_vel_ang3_x_d0 * loop0_a_z_d2 - qd0 * loop0_a_y_d2 - neg_vel_lin3_x_d2;
+        let neg_loop0_va_x_d3 = neg_vel_ang3_x_d0 * neg_loop0_a_z_d3 + qd0 * loop0_a_y_d3;
+        let loop0_va_y = vel_lin3_y + (qd0 * loop0_a_x + neg_vel_ang3_x * loop0_a_z);
+        let loop0_va_y_d0 = vel_lin3_x + (qd0 * loop0_a_x_d0 + neg_vel_ang3_x_d0 * loop0_a_z);
+        let loop0_va_y_d1 = vel_lin3_y_d1 + (qd0 * loop0_a_x_d1 + neg_vel_ang3_x * loop0_a_z_d1);
+        let loop0_va_y_d2 = qd0 * loop0_a_x_d2 + neg_vel_ang3_x * loop0_a_z_d2 - neg_vel_lin3_y_d2;
+        let loop0_va_y_d3 = qd0 * loop0_a_x_d3 - neg_vel_ang3_x * neg_loop0_a_z_d3;
+        let loop0_va_z = vel_lin3_z - (neg_vel_ang3_x * loop0_a_y + neg_vel_ang3_x_d0 * loop0_a_x);
+        let loop0_va_z_d0 = vel_lin3_z_d0
+            - (neg_vel_ang3_x_d0 * loop0_a_y
+                + neg_vel_ang3_x * loop0_a_x
+                + (neg_vel_ang3_x_d0 * loop0_a_x_d0 - neg_vel_ang3_x * loop0_a_x));
+        let neg_loop0_va_z_d1 =
+            neg_vel_lin3_z_d1 + (neg_vel_ang3_x * loop0_a_y_d1 + neg_vel_ang3_x_d0 * loop0_a_x_d1);
+        let neg_loop0_va_z_d2 =
+            neg_vel_lin3_z_d2 + (neg_vel_ang3_x * loop0_a_y_d2 + neg_vel_ang3_x_d0 * loop0_a_x_d2);
+        let neg_loop0_va_z_d3 = neg_vel_ang3_x * loop0_a_y_d3 + neg_vel_ang3_x_d0 * loop0_a_x_d3;
+        let neg_loop0_vb_x = qd0 * neg_pos1_x_d0;
+        let neg_loop0_vb_x_d0 = qd0 * pos1_x;
+        let loop0_aa_x = acc_lin3_x - (acc_ang3_x_d0 * loop0_a_z + acc_ang3_z * loop0_a_y)
+            + (neg_vel_ang3_x_d0 * loop0_va_z - qd0 * loop0_va_y);
+        let loop0_aa_x_d0 = acc_lin3_x_d0
+            - (neg_acc_ang3_x * loop0_a_z + (acc_ang3_z_d0 * loop0_a_y + acc_ang3_z * loop0_a_x))
+            + (neg_vel_ang3_x_d0 * loop0_va_z_d0
+                - neg_vel_ang3_x * loop0_va_z
+                - qd0 * loop0_va_y_d0);
+        let loop0_aa_x_d1 = acc_lin3_x_d1
+            - (acc_ang3_x_d0 * loop0_a_z_d1 + acc_ang3_z * loop0_a_y_d1)
+            - (neg_vel_ang3_x_d0 * neg_loop0_va_z_d1 + qd0 * loop0_va_y_d1);
+        let loop0_aa_x_d2 = acc_lin3_x_d2
+            - (acc_ang3_x_d0 * loop0_a_z_d2 + acc_ang3_z * loop0_a_y_d2)
+            - (neg_vel_ang3_x_d0 * neg_loop0_va_z_d2 + qd0 * loop0_va_y_d2);
+        let loop0_aa_x_d3 = acc_ang3_x_d0 * neg_loop0_a_z_d3
+            - acc_ang3_z * loop0_a_y_d3
+            - (neg_vel_ang3_x_d0 * neg_loop0_va_z_d3 + qd0 * loop0_va_y_d3);
+        let loop0_aa_y = acc_lin3_y
+            + (acc_ang3_z * loop0_a_x + neg_acc_ang3_x * loop0_a_z)
+            + (qd0 * loop0_va_x + neg_vel_ang3_x * loop0_va_z);
+        let loop0_aa_y_d0 = acc_lin3_y_d0
+            + (acc_ang3_z_d0 * loop0_a_x + acc_ang3_z * loop0_a_x_d0 - acc_ang3_x_d0 * loop0_a_z)
+            + (qd0 * loop0_va_x_d0
+                + (neg_vel_ang3_x_d0 * loop0_va_z + neg_vel_ang3_x * loop0_va_z_d0));
+        let loop0_aa_y_d1 = acc_lin3_y_d1
+            + (acc_ang3_z * loop0_a_x_d1 + neg_acc_ang3_x * loop0_a_z_d1)
+            + (qd0 * loop0_va_x_d1 - neg_vel_ang3_x * neg_loop0_va_z_d1);
+        let loop0_aa_y_d2 = acc_ang3_z * loop0_a_x_d2 + neg_acc_ang3_x * loop0_a_z_d2
+            - neg_acc_lin3_y_d2
+            + (qd0 * loop0_va_x_d2 - neg_vel_ang3_x * neg_loop0_va_z_d2);
+        let loop0_aa_y_d3 = acc_ang3_z * loop0_a_x_d3
+            - neg_acc_ang3_x * neg_loop0_a_z_d3
+            - (qd0 * neg_loop0_va_x_d3 + neg_vel_ang3_x * neg_loop0_va_z_d3);
+        let loop0_aa_z = acc_lin3_z + (acc_ang3_x_d0 * loop0_a_x - neg_acc_ang3_x * loop0_a_y)
+            - (neg_vel_ang3_x * loop0_va_y + neg_vel_ang3_x_d0 * loop0_va_x);
+        let loop0_aa_z_d0 = acc_lin3_z_d0
+            + (acc_ang3_x_d0 * loop0_a_y - neg_acc_ang3_x * loop0_a_x
+                + (neg_acc_ang3_x * loop0_a_x + acc_ang3_x_d0 * loop0_a_x_d0))
+            - (neg_vel_ang3_x_d0 * loop0_va_y
+                + neg_vel_ang3_x * loop0_va_y_d0
+                + (neg_vel_ang3_x_d0 * loop0_va_x_d0 - neg_vel_ang3_x * loop0_va_x));
+        let loop0_aa_z_d1 = acc_lin3_z_d1
+            + (acc_ang3_x_d0 * loop0_a_x_d1 - neg_acc_ang3_x * loop0_a_y_d1)
+            - (neg_vel_ang3_x * loop0_va_y_d1 + neg_vel_ang3_x_d0 * loop0_va_x_d1);
+        let loop0_aa_z_d2 = acc_lin3_z_d2
+            + (acc_ang3_x_d0 * loop0_a_x_d2 - neg_acc_ang3_x * loop0_a_y_d2)
+            - (neg_vel_ang3_x * loop0_va_y_d2 + neg_vel_ang3_x_d0 * loop0_va_x_d2);
+        let loop0_aa_z_d3 = acc_ang3_x_d0 * loop0_a_x_d3 - neg_acc_ang3_x * loop0_a_y_d3
+            + (neg_vel_ang3_x_d0 * neg_loop0_va_x_d3 - neg_vel_ang3_x * loop0_va_y_d3);
+        let neg_loop0_ab_x = qd0 * neg_loop0_vb_x_d0;
+        let loop0_ab_x_d0 = qd0 * neg_loop0_vb_x;
+        let loop0_dd_x = loop0_va_x + neg_loop0_vb_x;
+        let loop0_dd_x_d0 = loop0_va_x_d0 + neg_loop0_vb_x_d0;
+        let loop0_dd_y = loop0_va_y - neg_loop0_vb_x_d0;
+        let loop0_dd_y_d0 = loop0_va_y_d0 + neg_loop0_vb_x;
+        let loop0_g_x = loop0_dd_x + qd0 * loop0_d_y;
+        let loop0_g_x_d0 = loop0_dd_x_d0 + qd0 * loop0_d_x;
+        let loop0_g_x_d1 = loop0_va_x_d1 + qd0 * loop0_a_y_d1;
+        let loop0_g_x_d2 = loop0_va_x_d2 + qd0 * loop0_a_y_d2;
+        let loop0_g_x_d3 = qd0 * loop0_a_y_d3 - neg_loop0_va_x_d3;
+        let loop0_g_y = loop0_dd_y - qd0 * loop0_d_x;
+        let loop0_g_y_d0 = loop0_dd_y_d0 - qd0 * loop0_d_x_d0;
+        let loop0_g_y_d1 = loop0_va_y_d1 - qd0 * loop0_a_x_d1;
+        let loop0_g_y_d2 = loop0_va_y_d2 - qd0 * loop0_a_x_d2;
+        let loop0_g_y_d3 = loop0_va_y_d3 - qd0 * loop0_a_x_d3;
+        let loop0_gd_x = loop0_aa_x + neg_loop0_ab_x + qd0 * loop0_dd_y;
+        let loop0_gd_x_d0 = loop0_aa_x_d0 - loop0_ab_x_d0 + qd0 * loop0_dd_y_d0;
+        let loop0_gd_x_d1 = loop0_aa_x_d1 + qd0 * loop0_va_y_d1;
+        let loop0_gd_x_d2 = loop0_aa_x_d2 + qd0 * loop0_va_y_d2;
+        let loop0_gd_x_d3 = loop0_aa_x_d3 + qd0 * loop0_va_y_d3;
+        let loop0_gd_y = loop0_aa_y + loop0_ab_x_d0 - qd0 * loop0_dd_x;
+        let loop0_gd_y_d0 = loop0_aa_y_d0 + neg_loop0_ab_x - qd0 * loop0_dd_x_d0;
+        let loop0_gd_y_d1 = loop0_aa_y_d1 - qd0 * loop0_va_x_d1;
+        let loop0_gd_y_d2 = loop0_aa_y_d2 - qd0 * loop0_va_x_d2;
+        let loop0_gd_y_d3 = loop0_aa_y_d3 + qd0 * neg_loop0_va_x_d3;
+        bias[0].value = c0 * (loop0_gd_x + qd0 * loop0_g_y) + s0 * (loop0_gd_y - qd0 * loop0_g_x);
+        bias[0].deriv = [
+            c0 * (loop0_gd_x_d0 + qd0 * loop0_g_y_d0) - s0 * (loop0_gd_x + qd0 * loop0_g_y)
+                + (c0 * (loop0_gd_y - qd0 * loop0_g_x) + s0 * (loop0_gd_y_d0 - qd0 * loop0_g_x_d0)),
+            c0 * (loop0_gd_x_d1 + qd0 * loop0_g_y_d1) + s0 * (loop0_gd_y_d1 - qd0 * loop0_g_x_d1),
+            c0 * (loop0_gd_x_d2 + qd0 * loop0_g_y_d2) + s0 * (loop0_gd_y_d2 - qd0 * loop0_g_x_d2),
+            c0 * (loop0_gd_x_d3 + qd0 * loop0_g_y_d3) + s0 * (loop0_gd_y_d3 - qd0 * loop0_g_x_d3),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        bias[1].value = loop0_aa_z;
+        bias[1].deriv = [
+            loop0_aa_z_d0,
+            loop0_aa_z_d1,
+            loop0_aa_z_d2,
+            loop0_aa_z_d3,
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        let loop1_a_x = pos7_x - rot7_00.scale(0.16);
+        let loop1_a_x_d0 = pos7_x_d0 - rot7_00_d0.scale(0.16);
+        let loop1_a_x_d1 = neg_rot7_00_d1.scale(0.16) - neg_pos7_x_d1;
+        let loop1_a_x_d2 = neg_rot7_00_d2.scale(0.16) - neg_pos7_x_d2;
+        let loop1_a_x_d4 = pos7_x_d4 - rot7_00_d4.scale(0.16);
+        let loop1_a_x_d5 = neg_rot7_00_d5.scale(0.16) - neg_pos7_x_d5;
+        let loop1_a_x_d6 = neg_rot7_00_d6.scale(0.16) - neg_pos7_x_d6;
+        let loop1_a_x_d7 = neg_rot7_00_d7.scale(0.16);
+        let loop1_a_y = pos7_y - rot7_10.scale(0.16);
+        let loop1_a_y_d1 = neg_rot7_10_d1.scale(0.16) - neg_pos7_y_d1;
+        let loop1_a_y_d2 = neg_rot7_10_d2.scale(0.16) - neg_pos7_y_d2;
+        let loop1_a_y_d4 = pos7_y_d4 - rot7_10_d4.scale(0.16);
+        let loop1_a_y_d5 = neg_rot7_10_d5.scale(0.16) - neg_pos7_y_d5;
+        let loop1_a_y_d6 = neg_rot7_10_d6.scale(0.16) - neg_pos7_y_d6;
+        let loop1_a_y_d7 = neg_rot7_10_d7.scale(0.16);
+        let loop1_a_z = pos7_z + neg_rot7_20.scale(0.16);
+        let loop1_a_z_d1 = pos7_z_d1 - rot7_20_d1.scale(0.16);
+        let loop1_a_z_d2 = pos7_z_d2 - rot7_20_d2.scale(0.16);
+        let loop1_a_z_d4 = pos7_z_d4 - rot7_20_d4.scale(0.16);
+        let loop1_a_z_d5 = pos7_z_d5 - rot7_20_d5.scale(0.16);
+        let loop1_a_z_d6 = pos7_z_d6 - rot7_20_d6.scale(0.16);
+        let neg_loop1_a_z_d7 = rot7_20_d7.scale(0.16);
+        let loop1_b_x = pos4_x + (rot4_00.scale(0.03) - neg_rot2_00_d2.scale(0.1));
+        let loop1_b_x_d0 = pos4_x_d0 + (rot4_00_d0.scale(0.03) + neg_rot2_02_d0.scale(0.1));
+        let neg_loop1_b_x_d1 = neg_pos4_x_d1 + (neg_rot4_00_d1.scale(0.03) + rot2_00.scale(0.1));
+        let neg_loop1_b_x_d2 = neg_pos4_x_d2 + (neg_rot4_00_d2.scale(0.03) + rot2_00.scale(0.1));
+        let loop1_b_y = pos4_y + (rot4_10.scale(0.03) - neg_rot2_02_d0.scale(0.1));
+        let neg_loop1_b_y_d1 = neg_pos4_y_d1 + (neg_rot4_10_d1.scale(0.03) + rot2_10.scale(0.1));
+        let neg_loop1_b_y_d2 = neg_pos4_y_d2 + (neg_rot4_10_d2.scale(0.03) + rot2_10.scale(0.1));
+        let loop1_b_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.1));
+        let loop1_b_z_d1 = pos4_z_d1 + (rot4_20_d1.scale(0.03) + neg_rot2_22_d1.scale(0.1));
+        let loop1_b_z_d2 = pos4_z_d2 + (rot4_20_d1.scale(0.03) + neg_rot2_20.scale(0.1));
+        let loop1_d_x = loop1_a_x - loop1_b_x;
+        let loop1_d_x_d0 = loop1_a_x_d0 - loop1_b_x_d0;
+        let loop1_d_x_d1 = loop1_a_x_d1 + neg_loop1_b_x_d1;
+        let loop1_d_x_d2 = loop1_a_x_d2 + neg_loop1_b_x_d2;
+        let loop1_d_x_d4 = loop1_a_x_d4 + neg_pos5_x_d4;
+        let loop1_d_y = loop1_a_y - loop1_b_y;
+        let loop1_d_y_d1 = loop1_a_y_d1 + neg_loop1_b_y_d1;
+        let loop1_d_y_d2 = loop1_a_y_d2 + neg_loop1_b_y_d2;
+        let loop1_d_y_d4 = loop1_a_y_d4 - pos5_y_d4;
+        let loop1_d_z = loop1_a_z - loop1_b_z;
+        let loop1_d_z_d1 = loop1_a_z_d1 - loop1_b_z_d1;
+        let loop1_d_z_d2 = loop1_a_z_d2 - loop1_b_z_d2;
+        let loop1_d_z_d4 = loop1_a_z_d4 - pos5_z_d4;
+        let loop1_va_x = vel_lin7_x + (vel_ang7_y * loop1_a_z - vel_ang7_z * loop1_a_y);
+        let loop1_va_x_d0 = vel_lin7_x_d0 + (vel_ang7_x * loop1_a_z - vel_ang7_z * loop1_a_x);
+        let loop1_va_x_d1 = vel_lin7_x_d1
+            + (vel_ang7_y_d1 * loop1_a_z + vel_ang7_y * loop1_a_z_d1
+                - (vel_ang7_z * loop1_a_y_d1 - neg_vel_ang7_z_d1 * loop1_a_y));
+        let loop1_va_x_d2 = vel_ang7_y_d2 * loop1_a_z + vel_ang7_y * loop1_a_z_d2
+            - (vel_ang7_z * loop1_a_y_d2 - neg_vel_ang7_z_d2 * loop1_a_y)
+            - neg_vel_lin7_x_d2;
+        let loop1_va_x_d4 = vel_lin7_x_d4
+            + (vel_ang7_y * loop1_a_z_d4
+                - neg_vel_ang7_y_d4 * loop1_a_z
+                - (vel_ang7_z_d4 * loop1_a_y + vel_ang7_z * loop1_a_y_d4));
+        let loop1_va_x_d5 =
+            vel_ang7_y * loop1_a_z_d5 - vel_ang7_z * loop1_a_y_d5 - neg_vel_lin7_x_d5;
+        let loop1_va_x_d6 =
+            vel_ang7_y * loop1_a_z_d6 - vel_ang7_z * loop1_a_y_d6 - neg_vel_lin7_x_d6;
+        let neg_loop1_va_x_d7 = vel_ang7_y * neg_loop1_a_z_d7 + vel_ang7_z * loop1_a_y_d7;
+        let loop1_va_y = vel_lin7_y + (vel_ang7_z * loop1_a_x - vel_ang7_x * loop1_a_z);
+        let loop1_va_y_d0 =
+            vel_lin7_y_d0 + (vel_ang7_z * loop1_a_x_d0 + neg_vel_ang7_x_d0 * loop1_a_z);
+        let loop1_va_y_d1 = vel_lin7_y_d1
+            + (vel_ang7_z * loop1_a_x_d1
+                - neg_vel_ang7_z_d1 * loop1_a_x
+                - (vel_ang7_x_d1 * loop1_a_z + vel_ang7_x * loop1_a_z_d1));
+        let loop1_va_y_d2 = vel_lin7_y_d2
+            + (vel_ang7_z * loop1_a_x_d2
+                - neg_vel_ang7_z_d2 * loop1_a_x
+                - (vel_ang7_x_d2 * loop1_a_z + vel_ang7_x * loop1_a_z_d2));
+        let loop1_va_y_d4 = vel_lin7_y_d4
+            + (vel_ang7_z_d4 * loop1_a_x + vel_ang7_z * loop1_a_x_d4
+                - (vel_ang7_x_d4 * loop1_a_z + vel_ang7_x * loop1_a_z_d4));
+        let loop1_va_y_d5 = vel_lin7_y_d5 + (vel_ang7_z * loop1_a_x_d5 - vel_ang7_x * loop1_a_z_d5);
+        let loop1_va_y_d6 = vel_lin7_y_d6 + (vel_ang7_z * loop1_a_x_d6 - vel_ang7_x * loop1_a_z_d6);
+        let loop1_va_y_d7 = vel_ang7_z * loop1_a_x_d7 + vel_ang7_x * neg_loop1_a_z_d7;
+        let loop1_va_z = vel_lin7_z + (vel_ang7_x * loop1_a_y - vel_ang7_y * loop1_a_x);
+        let loop1_va_z_d0 = vel_lin7_z_d0
+            + (vel_ang7_x * loop1_a_x
+                - neg_vel_ang7_x_d0 * loop1_a_y
+                - (vel_ang7_x * loop1_a_x + vel_ang7_y * loop1_a_x_d0));
+        let loop1_va_z_d1 = vel_lin7_z_d1
+            + (vel_ang7_x_d1 * loop1_a_y + vel_ang7_x * loop1_a_y_d1
+                - (vel_ang7_y_d1 * loop1_a_x + vel_ang7_y * loop1_a_x_d1));
+        let loop1_va_z_d2 = vel_lin7_z_d2
+            + (vel_ang7_x_d2 * loop1_a_y + vel_ang7_x * loop1_a_y_d2
+                - (vel_ang7_y_d2 * loop1_a_x + vel_ang7_y * loop1_a_x_d2));
+        let loop1_va_z_d4 = vel_lin7_z_d4
+            + (vel_ang7_x_d4 * loop1_a_y + vel_ang7_x * loop1_a_y_d4
+                - (vel_ang7_y * loop1_a_x_d4 - neg_vel_ang7_y_d4 * loop1_a_x));
+        let loop1_va_z_d5 =
+            vel_ang7_x * loop1_a_y_d5 - vel_ang7_y * loop1_a_x_d5 - neg_vel_lin7_z_d5;
+        let loop1_va_z_d6 =
+            vel_ang7_x * loop1_a_y_d6 - vel_ang7_y * loop1_a_x_d6 - neg_vel_lin7_z_d6;
+        let loop1_va_z_d7 = vel_ang7_x * loop1_a_y_d7 - vel_ang7_y * loop1_a_x_d7;
+        let loop1_vb_x = vel_lin4_x + (neg_vel_ang4_x_d0 * loop1_b_z - vel_ang4_z * loop1_b_y);
+        let loop1_vb_x_d0 = vel_lin4_x_d0 + (vel_ang4_x * loop1_b_z - vel_ang4_z * loop1_b_x);
+        let loop1_vb_x_d1 = vel_lin4_x_d1
+            + (vel_ang4_y_d1 * loop1_b_z
+                + neg_vel_ang4_x_d0 * loop1_b_z_d1
+                + (neg_vel_ang4_z_d1 * loop1_b_y + vel_ang4_z * neg_loop1_b_y_d1));
+        let loop1_vb_x_d2 = vel_ang4_y_d1 * loop1_b_z
+            + neg_vel_ang4_x_d0 * loop1_b_z_d2
+            + (neg_vel_ang4_z_d2 * loop1_b_y + vel_ang4_z * neg_loop1_b_y_d2)
+            - neg_vel_lin4_x_d2;
+        let loop1_vb_x_d4 = neg_vel_ang4_x_d0 * pos5_z_d4 - vel_ang4_z * pos5_y_d4;
+        let loop1_vb_y = vel_lin4_y + (vel_ang4_z * loop1_b_x - vel_ang4_x * loop1_b_z);
+        let loop1_vb_y_d0 =
+            vel_lin4_y_d0 + (vel_ang4_z * loop1_b_x_d0 + neg_vel_ang4_x_d0 * loop1_b_z);
+        let loop1_vb_y_d1 = vel_lin4_y_d1
+            - (neg_vel_ang4_z_d1 * loop1_b_x
+                + vel_ang4_z * neg_loop1_b_x_d1
+                + (vel_ang4_x_d1 * loop1_b_z + vel_ang4_x * loop1_b_z_d1));
+        let loop1_vb_y_d2 = vel_lin4_y_d2
+            - (neg_vel_ang4_z_d2 * loop1_b_x
+                + vel_ang4_z * neg_loop1_b_x_d2
+                + (vel_ang4_x_d1 * loop1_b_z + vel_ang4_x * loop1_b_z_d2));
+        let neg_loop1_vb_y_d4 = vel_ang4_z * neg_pos5_x_d4 + vel_ang4_x * pos5_z_d4;
+        let loop1_vb_z = vel_lin4_z + (vel_ang4_x * loop1_b_y - neg_vel_ang4_x_d0 * loop1_b_x);
+        let loop1_vb_z_d0 = vel_lin4_z_d0
+            + (vel_ang4_x * loop1_b_x
+                - neg_vel_ang4_x_d0 * loop1_b_y
+                - (vel_ang4_x * loop1_b_x + neg_vel_ang4_x_d0 * loop1_b_x_d0));
+        let loop1_vb_z_d1 = vel_lin4_z_d1
+            + (vel_ang4_x_d1 * loop1_b_y
+                - vel_ang4_x * neg_loop1_b_y_d1
+                - (vel_ang4_y_d1 * loop1_b_x - neg_vel_ang4_x_d0 * neg_loop1_b_x_d1));
+        let loop1_vb_z_d2 = vel_lin4_z_d2
+            + (vel_ang4_x_d1 * loop1_b_y
+                - vel_ang4_x * neg_loop1_b_y_d2
+                - (vel_ang4_y_d1 * loop1_b_x - neg_vel_ang4_x_d0 * neg_loop1_b_x_d2));
+        let loop1_vb_z_d4 = vel_ang4_x * pos5_y_d4 + neg_vel_ang4_x_d0 * neg_pos5_x_d4;
+        let loop1_aa_x = acc_lin7_x
+            + (acc_ang7_y * loop1_a_z - acc_ang7_z * loop1_a_y)
+            + (vel_ang7_y * loop1_va_z - vel_ang7_z * loop1_va_y);
+        let loop1_aa_x_d0 = acc_lin7_x_d0
+            + (acc_ang7_y_d0 * loop1_a_z - (acc_ang7_z_d0 * loop1_a_y + acc_ang7_z * loop1_a_x))
+            + (vel_ang7_x * loop1_va_z + vel_ang7_y * loop1_va_z_d0 - vel_ang7_z * loop1_va_y_d0);
+        let loop1_aa_x_d1 = acc_lin7_x_d1
+            + (acc_ang7_y_d1 * loop1_a_z + acc_ang7_y * loop1_a_z_d1
+                - (acc_ang7_z_d1 * loop1_a_y + acc_ang7_z * loop1_a_y_d1))
+            + (vel_ang7_y_d1 * loop1_va_z + vel_ang7_y * loop1_va_z_d1
+                - (vel_ang7_z * loop1_va_y_d1 - neg_vel_ang7_z_d1 * loop1_va_y));
+        let loop1_aa_x_d2 = acc_lin7_x_d2
+            + (acc_ang7_y_d2 * loop1_a_z + acc_ang7_y * loop1_a_z_d2
+                - (acc_ang7_z_d2 * loop1_a_y + acc_ang7_z * loop1_a_y_d2))
+            + (vel_ang7_y_d2 * loop1_va_z + vel_ang7_y * loop1_va_z_d2
+                - (vel_ang7_z * loop1_va_y_d2 - neg_vel_ang7_z_d2 * loop1_va_y));
+        let loop1_aa_x_d4 = acc_lin7_x_d4
+            + (acc_ang7_y_d4 * loop1_a_z + acc_ang7_y * loop1_a_z_d4
+                - (acc_ang7_z_d4 * loop1_a_y + acc_ang7_z * loop1_a_y_d4))
+            + (vel_ang7_y * loop1_va_z_d4
+                - neg_vel_ang7_y_d4 * loop1_va_z
+                - (vel_ang7_z_d4 * loop1_va_y + vel_ang7_z * loop1_va_y_d4));
+        let loop1_aa_x_d5 = acc_lin7_x_d5
+            + (acc_ang7_y * loop1_a_z_d5 - acc_ang7_z * loop1_a_y_d5)
+            + (vel_ang7_y * loop1_va_z_d5 - vel_ang7_z * loop1_va_y_d5);
+        let loop1_aa_x_d6 =
+            acc_ang7_y * loop1_a_z_d6 - acc_ang7_z * loop1_a_y_d6 - neg_acc_lin7_x_d6
+                + (vel_ang7_y * loop1_va_z_d6 - vel_ang7_z * loop1_va_y_d6);
+        let loop1_aa_x_d7 = vel_ang7_y * loop1_va_z_d7
+            - vel_ang7_z * loop1_va_y_d7
+            - (acc_ang7_y * neg_loop1_a_z_d7 + acc_ang7_z * loop1_a_y_d7);
+        let loop1_aa_y = acc_lin7_y
+            + (acc_ang7_z * loop1_a_x - acc_ang7_x * loop1_a_z)
+            + (vel_ang7_z * loop1_va_x - vel_ang7_x * loop1_va_z);
+        let loop1_aa_y_d0 = acc_lin7_y_d0
+            + (acc_ang7_z_d0 * loop1_a_x + acc_ang7_z * loop1_a_x_d0 - acc_ang7_x_d0 * loop1_a_z)
+            + (vel_ang7_z * loop1_va_x_d0
+                - (vel_ang7_x * loop1_va_z_d0 - neg_vel_ang7_x_d0 * loop1_va_z));
+        let loop1_aa_y_d1 = acc_lin7_y_d1
+            + (acc_ang7_z_d1 * loop1_a_x + acc_ang7_z * loop1_a_x_d1
+                - (acc_ang7_x_d1 * loop1_a_z + acc_ang7_x * loop1_a_z_d1))
+            + (vel_ang7_z * loop1_va_x_d1
+                - neg_vel_ang7_z_d1 * loop1_va_x
+                - (vel_ang7_x_d1 * loop1_va_z + vel_ang7_x * loop1_va_z_d1));
+        let loop1_aa_y_d2 = acc_lin7_y_d2
+            + (acc_ang7_z_d2 * loop1_a_x + acc_ang7_z * loop1_a_x_d2
+                - (acc_ang7_x_d2 * loop1_a_z + acc_ang7_x * loop1_a_z_d2))
+            + (vel_ang7_z * loop1_va_x_d2
+                - neg_vel_ang7_z_d2 * loop1_va_x
+                - (vel_ang7_x_d2 * loop1_va_z + vel_ang7_x * loop1_va_z_d2));
+        let loop1_aa_y_d4 = acc_lin7_y_d4
+            + (acc_ang7_z_d4 * loop1_a_x + acc_ang7_z * loop1_a_x_d4
+                - (acc_ang7_x_d4 * loop1_a_z + acc_ang7_x * loop1_a_z_d4))
+            + (vel_ang7_z_d4 * loop1_va_x + vel_ang7_z * loop1_va_x_d4
+                - (vel_ang7_x_d4 * loop1_va_z + vel_ang7_x * loop1_va_z_d4));
+        let loop1_aa_y_d5 = acc_lin7_y_d5
+            + (acc_ang7_z * loop1_a_x_d5 - acc_ang7_x * loop1_a_z_d5)
+            + (vel_ang7_z * loop1_va_x_d5 - vel_ang7_x * loop1_va_z_d5);
+        let loop1_aa_y_d6 = acc_lin7_y_d6
+            + (acc_ang7_z * loop1_a_x_d6 - acc_ang7_x * loop1_a_z_d6)
+            + (vel_ang7_z * loop1_va_x_d6 - vel_ang7_x * loop1_va_z_d6);
+        let loop1_aa_y_d7 = acc_ang7_z * loop1_a_x_d7 + acc_ang7_x * neg_loop1_a_z_d7
+            - (vel_ang7_z * neg_loop1_va_x_d7 + vel_ang7_x * loop1_va_z_d7);
+        let loop1_aa_z = acc_lin7_z
+            + (acc_ang7_x * loop1_a_y - acc_ang7_y * loop1_a_x)
+            + (vel_ang7_x * loop1_va_y - vel_ang7_y * loop1_va_x);
+        let loop1_aa_z_d0 = acc_lin7_z_d0
+            + (acc_ang7_x_d0 * loop1_a_y + acc_ang7_x * loop1_a_x
+                - (acc_ang7_y_d0 * loop1_a_x + acc_ang7_y * loop1_a_x_d0))
+            + (vel_ang7_x * loop1_va_y_d0
+                - neg_vel_ang7_x_d0 * loop1_va_y
+                - (vel_ang7_x * loop1_va_x + vel_ang7_y * loop1_va_x_d0));
+        let loop1_aa_z_d1 = acc_lin7_z_d1
+            + (acc_ang7_x_d1 * loop1_a_y + acc_ang7_x * loop1_a_y_d1
+                - (acc_ang7_y_d1 * loop1_a_x + acc_ang7_y * loop1_a_x_d1))
+            + (vel_ang7_x_d1 * loop1_va_y + vel_ang7_x * loop1_va_y_d1
+                - (vel_ang7_y_d1 * loop1_va_x + vel_ang7_y * loop1_va_x_d1));
+        let loop1_aa_z_d2 = acc_lin7_z_d2
+            + (acc_ang7_x_d2 * loop1_a_y + acc_ang7_x * loop1_a_y_d2
+                - (acc_ang7_y_d2 * loop1_a_x + acc_ang7_y * loop1_a_x_d2))
+            + (vel_ang7_x_d2 * loop1_va_y + vel_ang7_x * loop1_va_y_d2
+                - (vel_ang7_y_d2 * loop1_va_x + vel_ang7_y * loop1_va_x_d2));
+        let loop1_aa_z_d4 = acc_lin7_z_d4
+            + (acc_ang7_x_d4 * loop1_a_y + acc_ang7_x * loop1_a_y_d4
+                - (acc_ang7_y_d4 * loop1_a_x + acc_ang7_y * loop1_a_x_d4))
+            + (vel_ang7_x_d4 * loop1_va_y + vel_ang7_x * loop1_va_y_d4
+                - (vel_ang7_y * loop1_va_x_d4 - neg_vel_ang7_y_d4 * loop1_va_x));
+        let loop1_aa_z_d5 = acc_lin7_z_d5
+            + (acc_ang7_x * loop1_a_y_d5 - acc_ang7_y * loop1_a_x_d5)
+            + (vel_ang7_x * loop1_va_y_d5 - vel_ang7_y * loop1_va_x_d5);
+        let loop1_aa_z_d6 = acc_lin7_z_d6
+            + (acc_ang7_x * loop1_a_y_d6 - acc_ang7_y * loop1_a_x_d6)
+            + (vel_ang7_x * loop1_va_y_d6 - vel_ang7_y * loop1_va_x_d6);
+        let loop1_aa_z_d7 = acc_ang7_x * loop1_a_y_d7 - acc_ang7_y * loop1_a_x_d7
+            + (vel_ang7_x * loop1_va_y_d7 + vel_ang7_y * neg_loop1_va_x_d7);
+        let loop1_ab_x = acc_lin4_x
+            + (acc_ang4_y * loop1_b_z - acc_ang4_z * loop1_b_y)
+            + (neg_vel_ang4_x_d0 * loop1_vb_z - vel_ang4_z * loop1_vb_y);
+        let loop1_ab_x_d0 = acc_lin4_x_d0
+            + (acc_ang4_x * loop1_b_z - (acc_ang4_z_d0 * loop1_b_y + acc_ang4_z * loop1_b_x))
+            + (vel_ang4_x * loop1_vb_z + neg_vel_ang4_x_d0 * loop1_vb_z_d0
+                - vel_ang4_z * loop1_vb_y_d0);
+        let loop1_ab_x_d1 = acc_lin4_x_d1
+            + (acc_ang4_y_d1 * loop1_b_z
+                + acc_ang4_y * loop1_b_z_d1
+                + (neg_acc_ang4_z_d1 * loop1_b_y + acc_ang4_z * neg_loop1_b_y_d1))
+            + (vel_ang4_y_d1 * loop1_vb_z + neg_vel_ang4_x_d0 * loop1_vb_z_d1
+                - (vel_ang4_z * loop1_vb_y_d1 - neg_vel_ang4_z_d1 * loop1_vb_y));
+        let loop1_ab_x_d2 = acc_lin4_x_d2
+            + (acc_ang4_y_d2 * loop1_b_z
+                + acc_ang4_y * loop1_b_z_d2
+                + (neg_acc_ang4_z_d1 * loop1_b_y + acc_ang4_z * neg_loop1_b_y_d2))
+            + (vel_ang4_y_d1 * loop1_vb_z + neg_vel_ang4_x_d0 * loop1_vb_z_d2
+                - (vel_ang4_z * loop1_vb_y_d2 - neg_vel_ang4_z_d2 * loop1_vb_y));
+        let loop1_ab_x_d4 = acc_ang4_y * pos5_z_d4 - acc_ang4_z * pos5_y_d4
+            + (neg_vel_ang4_x_d0 * loop1_vb_z_d4 + vel_ang4_z * neg_loop1_vb_y_d4);
+        let loop1_ab_y = acc_lin4_y
+            + (acc_ang4_z * loop1_b_x - acc_ang4_x * loop1_b_z)
+            + (vel_ang4_z * loop1_vb_x - vel_ang4_x * loop1_vb_z);
+        let loop1_ab_y_d0 = acc_lin4_y_d0
+            + (acc_ang4_z_d0 * loop1_b_x + acc_ang4_z * loop1_b_x_d0 - acc_ang4_x_d0 * loop1_b_z)
+            + (vel_ang4_z * loop1_vb_x_d0
+                - (vel_ang4_x * loop1_vb_z_d0 - neg_vel_ang4_x_d0 * loop1_vb_z));
+        let loop1_ab_y_d1 = acc_lin4_y_d1
+            - (neg_acc_ang4_z_d1 * loop1_b_x
+                + acc_ang4_z * neg_loop1_b_x_d1
+                + (acc_ang4_x * loop1_b_z_d1 - neg_acc_ang4_x_d1 * loop1_b_z))
+            + (vel_ang4_z * loop1_vb_x_d1
+                - neg_vel_ang4_z_d1 * loop1_vb_x
+                - (vel_ang4_x_d1 * loop1_vb_z + vel_ang4_x * loop1_vb_z_d1));
+        let loop1_ab_y_d2 = acc_lin4_y_d2
+            - (neg_acc_ang4_z_d1 * loop1_b_x
+                + acc_ang4_z * neg_loop1_b_x_d2
+                + (acc_ang4_x * loop1_b_z_d2 - neg_acc_ang4_x_d2 * loop1_b_z))
+            + (vel_ang4_z * loop1_vb_x_d2
+                - neg_vel_ang4_z_d2 * loop1_vb_x
+                - (vel_ang4_x_d1 * loop1_vb_z + vel_ang4_x * loop1_vb_z_d2));
+        let loop1_ab_y_d4 = vel_ang4_z * loop1_vb_x_d4
+            - vel_ang4_x * loop1_vb_z_d4
+            - (acc_ang4_z * neg_pos5_x_d4 + acc_ang4_x * pos5_z_d4);
+        let loop1_ab_z = acc_lin4_z
+            + (acc_ang4_x * loop1_b_y - acc_ang4_y * loop1_b_x)
+            + (vel_ang4_x * loop1_vb_y - neg_vel_ang4_x_d0 * loop1_vb_x);
+        let loop1_ab_z_d0 = acc_lin4_z_d0
+            + (acc_ang4_x_d0 * loop1_b_y + acc_ang4_x * loop1_b_x
+                - (acc_ang4_x * loop1_b_x + acc_ang4_y * loop1_b_x_d0))
+            + (vel_ang4_x * loop1_vb_y_d0
+                - neg_vel_ang4_x_d0 * loop1_vb_y
+                - (vel_ang4_x * loop1_vb_x + neg_vel_ang4_x_d0 * loop1_vb_x_d0));
+        let loop1_ab_z_d1 = acc_lin4_z_d1
+            - (neg_acc_ang4_x_d1 * loop1_b_y
+                + acc_ang4_x * neg_loop1_b_y_d1
+                + (acc_ang4_y_d1 * loop1_b_x - acc_ang4_y * neg_loop1_b_x_d1))
+            + (vel_ang4_x_d1 * loop1_vb_y + vel_ang4_x * loop1_vb_y_d1
+                - (vel_ang4_y_d1 * loop1_vb_x + neg_vel_ang4_x_d0 * loop1_vb_x_d1));
+        let loop1_ab_z_d2 = acc_lin4_z_d2
+            - (neg_acc_ang4_x_d2 * loop1_b_y
+                + acc_ang4_x * neg_loop1_b_y_d2
+                + (acc_ang4_y_d2 * loop1_b_x - acc_ang4_y * neg_loop1_b_x_d2))
+            + (vel_ang4_x_d1 * loop1_vb_y + vel_ang4_x * loop1_vb_y_d2
+                - (vel_ang4_y_d1 * loop1_vb_x + neg_vel_ang4_x_d0 * loop1_vb_x_d2));
+        let loop1_ab_z_d4 = acc_ang4_x * pos5_y_d4 + acc_ang4_y * neg_pos5_x_d4
+            - (vel_ang4_x * neg_loop1_vb_y_d4 + neg_vel_ang4_x_d0 * loop1_vb_x_d4);
+        let loop1_dd_x = loop1_va_x - loop1_vb_x;
+        let loop1_dd_x_d0 = loop1_va_x_d0 - loop1_vb_x_d0;
+        let loop1_dd_x_d1 = loop1_va_x_d1 - loop1_vb_x_d1;
+        let loop1_dd_x_d2 = loop1_va_x_d2 - loop1_vb_x_d2;
+        let loop1_dd_x_d4 = loop1_va_x_d4 - loop1_vb_x_d4;
+        let loop1_dd_y = loop1_va_y - loop1_vb_y;
+        let loop1_dd_y_d0 = loop1_va_y_d0 - loop1_vb_y_d0;
+        let loop1_dd_y_d1 = loop1_va_y_d1 - loop1_vb_y_d1;
+        let loop1_dd_y_d2 = loop1_va_y_d2 - loop1_vb_y_d2;
+        let loop1_dd_y_d4 = loop1_va_y_d4 + neg_loop1_vb_y_d4;
+        let loop1_dd_z = loop1_va_z - loop1_vb_z;
+        let loop1_dd_z_d0 = loop1_va_z_d0 - loop1_vb_z_d0;
+        let loop1_dd_z_d1 = loop1_va_z_d1 - loop1_vb_z_d1;
+        let loop1_dd_z_d2 = loop1_va_z_d2 - loop1_vb_z_d2;
+        let loop1_dd_z_d4 = loop1_va_z_d4 - loop1_vb_z_d4;
+        let loop1_g_x = loop1_dd_x - (neg_vel_ang4_x_d0 * loop1_d_z - vel_ang4_z * loop1_d_y);
+        let loop1_g_x_d0 = loop1_dd_x_d0 - (vel_ang4_x * loop1_d_z - vel_ang4_z * loop1_d_x);
+        let loop1_g_x_d1 = loop1_dd_x_d1
+            - (vel_ang4_y_d1 * loop1_d_z + neg_vel_ang4_x_d0 * loop1_d_z_d1
+                - (vel_ang4_z * loop1_d_y_d1 - neg_vel_ang4_z_d1 * loop1_d_y));
+        let loop1_g_x_d2 = loop1_dd_x_d2
+            - (vel_ang4_y_d1 * loop1_d_z + neg_vel_ang4_x_d0 * loop1_d_z_d2
+                - (vel_ang4_z * loop1_d_y_d2 - neg_vel_ang4_z_d2 * loop1_d_y));
+        let loop1_g_x_d4 =
+            loop1_dd_x_d4 - (neg_vel_ang4_x_d0 * loop1_d_z_d4 - vel_ang4_z * loop1_d_y_d4);
+        let loop1_g_x_d5 =
+            loop1_va_x_d5 - (neg_vel_ang4_x_d0 * loop1_a_z_d5 - vel_ang4_z * loop1_a_y_d5);
+        let loop1_g_x_d6 =
+            loop1_va_x_d6 - (neg_vel_ang4_x_d0 * loop1_a_z_d6 - vel_ang4_z * loop1_a_y_d6);
+        let loop1_g_x_d7 =
+            neg_vel_ang4_x_d0 * neg_loop1_a_z_d7 + vel_ang4_z * loop1_a_y_d7 - neg_loop1_va_x_d7;
+        let loop1_g_y = loop1_dd_y - (vel_ang4_z * loop1_d_x - vel_ang4_x * loop1_d_z);
+        let loop1_g_y_d0 =
+            loop1_dd_y_d0 - (vel_ang4_z * loop1_d_x_d0 + neg_vel_ang4_x_d0 * loop1_d_z);
+        let loop1_g_y_d1 = loop1_dd_y_d1
+            - (vel_ang4_z * loop1_d_x_d1
+                - neg_vel_ang4_z_d1 * loop1_d_x
+                - (vel_ang4_x_d1 * loop1_d_z + vel_ang4_x * loop1_d_z_d1));
+        let loop1_g_y_d2 = loop1_dd_y_d2
+            - (vel_ang4_z * loop1_d_x_d2
+                - neg_vel_ang4_z_d2 * loop1_d_x
+                - (vel_ang4_x_d1 * loop1_d_z + vel_ang4_x * loop1_d_z_d2));
+        let loop1_g_y_d4 = loop1_dd_y_d4 - (vel_ang4_z * loop1_d_x_d4 - vel_ang4_x * loop1_d_z_d4);
+        let loop1_g_y_d5 = loop1_va_y_d5 - (vel_ang4_z * loop1_a_x_d5 - vel_ang4_x * loop1_a_z_d5);
+        let loop1_g_y_d6 = loop1_va_y_d6 - (vel_ang4_z * loop1_a_x_d6 - vel_ang4_x * loop1_a_z_d6);
+        let loop1_g_y_d7 =
+            loop1_va_y_d7 - (vel_ang4_z * loop1_a_x_d7 + vel_ang4_x * neg_loop1_a_z_d7);
+        let loop1_g_z = loop1_dd_z - (vel_ang4_x * loop1_d_y - neg_vel_ang4_x_d0 * loop1_d_x);
+        let loop1_g_z_d0 = loop1_dd_z_d0
+            - (vel_ang4_x * loop1_d_x
+                - neg_vel_ang4_x_d0 * loop1_d_y
+                - (vel_ang4_x * loop1_d_x + neg_vel_ang4_x_d0 * loop1_d_x_d0));
+        let loop1_g_z_d1 = loop1_dd_z_d1
+            - (vel_ang4_x_d1 * loop1_d_y + vel_ang4_x * loop1_d_y_d1
+                - (vel_ang4_y_d1 * loop1_d_x + neg_vel_ang4_x_d0 * loop1_d_x_d1));
+        let loop1_g_z_d2 = loop1_dd_z_d2
+            - (vel_ang4_x_d1 * loop1_d_y + vel_ang4_x * loop1_d_y_d2
+                - (vel_ang4_y_d1 * loop1_d_x + neg_vel_ang4_x_d0 * loop1_d_x_d2));
+        let loop1_g_z_d4 =
+            loop1_dd_z_d4 - (vel_ang4_x * loop1_d_y_d4 - neg_vel_ang4_x_d0 * loop1_d_x_d4);
+        let loop1_g_z_d5 =
+            loop1_va_z_d5 - (vel_ang4_x * loop1_a_y_d5 - neg_vel_ang4_x_d0 * loop1_a_x_d5);
+        let loop1_g_z_d6 =
+            loop1_va_z_d6 - (vel_ang4_x * loop1_a_y_d6 - neg_vel_ang4_x_d0 * loop1_a_x_d6);
+        let loop1_g_z_d7 =
+            loop1_va_z_d7 - (vel_ang4_x * loop1_a_y_d7 - neg_vel_ang4_x_d0 * loop1_a_x_d7);
+        let loop1_gd_x = loop1_aa_x
+            - loop1_ab_x
+            - (acc_ang4_y * loop1_d_z - acc_ang4_z * loop1_d_y)
+            - (neg_vel_ang4_x_d0 * loop1_dd_z - vel_ang4_z * loop1_dd_y);
+        let loop1_gd_x_d0 = loop1_aa_x_d0
+            - loop1_ab_x_d0
+            - (acc_ang4_x * loop1_d_z - (acc_ang4_z_d0 * loop1_d_y + acc_ang4_z * loop1_d_x))
+            - (vel_ang4_x * loop1_dd_z + neg_vel_ang4_x_d0 * loop1_dd_z_d0
+                - vel_ang4_z * loop1_dd_y_d0);
+        let loop1_gd_x_d1 = loop1_aa_x_d1
+            - loop1_ab_x_d1
+            - (acc_ang4_y_d1 * loop1_d_z + acc_ang4_y * loop1_d_z_d1
+                - (acc_ang4_z * loop1_d_y_d1 - neg_acc_ang4_z_d1 * loop1_d_y))
+            - (vel_ang4_y_d1 * loop1_dd_z + neg_vel_ang4_x_d0 * loop1_dd_z_d1
+                - (vel_ang4_z * loop1_dd_y_d1 - neg_vel_ang4_z_d1 * loop1_dd_y));
+        let loop1_gd_x_d2 = loop1_aa_x_d2
+            - loop1_ab_x_d2
+            - (acc_ang4_y_d2 * loop1_d_z + acc_ang4_y * loop1_d_z_d2
+                - (acc_ang4_z * loop1_d_y_d2 - neg_acc_ang4_z_d1 * loop1_d_y))
+            - (vel_ang4_y_d1 * loop1_dd_z + neg_vel_ang4_x_d0 * loop1_dd_z_d2
+                - (vel_ang4_z * loop1_dd_y_d2 - neg_vel_ang4_z_d2 * loop1_dd_y));
+        let loop1_gd_x_d4 = loop1_aa_x_d4
+            - loop1_ab_x_d4
+            - (acc_ang4_y * loop1_d_z_d4 - acc_ang4_z * loop1_d_y_d4)
+            - (neg_vel_ang4_x_d0 * loop1_dd_z_d4 - vel_ang4_z * loop1_dd_y_d4);
+        let loop1_gd_x_d5 = loop1_aa_x_d5
+            - (acc_ang4_y * loop1_a_z_d5 - acc_ang4_z * loop1_a_y_d5)
+            - (neg_vel_ang4_x_d0 * loop1_va_z_d5 - vel_ang4_z * loop1_va_y_d5);
+        let loop1_gd_x_d6 = loop1_aa_x_d6
+            - (acc_ang4_y * loop1_a_z_d6 - acc_ang4_z * loop1_a_y_d6)
+            - (neg_vel_ang4_x_d0 * loop1_va_z_d6 - vel_ang4_z * loop1_va_y_d6);
+        let loop1_gd_x_d7 = loop1_aa_x_d7
+            + (acc_ang4_y * neg_loop1_a_z_d7 + acc_ang4_z * loop1_a_y_d7)
+            - (neg_vel_ang4_x_d0 * loop1_va_z_d7 - vel_ang4_z * loop1_va_y_d7);
+        let loop1_gd_y = loop1_aa_y
+            - loop1_ab_y
+            - (acc_ang4_z * loop1_d_x - acc_ang4_x * loop1_d_z)
+            - (vel_ang4_z * loop1_dd_x - vel_ang4_x * loop1_dd_z);
+        let loop1_gd_y_d0 = loop1_aa_y_d0
+            - loop1_ab_y_d0
+            - (acc_ang4_z_d0 * loop1_d_x + acc_ang4_z * loop1_d_x_d0 - acc_ang4_x_d0 * loop1_d_z)
+            - (vel_ang4_z * loop1_dd_x_d0
+                - (vel_ang4_x * loop1_dd_z_d0 - neg_vel_ang4_x_d0 * loop1_dd_z));
+        let loop1_gd_y_d1 = loop1_aa_y_d1
+            - loop1_ab_y_d1
+            - (acc_ang4_z * loop1_d_x_d1
+                - neg_acc_ang4_z_d1 * loop1_d_x
+                - (acc_ang4_x * loop1_d_z_d1 - neg_acc_ang4_x_d1 * loop1_d_z))
+            - (vel_ang4_z * loop1_dd_x_d1
+                - neg_vel_ang4_z_d1 * loop1_dd_x
+                - (vel_ang4_x_d1 * loop1_dd_z + vel_ang4_x * loop1_dd_z_d1));
+        let loop1_gd_y_d2 = loop1_aa_y_d2
+            - loop1_ab_y_d2
+            - (acc_ang4_z * loop1_d_x_d2
+                - neg_acc_ang4_z_d1 * loop1_d_x
+                - (acc_ang4_x * loop1_d_z_d2 - neg_acc_ang4_x_d2 * loop1_d_z))
+            - (vel_ang4_z * loop1_dd_x_d2
+                - neg_vel_ang4_z_d2 * loop1_dd_x
+                - (vel_ang4_x_d1 * loop1_dd_z + vel_ang4_x * loop1_dd_z_d2));
+        let loop1_gd_y_d4 = loop1_aa_y_d4
+            - loop1_ab_y_d4
+            - (acc_ang4_z * loop1_d_x_d4 - acc_ang4_x * loop1_d_z_d4)
+            - (vel_ang4_z * loop1_dd_x_d4 - vel_ang4_x * loop1_dd_z_d4);
+        let loop1_gd_y_d5 = loop1_aa_y_d5
+            - (acc_ang4_z * loop1_a_x_d5 - acc_ang4_x * loop1_a_z_d5)
+            - (vel_ang4_z * loop1_va_x_d5 - vel_ang4_x * loop1_va_z_d5);
+        let loop1_gd_y_d6 = loop1_aa_y_d6
+            - (acc_ang4_z * loop1_a_x_d6 - acc_ang4_x * loop1_a_z_d6)
+            - (vel_ang4_z * loop1_va_x_d6 - vel_ang4_x * loop1_va_z_d6);
+        let loop1_gd_y_d7 = loop1_aa_y_d7
+            - (acc_ang4_z * loop1_a_x_d7 + acc_ang4_x * neg_loop1_a_z_d7)
+            + (vel_ang4_z * neg_loop1_va_x_d7 + vel_ang4_x * loop1_va_z_d7);
+        let loop1_gd_z = loop1_aa_z
+            - loop1_ab_z
+            - (acc_ang4_x * loop1_d_y - acc_ang4_y * loop1_d_x)
+            - (vel_ang4_x * loop1_dd_y - neg_vel_ang4_x_d0 * loop1_dd_x);
+        let loop1_gd_z_d0 = loop1_aa_z_d0
+            - loop1_ab_z_d0
+            - (acc_ang4_x_d0 * loop1_d_y + acc_ang4_x * loop1_d_x
+                - (acc_ang4_x * loop1_d_x + acc_ang4_y * loop1_d_x_d0))
+            - (vel_ang4_x * loop1_dd_y_d0
+                - neg_vel_ang4_x_d0 * loop1_dd_y
+                - (vel_ang4_x * loop1_dd_x + neg_vel_ang4_x_d0 * loop1_dd_x_d0));
+        let loop1_gd_z_d1 = loop1_aa_z_d1
+            - loop1_ab_z_d1
+            - (acc_ang4_x * loop1_d_y_d1
+                - neg_acc_ang4_x_d1 * loop1_d_y
+                - (acc_ang4_y_d1 * loop1_d_x + acc_ang4_y * loop1_d_x_d1))
+            - (vel_ang4_x_d1 * loop1_dd_y + vel_ang4_x * loop1_dd_y_d1
+                - (vel_ang4_y_d1 * loop1_dd_x + neg_vel_ang4_x_d0 * loop1_dd_x_d1));
+        let loop1_gd_z_d2 = loop1_aa_z_d2
+            - loop1_ab_z_d2
+            - (acc_ang4_x * loop1_d_y_d2
+                - neg_acc_ang4_x_d2 * loop1_d_y
+                - (acc_ang4_y_d2 * loop1_d_x + acc_ang4_y * loop1_d_x_d2))
+            - (vel_ang4_x_d1 * loop1_dd_y + vel_ang4_x * loop1_dd_y_d2
+                - (vel_ang4_y_d1 * loop1_dd_x + neg_vel_ang4_x_d0 * loop1_dd_x_d2));
+        let loop1_gd_z_d4 = loop1_aa_z_d4
+            - loop1_ab_z_d4
+            - (acc_ang4_x * loop1_d_y_d4 - acc_ang4_y * loop1_d_x_d4)
+            - (vel_ang4_x * loop1_dd_y_d4 - neg_vel_ang4_x_d0 * loop1_dd_x_d4);
+        let loop1_gd_z_d5 = loop1_aa_z_d5
+            - (acc_ang4_x * loop1_a_y_d5 - acc_ang4_y * loop1_a_x_d5)
+            - (vel_ang4_x * loop1_va_y_d5 - neg_vel_ang4_x_d0 * loop1_va_x_d5);
+        let loop1_gd_z_d6 = loop1_aa_z_d6
+            - (acc_ang4_x * loop1_a_y_d6 - acc_ang4_y * loop1_a_x_d6)
+            - (vel_ang4_x * loop1_va_y_d6 - neg_vel_ang4_x_d0 * loop1_va_x_d6);
+        let loop1_gd_z_d7 = loop1_aa_z_d7
+            - (acc_ang4_x * loop1_a_y_d7 - acc_ang4_y * loop1_a_x_d7)
+            - (vel_ang4_x * loop1_va_y_d7 + neg_vel_ang4_x_d0 * neg_loop1_va_x_d7);
+        bias[2].value = rot4_00
+            * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+            + rot4_10 * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+            - neg_rot4_20 * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x));
+        bias[2].deriv = [
+            rot4_00_d0 * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + rot4_00
+                    * (loop1_gd_x_d0
+                        - (vel_ang4_x * loop1_g_z + neg_vel_ang4_x_d0 * loop1_g_z_d0
+                            - vel_ang4_z * loop1_g_y_d0))
+                + (rot4_00 * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+                    + rot4_10
+                        * (loop1_gd_y_d0
+                            - (vel_ang4_z * loop1_g_x_d0
+                                - (vel_ang4_x * loop1_g_z_d0 - neg_vel_ang4_x_d0 * loop1_g_z))))
+                - neg_rot4_20
+                    * (loop1_gd_z_d0
+                        - (vel_ang4_x * loop1_g_y_d0
+                            - neg_vel_ang4_x_d0 * loop1_g_y
+                            - (vel_ang4_x * loop1_g_x + neg_vel_ang4_x_d0 * loop1_g_x_d0))),
+            rot4_00
+                * (loop1_gd_x_d1
+                    - (vel_ang4_y_d1 * loop1_g_z + neg_vel_ang4_x_d0 * loop1_g_z_d1
+                        - (vel_ang4_z * loop1_g_y_d1 - neg_vel_ang4_z_d1 * loop1_g_y)))
+                - neg_rot4_00_d1
+                    * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + (rot4_10
+                    * (loop1_gd_y_d1
+                        - (vel_ang4_z * loop1_g_x_d1
+                            - neg_vel_ang4_z_d1 * loop1_g_x
+                            - (vel_ang4_x_d1 * loop1_g_z + vel_ang4_x * loop1_g_z_d1)))
+                    - neg_rot4_10_d1
+                        * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z)))
+                + (rot4_20_d1
+                    * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x))
+                    - neg_rot4_20
+                        * (loop1_gd_z_d1
+                            - (vel_ang4_x_d1 * loop1_g_y + vel_ang4_x * loop1_g_y_d1
+                                - (vel_ang4_y_d1 * loop1_g_x + neg_vel_ang4_x_d0 * loop1_g_x_d1)))),
+            rot4_00
+                * (loop1_gd_x_d2
+                    - (vel_ang4_y_d1 * loop1_g_z + neg_vel_ang4_x_d0 * loop1_g_z_d2
+                        - (vel_ang4_z * loop1_g_y_d2 - neg_vel_ang4_z_d2 * loop1_g_y)))
+                - neg_rot4_00_d2
+                    * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + (rot4_10
+                    * (loop1_gd_y_d2
+                        - (vel_ang4_z * loop1_g_x_d2
+                            - neg_vel_ang4_z_d2 * loop1_g_x
+                            - (vel_ang4_x_d1 * loop1_g_z + vel_ang4_x * loop1_g_z_d2)))
+                    - neg_rot4_10_d2
+                        * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z)))
+                + (rot4_20_d1
+                    * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x))
+                    - neg_rot4_20
+                        * (loop1_gd_z_d2
+                            - (vel_ang4_x_d1 * loop1_g_y + vel_ang4_x * loop1_g_y_d2
+                                - (vel_ang4_y_d1 * loop1_g_x + neg_vel_ang4_x_d0 * loop1_g_x_d2)))),
+            S::zero(),
+            rot4_00
+                * (loop1_gd_x_d4 - (neg_vel_ang4_x_d0 * loop1_g_z_d4 - vel_ang4_z * loop1_g_y_d4))
+                - neg_rot4_00_d4
+                    * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + (rot4_10_d4 * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+                    + rot4_10
+                        * (loop1_gd_y_d4
+                            - (vel_ang4_z * loop1_g_x_d4 - vel_ang4_x * loop1_g_z_d4)))
+                + (rot4_20_d4
+                    * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x))
+                    - neg_rot4_20
+                        * (loop1_gd_z_d4
+                            - (vel_ang4_x * loop1_g_y_d4 - neg_vel_ang4_x_d0 * loop1_g_x_d4))),
+            rot4_00
+                * (loop1_gd_x_d5 - (neg_vel_ang4_x_d0 * loop1_g_z_d5 - vel_ang4_z * loop1_g_y_d5))
+                + rot4_10
+                    * (loop1_gd_y_d5 - (vel_ang4_z * loop1_g_x_d5 - vel_ang4_x * loop1_g_z_d5))
+                - neg_rot4_20
+                    * (loop1_gd_z_d5
+                        - (vel_ang4_x * loop1_g_y_d5 - neg_vel_ang4_x_d0 * loop1_g_x_d5)),
+            rot4_00
+                * (loop1_gd_x_d6 - (neg_vel_ang4_x_d0 * loop1_g_z_d6 - vel_ang4_z * loop1_g_y_d6))
+                + rot4_10
+                    * (loop1_gd_y_d6 - (vel_ang4_z * loop1_g_x_d6 - vel_ang4_x * loop1_g_z_d6))
+                - neg_rot4_20
+                    * (loop1_gd_z_d6
+                        - (vel_ang4_x * loop1_g_y_d6 - neg_vel_ang4_x_d0 * loop1_g_x_d6)),
+            rot4_00
+                * (loop1_gd_x_d7 - (neg_vel_ang4_x_d0 * loop1_g_z_d7 - vel_ang4_z * loop1_g_y_d7))
+                + rot4_10
+                    * (loop1_gd_y_d7 - (vel_ang4_z * loop1_g_x_d7 - vel_ang4_x * loop1_g_z_d7))
+                - neg_rot4_20
+                    * (loop1_gd_z_d7
+                        - (vel_ang4_x * loop1_g_y_d7 - neg_vel_ang4_x_d0 * loop1_g_x_d7)),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+        bias[3].value = neg_rot2_00_d2
+            * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+            + neg_rot2_02_d0 * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+            + rot2_22 * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x));
+        bias[3].deriv = [
+            neg_rot2_00_d2
+                * (loop1_gd_x_d0
+                    - (vel_ang4_x * loop1_g_z + neg_vel_ang4_x_d0 * loop1_g_z_d0
+                        - vel_ang4_z * loop1_g_y_d0))
+                - neg_rot2_02_d0
+                    * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + (neg_rot2_00_d2
+                    * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+                    + neg_rot2_02_d0
+                        * (loop1_gd_y_d0
+                            - (vel_ang4_z * loop1_g_x_d0
+                                - (vel_ang4_x * loop1_g_z_d0 - neg_vel_ang4_x_d0 * loop1_g_z))))
+                + rot2_22
+                    * (loop1_gd_z_d0
+                        - (vel_ang4_x * loop1_g_y_d0
+                            - neg_vel_ang4_x_d0 * loop1_g_y
+                            - (vel_ang4_x * loop1_g_x + neg_vel_ang4_x_d0 * loop1_g_x_d0))),
+            rot2_00 * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + neg_rot2_00_d2
+                    * (loop1_gd_x_d1
+                        - (vel_ang4_y_d1 * loop1_g_z + neg_vel_ang4_x_d0 * loop1_g_z_d1
+                            - (vel_ang4_z * loop1_g_y_d1 - neg_vel_ang4_z_d1 * loop1_g_y)))
+                + (rot2_10 * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+                    + neg_rot2_02_d0
+                        * (loop1_gd_y_d1
+                            - (vel_ang4_z * loop1_g_x_d1
+                                - neg_vel_ang4_z_d1 * loop1_g_x
+                                - (vel_ang4_x_d1 * loop1_g_z + vel_ang4_x * loop1_g_z_d1))))
+                + (rot2_22
+                    * (loop1_gd_z_d1
+                        - (vel_ang4_x_d1 * loop1_g_y + vel_ang4_x * loop1_g_y_d1
+                            - (vel_ang4_y_d1 * loop1_g_x + neg_vel_ang4_x_d0 * loop1_g_x_d1)))
+                    - neg_rot2_22_d1
+                        * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x))),
+            rot2_00 * (loop1_gd_x - (neg_vel_ang4_x_d0 * loop1_g_z - vel_ang4_z * loop1_g_y))
+                + neg_rot2_00_d2
+                    * (loop1_gd_x_d2
+                        - (vel_ang4_y_d1 * loop1_g_z + neg_vel_ang4_x_d0 * loop1_g_z_d2
+                            - (vel_ang4_z * loop1_g_y_d2 - neg_vel_ang4_z_d2 * loop1_g_y)))
+                + (rot2_10 * (loop1_gd_y - (vel_ang4_z * loop1_g_x - vel_ang4_x * loop1_g_z))
+                    + neg_rot2_02_d0
+                        * (loop1_gd_y_d2
+                            - (vel_ang4_z * loop1_g_x_d2
+                                - neg_vel_ang4_z_d2 * loop1_g_x
+                                - (vel_ang4_x_d1 * loop1_g_z + vel_ang4_x * loop1_g_z_d2))))
+                + (rot2_22
+                    * (loop1_gd_z_d2
+                        - (vel_ang4_x_d1 * loop1_g_y + vel_ang4_x * loop1_g_y_d2
+                            - (vel_ang4_y_d1 * loop1_g_x + neg_vel_ang4_x_d0 * loop1_g_x_d2)))
+                    - neg_rot2_20
+                        * (loop1_gd_z - (vel_ang4_x * loop1_g_y - neg_vel_ang4_x_d0 * loop1_g_x))),
+            S::zero(),
+            neg_rot2_00_d2
+                * (loop1_gd_x_d4 - (neg_vel_ang4_x_d0 * loop1_g_z_d4 - vel_ang4_z * loop1_g_y_d4))
+                + neg_rot2_02_d0
+                    * (loop1_gd_y_d4 - (vel_ang4_z * loop1_g_x_d4 - vel_ang4_x * loop1_g_z_d4))
+                + rot2_22
+                    * (loop1_gd_z_d4
+                        - (vel_ang4_x * loop1_g_y_d4 - neg_vel_ang4_x_d0 * loop1_g_x_d4)),
+            neg_rot2_00_d2
+                * (loop1_gd_x_d5 - (neg_vel_ang4_x_d0 * loop1_g_z_d5 - vel_ang4_z * loop1_g_y_d5))
+                + neg_rot2_02_d0
+                    * (loop1_gd_y_d5 - (vel_ang4_z * loop1_g_x_d5 - vel_ang4_x * loop1_g_z_d5))
+                + rot2_22
+                    * (loop1_gd_z_d5
+                        - (vel_ang4_x * loop1_g_y_d5 - neg_vel_ang4_x_d0 * loop1_g_x_d5)),
+            neg_rot2_00_d2
+                * (loop1_gd_x_d6 - (neg_vel_ang4_x_d0 * loop1_g_z_d6 - vel_ang4_z * loop1_g_y_d6))
+                + neg_rot2_02_d0
+                    * (loop1_gd_y_d6 - (vel_ang4_z * loop1_g_x_d6 - vel_ang4_x * loop1_g_z_d6))
+                + rot2_22
+                    * (loop1_gd_z_d6
+                        - (vel_ang4_x * loop1_g_y_d6 - neg_vel_ang4_x_d0 * loop1_g_x_d6)),
+            neg_rot2_00_d2
+                * (loop1_gd_x_d7 - (neg_vel_ang4_x_d0 * loop1_g_z_d7 - vel_ang4_z * loop1_g_y_d7))
+                + neg_rot2_02_d0
+                    * (loop1_gd_y_d7 - (vel_ang4_z * loop1_g_x_d7 - vel_ang4_x * loop1_g_z_d7))
+                + rot2_22
+                    * (loop1_gd_z_d7
+                        - (vel_ang4_x * loop1_g_y_d7 - neg_vel_ang4_x_d0 * loop1_g_x_d7)),
+            S::zero(),
+            S::zero(),
+            S::zero(),
+        ];
+    }
+
+    fn frame_kinematics_dq<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, 11>,
+        qd: &SVector<S, 11>,
+        out: &mut FrameKinematics<Dual<S, 11>, 11>,
+    ) -> Result<(), ModelError> {
+        if q.iter().chain(qd.iter()).any(|v| !v.real().is_finite()) {
+            return Err(ModelError::NonFiniteInput);
+        }
+        match frame {
+            0 => {
+                let q0 = q[0];
+                let q1 = q[1];
+                let q2 = q[2];
+                let (s0, c0) = q0.sin_cos();
+                let (s1, c1) = q1.sin_cos();
+                let (s2, c2) = q2.sin_cos();
+                let pos1_x = c0.scale(0.05);
+                let neg_pos1_x_d0 = s0.scale(0.05);
+                let rot1_00 = c0 * c1;
+                let neg_rot1_00_d0 = s0 * c1;
+                let neg_rot1_00_d1 = c0 * s1;
+                let neg_rot1_02_d0 = s0 * s1;
+                let lin1_x = c0.scale(0.1);
+                let neg_lin1_x_d0 = s0.scale(0.1);
+                let lin1_z = pos1_x * c0 + neg_pos1_x_d0 * s0;
+                let lin1_z_d0 =
+                    pos1_x * s0 + neg_pos1_x_d0 * c0 - (neg_pos1_x_d0 * c0 + pos1_x * s0);
+                let pos2_x = pos1_x + rot1_00.scale(0.4);
+                let neg_pos2_x_d0 = neg_pos1_x_d0 + neg_rot1_00_d0.scale(0.4);
+                let neg_pos2_x_d1 = neg_rot1_00_d1.scale(0.4);
+                let neg_pos2_y_d1 = neg_rot1_02_d0.scale(0.4);
+                let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
+                let neg_pos2_z_d1 = c1.scale(0.4);
+                let rot2_00 = rot1_00 * c2 - neg_rot1_00_d1 * s2;
+                let rot2_00_d0 = neg_rot1_02_d0 * s2 - neg_rot1_00_d0 * c2;
+                let neg_rot2_00_d1 = neg_rot1_00_d1 * c2 + rot1_00 * s2;
+                let neg_rot2_00_d2 = rot1_00 * s2 + neg_rot1_00_d1 * c2;
+                let neg_rot2_02_d0 = neg_rot1_00_d0 * s2 + neg_rot1_02_d0 * c2;
+                let rot2_10 = neg_rot1_00_d0 * c2 - neg_rot1_02_d0 * s2;
+                let neg_rot2_10_d1 = neg_rot1_02_d0 * c2 + neg_rot1_00_d0 * s2;
+                let neg_rot2_20 = s1 * c2 + c1 * s2;
+                let rot2_20_d1 = s1 * s2 - c1 * c2;
+                let neg_lin2_x = pos2_z * c0;
+                let lin2_x_d0 = pos2_z * s0;
+                let lin2_x_d1 = neg_pos2_z_d1 * c0;
+                let lin2_y_d1 = neg_pos2_z_d1 * s0;
+                let lin2_z = pos2_x * c0 + neg_pos2_x_d0 * s0;
+                let lin2_z_d0 =
+                    pos2_x * s0 + neg_pos2_x_d0 * c0 - (neg_pos2_x_d0 * c0 + pos2_x * s0);
+                let neg_lin2_z_d1 = neg_pos2_x_d1 * c0 + neg_pos2_y_d1 * s0;
+                let pos4_x = pos2_x + rot2_00.scale(0.05);
+                let pos4_x_d0 = rot2_00_d0.scale(0.05) - neg_pos2_x_d0;
+                let neg_pos4_x_d1 = neg_pos2_x_d1 + neg_rot2_00_d1.scale(0.05);
+                let neg_pos4_x_d2 = neg_rot2_00_d2.scale(0.05);
+                let pos4_y = neg_pos2_x_d0 + rot2_10.scale(0.05);
+                let neg_pos4_y_d1 = neg_pos2_y_d1 + neg_rot2_10_d1.scale(0.05);
+                let neg_pos4_y_d2 = neg_rot2_02_d0.scale(0.05);
+                let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
+                let pos4_z_d1 = rot2_20_d1.scale(0.05) - neg_pos2_z_d1;
+                let pos4_z_d2 = rot2_20_d1.scale(0.05);
+                let qd0 = qd[0];
+                let qd1 = qd[1];
+                let qd2 = qd[2];
+                let j_col1_x = c0 * (pos4_z + S::from_f64(0.1));
+                let neg_j_col1_x_d0 = s0 * (pos4_z + S::from_f64(0.1));
+                let j_col1_x_d1 = c0 * pos4_z_d1;
+                let j_col1_x_d2 = c0 * pos4_z_d2;
+                let j_col1_y_d1 = s0 * pos4_z_d1;
+                let j_col1_y_d2 = s0 * pos4_z_d2;
+                let neg_j_col1_z = s0 * (pos4_y - neg_pos1_x_d0) + c0 * (pos4_x - pos1_x);
+                let neg_j_col1_z_d0 = c0 * (pos4_y - neg_pos1_x_d0)
+                    + s0 * (pos4_x - pos1_x)
+                    + (c0 * (pos4_x_d0 + neg_pos1_x_d0) - s0 * (pos4_x - pos1_x));
+                let j_col1_z_d1 = s0 * neg_pos4_y_d1 + c0 * neg_pos4_x_d1;
+                let j_col1_z_d2 = s0 * neg_pos4_y_d2 + c0 * neg_pos4_x_d2;
+                let j_col2_x = c0 * (pos4_z - pos2_z);
+                let neg_j_col2_x_d0 = s0 * (pos4_z - pos2_z);
+                let j_col2_x_d1 = c0 * (pos4_z_d1 + neg_pos2_z_d1);
+                let j_col2_y_d1 = s0 * (pos4_z_d1 + neg_pos2_z_d1);
+                let neg_j_col2_z = s0 * (pos4_y - neg_pos2_x_d0) + c0 * (pos4_x - pos2_x);
+                let neg_j_col2_z_d0 = c0 * (pos4_y - neg_pos2_x_d0)
+                    + s0 * (pos4_x - pos2_x)
+                    + (c0 * (pos4_x_d0 + neg_pos2_x_d0) - s0 * (pos4_x - pos2_x));
+                let neg_j_col2_z_d1 =
+                    s0 * (neg_pos2_y_d1 - neg_pos4_y_d1) + c0 * (neg_pos2_x_d1 - neg_pos4_x_d1);
+                let neg_vel_ang1_x = s0 * qd1;
+                let neg_vel_ang1_x_d0 = c0 * qd1;
+                let vel_lin1_x = lin1_x * qd1;
+                let neg_vel_lin1_x_d0 = neg_lin1_x_d0 * qd1;
+                let vel_lin1_z = lin1_z * qd1;
+                let vel_lin1_z_d0 = lin1_z_d0 * qd1;
+                let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
+                let neg_vel_ang2_x_d0 = neg_vel_ang1_x_d0 + c0 * qd2;
+                let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
+                let vel_lin2_x_d0 = lin2_x_d0 * qd2 - neg_vel_lin1_x_d0;
+                let vel_lin2_x_d1 = lin2_x_d1 * qd2;
+                let vel_lin2_y = neg_vel_lin1_x_d0 - lin2_x_d0 * qd2;
+                let vel_lin2_y_d1 = lin2_y_d1 * qd2;
+                let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
+                let vel_lin2_z_d0 = vel_lin1_z_d0 + lin2_z_d0 * qd2;
+                let neg_vel_lin2_z_d1 = neg_lin2_z_d1 * qd2;
+                let neg_acc_ang1_x = qd0 * c0 * qd1;
+                let acc_ang1_x_d0 = qd0 * s0 * qd1;
+                let neg_acc_lin1_x = qd0 * neg_lin1_x_d0 * qd1;
+                let neg_acc_lin1_x_d0 = qd0 * lin1_x * qd1;
+                let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2;
+                let acc_ang2_x_d0 = acc_ang1_x_d0 + qd0 * s0 * qd2;
+                let acc_ang2_z = (neg_vel_ang1_x_d0 * s0 - neg_vel_ang1_x * c0) * qd2;
+                let acc_ang2_z_d0 = (neg_vel_ang1_x * s0
+                    - neg_vel_ang1_x_d0 * c0
+                    - (neg_vel_ang1_x * s0 - neg_vel_ang1_x_d0 * c0))
+                    * qd2;
+                let acc_lin2_x = (neg_vel_ang1_x_d0 * lin2_z + qd0 * lin2_x_d0 - vel_lin1_z * c0)
+                    * qd2
+                    - neg_acc_lin1_x;
+                let acc_lin2_x_d0 = (neg_vel_ang1_x_d0 * lin2_z_d0 - neg_vel_ang1_x * lin2_z
+                    + qd0 * neg_lin2_x
+                    - (vel_lin1_z_d0 * c0 - vel_lin1_z * s0))
+                    * qd2
+                    - neg_acc_lin1_x_d0;
+                let neg_acc_lin2_x_d1 = (neg_vel_ang1_x_d0 * neg_lin2_z_d1 + qd0 * lin2_y_d1) * qd2;
+                let acc_lin2_y = neg_acc_lin1_x_d0
+                    + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2;
+                let acc_lin2_y_d0 = (qd0 * lin2_x_d0
+                    + (neg_vel_ang1_x_d0 * lin2_z + neg_vel_ang1_x * lin2_z_d0)
+                    - (vel_lin1_z_d0 * s0 + vel_lin1_z * c0))
+                    * qd2
+                    - neg_acc_lin1_x;
+                let acc_lin2_y_d1 = (qd0 * lin2_x_d1 - neg_vel_ang1_x * neg_lin2_z_d1) * qd2;
+                let acc_lin2_z = (neg_vel_ang1_x * lin2_x_d0
+                    + neg_vel_ang1_x_d0 * neg_lin2_x
+                    + (vel_lin1_x * c0 + neg_vel_lin1_x_d0 * s0))
+                    * qd2;
+                let acc_lin2_z_d0 = (neg_vel_ang1_x_d0 * lin2_x_d0 + neg_vel_ang1_x * neg_lin2_x
+                    - (neg_vel_ang1_x * neg_lin2_x + neg_vel_ang1_x_d0 * lin2_x_d0)
+                    + (vel_lin1_x * s0 + neg_vel_lin1_x_d0 * c0
+                        - (neg_vel_lin1_x_d0 * c0 + vel_lin1_x * s0)))
+                    * qd2;
+                let neg_acc_lin2_z_d1 =
+                    (neg_vel_ang1_x * lin2_y_d1 + neg_vel_ang1_x_d0 * lin2_x_d1) * qd2;
+                let pv_x = vel_lin2_x + (neg_vel_ang2_x_d0 * pos4_z - qd0 * pos4_y);
+                let pv_x_d0 = vel_lin2_x_d0 - (neg_vel_ang2_x * pos4_z + qd0 * pos4_x);
+                let pv_x_d1 = vel_lin2_x_d1 + (neg_vel_ang2_x_d0 * pos4_z_d1 + qd0 * neg_pos4_y_d1);
+                let pv_x_d2 = neg_vel_ang2_x_d0 * pos4_z_d2 + qd0 * neg_pos4_y_d2;
+                let pv_y = vel_lin2_y + (qd0 * pos4_x + neg_vel_ang2_x * pos4_z);
+                let pv_y_d0 = vel_lin2_x + (qd0 * pos4_x_d0 + neg_vel_ang2_x_d0 * pos4_z);
+                let pv_y_d1 = vel_lin2_y_d1 + (neg_vel_ang2_x * pos4_z_d1 - qd0 * neg_pos4_x_d1);
+                let pv_y_d2 = neg_vel_ang2_x * pos4_z_d2 - qd0 * neg_pos4_x_d2;
+                let pv_z = vel_lin2_z - (neg_vel_ang2_x * pos4_y + neg_vel_ang2_x_d0 * pos4_x);
+                let pv_z_d0 = vel_lin2_z_d0
+                    - (neg_vel_ang2_x_d0 * pos4_y
+                        + neg_vel_ang2_x * pos4_x
+                        + (neg_vel_ang2_x_d0 * pos4_x_d0 - neg_vel_ang2_x * pos4_x));
+                let pv_z_d1 = neg_vel_ang2_x * neg_pos4_y_d1 + neg_vel_ang2_x_d0 * neg_pos4_x_d1
+                    - neg_vel_lin2_z_d1;
+                let pv_z_d2 = neg_vel_ang2_x * neg_pos4_y_d2 + neg_vel_ang2_x_d0 * neg_pos4_x_d2;
+                let pa_x = acc_lin2_x - (acc_ang2_x_d0 * pos4_z + acc_ang2_z * pos4_y)
+                    + (neg_vel_ang2_x_d0 * pv_z - qd0 * pv_y);
+                let pa_x_d0 = acc_lin2_x_d0
+                    - (neg_acc_ang2_x * pos4_z + (acc_ang2_z_d0 * pos4_y + acc_ang2_z * pos4_x))
+                    + (neg_vel_ang2_x_d0 * pv_z_d0 - neg_vel_ang2_x * pv_z - qd0 * pv_y_d0);
+                let pa_x_d1 =
+                    acc_ang2_z * neg_pos4_y_d1 - acc_ang2_x_d0 * pos4_z_d1 - neg_acc_lin2_x_d1
+                        + (neg_vel_ang2_x_d0 * pv_z_d1 - qd0 * pv_y_d1);
+                let pa_x_d2 = acc_ang2_z * neg_pos4_y_d2 - acc_ang2_x_d0 * pos4_z_d2
+                    + (neg_vel_ang2_x_d0 * pv_z_d2 - qd0 * pv_y_d2);
+                let pa_y = acc_lin2_y
+                    + (acc_ang2_z * pos4_x + neg_acc_ang2_x * pos4_z)
+                    + (qd0 * pv_x + neg_vel_ang2_x * pv_z);
+                let pa_y_d0 = acc_lin2_y_d0
+                    + (acc_ang2_z_d0 * pos4_x + acc_ang2_z * pos4_x_d0 - acc_ang2_x_d0 * pos4_z)
+                    + (qd0 * pv_x_d0 + (neg_vel_ang2_x_d0 * pv_z + neg_vel_ang2_x * pv_z_d0));
+                let pa_y_d1 = acc_lin2_y_d1
+                    + (neg_acc_ang2_x * pos4_z_d1 - acc_ang2_z * neg_pos4_x_d1)
+                    + (qd0 * pv_x_d1 + neg_vel_ang2_x * pv_z_d1);
+                let pa_y_d2 = neg_acc_ang2_x * pos4_z_d2 - acc_ang2_z * neg_pos4_x_d2
+                    + (qd0 * pv_x_d2 + neg_vel_ang2_x * pv_z_d2);
+                let pa_z = acc_lin2_z + (acc_ang2_x_d0 * pos4_x - neg_acc_ang2_x * pos4_y)
+                    - (neg_vel_ang2_x * pv_y + neg_vel_ang2_x_d0 * pv_x);
+                let pa_z_d0 = acc_lin2_z_d0
+                    + (acc_ang2_x_d0 * pos4_y - neg_acc_ang2_x * pos4_x
+                        + (neg_acc_ang2_x * pos4_x + acc_ang2_x_d0 * pos4_x_d0))
+                    - (neg_vel_ang2_x_d0 * pv_y
+                        + neg_vel_ang2_x * pv_y_d0
+                        + (neg_vel_ang2_x_d0 * pv_x_d0 - neg_vel_ang2_x * pv_x));
+                let pa_z_d1 = neg_acc_ang2_x * neg_pos4_y_d1
+                    - acc_ang2_x_d0 * neg_pos4_x_d1
+                    - neg_acc_lin2_z_d1
+                    - (neg_vel_ang2_x * pv_y_d1 + neg_vel_ang2_x_d0 * pv_x_d1);
+                let pa_z_d2 = neg_acc_ang2_x * neg_pos4_y_d2
+                    - acc_ang2_x_d0 * neg_pos4_x_d2
+                    - (neg_vel_ang2_x * pv_y_d2 + neg_vel_ang2_x_d0 * pv_x_d2);
+                out.position[0].value = pos4_x;
+                out.position[0].deriv = [
+                    pos4_x_d0,
+                    -neg_pos4_x_d1,
+                    -neg_pos4_x_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.position[1].value = pos4_y;
+                out.position[1].deriv = [
+                    pos4_x,
+                    -neg_pos4_y_d1,
+                    -neg_pos4_y_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.position[2].value = pos4_z;
+                out.position[2].deriv = [
+                    S::zero(),
+                    pos4_z_d1,
+                    pos4_z_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 0)].value = -pos4_y;
+                out.jacobian[(0, 0)].deriv = [
+                    -pos4_x,
+                    neg_pos4_y_d1,
+                    neg_pos4_y_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 0)].value = pos4_x;
+                out.jacobian[(1, 0)].deriv = [
+                    pos4_x_d0,
+                    -neg_pos4_x_d1,
+                    -neg_pos4_x_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 0)].value = S::zero();
+                out.jacobian[(2, 0)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 1)].value = j_col1_x;
+                out.jacobian[(0, 1)].deriv = [
+                    -neg_j_col1_x_d0,
+                    j_col1_x_d1,
+                    j_col1_x_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 1)].value = neg_j_col1_x_d0;
+                out.jacobian[(1, 1)].deriv = [
+                    j_col1_x,
+                    j_col1_y_d1,
+                    j_col1_y_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 1)].value = -neg_j_col1_z;
+                out.jacobian[(2, 1)].deriv = [
+                    -neg_j_col1_z_d0,
+                    j_col1_z_d1,
+                    j_col1_z_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 2)].value = j_col2_x;
+                out.jacobian[(0, 2)].deriv = [
+                    -neg_j_col2_x_d0,
+                    j_col2_x_d1,
+                    j_col1_x_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 2)].value = neg_j_col2_x_d0;
+                out.jacobian[(1, 2)].deriv = [
+                    j_col2_x,
+                    j_col2_y_d1,
+                    j_col1_y_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 2)].value = -neg_j_col2_z;
+                out.jacobian[(2, 2)].deriv = [
+                    -neg_j_col2_z_d0,
+                    -neg_j_col2_z_d1,
+                    j_col1_z_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 3)].value = S::zero();
+                out.jacobian[(0, 3)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 3)].value = S::zero();
+                out.jacobian[(1, 3)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 3)].value = S::zero();
+                out.jacobian[(2, 3)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 4)].value = S::zero();
+                out.jacobian[(0, 4)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 4)].value = S::zero();
+                out.jacobian[(1, 4)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 4)].value = S::zero();
+                out.jacobian[(2, 4)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 5)].value = S::zero();
+                out.jacobian[(0, 5)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 5)].value = S::zero();
+                out.jacobian[(1, 5)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 5)].value = S::zero();
+                out.jacobian[(2, 5)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 6)].value = S::zero();
+                out.jacobian[(0, 6)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 6)].value = S::zero();
+                out.jacobian[(1, 6)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 6)].value = S::zero();
+                out.jacobian[(2, 6)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 7)].value = S::zero();
+                out.jacobian[(0, 7)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 7)].value = S::zero();
+                out.jacobian[(1, 7)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 7)].value = S::zero();
+                out.jacobian[(2, 7)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 8)].value = S::zero();
+                out.jacobian[(0, 8)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 8)].value = S::zero();
+                out.jacobian[(1, 8)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 8)].value = S::zero();
+                out.jacobian[(2, 8)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 9)].value = S::zero();
+                out.jacobian[(0, 9)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 9)].value = S::zero();
+                out.jacobian[(1, 9)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 9)].value = S::zero();
+                out.jacobian[(2, 9)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 10)].value = S::zero();
+                out.jacobian[(0, 10)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 10)].value = S::zero();
+                out.jacobian[(1, 10)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 10)].value = S::zero();
+                out.jacobian[(2, 10)].deriv = [S::zero(); 11];
+                out.bias[0].value = pa_x;
+                out.bias[0].deriv = [
+                    pa_x_d0,
+                    pa_x_d1,
+                    pa_x_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.bias[1].value = pa_y;
+                out.bias[1].deriv = [
+                    pa_y_d0,
+                    pa_y_d1,
+                    pa_y_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.bias[2].value = pa_z;
+                out.bias[2].deriv = [
+                    pa_z_d0,
+                    pa_z_d1,
+                    pa_z_d2,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+            }
+            1 => {
+                let q0 = q[0];
+                let q1 = q[1];
+                let q2 = q[2];
+                let q4 = q[4];
+                let q5 = q[5];
+                let q6 = q[6];
+                let (s0, c0) = q0.sin_cos();
+                let (s1, c1) = q1.sin_cos();
+                let (s2, c2) = q2.sin_cos();
+                let (s4, c4) = q4.sin_cos();
+                let (s5, c5) = q5.sin_cos();
+                let (s6, c6) = q6.sin_cos();
+                let pos1_x = c0.scale(0.05);
+                let neg_pos1_x_d0 = s0.scale(0.05);
+                let rot1_00 = c0 * c1;
+                let neg_rot1_00_d0 = s0 * c1;
+                let neg_rot1_00_d1 = c0 * s1;
+                let neg_rot1_02_d0 = s0 * s1;
+                let lin1_x = c0.scale(0.1);
+                let neg_lin1_x_d0 = s0.scale(0.1);
+                let lin1_z = pos1_x * c0 + neg_pos1_x_d0 * s0;
+                let lin1_z_d0 =
+                    pos1_x * s0 + neg_pos1_x_d0 * c0 - (neg_pos1_x_d0 * c0 + pos1_x * s0);
+                let pos2_x = pos1_x + rot1_00.scale(0.4);
+                let neg_pos2_x_d0 = neg_pos1_x_d0 + neg_rot1_00_d0.scale(0.4);
+                let neg_pos2_x_d1 = neg_rot1_00_d1.scale(0.4);
+                let neg_pos2_y_d1 = neg_rot1_02_d0.scale(0.4);
+                let pos2_z = S::from_f64(-0.1) - s1.scale(0.4);
+                let neg_pos2_z_d1 = c1.scale(0.4);
+                let rot2_00 = rot1_00 * c2 - neg_rot1_00_d1 * s2;
+                let rot2_00_d0 = neg_rot1_02_d0 * s2 - neg_rot1_00_d0 * c2;
+                let neg_rot2_00_d1 = neg_rot1_00_d1 * c2 + rot1_00 * s2;
+                let neg_rot2_00_d2 = rot1_00 * s2 + neg_rot1_00_d1 * c2;
+                let neg_rot2_02_d0 = neg_rot1_00_d0 * s2 + neg_rot1_02_d0 * c2;
+                let rot2_10 = neg_rot1_00_d0 * c2 - neg_rot1_02_d0 * s2;
+                let neg_rot2_10_d1 = neg_rot1_02_d0 * c2 + neg_rot1_00_d0 * s2;
+                let neg_rot2_20 = s1 * c2 + c1 * s2;
+                let rot2_20_d1 = s1 * s2 - c1 * c2;
+                let rot2_22 = c1 * c2 - s1 * s2;
+                let neg_rot2_22_d1 = c1 * s2 + s1 * c2;
+                let neg_lin2_x = pos2_z * c0;
+                let lin2_x_d0 = pos2_z * s0;
+                let lin2_x_d1 = neg_pos2_z_d1 * c0;
+                let lin2_y_d1 = neg_pos2_z_d1 * s0;
+                let lin2_z = pos2_x * c0 + neg_pos2_x_d0 * s0;
+                let lin2_z_d0 =
+                    pos2_x * s0 + neg_pos2_x_d0 * c0 - (neg_pos2_x_d0 * c0 + pos2_x * s0);
+                let neg_lin2_z_d1 = neg_pos2_x_d1 * c0 + neg_pos2_y_d1 * s0;
+                let pos4_x = pos2_x + rot2_00.scale(0.05);
+                let pos4_x_d0 = rot2_00_d0.scale(0.05) - neg_pos2_x_d0;
+                let neg_pos4_x_d1 = neg_pos2_x_d1 + neg_rot2_00_d1.scale(0.05);
+                let neg_pos4_x_d2 = neg_rot2_00_d2.scale(0.05);
+                let pos4_y = neg_pos2_x_d0 + rot2_10.scale(0.05);
+                let neg_pos4_y_d1 = neg_pos2_y_d1 + neg_rot2_10_d1.scale(0.05);
+                let neg_pos4_y_d2 = neg_rot2_02_d0.scale(0.05);
+                let pos4_z = pos2_z - neg_rot2_20.scale(0.05);
+                let pos4_z_d1 = rot2_20_d1.scale(0.05) - neg_pos2_z_d1;
+                let pos4_z_d2 = rot2_20_d1.scale(0.05);
+                let rot4_00 = rot2_00 * c4 - s0 * s4;
+                let rot4_00_d0 = rot2_00_d0 * c4 - c0 * s4;
+                let neg_rot4_00_d1 = neg_rot2_00_d1 * c4;
+                let neg_rot4_00_d2 = neg_rot2_00_d2 * c4;
+                let neg_rot4_00_d4 = rot2_00 * s4 + s0 * c4;
+                let neg_rot4_01_d0 = rot2_00_d0 * s4 + c0 * c4;
+                let rot4_01_d1 = neg_rot2_00_d1 * s4;
+                let rot4_01_d2 = neg_rot2_00_d2 * s4;
+                let rot4_01_d4 = s0 * s4 - rot2_00 * c4;
+                let rot4_10 = rot2_10 * c4 + c0 * s4;
+                let neg_rot4_10_d1 = neg_rot2_10_d1 * c4;
+                let neg_rot4_10_d2 = neg_rot2_02_d0 * c4;
+                let rot4_10_d4 = c0 * c4 - rot2_10 * s4;
+                let rot4_11_d1 = neg_rot2_10_d1 * s4;
+                let rot4_11_d2 = neg_rot2_02_d0 * s4;
+                let neg_rot4_20 = neg_rot2_20 * c4;
+                let rot4_20_d1 = rot2_20_d1 * c4;
+                let rot4_20_d4 = neg_rot2_20 * s4;
+                let neg_rot4_21_d1 = rot2_20_d1 * s4;
+                let lin4_x = pos4_y * rot2_22 - pos4_z * neg_rot2_02_d0;
+                let lin4_x_d0 = pos4_x * rot2_22 - pos4_z * neg_rot2_00_d2;
+                let neg_lin4_x_d1 = neg_pos4_y_d1 * rot2_22
+                    + pos4_y * neg_rot2_22_d1
+                    + (pos4_z_d1 * neg_rot2_02_d0 + pos4_z * rot2_10);
+                let neg_lin4_x_d2 = neg_pos4_y_d2 * rot2_22
+                    + pos4_y * neg_rot2_20
+                    + (pos4_z_d2 * neg_rot2_02_d0 + pos4_z * rot2_10);
+                let lin4_y = pos4_z * neg_rot2_00_d2 - pos4_x * rot2_22;
+                let neg_lin4_y_d0 = pos4_z * neg_rot2_02_d0 + pos4_x_d0 * rot2_22;
+                let lin4_y_d1 = pos4_z_d1 * neg_rot2_00_d2
+                    + pos4_z * rot2_00
+                    + (neg_pos4_x_d1 * rot2_22 + pos4_x * neg_rot2_22_d1);
+                let lin4_y_d2 = pos4_z_d2 * neg_rot2_00_d2
+                    + pos4_z * rot2_00
+                    + (neg_pos4_x_d2 * rot2_22 + pos4_x * neg_rot2_20);
+                let lin4_z = pos4_x * neg_rot2_02_d0 - pos4_y * neg_rot2_00_d2;
+                let lin4_z_d0 = pos4_x_d0 * neg_rot2_02_d0 + pos4_x * neg_rot2_00_d2
+                    - (pos4_x * neg_rot2_00_d2 - pos4_y * neg_rot2_02_d0);
+                let lin4_z_d1 = pos4_x * rot2_10
+                    - neg_pos4_x_d1 * neg_rot2_02_d0
+                    - (pos4_y * rot2_00 - neg_pos4_y_d1 * neg_rot2_00_d2);
+                let lin4_z_d2 = pos4_x * rot2_10
+                    - neg_pos4_x_d2 * neg_rot2_02_d0
+                    - (pos4_y * rot2_00 - neg_pos4_y_d2 * neg_rot2_00_d2);
+                let pos5_x = pos4_x + (rot4_00.scale(0.03) - neg_rot2_00_d2.scale(0.04));
+                let pos5_x_d0 = pos4_x_d0 + (rot4_00_d0.scale(0.03) + neg_rot2_02_d0.scale(0.04));
+                let neg_pos5_x_d1 =
+                    neg_pos4_x_d1 + (neg_rot4_00_d1.scale(0.03) + rot2_00.scale(0.04));
+                let neg_pos5_x_d2 =
+                    neg_pos4_x_d2 + (neg_rot4_00_d2.scale(0.03) + rot2_00.scale(0.04));
+                let neg_pos5_x_d4 = neg_rot4_00_d4.scale(0.03);
+                let pos5_y = pos4_y + (rot4_10.scale(0.03) - neg_rot2_02_d0.scale(0.04));
+                let neg_pos5_y_d1 =
+                    neg_pos4_y_d1 + (neg_rot4_10_d1.scale(0.03) + rot2_10.scale(0.04));
+                let neg_pos5_y_d2 =
+                    neg_pos4_y_d2 + (neg_rot4_10_d2.scale(0.03) + rot2_10.scale(0.04));
+                let pos5_y_d4 = rot4_10_d4.scale(0.03);
+                let pos5_z = pos4_z - (neg_rot4_20.scale(0.03) + rot2_22.scale(0.04));
+                let pos5_z_d1 = pos4_z_d1 + (rot4_20_d1.scale(0.03) + neg_rot2_22_d1.scale(0.04));
+                let pos5_z_d2 = pos4_z_d2 + (rot4_20_d1.scale(0.03) + neg_rot2_20.scale(0.04));
+                let pos5_z_d4 = rot4_20_d4.scale(0.03);
+                let rot5_00 = rot4_00 * c5 - neg_rot2_00_d2 * s5;
+                let rot5_00_d0 = rot4_00_d0 * c5 + neg_rot2_02_d0 * s5;
+                let neg_rot5_00_d1 = neg_rot4_00_d1 * c5 + rot2_00 * s5;
+                let neg_rot5_00_d2 = neg_rot4_00_d2 * c5 + rot2_00 * s5;
+                let neg_rot5_00_d4 = neg_rot4_00_d4 * c5;
+                let neg_rot5_00_d5 = rot4_00 * s5 + neg_rot2_00_d2 * c5;
+                let rot5_02_d0 = rot4_00_d0 * s5 - neg_rot2_02_d0 * c5;
+                let rot5_02_d1 = rot2_00 * c5 - neg_rot4_00_d1 * s5;
+                let rot5_02_d2 = rot2_00 * c5 - neg_rot4_00_d2 * s5;
+                let neg_rot5_02_d4 = neg_rot4_00_d4 * s5;
+                let rot5_10 = rot4_10 * c5 - neg_rot2_02_d0 * s5;
+                let neg_rot5_10_d1 = neg_rot4_10_d1 * c5 + rot2_10 * s5;
+                let neg_rot5_10_d2 = neg_rot4_10_d2 * c5 + rot2_10 * s5;
+                let rot5_10_d4 = rot4_10_d4 * c5;
+                let neg_rot5_10_d5 = rot4_10 * s5 + neg_rot2_02_d0 * c5;
+                let rot5_12_d1 = rot2_10 * c5 - neg_rot4_10_d1 * s5;
+                let rot5_12_d2 = rot2_10 * c5 - neg_rot4_10_d2 * s5;
+                let rot5_12_d4 = rot4_10_d4 * s5;
+                let neg_rot5_20 = neg_rot4_20 * c5 + rot2_22 * s5;
+                let rot5_20_d1 = rot4_20_d1 * c5 + neg_rot2_22_d1 * s5;
+                let rot5_20_d2 = rot4_20_d1 * c5 + neg_rot2_20 * s5;
+                let rot5_20_d4 = rot4_20_d4 * c5;
+                let rot5_20_d5 = neg_rot4_20 * s5 - rot2_22 * c5;
+                let rot5_22 = rot2_22 * c5 - neg_rot4_20 * s5;
+                let rot5_22_d1 = rot4_20_d1 * s5 - neg_rot2_22_d1 * c5;
+                let rot5_22_d2 = rot4_20_d1 * s5 - neg_rot2_20 * c5;
+                let rot5_22_d4 = rot4_20_d4 * s5;
+                let lin5_x = pos5_y * rot4_20_d4 - pos5_z * rot4_10_d4;
+                let lin5_x_d0 = pos5_x * rot4_20_d4 + pos5_z * neg_rot4_00_d4;
+                let neg_lin5_x_d1 = neg_pos5_y_d1 * rot4_20_d4
+                    + pos5_y * neg_rot4_21_d1
+                    + (pos5_z_d1 * rot4_10_d4 + pos5_z * rot4_11_d1);
+                let neg_lin5_x_d2 = neg_pos5_y_d2 * rot4_20_d4
+                    + pos5_y * neg_rot4_21_d1
+                    + (pos5_z_d2 * rot4_10_d4 + pos5_z * rot4_11_d2);
+                let lin5_x_d4 = pos5_y_d4 * rot4_20_d4 + pos5_y * neg_rot4_20
+                    - (pos5_z_d4 * rot4_10_d4 - pos5_z * rot4_10);
+                let neg_lin5_y = pos5_z * neg_rot4_00_d4 + pos5_x * rot4_20_d4;
+                let neg_lin5_y_d0 = pos5_z * neg_rot4_01_d0 + pos5_x_d0 * rot4_20_d4;
+                let lin5_y_d1 = pos5_z * rot4_01_d1 - pos5_z_d1 * neg_rot4_00_d4
+                    + (neg_pos5_x_d1 * rot4_20_d4 + pos5_x * neg_rot4_21_d1);
+                let lin5_y_d2 = pos5_z * rot4_01_d2 - pos5_z_d2 * neg_rot4_00_d4
+                    + (neg_pos5_x_d2 * rot4_20_d4 + pos5_x * neg_rot4_21_d1);
+                let lin5_y_d4 = pos5_z * rot4_01_d4
+                    - pos5_z_d4 * neg_rot4_00_d4
+                    - (pos5_x * neg_rot4_20 - neg_pos5_x_d4 * rot4_20_d4);
+                let lin5_z = pos5_x * rot4_10_d4 + pos5_y * neg_rot4_00_d4;
+                let lin5_z_d0 = pos5_x_d0 * rot4_10_d4 - pos5_x * neg_rot4_00_d4
+                    + (pos5_x * neg_rot4_00_d4 + pos5_y * neg_rot4_01_d0);
+                let lin5_z_d1 = pos5_x * rot4_11_d1
+                    - neg_pos5_x_d1 * rot4_10_d4
+                    - (neg_pos5_y_d1 * neg_rot4_00_d4 + pos5_y * rot4_01_d1);
+                let lin5_z_d2 = pos5_x * rot4_11_d2
+                    - neg_pos5_x_d2 * rot4_10_d4
+                    - (neg_pos5_y_d2 * neg_rot4_00_d4 + pos5_y * rot4_01_d2);
+                let neg_lin5_z_d4 = neg_pos5_x_d4 * rot4_10_d4
+                    + pos5_x * rot4_10
+                    + (pos5_y * rot4_01_d4 - pos5_y_d4 * neg_rot4_00_d4);
+                let pos6_x = pos5_x + rot5_00.scale(0.16);
+                let pos6_x_d0 = pos5_x_d0 + rot5_00_d0.scale(0.16);
+                let neg_pos6_x_d1 = neg_pos5_x_d1 + neg_rot5_00_d1.scale(0.16);
+                let neg_pos6_x_d2 = neg_pos5_x_d2 + neg_rot5_00_d2.scale(0.16);
+                let neg_pos6_x_d4 = neg_pos5_x_d4 + neg_rot5_00_d4.scale(0.16);
+                let neg_pos6_x_d5 = neg_rot5_00_d5.scale(0.16);
+                let pos6_y = pos5_y + rot5_10.scale(0.16);
+                let neg_pos6_y_d1 = neg_pos5_y_d1 + neg_rot5_10_d1.scale(0.16);
+                let neg_pos6_y_d2 = neg_pos5_y_d2 + neg_rot5_10_d2.scale(0.16);
+                let pos6_y_d4 = pos5_y_d4 + rot5_10_d4.scale(0.16);
+                let neg_pos6_y_d5 = neg_rot5_10_d5.scale(0.16);
+                let pos6_z = pos5_z - neg_rot5_20.scale(0.16);
+                let pos6_z_d1 = pos5_z_d1 + rot5_20_d1.scale(0.16);
+                let pos6_z_d2 = pos5_z_d2 + rot5_20_d2.scale(0.16);
+                let pos6_z_d4 = pos5_z_d4 + rot5_20_d4.scale(0.16);
+                let pos6_z_d5 = rot5_20_d5.scale(0.16);
+                let rot6_00 = rot5_00 * c6 - neg_rot5_00_d5 * s6;
+                let rot6_00_d0 = rot5_00_d0 * c6 - rot5_02_d0 * s6;
+                let neg_rot6_00_d1 = neg_rot5_00_d1 * c6 + rot5_02_d1 * s6;
+                let neg_rot6_00_d2 = neg_rot5_00_d2 * c6 + rot5_02_d2 * s6;
+                let rot6_00_d4 = neg_rot5_02_d4 * s6 - neg_rot5_00_d4 * c6;
+                let neg_rot6_00_d5 = neg_rot5_00_d5 * c6 + rot5_00 * s6;
+                let neg_rot6_00_d6 = rot5_00 * s6 + neg_rot5_00_d5 * c6;
+                let rot6_10 = rot5_10 * c6 - neg_rot5_10_d5 * s6;
+                let neg_rot6_10_d1 = neg_rot5_10_d1 * c6 + rot5_12_d1 * s6;
+                let neg_rot6_10_d2 = neg_rot5_10_d2 * c6 + rot5_12_d2 * s6;
+                let rot6_10_d4 = rot5_10_d4 * c6 - rot5_12_d4 * s6;
+                let neg_rot6_10_d5 = neg_rot5_10_d5 * c6 + rot5_10 * s6;
+                let neg_rot6_10_d6 = rot5_10 * s6 + neg_rot5_10_d5 * c6;
+                let neg_rot6_20 = neg_rot5_20 * c6 + rot5_22 * s6;
+                let rot6_20_d1 = rot5_20_d1 * c6 - rot5_22_d1 * s6;
+                let rot6_20_d2 = rot5_20_d2 * c6 - rot5_22_d2 * s6;
+                let rot6_20_d4 = rot5_20_d4 * c6 - rot5_22_d4 * s6;
+                let rot6_20_d5 = rot5_20_d5 * c6 + neg_rot5_20 * s6;
+                let rot6_20_d6 = neg_rot5_20 * s6 - rot5_22 * c6;
+                let lin6_x = pos6_y * rot4_20_d4 - pos6_z * rot4_10_d4;
+                let lin6_x_d0 = pos6_x * rot4_20_d4 + pos6_z * neg_rot4_00_d4;
+                let neg_lin6_x_d1 = neg_pos6_y_d1 * rot4_20_d4
+                    + pos6_y * neg_rot4_21_d1
+                    + (pos6_z_d1 * rot4_10_d4 + pos6_z * rot4_11_d1);
+                let neg_lin6_x_d2 = neg_pos6_y_d2 * rot4_20_d4
+                    + pos6_y * neg_rot4_21_d1
+                    + (pos6_z_d2 * rot4_10_d4 + pos6_z * rot4_11_d2);
+                let lin6_x_d4 = pos6_y_d4 * rot4_20_d4 + pos6_y * neg_rot4_20
+                    - (pos6_z_d4 * rot4_10_d4 - pos6_z * rot4_10);
+                let neg_lin6_x_d5 = neg_pos6_y_d5 * rot4_20_d4 + pos6_z_d5 * rot4_10_d4;
+                let neg_lin6_y = pos6_z * neg_rot4_00_d4 + pos6_x * rot4_20_d4;
+                let neg_lin6_y_d0 = pos6_z * neg_rot4_01_d0 + pos6_x_d0 * rot4_20_d4;
+                let lin6_y_d1 = pos6_z * rot4_01_d1 - pos6_z_d1 * neg_rot4_00_d4
+                    + (neg_pos6_x_d1 * rot4_20_d4 + pos6_x * neg_rot4_21_d1);
+                let lin6_y_d2 = pos6_z * rot4_01_d2 - pos6_z_d2 * neg_rot4_00_d4
+                    + (neg_pos6_x_d2 * rot4_20_d4 + pos6_x * neg_rot4_21_d1);
+                let lin6_y_d4 = pos6_z * rot4_01_d4
+                    - pos6_z_d4 * neg_rot4_00_d4
+                    - (pos6_x * neg_rot4_20 - neg_pos6_x_d4 * rot4_20_d4);
+                let lin6_y_d5 = neg_pos6_x_d5 * rot4_20_d4 - pos6_z_d5 * neg_rot4_00_d4;
+                let lin6_z = pos6_x * rot4_10_d4 + pos6_y * neg_rot4_00_d4;
+                let lin6_z_d0 = pos6_x_d0 * rot4_10_d4 - pos6_x * neg_rot4_00_d4
+                    + (pos6_x * neg_rot4_00_d4 + pos6_y * neg_rot4_01_d0);
+                let lin6_z_d1 = pos6_x * rot4_11_d1
+                    - neg_pos6_x_d1 * rot4_10_d4
+                    - (neg_pos6_y_d1 * neg_rot4_00_d4 + pos6_y * rot4_01_d1);
+                let lin6_z_d2 = pos6_x * rot4_11_d2
+                    - neg_pos6_x_d2 * rot4_10_d4
+                    - (neg_pos6_y_d2 * neg_rot4_00_d4 + pos6_y * rot4_01_d2);
+                let neg_lin6_z_d4 = neg_pos6_x_d4 * rot4_10_d4
+                    + pos6_x * rot4_10
+                    + (pos6_y * rot4_01_d4 - pos6_y_d4 * neg_rot4_00_d4);
+                let neg_lin6_z_d5 = neg_pos6_x_d5 * rot4_10_d4 + neg_pos6_y_d5 * neg_rot4_00_d4;
+                let pos8_x = pos6_x + rot6_00.scale(0.02);
+                let pos8_x_d0 = pos6_x_d0 + rot6_00_d0.scale(0.02);
+                let neg_pos8_x_d1 = neg_pos6_x_d1 + neg_rot6_00_d1.scale(0.02);
+                let neg_pos8_x_d2 = neg_pos6_x_d2 + neg_rot6_00_d2.scale(0.02);
+                let pos8_x_d4 = rot6_00_d4.scale(0.02) - neg_pos6_x_d4;
+                let neg_pos8_x_d5 = neg_pos6_x_d5 + neg_rot6_00_d5.scale(0.02);
+                let neg_pos8_x_d6 = neg_rot6_00_d6.scale(0.02);
+                let pos8_y = pos6_y + rot6_10.scale(0.02);
+                let neg_pos8_y_d1 = neg_pos6_y_d1 + neg_rot6_10_d1.scale(0.02);
+                let neg_pos8_y_d2 = neg_pos6_y_d2 + neg_rot6_10_d2.scale(0.02);
+                let pos8_y_d4 = pos6_y_d4 + rot6_10_d4.scale(0.02);
+                let neg_pos8_y_d5 = neg_pos6_y_d5 + neg_rot6_10_d5.scale(0.02);
+                let neg_pos8_y_d6 = neg_rot6_10_d6.scale(0.02);
+                let pos8_z = pos6_z - neg_rot6_20.scale(0.02);
+                let pos8_z_d1 = pos6_z_d1 + rot6_20_d1.scale(0.02);
+                let pos8_z_d2 = pos6_z_d2 + rot6_20_d2.scale(0.02);
+                let pos8_z_d4 = pos6_z_d4 + rot6_20_d4.scale(0.02);
+                let pos8_z_d5 = pos6_z_d5 + rot6_20_d5.scale(0.02);
+                let pos8_z_d6 = rot6_20_d6.scale(0.02);
+                let qd0 = qd[0];
+                let qd1 = qd[1];
+                let qd2 = qd[2];
+                let qd4 = qd[4];
+                let qd5 = qd[5];
+                let qd6 = qd[6];
+                let j_col1_x = c0 * (pos8_z + S::from_f64(0.1));
+                let neg_j_col1_x_d0 = s0 * (pos8_z + S::from_f64(0.1));
+                let j_col1_x_d1 = c0 * pos8_z_d1;
+                let j_col1_x_d2 = c0 * pos8_z_d2;
+                let j_col1_x_d4 = c0 * pos8_z_d4;
+                let j_col1_x_d5 = c0 * pos8_z_d5;
+                let j_col1_x_d6 = c0 * pos8_z_d6;
+                let j_col1_y_d1 = s0 * pos8_z_d1;
+                let j_col1_y_d2 = s0 * pos8_z_d2;
+                let j_col1_y_d4 = s0 * pos8_z_d4;
+                let j_col1_y_d5 = s0 * pos8_z_d5;
+                let j_col1_y_d6 = s0 * pos8_z_d6;
+                let neg_j_col1_z = s0 * (pos8_y - neg_pos1_x_d0) + c0 * (pos8_x - pos1_x);
+                let neg_j_col1_z_d0 = c0 * (pos8_y - neg_pos1_x_d0)
+                    + s0 * (pos8_x - pos1_x)
+                    + (c0 * (pos8_x_d0 + neg_pos1_x_d0) - s0 * (pos8_x - pos1_x));
+                let j_col1_z_d1 = s0 * neg_pos8_y_d1 + c0 * neg_pos8_x_d1;
+                let j_col1_z_d2 = s0 * neg_pos8_y_d2 + c0 * neg_pos8_x_d2;
+                let neg_j_col1_z_d4 = s0 * pos8_y_d4 + c0 * pos8_x_d4;
+                let j_col1_z_d5 = s0 * neg_pos8_y_d5 + c0 * neg_pos8_x_d5;
+                let j_col1_z_d6 = s0 * neg_pos8_y_d6 + c0 * neg_pos8_x_d6;
+                let j_col2_x = c0 * (pos8_z - pos2_z);
+                let neg_j_col2_x_d0 = s0 * (pos8_z - pos2_z);
+                let j_col2_x_d1 = c0 * (pos8_z_d1 + neg_pos2_z_d1);
+                let j_col2_y_d1 = s0 * (pos8_z_d1 + neg_pos2_z_d1);
+                let neg_j_col2_z = s0 * (pos8_y - neg_pos2_x_d0) + c0 * (pos8_x - pos2_x);
+                let neg_j_col2_z_d0 = c0 * (pos8_y - neg_pos2_x_d0)
+                    + s0 * (pos8_x - pos2_x)
+                    + (c0 * (pos8_x_d0 + neg_pos2_x_d0) - s0 * (pos8_x - pos2_x));
+                let neg_j_col2_z_d1 =
+                    s0 * (neg_pos2_y_d1 - neg_pos8_y_d1) + c0 * (neg_pos2_x_d1 - neg_pos8_x_d1);
+                let j_col4_x = neg_rot2_02_d0 * (pos8_z - pos4_z) - rot2_22 * (pos8_y - pos4_y);
+                let j_col4_x_d0 = neg_rot2_00_d2 * (pos8_z - pos4_z) - rot2_22 * (pos8_x - pos4_x);
+                let j_col4_x_d1 = rot2_10 * (pos8_z - pos4_z)
+                    + neg_rot2_02_d0 * (pos8_z_d1 - pos4_z_d1)
+                    - (rot2_22 * (neg_pos4_y_d1 - neg_pos8_y_d1)
+                        - neg_rot2_22_d1 * (pos8_y - pos4_y));
+                let j_col4_x_d2 = rot2_10 * (pos8_z - pos4_z)
+                    + neg_rot2_02_d0 * (pos8_z_d2 - pos4_z_d2)
+                    - (rot2_22 * (neg_pos4_y_d2 - neg_pos8_y_d2) - neg_rot2_20 * (pos8_y - pos4_y));
+                let j_col4_x_d4 = neg_rot2_02_d0 * pos8_z_d4 - rot2_22 * pos8_y_d4;
+                let j_col4_x_d5 = neg_rot2_02_d0 * pos8_z_d5 + rot2_22 * neg_pos8_y_d5;
+                let j_col4_x_d6 = neg_rot2_02_d0 * pos8_z_d6 + rot2_22 * neg_pos8_y_d6;
+                let j_col4_y = rot2_22 * (pos8_x - pos4_x) - neg_rot2_00_d2 * (pos8_z - pos4_z);
+                let j_col4_y_d0 =
+                    rot2_22 * (pos8_x_d0 - pos4_x_d0) + neg_rot2_02_d0 * (pos8_z - pos4_z);
+                let j_col4_y_d1 = rot2_22 * (neg_pos4_x_d1 - neg_pos8_x_d1)
+                    - neg_rot2_22_d1 * (pos8_x - pos4_x)
+                    - (rot2_00 * (pos8_z - pos4_z) + neg_rot2_00_d2 * (pos8_z_d1 - pos4_z_d1));
+                let j_col4_y_d2 = rot2_22 * (neg_pos4_x_d2 - neg_pos8_x_d2)
+                    - neg_rot2_20 * (pos8_x - pos4_x)
+                    - (rot2_00 * (pos8_z - pos4_z) + neg_rot2_00_d2 * (pos8_z_d2 - pos4_z_d2));
+                let j_col4_y_d4 = rot2_22 * pos8_x_d4 - neg_rot2_00_d2 * pos8_z_d4;
+                let neg_j_col4_y_d5 = rot2_22 * neg_pos8_x_d5 + neg_rot2_00_d2 * pos8_z_d5;
+                let neg_j_col4_y_d6 = rot2_22 * neg_pos8_x_d6 + neg_rot2_00_d2 * pos8_z_d6;
+                let j_col4_z =
+                    neg_rot2_00_d2 * (pos8_y - pos4_y) - neg_rot2_02_d0 * (pos8_x - pos4_x);
+                let j_col4_z_d0 = neg_rot2_00_d2 * (pos8_x - pos4_x)
+                    - neg_rot2_02_d0 * (pos8_y - pos4_y)
+                    - (neg_rot2_00_d2 * (pos8_x - pos4_x)
+                        + neg_rot2_02_d0 * (pos8_x_d0 - pos4_x_d0));
+                let j_col4_z_d1 = rot2_00 * (pos8_y - pos4_y)
+                    + neg_rot2_00_d2 * (neg_pos4_y_d1 - neg_pos8_y_d1)
+                    - (rot2_10 * (pos8_x - pos4_x)
+                        + neg_rot2_02_d0 * (neg_pos4_x_d1 - neg_pos8_x_d1));
+                let j_col4_z_d2 = rot2_00 * (pos8_y - pos4_y)
+                    + neg_rot2_00_d2 * (neg_pos4_y_d2 - neg_pos8_y_d2)
+                    - (rot2_10 * (pos8_x - pos4_x)
+                        + neg_rot2_02_d0 * (neg_pos4_x_d2 - neg_pos8_x_d2));
+                let j_col4_z_d4 = neg_rot2_00_d2 * pos8_y_d4 - neg_rot2_02_d0 * pos8_x_d4;
+                let j_col4_z_d5 = neg_rot2_02_d0 * neg_pos8_x_d5 - neg_rot2_00_d2 * neg_pos8_y_d5;
+                let j_col4_z_d6 = neg_rot2_02_d0 * neg_pos8_x_d6 - neg_rot2_00_d2 * neg_pos8_y_d6;
+                let j_col5_x = rot4_10_d4 * (pos8_z - pos5_z) - rot4_20_d4 * (pos8_y - pos5_y);
+                let neg_j_col5_x_d0 =
+                    neg_rot4_00_d4 * (pos8_z - pos5_z) + rot4_20_d4 * (pos8_x - pos5_x);
+                let j_col5_x_d1 = rot4_11_d1 * (pos8_z - pos5_z)
+                    + rot4_10_d4 * (pos8_z_d1 - pos5_z_d1)
+                    - (rot4_20_d4 * (neg_pos5_y_d1 - neg_pos8_y_d1)
+                        - neg_rot4_21_d1 * (pos8_y - pos5_y));
+                let j_col5_x_d2 = rot4_11_d2 * (pos8_z - pos5_z)
+                    + rot4_10_d4 * (pos8_z_d2 - pos5_z_d2)
+                    - (rot4_20_d4 * (neg_pos5_y_d2 - neg_pos8_y_d2)
+                        - neg_rot4_21_d1 * (pos8_y - pos5_y));
+                let j_col5_x_d4 = rot4_10_d4 * (pos8_z_d4 - pos5_z_d4)
+                    - rot4_10 * (pos8_z - pos5_z)
+                    - (neg_rot4_20 * (pos8_y - pos5_y) + rot4_20_d4 * (pos8_y_d4 - pos5_y_d4));
+                let j_col5_x_d5 = rot4_10_d4 * pos8_z_d5 + rot4_20_d4 * neg_pos8_y_d5;
+                let j_col5_x_d6 = rot4_10_d4 * pos8_z_d6 + rot4_20_d4 * neg_pos8_y_d6;
+                let j_col5_y = rot4_20_d4 * (pos8_x - pos5_x) + neg_rot4_00_d4 * (pos8_z - pos5_z);
+                let j_col5_y_d0 =
+                    rot4_20_d4 * (pos8_x_d0 - pos5_x_d0) + neg_rot4_01_d0 * (pos8_z - pos5_z);
+                let j_col5_y_d1 = rot4_20_d4 * (neg_pos5_x_d1 - neg_pos8_x_d1)
+                    - neg_rot4_21_d1 * (pos8_x - pos5_x)
+                    - (rot4_01_d1 * (pos8_z - pos5_z) - neg_rot4_00_d4 * (pos8_z_d1 - pos5_z_d1));
+                let j_col5_y_d2 = rot4_20_d4 * (neg_pos5_x_d2 - neg_pos8_x_d2)
+                    - neg_rot4_21_d1 * (pos8_x - pos5_x)
+                    - (rot4_01_d2 * (pos8_z - pos5_z) - neg_rot4_00_d4 * (pos8_z_d2 - pos5_z_d2));
+                let j_col5_y_d4 = neg_rot4_20 * (pos8_x - pos5_x)
+                    + rot4_20_d4 * (pos8_x_d4 + neg_pos5_x_d4)
+                    - (rot4_01_d4 * (pos8_z - pos5_z) - neg_rot4_00_d4 * (pos8_z_d4 - pos5_z_d4));
+                let j_col5_y_d5 = neg_rot4_00_d4 * pos8_z_d5 - rot4_20_d4 * neg_pos8_x_d5;
+                let j_col5_y_d6 = neg_rot4_00_d4 * pos8_z_d6 - rot4_20_d4 * neg_pos8_x_d6;
+                let neg_j_col5_z =
+                    neg_rot4_00_d4 * (pos8_y - pos5_y) + rot4_10_d4 * (pos8_x - pos5_x);
+                let neg_j_col5_z_d0 = neg_rot4_01_d0 * (pos8_y - pos5_y)
+                    + neg_rot4_00_d4 * (pos8_x - pos5_x)
+                    + (rot4_10_d4 * (pos8_x_d0 - pos5_x_d0) - neg_rot4_00_d4 * (pos8_x - pos5_x));
+                let j_col5_z_d1 = rot4_01_d1 * (pos8_y - pos5_y)
+                    - neg_rot4_00_d4 * (neg_pos5_y_d1 - neg_pos8_y_d1)
+                    - (rot4_11_d1 * (pos8_x - pos5_x)
+                        + rot4_10_d4 * (neg_pos5_x_d1 - neg_pos8_x_d1));
+                let j_col5_z_d2 = rot4_01_d2 * (pos8_y - pos5_y)
+                    - neg_rot4_00_d4 * (neg_pos5_y_d2 - neg_pos8_y_d2)
+                    - (rot4_11_d2 * (pos8_x - pos5_x)
+                        + rot4_10_d4 * (neg_pos5_x_d2 - neg_pos8_x_d2));
+                let j_col5_z_d4 = rot4_01_d4 * (pos8_y - pos5_y)
+                    - neg_rot4_00_d4 * (pos8_y_d4 - pos5_y_d4)
+                    - (rot4_10_d4 * (pos8_x_d4 + neg_pos5_x_d4) - rot4_10 * (pos8_x - pos5_x));
+                let j_col5_z_d5 = neg_rot4_00_d4 * neg_pos8_y_d5 + rot4_10_d4 * neg_pos8_x_d5;
+                let j_col5_z_d6 = neg_rot4_00_d4 * neg_pos8_y_d6 + rot4_10_d4 * neg_pos8_x_d6;
+                let j_col6_x = rot4_10_d4 * (pos8_z - pos6_z) - rot4_20_d4 * (pos8_y - pos6_y);
+                let neg_j_col6_x_d0 =
+                    neg_rot4_00_d4 * (pos8_z - pos6_z) + rot4_20_d4 * (pos8_x - pos6_x);
+                let j_col6_x_d1 = rot4_11_d1 * (pos8_z - pos6_z)
+                    + rot4_10_d4 * (pos8_z_d1 - pos6_z_d1)
+                    - (rot4_20_d4 * (neg_pos6_y_d1 - neg_pos8_y_d1)
+                        - neg_rot4_21_d1 * (pos8_y - pos6_y));
+                let j_col6_x_d2 = rot4_11_d2 * (pos8_z - pos6_z)
+                    + rot4_10_d4 * (pos8_z_d2 - pos6_z_d2)
+                    - (rot4_20_d4 * (neg_pos6_y_d2 - neg_pos8_y_d2)
+                        - neg_rot4_21_d1 * (pos8_y - pos6_y));
+                let j_col6_x_d4 = rot4_10_d4 * (pos8_z_d4 - pos6_z_d4)
+                    - rot4_10 * (pos8_z - pos6_z)
+                    - (neg_rot4_20 * (pos8_y - pos6_y) + rot4_20_d4 * (pos8_y_d4 - pos6_y_d4));
+                let j_col6_x_d5 = rot4_10_d4 * (pos8_z_d5 - pos6_z_d5)
+                    - rot4_20_d4 * (neg_pos6_y_d5 - neg_pos8_y_d5);
+                let j_col6_y = rot4_20_d4 * (pos8_x - pos6_x) + neg_rot4_00_d4 * (pos8_z - pos6_z);
+                let j_col6_y_d0 =
+                    rot4_20_d4 * (pos8_x_d0 - pos6_x_d0) + neg_rot4_01_d0 * (pos8_z - pos6_z);
+                let j_col6_y_d1 = rot4_20_d4 * (neg_pos6_x_d1 - neg_pos8_x_d1)
+                    - neg_rot4_21_d1 * (pos8_x - pos6_x)
+                    - (rot4_01_d1 * (pos8_z - pos6_z) - neg_rot4_00_d4 * (pos8_z_d1 - pos6_z_d1));
+                let j_col6_y_d2 = rot4_20_d4 * (neg_pos6_x_d2 - neg_pos8_x_d2)
+                    - neg_rot4_21_d1 * (pos8_x - pos6_x)
+                    - (rot4_01_d2 * (pos8_z - pos6_z) - neg_rot4_00_d4 * (pos8_z_d2 - pos6_z_d2));
+                let j_col6_y_d4 = neg_rot4_20 * (pos8_x - pos6_x)
+                    + rot4_20_d4 * (pos8_x_d4 + neg_pos6_x_d4)
+                    - (rot4_01_d4 * (pos8_z - pos6_z) - neg_rot4_00_d4 * (pos8_z_d4 - pos6_z_d4));
+                let j_col6_y_d5 = rot4_20_d4 * (neg_pos6_x_d5 - neg_pos8_x_d5)
+                    + neg_rot4_00_d4 * (pos8_z_d5 - pos6_z_d5);
+                let neg_j_col6_z =
+                    neg_rot4_00_d4 * (pos8_y - pos6_y) + rot4_10_d4 * (pos8_x - pos6_x);
+                let neg_j_col6_z_d0 = neg_rot4_01_d0 * (pos8_y - pos6_y)
+                    + neg_rot4_00_d4 * (pos8_x - pos6_x)
+                    + (rot4_10_d4 * (pos8_x_d0 - pos6_x_d0) - neg_rot4_00_d4 * (pos8_x - pos6_x));
+                let j_col6_z_d1 = rot4_01_d1 * (pos8_y - pos6_y)
+                    - neg_rot4_00_d4 * (neg_pos6_y_d1 - neg_pos8_y_d1)
+                    - (rot4_11_d1 * (pos8_x - pos6_x)
+                        + rot4_10_d4 * (neg_pos6_x_d1 - neg_pos8_x_d1));
+                let j_col6_z_d2 = rot4_01_d2 * (pos8_y - pos6_y)
+                    - neg_rot4_00_d4 * (neg_pos6_y_d2 - neg_pos8_y_d2)
+                    - (rot4_11_d2 * (pos8_x - pos6_x)
+                        + rot4_10_d4 * (neg_pos6_x_d2 - neg_pos8_x_d2));
+                let j_col6_z_d4 = rot4_01_d4 * (pos8_y - pos6_y)
+                    - neg_rot4_00_d4 * (pos8_y_d4 - pos6_y_d4)
+                    - (rot4_10_d4 * (pos8_x_d4 + neg_pos6_x_d4) - rot4_10 * (pos8_x - pos6_x));
+                let neg_j_col6_z_d5 = neg_rot4_00_d4 * (neg_pos6_y_d5 - neg_pos8_y_d5)
+                    + rot4_10_d4 * (neg_pos6_x_d5 - neg_pos8_x_d5);
+                let neg_vel_ang1_x = s0 * qd1;
+                let neg_vel_ang1_x_d0 = c0 * qd1;
+                let vel_lin1_x = lin1_x * qd1;
+                let neg_vel_lin1_x_d0 = neg_lin1_x_d0 * qd1;
+                let vel_lin1_z = lin1_z * qd1;
+                let vel_lin1_z_d0 = lin1_z_d0 * qd1;
+                let neg_vel_ang2_x = neg_vel_ang1_x + s0 * qd2;
+                let neg_vel_ang2_x_d0 = neg_vel_ang1_x_d0 + c0 * qd2;
+                let vel_lin2_x = vel_lin1_x - neg_lin2_x * qd2;
+                let vel_lin2_x_d0 = lin2_x_d0 * qd2 - neg_vel_lin1_x_d0;
+                let vel_lin2_x_d1 = lin2_x_d1 * qd2;
+                let vel_lin2_y = neg_vel_lin1_x_d0 - lin2_x_d0 * qd2;
+                let vel_lin2_y_d1 = lin2_y_d1 * qd2;
+                let vel_lin2_z = vel_lin1_z + lin2_z * qd2;
+                let vel_lin2_z_d0 = vel_lin1_z_d0 + lin2_z_d0 * qd2;
+                let neg_vel_lin2_z_d1 = neg_lin2_z_d1 * qd2;
+                let vel_ang4_x = neg_rot2_00_d2 * qd4 - neg_vel_ang2_x;
+                let neg_vel_ang4_x_d0 = neg_vel_ang2_x_d0 + neg_rot2_02_d0 * qd4;
+                let vel_ang4_x_d1 = rot2_00 * qd4;
+                let vel_ang4_y_d1 = rot2_10 * qd4;
+                let vel_ang4_z = qd0 + rot2_22 * qd4;
+                let neg_vel_ang4_z_d1 = neg_rot2_22_d1 * qd4;
+                let neg_vel_ang4_z_d2 = neg_rot2_20 * qd4;
+                let vel_lin4_x = vel_lin2_x + lin4_x * qd4;
+                let vel_lin4_x_d0 = vel_lin2_x_d0 + lin4_x_d0 * qd4;
+                let vel_lin4_x_d1 = vel_lin2_x_d1 - neg_lin4_x_d1 * qd4;
+                let neg_vel_lin4_x_d2 = neg_lin4_x_d2 * qd4;
+                let vel_lin4_y = vel_lin2_y + lin4_y * qd4;
+                let vel_lin4_y_d0 = vel_lin2_x - neg_lin4_y_d0 * qd4;
+                let vel_lin4_y_d1 = vel_lin2_y_d1 + lin4_y_d1 * qd4;
+                let vel_lin4_y_d2 = lin4_y_d2 * qd4;
+                let vel_lin4_z = vel_lin2_z + lin4_z * qd4;
+                let vel_lin4_z_d0 = vel_lin2_z_d0 + lin4_z_d0 * qd4;
+                let vel_lin4_z_d1 = lin4_z_d1 * qd4 - neg_vel_lin2_z_d1;
+                let vel_lin4_z_d2 = lin4_z_d2 * qd4;
+                let vel_ang5_x = vel_ang4_x - neg_rot4_00_d4 * qd5;
+                let neg_vel_ang5_x_d0 = neg_vel_ang4_x_d0 + neg_rot4_01_d0 * qd5;
+                let vel_ang5_x_d1 = vel_ang4_x_d1 + rot4_01_d1 * qd5;
+                let vel_ang5_x_d2 = vel_ang4_x_d1 + rot4_01_d2 * qd5;
+                let vel_ang5_x_d4 = rot4_01_d4 * qd5;
+                let vel_ang5_y = neg_vel_ang4_x_d0 + rot4_10_d4 * qd5;
+                let vel_ang5_y_d1 = vel_ang4_y_d1 + rot4_11_d1 * qd5;
+                let vel_ang5_y_d2 = vel_ang4_y_d1 + rot4_11_d2 * qd5;
+                let neg_vel_ang5_y_d4 = rot4_10 * qd5;
+                let vel_ang5_z = vel_ang4_z + rot4_20_d4 * qd5;
+                let neg_vel_ang5_z_d1 = neg_vel_ang4_z_d1 + neg_rot4_21_d1 * qd5;
+                let neg_vel_ang5_z_d2 = neg_vel_ang4_z_d2 + neg_rot4_21_d1 * qd5;
+                let vel_ang5_z_d4 = neg_rot4_20 * qd5;
+                let vel_lin5_x = vel_lin4_x + lin5_x * qd5;
+                let vel_lin5_x_d0 = vel_lin4_x_d0 + lin5_x_d0 * qd5;
+                let vel_lin5_x_d1 = vel_lin4_x_d1 - neg_lin5_x_d1 * qd5;
+                let neg_vel_lin5_x_d2 = neg_vel_lin4_x_d2 + neg_lin5_x_d2 * qd5;
+                let vel_lin5_x_d4 = lin5_x_d4 * qd5;
+                let vel_lin5_y = vel_lin4_y - neg_lin5_y * qd5;
+                let vel_lin5_y_d0 = vel_lin4_y_d0 - neg_lin5_y_d0 * qd5;
+                let vel_lin5_y_d1 = vel_lin4_y_d1 + lin5_y_d1 * qd5;
+                let vel_lin5_y_d2 = vel_lin4_y_d2 + lin5_y_d2 * qd5;
+                let vel_lin5_y_d4 = lin5_y_d4 * qd5;
+                let vel_lin5_z = vel_lin4_z + lin5_z * qd5;
+                let vel_lin5_z_d0 = vel_lin4_z_d0 + lin5_z_d0 * qd5;
+                let vel_lin5_z_d1 = vel_lin4_z_d1 + lin5_z_d1 * qd5;
+                let vel_lin5_z_d2 = vel_lin4_z_d2 + lin5_z_d2 * qd5;
+                let neg_vel_lin5_z_d4 = neg_lin5_z_d4 * qd5;
+                let vel_ang6_x = vel_ang5_x - neg_rot4_00_d4 * qd6;
+                let neg_vel_ang6_x_d0 = neg_vel_ang5_x_d0 + neg_rot4_01_d0 * qd6;
+                let vel_ang6_x_d1 = vel_ang5_x_d1 + rot4_01_d1 * qd6;
+                let vel_ang6_x_d2 = vel_ang5_x_d2 + rot4_01_d2 * qd6;
+                let vel_ang6_x_d4 = vel_ang5_x_d4 + rot4_01_d4 * qd6;
+                let vel_ang6_y = vel_ang5_y + rot4_10_d4 * qd6;
+                let vel_ang6_y_d1 = vel_ang5_y_d1 + rot4_11_d1 * qd6;
+                let vel_ang6_y_d2 = vel_ang5_y_d2 + rot4_11_d2 * qd6;
+                let neg_vel_ang6_y_d4 = neg_vel_ang5_y_d4 + rot4_10 * qd6;
+                let vel_ang6_z = vel_ang5_z + rot4_20_d4 * qd6;
+                let neg_vel_ang6_z_d1 = neg_vel_ang5_z_d1 + neg_rot4_21_d1 * qd6;
+                let neg_vel_ang6_z_d2 = neg_vel_ang5_z_d2 + neg_rot4_21_d1 * qd6;
+                let vel_ang6_z_d4 = vel_ang5_z_d4 + neg_rot4_20 * qd6;
+                let vel_lin6_x = vel_lin5_x + lin6_x * qd6;
+                let vel_lin6_x_d0 = vel_lin5_x_d0 + lin6_x_d0 * qd6;
+                let vel_lin6_x_d1 = vel_lin5_x_d1 - neg_lin6_x_d1 * qd6;
+                let neg_vel_lin6_x_d2 = neg_vel_lin5_x_d2 + neg_lin6_x_d2 * qd6;
+                let vel_lin6_x_d4 = vel_lin5_x_d4 + lin6_x_d4 * qd6;
+                let neg_vel_lin6_x_d5 = neg_lin6_x_d5 * qd6;
+                let vel_lin6_y = vel_lin5_y - neg_lin6_y * qd6;
+                let vel_lin6_y_d0 = vel_lin5_y_d0 - neg_lin6_y_d0 * qd6;
+                let vel_lin6_y_d1 = vel_lin5_y_d1 + lin6_y_d1 * qd6;
+                let vel_lin6_y_d2 = vel_lin5_y_d2 + lin6_y_d2 * qd6;
+                let vel_lin6_y_d4 = vel_lin5_y_d4 + lin6_y_d4 * qd6;
+                let vel_lin6_y_d5 = lin6_y_d5 * qd6;
+                let vel_lin6_z = vel_lin5_z + lin6_z * qd6;
+                let vel_lin6_z_d0 = vel_lin5_z_d0 + lin6_z_d0 * qd6;
+                let vel_lin6_z_d1 = vel_lin5_z_d1 + lin6_z_d1 * qd6;
+                let vel_lin6_z_d2 = vel_lin5_z_d2 + lin6_z_d2 * qd6;
+                let neg_vel_lin6_z_d4 = neg_vel_lin5_z_d4 + neg_lin6_z_d4 * qd6;
+                let neg_vel_lin6_z_d5 = neg_lin6_z_d5 * qd6;
+                let neg_acc_ang1_x = qd0 * c0 * qd1;
+                let acc_ang1_x_d0 = qd0 * s0 * qd1;
+                let neg_acc_lin1_x = qd0 * neg_lin1_x_d0 * qd1;
+                let neg_acc_lin1_x_d0 = qd0 * lin1_x * qd1;
+                let neg_acc_ang2_x = neg_acc_ang1_x + qd0 * c0 * qd2;
+                let acc_ang2_x_d0 = acc_ang1_x_d0 + qd0 * s0 * qd2;
+                let acc_ang2_z = (neg_vel_ang1_x_d0 * s0 - neg_vel_ang1_x * c0) * qd2;
+                let acc_ang2_z_d0 = (neg_vel_ang1_x * s0
+                    - neg_vel_ang1_x_d0 * c0
+                    - (neg_vel_ang1_x * s0 - neg_vel_ang1_x_d0 * c0))
+                    * qd2;
+                let acc_lin2_x = (neg_vel_ang1_x_d0 * lin2_z + qd0 * lin2_x_d0 - vel_lin1_z * c0)
+                    * qd2
+                    - neg_acc_lin1_x;
+                let acc_lin2_x_d0 = (neg_vel_ang1_x_d0 * lin2_z_d0 - neg_vel_ang1_x * lin2_z
+                    + qd0 * neg_lin2_x
+                    - (vel_lin1_z_d0 * c0 - vel_lin1_z * s0))
+                    * qd2
+                    - neg_acc_lin1_x_d0;
+                let neg_acc_lin2_x_d1 = (neg_vel_ang1_x_d0 * neg_lin2_z_d1 + qd0 * lin2_y_d1) * qd2;
+                let acc_lin2_y = neg_acc_lin1_x_d0
+                    + (neg_vel_ang1_x * lin2_z - qd0 * neg_lin2_x - vel_lin1_z * s0) * qd2;
+                let acc_lin2_y_d0 = (qd0 * lin2_x_d0
+                    + (neg_vel_ang1_x_d0 * lin2_z + neg_vel_ang1_x * lin2_z_d0)
+                    - (vel_lin1_z_d0 * s0 + vel_lin1_z * c0))
+                    * qd2
+                    - neg_acc_lin1_x;
+                let acc_lin2_y_d1 = (qd0 * lin2_x_d1 - neg_vel_ang1_x * neg_lin2_z_d1) * qd2;
+                let acc_lin2_z = (neg_vel_ang1_x * lin2_x_d0
+                    + neg_vel_ang1_x_d0 * neg_lin2_x
+                    + (vel_lin1_x * c0 + neg_vel_lin1_x_d0 * s0))
+                    * qd2;
+                let acc_lin2_z_d0 = (neg_vel_ang1_x_d0 * lin2_x_d0 + neg_vel_ang1_x * neg_lin2_x
+                    - (neg_vel_ang1_x * neg_lin2_x + neg_vel_ang1_x_d0 * lin2_x_d0)
+                    + (vel_lin1_x * s0 + neg_vel_lin1_x_d0 * c0
+                        - (neg_vel_lin1_x_d0 * c0 + vel_lin1_x * s0)))
+                    * qd2;
+                let neg_acc_lin2_z_d1 =
+                    (neg_vel_ang1_x * lin2_y_d1 + neg_vel_ang1_x_d0 * lin2_x_d1) * qd2;
+                let acc_ang4_x =
+                    (neg_vel_ang2_x_d0 * rot2_22 - qd0 * neg_rot2_02_d0) * qd4 - neg_acc_ang2_x;
+                let acc_ang4_x_d0 =
+                    acc_ang2_x_d0 - (neg_vel_ang2_x * rot2_22 + qd0 * neg_rot2_00_d2) * qd4;
+                let neg_acc_ang4_x_d1 = (neg_vel_ang2_x_d0 * neg_rot2_22_d1 + qd0 * rot2_10) * qd4;
+                let neg_acc_ang4_x_d2 = (neg_vel_ang2_x_d0 * neg_rot2_20 + qd0 * rot2_10) * qd4;
+                let acc_ang4_y =
+                    (qd0 * neg_rot2_00_d2 + neg_vel_ang2_x * rot2_22) * qd4 - acc_ang2_x_d0;
+                let acc_ang4_y_d1 = (qd0 * rot2_00 - neg_vel_ang2_x * neg_rot2_22_d1) * qd4;
+                let acc_ang4_y_d2 = (qd0 * rot2_00 - neg_vel_ang2_x * neg_rot2_20) * qd4;
+                let acc_ang4_z = acc_ang2_z
+                    - (neg_vel_ang2_x * neg_rot2_02_d0 + neg_vel_ang2_x_d0 * neg_rot2_00_d2) * qd4;
+                let acc_ang4_z_d0 = acc_ang2_z_d0
+                    + (neg_vel_ang2_x * neg_rot2_00_d2 + neg_vel_ang2_x_d0 * neg_rot2_02_d0
+                        - (neg_vel_ang2_x_d0 * neg_rot2_02_d0 + neg_vel_ang2_x * neg_rot2_00_d2))
+                        * qd4;
+                let neg_acc_ang4_z_d1 =
+                    (neg_vel_ang2_x * rot2_10 + neg_vel_ang2_x_d0 * rot2_00) * qd4;
+                let acc_lin4_x = acc_lin2_x
+                    + (neg_vel_ang2_x_d0 * lin4_z - qd0 * lin4_y
+                        + (vel_lin2_y * rot2_22 - vel_lin2_z * neg_rot2_02_d0))
+                        * qd4;
+                let acc_lin4_x_d0 = acc_lin2_x_d0
+                    + (neg_vel_ang2_x_d0 * lin4_z_d0 - neg_vel_ang2_x * lin4_z
+                        + qd0 * neg_lin4_y_d0
+                        + (vel_lin2_x * rot2_22
+                            - (vel_lin2_z_d0 * neg_rot2_02_d0 + vel_lin2_z * neg_rot2_00_d2)))
+                        * qd4;
+                let acc_lin4_x_d1 = (neg_vel_ang2_x_d0 * lin4_z_d1 - qd0 * lin4_y_d1
+                    + (vel_lin2_y_d1 * rot2_22
+                        - vel_lin2_y * neg_rot2_22_d1
+                        - (vel_lin2_z * rot2_10 - neg_vel_lin2_z_d1 * neg_rot2_02_d0)))
+                    * qd4
+                    - neg_acc_lin2_x_d1;
+                let acc_lin4_x_d2 = (neg_vel_ang2_x_d0 * lin4_z_d2
+                    - qd0 * lin4_y_d2
+                    - (vel_lin2_y * neg_rot2_20 + vel_lin2_z * rot2_10))
+                    * qd4;
+                let acc_lin4_y = acc_lin2_y
+                    + (qd0 * lin4_x
+                        + neg_vel_ang2_x * lin4_z
+                        + (vel_lin2_z * neg_rot2_00_d2 - vel_lin2_x * rot2_22))
+                        * qd4;
+                let acc_lin4_y_d0 = acc_lin2_y_d0
+                    + (qd0 * lin4_x_d0
+                        + (neg_vel_ang2_x_d0 * lin4_z + neg_vel_ang2_x * lin4_z_d0)
+                        + (vel_lin2_z_d0 * neg_rot2_00_d2
+                            - vel_lin2_z * neg_rot2_02_d0
+                            - vel_lin2_x_d0 * rot2_22))
+                        * qd4;
+                let acc_lin4_y_d1 = acc_lin2_y_d1
+                    + (neg_vel_ang2_x * lin4_z_d1 - qd0 * neg_lin4_x_d1
+                        + (vel_lin2_z * rot2_00
+                            - neg_vel_lin2_z_d1 * neg_rot2_00_d2
+                            - (vel_lin2_x_d1 * rot2_22 - vel_lin2_x * neg_rot2_22_d1)))
+                        * qd4;
+                let acc_lin4_y_d2 = (neg_vel_ang2_x * lin4_z_d2 - qd0 * neg_lin4_x_d2
+                    + (vel_lin2_z * rot2_00 + vel_lin2_x * neg_rot2_20))
+                    * qd4;
+                let acc_lin4_z = acc_lin2_z
+                    + (vel_lin2_x * neg_rot2_02_d0
+                        - vel_lin2_y * neg_rot2_00_d2
+                        - (neg_vel_ang2_x * lin4_y + neg_vel_ang2_x_d0 * lin4_x))
+                        * qd4;
+                let acc_lin4_z_d0 = acc_lin2_z_d0
+                    + (neg_vel_ang2_x * neg_lin4_y_d0
+                        - neg_vel_ang2_x_d0 * lin4_y
+                        - (neg_vel_ang2_x_d0 * lin4_x_d0 - neg_vel_ang2_x * lin4_x)
+                        + (vel_lin2_x_d0 * neg_rot2_02_d0 + vel_lin2_x * neg_rot2_00_d2
+                            - (vel_lin2_x * neg_rot2_00_d2 - vel_lin2_y * neg_rot2_02_d0)))
+                        * qd4;
+                let acc_lin4_z_d1 = (neg_vel_ang2_x_d0 * neg_lin4_x_d1
+                    - neg_vel_ang2_x * lin4_y_d1
+                    + (vel_lin2_x_d1 * neg_rot2_02_d0 + vel_lin2_x * rot2_10
+                        - (vel_lin2_y_d1 * neg_rot2_00_d2 + vel_lin2_y * rot2_00)))
+                    * qd4
+                    - neg_acc_lin2_z_d1;
+                let acc_lin4_z_d2 = (neg_vel_ang2_x_d0 * neg_lin4_x_d2
+                    - neg_vel_ang2_x * lin4_y_d2
+                    + (vel_lin2_x * rot2_10 - vel_lin2_y * rot2_00))
+                    * qd4;
+                let acc_ang5_x =
+                    acc_ang4_x + (neg_vel_ang4_x_d0 * rot4_20_d4 - vel_ang4_z * rot4_10_d4) * qd5;
+                let acc_ang5_x_d0 =
+                    acc_ang4_x_d0 + (vel_ang4_x * rot4_20_d4 + vel_ang4_z * neg_rot4_00_d4) * qd5;
+                let acc_ang5_x_d1 = (vel_ang4_y_d1 * rot4_20_d4
+                    - neg_vel_ang4_x_d0 * neg_rot4_21_d1
+                    - (vel_ang4_z * rot4_11_d1 - neg_vel_ang4_z_d1 * rot4_10_d4))
+                    * qd5
+                    - neg_acc_ang4_x_d1;
+                let acc_ang5_x_d2 = (vel_ang4_y_d1 * rot4_20_d4
+                    - neg_vel_ang4_x_d0 * neg_rot4_21_d1
+                    - (vel_ang4_z * rot4_11_d2 - neg_vel_ang4_z_d2 * rot4_10_d4))
+                    * qd5
+                    - neg_acc_ang4_x_d2;
+                let acc_ang5_x_d4 = (neg_vel_ang4_x_d0 * neg_rot4_20 + vel_ang4_z * rot4_10) * qd5;
+                let acc_ang5_y =
+                    acc_ang4_y - (vel_ang4_z * neg_rot4_00_d4 + vel_ang4_x * rot4_20_d4) * qd5;
+                let acc_ang5_y_d0 = acc_ang4_x
+                    + (neg_vel_ang4_x_d0 * rot4_20_d4 - vel_ang4_z * neg_rot4_01_d0) * qd5;
+                let acc_ang5_y_d1 = acc_ang4_y_d1
+                    + (neg_vel_ang4_z_d1 * neg_rot4_00_d4 + vel_ang4_z * rot4_01_d1
+                        - (vel_ang4_x_d1 * rot4_20_d4 - vel_ang4_x * neg_rot4_21_d1))
+                        * qd5;
+                let acc_ang5_y_d2 = acc_ang4_y_d2
+                    + (neg_vel_ang4_z_d2 * neg_rot4_00_d4 + vel_ang4_z * rot4_01_d2
+                        - (vel_ang4_x_d1 * rot4_20_d4 - vel_ang4_x * neg_rot4_21_d1))
+                        * qd5;
+                let acc_ang5_y_d4 = (vel_ang4_z * rot4_01_d4 - vel_ang4_x * neg_rot4_20) * qd5;
+                let acc_ang5_z = acc_ang4_z
+                    + (vel_ang4_x * rot4_10_d4 + neg_vel_ang4_x_d0 * neg_rot4_00_d4) * qd5;
+                let acc_ang5_z_d0 = acc_ang4_z_d0
+                    + (vel_ang4_x * neg_rot4_00_d4 + neg_vel_ang4_x_d0 * neg_rot4_01_d0
+                        - (neg_vel_ang4_x_d0 * rot4_10_d4 + vel_ang4_x * neg_rot4_00_d4))
+                        * qd5;
+                let acc_ang5_z_d1 = (vel_ang4_x_d1 * rot4_10_d4 + vel_ang4_x * rot4_11_d1
+                    - (neg_vel_ang4_x_d0 * rot4_01_d1 - vel_ang4_y_d1 * neg_rot4_00_d4))
+                    * qd5
+                    - neg_acc_ang4_z_d1;
+                let acc_ang5_z_d2 = (vel_ang4_x_d1 * rot4_10_d4 + vel_ang4_x * rot4_11_d2
+                    - (neg_vel_ang4_x_d0 * rot4_01_d2 - vel_ang4_y_d1 * neg_rot4_00_d4))
+                    * qd5
+                    - neg_acc_ang4_z_d1;
+                let neg_acc_ang5_z_d4 =
+                    (vel_ang4_x * rot4_10 + neg_vel_ang4_x_d0 * rot4_01_d4) * qd5;
+                let acc_lin5_x = acc_lin4_x
+                    + (neg_vel_ang4_x_d0 * lin5_z
+                        + vel_ang4_z * neg_lin5_y
+                        + (vel_lin4_y * rot4_20_d4 - vel_lin4_z * rot4_10_d4))
+                        * qd5;
+                let acc_lin5_x_d0 = acc_lin4_x_d0
+                    + (vel_ang4_x * lin5_z
+                        + neg_vel_ang4_x_d0 * lin5_z_d0
+                        + vel_ang4_z * neg_lin5_y_d0
+                        + (vel_lin4_y_d0 * rot4_20_d4
+                            - (vel_lin4_z_d0 * rot4_10_d4 - vel_lin4_z * neg_rot4_00_d4)))
+                        * qd5;
+                let acc_lin5_x_d1 = acc_lin4_x_d1
+                    + (vel_ang4_y_d1 * lin5_z + neg_vel_ang4_x_d0 * lin5_z_d1
+                        - (neg_vel_ang4_z_d1 * neg_lin5_y + vel_ang4_z * lin5_y_d1)
+                        + (vel_lin4_y_d1 * rot4_20_d4
+                            - vel_lin4_y * neg_rot4_21_d1
+                            - (vel_lin4_z_d1 * rot4_10_d4 + vel_lin4_z * rot4_11_d1)))
+                        * qd5;
+                let acc_lin5_x_d2 = acc_lin4_x_d2
+                    + (vel_ang4_y_d1 * lin5_z + neg_vel_ang4_x_d0 * lin5_z_d2
+                        - (neg_vel_ang4_z_d2 * neg_lin5_y + vel_ang4_z * lin5_y_d2)
+                        + (vel_lin4_y_d2 * rot4_20_d4
+                            - vel_lin4_y * neg_rot4_21_d1
+                            - (vel_lin4_z_d2 * rot4_10_d4 + vel_lin4_z * rot4_11_d2)))
+                        * qd5;
+                let acc_lin5_x_d4 = (vel_lin4_y * neg_rot4_20 + vel_lin4_z * rot4_10
+                    - (neg_vel_ang4_x_d0 * neg_lin5_z_d4 + vel_ang4_z * lin5_y_d4))
+                    * qd5;
+                let acc_lin5_y = acc_lin4_y
+                    + (vel_ang4_z * lin5_x
+                        - vel_ang4_x * lin5_z
+                        - (vel_lin4_z * neg_rot4_00_d4 + vel_lin4_x * rot4_20_d4))
+                        * qd5;
+                let acc_lin5_y_d0 = acc_lin4_y_d0
+                    + (vel_ang4_z * lin5_x_d0
+                        - (vel_ang4_x * lin5_z_d0 - neg_vel_ang4_x_d0 * lin5_z)
+                        - (vel_lin4_z_d0 * neg_rot4_00_d4
+                            + vel_lin4_z * neg_rot4_01_d0
+                            + vel_lin4_x_d0 * rot4_20_d4))
+                        * qd5;
+                let acc_lin5_y_d1 = acc_lin4_y_d1
+                    + (vel_lin4_z * rot4_01_d1
+                        - vel_lin4_z_d1 * neg_rot4_00_d4
+                        - (vel_lin4_x_d1 * rot4_20_d4 - vel_lin4_x * neg_rot4_21_d1)
+                        - (neg_vel_ang4_z_d1 * lin5_x
+                            + vel_ang4_z * neg_lin5_x_d1
+                            + (vel_ang4_x_d1 * lin5_z + vel_ang4_x * lin5_z_d1)))
+                        * qd5;
+                let acc_lin5_y_d2 = acc_lin4_y_d2
+                    + (vel_lin4_z * rot4_01_d2 - vel_lin4_z_d2 * neg_rot4_00_d4
+                        + (neg_vel_lin4_x_d2 * rot4_20_d4 + vel_lin4_x * neg_rot4_21_d1)
+                        - (neg_vel_ang4_z_d2 * lin5_x
+                            + vel_ang4_z * neg_lin5_x_d2
+                            + (vel_ang4_x_d1 * lin5_z + vel_ang4_x * lin5_z_d2)))
+                        * qd5;
+                let acc_lin5_y_d4 = (vel_ang4_z * lin5_x_d4
+                    + vel_ang4_x * neg_lin5_z_d4
+                    + (vel_lin4_z * rot4_01_d4 - vel_lin4_x * neg_rot4_20))
+                    * qd5;
+                let acc_lin5_z = acc_lin4_z
+                    + (vel_lin4_x * rot4_10_d4 + vel_lin4_y * neg_rot4_00_d4
+                        - (vel_ang4_x * neg_lin5_y + neg_vel_ang4_x_d0 * lin5_x))
+                        * qd5;
+                let acc_lin5_z_d0 = acc_lin4_z_d0
+                    + (neg_vel_ang4_x_d0 * neg_lin5_y
+                        - vel_ang4_x * neg_lin5_y_d0
+                        - (vel_ang4_x * lin5_x + neg_vel_ang4_x_d0 * lin5_x_d0)
+                        + (vel_lin4_x_d0 * rot4_10_d4 - vel_lin4_x * neg_rot4_00_d4
+                            + (vel_lin4_y_d0 * neg_rot4_00_d4 + vel_lin4_y * neg_rot4_01_d0)))
+                        * qd5;
+                let acc_lin5_z_d1 = acc_lin4_z_d1
+                    + (vel_ang4_x * lin5_y_d1
+                        - vel_ang4_x_d1 * neg_lin5_y
+                        - (vel_ang4_y_d1 * lin5_x - neg_vel_ang4_x_d0 * neg_lin5_x_d1)
+                        + (vel_lin4_x_d1 * rot4_10_d4 + vel_lin4_x * rot4_11_d1
+                            - (vel_lin4_y * rot4_01_d1 - vel_lin4_y_d1 * neg_rot4_00_d4)))
+                        * qd5;
+                let acc_lin5_z_d2 = acc_lin4_z_d2
+                    + (vel_ang4_x * lin5_y_d2
+                        - vel_ang4_x_d1 * neg_lin5_y
+                        - (vel_ang4_y_d1 * lin5_x - neg_vel_ang4_x_d0 * neg_lin5_x_d2)
+                        + (vel_lin4_x * rot4_11_d2
+                            - neg_vel_lin4_x_d2 * rot4_10_d4
+                            - (vel_lin4_y * rot4_01_d2 - vel_lin4_y_d2 * neg_rot4_00_d4)))
+                        * qd5;
+                let acc_lin5_z_d4 = (vel_ang4_x * lin5_y_d4
+                    - neg_vel_ang4_x_d0 * lin5_x_d4
+                    - (vel_lin4_x * rot4_10 + vel_lin4_y * rot4_01_d4))
+                    * qd5;
+                let acc_ang6_x =
+                    acc_ang5_x + (vel_ang5_y * rot4_20_d4 - vel_ang5_z * rot4_10_d4) * qd6;
+                let acc_ang6_x_d0 =
+                    acc_ang5_x_d0 + (vel_ang5_x * rot4_20_d4 + vel_ang5_z * neg_rot4_00_d4) * qd6;
+                let acc_ang6_x_d1 = acc_ang5_x_d1
+                    + (vel_ang5_y_d1 * rot4_20_d4
+                        - vel_ang5_y * neg_rot4_21_d1
+                        - (vel_ang5_z * rot4_11_d1 - neg_vel_ang5_z_d1 * rot4_10_d4))
+                        * qd6;
+                let acc_ang6_x_d2 = acc_ang5_x_d2
+                    + (vel_ang5_y_d2 * rot4_20_d4
+                        - vel_ang5_y * neg_rot4_21_d1
+                        - (vel_ang5_z * rot4_11_d2 - neg_vel_ang5_z_d2 * rot4_10_d4))
+                        * qd6;
+                let acc_ang6_x_d4 = acc_ang5_x_d4
+                    + (vel_ang5_y * neg_rot4_20
+                        - neg_vel_ang5_y_d4 * rot4_20_d4
+                        - (vel_ang5_z_d4 * rot4_10_d4 - vel_ang5_z * rot4_10))
+                        * qd6;
+                let acc_ang6_y =
+                    acc_ang5_y - (vel_ang5_z * neg_rot4_00_d4 + vel_ang5_x * rot4_20_d4) * qd6;
+                let acc_ang6_y_d0 = acc_ang5_y_d0
+                    + (neg_vel_ang5_x_d0 * rot4_20_d4 - vel_ang5_z * neg_rot4_01_d0) * qd6;
+                let acc_ang6_y_d1 = acc_ang5_y_d1
+                    + (neg_vel_ang5_z_d1 * neg_rot4_00_d4 + vel_ang5_z * rot4_01_d1
+                        - (vel_ang5_x_d1 * rot4_20_d4 - vel_ang5_x * neg_rot4_21_d1))
+                        * qd6;
+                let acc_ang6_y_d2 = acc_ang5_y_d2
+                    + (neg_vel_ang5_z_d2 * neg_rot4_00_d4 + vel_ang5_z * rot4_01_d2
+                        - (vel_ang5_x_d2 * rot4_20_d4 - vel_ang5_x * neg_rot4_21_d1))
+                        * qd6;
+                let acc_ang6_y_d4 = acc_ang5_y_d4
+                    + (vel_ang5_z * rot4_01_d4
+                        - vel_ang5_z_d4 * neg_rot4_00_d4
+                        - (vel_ang5_x_d4 * rot4_20_d4 + vel_ang5_x * neg_rot4_20))
+                        * qd6;
+                let acc_ang6_z =
+                    acc_ang5_z + (vel_ang5_x * rot4_10_d4 + vel_ang5_y * neg_rot4_00_d4) * qd6;
+                let acc_ang6_z_d0 = acc_ang5_z_d0
+                    + (vel_ang5_x * neg_rot4_00_d4 + vel_ang5_y * neg_rot4_01_d0
+                        - (neg_vel_ang5_x_d0 * rot4_10_d4 + vel_ang5_x * neg_rot4_00_d4))
+                        * qd6;
+                let acc_ang6_z_d1 = acc_ang5_z_d1
+                    + (vel_ang5_x_d1 * rot4_10_d4 + vel_ang5_x * rot4_11_d1
+                        - (vel_ang5_y * rot4_01_d1 - vel_ang5_y_d1 * neg_rot4_00_d4))
+                        * qd6;
+                let acc_ang6_z_d2 = acc_ang5_z_d2
+                    + (vel_ang5_x_d2 * rot4_10_d4 + vel_ang5_x * rot4_11_d2
+                        - (vel_ang5_y * rot4_01_d2 - vel_ang5_y_d2 * neg_rot4_00_d4))
+                        * qd6;
+                let acc_ang6_z_d4 = (vel_ang5_x_d4 * rot4_10_d4
+                    - vel_ang5_x * rot4_10
+                    - (neg_vel_ang5_y_d4 * neg_rot4_00_d4 + vel_ang5_y * rot4_01_d4))
+                    * qd6
+                    - neg_acc_ang5_z_d4;
+                let acc_lin6_x = acc_lin5_x
+                    + (vel_ang5_y * lin6_z
+                        + vel_ang5_z * neg_lin6_y
+                        + (vel_lin5_y * rot4_20_d4 - vel_lin5_z * rot4_10_d4))
+                        * qd6;
+                let acc_lin6_x_d0 = acc_lin5_x_d0
+                    + (vel_ang5_x * lin6_z
+                        + vel_ang5_y * lin6_z_d0
+                        + vel_ang5_z * neg_lin6_y_d0
+                        + (vel_lin5_y_d0 * rot4_20_d4
+                            - (vel_lin5_z_d0 * rot4_10_d4 - vel_lin5_z * neg_rot4_00_d4)))
+                        * qd6;
+                let acc_lin6_x_d1 = acc_lin5_x_d1
+                    + (vel_ang5_y_d1 * lin6_z + vel_ang5_y * lin6_z_d1
+                        - (neg_vel_ang5_z_d1 * neg_lin6_y + vel_ang5_z * lin6_y_d1)
+                        + (vel_lin5_y_d1 * rot4_20_d4
+                            - vel_lin5_y * neg_rot4_21_d1
+                            - (vel_lin5_z_d1 * rot4_10_d4 + vel_lin5_z * rot4_11_d1)))
+                        * qd6;
+                let acc_lin6_x_d2 = acc_lin5_x_d2
+                    + (vel_ang5_y_d2 * lin6_z + vel_ang5_y * lin6_z_d2
+                        - (neg_vel_ang5_z_d2 * neg_lin6_y + vel_ang5_z * lin6_y_d2)
+                        + (vel_lin5_y_d2 * rot4_20_d4
+                            - vel_lin5_y * neg_rot4_21_d1
+                            - (vel_lin5_z_d2 * rot4_10_d4 + vel_lin5_z * rot4_11_d2)))
+                        * qd6;
+                let acc_lin6_x_d4 = acc_lin5_x_d4
+                    + (vel_lin5_y_d4 * rot4_20_d4
+                        + vel_lin5_y * neg_rot4_20
+                        + (neg_vel_lin5_z_d4 * rot4_10_d4 + vel_lin5_z * rot4_10)
+                        - (neg_vel_ang5_y_d4 * lin6_z
+                            + vel_ang5_y * neg_lin6_z_d4
+                            + (vel_ang5_z * lin6_y_d4 - vel_ang5_z_d4 * neg_lin6_y)))
+                        * qd6;
+                let neg_acc_lin6_x_d5 = (vel_ang5_y * neg_lin6_z_d5 + vel_ang5_z * lin6_y_d5) * qd6;
+                let acc_lin6_y = acc_lin5_y
+                    + (vel_ang5_z * lin6_x
+                        - vel_ang5_x * lin6_z
+                        - (vel_lin5_z * neg_rot4_00_d4 + vel_lin5_x * rot4_20_d4))
+                        * qd6;
+                let acc_lin6_y_d0 = acc_lin5_y_d0
+                    + (vel_ang5_z * lin6_x_d0
+                        - (vel_ang5_x * lin6_z_d0 - neg_vel_ang5_x_d0 * lin6_z)
+                        - (vel_lin5_z_d0 * neg_rot4_00_d4
+                            + vel_lin5_z * neg_rot4_01_d0
+                            + vel_lin5_x_d0 * rot4_20_d4))
+                        * qd6;
+                let acc_lin6_y_d1 = acc_lin5_y_d1
+                    + (vel_lin5_z * rot4_01_d1
+                        - vel_lin5_z_d1 * neg_rot4_00_d4
+                        - (vel_lin5_x_d1 * rot4_20_d4 - vel_lin5_x * neg_rot4_21_d1)
+                        - (neg_vel_ang5_z_d1 * lin6_x
+                            + vel_ang5_z * neg_lin6_x_d1
+                            + (vel_ang5_x_d1 * lin6_z + vel_ang5_x * lin6_z_d1)))
+                        * qd6;
+                let acc_lin6_y_d2 = acc_lin5_y_d2
+                    + (vel_lin5_z * rot4_01_d2 - vel_lin5_z_d2 * neg_rot4_00_d4
+                        + (neg_vel_lin5_x_d2 * rot4_20_d4 + vel_lin5_x * neg_rot4_21_d1)
+                        - (neg_vel_ang5_z_d2 * lin6_x
+                            + vel_ang5_z * neg_lin6_x_d2
+                            + (vel_ang5_x_d2 * lin6_z + vel_ang5_x * lin6_z_d2)))
+                        * qd6;
+                let acc_lin6_y_d4 = acc_lin5_y_d4
+                    + (vel_ang5_z_d4 * lin6_x + vel_ang5_z * lin6_x_d4
+                        - (vel_ang5_x_d4 * lin6_z - vel_ang5_x * neg_lin6_z_d4)
+                        + (neg_vel_lin5_z_d4 * neg_rot4_00_d4 + vel_lin5_z * rot4_01_d4
+                            - (vel_lin5_x_d4 * rot4_20_d4 + vel_lin5_x * neg_rot4_20)))
+                        * qd6;
+                let acc_lin6_y_d5 = (vel_ang5_x * neg_lin6_z_d5 - vel_ang5_z * neg_lin6_x_d5) * qd6;
+                let acc_lin6_z = acc_lin5_z
+                    + (vel_lin5_x * rot4_10_d4 + vel_lin5_y * neg_rot4_00_d4
+                        - (vel_ang5_x * neg_lin6_y + vel_ang5_y * lin6_x))
+                        * qd6;
+                let acc_lin6_z_d0 = acc_lin5_z_d0
+                    + (neg_vel_ang5_x_d0 * neg_lin6_y
+                        - vel_ang5_x * neg_lin6_y_d0
+                        - (vel_ang5_x * lin6_x + vel_ang5_y * lin6_x_d0)
+                        + (vel_lin5_x_d0 * rot4_10_d4 - vel_lin5_x * neg_rot4_00_d4
+                            + (vel_lin5_y_d0 * neg_rot4_00_d4 + vel_lin5_y * neg_rot4_01_d0)))
+                        * qd6;
+                let acc_lin6_z_d1 = acc_lin5_z_d1
+                    + (vel_ang5_x * lin6_y_d1
+                        - vel_ang5_x_d1 * neg_lin6_y
+                        - (vel_ang5_y_d1 * lin6_x - vel_ang5_y * neg_lin6_x_d1)
+                        + (vel_lin5_x_d1 * rot4_10_d4 + vel_lin5_x * rot4_11_d1
+                            - (vel_lin5_y * rot4_01_d1 - vel_lin5_y_d1 * neg_rot4_00_d4)))
+                        * qd6;
+                let acc_lin6_z_d2 = acc_lin5_z_d2
+                    + (vel_ang5_x * lin6_y_d2
+                        - vel_ang5_x_d2 * neg_lin6_y
+                        - (vel_ang5_y_d2 * lin6_x - vel_ang5_y * neg_lin6_x_d2)
+                        + (vel_lin5_x * rot4_11_d2
+                            - neg_vel_lin5_x_d2 * rot4_10_d4
+                            - (vel_lin5_y * rot4_01_d2 - vel_lin5_y_d2 * neg_rot4_00_d4)))
+                        * qd6;
+                let acc_lin6_z_d4 = acc_lin5_z_d4
+                    + (vel_ang5_x * lin6_y_d4
+                        - vel_ang5_x_d4 * neg_lin6_y
+                        - (vel_ang5_y * lin6_x_d4 - neg_vel_ang5_y_d4 * lin6_x)
+                        + (vel_lin5_x_d4 * rot4_10_d4
+                            - vel_lin5_x * rot4_10
+                            - (vel_lin5_y * rot4_01_d4 - vel_lin5_y_d4 * neg_rot4_00_d4)))
+                        * qd6;
+                let acc_lin6_z_d5 = (vel_ang5_x * lin6_y_d5 + vel_ang5_y * neg_lin6_x_d5) * qd6;
+                let pv_x = vel_lin6_x + (vel_ang6_y * pos8_z - vel_ang6_z * pos8_y);
+                let pv_x_d0 = vel_lin6_x_d0 + (vel_ang6_x * pos8_z - vel_ang6_z * pos8_x);
+                let pv_x_d1 = vel_lin6_x_d1
+                    + (vel_ang6_y_d1 * pos8_z
+                        + vel_ang6_y * pos8_z_d1
+                        + (neg_vel_ang6_z_d1 * pos8_y + vel_ang6_z * neg_pos8_y_d1));
+                let pv_x_d2 = vel_ang6_y_d2 * pos8_z
+                    + vel_ang6_y * pos8_z_d2
+                    + (neg_vel_ang6_z_d2 * pos8_y + vel_ang6_z * neg_pos8_y_d2)
+                    - neg_vel_lin6_x_d2;
+                let pv_x_d4 = vel_lin6_x_d4
+                    + (vel_ang6_y * pos8_z_d4
+                        - neg_vel_ang6_y_d4 * pos8_z
+                        - (vel_ang6_z_d4 * pos8_y + vel_ang6_z * pos8_y_d4));
+                let pv_x_d5 =
+                    vel_ang6_y * pos8_z_d5 + vel_ang6_z * neg_pos8_y_d5 - neg_vel_lin6_x_d5;
+                let pv_x_d6 = vel_ang6_y * pos8_z_d6 + vel_ang6_z * neg_pos8_y_d6;
+                let pv_y = vel_lin6_y + (vel_ang6_z * pos8_x - vel_ang6_x * pos8_z);
+                let pv_y_d0 = vel_lin6_y_d0 + (vel_ang6_z * pos8_x_d0 + neg_vel_ang6_x_d0 * pos8_z);
+                let pv_y_d1 = vel_lin6_y_d1
+                    - (neg_vel_ang6_z_d1 * pos8_x
+                        + vel_ang6_z * neg_pos8_x_d1
+                        + (vel_ang6_x_d1 * pos8_z + vel_ang6_x * pos8_z_d1));
+                let pv_y_d2 = vel_lin6_y_d2
+                    - (neg_vel_ang6_z_d2 * pos8_x
+                        + vel_ang6_z * neg_pos8_x_d2
+                        + (vel_ang6_x_d2 * pos8_z + vel_ang6_x * pos8_z_d2));
+                let pv_y_d4 = vel_lin6_y_d4
+                    + (vel_ang6_z_d4 * pos8_x + vel_ang6_z * pos8_x_d4
+                        - (vel_ang6_x_d4 * pos8_z + vel_ang6_x * pos8_z_d4));
+                let pv_y_d5 = vel_lin6_y_d5 - (vel_ang6_z * neg_pos8_x_d5 + vel_ang6_x * pos8_z_d5);
+                let neg_pv_y_d6 = vel_ang6_z * neg_pos8_x_d6 + vel_ang6_x * pos8_z_d6;
+                let pv_z = vel_lin6_z + (vel_ang6_x * pos8_y - vel_ang6_y * pos8_x);
+                let pv_z_d0 = vel_lin6_z_d0
+                    + (vel_ang6_x * pos8_x
+                        - neg_vel_ang6_x_d0 * pos8_y
+                        - (vel_ang6_x * pos8_x + vel_ang6_y * pos8_x_d0));
+                let pv_z_d1 = vel_lin6_z_d1
+                    + (vel_ang6_x_d1 * pos8_y
+                        - vel_ang6_x * neg_pos8_y_d1
+                        - (vel_ang6_y_d1 * pos8_x - vel_ang6_y * neg_pos8_x_d1));
+                let pv_z_d2 = vel_lin6_z_d2
+                    + (vel_ang6_x_d2 * pos8_y
+                        - vel_ang6_x * neg_pos8_y_d2
+                        - (vel_ang6_y_d2 * pos8_x - vel_ang6_y * neg_pos8_x_d2));
+                let pv_z_d4 = vel_ang6_x_d4 * pos8_y + vel_ang6_x * pos8_y_d4
+                    - (vel_ang6_y * pos8_x_d4 - neg_vel_ang6_y_d4 * pos8_x)
+                    - neg_vel_lin6_z_d4;
+                let pv_z_d5 =
+                    vel_ang6_y * neg_pos8_x_d5 - vel_ang6_x * neg_pos8_y_d5 - neg_vel_lin6_z_d5;
+                let pv_z_d6 = vel_ang6_y * neg_pos8_x_d6 - vel_ang6_x * neg_pos8_y_d6;
+                let pa_x = acc_lin6_x
+                    + (acc_ang6_y * pos8_z - acc_ang6_z * pos8_y)
+                    + (vel_ang6_y * pv_z - vel_ang6_z * pv_y);
+                let pa_x_d0 = acc_lin6_x_d0
+                    + (acc_ang6_y_d0 * pos8_z - (acc_ang6_z_d0 * pos8_y + acc_ang6_z * pos8_x))
+                    + (vel_ang6_x * pv_z + vel_ang6_y * pv_z_d0 - vel_ang6_z * pv_y_d0);
+                let pa_x_d1 = acc_lin6_x_d1
+                    + (acc_ang6_y_d1 * pos8_z + acc_ang6_y * pos8_z_d1
+                        - (acc_ang6_z_d1 * pos8_y - acc_ang6_z * neg_pos8_y_d1))
+                    + (vel_ang6_y_d1 * pv_z + vel_ang6_y * pv_z_d1
+                        - (vel_ang6_z * pv_y_d1 - neg_vel_ang6_z_d1 * pv_y));
+                let pa_x_d2 = acc_lin6_x_d2
+                    + (acc_ang6_y_d2 * pos8_z + acc_ang6_y * pos8_z_d2
+                        - (acc_ang6_z_d2 * pos8_y - acc_ang6_z * neg_pos8_y_d2))
+                    + (vel_ang6_y_d2 * pv_z + vel_ang6_y * pv_z_d2
+                        - (vel_ang6_z * pv_y_d2 - neg_vel_ang6_z_d2 * pv_y));
+                let pa_x_d4 = acc_lin6_x_d4
+                    + (acc_ang6_y_d4 * pos8_z + acc_ang6_y * pos8_z_d4
+                        - (acc_ang6_z_d4 * pos8_y + acc_ang6_z * pos8_y_d4))
+                    + (vel_ang6_y * pv_z_d4
+                        - neg_vel_ang6_y_d4 * pv_z
+                        - (vel_ang6_z_d4 * pv_y + vel_ang6_z * pv_y_d4));
+                let pa_x_d5 = acc_ang6_y * pos8_z_d5 + acc_ang6_z * neg_pos8_y_d5
+                    - neg_acc_lin6_x_d5
+                    + (vel_ang6_y * pv_z_d5 - vel_ang6_z * pv_y_d5);
+                let pa_x_d6 = acc_ang6_y * pos8_z_d6
+                    + acc_ang6_z * neg_pos8_y_d6
+                    + (vel_ang6_y * pv_z_d6 + vel_ang6_z * neg_pv_y_d6);
+                let pa_y = acc_lin6_y
+                    + (acc_ang6_z * pos8_x - acc_ang6_x * pos8_z)
+                    + (vel_ang6_z * pv_x - vel_ang6_x * pv_z);
+                let pa_y_d0 = acc_lin6_y_d0
+                    + (acc_ang6_z_d0 * pos8_x + acc_ang6_z * pos8_x_d0 - acc_ang6_x_d0 * pos8_z)
+                    + (vel_ang6_z * pv_x_d0 - (vel_ang6_x * pv_z_d0 - neg_vel_ang6_x_d0 * pv_z));
+                let pa_y_d1 = acc_lin6_y_d1
+                    + (acc_ang6_z_d1 * pos8_x
+                        - acc_ang6_z * neg_pos8_x_d1
+                        - (acc_ang6_x_d1 * pos8_z + acc_ang6_x * pos8_z_d1))
+                    + (vel_ang6_z * pv_x_d1
+                        - neg_vel_ang6_z_d1 * pv_x
+                        - (vel_ang6_x_d1 * pv_z + vel_ang6_x * pv_z_d1));
+                let pa_y_d2 = acc_lin6_y_d2
+                    + (acc_ang6_z_d2 * pos8_x
+                        - acc_ang6_z * neg_pos8_x_d2
+                        - (acc_ang6_x_d2 * pos8_z + acc_ang6_x * pos8_z_d2))
+                    + (vel_ang6_z * pv_x_d2
+                        - neg_vel_ang6_z_d2 * pv_x
+                        - (vel_ang6_x_d2 * pv_z + vel_ang6_x * pv_z_d2));
+                let pa_y_d4 = acc_lin6_y_d4
+                    + (acc_ang6_z_d4 * pos8_x + acc_ang6_z * pos8_x_d4
+                        - (acc_ang6_x_d4 * pos8_z + acc_ang6_x * pos8_z_d4))
+                    + (vel_ang6_z_d4 * pv_x + vel_ang6_z * pv_x_d4
+                        - (vel_ang6_x_d4 * pv_z + vel_ang6_x * pv_z_d4));
+                let pa_y_d5 = acc_lin6_y_d5 - (acc_ang6_z * neg_pos8_x_d5 + acc_ang6_x * pos8_z_d5)
+                    + (vel_ang6_z * pv_x_d5 - vel_ang6_x * pv_z_d5);
+                let pa_y_d6 = vel_ang6_z * pv_x_d6
+                    - vel_ang6_x * pv_z_d6
+                    - (acc_ang6_z * neg_pos8_x_d6 + acc_ang6_x * pos8_z_d6);
+                let pa_z = acc_lin6_z
+                    + (acc_ang6_x * pos8_y - acc_ang6_y * pos8_x)
+                    + (vel_ang6_x * pv_y - vel_ang6_y * pv_x);
+                let pa_z_d0 = acc_lin6_z_d0
+                    + (acc_ang6_x_d0 * pos8_y + acc_ang6_x * pos8_x
+                        - (acc_ang6_y_d0 * pos8_x + acc_ang6_y * pos8_x_d0))
+                    + (vel_ang6_x * pv_y_d0
+                        - neg_vel_ang6_x_d0 * pv_y
+                        - (vel_ang6_x * pv_x + vel_ang6_y * pv_x_d0));
+                let pa_z_d1 = acc_lin6_z_d1
+                    + (acc_ang6_x_d1 * pos8_y
+                        - acc_ang6_x * neg_pos8_y_d1
+                        - (acc_ang6_y_d1 * pos8_x - acc_ang6_y * neg_pos8_x_d1))
+                    + (vel_ang6_x_d1 * pv_y + vel_ang6_x * pv_y_d1
+                        - (vel_ang6_y_d1 * pv_x + vel_ang6_y * pv_x_d1));
+                let pa_z_d2 = acc_lin6_z_d2
+                    + (acc_ang6_x_d2 * pos8_y
+                        - acc_ang6_x * neg_pos8_y_d2
+                        - (acc_ang6_y_d2 * pos8_x - acc_ang6_y * neg_pos8_x_d2))
+                    + (vel_ang6_x_d2 * pv_y + vel_ang6_x * pv_y_d2
+                        - (vel_ang6_y_d2 * pv_x + vel_ang6_y * pv_x_d2));
+                let pa_z_d4 = acc_lin6_z_d4
+                    + (acc_ang6_x_d4 * pos8_y + acc_ang6_x * pos8_y_d4
+                        - (acc_ang6_y_d4 * pos8_x + acc_ang6_y * pos8_x_d4))
+                    + (vel_ang6_x_d4 * pv_y + vel_ang6_x * pv_y_d4
+                        - (vel_ang6_y * pv_x_d4 - neg_vel_ang6_y_d4 * pv_x));
+                let pa_z_d5 = acc_lin6_z_d5
+                    + (acc_ang6_y * neg_pos8_x_d5 - acc_ang6_x * neg_pos8_y_d5)
+                    + (vel_ang6_x * pv_y_d5 - vel_ang6_y * pv_x_d5);
+                let pa_z_d6 = acc_ang6_y * neg_pos8_x_d6
+                    - acc_ang6_x * neg_pos8_y_d6
+                    - (vel_ang6_x * neg_pv_y_d6 + vel_ang6_y * pv_x_d6);
+                out.position[0].value = pos8_x;
+                out.position[0].deriv = [
+                    pos8_x_d0,
+                    -neg_pos8_x_d1,
+                    -neg_pos8_x_d2,
+                    S::zero(),
+                    pos8_x_d4,
+                    -neg_pos8_x_d5,
+                    -neg_pos8_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.position[1].value = pos8_y;
+                out.position[1].deriv = [
+                    pos8_x,
+                    -neg_pos8_y_d1,
+                    -neg_pos8_y_d2,
+                    S::zero(),
+                    pos8_y_d4,
+                    -neg_pos8_y_d5,
+                    -neg_pos8_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.position[2].value = pos8_z;
+                out.position[2].deriv = [
+                    S::zero(),
+                    pos8_z_d1,
+                    pos8_z_d2,
+                    S::zero(),
+                    pos8_z_d4,
+                    pos8_z_d5,
+                    pos8_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 0)].value = -pos8_y;
+                out.jacobian[(0, 0)].deriv = [
+                    -pos8_x,
+                    neg_pos8_y_d1,
+                    neg_pos8_y_d2,
+                    S::zero(),
+                    -pos8_y_d4,
+                    neg_pos8_y_d5,
+                    neg_pos8_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 0)].value = pos8_x;
+                out.jacobian[(1, 0)].deriv = [
+                    pos8_x_d0,
+                    -neg_pos8_x_d1,
+                    -neg_pos8_x_d2,
+                    S::zero(),
+                    pos8_x_d4,
+                    -neg_pos8_x_d5,
+                    -neg_pos8_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 0)].value = S::zero();
+                out.jacobian[(2, 0)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 1)].value = j_col1_x;
+                out.jacobian[(0, 1)].deriv = [
+                    -neg_j_col1_x_d0,
+                    j_col1_x_d1,
+                    j_col1_x_d2,
+                    S::zero(),
+                    j_col1_x_d4,
+                    j_col1_x_d5,
+                    j_col1_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 1)].value = neg_j_col1_x_d0;
+                out.jacobian[(1, 1)].deriv = [
+                    j_col1_x,
+                    j_col1_y_d1,
+                    j_col1_y_d2,
+                    S::zero(),
+                    j_col1_y_d4,
+                    j_col1_y_d5,
+                    j_col1_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 1)].value = -neg_j_col1_z;
+                out.jacobian[(2, 1)].deriv = [
+                    -neg_j_col1_z_d0,
+                    j_col1_z_d1,
+                    j_col1_z_d2,
+                    S::zero(),
+                    -neg_j_col1_z_d4,
+                    j_col1_z_d5,
+                    j_col1_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 2)].value = j_col2_x;
+                out.jacobian[(0, 2)].deriv = [
+                    -neg_j_col2_x_d0,
+                    j_col2_x_d1,
+                    j_col1_x_d2,
+                    S::zero(),
+                    j_col1_x_d4,
+                    j_col1_x_d5,
+                    j_col1_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 2)].value = neg_j_col2_x_d0;
+                out.jacobian[(1, 2)].deriv = [
+                    j_col2_x,
+                    j_col2_y_d1,
+                    j_col1_y_d2,
+                    S::zero(),
+                    j_col1_y_d4,
+                    j_col1_y_d5,
+                    j_col1_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 2)].value = -neg_j_col2_z;
+                out.jacobian[(2, 2)].deriv = [
+                    -neg_j_col2_z_d0,
+                    -neg_j_col2_z_d1,
+                    j_col1_z_d2,
+                    S::zero(),
+                    -neg_j_col1_z_d4,
+                    j_col1_z_d5,
+                    j_col1_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 3)].value = S::zero();
+                out.jacobian[(0, 3)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 3)].value = S::zero();
+                out.jacobian[(1, 3)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 3)].value = S::zero();
+                out.jacobian[(2, 3)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 4)].value = j_col4_x;
+                out.jacobian[(0, 4)].deriv = [
+                    j_col4_x_d0,
+                    j_col4_x_d1,
+                    j_col4_x_d2,
+                    S::zero(),
+                    j_col4_x_d4,
+                    j_col4_x_d5,
+                    j_col4_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 4)].value = j_col4_y;
+                out.jacobian[(1, 4)].deriv = [
+                    j_col4_y_d0,
+                    j_col4_y_d1,
+                    j_col4_y_d2,
+                    S::zero(),
+                    j_col4_y_d4,
+                    -neg_j_col4_y_d5,
+                    -neg_j_col4_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 4)].value = j_col4_z;
+                out.jacobian[(2, 4)].deriv = [
+                    j_col4_z_d0,
+                    j_col4_z_d1,
+                    j_col4_z_d2,
+                    S::zero(),
+                    j_col4_z_d4,
+                    j_col4_z_d5,
+                    j_col4_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 5)].value = j_col5_x;
+                out.jacobian[(0, 5)].deriv = [
+                    -neg_j_col5_x_d0,
+                    j_col5_x_d1,
+                    j_col5_x_d2,
+                    S::zero(),
+                    j_col5_x_d4,
+                    j_col5_x_d5,
+                    j_col5_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 5)].value = j_col5_y;
+                out.jacobian[(1, 5)].deriv = [
+                    j_col5_y_d0,
+                    j_col5_y_d1,
+                    j_col5_y_d2,
+                    S::zero(),
+                    j_col5_y_d4,
+                    j_col5_y_d5,
+                    j_col5_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 5)].value = -neg_j_col5_z;
+                out.jacobian[(2, 5)].deriv = [
+                    -neg_j_col5_z_d0,
+                    j_col5_z_d1,
+                    j_col5_z_d2,
+                    S::zero(),
+                    j_col5_z_d4,
+                    j_col5_z_d5,
+                    j_col5_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 6)].value = j_col6_x;
+                out.jacobian[(0, 6)].deriv = [
+                    -neg_j_col6_x_d0,
+                    j_col6_x_d1,
+                    j_col6_x_d2,
+                    S::zero(),
+                    j_col6_x_d4,
+                    j_col6_x_d5,
+                    j_col5_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(1, 6)].value = j_col6_y;
+                out.jacobian[(1, 6)].deriv = [
+                    j_col6_y_d0,
+                    j_col6_y_d1,
+                    j_col6_y_d2,
+                    S::zero(),
+                    j_col6_y_d4,
+                    j_col6_y_d5,
+                    j_col5_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(2, 6)].value = -neg_j_col6_z;
+                out.jacobian[(2, 6)].deriv = [
+                    -neg_j_col6_z_d0,
+                    j_col6_z_d1,
+                    j_col6_z_d2,
+                    S::zero(),
+                    j_col6_z_d4,
+                    -neg_j_col6_z_d5,
+                    j_col5_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.jacobian[(0, 7)].value = S::zero();
+                out.jacobian[(0, 7)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 7)].value = S::zero();
+                out.jacobian[(1, 7)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 7)].value = S::zero();
+                out.jacobian[(2, 7)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 8)].value = S::zero();
+                out.jacobian[(0, 8)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 8)].value = S::zero();
+                out.jacobian[(1, 8)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 8)].value = S::zero();
+                out.jacobian[(2, 8)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 9)].value = S::zero();
+                out.jacobian[(0, 9)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 9)].value = S::zero();
+                out.jacobian[(1, 9)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 9)].value = S::zero();
+                out.jacobian[(2, 9)].deriv = [S::zero(); 11];
+                out.jacobian[(0, 10)].value = S::zero();
+                out.jacobian[(0, 10)].deriv = [S::zero(); 11];
+                out.jacobian[(1, 10)].value = S::zero();
+                out.jacobian[(1, 10)].deriv = [S::zero(); 11];
+                out.jacobian[(2, 10)].value = S::zero();
+                out.jacobian[(2, 10)].deriv = [S::zero(); 11];
+                out.bias[0].value = pa_x;
+                out.bias[0].deriv = [
+                    pa_x_d0,
+                    pa_x_d1,
+                    pa_x_d2,
+                    S::zero(),
+                    pa_x_d4,
+                    pa_x_d5,
+                    pa_x_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.bias[1].value = pa_y;
+                out.bias[1].deriv = [
+                    pa_y_d0,
+                    pa_y_d1,
+                    pa_y_d2,
+                    S::zero(),
+                    pa_y_d4,
+                    pa_y_d5,
+                    pa_y_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
+                out.bias[2].value = pa_z;
+                out.bias[2].deriv = [
+                    pa_z_d0,
+                    pa_z_d1,
+                    pa_z_d2,
+                    S::zero(),
+                    pa_z_d4,
+                    pa_z_d5,
+                    pa_z_d6,
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                    S::zero(),
+                ];
             }
             _ => return Err(ModelError::UnknownFrame),
         }
