@@ -487,6 +487,9 @@ fn newton_step<T: RealField + Copy>(
         sc.ry,
         sc.nu,
     );
+    // The same target as the interior point's refinement: a residual at it is rounding.
+    let target =
+        settings.refine_tolerance * (T::one() + norm_inf(sc.rhs_x).max(norm_inf(&sc.ry[..k])));
     let mut last = T::one() / T::zero();
     for _ in 0..settings.refine_steps.max(2) {
         let (dxf, nu) = (core::mem::take(&mut sc.corr_x), core::mem::take(&mut sc.nu));
@@ -494,7 +497,7 @@ fn newton_step<T: RealField + Copy>(
         sc.corr_x = dxf;
         sc.nu = nu;
         let err = norm_inf(sc.err_x).max(norm_inf(&sc.err_y[..k]));
-        if !(err < last) {
+        if !(err < last) || err <= target {
             break;
         }
         last = err;
