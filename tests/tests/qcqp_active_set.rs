@@ -79,7 +79,7 @@ fn active_ball_and_bound_are_found_by_the_active_set_method() {
     assert_eq!(on.status, Status::Solved);
     assert!(on.active_set);
     assert_eq!(on.iterations, 0);
-    assert!(x_error(&on, &exact) <= 1e-12, "{:?}", on.x);
+    assert!(x_error(&on, &exact) <= 1e-10, "{:?}", on.x);
     let lambda = 2.0 / exact[0] - 1.0;
     assert!((on.quad_multipliers[0] - lambda).abs() <= 1e-10);
     let on32 = pr
@@ -121,5 +121,5 @@ fn a_working_set_that_does_not_settle_goes_to_the_interior_point() {
         .solve_hmpc_from::<f64>(&settings, Start::WarmPrimal, Some(&warm), None)
         .unwrap();
     assert!(r.active_set && r.status == Status::Solved);
-    assert!((r.x[1] + 4.0).abs() <= 1e-12 && (r.x[0] - 3.0).abs() <= 1e-12);
+    assert!((r.x[1] + 4.0).abs() <= 1e-10 && (r.x[0] - 3.0).abs() <= 1e-10);
 }

@@ -20,7 +20,7 @@ use super::dims::Dims;
 use super::dims::{K_VECTORS, M_VECTORS, N_VECTORS, Q_VECTORS};
 use super::kkt::{DenseKkt, KktSystem, KKT_M_VECTORS};
 use super::linalg::{copy, dot, fill, is_nan, norm_inf, symv_upper};
-#[cfg(feature = "polish")]
+#[cfg(feature = "active-set")]
 use super::polish;
 use super::problem::{Constraints, ProblemRef};
 use super::settings::Settings;
@@ -89,13 +89,13 @@ pub fn solve<T: RealField + Copy>(
         qvec,
     };
     let mut vectors = Vectors::carve(d, vectors_n, vectors_m, eta);
-    #[cfg(feature = "polish")]
+    #[cfg(feature = "active-set")]
     let early = if settings.active_set {
         active_set_first(p, &con, &mut vectors, &mut kkt, settings, start)
     } else {
         None
     };
-    #[cfg(not(feature = "polish"))]
+    #[cfg(not(feature = "active-set"))]
     let early: Option<Info<T>> = None;
     let info = if let Some(info) = early {
         info
@@ -122,7 +122,7 @@ pub fn solve<T: RealField + Copy>(
     Ok(info)
 }
 
-#[cfg(feature = "polish")]
+#[cfg(feature = "active-set")]
 /// The polish's and the active-set method's buffers: the iteration's vectors and the KKT
 /// solver's, which both are free of while they run.
 fn polish_scratch<'b, T: RealField + Copy>(
@@ -162,7 +162,7 @@ fn polish_scratch<'b, T: RealField + Copy>(
     }
 }
 
-#[cfg(feature = "polish")]
+#[cfg(feature = "active-set")]
 /// Whether a point with KKT error `e` meets the stopping tolerances (`reduced`: all `t`).
 fn meets_tolerances<T: RealField + Copy>(
     settings: &Settings<T>,
@@ -177,7 +177,7 @@ fn meets_tolerances<T: RealField + Copy>(
         && (e.gap <= ga || e.gap <= gr * e.objective.abs())
 }
 
-#[cfg(feature = "polish")]
+#[cfg(feature = "active-set")]
 /// The active-set method before the iteration ([`Settings::active_set`]): from `x` in the
 /// workspace for a warm start, zeros for a cold one. If it finds a point meeting the
 /// `Solved` tolerances, leaves it in `vec` and returns its `Info`; otherwise `vec.x` and

@@ -40,7 +40,7 @@ mod fixed;
 mod ipm;
 mod kkt;
 mod linalg;
-#[cfg(feature = "polish")]
+#[cfg(feature = "active-set")]
 mod polish;
 mod problem;
 mod settings;

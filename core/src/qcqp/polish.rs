@@ -102,6 +102,7 @@ pub(crate) struct KktError<T> {
     pub objective: T,
 }
 
+#[cfg(feature = "polish")]
 impl<T: RealField + Copy> KktError<T> {
     /// One scaled number: the largest of the three, each relative to its problem scale.
     fn scaled(&self, bc_norm: T, q_norm: T) -> T {
@@ -215,6 +216,7 @@ pub(crate) fn max_violation<T: RealField + Copy>(con: &Constraints<'_, T>, x: &[
     worst
 }
 
+#[cfg(feature = "polish")]
 /// The KKT error of `(x, z)`; fills `s` with `b_c − A_c x` and `r` (n) with `P x + q + A_cᵀ z`.
 pub(crate) fn kkt_error<T: RealField + Copy>(
     p: &[T],
@@ -276,6 +278,7 @@ fn hess_mul<T: RealField + Copy>(
     }
 }
 
+#[cfg(feature = "polish")]
 /// Guesses the active set from the interior-point solution `(x, z, s)`: fills `fixed`,
 /// `active` and `lam`.
 fn guess_active_set<T: RealField + Copy>(
@@ -802,6 +805,7 @@ fn take_candidate<T: RealField + Copy>(
     copy(sc.s, s);
 }
 
+#[cfg(feature = "polish")]
 /// Polishes `(x, z, s)` in place if that lowers the KKT error `before` (measured with
 /// [`kkt_error`]). `p`'s strict lower triangle is used as scratch. Returns the new error,
 /// or `None` if the point was kept.
