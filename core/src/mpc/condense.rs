@@ -21,7 +21,7 @@ mod kernels;
 use super::stage::{CostBlock, Stage};
 use crate::linearise::{TaskGeometry, TaskRow, TerminalLinearisation};
 use crate::real::{fill, lit, sqrt, Real};
-use kernels::{add_cost_block, propagate_sensitivity, BlockColumns};
+use kernels::{add_cost_block, add_cost_block_pair, propagate_sensitivity, BlockColumns};
 use nalgebra::{SMatrix, SVector};
 
 /// Why the horizon QCQP could not be assembled.
@@ -365,27 +365,15 @@ pub fn condense<
             state_columns: column,
             input_column: Some(column),
         };
-        add_cost_block(
-            &stage.task,
+        add_cost_block_pair(
+            (&stage.task, &mut ws.task_rows),
+            (&stage.force, &mut ws.force_rows),
             &ws.sens,
             &ws.offset,
             columns,
-            &mut ws.task_rows,
             &mut out.p,
             &mut out.q,
             &mut out.cost_constant,
-            lit(1.0),
-        );
-        add_cost_block(
-            &stage.force,
-            &ws.sens,
-            &ws.offset,
-            columns,
-            &mut ws.force_rows,
-            &mut out.p,
-            &mut out.q,
-            &mut out.cost_constant,
-            lit(1.0),
         );
         // Propagate: S ← A S + B E_i, σ ← A σ + d.
         propagate_sensitivity(

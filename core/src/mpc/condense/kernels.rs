@@ -52,6 +52,32 @@ fn add_gram<T: Real, const R: usize, const NZ: usize>(
     }
 }
 
+/// [`add_gram`] of `first` then of `second` in one sweep over `P`: each entry gets the same
+/// two additions in the same order as two calls would make, so the result is identical,
+/// at one pass over the triangle instead of two.
+fn add_gram_pair<T: Real, const RA: usize, const RB: usize, const NZ: usize>(
+    p: &mut SMatrix<T, NZ, NZ>,
+    first: &SMatrix<T, RA, NZ>,
+    second: &SMatrix<T, RB, NZ>,
+    to: usize,
+    f: T,
+) {
+    let to = to.min(NZ);
+    for b in 0..to {
+        for a in b..to {
+            let mut va = lit::<T>(0.0);
+            for r in 0..RA {
+                va += first[(r, a)] * first[(r, b)];
+            }
+            let mut vb = lit::<T>(0.0);
+            for r in 0..RB {
+                vb += second[(r, a)] * second[(r, b)];
+            }
+            p[(a, b)] = (p[(a, b)] + f * va) + f * vb;
+        }
+    }
+}
+
 /// `q[c] += f · rows[:, c] · g` for `c` in `from..to`.
 fn add_linear<T: Real, const R: usize, const NZ: usize>(
     q: &mut SVector<T, NZ>,
@@ -117,22 +143,7 @@ pub(super) fn add_cost_block<
     let two = lit::<T>(2.0) * scale;
     let factor = &block.weight_factor;
     let states = columns.state_columns.min(NZ);
-    // g = Lᵀ (C_x σ + c)
-    let mut g = block.value;
-    g.gemv(lit(1.0), &block.dx, offset, lit(1.0));
-    let g_scaled = scaled(factor, &g);
-    // rows = C_x S on the state columns.
-    for c in 0..states {
-        for r in 0..R {
-            rows[(r, c)] = lit(0.0);
-        }
-        for k in 0..NX {
-            let s = sens[(k, c)];
-            for r in 0..R {
-                rows[(r, c)] += block.dx[(r, k)] * s;
-            }
-        }
-    }
+    let g_scaled = scaled_offset(block, offset);
     let set_input = |rows: &mut SMatrix<T, R, NZ>, first: usize| {
         for c in 0..NV {
             for r in 0..R {
@@ -144,6 +155,7 @@ pub(super) fn add_cost_block<
     };
     match columns.input_column {
         Some(first) if block.drop_cross_term => {
+            state_rows(block, sens, states, rows);
             scale_columns(factor, rows, 0, states);
             add_gram(p, rows, 0, states, two);
             add_linear(q, rows, &g_scaled, 0, states, two);
@@ -154,25 +166,118 @@ pub(super) fn add_cost_block<
             add_linear(q, rows, &c_scaled, first, first + NV, two);
         }
         Some(first) => {
-            // State and input columns form one contiguous range (zeros between them).
-            for c in states..first.min(NZ) {
-                for r in 0..R {
-                    rows[(r, c)] = lit(0.0);
-                }
-            }
-            set_input(rows, first);
+            contiguous_rows(block, sens, states, first, rows);
             let end = first + NV;
-            scale_columns(factor, rows, 0, end);
             add_gram(p, rows, 0, end, two);
             add_linear(q, rows, &g_scaled, 0, end, two);
         }
         None => {
+            state_rows(block, sens, states, rows);
             scale_columns(factor, rows, 0, states);
             add_gram(p, rows, 0, states, two);
             add_linear(q, rows, &g_scaled, 0, states, two);
         }
     }
     *constant += scale * g_scaled.norm_squared();
+}
+
+/// `g = Lᵀ (C_x σ + c)`: the block's scaled residual at `δV = 0`.
+fn scaled_offset<T: Real, const R: usize, const NX: usize, const NV: usize>(
+    block: &CostBlock<T, R, NX, NV>,
+    offset: &SVector<T, NX>,
+) -> SVector<T, R> {
+    let mut g = block.value;
+    g.gemv(lit(1.0), &block.dx, offset, lit(1.0));
+    scaled(&block.weight_factor, &g)
+}
+
+/// `rows = C_x S` on the state columns `0..states`.
+fn state_rows<T: Real, const R: usize, const NX: usize, const NV: usize, const NZ: usize>(
+    block: &CostBlock<T, R, NX, NV>,
+    sens: &SMatrix<T, NX, NZ>,
+    states: usize,
+    rows: &mut SMatrix<T, R, NZ>,
+) {
+    for c in 0..states.min(NZ) {
+        for r in 0..R {
+            rows[(r, c)] = lit(0.0);
+        }
+        for k in 0..NX {
+            let s = sens[(k, c)];
+            for r in 0..R {
+                rows[(r, c)] += block.dx[(r, k)] * s;
+            }
+        }
+    }
+}
+
+/// `rows = Lᵀ [C_x S, 0, C_v]` on columns `0..first + NV`: state and input columns as one
+/// contiguous range (zeros between them), the exact square's rows.
+fn contiguous_rows<T: Real, const R: usize, const NX: usize, const NV: usize, const NZ: usize>(
+    block: &CostBlock<T, R, NX, NV>,
+    sens: &SMatrix<T, NX, NZ>,
+    states: usize,
+    first: usize,
+    rows: &mut SMatrix<T, R, NZ>,
+) {
+    state_rows(block, sens, states, rows);
+    for c in states..first.min(NZ) {
+        for r in 0..R {
+            rows[(r, c)] = lit(0.0);
+        }
+    }
+    for c in 0..NV {
+        for r in 0..R {
+            if let Some(v) = rows.get_mut((r, first + c)) {
+                *v = block.dv[(r, c)];
+            }
+        }
+    }
+    scale_columns(&block.weight_factor, rows, 0, first + NV);
+}
+
+/// [`add_cost_block`] of `first` then of `second` (same columns, scale 1): the same result,
+/// bit for bit, with their Gram products in one sweep over `P` when both are exact squares
+/// with an input (the stage's task and force blocks).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn add_cost_block_pair<
+    T: Real,
+    const RA: usize,
+    const RB: usize,
+    const NX: usize,
+    const NV: usize,
+    const NZ: usize,
+>(
+    first: (&CostBlock<T, RA, NX, NV>, &mut SMatrix<T, RA, NZ>),
+    second: (&CostBlock<T, RB, NX, NV>, &mut SMatrix<T, RB, NZ>),
+    sens: &SMatrix<T, NX, NZ>,
+    offset: &SVector<T, NX>,
+    columns: BlockColumns,
+    p: &mut SMatrix<T, NZ, NZ>,
+    q: &mut SVector<T, NZ>,
+    constant: &mut T,
+) {
+    let ((a, rows_a), (b, rows_b)) = (first, second);
+    let one = lit::<T>(1.0);
+    let input = match columns.input_column {
+        Some(input) if !a.drop_cross_term && !b.drop_cross_term => input,
+        _ => {
+            add_cost_block(a, sens, offset, columns, rows_a, p, q, constant, one);
+            add_cost_block(b, sens, offset, columns, rows_b, p, q, constant, one);
+            return;
+        }
+    };
+    let two = lit::<T>(2.0) * one;
+    let states = columns.state_columns.min(NZ);
+    let (ga, gb) = (scaled_offset(a, offset), scaled_offset(b, offset));
+    contiguous_rows(a, sens, states, input, rows_a);
+    contiguous_rows(b, sens, states, input, rows_b);
+    let end = input + NV;
+    add_gram_pair(p, rows_a, rows_b, end, two);
+    add_linear(q, rows_a, &ga, 0, end, two);
+    add_linear(q, rows_b, &gb, 0, end, two);
+    *constant += one * ga.norm_squared();
+    *constant += one * gb.norm_squared();
 }
 
 /// `S_{i+1} = A S_i + B E_i` on the columns that can be non-zero: `S_i` lives in columns
