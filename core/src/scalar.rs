@@ -65,6 +65,11 @@ impl Scalar for f64 {
     fn cos(self) -> Self {
         libm::cos(self)
     }
+    /// `libm::sincos`: one range reduction, the same kernels as `sin` and `cos`.
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        libm::sincos(self)
+    }
     #[inline]
     fn sqrt(self) -> Self {
         libm::sqrt(self)

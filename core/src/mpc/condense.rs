@@ -505,17 +505,20 @@ fn add_hierarchy<
     }
     // G = J S^q (NT × NZ), a = r − J σ^q; S_i (so G) is zero past its first `columns`.
     let columns = columns.min(NZ);
-    let mut depends = false;
-    for r in 0..NT {
-        for c in 0..columns {
-            let mut v = lit::<T>(0.0);
-            for j in 0..NQ {
-                v += geo.jacobian[(r, j)] * ws.sens[(j, c)];
+    // Column by column with the task rows innermost (contiguous, so it vectorises); each
+    // entry still sums over j in order from 0.
+    for c in 0..columns {
+        for r in 0..NT {
+            ws.geometry_rows[(r, c)] = lit(0.0);
+        }
+        for j in 0..NQ {
+            let s = ws.sens[(j, c)];
+            for r in 0..NT {
+                ws.geometry_rows[(r, c)] += geo.jacobian[(r, j)] * s;
             }
-            ws.geometry_rows[(r, c)] = v;
-            depends = depends || v != lit(0.0);
         }
     }
+    let depends = (0..columns).any(|c| (0..NT).any(|r| ws.geometry_rows[(r, c)] != lit(0.0)));
     if !depends {
         return Ok(());
     }

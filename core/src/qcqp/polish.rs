@@ -459,9 +459,14 @@ fn newton_step<T: RealField + Copy>(
             T::zero()
         };
     }
-    // rhs_x = −(P x + q) − H dx_F on the free variables.
+    // rhs_x = −(P x + q) − H dx_F on the free variables (no product when the fixed
+    // variables are already on their bounds, as the MPC's slack is).
     symv_upper(p, n, sc.x, sc.rhs_x);
-    hess_mul(p, con, sc.active, sc.lam, sc.dx, sc.hv);
+    if sc.dx.iter().any(|v| *v != T::zero()) {
+        hess_mul(p, con, sc.active, sc.lam, sc.dx, sc.hv);
+    } else {
+        fill(sc.hv, T::zero());
+    }
     for j in 0..n {
         sc.rhs_x[j] = if sc.fixed[j] == T::zero() {
             -(sc.rhs_x[j] + con.q[j] + sc.hv[j])
