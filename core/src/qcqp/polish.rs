@@ -540,14 +540,14 @@ fn newton_step<T: RealField + Copy>(
 /// Fills the candidate's conic duals `sc.z` from the multipliers `sc.nu` of the last step
 /// (bound duals from the stationarity residual on the fixed variables) and its slacks
 /// `sc.s`; leaves the dual residual `P x + q + A_cᵀ z` in `sc.err_x`. Inequalities whose
-/// multiplier has the most wrong sign (beyond `tol`) is dropped from the active set; returns
-/// 1 if one was, else 0.
+/// multiplier has the most wrong sign (beyond `tol`) is dropped from the active set. Returns
+/// 1 if one was, else 0, and the objective `½xᵀPx + qᵀx` (from the same `P x`).
 fn candidate_duals<T: RealField + Copy>(
     p: &[T],
     con: &Constraints<'_, T>,
     sc: &mut PolishScratch<'_, T>,
     tol: T,
-) -> usize {
+) -> (usize, T) {
     let d = con.dims;
     let sd = d.soc_dim();
     fill(sc.z, T::zero());
@@ -584,7 +584,7 @@ fn candidate_duals<T: RealField + Copy>(
             }
         });
     }
-    symv_upper(p, d.n, sc.x, sc.err_x);
+    let objective = objective(p, con, sc.x, sc.err_x);
     for i in 0..d.n {
         sc.err_x[i] += con.q[i];
     }
@@ -626,7 +626,7 @@ fn candidate_duals<T: RealField + Copy>(
         }
         dropped = 1;
     }
-    dropped
+    (dropped, objective)
 }
 
 /// A constraint to add to the working set.
@@ -732,8 +732,8 @@ fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, active: &[T]) 
 }
 
 /// Runs the active-set passes from `x` on the working set in `sc` until no multiplier has the
-/// wrong sign and no constraint is violated (`Some(true)`, candidate in `sc.x`, `sc.z`,
-/// `sc.s`, its dual residual in `sc.err_x`), the passes run out (`Some(false)`) or a
+/// wrong sign and no constraint is violated (`Some(Some(objective))`, candidate in `sc.x`,
+/// `sc.z`, `sc.s`, its dual residual in `sc.err_x`), the passes run out (`Some(None)`) or a
 /// factorisation breaks down (`None`).
 fn settle<T: RealField + Copy>(
     p: &mut [T],
@@ -742,7 +742,7 @@ fn settle<T: RealField + Copy>(
     x: &[T],
     sc: &mut PolishScratch<'_, T>,
     add_all: bool,
-) -> Option<bool> {
+) -> Option<Option<T>> {
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
     let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
@@ -770,7 +770,7 @@ fn settle<T: RealField + Copy>(
             }
         }
         // Correct the working set: wrong-signed multipliers out, violated constraints in.
-        let dropped = candidate_duals(p, con, sc, tol_dual);
+        let (dropped, objective) = candidate_duals(p, con, sc, tol_dual);
         let added = if dropped == 0 {
             add_violated(con, sc, tol_primal, add_all)
         } else {
@@ -778,23 +778,23 @@ fn settle<T: RealField + Copy>(
         };
         super::trace!("active-set pass: dropped {dropped} added {added} converged {converged}");
         if dropped == 0 && added == 0 && converged {
-            return Some(true);
+            return Some(Some(objective));
         }
     }
-    Some(false)
+    Some(None)
 }
 
 /// The KKT error of the settled candidate in `sc`.
 fn candidate_error<T: RealField + Copy>(
-    p: &[T],
     con: &Constraints<'_, T>,
-    sc: &mut PolishScratch<'_, T>,
+    sc: &PolishScratch<'_, T>,
+    objective: T,
 ) -> KktError<T> {
     KktError {
         primal: max_violation(con, sc.x),
         dual: norm_inf(sc.err_x),
         gap: complementarity_gap(con, sc.z, sc.s),
-        objective: objective(p, con, sc.x, sc.hv),
+        objective,
     }
 }
 
@@ -826,10 +826,8 @@ pub(crate) fn polish<T: RealField + Copy>(
     sc: &mut PolishScratch<'_, T>,
 ) -> Option<KktError<T>> {
     guess_active_set(con, z, s, sc);
-    if !settle(p, con, settings, x, sc, true)? {
-        return None;
-    }
-    let after = candidate_error(p, con, sc);
+    let objective = settle(p, con, settings, x, sc, true)??;
+    let after = candidate_error(con, sc, objective);
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let better = after.scaled(bc_norm, q_norm) <= before.scaled(bc_norm, q_norm);
     super::trace!("polish before {before:?} after {after:?}");
@@ -856,10 +854,8 @@ pub(crate) fn active_set_solve<T: RealField + Copy>(
     accept: impl Fn(&KktError<T>) -> bool,
 ) -> Option<KktError<T>> {
     initial_working_set(con, x, sc);
-    if !settle(p, con, settings, x, sc, false)? {
-        return None;
-    }
-    let after = candidate_error(p, con, sc);
+    let objective = settle(p, con, settings, x, sc, false)??;
+    let after = candidate_error(con, sc, objective);
     super::trace!("active set: {after:?}");
     if !(after.objective.is_finite() && accept(&after)) {
         return None;
