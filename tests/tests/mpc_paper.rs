@@ -3,7 +3,7 @@
 
 use hmpc::cli::simulate_mpc::{simulate_mpc, summary_json};
 use hmpc::metrics::Metrics;
-use hmpc::mpc_run::Mode;
+use hmpc::mpc_run::{Mode, MpcController};
 use hmpc::scenario::{run, Scenario, WbcController};
 
 #[test]
@@ -63,4 +63,31 @@ fn paper_open_loop_mode_runs_on_the_prediction() {
     assert!(solved >= 25, "{:?}", m.solver.status_counts);
     let metrics = Metrics::of(&r);
     assert!(metrics.accumulated_error_norm.is_finite());
+}
+
+#[test]
+fn the_active_set_method_solves_every_plan_as_the_interior_point_would() {
+    // At the solution of each plan of the paper run no hierarchy constraint is active, so the
+    // active-set method tried first finishes every solve; the interior point alone (the
+    // fallback) must give the same closed loop to its tolerance.
+    let scenario = Scenario::paper();
+    let settings = hmpc_core::mpc::scorpio::paper_settings();
+    let mut with = MpcController::new(settings, false, None).unwrap();
+    let first = run(&scenario, &mut with, &mut |_, _| {}).unwrap();
+    assert_eq!(with.solver.active_set_solves, 27);
+    assert!(with.solver.iterations.iter().all(|&i| i == 0));
+    let mut without = MpcController::new(settings, false, None).unwrap();
+    without.solver.inner.settings.active_set = false;
+    let second = run(&scenario, &mut without, &mut |_, _| {}).unwrap();
+    assert_eq!(without.solver.active_set_solves, 0);
+    assert!(without.solver.iterations.iter().all(|&i| i > 0));
+    assert_eq!(without.solver.status_counts.get("solved"), Some(&27));
+    let mut worst = 0.0f64;
+    for (a, b) in first.samples.iter().zip(&second.samples) {
+        for (x, y) in a.gamma.iter().zip(&b.gamma) {
+            worst = worst.max((x - y).abs() / (1.0 + y.abs()));
+        }
+    }
+    println!("largest torque difference, active set vs interior point: {worst:.1e}");
+    assert!(worst <= 1e-5, "{worst:e}");
 }
