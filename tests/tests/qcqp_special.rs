@@ -366,3 +366,63 @@ fn zero_variables_return_without_panicking() {
         assert_eq!(info.objective, 0.0);
     }
 }
+
+#[test]
+fn a_non_finite_entry_is_named_by_field_and_index() {
+    use hmpc_core::qcqp::{DataError, Dims, ProblemRef};
+    let dims = Dims {
+        n: 5,
+        n_eq: 0,
+        n_ineq: 0,
+        n_quad: 1,
+        rank: 2,
+    };
+    let check = |p: &mut [f64], quad_l: &[f64]| {
+        let (q, lower, upper) = ([0.0; 5], [f64::NEG_INFINITY; 5], [f64::INFINITY; 5]);
+        ProblemRef {
+            dims,
+            p,
+            q: &q,
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &lower,
+            upper: &upper,
+            quad_l,
+            quad_q: &[0.0; 5],
+            quad_r: &[-1.0],
+        }
+        .validate()
+    };
+    let quad_l = [0.5; 10];
+    let mut p = [0.0; 25];
+    assert_eq!(check(&mut p, &quad_l), Ok(()));
+    // Every position of the upper triangle (row 3, column 4 is flat index 19), and each
+    // kind of non-finite value.
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        p[19] = bad;
+        let err = check(&mut p, &quad_l);
+        assert_eq!(
+            err,
+            Err(DataError::NonFinite {
+                field: "P",
+                index: 19
+            })
+        );
+        p[19] = 0.0;
+        let mut l = quad_l;
+        l[9] = bad;
+        let err = check(&mut p, &l);
+        assert_eq!(
+            err,
+            Err(DataError::NonFinite {
+                field: "quad_l",
+                index: 9
+            })
+        );
+    }
+    // Only the upper triangle is read: a NaN below the diagonal is not an error.
+    p[4 * 5 + 3] = f64::NAN;
+    assert_eq!(check(&mut p, &quad_l), Ok(()));
+}

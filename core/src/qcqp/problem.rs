@@ -91,10 +91,30 @@ fn check_len<T>(field: &'static str, v: &[T], expected: usize) -> Result<(), Dat
 }
 
 fn check_finite<T: RealField + Copy>(field: &'static str, v: &[T]) -> Result<(), DataError> {
+    if all_finite(v) {
+        return Ok(());
+    }
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(index) => Err(DataError::NonFinite { field, index }),
     }
+}
+
+/// Whether every entry of `v` is finite, without a branch per entry: `0 · x` is 0 for a
+/// finite `x` and NaN for an infinity or a NaN, and a NaN survives any sum. Four running
+/// sums so the loop vectorises (the order within each sum does not matter: all terms are 0).
+fn all_finite<T: RealField + Copy>(v: &[T]) -> bool {
+    let mut acc = [T::zero(); 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += *x * T::zero();
+        }
+    }
+    for x in chunks.remainder() {
+        acc[0] += *x * T::zero();
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) == T::zero()
 }
 
 impl<'a, T: RealField + Copy> ProblemRef<'a, T> {
@@ -112,13 +132,14 @@ impl<'a, T: RealField + Copy> ProblemRef<'a, T> {
         check_len("quad_l", self.quad_l, d.n_quad * d.rank * d.n)?;
         check_len("quad_q", self.quad_q, d.n_quad * d.n)?;
         check_len("quad_r", self.quad_r, d.n_quad)?;
-        // Only the upper triangle of P is read.
+        // Only the upper triangle of P is read (a bad entry below it is not an error).
         for i in 0..d.n {
-            for j in i..d.n {
-                if !self.p[i * d.n + j].is_finite() {
+            let row = &self.p[i * d.n + i..(i + 1) * d.n];
+            if !all_finite(row) {
+                if let Some(j) = row.iter().position(|x| !x.is_finite()) {
                     return Err(DataError::NonFinite {
                         field: "P",
-                        index: i * d.n + j,
+                        index: i * d.n + i + j,
                     });
                 }
             }
