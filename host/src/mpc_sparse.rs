@@ -99,12 +99,12 @@ pub fn sparse_problem<
     };
     // Predicted states at the linearisation point (for the hierarchy's tangent).
     let mut x_bar = vec![horizon.initial_deviation];
-    for (i, stage) in horizon.stages.iter().enumerate() {
+    for (i, stage) in horizon.stages().enumerate() {
         let v = SVector::<f64, NV>::from_fn(|c, _| point[i * NV + c]);
         x_bar.push(stage.a * x_bar[i] + stage.b * v + stage.d);
     }
 
-    for (i, stage) in horizon.stages.iter().enumerate() {
+    for (i, stage) in horizon.stages().enumerate() {
         let v_at = i * NV;
         add_block(
             &mut b,

@@ -241,8 +241,12 @@ pub struct Horizon<
     const NC: usize,
     const NP: usize,
 > {
-    /// Stages `0 … NP−1`.
-    pub stages: [Stage<T, NX, NV, NE, NT, NC>; NP],
+    /// Stages `0 … NP−1` as a ring: stage `k` is `stages[(first + k) % NP]`, so that a
+    /// re-plan advances `first` instead of moving the stages it keeps (read them with
+    /// [`Horizon::stage`] or [`Horizon::stages`]).
+    pub(crate) stages: [Stage<T, NX, NV, NE, NT, NC>; NP],
+    /// Ring position of stage 0 (`< NP`, or 0).
+    pub(crate) first: usize,
     /// Task geometry at the nominal states `x^d_1 … x^d_{NP}` (index `i − 1`).
     pub geometry: [TaskGeometry<T, NT, NQ>; NP],
     /// Terminal stage at `x^d_{NP}`.
@@ -268,10 +272,42 @@ impl<
         const NP: usize,
     > Horizon<T, NQ, NX, NV, NE, NT, NC, NP>
 {
+    /// Stage `k` of the horizon (`None` for `k ≥ NP`).
+    pub fn stage(&self, k: usize) -> Option<&Stage<T, NX, NV, NE, NT, NC>> {
+        if k >= NP {
+            return None;
+        }
+        self.stages.get((self.first + k) % NP)
+    }
+
+    /// Stage `k`, mutable (`None` for `k ≥ NP`).
+    pub fn stage_mut(&mut self, k: usize) -> Option<&mut Stage<T, NX, NV, NE, NT, NC>> {
+        if k >= NP {
+            return None;
+        }
+        self.stages.get_mut((self.first + k) % NP)
+    }
+
+    /// The stages in horizon order.
+    pub fn stages(&self) -> impl Iterator<Item = &Stage<T, NX, NV, NE, NT, NC>> + '_ {
+        let first = self.first.min(NP);
+        self.stages[first..]
+            .iter()
+            .chain(self.stages[..first].iter())
+    }
+
+    /// Makes stage `shift` the new stage 0 (the last `shift` stages are then stale).
+    pub(crate) fn advance(&mut self, shift: usize) {
+        if NP > 0 {
+            self.first = (self.first + shift) % NP;
+        }
+    }
+
     /// All zeros.
     pub fn zeros() -> Self {
         Self {
             stages: [Stage::zeros(); NP],
+            first: 0,
             geometry: [TaskGeometry::zeros(); NP],
             terminal: TerminalLinearisation::zeros(),
             input_lower: [SVector::zeros(); NP],
@@ -333,7 +369,7 @@ pub fn condense<
     fill(&mut ws.sens_next, lit(0.0));
     ws.offset = horizon.initial_deviation;
 
-    for (i, stage) in horizon.stages.iter().enumerate() {
+    for (i, stage) in horizon.stages().enumerate() {
         let column = i * NV;
         // Hierarchy at state i (geometry index i − 1), for i ≥ 1.
         if i >= 1 {

@@ -296,6 +296,7 @@ impl<
                 addr_of_mut!((*horizon).terminal),
                 TerminalLinearisation::zeros,
             );
+            addr_of_mut!((*horizon).first).write(0);
             addr_of_mut!((*horizon).input_lower).write([SVector::zeros(); NP]);
             addr_of_mut!((*horizon).input_upper).write([SVector::zeros(); NP]);
             addr_of_mut!((*horizon).nominal_velocity).write([SVector::zeros(); NP]);
@@ -327,6 +328,7 @@ impl<
                 horizon:
                     Horizon {
                         stages: _,
+                        first: _,
                         geometry: _,
                         terminal: _,
                         input_lower: _,
@@ -487,9 +489,10 @@ impl<
         let first_new = if same_model && index >= self.cache_start && index - self.cache_start < NP
         {
             let shift = index - self.cache_start;
-            // Move the kept stages to the front; the `shift` at the end are rebuilt below
-            // (a copy, not a rotation: `rotate_left` costs 4 KB of code and stack buffer).
-            self.horizon.stages.copy_within(shift.., 0);
+            // The kept stages stay where they are (the ring advances); the small per-stage
+            // arrays move to the front (a copy, not a rotation: `rotate_left` costs 4 KB of
+            // code and stack buffer). The `shift` at the end are rebuilt below.
+            self.horizon.advance(shift);
             self.horizon.geometry.copy_within(shift.., 0);
             self.horizon.nominal_velocity.copy_within(shift.., 0);
             self.nominal_torque.copy_within(shift.., 0);
@@ -529,7 +532,7 @@ impl<
             for r in 0..NC {
                 force[r] = self.current.input[NA + r];
             }
-            let stage = &mut self.horizon.stages[i];
+            let stage = self.horizon.stage_mut(i).ok_or(StageError::Dimensions)?;
             if NV == NU {
                 stage.with_force_variables::<NQ, NA>(
                     // NV == NU here, so the types agree after the reinterpretation below.
@@ -621,7 +624,7 @@ impl<
             return None;
         }
         let mut dx = self.horizon.initial_deviation;
-        for (i, stage) in self.horizon.stages.iter().enumerate().take(steps) {
+        for (i, stage) in self.horizon.stages().enumerate().take(steps) {
             let mut next = stage.d;
             next.gemv(lit(1.0), &stage.a, &dx, lit(1.0));
             for c in 0..NV {
