@@ -21,6 +21,10 @@ use hmpc_core::mpc::scorpio::{
 use nalgebra::SVector;
 use std::time::{Duration, Instant};
 
+/// Repeats of the run per solver: the same for every solver, since a minimum over more repeats
+/// is lower.
+const REPEATS: usize = 30;
+
 /// Each plan's best time (µs) over `reps` repeats of the run; `run(None)` resets,
 /// `run(Some(k))` does plan `k`.
 fn per_plan_us(reps: usize, plans: usize, mut run: impl FnMut(Option<usize>)) -> Vec<f64> {
@@ -77,7 +81,7 @@ macro_rules! bench_np {
         let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
         let model = $scenario.model;
         let plans = $states.len();
-        let hmpc_times = per_plan_us(30, plans, |k| match k {
+        let hmpc_times = per_plan_us(REPEATS, plans, |k| match k {
             None => mpc.reset(),
             Some(k) => {
                 let (i, x) = &$states[k];
@@ -87,14 +91,14 @@ macro_rules! bench_np {
         let h = print_stats(&format!("hmpc np{}", $name), &hmpc_times);
         if $clarabel {
             let mut clarabel = ClarabelSolver { tolerance: 1e-8 };
-            let condensed = per_plan_us(10, plans, |k| match k {
+            let condensed = per_plan_us(REPEATS, plans, |k| match k {
                 None => mpc.reset(),
                 Some(k) => {
                     let (i, x) = &$states[k];
                     mpc.plan(&model, &$table, &mut clarabel, *i, x).unwrap();
                 }
             });
-            let sparse = per_plan_us(10, plans, |k| match k {
+            let sparse = per_plan_us(REPEATS, plans, |k| match k {
                 None => mpc.reset(),
                 Some(k) => {
                     let (i, x) = &$states[k];
