@@ -221,6 +221,22 @@ fn contiguous_rows<T: Real, const R: usize, const NX: usize, const NV: usize, co
     rows: &mut SMatrix<T, R, NZ>,
 ) {
     state_rows(block, sens, states, rows);
+    finish_contiguous_rows(block, states, first, rows);
+}
+
+/// The rest of [`contiguous_rows`] once `rows = C_x S` holds on the state columns.
+fn finish_contiguous_rows<
+    T: Real,
+    const R: usize,
+    const NX: usize,
+    const NV: usize,
+    const NZ: usize,
+>(
+    block: &CostBlock<T, R, NX, NV>,
+    states: usize,
+    first: usize,
+    rows: &mut SMatrix<T, R, NZ>,
+) {
     for c in states..first.min(NZ) {
         for r in 0..R {
             rows[(r, c)] = lit(0.0);
@@ -234,6 +250,41 @@ fn contiguous_rows<T: Real, const R: usize, const NX: usize, const NV: usize, co
         }
     }
     scale_columns(&block.weight_factor, rows, 0, first + NV);
+}
+
+/// [`state_rows`] of two blocks in one pass over `S` (each entry summed as on its own).
+fn state_rows_pair<
+    T: Real,
+    const RA: usize,
+    const RB: usize,
+    const NX: usize,
+    const NV: usize,
+    const NZ: usize,
+>(
+    a: &CostBlock<T, RA, NX, NV>,
+    b: &CostBlock<T, RB, NX, NV>,
+    sens: &SMatrix<T, NX, NZ>,
+    states: usize,
+    rows_a: &mut SMatrix<T, RA, NZ>,
+    rows_b: &mut SMatrix<T, RB, NZ>,
+) {
+    for c in 0..states.min(NZ) {
+        for r in 0..RA {
+            rows_a[(r, c)] = lit(0.0);
+        }
+        for r in 0..RB {
+            rows_b[(r, c)] = lit(0.0);
+        }
+        for k in 0..NX {
+            let s = sens[(k, c)];
+            for r in 0..RA {
+                rows_a[(r, c)] += a.dx[(r, k)] * s;
+            }
+            for r in 0..RB {
+                rows_b[(r, c)] += b.dx[(r, k)] * s;
+            }
+        }
+    }
 }
 
 /// [`add_cost_block`] of `first` then of `second` (same columns, scale 1): the same result,
@@ -270,8 +321,9 @@ pub(super) fn add_cost_block_pair<
     let two = lit::<T>(2.0) * one;
     let states = columns.state_columns.min(NZ);
     let (ga, gb) = (scaled_offset(a, offset), scaled_offset(b, offset));
-    contiguous_rows(a, sens, states, input, rows_a);
-    contiguous_rows(b, sens, states, input, rows_b);
+    state_rows_pair(a, b, sens, states, rows_a, rows_b);
+    finish_contiguous_rows(a, states, input, rows_a);
+    finish_contiguous_rows(b, states, input, rows_b);
     let end = input + NV;
     add_gram_pair(p, rows_a, rows_b, end, two);
     add_linear(q, rows_a, &ga, 0, end, two);
