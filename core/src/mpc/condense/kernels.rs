@@ -17,6 +17,21 @@ fn scale_columns<T: Real, const R: usize, const NZ: usize>(
     from: usize,
     to: usize,
 ) {
+    // A diagonal factor (the paper's identity task weights, `W_c = w I`) scales each row, and
+    // the identity leaves it alone: the same numbers as the full product, whose other terms
+    // are exact zeros.
+    let diagonal = (0..R).all(|r| (r + 1..R).all(|k| factor[(k, r)] == lit(0.0)));
+    if diagonal {
+        if (0..R).all(|r| factor[(r, r)] == lit(1.0)) {
+            return;
+        }
+        for c in from..to.min(NZ) {
+            for r in 0..R {
+                rows[(r, c)] = factor[(r, r)] * rows[(r, c)];
+            }
+        }
+        return;
+    }
     for c in from..to.min(NZ) {
         let mut column = SVector::<T, R>::zeros();
         for r in 0..R {
