@@ -159,41 +159,44 @@ pub(super) fn add_cost_block<
     let factor = &block.weight_factor;
     let states = columns.state_columns.min(NZ);
     let g_scaled = scaled_offset(block, offset);
-    let set_input = |rows: &mut SMatrix<T, R, NZ>, first: usize| {
-        for c in 0..NV {
-            for r in 0..R {
-                if let Some(v) = rows.get_mut((r, first + c)) {
-                    *v = block.dv[(r, c)];
-                }
-            }
-        }
-    };
     match columns.input_column {
-        Some(first) if block.drop_cross_term => {
-            state_rows(block, sens, states, rows);
-            scale_columns(factor, rows, 0, states);
-            add_gram(p, rows, 0, states, two);
-            add_linear(q, rows, &g_scaled, 0, states, two);
-            set_input(rows, first);
-            scale_columns(factor, rows, first, first + NV);
-            add_gram(p, rows, first, first + NV, two);
-            let c_scaled = scaled(factor, &block.value);
-            add_linear(q, rows, &c_scaled, first, first + NV, two);
-        }
-        Some(first) => {
+        Some(first) if !block.drop_cross_term => {
             contiguous_rows(block, sens, states, first, rows);
             let end = first + NV;
             add_gram(p, rows, 0, end, two);
             add_linear(q, rows, &g_scaled, 0, end, two);
         }
-        None => {
+        input => {
+            // The state part; with the cross term dropped, the input part on its own after it.
             state_rows(block, sens, states, rows);
             scale_columns(factor, rows, 0, states);
             add_gram(p, rows, 0, states, two);
             add_linear(q, rows, &g_scaled, 0, states, two);
+            if let Some(first) = input {
+                input_rows(block, first, rows);
+                scale_columns(factor, rows, first, first + NV);
+                add_gram(p, rows, first, first + NV, two);
+                let c_scaled = scaled(factor, &block.value);
+                add_linear(q, rows, &c_scaled, first, first + NV, two);
+            }
         }
     }
     *constant += scale * g_scaled.norm_squared();
+}
+
+/// `rows[:, first..first + NV] = C_v` (columns past `NZ` are skipped).
+fn input_rows<T: Real, const R: usize, const NX: usize, const NV: usize, const NZ: usize>(
+    block: &CostBlock<T, R, NX, NV>,
+    first: usize,
+    rows: &mut SMatrix<T, R, NZ>,
+) {
+    for c in 0..NV {
+        for r in 0..R {
+            if let Some(v) = rows.get_mut((r, first + c)) {
+                *v = block.dv[(r, c)];
+            }
+        }
+    }
 }
 
 /// `g = Lᵀ (C_x σ + c)`: the block's scaled residual at `δV = 0`.
@@ -257,13 +260,7 @@ fn finish_contiguous_rows<
             rows[(r, c)] = lit(0.0);
         }
     }
-    for c in 0..NV {
-        for r in 0..R {
-            if let Some(v) = rows.get_mut((r, first + c)) {
-                *v = block.dv[(r, c)];
-            }
-        }
-    }
+    input_rows(block, first, rows);
     scale_columns(&block.weight_factor, rows, 0, first + NV);
 }
 
@@ -325,6 +322,7 @@ pub(super) fn add_cost_block_pair<
 ) {
     let ((a, rows_a), (b, rows_b)) = (first, second);
     let one = lit::<T>(1.0);
+    let two = lit::<T>(2.0);
     let input = match columns.input_column {
         Some(input) if !a.drop_cross_term && !b.drop_cross_term => input,
         _ => {
@@ -333,7 +331,6 @@ pub(super) fn add_cost_block_pair<
             return;
         }
     };
-    let two = lit::<T>(2.0) * one;
     let states = columns.state_columns.min(NZ);
     let (ga, gb) = (scaled_offset(a, offset), scaled_offset(b, offset));
     state_rows_pair(a, b, sens, states, rows_a, rows_b);
@@ -343,8 +340,8 @@ pub(super) fn add_cost_block_pair<
     add_gram_pair(p, rows_a, rows_b, end, two);
     add_linear(q, rows_a, &ga, 0, end, two);
     add_linear(q, rows_b, &gb, 0, end, two);
-    *constant += one * ga.norm_squared();
-    *constant += one * gb.norm_squared();
+    *constant += ga.norm_squared();
+    *constant += gb.norm_squared();
 }
 
 /// `S_{i+1} = A S_i + B E_i` on the columns that can be non-zero: `S_i` lives in columns
