@@ -163,6 +163,27 @@ fn polish_scratch<'b, T: RealField + Copy>(
 }
 
 #[cfg(feature = "active-set")]
+/// Runs `f` on the iterate `(x, z, s)` and the [`polish_scratch`] carved from the rest of
+/// `vec` and `kkt` (the iterate is lent out while the scratch borrows its neighbours).
+fn with_polish_scratch<T: RealField + Copy, R>(
+    dims: Dims,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut DenseKkt<'_, T>,
+    f: impl FnOnce(&mut [T], &mut [T], &mut [T], &mut polish::PolishScratch<'_, T>) -> R,
+) -> R {
+    let (x, z, s) = (
+        core::mem::take(&mut vec.x),
+        core::mem::take(&mut vec.z),
+        core::mem::take(&mut vec.s),
+    );
+    let out = f(x, z, s, &mut polish_scratch(dims, vec, kkt));
+    vec.x = x;
+    vec.z = z;
+    vec.s = s;
+    out
+}
+
+#[cfg(feature = "active-set")]
 /// Whether a point with KKT error `e` meets the stopping tolerances (`reduced`: all `t`).
 fn meets_tolerances<T: RealField + Copy>(
     settings: &Settings<T>,
@@ -196,19 +217,9 @@ fn active_set_first<T: RealField + Copy>(
     }
     let (bc_norm, q_norm) = (norm_inf(vec.bc), norm_inf(con.q));
     let accept = |e: &polish::KktError<T>| meets_tolerances(settings, None, e, bc_norm, q_norm);
-    let (x, z, s) = (
-        core::mem::take(&mut vec.x),
-        core::mem::take(&mut vec.z),
-        core::mem::take(&mut vec.s),
-    );
-    let found = {
-        let mut sc = polish_scratch(con.dims, vec, kkt);
-        polish::active_set_solve(p, con, settings, x, z, s, &mut sc, accept)
-    };
-    vec.x = x;
-    vec.z = z;
-    vec.s = s;
-    let e = found?;
+    let e = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
+        polish::active_set_solve(p, con, settings, x, z, s, sc, accept)
+    })?;
     Some(Info {
         status: Status::Solved,
         iterations: 0,
@@ -237,20 +248,11 @@ fn polish_solution<T: RealField + Copy>(
     settings: &Settings<T>,
     info: &mut Info<T>,
 ) {
-    let (x, z, s) = (
-        core::mem::take(&mut vec.x),
-        core::mem::take(&mut vec.z),
-        core::mem::take(&mut vec.s),
-    );
-    let (after, bc_norm, q_norm) = {
-        let mut sc = polish_scratch(con.dims, vec, kkt);
+    let (after, bc_norm, q_norm) = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
         let before = polish::kkt_error(p, con, sc.bc, x, z, sc.s, sc.err_x);
-        let after = polish::polish(p, con, settings, x, z, s, before, &mut sc);
+        let after = polish::polish(p, con, settings, x, z, s, before, sc);
         (after, norm_inf(sc.bc), norm_inf(con.q))
-    };
-    vec.x = x;
-    vec.z = z;
-    vec.s = s;
+    });
     let Some(after) = after else {
         return;
     };
