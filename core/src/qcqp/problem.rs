@@ -91,13 +91,19 @@ fn check_len<T>(field: &'static str, v: &[T], expected: usize) -> Result<(), Dat
 }
 
 fn check_finite<T: RealField + Copy>(field: &'static str, v: &[T]) -> Result<(), DataError> {
-    if all_finite(v) {
-        return Ok(());
-    }
-    match v.iter().position(|x| !x.is_finite()) {
+    match first_non_finite(v) {
         None => Ok(()),
         Some(index) => Err(DataError::NonFinite { field, index }),
     }
+}
+
+/// The index of the first non-finite entry of `v`: [`all_finite`] decides the common case,
+/// the scan runs only to name the entry.
+fn first_non_finite<T: RealField + Copy>(v: &[T]) -> Option<usize> {
+    if all_finite(v) {
+        return None;
+    }
+    v.iter().position(|x| !x.is_finite())
 }
 
 /// Whether every entry of `v` is finite, without a branch per entry: `0 · x` is 0 for a
@@ -134,14 +140,11 @@ impl<'a, T: RealField + Copy> ProblemRef<'a, T> {
         check_len("quad_r", self.quad_r, d.n_quad)?;
         // Only the upper triangle of P is read (a bad entry below it is not an error).
         for i in 0..d.n {
-            let row = &self.p[i * d.n + i..(i + 1) * d.n];
-            if !all_finite(row) {
-                if let Some(j) = row.iter().position(|x| !x.is_finite()) {
-                    return Err(DataError::NonFinite {
-                        field: "P",
-                        index: i * d.n + i + j,
-                    });
-                }
+            if let Some(j) = first_non_finite(&self.p[i * d.n + i..(i + 1) * d.n]) {
+                return Err(DataError::NonFinite {
+                    field: "P",
+                    index: i * d.n + i + j,
+                });
             }
         }
         check_finite("q", self.q)?;
