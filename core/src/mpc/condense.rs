@@ -21,7 +21,9 @@ mod kernels;
 use super::stage::{CostBlock, Stage};
 use crate::linearise::{TaskGeometry, TaskRow, TerminalLinearisation};
 use crate::real::{fill, lit, sqrt, Real};
-use kernels::{add_cost_block, add_cost_block_pair, propagate_sensitivity, BlockColumns};
+use kernels::{
+    add_cost_block, add_cost_block_pair, left_mul_columns, propagate_sensitivity, BlockColumns,
+};
 use nalgebra::{SMatrix, SVector};
 
 /// Why the horizon QCQP could not be assembled.
@@ -272,20 +274,20 @@ impl<
         const NP: usize,
     > Horizon<T, NQ, NX, NV, NE, NT, NC, NP>
 {
+    /// Where stage `k` sits in the ring (`None` for `k ≥ NP`).
+    fn ring_index(&self, k: usize) -> Option<usize> {
+        (k < NP).then(|| (self.first + k) % NP)
+    }
+
     /// Stage `k` of the horizon (`None` for `k ≥ NP`).
     pub fn stage(&self, k: usize) -> Option<&Stage<T, NX, NV, NE, NT, NC>> {
-        if k >= NP {
-            return None;
-        }
-        self.stages.get((self.first + k) % NP)
+        self.stages.get(self.ring_index(k)?)
     }
 
     /// Stage `k`, mutable (`None` for `k ≥ NP`).
     pub fn stage_mut(&mut self, k: usize) -> Option<&mut Stage<T, NX, NV, NE, NT, NC>> {
-        if k >= NP {
-            return None;
-        }
-        self.stages.get_mut((self.first + k) % NP)
+        let at = self.ring_index(k)?;
+        self.stages.get_mut(at)
     }
 
     /// The stages in horizon order.
@@ -541,19 +543,7 @@ fn add_hierarchy<
     }
     // G = J S^q (NT × NZ), a = r − J σ^q; S_i (so G) is zero past its first `columns`.
     let columns = columns.min(NZ);
-    // Column by column with the task rows innermost (contiguous, so it vectorises); each
-    // entry still sums over j in order from 0.
-    for c in 0..columns {
-        for r in 0..NT {
-            ws.geometry_rows[(r, c)] = lit(0.0);
-        }
-        for j in 0..NQ {
-            let s = ws.sens[(j, c)];
-            for r in 0..NT {
-                ws.geometry_rows[(r, c)] += geo.jacobian[(r, j)] * s;
-            }
-        }
-    }
+    left_mul_columns(&geo.jacobian, &ws.sens, columns, &mut ws.geometry_rows);
     let depends = (0..columns).any(|c| (0..NT).any(|r| ws.geometry_rows[(r, c)] != lit(0.0)));
     if !depends {
         return Ok(());

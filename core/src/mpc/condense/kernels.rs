@@ -216,14 +216,32 @@ fn state_rows<T: Real, const R: usize, const NX: usize, const NV: usize, const N
     states: usize,
     rows: &mut SMatrix<T, R, NZ>,
 ) {
-    for c in 0..states.min(NZ) {
+    left_mul_columns(&block.dx, sens, states, rows);
+}
+
+/// `out[:, c] = M S[..K, c]` for the columns `c < columns` (the first `K ≤ NX` rows of `S`:
+/// all of them for a cost block's `C_x`, the positions for a task Jacobian). Column by column
+/// with the rows of `M` innermost, so it vectorises; each entry sums over `k` in order from 0.
+pub(super) fn left_mul_columns<
+    T: Real,
+    const R: usize,
+    const K: usize,
+    const NX: usize,
+    const NZ: usize,
+>(
+    m: &SMatrix<T, R, K>,
+    sens: &SMatrix<T, NX, NZ>,
+    columns: usize,
+    out: &mut SMatrix<T, R, NZ>,
+) {
+    for c in 0..columns.min(NZ) {
         for r in 0..R {
-            rows[(r, c)] = lit(0.0);
+            out[(r, c)] = lit(0.0);
         }
-        for k in 0..NX {
+        for k in 0..K.min(NX) {
             let s = sens[(k, c)];
             for r in 0..R {
-                rows[(r, c)] += block.dx[(r, k)] * s;
+                out[(r, c)] += m[(r, k)] * s;
             }
         }
     }
