@@ -47,6 +47,7 @@ fn compare<const NG: usize>(
         &lin.tasks,
         &mpc.horizon,
         point,
+        None,
         &mut ws,
         &mut qcqp,
     )

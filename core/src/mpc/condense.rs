@@ -6,6 +6,12 @@
 //! `S_{i+1} = A_i S_i + B_i E_i`, `σ_{i+1} = A_i σ_i + d_i` (`E_i` selects block `i`), the
 //! condensed form of (22)–(23). One `NX × NZ` sensitivity is kept at a time.
 //!
+//! The work splits by what it depends on. The matrices (`P`'s stage part, the hierarchy rows
+//! `J S^q`, the equality and velocity rows) depend only on the stages, so a re-plan condenses
+//! only the stages that are new and moves the rest ([`CondenseWorkspace`]). The vectors depend
+//! on `δx_0`: the offsets `σ_i` run forward, and `q = Σ_i S_iᵀ h_i` runs backward as an
+//! adjoint recursion that needs no `S_i` ([`gradient`]).
+//!
 //! The hierarchy (24) between consecutive priority levels `k ≫ k+1` at state `i` is made
 //! convex (DESIGN §3 item 3): with `e_k ≈ a_k − G_k δV` (`a_k = r_k − J_k σ_i^q`,
 //! `G_k = J_k S_i^q`, `r_k = x^d_k − f_k(q^d_i)` the nominal's residual), the concave
@@ -16,15 +22,20 @@
 //! `½ zᵀ L Lᵀ z` with `L = √2 G_kᵀ` (rank = rows of task `k`). States whose `δq` does not
 //! depend on `δV` (`δq_1` under explicit Euler) carry no constraint.
 
+mod gradient;
 mod kernels;
+mod workspace;
 
 use super::stage::{CostBlock, Stage};
 use crate::linearise::{TaskGeometry, TaskRow, TerminalLinearisation};
 use crate::real::{fill, lit, sqrt, Real};
+use gradient::{adjoint_step, block_gradient};
 use kernels::{
-    add_cost_block, add_cost_block_pair, left_mul_columns, propagate_sensitivity, BlockColumns,
+    add_block_hessian, add_block_hessian_pair, left_mul_columns, propagate_sensitivity,
+    BlockColumns,
 };
 use nalgebra::{SMatrix, SVector};
+pub use workspace::CondenseWorkspace;
 
 /// Why the horizon QCQP could not be assembled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -185,52 +196,6 @@ impl<
     }
 }
 
-/// Buffers of the condenser (one sensitivity at a time, no large stack temporaries).
-#[derive(Clone, Debug, PartialEq)]
-pub struct CondenseWorkspace<T, const NX: usize, const NZ: usize, const NT: usize, const NC: usize>
-{
-    sens: SMatrix<T, NX, NZ>,
-    sens_next: SMatrix<T, NX, NZ>,
-    offset: SVector<T, NX>,
-    offset_next: SVector<T, NX>,
-    task_rows: SMatrix<T, NT, NZ>,
-    force_rows: SMatrix<T, NC, NZ>,
-    geometry_rows: SMatrix<T, NT, NZ>,
-}
-
-impl<T: Real, const NX: usize, const NZ: usize, const NT: usize, const NC: usize>
-    CondenseWorkspace<T, NX, NZ, NT, NC>
-{
-    /// Zeroed buffers.
-    pub fn new() -> Self {
-        Self {
-            sens: SMatrix::zeros(),
-            sens_next: SMatrix::zeros(),
-            offset: SVector::zeros(),
-            offset_next: SVector::zeros(),
-            task_rows: SMatrix::zeros(),
-            force_rows: SMatrix::zeros(),
-            geometry_rows: SMatrix::zeros(),
-        }
-    }
-
-    /// Predicted state deviation after the last `condense` for input `z`: only valid for the
-    /// terminal state (the workspace keeps the last sensitivity).
-    pub fn terminal_state(&self, z: &SVector<T, NZ>) -> SVector<T, NX> {
-        let mut x = self.offset;
-        x.gemv(lit(1.0), &self.sens, z, lit(1.0));
-        x
-    }
-}
-
-impl<T: Real, const NX: usize, const NZ: usize, const NT: usize, const NC: usize> Default
-    for CondenseWorkspace<T, NX, NZ, NT, NC>
-{
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 /// The horizon's data in stage form: what [`condense`] reads.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Horizon<
@@ -323,6 +288,13 @@ impl<
 /// Builds the condensed QCQP of `horizon` (see the module docs). `point` is the
 /// linearisation point `z̄` of the concave part of the hierarchy (the shifted previous
 /// solution, or zero for the nominal).
+///
+/// `shifted = Some(s)` says that `horizon` is the one of the last successful call on `ws`
+/// advanced by `s` stages: its first `NP − s` stages and the geometry of states
+/// `1 … NP − s − 1` are unchanged (the initial deviation, bounds and nominal velocities may
+/// differ). Then only the `s` new stages are condensed (see [`CondenseWorkspace`]); the
+/// result is the same. `None` condenses every stage.
+#[allow(clippy::too_many_arguments)]
 pub fn condense<
     T: Real,
     const NQ: usize,
@@ -343,7 +315,8 @@ pub fn condense<
     tasks: &[TaskRow<T>; NT],
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     point: &SVector<T, NZ>,
-    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC>,
+    shifted: Option<usize>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<(), CondenseError> {
     if NZ != NP * NV + 1 || NEQ != NP * NE || NX != 2 * NQ || NQL != NH * NRH || NP == 0 {
@@ -357,63 +330,74 @@ pub fn condense<
     if NG != velocity_rows {
         return Err(CondenseError::Dimensions);
     }
-    let slack = NP * NV;
-    fill(&mut out.p, lit(0.0));
-    fill(&mut out.q, lit(0.0));
-    out.cost_constant = lit(0.0);
-    fill(&mut out.a_t, lit(0.0));
-    fill(&mut out.b, lit(0.0));
-    fill(&mut out.quad_l, lit(0.0));
-    fill(&mut out.quad_q, lit(0.0));
-    fill(&mut out.quad_r, lit(0.0));
-    out.active_hierarchy = 0;
-    fill(&mut ws.sens, lit(0.0));
-    fill(&mut ws.sens_next, lit(0.0));
-    ws.offset = horizon.initial_deviation;
+    let kept = ws.keep_shifted(shifted, NV, NE, NQ);
+    condense_matrices(horizon, kept, ws);
+    out.p.copy_from(&ws.stage_hessian);
+    out.a_t.copy_from(&ws.equality_rows);
+    out.g_t.copy_from(&ws.velocity_rows);
+    condense_vectors(settings, tasks, horizon, point, ws, out)?;
+    ws.valid = true;
+    Ok(())
+}
 
-    for (i, stage) in horizon.stages().enumerate() {
+/// The state-independent part (see [`CondenseWorkspace`]) of stages `kept..NP` into `ws`,
+/// which holds that of the stages before; afterwards `ws.sens = S_NP`.
+fn condense_matrices<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NV: usize,
+    const NE: usize,
+    const NT: usize,
+    const NC: usize,
+    const NP: usize,
+    const NZ: usize,
+    const NEQ: usize,
+    const NG: usize,
+>(
+    horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    kept: usize,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+) {
+    for (i, stage) in horizon.stages().enumerate().skip(kept) {
         let column = i * NV;
-        // Hierarchy at state i (geometry index i − 1), for i ≥ 1.
+        // Hierarchy rows of state i (its geometry may be new even where S_i is not).
         if i >= 1 {
-            if let Some(geo) = horizon.geometry.get(i - 1) {
-                add_hierarchy(settings, tasks, geo, ws, point, i, column, out)?;
-            }
+            hierarchy_rows(horizon, i, &ws.sens, column, &mut ws.hierarchy_rows);
         }
-        // Equalities of stage i: E_x (S δV + σ) + E_v δv_i + e = 0.
+        // Equalities of stage i: the z part of E_x S δV + E_v δv_i.
         for r in 0..NE {
             let row = i * NE + r;
-            let mut rhs = -stage.eq_value[r];
-            for k in 0..NX {
-                rhs -= stage.eq_dx[(r, k)] * ws.offset[k];
-            }
-            for c in 0..column {
-                let mut v = lit::<T>(0.0);
-                for k in 0..NX {
-                    v += stage.eq_dx[(r, k)] * ws.sens[(k, c)];
+            for c in 0..NZ {
+                let v = if c < column {
+                    let mut v = lit::<T>(0.0);
+                    for k in 0..NX {
+                        v += stage.eq_dx[(r, k)] * ws.sens[(k, c)];
+                    }
+                    v
+                } else if c < column + NV {
+                    stage.eq_dv[(r, c - column)]
+                } else {
+                    lit(0.0)
+                };
+                if let Some(entry) = ws.equality_rows.get_mut((c, row)) {
+                    *entry = v;
                 }
-                out.a_t[(c, row)] = v;
             }
-            for c in 0..NV {
-                out.a_t[(column + c, row)] = stage.eq_dv[(r, c)];
-            }
-            out.b[row] = rhs;
         }
         // S_i is non-zero only in the columns of the inputs before it.
         let columns = BlockColumns {
             state_columns: column,
             input_column: Some(column),
         };
-        add_cost_block_pair(
+        add_block_hessian_pair(
             (&stage.task, &mut ws.task_rows),
             (&stage.force, &mut ws.force_rows),
             &ws.sens,
-            &ws.offset,
             columns,
-            &mut out.p,
-            &mut out.q,
-            &mut out.cost_constant,
+            &mut ws.stage_hessian,
         );
-        // Propagate: S ← A S + B E_i, σ ← A σ + d.
+        // Propagate: S ← A S + B E_i.
         propagate_sensitivity(
             &stage.a,
             &stage.b,
@@ -423,42 +407,150 @@ pub fn condense<
             column,
         );
         core::mem::swap(&mut ws.sens, &mut ws.sens_next);
-        ws.offset_next = stage.d;
-        ws.offset_next
-            .gemv(lit(1.0), &stage.a, &ws.offset, lit(1.0));
-        core::mem::swap(&mut ws.offset, &mut ws.offset_next);
+        // Velocity rows of state i + 1: ±S^v.
+        if NG > 0 {
+            for j in 0..NQ {
+                let up = 2 * (i * NQ + j);
+                if up + 1 < NG {
+                    for c in 0..NZ {
+                        let s = ws.sens[(NQ + j, c)];
+                        ws.velocity_rows[(c, up)] = s;
+                        ws.velocity_rows[(c, up + 1)] = -s;
+                    }
+                }
+            }
+        }
+    }
+    hierarchy_rows(horizon, NP, &ws.sens, NP * NV, &mut ws.hierarchy_rows);
+}
+
+/// `G = J S^q` of state `state` (geometry index `state − 1`); `S` is zero past `columns`.
+fn hierarchy_rows<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NV: usize,
+    const NE: usize,
+    const NT: usize,
+    const NC: usize,
+    const NP: usize,
+    const NZ: usize,
+>(
+    horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    state: usize,
+    sens: &SMatrix<T, NX, NZ>,
+    columns: usize,
+    rows: &mut [SMatrix<T, NT, NZ>; NP],
+) {
+    let (Some(geo), Some(out)) = (
+        horizon.geometry.get(state.wrapping_sub(1)),
+        rows.get_mut(state.wrapping_sub(1)),
+    ) else {
+        return;
+    };
+    let columns = columns.min(NZ);
+    left_mul_columns(&geo.jacobian, sens, columns, out);
+    for c in columns..NZ {
+        for r in 0..NT {
+            out[(r, c)] = lit(0.0);
+        }
+    }
+}
+
+/// The state-dependent part: offsets `σ_i`, `q`, the constant, the right-hand sides, the
+/// hierarchy constraints at `point`, the bounds; then the terminal cost, regularisation and
+/// slack. `out.p` holds the stage Hessians, `ws.sens = S_NP`.
+fn condense_vectors<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NV: usize,
+    const NE: usize,
+    const NT: usize,
+    const NC: usize,
+    const NP: usize,
+    const NZ: usize,
+    const NEQ: usize,
+    const NG: usize,
+    const NH: usize,
+    const NRH: usize,
+    const NQL: usize,
+>(
+    settings: &CondenseSettings<T>,
+    tasks: &[TaskRow<T>; NT],
+    horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    point: &SVector<T, NZ>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+    out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
+) -> Result<(), CondenseError> {
+    let slack = NP * NV;
+    fill(&mut out.q, lit(0.0));
+    out.cost_constant = lit(0.0);
+    fill(&mut out.quad_l, lit(0.0));
+    fill(&mut out.quad_q, lit(0.0));
+    fill(&mut out.quad_r, lit(0.0));
+    out.active_hierarchy = 0;
+    // Forward: σ_{i+1} = A σ_i + d, with what reads σ.
+    let mut offset = horizon.initial_deviation;
+    for (i, stage) in horizon.stages().enumerate() {
+        if i >= 1 {
+            add_hierarchy(
+                settings,
+                tasks,
+                horizon,
+                &ws.hierarchy_rows,
+                &offset,
+                point,
+                i,
+                out,
+            )?;
+        }
+        for r in 0..NE {
+            let mut rhs = -stage.eq_value[r];
+            for k in 0..NX {
+                rhs -= stage.eq_dx[(r, k)] * offset[k];
+            }
+            if let Some(b) = out.b.get_mut(i * NE + r) {
+                *b = rhs;
+            }
+        }
+        if let Some(o) = ws.offsets.get_mut(i) {
+            *o = offset;
+        }
+        let mut next = stage.d;
+        next.gemv(lit(1.0), &stage.a, &offset, lit(1.0));
+        offset = next;
         // Velocity limits on state i + 1: |q̇^d + S^v z + σ^v| ≤ v_max.
         if let (Some(limit), Some(nominal)) =
             (settings.velocity_limit, horizon.nominal_velocity.get(i))
         {
             for j in 0..NQ {
                 let up = 2 * (i * NQ + j);
-                let base = nominal[j] + ws.offset[NQ + j];
-                for c in 0..NZ {
-                    let s = ws.sens[(NQ + j, c)];
-                    out.g_t[(c, up)] = s;
-                    out.g_t[(c, up + 1)] = -s;
+                let base = nominal[j] + offset[NQ + j];
+                if up + 1 < NG {
+                    out.h[up] = limit - base;
+                    out.h[up + 1] = limit + base;
                 }
-                out.h[up] = limit - base;
-                out.h[up + 1] = limit + base;
             }
         }
         for c in 0..NV {
-            out.lower[column + c] = horizon.input_lower[i][c];
-            out.upper[column + c] = horizon.input_upper[i][c];
+            out.lower[i * NV + c] = horizon.input_lower[i][c];
+            out.upper[i * NV + c] = horizon.input_upper[i][c];
         }
     }
-    // Terminal state NP: hierarchy and terminal cost.
+    ws.offset = offset;
     add_hierarchy(
         settings,
         tasks,
-        &horizon.geometry[NP - 1],
-        ws,
+        horizon,
+        &ws.hierarchy_rows,
+        &offset,
         point,
         NP,
-        slack,
         out,
     )?;
+
+    // Terminal cost on state NP, then backward over the stages: q = Σ_i S_iᵀ h_i + inputs.
     let mut term = CostBlock::<T, NT, NX, 1>::zeros();
     term.value = horizon.terminal.value;
     term.dx = horizon.terminal.dx;
@@ -468,18 +560,32 @@ pub fn condense<
         .cholesky()
         .ok_or(CondenseError::WeightNotPositiveDefinite)?
         .l();
-    add_cost_block(
+    let terminal = block_gradient(&term, &offset, settings.terminal_weight);
+    let mut constant = terminal.constant;
+    let mut adjoint = terminal.state;
+    for i in (0..NP).rev() {
+        let (Some(stage), Some(sigma)) = (horizon.stage(i), ws.offsets.get(i)) else {
+            continue;
+        };
+        let task = block_gradient(&stage.task, sigma, lit(1.0));
+        let force = block_gradient(&stage.force, sigma, lit(1.0));
+        let h = task.state + force.state;
+        let input = adjoint_step(&stage.a, &stage.b, &h, &mut adjoint);
+        for c in 0..NV {
+            out.q[i * NV + c] = input[c] + task.input[c] + force.input[c];
+        }
+        constant += task.constant + force.constant;
+    }
+    out.cost_constant = constant;
+    add_block_hessian(
         &term,
         &ws.sens,
-        &ws.offset,
         BlockColumns {
             state_columns: slack,
             input_column: None,
         },
         &mut ws.task_rows,
         &mut out.p,
-        &mut out.q,
-        &mut out.cost_constant,
         settings.terminal_weight,
     );
 
@@ -515,13 +621,18 @@ pub fn infinity<T: Real>() -> T {
     lit::<T>(1.0) / lit::<T>(0.0)
 }
 
+/// The hierarchy constraints of state `state` from its rows `G = J S^q` (cached) and offset
+/// `σ` (see the module docs).
 #[allow(clippy::too_many_arguments)]
 fn add_hierarchy<
     T: Real,
     const NQ: usize,
     const NX: usize,
+    const NV: usize,
+    const NE: usize,
     const NT: usize,
     const NC: usize,
+    const NP: usize,
     const NZ: usize,
     const NEQ: usize,
     const NG: usize,
@@ -531,34 +642,40 @@ fn add_hierarchy<
 >(
     settings: &CondenseSettings<T>,
     tasks: &[TaskRow<T>; NT],
-    geo: &TaskGeometry<T, NT, NQ>,
-    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC>,
+    horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    rows: &[SMatrix<T, NT, NZ>; NP],
+    offset: &SVector<T, NX>,
     point: &SVector<T, NZ>,
     state: usize,
-    columns: usize,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<(), CondenseError> {
     if matches!(settings.hierarchy, HierarchyMode::Off) {
         return Ok(());
     }
-    // G = J S^q (NT × NZ), a = r − J σ^q; S_i (so G) is zero past its first `columns`.
-    let columns = columns.min(NZ);
-    left_mul_columns(&geo.jacobian, &ws.sens, columns, &mut ws.geometry_rows);
-    let depends = (0..columns).any(|c| (0..NT).any(|r| ws.geometry_rows[(r, c)] != lit(0.0)));
+    let (Some(geo), Some(g)) = (
+        horizon.geometry.get(state.wrapping_sub(1)),
+        rows.get(state.wrapping_sub(1)),
+    ) else {
+        return Ok(());
+    };
+    // S_i (so G) is zero past the inputs before state i.
+    let columns = (state * NV).min(NZ);
+    let depends = (0..columns).any(|c| (0..NT).any(|r| g[(r, c)] != lit(0.0)));
     if !depends {
         return Ok(());
     }
+    // a = r − J σ^q
     let mut a = geo.residual;
     for r in 0..NT {
         for j in 0..NQ {
-            a[r] -= geo.jacobian[(r, j)] * ws.offset[j];
+            a[r] -= geo.jacobian[(r, j)] * offset[j];
         }
     }
     // ē = a − G z̄
     let mut e_bar = a;
     for r in 0..NT {
         for c in 0..columns {
-            e_bar[r] -= ws.geometry_rows[(r, c)] * point[c];
+            e_bar[r] -= g[(r, c)] * point[c];
         }
     }
     let levels = tasks.iter().map(|t| t.level).max().unwrap_or(0);
@@ -578,9 +695,9 @@ fn add_hierarchy<
                     return Err(CondenseError::HierarchyCapacity);
                 }
                 for col in 0..columns {
-                    let g = ws.geometry_rows[(r, col)];
-                    out.quad_l[(col, index * NRH + rank)] = root_two * g;
-                    out.quad_q[(col, index)] -= two * a[r] * g;
+                    let gr = g[(r, col)];
+                    out.quad_l[(col, index * NRH + rank)] = root_two * gr;
+                    out.quad_q[(col, index)] -= two * a[r] * gr;
                 }
                 constant += a[r] * a[r];
                 rank += 1;
@@ -588,9 +705,9 @@ fn add_hierarchy<
                 // −‖ē_r‖² + 2 ē_r G_r (z − z̄)
                 let mut g_dot_point = lit::<T>(0.0);
                 for col in 0..columns {
-                    let g = ws.geometry_rows[(r, col)];
-                    out.quad_q[(col, index)] += two * e_bar[r] * g;
-                    g_dot_point += g * point[col];
+                    let gr = g[(r, col)];
+                    out.quad_q[(col, index)] += two * e_bar[r] * gr;
+                    g_dot_point += gr * point[col];
                 }
                 constant -= e_bar[r] * e_bar[r] + two * e_bar[r] * g_dot_point;
             }

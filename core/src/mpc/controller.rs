@@ -184,7 +184,7 @@ pub struct Mpc<
     /// The last plan's solution `z*`.
     pub solution: SVector<T, NZ>,
     warm: SVector<T, NZ>,
-    condense_ws: CondenseWorkspace<T, NX, NZ, NT, NC>,
+    condense_ws: CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
     stage_lin: StageLinearisation<T, NQ, NX, NU, NC, NT>,
     current: NominalPoint<T, NX, NU, NT>,
     next: NominalPoint<T, NX, NU, NT>,
@@ -486,6 +486,7 @@ impl<
         let same_model = self.cache_valid
             && self.cache_settings.linearisation == self.settings.linearisation
             && self.cache_settings.force_weight == self.settings.force_weight;
+        let mut shifted = None;
         let first_new = if same_model && index >= self.cache_start && index - self.cache_start < NP
         {
             let shift = index - self.cache_start;
@@ -497,6 +498,7 @@ impl<
             self.horizon.nominal_velocity.copy_within(shift.., 0);
             self.nominal_torque.copy_within(shift.., 0);
             self.nominal_states.copy_within(shift.., 0);
+            shifted = Some(shift);
             if shift == 0 {
                 NP
             } else {
@@ -593,6 +595,7 @@ impl<
             &lin.tasks,
             &self.horizon,
             &self.warm,
+            shifted,
             &mut self.condense_ws,
             &mut self.qcqp,
         )?;

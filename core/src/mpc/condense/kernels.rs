@@ -93,37 +93,6 @@ fn add_gram_pair<T: Real, const RA: usize, const RB: usize, const NZ: usize>(
     }
 }
 
-/// `q[c] += f · rows[:, c] · g` for `c` in `from..to`.
-fn add_linear<T: Real, const R: usize, const NZ: usize>(
-    q: &mut SVector<T, NZ>,
-    rows: &SMatrix<T, R, NZ>,
-    g: &SVector<T, R>,
-    from: usize,
-    to: usize,
-    f: T,
-) {
-    for c in from..to.min(NZ) {
-        let mut v = lit::<T>(0.0);
-        for r in 0..R {
-            v += rows[(r, c)] * g[r];
-        }
-        q[c] += f * v;
-    }
-}
-
-/// `Lᵀ v`.
-fn scaled<T: Real, const R: usize>(factor: &SMatrix<T, R, R>, v: &SVector<T, R>) -> SVector<T, R> {
-    let mut out = SVector::<T, R>::zeros();
-    for r in 0..R {
-        let mut s = lit::<T>(0.0);
-        for k in r..R {
-            s += factor[(k, r)] * v[k];
-        }
-        out[r] = s;
-    }
-    out
-}
-
 /// Where a cost block's residual depends on `z`: the first `state_columns` columns through
 /// the state, and `NV` columns from `input_column` through the stage's own input (if any).
 #[derive(Clone, Copy)]
@@ -134,11 +103,10 @@ pub(super) struct BlockColumns {
     pub input_column: Option<usize>,
 }
 
-/// Adds `scale · ‖Lᵀ (C_x (S z + σ) + C_v δv + c)‖²` (or, with the cross term dropped,
-/// `scale · (‖Lᵀ(C_x δx + c)‖² + ‖Lᵀ C_v δv‖² + 2 cᵀ W C_v δv)`) to `½ zᵀ P z + qᵀ z +
-/// constant`, lower triangle of `P` only. `rows` is scratch.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn add_cost_block<
+/// Adds the Hessian of `scale · ‖Lᵀ (C_x (S z + σ) + C_v δv + c)‖²` (or, with the cross term
+/// dropped, of `scale · (‖Lᵀ(C_x δx + c)‖² + ‖Lᵀ C_v δv‖²)`) to `½ zᵀ P z`, lower triangle of
+/// `P` only. `rows` is scratch. The linear and constant terms are [`super::gradient`]'s.
+pub(super) fn add_block_hessian<
     T: Real,
     const R: usize,
     const NX: usize,
@@ -147,41 +115,31 @@ pub(super) fn add_cost_block<
 >(
     block: &CostBlock<T, R, NX, NV>,
     sens: &SMatrix<T, NX, NZ>,
-    offset: &SVector<T, NX>,
     columns: BlockColumns,
     rows: &mut SMatrix<T, R, NZ>,
     p: &mut SMatrix<T, NZ, NZ>,
-    q: &mut SVector<T, NZ>,
-    constant: &mut T,
     scale: T,
 ) {
     let two = lit::<T>(2.0) * scale;
     let factor = &block.weight_factor;
     let states = columns.state_columns.min(NZ);
-    let g_scaled = scaled_offset(block, offset);
     match columns.input_column {
         Some(first) if !block.drop_cross_term => {
             contiguous_rows(block, sens, states, first, rows);
-            let end = first + NV;
-            add_gram(p, rows, 0, end, two);
-            add_linear(q, rows, &g_scaled, 0, end, two);
+            add_gram(p, rows, 0, first + NV, two);
         }
         input => {
             // The state part; with the cross term dropped, the input part on its own after it.
             state_rows(block, sens, states, rows);
             scale_columns(factor, rows, 0, states);
             add_gram(p, rows, 0, states, two);
-            add_linear(q, rows, &g_scaled, 0, states, two);
             if let Some(first) = input {
                 input_rows(block, first, rows);
                 scale_columns(factor, rows, first, first + NV);
                 add_gram(p, rows, first, first + NV, two);
-                let c_scaled = scaled(factor, &block.value);
-                add_linear(q, rows, &c_scaled, first, first + NV, two);
             }
         }
     }
-    *constant += scale * g_scaled.norm_squared();
 }
 
 /// `rows[:, first..first + NV] = C_v` (columns past `NZ` are skipped).
@@ -197,16 +155,6 @@ fn input_rows<T: Real, const R: usize, const NX: usize, const NV: usize, const N
             }
         }
     }
-}
-
-/// `g = Lᵀ (C_x σ + c)`: the block's scaled residual at `δV = 0`.
-fn scaled_offset<T: Real, const R: usize, const NX: usize, const NV: usize>(
-    block: &CostBlock<T, R, NX, NV>,
-    offset: &SVector<T, NX>,
-) -> SVector<T, R> {
-    let mut g = block.value;
-    g.gemv(lit(1.0), &block.dx, offset, lit(1.0));
-    scaled(&block.weight_factor, &g)
 }
 
 /// `rows = C_x S` on the state columns `0..states`.
@@ -317,11 +265,10 @@ fn state_rows_pair<
     }
 }
 
-/// [`add_cost_block`] of `first` then of `second` (same columns, scale 1): the same result,
+/// [`add_block_hessian`] of `first` then of `second` (same columns, scale 1): the same result,
 /// bit for bit, with their Gram products in one sweep over `P` when both are exact squares
 /// with an input (the stage's task and force blocks).
-#[allow(clippy::too_many_arguments)]
-pub(super) fn add_cost_block_pair<
+pub(super) fn add_block_hessian_pair<
     T: Real,
     const RA: usize,
     const RB: usize,
@@ -332,34 +279,24 @@ pub(super) fn add_cost_block_pair<
     first: (&CostBlock<T, RA, NX, NV>, &mut SMatrix<T, RA, NZ>),
     second: (&CostBlock<T, RB, NX, NV>, &mut SMatrix<T, RB, NZ>),
     sens: &SMatrix<T, NX, NZ>,
-    offset: &SVector<T, NX>,
     columns: BlockColumns,
     p: &mut SMatrix<T, NZ, NZ>,
-    q: &mut SVector<T, NZ>,
-    constant: &mut T,
 ) {
     let ((a, rows_a), (b, rows_b)) = (first, second);
     let one = lit::<T>(1.0);
-    let two = lit::<T>(2.0);
     let input = match columns.input_column {
         Some(input) if !a.drop_cross_term && !b.drop_cross_term => input,
         _ => {
-            add_cost_block(a, sens, offset, columns, rows_a, p, q, constant, one);
-            add_cost_block(b, sens, offset, columns, rows_b, p, q, constant, one);
+            add_block_hessian(a, sens, columns, rows_a, p, one);
+            add_block_hessian(b, sens, columns, rows_b, p, one);
             return;
         }
     };
     let states = columns.state_columns.min(NZ);
-    let (ga, gb) = (scaled_offset(a, offset), scaled_offset(b, offset));
     state_rows_pair(a, b, sens, states, rows_a, rows_b);
     finish_contiguous_rows(a, states, input, rows_a);
     finish_contiguous_rows(b, states, input, rows_b);
-    let end = input + NV;
-    add_gram_pair(p, rows_a, rows_b, end, two);
-    add_linear(q, rows_a, &ga, 0, end, two);
-    add_linear(q, rows_b, &gb, 0, end, two);
-    *constant += ga.norm_squared();
-    *constant += gb.norm_squared();
+    add_gram_pair(p, rows_a, rows_b, input + NV, lit(2.0));
 }
 
 /// `S_{i+1} = A S_i + B E_i` on the columns that can be non-zero: `S_i` lives in columns

@@ -1,0 +1,173 @@
+//! The condenser's buffers, and what it keeps from one re-plan to the next.
+//!
+//! The matrices of the condensed QCQP (the stage part of `P`, the hierarchy rows `J S^q`, the
+//! equality and velocity-limit rows) depend only on the stages, not on the initial state. A
+//! re-plan `s` samples later keeps the first `N_p − s` stages, so these matrices are the
+//! previous ones moved up and left by `s` stages: state `i` of the new plan is state `i + s` of
+//! the old one, and the inputs that dropped out were its first `s·NV` columns. Only the `s`
+//! new stages are condensed. The result is the same, bit for bit, as condensing every stage:
+//! each kept entry is the same sum of the same products in the same order.
+
+use crate::real::{fill, lit, Real};
+use nalgebra::{SMatrix, SVector};
+
+/// Buffers of the condenser and the cache of the last horizon's matrices (caller-owned: no
+/// large stack temporaries).
+///
+/// Const parameters as [`super::condense`]'s; `NP` stages, `NEQ` equality and `NG` general rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CondenseWorkspace<
+    T,
+    const NX: usize,
+    const NZ: usize,
+    const NT: usize,
+    const NC: usize,
+    const NP: usize,
+    const NEQ: usize,
+    const NG: usize,
+> {
+    /// Sensitivity `S_i` of the state being condensed; `S_NP` after a condense.
+    pub(super) sens: SMatrix<T, NX, NZ>,
+    pub(super) sens_next: SMatrix<T, NX, NZ>,
+    /// Offsets `σ_0 … σ_{NP−1}` of the last condense.
+    pub(super) offsets: [SVector<T, NX>; NP],
+    /// `σ_NP`.
+    pub(super) offset: SVector<T, NX>,
+    pub(super) task_rows: SMatrix<T, NT, NZ>,
+    pub(super) force_rows: SMatrix<T, NC, NZ>,
+    /// Σ over the stages of their cost blocks' Hessians (lower triangle; no terminal cost,
+    /// regularisation or slack).
+    pub(super) stage_hessian: SMatrix<T, NZ, NZ>,
+    /// `J_i S_i^q` of states `1 … NP` (index `i − 1`).
+    pub(super) hierarchy_rows: [SMatrix<T, NT, NZ>; NP],
+    /// The `z` part of the equality rows (`Aᵀ`).
+    pub(super) equality_rows: SMatrix<T, NZ, NEQ>,
+    /// The `z` part of the velocity-limit rows (`Gᵀ`).
+    pub(super) velocity_rows: SMatrix<T, NZ, NG>,
+    /// The cached matrices belong to the horizon of the last successful condense.
+    pub(super) valid: bool,
+}
+
+impl<
+        T: Real,
+        const NX: usize,
+        const NZ: usize,
+        const NT: usize,
+        const NC: usize,
+        const NP: usize,
+        const NEQ: usize,
+        const NG: usize,
+    > CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>
+{
+    /// Zeroed buffers, nothing cached.
+    pub fn new() -> Self {
+        Self {
+            sens: SMatrix::zeros(),
+            sens_next: SMatrix::zeros(),
+            offsets: [SVector::zeros(); NP],
+            offset: SVector::zeros(),
+            task_rows: SMatrix::zeros(),
+            force_rows: SMatrix::zeros(),
+            stage_hessian: SMatrix::zeros(),
+            hierarchy_rows: [SMatrix::zeros(); NP],
+            equality_rows: SMatrix::zeros(),
+            velocity_rows: SMatrix::zeros(),
+            valid: false,
+        }
+    }
+
+    /// Predicted state deviation after the last `condense` for input `z`: only valid for the
+    /// terminal state (the workspace keeps the last sensitivity).
+    pub fn terminal_state(&self, z: &SVector<T, NZ>) -> SVector<T, NX> {
+        let mut x = self.offset;
+        x.gemv(lit(1.0), &self.sens, z, lit(1.0));
+        x
+    }
+
+    /// Prepares the cache for a horizon that is the last one advanced by `shifted` stages
+    /// (`None`: unrelated) and returns how many leading stages it still covers; their
+    /// matrices need no work. `S` is then `S_kept`. `nv`, `ne`, `nq`: inputs and equality
+    /// rows per stage, velocity rows per state (halved).
+    pub(super) fn keep_shifted(
+        &mut self,
+        shifted: Option<usize>,
+        nv: usize,
+        ne: usize,
+        nq: usize,
+    ) -> usize {
+        let kept = match shifted {
+            Some(s) if self.valid && s < NP => NP - s,
+            _ => 0,
+        };
+        self.valid = false;
+        let s = NP - kept;
+        if kept == 0 {
+            fill(&mut self.sens, lit(0.0));
+            fill(&mut self.stage_hessian, lit(0.0));
+            for rows in self.hierarchy_rows.iter_mut() {
+                fill(rows, lit(0.0));
+            }
+            fill(&mut self.equality_rows, lit(0.0));
+            fill(&mut self.velocity_rows, lit(0.0));
+        } else if s > 0 {
+            let d = s * nv;
+            shift_up_left(self.stage_hessian.as_mut_slice(), NZ, d, d);
+            shift_up_left(self.sens.as_mut_slice(), NX, 0, d);
+            for i in 0..NP {
+                let next = self.hierarchy_rows.get(i + s).copied();
+                if let Some(rows) = self.hierarchy_rows.get_mut(i) {
+                    match next {
+                        Some(old) => {
+                            *rows = old;
+                            shift_up_left(rows.as_mut_slice(), NT, 0, d);
+                        }
+                        None => fill(rows, lit(0.0)),
+                    }
+                }
+            }
+            shift_up_left(self.equality_rows.as_mut_slice(), NZ, d, s * ne);
+            shift_up_left(self.velocity_rows.as_mut_slice(), NZ, d, 2 * s * nq);
+        }
+        // `S_{i+1}` is written over the columns of `S_i` and one input block more: what lies
+        // past them must be zero.
+        fill(&mut self.sens_next, lit(0.0));
+        kept
+    }
+}
+
+impl<
+        T: Real,
+        const NX: usize,
+        const NZ: usize,
+        const NT: usize,
+        const NC: usize,
+        const NP: usize,
+        const NEQ: usize,
+        const NG: usize,
+    > Default for CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// `M[r, c] = M[r + dr, c + dc]` (zero where that is outside `M`) for the column-major
+/// `rows × (len / rows)` matrix in `data`. In place: each entry reads one at a higher index.
+fn shift_up_left<T: Real>(data: &mut [T], rows: usize, dr: usize, dc: usize) {
+    if rows == 0 {
+        return;
+    }
+    let columns = data.len() / rows;
+    for c in 0..columns {
+        for r in 0..rows {
+            let from = if r + dr < rows && c + dc < columns {
+                data.get((c + dc) * rows + r + dr).copied()
+            } else {
+                None
+            };
+            if let Some(v) = data.get_mut(c * rows + r) {
+                *v = from.unwrap_or(lit(0.0));
+            }
+        }
+    }
+}

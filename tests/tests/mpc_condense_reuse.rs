@@ -1,0 +1,106 @@
+//! A re-plan condenses only the stages it has not seen (the rest of the condensed matrices
+//! are the previous plan's, moved by the shift). That must give exactly the QCQP that
+//! condensing every stage gives: checked bit for bit over a receding run with re-plans that
+//! shift by `N_e`, by 0 (the same sample again), by more than the horizon (nothing kept),
+//! for the paper's settings, the paper's cost form, velocity limits and the force-variable
+//! form.
+
+use hmpc::mpc_run::nominal_stages;
+use hmpc::scenario::Scenario;
+use hmpc_core::linearise::CostForm;
+use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
+use hmpc_core::mpc::controller::{Mpc, MpcSettings};
+use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
+use hmpc_core::mpc::solver::IpmSolver;
+use hmpc_core::qcqp::workspace_len;
+
+mod common;
+
+/// Re-plan samples: shifts 3, 3, 0, 3, 31 (past the horizon), 3, 1.
+const INDICES: [usize; 8] = [0, 3, 6, 6, 9, 40, 43, 44];
+
+macro_rules! check_receding {
+    ($settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {{
+        let settings: MpcSettings<f64, NT> = $settings;
+        let scenario = Scenario::paper();
+        let stages = nominal_stages(&scenario).unwrap();
+        let table = scenario.nominal_table(&stages);
+        let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, scorpio::paper_tasks().unwrap()));
+        let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
+        let mut ws = Box::new(CondenseWorkspace::new());
+        let mut fresh: Box<HorizonQcqp<f64, $nz, $neq, $ng, 9, NRH, 18>> =
+            Box::new(HorizonQcqp::zeros());
+        for (k, &index) in INDICES.iter().enumerate() {
+            let x = common::nominal_state(&stages, index) + common::perturbation(0.3);
+            mpc.plan(&scenario.model, &table, solver.as_mut(), index, &x)
+                .unwrap();
+            // Every stage condensed again, at the same linearisation point.
+            condense(
+                &settings.condense,
+                &settings.linearisation.tasks,
+                &mpc.horizon,
+                mpc.linearisation_point(),
+                None,
+                &mut ws,
+                &mut fresh,
+            )
+            .unwrap();
+            assert!(k == 0 || mpc.linearisation_point().amax() > 0.0);
+            assert!(mpc.qcqp.active_hierarchy > 0);
+            assert_eq!(
+                mpc.qcqp.p, fresh.p,
+                "P at sample {index} (plan {k}) differs from a full condense"
+            );
+            assert!(mpc.qcqp == *fresh, "QCQP at sample {index} (plan {k})");
+        }
+    }};
+}
+
+#[test]
+fn receding_condense_equals_a_full_one_bit_for_bit() {
+    check_receding!(
+        scorpio::paper_settings(),
+        scorpio::ScorpioMpc10<f64>,
+        scorpio::ScorpioSolver10<f64>,
+        41,
+        0,
+        0
+    );
+}
+
+#[test]
+fn receding_condense_equals_a_full_one_with_the_paper_cost_form() {
+    let mut settings = scorpio::paper_settings::<f64>();
+    settings.linearisation.cost_form = CostForm::Paper;
+    check_receding!(
+        settings,
+        scorpio::ScorpioMpc10<f64>,
+        scorpio::ScorpioSolver10<f64>,
+        41,
+        0,
+        0
+    );
+}
+
+/// `N_p = 10` with velocity limits (`NG = 2·NQ·N_p`).
+type Mpc10Limited = Mpc<f64, NQ, NA, NC, NX, NU, NA, 0, NT, 2, 10, 41, 0, 160, 9, NRH, 18>;
+type Solver10Limited = IpmSolver<f64, { workspace_len(41, 0, 160, 9, NRH) }>;
+
+#[test]
+fn receding_condense_equals_a_full_one_with_velocity_limits() {
+    let mut settings = scorpio::paper_settings::<f64>();
+    settings.condense.velocity_limit = Some(0.3);
+    check_receding!(settings, Mpc10Limited, Solver10Limited, 41, 0, 160);
+}
+
+#[test]
+fn receding_condense_equals_a_full_one_with_force_variables() {
+    check_receding!(
+        scorpio::paper_settings(),
+        scorpio::ScorpioForceMpc10<f64>,
+        scorpio::ScorpioForceSolver10<f64>,
+        81,
+        40,
+        0
+    );
+}
