@@ -59,6 +59,8 @@ pub struct DynamicsWorkspace<T: Scalar, const NQ: usize, const NC: usize> {
     pub qdd: SVector<T, NQ>,
     /// Lower Cholesky factor `L` of `M` (valid when `factored`).
     factor: SMatrix<T, NQ, NQ>,
+    /// `1 / L_kk` (the solves multiply instead of dividing).
+    inverse_diagonal: SVector<T, NQ>,
     factored: bool,
     tau_dual: SVector<Dual<T, NQ>, NQ>,
     jacobian_dual: SMatrix<Dual<T, NQ>, NC, NQ>,
@@ -83,6 +85,7 @@ impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWor
             constraint_jacobian: SMatrix::from_element(zero),
             qdd: SVector::from_element(zero),
             factor: SMatrix::from_element(zero),
+            inverse_diagonal: SVector::from_element(zero),
             factored: false,
             tau_dual: SVector::from_element(dual_zero),
             jacobian_dual: SMatrix::from_element(dual_zero),
@@ -96,6 +99,7 @@ impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWor
             return false;
         }
         let l = &self.factor;
+        let inverse_diagonal = &self.inverse_diagonal;
         for c in 0..K {
             // L y = rhs, then Lᵀ x = y.
             for i in 0..NQ {
@@ -103,14 +107,14 @@ impl<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize> DynamicsWor
                 for k in 0..i {
                     v -= l[(i, k)] * rhs[(k, c)];
                 }
-                rhs[(i, c)] = v / l[(i, i)];
+                rhs[(i, c)] = v * inverse_diagonal[i];
             }
             for i in (0..NQ).rev() {
                 let mut v = rhs[(i, c)];
                 for k in i + 1..NQ {
                     v -= l[(k, i)] * rhs[(k, c)];
                 }
-                rhs[(i, c)] = v / l[(i, i)];
+                rhs[(i, c)] = v * inverse_diagonal[i];
             }
         }
         true
@@ -213,6 +217,9 @@ fn factor_mass<T: RealField + Scalar + Copy, const NQ: usize, const NC: usize>(
         p * p <= floor
     }) {
         return Err(DynamicsError::MassNotPositiveDefinite);
+    }
+    for k in 0..NQ {
+        ws.inverse_diagonal[k] = <T as Scalar>::one() / ws.factor[(k, k)];
     }
     ws.factored = true;
     Ok(())

@@ -113,16 +113,12 @@ impl<
             let d = s * nv;
             shift_up_left(self.stage_hessian.as_mut_slice(), NZ, d, d);
             shift_up_left(self.sens.as_mut_slice(), NX, 0, d);
-            for i in 0..NP {
-                let next = self.hierarchy_rows.get(i + s).copied();
-                if let Some(rows) = self.hierarchy_rows.get_mut(i) {
-                    match next {
-                        Some(old) => {
-                            *rows = old;
-                            shift_up_left(rows.as_mut_slice(), NT, 0, d);
-                        }
-                        None => fill(rows, lit(0.0)),
-                    }
+            self.hierarchy_rows.copy_within(s.., 0);
+            for (i, rows) in self.hierarchy_rows.iter_mut().enumerate() {
+                if i < kept {
+                    shift_up_left(rows.as_mut_slice(), NT, 0, d);
+                } else {
+                    fill(rows, lit(0.0));
                 }
             }
             shift_up_left(self.equality_rows.as_mut_slice(), NZ, d, s * ne);
@@ -158,16 +154,21 @@ fn shift_up_left<T: Real>(data: &mut [T], rows: usize, dr: usize, dc: usize) {
         return;
     }
     let columns = data.len() / rows;
+    let (kept_rows, kept_columns) = (rows.saturating_sub(dr), columns.saturating_sub(dc));
     for c in 0..columns {
-        for r in 0..rows {
-            let from = if r + dr < rows && c + dc < columns {
-                data.get((c + dc) * rows + r + dr).copied()
-            } else {
-                None
-            };
-            if let Some(v) = data.get_mut(c * rows + r) {
-                *v = from.unwrap_or(lit(0.0));
-            }
+        let to = c * rows;
+        if c < kept_columns && kept_rows > 0 {
+            let from = (c + dc) * rows + dr;
+            data.copy_within(from..from + kept_rows, to);
+            fill_slice(data.get_mut(to + kept_rows..to + rows));
+        } else {
+            fill_slice(data.get_mut(to..to + rows));
         }
+    }
+}
+
+fn fill_slice<T: Real>(part: Option<&mut [T]>) {
+    if let Some(part) = part {
+        part.fill(lit(0.0));
     }
 }
