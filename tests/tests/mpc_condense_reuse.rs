@@ -3,36 +3,71 @@
 //! condensing every stage gives: checked bit for bit over a receding run with re-plans that
 //! shift by `N_e`, by 0 (the same sample again), by more than the horizon (nothing kept),
 //! for the paper's settings, the paper's cost form, velocity limits and the force-variable
-//! form.
+//! form in f64, and the paper's settings in f32.
 
-use hmpc::mpc_run::nominal_stages;
-use hmpc::scenario::Scenario;
 use hmpc_core::linearise::CostForm;
+use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcSettings};
+use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::mpc::solver::IpmSolver;
+use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::workspace_len;
+use nalgebra::SVector;
 
 mod common;
 
 /// Re-plan samples: shifts 3, 3, 0, 3, 31 (past the horizon), 3, 1.
 const INDICES: [usize; 8] = [0, 3, 6, 6, 9, 40, 43, 44];
 
+/// The nominal in `T`, generated from the paper's initial state as the controller's own type
+/// would (as the firmware does for f32).
+fn nominal_in<T: hmpc_core::real::Real>(steps: usize) -> Vec<NominalStage<T, 8, 4, 4, 2>> {
+    let q0 = SVector::<T, 8>::from_fn(|j, _| nalgebra::convert(ScorpioReduced::PAPER_INITIAL[j]));
+    let mut generator = NominalGenerator::<T, 8, 4, 4, 2>::new(q0, SVector::zeros());
+    let mut stages = vec![NominalStage::zeros(); steps];
+    generator
+        .fill_window(
+            &scorpio::MODEL,
+            &scorpio::paper_tasks::<T>().unwrap(),
+            &scorpio::paper_trajectory::<T>(),
+            &NominalSettings::with_period(nalgebra::convert(scorpio::DT)),
+            0,
+            &mut stages,
+        )
+        .unwrap();
+    stages
+}
+
 macro_rules! check_receding {
-    ($settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {{
-        let settings: MpcSettings<f64, NT> = $settings;
-        let scenario = Scenario::paper();
-        let stages = nominal_stages(&scenario).unwrap();
-        let table = scenario.nominal_table(&stages);
-        let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, scorpio::paper_tasks().unwrap()));
+    ($settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {
+        check_receding!(f64, $settings, $mpc, $solver, $nz, $neq, $ng)
+    };
+    ($t:ty, $settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {{
+        let settings: MpcSettings<$t, NT> = $settings;
+        let stages = nominal_in::<$t>(80);
+        let tasks = scorpio::paper_tasks::<$t>().unwrap();
+        let trajectory = scorpio::paper_trajectory::<$t>();
+        let table = NominalTable {
+            stages: &stages,
+            tasks: &tasks,
+            trajectory: &trajectory,
+            t0: nalgebra::convert(0.0),
+            dt: nalgebra::convert(scorpio::DT),
+        };
+        let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, tasks.clone()));
         let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
         let mut ws = Box::new(CondenseWorkspace::new());
-        let mut fresh: Box<HorizonQcqp<f64, $nz, $neq, $ng, 9, NRH, 18>> =
+        let mut fresh: Box<HorizonQcqp<$t, $nz, $neq, $ng, 9, NRH, 18>> =
             Box::new(HorizonQcqp::zeros());
         for (k, &index) in INDICES.iter().enumerate() {
-            let x = common::nominal_state(&stages, index) + common::perturbation(0.3);
-            mpc.plan(&scenario.model, &table, solver.as_mut(), index, &x)
+            let nominal = &stages[index];
+            let mut x = SVector::<$t, 16>::zeros();
+            x.fixed_rows_mut::<8>(0).copy_from(&nominal.q);
+            x.fixed_rows_mut::<8>(8).copy_from(&nominal.qd);
+            x += common::perturbation(0.3).cast::<$t>();
+            mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), index, &x)
                 .unwrap();
             // Every stage condensed again, at the same linearisation point.
             condense(
@@ -45,7 +80,7 @@ macro_rules! check_receding {
                 &mut fresh,
             )
             .unwrap();
-            assert!(k == 0 || mpc.linearisation_point().amax() > 0.0);
+            assert!(k == 0 || mpc.linearisation_point().amax() > nalgebra::convert(0.0));
             assert!(mpc.qcqp.active_hierarchy > 0);
             assert_eq!(
                 mpc.qcqp.p, fresh.p,
@@ -101,6 +136,19 @@ fn receding_condense_equals_a_full_one_with_force_variables() {
         scorpio::ScorpioForceSolver10<f64>,
         81,
         40,
+        0
+    );
+}
+
+#[test]
+fn receding_condense_equals_a_full_one_in_f32() {
+    check_receding!(
+        f32,
+        scorpio::paper_settings(),
+        scorpio::ScorpioMpc10<f32>,
+        scorpio::ScorpioSolver10<f32>,
+        41,
+        0,
         0
     );
 }
