@@ -363,7 +363,7 @@ fn condense_matrices<
         let column = i * NV;
         // Hierarchy rows of state i (its geometry may be new even where S_i is not).
         if i >= 1 {
-            hierarchy_rows(horizon, i, &ws.sens, column, &mut ws.hierarchy_rows);
+            store_hierarchy_rows(horizon, i, &ws.sens, column, &mut ws.hierarchy_rows);
         }
         // Equalities of stage i: the z part of E_x S δV + E_v δv_i.
         for r in 0..NE {
@@ -421,11 +421,11 @@ fn condense_matrices<
             }
         }
     }
-    hierarchy_rows(horizon, NP, &ws.sens, NP * NV, &mut ws.hierarchy_rows);
+    store_hierarchy_rows(horizon, NP, &ws.sens, NP * NV, &mut ws.hierarchy_rows);
 }
 
 /// `G = J S^q` of state `state` (geometry index `state − 1`); `S` is zero past `columns`.
-fn hierarchy_rows<
+fn store_hierarchy_rows<
     T: Real,
     const NQ: usize,
     const NX: usize,
