@@ -8,8 +8,9 @@
 #                                       # target-cpu=cortex-m7, run on mps2-an500, which has the
 #                                       # same memory map): reports/firmware-f64.{md,json}
 #   scripts/firmware-report.sh --mpc    # include the MPC workload (cargo feature `mpc`)
-#   scripts/firmware-report.sh --active-set  # with the solver's active-set method (feature
-#                                       # `active-set`): reports/firmware-active-set.{md,json}
+#   scripts/firmware-report.sh --interior-point  # the MPC's solver without its active-set
+#                                       # method (feature `interior-point-only`):
+#                                       # reports/firmware-interior-point.{md,json}
 #   scripts/firmware-report.sh --ci     # also lint the firmware; install QEMU/binutils with
 #                                       # apt-get when missing; without QEMU only build
 #
@@ -20,14 +21,14 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 fw="$root/firmware-example"
 ci=0
 mpc=0
-active_set=0
+interior_point=0
 real=f32
 for arg in "$@"; do
   case "$arg" in
     --ci) ci=1 ;;
     --f64) real=f64 ;;
     --mpc) mpc=1 ;;
-    --active-set) active_set=1 ;;
+    --interior-point) interior_point=1 ;;
     -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
     *) echo "unknown argument: $arg" >&2; exit 2 ;;
   esac
@@ -43,9 +44,9 @@ if [ "$real" = f64 ]; then
 fi
 
 [ "$mpc" = 1 ] && extra_features="$extra_features,mpc"
-if [ "$active_set" = 1 ]; then
-  extra_features="$extra_features,active-set"
-  suffix="$suffix-active-set"
+if [ "$interior_point" = 1 ]; then
+  extra_features="$extra_features,interior-point-only"
+  suffix="$suffix-interior-point"
 fi
 
 log() { printf 'firmware-report: %s\n' "$*"; }

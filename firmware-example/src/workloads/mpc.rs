@@ -1,5 +1,5 @@
 //! The paper scenario's MPC step (`N_p = 10`, `N_e = 3`, force eliminated) on the crate's
-//! interior-point solver, against a state sequence: the host's closed-loop run shipped as data
+//! QCQP solver (active-set method, interior point as the fallback), against a state sequence: the host's closed-loop run shipped as data
 //! (`data/mpc_states.rs`), or, without a recording, the nominal trajectory's states.
 //!
 //! The nominal table (`N + N_p + 1` IK/WBC stages) is generated on board before the loop
@@ -55,6 +55,17 @@ const fn to_real<const N: usize>(states: &[[f64; NX]; N]) -> [[Real; NX]; N] {
         i += 1;
     }
     out
+}
+
+/// The MPC's solver settings (active-set method first, the interior point as its fallback);
+/// with the feature `interior-point-only`, the interior point alone.
+fn solver_settings() -> hmpc_core::qcqp::Settings<Real> {
+    let settings = scorpio::solver_settings();
+    if cfg!(feature = "interior-point-only") {
+        settings.with_active_set(false)
+    } else {
+        settings
+    }
 }
 
 /// Wraps a solver and counts the ticks of its last solve.
@@ -133,7 +144,7 @@ impl MpcRun {
             }
             addr_of_mut!((*p).nominal_ok).write(false);
             addr_of_mut!((*p).solver).write(TimedSolver {
-                inner: ScorpioSolver10::new(scorpio::solver_settings()),
+                inner: ScorpioSolver10::new(solver_settings()),
                 counter: Some(counter),
                 last_ticks: 0,
                 last: None,
