@@ -377,7 +377,7 @@ where
     let problem = sparse_problem(
         &settings.condense,
         &settings.linearisation.tasks,
-        &mpc.horizon,
+        mpc.horizon(),
         &mpc.qcqp,
         mpc.linearisation_point(),
     );

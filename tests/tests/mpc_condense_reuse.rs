@@ -73,7 +73,7 @@ macro_rules! check_receding {
             condense(
                 &settings.condense,
                 &settings.linearisation.tasks,
-                &mpc.horizon,
+                mpc.horizon(),
                 mpc.linearisation_point(),
                 None,
                 &mut ws,
@@ -151,4 +151,109 @@ fn receding_condense_equals_a_full_one_in_f32() {
         0,
         0
     );
+}
+
+/// The paper nominal's state at `index`, perturbed.
+fn perturbed_state(stages: &[NominalStage<f64, 8, 4, 4, 2>], index: usize) -> SVector<f64, 16> {
+    let mut x = SVector::<f64, 16>::zeros();
+    x.fixed_rows_mut::<8>(0).copy_from(&stages[index].q);
+    x.fixed_rows_mut::<8>(8).copy_from(&stages[index].qd);
+    x + common::perturbation(0.3)
+}
+
+/// A plan whose condense fails (here: velocity limits switched off while the QCQP has rows
+/// for them) leaves no cache behind: the next re-plan, shifted from the failed one, condenses
+/// every stage rather than moving the matrices of the plan before it.
+#[test]
+fn a_failed_condense_leaves_no_stale_cache() {
+    let stages = nominal_in::<f64>(80);
+    let tasks = scorpio::paper_tasks::<f64>().unwrap();
+    let trajectory = scorpio::paper_trajectory::<f64>();
+    let table = NominalTable {
+        stages: &stages,
+        tasks: &tasks,
+        trajectory: &trajectory,
+        t0: 0.0,
+        dt: scorpio::DT,
+    };
+    let mut settings = scorpio::paper_settings::<f64>();
+    settings.condense.velocity_limit = Some(0.3);
+    let mut mpc: Box<Mpc10Limited> = Box::new(Mpc::new(settings, tasks.clone()));
+    let mut solver = Box::new(Solver10Limited::new(scorpio::solver_settings()));
+    for (index, limit, ok) in [(0, Some(0.3), true), (3, None, false), (6, Some(0.3), true)] {
+        mpc.settings.condense.velocity_limit = limit;
+        let x = perturbed_state(&stages, index);
+        let planned = mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), index, &x);
+        assert_eq!(planned.is_ok(), ok, "plan at sample {index}");
+    }
+    let mut ws = Box::new(CondenseWorkspace::new());
+    let mut fresh: Box<HorizonQcqp<f64, 41, 0, 160, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
+    condense(
+        &settings.condense,
+        &settings.linearisation.tasks,
+        mpc.horizon(),
+        mpc.linearisation_point(),
+        None,
+        &mut ws,
+        &mut fresh,
+    )
+    .unwrap();
+    assert!(
+        mpc.qcqp == *fresh,
+        "the plan after the failed one differs from a full condense"
+    );
+}
+
+/// `Some(s)` is checked against what the workspace can know: a fresh workspace, a shift of
+/// the whole horizon or more, and a ring that did not move by `s` all condense every stage.
+#[test]
+fn a_shift_the_cache_cannot_serve_condenses_everything() {
+    let stages = nominal_in::<f64>(80);
+    let tasks = scorpio::paper_tasks::<f64>().unwrap();
+    let trajectory = scorpio::paper_trajectory::<f64>();
+    let table = NominalTable {
+        stages: &stages,
+        tasks: &tasks,
+        trajectory: &trajectory,
+        t0: 0.0,
+        dt: scorpio::DT,
+    };
+    let settings = scorpio::paper_settings::<f64>();
+    let mut mpc: Box<scorpio::ScorpioMpc10<f64>> = Box::new(Mpc::new(settings, tasks.clone()));
+    let mut solver = Box::new(scorpio::ScorpioSolver10::<f64>::new(
+        scorpio::solver_settings(),
+    ));
+    let index = 7;
+    mpc.plan(
+        &scorpio::MODEL,
+        &table,
+        solver.as_mut(),
+        index,
+        &perturbed_state(&stages, index),
+    )
+    .unwrap();
+    let condense_with = |shifted, ws: &mut CondenseWorkspace<f64, 16, 41, 4, 4, 10, 0, 0>| {
+        let mut out: Box<HorizonQcqp<f64, 41, 0, 0, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
+        condense(
+            &settings.condense,
+            &settings.linearisation.tasks,
+            mpc.horizon(),
+            mpc.linearisation_point(),
+            shifted,
+            ws,
+            &mut out,
+        )
+        .unwrap();
+        out
+    };
+    let mut ws = Box::new(CondenseWorkspace::new());
+    let full = condense_with(None, &mut ws);
+    assert!(*full == mpc.qcqp);
+    // A workspace that has never condensed.
+    assert!(*condense_with(Some(3), &mut Box::new(CondenseWorkspace::new())) == *full);
+    // The ring has not moved since `full`: a claimed shift of 3 or of NP is not taken.
+    assert!(*condense_with(Some(3), &mut ws.clone()) == *full);
+    assert!(*condense_with(Some(10), &mut ws.clone()) == *full);
+    // Shift 0 (the same horizon again) is taken, and changes nothing.
+    assert!(*condense_with(Some(0), &mut ws) == *full);
 }

@@ -92,7 +92,7 @@ fn first_predicted_step_matches_the_nonlinear_dynamics_to_first_order() {
     let x_nom = nominal_state(&s.stages, index);
     let (mpc, status) = s.plan(scorpio::paper_settings(), index, &x_nom);
     assert_eq!(status, Status::Solved);
-    let stage = mpc.horizon.stage(0).unwrap();
+    let stage = mpc.horizon().stage(0).unwrap();
     let x1_nom = nominal_state(&s.stages, index + 1);
     let alpha = scorpio::paper_settings::<f64>().linearisation.baumgarte;
     let gamma_dir = SVector::<f64, 4>::new(1.0, -2.0, 0.5, 1.0);

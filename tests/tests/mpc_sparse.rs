@@ -45,14 +45,14 @@ fn compare<const NG: usize>(
     condense(
         &settings.condense,
         &lin.tasks,
-        &mpc.horizon,
+        mpc.horizon(),
         point,
         None,
         &mut ws,
         &mut qcqp,
     )
     .unwrap();
-    let sparse = sparse_problem(&settings.condense, &lin.tasks, &mpc.horizon, &qcqp, point);
+    let sparse = sparse_problem(&settings.condense, &lin.tasks, mpc.horizon(), &qcqp, point);
     assert_eq!(sparse.n, 41 + 10 * 16);
     assert_eq!(sparse.quadratic.len(), qcqp.active_hierarchy);
     // One solver on both forms (hmpc), and Clarabel on the sparse form: each must reach the

@@ -290,10 +290,12 @@ impl<
 /// solution, or zero for the nominal).
 ///
 /// `shifted = Some(s)` says that `horizon` is the one of the last successful call on `ws`
-/// advanced by `s` stages: its first `NP − s` stages and the geometry of states
-/// `1 … NP − s − 1` are unchanged (the initial deviation, bounds and nominal velocities may
-/// differ). Then only the `s` new stages are condensed (see [`CondenseWorkspace`]); the
-/// result is the same. `None` condenses every stage.
+/// advanced by `s` stages ([`Horizon`]'s ring moved by `s`): its first `NP − s` stages and the
+/// geometry of states `1 … NP − s − 1` are unchanged (the initial deviation, bounds and
+/// nominal velocities may differ). Then only the `s` new stages are condensed (see
+/// [`CondenseWorkspace`]); the result is the same. The claim is trusted, except that every
+/// stage is condensed when the last call failed, `s ≥ NP`, or the ring did not move by `s`.
+/// `None` condenses every stage. An edit of a kept stage or its geometry needs `None`.
 #[allow(clippy::too_many_arguments)]
 pub fn condense<
     T: Real,
@@ -319,6 +321,9 @@ pub fn condense<
     ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<(), CondenseError> {
+    // The cache describes the last horizon only if this call ends well: invalid until then,
+    // whatever the early return.
+    let cached = core::mem::replace(&mut ws.valid, false);
     if NZ != NP * NV + 1 || NEQ != NP * NE || NX != 2 * NQ || NQL != NH * NRH || NP == 0 {
         return Err(CondenseError::Dimensions);
     }
@@ -330,13 +335,14 @@ pub fn condense<
     if NG != velocity_rows {
         return Err(CondenseError::Dimensions);
     }
-    let kept = ws.keep_shifted(shifted, NV, NE, NQ);
+    let kept = ws.keep_shifted(shifted.filter(|_| cached), horizon.first, NV, NE, NQ);
     condense_matrices(horizon, kept, ws);
     out.p.copy_from(&ws.stage_hessian);
     out.a_t.copy_from(&ws.equality_rows);
     out.g_t.copy_from(&ws.velocity_rows);
     condense_vectors(settings, tasks, horizon, point, ws, out)?;
     ws.valid = true;
+    ws.ring_first = horizon.first;
     Ok(())
 }
 

@@ -177,8 +177,9 @@ pub struct Mpc<
     pub settings: MpcSettings<T, NT>,
     /// The tasks (for the WBC fallback).
     pub tasks: TaskSet<T, K>,
-    /// The horizon in stage form of the last plan.
-    pub horizon: Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    /// The horizon in stage form of the last plan (read-only: re-plans reuse its stages and
+    /// their condensed matrices, so an edit would reach the QCQP only in part).
+    horizon: Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     /// The condensed QCQP of the last plan.
     pub qcqp: HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
     /// The last plan's solution `z*`.
@@ -359,6 +360,11 @@ impl<
         }
     }
 
+    /// The horizon in stage form of the last plan.
+    pub fn horizon(&self) -> &Horizon<T, NQ, NX, NV, NE, NT, NC, NP> {
+        &self.horizon
+    }
+
     /// Forgets the plan and the warm start (e.g. before a new run).
     pub fn reset(&mut self) {
         self.plan_valid = false;
@@ -435,6 +441,10 @@ impl<
     /// Builds and solves the plan starting at sample `index` from `state` (what
     /// [`Self::step`] calls when a plan is due). Returns the solve summary; the plan is used
     /// only if the status is `Solved`.
+    ///
+    /// A plan less than `N_p` samples after the last one keeps that one's linearised stages
+    /// (they depend only on the nominal and the linearisation settings): call
+    /// [`Self::reset`] after changing what `nominal` returns for a sample.
     pub fn plan<Model, Source, Solver>(
         &mut self,
         model: &Model,

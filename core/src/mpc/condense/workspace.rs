@@ -2,8 +2,8 @@
 //!
 //! The matrices of the condensed QCQP (the stage part of `P`, the hierarchy rows `J S^q`, the
 //! equality and velocity-limit rows) depend only on the stages, not on the initial state. A
-//! re-plan `s` samples later keeps the first `N_p − s` stages, so these matrices are the
-//! previous ones moved up and left by `s` stages: state `i` of the new plan is state `i + s` of
+//! re-plan `s` samples later keeps the last `N_p − s` stages of the previous one as its first
+//! ones, so these matrices are the previous ones moved up and left by `s` stages: state `i` of the new plan is state `i + s` of
 //! the old one, and the inputs that dropped out were its first `s·NV` columns. Only the `s`
 //! new stages are condensed. The result is the same, bit for bit, as condensing every stage:
 //! each kept entry is the same sum of the same products in the same order.
@@ -44,8 +44,10 @@ pub struct CondenseWorkspace<
     pub(super) equality_rows: SMatrix<T, NZ, NEQ>,
     /// The `z` part of the velocity-limit rows (`Gᵀ`).
     pub(super) velocity_rows: SMatrix<T, NZ, NG>,
-    /// The cached matrices belong to the horizon of the last successful condense.
+    /// The cached matrices belong to the horizon of the last condense, which succeeded.
     pub(super) valid: bool,
+    /// That horizon's ring position of stage 0 ([`super::Horizon`]).
+    pub(super) ring_first: usize,
 }
 
 impl<
@@ -73,6 +75,7 @@ impl<
             equality_rows: SMatrix::zeros(),
             velocity_rows: SMatrix::zeros(),
             valid: false,
+            ring_first: 0,
         }
     }
 
@@ -86,17 +89,19 @@ impl<
 
     /// Prepares the cache for a horizon that is the last one advanced by `shifted` stages
     /// (`None`: unrelated) and returns how many leading stages it still covers; their
-    /// matrices need no work. `S` is then `S_kept`. `nv`, `ne`, `nq`: inputs and equality
-    /// rows per stage, velocity rows per state (halved).
+    /// matrices need no work. `S` is then `S_kept`. `ring_first`: the new horizon's ring
+    /// position of stage 0 (a shift the ring does not show condenses everything). `nv`,
+    /// `ne`, `nq`: inputs and equality rows per stage, velocity rows per state (halved).
     pub(super) fn keep_shifted(
         &mut self,
         shifted: Option<usize>,
+        ring_first: usize,
         nv: usize,
         ne: usize,
         nq: usize,
     ) -> usize {
         let kept = match shifted {
-            Some(s) if self.valid && s < NP => NP - s,
+            Some(s) if s < NP && (self.ring_first + s) % NP == ring_first => NP - s,
             _ => 0,
         };
         self.valid = false;
