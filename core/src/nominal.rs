@@ -14,8 +14,11 @@
 //! the constraint null space instead of `I`, with a Newton correction of the loop residual;
 //! the task increment is measured from the nominal's own task position `f_k(q)` rather than from
 //! `x_k^d(t_i)` (so errors do not accumulate); each task is compensated by the sum of all
-//! higher steps, not only the previous one; and the step is repeated up to
-//! [`NominalSettings::newton_iterations`] times (one iteration is the paper's scheme).
+//! higher steps, not only the previous one; the step is repeated up to
+//! [`NominalSettings::newton_iterations`] times (one iteration is the paper's scheme); and
+//! then up to [`NominalSettings::top_task_iterations`] more correct the constraints and the
+//! highest-priority task alone, so that it holds to rounding (a lower task's damped step lies in
+//! its null space only to first order).
 //! Velocities are the difference over `Δt` (35): `q̇_{i+1} = (q_{i+1} − q_i) / Δt`.
 //!
 //! The input reference `u_i^d = [Γ_i^d; F_{c,i}^d]` is the hierarchical WBC at the nominal
@@ -44,7 +47,14 @@ pub struct NominalSettings<T> {
     /// IK iterations per sample (≥ 1; 1 is the paper's single step; default 10, most samples
     /// stop after a few on `step_tolerance`).
     pub newton_iterations: usize,
-    /// Stop iterating when `max |Δq|` falls below this, radians.
+    /// After those, up to this many iterations on the constraints and the highest-priority
+    /// task alone (default 10; 0 = none). A lower task's step is in the top task's null space
+    /// only to first order: near a lower task's singularity its damped step is large, and its
+    /// second-order part moved the paper's wrist by up to 1.8 cm (f64, past the run's end) and
+    /// from `t = 0.77 s` in f32. These steps restore the top task (then within 1e-15 m in
+    /// f64 and 1e-7 m in f32 over the paper's nominal).
+    pub top_task_iterations: usize,
+    /// Stop iterating (each phase) when `max |Δq|` falls below this, radians.
     pub step_tolerance: T,
     /// Damping of the highest-priority task's pseudo-inverse, relative to its Gram matrix's
     /// largest diagonal entry (tiny: the top task must be tracked exactly where reachable).
@@ -68,6 +78,7 @@ impl<T: Real> NominalSettings<T> {
             t0: lit(0.0),
             dt,
             newton_iterations: 10,
+            top_task_iterations: 10,
             step_tolerance: lit(1e-10),
             top_task_damping: lit(1e-10),
             lower_task_damping: lit(1e-2),
@@ -371,97 +382,124 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
         R: RobotModel<NQ, NA, NC>,
         Tr: TaskTrajectory<T>,
     {
-        let (zero, one) = (lit::<T>(0.0), lit::<T>(1.0));
-        let time = settings.t0 + lit::<T>(target as f64) * settings.dt;
-        let qd_zero = SVector::<T, NQ>::from_element(zero);
-        for _ in 0..settings.newton_iterations {
-            // Constraint first: Δq_0 = −J_c⁺ f_c, P_0 = I − J_c⁺ J_c.
-            model.loop_residual(q, &mut self.residual);
-            model.constraint_jacobian(q, &mut self.jc);
-            self.jc.transpose_to(&mut self.jc_t);
-            self.gram_c.gemm(one, &self.jc, &self.jc_t, zero);
-            cholesky_in_place(&mut self.gram_c, settings.relative_tolerance)
-                .map_err(|_| NominalError::ConstraintRankDeficient { index: target })?;
-            self.jc_pinv_t.copy_from(&self.jc);
-            cholesky_solve_in_place(&self.gram_c, &mut self.jc_pinv_t);
-            self.step
-                .gemv_tr(-one, &self.jc_pinv_t, &self.residual, zero);
-            self.projector.fill_with_identity();
-            self.projector.gemm_tr(-one, &self.jc_pinv_t, &self.jc, one);
-
-            for (k, task) in tasks.tasks().iter().enumerate() {
-                let reference = trajectory
-                    .reference(k, time)
-                    .ok_or(NominalError::MissingReference { task: k })?;
-                model.frame_kinematics(task.frame, q, &qd_zero, &mut self.kinematics)?;
-                task.select_kinematics(
-                    &self.kinematics,
-                    &mut self.task_position,
-                    &mut self.task_jacobian,
-                    &mut self.task_bias,
-                );
-                let dim = task.dim();
-                self.error.copy_from(&reference.position);
-                self.error -= self.task_position;
-                self.error.gemv(-one, &self.task_jacobian, &self.step, one);
-                for r in dim..D {
-                    self.error[r] = zero;
+        let all_tasks = tasks.tasks().len();
+        for (iterations, task_count) in [
+            (settings.newton_iterations, all_tasks),
+            (settings.top_task_iterations, all_tasks.min(1)),
+        ] {
+            for _ in 0..iterations {
+                let largest =
+                    self.ik_iteration(model, tasks, trajectory, settings, target, task_count, q)?;
+                if largest < settings.step_tolerance {
+                    break;
                 }
-                self.projected
-                    .gemm(one, &self.task_jacobian, &self.projector, zero);
-                self.projected.transpose_to(&mut self.projected_t);
-                self.gram
-                    .gemm(one, &self.projected, &self.projected_t, zero);
-                let mut scale = zero;
-                for r in 0..dim.min(D) {
-                    if self.gram[(r, r)] > scale {
-                        scale = self.gram[(r, r)];
-                    }
-                }
-                if !is_positive(scale) {
-                    return Err(NominalError::TaskSingular {
-                        index: target,
-                        task: k,
-                    });
-                }
-                let damping = if k == 0 {
-                    settings.top_task_damping
-                } else {
-                    settings.lower_task_damping
-                };
-                for r in 0..D {
-                    if r < dim {
-                        self.gram[(r, r)] += damping * scale;
-                    } else {
-                        self.gram[(r, r)] = scale;
-                    }
-                }
-                cholesky_in_place(&mut self.gram, settings.relative_tolerance).map_err(
-                    |_: FactorError| NominalError::TaskSingular {
-                        index: target,
-                        task: k,
-                    },
-                )?;
-                // (J̃⁺)ᵀ = S⁻¹ J̃; Δq_k = J̃⁺ e; P ← P − J̃⁺ J̃.
-                self.pinv_t.copy_from(&self.projected);
-                cholesky_solve_in_place(&self.gram, &mut self.pinv_t);
-                self.step.gemv_tr(one, &self.pinv_t, &self.error, one);
-                self.projector
-                    .gemm_tr(-one, &self.pinv_t, &self.projected, one);
-            }
-            *q += self.step;
-            if !all_finite(q) {
-                return Err(NominalError::NonFinite { index: target });
-            }
-            let largest = self
-                .step
-                .iter()
-                .fold(zero, |m, v| if abs(*v) > m { abs(*v) } else { m });
-            if largest < settings.step_tolerance {
-                break;
             }
         }
         Ok(())
+    }
+
+    /// One IK iteration on the constraints and the first `task_count` tasks; returns
+    /// `max |Δq|`.
+    #[allow(clippy::too_many_arguments)]
+    fn ik_iteration<R, Tr>(
+        &mut self,
+        model: &R,
+        tasks: &TaskSet<T, NT>,
+        trajectory: &Tr,
+        settings: &NominalSettings<T>,
+        target: usize,
+        task_count: usize,
+        q: &mut SVector<T, NQ>,
+    ) -> Result<T, NominalError>
+    where
+        R: RobotModel<NQ, NA, NC>,
+        Tr: TaskTrajectory<T>,
+    {
+        let (zero, one) = (lit::<T>(0.0), lit::<T>(1.0));
+        let time = settings.t0 + lit::<T>(target as f64) * settings.dt;
+        let qd_zero = SVector::<T, NQ>::from_element(zero);
+        // Constraint first: Δq_0 = −J_c⁺ f_c, P_0 = I − J_c⁺ J_c.
+        model.loop_residual(q, &mut self.residual);
+        model.constraint_jacobian(q, &mut self.jc);
+        self.jc.transpose_to(&mut self.jc_t);
+        self.gram_c.gemm(one, &self.jc, &self.jc_t, zero);
+        cholesky_in_place(&mut self.gram_c, settings.relative_tolerance)
+            .map_err(|_| NominalError::ConstraintRankDeficient { index: target })?;
+        self.jc_pinv_t.copy_from(&self.jc);
+        cholesky_solve_in_place(&self.gram_c, &mut self.jc_pinv_t);
+        self.step
+            .gemv_tr(-one, &self.jc_pinv_t, &self.residual, zero);
+        self.projector.fill_with_identity();
+        self.projector.gemm_tr(-one, &self.jc_pinv_t, &self.jc, one);
+
+        for (k, task) in tasks.tasks().iter().enumerate().take(task_count) {
+            let reference = trajectory
+                .reference(k, time)
+                .ok_or(NominalError::MissingReference { task: k })?;
+            model.frame_kinematics(task.frame, q, &qd_zero, &mut self.kinematics)?;
+            task.select_kinematics(
+                &self.kinematics,
+                &mut self.task_position,
+                &mut self.task_jacobian,
+                &mut self.task_bias,
+            );
+            let dim = task.dim();
+            self.error.copy_from(&reference.position);
+            self.error -= self.task_position;
+            self.error.gemv(-one, &self.task_jacobian, &self.step, one);
+            for r in dim..D {
+                self.error[r] = zero;
+            }
+            self.projected
+                .gemm(one, &self.task_jacobian, &self.projector, zero);
+            self.projected.transpose_to(&mut self.projected_t);
+            self.gram
+                .gemm(one, &self.projected, &self.projected_t, zero);
+            let mut scale = zero;
+            for r in 0..dim.min(D) {
+                if self.gram[(r, r)] > scale {
+                    scale = self.gram[(r, r)];
+                }
+            }
+            if !is_positive(scale) {
+                return Err(NominalError::TaskSingular {
+                    index: target,
+                    task: k,
+                });
+            }
+            let damping = if k == 0 {
+                settings.top_task_damping
+            } else {
+                settings.lower_task_damping
+            };
+            for r in 0..D {
+                if r < dim {
+                    self.gram[(r, r)] += damping * scale;
+                } else {
+                    self.gram[(r, r)] = scale;
+                }
+            }
+            cholesky_in_place(&mut self.gram, settings.relative_tolerance).map_err(
+                |_: FactorError| NominalError::TaskSingular {
+                    index: target,
+                    task: k,
+                },
+            )?;
+            // (J̃⁺)ᵀ = S⁻¹ J̃; Δq_k = J̃⁺ e; P ← P − J̃⁺ J̃.
+            self.pinv_t.copy_from(&self.projected);
+            cholesky_solve_in_place(&self.gram, &mut self.pinv_t);
+            self.step.gemv_tr(one, &self.pinv_t, &self.error, one);
+            self.projector
+                .gemm_tr(-one, &self.pinv_t, &self.projected, one);
+        }
+        *q += self.step;
+        if !all_finite(q) {
+            return Err(NominalError::NonFinite { index: target });
+        }
+        Ok(self
+            .step
+            .iter()
+            .fold(zero, |m, v| if abs(*v) > m { abs(*v) } else { m }))
     }
 }
 

@@ -11,15 +11,25 @@ use nalgebra::SVector;
 type Stage = NominalStage<f64, NQ, NA, NC, NT>;
 
 fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
+    nominal_with(
+        scenario,
+        &NominalSettings::with_period(scenario.dt),
+        scenario.steps + 1,
+    )
+}
+
+/// Stages the MPC reads: the run's and a horizon (`N_p + 1 = 11`) past its end.
+const WITH_HORIZON: usize = 11;
+
+fn nominal_with(scenario: &Scenario, settings: &NominalSettings<f64>, len: usize) -> Vec<Stage> {
     let mut generator = NominalGenerator::<f64, NQ, NA, NC, NT>::new(scenario.q0, scenario.qd0);
-    let settings = NominalSettings::with_period(scenario.dt);
-    let mut stages = vec![Stage::zeros(); scenario.steps + 1];
+    let mut stages = vec![Stage::zeros(); len];
     generator
         .fill_window(
             &scenario.model,
             &scenario.tasks,
             &scenario.trajectory,
-            &settings,
+            settings,
             0,
             &mut stages,
         )
@@ -27,23 +37,33 @@ fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
     stages
 }
 
+/// Largest wrist error of the stages' `q` (forward kinematics against the reference: an
+/// independent check of the IK).
+fn worst_wrist_error(scenario: &Scenario, stages: &[Stage]) -> f64 {
+    stages
+        .iter()
+        .map(|s| {
+            let reference = scenario.trajectory.reference(0, s.time).unwrap();
+            let p = scenario
+                .model
+                .frame_position(ScorpioReduced::WRIST, &s.q)
+                .unwrap();
+            (p[0] - reference.position[0])
+                .abs()
+                .max((p[1] - reference.position[1]).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn ik_nominal_tracks_the_wrist_and_keeps_loops_closed() {
     let scenario = Scenario::paper();
-    let stages = full_nominal(&scenario);
-    let mut worst_wrist: f64 = 0.0;
+    let settings = NominalSettings::with_period(scenario.dt);
+    let stages = nominal_with(&scenario, &settings, scenario.steps + 1 + WITH_HORIZON);
+    let worst_wrist = worst_wrist_error(&scenario, &stages);
     let mut worst_loop: f64 = 0.0;
     let mut worst_elbow: f64 = 0.0;
     for s in &stages {
-        // Independent check: forward kinematics of the nominal q against the reference.
-        let reference = scenario.trajectory.reference(0, s.time).unwrap();
-        let p = scenario
-            .model
-            .frame_position(ScorpioReduced::WRIST, &s.q)
-            .unwrap();
-        worst_wrist = worst_wrist
-            .max((p[0] - reference.position[0]).abs())
-            .max((p[1] - reference.position[1]).abs());
         let mut r = SVector::<f64, NC>::zeros();
         scenario.model.loop_residual(&s.q, &mut r);
         worst_loop = worst_loop.max(r.amax());
@@ -54,14 +74,29 @@ fn ik_nominal_tracks_the_wrist_and_keeps_loops_closed() {
             .chain(s.constraint_force.iter())
             .all(|v| v.is_finite()));
     }
-    println!("nominal: max wrist error {worst_wrist:.3e} m, max loop residual {worst_loop:.3e} m, max elbow residual {worst_elbow:.3e} m");
-    assert!(worst_wrist < 1e-4, "wrist {worst_wrist}");
+    println!("nominal: max wrist error {worst_wrist:.3e} m, max loop residual {worst_loop:.3e} m, max elbow residual {worst_elbow:.3e} m (the run and a horizon past it)");
+    // Measured 2.3e-16 m: the top task holds to rounding, also past the elbow's reach.
+    assert!(worst_wrist < 1e-12, "wrist {worst_wrist}");
     assert!(worst_loop < 1e-6, "loop {worst_loop}");
     // Velocities are differences over Δt (35).
     for w in stages.windows(2) {
         let v = (w[1].q - w[0].q) / scenario.dt;
         assert!((v - w[1].qd).amax() < 1e-9);
     }
+}
+
+/// Without the top-task iterations the damped elbow steps, first-order in the wrist's null
+/// space only, move the wrist once the elbow is past its reach: the setting is what holds it.
+#[test]
+fn top_task_iterations_hold_the_wrist_past_the_elbow_singularity() {
+    let scenario = Scenario::paper();
+    let mut settings = NominalSettings::with_period(scenario.dt);
+    settings.top_task_iterations = 0;
+    let stages = nominal_with(&scenario, &settings, scenario.steps + 1 + WITH_HORIZON);
+    let without = worst_wrist_error(&scenario, &stages);
+    println!("nominal without top-task iterations: max wrist error {without:.3e} m");
+    // Measured 1.8e-2 m (from sample 81, where the reference rests at its end point).
+    assert!(without > 1e-3, "{without}");
 }
 
 #[test]
@@ -118,13 +153,13 @@ fn f32_nominal_follows_f64() {
         NominalGenerator::<f32, NQ, NA, NC, NT>::new(scenario.q0.cast(), scenario.qd0.cast());
     let mut settings = NominalSettings::<f32>::with_period(0.01);
     settings.step_tolerance = 1e-6;
-    let mut stages = vec![NominalStage::<f32, NQ, NA, NC, NT>::zeros(); 81];
+    let mut stages = vec![NominalStage::<f32, NQ, NA, NC, NT>::zeros(); 81 + WITH_HORIZON];
     generator
         .fill_window(&scenario.model, &tasks32, &traj, &settings, 0, &mut stages)
         .unwrap();
     // Where both tasks are reachable (t ≤ 0.6 s) f32 follows the f64 path; past the elbow's
-    // reach the singular configuration (pitch2 → 0) amplifies rounding, so there only the wrist
-    // tracking is compared with its reference.
+    // reach the singular configuration (pitch2 → 0) amplifies rounding (f32 may leave it on
+    // the other side), so there only the wrist tracking is compared with its reference.
     let worst = stages
         .iter()
         .zip(full.iter())
@@ -136,7 +171,8 @@ fn f32_nominal_follows_f64() {
         .map(|s| s.task_residual[0].amax() as f64)
         .fold(0.0, f64::max);
     println!("f32 vs f64 nominal: max |Δq| = {worst:.2e} rad (t ≤ 0.6 s); f32 wrist residual {worst_wrist:.2e} m");
-    // Measured 6.3e-6 rad. (Past t = 0.66 s f32 loses up to ~2 cm of wrist accuracy at the
-    // singularity: a known limitation, reported, not asserted.)
+    // Measured 3.1e-6 rad, and a wrist residual of 1.2e-7 m over the run and a horizon past
+    // it (without the top-task iterations f32 lost up to 2 cm of it from t = 0.77 s).
     assert!(worst < 1e-4, "{worst}");
+    assert!(worst_wrist < 1e-5, "f32 wrist {worst_wrist}");
 }
