@@ -14,6 +14,8 @@ use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::mpc::solver::IpmSolver;
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::workspace_len;
+use hmpc_core::real::Real;
+use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::SVector;
 
 mod common;
@@ -21,23 +23,59 @@ mod common;
 /// Re-plan samples: shifts 3, 3, 0, 3, 31 (past the horizon), 3, 1.
 const INDICES: [usize; 8] = [0, 3, 6, 6, 9, 40, 43, 44];
 
-/// The nominal in `T`, generated from the paper's initial state as the controller's own type
-/// would (as the firmware does for f32).
-fn nominal_in<T: hmpc_core::real::Real>(steps: usize) -> Vec<NominalStage<T, 8, 4, 4, 2>> {
-    let q0 = SVector::<T, 8>::from_fn(|j, _| nalgebra::convert(ScorpioReduced::PAPER_INITIAL[j]));
-    let mut generator = NominalGenerator::<T, 8, 4, 4, 2>::new(q0, SVector::zeros());
-    let mut stages = vec![NominalStage::zeros(); steps];
-    generator
-        .fill_window(
-            &scorpio::MODEL,
-            &scorpio::paper_tasks::<T>().unwrap(),
-            &scorpio::paper_trajectory::<T>(),
-            &NominalSettings::with_period(nalgebra::convert(scorpio::DT)),
-            0,
-            &mut stages,
-        )
-        .unwrap();
-    stages
+/// The paper's nominal in `T`, generated from its initial state as the controller's own type
+/// would (as the firmware does for f32), with its tasks and trajectory.
+struct PaperNominal<T: Real> {
+    stages: Vec<NominalStage<T, 8, 4, 4, 2>>,
+    tasks: TaskSet<T, 2>,
+    trajectory: LinearTrajectory<T, 2>,
+}
+
+impl<T: Real> PaperNominal<T> {
+    fn new(steps: usize) -> Self {
+        let q0 =
+            SVector::<T, 8>::from_fn(|j, _| nalgebra::convert(ScorpioReduced::PAPER_INITIAL[j]));
+        let mut generator = NominalGenerator::<T, 8, 4, 4, 2>::new(q0, SVector::zeros());
+        let mut stages = vec![NominalStage::zeros(); steps];
+        let (tasks, trajectory) = (
+            scorpio::paper_tasks::<T>().unwrap(),
+            scorpio::paper_trajectory(),
+        );
+        generator
+            .fill_window(
+                &scorpio::MODEL,
+                &tasks,
+                &trajectory,
+                &NominalSettings::with_period(nalgebra::convert(scorpio::DT)),
+                0,
+                &mut stages,
+            )
+            .unwrap();
+        Self {
+            stages,
+            tasks,
+            trajectory,
+        }
+    }
+
+    /// The controller's view of it.
+    fn table(&self) -> NominalTable<'_, T, LinearTrajectory<T, 2>, 8, 4, 4, 2> {
+        NominalTable {
+            stages: &self.stages,
+            tasks: &self.tasks,
+            trajectory: &self.trajectory,
+            t0: nalgebra::convert(0.0),
+            dt: nalgebra::convert(scorpio::DT),
+        }
+    }
+
+    /// The nominal state at `index`, perturbed.
+    fn perturbed_state(&self, index: usize) -> SVector<T, 16> {
+        let mut x = SVector::<T, 16>::zeros();
+        x.fixed_rows_mut::<8>(0).copy_from(&self.stages[index].q);
+        x.fixed_rows_mut::<8>(8).copy_from(&self.stages[index].qd);
+        x + common::perturbation(0.3).cast::<T>()
+    }
 }
 
 macro_rules! check_receding {
@@ -46,27 +84,15 @@ macro_rules! check_receding {
     };
     ($t:ty, $settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {{
         let settings: MpcSettings<$t, NT> = $settings;
-        let stages = nominal_in::<$t>(80);
-        let tasks = scorpio::paper_tasks::<$t>().unwrap();
-        let trajectory = scorpio::paper_trajectory::<$t>();
-        let table = NominalTable {
-            stages: &stages,
-            tasks: &tasks,
-            trajectory: &trajectory,
-            t0: nalgebra::convert(0.0),
-            dt: nalgebra::convert(scorpio::DT),
-        };
-        let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, tasks.clone()));
+        let nominal = PaperNominal::<$t>::new(80);
+        let table = nominal.table();
+        let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, nominal.tasks.clone()));
         let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
         let mut ws = Box::new(CondenseWorkspace::new());
         let mut fresh: Box<HorizonQcqp<$t, $nz, $neq, $ng, 9, NRH, 18>> =
             Box::new(HorizonQcqp::zeros());
         for (k, &index) in INDICES.iter().enumerate() {
-            let nominal = &stages[index];
-            let mut x = SVector::<$t, 16>::zeros();
-            x.fixed_rows_mut::<8>(0).copy_from(&nominal.q);
-            x.fixed_rows_mut::<8>(8).copy_from(&nominal.qd);
-            x += common::perturbation(0.3).cast::<$t>();
+            let x = nominal.perturbed_state(index);
             mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), index, &x)
                 .unwrap();
             // Every stage condensed again, at the same linearisation point.
@@ -153,36 +179,20 @@ fn receding_condense_equals_a_full_one_in_f32() {
     );
 }
 
-/// The paper nominal's state at `index`, perturbed.
-fn perturbed_state(stages: &[NominalStage<f64, 8, 4, 4, 2>], index: usize) -> SVector<f64, 16> {
-    let mut x = SVector::<f64, 16>::zeros();
-    x.fixed_rows_mut::<8>(0).copy_from(&stages[index].q);
-    x.fixed_rows_mut::<8>(8).copy_from(&stages[index].qd);
-    x + common::perturbation(0.3)
-}
-
 /// A plan whose condense fails (here: velocity limits switched off while the QCQP has rows
 /// for them) leaves no cache behind: the next re-plan, shifted from the failed one, condenses
 /// every stage rather than moving the matrices of the plan before it.
 #[test]
 fn a_failed_condense_leaves_no_stale_cache() {
-    let stages = nominal_in::<f64>(80);
-    let tasks = scorpio::paper_tasks::<f64>().unwrap();
-    let trajectory = scorpio::paper_trajectory::<f64>();
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &tasks,
-        trajectory: &trajectory,
-        t0: 0.0,
-        dt: scorpio::DT,
-    };
+    let nominal = PaperNominal::<f64>::new(80);
+    let table = nominal.table();
     let mut settings = scorpio::paper_settings::<f64>();
     settings.condense.velocity_limit = Some(0.3);
-    let mut mpc: Box<Mpc10Limited> = Box::new(Mpc::new(settings, tasks.clone()));
+    let mut mpc: Box<Mpc10Limited> = Box::new(Mpc::new(settings, nominal.tasks.clone()));
     let mut solver = Box::new(Solver10Limited::new(scorpio::solver_settings()));
     for (index, limit, ok) in [(0, Some(0.3), true), (3, None, false), (6, Some(0.3), true)] {
         mpc.settings.condense.velocity_limit = limit;
-        let x = perturbed_state(&stages, index);
+        let x = nominal.perturbed_state(index);
         let planned = mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), index, &x);
         assert_eq!(planned.is_ok(), ok, "plan at sample {index}");
     }
@@ -208,18 +218,11 @@ fn a_failed_condense_leaves_no_stale_cache() {
 /// the whole horizon or more, and a ring that did not move by `s` all condense every stage.
 #[test]
 fn a_shift_the_cache_cannot_serve_condenses_everything() {
-    let stages = nominal_in::<f64>(80);
-    let tasks = scorpio::paper_tasks::<f64>().unwrap();
-    let trajectory = scorpio::paper_trajectory::<f64>();
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &tasks,
-        trajectory: &trajectory,
-        t0: 0.0,
-        dt: scorpio::DT,
-    };
+    let nominal = PaperNominal::<f64>::new(80);
+    let table = nominal.table();
     let settings = scorpio::paper_settings::<f64>();
-    let mut mpc: Box<scorpio::ScorpioMpc10<f64>> = Box::new(Mpc::new(settings, tasks.clone()));
+    let mut mpc: Box<scorpio::ScorpioMpc10<f64>> =
+        Box::new(Mpc::new(settings, nominal.tasks.clone()));
     let mut solver = Box::new(scorpio::ScorpioSolver10::<f64>::new(
         scorpio::solver_settings(),
     ));
@@ -229,7 +232,7 @@ fn a_shift_the_cache_cannot_serve_condenses_everything() {
         &table,
         solver.as_mut(),
         index,
-        &perturbed_state(&stages, index),
+        &nominal.perturbed_state(index),
     )
     .unwrap();
     let condense_with = |shifted, ws: &mut CondenseWorkspace<f64, 16, 41, 4, 4, 10, 0, 0>| {

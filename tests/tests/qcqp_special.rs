@@ -398,8 +398,8 @@ fn a_non_finite_entry_is_named_by_field_and_index() {
     let quad_l = [0.5; 10];
     let mut p = [0.0; 25];
     assert_eq!(check(&mut p, &quad_l), Ok(()));
-    // Every position of the upper triangle (row 3, column 4 is flat index 19), and each
-    // kind of non-finite value.
+    // An entry of the upper triangle (row 3, column 4 is flat index 19) and one of quad_l,
+    // with each kind of non-finite value.
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         p[19] = bad;
         let err = check(&mut p, &quad_l);

@@ -1,6 +1,7 @@
 //! The paper scenario's MPC step (`N_p = 10`, `N_e = 3`, force eliminated) on the crate's
-//! QCQP solver (active-set method, interior point as the fallback), against a state sequence: the host's closed-loop run shipped as data
-//! (`data/mpc_states.rs`), or, without a recording, the nominal trajectory's states.
+//! QCQP solver (active-set method, interior point as the fallback), against a state
+//! sequence: the host's closed-loop run shipped as data (`data/mpc_states.rs`), or, without a
+//! recording, the nominal trajectory's states.
 //!
 //! The nominal table (`N + N_p + 1` IK/WBC stages) is generated on board before the loop
 //! (untimed). Each step times `Mpc::step` as a whole; [`TimedSolver`] times the QCQP solve

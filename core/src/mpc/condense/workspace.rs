@@ -88,7 +88,8 @@ impl<
     }
 
     /// Prepares the cache for a horizon that is the last one advanced by `shifted` stages
-    /// (`None`: unrelated) and returns how many leading stages it still covers; their
+    /// (`None`: unrelated or no valid cache; `valid` is the caller's, [`super::condense`]'s,
+    /// to keep) and returns how many leading stages it still covers; their
     /// matrices need no work. `S` is then `S_kept`. `ring_first`: the new horizon's ring
     /// position of stage 0 (a shift the ring does not show condenses everything). `nv`,
     /// `ne`, `nq`: inputs and equality rows per stage, velocity rows per state (halved).
@@ -104,7 +105,6 @@ impl<
             Some(s) if s < NP && (self.ring_first + s) % NP == ring_first => NP - s,
             _ => 0,
         };
-        self.valid = false;
         let s = NP - kept;
         if kept == 0 {
             fill(&mut self.sens, lit(0.0));
