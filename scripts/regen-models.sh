@@ -11,5 +11,6 @@ gen() {
 
 gen models/scorpio/scorpio.toml core/src/models/scorpio.rs
 gen models/scorpio/scorpio-reduced.toml core/src/models/scorpio_reduced.rs
+gen models/panda/panda.toml core/src/models/panda.rs
 # Test-only fixture (closed-form check), compiled into the hmpc-tests helper library.
 gen models/test/planar-arm.toml tests/src/planar_arm.rs hmpc_core

@@ -22,3 +22,7 @@ pub mod scalar;
 pub mod spd;
 pub mod task;
 pub mod wbc;
+
+/// The linear-algebra crate of every public type here (re-exported so that generated models
+/// and user code name the same version).
+pub use nalgebra;

@@ -6,11 +6,11 @@
 //! `(ω, v_O)` with `v_O` the velocity of the body point at the base origin, spatial forces are
 //! `(n_O, f)` with the moment about the base origin. In that frame composite inertias are plain
 //! sums and a joint's motion subspace is `S = (z, o × z)` for a revolute joint with axis `z`
-//! through the point `o`.
+//! through the point `o`, and `S = (0, z)` for a prismatic joint along `z`.
 
 use crate::side::BodyPoint;
 use crate::sym::{Emitter, Sym};
-use crate::tree::{AxisKind, Tree};
+use crate::tree::{AxisKind, JointKind, Tree};
 
 /// A symbolic 3-vector.
 pub type V3 = [Sym; 3];
@@ -112,12 +112,14 @@ fn bind_m(em: &mut Emitter, name: &str, m: &M3) -> M3 {
 pub struct Kinematics {
     /// Body-to-world rotation.
     pub rot: Vec<M3>,
-    /// Body frame origin (= joint origin) in the world.
+    /// Body frame origin in the world (the joint origin for a revolute joint, moved along the
+    /// axis by `q` for a prismatic one).
     pub pos: Vec<V3>,
-    /// Unit joint axis `z` in the world.
-    pub axis: Vec<V3>,
-    /// `o × z`: the linear part of the joint's motion subspace.
-    pub lin: Vec<V3>,
+    /// Angular part of the joint's motion subspace in the world: the unit axis `z` (revolute),
+    /// or zero (prismatic).
+    pub s_ang: Vec<V3>,
+    /// Linear part of the motion subspace: `o × z` (revolute), or `z` (prismatic).
+    pub s_lin: Vec<V3>,
 }
 
 /// Joint values read from the inputs and their sines and cosines.
@@ -207,8 +209,8 @@ pub fn kinematics(em: &mut Emitter, tree: &Tree, joints: &Joints) -> Kinematics 
     let mut kin = Kinematics {
         rot: Vec::with_capacity(n),
         pos: Vec::with_capacity(n),
-        axis: Vec::with_capacity(n),
-        lin: Vec::with_capacity(n),
+        s_ang: Vec::with_capacity(n),
+        s_lin: Vec::with_capacity(n),
     };
     let identity = num_m(&crate::geom::identity());
     for (k, body) in tree.bodies.iter().enumerate() {
@@ -231,13 +233,28 @@ pub fn kinematics(em: &mut Emitter, tree: &Tree, joints: &Joints) -> Kinematics 
             &format!("axis{k}"),
             &mat_vec(&joint_frame, &num_v(&body.axis)),
         );
-        let rj = joint_rotation(em, body.axis_kind(), &joints.cos[k], &joints.sin[k], k);
-        let rot = bind_m(em, &format!("rot{k}"), &mat_mat(&joint_frame, &rj));
-        let lin = bind_v(em, &format!("lin{k}"), &cross(&pos, &axis));
-        kin.rot.push(rot);
-        kin.pos.push(pos);
-        kin.axis.push(axis);
-        kin.lin.push(lin);
+        match body.kind {
+            JointKind::Revolute => {
+                let rj = joint_rotation(em, body.axis_kind(), &joints.cos[k], &joints.sin[k], k);
+                let rot = bind_m(em, &format!("rot{k}"), &mat_mat(&joint_frame, &rj));
+                let lin = bind_v(em, &format!("lin{k}"), &cross(&pos, &axis));
+                kin.rot.push(rot);
+                kin.pos.push(pos);
+                kin.s_ang.push(axis);
+                kin.s_lin.push(lin);
+            }
+            JointKind::Prismatic => {
+                let moved = bind_v(
+                    em,
+                    &format!("slide{k}"),
+                    &add(&pos, &scale(&axis, &joints.q[k])),
+                );
+                kin.rot.push(joint_frame);
+                kin.pos.push(moved);
+                kin.s_ang.push(zero_v());
+                kin.s_lin.push(axis);
+            }
+        }
     }
     kin
 }
@@ -264,12 +281,12 @@ pub fn velocities(em: &mut Emitter, tree: &Tree, kin: &Kinematics, qd: &[Sym]) -
         let ang = bind_v(
             em,
             &format!("vel_ang{k}"),
-            &add(&pa, &scale(&kin.axis[k], &qd[k])),
+            &add(&pa, &scale(&kin.s_ang[k], &qd[k])),
         );
         let lin = bind_v(
             em,
             &format!("vel_lin{k}"),
-            &add(&pl, &scale(&kin.lin[k], &qd[k])),
+            &add(&pl, &scale(&kin.s_lin[k], &qd[k])),
         );
         m.ang.push(ang);
         m.lin.push(lin);
@@ -303,13 +320,13 @@ pub fn accelerations(
             None => (zero_v(), num_v(&[0.0, 0.0, gravity]), zero_v(), zero_v()),
         };
         // (ω_p, v_p) × (z, o × z), times q̇_k.
-        let cross_ang = cross(&va, &kin.axis[k]);
-        let cross_lin = add(&cross(&va, &kin.lin[k]), &cross(&vl, &kin.axis[k]));
+        let cross_ang = cross(&va, &kin.s_ang[k]);
+        let cross_lin = add(&cross(&va, &kin.s_lin[k]), &cross(&vl, &kin.s_ang[k]));
         let mut ang = add(&pa, &scale(&cross_ang, &qd[k]));
         let mut lin = add(&pl, &scale(&cross_lin, &qd[k]));
         if let Some(qdd) = qdd {
-            ang = add(&ang, &scale(&kin.axis[k], &qdd[k]));
-            lin = add(&lin, &scale(&kin.lin[k], &qdd[k]));
+            ang = add(&ang, &scale(&kin.s_ang[k], &qdd[k]));
+            lin = add(&lin, &scale(&kin.s_lin[k], &qdd[k]));
         }
         m.ang.push(bind_v(em, &format!("acc_ang{k}"), &ang));
         m.lin.push(bind_v(em, &format!("acc_lin{k}"), &lin));
@@ -411,7 +428,7 @@ pub fn inertias(em: &mut Emitter, tree: &Tree, kin: &Kinematics) -> Vec<SpatialI
 
 /// `S_jᵀ F`.
 fn project(kin: &Kinematics, j: usize, moment: &V3, force: &V3) -> Sym {
-    &dot(&kin.axis[j], moment) + &dot(&kin.lin[j], force)
+    &dot(&kin.s_ang[j], moment) + &dot(&kin.s_lin[j], force)
 }
 
 /// Composite-rigid-body algorithm: the mass matrix, row-major `n × n`.
@@ -429,7 +446,7 @@ pub fn crba(
         if let Some(p) = tree.bodies[k].parent {
             composite[p] = composite[p].add(&ic);
         }
-        let (fm, ff) = ic.apply(&kin.axis[k], &kin.lin[k]);
+        let (fm, ff) = ic.apply(&kin.s_ang[k], &kin.s_lin[k]);
         let fm = bind_v(em, &format!("fm{k}"), &fm);
         let ff = bind_v(em, &format!("ff{k}"), &ff);
         let mut cursor = Some(k);
@@ -455,7 +472,8 @@ pub fn point_position(em: &mut Emitter, kin: &Kinematics, p: &BodyPoint, name: &
     }
 }
 
-/// Columns of the point Jacobian: `z_j × (p − o_j)` for the joints that move the point.
+/// Columns of the point Jacobian: `z_j × (p − o_j)` for the revolute joints that move the
+/// point, `z_j` for the prismatic ones.
 pub fn point_jacobian(
     em: &mut Emitter,
     tree: &Tree,
@@ -466,11 +484,13 @@ pub fn point_jacobian(
 ) -> Vec<V3> {
     (0..tree.bodies.len())
         .map(|j| {
-            if tree.moves(j, body) {
-                let arm = sub(p, &kin.pos[j]);
-                bind_v(em, &format!("{name}_col{j}"), &cross(&kin.axis[j], &arm))
-            } else {
+            if !tree.moves(j, body) {
                 zero_v()
+            } else if tree.bodies[j].kind == JointKind::Prismatic {
+                kin.s_lin[j].clone()
+            } else {
+                let arm = sub(p, &kin.pos[j]);
+                bind_v(em, &format!("{name}_col{j}"), &cross(&kin.s_ang[j], &arm))
             }
         })
         .collect()
@@ -531,8 +551,9 @@ pub fn rnea_local(
     gravity: f64,
 ) -> Vec<Sym> {
     let n = tree.bodies.len();
-    // Parent-from-child rotation of each joint and the joint origin in the parent frame.
+    // Parent-from-child rotation of each joint and the body origin in the parent frame.
     let mut rot: Vec<M3> = Vec::with_capacity(n);
+    let mut offset: Vec<V3> = Vec::with_capacity(n);
     let mut w: Vec<V3> = Vec::with_capacity(n);
     let mut v: Vec<V3> = Vec::with_capacity(n);
     let mut aw: Vec<V3> = Vec::with_capacity(n);
@@ -540,34 +561,56 @@ pub fn rnea_local(
     let mut moment: Vec<V3> = Vec::with_capacity(n);
     let mut force: Vec<V3> = Vec::with_capacity(n);
     for (k, body) in tree.bodies.iter().enumerate() {
-        let rj = joint_rotation(em, body.axis_kind(), &joints.cos[k], &joints.sin[k], k);
-        let r = bind_m(
-            em,
-            &format!("x{k}"),
-            &mat_mat(&num_m(&body.origin_rot), &rj),
-        );
-        let p = num_v(&body.origin_pos);
+        let prismatic = body.kind == JointKind::Prismatic;
+        let (r, p) = if prismatic {
+            // The rotation is constant; the origin slides along R₀ axis by q.
+            let slide = crate::geom::mat_vec(&body.origin_rot, &body.axis);
+            let p = add(
+                &num_v(&body.origin_pos),
+                &scale(&num_v(&slide), &joints.q[k]),
+            );
+            (num_m(&body.origin_rot), bind_v(em, &format!("p{k}"), &p))
+        } else {
+            let rj = joint_rotation(em, body.axis_kind(), &joints.cos[k], &joints.sin[k], k);
+            let r = bind_m(
+                em,
+                &format!("x{k}"),
+                &mat_mat(&num_m(&body.origin_rot), &rj),
+            );
+            (r, num_v(&body.origin_pos))
+        };
         let axis = num_v(&body.axis);
         let (pw, pv, paw, pav) = match body.parent {
             Some(j) => (w[j].clone(), v[j].clone(), aw[j].clone(), av[j].clone()),
             None => (zero_v(), zero_v(), zero_v(), num_v(&[0.0, 0.0, gravity])),
         };
-        // Motion transform parent → child: (Rᵀ ω, Rᵀ (v + ω × p)).
-        let wk = add(&mat_t_vec(&r, &pw), &scale(&axis, &qd[k]));
+        // Motion transform parent → child: (Rᵀ ω, Rᵀ (v + ω × p)), plus S q̇ with
+        // S = (axis, 0) (revolute) or (0, axis) (prismatic).
+        let sq = scale(&axis, &qd[k]);
+        let mut wk = mat_t_vec(&r, &pw);
+        let mut vk = mat_t_vec(&r, &add(&pv, &cross(&pw, &p)));
+        if prismatic {
+            vk = add(&vk, &sq);
+        } else {
+            wk = add(&wk, &sq);
+        }
         let wk = bind_v(em, &format!("w{k}"), &wk);
-        let vk = bind_v(
-            em,
-            &format!("v{k}"),
-            &mat_t_vec(&r, &add(&pv, &cross(&pw, &p))),
-        );
+        let vk = bind_v(em, &format!("v{k}"), &vk);
         let mut awk = mat_t_vec(&r, &paw);
         let mut avk = mat_t_vec(&r, &add(&pav, &cross(&paw, &p)));
-        // + v × (S q̇) = (ω × axis q̇, v × axis q̇), + S q̈.
-        let sq = scale(&axis, &qd[k]);
-        awk = add(&awk, &cross(&wk, &sq));
-        avk = add(&avk, &cross(&vk, &sq));
-        if let Some(qdd) = qdd {
-            awk = add(&awk, &scale(&axis, &qdd[k]));
+        // + v × (S q̇): (ω × axis q̇, v × axis q̇) for revolute, (0, ω × axis q̇) for
+        // prismatic; + S q̈.
+        if prismatic {
+            avk = add(&avk, &cross(&wk, &sq));
+            if let Some(qdd) = qdd {
+                avk = add(&avk, &scale(&axis, &qdd[k]));
+            }
+        } else {
+            awk = add(&awk, &cross(&wk, &sq));
+            avk = add(&avk, &cross(&vk, &sq));
+            if let Some(qdd) = qdd {
+                awk = add(&awk, &scale(&axis, &qdd[k]));
+            }
         }
         let awk = bind_v(em, &format!("aw{k}"), &awk);
         let avk = bind_v(em, &format!("av{k}"), &avk);
@@ -598,6 +641,7 @@ pub fn rnea_local(
         moment.push(add(&ia_n, &add(&cross(&wk, &iv_n), &cross(&vk, &iv_f))));
         force.push(add(&ia_f, &cross(&wk, &iv_f)));
         rot.push(r);
+        offset.push(p);
         w.push(wk);
         v.push(vk);
         aw.push(awk);
@@ -607,13 +651,20 @@ pub fn rnea_local(
     for k in (0..n).rev() {
         let nk = bind_v(em, &format!("n{k}"), &moment[k]);
         let fk = bind_v(em, &format!("f{k}"), &force[k]);
-        tau[k] = em.bind(&format!("tau{k}"), &dot(&num_v(&tree.bodies[k].axis), &nk));
+        // τ = Sᵀ f: the moment about the axis, or the force along it.
+        let along = match tree.bodies[k].kind {
+            JointKind::Revolute => &nk,
+            JointKind::Prismatic => &fk,
+        };
+        tau[k] = em.bind(
+            &format!("tau{k}"),
+            &dot(&num_v(&tree.bodies[k].axis), along),
+        );
         if let Some(j) = tree.bodies[k].parent {
             // Force transform child → parent: (R n + p × R f, R f).
             let rf = bind_v(em, &format!("rf{k}"), &mat_vec(&rot[k], &fk));
             let rn = mat_vec(&rot[k], &nk);
-            let p = num_v(&tree.bodies[k].origin_pos);
-            moment[j] = add(&moment[j], &add(&rn, &cross(&p, &rf)));
+            moment[j] = add(&moment[j], &add(&rn, &cross(&offset[k], &rf)));
             force[j] = add(&force[j], &rf);
         }
     }

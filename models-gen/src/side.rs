@@ -9,6 +9,9 @@
 //! gravity = 9.81                    # along -z of the root link (default 9.81)
 //! actuated = ["yaw1", "pitch1"]     # URDF joint names, in the order of RobotModel::ACTUATED
 //!
+//! [locked]                          # joints held at a value (rad or m): merged like fixed ones
+//! gripper_finger = 0.04
+//!
 //! [[loop]]                          # rows of R_frameᵀ (p_a − p_b) that must vanish
 //! name = "parallelogram1"           # also LOOP_PARALLELOGRAM1, its first residual row
 //! frame = "yaw1_link"
@@ -27,7 +30,8 @@
 //! ```
 //!
 //! Links may be ones merged away by fixed joints: points are re-expressed in the body they
-//! were merged into. Every name is checked against the URDF and every number for finiteness;
+//! were merged into. The URDF's `<mimic>` joints become constraint rows after the loops'
+//! (`q_f − k q_l − c = 0`, constant `MIMIC_<FOLLOWER>`). Every name is checked against the URDF and every number for finiteness;
 //! unknown keys are errors.
 
 use crate::error::GenError;
@@ -100,6 +104,10 @@ pub struct SideFile {
     pub gravity: f64,
     /// Actuated joints, by URDF name, in the order of `RobotModel::ACTUATED`.
     pub actuated: Vec<String>,
+    /// Joints held at a value (rad or m), by URDF name: merged into their parent like fixed
+    /// joints (a gripper held open, a wrist locked for a reduced model).
+    #[serde(default)]
+    pub locked: BTreeMap<String, f64>,
     /// Loop closures.
     #[serde(default, rename = "loop")]
     pub loops: Vec<Loop>,
@@ -161,8 +169,28 @@ pub struct Model {
     pub loops: Vec<ResolvedLoop>,
     /// Tasks.
     pub tasks: Vec<ResolvedTask>,
-    /// Configurations: constant name, doc, values in `q` order.
-    pub configurations: Vec<(String, String, Vec<f64>)>,
+    /// Named configurations.
+    pub configurations: Vec<NamedConfiguration>,
+}
+
+impl Model {
+    /// Constraint rows: the loops' rows, then one per mimic joint.
+    pub fn constraint_rows(&self) -> usize {
+        self.loops.iter().map(|l| l.rows.len()).sum::<usize>() + self.tree.mimics.len()
+    }
+}
+
+/// A configuration resolved against the tree.
+#[derive(Clone, Debug)]
+pub struct NamedConfiguration {
+    /// The side-file name, e.g. `paper-initial`.
+    pub name: String,
+    /// The constant's name, e.g. `PAPER_INITIAL`.
+    pub constant: String,
+    /// Its rustdoc.
+    pub doc: String,
+    /// Joint values in `q` order.
+    pub q: Vec<f64>,
 }
 
 /// The 1-based line of the first occurrence of `needle` in `text`.
@@ -308,6 +336,12 @@ pub fn resolve(side: SideFile, tree: Tree, text: &str, source: &str) -> Result<M
         let at = format!("{source}: configuration '{name}'");
         let mut values = vec![f64::NAN; tree.bodies.len()];
         for (joint, value) in &config.q {
+            if side.locked.contains_key(joint) {
+                return Err(GenError::new(format!(
+                    "{at}: '{joint}'{} is locked: give the moving joints only",
+                    line_in(text, &format!("{joint} ="))
+                )));
+            }
             let k = joint_index(joint).ok_or_else(|| {
                 GenError::new(format!(
                     "{at}: '{joint}'{} is not a moving joint of the URDF",
@@ -328,13 +362,27 @@ pub fn resolve(side: SideFile, tree: Tree, text: &str, source: &str) -> Result<M
                 "{at}: joint '{missing}' has no value"
             )));
         }
+        for m in &tree.mimics {
+            let residual = values[m.follower] - (m.multiplier * values[m.leader] + m.offset);
+            if residual.abs() > 1e-9 {
+                return Err(GenError::new(format!(
+                    "{at}: joint '{}' breaks its mimic of '{}' by {residual:e}",
+                    tree.bodies[m.follower].joint, tree.bodies[m.leader].joint
+                )));
+            }
+        }
         let constant = constant_name(name);
         if !is_rust_identifier(&constant) {
             return Err(GenError::new(format!(
                 "{at}: name is not usable as a constant"
             )));
         }
-        configurations.push((constant, config.doc.clone(), values));
+        configurations.push(NamedConfiguration {
+            name: name.clone(),
+            constant,
+            doc: config.doc.clone(),
+            q: values,
+        });
     }
 
     Ok(Model {

@@ -40,18 +40,31 @@ pub enum Expr {
     },
 }
 
-/// Numbers this close to 0 or ±1 are snapped (they come from `cos(π/2)` and the like).
-const SNAP: f64 = 1e-14;
+/// A sum of known numbers that cancels to below this fraction of its larger term is round-off,
+/// and is taken as an exact zero (the `cos 45° · a − sin 45° · a` of a rotated unit axis).
+/// The test is relative to the terms, so a small constant (a tiny robot's inertia) stays.
+const CANCELLATION: f64 = 1e-14;
+/// Numbers within this (relative) distance of ±1 are taken as ±1: products of rotation
+/// entries like `√½ · √2`; a `scale(1.0000000000000002)` would cost a multiply for nothing.
+const NEAR_ONE: f64 = 1e-14;
 
-fn snap(x: f64) -> f64 {
-    if x.abs() < SNAP {
-        0.0
-    } else if (x - 1.0).abs() < SNAP {
+fn snap_one(x: f64) -> f64 {
+    if (x - 1.0).abs() < NEAR_ONE {
         1.0
-    } else if (x + 1.0).abs() < SNAP {
+    } else if (x + 1.0).abs() < NEAR_ONE {
         -1.0
     } else {
         x
+    }
+}
+
+/// `a + b` with round-off cancellation made exact (see [`CANCELLATION`]).
+fn known_sum(a: f64, b: f64) -> Expr {
+    let sum = a + b;
+    if sum.abs() <= CANCELLATION * a.abs().max(b.abs()) {
+        Expr::Num(0.0)
+    } else {
+        Expr::num(sum)
     }
 }
 
@@ -66,9 +79,12 @@ pub fn literal(x: f64) -> String {
 }
 
 impl Expr {
-    /// A known number.
+    /// A known number. Small ones are kept: a tiny constant (the inertia of a small robot) is
+    /// physics, not round-off. Only values next to ±1 are rounded ([`NEAR_ONE`]); round-off
+    /// zeros come from cancelling sums ([`CANCELLATION`]) and from rotations, which are
+    /// snapped where they are built (`geom::rpy`, `geom::axis_rotation`).
     pub fn num(x: f64) -> Self {
-        Expr::Num(snap(x))
+        Expr::Num(snap_one(x))
     }
 
     /// A run-time variable called `name`.
@@ -164,7 +180,7 @@ impl Add for &Expr {
     type Output = Expr;
     fn add(self, rhs: &Expr) -> Expr {
         match (self, rhs) {
-            (Expr::Num(a), Expr::Num(b)) => Expr::num(a + b),
+            (Expr::Num(a), Expr::Num(b)) => known_sum(*a, *b),
             (Expr::Num(a), b) if *a == 0.0 => b.clone(),
             (a, Expr::Num(b)) if *b == 0.0 => a.clone(),
             (a, b) if b.is_neg() => a - &b.abs_code(),
@@ -185,7 +201,7 @@ impl Sub for &Expr {
     type Output = Expr;
     fn sub(self, rhs: &Expr) -> Expr {
         match (self, rhs) {
-            (Expr::Num(a), Expr::Num(b)) => Expr::num(a - b),
+            (Expr::Num(a), Expr::Num(b)) => known_sum(*a, -b),
             (a, Expr::Num(b)) if *b == 0.0 => a.clone(),
             (Expr::Num(a), b) if *a == 0.0 => -b,
             (a, b) if b.is_neg() => a + &b.abs_code(),
@@ -262,6 +278,14 @@ impl Sym {
     /// Whether this is the known number zero with zero derivatives.
     pub fn is_zero(&self) -> bool {
         self.value.is_zero() && self.lanes.iter().all(Expr::is_zero)
+    }
+
+    /// The value, when it is known at generation time.
+    pub fn as_number(&self) -> Option<f64> {
+        match self.value {
+            Expr::Num(x) => Some(x),
+            Expr::Code { .. } => None,
+        }
     }
 
     /// The value's Rust text.
@@ -568,7 +592,9 @@ mod tests {
         assert_eq!((&x - &(-&x)).render(), "x + x");
         assert_eq!((&(-&x) * &(-&x)).render(), "x * x");
         assert_eq!((&two * &Sym::num(3.0)).render(), "S::from_f64(6.0)");
-        assert_eq!(Sym::num(1e-17).render(), "S::zero()");
+        // Small constants are physics (a tiny robot's inertia), never rounded to zero.
+        assert_eq!(Sym::num(5e-15).render(), "S::from_f64(5e-15)");
+        assert!(!Sym::num(5e-15).is_zero());
     }
 
     #[test]

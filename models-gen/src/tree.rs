@@ -1,8 +1,20 @@
-//! The URDF as a validated tree of moving bodies, with fixed joints merged into their parents.
+//! The URDF as a validated tree of moving bodies, with fixed (and locked) joints merged into
+//! their parents.
 
 use crate::error::GenError;
 use crate::geom::{self, Mat3, Vec3};
-use std::collections::HashMap;
+use crate::physical;
+use crate::xml::Lines;
+use std::collections::{BTreeMap, HashMap};
+
+/// How a joint moves its body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis by `q` (rad); URDF `revolute` and `continuous`.
+    Revolute,
+    /// Translation along the axis by `q` (m); URDF `prismatic`.
+    Prismatic,
+}
 
 /// How a joint axis is oriented in its child frame; principal axes get exact rotations.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,18 +30,20 @@ pub enum AxisKind {
     General(Vec3),
 }
 
-/// A rigid body that moves with one revolute joint (fixed-jointed links already merged in).
+/// A rigid body that moves with one joint (fixed-jointed links already merged in).
 #[derive(Clone, Debug)]
 pub struct Body {
     /// URDF name of the joint that moves this body (the name of `q[index]`).
     pub joint: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
     /// URDF name of the link that defines this body's frame.
     pub link: String,
     /// Parent body (`None`: the fixed base).
     pub parent: Option<usize>,
     /// Rotation from the parent body frame to the joint frame at `q = 0`.
     pub origin_rot: Mat3,
-    /// Joint origin in the parent body frame.
+    /// Joint origin in the parent body frame (for a prismatic joint: the body origin at `q = 0`).
     pub origin_pos: Vec3,
     /// Unit joint axis in the joint (= this body's) frame.
     pub axis: Vec3,
@@ -77,6 +91,8 @@ pub struct Tree {
     pub bodies: Vec<Body>,
     /// Every URDF link by name.
     pub links: HashMap<String, LinkPlace>,
+    /// The URDF's mimic joints, as constraint rows.
+    pub mimics: Vec<MimicRow>,
 }
 
 impl Tree {
@@ -105,44 +121,25 @@ impl Tree {
     }
 }
 
-/// The 1-based line of the first `<tag ...>` element carrying `name="value"`, if found.
-pub fn line_of(text: &str, tag: &str, name: &str) -> Option<usize> {
-    let open = format!("<{tag}");
-    let quoted = [format!("name=\"{name}\""), format!("name='{name}'")];
-    let mut in_tag = false;
-    for (k, line) in text.lines().enumerate() {
-        if line.contains(&open) {
-            in_tag = true;
-        }
-        if in_tag && quoted.iter().any(|q| line.contains(q.as_str())) {
-            return Some(k + 1);
-        }
-        if line.contains('>') {
-            in_tag = false;
-        }
-    }
-    None
+/// A URDF `<mimic>` between two moving joints: the holonomic constraint
+/// `q[follower] = multiplier · q[leader] + offset`, emitted as a constraint row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MimicRow {
+    /// Body index of the mimicking joint.
+    pub follower: usize,
+    /// Body index of the joint it follows.
+    pub leader: usize,
+    /// `k` in `q_f = k q_l + c` (URDF default 1).
+    pub multiplier: f64,
+    /// `c` in `q_f = k q_l + c` (URDF default 0).
+    pub offset: f64,
 }
 
-fn at_line(text: &str, tag: &str, name: &str) -> String {
-    match line_of(text, tag, name) {
-        Some(line) => format!(" (line {line})"),
-        None => String::new(),
-    }
-}
-
-fn check_finite(values: &[f64], what: &str, where_: &str) -> Result<(), GenError> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(GenError::new(format!(
-            "{where_}: {what} has a non-finite number {values:?}"
-        )))
-    }
-}
-
-/// Parses and validates URDF text (`source` names the file in messages).
-pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
+/// Parses and validates URDF text (`source` names the file in messages). Joints named in
+/// `locked` become fixed at the given value (rad or m), as if the URDF said `type="fixed"`
+/// with that joint motion folded into the origin.
+pub fn parse(text: &str, source: &str, locked: &BTreeMap<String, f64>) -> Result<Tree, GenError> {
+    let lines = Lines::parse(text, source)?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| GenError::new(format!("{source}: not a readable URDF: {e}")))?;
 
@@ -151,20 +148,25 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
         let at = format!(
             "{source}: link '{}'{}",
             link.name,
-            at_line(text, "link", &link.name)
+            lines.at("link", &link.name)
         );
         if link_index.insert(link.name.as_str(), k).is_some() {
-            return Err(GenError::new(format!("{at}: defined twice")));
+            return Err(GenError::new(format!(
+                "{source}: link '{}'{}: defined twice",
+                link.name,
+                lines.at_occurrence("link", &link.name, 1)
+            )));
         }
         let i = &link.inertial;
-        check_finite(&[i.mass.value], "inertial mass", &at)?;
-        check_finite(&i.origin.xyz.0, "inertial origin xyz", &at)?;
-        check_finite(&i.origin.rpy.0, "inertial origin rpy", &at)?;
+        physical::check_offset(&i.origin.xyz.0, "inertial origin xyz", &at)?;
+        physical::check_finite(&i.origin.rpy.0, "inertial origin rpy", &at)?;
         let t = &i.inertia;
-        check_finite(&[t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz], "inertia", &at)?;
-        if i.mass.value < 0.0 {
-            return Err(GenError::new(format!("{at}: negative mass")));
-        }
+        let inertia = [
+            [t.ixx, t.ixy, t.ixz],
+            [t.ixy, t.iyy, t.iyz],
+            [t.ixz, t.iyz, t.izz],
+        ];
+        physical::check_inertial(i.mass.value, &inertia, &at)?;
     }
 
     // Parent joint of every link, with validation of each joint.
@@ -175,23 +177,27 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
         let at = format!(
             "{source}: joint '{}'{}",
             joint.name,
-            at_line(text, "joint", &joint.name)
+            lines.at("joint", &joint.name)
         );
         if joint_names.insert(joint.name.as_str(), j).is_some() {
-            return Err(GenError::new(format!("{at}: defined twice")));
+            return Err(GenError::new(format!(
+                "{source}: joint '{}'{}: defined twice",
+                joint.name,
+                lines.at_occurrence("joint", &joint.name, 1)
+            )));
         }
         use urdf_rs::JointType as T;
         match joint.joint_type {
-            T::Revolute | T::Continuous | T::Fixed => {}
+            T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
             ref other => {
                 return Err(GenError::new(format!(
-                "{at}: unsupported joint type {other:?} (supported: revolute, continuous, fixed)"
+                "{at}: unsupported joint type {other:?} (supported: revolute, continuous, prismatic, fixed)"
             )))
             }
         }
-        check_finite(&joint.origin.xyz.0, "origin xyz", &at)?;
-        check_finite(&joint.origin.rpy.0, "origin rpy", &at)?;
-        check_finite(&joint.axis.xyz.0, "axis xyz", &at)?;
+        physical::check_offset(&joint.origin.xyz.0, "origin xyz", &at)?;
+        physical::check_finite(&joint.origin.rpy.0, "origin rpy", &at)?;
+        physical::check_finite(&joint.axis.xyz.0, "axis xyz", &at)?;
         let parent = *link_index.get(joint.parent.link.as_str()).ok_or_else(|| {
             GenError::new(format!(
                 "{at}: parent link '{}' is not defined",
@@ -213,6 +219,18 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
         parent_joint[child] = Some(j);
         children[parent].push(j);
     }
+    for (name, value) in locked {
+        let joint = joint_names
+            .get(name.as_str())
+            .map(|&j| &robot.joints[j])
+            .filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed))
+            .ok_or_else(|| {
+                GenError::new(format!(
+                    "{source}: locked joint '{name}' is not a moving joint of the URDF"
+                ))
+            })?;
+        check_lock(joint, *value, source, &lines)?;
+    }
 
     let roots: Vec<usize> = (0..robot.links.len())
         .filter(|&k| parent_joint[k].is_none())
@@ -228,8 +246,8 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
             let (a, b) = (&robot.links[*first].name, &robot.links[*second].name);
             return Err(GenError::new(format!(
                 "{source}: second root: links '{a}'{} and '{b}'{} both have no parent joint",
-                at_line(text, "link", a),
-                at_line(text, "link", b)
+                lines.at("link", a),
+                lines.at("link", b)
             )));
         }
     };
@@ -237,14 +255,16 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
     // Depth-first walk in file order: moving joints become bodies, fixed ones merge.
     let mut walk = Walk {
         robot: &robot,
-        text,
+        lines: &lines,
         source,
+        locked,
         children: &children,
         link_index: &link_index,
         tree: Tree {
             name: robot.name.clone(),
             bodies: Vec::new(),
             links: HashMap::new(),
+            mimics: Vec::new(),
         },
         pending_inertia: Vec::new(),
     };
@@ -271,7 +291,7 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
         return Err(GenError::new(format!(
             "{source}: link '{}'{} is not connected to the root '{}'",
             lost.name,
-            at_line(text, "link", &lost.name),
+            lines.at("link", &lost.name),
             robot.links[root].name
         )));
     }
@@ -281,15 +301,144 @@ pub fn parse(text: &str, source: &str) -> Result<Tree, GenError> {
             merge_inertia(&mut tree.bodies[b], mass, com, inertia);
         }
     }
+    if tree.bodies.iter().all(|b| b.mass == 0.0) {
+        return Err(GenError::new(format!(
+            "{source}: the robot has no mass: every link that a moving joint carries is massless"
+        )));
+    }
+    tree.mimics = mimic_rows(&robot, &tree, locked, source, &lines)?;
+    check_mass_matrix(&tree, source, &lines)?;
     Ok(tree)
+}
+
+/// `RobotModel` promises a positive definite `M(q)`: refuse a tree whose `M` is singular at
+/// the zero configuration or at two generic ones (a joint that carries no mass or inertia
+/// along its motion), naming the joint.
+fn check_mass_matrix(tree: &Tree, source: &str, lines: &Lines) -> Result<(), GenError> {
+    let n = tree.bodies.len();
+    let generic = |phase: f64| -> Vec<f64> {
+        (0..n)
+            .map(|k| 0.9 * ((k as f64 + 1.0) * phase).sin())
+            .collect()
+    };
+    for q in [vec![0.0; n], generic(1.3), generic(2.9)] {
+        let m = crate::numeric::mass_matrix(tree, &q);
+        if let Some((k, pivot)) = crate::numeric::first_singular_pivot(&m) {
+            let b = &tree.bodies[k];
+            return Err(GenError::new(format!(
+                "{source}: joint '{}'{}: the mass matrix is singular (Cholesky pivot {pivot:e} at q = {q:?}): \
+                 the links it moves have no mass or inertia along its motion (link '{}' and its children)",
+                b.joint,
+                lines.at("joint", &b.joint),
+                b.link
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A locked value must be finite and inside the joint's URDF limits (when it has any).
+fn check_lock(
+    joint: &urdf_rs::Joint,
+    value: f64,
+    source: &str,
+    lines: &Lines,
+) -> Result<(), GenError> {
+    let at = format!(
+        "{source}: locked joint '{}'{}",
+        joint.name,
+        lines.at("joint", &joint.name)
+    );
+    physical::check_finite(&[value], "value", &at)?;
+    let limit = &joint.limit;
+    let limited =
+        !matches!(joint.joint_type, urdf_rs::JointType::Continuous) && limit.lower < limit.upper;
+    if limited && !(limit.lower..=limit.upper).contains(&value) {
+        return Err(GenError::new(format!(
+            "{at}: value {value} is outside its limits [{}, {}]",
+            limit.lower, limit.upper
+        )));
+    }
+    Ok(())
+}
+
+/// The URDF's `<mimic>` tags as constraint rows between moving joints. A mimic whose two
+/// joints are both locked must hold at the locked values; one locked and one moving would
+/// fix the moving one, so it is refused (lock both).
+fn mimic_rows(
+    robot: &urdf_rs::Robot,
+    tree: &Tree,
+    locked: &BTreeMap<String, f64>,
+    source: &str,
+    lines: &Lines,
+) -> Result<Vec<MimicRow>, GenError> {
+    let body_of = |name: &str| tree.bodies.iter().position(|b| b.joint == name);
+    let mut rows = Vec::new();
+    for joint in &robot.joints {
+        let Some(mimic) = &joint.mimic else { continue };
+        let at = format!(
+            "{source}: joint '{}'{}: mimic of '{}'",
+            joint.name,
+            lines.at("joint", &joint.name),
+            mimic.joint
+        );
+        let multiplier = mimic.multiplier.unwrap_or(1.0);
+        let offset = mimic.offset.unwrap_or(0.0);
+        physical::check_finite(&[multiplier, offset], "multiplier and offset", &at)?;
+        let leader = robot
+            .joints
+            .iter()
+            .find(|j| j.name == mimic.joint)
+            .ok_or_else(|| GenError::new(format!("{at}: no joint '{}'", mimic.joint)))?;
+        if leader.name == joint.name {
+            return Err(GenError::new(format!("{at}: a joint cannot mimic itself")));
+        }
+        let moving = |j: &urdf_rs::Joint| !matches!(j.joint_type, urdf_rs::JointType::Fixed);
+        if !moving(joint) || !moving(leader) {
+            return Err(GenError::new(format!(
+                "{at}: both joints of a mimic must be moving (revolute, continuous or prismatic)"
+            )));
+        }
+        match (locked.get(&joint.name), locked.get(&leader.name)) {
+            (Some(f), Some(l)) => {
+                let residual = f - (multiplier * l + offset);
+                if residual.abs() > 1e-12 * (1.0 + f.abs()) {
+                    return Err(GenError::new(format!(
+                        "{at}: the locked values break the mimic ({f} != {multiplier} * {l} + {offset})"
+                    )));
+                }
+            }
+            (None, None) => {
+                let (Some(follower), Some(leader)) = (body_of(&joint.name), body_of(&leader.name))
+                else {
+                    return Err(GenError::new(format!(
+                        "{at}: a joint of the mimic is not in the tree"
+                    )));
+                };
+                rows.push(MimicRow {
+                    follower,
+                    leader,
+                    multiplier,
+                    offset,
+                });
+            }
+            _ => {
+                return Err(GenError::new(format!(
+                    "{at}: one of its joints is locked and the other is not (lock both, at values that satisfy the mimic)"
+                )))
+            }
+        }
+    }
+    Ok(rows)
 }
 
 type Piece = (Option<usize>, f64, Vec3, Mat3);
 
 struct Walk<'a> {
     robot: &'a urdf_rs::Robot,
-    text: &'a str,
+    lines: &'a Lines,
     source: &'a str,
+    locked: &'a BTreeMap<String, f64>,
     children: &'a [Vec<usize>],
     link_index: &'a HashMap<&'a str, usize>,
     tree: Tree,
@@ -322,30 +471,55 @@ impl Walk<'_> {
             let rot = geom::rpy(joint.origin.rpy.0);
             let body_rot = geom::mul(&place.rot, &rot);
             let body_pos = geom::add(&place.pos, &geom::mat_vec(&place.rot, &joint.origin.xyz.0));
-            let child_place = if matches!(joint.joint_type, urdf_rs::JointType::Fixed) {
+            let axis = joint.axis.xyz.0;
+            let norm = geom::norm(&axis);
+            let moving = !matches!(joint.joint_type, urdf_rs::JointType::Fixed);
+            if moving && norm < 1e-9 {
+                return Err(GenError::new(format!(
+                    "{}: joint '{}'{}: axis is zero",
+                    self.source,
+                    joint.name,
+                    self.lines.at("joint", &joint.name)
+                )));
+            }
+            let axis = geom::scale(&axis, 1.0 / norm);
+            let kind = if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
+                JointKind::Prismatic
+            } else {
+                JointKind::Revolute
+            };
+            let child_place = if !moving {
                 LinkPlace {
                     body: place.body,
                     rot: body_rot,
                     pos: body_pos,
                 }
-            } else {
-                let axis = joint.axis.xyz.0;
-                let norm = geom::norm(&axis);
-                if norm < 1e-9 {
-                    return Err(GenError::new(format!(
-                        "{}: joint '{}'{}: axis is zero",
-                        self.source,
-                        joint.name,
-                        at_line(self.text, "joint", &joint.name)
-                    )));
+            } else if let Some(&value) = self.locked.get(&joint.name) {
+                // The joint's motion at `value`, folded into a fixed origin.
+                match kind {
+                    JointKind::Revolute => LinkPlace {
+                        body: place.body,
+                        rot: geom::mul(&body_rot, &geom::axis_rotation(&axis, value)),
+                        pos: body_pos,
+                    },
+                    JointKind::Prismatic => LinkPlace {
+                        body: place.body,
+                        rot: body_rot,
+                        pos: geom::add(
+                            &body_pos,
+                            &geom::mat_vec(&body_rot, &geom::scale(&axis, value)),
+                        ),
+                    },
                 }
+            } else {
                 self.tree.bodies.push(Body {
                     joint: joint.name.clone(),
+                    kind,
                     link: joint.child.link.clone(),
                     parent: place.body,
                     origin_rot: body_rot,
                     origin_pos: body_pos,
-                    axis: geom::scale(&axis, 1.0 / norm),
+                    axis,
                     mass: 0.0,
                     com: [0.0; 3],
                     inertia: [[0.0; 3]; 3],
@@ -366,21 +540,32 @@ impl Walk<'_> {
 }
 
 /// Adds a rigid piece (mass, centre of mass and inertia about it, body frame) to a body.
-fn merge_inertia(body: &mut Body, mass: f64, com: Vec3, inertia: Mat3) {
-    let total = body.mass + mass;
-    if mass <= 0.0 {
+///
+/// A massless piece still adds its rotational inertia (a flywheel, or a link whose mass the
+/// URDF puts elsewhere); its centre of mass does not matter, as it carries no first moment.
+pub fn merge_inertia(body: &mut Body, mass: f64, com: Vec3, inertia: Mat3) {
+    let empty = body.mass == 0.0 && body.inertia == [[0.0; 3]; 3];
+    if mass == 0.0 && inertia == [[0.0; 3]; 3] {
         return;
     }
-    if body.mass <= 0.0 {
+    if empty {
         body.mass = mass;
         body.com = com;
         body.inertia = inertia;
         return;
     }
-    let new_com = geom::scale(
-        &geom::add(&geom::scale(&body.com, body.mass), &geom::scale(&com, mass)),
-        1.0 / total,
-    );
+    let total = body.mass + mass;
+    let new_com = if mass == 0.0 {
+        body.com
+    } else if body.mass == 0.0 {
+        com
+    } else {
+        geom::scale(
+            &geom::add(&geom::scale(&body.com, body.mass), &geom::scale(&com, mass)),
+            1.0 / total,
+        )
+    };
+    // Parallel-axis shift of each piece to the new centre of mass.
     let shifted = |m: f64, c: &Vec3, i: &Mat3| {
         let d = geom::sub(c, &new_com);
         let dd = geom::dot(&d, &d);

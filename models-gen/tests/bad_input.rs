@@ -88,7 +88,7 @@ fn valid_input_generates_a_model() {
 fn unsupported_joint_type_is_rejected_with_name_and_line() {
     let urdf = URDF.replace(
         r#"<joint name="j2" type="continuous">"#,
-        r#"<joint name="j2" type="prismatic">"#,
+        r#"<joint name="j2" type="floating">"#,
     );
     let m = error(&urdf, SIDE);
     assert_mentions(
@@ -98,7 +98,7 @@ fn unsupported_joint_type_is_rejected_with_name_and_line() {
             "joint 'j2'",
             "line 18",
             "unsupported joint type",
-            "Prismatic",
+            "Floating",
         ],
     );
 }

@@ -5,22 +5,20 @@
 //! l1 = 0.5, l2 = 0.4, with a 0.5 kg tip mass on a fixed joint. Its mass matrix and bias have a
 //! closed form, against which the generator is checked.
 //!
-//! | q index | joint | body link | actuated |
-//! | --- | --- | --- | --- |
-//! | 0 | `shoulder` | `link1` | yes |
-//! | 1 | `elbow` | `link2` | yes |
-// `eq_op`: a derivative lane can read `x - x` (a term like `ω × ω`); it is kept because
-// the dual numbers compute it too, so both give the same numbers.
-#![allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
+//! | q index | joint | type | body link | actuated |
+//! | --- | --- | --- | --- | --- |
+//! | 0 | `shoulder` | revolute | `link1` | yes |
+//! | 1 | `elbow` | revolute | `link2` | yes |
 
 use hmpc_core::model::{FrameKinematics, ModelError, RobotModel};
+use hmpc_core::nalgebra::{SMatrix, SVector, Vector3};
 use hmpc_core::scalar::{Dual, Scalar};
-use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The `planar-arm` model (see the module documentation).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PlanarArm;
 
+#[allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 impl PlanarArm {
     /// Number of tree joints (entries of `q`).
     pub const NQ: usize = 2;
@@ -34,8 +32,11 @@ impl PlanarArm {
     pub const TIP: usize = 0;
     /// Both joints at 0: the arm stretched along +x.
     pub const ZERO: [f64; 2] = [0.0, 0.0];
+    /// Every named configuration, by its side-file name.
+    pub const CONFIGURATIONS: [(&'static str, [f64; 2]); 1] = [("zero", Self::ZERO)];
 }
 
+#[allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 impl RobotModel<2, 2, 0> for PlanarArm {
     const NAME: &'static str = "planar-arm";
     const JOINT_NAMES: [&'static str; 2] = ["shoulder", "elbow"];

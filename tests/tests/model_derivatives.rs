@@ -6,7 +6,7 @@ use hmpc_core::derivatives::{
     forward_dynamics, forward_dynamics_derivatives, DynamicsWorkspace, ForwardDynamicsDerivatives,
 };
 use hmpc_core::model::{FrameKinematics, RobotModel};
-use hmpc_core::models::{Scorpio, ScorpioReduced};
+use hmpc_core::models::{Panda, Scorpio, ScorpioReduced};
 use nalgebra::{SMatrix, SVector};
 
 const H: f64 = 1e-6;
@@ -197,4 +197,9 @@ fn reduced_model_derivatives_match_finite_differences() {
 #[test]
 fn full_model_derivatives_match_finite_differences() {
     report("scorpio", &check(&Scorpio, false));
+}
+
+#[test]
+fn panda_derivatives_match_finite_differences() {
+    report("panda", &check(&Panda, true));
 }

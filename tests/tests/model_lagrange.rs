@@ -2,10 +2,10 @@
 //! `b(q, q̇) = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q + ∂U/∂q`, with `Ṁ` and the gradients by central
 //! differences of the generated `mass_matrix` and `potential_energy`. RNEA (for `b`), CRBA
 //! (for `M`) and the potential are separate generated code paths, so this is a real check.
-//! Also `inverse_dynamics(q, q̇, q̈) = M q̈ + b`.
+//! Also `inverse_dynamics(q, q̇, q̈) = M q̈ + b`. Both Scorpio models and the Panda.
 
 use hmpc_core::model::RobotModel;
-use hmpc_core::models::{Scorpio, ScorpioReduced};
+use hmpc_core::models::{Panda, Scorpio, ScorpioReduced};
 use nalgebra::{SMatrix, SVector};
 
 fn lcg(seed: &mut u64) -> f64 {
@@ -67,5 +67,12 @@ fn reduced_bias_matches_lagrange_equations() {
 fn full_bias_matches_lagrange_equations() {
     let (lagrange, id) = check(&Scorpio);
     println!("scorpio: Lagrange rel err {lagrange:.2e}, ID vs M qdd + b {id:.2e}");
+    assert!(lagrange < 1e-6 && id < 1e-10);
+}
+
+#[test]
+fn panda_bias_matches_lagrange_equations() {
+    let (lagrange, id) = check(&Panda);
+    println!("panda: Lagrange rel err {lagrange:.2e}, ID vs M qdd + b {id:.2e}");
     assert!(lagrange < 1e-6 && id < 1e-10);
 }

@@ -4,7 +4,7 @@
 //! of the generated RNEA bias, which ties the two generated algorithms together.
 
 use hmpc_core::model::RobotModel;
-use hmpc_core::models::{Scorpio, ScorpioReduced};
+use hmpc_core::models::{Panda, Scorpio, ScorpioReduced};
 use hmpc_core::scalar::Dual;
 use nalgebra::{DMatrix, SMatrix, SVector};
 use proptest::prelude::*;
@@ -46,6 +46,14 @@ proptest! {
         let mut m32 = SMatrix::<f32, 8, 8>::zeros();
         ScorpioReduced.mass_matrix(&q32, &mut m32);
         prop_assert!(m32.cholesky().is_some());
+    }
+
+    #[test]
+    fn panda_mass_matrix_is_spd(q in prop::collection::vec(-3.2f64..3.2, 7)) {
+        let m = mass(&Panda, &q);
+        let (asym, min, _) = spd_margins(&m);
+        prop_assert!(asym < 1e-15, "asymmetry {asym}");
+        prop_assert!(min > MIN_EIGENVALUE, "smallest eigenvalue {min}");
     }
 
     #[test]
@@ -127,6 +135,11 @@ fn mdot_minus_2c_is_skew_and_c_qd_matches_rnea() {
         let q = SVector::<f64, 11>::from_fn(|_, _| next());
         let qd = SVector::<f64, 11>::from_fn(|_, _| next());
         let (a, s) = skew_check(&Scorpio, &q, &qd);
+        coriolis = coriolis.max(a);
+        skew = skew.max(s);
+        let q = SVector::<f64, 7>::from_fn(|_, _| next());
+        let qd = SVector::<f64, 7>::from_fn(|_, _| next());
+        let (a, s) = skew_check(&Panda, &q, &qd);
         coriolis = coriolis.max(a);
         skew = skew.max(s);
     }

@@ -6,31 +6,29 @@
 //! parallelogram's cut pivot, in the frame of the link the parallelogram stands on).
 //! Geometry and inertias are ours (the real ones are not published): see `models/scorpio/README.md`.
 //!
-//! | q index | joint | body link | actuated |
-//! | --- | --- | --- | --- |
-//! | 0 | `yaw1` | `yaw1_link` | yes |
-//! | 1 | `pitch1` | `upper_arm_a` | yes |
-//! | 2 | `pitch1_passive_a` | `elbow_link` | no |
-//! | 3 | `pitch1_passive_b` | `upper_arm_b` | no |
-//! | 4 | `yaw2` | `yaw2_link` | yes |
-//! | 5 | `pitch2` | `forearm_a` | yes |
-//! | 6 | `pitch2_passive_a` | `wrist_link` | no |
-//! | 7 | `pitch2_passive_b` | `forearm_b` | no |
-//! | 8 | `wrist_yaw` | `wrist_yaw_link` | yes |
-//! | 9 | `wrist_pitch` | `wrist_pitch_link` | yes |
-//! | 10 | `wrist_roll` | `hand_link` | yes |
-// `eq_op`: a derivative lane can read `x - x` (a term like `ω × ω`); it is kept because
-// the dual numbers compute it too, so both give the same numbers.
-#![allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
+//! | q index | joint | type | body link | actuated |
+//! | --- | --- | --- | --- | --- |
+//! | 0 | `yaw1` | revolute | `yaw1_link` | yes |
+//! | 1 | `pitch1` | revolute | `upper_arm_a` | yes |
+//! | 2 | `pitch1_passive_a` | revolute | `elbow_link` | no |
+//! | 3 | `pitch1_passive_b` | revolute | `upper_arm_b` | no |
+//! | 4 | `yaw2` | revolute | `yaw2_link` | yes |
+//! | 5 | `pitch2` | revolute | `forearm_a` | yes |
+//! | 6 | `pitch2_passive_a` | revolute | `wrist_link` | no |
+//! | 7 | `pitch2_passive_b` | revolute | `forearm_b` | no |
+//! | 8 | `wrist_yaw` | revolute | `wrist_yaw_link` | yes |
+//! | 9 | `wrist_pitch` | revolute | `wrist_pitch_link` | yes |
+//! | 10 | `wrist_roll` | revolute | `hand_link` | yes |
 
 use crate::model::{FrameKinematics, ModelError, RobotModel};
+use crate::nalgebra::{SMatrix, SVector, Vector3};
 use crate::scalar::{Dual, Scalar};
-use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The `scorpio` model (see the module documentation).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Scorpio;
 
+#[allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 impl Scorpio {
     /// Number of tree joints (entries of `q`).
     pub const NQ: usize = 11;
@@ -64,8 +62,12 @@ impl Scorpio {
         0.0,
         0.0,
     ];
+    /// Every named configuration, by its side-file name.
+    pub const CONFIGURATIONS: [(&'static str, [f64; 11]); 1] =
+        [("paper-initial", Self::PAPER_INITIAL)];
 }
 
+#[allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 impl RobotModel<11, 7, 4> for Scorpio {
     const NAME: &'static str = "scorpio";
     const JOINT_NAMES: [&'static str; 11] = [

@@ -6,28 +6,26 @@
 //! parallelogram's cut pivot, in the frame of the link the parallelogram stands on).
 //! Geometry and inertias are ours (the real ones are not published): see `models/scorpio/README.md`.
 //!
-//! | q index | joint | body link | actuated |
-//! | --- | --- | --- | --- |
-//! | 0 | `yaw1` | `yaw1_link` | yes |
-//! | 1 | `pitch1` | `upper_arm_a` | yes |
-//! | 2 | `pitch1_passive_a` | `elbow_link` | no |
-//! | 3 | `pitch1_passive_b` | `upper_arm_b` | no |
-//! | 4 | `yaw2` | `yaw2_link` | yes |
-//! | 5 | `pitch2` | `forearm_a` | yes |
-//! | 6 | `pitch2_passive_a` | `wrist_link` | no |
-//! | 7 | `pitch2_passive_b` | `forearm_b` | no |
-// `eq_op`: a derivative lane can read `x - x` (a term like `ω × ω`); it is kept because
-// the dual numbers compute it too, so both give the same numbers.
-#![allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
+//! | q index | joint | type | body link | actuated |
+//! | --- | --- | --- | --- | --- |
+//! | 0 | `yaw1` | revolute | `yaw1_link` | yes |
+//! | 1 | `pitch1` | revolute | `upper_arm_a` | yes |
+//! | 2 | `pitch1_passive_a` | revolute | `elbow_link` | no |
+//! | 3 | `pitch1_passive_b` | revolute | `upper_arm_b` | no |
+//! | 4 | `yaw2` | revolute | `yaw2_link` | yes |
+//! | 5 | `pitch2` | revolute | `forearm_a` | yes |
+//! | 6 | `pitch2_passive_a` | revolute | `wrist_link` | no |
+//! | 7 | `pitch2_passive_b` | revolute | `forearm_b` | no |
 
 use crate::model::{FrameKinematics, ModelError, RobotModel};
+use crate::nalgebra::{SMatrix, SVector, Vector3};
 use crate::scalar::{Dual, Scalar};
-use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The `scorpio-reduced` model (see the module documentation).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ScorpioReduced;
 
+#[allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 impl ScorpioReduced {
     /// Number of tree joints (entries of `q`).
     pub const NQ: usize = 8;
@@ -58,8 +56,12 @@ impl ScorpioReduced {
         -1.4245385003092266,
         1.4245385003092266,
     ];
+    /// Every named configuration, by its side-file name.
+    pub const CONFIGURATIONS: [(&'static str, [f64; 8]); 1] =
+        [("paper-initial", Self::PAPER_INITIAL)];
 }
 
+#[allow(clippy::approx_constant, clippy::neg_multiply, clippy::eq_op)]
 impl RobotModel<8, 4, 4> for ScorpioReduced {
     const NAME: &'static str = "scorpio-reduced";
     const JOINT_NAMES: [&'static str; 8] = [
