@@ -332,7 +332,7 @@ pub fn module(model: &Model, options: &Options) -> String {
         let _ = writeln!(
             out,
             "    fn potential_energy<S: Scalar>(&self, q: &{vq}) -> S {{\n{}    }}\n",
-            em.finish(8)
+            body(em, 8, &["q"])
         );
     }
 

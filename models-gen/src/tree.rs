@@ -301,12 +301,21 @@ pub fn parse(text: &str, source: &str, locked: &BTreeMap<String, f64>) -> Result
             merge_inertia(&mut tree.bodies[b], mass, com, inertia);
         }
     }
-    if tree.bodies.iter().all(|b| b.mass == 0.0) {
+    tree.mimics = mimic_rows(&robot, &tree, locked, source, &lines)?;
+    if tree.bodies.is_empty() {
         return Err(GenError::new(format!(
-            "{source}: the robot has no mass: every link that a moving joint carries is massless"
+            "{source}: the robot has no moving joint (all are fixed or locked)"
         )));
     }
-    tree.mimics = mimic_rows(&robot, &tree, locked, source, &lines)?;
+    if tree
+        .bodies
+        .iter()
+        .all(|b| b.mass == 0.0 && b.inertia == [[0.0; 3]; 3])
+    {
+        return Err(GenError::new(format!(
+            "{source}: the robot has no mass: every link that a moving joint carries is massless, without inertia"
+        )));
+    }
     check_mass_matrix(&tree, source, &lines)?;
     Ok(tree)
 }

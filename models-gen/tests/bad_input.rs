@@ -178,3 +178,198 @@ fn other_side_file_mistakes_are_named() {
         &["configuration 'home'", "joint 'j2' has no value"],
     );
 }
+
+#[test]
+fn impossible_inertias_are_rejected_with_link_and_line() {
+    let inertia = r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#;
+    let cases = [
+        (
+            r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="-0.01"/>"#,
+            "not positive semi-definite",
+        ),
+        (
+            r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.03"/>"#,
+            "triangle inequality",
+        ),
+        (
+            r#"<inertia ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#,
+            "not positive semi-definite",
+        ),
+        (
+            r#"<inertia ixx="1e200" ixy="0" ixz="0" iyy="1e200" iyz="0" izz="1e200"/>"#,
+            "implausible",
+        ),
+    ];
+    for (bad, why) in cases {
+        let urdf = URDF.replacen(inertia, bad, 1);
+        assert_mentions(
+            &error(&urdf, SIDE),
+            &["arm.urdf", "link 'l1'", "line 11", why],
+        );
+    }
+    let urdf = URDF.replacen(r#"<mass value="1.0"/>"#, r#"<mass value="1e200"/>"#, 1);
+    assert_mentions(
+        &error(&urdf, SIDE),
+        &["link 'l1'", "line 11", "mass", "implausible"],
+    );
+    let urdf = URDF.replacen(r#"<mass value="1.0"/>"#, r#"<mass value="-1.0"/>"#, 1);
+    assert_mentions(
+        &error(&urdf, SIDE),
+        &["link 'l1'", "line 11", "negative mass"],
+    );
+}
+
+#[test]
+fn implausible_lengths_are_rejected_before_they_overflow() {
+    let urdf = URDF.replace(
+        r#"<origin xyz="0.2 0 0" rpy="0 0 0"/>"#,
+        r#"<origin xyz="1e200 0 0" rpy="0 0 0"/>"#,
+    );
+    assert_mentions(
+        &error(&urdf, SIDE),
+        &["joint 'j2'", "line 18", "origin xyz", "implausible"],
+    );
+}
+
+#[test]
+fn a_robot_without_mass_is_rejected() {
+    let massless = URDF
+        .replace(r#"<mass value="1.0"/>"#, r#"<mass value="0.0"/>"#)
+        .replace(
+            r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#,
+            r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#,
+        );
+    assert_mentions(&error(&massless, SIDE), &["arm.urdf", "no mass"]);
+}
+
+#[test]
+fn a_joint_that_moves_nothing_makes_m_singular_and_is_named() {
+    // l2 massless and without inertia: joint j2 carries nothing, so M is singular.
+    let urdf = URDF.replacen(r#"<mass value="1.0"/>"#, r#"<mass value="0.0"/>"#, 2);
+    let urdf = urdf.replacen(r#"<mass value="0.0"/>"#, r#"<mass value="1.0"/>"#, 1);
+    let urdf = urdf.replacen(
+        r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#,
+        "INERTIA",
+        1,
+    );
+    let urdf = urdf
+        .replacen(
+            r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#,
+            r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#,
+            1,
+        )
+        .replace(
+            "INERTIA",
+            r#"<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>"#,
+        );
+    assert_mentions(
+        &error(&urdf, SIDE),
+        &[
+            "joint 'j2'",
+            "line 18",
+            "mass matrix is singular",
+            "link 'l2'",
+        ],
+    );
+}
+
+#[test]
+fn malformed_xml_names_its_line() {
+    let urdf = URDF.replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 1 0">"#);
+    assert_mentions(
+        &error(&urdf, SIDE),
+        &["arm.urdf", "not well-formed XML", "at 10:3"],
+    );
+}
+
+#[test]
+fn prismatic_joints_generate() {
+    let urdf = URDF.replace(
+        r#"<joint name="j2" type="continuous">"#,
+        r#"<joint name="j2" type="prismatic">"#,
+    );
+    let code = run(&urdf, SIDE).expect("prismatic joint");
+    assert!(
+        code.contains("| 1 | `j2` | prismatic | `l2` | no |"),
+        "{code}"
+    );
+}
+
+/// The two-link arm with a mimic: j2 follows j1.
+fn with_mimic(mimic: &str) -> String {
+    URDF.replace(
+        r#"    <origin xyz="0.2 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+  </joint>"#,
+        &format!(
+            r#"    <origin xyz="0.2 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    {mimic}
+  </joint>"#
+        ),
+    )
+}
+
+#[test]
+fn mimic_joints_become_constraint_rows() {
+    let urdf = with_mimic(r#"<mimic joint="j1" multiplier="-2" offset="0.5"/>"#);
+    let code = run(&urdf, SIDE).expect("mimic");
+    // Two loop rows, then the mimic row.
+    assert!(code.contains("impl RobotModel<2, 1, 3> for Arm"), "{code}");
+    assert!(code.contains("pub const MIMIC_J2: usize = 2;"), "{code}");
+    assert!(
+        code.contains("residual[2] = q1 + q0.scale(2.0) - S::from_f64(0.5);"),
+        "{code}"
+    );
+    assert!(
+        code.contains("jacobian[(2, 0)] = S::from_f64(2.0);"),
+        "{code}"
+    );
+    assert!(code.contains("jacobian[(2, 1)] = S::one();"), "{code}");
+}
+
+#[test]
+fn mimics_that_cannot_hold_are_refused_by_name() {
+    let urdf = with_mimic(r#"<mimic joint="ghost"/>"#);
+    assert_mentions(
+        &error(&urdf, SIDE),
+        &["joint 'j2'", "line 18", "mimic of 'ghost'", "no joint"],
+    );
+    let urdf = with_mimic(r#"<mimic joint="j2"/>"#);
+    assert_mentions(&error(&urdf, SIDE), &["joint 'j2'", "cannot mimic itself"]);
+    let urdf = with_mimic(r#"<mimic joint="j1"/>"#);
+    let side = SIDE.replace("[[loop]]", "[locked]\nj1 = 0.5\n\n[[loop]]");
+    let side = side.replace(r#"actuated = ["j1"]"#, r#"actuated = ["j2"]"#);
+    assert_mentions(
+        &error(&urdf, &side),
+        &["joint 'j2'", "mimic of 'j1'", "one of its joints is locked"],
+    );
+    let side = side.replace("j1 = 0.5\n", "j1 = 0.5\nj2 = 0.4\n");
+    assert_mentions(&error(&urdf, &side), &["joint 'j2'", "break the mimic"]);
+}
+
+#[test]
+fn locked_joints_are_checked() {
+    let side = SIDE.replace("[[loop]]", "[locked]\nj1 = 2.0\n\n[[loop]]");
+    assert_mentions(
+        &error(URDF, &side),
+        &["locked joint 'j1'", "line 4", "outside its limits [-1, 1]"],
+    );
+    let side = SIDE.replace("[[loop]]", "[locked]\nj9 = 0.0\n\n[[loop]]");
+    assert_mentions(
+        &error(URDF, &side),
+        &["locked joint 'j9'", "not a moving joint"],
+    );
+    // A locked joint is not a joint of the model any more.
+    let side = SIDE
+        .replace("[[loop]]", "[locked]\nj1 = 0.5\n\n[[loop]]")
+        .replace(r#"actuated = ["j1"]"#, r#"actuated = ["j2"]"#);
+    let code = run(URDF, &side).expect("locked j1");
+    assert!(code.contains("impl RobotModel<1, 1, 2> for Arm"), "{code}");
+    let side =
+        format!("{side}\n[configurations.home]\ndoc = \"x\"\nq = {{ j1 = 0.5, j2 = 0.0 }}\n");
+    assert_mentions(
+        &error(URDF, &side),
+        &["configuration 'home'", "'j1'", "is locked"],
+    );
+}
