@@ -2,7 +2,7 @@
 //! bad arguments give a clear message and a non-zero exit.
 
 use hmpc_core::model::RobotModel;
-use hmpc_core::models::ScorpioReduced;
+use hmpc_core::models::{Panda, ScorpioReduced};
 use nalgebra::{SMatrix, SVector};
 use serde_json::Value;
 use std::process::{Command, Output};
@@ -176,5 +176,41 @@ fn bad_arguments_are_clear_errors_with_nonzero_exit() {
     fails_with(
         &["--robot", "scorpio", "--at", "home"],
         "unknown configuration 'home'",
+    );
+}
+
+#[test]
+fn panda_report_has_the_same_keys_and_the_urdf_names() {
+    let q = "0.1,-0.7,0.2,-2.2,0.3,1.6,0.8";
+    let v = json(&[
+        "--robot",
+        "panda",
+        "--q",
+        q,
+        "--qd",
+        "0.5,0,0,0,0,0,-0.5",
+        "--json",
+    ]);
+    let scorpio = json(&["--robot", "scorpio", "--at", "paper-initial", "--json"]);
+    assert_eq!(keys(&v), keys(&scorpio));
+    assert_eq!(v["robot"], "panda");
+    let names: Vec<String> = (1..=7).map(|k| format!("panda_joint{k}")).collect();
+    assert_eq!(v["joint_names"], serde_json::json!(names));
+    assert_eq!(keys(&v["tasks"]), ["ee", "elbow"]);
+    // No loops: the constraint blocks are empty.
+    assert_eq!(v["constraint_jacobian"], serde_json::json!([]));
+    assert_eq!(v["loop_residual"], serde_json::json!([]));
+    let qv = SVector::<f64, 7>::from([0.1, -0.7, 0.2, -2.2, 0.3, 1.6, 0.8]);
+    let mut mass = SMatrix::<f64, 7, 7>::zeros();
+    Panda.mass_matrix(&qv, &mut mass);
+    assert_eq!(matrix::<7, 7>(&v["mass_matrix"]), mass);
+    let ready = json(&["--robot", "panda", "--at", "ready", "--json"]);
+    let ee = &ready["tasks"]["ee"]["position"];
+    assert!((ee[0].as_f64().unwrap() - 0.306891).abs() < 1e-6, "{ee}");
+    assert!((ee[2].as_f64().unwrap() - 0.486882).abs() < 1e-6, "{ee}");
+    fails_with(&["--robot", "panda", "--q", "0,0,0"], "--q: expected 7");
+    fails_with(
+        &["--robot", "panda", "--at", "paper-initial"],
+        "(known: ready)",
     );
 }

@@ -1,7 +1,7 @@
 //! `hmpc model`: print a robot model's dynamics, kinematics and constraints at a state.
 //!
 //! ```text
-//! hmpc model --robot scorpio|scorpio-reduced (--at paper-initial | --q v1,v2,..) [--qd v1,..]
+//! hmpc model --robot scorpio|scorpio-reduced|panda (--at NAME | --q v1,v2,..) [--qd v1,..]
 //!            [--tau v1,..] [--json]
 //! ```
 //!
@@ -15,7 +15,7 @@ use hmpc_core::derivatives::{
     forward_dynamics_derivatives, DynamicsWorkspace, ForwardDynamicsDerivatives,
 };
 use hmpc_core::model::{FrameKinematics, RobotModel};
-use hmpc_core::models::{Scorpio, ScorpioReduced};
+use hmpc_core::models::{Panda, Scorpio, ScorpioReduced};
 use nalgebra::{SMatrix, SVector};
 use serde_json::{json, Map, Value};
 use std::process::ExitCode;
@@ -23,10 +23,11 @@ use std::process::ExitCode;
 /// Arguments of `hmpc model`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Robot model: `scorpio` (11 DOF) or `scorpio-reduced` (8 DOF, rigid wrist).
+    /// Robot model: `scorpio` (11 DOF), `scorpio-reduced` (8 DOF, rigid wrist) or `panda`
+    /// (7 DOF, fingers locked).
     #[arg(long)]
     pub robot: String,
-    /// A named configuration of the model (e.g. `paper-initial`).
+    /// A named configuration of the model (`paper-initial` for Scorpio, `ready` for the Panda).
     #[arg(long, conflicts_with = "q", required_unless_present = "q")]
     pub at: Option<String>,
     /// Joint positions, comma-separated, one per tree joint (rad).
@@ -46,18 +47,11 @@ pub struct Args {
 /// Runs `hmpc model`.
 pub fn run(args: Args) -> ExitCode {
     let result = match args.robot.as_str() {
-        "scorpio" => evaluate(
-            &Scorpio,
-            &[("paper-initial", Scorpio::PAPER_INITIAL)],
-            &args,
-        ),
-        "scorpio-reduced" => evaluate(
-            &ScorpioReduced,
-            &[("paper-initial", ScorpioReduced::PAPER_INITIAL)],
-            &args,
-        ),
+        "scorpio" => evaluate(&Scorpio, &Scorpio::CONFIGURATIONS, &args),
+        "scorpio-reduced" => evaluate(&ScorpioReduced, &ScorpioReduced::CONFIGURATIONS, &args),
+        "panda" => evaluate(&Panda, &Panda::CONFIGURATIONS, &args),
         other => Err(format!(
-            "unknown robot '{other}' (known: scorpio, scorpio-reduced)"
+            "unknown robot '{other}' (known: scorpio, scorpio-reduced, panda)"
         )),
     };
     match result {
