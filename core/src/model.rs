@@ -2,7 +2,8 @@
 //!
 //! A model is constant data plus straight-line code; it holds no buffers. The dimensions are
 //! const parameters so that every algorithm above it is sized at compile time:
-//! `NQ` tree joints, `NA` actuated joints, `NC` loop-closure constraint rows.
+//! `NQ` tree joints (revolute or prismatic), `NA` actuated joints, `NC` holonomic constraint
+//! rows (loop closures, then mimic joints).
 //!
 //! All kinematic quantities are expressed in the base frame (gravity along its −z), except the
 //! loop-closure residual, whose rows are expressed in the body frame the side file names.
@@ -78,7 +79,8 @@ pub trait RobotModel<const NQ: usize, const NA: usize, const NC: usize> {
     /// With `½ q̇ᵀ M q̇` it gives the total energy, which an unforced plant conserves.
     fn potential_energy<S: Scalar>(&self, q: &SVector<S, NQ>) -> S;
 
-    /// Loop-closure residual `f_c(q)`: zero when every loop is closed (metres).
+    /// Constraint residual `f_c(q)`: zero when every loop is closed (rows in metres) and every
+    /// mimic joint sits on its relation `q_f = k q_l + c` (rows in rad or m, after the loops').
     fn loop_residual<S: Scalar>(&self, q: &SVector<S, NQ>, residual: &mut SVector<S, NC>);
 
     /// Constraint Jacobian `J_c = ∂f_c/∂q` (NC × NQ).

@@ -187,7 +187,7 @@ pub fn module(model: &Model, options: &Options) -> String {
     );
     let _ = writeln!(
         out,
-        "    /// Number of loop-closure constraint rows.\n    pub const NC: usize = {nc};"
+        "    /// Number of constraint rows (loop closures, then mimic joints).\n    pub const NC: usize = {nc};"
     );
     let _ = writeln!(
         out,

@@ -89,13 +89,13 @@ impl Inputs {
 /// do: the module goes to `OUT_DIR`, and cargo is told to rerun when the side file or the URDF
 /// changes.
 ///
+/// In `build.rs` of a firmware crate that depends on hmpc-core (with hmpc-models-gen as a
+/// build dependency), in its `fn main`:
+///
 /// ```no_run
-/// // build.rs of a firmware crate that depends on hmpc-core:
-/// fn main() {
-///     if let Err(e) = hmpc_models_gen::Builder::new("robot/arm.toml").generate() {
-///         eprintln!("error: {e}");
-///         std::process::exit(1);
-///     }
+/// if let Err(e) = hmpc_models_gen::Builder::new("robot/arm.toml").generate() {
+///     eprintln!("error: {e}");
+///     std::process::exit(1);
 /// }
 /// ```
 ///

@@ -51,7 +51,8 @@ pub fn first_singular_pivot(m: &[Vec<f64>]) -> Option<(usize, f64)> {
     let mut l = vec![vec![0.0; n]; n];
     for k in 0..n {
         let pivot = m[k][k] - (0..k).map(|i| l[k][i] * l[k][i]).sum::<f64>();
-        if !(pivot > 1e-12 * scale) {
+        // Not `pivot <= …`: a NaN pivot must count as singular too.
+        if pivot.partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater) {
             return Some((k, pivot));
         }
         l[k][k] = pivot.sqrt();

@@ -24,7 +24,7 @@ impl PlanarArm {
     pub const NQ: usize = 2;
     /// Number of actuated joints.
     pub const NA: usize = 2;
-    /// Number of loop-closure constraint rows.
+    /// Number of constraint rows (loop closures, then mimic joints).
     pub const NC: usize = 0;
     /// Gravity along −z of the base (m/s²).
     pub const GRAVITY: f64 = 9.81;

@@ -34,7 +34,7 @@ impl Scorpio {
     pub const NQ: usize = 11;
     /// Number of actuated joints.
     pub const NA: usize = 7;
-    /// Number of loop-closure constraint rows.
+    /// Number of constraint rows (loop closures, then mimic joints).
     pub const NC: usize = 4;
     /// Gravity along −z of the base (m/s²).
     pub const GRAVITY: f64 = 9.81;
