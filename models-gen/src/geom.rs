@@ -28,7 +28,7 @@ fn snap_unit(x: f64) -> f64 {
     }
 }
 
-/// `m` with its near-0 and near-±1 entries made exact (see [`ROTATION_SNAP`]).
+/// `m` with its near-0 and near-±1 entries made exact (within 1e-14).
 pub fn snap_rotation(m: Mat3) -> Mat3 {
     m.map(|row| row.map(snap_unit))
 }

@@ -80,8 +80,8 @@ pub fn literal(x: f64) -> String {
 
 impl Expr {
     /// A known number. Small ones are kept: a tiny constant (the inertia of a small robot) is
-    /// physics, not round-off. Only values next to ±1 are rounded ([`NEAR_ONE`]); round-off
-    /// zeros come from cancelling sums ([`CANCELLATION`]) and from rotations, which are
+    /// physics, not round-off. Only values next to ±1 are rounded (within 1e-14); round-off
+    /// zeros come from cancelling sums (below 1e-14 of their terms) and from rotations, which are
     /// snapped where they are built (`geom::rpy`, `geom::axis_rotation`).
     pub fn num(x: f64) -> Self {
         Expr::Num(snap_one(x))

@@ -32,15 +32,23 @@ fn spd_margins<const N: usize>(mass: &SMatrix<f64, N, N>) -> (f64, f64, f64) {
     (asym, eig.min(), eig.max() / eig.min())
 }
 
+/// Symmetric to round-off, and no eigenvalue under [`MIN_EIGENVALUE`].
+fn check_spd<M: RobotModel<N, A, C>, const N: usize, const A: usize, const C: usize>(
+    m: &M,
+    q: &[f64],
+) -> Result<(), TestCaseError> {
+    let (asym, min, _) = spd_margins(&mass(m, q));
+    prop_assert!(asym < 1e-15, "asymmetry {asym}");
+    prop_assert!(min > MIN_EIGENVALUE, "smallest eigenvalue {min}");
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
     fn reduced_mass_matrix_is_spd(q in prop::collection::vec(-3.2f64..3.2, 8)) {
-        let m = mass(&ScorpioReduced, &q);
-        let (asym, min, _) = spd_margins(&m);
-        prop_assert!(asym < 1e-15, "asymmetry {asym}");
-        prop_assert!(min > MIN_EIGENVALUE, "smallest eigenvalue {min}");
+        check_spd(&ScorpioReduced, &q)?;
         // And the f32 code factors it too.
         let q32 = SVector::<f32, 8>::from_fn(|i, _| q[i] as f32);
         let mut m32 = SMatrix::<f32, 8, 8>::zeros();
@@ -50,18 +58,12 @@ proptest! {
 
     #[test]
     fn panda_mass_matrix_is_spd(q in prop::collection::vec(-3.2f64..3.2, 7)) {
-        let m = mass(&Panda, &q);
-        let (asym, min, _) = spd_margins(&m);
-        prop_assert!(asym < 1e-15, "asymmetry {asym}");
-        prop_assert!(min > MIN_EIGENVALUE, "smallest eigenvalue {min}");
+        check_spd(&Panda, &q)?;
     }
 
     #[test]
     fn full_mass_matrix_is_spd(q in prop::collection::vec(-3.2f64..3.2, 11)) {
-        let m = mass(&Scorpio, &q);
-        let (asym, min, _) = spd_margins(&m);
-        prop_assert!(asym < 1e-15, "asymmetry {asym}");
-        prop_assert!(min > MIN_EIGENVALUE, "smallest eigenvalue {min}");
+        check_spd(&Scorpio, &q)?;
     }
 }
 

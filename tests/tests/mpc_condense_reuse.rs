@@ -18,7 +18,7 @@ use hmpc_core::real::Real;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::SVector;
 
-mod common;
+use crate::common;
 
 /// Re-plan samples: shifts 3, 3, 0, 3, 31 (past the horizon), 3, 1.
 const INDICES: [usize; 8] = [0, 3, 6, 6, 9, 40, 43, 44];

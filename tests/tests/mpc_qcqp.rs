@@ -13,7 +13,7 @@ use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::qcqp::{Settings, Status};
 use nalgebra::{DMatrix, SVector};
 
-mod common;
+use crate::common;
 use common::{nominal_state, perturbation, X};
 
 struct Setup {

@@ -13,7 +13,7 @@ use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::qcqp::{Settings, Status};
 use nalgebra::SVector;
 
-mod common;
+use crate::common;
 
 /// `N_p = 10`, force eliminated, `NG` general rows (0, or 160 with velocity limits).
 type Mpc10<const NG: usize> = Mpc<f64, NQ, NA, NC, NX, NU, NA, 0, NT, 2, 10, 41, 0, NG, 9, NRH, 18>;

@@ -7,7 +7,7 @@ use hmpc::qcqp::random::{feasible, Rng};
 use hmpc::qcqp::QcqpProblem;
 use hmpc_core::qcqp::{Settings, Start, Status};
 
-mod common;
+use crate::common;
 use common::{x_error, SHAPES};
 
 /// Over 20 random problems per shape: how many the active-set method finished, and the worst

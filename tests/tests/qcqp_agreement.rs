@@ -8,7 +8,7 @@ use hmpc::qcqp::{QcqpProblem, QcqpResult};
 use hmpc_core::qcqp::{Settings, Status};
 use proptest::prelude::*;
 
-mod common;
+use crate::common;
 use common::{x_error, SHAPES};
 
 fn reference(problem: &QcqpProblem) -> QcqpResult {

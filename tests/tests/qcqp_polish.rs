@@ -6,7 +6,7 @@ use hmpc::qcqp::random::{feasible, Rng, Shape};
 use hmpc::qcqp::QcqpProblem;
 use hmpc_core::qcqp::{Settings, Status};
 
-mod common;
+use crate::common;
 use common::{x_error, SHAPES};
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -6,7 +6,7 @@ use hmpc::qcqp::random::{feasible, Rng, Shape};
 use hmpc::qcqp::{QcqpProblem, QuadConstraint};
 use hmpc_core::qcqp::{Settings, Start, Status};
 
-mod common;
+use crate::common;
 use common::SHAPES;
 
 fn close(a: &[f64], b: &[f64], tol: f64) -> bool {

@@ -10,7 +10,7 @@
 //! `J S^q`, the equality and velocity rows) depend only on the stages, so a re-plan condenses
 //! only the stages that are new and moves the rest ([`CondenseWorkspace`]). The vectors depend
 //! on `δx_0`: the offsets `σ_i` run forward, and `q = Σ_i S_iᵀ h_i` runs backward as an
-//! adjoint recursion that needs no `S_i` ([`gradient`]).
+//! adjoint recursion that needs no `S_i` (`condense/gradient.rs`).
 //!
 //! The hierarchy (24) between consecutive priority levels `k ≫ k+1` at state `i` is made
 //! convex (DESIGN §3 item 3): with `e_k ≈ a_k − G_k δV` (`a_k = r_k − J_k σ_i^q`,

@@ -1,4 +1,4 @@
-//! Helpers shared by several integration-test binaries (each binary uses only some of them).
+//! Helpers shared by several test modules of the suite (each uses only some of them).
 #![allow(dead_code)]
 
 use hmpc::qcqp::random::Shape;

@@ -1,0 +1,59 @@
+//! The integration tests of hmpc-tests as one test binary: each file of this directory is a
+//! module here, so the generic code they share (the models with dual numbers, the MPC, the
+//! solver) is compiled once instead of once per file (`docs/testing.md`). Run one family with
+//! `cargo test -p hmpc-tests --test suite model_`.
+
+/// Helpers shared by several modules.
+#[path = "common/mod.rs"]
+mod common;
+
+#[path = "constrained_dynamics.rs"]
+mod constrained_dynamics;
+#[path = "model_closed_form.rs"]
+mod model_closed_form;
+#[path = "model_derivatives.rs"]
+mod model_derivatives;
+#[path = "model_lagrange.rs"]
+mod model_lagrange;
+#[path = "model_mass_matrix.rs"]
+mod model_mass_matrix;
+#[path = "model_panda.rs"]
+mod model_panda;
+#[path = "model_paper_initial.rs"]
+mod model_paper_initial;
+#[path = "mpc_condense_reuse.rs"]
+mod mpc_condense_reuse;
+#[path = "mpc_f32_run.rs"]
+mod mpc_f32_run;
+#[path = "mpc_init_in.rs"]
+mod mpc_init_in;
+#[path = "mpc_linearise.rs"]
+mod mpc_linearise;
+#[path = "mpc_paper.rs"]
+mod mpc_paper;
+#[path = "mpc_qcqp.rs"]
+mod mpc_qcqp;
+#[path = "mpc_sparse.rs"]
+mod mpc_sparse;
+#[path = "plant_energy.rs"]
+mod plant_energy;
+#[path = "plant_scorpio_energy.rs"]
+mod plant_scorpio_energy;
+#[path = "qcqp_active_set.rs"]
+mod qcqp_active_set;
+#[path = "qcqp_agreement.rs"]
+mod qcqp_agreement;
+#[path = "qcqp_polish.rs"]
+mod qcqp_polish;
+#[path = "qcqp_special.rs"]
+mod qcqp_special;
+#[path = "wbc_hierarchy.rs"]
+mod wbc_hierarchy;
+#[path = "wbc_nominal.rs"]
+mod wbc_nominal;
+#[path = "wbc_paper_scenario.rs"]
+mod wbc_paper_scenario;
+#[path = "wbc_scorpio_precision.rs"]
+mod wbc_scorpio_precision;
+#[path = "wbc_simulate_outputs.rs"]
+mod wbc_simulate_outputs;
