@@ -8,8 +8,8 @@ use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{LinearTrajectory, TaskError, TaskSet};
 use nalgebra::SVector;
 
-/// Tasks in the hierarchy.
-pub const TASKS: usize = 2;
+/// Tasks in the hierarchy (of the paper's controller layout).
+pub const TASKS: usize = scorpio::K;
 /// Sample period `Δt` (s).
 pub const DT: f64 = 0.01;
 /// Samples over `[0, 0.8]` s.

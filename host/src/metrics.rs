@@ -8,7 +8,7 @@
 //!   not larger than the lower-priority one);
 //! * `max_loop_residual`: largest `‖f_c(q)‖` at any plant step.
 
-use crate::scenario::{Run, NT, TASK_DIM};
+use crate::scenario::{Run, K, TASK_DIM};
 use serde_json::{json, Map, Value};
 
 /// Summary of one run.
@@ -17,13 +17,13 @@ pub struct Metrics {
     /// Controller name.
     pub controller: String,
     /// Task names by priority.
-    pub task_names: [&'static str; NT],
+    pub task_names: [&'static str; K],
     /// Max |error| per task and axis, m.
-    pub max_abs_error: [[f64; TASK_DIM]; NT],
+    pub max_abs_error: [[f64; TASK_DIM]; K],
     /// `Σ_i Σ_k ‖e_k,i‖`, m.
     pub accumulated_error_norm: f64,
     /// `Σ_i ‖e_k,i‖` per task, m.
-    pub accumulated_error_norm_by_task: [f64; NT],
+    pub accumulated_error_norm_by_task: [f64; K],
     /// Share of samples with `‖e_1‖ ≤ ‖e_2‖`.
     pub hierarchy_held_fraction: f64,
     /// Largest loop residual at any plant step, m.
@@ -35,13 +35,13 @@ pub struct Metrics {
 impl Metrics {
     /// Computes the metrics of `run`.
     pub fn of(run: &Run) -> Self {
-        let mut max_abs = [[0.0f64; TASK_DIM]; NT];
-        let mut by_task = [0.0f64; NT];
+        let mut max_abs = [[0.0f64; TASK_DIM]; K];
+        let mut by_task = [0.0f64; K];
         let mut held = 0usize;
         for s in &run.samples {
             let e = s.error();
             let n = s.error_norm();
-            for k in 0..NT {
+            for k in 0..K {
                 for r in 0..TASK_DIM {
                     max_abs[k][r] = max_abs[k][r].max(e[k][r].abs());
                 }
@@ -68,7 +68,7 @@ impl Metrics {
     pub fn to_json(&self) -> Value {
         let mut max_abs = Map::new();
         let mut by_task = Map::new();
-        for k in 0..NT {
+        for k in 0..K {
             max_abs.insert(self.task_names[k].to_string(), json!(self.max_abs_error[k]));
             by_task.insert(
                 self.task_names[k].to_string(),
@@ -89,7 +89,7 @@ impl Metrics {
     /// A few human-readable lines.
     pub fn summary(&self) -> String {
         let mut s = format!("controller: {}\n", self.controller);
-        for k in 0..NT {
+        for k in 0..K {
             s += &format!(
                 "  {:<6} max |error| = [{:.4}, {:.4}] m, accumulated ‖e‖ = {:.4} m\n",
                 self.task_names[k],
@@ -106,7 +106,7 @@ impl Metrics {
         s += &format!(
             "  hierarchy held (‖e_{}‖ ≤ ‖e_{}‖) at {:.1}% of samples\n",
             self.task_names[0],
-            self.task_names[NT - 1],
+            self.task_names[K - 1],
             100.0 * self.hierarchy_held_fraction
         );
         s += &format!("  max loop residual = {:.3e} m\n", self.max_loop_residual);

@@ -6,7 +6,7 @@ use crate::clarabel_ref::{reference_settings, solve_clarabel};
 use crate::qcqp::{QcqpProblem, QuadConstraint};
 use crate::scenario::{Controller, Run, Sample, Scenario, NA, NC, NQ};
 use hmpc_core::mpc::condense::HorizonQcqp;
-use hmpc_core::mpc::controller::{MpcSettings, StepSource};
+use hmpc_core::mpc::controller::StepSource;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
@@ -17,14 +17,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Horizon of the paper.
-pub const NP: usize = 10;
-/// Condensed variables for [`NP`].
-pub const NZ: usize = 41;
-/// Hierarchy constraints for [`NP`].
-pub const NH: usize = 9;
-/// Factor columns for [`NP`].
-pub const NQL: usize = 18;
+/// The paper's controller sizes ([`scorpio::np10`], derived by `hmpc_core::mpc_types!`).
+pub use hmpc_core::mpc::scorpio::np10::{NEQ, NG, NH, NP, NQL, NRH, NZ};
 
 /// The QCQP of one plan in the host's run-time-sized form (Clarabel, file export).
 pub fn to_problem<
@@ -166,10 +160,10 @@ impl CheckedSolver {
     }
 }
 
-impl HorizonSolver<f64, NZ, 0, 0, NH, 2, NQL> for CheckedSolver {
+impl HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL> for CheckedSolver {
     fn solve(
         &mut self,
-        problem: &mut HorizonQcqp<f64, NZ, 0, 0, NH, 2, NQL>,
+        problem: &mut HorizonQcqp<f64, NZ, NEQ, NG, NH, NRH, NQL>,
         warm_start: &SVector<f64, NZ>,
         solution: &mut SVector<f64, NZ>,
     ) -> Result<SolveSummary<f64>, DataError> {
@@ -275,7 +269,7 @@ pub struct MpcController {
 impl MpcController {
     /// An MPC with `settings`, the Clarabel check on or off, and an optional export directory.
     pub fn new(
-        settings: MpcSettings<f64, 4>,
+        settings: scorpio::np10::Settings<f64>,
         check: bool,
         export_dir: Option<PathBuf>,
     ) -> Result<Self, String> {
@@ -295,7 +289,7 @@ impl MpcController {
         &mut self,
         scenario: &Scenario,
         step: usize,
-        x: &SVector<f64, 16>,
+        x: &scorpio::np10::State<f64>,
     ) -> Result<SVector<f64, NA>, String> {
         let table = scenario.nominal_table(&self.stages);
         let start = Instant::now();
@@ -331,8 +325,8 @@ impl MpcController {
     }
 }
 
-fn state(q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, 16> {
-    let mut x = SVector::<f64, 16>::zeros();
+fn state(q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> scorpio::np10::State<f64> {
+    let mut x = scorpio::np10::State::<f64>::zeros();
     x.fixed_rows_mut::<NQ>(0).copy_from(q);
     x.fixed_rows_mut::<NQ>(NQ).copy_from(qd);
     x

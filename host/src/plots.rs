@@ -8,7 +8,7 @@
 //! DejaVu Sans, embedded in the binary by the `dejavu` crate so figures work on a machine with no
 //! fonts installed; `$HMPC_FONT` names another TrueType file to use instead.
 
-use crate::scenario::{Run, NT, TASK_DIM};
+use crate::scenario::{Run, K, TASK_DIM};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -140,7 +140,7 @@ fn panel<DB: DrawingBackend>(
 fn draw_positions<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let t_range = time_range(runs);
-    let cells = root.split_evenly((NT, TASK_DIM));
+    let cells = root.split_evenly((K, TASK_DIM));
     for (idx, cell) in cells.iter().enumerate() {
         let (k, r) = (idx / TASK_DIM, idx % TASK_DIM);
         let Some(first) = runs.first() else {
@@ -174,7 +174,7 @@ fn draw_positions<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run
 fn draw_errors<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let t_range = time_range(runs);
-    let cells = root.split_evenly((NT, TASK_DIM));
+    let cells = root.split_evenly((K, TASK_DIM));
     for (idx, cell) in cells.iter().enumerate() {
         let (k, r) = (idx / TASK_DIM, idx % TASK_DIM);
         let Some(first) = runs.first() else {
@@ -206,7 +206,7 @@ fn draw_norms<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -
     let mut norms = Vec::new();
     let mut accumulated = Vec::new();
     for (i, run) in runs.iter().enumerate() {
-        for k in 0..NT {
+        for k in 0..K {
             norms.push((
                 format!("{} ‖e_{}‖", run.controller, run.task_names[k]),
                 colour(i),

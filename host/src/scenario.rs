@@ -20,16 +20,12 @@ use hmpc_core::task::{LinearTrajectory, TaskSet, TaskTrajectory};
 use hmpc_core::wbc::{Wbc, WbcSettings};
 use nalgebra::{SVector, Vector3};
 
-/// Tree joints of the scenario's robot.
-pub const NQ: usize = 8;
-/// Actuated joints.
-pub const NA: usize = 4;
-/// Loop-closure rows.
-pub const NC: usize = 4;
-/// Number of tasks.
-pub const NT: usize = 2;
-/// Rows per task (both tasks are 2-D).
-pub const TASK_DIM: usize = 2;
+/// The paper scenario's robot and task sizes, from its controller's layout
+/// ([`scorpio::np10`], declared with `hmpc_core::mpc_types!`): joints `NQ`, actuated `NA`,
+/// constraint rows `NC`, and `K` tasks.
+pub use hmpc_core::mpc::scorpio::np10::{K, NA, NC, NQ};
+/// Rows per task in the recorded samples: the most any task of the layout has.
+pub const TASK_DIM: usize = hmpc_core::mpc::layout::max_task_rows(scorpio::np10::TASK_ROWS);
 /// Priority index of the wrist task (highest).
 pub const WRIST: usize = 0;
 /// Priority index of the elbow task.
@@ -43,9 +39,9 @@ pub struct Scenario {
     /// The robot.
     pub model: ScorpioReduced,
     /// Tasks, highest priority first.
-    pub tasks: TaskSet<f64, NT>,
+    pub tasks: TaskSet<f64, K>,
     /// Task references.
-    pub trajectory: LinearTrajectory<f64, NT>,
+    pub trajectory: LinearTrajectory<f64, K>,
     /// Initial joint positions.
     pub q0: SVector<f64, NQ>,
     /// Initial joint velocities.
@@ -63,8 +59,8 @@ impl Scenario {
     /// at t = 0, its control period.
     pub fn nominal_table<'a>(
         &'a self,
-        stages: &'a [NominalStage<f64, NQ, NA, NC, NT>],
-    ) -> NominalTable<'a, f64, LinearTrajectory<f64, NT>, NQ, NA, NC, NT> {
+        stages: &'a [NominalStage<f64, NQ, NA, NC, K>],
+    ) -> NominalTable<'a, f64, LinearTrajectory<f64, K>, NQ, NA, NC, K> {
         NominalTable {
             stages,
             tasks: &self.tasks,
@@ -103,8 +99,8 @@ impl Scenario {
     }
 
     /// Desired task positions at `t`, per task, selected coordinates.
-    pub fn desired(&self, t: f64) -> [[f64; TASK_DIM]; NT] {
-        let mut out = [[0.0; TASK_DIM]; NT];
+    pub fn desired(&self, t: f64) -> [[f64; TASK_DIM]; K] {
+        let mut out = [[0.0; TASK_DIM]; K];
         for (k, row) in out.iter_mut().enumerate() {
             if let Some(r) = self.trajectory.reference(k, t) {
                 row.copy_from_slice(&r.position.as_slice()[..TASK_DIM]);
@@ -114,8 +110,8 @@ impl Scenario {
     }
 
     /// Actual task positions at `q`, per task, selected coordinates.
-    pub fn actual(&self, q: &SVector<f64, NQ>) -> Result<[[f64; TASK_DIM]; NT], String> {
-        let mut out = [[0.0; TASK_DIM]; NT];
+    pub fn actual(&self, q: &SVector<f64, NQ>) -> Result<[[f64; TASK_DIM]; K], String> {
+        let mut out = [[0.0; TASK_DIM]; K];
         for (k, task) in self.tasks.tasks().iter().enumerate() {
             let p = self
                 .model
@@ -130,8 +126,8 @@ impl Scenario {
     }
 
     /// Task names, by priority.
-    pub fn task_names(&self) -> [&'static str; NT] {
-        let mut names = [""; NT];
+    pub fn task_names(&self) -> [&'static str; K] {
+        let mut names = [""; K];
         for (k, t) in self.tasks.tasks().iter().enumerate() {
             if let Some(n) = names.get_mut(k) {
                 *n = t.name;
@@ -141,8 +137,8 @@ impl Scenario {
     }
 
     /// Axis names of each task, e.g. `[["x", "y"], ["x", "z"]]`.
-    pub fn axis_names(&self) -> [[&'static str; TASK_DIM]; NT] {
-        let mut names = [[""; TASK_DIM]; NT];
+    pub fn axis_names(&self) -> [[&'static str; TASK_DIM]; K] {
+        let mut names = [[""; TASK_DIM]; K];
         for (k, t) in self.tasks.tasks().iter().enumerate() {
             for (r, a) in t.axes().iter().enumerate().take(TASK_DIM) {
                 names[k][r] = a.name();
@@ -173,7 +169,7 @@ pub trait Controller {
 /// The hierarchical WBC of the paper's §II as a [`Controller`].
 #[derive(Clone, Debug, Default)]
 pub struct WbcController {
-    wbc: Wbc<f64, NQ, NA, NC, NT>,
+    wbc: Wbc<f64, NQ, NA, NC, K>,
     /// WBC settings.
     pub settings: WbcSettings<f64>,
 }
@@ -202,7 +198,7 @@ impl Controller for WbcController {
         q: &SVector<f64, NQ>,
         qd: &SVector<f64, NQ>,
     ) -> Result<SVector<f64, NA>, String> {
-        let mut refs = [hmpc_core::task::TaskReference::at_rest(Vector3::zeros()); NT];
+        let mut refs = [hmpc_core::task::TaskReference::at_rest(Vector3::zeros()); K];
         for (k, r) in refs.iter_mut().enumerate() {
             *r = scenario
                 .trajectory
@@ -235,18 +231,18 @@ pub struct Sample {
     /// Command held from this sample on (the final sample repeats the last command), N·m.
     pub gamma: [f64; NA],
     /// Desired task positions, m.
-    pub desired: [[f64; TASK_DIM]; NT],
+    pub desired: [[f64; TASK_DIM]; K],
     /// Actual task positions, m.
-    pub actual: [[f64; TASK_DIM]; NT],
+    pub actual: [[f64; TASK_DIM]; K],
     /// `‖f_c(q)‖`, m.
     pub loop_residual: f64,
 }
 
 impl Sample {
     /// Task error `x^d − x`, per task and axis, m.
-    pub fn error(&self) -> [[f64; TASK_DIM]; NT] {
-        let mut e = [[0.0; TASK_DIM]; NT];
-        for k in 0..NT {
+    pub fn error(&self) -> [[f64; TASK_DIM]; K] {
+        let mut e = [[0.0; TASK_DIM]; K];
+        for k in 0..K {
             for r in 0..TASK_DIM {
                 e[k][r] = self.desired[k][r] - self.actual[k][r];
             }
@@ -255,10 +251,10 @@ impl Sample {
     }
 
     /// `‖e_k‖` per task, m.
-    pub fn error_norm(&self) -> [f64; NT] {
+    pub fn error_norm(&self) -> [f64; K] {
         let e = self.error();
-        let mut n = [0.0; NT];
-        for k in 0..NT {
+        let mut n = [0.0; K];
+        for k in 0..K {
             n[k] = e[k].iter().map(|v| v * v).sum::<f64>().sqrt();
         }
         n
@@ -273,9 +269,9 @@ pub struct Run {
     /// Scenario name.
     pub scenario: String,
     /// Task names by priority.
-    pub task_names: [&'static str; NT],
+    pub task_names: [&'static str; K],
     /// Axis names per task.
-    pub axis_names: [[&'static str; TASK_DIM]; NT],
+    pub axis_names: [[&'static str; TASK_DIM]; K],
     /// Samples at `t_i = i Δt`, `i = 0..=N`.
     pub samples: Vec<Sample>,
     /// Largest loop residual at any plant step, m.
@@ -343,7 +339,7 @@ impl Run {
         header.extend((0..NQ).map(|i| format!("q{i}")));
         header.extend((0..NQ).map(|i| format!("qd{i}")));
         header.extend((0..NA).map(|i| format!("gamma{i}")));
-        for k in 0..NT {
+        for k in 0..K {
             for r in 0..TASK_DIM {
                 let base = format!("{}_{}", self.task_names[k], self.axis_names[k][r]);
                 header.push(format!("{base}_desired"));
@@ -363,7 +359,7 @@ impl Run {
                     .map(|v| format!("{v:.9e}")),
             );
             let e = s.error();
-            for k in 0..NT {
+            for k in 0..K {
                 for r in 0..TASK_DIM {
                     row.push(format!("{:.9e}", s.desired[k][r]));
                     row.push(format!("{:.9e}", s.actual[k][r]));

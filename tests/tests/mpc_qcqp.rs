@@ -7,7 +7,6 @@ use hmpc::plant::Plant;
 use hmpc::scenario::Scenario;
 use hmpc_core::linearise::TaskWeight;
 use hmpc_core::mpc::condense::HierarchyMode;
-use hmpc_core::mpc::controller::MpcSettings;
 use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::qcqp::{Settings, Status};
@@ -18,7 +17,7 @@ use common::{nominal_state, perturbation, X};
 
 struct Setup {
     scenario: Scenario,
-    stages: Vec<hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>>,
+    stages: Vec<scorpio::np10::NominalStage<f64>>,
 }
 
 impl Setup {
@@ -29,13 +28,21 @@ impl Setup {
     }
     fn table(
         &self,
-    ) -> NominalTable<'_, f64, hmpc_core::task::LinearTrajectory<f64, 2>, 8, 4, 4, 2> {
+    ) -> NominalTable<
+        '_,
+        f64,
+        hmpc_core::task::LinearTrajectory<f64, { scorpio::K }>,
+        { scorpio::NQ },
+        { scorpio::NA },
+        { scorpio::NC },
+        { scorpio::K },
+    > {
         self.scenario.nominal_table(&self.stages)
     }
     /// Builds and solves one plan at sample `index` from `x`.
     fn plan(
         &self,
-        settings: MpcSettings<f64, 4>,
+        settings: scorpio::np10::Settings<f64>,
         index: usize,
         x: &X,
     ) -> (Box<ScorpioMpc10<f64>>, Status) {

@@ -9,20 +9,46 @@ use hmpc::scenario::Scenario;
 use hmpc_core::linearise::CostForm;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcSettings};
-use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
+use hmpc_core::mpc::scorpio::{self, np10, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::qcqp::{Settings, Status};
 use nalgebra::SVector;
 
 use crate::common;
 
-/// `N_p = 10`, force eliminated, `NG` general rows (0, or 160 with velocity limits).
-type Mpc10<const NG: usize> = Mpc<f64, NQ, NA, NC, NX, NU, NA, 0, NT, 2, 10, 41, 0, NG, 9, NRH, 18>;
+hmpc_core::mpc_types! {
+    /// The paper's controller with the velocity limits as QCQP rows.
+    mod velocity10 {
+        robot: hmpc_core::models::ScorpioReduced,
+        horizon: 10,
+        task_rows: [2, 2],
+        stage: eliminated,
+        velocity_limits: true,
+    }
+}
+
+/// [`np10`] with `NG` general rows (0, or `velocity10::NG` with velocity limits).
+type Mpc10<const NG: usize> = Mpc<
+    f64,
+    NQ,
+    NA,
+    NC,
+    NX,
+    NU,
+    { np10::NV },
+    { np10::NE },
+    NT,
+    { np10::K },
+    { np10::NP },
+    { np10::NZ },
+    { np10::NEQ },
+    NG,
+    { np10::NH },
+    NRH,
+    { np10::NQL },
+>;
 
 /// A state near the nominal at sample `i`.
-fn state(
-    stages: &[hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>],
-    i: usize,
-) -> SVector<f64, 16> {
+fn state(stages: &[np10::NominalStage<f64>], i: usize) -> np10::State<f64> {
     common::nominal_state(stages, i) + common::perturbation(0.5)
 }
 
@@ -40,7 +66,9 @@ fn compare<const NG: usize>(
     mpc.build(&scenario.model, &table, index, &state(&stages, index))
         .unwrap();
     let mut ws = Box::new(CondenseWorkspace::new());
-    let mut qcqp: Box<HorizonQcqp<f64, 41, 0, NG, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
+    let mut qcqp: Box<
+        HorizonQcqp<f64, { np10::NZ }, { np10::NEQ }, NG, { np10::NH }, NRH, { np10::NQL }>,
+    > = Box::new(HorizonQcqp::zeros());
     let lin = &settings.linearisation;
     condense(
         &settings.condense,
@@ -131,7 +159,7 @@ fn sparse_form_gives_the_condensed_plan_with_velocity_limits() {
     let mut settings = scorpio::paper_settings::<f64>();
     // Tight enough to be active somewhere along the horizon at mid-run.
     settings.condense.velocity_limit = Some(0.3);
-    compare::<160>(settings, 30, &SVector::zeros()).check("velocity limits");
+    compare::<{ velocity10::NG }>(settings, 30, &SVector::zeros()).check("velocity limits");
 }
 
 #[test]

@@ -27,6 +27,8 @@ mod mpc_condense_reuse;
 mod mpc_f32_run;
 #[path = "mpc_init_in.rs"]
 mod mpc_init_in;
+#[path = "mpc_layout.rs"]
+mod mpc_layout;
 #[path = "mpc_linearise.rs"]
 mod mpc_linearise;
 #[path = "mpc_paper.rs"]

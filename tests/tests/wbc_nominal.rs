@@ -1,14 +1,14 @@
 //! Nominal trajectories (34)–(35): the constraint-consistent prioritised IK tracks the wrist
 //! where it is reachable and keeps the loops closed; windows agree with a full pass.
 
-use hmpc::scenario::{Scenario, NA, NC, NQ, NT};
+use hmpc::scenario::{Scenario, K, NA, NC, NQ};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::task::TaskTrajectory;
 use nalgebra::SVector;
 
-type Stage = NominalStage<f64, NQ, NA, NC, NT>;
+type Stage = NominalStage<f64, NQ, NA, NC, K>;
 
 fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
     nominal_with(
@@ -22,7 +22,7 @@ fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
 const WITH_HORIZON: usize = 11;
 
 fn nominal_with(scenario: &Scenario, settings: &NominalSettings<f64>, len: usize) -> Vec<Stage> {
-    let mut generator = NominalGenerator::<f64, NQ, NA, NC, NT>::new(scenario.q0, scenario.qd0);
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
     let mut stages = vec![Stage::zeros(); len];
     generator
         .fill_window(
@@ -104,7 +104,7 @@ fn receding_windows_match_the_full_nominal() {
     let scenario = Scenario::paper();
     let full = full_nominal(&scenario);
     let settings = NominalSettings::with_period(scenario.dt);
-    let mut generator = NominalGenerator::<f64, NQ, NA, NC, NT>::new(scenario.q0, scenario.qd0);
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
     let mut window = [Stage::zeros(); 11];
     for start in (0..78).step_by(3).chain([5usize]) {
         generator
@@ -134,7 +134,7 @@ fn receding_windows_match_the_full_nominal() {
 fn f32_nominal_follows_f64() {
     let scenario = Scenario::paper();
     let full = full_nominal(&scenario);
-    let mut tasks32 = hmpc_core::task::TaskSet::<f32, NT>::new();
+    let mut tasks32 = hmpc_core::task::TaskSet::<f32, K>::new();
     for t in scenario.tasks.tasks() {
         tasks32
             .push(
@@ -143,17 +143,17 @@ fn f32_nominal_follows_f64() {
             )
             .unwrap();
     }
-    let traj = hmpc_core::task::LinearTrajectory::<f32, NT> {
+    let traj = hmpc_core::task::LinearTrajectory::<f32, K> {
         start: scenario.trajectory.start.map(|v| v.cast()),
         end: scenario.trajectory.end.map(|v| v.cast()),
         t0: 0.0,
         tf: 0.8,
     };
     let mut generator =
-        NominalGenerator::<f32, NQ, NA, NC, NT>::new(scenario.q0.cast(), scenario.qd0.cast());
+        NominalGenerator::<f32, NQ, NA, NC, K>::new(scenario.q0.cast(), scenario.qd0.cast());
     let mut settings = NominalSettings::<f32>::with_period(0.01);
     settings.step_tolerance = 1e-6;
-    let mut stages = vec![NominalStage::<f32, NQ, NA, NC, NT>::zeros(); 81 + WITH_HORIZON];
+    let mut stages = vec![NominalStage::<f32, NQ, NA, NC, K>::zeros(); 81 + WITH_HORIZON];
     generator
         .fill_window(&scenario.model, &tasks32, &traj, &settings, 0, &mut stages)
         .unwrap();

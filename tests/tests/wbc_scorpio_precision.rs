@@ -2,7 +2,7 @@
 //! states, and its torque reaches the commanded wrist acceleration on the independent plant.
 
 use hmpc::plant::{constrained_acceleration, joint_torque};
-use hmpc::scenario::{run, Scenario, WbcController, NA, NC, NQ, NT};
+use hmpc::scenario::{run, Scenario, WbcController, K, NA, NC, NQ};
 use hmpc_core::model::{FrameKinematics, RobotModel};
 use hmpc_core::models::ScorpioReduced;
 use hmpc_core::task::{LinearTrajectory, Task, TaskSet, TaskTrajectory};
@@ -13,30 +13,30 @@ use nalgebra::SVector;
 fn f32_wbc_matches_f64_and_reaches_the_wrist_command() {
     let scenario = Scenario::paper();
     let record = run(&scenario, &mut WbcController::new(), &mut |_, _| {}).unwrap();
-    let mut tasks32 = TaskSet::<f32, NT>::new();
+    let mut tasks32 = TaskSet::<f32, K>::new();
     for t in scenario.tasks.tasks() {
         tasks32
             .push(Task::new(t.name, t.frame, t.axes(), &[40.0, 40.0], &[2.0, 2.0]).unwrap())
             .unwrap();
     }
-    let traj32 = LinearTrajectory::<f32, NT> {
+    let traj32 = LinearTrajectory::<f32, K> {
         start: scenario.trajectory.start.map(|v| v.cast()),
         end: scenario.trajectory.end.map(|v| v.cast()),
         t0: 0.0,
         tf: 0.8,
     };
-    let mut wbc64 = Wbc::<f64, NQ, NA, NC, NT>::new();
-    let mut wbc32 = Wbc::<f32, NQ, NA, NC, NT>::new();
+    let mut wbc64 = Wbc::<f64, NQ, NA, NC, K>::new();
+    let mut wbc32 = Wbc::<f32, NQ, NA, NC, K>::new();
     let (mut worst_rel, mut worst_wrist): (f64, f64) = (0.0, 0.0);
     for s in record.samples.iter().step_by(5) {
         let (q, qd) = (
             SVector::<f64, NQ>::from(s.q),
             SVector::<f64, NQ>::from(s.qd),
         );
-        let refs64: Vec<_> = (0..NT)
+        let refs64: Vec<_> = (0..K)
             .map(|k| scenario.trajectory.reference(k, s.t).unwrap())
             .collect();
-        let refs32: Vec<_> = (0..NT)
+        let refs32: Vec<_> = (0..K)
             .map(|k| traj32.reference(k, s.t as f32).unwrap())
             .collect();
         let g64 = *wbc64

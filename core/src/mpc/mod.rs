@@ -6,12 +6,15 @@
 //!   hierarchy constraints;
 //! - [`solver`]: the QCQP back-end trait and its implementation with [`crate::qcqp`];
 //! - [`controller`]: the receding-horizon controller and its step API;
+//! - [`layout`]: every size of a controller from the robot, horizon and tasks
+//!   ([`crate::mpc_types!`]);
 //! - [`tasks`]: stacking the rows of a [`crate::task::TaskSet`];
 //! - [`nominal_table`]: the nominal source over precomputed stages;
 //! - [`scorpio`]: sizes, aliases and the paper's settings for Scorpio (reduced).
 
 pub mod condense;
 pub mod controller;
+pub mod layout;
 pub mod nominal_table;
 pub mod scorpio;
 pub mod solver;

@@ -1,5 +1,5 @@
-//! The MPC for Scorpio with a rigid wrist ([`ScorpioReduced`], the paper's §IV): sizes, type
-//! aliases and the paper's settings.
+//! The MPC for Scorpio with a rigid wrist ([`ScorpioReduced`], the paper's §IV): its types
+//! (declared with [`crate::mpc_types!`], which derives every size) and the paper's settings.
 //!
 //! The default form eliminates the constraint force through the linearised loop closure
 //! (`NV = NA = 4` per stage, no equalities): the same QCQP as the paper's `u = [Γ; F_c]` with
@@ -17,8 +17,7 @@
 //! ```
 
 use super::condense::{CondenseSettings, HierarchyMode};
-use super::controller::{Mpc, MpcSettings};
-use super::solver::{workspace_len, IpmSolver};
+use super::controller::MpcSettings;
 use crate::linearise::{CostForm, LinearisationSettings, TaskRow, TaskWeight};
 use crate::models::ScorpioReduced;
 use crate::qcqp::{is_double_precision, Settings};
@@ -27,22 +26,47 @@ use crate::task::{Axis, LinearTrajectory, Task, TaskError, TaskSet};
 use crate::wbc::WbcSettings;
 use nalgebra::SVector;
 
-/// Tree joints.
-pub const NQ: usize = 8;
-/// Actuated joints.
-pub const NA: usize = 4;
-/// Loop-closure rows.
-pub const NC: usize = 4;
-/// State size.
-pub const NX: usize = 16;
-/// Input size `[Γ; F_c]`.
-pub const NU: usize = 8;
-/// Stacked task rows (wrist x, y; elbow x, z).
-pub const NT: usize = 4;
-/// Tasks (wrist ≫ elbow).
-pub const K: usize = 2;
-/// Rank of a hierarchy constraint (rows of the wrist task).
-pub const NRH: usize = 2;
+crate::mpc_types! {
+    /// The paper's controller: `N_p = 10`, wrist (x, y) ≫ elbow (x, z), `F_c` eliminated.
+    pub mod np10 {
+        robot: ScorpioReduced,
+        horizon: 10,
+        task_rows: [2, 2],
+        stage: eliminated,
+    }
+}
+
+crate::mpc_types! {
+    /// [`np10`] with `N_p = 5`.
+    pub mod np5 {
+        robot: ScorpioReduced,
+        horizon: 5,
+        task_rows: [2, 2],
+        stage: eliminated,
+    }
+}
+
+crate::mpc_types! {
+    /// [`np10`] with `N_p = 20`.
+    pub mod np20 {
+        robot: ScorpioReduced,
+        horizon: 20,
+        task_rows: [2, 2],
+        stage: eliminated,
+    }
+}
+
+crate::mpc_types! {
+    /// [`np10`] with `F_c` kept as variables and the loop closure as `4 N_p` equalities.
+    pub mod force10 {
+        robot: ScorpioReduced,
+        horizon: 10,
+        task_rows: [2, 2],
+        stage: force,
+    }
+}
+
+pub use np10::{K, NA, NC, NQ, NRH, NT, NU, NX};
 
 /// The paper's control period `Δt` (s).
 pub const DT: f64 = 0.01;
@@ -51,28 +75,23 @@ pub const SAMPLES: usize = 80;
 /// The paper's execution horizon `N_e`.
 pub const EXECUTION_STEPS: usize = 3;
 
-/// MPC over `NP` stages, force eliminated: `Mpc<T, …, NP, NZ = 4 NP + 1, 0, 0, NH = NP − 1, 2, 2 NH>`.
-pub type ScorpioMpc<T, const NP: usize, const NZ: usize, const NH: usize, const NQL: usize> =
-    Mpc<T, NQ, NA, NC, NX, NU, NA, 0, NT, K, NP, NZ, 0, 0, NH, NRH, NQL>;
-
-/// The paper's horizon `N_p = 10`.
-pub type ScorpioMpc10<T> = ScorpioMpc<T, 10, 41, 9, 18>;
-/// `N_p = 5`.
-pub type ScorpioMpc5<T> = ScorpioMpc<T, 5, 21, 4, 8>;
-/// `N_p = 20`.
-pub type ScorpioMpc20<T> = ScorpioMpc<T, 20, 81, 19, 38>;
-/// `N_p = 10` with `F_c` kept as variables and the loop closure as `4 N_p` equalities.
-pub type ScorpioForceMpc10<T> =
-    Mpc<T, NQ, NA, NC, NX, NU, NU, NC, NT, K, 10, 81, 40, 0, 9, NRH, 18>;
+/// The paper's horizon `N_p = 10` ([`np10`]).
+pub type ScorpioMpc10<T> = np10::Mpc<T>;
+/// `N_p = 5` ([`np5`]).
+pub type ScorpioMpc5<T> = np5::Mpc<T>;
+/// `N_p = 20` ([`np20`]).
+pub type ScorpioMpc20<T> = np20::Mpc<T>;
+/// `N_p = 10` with `F_c` kept as variables ([`force10`]).
+pub type ScorpioForceMpc10<T> = force10::Mpc<T>;
 
 /// Solver for [`ScorpioMpc10`].
-pub type ScorpioSolver10<T> = IpmSolver<T, { workspace_len(41, 0, 0, 9, NRH) }>;
+pub type ScorpioSolver10<T> = np10::Solver<T>;
 /// Solver for [`ScorpioMpc5`].
-pub type ScorpioSolver5<T> = IpmSolver<T, { workspace_len(21, 0, 0, 4, NRH) }>;
+pub type ScorpioSolver5<T> = np5::Solver<T>;
 /// Solver for [`ScorpioMpc20`].
-pub type ScorpioSolver20<T> = IpmSolver<T, { workspace_len(81, 0, 0, 19, NRH) }>;
+pub type ScorpioSolver20<T> = np20::Solver<T>;
 /// Solver for [`ScorpioForceMpc10`].
-pub type ScorpioForceSolver10<T> = IpmSolver<T, { workspace_len(81, 40, 0, 9, NRH) }>;
+pub type ScorpioForceSolver10<T> = force10::Solver<T>;
 
 /// The model.
 pub const MODEL: ScorpioReduced = ScorpioReduced;

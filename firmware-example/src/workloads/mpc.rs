@@ -28,13 +28,7 @@ mod recorded {
     include!("../../data/mpc_states.rs");
 }
 
-const NQ: usize = scorpio::NQ;
-const NA: usize = scorpio::NA;
-const NC: usize = scorpio::NC;
-const NX: usize = scorpio::NX;
-const K: usize = scorpio::K;
-/// Horizon `N_p` of [`ScorpioMpc10`].
-const NP: usize = 10;
+use hmpc_core::mpc::scorpio::np10::{K, NA, NC, NP, NQ, NX};
 /// Control steps of the run.
 const STEPS: usize = scorpio::SAMPLES;
 /// Nominal stages a run reads.

@@ -11,21 +11,18 @@ use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{LinearTrajectory, TaskReference, TaskSet, TaskTrajectory};
 use hmpc_core::wbc::{Wbc, WbcError, WbcSettings};
 
-const NQ: usize = 8;
-const NA: usize = 4;
-const NC: usize = 4;
-const NT: usize = scenario::TASKS;
+use hmpc_core::mpc::scorpio::np10::{K, NA, NC, NQ};
 
 /// Workspaces of the WBC workload.
 pub struct WbcRun {
-    tasks: Option<TaskSet<Real, NT>>,
-    trajectory: LinearTrajectory<Real, NT>,
+    tasks: Option<TaskSet<Real, K>>,
+    trajectory: LinearTrajectory<Real, K>,
     nominal_settings: NominalSettings<Real>,
     settings: WbcSettings<Real>,
-    nominal: NominalGenerator<Real, NQ, NA, NC, NT>,
-    stage: [NominalStage<Real, NQ, NA, NC, NT>; 1],
-    references: [TaskReference<Real>; NT],
-    wbc: Wbc<Real, NQ, NA, NC, NT>,
+    nominal: NominalGenerator<Real, NQ, NA, NC, K>,
+    stage: [NominalStage<Real, NQ, NA, NC, K>; 1],
+    references: [TaskReference<Real>; K],
+    wbc: Wbc<Real, NQ, NA, NC, K>,
     torque: [Real; NA],
 }
 
@@ -42,7 +39,7 @@ impl WbcRun {
             settings: WbcSettings::default(),
             nominal: NominalGenerator::new(q0, qd0),
             stage: [NominalStage::zeros()],
-            references: [rest; NT],
+            references: [rest; K],
             wbc: Wbc::new(),
             torque: [0.0; NA],
         }

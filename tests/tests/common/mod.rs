@@ -3,17 +3,17 @@
 
 use hmpc::qcqp::random::Shape;
 use hmpc::qcqp::QcqpResult;
-use hmpc_core::nominal::NominalStage;
-use nalgebra::SVector;
+use hmpc_core::mpc::scorpio::np10;
 
 /// Scorpio's (rigid-wrist) state `[q; q̇]`.
-pub type X = SVector<f64, 16>;
+pub type X = np10::State<f64>;
 
 /// The nominal state at sample `i`.
-pub fn nominal_state(stages: &[NominalStage<f64, 8, 4, 4, 2>], i: usize) -> X {
+pub fn nominal_state(stages: &[np10::NominalStage<f64>], i: usize) -> X {
     let mut x = X::zeros();
-    x.fixed_rows_mut::<8>(0).copy_from(&stages[i].q);
-    x.fixed_rows_mut::<8>(8).copy_from(&stages[i].qd);
+    x.fixed_rows_mut::<{ np10::NQ }>(0).copy_from(&stages[i].q);
+    x.fixed_rows_mut::<{ np10::NQ }>(np10::NQ)
+        .copy_from(&stages[i].qd);
     x
 }
 

@@ -1,0 +1,249 @@
+//! Every size of a controller, derived once from what a user chooses: the robot, the horizon
+//! `N_p`, the rows of each task by priority, the stage form and whether joint-velocity limits
+//! are rows of the QCQP.
+//!
+//! [`Mpc`](crate::mpc::controller::Mpc) takes 17 const parameters because stable Rust cannot
+//! compute array lengths from other const parameters of a type (`generic_const_exprs` is
+//! unstable), so a type-level derivation is not available; and generating the sizes with the
+//! model (models-gen) would tie the horizon and the tasks, which a user tunes, to the robot's
+//! generated file. Hence a macro: [`mpc_types!`](crate::mpc_types) writes a module with each
+//! derived size as a constant, computed by the functions below (the one definition of each
+//! relation), and the controller, solver, settings, task-set and nominal types with those
+//! sizes. The controller checks the relations again at compile time.
+//!
+//! ```
+//! hmpc_core::mpc_types! {
+//!     /// The paper's controller: wrist (x, y) ≫ elbow (x, z), ten stages, F_c eliminated.
+//!     pub mod paper {
+//!         robot: hmpc_core::models::ScorpioReduced,
+//!         horizon: 10,
+//!         task_rows: [2, 2],
+//!         stage: eliminated,
+//!     }
+//! }
+//! assert_eq!((paper::NZ, paper::NH, paper::NRH, paper::NQL), (41, 9, 2, 18));
+//! let solver = paper::Solver::<f64>::new(Default::default());
+//! # let _ = solver;
+//! ```
+
+/// How a stage carries the loop-closure force `F_c` (see [`crate::mpc::stage`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StageForm {
+    /// `F_c` eliminated through the linearised loop closure: `NA` inputs per stage, no
+    /// equalities (the default, half the variables).
+    Eliminated,
+    /// `F_c` kept as variables with `NC` equalities per stage (the paper's `u = [Γ; F_c]`).
+    Force,
+}
+
+/// State size `NX = 2 NQ` (`[q; q̇]`).
+pub const fn state_size(nq: usize) -> usize {
+    2 * nq
+}
+
+/// Nominal input size `NU = NA + NC` (`[Γ; F_c]`).
+pub const fn input_size(na: usize, nc: usize) -> usize {
+    na + nc
+}
+
+/// Variables per stage `NV`.
+pub const fn stage_inputs(na: usize, nc: usize, form: StageForm) -> usize {
+    match form {
+        StageForm::Eliminated => na,
+        StageForm::Force => na + nc,
+    }
+}
+
+/// Equality rows per stage `NE`.
+pub const fn stage_equalities(nc: usize, form: StageForm) -> usize {
+    match form {
+        StageForm::Eliminated => 0,
+        StageForm::Force => nc,
+    }
+}
+
+/// Condensed variables `NZ = N_p NV + 1`: the stage inputs and the hierarchy slack.
+pub const fn condensed_variables(np: usize, nv: usize) -> usize {
+    np * nv + 1
+}
+
+/// Equality rows of the horizon `NEQ = N_p NE`.
+pub const fn horizon_equalities(np: usize, ne: usize) -> usize {
+    np * ne
+}
+
+/// Inequality rows `NG`: `|q̇_j| ≤ v_max` on every predicted state, two per joint and stage,
+/// when velocity limits are rows; none otherwise.
+pub const fn velocity_rows(nq: usize, np: usize, velocity_limits: bool) -> usize {
+    if velocity_limits {
+        2 * nq * np
+    } else {
+        0
+    }
+}
+
+/// Stacked task rows `NT`.
+pub const fn stacked_rows(task_rows: &[usize]) -> usize {
+    let mut total = 0;
+    let mut k = 0;
+    while k < task_rows.len() {
+        total += task_rows[k];
+        k += 1;
+    }
+    total
+}
+
+/// Hierarchy constraints `NH`: one per pair of consecutive priority levels at every state whose
+/// joint positions depend on the inputs, `x_2 … x_{N_p}` under explicit Euler
+/// ([`crate::mpc::condense`]), so `(K − 1)(N_p − 1)`.
+pub const fn hierarchy_constraints(np: usize, tasks: usize) -> usize {
+    if tasks < 2 || np < 2 {
+        0
+    } else {
+        (tasks - 1) * (np - 1)
+    }
+}
+
+/// Rank of a hierarchy constraint `NRH`: the rows of its higher task, at most those of any
+/// task above the lowest.
+pub const fn hierarchy_rank(task_rows: &[usize]) -> usize {
+    match task_rows.split_last() {
+        Some((_, above_the_lowest)) => max_task_rows(above_the_lowest),
+        None => 0,
+    }
+}
+
+/// The most rows any task has.
+pub const fn max_task_rows(task_rows: &[usize]) -> usize {
+    let mut most = 0;
+    let mut k = 0;
+    while k < task_rows.len() {
+        if task_rows[k] > most {
+            most = task_rows[k];
+        }
+        k += 1;
+    }
+    most
+}
+
+/// Whether every task has 1 to [`crate::task::MAX_TASK_DIM`] rows.
+pub const fn valid_task_rows(task_rows: &[usize]) -> bool {
+    let mut k = 0;
+    while k < task_rows.len() {
+        if task_rows[k] == 0 || task_rows[k] > crate::task::MAX_TASK_DIM {
+            return false;
+        }
+        k += 1;
+    }
+    !task_rows.is_empty()
+}
+
+/// Declares the controller types of one robot, horizon and task layout, with every derived
+/// size computed (see [the module documentation](crate::mpc::layout)).
+///
+/// ```text
+/// hmpc_core::mpc_types! {
+///     pub mod NAME {
+///         robot: TYPE,               // a generated model (its inherent NQ, NA, NC), named
+///                                    // as the enclosing module sees it
+///         horizon: N_P,              // stages
+///         task_rows: [ROWS, ...],    // rows of each task, highest priority first
+///         stage: eliminated | force, // F_c eliminated (default choice) or kept
+///         velocity_limits: false,    // optional: |q̇| ≤ v_max as QCQP rows (NG = 2 NQ N_p)
+///     }
+/// }
+/// ```
+///
+/// The module holds `Robot`, the constants `NQ NA NC NX NU NV NE NT K NP NZ NEQ NG NH NRH NQL`
+/// and `WORKSPACE` (the solver's), and the types `Mpc<T>`, `Solver<T>`, `Settings<T>`,
+/// `Tasks<T>`, `State<T>`, `Torque<T>` and `NominalStage<T>`. A task layout the controller
+/// cannot hold (no task, a task with 0 or more than 3 rows, a horizon of 0) fails to compile.
+#[macro_export]
+macro_rules! mpc_types {
+    (
+        $(#[$meta:meta])*
+        $vis:vis mod $name:ident {
+            robot: $robot:ty,
+            horizon: $np:expr,
+            task_rows: [$($rows:expr),+ $(,)?],
+            stage: $form:ident
+            $(, velocity_limits: $velocity:expr)?
+            $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        #[allow(dead_code)]
+        $vis mod $name {
+            #[allow(unused_imports)]
+            use super::*;
+            use $crate::mpc::layout as layout;
+
+            /// The robot.
+            pub type Robot = $robot;
+            /// Rows of each task, highest priority first.
+            pub const TASK_ROWS: &[usize] = &[$($rows),+];
+            /// Tree joints.
+            pub const NQ: usize = <$robot>::NQ;
+            /// Actuated joints.
+            pub const NA: usize = <$robot>::NA;
+            /// Constraint rows of the robot (loop closures, mimic joints).
+            pub const NC: usize = <$robot>::NC;
+            /// State size `2 NQ`.
+            pub const NX: usize = layout::state_size(NQ);
+            /// Nominal input size `NA + NC`.
+            pub const NU: usize = layout::input_size(NA, NC);
+            /// How a stage carries `F_c`.
+            pub const FORM: layout::StageForm = $crate::mpc_types!(@form $form);
+            /// Variables per stage.
+            pub const NV: usize = layout::stage_inputs(NA, NC, FORM);
+            /// Equality rows per stage.
+            pub const NE: usize = layout::stage_equalities(NC, FORM);
+            /// Stacked task rows.
+            pub const NT: usize = layout::stacked_rows(TASK_ROWS);
+            /// Tasks (priority levels).
+            pub const K: usize = TASK_ROWS.len();
+            /// Horizon `N_p`.
+            pub const NP: usize = $np;
+            /// Condensed variables `N_p NV + 1`.
+            pub const NZ: usize = layout::condensed_variables(NP, NV);
+            /// Equality rows of the horizon.
+            pub const NEQ: usize = layout::horizon_equalities(NP, NE);
+            /// Velocity-limit rows.
+            pub const NG: usize =
+                layout::velocity_rows(NQ, NP, false $(|| $velocity)?);
+            /// Hierarchy constraints.
+            pub const NH: usize = layout::hierarchy_constraints(NP, K);
+            /// Rank of a hierarchy constraint.
+            pub const NRH: usize = layout::hierarchy_rank(TASK_ROWS);
+            /// Factor columns of the hierarchy constraints `NH NRH`.
+            pub const NQL: usize = NH * NRH;
+            /// The solver's workspace length.
+            pub const WORKSPACE: usize =
+                $crate::mpc::solver::workspace_len(NZ, NEQ, NG, NH, NRH);
+            const _: () = assert!(
+                layout::valid_task_rows(TASK_ROWS),
+                "every task has 1 to 3 rows"
+            );
+            const _: () = assert!(NP > 0, "the horizon has at least one stage");
+
+            /// The controller.
+            pub type Mpc<T> = $crate::mpc::controller::Mpc<
+                T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL,
+            >;
+            /// Its QCQP solver.
+            pub type Solver<T> = $crate::mpc::solver::IpmSolver<T, WORKSPACE>;
+            /// Its settings.
+            pub type Settings<T> = $crate::mpc::controller::MpcSettings<T, NT>;
+            /// Its task set.
+            pub type Tasks<T> = $crate::task::TaskSet<T, K>;
+            /// A state `[q; q̇]`.
+            pub type State<T> = $crate::nalgebra::SVector<T, NX>;
+            /// The actuated torques.
+            pub type Torque<T> = $crate::nalgebra::SVector<T, NA>;
+            /// A stage of the nominal (IK + WBC).
+            pub type NominalStage<T> = $crate::nominal::NominalStage<T, NQ, NA, NC, K>;
+        }
+    };
+    (@form eliminated) => { $crate::mpc::layout::StageForm::Eliminated };
+    (@form force) => { $crate::mpc::layout::StageForm::Force };
+}
