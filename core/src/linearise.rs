@@ -65,6 +65,22 @@ pub struct TaskRow<T> {
     pub kp: T,
     /// Derivative gain `K_v` of this row.
     pub kv: T,
+    /// Weight of this row's error in the MPC cost (its task's weight).
+    pub weight: T,
+}
+
+impl<T: Real> TaskRow<T> {
+    /// A row of frame 0, axis x, level 0, with zero gains and weight (to fill buffers).
+    pub fn zeros() -> Self {
+        Self {
+            frame: 0,
+            axis: 0,
+            level: 0,
+            kp: lit(0.0),
+            kv: lit(0.0),
+            weight: lit(0.0),
+        }
+    }
 }
 
 /// Reference of the stacked task rows at one time sample (all tasks, row by row).
@@ -256,15 +272,15 @@ pub enum TaskWeight<T> {
         /// Tikhonov term `μ` added to `Λ⁻¹` before inversion.
         regularisation: T,
     },
-    /// A constant diagonal weight per priority level (index = level; missing levels get 1).
-    PerLevel([T; 4]),
+    /// A constant diagonal weight: each row's task weight ([`TaskRow::weight`], from
+    /// [`crate::task::Task::weight`]).
+    PerTask,
 }
 
-/// Constant settings of the stage linearisation.
+/// Constant settings of the stage linearisation (the task rows it controls are an argument of
+/// its functions: the MPC derives them from its task set, [`crate::mpc::tasks::stack_rows`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LinearisationSettings<T, const NT: usize> {
-    /// The controlled task rows, stacked in this order.
-    pub tasks: [TaskRow<T>; NT],
+pub struct LinearisationSettings<T> {
     /// Control sample `Δt` (s); also the Euler step of (20).
     pub dt: T,
     /// Baumgarte rate `α` (1/s) of the loop-closure acceleration constraint.
@@ -447,6 +463,9 @@ fn closure_partials<
 
 /// Linearises stage `i`: dynamics (20) with defect, loop-closure constraint, cost error and
 /// hierarchy geometry, all at the nominal `(x^d_i, u^d_i)`; `x_next` is `x^d_{i+1}`.
+// Eight inputs, each one of (20)'s: the model, the task rows, the settings, x^d_i, u^d_i,
+// x^d_{i+1}, the reference and the output; a struct bundling them would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub fn linearise_stage<
     Model,
     T,
@@ -458,7 +477,8 @@ pub fn linearise_stage<
     const NT: usize,
 >(
     model: &Model,
-    settings: &LinearisationSettings<T, NT>,
+    rows: &[TaskRow<T>; NT],
+    settings: &LinearisationSettings<T>,
     x: &SVector<T, NX>,
     u: &SVector<T, NU>,
     x_next: &SVector<T, NX>,
@@ -509,12 +529,11 @@ where
     out.closure.du.gemm(lit(1.0), jc, &acc.dqdd_du, lit(0.0));
 
     // Task acceleration error ρ = J q̈ + J̇ q̇ − (ẍ_ref + K_p (x^d − p) + K_v (ẋ^d − J q̇)).
-    let kin =
-        row_kinematics::<Model, T, NQ, NA, NC, NT>(model, &settings.tasks, &q, &qd, &acc.qdd)?;
+    let kin = row_kinematics::<Model, T, NQ, NA, NC, NT>(model, rows, &q, &qd, &acc.qdd)?;
     out.task_error
         .du
         .gemm(lit(1.0), &kin.jacobian, &acc.dqdd_du, lit(0.0));
-    for (r, row) in settings.tasks.iter().enumerate() {
+    for (r, row) in rows.iter().enumerate() {
         let desired = reference.acceleration[r]
             + row.kp * (reference.position[r] - kin.position[r])
             + row.kv * (reference.velocity[r] - kin.velocity[r]);
@@ -540,13 +559,7 @@ where
             .gemm(lit(1.0), &kin.jacobian, &acc.dqdd_dx, lit(1.0));
     }
     out.geometry.jacobian = kin.jacobian;
-    task_weight(
-        &settings.weight,
-        &settings.tasks,
-        &kin.jacobian,
-        &ws,
-        &mut out.weight,
-    )?;
+    task_weight(&settings.weight, rows, &kin.jacobian, &ws, &mut out.weight)?;
 
     let finite = all_finite(&out.a)
         && all_finite(&out.b)
@@ -577,7 +590,8 @@ pub fn linearise_terminal<
     const NT: usize,
 >(
     model: &Model,
-    settings: &LinearisationSettings<T, NT>,
+    rows: &[TaskRow<T>; NT],
+    settings: &LinearisationSettings<T>,
     x: &SVector<T, NX>,
     reference: &StackedReference<T, NT>,
     out: &mut TerminalLinearisation<T, NQ, NX, NT>,
@@ -592,8 +606,8 @@ where
     }
     let (q, qd) = split_state::<T, NQ, NX>(x);
     let qdd = SVector::<T, NQ>::zeros();
-    let kin = row_kinematics::<Model, T, NQ, NA, NC, NT>(model, &settings.tasks, &q, &qd, &qdd)?;
-    for (r, row) in settings.tasks.iter().enumerate() {
+    let kin = row_kinematics::<Model, T, NQ, NA, NC, NT>(model, rows, &q, &qd, &qdd)?;
+    for (r, row) in rows.iter().enumerate() {
         out.value[r] = row.kp * (reference.position[r] - kin.position[r])
             + row.kv * (reference.velocity[r] - kin.velocity[r]);
         for k in 0..NQ {
@@ -607,13 +621,7 @@ where
     if matches!(settings.weight, TaskWeight::TaskInertia { .. }) {
         ws.load_mass::<Model, NA>(model, &q)?;
     }
-    task_weight(
-        &settings.weight,
-        &settings.tasks,
-        &kin.jacobian,
-        &ws,
-        &mut out.weight,
-    )?;
+    task_weight(&settings.weight, rows, &kin.jacobian, &ws, &mut out.weight)?;
     if all_finite(&out.value) && all_finite(&out.dx) && all_finite(&out.weight) {
         Ok(())
     } else {

@@ -71,6 +71,9 @@ pub struct Task<T: Real> {
     pub kp: SVector<T, MAX_TASK_DIM>,
     /// Derivative gains `K_v` per selected row (unused rows zero).
     pub kv: SVector<T, MAX_TASK_DIM>,
+    /// Weight of the task's error in the MPC cost (with `TaskWeight::PerTask`; 1 unless set
+    /// by [`Self::with_weight`]). The WBC and the nominal, strictly prioritised, do not use it.
+    pub weight: T,
 }
 
 impl<T: Real> Task<T> {
@@ -110,7 +113,17 @@ impl<T: Real> Task<T> {
             dim,
             kp: kp_v,
             kv: kv_v,
+            weight: lit(1.0),
         })
+    }
+
+    /// This task with cost weight `weight` (≥ 0, finite).
+    pub fn with_weight(mut self, weight: T) -> Result<Self, TaskError> {
+        if !is_nonnegative(weight) || !crate::real::is_finite(weight) {
+            return Err(TaskError::BadGain);
+        }
+        self.weight = weight;
+        Ok(self)
     }
 
     /// Number of controlled rows.

@@ -374,9 +374,10 @@ where
     mpc.build(model, nominal, index, state)
         .map_err(|e| format!("build: {e:?}"))?;
     let settings = mpc.settings;
+    let rows = mpc.task_rows().map_err(|e| format!("tasks: {e:?}"))?;
     let problem = sparse_problem(
         &settings.condense,
-        &settings.linearisation.tasks,
+        &rows,
         mpc.horizon(),
         &mpc.qcqp,
         mpc.linearisation_point(),

@@ -83,7 +83,7 @@ macro_rules! check_receding {
         check_receding!(f64, $settings, $mpc, $solver, $nz, $neq, $ng)
     };
     ($t:ty, $settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {{
-        let settings: MpcSettings<$t, NT> = $settings;
+        let settings: MpcSettings<$t> = $settings;
         let nominal = PaperNominal::<$t>::new(80);
         let table = nominal.table();
         let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, nominal.tasks.clone()));
@@ -98,7 +98,7 @@ macro_rules! check_receding {
             // Every stage condensed again, at the same linearisation point.
             condense(
                 &settings.condense,
-                &settings.linearisation.tasks,
+                &mpc.task_rows().unwrap(),
                 mpc.horizon(),
                 mpc.linearisation_point(),
                 None,
@@ -200,7 +200,7 @@ fn a_failed_condense_leaves_no_stale_cache() {
     let mut fresh: Box<HorizonQcqp<f64, 41, 0, 160, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
     condense(
         &settings.condense,
-        &settings.linearisation.tasks,
+        &mpc.task_rows().unwrap(),
         mpc.horizon(),
         mpc.linearisation_point(),
         None,
@@ -239,7 +239,7 @@ fn a_shift_the_cache_cannot_serve_condenses_everything() {
         let mut out: Box<HorizonQcqp<f64, 41, 0, 0, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
         condense(
             &settings.condense,
-            &settings.linearisation.tasks,
+            &mpc.task_rows().unwrap(),
             mpc.horizon(),
             mpc.linearisation_point(),
             shifted,

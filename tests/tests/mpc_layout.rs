@@ -64,24 +64,23 @@ fn a_panda_layout_builds_a_controller() {
     tasks
         .push(Task::new("elbow", Panda::ELBOW, &xyz, &gains, &damping).unwrap())
         .unwrap();
-    // The paper's numerical settings with the Panda's own stacked rows (from its task set).
-    let paper = hmpc_core::mpc::scorpio::paper_settings::<f64>();
-    let settings = panda10::Settings::<f64> {
-        linearisation: hmpc_core::linearise::LinearisationSettings {
-            tasks: hmpc_core::mpc::tasks::stack_rows(&tasks).unwrap(),
-            dt: paper.linearisation.dt,
-            baumgarte: paper.linearisation.baumgarte,
-            cost_form: paper.linearisation.cost_form,
-            weight: paper.linearisation.weight,
-        },
-        condense: paper.condense,
-        force_weight: paper.force_weight,
-        execution_steps: paper.execution_steps,
-        torque_limit: paper.torque_limit,
-        wbc: paper.wbc,
-    };
+    // The settings do not depend on the robot or the tasks: the paper's serve the Panda; the
+    // controller stacks its rows from the task set.
+    let settings: panda10::Settings<f64> = hmpc_core::mpc::scorpio::paper_settings();
     let mpc = Box::new(panda10::Mpc::<f64>::new(settings, tasks));
     assert_eq!(mpc.plan_start(), 0);
+    let rows = mpc.task_rows().unwrap();
+    assert_eq!(
+        rows.map(|r| (r.frame, r.axis, r.level)),
+        [
+            (Panda::EE, 0, 0),
+            (Panda::EE, 1, 0),
+            (Panda::EE, 2, 0),
+            (Panda::ELBOW, 0, 1),
+            (Panda::ELBOW, 1, 1),
+            (Panda::ELBOW, 2, 1),
+        ]
+    );
     let _solver = Box::new(panda10::Solver::<f64>::new(Default::default()));
     assert_eq!(
         panda10::WORKSPACE,

@@ -41,6 +41,7 @@ fn tasks() -> [TaskRow<f64>; NT] {
             level: 0,
             kp: 40.0,
             kv: 2.0,
+            weight: 1.0,
         },
         TaskRow {
             frame: 1,
@@ -48,6 +49,7 @@ fn tasks() -> [TaskRow<f64>; NT] {
             level: 0,
             kp: 40.0,
             kv: 2.0,
+            weight: 1.0,
         },
         TaskRow {
             frame: 2,
@@ -55,13 +57,13 @@ fn tasks() -> [TaskRow<f64>; NT] {
             level: 1,
             kp: 30.0,
             kv: 3.0,
+            weight: 1.0,
         },
     ]
 }
 
-fn settings(form: CostForm) -> LinearisationSettings<f64, NT> {
+fn settings(form: CostForm) -> LinearisationSettings<f64> {
     LinearisationSettings {
-        tasks: tasks(),
         dt: 0.01,
         baumgarte: 20.0,
         cost_form: form,
@@ -168,6 +170,7 @@ fn stage_linearisation_matches_finite_differences() {
     let mut lin = StageLinearisation::<f64, NQ, NX, NU, NC, NT>::zeros();
     linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(
         &m,
+        &tasks(),
         &s,
         &x,
         &u,
@@ -209,6 +212,7 @@ fn paper_form_keeps_only_the_pd_state_derivative() {
     let mut lin = StageLinearisation::<f64, NQ, NX, NU, NC, NT>::zeros();
     linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(
         &m,
+        &tasks(),
         &settings(CostForm::Paper),
         &x,
         &u,
@@ -252,7 +256,7 @@ fn terminal_linearisation_matches_finite_differences() {
         out
     };
     let mut t = TerminalLinearisation::<f64, NQ, NX, NT>::zeros();
-    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &s, &x, &r, &mut t).unwrap();
+    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &tasks(), &s, &x, &r, &mut t).unwrap();
     close(&t.value, &pd(&x), 1e-12);
     close(&t.dx, &fd(pd, &x), 1e-6);
 }
@@ -262,14 +266,15 @@ fn f32_linearisation_agrees_with_f64() {
     let m = six_bar();
     let (x, u) = point();
     let s64 = settings(CostForm::Exact);
+    let rows32 = tasks().map(|t| TaskRow {
+        frame: t.frame,
+        axis: t.axis,
+        level: t.level,
+        kp: t.kp as f32,
+        kv: t.kv as f32,
+        weight: t.weight as f32,
+    });
     let s32 = LinearisationSettings {
-        tasks: s64.tasks.map(|t| TaskRow {
-            frame: t.frame,
-            axis: t.axis,
-            level: t.level,
-            kp: t.kp as f32,
-            kv: t.kv as f32,
-        }),
         dt: 0.01f32,
         baumgarte: 20.0f32,
         cost_form: CostForm::Exact,
@@ -285,9 +290,11 @@ fn f32_linearisation_agrees_with_f64() {
     };
     let mut l64 = StageLinearisation::<f64, NQ, NX, NU, NC, NT>::zeros();
     let mut l32 = StageLinearisation::<f32, NQ, NX, NU, NC, NT>::zeros();
-    linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(&m, &s64, &x, &u, &x, &r, &mut l64).unwrap();
+    linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(&m, &tasks(), &s64, &x, &u, &x, &r, &mut l64)
+        .unwrap();
     linearise_stage::<_, f32, NQ, NA, NC, NX, NU, NT>(
         &m,
+        &rows32,
         &s32,
         &x.cast::<f32>(),
         &u.cast::<f32>(),
@@ -330,19 +337,40 @@ fn task_inertia_weight_matches_direct_inverse_on_stage_and_terminal() {
     let q = x.fixed_rows::<NQ>(0).into_owned();
     let expected = task_inertia(&m, &q, 1e-6);
     let mut lin = StageLinearisation::<f64, NQ, NX, NU, NC, NT>::zeros();
-    linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(&m, &s, &x, &u, &x, &reference(), &mut lin)
-        .unwrap();
+    linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(
+        &m,
+        &tasks(),
+        &s,
+        &x,
+        &u,
+        &x,
+        &reference(),
+        &mut lin,
+    )
+    .unwrap();
     close(&lin.weight, &expected, 1e-9);
     let mut t = TerminalLinearisation::<f64, NQ, NX, NT>::zeros();
-    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &s, &x, &reference(), &mut t).unwrap();
+    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &tasks(), &s, &x, &reference(), &mut t)
+        .unwrap();
     close(&t.weight, &expected, 1e-9);
-    // The per-level weight is the diagonal of the levels.
-    let per_level = LinearisationSettings {
-        weight: TaskWeight::PerLevel([2.0, 0.5, 1.0, 1.0]),
+    // The per-task weight is the diagonal of the rows' task weights.
+    let per_task = LinearisationSettings {
+        weight: TaskWeight::PerTask,
         ..s
     };
-    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &per_level, &x, &reference(), &mut t)
-        .unwrap();
+    let weighted = tasks().map(|t| TaskRow {
+        weight: if t.level == 0 { 2.0 } else { 0.5 },
+        ..t
+    });
+    linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(
+        &m,
+        &weighted,
+        &per_task,
+        &x,
+        &reference(),
+        &mut t,
+    )
+    .unwrap();
     close(
         &t.weight,
         &SMatrix::<f64, NT, NT>::from_diagonal(&SVector::from([2.0, 2.0, 0.5])),

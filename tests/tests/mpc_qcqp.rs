@@ -39,14 +39,30 @@ impl Setup {
     > {
         self.scenario.nominal_table(&self.stages)
     }
-    /// Builds and solves one plan at sample `index` from `x`.
+    /// Builds and solves one plan at sample `index` from `x`, with the paper's tasks.
     fn plan(
         &self,
         settings: scorpio::np10::Settings<f64>,
         index: usize,
         x: &X,
     ) -> (Box<ScorpioMpc10<f64>>, Status) {
-        let mut mpc = Box::new(ScorpioMpc10::new(settings, scorpio::paper_tasks().unwrap()));
+        self.plan_weighted(settings, 1.0, index, x)
+    }
+    /// [`Self::plan`] with the elbow task's cost weight set to `elbow_weight`.
+    fn plan_weighted(
+        &self,
+        settings: scorpio::np10::Settings<f64>,
+        elbow_weight: f64,
+        index: usize,
+        x: &X,
+    ) -> (Box<ScorpioMpc10<f64>>, Status) {
+        let paper = scorpio::paper_tasks::<f64>().unwrap();
+        let mut tasks = scorpio::np10::Tasks::<f64>::new();
+        tasks.push(paper.tasks()[0]).unwrap();
+        tasks
+            .push(paper.tasks()[1].with_weight(elbow_weight).unwrap())
+            .unwrap();
+        let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks));
         let mut solver = Box::new(ScorpioSolver10::<f64>::new(Settings::default()));
         let s = mpc
             .plan(
@@ -167,13 +183,13 @@ fn weak_hierarchy_is_tight_where_the_cost_prefers_the_lower_task() {
     // Make the elbow far more important than the wrist in the cost: without the hierarchy
     // the plan trades wrist error for elbow error.
     let mut settings = scorpio::paper_settings();
-    settings.linearisation.weight = TaskWeight::PerLevel([1.0, 1e4, 1.0, 1.0]);
+    settings.linearisation.weight = TaskWeight::PerTask;
     settings.condense.terminal_weight = 0.0;
     settings.condense.hierarchy = HierarchyMode::Off;
-    let (free, status) = s.plan(settings, index, &x0);
+    let (free, status) = s.plan_weighted(settings, 1e4, index, &x0);
     assert_eq!(status, Status::Solved);
     settings.condense.hierarchy = HierarchyMode::Hard;
-    let (held, status) = s.plan(settings, index, &x0);
+    let (held, status) = s.plan_weighted(settings, 1e4, index, &x0);
     assert_eq!(status, Status::Solved);
     // The hierarchy constraints are built the same way in both (Off only drops them):
     // evaluate the hard problem's constraints at both solutions.
@@ -198,7 +214,7 @@ fn hierarchy_constraints_change_the_plan_with_equal_task_weights() {
     let mut x0 = nominal_state(&s.stages, index);
     x0[4] += 0.03; // yaw2 moves the wrist, not the elbow
     let mut settings = scorpio::paper_settings();
-    settings.linearisation.weight = TaskWeight::PerLevel([1.0; 4]);
+    settings.linearisation.weight = TaskWeight::PerTask;
     settings.condense.hierarchy = HierarchyMode::Off;
     let (free, status) = s.plan(settings, index, &x0);
     assert_eq!(status, Status::Solved);
@@ -298,4 +314,30 @@ fn f32_plan_agrees_with_f64() {
         "f32 solve: {:?} after {} iterations; f64 cost of its plan {f32_in_f64:.4} vs optimum {f64_opt:.4}",
         out.status, out.iterations
     );
+}
+
+#[test]
+fn the_task_set_is_the_one_definition_the_plan_reads() {
+    // A task's weight changed on a running controller reaches its next plan, even one that
+    // would reuse the cached stages: the same cost (P and q) as a controller built with that
+    // weight (the hierarchy rows differ: they are linearised at each one's previous plan).
+    let s = Setup::new();
+    let settings = scorpio::paper_settings();
+    let x0 = nominal_state(&s.stages, 30) + perturbation(1.0);
+    let x1 = nominal_state(&s.stages, 33) + perturbation(1.0);
+    let (mut running, _) = s.plan(settings, 30, &x0);
+    let mut solver = Box::new(ScorpioSolver10::<f64>::new(Settings::default()));
+    let weighted = s.plan_weighted(settings, 1e4, 33, &x1).0;
+    assert_eq!(weighted.task_rows().unwrap()[2].weight, 1e4);
+    running.tasks = weighted.tasks.clone();
+    running
+        .plan(&s.scenario.model, &s.table(), solver.as_mut(), 33, &x1)
+        .unwrap();
+    assert!(
+        running.qcqp.p == weighted.qcqp.p && running.qcqp.q == weighted.qcqp.q,
+        "the re-plan read the old weight"
+    );
+    // And the weight changes the plan.
+    let (plain, _) = s.plan(settings, 33, &x1);
+    assert!(plain.qcqp.p != weighted.qcqp.p);
 }

@@ -55,7 +55,7 @@ fn state(stages: &[np10::NominalStage<f64>], i: usize) -> np10::State<f64> {
 /// Builds the plan at `index`, condenses it at `point`, solves both forms with Clarabel and
 /// returns the largest difference in `z` (relative to `1 + ‖z‖∞`) and of the condensed cost.
 fn compare<const NG: usize>(
-    settings: MpcSettings<f64, NT>,
+    settings: MpcSettings<f64>,
     index: usize,
     point: &SVector<f64, 41>,
 ) -> Diff {
@@ -69,10 +69,10 @@ fn compare<const NG: usize>(
     let mut qcqp: Box<
         HorizonQcqp<f64, { np10::NZ }, { np10::NEQ }, NG, { np10::NH }, NRH, { np10::NQL }>,
     > = Box::new(HorizonQcqp::zeros());
-    let lin = &settings.linearisation;
+    let rows = mpc.task_rows().unwrap();
     condense(
         &settings.condense,
-        &lin.tasks,
+        &rows,
         mpc.horizon(),
         point,
         None,
@@ -80,7 +80,7 @@ fn compare<const NG: usize>(
         &mut qcqp,
     )
     .unwrap();
-    let sparse = sparse_problem(&settings.condense, &lin.tasks, mpc.horizon(), &qcqp, point);
+    let sparse = sparse_problem(&settings.condense, &rows, mpc.horizon(), &qcqp, point);
     assert_eq!(sparse.n, 41 + 10 * 16);
     assert_eq!(sparse.quadratic.len(), qcqp.active_hierarchy);
     // One solver on both forms (hmpc), and Clarabel on the sparse form: each must reach the

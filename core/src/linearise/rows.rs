@@ -98,7 +98,7 @@ where
     Ok(out)
 }
 
-/// `Λ = (J M⁻¹ N_cᵀ Jᵀ + μI)⁻¹` for the stacked task rows, or the per-level diagonal. `ws`
+/// `Λ = (J M⁻¹ N_cᵀ Jᵀ + μI)⁻¹` for the stacked task rows, or the diagonal of the task weights. `ws`
 /// must hold `M(q)`'s factor and `J_c(q)` (only read for [`TaskWeight::TaskInertia`]).
 pub(super) fn task_weight<T: Real, const NQ: usize, const NC: usize, const NT: usize>(
     weight: &TaskWeight<T>,
@@ -108,10 +108,10 @@ pub(super) fn task_weight<T: Real, const NQ: usize, const NC: usize, const NT: u
     out: &mut SMatrix<T, NT, NT>,
 ) -> Result<(), LinearisationError> {
     match weight {
-        TaskWeight::PerLevel(levels) => {
+        TaskWeight::PerTask => {
             out.fill(lit(0.0));
             for (r, row) in tasks.iter().enumerate() {
-                out[(r, r)] = levels.get(row.level).copied().unwrap_or(lit(1.0));
+                out[(r, r)] = row.weight;
             }
             Ok(())
         }

@@ -20,9 +20,10 @@ use super::condense::{
 };
 use super::solver::{HorizonSolver, SolveSummary};
 use super::stage::{Stage, StageError};
+use super::tasks::{stack_rows, StackError};
 use crate::linearise::{
     linearise_stage, linearise_terminal, LinearisationError, LinearisationSettings,
-    StackedReference, StageLinearisation, TaskGeometry, TerminalLinearisation,
+    StackedReference, StageLinearisation, TaskGeometry, TaskRow, TerminalLinearisation,
 };
 use crate::model::RobotModel;
 use crate::qcqp::{DataError, Status};
@@ -66,9 +67,10 @@ pub trait NominalSource<T, const NX: usize, const NU: usize, const NT: usize> {
 
 /// Settings of the MPC.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MpcSettings<T, const NT: usize> {
-    /// Linearisation (tasks, `Δt`, Baumgarte rate, cost form, task weight).
-    pub linearisation: LinearisationSettings<T, NT>,
+pub struct MpcSettings<T> {
+    /// Linearisation (`Δt`, Baumgarte rate, cost form, task weight); the task rows come from
+    /// the controller's task set.
+    pub linearisation: LinearisationSettings<T>,
     /// Condensed QCQP (regularisation, terminal weight, hierarchy mode and margin, limits).
     pub condense: CondenseSettings<T>,
     /// Diagonal `W_c` on the constraint force.
@@ -104,6 +106,8 @@ pub enum MpcError {
     Data(DataError),
     /// The solve failed and the WBC fallback failed too.
     Fallback(WbcError),
+    /// The task set does not have the layout's stacked rows (`NT`).
+    Tasks(StackError),
 }
 
 impl From<LinearisationError> for MpcError {
@@ -174,8 +178,10 @@ pub struct Mpc<
     const NQL: usize,
 > {
     /// Settings (may be changed between steps).
-    pub settings: MpcSettings<T, NT>,
-    /// The tasks (for the WBC fallback).
+    pub settings: MpcSettings<T>,
+    /// The tasks, highest priority first: the one definition of their frames, axes, gains
+    /// and weights, which the linearisation's stacked rows, the hierarchy constraints and the
+    /// WBC fallback all read (may be changed between steps).
     pub tasks: TaskSet<T, K>,
     /// The horizon in stage form of the last plan (read-only: re-plans reuse its stages and
     /// their condensed matrices, so an edit would reach the QCQP only in part).
@@ -200,7 +206,9 @@ pub struct Mpc<
     /// Stages of the horizon starting at `cache_start` are valid for `cache_settings`.
     cache_valid: bool,
     cache_start: usize,
-    cache_settings: MpcSettings<T, NT>,
+    cache_settings: MpcSettings<T>,
+    /// The stacked task rows the cached stages were linearised with.
+    cache_rows: [TaskRow<T>; NT],
 }
 
 impl<
@@ -241,7 +249,7 @@ impl<
 
     /// A controller with zeroed buffers and no plan. On a small stack, construct it in a
     /// `static` with [`Self::init_in`] rather than by value.
-    pub fn new(settings: MpcSettings<T, NT>, tasks: TaskSet<T, K>) -> Self {
+    pub fn new(settings: MpcSettings<T>, tasks: TaskSet<T, K>) -> Self {
         Self::check_dimensions();
         Self {
             settings,
@@ -265,6 +273,7 @@ impl<
             cache_valid: false,
             cache_start: 0,
             cache_settings: settings,
+            cache_rows: [TaskRow::zeros(); NT],
         }
     }
 
@@ -274,7 +283,7 @@ impl<
     #[inline(never)]
     pub fn init_in(
         slot: &mut MaybeUninit<Self>,
-        settings: MpcSettings<T, NT>,
+        settings: MpcSettings<T>,
         tasks: TaskSet<T, K>,
     ) -> &mut Self {
         Self::check_dimensions();
@@ -320,6 +329,7 @@ impl<
             addr_of_mut!((*p).cache_valid).write(false);
             addr_of_mut!((*p).cache_start).write(0);
             addr_of_mut!((*p).cache_settings).write(settings);
+            addr_of_mut!((*p).cache_rows).write([TaskRow::zeros(); NT]);
             let mpc = &mut *p;
             // Exhaustive patterns: adding a field to `Mpc` or `Horizon` fails to compile here
             // until it is initialised above.
@@ -355,6 +365,7 @@ impl<
                 cache_valid: _,
                 cache_start: _,
                 cache_settings: _,
+                cache_rows: _,
             } = mpc;
             mpc
         }
@@ -493,7 +504,9 @@ impl<
         self.horizon.initial_deviation = state - self.current.state;
         // Stages depend only on the nominal (not on the state): keep those of the previous
         // plan that overlap this one and linearise only the new ones (`N_e` per re-plan).
+        let rows = stack_rows::<T, K, NT>(&self.tasks).map_err(MpcError::Tasks)?;
         let same_model = self.cache_valid
+            && self.cache_rows == rows
             && self.cache_settings.linearisation == self.settings.linearisation
             && self.cache_settings.force_weight == self.settings.force_weight;
         let mut shifted = None;
@@ -533,6 +546,7 @@ impl<
             }
             linearise_stage::<Model, T, NQ, NA, NC, NX, NU, NT>(
                 model,
+                &rows,
                 lin,
                 &self.current.state,
                 &self.current.input,
@@ -589,6 +603,7 @@ impl<
             // `current` is now the nominal at index + NP.
             linearise_terminal::<Model, T, NQ, NA, NC, NX, NT>(
                 model,
+                &rows,
                 lin,
                 &self.current.state,
                 &self.current.reference,
@@ -599,10 +614,11 @@ impl<
         self.cache_valid = true;
         self.cache_start = index;
         self.cache_settings = self.settings;
+        self.cache_rows = rows;
         let settings: CondenseSettings<T> = self.settings.condense;
         condense(
             &settings,
-            &lin.tasks,
+            &rows,
             &self.horizon,
             &self.warm,
             shifted,
@@ -610,6 +626,11 @@ impl<
             &mut self.qcqp,
         )?;
         Ok(())
+    }
+
+    /// The stacked rows of [`Self::tasks`] (what the linearisation and the hierarchy use).
+    pub fn task_rows(&self) -> Result<[TaskRow<T>; NT], StackError> {
+        stack_rows(&self.tasks)
     }
 
     /// Shifts the last solution to start at `index` (zeros where it has no data).

@@ -18,7 +18,7 @@
 
 use super::condense::{CondenseSettings, HierarchyMode};
 use super::controller::MpcSettings;
-use crate::linearise::{CostForm, LinearisationSettings, TaskRow, TaskWeight};
+use crate::linearise::{CostForm, LinearisationSettings, TaskWeight};
 use crate::models::ScorpioReduced;
 use crate::qcqp::{is_double_precision, Settings};
 use crate::real::{lit, Real};
@@ -129,34 +129,16 @@ pub fn paper_trajectory<T: Real>() -> LinearTrajectory<T, K> {
     }
 }
 
-/// The stacked task rows of [`paper_tasks`].
-pub fn paper_task_rows<T: Real>() -> [TaskRow<T>; NT] {
-    let row = |frame, axis, level| TaskRow {
-        frame,
-        axis,
-        level,
-        kp: lit(40.0),
-        kv: lit(2.0),
-    };
-    [
-        row(ScorpioReduced::WRIST, 0, 0),
-        row(ScorpioReduced::WRIST, 1, 0),
-        row(ScorpioReduced::ELBOW, 0, 1),
-        row(ScorpioReduced::ELBOW, 2, 1),
-    ]
-}
-
 /// The default MPC settings for the paper's scenario (documented in `docs/paper-notes.md`).
-pub fn paper_settings<T: Real>() -> MpcSettings<T, NT> {
+pub fn paper_settings<T: Real>() -> MpcSettings<T> {
     MpcSettings {
         linearisation: LinearisationSettings {
-            tasks: paper_task_rows(),
             dt: lit(DT),
             baumgarte: lit(20.0),
             cost_form: CostForm::Exact,
-            // Identity per task: the stacked task inertia grows without bound as the elbow
-            // reaches its limit (t ≈ 0.6 s), see docs/paper-notes.md.
-            weight: TaskWeight::PerLevel([lit(1.0); 4]),
+            // Each task's weight (1, from paper_tasks): the stacked task inertia grows without
+            // bound as the elbow reaches its limit (t ≈ 0.6 s), see docs/paper-notes.md.
+            weight: TaskWeight::PerTask,
         },
         condense: CondenseSettings {
             input_regularisation: lit(1e-6),

@@ -2,7 +2,7 @@
 //! rows the linearisation works on.
 
 use crate::linearise::{StackedReference, TaskRow};
-use crate::real::{lit, Real};
+use crate::real::Real;
 use crate::task::{TaskSet, TaskTrajectory};
 
 /// Why the tasks could not be stacked.
@@ -19,13 +19,7 @@ pub enum StackError {
 pub fn stack_rows<T: Real, const K: usize, const NT: usize>(
     set: &TaskSet<T, K>,
 ) -> Result<[TaskRow<T>; NT], StackError> {
-    let mut rows = [TaskRow {
-        frame: 0,
-        axis: 0,
-        level: 0,
-        kp: lit(0.0),
-        kv: lit(0.0),
-    }; NT];
+    let mut rows = [TaskRow::zeros(); NT];
     let mut n = 0;
     for (level, task) in set.tasks().iter().enumerate() {
         for (r, axis) in task.axes().iter().enumerate() {
@@ -36,6 +30,7 @@ pub fn stack_rows<T: Real, const K: usize, const NT: usize>(
                 level,
                 kp: task.kp[r],
                 kv: task.kv[r],
+                weight: task.weight,
             };
             n += 1;
         }
