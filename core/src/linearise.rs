@@ -115,7 +115,8 @@ pub enum CostForm {
     Exact,
     /// The paper's (31)–(32): only the PD part of `b` depends on `x` (`∂/∂x = [K_p J, K_v J]`),
     /// the x–u cross term of the square is dropped. The nominal value of the whole error
-    /// (gravity and `J̇q̇` included) is kept in the constant (DESIGN §3 item 4).
+    /// (gravity and `J̇q̇` included) is kept in the constant, which the paper's (31) drops
+    /// (`docs/paper-notes.md`, "Hierarchical MPC").
     Paper,
 }
 

@@ -4,7 +4,7 @@
 //! references at `t_{i+1} = t_0 + (i+1) Δt`, keeping the loops closed:
 //!
 //! ```text
-//! Δq_0 = −J_c⁺ f_c(q),   P_0 = I − J_c⁺ J_c          (constraint first: DESIGN §3 item 6)
+//! Δq_0 = −J_c⁺ f_c(q),   P_0 = I − J_c⁺ J_c          (constraint first: `docs/paper-notes.md`)
 //! Δq_k = (J_k P_{k−1})⁺ (x_k^d(t_{i+1}) − f_k(q) − J_k Σ_{j<k} Δq_j)
 //! P_k  = P_{k−1} − (J_k P_{k−1})⁺ (J_k P_{k−1})
 //! q ← q + Σ_k Δq_k

@@ -10,8 +10,9 @@
 //! `Γ = Φ 𝓜ᵀ (𝓜 Φ 𝓜ᵀ)⁻¹ b`, with `Λ_{1|UN_c} = (𝓜 Φ 𝓜ᵀ)⁻¹` the task inertia of (7).
 //!
 //! Several tasks are handled lexicographically in torque space (Sentis 2010), which is the
-//! paper's (10) with the two corrections of DESIGN §3 item 2: every task uses `b_c`, and each
-//! lower task only sees what the higher ones left, after their acceleration is subtracted:
+//! paper's (10) with the two corrections of `docs/paper-notes.md` ("Hierarchical WBC"): every
+//! task uses `b_c`, and each lower task only sees what the higher ones left, after their
+//! acceleration is subtracted:
 //!
 //! ```text
 //! Γ ← 0, Z ← I
@@ -29,7 +30,7 @@
 
 use crate::constrained::{ConstrainedDynamics, ConstrainedError, ConstrainedSettings};
 use crate::model::{FrameKinematics, ModelError, RobotModel};
-use crate::real::{abs, all_finite, is_nonnegative, is_positive, lit, Real};
+use crate::real::{all_finite, is_nonnegative, is_positive, lit, Real};
 use crate::spd::{cholesky_in_place, cholesky_solve_in_place, default_tolerance, FactorError};
 use crate::task::{TaskReference, TaskSet, MAX_TASK_DIM};
 use nalgebra::{SMatrix, SVector};
@@ -103,6 +104,8 @@ pub enum WbcError {
     NonFinite,
     /// Negative or non-finite settings.
     BadSettings,
+    /// The KKT system of the optimisation form (8) is singular (`𝓜` without full row rank).
+    SingularKkt,
 }
 
 impl From<ConstrainedError> for WbcError {
@@ -392,27 +395,23 @@ pub fn single_task_optimal<T: Real, const NA: usize, const R: usize, const K: us
     weight: &SMatrix<T, NA, NA>,
     actuation: &SMatrix<T, R, NA>,
     b: &SVector<T, R>,
-) -> Result<SVector<T, NA>, WbcError> {
+) -> Result<SVector<T, NA>, WbcError>
+where
+    // nalgebra's LU of a K × K matrix (true of every concrete K).
+    nalgebra::Const<K>: nalgebra::DimMin<nalgebra::Const<K>, Output = nalgebra::Const<K>>,
+{
     const { assert!(K == NA + R, "K must equal NA + R") };
     let zero = lit::<T>(0.0);
     let mut kkt = SMatrix::<T, K, K>::from_element(zero);
+    kkt.fixed_view_mut::<NA, NA>(0, 0).copy_from(weight);
+    kkt.fixed_view_mut::<R, NA>(NA, 0).copy_from(actuation);
+    kkt.fixed_view_mut::<NA, R>(0, NA).tr_copy_from(actuation);
     let mut rhs = SVector::<T, K>::from_element(zero);
-    for i in 0..NA {
-        for j in 0..NA {
-            kkt[(i, j)] = weight[(i, j)];
-        }
+    rhs.fixed_rows_mut::<R>(NA).copy_from(b);
+    // The KKT matrix is symmetric indefinite by design: LU with partial pivoting.
+    if !kkt.lu().solve_mut(&mut rhs) {
+        return Err(WbcError::SingularKkt);
     }
-    for r in 0..R {
-        for a in 0..NA {
-            kkt[(NA + r, a)] = actuation[(r, a)];
-            kkt[(a, NA + r)] = actuation[(r, a)];
-        }
-        rhs[NA + r] = b[r];
-    }
-    solve_pivoted(&mut kkt, &mut rhs).map_err(|index| WbcError::TaskSingular {
-        task: 0,
-        error: FactorError::NotPositiveDefinite { index },
-    })?;
     let mut gamma = SVector::<T, NA>::from_element(zero);
     for a in 0..NA {
         gamma[a] = rhs[a];
@@ -421,50 +420,4 @@ pub fn single_task_optimal<T: Real, const NA: usize, const R: usize, const K: us
         return Err(WbcError::NonFinite);
     }
     Ok(gamma)
-}
-
-/// Gaussian elimination with partial pivoting: `x ← A⁻¹ x` (A is overwritten). `Err(column)`
-/// when no pivot above `ε · max |A|` is left in that column.
-fn solve_pivoted<T: Real, const K: usize>(
-    a: &mut SMatrix<T, K, K>,
-    x: &mut SVector<T, K>,
-) -> Result<(), usize> {
-    let zero = lit::<T>(0.0);
-    let mut largest = zero;
-    for v in a.iter() {
-        if abs(*v) > largest {
-            largest = abs(*v);
-        }
-    }
-    let threshold = largest * crate::real::epsilon::<T>() * lit(K as f64);
-    for c in 0..K {
-        let mut pivot_row = c;
-        for r in (c + 1)..K {
-            if abs(a[(r, c)]) > abs(a[(pivot_row, c)]) {
-                pivot_row = r;
-            }
-        }
-        if !is_positive(abs(a[(pivot_row, c)]) - threshold) {
-            return Err(c);
-        }
-        a.swap_rows(c, pivot_row);
-        x.swap_rows(c, pivot_row);
-        for r in (c + 1)..K {
-            let f = a[(r, c)] / a[(c, c)];
-            for j in c..K {
-                let v = a[(c, j)];
-                a[(r, j)] -= f * v;
-            }
-            let v = x[c];
-            x[r] -= f * v;
-        }
-    }
-    for c in (0..K).rev() {
-        let mut s = x[c];
-        for j in (c + 1)..K {
-            s -= a[(c, j)] * x[j];
-        }
-        x[c] = s / a[(c, c)];
-    }
-    Ok(())
 }

@@ -7,7 +7,7 @@
 //! - `½‖Lᵀx‖² + qᵀx + r ≤ 0` with `L` of `k` columns: the second-order cone of dimension `k + 2`
 //!   `(t, u₁, u₂) = (1 − r − qᵀx, √2 Lᵀx, 1 + r + qᵀx)`, `t ≥ ‖(u₁, u₂)‖`. Squaring,
 //!   `t² − u₂² − ‖u₁‖² = −4(qᵀx + r) − 2‖Lᵀx‖² ≥ 0` is the constraint, and it forces `t ≥ 1`.
-//!   This is DESIGN §6's `‖(2Fᵀx, 1 + gᵀx + r)‖ ≤ 1 − gᵀx − r` with `F = L/√2` (`½P = FFᵀ`).
+//!   As a second-order cone: `‖(2Fᵀx, 1 + gᵀx + r)‖ ≤ 1 − gᵀx − r` with `F = L/√2` (`½P = FFᵀ`).
 
 use crate::qcqp::{QcqpProblem, QcqpResult};
 use clarabel::algebra::CscMatrix;

@@ -210,8 +210,8 @@ impl HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL> for CheckedSolver {
     }
 }
 
-/// How Algorithm 1 gets the state it re-plans from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How Algorithm 1 gets the state it re-plans from (`--mode`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Mode {
     /// From the measured state of the nonlinear plant (default).
     ClosedLoop,

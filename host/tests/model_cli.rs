@@ -143,10 +143,6 @@ fn fails_with(args: &[&str], message: &str) {
 #[test]
 fn bad_arguments_are_clear_errors_with_nonzero_exit() {
     fails_with(
-        &["--robot", "scara", "--at", "paper-initial"],
-        "unknown robot 'scara'",
-    );
-    fails_with(
         &["--robot", "scorpio-reduced", "--q", "0,0,0"],
         "--q: expected 8 comma-separated values for scorpio-reduced",
     );

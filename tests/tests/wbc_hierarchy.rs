@@ -275,3 +275,15 @@ fn bad_inputs_are_errors() {
         .compute(&model, &bad, &refs, &q, &qd, &WbcSettings::exact())
         .is_err());
 }
+
+#[test]
+fn optimisation_form_names_a_rank_deficient_task() {
+    // Two equal rows of 𝓜: the KKT system of (8) is singular, reported as such.
+    let weight = SMatrix::<f64, 3, 3>::identity();
+    let actuation = SMatrix::<f64, 2, 3>::new(1.0, 2.0, 0.5, 1.0, 2.0, 0.5);
+    let b = SVector::<f64, 2>::new(1.0, 1.0);
+    assert_eq!(
+        single_task_optimal::<f64, 3, 2, 5>(&weight, &actuation, &b),
+        Err(hmpc_core::wbc::WbcError::SingularKkt)
+    );
+}

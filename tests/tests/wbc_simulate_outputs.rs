@@ -1,7 +1,8 @@
 //! `hmpc simulate` outputs: CSV and figures (PNG + SVG) written, two runs overlay on one set of
-//! axes, unknown controllers are clear errors.
+//! axes, unknown scenarios are clear errors.
 
-use hmpc::cli::simulate::{make_controller, write_csv};
+use hmpc::cli::runner::write_csv;
+use hmpc::cli::simulate::ControllerKind;
 use hmpc::plots::write_figures;
 use hmpc::scenario::{run, Scenario, WbcController};
 
@@ -38,15 +39,11 @@ fn csv_and_overlaid_figures_are_written() {
 }
 
 #[test]
-fn known_controllers_build_and_unknown_ones_are_errors() {
-    for name in ["wbc", "mpc"] {
-        let controller = make_controller(name);
-        assert!(controller.is_ok(), "{name}: {:?}", controller.err());
+fn known_controllers_build_and_unknown_scenarios_are_errors() {
+    // Unknown controller names are refused by the argument parser (host/tests/simulate_cli.rs).
+    for kind in [ControllerKind::Wbc, ControllerKind::Mpc] {
+        let controller = kind.build();
+        assert!(controller.is_ok(), "{kind:?}: {:?}", controller.err());
     }
-    let unknown = make_controller("pid").err().unwrap_or_default();
-    assert!(
-        unknown.contains("unknown controller 'pid'") && unknown.contains("wbc"),
-        "{unknown}"
-    );
     assert!(Scenario::by_name("moon").is_err());
 }

@@ -13,7 +13,7 @@
 //! adjoint recursion that needs no `S_i` (`condense/gradient.rs`).
 //!
 //! The hierarchy (24) between consecutive priority levels `k ≫ k+1` at state `i` is made
-//! convex (DESIGN §3 item 3): with `e_k ≈ a_k − G_k δV` (`a_k = r_k − J_k σ_i^q`,
+//! convex (`docs/paper-notes.md`, "Hierarchy (24)–(26) made convex"): with `e_k ≈ a_k − G_k δV` (`a_k = r_k − J_k σ_i^q`,
 //! `G_k = J_k S_i^q`, `r_k = x^d_k − f_k(q^d_i)` the nominal's residual), the concave
 //! `−‖e_{k+1}‖²` is replaced by its tangent at the linearisation point `δV̄`:
 //! `‖a_k − G_k δV‖² − ‖ē‖² + 2ēᵀG_{k+1}(δV − δV̄) + m ≤ s`, `ē = a_{k+1} − G_{k+1} δV̄`.

@@ -3,5 +3,6 @@
 pub mod model;
 pub mod paper;
 pub mod qcqp;
+pub mod runner;
 pub mod simulate;
 pub mod simulate_mpc;

@@ -20,13 +20,23 @@ use nalgebra::{SMatrix, SVector};
 use serde_json::{json, Map, Value};
 use std::process::ExitCode;
 
+/// The robots of `--robot`: the generated models of `hmpc_core::models`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Robot {
+    /// Scorpio, 11 joints (7 actuated, two parallelograms).
+    Scorpio,
+    /// Scorpio with a rigid wrist, 8 joints (the paper's §IV).
+    ScorpioReduced,
+    /// The Franka Emika Panda, 7 joints (fingers locked).
+    Panda,
+}
+
 /// Arguments of `hmpc model`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Robot model: `scorpio` (11 DOF), `scorpio-reduced` (8 DOF, rigid wrist) or `panda`
-    /// (7 DOF, fingers locked).
-    #[arg(long)]
-    pub robot: String,
+    /// Robot model.
+    #[arg(long, value_enum)]
+    pub robot: Robot,
     /// A named configuration of the model (`paper-initial` for Scorpio, `ready` for the Panda).
     #[arg(long, conflicts_with = "q", required_unless_present = "q")]
     pub at: Option<String>,
@@ -46,13 +56,10 @@ pub struct Args {
 
 /// Runs `hmpc model`.
 pub fn run(args: Args) -> ExitCode {
-    let result = match args.robot.as_str() {
-        "scorpio" => evaluate(&Scorpio, &Scorpio::CONFIGURATIONS, &args),
-        "scorpio-reduced" => evaluate(&ScorpioReduced, &ScorpioReduced::CONFIGURATIONS, &args),
-        "panda" => evaluate(&Panda, &Panda::CONFIGURATIONS, &args),
-        other => Err(format!(
-            "unknown robot '{other}' (known: scorpio, scorpio-reduced, panda)"
-        )),
+    let result = match args.robot {
+        Robot::Scorpio => evaluate(&Scorpio, &Scorpio::CONFIGURATIONS, &args),
+        Robot::ScorpioReduced => evaluate(&ScorpioReduced, &ScorpioReduced::CONFIGURATIONS, &args),
+        Robot::Panda => evaluate(&Panda, &Panda::CONFIGURATIONS, &args),
     };
     match result {
         Ok(report) => {

@@ -10,7 +10,7 @@
 //! `--json` prints `{"wbc": {..}, "mpc": {..}, "ratio_accumulated_error": ..,
 //! "solver_agreement": {"max_objective_rel_diff": .., "max_x_diff": .., "problems": ..}}`.
 
-use crate::cli::simulate::{run_with_progress, write_csv};
+use crate::cli::runner::{run_with_progress, write_csv};
 use crate::cli::simulate_mpc::{simulate_mpc, summary_json};
 use crate::metrics::Metrics;
 use crate::mpc_run::Mode;

@@ -1,0 +1,42 @@
+//! What every simulating subcommand shares: running a controller with a progress line, and
+//! writing a run's CSV.
+
+use crate::scenario::{run as run_scenario, Controller, Run, Scenario};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Runs `controller` on `scenario` with a progress line on stderr once the run has taken more
+/// than a second (unless `quiet`).
+pub fn run_with_progress(
+    scenario: &Scenario,
+    controller: &mut dyn Controller,
+    quiet: bool,
+) -> Result<Run, String> {
+    let start = Instant::now();
+    let name = controller.name().to_string();
+    let mut shown = false;
+    let mut progress = |i: usize, n: usize| {
+        if !quiet && start.elapsed().as_secs_f64() > 1.0 {
+            eprint!(
+                "\r[{name}] step {i}/{n} ({:.1} s)",
+                start.elapsed().as_secs_f64()
+            );
+            let _ = std::io::stderr().flush();
+            shown = true;
+        }
+    };
+    let result = run_scenario(scenario, controller, &mut progress);
+    if shown {
+        eprintln!();
+    }
+    result
+}
+
+/// Writes `DIR/<controller>.csv`; returns its path.
+pub fn write_csv(run: &Run, dir: &Path) -> Result<PathBuf, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let path = dir.join(format!("{}.csv", run.controller));
+    std::fs::write(&path, run.to_csv()).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
+}
