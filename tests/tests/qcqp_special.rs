@@ -426,3 +426,23 @@ fn a_non_finite_entry_is_named_by_field_and_index() {
     p[4 * 5 + 3] = f64::NAN;
     assert_eq!(check(&mut p, &quad_l), Ok(()));
 }
+
+#[test]
+fn a_variable_fixed_by_equal_bounds_is_accepted_and_held() {
+    // min ½‖x‖² − x₀ − x₁ with x₁ fixed at 0.25 by lower = upper: x = (1, 0.25), in f64 and
+    // f32, against Clarabel.
+    let mut pr = QcqpProblem::new(2);
+    pr.p = identity(2, 1.0);
+    pr.q = vec![-1.0, -1.0];
+    pr.lower = vec![f64::NEG_INFINITY, 0.25];
+    pr.upper = vec![f64::INFINITY, 0.25];
+    let reference = solve_clarabel(&pr, reference_settings(1e-9)).unwrap();
+    for r in [
+        solve64(&pr),
+        pr.solve_hmpc::<f32>(&Settings::default()).unwrap(),
+    ] {
+        assert_eq!(r.status, Status::Solved);
+        assert!(close(&r.x, &[1.0, 0.25], 1e-4), "{:?}", r.x);
+        assert!(close(&r.x, &reference.x, 1e-4), "{:?} vs {:?}", r.x, reference.x);
+    }
+}

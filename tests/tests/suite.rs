@@ -29,6 +29,8 @@ mod mpc_f32_run;
 mod mpc_init_in;
 #[path = "mpc_layout.rs"]
 mod mpc_layout;
+#[path = "mpc_limits_and_warm_start.rs"]
+mod mpc_limits_and_warm_start;
 #[path = "mpc_linearise.rs"]
 mod mpc_linearise;
 #[path = "mpc_paper.rs"]

@@ -176,3 +176,22 @@ fn f32_nominal_follows_f64() {
     assert!(worst < 1e-4, "{worst}");
     assert!(worst_wrist < 1e-5, "f32 wrist {worst_wrist}");
 }
+
+/// The paper's one Gauss–Newton step per sample: each task's increment is compensated by the
+/// steps of the tasks above it (`x^d − f(q) − J Σ Δq_j`), so where the elbow is reachable
+/// (t ≤ 0.6 s) its residual stays at the linearisation error of one step.
+#[test]
+fn one_newton_step_compensates_the_higher_tasks_steps() {
+    let scenario = Scenario::paper();
+    let mut settings = NominalSettings::with_period(scenario.dt);
+    settings.newton_iterations = 1;
+    let stages = nominal_with(&scenario, &settings, scenario.steps + 1);
+    let worst_elbow = stages
+        .iter()
+        .filter(|s| s.time <= 0.6)
+        .map(|s| s.task_residual[1].amax())
+        .fold(0.0, f64::max);
+    println!("one Newton step per sample: max elbow residual {worst_elbow:.3e} m (t <= 0.6 s)");
+    // Measured 6.4e-4 m; without the compensation 2.1e-3 m.
+    assert!(worst_elbow < 1e-3, "elbow residual {worst_elbow:e}");
+}
