@@ -33,14 +33,27 @@ fn torque_limit_bounds_the_plan_and_the_closed_loop_holds_it() {
     let table = scenario.nominal_table(&stages);
     let mut mpc = Box::new(ScorpioMpc10::new(settings, scorpio::paper_tasks().unwrap()));
     let index = 30;
-    mpc.build(&scenario.model, &table, index, &nominal_state(&stages, index))
-        .unwrap();
+    mpc.build(
+        &scenario.model,
+        &table,
+        index,
+        &nominal_state(&stages, index),
+    )
+    .unwrap();
     for i in 0..np10::NP {
         for a in 0..np10::NA {
             let nominal = stages[index + i].gamma[a];
             let column = i * np10::NV + a;
-            assert_eq!(mpc.qcqp.lower[column], -limit - nominal, "stage {i} joint {a}");
-            assert_eq!(mpc.qcqp.upper[column], limit - nominal, "stage {i} joint {a}");
+            assert_eq!(
+                mpc.qcqp.lower[column],
+                -limit - nominal,
+                "stage {i} joint {a}"
+            );
+            assert_eq!(
+                mpc.qcqp.upper[column],
+                limit - nominal,
+                "stage {i} joint {a}"
+            );
         }
     }
 
@@ -52,7 +65,10 @@ fn torque_limit_bounds_the_plan_and_the_closed_loop_holds_it() {
     let worst = peak_torque(&held);
     println!("unlimited peak {peak:.3} N m; limit {limit:.3}; limited run's peak {worst:.6}");
     assert!(worst <= limit * (1.0 + 1e-9), "{worst} > {limit}");
-    assert!(worst >= 0.999 * limit, "the limit binds: {worst} vs {limit}");
+    assert!(
+        worst >= 0.999 * limit,
+        "the limit binds: {worst} vs {limit}"
+    );
 }
 
 #[test]
@@ -79,7 +95,11 @@ fn the_warm_start_is_the_last_solution_shifted() {
     for i in 0..np10::NP {
         let from = (i + shift).min(np10::NP - 1);
         for c in 0..np10::NV {
-            assert_eq!(warm[i * np10::NV + c], solution[from * np10::NV + c], "stage {i}");
+            assert_eq!(
+                warm[i * np10::NV + c],
+                solution[from * np10::NV + c],
+                "stage {i}"
+            );
         }
     }
     assert_eq!(warm[np10::NZ - 1], solution[np10::NZ - 1]);

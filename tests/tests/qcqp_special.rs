@@ -443,6 +443,11 @@ fn a_variable_fixed_by_equal_bounds_is_accepted_and_held() {
     ] {
         assert_eq!(r.status, Status::Solved);
         assert!(close(&r.x, &[1.0, 0.25], 1e-4), "{:?}", r.x);
-        assert!(close(&r.x, &reference.x, 1e-4), "{:?} vs {:?}", r.x, reference.x);
+        assert!(
+            close(&r.x, &reference.x, 1e-4),
+            "{:?} vs {:?}",
+            r.x,
+            reference.x
+        );
     }
 }
