@@ -451,3 +451,35 @@ fn a_variable_fixed_by_equal_bounds_is_accepted_and_held() {
         );
     }
 }
+
+/// The README's example is ill-conditioned: the equality `x₀ + x₁ = 1` is tangent to the ball
+/// `‖x‖² ≤ 0.5`, so the feasible set is the single point (0.5, 0.5) and the optimum is −3. With
+/// the polish off, the interior point alone gets there to the refined accuracy of its
+/// corrector steps: measured objective error 2.65e-7 in 33 iterations (4.14e-7 in 34 without
+/// the corrector's iterative refinement).
+#[test]
+fn ill_conditioned_tangent_problem_without_polish_in_f64() {
+    let mut pr = QcqpProblem::new(2);
+    pr.p = identity(2, 2.0);
+    pr.q = vec![-2.0, -5.0];
+    pr.a = vec![1.0, 1.0];
+    pr.b = vec![1.0];
+    pr.g = vec![1.0, -1.0];
+    pr.h = vec![0.5];
+    pr.lower = vec![f64::NEG_INFINITY, -1.0];
+    pr.upper = vec![2.0, f64::INFINITY];
+    let root_two = 2f64.sqrt();
+    pr.quadratic.push(QuadConstraint {
+        l_cols: vec![vec![root_two, 0.0], vec![0.0, root_two]],
+        q: vec![0.0, 0.0],
+        r: -0.5,
+    });
+    let r = pr
+        .solve_hmpc::<f64>(&Settings::default().with_polish(false))
+        .unwrap();
+    assert_eq!(r.status, Status::Solved);
+    let error = (r.objective + 3.0).abs();
+    assert!(error < 3.3e-7, "objective error {error:e}");
+    assert!(r.iterations <= 33, "{} iterations", r.iterations);
+    assert!(close(&r.x, &[0.5, 0.5], 1.1e-7), "{:?}", r.x);
+}
