@@ -483,3 +483,41 @@ fn ill_conditioned_tangent_problem_without_polish_in_f64() {
     assert!(r.iterations <= 33, "{} iterations", r.iterations);
     assert!(close(&r.x, &[0.5, 0.5], 1.1e-7), "{:?}", r.x);
 }
+
+/// Stopping on a badly scaled problem: with the objective's gradient 1e3 times the constraint
+/// data, the dual residual is measured against the dual scale (‖q‖, ‖Px‖, ‖Aᵀz‖), not the
+/// primal one. Measured in f32 on the two smallest random shapes: every solve ends solved (one
+/// `almost_solved`) within 12 iterations; scaled by the primal scale instead, four end
+/// `numerical_error`, two `dual_infeasible` and three run to 50 iterations.
+#[test]
+fn badly_scaled_gradients_stop_by_the_dual_scale_in_f32() {
+    for (si, shape) in SHAPES.iter().enumerate().take(2) {
+        for seed in 0..6u64 {
+            let mut rng = Rng::new(seed * 31 + si as u64);
+            let mut pr = feasible(*shape, &mut rng);
+            for v in pr.q.iter_mut() {
+                *v *= 1e3;
+            }
+            let r32 = pr
+                .solve_hmpc::<f32>(&Settings::default().with_polish(false))
+                .unwrap();
+            let r64 = pr
+                .solve_hmpc::<f64>(&Settings::default().with_polish(false))
+                .unwrap();
+            let case = format!("shape {si} seed {seed}");
+            assert_eq!(r64.status, Status::Solved, "{case}");
+            assert!(
+                matches!(r32.status, Status::Solved | Status::AlmostSolved),
+                "{case}: {:?}",
+                r32.status
+            );
+            assert!(
+                r32.iterations <= 12,
+                "{case}: {} iterations",
+                r32.iterations
+            );
+            let scale = 1.0 + r64.x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(close(&r32.x, &r64.x, 1e-2 * scale), "{case}");
+        }
+    }
+}
