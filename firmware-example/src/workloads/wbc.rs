@@ -55,6 +55,7 @@ fn error_name(error: &WbcError) -> &'static str {
         WbcError::MissingReference { .. } => "missing_reference",
         WbcError::NonFinite => "non_finite",
         WbcError::BadSettings => "bad_settings",
+        WbcError::SingularKkt => "singular_kkt",
     }
 }
 

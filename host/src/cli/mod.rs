@@ -1,6 +1,7 @@
 //! Subcommands of the `hmpc` binary, one module each.
 
 pub mod model;
+pub mod output;
 pub mod paper;
 pub mod qcqp;
 pub mod runner;

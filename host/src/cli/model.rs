@@ -61,15 +61,15 @@ pub fn run(args: Args) -> ExitCode {
         Robot::ScorpioReduced => evaluate(&ScorpioReduced, &ScorpioReduced::CONFIGURATIONS, &args),
         Robot::Panda => evaluate(&Panda, &Panda::CONFIGURATIONS, &args),
     };
-    match result {
-        Ok(report) => {
-            if args.json {
-                println!("{report}");
-            } else {
-                print_text(&report);
-            }
-            ExitCode::SUCCESS
+    let printed = result.and_then(|report| {
+        if args.json {
+            crate::outln!("{report}")
+        } else {
+            print_text(&report)
         }
+    });
+    match printed {
+        Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
             eprintln!("hmpc model: error: {message}");
             ExitCode::FAILURE
@@ -212,23 +212,24 @@ fn format_numbers(v: &Value) -> String {
     }
 }
 
-fn print_block(name: &str, v: &Value) {
+fn print_block(name: &str, v: &Value) -> Result<(), String> {
     match v {
         Value::Array(items) if items.first().is_some_and(Value::is_array) => {
-            println!("{name}:");
+            crate::outln!("{name}:")?;
             for row in items {
-                println!("  {}", format_numbers(row));
+                crate::outln!("  {}", format_numbers(row))?;
             }
+            Ok(())
         }
-        Value::Array(_) => println!("{name}: {}", format_numbers(v)),
-        other => println!("{name}: {other}"),
+        Value::Array(_) => crate::outln!("{name}: {}", format_numbers(v)),
+        other => crate::outln!("{name}: {other}"),
     }
 }
 
-fn print_text(report: &Value) {
+fn print_text(report: &Value) -> Result<(), String> {
     let get = |k: &str| report.get(k).cloned().unwrap_or(Value::Null);
-    println!("robot: {}", get("robot").as_str().unwrap_or("?"));
-    println!("joint_names: {}", get("joint_names"));
+    crate::outln!("robot: {}", get("robot").as_str().unwrap_or("?"))?;
+    crate::outln!("joint_names: {}", get("joint_names"))?;
     for key in [
         "q",
         "qd",
@@ -238,7 +239,7 @@ fn print_text(report: &Value) {
         "constraint_bias",
         "loop_residual",
     ] {
-        print_block(key, &get(key));
+        print_block(key, &get(key))?;
     }
     if let Some(tasks) = report.get("tasks").and_then(Value::as_object) {
         for (name, task) in tasks {
@@ -246,7 +247,7 @@ fn print_text(report: &Value) {
                 print_block(
                     &format!("tasks.{name}.{field}"),
                     task.get(field).unwrap_or(&Value::Null),
-                );
+                )?;
             }
         }
     }
@@ -256,7 +257,8 @@ fn print_text(report: &Value) {
         "forward_dynamics_dqd",
     ] {
         if let Some(v) = report.get(key) {
-            print_block(key, v);
+            print_block(key, v)?;
         }
     }
+    Ok(())
 }

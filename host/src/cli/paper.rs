@@ -134,7 +134,7 @@ fn execute(args: &Args) -> Result<(), String> {
         if !check {
             agreement = serde_json::Value::Null;
         }
-        println!(
+        crate::outln!(
             "{}",
             json!({
                 "wbc": wbc.to_json(),
@@ -142,11 +142,11 @@ fn execute(args: &Args) -> Result<(), String> {
                 "ratio_accumulated_error": ratio,
                 "solver_agreement": agreement,
             })
-        );
+        )?;
     } else {
-        print!("{}", table(&wbc, &mpc_metrics));
+        crate::out!("{}", table(&wbc, &mpc_metrics))?;
         let stats = mpc.stats_json();
-        println!(
+        crate::outln!(
             "MPC: {} solves, status {}, fallback steps {}, solve time median {:.0} µs (max {:.0}), \
              iterations median {} (max {}), {} solved by the active-set method",
             stats["solves"],
@@ -157,10 +157,10 @@ fn execute(args: &Args) -> Result<(), String> {
             stats["solver_iterations"]["median"],
             stats["solver_iterations"]["max"],
             stats["active_set_solves"],
-        );
+        )?;
         if check {
             let a = &mpc.solver.agreement;
-            println!(
+            crate::outln!(
                 "solver agreement vs Clarabel over {} QCQPs: max objective rel. diff {:.2e}, max |x − x_ref| {:.2e}{}",
                 a.problems,
                 a.max_objective_rel_diff,
@@ -170,7 +170,7 @@ fn execute(args: &Args) -> Result<(), String> {
                 } else {
                     String::new()
                 }
-            );
+            )?;
         }
     }
     if let Some(dir) = &args.out {
@@ -180,7 +180,7 @@ fn execute(args: &Args) -> Result<(), String> {
         );
         if !args.json {
             for f in written {
-                println!("wrote {}", f.display());
+                crate::outln!("wrote {}", f.display())?;
             }
         }
     }

@@ -77,7 +77,7 @@ pub fn run(args: Args) -> ExitCode {
             ExitCode::from(2)
         }
         Ok(result) => {
-            if args.json {
+            let printed = if args.json {
                 let out = serde_json::json!({
                     "status": result.status.name(),
                     "x": result.x.iter().map(|v| number(*v)).collect::<Vec<_>>(),
@@ -85,13 +85,20 @@ pub fn run(args: Args) -> ExitCode {
                     "iterations": result.iterations,
                     "solver": result.solver,
                 });
-                println!("{out}");
+                crate::outln!("{out}")
             } else {
-                println!("solver:     {}", result.solver);
-                println!("status:     {}", result.status.name());
-                println!("objective:  {}", result.objective);
-                println!("iterations: {}", result.iterations);
-                println!("x:          {:?}", result.x);
+                crate::out!(
+                    "solver:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\nx:          {:?}\n",
+                    result.solver,
+                    result.status.name(),
+                    result.objective,
+                    result.iterations,
+                    result.x
+                )
+            };
+            if let Err(message) = printed {
+                eprintln!("hmpc qcqp solve: {message}");
+                return ExitCode::FAILURE;
             }
             if result.status.has_solution() {
                 ExitCode::SUCCESS

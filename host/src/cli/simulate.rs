@@ -78,17 +78,17 @@ fn execute(args: &Args) -> Result<(), String> {
                 args.quiet,
             )?;
             if args.json {
-                println!("{}", summary_json(&run, &mpc, args.mode));
+                crate::outln!("{}", summary_json(&run, &mpc, args.mode))?;
             } else {
-                print!("{}", Metrics::of(&run).summary());
-                println!("  mode = {}", args.mode.name());
-                println!("  {}", mpc.stats_json());
+                crate::out!("{}", Metrics::of(&run).summary())?;
+                crate::outln!("  mode = {}", args.mode.name())?;
+                crate::outln!("  {}", mpc.stats_json())?;
                 if let Some(dir) = &args.export_qcqp {
-                    println!(
+                    crate::outln!(
                         "wrote {} QCQP files to {}",
                         mpc.solver.exported,
                         dir.display()
-                    );
+                    )?;
                 }
             }
             run
@@ -101,9 +101,9 @@ fn execute(args: &Args) -> Result<(), String> {
             let run = run_with_progress(&scenario, controller.as_mut(), args.quiet)?;
             let metrics = Metrics::of(&run);
             if args.json {
-                println!("{}", metrics.to_json());
+                crate::outln!("{}", metrics.to_json())?;
             } else {
-                print!("{}", metrics.summary());
+                crate::out!("{}", metrics.summary())?;
             }
             run
         }
@@ -119,9 +119,9 @@ fn write_outputs(run: &Run, dir: &std::path::Path, quiet: bool) -> Result<(), St
     let csv = write_csv(run, dir)?;
     let files = write_figures(&[run], dir).map_err(|e| format!("figures: {e}"))?;
     if !quiet {
-        println!("wrote {}", csv.display());
+        crate::outln!("wrote {}", csv.display())?;
         for f in files {
-            println!("wrote {}", f.display());
+            crate::outln!("wrote {}", f.display())?;
         }
     }
     Ok(())

@@ -1,0 +1,59 @@
+//! The command line never panics on its standard output: a full disk is an error naming stdout
+//! with a non-zero exit; a reader that closed the pipe early ends the command with exit 0.
+
+use std::fs::OpenOptions;
+use std::process::{Command, Stdio};
+
+fn hmpc(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hmpc"));
+    c.args(args);
+    c
+}
+
+const COMMANDS: [&[&str]; 3] = [
+    &["model", "--robot", "scorpio", "--at", "paper-initial"],
+    &["model", "--robot", "panda", "--at", "ready", "--json"],
+    &["simulate", "--controller", "wbc", "--quiet", "--json"],
+];
+
+#[test]
+fn a_full_disk_is_an_error_not_a_panic() {
+    for args in COMMANDS {
+        let full = OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .expect("/dev/full");
+        let out = hmpc(args)
+            .stdout(Stdio::from(full))
+            .output()
+            .expect("run hmpc");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "hmpc {args:?}: {err}");
+        assert!(
+            err.contains("cannot write to stdout"),
+            "hmpc {args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "hmpc {args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    for args in COMMANDS {
+        let mut child = hmpc(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("run hmpc");
+        // Close the reading end before anything is read, as `| head -0` would.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.success(),
+            "hmpc {args:?}: {:?} {err}",
+            out.status
+        );
+        assert!(!err.contains("panicked"), "hmpc {args:?}: {err}");
+    }
+}
