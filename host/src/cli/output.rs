@@ -1,6 +1,6 @@
-//! Standard output without `print!`'s panic: a subcommand's report goes through [`outln!`] /
-//! [`out!`], which return an error naming stdout when the write fails (a full disk), so the
-//! command says so and exits non-zero. A reader that closed the pipe early (`hmpc … | head`)
+//! Standard output without `print!`'s panic: a subcommand's report goes through
+//! [`crate::outln!`] / [`crate::out!`], which return an error naming stdout when the write fails
+//! (a full disk), so the command says so and exits non-zero. A reader that closed the pipe early (`hmpc … | head`)
 //! is not an error: the command stops there and exits 0, as Unix filters do.
 
 use std::io::Write;
@@ -15,13 +15,13 @@ pub fn write(args: std::fmt::Arguments<'_>) -> Result<(), String> {
     }
 }
 
-/// `print!` that returns `Result<(), String>` instead of panicking ([`write`]).
+/// `print!` that returns `Result<(), String>` instead of panicking ([`write()`]).
 #[macro_export]
 macro_rules! out {
     ($($arg:tt)*) => { $crate::cli::output::write(format_args!($($arg)*)) };
 }
 
-/// `println!` that returns `Result<(), String>` instead of panicking ([`write`]).
+/// `println!` that returns `Result<(), String>` instead of panicking ([`write()`]).
 #[macro_export]
 macro_rules! outln {
     () => { $crate::cli::output::write(format_args!("\n")) };
