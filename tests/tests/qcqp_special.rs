@@ -521,3 +521,54 @@ fn badly_scaled_gradients_stop_by_the_dual_scale_in_f32() {
         }
     }
 }
+
+/// A strictly convex problem is never unbounded: with the gradient 1e3 times the rest of the
+/// data, f32 iterates near `x = −P⁻¹q` have `‖Px‖ ≪ |qᵀx|`, which alone passed for a
+/// certificate of unboundedness (13 of these 18 random problems ended `dual_infeasible`,
+/// 11 at iteration 0). `Px = 0` is now judged against `‖P‖ ‖x‖`.
+#[test]
+fn strictly_convex_problems_with_large_gradients_are_not_unbounded_in_f32() {
+    for (si, shape) in SHAPES.iter().enumerate().skip(2) {
+        for seed in 0..6u64 {
+            let mut rng = Rng::new(seed * 31 + si as u64);
+            let mut pr = feasible(*shape, &mut rng);
+            for v in pr.q.iter_mut() {
+                *v *= 1e3;
+            }
+            let r = pr
+                .solve_hmpc::<f32>(&Settings::default().with_polish(false))
+                .unwrap();
+            assert_ne!(r.status, Status::DualInfeasible, "shape {si} seed {seed}");
+        }
+    }
+    // And a small one by hand: P = diag(1..6), q ~ −1e4, x_i ≤ 1e-2, Σx ≤ 1e-2.
+    let n = 6;
+    let mut pr = QcqpProblem::new(n);
+    pr.p = (0..n * n)
+        .map(|k| {
+            if k % (n + 1) == 0 {
+                1.0 + (k / (n + 1)) as f64
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    pr.q = (0..n).map(|i| -1e4 * (1.0 + 0.3 * i as f64)).collect();
+    pr.g = (0..(n + 1) * n)
+        .map(|k| {
+            if k / n == n || k / n == k % n {
+                1.0
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    pr.h = (0..=n).map(|i| 1e-2 * (1.0 + 0.1 * i as f64)).collect();
+    let r32 = pr
+        .solve_hmpc::<f32>(&Settings::default().with_polish(false))
+        .unwrap();
+    let r64 = solve64(&pr);
+    assert_eq!(r64.status, Status::Solved);
+    assert_eq!(r32.status, Status::Solved);
+    assert!(close(&r32.x, &r64.x, 1e-4), "{:?} vs {:?}", r32.x, r64.x);
+}

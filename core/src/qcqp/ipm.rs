@@ -397,25 +397,32 @@ fn primal_infeasible<T: RealField + Copy>(
     mm.bz < T::zero() && -mm.bz >= abs * mm.norm_z && mm.norm_atz <= rel * -mm.bz
 }
 
+/// A certificate of unboundedness: a direction `x` with `qᵀx < 0`, `Ax + s = 0` (s in the
+/// cone) and `Px = 0`. `Px = 0` is judged against `P`'s own size (`‖Px‖ ≤ rel ‖P‖ ‖x‖`): against
+/// `|qᵀx|` alone, an ordinary iterate near `x = −P⁻¹q` passed once `‖q‖ ≫ ‖P‖ / rel`, and a
+/// strictly convex problem with a large gradient was declared unbounded (f32, `rel = 1e-4`).
 fn dual_infeasible<T: RealField + Copy>(
     mm: &Measures<T>,
     st: &Settings<T>,
     px_norm: T,
+    norm_p: T,
     reduced: Option<T>,
 ) -> bool {
     let (abs, rel) = reduced.map_or((st.tol_infeasible_abs, st.tol_infeasible_rel), |t| (t, t));
     mm.qx < T::zero()
         && -mm.qx >= abs * mm.norm_x
         && px_norm <= rel * -mm.qx
+        && px_norm <= rel * norm_p * mm.norm_x
         && mm.norm_ax_s <= rel * -mm.qx
 }
 
 struct State<T> {
     tau: T,
     kappa: T,
-    /// `‖b_c‖∞` and `‖q‖∞`, fixed for the solve.
+    /// `‖b_c‖∞`, `‖q‖∞` and `‖P‖∞` (largest entry), fixed for the solve.
     norm_bc: T,
     norm_q: T,
+    norm_p: T,
 }
 
 /// `max(best, |x|)` with [`norm_inf`]'s NaN propagation (a NaN `x` sticks).
@@ -624,6 +631,7 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
         kappa: one,
         norm_bc: norm_inf(vec.bc),
         norm_q: norm_inf(con.q),
+        norm_p: norm_inf(p),
     };
 
     // ---- Starting point.
@@ -742,7 +750,7 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             normalise_certificate(vec.z, -mm.bz);
             return finish(Status::PrimalInfeasible, iter, &mm, replaced, px_norm);
         }
-        if dual_infeasible(&mm, settings, px_norm, None) {
+        if dual_infeasible(&mm, settings, px_norm, st.norm_p, None) {
             normalise_certificate(vec.x, -mm.qx);
             return finish(Status::DualInfeasible, iter, &mm, replaced, px_norm);
         }
@@ -910,7 +918,7 @@ fn stop_early<T: RealField + Copy>(
     } else if primal_infeasible(mm, settings, reduced) {
         normalise_certificate(vec.z, -mm.bz);
         Status::PrimalInfeasible
-    } else if dual_infeasible(mm, settings, px_norm, reduced) {
+    } else if dual_infeasible(mm, settings, px_norm, st.norm_p, reduced) {
         normalise_certificate(vec.x, -mm.qx);
         Status::DualInfeasible
     } else {
