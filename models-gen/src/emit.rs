@@ -243,6 +243,45 @@ pub fn module(model: &Model, options: &Options) -> String {
             vals.join(", ")
         );
     }
+    let limit = |v: f64| {
+        if v == f64::INFINITY {
+            "f64::INFINITY".to_string()
+        } else if v == f64::NEG_INFINITY {
+            "f64::NEG_INFINITY".to_string()
+        } else {
+            literal(v)
+        }
+    };
+    let efforts: Vec<String> = model
+        .actuated
+        .iter()
+        .map(|&k| limit(tree.bodies[k].limits.effort))
+        .collect();
+    let velocities: Vec<String> = tree
+        .bodies
+        .iter()
+        .map(|b| limit(b.limits.velocity))
+        .collect();
+    let positions: Vec<String> = tree
+        .bodies
+        .iter()
+        .map(|b| format!("[{}, {}]", limit(b.limits.lower), limit(b.limits.upper)))
+        .collect();
+    let _ = writeln!(
+        out,
+        "    /// URDF effort limit of each actuated joint, in the order of `ACTUATED` (N·m or N;\n    /// `f64::INFINITY` where the URDF gives none).\n    pub const EFFORT_LIMITS: [f64; {na}] = [{}];",
+        efforts.join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "    /// URDF velocity limit of each joint of `q` (rad/s or m/s; `f64::INFINITY` where none).\n    pub const VELOCITY_LIMITS: [f64; {n}] = [{}];",
+        velocities.join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "    /// URDF position limits `[lower, upper]` of each joint of `q` (rad or m; infinite for\n    /// continuous joints and where the URDF gives none).\n    pub const POSITION_LIMITS: [[f64; 2]; {n}] = [{}];",
+        positions.join(", ")
+    );
     let listed: Vec<String> = model
         .configurations
         .iter()

@@ -30,6 +30,35 @@ pub enum AxisKind {
     General(Vec3),
 }
 
+/// A joint's URDF limits, with "none given" made explicit as an infinity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Lowest position (rad or m); `-∞` for a continuous joint or where the URDF gives none.
+    pub lower: f64,
+    /// Highest position; `+∞` likewise.
+    pub upper: f64,
+    /// Effort (N·m or N); `+∞` where the URDF gives none (no `<limit>`, or `effort="0"`).
+    pub effort: f64,
+    /// Speed (rad/s or m/s); `+∞` where the URDF gives none.
+    pub velocity: f64,
+}
+
+impl Limits {
+    /// The limits of `joint` as its URDF states them.
+    fn of(joint: &urdf_rs::Joint) -> Self {
+        let l = &joint.limit;
+        let bounded =
+            !matches!(joint.joint_type, urdf_rs::JointType::Continuous) && l.lower < l.upper;
+        let given = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+        Self {
+            lower: if bounded { l.lower } else { f64::NEG_INFINITY },
+            upper: if bounded { l.upper } else { f64::INFINITY },
+            effort: given(l.effort),
+            velocity: given(l.velocity),
+        }
+    }
+}
+
 /// A rigid body that moves with one joint (fixed-jointed links already merged in).
 #[derive(Clone, Debug)]
 pub struct Body {
@@ -37,6 +66,8 @@ pub struct Body {
     pub joint: String,
     /// Revolute or prismatic.
     pub kind: JointKind,
+    /// The joint's URDF limits.
+    pub limits: Limits,
     /// URDF name of the link that defines this body's frame.
     pub link: String,
     /// Parent body (`None`: the fixed base).
@@ -524,6 +555,7 @@ impl Walk<'_> {
                 self.tree.bodies.push(Body {
                     joint: joint.name.clone(),
                     kind,
+                    limits: Limits::of(joint),
                     link: joint.child.link.clone(),
                     parent: place.body,
                     origin_rot: body_rot,

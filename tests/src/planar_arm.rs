@@ -32,6 +32,14 @@ impl PlanarArm {
     pub const TIP: usize = 0;
     /// Both joints at 0: the arm stretched along +x.
     pub const ZERO: [f64; 2] = [0.0, 0.0];
+    /// URDF effort limit of each actuated joint, in the order of `ACTUATED` (N·m or N;
+    /// `f64::INFINITY` where the URDF gives none).
+    pub const EFFORT_LIMITS: [f64; 2] = [f64::INFINITY, 10.0];
+    /// URDF velocity limit of each joint of `q` (rad/s or m/s; `f64::INFINITY` where none).
+    pub const VELOCITY_LIMITS: [f64; 2] = [f64::INFINITY, 5.0];
+    /// URDF position limits `[lower, upper]` of each joint of `q` (rad or m; infinite for
+    /// continuous joints and where the URDF gives none).
+    pub const POSITION_LIMITS: [[f64; 2]; 2] = [[f64::NEG_INFINITY, f64::INFINITY], [-3.0, 3.0]];
     /// Every named configuration, by its side-file name.
     pub const CONFIGURATIONS: [(&'static str, [f64; 2]); 1] = [("zero", Self::ZERO)];
 }

@@ -46,6 +46,17 @@ fn panda_names_its_joints_and_frames_like_the_urdf() {
     assert_eq!(Panda::ACTUATED, [0, 1, 2, 3, 4, 5, 6]);
     assert_eq!(Panda::TASK_FRAMES, ["ee", "elbow"]);
     assert_eq!(Panda::CONFIGURATIONS[0].0, "ready");
+    // The URDF's limits (Franka's published ones, models/panda/README.md).
+    assert_eq!(
+        Panda::EFFORT_LIMITS,
+        [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+    );
+    assert_eq!(
+        Panda::VELOCITY_LIMITS,
+        [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
+    );
+    assert_eq!(Panda::POSITION_LIMITS[3], [-3.0718, -0.0698]);
+    assert_eq!(Panda::POSITION_LIMITS[5], [-0.0175, 3.7525]);
 }
 
 #[test]

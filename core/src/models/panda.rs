@@ -50,6 +50,22 @@ impl Panda {
         1.5707963267948966,
         0.7853981633974483,
     ];
+    /// URDF effort limit of each actuated joint, in the order of `ACTUATED` (N·m or N;
+    /// `f64::INFINITY` where the URDF gives none).
+    pub const EFFORT_LIMITS: [f64; 7] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0];
+    /// URDF velocity limit of each joint of `q` (rad/s or m/s; `f64::INFINITY` where none).
+    pub const VELOCITY_LIMITS: [f64; 7] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];
+    /// URDF position limits `[lower, upper]` of each joint of `q` (rad or m; infinite for
+    /// continuous joints and where the URDF gives none).
+    pub const POSITION_LIMITS: [[f64; 2]; 7] = [
+        [-2.8973, 2.8973],
+        [-1.7628, 1.7628],
+        [-2.8973, 2.8973],
+        [-3.0718, -0.0698],
+        [-2.8973, 2.8973],
+        [-0.0175, 3.7525],
+        [-2.8973, 2.8973],
+    ];
     /// Every named configuration, by its side-file name.
     pub const CONFIGURATIONS: [(&'static str, [f64; 7]); 1] = [("ready", Self::READY)];
 }

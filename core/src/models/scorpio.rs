@@ -62,6 +62,26 @@ impl Scorpio {
         0.0,
         0.0,
     ];
+    /// URDF effort limit of each actuated joint, in the order of `ACTUATED` (N·m or N;
+    /// `f64::INFINITY` where the URDF gives none).
+    pub const EFFORT_LIMITS: [f64; 7] = [80.0, 150.0, 40.0, 60.0, 15.0, 15.0, 10.0];
+    /// URDF velocity limit of each joint of `q` (rad/s or m/s; `f64::INFINITY` where none).
+    pub const VELOCITY_LIMITS: [f64; 11] = [3.0, 2.0, 2.0, 2.0, 3.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0];
+    /// URDF position limits `[lower, upper]` of each joint of `q` (rad or m; infinite for
+    /// continuous joints and where the URDF gives none).
+    pub const POSITION_LIMITS: [[f64; 2]; 11] = [
+        [-3.1416, 3.1416],
+        [-1.4, 1.4],
+        [-1.4, 1.4],
+        [-1.4, 1.4],
+        [-3.1416, 3.1416],
+        [-1.57, 1.57],
+        [-1.57, 1.57],
+        [-1.57, 1.57],
+        [-3.1416, 3.1416],
+        [-1.57, 1.57],
+        [-3.1416, 3.1416],
+    ];
     /// Every named configuration, by its side-file name.
     pub const CONFIGURATIONS: [(&'static str, [f64; 11]); 1] =
         [("paper-initial", Self::PAPER_INITIAL)];

@@ -91,6 +91,13 @@ fn generated_constants_describe_the_robot() {
     assert_eq!(CartPole::ACTUATED, [0]);
     assert_eq!(CartPole::NC, 0);
     assert_eq!(CartPole::CONFIGURATIONS, [("upright", [0.0, 0.0])]);
+    // Limits: the rail's from its <limit>, none on the continuous hinge.
+    assert_eq!(CartPole::EFFORT_LIMITS, [50.0]);
+    assert_eq!(CartPole::VELOCITY_LIMITS, [3.0, f64::INFINITY]);
+    assert_eq!(
+        CartPole::POSITION_LIMITS,
+        [[-2.0, 2.0], [f64::NEG_INFINITY, f64::INFINITY]]
+    );
     // f32 evaluates the same code.
     let q = SVector::<f32, 2>::new(0.1, 0.4);
     let mut m = SMatrix::<f32, 2, 2>::zeros();
