@@ -243,29 +243,20 @@ pub fn module(model: &Model, options: &Options) -> String {
             vals.join(", ")
         );
     }
-    let limit = |v: f64| {
-        if v == f64::INFINITY {
-            "f64::INFINITY".to_string()
-        } else if v == f64::NEG_INFINITY {
-            "f64::NEG_INFINITY".to_string()
-        } else {
-            literal(v)
-        }
-    };
     let efforts: Vec<String> = model
         .actuated
         .iter()
-        .map(|&k| limit(tree.bodies[k].limits.effort))
+        .map(|&k| literal(tree.bodies[k].limits.effort))
         .collect();
     let velocities: Vec<String> = tree
         .bodies
         .iter()
-        .map(|b| limit(b.limits.velocity))
+        .map(|b| literal(b.limits.velocity))
         .collect();
     let positions: Vec<String> = tree
         .bodies
         .iter()
-        .map(|b| format!("[{}, {}]", limit(b.limits.lower), limit(b.limits.upper)))
+        .map(|b| format!("[{}, {}]", literal(b.limits.lower), literal(b.limits.upper)))
         .collect();
     let _ = writeln!(
         out,

@@ -34,23 +34,25 @@ pub fn generate_file(
     display_source: &str,
     core_path: &str,
 ) -> Result<String, GenError> {
-    let inputs = Inputs::read(side_path)?;
-    inputs.generate(display_source, core_path, false)
+    let inputs = Inputs::read(side_path, display_source)?;
+    inputs.generate(core_path, false)
 }
 
-/// A side file and the URDF it names, read from disk.
+/// A side file (parsed once) and the URDF it names, read from disk.
 struct Inputs {
+    side: side::SideFile,
     side_text: String,
+    side_source: String,
     urdf_text: String,
-    urdf_name: String,
     urdf_path: PathBuf,
 }
 
 impl Inputs {
-    fn read(side_path: &Path) -> Result<Self, GenError> {
+    /// Reads `side_path` (named `side_source` in messages and the header) and its URDF.
+    fn read(side_path: &Path, side_source: &str) -> Result<Self, GenError> {
         let side_text = std::fs::read_to_string(side_path)
             .map_err(|e| GenError::new(format!("{}: cannot read: {e}", side_path.display())))?;
-        let side = side::parse(&side_text, &side_path.display().to_string())?;
+        let side = side::parse(&side_text, side_source)?;
         let urdf_path = side_path
             .parent()
             .unwrap_or(Path::new("."))
@@ -58,31 +60,47 @@ impl Inputs {
         let urdf_text = std::fs::read_to_string(&urdf_path)
             .map_err(|e| GenError::new(format!("{}: cannot read: {e}", urdf_path.display())))?;
         Ok(Self {
+            side,
             side_text,
+            side_source: side_source.to_string(),
             urdf_text,
-            urdf_name: side.urdf,
             urdf_path,
         })
     }
 
-    fn generate(
-        &self,
-        display_source: &str,
-        core_path: &str,
-        for_include: bool,
-    ) -> Result<String, GenError> {
-        let side = side::parse(&self.side_text, display_source)?;
-        let tree = tree::parse(&self.urdf_text, &self.urdf_name, &side.locked)?;
-        let model = side::resolve(side, tree, &self.side_text, display_source)?;
-        Ok(emit::module(
-            &model,
-            &emit::Options {
-                core_path: core_path.to_string(),
-                source: display_source.to_string(),
-                for_include,
-            },
-        ))
+    fn generate(&self, core_path: &str, for_include: bool) -> Result<String, GenError> {
+        module_text(
+            self.side.clone(),
+            &self.side_text,
+            &self.side_source,
+            &self.urdf_text,
+            &self.side.urdf,
+            core_path,
+            for_include,
+        )
     }
+}
+
+/// The one pipeline behind every entry point: URDF tree, side file resolved against it, module.
+fn module_text(
+    side: side::SideFile,
+    side_text: &str,
+    side_source: &str,
+    urdf_text: &str,
+    urdf_source: &str,
+    core_path: &str,
+    for_include: bool,
+) -> Result<String, GenError> {
+    let tree = tree::parse(urdf_text, urdf_source, &side.locked)?;
+    let model = side::resolve(side, tree, side_text, side_source)?;
+    Ok(emit::module(
+        &model,
+        &emit::Options {
+            core_path: core_path.to_string(),
+            source: side_source.to_string(),
+            for_include,
+        },
+    ))
 }
 
 /// Generates a robot model from a crate's build script, the way `prost-build` and `bindgen`
@@ -146,13 +164,11 @@ impl Builder {
                 GenError::new("OUT_DIR is not set: call Builder::generate from a build script, or give Builder::out_dir")
             })?,
         };
-        let inputs = Inputs::read(&self.side)?;
+        let inputs = Inputs::read(&self.side, &self.side.display().to_string())?;
         println!("cargo:rerun-if-changed={}", self.side.display());
         println!("cargo:rerun-if-changed={}", inputs.urdf_path.display());
-        let display = self.side.display().to_string();
-        let text = inputs.generate(&display, &self.core_path, true)?;
-        let name = side::parse(&inputs.side_text, &display)?.name;
-        let path = out_dir.join(format!("{}.rs", name.replace('-', "_")));
+        let text = inputs.generate(&self.core_path, true)?;
+        let path = out_dir.join(format!("{}.rs", inputs.side.name.replace('-', "_")));
         std::fs::write(&path, text)
             .map_err(|e| GenError::new(format!("{}: cannot write: {e}", path.display())))?;
         Ok(path)
@@ -168,14 +184,13 @@ pub fn generate(
     core_path: &str,
 ) -> Result<String, GenError> {
     let side = side::parse(side_text, side_source)?;
-    let tree = tree::parse(urdf_text, urdf_source, &side.locked)?;
-    let model = side::resolve(side, tree, side_text, side_source)?;
-    Ok(emit::module(
-        &model,
-        &emit::Options {
-            core_path: core_path.to_string(),
-            source: side_source.to_string(),
-            for_include: false,
-        },
-    ))
+    module_text(
+        side,
+        side_text,
+        side_source,
+        urdf_text,
+        urdf_source,
+        core_path,
+        false,
+    )
 }

@@ -35,6 +35,7 @@
 //! unknown keys are errors.
 
 use crate::error::GenError;
+use crate::physical::check_finite;
 use crate::tree::{LinkPlace, Tree};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -206,16 +207,6 @@ pub fn parse(text: &str, source: &str) -> Result<SideFile, GenError> {
     toml::from_str(text).map_err(|e| GenError::new(format!("{source}: {e}")))
 }
 
-fn finite(values: &[f64], what: &str) -> Result<(), GenError> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(GenError::new(format!(
-            "{what}: non-finite number in {values:?}"
-        )))
-    }
-}
-
 fn is_rust_identifier(name: &str) -> bool {
     let mut chars = name.chars();
     matches!(chars.next(), Some(c) if c.is_ascii_alphabetic())
@@ -235,14 +226,14 @@ pub fn resolve(side: SideFile, tree: Tree, text: &str, source: &str) -> Result<M
             side.type_name
         )));
     }
-    finite(&[side.gravity], &format!("{source}: gravity"))?;
+    check_finite(&[side.gravity], "gravity", source)?;
     let joint_index = |name: &str| tree.bodies.iter().position(|b| b.joint == name);
     let resolve_point = |p: &Point, what: &str| -> Result<BodyPoint, GenError> {
         let at = format!(
             "{source}: {what}{}",
             line_in(text, &format!("\"{}\"", p.link))
         );
-        finite(&p.xyz, &at)?;
+        check_finite(&p.xyz, "xyz", &at)?;
         let place = tree
             .links
             .get(&p.link)
@@ -348,7 +339,7 @@ pub fn resolve(side: SideFile, tree: Tree, text: &str, source: &str) -> Result<M
                     line_in(text, &format!("{joint} ="))
                 ))
             })?;
-            finite(&[*value], &format!("{at}: joint '{joint}'"))?;
+            check_finite(&[*value], &format!("joint '{joint}'"), &at)?;
             values[k] = *value;
         }
         if let Some(missing) = tree

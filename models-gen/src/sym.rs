@@ -68,10 +68,22 @@ fn known_sum(a: f64, b: f64) -> Expr {
     }
 }
 
-/// A Rust `f64` literal that reads back to exactly `x`.
+/// A Rust `f64` expression that reads back to exactly `x` (`f64::INFINITY` and the like for
+/// the non-finite values, which have no literal).
 pub fn literal(x: f64) -> String {
+    if x.is_nan() {
+        return "f64::NAN".to_string();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 {
+            "f64::INFINITY"
+        } else {
+            "f64::NEG_INFINITY"
+        }
+        .to_string();
+    }
     let s = format!("{x:?}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
+    if s.contains('.') || s.contains('e') {
         s
     } else {
         format!("{s}.0")
@@ -595,6 +607,8 @@ mod tests {
         // Small constants are physics (a tiny robot's inertia), never rounded to zero.
         assert_eq!(Sym::num(5e-15).render(), "S::from_f64(5e-15)");
         assert!(!Sym::num(5e-15).is_zero());
+        assert_eq!(literal(f64::NEG_INFINITY), "f64::NEG_INFINITY");
+        assert_eq!(literal(3.0), "3.0");
     }
 
     #[test]

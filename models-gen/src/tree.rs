@@ -390,13 +390,11 @@ fn check_lock(
         lines.at("joint", &joint.name)
     );
     physical::check_finite(&[value], "value", &at)?;
-    let limit = &joint.limit;
-    let limited =
-        !matches!(joint.joint_type, urdf_rs::JointType::Continuous) && limit.lower < limit.upper;
-    if limited && !(limit.lower..=limit.upper).contains(&value) {
+    let limits = Limits::of(joint);
+    if !(limits.lower..=limits.upper).contains(&value) {
         return Err(GenError::new(format!(
             "{at}: value {value} is outside its limits [{}, {}]",
-            limit.lower, limit.upper
+            limits.lower, limits.upper
         )));
     }
     Ok(())

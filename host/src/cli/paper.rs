@@ -10,11 +10,10 @@
 //! `--json` prints `{"wbc": {..}, "mpc": {..}, "ratio_accumulated_error": ..,
 //! "solver_agreement": {"max_objective_rel_diff": .., "max_x_diff": .., "problems": ..}}`.
 
-use crate::cli::runner::{run_with_progress, write_csv};
+use crate::cli::runner::{run_with_progress, write_outputs};
 use crate::cli::simulate_mpc::{simulate_mpc, summary_json};
 use crate::metrics::Metrics;
 use crate::mpc_run::Mode;
-use crate::plots::write_figures;
 use crate::scenario::{Scenario, WbcController};
 use serde_json::json;
 use std::path::PathBuf;
@@ -174,15 +173,7 @@ fn execute(args: &Args) -> Result<(), String> {
         }
     }
     if let Some(dir) = &args.out {
-        let mut written = vec![write_csv(&wbc_run, dir)?, write_csv(&mpc_run, dir)?];
-        written.extend(
-            write_figures(&[&wbc_run, &mpc_run], dir).map_err(|e| format!("figures: {e}"))?,
-        );
-        if !args.json {
-            for f in written {
-                crate::outln!("wrote {}", f.display())?;
-            }
-        }
+        write_outputs(&[&wbc_run, &mpc_run], dir, args.json)?;
     }
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! What every simulating subcommand shares: running a controller with a progress line, and
-//! writing a run's CSV.
+//! writing runs' CSVs and figures.
 
+use crate::plots::write_figures;
 use crate::scenario::{run as run_scenario, Controller, Run, Scenario};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -39,4 +40,20 @@ pub fn write_csv(run: &Run, dir: &Path) -> Result<PathBuf, String> {
     let path = dir.join(format!("{}.csv", run.controller));
     std::fs::write(&path, run.to_csv()).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(path)
+}
+
+/// Writes each run's CSV and the figures of all of them (overlaid) to `dir`, and names every
+/// file written on stdout unless `quiet`.
+pub fn write_outputs(runs: &[&Run], dir: &Path, quiet: bool) -> Result<(), String> {
+    let mut written = Vec::with_capacity(runs.len());
+    for run in runs {
+        written.push(write_csv(run, dir)?);
+    }
+    written.extend(write_figures(runs, dir).map_err(|e| format!("figures: {e}"))?);
+    if !quiet {
+        for f in written {
+            crate::outln!("wrote {}", f.display())?;
+        }
+    }
+    Ok(())
 }

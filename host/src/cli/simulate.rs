@@ -7,12 +7,11 @@
 //! and for the MPC the keys of [`crate::cli::simulate_mpc::summary_json`]) and with `--out`
 //! writes `DIR/<controller>.csv` and the figures.
 
-use crate::cli::runner::{run_with_progress, write_csv};
+use crate::cli::runner::{run_with_progress, write_outputs};
 use crate::cli::simulate_mpc::{simulate_mpc, summary_json};
 use crate::metrics::Metrics;
 use crate::mpc_run::{Mode, MpcController};
-use crate::plots::write_figures;
-use crate::scenario::{Controller, Run, Scenario, WbcController};
+use crate::scenario::{Controller, Scenario, WbcController};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -109,20 +108,7 @@ fn execute(args: &Args) -> Result<(), String> {
         }
     };
     if let Some(dir) = &args.out {
-        write_outputs(&run, dir, args.json)?;
-    }
-    Ok(())
-}
-
-/// Writes the run's CSV and figures to `dir`, naming each file unless `quiet`.
-fn write_outputs(run: &Run, dir: &std::path::Path, quiet: bool) -> Result<(), String> {
-    let csv = write_csv(run, dir)?;
-    let files = write_figures(&[run], dir).map_err(|e| format!("figures: {e}"))?;
-    if !quiet {
-        crate::outln!("wrote {}", csv.display())?;
-        for f in files {
-            crate::outln!("wrote {}", f.display())?;
-        }
+        write_outputs(&[&run], dir, args.json)?;
     }
     Ok(())
 }
