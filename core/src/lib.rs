@@ -54,7 +54,7 @@
 //! ## The pipeline
 //!
 //! The modules follow the paper: [`scalar`] and [`model`] (robot interface) → [`models`]
-//! (generated dynamics: Scorpio, the Panda) → [`constrained`] (loop closures, (1)–(5)) →
+//! (generated dynamics: Scorpio, the Panda) → [`task`] and [`waypoints`] (what to track) → [`constrained`] (loop closures, (1)–(5)) →
 //! [`wbc`] (the hierarchical whole-body controller, (6)–(12)) → [`nominal`] (IK/ID nominal,
 //! (34)–(35)) → [`linearise`] ((17)–(20)) → [`mpc::condense`] (the horizon QCQP, (21)–(33)) →
 //! [`qcqp`] (the interior-point / active-set solver) → [`mpc::controller`] (Algorithm 1).
@@ -88,6 +88,7 @@ pub mod real;
 pub mod scalar;
 pub mod spd;
 pub mod task;
+pub mod waypoints;
 pub mod wbc;
 
 /// The linear-algebra crate of every public type here (re-exported so that generated models

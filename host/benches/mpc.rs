@@ -1,5 +1,6 @@
-//! One MPC re-plan (linearise + condense + solve) on states of the paper's closed-loop run,
-//! with the hmpc solver and with Clarabel side by side, and the hmpc step for N_p = 5, 10, 20.
+//! One MPC re-plan (linearise + condense + solve) on states of a closed-loop run, with the hmpc
+//! solver and with Clarabel side by side: the paper's scenario (Scorpio, N_p = 5, 10, 20) and
+//! `scenarios/panda.toml` (the Panda, N_p = 10).
 //!
 //! `cargo bench -p hmpc --bench mpc`. Two patterns:
 //! - `receding/*`: the 27 re-plans of the run in order (the controller re-linearises only the
@@ -12,12 +13,14 @@
 //! hmpc and for Clarabel in both forms, and the ratios.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hmpc::mpc_run::{nominal_stages, ClarabelSolver, MpcController};
+use hmpc::mpc_run::{nominal_stages, CheckedSolver, ClarabelSolver, MpcController};
 use hmpc::mpc_sparse::plan_clarabel_sparse;
-use hmpc::scenario::{run, Scenario};
-use hmpc_core::mpc::scorpio::{
-    self, ScorpioMpc10, ScorpioMpc20, ScorpioMpc5, ScorpioSolver10, ScorpioSolver20, ScorpioSolver5,
-};
+use hmpc::robots::panda_np10;
+use hmpc::run::run;
+use hmpc::scenario::file::ScenarioFile;
+use hmpc::scenario::{PaperScenario, Scenario};
+use hmpc_core::model::RobotModel;
+use hmpc_core::mpc::scorpio::{self, np10, np20, np5};
 use nalgebra::SVector;
 use std::time::{Duration, Instant};
 
@@ -54,31 +57,42 @@ fn print_stats(name: &str, times: &[f64]) -> (f64, f64, f64) {
     (median, max, mean)
 }
 
-fn replan_states(scenario: &Scenario) -> Vec<(usize, SVector<f64, 16>)> {
-    let mut mpc = MpcController::new(scorpio::paper_settings(), false, None).unwrap();
-    let r = run(scenario, &mut mpc, &mut |_, _| {}).unwrap();
-    r.samples
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| i % scorpio::EXECUTION_STEPS == 0 && *i < scenario.steps)
-        .map(|(i, s)| {
-            let mut x = SVector::<f64, 16>::zeros();
-            for j in 0..8 {
-                x[j] = s.q[j];
-                x[8 + j] = s.qd[j];
-            }
-            (i, x)
-        })
-        .collect()
+/// The states the closed-loop run of layout `$l` on `$scenario` re-plans from.
+macro_rules! replan_states {
+    ($l:path, $scenario:expr) => {{
+        use $l as l;
+        let scenario = &$scenario;
+        let mut mpc = MpcController::new(
+            Box::new(l::Mpc::<f64>::new(scenario.mpc, scenario.tasks.clone())),
+            CheckedSolver::new(
+                Box::new(l::Solver::<f64>::new(scorpio::solver_settings())),
+                false,
+                None,
+            ),
+        );
+        let r = run(scenario, &mut mpc, &mut |_, _| {}).unwrap();
+        let ne = scenario.mpc.execution_steps;
+        r.samples
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % ne == 0 && *i < scenario.steps)
+            .map(|(i, s)| {
+                let mut x = SVector::<f64, { l::NX }>::zeros();
+                for j in 0..l::NQ {
+                    x[j] = s.q[j];
+                    x[l::NQ + j] = s.qd[j];
+                }
+                (i, x)
+            })
+            .collect::<Vec<_>>()
+    }};
 }
 
 macro_rules! bench_np {
-    ($c:expr, $name:expr, $mpc:ty, $solver:ty, $scenario:expr, $table:expr, $states:expr, $clarabel:expr) => {{
-        let mut mpc = Box::new(<$mpc>::new(
-            scorpio::paper_settings(),
-            scorpio::paper_tasks().unwrap(),
-        ));
-        let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
+    ($c:expr, $name:expr, $l:path, $scenario:expr, $table:expr, $states:expr, $clarabel:expr) => {{
+        use $l as l;
+        let mut mpc = Box::new(l::Mpc::<f64>::new($scenario.mpc, $scenario.tasks.clone()));
+        let mut solver = Box::new(l::Solver::<f64>::new(scorpio::solver_settings()));
         let model = $scenario.model;
         let plans = $states.len();
         let hmpc_times = per_plan_us(REPEATS, plans, |k| match k {
@@ -182,66 +196,35 @@ macro_rules! bench_np {
 }
 
 fn bench(c: &mut Criterion) {
-    let scenario = Scenario::paper();
-    let mut stages = nominal_stages(&scenario).unwrap();
+    let scenario = PaperScenario::paper();
     // Long enough for N_p = 20.
-    let extra = nominal_for_horizon(&scenario, 20);
-    if extra.len() > stages.len() {
-        stages = extra;
-    }
+    let stages = nominal_stages(&scenario, 20).unwrap();
     let table = scenario.nominal_table(&stages);
-    let states = replan_states(&scenario);
-    bench_np!(
-        c,
-        10,
-        ScorpioMpc10<f64>,
-        ScorpioSolver10<f64>,
-        scenario,
-        table,
-        states,
-        true
-    );
-    bench_np!(
-        c,
-        5,
-        ScorpioMpc5<f64>,
-        ScorpioSolver5<f64>,
-        scenario,
-        table,
-        states,
-        false
-    );
-    bench_np!(
-        c,
-        20,
-        ScorpioMpc20<f64>,
-        ScorpioSolver20<f64>,
-        scenario,
-        table,
-        states,
-        false
-    );
+    let states = replan_states!(np10, scenario);
+    bench_np!(c, 10, np10, scenario, table, states, true);
+    bench_np!(c, 5, np5, scenario, table, states, false);
+    bench_np!(c, 20, np20, scenario, table, states, false);
+
+    let panda = panda_scenario();
+    let stages = nominal_stages(&panda, panda_np10::NP).unwrap();
+    let table = panda.nominal_table(&stages);
+    let states = replan_states!(panda_np10, panda);
+    bench_np!(c, "10-panda", panda_np10, panda, table, states, true);
 }
 
-/// Nominal stages covering `N + np + 1` samples.
-fn nominal_for_horizon(
-    scenario: &Scenario,
-    np: usize,
-) -> Vec<hmpc_core::nominal::NominalStage<f64, 8, 4, 4, 2>> {
-    let settings = hmpc_core::nominal::NominalSettings::with_period(scenario.dt);
-    let mut g =
-        hmpc_core::nominal::NominalGenerator::<f64, 8, 4, 4, 2>::new(scenario.q0, scenario.qd0);
-    let mut stages = vec![hmpc_core::nominal::NominalStage::zeros(); scenario.steps + np + 1];
-    g.fill_window(
-        &scenario.model,
-        &scenario.tasks,
-        &scenario.trajectory,
-        &settings,
-        0,
-        &mut stages,
-    )
-    .unwrap();
-    stages
+/// `scenarios/panda.toml`.
+fn panda_scenario() -> Scenario<
+    panda_np10::Robot,
+    { panda_np10::NQ },
+    { panda_np10::NA },
+    { panda_np10::NC },
+    { panda_np10::K },
+> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/panda.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let file = ScenarioFile::parse(&text, path).unwrap();
+    assert_eq!(file.robot, <panda_np10::Robot as RobotModel<7, 7, 0>>::NAME);
+    file.build().unwrap()
 }
 
 criterion_group! {

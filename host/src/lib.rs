@@ -1,7 +1,8 @@
 //! # hmpc (host)
 //!
 //! The front door on a PC: the `hmpc` command line, the nonlinear constrained plant simulator,
-//! the paper's scenario, and the Clarabel reference adapter.
+//! scenarios (the paper's built in, any other from a file), the robots and controller layouts of
+//! the CLI, and the Clarabel reference adapter.
 #![deny(missing_docs)]
 
 pub mod clarabel_ref;
@@ -12,4 +13,7 @@ pub mod mpc_sparse;
 pub mod plant;
 pub mod plots;
 pub mod qcqp;
+pub mod robots;
+pub mod run;
 pub mod scenario;
+pub mod wbc_run;

@@ -1,14 +1,14 @@
 //! Summary numbers of a [`Run`], the same for every controller.
 //!
 //! * `max_abs_error[task][axis] = max_i |x^d − x|` over the control samples `i = 0..=N`;
-//! * `accumulated_error_norm = Σ_i (‖e_wrist,i‖ + ‖e_elbow,i‖)` over the same samples (metres
+//! * `accumulated_error_norm = Σ_i Σ_k ‖e_k,i‖` (the paper's wrist and elbow) over the same samples (metres
 //!   summed over samples; the paper does not define its accumulation, see README);
 //! * `accumulated_error_norm_by_task[task] = Σ_i ‖e_task,i‖`;
-//! * `hierarchy_held_fraction`: share of samples with `‖e_1‖ ≤ ‖e_2‖` (higher-priority error
-//!   not larger than the lower-priority one);
+//! * `hierarchy_held_fraction`: share of samples with `‖e_1‖ ≤ ‖e_2‖ ≤ …` (no higher-priority
+//!   error larger than the one below it);
 //! * `max_loop_residual`: largest `‖f_c(q)‖` at any plant step.
 
-use crate::scenario::{Run, K, TASK_DIM};
+use crate::run::Run;
 use serde_json::{json, Map, Value};
 
 /// Summary of one run.
@@ -17,13 +17,13 @@ pub struct Metrics {
     /// Controller name.
     pub controller: String,
     /// Task names by priority.
-    pub task_names: [&'static str; K],
+    pub task_names: Vec<String>,
     /// Max |error| per task and axis, m.
-    pub max_abs_error: [[f64; TASK_DIM]; K],
+    pub max_abs_error: Vec<Vec<f64>>,
     /// `Σ_i Σ_k ‖e_k,i‖`, m.
     pub accumulated_error_norm: f64,
     /// `Σ_i ‖e_k,i‖` per task, m.
-    pub accumulated_error_norm_by_task: [f64; K],
+    pub accumulated_error_norm_by_task: Vec<f64>,
     /// Share of samples with `‖e_1‖ ≤ ‖e_2‖`.
     pub hierarchy_held_fraction: f64,
     /// Largest loop residual at any plant step, m.
@@ -35,15 +35,16 @@ pub struct Metrics {
 impl Metrics {
     /// Computes the metrics of `run`.
     pub fn of(run: &Run) -> Self {
-        let mut max_abs = [[0.0f64; TASK_DIM]; K];
-        let mut by_task = [0.0f64; K];
+        let mut max_abs: Vec<Vec<f64>> =
+            run.axis_names.iter().map(|a| vec![0.0; a.len()]).collect();
+        let mut by_task = vec![0.0f64; run.task_names.len()];
         let mut held = 0usize;
         for s in &run.samples {
             let e = s.error();
             let n = s.error_norm();
-            for k in 0..K {
-                for r in 0..TASK_DIM {
-                    max_abs[k][r] = max_abs[k][r].max(e[k][r].abs());
+            for (k, (max_k, e_k)) in max_abs.iter_mut().zip(&e).enumerate() {
+                for (m, v) in max_k.iter_mut().zip(e_k) {
+                    *m = m.max(v.abs());
                 }
                 by_task[k] += n[k];
             }
@@ -54,7 +55,7 @@ impl Metrics {
         let count = run.samples.len().max(1) as f64;
         Self {
             controller: run.controller.clone(),
-            task_names: run.task_names,
+            task_names: run.task_names.clone(),
             max_abs_error: max_abs,
             accumulated_error_norm: by_task.iter().sum(),
             accumulated_error_norm_by_task: by_task,
@@ -68,7 +69,7 @@ impl Metrics {
     pub fn to_json(&self) -> Value {
         let mut max_abs = Map::new();
         let mut by_task = Map::new();
-        for k in 0..K {
+        for k in 0..self.task_names.len() {
             max_abs.insert(self.task_names[k].to_string(), json!(self.max_abs_error[k]));
             by_task.insert(
                 self.task_names[k].to_string(),
@@ -89,12 +90,14 @@ impl Metrics {
     /// A few human-readable lines.
     pub fn summary(&self) -> String {
         let mut s = format!("controller: {}\n", self.controller);
-        for k in 0..K {
+        for (k, name) in self.task_names.iter().enumerate() {
+            let axes: Vec<String> = self.max_abs_error[k]
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect();
             s += &format!(
-                "  {:<6} max |error| = [{:.4}, {:.4}] m, accumulated ‖e‖ = {:.4} m\n",
-                self.task_names[k],
-                self.max_abs_error[k][0],
-                self.max_abs_error[k][1],
+                "  {name:<6} max |error| = [{}] m, accumulated ‖e‖ = {:.4} m\n",
+                axes.join(", "),
                 self.accumulated_error_norm_by_task[k]
             );
         }
@@ -105,8 +108,8 @@ impl Metrics {
         );
         s += &format!(
             "  hierarchy held (‖e_{}‖ ≤ ‖e_{}‖) at {:.1}% of samples\n",
-            self.task_names[0],
-            self.task_names[K - 1],
+            self.task_names.first().map_or("", |n| n.as_str()),
+            self.task_names.last().map_or("", |n| n.as_str()),
             100.0 * self.hierarchy_held_fraction
         );
         s += &format!("  max loop residual = {:.3e} m\n", self.max_loop_residual);

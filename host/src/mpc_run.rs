@@ -4,21 +4,20 @@
 
 use crate::clarabel_ref::{reference_settings, solve_clarabel};
 use crate::qcqp::{QcqpProblem, QuadConstraint};
-use crate::scenario::{Controller, Run, Sample, Scenario, NA, NC, NQ};
+use crate::run::{Controller, Run};
+use crate::scenario::Scenario;
+use hmpc_core::model::RobotModel;
 use hmpc_core::mpc::condense::HorizonQcqp;
-use hmpc_core::mpc::controller::StepSource;
-use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
+use hmpc_core::mpc::controller::{Mpc, StepSource};
+use hmpc_core::mpc::scorpio;
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
-use hmpc_core::qcqp::{DataError, Settings, Status};
+use hmpc_core::qcqp::{DataError, Status};
 use nalgebra::SVector;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// The paper's controller sizes ([`scorpio::np10`], derived by `hmpc_core::mpc_types!`).
-pub use hmpc_core::mpc::scorpio::np10::{NEQ, NG, NH, NP, NQL, NRH, NZ};
 
 /// The QCQP of one plan in the host's run-time-sized form (Clarabel, file export).
 pub fn to_problem<
@@ -118,10 +117,9 @@ impl Agreement {
     }
 }
 
-/// The hmpc solver with timing, the optional Clarabel cross-check and the optional export.
-pub struct CheckedSolver {
-    /// The solver.
-    pub inner: Box<ScorpioSolver10<f64>>,
+/// What a run's solves did: times, iterations, methods, statuses, and the Clarabel agreement.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SolveStats {
     /// Solve wall times, µs.
     pub times_us: Vec<f64>,
     /// Iterations per solve.
@@ -130,62 +128,75 @@ pub struct CheckedSolver {
     pub active_set_solves: usize,
     /// Status counts by name.
     pub status_counts: BTreeMap<String, usize>,
-    /// Cross-check against Clarabel.
-    pub check: bool,
-    /// Clarabel agreement so far.
+    /// Clarabel agreement so far (when checked).
     pub agreement: Agreement,
-    /// Directory for `qcqp-NNNN.json` files.
-    pub export_dir: Option<PathBuf>,
     /// Problems exported.
     pub exported: usize,
     /// First export error, if any.
     pub export_error: Option<String>,
 }
 
-impl CheckedSolver {
-    /// A solver with default settings.
-    pub fn new(settings: Settings<f64>, check: bool, export_dir: Option<PathBuf>) -> Self {
+/// A horizon solver `S` with timing, the optional Clarabel cross-check and the optional export.
+pub struct CheckedSolver<S> {
+    /// The solver (boxed: its workspace is large).
+    pub inner: Box<S>,
+    /// Statistics so far.
+    pub stats: SolveStats,
+    /// Cross-check against Clarabel.
+    pub check: bool,
+    /// Directory for `qcqp-NNNN.json` files.
+    pub export_dir: Option<PathBuf>,
+}
+
+impl<S> CheckedSolver<S> {
+    /// Wraps `inner`.
+    pub fn new(inner: Box<S>, check: bool, export_dir: Option<PathBuf>) -> Self {
         Self {
-            inner: Box::new(ScorpioSolver10::new(settings)),
-            times_us: Vec::new(),
-            iterations: Vec::new(),
-            active_set_solves: 0,
-            status_counts: BTreeMap::new(),
+            inner,
+            stats: SolveStats::default(),
             check,
-            agreement: Agreement::default(),
             export_dir,
-            exported: 0,
-            export_error: None,
         }
     }
 }
 
-impl HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL> for CheckedSolver {
+impl<
+        S: HorizonSolver<f64, Z, E, G, H, R, L>,
+        const Z: usize,
+        const E: usize,
+        const G: usize,
+        const H: usize,
+        const R: usize,
+        const L: usize,
+    > HorizonSolver<f64, Z, E, G, H, R, L> for CheckedSolver<S>
+{
     fn solve(
         &mut self,
-        problem: &mut HorizonQcqp<f64, NZ, NEQ, NG, NH, NRH, NQL>,
-        warm_start: &SVector<f64, NZ>,
-        solution: &mut SVector<f64, NZ>,
+        problem: &mut HorizonQcqp<f64, Z, E, G, H, R, L>,
+        warm_start: &SVector<f64, Z>,
+        solution: &mut SVector<f64, Z>,
     ) -> Result<SolveSummary<f64>, DataError> {
         let start = Instant::now();
         let summary = self.inner.solve(problem, warm_start, solution)?;
-        self.times_us.push(start.elapsed().as_secs_f64() * 1e6);
-        self.iterations.push(summary.iterations);
-        self.active_set_solves += usize::from(summary.active_set);
-        *self
+        let stats = &mut self.stats;
+        stats.times_us.push(start.elapsed().as_secs_f64() * 1e6);
+        stats.iterations.push(summary.iterations);
+        stats.active_set_solves += usize::from(summary.active_set);
+        *stats
             .status_counts
             .entry(summary.status.name().to_string())
             .or_insert(0) += 1;
         if self.check || self.export_dir.is_some() {
             let p = to_problem(problem);
             if let Some(dir) = &self.export_dir {
-                let path = dir.join(format!("qcqp-{:04}.json", self.exported));
+                let path = dir.join(format!("qcqp-{:04}.json", stats.exported));
                 let text = problem_json(&p).to_string();
                 if let Err(e) = std::fs::write(&path, text) {
-                    self.export_error
+                    stats
+                        .export_error
                         .get_or_insert(format!("{}: {e}", path.display()));
                 }
-                self.exported += 1;
+                stats.exported += 1;
             }
             if self.check {
                 match solve_clarabel(&p, reference_settings(1e-9)) {
@@ -197,12 +208,12 @@ impl HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL> for CheckedSolver {
                             .zip(&r.x)
                             .map(|(a, b)| (a - b).abs())
                             .fold(0.0, f64::max);
-                        let a = &mut self.agreement;
+                        let a = &mut stats.agreement;
                         a.max_objective_rel_diff = a.max_objective_rel_diff.max(rel);
                         a.max_x_diff = a.max_x_diff.max(dx);
                         a.problems += 1;
                     }
-                    _ => self.agreement.clarabel_failures += 1,
+                    _ => stats.agreement.clarabel_failures += 1,
                 }
             }
         }
@@ -230,13 +241,18 @@ impl Mode {
     }
 }
 
-/// Nominal stages for a whole run (`N + N_p + 1` samples).
-pub fn nominal_stages(
-    scenario: &Scenario,
-) -> Result<Vec<NominalStage<f64, NQ, NA, NC, 2>>, String> {
+/// Nominal stages for a whole run of `scenario` with horizon `horizon` (`N + N_p + 1`
+/// samples).
+pub fn nominal_stages<R, const NQ: usize, const NA: usize, const NC: usize, const K: usize>(
+    scenario: &Scenario<R, NQ, NA, NC, K>,
+    horizon: usize,
+) -> Result<Vec<NominalStage<f64, NQ, NA, NC, K>>, String>
+where
+    R: RobotModel<NQ, NA, NC>,
+{
     let settings = NominalSettings::with_period(scenario.dt);
-    let mut generator = NominalGenerator::<f64, NQ, NA, NC, 2>::new(scenario.q0, scenario.qd0);
-    let mut stages = vec![NominalStage::zeros(); scenario.steps + NP + 1];
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
+    let mut stages = vec![NominalStage::zeros(); scenario.steps + horizon + 1];
     generator
         .fill_window(
             &scenario.model,
@@ -250,14 +266,11 @@ pub fn nominal_stages(
     Ok(stages)
 }
 
-/// The MPC as a [`Controller`] of the shared runner.
-pub struct MpcController {
-    /// The controller (boxed: it is large).
-    pub mpc: Box<ScorpioMpc10<f64>>,
-    /// The solver with statistics.
-    pub solver: CheckedSolver,
-    /// Nominal stages of the run.
-    pub stages: Vec<NominalStage<f64, NQ, NA, NC, 2>>,
+/// What an MPC run did, for any robot: the solver's statistics and the controller's.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MpcStats {
+    /// The solves.
+    pub solver: SolveStats,
     /// Steps whose torque came from the WBC fallback.
     pub fallback_steps: usize,
     /// Largest elastic hierarchy slack of any plan (m²).
@@ -266,30 +279,145 @@ pub struct MpcController {
     pub step_times_us: Vec<f64>,
 }
 
-impl MpcController {
-    /// An MPC with `settings`, the Clarabel check on or off, and an optional export directory.
-    pub fn new(
+impl MpcStats {
+    /// The solve statistics as the JSON keys of `hmpc simulate --controller mpc`.
+    pub fn to_json(&self) -> Value {
+        let s = &self.solver;
+        json!({
+            "solve_status_counts": s.status_counts,
+            "fallback_steps": self.fallback_steps,
+            "solve_time_us": {"median": median(&s.times_us), "max": max(&s.times_us)},
+            "step_time_us": {"median": median(&self.step_times_us), "max": max(&self.step_times_us)},
+            "solver_iterations": {
+                "median": median(&s.iterations.iter().map(|&i| i as f64).collect::<Vec<_>>()),
+                "max": s.iterations.iter().copied().max().unwrap_or(0),
+            },
+            "solves": s.times_us.len(),
+            "active_set_solves": s.active_set_solves,
+            "max_hierarchy_slack": self.max_hierarchy_slack,
+        })
+    }
+}
+
+/// The MPC of one controller layout (the sizes of a `hmpc_core::mpc_types!` module) with
+/// solver `S`, as a [`Controller`] of the shared runner.
+pub struct MpcController<
+    S,
+    const NQ: usize,
+    const NA: usize,
+    const NC: usize,
+    const NX: usize,
+    const NU: usize,
+    const NV: usize,
+    const NE: usize,
+    const NT: usize,
+    const K: usize,
+    const NP: usize,
+    const NZ: usize,
+    const NEQ: usize,
+    const NG: usize,
+    const NH: usize,
+    const NRH: usize,
+    const NQL: usize,
+> {
+    /// The controller (boxed: it is large).
+    pub mpc: Box<Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>>,
+    /// The solver with statistics.
+    pub solver: CheckedSolver<S>,
+    /// Nominal stages of the run.
+    pub stages: Vec<NominalStage<f64, NQ, NA, NC, K>>,
+    /// Steps whose torque came from the WBC fallback.
+    pub fallback_steps: usize,
+    /// Largest elastic hierarchy slack of any plan (m²).
+    pub max_hierarchy_slack: f64,
+    /// Wall time of each re-planning step (linearise + build + solve), µs.
+    pub step_times_us: Vec<f64>,
+}
+
+/// The paper's MPC ([`scorpio::np10`]) with the hmpc solver.
+pub type PaperMpcController = MpcController<
+    scorpio::np10::Solver<f64>,
+    { scorpio::np10::NQ },
+    { scorpio::np10::NA },
+    { scorpio::np10::NC },
+    { scorpio::np10::NX },
+    { scorpio::np10::NU },
+    { scorpio::np10::NV },
+    { scorpio::np10::NE },
+    { scorpio::np10::NT },
+    { scorpio::np10::K },
+    { scorpio::np10::NP },
+    { scorpio::np10::NZ },
+    { scorpio::np10::NEQ },
+    { scorpio::np10::NG },
+    { scorpio::np10::NH },
+    { scorpio::np10::NRH },
+    { scorpio::np10::NQL },
+>;
+
+impl PaperMpcController {
+    /// The paper's MPC with `settings` and its tasks, the Clarabel check on or off, and an
+    /// optional export directory.
+    pub fn paper(
         settings: scorpio::np10::Settings<f64>,
         check: bool,
         export_dir: Option<PathBuf>,
     ) -> Result<Self, String> {
         let tasks = scorpio::paper_tasks().map_err(|e| format!("tasks: {e:?}"))?;
-        Ok(Self {
-            mpc: Box::new(ScorpioMpc10::new(settings, tasks)),
-            solver: CheckedSolver::new(scorpio::solver_settings(), check, export_dir),
+        Ok(Self::new(
+            Box::new(scorpio::np10::Mpc::new(settings, tasks)),
+            CheckedSolver::new(
+                Box::new(scorpio::np10::Solver::new(scorpio::solver_settings())),
+                check,
+                export_dir,
+            ),
+        ))
+    }
+}
+
+impl<
+        S,
+        const NQ: usize,
+        const NA: usize,
+        const NC: usize,
+        const NX: usize,
+        const NU: usize,
+        const NV: usize,
+        const NE: usize,
+        const NT: usize,
+        const K: usize,
+        const NP: usize,
+        const NZ: usize,
+        const NEQ: usize,
+        const NG: usize,
+        const NH: usize,
+        const NRH: usize,
+        const NQL: usize,
+    > MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+where
+    S: HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL>,
+{
+    /// `mpc` stepped with `solver`.
+    pub fn new(
+        mpc: Box<Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>>,
+        solver: CheckedSolver<S>,
+    ) -> Self {
+        Self {
+            mpc,
+            solver,
             stages: Vec::new(),
             fallback_steps: 0,
             max_hierarchy_slack: 0.0,
             step_times_us: Vec::new(),
-        })
+        }
     }
 
     /// One step from an arbitrary state (open loop uses the prediction).
-    fn step_from(
+    fn step_from<R: RobotModel<NQ, NA, NC>>(
         &mut self,
-        scenario: &Scenario,
+        scenario: &Scenario<R, NQ, NA, NC, K>,
         step: usize,
-        x: &scorpio::np10::State<f64>,
+        x: &SVector<f64, NX>,
     ) -> Result<SVector<f64, NA>, String> {
         let table = scenario.nominal_table(&self.stages);
         let start = Instant::now();
@@ -306,27 +434,14 @@ impl MpcController {
         self.max_hierarchy_slack = self.max_hierarchy_slack.max(out.hierarchy_slack);
         Ok(out.torque)
     }
-
-    /// The solve statistics as the JSON keys of `hmpc simulate --controller mpc`.
-    pub fn stats_json(&self) -> Value {
-        json!({
-            "solve_status_counts": self.solver.status_counts,
-            "fallback_steps": self.fallback_steps,
-            "solve_time_us": {"median": median(&self.solver.times_us), "max": max(&self.solver.times_us)},
-            "step_time_us": {"median": median(&self.step_times_us), "max": max(&self.step_times_us)},
-            "solver_iterations": {
-                "median": median(&self.solver.iterations.iter().map(|&i| i as f64).collect::<Vec<_>>()),
-                "max": self.solver.iterations.iter().copied().max().unwrap_or(0),
-            },
-            "solves": self.solver.times_us.len(),
-            "active_set_solves": self.solver.active_set_solves,
-            "max_hierarchy_slack": self.max_hierarchy_slack,
-        })
-    }
 }
 
-fn state(q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> scorpio::np10::State<f64> {
-    let mut x = scorpio::np10::State::<f64>::zeros();
+/// `[q; q̇]`.
+fn state<const NQ: usize, const NX: usize>(
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+) -> SVector<f64, NX> {
+    let mut x = SVector::<f64, NX>::zeros();
     x.fixed_rows_mut::<NQ>(0).copy_from(q);
     x.fixed_rows_mut::<NQ>(NQ).copy_from(qd);
     x
@@ -351,13 +466,36 @@ fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(0.0, f64::max)
 }
 
-impl Controller for MpcController {
+impl<
+        R: RobotModel<NQ, NA, NC>,
+        S,
+        const NQ: usize,
+        const NA: usize,
+        const NC: usize,
+        const NX: usize,
+        const NU: usize,
+        const NV: usize,
+        const NE: usize,
+        const NT: usize,
+        const K: usize,
+        const NP: usize,
+        const NZ: usize,
+        const NEQ: usize,
+        const NG: usize,
+        const NH: usize,
+        const NRH: usize,
+        const NQL: usize,
+    > Controller<R, NQ, NA, NC, K>
+    for MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+where
+    S: HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL>,
+{
     fn name(&self) -> &str {
         "mpc"
     }
 
-    fn reset(&mut self, scenario: &Scenario) -> Result<(), String> {
-        self.stages = nominal_stages(scenario)?;
+    fn reset(&mut self, scenario: &Scenario<R, NQ, NA, NC, K>) -> Result<(), String> {
+        self.stages = nominal_stages(scenario, NP)?;
         self.mpc.reset();
         self.fallback_steps = 0;
         Ok(())
@@ -365,63 +503,14 @@ impl Controller for MpcController {
 
     fn command(
         &mut self,
-        scenario: &Scenario,
+        scenario: &Scenario<R, NQ, NA, NC, K>,
         step: usize,
         _t: f64,
         q: &SVector<f64, NQ>,
         qd: &SVector<f64, NQ>,
     ) -> Result<SVector<f64, NA>, String> {
-        self.step_from(scenario, step, &state(q, qd))
+        self.step_from(scenario, step, &state::<NQ, NX>(q, qd))
     }
-}
-
-/// The paper's open-loop Algorithm 1: each plan starts from the previous plan's prediction
-/// `x*_{N_e}`; the recorded states are the predictions (no plant).
-pub fn run_open_loop(scenario: &Scenario, mpc: &mut MpcController) -> Result<Run, String> {
-    mpc.reset(scenario)?;
-    let ne = mpc.mpc.settings.execution_steps;
-    let mut x = state(&scenario.q0, &scenario.qd0);
-    let mut plan_origin = x;
-    let mut samples = Vec::with_capacity(scenario.steps + 1);
-    let mut last = SVector::<f64, NA>::zeros();
-    for i in 0..=scenario.steps {
-        let t = i as f64 * scenario.dt;
-        if i < scenario.steps {
-            // Re-plan from the prediction at the window boundaries; in between, x follows the
-            // current plan's prediction.
-            if i % ne == 0 {
-                plan_origin = x;
-            }
-            last = mpc.step_from(scenario, i, &plan_origin)?;
-        }
-        let q: SVector<f64, NQ> = x.fixed_rows::<NQ>(0).into_owned();
-        let mut residual = SVector::<f64, NC>::zeros();
-        hmpc_core::model::RobotModel::loop_residual(&scenario.model, &q, &mut residual);
-        samples.push(Sample {
-            t,
-            q: q.into(),
-            qd: x.fixed_rows::<NQ>(NQ).into_owned().into(),
-            gamma: last.into(),
-            desired: scenario.desired(t),
-            actual: scenario.actual(&q)?,
-            loop_residual: residual.norm(),
-        });
-        let into_plan = i + 1 - mpc.mpc.plan_start();
-        x = mpc
-            .mpc
-            .predicted_state(into_plan)
-            .ok_or_else(|| format!("no prediction at step {i}"))?;
-    }
-    let max_loop_residual = samples.iter().map(|s| s.loop_residual).fold(0.0, f64::max);
-    Ok(Run {
-        controller: "mpc".into(),
-        scenario: scenario.name.into(),
-        task_names: scenario.task_names(),
-        axis_names: scenario.axis_names(),
-        samples,
-        max_loop_residual,
-        steps: scenario.steps,
-    })
 }
 
 /// Clarabel as a [`HorizonSolver`] (the condensed problem, built fresh per solve as an MPC
@@ -465,6 +554,90 @@ impl<
                 active_set: false,
                 objective: f64::NAN,
             }),
+        }
+    }
+}
+
+/// What a run needs of an MPC controller beyond [`Controller`]: the paper's open loop and
+/// the statistics.
+pub trait MpcRun<R, const NQ: usize, const NA: usize, const NC: usize, const K: usize>:
+    Controller<R, NQ, NA, NC, K>
+{
+    /// The paper's open-loop Algorithm 1: each plan starts from the previous plan's prediction
+    /// `x*_{N_e}`; the recorded states are the predictions (no plant).
+    fn run_open_loop(&mut self, scenario: &Scenario<R, NQ, NA, NC, K>) -> Result<Run, String>;
+
+    /// What the run did so far.
+    fn stats(&self) -> MpcStats;
+
+    /// The solve statistics as the JSON keys of `hmpc simulate --controller mpc`.
+    fn stats_json(&self) -> Value {
+        self.stats().to_json()
+    }
+}
+
+impl<
+        R: RobotModel<NQ, NA, NC>,
+        S,
+        const NQ: usize,
+        const NA: usize,
+        const NC: usize,
+        const NX: usize,
+        const NU: usize,
+        const NV: usize,
+        const NE: usize,
+        const NT: usize,
+        const K: usize,
+        const NP: usize,
+        const NZ: usize,
+        const NEQ: usize,
+        const NG: usize,
+        const NH: usize,
+        const NRH: usize,
+        const NQL: usize,
+    > MpcRun<R, NQ, NA, NC, K>
+    for MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+where
+    S: HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL>,
+{
+    fn run_open_loop(&mut self, scenario: &Scenario<R, NQ, NA, NC, K>) -> Result<Run, String> {
+        Controller::<R, NQ, NA, NC, K>::reset(self, scenario)?;
+        let ne = self.mpc.settings.execution_steps;
+        let mut x = state::<NQ, NX>(&scenario.q0, &scenario.qd0);
+        let mut plan_origin = x;
+        let mut samples = Vec::with_capacity(scenario.steps + 1);
+        let mut last = SVector::<f64, NA>::zeros();
+        for i in 0..=scenario.steps {
+            let t = i as f64 * scenario.dt;
+            if i < scenario.steps {
+                // Re-plan from the prediction at the window boundaries; in between, x follows
+                // the current plan's prediction.
+                if i % ne == 0 {
+                    plan_origin = x;
+                }
+                last = self.step_from(scenario, i, &plan_origin)?;
+            }
+            let q: SVector<f64, NQ> = x.fixed_rows::<NQ>(0).into_owned();
+            let qd: SVector<f64, NQ> = x.fixed_rows::<NQ>(NQ).into_owned();
+            let mut residual = SVector::<f64, NC>::zeros();
+            scenario.model.loop_residual(&q, &mut residual);
+            samples.push(scenario.sample(t, &q, &qd, &last, residual.norm())?);
+            let into_plan = i + 1 - self.mpc.plan_start();
+            x = self
+                .mpc
+                .predicted_state(into_plan)
+                .ok_or_else(|| format!("no prediction at step {i}"))?;
+        }
+        let max_loop_residual = samples.iter().map(|s| s.loop_residual).fold(0.0, f64::max);
+        Ok(scenario.record("mpc", samples, max_loop_residual))
+    }
+
+    fn stats(&self) -> MpcStats {
+        MpcStats {
+            solver: self.solver.stats.clone(),
+            fallback_steps: self.fallback_steps,
+            max_hierarchy_slack: self.max_hierarchy_slack,
+            step_times_us: self.step_times_us.clone(),
         }
     }
 }

@@ -8,7 +8,7 @@
 //! DejaVu Sans, embedded in the binary by the `dejavu` crate so figures work on a machine with no
 //! fonts installed; `$HMPC_FONT` names another TrueType file to use instead.
 
-use crate::scenario::{Run, K, TASK_DIM};
+use crate::run::Run;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -137,16 +137,25 @@ fn panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Panels of a run's per-axis figures: one row per task, one column per axis of the widest.
+fn grid(run: &Run) -> (usize, usize) {
+    let rows = run.axis_names.iter().map(Vec::len).max().unwrap_or(0);
+    (run.task_names.len().max(1), rows.max(1))
+}
+
 fn draw_positions<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let t_range = time_range(runs);
-    let cells = root.split_evenly((K, TASK_DIM));
+    let Some(first) = runs.first() else {
+        return root.present().map_err(err);
+    };
+    let (tasks, rows) = grid(first);
+    let cells = root.split_evenly((tasks, rows));
     for (idx, cell) in cells.iter().enumerate() {
-        let (k, r) = (idx / TASK_DIM, idx % TASK_DIM);
-        let Some(first) = runs.first() else {
-            return Ok(());
+        let (k, r) = (idx / rows, idx % rows);
+        let Some(&axis) = first.axis_names[k].get(r) else {
+            continue; // a task with fewer axes than the widest
         };
-        let axis = first.axis_names[k][r];
         let mut series = vec![(
             "desired".to_string(),
             DESIRED,
@@ -174,13 +183,16 @@ fn draw_positions<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run
 fn draw_errors<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
     let t_range = time_range(runs);
-    let cells = root.split_evenly((K, TASK_DIM));
+    let Some(first) = runs.first() else {
+        return root.present().map_err(err);
+    };
+    let (tasks, rows) = grid(first);
+    let cells = root.split_evenly((tasks, rows));
     for (idx, cell) in cells.iter().enumerate() {
-        let (k, r) = (idx / TASK_DIM, idx % TASK_DIM);
-        let Some(first) = runs.first() else {
-            return Ok(());
+        let (k, r) = (idx / rows, idx % rows);
+        let Some(&axis) = first.axis_names[k].get(r) else {
+            continue; // a task with fewer axes than the widest
         };
-        let axis = first.axis_names[k][r];
         let series: Vec<_> = runs
             .iter()
             .enumerate()
@@ -206,7 +218,7 @@ fn draw_norms<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -
     let mut norms = Vec::new();
     let mut accumulated = Vec::new();
     for (i, run) in runs.iter().enumerate() {
-        for k in 0..K {
+        for k in 0..run.task_names.len() {
             norms.push((
                 format!("{} ‖e_{}‖", run.controller, run.task_names[k]),
                 colour(i),
@@ -219,7 +231,15 @@ fn draw_norms<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, runs: &[&Run]) -
         }
         let mut total = 0.0;
         accumulated.push((
-            format!("{} Σ(‖e_w‖+‖e_e‖)", run.controller),
+            format!(
+                "{} Σ({})",
+                run.controller,
+                run.task_names
+                    .iter()
+                    .map(|n| format!("‖e_{n}‖"))
+                    .collect::<Vec<_>>()
+                    .join("+")
+            ),
             colour(i),
             false,
             run.samples

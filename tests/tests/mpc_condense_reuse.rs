@@ -83,7 +83,7 @@ macro_rules! check_receding {
         check_receding!(f64, $settings, $mpc, $solver, $nz, $neq, $ng)
     };
     ($t:ty, $settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {{
-        let settings: MpcSettings<$t> = $settings;
+        let settings: MpcSettings<$t, { scorpio::NA }> = $settings;
         let nominal = PaperNominal::<$t>::new(80);
         let table = nominal.table();
         let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, nominal.tasks.clone()));
@@ -131,7 +131,7 @@ fn receding_condense_equals_a_full_one_bit_for_bit() {
 
 #[test]
 fn receding_condense_equals_a_full_one_with_the_paper_cost_form() {
-    let mut settings = scorpio::paper_settings::<f64>();
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     settings.linearisation.cost_form = CostForm::Paper;
     check_receding!(
         settings,
@@ -149,7 +149,7 @@ type Solver10Limited = IpmSolver<f64, { workspace_len(41, 0, 160, 9, NRH) }>;
 
 #[test]
 fn receding_condense_equals_a_full_one_with_velocity_limits() {
-    let mut settings = scorpio::paper_settings::<f64>();
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     settings.condense.velocity_limit = Some(0.3);
     check_receding!(settings, Mpc10Limited, Solver10Limited, 41, 0, 160);
 }
@@ -186,7 +186,7 @@ fn receding_condense_equals_a_full_one_in_f32() {
 fn a_failed_condense_leaves_no_stale_cache() {
     let nominal = PaperNominal::<f64>::new(80);
     let table = nominal.table();
-    let mut settings = scorpio::paper_settings::<f64>();
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     settings.condense.velocity_limit = Some(0.3);
     let mut mpc: Box<Mpc10Limited> = Box::new(Mpc::new(settings, nominal.tasks.clone()));
     let mut solver = Box::new(Solver10Limited::new(scorpio::solver_settings()));
@@ -220,7 +220,7 @@ fn a_failed_condense_leaves_no_stale_cache() {
 fn a_shift_the_cache_cannot_serve_condenses_everything() {
     let nominal = PaperNominal::<f64>::new(80);
     let table = nominal.table();
-    let settings = scorpio::paper_settings::<f64>();
+    let settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     let mut mpc: Box<scorpio::ScorpioMpc10<f64>> =
         Box::new(Mpc::new(settings, nominal.tasks.clone()));
     let mut solver = Box::new(scorpio::ScorpioSolver10::<f64>::new(

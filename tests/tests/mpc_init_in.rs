@@ -12,7 +12,7 @@ use std::mem::MaybeUninit;
 #[test]
 fn init_in_gives_the_same_controller_as_new() {
     let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario).unwrap();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
     let tasks = scorpio::paper_tasks().unwrap();
     let mut by_value = Box::new(ScorpioMpc10::<f64>::new(

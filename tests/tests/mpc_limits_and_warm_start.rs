@@ -2,14 +2,15 @@
 //! (`−limit − Γᵈ ≤ δΓ ≤ limit − Γᵈ`), which the closed loop must hold exactly, and the warm
 //! start, the previous solution shifted by the samples that passed.
 
-use hmpc::mpc_run::{nominal_stages, MpcController};
-use hmpc::scenario::{run, Scenario};
+use hmpc::mpc_run::{nominal_stages, PaperMpcController};
+use hmpc::run::run;
+use hmpc::scenario::Scenario;
 use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10, ScorpioSolver10};
 
 use crate::common::{nominal_state, perturbation};
 
 /// Largest |Γ_j| over the run's samples.
-fn peak_torque(run: &hmpc::scenario::Run) -> f64 {
+fn peak_torque(run: &hmpc::run::Run) -> f64 {
     run.samples
         .iter()
         .flat_map(|s| s.gamma.iter())
@@ -19,17 +20,17 @@ fn peak_torque(run: &hmpc::scenario::Run) -> f64 {
 #[test]
 fn torque_limit_bounds_the_plan_and_the_closed_loop_holds_it() {
     let scenario = Scenario::paper();
-    let mut unlimited = MpcController::new(scorpio::paper_settings(), false, None).unwrap();
+    let mut unlimited = PaperMpcController::paper(scorpio::paper_settings(), false, None).unwrap();
     let free = run(&scenario, &mut unlimited, &mut |_, _| {}).unwrap();
     let peak = peak_torque(&free);
 
     // A limit that binds: 80 % of the unlimited peak.
     let limit = 0.8 * peak;
     let mut settings = scorpio::paper_settings();
-    settings.torque_limit = Some(limit);
+    settings.torque_limit = Some(nalgebra::SVector::repeat(limit));
 
     // The bounds of one plan are −limit − Γᵈ and limit − Γᵈ, stage by stage.
-    let stages = nominal_stages(&scenario).unwrap();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
     let mut mpc = Box::new(ScorpioMpc10::new(settings, scorpio::paper_tasks().unwrap()));
     let index = 30;
@@ -59,7 +60,7 @@ fn torque_limit_bounds_the_plan_and_the_closed_loop_holds_it() {
 
     // In closed loop every planned torque respects it (no step falls back to the WBC, which
     // has no limit).
-    let mut limited = MpcController::new(settings, false, None).unwrap();
+    let mut limited = PaperMpcController::paper(settings, false, None).unwrap();
     let held = run(&scenario, &mut limited, &mut |_, _| {}).unwrap();
     assert_eq!(limited.fallback_steps, 0);
     let worst = peak_torque(&held);
@@ -74,7 +75,7 @@ fn torque_limit_bounds_the_plan_and_the_closed_loop_holds_it() {
 #[test]
 fn the_warm_start_is_the_last_solution_shifted() {
     let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario).unwrap();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
     let mut mpc = Box::new(ScorpioMpc10::new(
         scorpio::paper_settings(),

@@ -1,23 +1,37 @@
 //! End-to-end: the MPC on the paper's scenario, closed loop with the nonlinear plant, against
 //! the WBC on the same plant (issue 5's acceptance numbers), and determinism of the run.
 
-use hmpc::cli::simulate_mpc::{simulate_mpc, summary_json};
+use hmpc::cli::simulate_mpc::summary_json;
 use hmpc::metrics::Metrics;
-use hmpc::mpc_run::{Mode, MpcController};
-use hmpc::scenario::{run, Scenario, WbcController};
+use hmpc::mpc_run::{Mode, MpcStats, PaperMpcController};
+use hmpc::robots::{simulate_paper, Job};
+use hmpc::run::{run, Run};
+use hmpc::scenario::Scenario;
+use hmpc::wbc_run::WbcController;
+
+/// The MPC on the built-in paper scenario, as `hmpc paper` runs it.
+fn simulate_mpc(mode: Mode, check: bool) -> (Run, MpcStats) {
+    let job = Job::Mpc {
+        mode,
+        check,
+        export: None,
+    };
+    let outcome = simulate_paper(&job, true).unwrap();
+    (outcome.run, outcome.mpc.unwrap())
+}
 
 #[test]
 fn mpc_beats_wbc_closed_loop_keeps_the_hierarchy_and_agrees_with_clarabel() {
     let scenario = Scenario::paper();
     let wbc = Metrics::of(&run(&scenario, &mut WbcController::new(), &mut |_, _| {}).unwrap());
-    let (mpc_run, mpc) = simulate_mpc(&scenario, Mode::ClosedLoop, true, None, true).unwrap();
+    let (mpc_run, mpc) = simulate_mpc(Mode::ClosedLoop, true);
     let m = Metrics::of(&mpc_run);
     let ratio = m.accumulated_error_norm / wbc.accumulated_error_norm;
     println!(
         "{}\n{}\nratio {ratio}\n{}",
         wbc.summary(),
         m.summary(),
-        mpc.stats_json()
+        mpc.to_json()
     );
     assert_eq!(mpc.fallback_steps, 0);
     assert_eq!(mpc.solver.status_counts.get("solved"), Some(&27));
@@ -34,7 +48,6 @@ fn mpc_beats_wbc_closed_loop_keeps_the_hierarchy_and_agrees_with_clarabel() {
 
 #[test]
 fn mpc_run_is_deterministic() {
-    let scenario = Scenario::paper();
     let strip = |mut v: serde_json::Value| {
         // Wall-clock timings differ between runs; everything else must not.
         if let Some(o) = v.as_object_mut() {
@@ -43,8 +56,8 @@ fn mpc_run_is_deterministic() {
         }
         v
     };
-    let (r1, m1) = simulate_mpc(&scenario, Mode::ClosedLoop, false, None, true).unwrap();
-    let (r2, m2) = simulate_mpc(&scenario, Mode::ClosedLoop, false, None, true).unwrap();
+    let (r1, m1) = simulate_mpc(Mode::ClosedLoop, false);
+    let (r2, m2) = simulate_mpc(Mode::ClosedLoop, false);
     assert_eq!(
         strip(summary_json(&r1, &m1, Mode::ClosedLoop)),
         strip(summary_json(&r2, &m2, Mode::ClosedLoop))
@@ -55,7 +68,7 @@ fn mpc_run_is_deterministic() {
 #[test]
 fn paper_open_loop_mode_runs_on_the_prediction() {
     let scenario = Scenario::paper();
-    let (r, m) = simulate_mpc(&scenario, Mode::PaperOpenLoop, false, None, true).unwrap();
+    let (r, m) = simulate_mpc(Mode::PaperOpenLoop, false);
     assert_eq!(r.samples.len(), scenario.steps + 1);
     // The linearised prediction drifts from the nominal without feedback; nearly all plans
     // must still solve (a failed one falls back to WBC for its window, counted).
@@ -72,16 +85,16 @@ fn the_active_set_method_solves_every_plan_as_the_interior_point_would() {
     // fallback) must give the same closed loop to its tolerance.
     let scenario = Scenario::paper();
     let settings = hmpc_core::mpc::scorpio::paper_settings();
-    let mut with = MpcController::new(settings, false, None).unwrap();
+    let mut with = PaperMpcController::paper(settings, false, None).unwrap();
     let first = run(&scenario, &mut with, &mut |_, _| {}).unwrap();
-    assert_eq!(with.solver.active_set_solves, 27);
-    assert!(with.solver.iterations.iter().all(|&i| i == 0));
-    let mut without = MpcController::new(settings, false, None).unwrap();
+    assert_eq!(with.solver.stats.active_set_solves, 27);
+    assert!(with.solver.stats.iterations.iter().all(|&i| i == 0));
+    let mut without = PaperMpcController::paper(settings, false, None).unwrap();
     without.solver.inner.settings.active_set = false;
     let second = run(&scenario, &mut without, &mut |_, _| {}).unwrap();
-    assert_eq!(without.solver.active_set_solves, 0);
-    assert!(without.solver.iterations.iter().all(|&i| i > 0));
-    assert_eq!(without.solver.status_counts.get("solved"), Some(&27));
+    assert_eq!(without.solver.stats.active_set_solves, 0);
+    assert!(without.solver.stats.iterations.iter().all(|&i| i > 0));
+    assert_eq!(without.solver.stats.status_counts.get("solved"), Some(&27));
     let mut worst = 0.0f64;
     for (a, b) in first.samples.iter().zip(&second.samples) {
         for (x, y) in a.gamma.iter().zip(&b.gamma) {

@@ -4,7 +4,7 @@
 
 use hmpc::mpc_run::nominal_stages;
 use hmpc::plant::Plant;
-use hmpc::scenario::Scenario;
+use hmpc::scenario::{PaperScenario, Scenario};
 use hmpc_core::linearise::TaskWeight;
 use hmpc_core::mpc::condense::HierarchyMode;
 use hmpc_core::mpc::nominal_table::NominalTable;
@@ -16,14 +16,14 @@ use crate::common;
 use common::{nominal_state, perturbation, X};
 
 struct Setup {
-    scenario: Scenario,
+    scenario: PaperScenario,
     stages: Vec<scorpio::np10::NominalStage<f64>>,
 }
 
 impl Setup {
     fn new() -> Self {
         let scenario = Scenario::paper();
-        let stages = nominal_stages(&scenario).unwrap();
+        let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
         Self { scenario, stages }
     }
     fn table(
@@ -31,7 +31,7 @@ impl Setup {
     ) -> NominalTable<
         '_,
         f64,
-        hmpc_core::task::LinearTrajectory<f64, { scorpio::K }>,
+        hmpc::scenario::Trajectory<{ scorpio::K }>,
         { scorpio::NQ },
         { scorpio::NA },
         { scorpio::NC },
@@ -117,7 +117,9 @@ fn first_predicted_step_matches_the_nonlinear_dynamics_to_first_order() {
     assert_eq!(status, Status::Solved);
     let stage = mpc.horizon().stage(0).unwrap();
     let x1_nom = nominal_state(&s.stages, index + 1);
-    let alpha = scorpio::paper_settings::<f64>().linearisation.baumgarte;
+    let alpha = scorpio::paper_settings::<f64, { scorpio::NA }>()
+        .linearisation
+        .baumgarte;
     let gamma_dir = SVector::<f64, 4>::new(1.0, -2.0, 0.5, 1.0);
     // Linear prediction x^d_1 + A δx + B δΓ + d against the nonlinear explicit-Euler step of
     // the constrained dynamics (same Baumgarte closure, F_c from the KKT system).

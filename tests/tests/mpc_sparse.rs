@@ -55,12 +55,12 @@ fn state(stages: &[np10::NominalStage<f64>], i: usize) -> np10::State<f64> {
 /// Builds the plan at `index`, condenses it at `point`, solves both forms with Clarabel and
 /// returns the largest difference in `z` (relative to `1 + ‖z‖∞`) and of the condensed cost.
 fn compare<const NG: usize>(
-    settings: MpcSettings<f64>,
+    settings: MpcSettings<f64, { scorpio::NA }>,
     index: usize,
     point: &SVector<f64, 41>,
 ) -> Diff {
     let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario).unwrap();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
     let mut mpc: Box<Mpc10<NG>> = Box::new(Mpc::new(settings, scorpio::paper_tasks().unwrap()));
     mpc.build(&scenario.model, &table, index, &state(&stages, index))
@@ -149,14 +149,14 @@ fn sparse_form_gives_the_condensed_plan() {
 
 #[test]
 fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
-    let mut settings = scorpio::paper_settings::<f64>();
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     settings.linearisation.cost_form = CostForm::Paper;
     compare::<0>(settings, 30, &nonzero_point()).check("paper cost form");
 }
 
 #[test]
 fn sparse_form_gives_the_condensed_plan_with_velocity_limits() {
-    let mut settings = scorpio::paper_settings::<f64>();
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     // Tight enough to be active somewhere along the horizon at mid-run.
     settings.condense.velocity_limit = Some(0.3);
     compare::<{ velocity10::NG }>(settings, 30, &SVector::zeros()).check("velocity limits");
@@ -167,7 +167,7 @@ fn clarabel_sparse_re_plan_matches_the_hmpc_re_plan() {
     use hmpc::mpc_sparse::plan_clarabel_sparse;
     use hmpc_core::mpc::scorpio::{ScorpioMpc10, ScorpioSolver10};
     let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario).unwrap();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
     let settings = scorpio::paper_settings();
     let mut mpc = Box::new(ScorpioMpc10::new(settings, scorpio::paper_tasks().unwrap()));

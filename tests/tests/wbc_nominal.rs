@@ -1,7 +1,7 @@
 //! Nominal trajectories (34)–(35): the constraint-consistent prioritised IK tracks the wrist
 //! where it is reachable and keeps the loops closed; windows agree with a full pass.
 
-use hmpc::scenario::{Scenario, K, NA, NC, NQ};
+use hmpc::scenario::{PaperScenario, Scenario, K, NA, NC, NQ};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
@@ -10,7 +10,7 @@ use nalgebra::SVector;
 
 type Stage = NominalStage<f64, NQ, NA, NC, K>;
 
-fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
+fn full_nominal(scenario: &PaperScenario) -> Vec<Stage> {
     nominal_with(
         scenario,
         &NominalSettings::with_period(scenario.dt),
@@ -21,7 +21,11 @@ fn full_nominal(scenario: &Scenario) -> Vec<Stage> {
 /// Stages the MPC reads: the run's and a horizon (`N_p + 1 = 11`) past its end.
 const WITH_HORIZON: usize = 11;
 
-fn nominal_with(scenario: &Scenario, settings: &NominalSettings<f64>, len: usize) -> Vec<Stage> {
+fn nominal_with(
+    scenario: &PaperScenario,
+    settings: &NominalSettings<f64>,
+    len: usize,
+) -> Vec<Stage> {
     let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
     let mut stages = vec![Stage::zeros(); len];
     generator
@@ -39,7 +43,7 @@ fn nominal_with(scenario: &Scenario, settings: &NominalSettings<f64>, len: usize
 
 /// Largest wrist error of the stages' `q` (forward kinematics against the reference: an
 /// independent check of the IK).
-fn worst_wrist_error(scenario: &Scenario, stages: &[Stage]) -> f64 {
+fn worst_wrist_error(scenario: &PaperScenario, stages: &[Stage]) -> f64 {
     stages
         .iter()
         .map(|s| {
@@ -143,12 +147,7 @@ fn f32_nominal_follows_f64() {
             )
             .unwrap();
     }
-    let traj = hmpc_core::task::LinearTrajectory::<f32, K> {
-        start: scenario.trajectory.start.map(|v| v.cast()),
-        end: scenario.trajectory.end.map(|v| v.cast()),
-        t0: 0.0,
-        tf: 0.8,
-    };
+    let traj = hmpc_core::mpc::scorpio::paper_trajectory::<f32>();
     let mut generator =
         NominalGenerator::<f32, NQ, NA, NC, K>::new(scenario.q0.cast(), scenario.qd0.cast());
     let mut settings = NominalSettings::<f32>::with_period(0.01);

@@ -2,7 +2,9 @@
 //! and the wrist (higher priority) error below the elbow error at most samples.
 
 use hmpc::metrics::Metrics;
-use hmpc::scenario::{run, Scenario, WbcController};
+use hmpc::run::run;
+use hmpc::scenario::Scenario;
+use hmpc::wbc_run::WbcController;
 
 fn wbc_run() -> Metrics {
     let scenario = Scenario::paper();

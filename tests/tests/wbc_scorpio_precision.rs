@@ -2,10 +2,12 @@
 //! states, and its torque reaches the commanded wrist acceleration on the independent plant.
 
 use hmpc::plant::{constrained_acceleration, joint_torque};
-use hmpc::scenario::{run, Scenario, WbcController, K, NA, NC, NQ};
+use hmpc::run::run;
+use hmpc::scenario::{Scenario, K, NA, NC, NQ};
+use hmpc::wbc_run::WbcController;
 use hmpc_core::model::{FrameKinematics, RobotModel};
 use hmpc_core::models::ScorpioReduced;
-use hmpc_core::task::{LinearTrajectory, Task, TaskSet, TaskTrajectory};
+use hmpc_core::task::{Task, TaskSet, TaskTrajectory};
 use hmpc_core::wbc::{Wbc, WbcSettings};
 use nalgebra::SVector;
 
@@ -19,19 +21,14 @@ fn f32_wbc_matches_f64_and_reaches_the_wrist_command() {
             .push(Task::new(t.name, t.frame, t.axes(), &[40.0, 40.0], &[2.0, 2.0]).unwrap())
             .unwrap();
     }
-    let traj32 = LinearTrajectory::<f32, K> {
-        start: scenario.trajectory.start.map(|v| v.cast()),
-        end: scenario.trajectory.end.map(|v| v.cast()),
-        t0: 0.0,
-        tf: 0.8,
-    };
+    let traj32 = hmpc_core::mpc::scorpio::paper_trajectory::<f32>();
     let mut wbc64 = Wbc::<f64, NQ, NA, NC, K>::new();
     let mut wbc32 = Wbc::<f32, NQ, NA, NC, K>::new();
     let (mut worst_rel, mut worst_wrist): (f64, f64) = (0.0, 0.0);
     for s in record.samples.iter().step_by(5) {
         let (q, qd) = (
-            SVector::<f64, NQ>::from(s.q),
-            SVector::<f64, NQ>::from(s.qd),
+            SVector::<f64, NQ>::from_column_slice(&s.q),
+            SVector::<f64, NQ>::from_column_slice(&s.qd),
         );
         let refs64: Vec<_> = (0..K)
             .map(|k| scenario.trajectory.reference(k, s.t).unwrap())

@@ -2,9 +2,10 @@
 //! axes, unknown scenarios are clear errors.
 
 use hmpc::cli::runner::write_csv;
-use hmpc::cli::simulate::ControllerKind;
 use hmpc::plots::write_figures;
-use hmpc::scenario::{run, Scenario, WbcController};
+use hmpc::run::run;
+use hmpc::scenario::Scenario;
+use hmpc::wbc_run::WbcController;
 
 #[test]
 fn csv_and_overlaid_figures_are_written() {
@@ -36,14 +37,4 @@ fn csv_and_overlaid_figures_are_written() {
         svg.contains("wbc-damped-0.1") && svg.contains("desired") && svg.contains("time t [s]")
     );
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
-fn known_controllers_build_and_unknown_scenarios_are_errors() {
-    // Unknown controller names are refused by the argument parser (host/tests/simulate_cli.rs).
-    for kind in [ControllerKind::Wbc, ControllerKind::Mpc] {
-        let controller = kind.build();
-        assert!(controller.is_ok(), "{kind:?}: {:?}", controller.err());
-    }
-    assert!(Scenario::by_name("moon").is_err());
 }

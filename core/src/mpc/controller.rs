@@ -65,9 +65,9 @@ pub trait NominalSource<T, const NX: usize, const NU: usize, const NT: usize> {
     fn point(&self, index: usize, out: &mut NominalPoint<T, NX, NU, NT>) -> bool;
 }
 
-/// Settings of the MPC.
+/// Settings of the MPC of a robot with `NA` actuated joints.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MpcSettings<T> {
+pub struct MpcSettings<T, const NA: usize> {
     /// Linearisation (`Δt`, Baumgarte rate, cost form, task weight); the task rows come from
     /// the controller's task set.
     pub linearisation: LinearisationSettings<T>,
@@ -77,8 +77,9 @@ pub struct MpcSettings<T> {
     pub force_weight: T,
     /// Execution horizon `N_e` (re-plan every `N_e` samples, ≥ 1, ≤ `N_p`).
     pub execution_steps: usize,
-    /// Absolute torque limit `|Γ_j| ≤ limit` (bounds on `δΓ`), if any.
-    pub torque_limit: Option<T>,
+    /// Torque limit of each actuated joint, `|Γ_j| ≤ limit_j` (bounds on `δΓ`; an infinite
+    /// entry leaves that joint free), if any.
+    pub torque_limit: Option<SVector<T, NA>>,
     /// WBC used for the nominal-free fallback.
     pub wbc: WbcSettings<T>,
 }
@@ -178,7 +179,7 @@ pub struct Mpc<
     const NQL: usize,
 > {
     /// Settings (may be changed between steps).
-    pub settings: MpcSettings<T>,
+    pub settings: MpcSettings<T, NA>,
     /// The tasks, highest priority first: the one definition of their frames, axes, gains
     /// and weights, which the linearisation's stacked rows, the hierarchy constraints and the
     /// WBC fallback all read (may be changed between steps).
@@ -206,7 +207,7 @@ pub struct Mpc<
     /// Stages of the horizon starting at `cache_start` are valid for `cache_settings`.
     cache_valid: bool,
     cache_start: usize,
-    cache_settings: MpcSettings<T>,
+    cache_settings: MpcSettings<T, NA>,
     /// The stacked task rows the cached stages were linearised with.
     cache_rows: [TaskRow<T>; NT],
 }
@@ -249,7 +250,7 @@ impl<
 
     /// A controller with zeroed buffers and no plan. On a small stack, construct it in a
     /// `static` with [`Self::init_in`] rather than by value.
-    pub fn new(settings: MpcSettings<T>, tasks: TaskSet<T, K>) -> Self {
+    pub fn new(settings: MpcSettings<T, NA>, tasks: TaskSet<T, K>) -> Self {
         Self::check_dimensions();
         Self {
             settings,
@@ -283,7 +284,7 @@ impl<
     #[inline(never)]
     pub fn init_in(
         slot: &mut MaybeUninit<Self>,
-        settings: MpcSettings<T>,
+        settings: MpcSettings<T, NA>,
         tasks: TaskSet<T, K>,
     ) -> &mut Self {
         Self::check_dimensions();
@@ -594,8 +595,8 @@ impl<
             self.horizon.input_upper[i].fill(inf);
             if let Some(limit) = self.settings.torque_limit {
                 for a in 0..NA.min(NV) {
-                    self.horizon.input_lower[i][a] = -limit - self.nominal_torque[i][a];
-                    self.horizon.input_upper[i][a] = limit - self.nominal_torque[i][a];
+                    self.horizon.input_lower[i][a] = -limit[a] - self.nominal_torque[i][a];
+                    self.horizon.input_upper[i][a] = limit[a] - self.nominal_torque[i][a];
                 }
             }
         }

@@ -233,7 +233,7 @@ macro_rules! mpc_types {
             /// Its QCQP solver.
             pub type Solver<T> = $crate::mpc::solver::IpmSolver<T, WORKSPACE>;
             /// Its settings.
-            pub type Settings<T> = $crate::mpc::controller::MpcSettings<T>;
+            pub type Settings<T> = $crate::mpc::controller::MpcSettings<T, NA>;
             /// Its task set.
             pub type Tasks<T> = $crate::task::TaskSet<T, K>;
             /// A state `[q; q̇]`.

@@ -129,8 +129,10 @@ pub fn paper_trajectory<T: Real>() -> LinearTrajectory<T, K> {
     }
 }
 
-/// The default MPC settings for the paper's scenario (documented in `docs/paper-notes.md`).
-pub fn paper_settings<T: Real>() -> MpcSettings<T> {
+/// The default MPC settings for the paper's scenario (documented in `docs/paper-notes.md`),
+/// for a robot with `A` actuated joints (only a torque limit depends on them, and there is none):
+/// they serve as the defaults of any robot's scenario.
+pub fn paper_settings<T: Real, const A: usize>() -> MpcSettings<T, A> {
     MpcSettings {
         linearisation: LinearisationSettings {
             dt: lit(DT),

@@ -10,11 +10,11 @@
 //! `--json` prints `{"wbc": {..}, "mpc": {..}, "ratio_accumulated_error": ..,
 //! "solver_agreement": {"max_objective_rel_diff": .., "max_x_diff": .., "problems": ..}}`.
 
-use crate::cli::runner::{run_with_progress, write_outputs};
-use crate::cli::simulate_mpc::{simulate_mpc, summary_json};
+use crate::cli::runner::write_outputs;
+use crate::cli::simulate_mpc::summary_json;
 use crate::metrics::Metrics;
-use crate::mpc_run::Mode;
-use crate::scenario::{Scenario, WbcController};
+use crate::mpc_run::{Mode, MpcStats};
+use crate::robots::{simulate_paper, Job};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -122,9 +122,17 @@ fn execute(args: &Args) -> Result<(), String> {
             ))
         }
     };
-    let scenario = Scenario::paper();
-    let wbc_run = run_with_progress(&scenario, &mut WbcController::new(), args.quiet)?;
-    let (mpc_run, mpc) = simulate_mpc(&scenario, Mode::ClosedLoop, check, None, args.quiet)?;
+    let wbc_run = simulate_paper(&Job::Wbc, args.quiet)
+        .map_err(|e| e.to_string())?
+        .run;
+    let job = Job::Mpc {
+        mode: Mode::ClosedLoop,
+        check,
+        export: None,
+    };
+    let mpc_outcome = simulate_paper(&job, args.quiet).map_err(|e| e.to_string())?;
+    let mpc_run = mpc_outcome.run;
+    let mpc: MpcStats = mpc_outcome.mpc.unwrap_or_default();
     let wbc = Metrics::of(&wbc_run);
     let mpc_metrics = Metrics::of(&mpc_run);
     let ratio = mpc_metrics.accumulated_error_norm / wbc.accumulated_error_norm;
@@ -144,7 +152,7 @@ fn execute(args: &Args) -> Result<(), String> {
         )?;
     } else {
         crate::out!("{}", table(&wbc, &mpc_metrics))?;
-        let stats = mpc.stats_json();
+        let stats = mpc.to_json();
         crate::outln!(
             "MPC: {} solves, status {}, fallback steps {}, solve time median {:.0} µs (max {:.0}), \
              iterations median {} (max {}), {} solved by the active-set method",

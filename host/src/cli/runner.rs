@@ -2,18 +2,23 @@
 //! writing runs' CSVs and figures.
 
 use crate::plots::write_figures;
-use crate::scenario::{run as run_scenario, Controller, Run, Scenario};
+use crate::run::{run as run_scenario, Controller, Run};
+use crate::scenario::Scenario;
+use hmpc_core::model::RobotModel;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Runs `controller` on `scenario` with a progress line on stderr once the run has taken more
 /// than a second (unless `quiet`).
-pub fn run_with_progress(
-    scenario: &Scenario,
-    controller: &mut dyn Controller,
+pub fn run_with_progress<R, const NQ: usize, const NA: usize, const NC: usize, const K: usize>(
+    scenario: &Scenario<R, NQ, NA, NC, K>,
+    controller: &mut dyn Controller<R, NQ, NA, NC, K>,
     quiet: bool,
-) -> Result<Run, String> {
+) -> Result<Run, String>
+where
+    R: RobotModel<NQ, NA, NC> + Copy,
+{
     let start = Instant::now();
     let name = controller.name().to_string();
     let mut shown = false;

@@ -1,17 +1,20 @@
 //! `hmpc simulate`: one controller on a scenario, closed loop with the nonlinear plant.
 //!
-//! `hmpc simulate --controller wbc|mpc --scenario paper [--out DIR] [--json] [--quiet]
-//! [--mode closed-loop|paper-open-loop] [--export-qcqp DIR]` prints a summary (or, with
-//! `--json`, one JSON object: `controller`, `max_abs_error`, `accumulated_error_norm`,
+//! `hmpc simulate --scenario FILE|paper --controller wbc|mpc [--set KEY=VALUE]… [--out DIR]
+//! [--json] [--quiet] [--mode closed-loop|paper-open-loop] [--export-qcqp DIR]` prints a summary
+//! (or, with `--json`, one JSON object: `controller`, `max_abs_error`, `accumulated_error_norm`,
 //! `accumulated_error_norm_by_task`, `hierarchy_held_fraction`, `max_loop_residual`, `steps`,
 //! and for the MPC the keys of [`crate::cli::simulate_mpc::summary_json`]) and with `--out`
-//! writes `DIR/<controller>.csv` and the figures.
+//! writes `DIR/<controller>.csv` and the figures. `paper` is the built-in paper scenario
+//! (`scenarios/paper.toml` is the same as a file); `--set` overrides a key of a file. A bad
+//! scenario, key or value exits with status 2, naming it.
 
-use crate::cli::runner::{run_with_progress, write_outputs};
-use crate::cli::simulate_mpc::{simulate_mpc, summary_json};
+use crate::cli::runner::write_outputs;
+use crate::cli::simulate_mpc::summary_json;
 use crate::metrics::Metrics;
-use crate::mpc_run::{Mode, MpcController};
-use crate::scenario::{Controller, Scenario, WbcController};
+use crate::mpc_run::Mode;
+use crate::robots::{simulate_file, simulate_paper, Job, SimulateError};
+use crate::scenario::set;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -24,29 +27,19 @@ pub enum ControllerKind {
     Mpc,
 }
 
-impl ControllerKind {
-    /// The controller, with the paper's settings.
-    pub fn build(self) -> Result<Box<dyn Controller>, String> {
-        Ok(match self {
-            Self::Wbc => Box::new(WbcController::new()),
-            Self::Mpc => Box::new(MpcController::new(
-                hmpc_core::mpc::scorpio::paper_settings(),
-                false,
-                None,
-            )?),
-        })
-    }
-}
-
 /// Arguments of `hmpc simulate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Controller.
     #[arg(long, value_enum, default_value_t = ControllerKind::Wbc)]
     pub controller: ControllerKind,
-    /// Scenario: paper.
+    /// Scenario: a scenario file (TOML), or `paper` for the built-in paper scenario.
     #[arg(long, default_value = "paper")]
     pub scenario: String,
+    /// Override a key of the scenario file: a dotted path and a TOML value, e.g.
+    /// `mpc.horizon=5`, `tasks.0.kp=60`, `mpc.hierarchy=off` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Directory for the CSV time series and the figures (PNG and SVG).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -65,50 +58,68 @@ pub struct Args {
     pub export_qcqp: Option<PathBuf>,
 }
 
-fn execute(args: &Args) -> Result<(), String> {
-    let scenario = Scenario::by_name(&args.scenario)?;
-    let run = match args.controller {
-        ControllerKind::Mpc => {
-            let (run, mpc) = simulate_mpc(
-                &scenario,
-                args.mode,
-                false,
-                args.export_qcqp.clone(),
-                args.quiet,
-            )?;
-            if args.json {
-                crate::outln!("{}", summary_json(&run, &mpc, args.mode))?;
-            } else {
-                crate::out!("{}", Metrics::of(&run).summary())?;
-                crate::outln!("  mode = {}", args.mode.name())?;
-                crate::outln!("  {}", mpc.stats_json())?;
-                if let Some(dir) = &args.export_qcqp {
-                    crate::outln!(
-                        "wrote {} QCQP files to {}",
-                        mpc.solver.exported,
-                        dir.display()
-                    )?;
-                }
+impl Args {
+    fn job(&self) -> Result<Job, SimulateError> {
+        match self.controller {
+            ControllerKind::Mpc => Ok(Job::Mpc {
+                mode: self.mode,
+                check: false,
+                export: self.export_qcqp.clone(),
+            }),
+            ControllerKind::Wbc if self.mode != Mode::ClosedLoop || self.export_qcqp.is_some() => {
+                Err(SimulateError::Scenario(
+                    "--mode and --export-qcqp apply to --controller mpc only".into(),
+                ))
             }
-            run
+            ControllerKind::Wbc => Ok(Job::Wbc),
         }
-        ControllerKind::Wbc => {
-            if args.mode != Mode::ClosedLoop || args.export_qcqp.is_some() {
-                return Err("--mode and --export-qcqp apply to --controller mpc only".into());
-            }
-            let mut controller = args.controller.build()?;
-            let run = run_with_progress(&scenario, controller.as_mut(), args.quiet)?;
-            let metrics = Metrics::of(&run);
-            if args.json {
-                crate::outln!("{}", metrics.to_json())?;
-            } else {
-                crate::out!("{}", metrics.summary())?;
-            }
-            run
+    }
+}
+
+fn execute(args: &Args) -> Result<(), SimulateError> {
+    let job = args.job()?;
+    let outcome = if args.scenario == "paper" {
+        if !args.set.is_empty() {
+            return Err(SimulateError::Scenario(
+                "--set changes a scenario file: use --scenario scenarios/paper.toml, the paper \
+                 scenario as a file"
+                    .into(),
+            ));
         }
+        simulate_paper(&job, args.quiet)?
+    } else {
+        let text = std::fs::read_to_string(&args.scenario).map_err(|e| {
+            SimulateError::Scenario(format!(
+                "--scenario {}: {e} (a scenario file, or `paper`)",
+                args.scenario
+            ))
+        })?;
+        let file = set::load(&text, &args.scenario, &args.set).map_err(SimulateError::Scenario)?;
+        simulate_file(&file, &job, args.quiet)?
     };
+    let run = &outcome.run;
+    let output = |r: Result<(), String>| r.map_err(SimulateError::Run);
+    match &outcome.mpc {
+        Some(stats) if args.json => {
+            output(crate::outln!("{}", summary_json(run, stats, args.mode)))?
+        }
+        Some(stats) => {
+            output(crate::out!("{}", Metrics::of(run).summary()))?;
+            output(crate::outln!("  mode = {}", args.mode.name()))?;
+            output(crate::outln!("  {}", stats.to_json()))?;
+            if let Some(dir) = &args.export_qcqp {
+                output(crate::outln!(
+                    "wrote {} QCQP files to {}",
+                    stats.solver.exported,
+                    dir.display()
+                ))?;
+            }
+        }
+        None if args.json => output(crate::outln!("{}", Metrics::of(run).to_json()))?,
+        None => output(crate::out!("{}", Metrics::of(run).summary()))?,
+    }
     if let Some(dir) = &args.out {
-        write_outputs(&[&run], dir, args.json)?;
+        write_outputs(&[run], dir, args.json).map_err(SimulateError::Run)?;
     }
     Ok(())
 }
@@ -117,7 +128,11 @@ fn execute(args: &Args) -> Result<(), String> {
 pub fn run(args: Args) -> ExitCode {
     match execute(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(SimulateError::Scenario(e)) => {
+            eprintln!("hmpc simulate: {e}");
+            ExitCode::from(2)
+        }
+        Err(SimulateError::Run(e)) => {
             eprintln!("hmpc simulate: {e}");
             ExitCode::FAILURE
         }

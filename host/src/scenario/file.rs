@@ -1,0 +1,475 @@
+//! Scenario files: TOML, every key documented in the README's "Scenario files" section.
+//!
+//! [`ScenarioFile`] is the file as written (parsed with serde; an unknown key is refused with
+//! its name and line); [`ScenarioFile::build`] checks it against a robot and turns it into a
+//! [`Scenario`]. Every default equals the paper's settings (`hmpc_core::mpc::scorpio`), so
+//! `scenarios/paper.toml` only has to state the scenario itself.
+
+use super::{Scenario, Trajectory};
+use crate::plant::PlantSettings;
+use crate::robots::KnownRobot;
+use hmpc_core::linearise::{CostForm, LinearisationSettings, TaskWeight};
+use hmpc_core::mpc::condense::{CondenseSettings, HierarchyMode};
+use hmpc_core::mpc::controller::MpcSettings;
+use hmpc_core::task::{Axis, Task, TaskSet, MAX_TASK_DIM};
+use hmpc_core::wbc::WbcSettings;
+use nalgebra::SVector;
+use serde::Deserialize;
+
+/// A scenario file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Name used in reports.
+    pub name: String,
+    /// Robot: a model the CLI knows (`scorpio-reduced`, `panda`).
+    pub robot: String,
+    /// Length of the run, seconds (a whole number of control periods).
+    pub duration: f64,
+    /// Control period `Δt`, seconds.
+    pub control_period: f64,
+    /// Initial state.
+    pub initial: Initial,
+    /// Tasks, highest priority first.
+    pub tasks: Vec<TaskEntry>,
+    /// The MPC.
+    #[serde(default)]
+    pub mpc: MpcEntry,
+    /// Torque and velocity limits.
+    #[serde(default)]
+    pub limits: Limits,
+    /// The simulated plant.
+    #[serde(default)]
+    pub plant: PlantEntry,
+}
+
+/// `[initial]`: a named configuration of the model or explicit joint positions, and velocities.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// A configuration the model names (`paper-initial`, `ready`).
+    pub configuration: Option<String>,
+    /// Joint positions, one per joint of `q`.
+    pub q: Option<Vec<f64>>,
+    /// Joint velocities (zero when absent).
+    pub qd: Option<Vec<f64>>,
+}
+
+/// A Cartesian axis as written in a file.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AxisName {
+    /// Base-frame x.
+    X,
+    /// Base-frame y.
+    Y,
+    /// Base-frame z.
+    Z,
+}
+
+impl From<AxisName> for Axis {
+    fn from(a: AxisName) -> Self {
+        match a {
+            AxisName::X => Axis::X,
+            AxisName::Y => Axis::Y,
+            AxisName::Z => Axis::Z,
+        }
+    }
+}
+
+/// A gain: one number for every axis, or one per axis.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum PerAxis {
+    /// The same value on every axis.
+    All(f64),
+    /// One value per axis.
+    Each(Vec<f64>),
+}
+
+impl PerAxis {
+    fn values(&self, axes: usize, key: &str) -> Result<Vec<f64>, String> {
+        match self {
+            PerAxis::All(v) => Ok(vec![*v; axes]),
+            PerAxis::Each(v) if v.len() == axes => Ok(v.clone()),
+            PerAxis::Each(v) => Err(format!("{key}: {} values for {axes} axes", v.len())),
+        }
+    }
+}
+
+/// One `[[tasks]]` entry.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TaskEntry {
+    /// Name used in reports and CSV columns.
+    pub name: String,
+    /// A task frame of the model.
+    pub frame: String,
+    /// Controlled axes of the frame's origin, 1 to 3 of `x`, `y`, `z`.
+    pub axes: Vec<AxisName>,
+    /// Proportional gain `K_p` (1/s²).
+    pub kp: PerAxis,
+    /// Derivative gain `K_v` (1/s).
+    pub kv: PerAxis,
+    /// Weight of the task in the MPC's cost (default 1).
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// The reference: waypoints with strictly increasing times, straight lines between them.
+    pub waypoints: Vec<WaypointEntry>,
+}
+
+/// One waypoint of a task's reference.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointEntry {
+    /// Time, seconds.
+    pub t: f64,
+    /// Position on the task's axes, m.
+    pub position: Vec<f64>,
+}
+
+/// How the MPC's cost expands the task error (`mpc.cost_form`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum CostFormName {
+    /// The exact first-order expansion (default).
+    #[default]
+    Exact,
+    /// The paper's (31)–(32).
+    Paper,
+}
+
+/// The hierarchy constraints (`mpc.hierarchy`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum HierarchyName {
+    /// Elastic constraints with penalty `hierarchy_penalty` (default).
+    #[default]
+    On,
+    /// Hard constraints.
+    Hard,
+    /// No hierarchy constraints: the weights alone order the tasks.
+    Off,
+}
+
+/// `[mpc]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcEntry {
+    /// Horizon `N_p` (a layout of the CLI must have it).
+    pub horizon: usize,
+    /// Re-plan period `N_e`, control periods (1 ≤ `N_e` ≤ `N_p`).
+    pub replan_period: usize,
+    /// `exact` or `paper`.
+    pub cost_form: CostFormName,
+    /// `on` (elastic), `hard` or `off`.
+    pub hierarchy: HierarchyName,
+    /// The elastic hierarchy's strength: penalty `ρ` on its slack.
+    pub hierarchy_penalty: f64,
+    /// Margin `m` of the hierarchy (`0` weak, `> 0` strong), m².
+    pub hierarchy_margin: f64,
+    /// Multiplier of the terminal cost.
+    pub terminal_weight: f64,
+    /// Regularisation `μ` on every input deviation.
+    pub input_regularisation: f64,
+    /// Weight `W_c` on the constraint force.
+    pub force_weight: f64,
+    /// Baumgarte rate of the linearised loop closure, 1/s.
+    pub baumgarte: f64,
+}
+
+impl Default for MpcEntry {
+    fn default() -> Self {
+        let paper = hmpc_core::mpc::scorpio::paper_settings::<f64, 0>();
+        let penalty = match paper.condense.hierarchy {
+            HierarchyMode::Elastic { penalty } => penalty,
+            _ => 1e2,
+        };
+        Self {
+            horizon: hmpc_core::mpc::scorpio::np10::NP,
+            replan_period: paper.execution_steps,
+            cost_form: CostFormName::Exact,
+            hierarchy: HierarchyName::On,
+            hierarchy_penalty: penalty,
+            hierarchy_margin: paper.condense.hierarchy_margin,
+            terminal_weight: paper.condense.terminal_weight,
+            input_regularisation: paper.condense.input_regularisation,
+            force_weight: paper.force_weight,
+            baumgarte: paper.linearisation.baumgarte,
+        }
+    }
+}
+
+/// A torque limit: the model's (`"model"`, from the URDF), one value for every actuated joint,
+/// or one per actuated joint.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum TorqueLimit {
+    /// `"model"`.
+    Named(String),
+    /// The same limit on every actuated joint, N·m.
+    All(f64),
+    /// One limit per actuated joint, N·m.
+    Each(Vec<f64>),
+}
+
+/// `[limits]` (none by default).
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Torque limits, bounds of the MPC's inputs.
+    pub torque: Option<TorqueLimit>,
+    /// `|q̇_j| ≤ velocity` on every predicted state, rad/s (needs a layout with velocity rows).
+    pub velocity: Option<f64>,
+}
+
+/// `[plant]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantEntry {
+    /// RK4 step, seconds.
+    pub step: f64,
+    /// Baumgarte natural frequency of the loop closure, rad/s (0 disables).
+    pub baumgarte_frequency: f64,
+    /// Project the state onto the constraint manifold after every step.
+    pub projection: bool,
+}
+
+impl Default for PlantEntry {
+    fn default() -> Self {
+        let d = PlantSettings::default();
+        Self {
+            step: d.step,
+            baumgarte_frequency: d.baumgarte_frequency,
+            projection: d.projection,
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A name that lives as long as the program: task names are `&'static str` in the core, and a
+/// file is read once per run.
+fn leak(name: &str) -> &'static str {
+    Box::leak(name.to_string().into_boxed_str())
+}
+
+fn positive(key: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{key} = {v}: must be positive and finite"))
+    }
+}
+
+fn nonnegative(key: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{key} = {v}: must be non-negative and finite"))
+    }
+}
+
+fn vector<const N: usize>(key: &str, v: &[f64]) -> Result<SVector<f64, N>, String> {
+    if v.len() != N {
+        return Err(format!("{key}: {} values, the robot needs {N}", v.len()));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(format!("{key}.{i} = {}: not finite", v[i]));
+    }
+    Ok(SVector::from_column_slice(v))
+}
+
+impl ScenarioFile {
+    /// Parses `text` (the file's contents); `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, String> {
+        toml::from_str(text).map_err(|e| format!("{origin}: {e}"))
+    }
+
+    /// Rows of each task, highest priority first (what a controller layout must match).
+    pub fn task_rows(&self) -> Vec<usize> {
+        self.tasks.iter().map(|t| t.axes.len()).collect()
+    }
+
+    /// Number of control steps: `duration / control_period`, which must be whole.
+    pub fn steps(&self) -> Result<usize, String> {
+        let dt = positive("control_period", self.control_period)?;
+        let duration = positive("duration", self.duration)?;
+        let steps = (duration / dt).round();
+        if (steps * dt - duration).abs() > 1e-9 * duration || steps > 1e7 {
+            return Err(format!(
+                "duration = {duration}: not a whole number of control periods of {dt} s"
+            ));
+        }
+        Ok(steps as usize)
+    }
+
+    /// The scenario on robot `R` with `K` tasks.
+    pub fn build<R, const NQ: usize, const NA: usize, const NC: usize, const K: usize>(
+        &self,
+    ) -> Result<Scenario<R, NQ, NA, NC, K>, String>
+    where
+        R: KnownRobot<NQ, NA, NC>,
+    {
+        let model = R::default();
+        if self.robot != R::NAME {
+            return Err(format!("robot = \"{}\": expected {}", self.robot, R::NAME));
+        }
+        if self.tasks.len() != K {
+            return Err(format!(
+                "tasks: {} tasks, the controllers of {} take {K}",
+                self.tasks.len(),
+                R::NAME
+            ));
+        }
+        let mut tasks = TaskSet::new();
+        let mut trajectory = Trajectory::new();
+        for (k, entry) in self.tasks.iter().enumerate() {
+            let key = format!("tasks.{k}");
+            let frame = R::TASK_FRAMES
+                .iter()
+                .position(|f| *f == entry.frame)
+                .ok_or_else(|| {
+                    format!(
+                        "{key}.frame = \"{}\": not a task frame of {} (known: {})",
+                        entry.frame,
+                        R::NAME,
+                        R::TASK_FRAMES.join(", ")
+                    )
+                })?;
+            let axes: Vec<Axis> = entry.axes.iter().map(|&a| a.into()).collect();
+            let dim = axes.len();
+            let kp = entry.kp.values(dim, &format!("{key}.kp"))?;
+            let kv = entry.kv.values(dim, &format!("{key}.kv"))?;
+            let task = Task::new(leak(&entry.name), frame, &axes, &kp, &kv)
+                .map_err(|e| format!("{key}: {e:?} (axes, kp, kv)"))?
+                .with_weight(entry.weight)
+                .map_err(|_| format!("{key}.weight = {}: must be ≥ 0", entry.weight))?;
+            tasks.push(task).map_err(|e| format!("{key}: {e:?}"))?;
+            if entry.waypoints.is_empty() {
+                return Err(format!("{key}.waypoints: a task needs at least one"));
+            }
+            for (w, point) in entry.waypoints.iter().enumerate() {
+                let wkey = format!("{key}.waypoints.{w}");
+                if point.position.len() != dim {
+                    return Err(format!(
+                        "{wkey}.position: {} values for {dim} axes",
+                        point.position.len()
+                    ));
+                }
+                let mut p = SVector::<f64, MAX_TASK_DIM>::zeros();
+                p.as_mut_slice()[..dim].copy_from_slice(&point.position);
+                trajectory
+                    .push(k, point.t, p)
+                    .map_err(|e| format!("{wkey}: {e:?}"))?;
+            }
+        }
+        let q0 = match (&self.initial.configuration, &self.initial.q) {
+            (Some(name), None) => SVector::from(R::configuration(name).ok_or_else(|| {
+                format!(
+                    "initial.configuration = \"{name}\": not a configuration of {} (known: {})",
+                    R::NAME,
+                    R::configuration_names().join(", ")
+                )
+            })?),
+            (None, Some(q)) => vector::<NQ>("initial.q", q)?,
+            _ => return Err("initial: give exactly one of configuration and q".into()),
+        };
+        let qd0 = match &self.initial.qd {
+            Some(qd) => vector::<NQ>("initial.qd", qd)?,
+            None => SVector::zeros(),
+        };
+        let dt = positive("control_period", self.control_period)?;
+        let steps = self.steps()?;
+        let plant = PlantSettings {
+            step: positive("plant.step", self.plant.step)?,
+            baumgarte_frequency: nonnegative(
+                "plant.baumgarte_frequency",
+                self.plant.baumgarte_frequency,
+            )?,
+            projection: self.plant.projection,
+        };
+        Ok(Scenario {
+            name: self.name.clone(),
+            model,
+            tasks,
+            trajectory,
+            q0,
+            qd0,
+            dt,
+            steps,
+            plant,
+            horizon: self.mpc.horizon,
+            mpc: self.mpc_settings::<R, NQ, NA, NC>(dt)?,
+        })
+    }
+
+    fn mpc_settings<R, const NQ: usize, const NA: usize, const NC: usize>(
+        &self,
+        dt: f64,
+    ) -> Result<MpcSettings<f64, NA>, String>
+    where
+        R: KnownRobot<NQ, NA, NC>,
+    {
+        let m = &self.mpc;
+        if m.horizon == 0 {
+            return Err("mpc.horizon = 0: must be at least 1".into());
+        }
+        if m.replan_period == 0 || m.replan_period > m.horizon {
+            return Err(format!(
+                "mpc.replan_period = {}: must be in 1..={} (the horizon)",
+                m.replan_period, m.horizon
+            ));
+        }
+        let hierarchy = match m.hierarchy {
+            HierarchyName::On => HierarchyMode::Elastic {
+                penalty: positive("mpc.hierarchy_penalty", m.hierarchy_penalty)?,
+            },
+            HierarchyName::Hard => HierarchyMode::Hard,
+            HierarchyName::Off => HierarchyMode::Off,
+        };
+        let torque_limit = match &self.limits.torque {
+            None => None,
+            Some(TorqueLimit::Named(n)) if n == "model" => Some(SVector::from(R::TORQUE_LIMITS)),
+            Some(TorqueLimit::Named(n)) => return Err(format!(
+                "limits.torque = \"{n}\": expected \"model\", a number or one per actuated joint"
+            )),
+            Some(TorqueLimit::All(v)) => Some(SVector::repeat(positive("limits.torque", *v)?)),
+            Some(TorqueLimit::Each(v)) => {
+                let limits = vector::<NA>("limits.torque", v)?;
+                for (i, l) in limits.iter().enumerate() {
+                    positive(&format!("limits.torque.{i}"), *l)?;
+                }
+                Some(limits)
+            }
+        };
+        let velocity_limit = match self.limits.velocity {
+            Some(v) => Some(positive("limits.velocity", v)?),
+            None => None,
+        };
+        Ok(MpcSettings {
+            linearisation: LinearisationSettings {
+                dt,
+                baumgarte: nonnegative("mpc.baumgarte", m.baumgarte)?,
+                cost_form: match m.cost_form {
+                    CostFormName::Exact => CostForm::Exact,
+                    CostFormName::Paper => CostForm::Paper,
+                },
+                weight: TaskWeight::PerTask,
+            },
+            condense: CondenseSettings {
+                input_regularisation: positive("mpc.input_regularisation", m.input_regularisation)?,
+                terminal_weight: nonnegative("mpc.terminal_weight", m.terminal_weight)?,
+                hierarchy,
+                hierarchy_margin: nonnegative("mpc.hierarchy_margin", m.hierarchy_margin)?,
+                velocity_limit,
+            },
+            force_weight: nonnegative("mpc.force_weight", m.force_weight)?,
+            execution_steps: m.replan_period,
+            torque_limit,
+            wbc: WbcSettings::default(),
+        })
+    }
+}
