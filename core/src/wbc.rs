@@ -53,6 +53,12 @@ pub struct WbcSettings<T> {
     /// untouched by it. On the paper scenario the undamped WBC (`≤ 1e-3`) drives Scorpio into
     /// a torque blow-up near `t = 0.65 s`; `3e-3 … 1e-1` all complete (see README).
     pub lower_task_damping: T,
+    /// Joint damping `K_d ≥ 0` (1/s) in what the tasks leave free: after the last task, the
+    /// torque in the tasks' null space that brings `q̈` closest to `−K_d q̇` (least squares,
+    /// damped like a lower task). The minimum-norm torque of the tasks leaves a redundant
+    /// robot's self-motion to gravity; this damps it (on the Panda's scenario, 7 joints and 5
+    /// task rows, the WBC's accumulated error 2.64 → 2.44). `0` (the default): off.
+    pub joint_damping: T,
 }
 
 impl<T: Real> WbcSettings<T> {
@@ -72,6 +78,7 @@ impl<T: Real> Default for WbcSettings<T> {
             relative_tolerance: default_tolerance(),
             top_task_damping: lit(0.0),
             lower_task_damping: lit(1e-2),
+            joint_damping: lit(0.0),
         }
     }
 }
@@ -183,6 +190,10 @@ pub struct Wbc<T: Real, const NQ: usize, const NA: usize, const NC: usize, const
     weighted: SMatrix<T, NA, D>,
     gram: SMatrix<T, D, D>,
     rhs: SVector<T, D>,
+    null_actuation: SMatrix<T, NQ, NA>,
+    null_gram: SMatrix<T, NA, NA>,
+    null_rhs: SVector<T, NA>,
+    null_error: SVector<T, NQ>,
 }
 
 impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize> Default
@@ -215,6 +226,10 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
             weighted: SMatrix::from_element(z),
             gram: SMatrix::from_element(z),
             rhs: SVector::from_element(z),
+            null_actuation: SMatrix::from_element(z),
+            null_gram: SMatrix::from_element(z),
+            null_rhs: SVector::from_element(z),
+            null_error: SVector::from_element(z),
         }
     }
 
@@ -247,6 +262,8 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
         if !is_nonnegative(settings.top_task_damping)
             || !is_nonnegative(settings.lower_task_damping)
             || !is_nonnegative(settings.relative_tolerance)
+            || !is_nonnegative(settings.joint_damping)
+            || !crate::real::is_finite(settings.joint_damping)
         {
             return Err(WbcError::BadSettings);
         }
@@ -361,6 +378,9 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
             cholesky_solve_in_place(&self.gram, &mut self.solved);
             self.projector.gemm(-one, &self.weighted, &self.solved, one);
         }
+        if is_positive(settings.joint_damping) {
+            self.damp_self_motion(qd, settings)?;
+        }
         if !all_finite(&self.gamma) {
             return Err(WbcError::NonFinite);
         }
@@ -370,6 +390,60 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
             &mut self.constraint_force,
         )?;
         Ok(&self.gamma)
+    }
+
+    /// The null-space step of [`WbcSettings::joint_damping`]: with `A = G Uᵀ Z` (the joint
+    /// accelerations of torques the tasks do not see), `Γ ← Γ + Z τ` where
+    /// `(AᵀA + λ s I) τ = Aᵀ (−K_d q̇ − q̈(Γ))`, `s` the largest diagonal entry of `AᵀA`.
+    fn damp_self_motion(
+        &mut self,
+        qd: &SVector<T, NQ>,
+        settings: &WbcSettings<T>,
+    ) -> Result<(), WbcError> {
+        let (zero, one) = (lit::<T>(0.0), lit::<T>(1.0));
+        let g = &self.dynamics.constrained_inverse_inertia;
+        // q̈(Γ) = q̈₀ + G Uᵀ Γ; the residual to the damping target.
+        self.null_error.copy_from(&self.dynamics.drift_acceleration);
+        for (a, &joint) in self.dynamics.actuated.iter().enumerate() {
+            self.null_error.axpy(self.gamma[a], &g.column(joint), one);
+        }
+        self.null_error.axpy(-settings.joint_damping, qd, -one);
+        // A = (G Uᵀ) Z.
+        for a in 0..NA {
+            let mut column = self.null_actuation.column_mut(a);
+            column.fill(zero);
+            for (b, &joint) in self.dynamics.actuated.iter().enumerate() {
+                column.axpy(self.projector[(b, a)], &g.column(joint), one);
+            }
+        }
+        self.null_gram
+            .gemm_tr(one, &self.null_actuation, &self.null_actuation, zero);
+        let mut scale = zero;
+        for a in 0..NA {
+            if self.null_gram[(a, a)] > scale {
+                scale = self.null_gram[(a, a)];
+            }
+        }
+        if !is_positive(scale) {
+            return Ok(()); // the tasks leave no freedom
+        }
+        // `AᵀA` is singular (rank = the free directions); a direction it misses has `Z τ = 0`
+        // (`G Uᵀ` has full column rank), so any positive damping only keeps the factor defined.
+        let damping = if is_positive(settings.lower_task_damping) {
+            settings.lower_task_damping
+        } else {
+            lit(1e-9)
+        };
+        for a in 0..NA {
+            self.null_gram[(a, a)] += damping * scale;
+        }
+        cholesky_in_place(&mut self.null_gram, settings.relative_tolerance)
+            .map_err(WbcError::NotControllable)?;
+        self.null_rhs
+            .gemv_tr(one, &self.null_actuation, &self.null_error, zero);
+        cholesky_solve_in_place(&self.null_gram, &mut self.null_rhs);
+        self.gamma.gemv(one, &self.projector, &self.null_rhs, one);
+        Ok(())
     }
 
     /// `Φ⁻¹ = U G Uᵀ`: rows and columns of `G` at the actuated joints.

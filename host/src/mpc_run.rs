@@ -11,7 +11,7 @@ use hmpc_core::mpc::condense::HorizonQcqp;
 use hmpc_core::mpc::controller::{Mpc, StepSource};
 use hmpc_core::mpc::scorpio;
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
-use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::nominal::{NominalGenerator, NominalStage};
 use hmpc_core::qcqp::{DataError, Status};
 use nalgebra::SVector;
 use serde_json::{json, Value};
@@ -250,7 +250,7 @@ pub fn nominal_stages<R, const NQ: usize, const NA: usize, const NC: usize, cons
 where
     R: RobotModel<NQ, NA, NC>,
 {
-    let settings = NominalSettings::with_period(scenario.dt);
+    let settings = scenario.nominal;
     let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
     let mut stages = vec![NominalStage::zeros(); scenario.steps + horizon + 1];
     generator

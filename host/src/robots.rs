@@ -160,6 +160,7 @@ where
     match job {
         Job::Wbc => {
             let mut wbc = WbcController::<NQ, NA, NC, K>::new();
+            wbc.settings = scenario.wbc;
             let run = run_with_progress(scenario, &mut wbc, quiet).map_err(failed)?;
             Ok(Outcome { run, mpc: None })
         }

@@ -33,6 +33,8 @@ mod mpc_layout;
 mod mpc_limits_and_warm_start;
 #[path = "mpc_linearise.rs"]
 mod mpc_linearise;
+#[path = "mpc_panda_linearise.rs"]
+mod mpc_panda_linearise;
 #[path = "mpc_paper.rs"]
 mod mpc_paper;
 #[path = "mpc_qcqp.rs"]

@@ -72,6 +72,13 @@ pub enum HierarchyMode<T> {
 pub struct CondenseSettings<T> {
     /// Regularisation `μ` on every input deviation (`μ ‖δv‖²`), keeps `P` definite.
     pub input_regularisation: T,
+    /// Weight `w ≥ 0` on the joint-velocity change each input deviation causes over its stage,
+    /// `w Σ_i ‖B_i^v δv_i‖²` (`B^v`: the velocity rows of `B_i`). The task cost does not see
+    /// the inputs that only move a redundant robot's self-motion; `μ` alone lets a plan spend
+    /// torque there for nothing, and a joint of small inertia (the Panda's seventh, about the
+    /// tool axis) spins up. This prices those inputs by what they do. `0` (the paper's): off.
+    pub velocity_increment_weight: T,
+
     /// Multiplier of the terminal cost.
     pub terminal_weight: T,
     /// Hierarchy constraint handling.
@@ -598,6 +605,21 @@ fn condense_vectors<
     // Input regularisation and the slack.
     for c in 0..slack {
         out.p[(c, c)] += lit::<T>(2.0) * settings.input_regularisation;
+    }
+    if settings.velocity_increment_weight > lit(0.0) {
+        let w2 = lit::<T>(2.0) * settings.velocity_increment_weight;
+        for (i, stage) in horizon.stages().enumerate() {
+            let column = i * NV;
+            for a in 0..NV {
+                for b in 0..=a {
+                    let mut v = lit::<T>(0.0);
+                    for j in NQ..NX {
+                        v += stage.b[(j, a)] * stage.b[(j, b)];
+                    }
+                    out.p[(column + a, column + b)] += w2 * v;
+                }
+            }
+        }
     }
     match settings.hierarchy {
         HierarchyMode::Elastic { penalty } => {

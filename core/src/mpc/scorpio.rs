@@ -144,6 +144,7 @@ pub fn paper_settings<T: Real, const A: usize>() -> MpcSettings<T, A> {
         },
         condense: CondenseSettings {
             input_regularisation: lit(1e-6),
+            velocity_increment_weight: lit(0.0),
             terminal_weight: lit(10.0),
             hierarchy: HierarchyMode::Elastic { penalty: lit(1e2) },
             hierarchy_margin: lit(0.0),

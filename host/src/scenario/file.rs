@@ -11,6 +11,7 @@ use crate::robots::KnownRobot;
 use hmpc_core::linearise::{CostForm, LinearisationSettings, TaskWeight};
 use hmpc_core::mpc::condense::{CondenseSettings, HierarchyMode};
 use hmpc_core::mpc::controller::MpcSettings;
+use hmpc_core::nominal::NominalSettings;
 use hmpc_core::task::{Axis, Task, TaskSet, MAX_TASK_DIM};
 use hmpc_core::wbc::WbcSettings;
 use nalgebra::SVector;
@@ -38,9 +39,59 @@ pub struct ScenarioFile {
     /// Torque and velocity limits.
     #[serde(default)]
     pub limits: Limits,
+    /// The WBC (the WBC controller, the nominal's WBC and the MPC's fallback).
+    #[serde(default)]
+    pub wbc: WbcEntry,
+    /// The MPC's nominal (inverse kinematics along the references).
+    #[serde(default)]
+    pub nominal: NominalEntry,
     /// The simulated plant.
     #[serde(default)]
     pub plant: PlantEntry,
+}
+
+/// `[nominal]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NominalEntry {
+    /// IK iterations per sample (1 is the paper's single step).
+    pub newton_iterations: usize,
+    /// Further iterations on the constraints and the top task alone.
+    pub top_task_iterations: usize,
+    /// Damping of the lower tasks' pseudo-inverses, relative to their Gram matrices.
+    pub lower_task_damping: f64,
+}
+
+impl Default for NominalEntry {
+    fn default() -> Self {
+        let d = NominalSettings::<f64>::with_period(1.0);
+        Self {
+            newton_iterations: d.newton_iterations,
+            top_task_iterations: d.top_task_iterations,
+            lower_task_damping: d.lower_task_damping,
+        }
+    }
+}
+
+/// `[wbc]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct WbcEntry {
+    /// Damping of every task below the first, relative to its Gram matrix.
+    pub lower_task_damping: f64,
+    /// Joint damping `K_d` in the tasks' null space, 1/s (0: off; damps a redundant robot's
+    /// self-motion).
+    pub joint_damping: f64,
+}
+
+impl Default for WbcEntry {
+    fn default() -> Self {
+        let d = WbcSettings::<f64>::default();
+        Self {
+            lower_task_damping: d.lower_task_damping,
+            joint_damping: d.joint_damping,
+        }
+    }
 }
 
 /// `[initial]`: a named configuration of the model or explicit joint positions, and velocities.
@@ -172,6 +223,9 @@ pub struct MpcEntry {
     pub terminal_weight: f64,
     /// Regularisation `μ` on every input deviation.
     pub input_regularisation: f64,
+    /// Weight on the joint-velocity change each input deviation causes over its stage
+    /// (prices a redundant robot's self-motion; 0: off).
+    pub velocity_increment_weight: f64,
     /// Weight `W_c` on the constraint force.
     pub force_weight: f64,
     /// Baumgarte rate of the linearised loop closure, 1/s.
@@ -194,6 +248,7 @@ impl Default for MpcEntry {
             hierarchy_margin: paper.condense.hierarchy_margin,
             terminal_weight: paper.condense.terminal_weight,
             input_regularisation: paper.condense.input_regularisation,
+            velocity_increment_weight: paper.condense.velocity_increment_weight,
             force_weight: paper.force_weight,
             baumgarte: paper.linearisation.baumgarte,
         }
@@ -391,6 +446,24 @@ impl ScenarioFile {
             )?,
             projection: self.plant.projection,
         };
+        let wbc = WbcSettings {
+            lower_task_damping: nonnegative("wbc.lower_task_damping", self.wbc.lower_task_damping)?,
+            joint_damping: nonnegative("wbc.joint_damping", self.wbc.joint_damping)?,
+            ..WbcSettings::default()
+        };
+        if self.nominal.newton_iterations == 0 {
+            return Err("nominal.newton_iterations = 0: must be at least 1".into());
+        }
+        let nominal = NominalSettings {
+            newton_iterations: self.nominal.newton_iterations,
+            top_task_iterations: self.nominal.top_task_iterations,
+            lower_task_damping: nonnegative(
+                "nominal.lower_task_damping",
+                self.nominal.lower_task_damping,
+            )?,
+            wbc,
+            ..NominalSettings::with_period(dt)
+        };
         Ok(Scenario {
             name: self.name.clone(),
             model,
@@ -402,13 +475,16 @@ impl ScenarioFile {
             steps,
             plant,
             horizon: self.mpc.horizon,
-            mpc: self.mpc_settings::<R, NQ, NA, NC>(dt)?,
+            wbc,
+            nominal,
+            mpc: self.mpc_settings::<R, NQ, NA, NC>(dt, wbc)?,
         })
     }
 
     fn mpc_settings<R, const NQ: usize, const NA: usize, const NC: usize>(
         &self,
         dt: f64,
+        wbc: WbcSettings<f64>,
     ) -> Result<MpcSettings<f64, NA>, String>
     where
         R: KnownRobot<NQ, NA, NC>,
@@ -433,9 +509,11 @@ impl ScenarioFile {
         let torque_limit = match &self.limits.torque {
             None => None,
             Some(TorqueLimit::Named(n)) if n == "model" => Some(SVector::from(R::TORQUE_LIMITS)),
-            Some(TorqueLimit::Named(n)) => return Err(format!(
+            Some(TorqueLimit::Named(n)) => {
+                return Err(format!(
                 "limits.torque = \"{n}\": expected \"model\", a number or one per actuated joint"
-            )),
+            ))
+            }
             Some(TorqueLimit::All(v)) => Some(SVector::repeat(positive("limits.torque", *v)?)),
             Some(TorqueLimit::Each(v)) => {
                 let limits = vector::<NA>("limits.torque", v)?;
@@ -461,6 +539,10 @@ impl ScenarioFile {
             },
             condense: CondenseSettings {
                 input_regularisation: positive("mpc.input_regularisation", m.input_regularisation)?,
+                velocity_increment_weight: nonnegative(
+                    "mpc.velocity_increment_weight",
+                    m.velocity_increment_weight,
+                )?,
                 terminal_weight: nonnegative("mpc.terminal_weight", m.terminal_weight)?,
                 hierarchy,
                 hierarchy_margin: nonnegative("mpc.hierarchy_margin", m.hierarchy_margin)?,
@@ -469,7 +551,7 @@ impl ScenarioFile {
             force_weight: nonnegative("mpc.force_weight", m.force_weight)?,
             execution_steps: m.replan_period,
             torque_limit,
-            wbc: WbcSettings::default(),
+            wbc,
         })
     }
 }

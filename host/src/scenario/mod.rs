@@ -16,9 +16,10 @@ use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::controller::MpcSettings;
 use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio;
-use hmpc_core::nominal::NominalStage;
+use hmpc_core::nominal::{NominalSettings, NominalStage};
 use hmpc_core::task::{TaskSet, TaskTrajectory};
 use hmpc_core::waypoints::Waypoints;
+use hmpc_core::wbc::WbcSettings;
 use nalgebra::SVector;
 
 /// Most waypoints a task's reference may have in a scenario.
@@ -61,6 +62,10 @@ pub struct Scenario<R, const NQ: usize, const NA: usize, const NC: usize, const 
     pub plant: PlantSettings,
     /// The MPC's horizon `N_p` (the controller layout must have it).
     pub horizon: usize,
+    /// The WBC's settings: the WBC controller, the nominal's WBC and the MPC's fallback.
+    pub wbc: WbcSettings<f64>,
+    /// The MPC's nominal generator (its `dt` the control period, its `wbc` the one above).
+    pub nominal: NominalSettings<f64>,
     /// The MPC's settings.
     pub mpc: MpcSettings<f64, NA>,
 }
@@ -90,6 +95,8 @@ impl PaperScenario {
             steps: scorpio::SAMPLES,
             plant: PlantSettings::default(),
             horizon: scorpio::np10::NP,
+            wbc: WbcSettings::default(),
+            nominal: NominalSettings::with_period(scorpio::DT),
             mpc: scorpio::paper_settings(),
         }
     }
