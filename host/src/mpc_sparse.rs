@@ -174,6 +174,26 @@ pub fn sparse_problem<
             b.problem.lower[v_at + c] = horizon.input_lower[i][c];
             b.problem.upper[v_at + c] = horizon.input_upper[i][c];
         }
+        // The velocity-increment cost through the states, not through B:
+        // w ‖δq̇_{i+1} − (A δx_i + d)^v‖², which the dynamics make w ‖B^v δv_i‖².
+        if settings.velocity_increment_weight > 0.0 {
+            let ev = SMatrix::<f64, NQ, NX>::from_fn(|r, c| if c == NQ + r { 1.0 } else { 0.0 });
+            let ev_a = -(ev * stage.a);
+            let mut constant = -(ev * stage.d);
+            let mut terms: Vec<(&[f64], usize, Option<usize>)> =
+                vec![(ev.as_slice(), NX, Some(x_at(i + 1)))];
+            if i == 0 {
+                constant += ev_a * horizon.initial_deviation;
+            } else {
+                terms.push((ev_a.as_slice(), NX, Some(x_at(i))));
+            }
+            b.add_square(
+                &SMatrix::<f64, NQ, NQ>::identity(),
+                &terms,
+                &constant,
+                settings.velocity_increment_weight,
+            );
+        }
     }
     // Terminal cost on δx_NP.
     let terminal_factor = horizon

@@ -153,12 +153,11 @@ impl Run {
                     .chain(s.gamma.iter())
                     .map(|v| format!("{v:.9e}")),
             );
-            let e = s.error();
-            for k in 0..s.desired.len() {
-                for r in 0..s.desired[k].len() {
-                    row.push(format!("{:.9e}", s.desired[k][r]));
-                    row.push(format!("{:.9e}", s.actual[k][r]));
-                    row.push(format!("{:.9e}", e[k][r]));
+            for ((desired, actual), error) in s.desired.iter().zip(&s.actual).zip(s.error()) {
+                for ((d, a), e) in desired.iter().zip(actual).zip(error) {
+                    row.push(format!("{d:.9e}"));
+                    row.push(format!("{a:.9e}"));
+                    row.push(format!("{e:.9e}"));
                 }
             }
             row.push(format!("{:.3e}", s.loop_residual));

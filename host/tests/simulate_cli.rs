@@ -30,3 +30,63 @@ fn unknown_choices_are_named_with_the_known_ones() {
         &["'scara'", "--robot", "scorpio", "scorpio-reduced", "panda"],
     );
 }
+
+fn scenario(name: &str) -> String {
+    format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn bad_scenarios_keys_and_values_exit_2_naming_them() {
+    let paper = scenario("paper.toml");
+    refused(
+        &["simulate", "--scenario", &paper, "--set", "mpc.horizn=5"],
+        &["--set mpc.horizn=5", "unknown field `horizn`"],
+    );
+    refused(
+        &["simulate", "--scenario", &paper, "--set", "tasks.0.kp=-1"],
+        &["tasks.0", "BadGain"],
+    );
+    refused(
+        &[
+            "simulate",
+            "--scenario",
+            &paper,
+            "--controller",
+            "mpc",
+            "--set",
+            "mpc.horizon=7",
+        ],
+        &["mpc.horizon = 7", "horizon 10"],
+    );
+    refused(
+        &["simulate", "--scenario", "no/such/file.toml"],
+        &["--scenario no/such/file.toml"],
+    );
+    refused(
+        &["simulate", "--scenario", "paper", "--set", "mpc.horizon=5"],
+        &["--set", "scenarios/paper.toml"],
+    );
+}
+
+#[test]
+fn a_scenario_file_runs_with_overrides() {
+    let out = Command::new(env!("CARGO_BIN_EXE_hmpc"))
+        .args([
+            "simulate",
+            "--scenario",
+            &scenario("paper.toml"),
+            "--json",
+            "--quiet",
+        ])
+        .args(["--set", "duration=0.1", "--set", "tasks.0.kp=60"])
+        .output()
+        .expect("run hmpc");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["steps"], 10);
+    assert_eq!(v["controller"], "wbc");
+}

@@ -100,6 +100,7 @@ fn compare<const NG: usize>(
     let c_dense = cost(&dense.x);
     let rel = |c: f64| (c - c_dense).abs() / c_dense.abs().max(1e-12);
     Diff {
+        objective: c_dense,
         z: dz,
         cost: rel(cost(&lifted.x)),
         clarabel_cost: rel(cost(&clarabel.x)),
@@ -108,6 +109,8 @@ fn compare<const NG: usize>(
 
 /// Differences between the forms (see [`compare`]).
 struct Diff {
+    /// The condensed optimum's cost.
+    objective: f64,
     /// hmpc, sparse vs condensed: `‖Δz‖∞ / (1 + ‖z‖∞)`.
     z: f64,
     /// hmpc, relative difference of the condensed cost.
@@ -160,6 +163,25 @@ fn sparse_form_gives_the_condensed_plan_with_velocity_limits() {
     // Tight enough to be active somewhere along the horizon at mid-run.
     settings.condense.velocity_limit = Some(0.3);
     compare::<{ velocity10::NG }>(settings, 30, &SVector::zeros()).check("velocity limits");
+}
+
+#[test]
+fn sparse_form_gives_the_condensed_plan_with_a_velocity_increment_weight() {
+    // The condenser adds w ‖B^v δv_i‖² on the inputs; the sparse form writes it through the
+    // states and the dynamics. A weight large enough to move the plan.
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
+    settings.condense.velocity_increment_weight = 10.0;
+    for index in [0, 30, 60] {
+        compare::<0>(settings, index, &nonzero_point()).check(&format!("index {index}"));
+    }
+    let plain = compare::<0>(scorpio::paper_settings(), 30, &nonzero_point());
+    let priced = compare::<0>(settings, 30, &nonzero_point());
+    assert!(
+        (plain.objective - priced.objective).abs() > 1e-3 * plain.objective.abs().max(1.0),
+        "the weight did not change the plan's cost: {} vs {}",
+        plain.objective,
+        priced.objective
+    );
 }
 
 #[test]

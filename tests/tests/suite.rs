@@ -53,8 +53,14 @@ mod qcqp_agreement;
 mod qcqp_polish;
 #[path = "qcqp_special.rs"]
 mod qcqp_special;
+#[path = "scenario_files.rs"]
+mod scenario_files;
+#[path = "task_waypoints.rs"]
+mod task_waypoints;
 #[path = "wbc_hierarchy.rs"]
 mod wbc_hierarchy;
+#[path = "wbc_joint_damping.rs"]
+mod wbc_joint_damping;
 #[path = "wbc_nominal.rs"]
 mod wbc_nominal;
 #[path = "wbc_paper_scenario.rs"]
