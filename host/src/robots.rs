@@ -4,7 +4,7 @@
 //! read at run time: [`simulate_file`] matches the file's robot, horizon and limits against the
 //! layouts compiled here and runs the one that fits, and refuses a file no layout fits, naming
 //! the key and the layouts there are. Adding a robot to the CLI is three steps (README, "Adding
-//! a robot"): generate its model into `hmpc_core::models`, [`known_robot!`] it, and declare its
+//! a robot"): generate its model into `hmpc_core::models`, [`known_robot!`](crate::known_robot) it, and declare its
 //! layouts in [`simulate_file`]'s table.
 
 use crate::cli::runner::run_with_progress;

@@ -4,7 +4,7 @@
 //! firmware share (`hmpc_core::mpc::scorpio`): Scorpio with a rigid wrist ([`ScorpioReduced`],
 //! 8 joints, 4 actuated, 4 loop rows) starts at rest at `PAPER_INITIAL`; two tasks, wrist
 //! (x, y) ≫ elbow (x, z), follow straight lines over `[0, 0.8] s`; the controller is sampled
-//! every `Δt = 0.01 s` (80 steps). Any other scenario comes from a file ([`file`]).
+//! every `Δt = 0.01 s` (80 steps). Any other scenario comes from a file ([`mod@file`]).
 
 pub mod file;
 pub mod set;
