@@ -85,6 +85,7 @@ pub mod mpc;
 pub mod nominal;
 pub mod qcqp;
 pub mod real;
+pub mod safety;
 pub mod scalar;
 pub mod spd;
 pub mod task;

@@ -58,6 +58,13 @@ pub trait RobotModel<const NQ: usize, const NA: usize, const NC: usize> {
     const ACTUATED: [usize; NA];
     /// Names of the task frames, indexed by the `frame` argument below.
     const TASK_FRAMES: &'static [&'static str];
+    /// Effort limit of each actuated joint (N·m or N), in the order of [`Self::ACTUATED`];
+    /// `f64::INFINITY` where there is none (the default). Generated models take the URDF's.
+    const EFFORT_LIMITS: [f64; NA] = [f64::INFINITY; NA];
+    /// Velocity limit of each joint of `q` (rad/s or m/s); `f64::INFINITY` where none.
+    const VELOCITY_LIMITS: [f64; NQ] = [f64::INFINITY; NQ];
+    /// Position range `[lower, upper]` of each joint of `q` (rad or m); infinite where none.
+    const POSITION_LIMITS: [[f64; 2]; NQ] = [[f64::NEG_INFINITY, f64::INFINITY]; NQ];
 
     /// Joint-space mass matrix `M(q)` (symmetric positive definite).
     fn mass_matrix<S: Scalar>(&self, q: &SVector<S, NQ>, mass: &mut SMatrix<S, NQ, NQ>);

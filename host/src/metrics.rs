@@ -6,7 +6,10 @@
 //! * `accumulated_error_norm_by_task[task] = Σ_i ‖e_task,i‖`;
 //! * `hierarchy_held_fraction`: share of samples with `‖e_1‖ ≤ ‖e_2‖ ≤ …` (no higher-priority
 //!   error larger than the one below it);
-//! * `max_loop_residual`: largest `‖f_c(q)‖` at any plant step.
+//! * `max_loop_residual`: largest `‖f_c(q)‖` at any plant step;
+//! * `max_abs_torque[j]`: largest commanded `|Γ_j|`; `torque_limit[j]` the scenario's (or `null`);
+//! * `faults_injected`, `rejected_samples`: the scenario's faults and the samples the
+//!   controller's safety layer rejected.
 
 use crate::run::Run;
 use serde_json::{json, Map, Value};
@@ -30,6 +33,14 @@ pub struct Metrics {
     pub max_loop_residual: f64,
     /// Control steps.
     pub steps: usize,
+    /// Largest commanded `|Γ_j|` per actuated joint, N·m.
+    pub max_abs_torque: Vec<f64>,
+    /// The scenario's torque limit per actuated joint, if any.
+    pub torque_limit: Option<Vec<f64>>,
+    /// Faults injected.
+    pub faults_injected: usize,
+    /// Samples the safety layer rejected.
+    pub rejected_samples: u32,
 }
 
 impl Metrics {
@@ -62,6 +73,16 @@ impl Metrics {
             hierarchy_held_fraction: held as f64 / count,
             max_loop_residual: run.max_loop_residual,
             steps: run.steps,
+            max_abs_torque: run.samples.iter().fold(Vec::new(), |mut m: Vec<f64>, s| {
+                m.resize(s.gamma.len(), 0.0);
+                for (a, g) in m.iter_mut().zip(&s.gamma) {
+                    *a = a.max(g.abs());
+                }
+                m
+            }),
+            torque_limit: run.torque_limit.clone(),
+            faults_injected: run.faults_injected,
+            rejected_samples: run.rejected_samples,
         }
     }
 
@@ -84,6 +105,10 @@ impl Metrics {
             "hierarchy_held_fraction": self.hierarchy_held_fraction,
             "max_loop_residual": self.max_loop_residual,
             "steps": self.steps,
+            "max_abs_torque": self.max_abs_torque,
+            "torque_limit": self.torque_limit,
+            "faults_injected": self.faults_injected,
+            "rejected_samples": self.rejected_samples,
         })
     }
 

@@ -13,6 +13,7 @@ use hmpc_core::mpc::scorpio;
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalStage};
 use hmpc_core::qcqp::{DataError, Status};
+use hmpc_core::safety::SafetyCounters;
 use nalgebra::SVector;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -511,6 +512,22 @@ where
     ) -> Result<SVector<f64, NA>, String> {
         self.step_from(scenario, step, &state::<NQ, NX>(q, qd))
     }
+
+    fn missing_sample(
+        &mut self,
+        _scenario: &Scenario<R, NQ, NA, NC, K>,
+        step: usize,
+        _t: f64,
+    ) -> Result<SVector<f64, NA>, String> {
+        self.mpc
+            .missing_sample(step)
+            .map(|out| out.torque)
+            .map_err(|e| format!("MPC failed at step {step}: {e:?}"))
+    }
+
+    fn safety(&self) -> SafetyCounters {
+        self.mpc.safety_counters()
+    }
 }
 
 /// Clarabel as a [`HorizonSolver`] (the condensed problem, built fresh per solve as an MPC
@@ -629,7 +646,9 @@ where
                 .ok_or_else(|| format!("no prediction at step {i}"))?;
         }
         let max_loop_residual = samples.iter().map(|s| s.loop_residual).fold(0.0, f64::max);
-        Ok(scenario.record("mpc", samples, max_loop_residual))
+        let mut record = scenario.record("mpc", samples, max_loop_residual);
+        record.rejected_samples = self.mpc.safety_counters().rejected_samples;
+        Ok(record)
     }
 
     fn stats(&self) -> MpcStats {

@@ -6,8 +6,9 @@
 //! figures serve every robot of the CLI.
 
 use crate::plant::{Plant, PlantError};
-use crate::scenario::Scenario;
+use crate::scenario::{Fault, Scenario};
 use hmpc_core::model::RobotModel;
+use hmpc_core::safety::SafetyCounters;
 use nalgebra::SVector;
 
 /// A feedback controller for a [`Scenario`] of a robot with `NQ` joints, `NA` actuated,
@@ -27,6 +28,15 @@ pub trait Controller<R, const NQ: usize, const NA: usize, const NC: usize, const
         q: &SVector<f64, NQ>,
         qd: &SVector<f64, NQ>,
     ) -> Result<SVector<f64, NA>, String>;
+    /// The torque for control step `step` when its sample did not arrive (the safe output).
+    fn missing_sample(
+        &mut self,
+        scenario: &Scenario<R, NQ, NA, NC, K>,
+        step: usize,
+        t: f64,
+    ) -> Result<SVector<f64, NA>, String>;
+    /// What the controller's safety layer counted.
+    fn safety(&self) -> SafetyCounters;
 }
 
 /// One control sample of a run.
@@ -84,6 +94,12 @@ pub struct Run {
     pub max_loop_residual: f64,
     /// Control steps taken (`N`).
     pub steps: usize,
+    /// Faults injected into the measurements or the drives.
+    pub faults_injected: usize,
+    /// Samples the controller's safety layer rejected (missing ones included).
+    pub rejected_samples: u32,
+    /// The torque limit of each actuated joint, if the scenario has one.
+    pub torque_limit: Option<Vec<f64>>,
 }
 
 /// Runs `controller` on `scenario` in closed loop with the plant. `progress(i, N)` is called
@@ -100,13 +116,17 @@ where
     let mut plant = Plant::new(scenario.model, scenario.q0, scenario.qd0, scenario.plant)
         .map_err(plant_error)?;
     controller.reset(scenario)?;
+    let mut faults = Faults::new(&scenario.faults);
     let mut samples = Vec::with_capacity(scenario.steps + 1);
     let mut last = SVector::<f64, NA>::zeros();
     for i in 0..=scenario.steps {
         let t = i as f64 * scenario.dt;
         let (q, qd) = (*plant.q(), *plant.qd());
         if i < scenario.steps {
-            last = controller.command(scenario, i, t, &q, &qd)?;
+            last = match faults.measure(i, &q, &qd) {
+                Some((mq, mqd)) => controller.command(scenario, i, t, &mq, &mqd)?,
+                None => controller.missing_sample(scenario, i, t)?,
+            };
             if !last.iter().all(|v| v.is_finite()) {
                 return Err(format!(
                     "controller '{}' returned a non-finite torque at t = {t:.3} s",
@@ -116,11 +136,85 @@ where
         }
         samples.push(scenario.sample(t, &q, &qd, &last, plant.loop_residual_norm())?);
         if i < scenario.steps {
-            plant.advance(&last, scenario.dt).map_err(plant_error)?;
+            let applied = faults.drives(i, &last);
+            plant.advance(&applied, scenario.dt).map_err(plant_error)?;
             progress(i + 1, scenario.steps);
         }
     }
-    Ok(scenario.record(controller.name(), samples, plant.max_loop_residual()))
+    let mut record = scenario.record(controller.name(), samples, plant.max_loop_residual());
+    record.faults_injected = faults.injected;
+    record.rejected_samples = controller.safety().rejected_samples;
+    Ok(record)
+}
+
+/// The scenario's faults as the run applies them: to the measurement the controller gets and
+/// to the torque the drives deliver (the plant's own state stays true).
+struct Faults<'a> {
+    faults: &'a [Fault],
+    stuck: Option<(usize, Vec<f64>, Vec<f64>)>,
+    saturation: Option<f64>,
+    injected: usize,
+}
+
+impl<'a> Faults<'a> {
+    fn new(faults: &'a [Fault]) -> Self {
+        Self {
+            faults,
+            stuck: None,
+            saturation: None,
+            injected: 0,
+        }
+    }
+
+    /// What the sensors report at period `i` for the true state `(q, q̇)` (`None`: nothing).
+    fn measure<const NQ: usize>(
+        &mut self,
+        i: usize,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+    ) -> Option<(SVector<f64, NQ>, SVector<f64, NQ>)> {
+        let (mut mq, mut mqd) = (*q, *qd);
+        if let Some((until, hq, hqd)) = &self.stuck {
+            if i <= *until {
+                mq = SVector::from_column_slice(hq);
+                mqd = SVector::from_column_slice(hqd);
+            } else {
+                self.stuck = None;
+            }
+        }
+        let mut missing = false;
+        for fault in self.faults.iter().filter(|f| f.sample() == i) {
+            let mut set = |coordinate: usize, f: &dyn Fn(f64) -> f64| {
+                if coordinate < NQ {
+                    mq[coordinate] = f(mq[coordinate]);
+                } else if coordinate < 2 * NQ {
+                    mqd[coordinate - NQ] = f(mqd[coordinate - NQ]);
+                }
+            };
+            match *fault {
+                Fault::Spike {
+                    coordinate, value, ..
+                } => set(coordinate, &|v| v + value),
+                Fault::Nan { coordinate, .. } => set(coordinate, &|_| f64::NAN),
+                Fault::Stuck { samples, .. } => {
+                    self.stuck =
+                        Some((i + samples, mq.as_slice().to_vec(), mqd.as_slice().to_vec()))
+                }
+                Fault::Drop { .. } => missing = true,
+                Fault::TorqueSaturation { limit, .. } => self.saturation = Some(limit),
+            }
+            self.injected += 1;
+        }
+        (!missing).then_some((mq, mqd))
+    }
+
+    /// The torque the drives deliver for `command` at period `i`.
+    fn drives<const NA: usize>(&self, _i: usize, command: &SVector<f64, NA>) -> SVector<f64, NA> {
+        match self.saturation {
+            Some(limit) => command.map(|v| v.clamp(-limit, limit)),
+            None => *command,
+        }
+    }
 }
 
 impl Run {

@@ -315,8 +315,15 @@ pub fn module(model: &Model, options: &Options) -> String {
     );
     let _ = writeln!(
         out,
-        "    const TASK_FRAMES: &'static [&'static str] = &[{}];\n",
+        "    const TASK_FRAMES: &'static [&'static str] = &[{}];",
         tasks.join(", ")
+    );
+    // The URDF's limits, written once as the type's constants above.
+    let _ = writeln!(
+        out,
+        "    const EFFORT_LIMITS: [f64; {na}] = Self::EFFORT_LIMITS;\n    \
+         const VELOCITY_LIMITS: [f64; {n}] = Self::VELOCITY_LIMITS;\n    \
+         const POSITION_LIMITS: [[f64; 2]; {n}] = Self::POSITION_LIMITS;\n"
     );
 
     let vq = format!("SVector<S, {n}>");

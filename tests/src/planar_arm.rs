@@ -50,6 +50,9 @@ impl RobotModel<2, 2, 0> for PlanarArm {
     const JOINT_NAMES: [&'static str; 2] = ["shoulder", "elbow"];
     const ACTUATED: [usize; 2] = [0, 1];
     const TASK_FRAMES: &'static [&'static str] = &["tip"];
+    const EFFORT_LIMITS: [f64; 2] = Self::EFFORT_LIMITS;
+    const VELOCITY_LIMITS: [f64; 2] = Self::VELOCITY_LIMITS;
+    const POSITION_LIMITS: [[f64; 2]; 2] = Self::POSITION_LIMITS;
 
     fn mass_matrix<S: Scalar>(&self, q: &SVector<S, 2>, mass: &mut SMatrix<S, 2, 2>) {
         let q0 = q[0];

@@ -84,6 +84,9 @@ impl RobotModel<7, 7, 0> for Panda {
     ];
     const ACTUATED: [usize; 7] = [0, 1, 2, 3, 4, 5, 6];
     const TASK_FRAMES: &'static [&'static str] = &["ee", "elbow"];
+    const EFFORT_LIMITS: [f64; 7] = Self::EFFORT_LIMITS;
+    const VELOCITY_LIMITS: [f64; 7] = Self::VELOCITY_LIMITS;
+    const POSITION_LIMITS: [[f64; 2]; 7] = Self::POSITION_LIMITS;
 
     fn mass_matrix<S: Scalar>(&self, q: &SVector<S, 7>, mass: &mut SMatrix<S, 7, 7>) {
         let q0 = q[0];

@@ -105,6 +105,9 @@ impl RobotModel<11, 7, 4> for Scorpio {
     ];
     const ACTUATED: [usize; 7] = [0, 1, 4, 5, 8, 9, 10];
     const TASK_FRAMES: &'static [&'static str] = &["elbow", "wrist"];
+    const EFFORT_LIMITS: [f64; 7] = Self::EFFORT_LIMITS;
+    const VELOCITY_LIMITS: [f64; 11] = Self::VELOCITY_LIMITS;
+    const POSITION_LIMITS: [[f64; 2]; 11] = Self::POSITION_LIMITS;
 
     fn mass_matrix<S: Scalar>(&self, q: &SVector<S, 11>, mass: &mut SMatrix<S, 11, 11>) {
         let q0 = q[0];

@@ -93,6 +93,9 @@ impl RobotModel<8, 4, 4> for ScorpioReduced {
     ];
     const ACTUATED: [usize; 4] = [0, 1, 4, 5];
     const TASK_FRAMES: &'static [&'static str] = &["elbow", "wrist"];
+    const EFFORT_LIMITS: [f64; 4] = Self::EFFORT_LIMITS;
+    const VELOCITY_LIMITS: [f64; 8] = Self::VELOCITY_LIMITS;
+    const POSITION_LIMITS: [[f64; 2]; 8] = Self::POSITION_LIMITS;
 
     fn mass_matrix<S: Scalar>(&self, q: &SVector<S, 8>, mass: &mut SMatrix<S, 8, 8>) {
         let q0 = q[0];

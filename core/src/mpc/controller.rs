@@ -16,7 +16,8 @@
 //! rank `NRH`, `NQL = NH·NRH`. [`crate::mpc::scorpio`] has the aliases for the paper's robot.
 
 use super::condense::{
-    condense, infinity, CondenseError, CondenseSettings, CondenseWorkspace, Horizon, HorizonQcqp,
+    condense, infinity, CondenseError, CondenseSettings, CondenseWorkspace, HierarchyMode, Horizon,
+    HorizonQcqp,
 };
 use super::solver::{HorizonSolver, SolveSummary};
 use super::stage::{Stage, StageError};
@@ -28,6 +29,8 @@ use crate::linearise::{
 use crate::model::RobotModel;
 use crate::qcqp::{DataError, Status};
 use crate::real::{all_finite, lit, Real};
+use crate::real::{is_finite, is_nonnegative, is_positive};
+use crate::safety::{Guard, SafetyCounters, SafetySettings, SampleError};
 use crate::task::{TaskReference, TaskSet, MAX_TASK_DIM};
 use crate::wbc::{Wbc, WbcError, WbcSettings};
 use core::mem::MaybeUninit;
@@ -82,6 +85,88 @@ pub struct MpcSettings<T, const NA: usize> {
     pub torque_limit: Option<SVector<T, NA>>,
     /// WBC used for the nominal-free fallback.
     pub wbc: WbcSettings<T>,
+    /// Plausibility bounds of a measured state ([`crate::safety`]).
+    pub safety: SafetySettings<T>,
+}
+
+/// A setting out of range, by name (what [`MpcSettings::check`] reports).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SettingsError {
+    /// A scalar setting, by its path (`"linearisation.dt"`, `"condense.terminal_weight"`, …).
+    Named(&'static str),
+    /// `torque_limit[index]` is not positive (or is NaN).
+    TorqueLimit {
+        /// Index into the actuated joints.
+        index: usize,
+    },
+}
+
+impl<T: Real, const NA: usize> MpcSettings<T, NA> {
+    /// The first setting out of range: `dt`, the rates, weights and penalties, `N_e`, each
+    /// `torque_limit[i]`, the WBC's dampings and the safety bounds.
+    pub fn check(&self, horizon: usize) -> Result<(), SettingsError> {
+        let named = |ok: bool, name: &'static str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(SettingsError::Named(name))
+            }
+        };
+        let finite_nonnegative = |x: T| is_nonnegative(x) && is_finite(x);
+        let lin = &self.linearisation;
+        named(is_positive(lin.dt) && is_finite(lin.dt), "linearisation.dt")?;
+        named(finite_nonnegative(lin.baumgarte), "linearisation.baumgarte")?;
+        let c = &self.condense;
+        named(
+            is_positive(c.input_regularisation) && is_finite(c.input_regularisation),
+            "condense.input_regularisation",
+        )?;
+        named(
+            finite_nonnegative(c.terminal_weight),
+            "condense.terminal_weight",
+        )?;
+        named(
+            finite_nonnegative(c.hierarchy_margin),
+            "condense.hierarchy_margin",
+        )?;
+        named(
+            finite_nonnegative(c.velocity_increment_weight),
+            "condense.velocity_increment_weight",
+        )?;
+        if let HierarchyMode::Elastic { penalty } = c.hierarchy {
+            named(
+                is_positive(penalty) && is_finite(penalty),
+                "condense.hierarchy",
+            )?;
+        }
+        if let Some(v) = c.velocity_limit {
+            named(is_positive(v), "condense.velocity_limit")?;
+        }
+        named(finite_nonnegative(self.force_weight), "force_weight")?;
+        named(
+            self.execution_steps >= 1 && self.execution_steps <= horizon,
+            "execution_steps",
+        )?;
+        if let Some(limit) = &self.torque_limit {
+            for (index, l) in limit.iter().enumerate() {
+                if !is_positive(*l) {
+                    return Err(SettingsError::TorqueLimit { index });
+                }
+            }
+        }
+        let w = &self.wbc;
+        named(
+            finite_nonnegative(w.top_task_damping),
+            "wbc.top_task_damping",
+        )?;
+        named(
+            finite_nonnegative(w.lower_task_damping),
+            "wbc.lower_task_damping",
+        )?;
+        named(finite_nonnegative(w.joint_damping), "wbc.joint_damping")?;
+        self.safety.check().map_err(SettingsError::Named)
+    }
 }
 
 /// Why a step failed outright (a failed solve is not an error: it falls back to WBC).
@@ -93,10 +178,9 @@ pub enum MpcError {
         /// The sample index asked for.
         index: usize,
     },
-    /// The given state held a NaN or an infinity.
+    /// The state given to [`Mpc::build`] or [`Mpc::plan`] held a NaN or an infinity
+    /// ([`Mpc::step`] rejects such a sample instead: [`StepSource::Rejected`]).
     NonFiniteState,
-    /// `N_e` is 0 or larger than `N_p`.
-    BadExecutionHorizon,
     /// Linearisation along the nominal failed.
     Linearisation(LinearisationError),
     /// A stage could not be formed.
@@ -109,6 +193,11 @@ pub enum MpcError {
     Fallback(WbcError),
     /// The task set does not have the layout's stacked rows (`NT`).
     Tasks(StackError),
+    /// A setting is out of range (checked before anything is changed).
+    Settings(SettingsError),
+    /// More samples in a row were rejected than [`SafetySettings::max_consecutive_rejections`]
+    /// allows; the last reason. [`Mpc::safe_output`] still holds the last good command.
+    SensorFault(SampleError),
 }
 
 impl From<LinearisationError> for MpcError {
@@ -142,6 +231,9 @@ pub enum StepSource {
     Planned,
     /// The plan's solve did not end `solved`: WBC at the given state.
     Fallback,
+    /// The measured sample was rejected (or missing): the safe output, the last good command
+    /// ([`crate::safety`]). Nothing of the sample reached the plan.
+    Rejected(SampleError),
 }
 
 /// What one control step returns.
@@ -210,6 +302,8 @@ pub struct Mpc<
     cache_settings: MpcSettings<T, NA>,
     /// The stacked task rows the cached stages were linearised with.
     cache_rows: [TaskRow<T>; NT],
+    /// The sample check and torque gate.
+    guard: Guard<T, NQ, NA>,
 }
 
 impl<
@@ -275,6 +369,7 @@ impl<
             cache_start: 0,
             cache_settings: settings,
             cache_rows: [TaskRow::zeros(); NT],
+            guard: Guard::new(),
         }
     }
 
@@ -331,6 +426,7 @@ impl<
             addr_of_mut!((*p).cache_start).write(0);
             addr_of_mut!((*p).cache_settings).write(settings);
             addr_of_mut!((*p).cache_rows).write([TaskRow::zeros(); NT]);
+            addr_of_mut!((*p).guard).write(Guard::new());
             let mpc = &mut *p;
             // Exhaustive patterns: adding a field to `Mpc` or `Horizon` fails to compile here
             // until it is initialised above.
@@ -367,6 +463,7 @@ impl<
                 cache_start: _,
                 cache_settings: _,
                 cache_rows: _,
+                guard: _,
             } = mpc;
             mpc
         }
@@ -379,12 +476,67 @@ impl<
 
     /// Forgets the plan and the warm start (e.g. before a new run).
     pub fn reset(&mut self) {
+        self.invalidate();
+        self.guard.reset();
+    }
+
+    /// Forgets the plan, the stage cache and the warm start, keeping the guard.
+    fn invalidate(&mut self) {
         self.plan_valid = false;
         self.plan_solved = false;
         self.has_solution = false;
         self.cache_valid = false;
         self.solution.fill(lit(0.0));
         self.warm.fill(lit(0.0));
+    }
+
+    /// The safe output of a period without a usable sample: the last command sent
+    /// ([`crate::safety`]).
+    pub fn safe_output(&self) -> SVector<T, NA> {
+        self.guard.safe_output()
+    }
+
+    /// What the safety layer counted since the last [`Self::reset`].
+    pub fn safety_counters(&self) -> SafetyCounters {
+        self.guard.counters
+    }
+
+    /// Sample `index` did not arrive: the safe output, counted as a rejected sample (a sensor
+    /// fault after too many in a row).
+    pub fn missing_sample(&mut self, index: usize) -> Result<StepOutput<T, NA>, MpcError> {
+        self.guard.reject();
+        self.rejected(index, SampleError::Missing)
+    }
+
+    /// The output of a period whose sample was rejected: the current plan's input for `index`
+    /// when the solved plan covers it (it was planned from good samples), else the last
+    /// command sent; clamped to the limits.
+    fn rejected(
+        &mut self,
+        index: usize,
+        reason: SampleError,
+    ) -> Result<StepOutput<T, NA>, MpcError> {
+        if self.guard.faulted(&self.settings.safety) {
+            return Err(MpcError::SensorFault(reason));
+        }
+        let mut torque = self.guard.safe_output();
+        if self.plan_valid && self.plan_solved && index >= self.plan_start {
+            let j = index - self.plan_start;
+            if let Some(nominal) = self.nominal_torque.get(j) {
+                torque = *nominal;
+                for a in 0..NA.min(NV) {
+                    torque[a] += self.solution[j * NV + a];
+                }
+            }
+        }
+        let limit = self.settings.torque_limit;
+        let torque = self.guard.output(&torque, limit.as_ref());
+        Ok(StepOutput {
+            torque,
+            source: StepSource::Rejected(reason),
+            solve: None,
+            hierarchy_slack: lit(0.0),
+        })
     }
 
     /// One control step at sample `index` from state `state = [q; q̇]`: re-plans when `N_e`
@@ -402,12 +554,20 @@ impl<
         Source: NominalSource<T, NX, NU, NT>,
         Solver: HorizonSolver<T, NZ, NEQ, NG, NH, NRH, NQL>,
     {
+        self.settings.check(NP).map_err(MpcError::Settings)?;
         let ne = self.settings.execution_steps;
-        if ne == 0 || ne > NP {
-            return Err(MpcError::BadExecutionHorizon);
-        }
-        if !all_finite(state) {
-            return Err(MpcError::NonFiniteState);
+        // The sample first: a rejected one never reaches the plan, the warm start or the
+        // linearisation point.
+        let q = SVector::<T, NQ>::from_fn(|j, _| state[j]);
+        let qd = SVector::<T, NQ>::from_fn(|j, _| state[NQ + j]);
+        if let Err(reason) = self.guard.check(
+            model,
+            &self.settings.safety,
+            self.settings.linearisation.dt,
+            &q,
+            &qd,
+        ) {
+            return self.rejected(index, reason);
         }
         let due = !self.plan_valid || index < self.plan_start || index >= self.plan_start + ne;
         let mut solve = None;
@@ -420,8 +580,10 @@ impl<
         } else {
             lit(0.0)
         };
+        let limit = self.settings.torque_limit;
         if !self.plan_solved {
             let torque = self.fallback(model, nominal, index, state)?;
+            let torque = self.guard.output(&torque, limit.as_ref());
             return Ok(StepOutput {
                 torque,
                 source: StepSource::Fallback,
@@ -438,6 +600,8 @@ impl<
         for a in 0..NA {
             torque[a] += self.solution[j * NV + a];
         }
+        // Within the limits up to the solver's tolerance; the gate makes it exact.
+        let torque = self.guard.output(&torque, limit.as_ref());
         Ok(StepOutput {
             torque,
             source: if due {
@@ -472,7 +636,13 @@ impl<
     {
         self.build(model, nominal, index, state)?;
         let mut solution = SVector::<T, NZ>::zeros();
-        let summary = solver.solve(&mut self.qcqp, &self.warm, &mut solution)?;
+        let summary = match solver.solve(&mut self.qcqp, &self.warm, &mut solution) {
+            Ok(summary) => summary,
+            Err(e) => {
+                self.invalidate();
+                return Err(e.into());
+            }
+        };
         self.plan_start = index;
         self.plan_valid = true;
         self.plan_solved = summary.status == Status::Solved && all_finite(&solution);
@@ -487,6 +657,29 @@ impl<
     /// state `state` into [`Self::qcqp`] (no solve). The warm start / hierarchy linearisation
     /// point is the previous solution shifted to `index`.
     pub fn build<Model, Source>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        index: usize,
+        state: &SVector<T, NX>,
+    ) -> Result<(), MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+    {
+        self.settings.check(NP).map_err(MpcError::Settings)?;
+        if !all_finite(state) {
+            return Err(MpcError::NonFiniteState);
+        }
+        // A build that fails part-way leaves no half-shifted plan: the next step re-plans.
+        let built = self.build_checked(model, nominal, index, state);
+        if built.is_err() {
+            self.invalidate();
+        }
+        built
+    }
+
+    fn build_checked<Model, Source>(
         &mut self,
         model: &Model,
         nominal: &Source,

@@ -22,6 +22,7 @@ use crate::linearise::{CostForm, LinearisationSettings, TaskWeight};
 use crate::models::ScorpioReduced;
 use crate::qcqp::{is_double_precision, Settings};
 use crate::real::{lit, Real};
+use crate::safety::SafetySettings;
 use crate::task::{Axis, LinearTrajectory, Task, TaskError, TaskSet};
 use crate::wbc::WbcSettings;
 use nalgebra::SVector;
@@ -154,6 +155,7 @@ pub fn paper_settings<T: Real, const A: usize>() -> MpcSettings<T, A> {
         execution_steps: EXECUTION_STEPS,
         torque_limit: None,
         wbc: WbcSettings::default(),
+        safety: SafetySettings::default(),
     }
 }
 

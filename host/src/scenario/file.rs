@@ -12,6 +12,7 @@ use hmpc_core::linearise::{CostForm, LinearisationSettings, TaskWeight};
 use hmpc_core::mpc::condense::{CondenseSettings, HierarchyMode};
 use hmpc_core::mpc::controller::MpcSettings;
 use hmpc_core::nominal::NominalSettings;
+use hmpc_core::safety::SafetySettings;
 use hmpc_core::task::{Axis, Task, TaskSet, MAX_TASK_DIM};
 use hmpc_core::wbc::WbcSettings;
 use nalgebra::SVector;
@@ -48,6 +49,80 @@ pub struct ScenarioFile {
     /// The simulated plant.
     #[serde(default)]
     pub plant: PlantEntry,
+    /// Plausibility bounds of a measured sample.
+    #[serde(default)]
+    pub safety: SafetyEntry,
+    /// Faults injected into the run.
+    #[serde(default, rename = "fault")]
+    pub faults: Vec<FaultEntry>,
+}
+
+/// `[safety]`: plausibility bounds of a measured sample (`hmpc_core::safety`).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetyEntry {
+    /// How far past its URDF range a joint may be measured, rad or m.
+    pub position_margin: f64,
+    /// A velocity is implausible beyond this multiple of the joint's URDF limit.
+    pub velocity_factor: f64,
+    /// Largest loop-closure residual of a plausible sample, m.
+    pub loop_residual: f64,
+    /// Rejections in a row ridden through before a sensor fault.
+    pub max_consecutive_rejections: u32,
+}
+
+impl Default for SafetyEntry {
+    fn default() -> Self {
+        let d = SafetySettings::<f64>::default();
+        Self {
+            position_margin: d.position_margin,
+            velocity_factor: d.velocity_factor,
+            loop_residual: d.loop_residual,
+            max_consecutive_rejections: d.max_consecutive_rejections,
+        }
+    }
+}
+
+/// One `[[fault]]`: what goes wrong, and when (`sample`, a control-period index).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum FaultEntry {
+    /// Adds `value` to measured coordinate `coordinate` of `[q; q̇]` at `sample`.
+    Spike {
+        /// Control period.
+        sample: usize,
+        /// Index into `[q; q̇]`.
+        coordinate: usize,
+        /// Added value (rad, m, rad/s).
+        value: f64,
+    },
+    /// Measured coordinate `coordinate` reads NaN at `sample`.
+    Nan {
+        /// Control period.
+        sample: usize,
+        /// Index into `[q; q̇]`.
+        coordinate: usize,
+    },
+    /// The whole measurement holds its value of `sample` for `samples` more periods.
+    Stuck {
+        /// Control period.
+        sample: usize,
+        /// Periods held.
+        samples: usize,
+    },
+    /// No measurement arrives at `sample`.
+    Drop {
+        /// Control period.
+        sample: usize,
+    },
+    /// From `sample` on, the drives deliver at most `limit` (N·m) on every joint, whatever the
+    /// command.
+    TorqueSaturation {
+        /// Control period.
+        sample: usize,
+        /// The drives' torque limit.
+        limit: f64,
+    },
 }
 
 /// `[nominal]`.
@@ -301,6 +376,16 @@ impl Default for PlantEntry {
     }
 }
 
+fn fault_sample(f: &FaultEntry) -> usize {
+    match *f {
+        FaultEntry::Spike { sample, .. }
+        | FaultEntry::Nan { sample, .. }
+        | FaultEntry::Stuck { sample, .. }
+        | FaultEntry::Drop { sample }
+        | FaultEntry::TorqueSaturation { sample, .. } => sample,
+    }
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -464,6 +549,32 @@ impl ScenarioFile {
             wbc,
             ..NominalSettings::with_period(dt)
         };
+        for (i, fault) in self.faults.iter().enumerate() {
+            let key = format!("fault.{i}");
+            match *fault {
+                FaultEntry::Spike { coordinate, .. } | FaultEntry::Nan { coordinate, .. }
+                    if coordinate >= 2 * NQ =>
+                {
+                    return Err(format!(
+                        "{key}.coordinate = {coordinate}: [q; q̇] has {} entries",
+                        2 * NQ
+                    ))
+                }
+                FaultEntry::Spike { value, .. } if value.is_nan() => {
+                    return Err(format!("{key}.value: NaN (use kind = \"nan\")"))
+                }
+                FaultEntry::TorqueSaturation { limit, .. } => {
+                    positive(&format!("{key}.limit"), limit)?;
+                }
+                _ => {}
+            }
+            if fault_sample(fault) >= steps {
+                return Err(format!(
+                    "{key}.sample = {}: the run has {steps} control periods",
+                    fault_sample(fault)
+                ));
+            }
+        }
         Ok(Scenario {
             name: self.name.clone(),
             model,
@@ -478,6 +589,7 @@ impl ScenarioFile {
             wbc,
             nominal,
             mpc: self.mpc_settings::<R, NQ, NA, NC>(dt, wbc)?,
+            faults: self.faults.clone(),
         })
     }
 
@@ -552,6 +664,15 @@ impl ScenarioFile {
             execution_steps: m.replan_period,
             torque_limit,
             wbc,
+            safety: SafetySettings {
+                position_margin: nonnegative(
+                    "safety.position_margin",
+                    self.safety.position_margin,
+                )?,
+                velocity_factor: positive("safety.velocity_factor", self.safety.velocity_factor)?,
+                loop_residual: positive("safety.loop_residual", self.safety.loop_residual)?,
+                max_consecutive_rejections: self.safety.max_consecutive_rejections,
+            },
         })
     }
 }

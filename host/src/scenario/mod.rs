@@ -66,8 +66,26 @@ pub struct Scenario<R, const NQ: usize, const NA: usize, const NC: usize, const 
     pub wbc: WbcSettings<f64>,
     /// The MPC's nominal generator (its `dt` the control period, its `wbc` the one above).
     pub nominal: NominalSettings<f64>,
-    /// The MPC's settings.
+    /// The MPC's settings (its torque limit and safety bounds serve the WBC too).
     pub mpc: MpcSettings<f64, NA>,
+    /// Faults injected into the run, by control period.
+    pub faults: Vec<Fault>,
+}
+
+/// A fault of a run (`[[fault]]` in a scenario file, where each kind is documented).
+pub type Fault = file::FaultEntry;
+
+impl Fault {
+    /// The control period it happens at (from which it applies, for a saturation).
+    pub fn sample(&self) -> usize {
+        match *self {
+            Fault::Spike { sample, .. }
+            | Fault::Nan { sample, .. }
+            | Fault::Stuck { sample, .. }
+            | Fault::Drop { sample }
+            | Fault::TorqueSaturation { sample, .. } => sample,
+        }
+    }
 }
 
 impl PaperScenario {
@@ -98,6 +116,7 @@ impl PaperScenario {
             wbc: WbcSettings::default(),
             nominal: NominalSettings::with_period(scorpio::DT),
             mpc: scorpio::paper_settings(),
+            faults: Vec::new(),
         }
     }
 }
@@ -198,6 +217,9 @@ where
             samples,
             max_loop_residual,
             steps: self.steps,
+            faults_injected: 0,
+            rejected_samples: 0,
+            torque_limit: self.mpc.torque_limit.map(|l| l.as_slice().to_vec()),
         }
     }
 }
