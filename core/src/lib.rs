@@ -75,6 +75,21 @@
 //! [`StepOutput::source`]: mpc::controller::StepOutput::source
 #![no_std]
 #![deny(missing_docs)]
+// Lint policy (docs/testing.md, "No panics in the core"): no explicit or implicit panic by
+// `unwrap`, `expect`, `panic!`, `unreachable!`, `todo!` or `unimplemented!` outside tests.
+// Indexing (`m[(r, c)]`, `v[j]`) stays: it is the linear algebra's notation, every index is a
+// loop bound of a const dimension, and the property tests run the core on adversarial data.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
 
 pub mod constrained;
 pub mod derivatives;

@@ -182,6 +182,10 @@ pub struct Wbc<T: Real, const NQ: usize, const NA: usize, const NC: usize, const
     pub acceleration: SVector<T, NQ>,
     /// The projector `Z` left after the last task.
     pub projector: SMatrix<T, NA, NA>,
+    /// `|Γ_j| ≤ torque_limit[j]`: the torque is clamped to it before it is returned (and the
+    /// acceleration and constraint force are those of the clamped torque). Infinite (the
+    /// default): no limit.
+    pub torque_limit: SVector<T, NA>,
     weight_factor: SMatrix<T, NA, NA>,
     kinematics: FrameKinematics<T, NQ>,
     jg: SMatrix<T, D, NQ>,
@@ -218,6 +222,7 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
             constraint_force: SVector::from_element(z),
             acceleration: SVector::from_element(z),
             projector: SMatrix::from_element(z),
+            torque_limit: SVector::from_element(lit::<T>(1.0) / z),
             weight_factor: SMatrix::from_element(z),
             kinematics: FrameKinematics::zeros(),
             jg: SMatrix::from_element(z),
@@ -384,6 +389,7 @@ impl<T: Real, const NQ: usize, const NA: usize, const NC: usize, const NT: usize
         if !all_finite(&self.gamma) {
             return Err(WbcError::NonFinite);
         }
+        crate::safety::saturate(&mut self.gamma, &self.torque_limit);
         self.dynamics.forward_dynamics(
             &self.gamma,
             &mut self.acceleration,

@@ -41,8 +41,11 @@ where
         "wbc"
     }
 
-    fn reset(&mut self, _scenario: &Scenario<R, NQ, NA, NC, K>) -> Result<(), String> {
+    fn reset(&mut self, scenario: &Scenario<R, NQ, NA, NC, K>) -> Result<(), String> {
         self.guard.reset();
+        if let Some(limit) = scenario.mpc.torque_limit {
+            self.wbc.torque_limit = limit;
+        }
         Ok(())
     }
 

@@ -53,6 +53,8 @@ mod qcqp_agreement;
 mod qcqp_polish;
 #[path = "qcqp_special.rs"]
 mod qcqp_special;
+#[path = "safety_bad_samples.rs"]
+mod safety_bad_samples;
 #[path = "scenario_files.rs"]
 mod scenario_files;
 #[path = "task_waypoints.rs"]

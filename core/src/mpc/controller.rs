@@ -569,7 +569,9 @@ impl<
         ) {
             return self.rejected(index, reason);
         }
-        let due = !self.plan_valid || index < self.plan_start || index >= self.plan_start + ne;
+        let due = !self.plan_valid
+            || index < self.plan_start
+            || index >= self.plan_start.saturating_add(ne);
         let mut solve = None;
         if due {
             let summary = self.plan(model, nominal, solver, index, state)?;
@@ -727,15 +729,15 @@ impl<
         self.cache_valid = false;
         let lin = &self.settings.linearisation;
         let drop_cross = matches!(lin.cost_form, crate::linearise::CostForm::Paper);
-        if first_new < NP && !nominal.point(index + first_new, &mut self.current) {
+        if first_new < NP && !nominal.point(index.saturating_add(first_new), &mut self.current) {
             return Err(MpcError::Nominal {
-                index: index + first_new,
+                index: index.saturating_add(first_new),
             });
         }
         for i in first_new..NP {
-            if !nominal.point(index + i + 1, &mut self.next) {
+            if !nominal.point(index.saturating_add(i + 1), &mut self.next) {
                 return Err(MpcError::Nominal {
-                    index: index + i + 1,
+                    index: index.saturating_add(i + 1),
                 });
             }
             linearise_stage::<Model, T, NQ, NA, NC, NX, NU, NT>(
@@ -835,7 +837,7 @@ impl<
         }
         let shift = index - self.plan_start;
         for i in 0..NP {
-            let from = i + shift;
+            let from = i.saturating_add(shift);
             // Past the old horizon repeat its last input.
             let src = if from < NP { from } else { NP - 1 };
             for c in 0..NV {
@@ -920,6 +922,10 @@ impl<
             q[j] = state[j];
             qd[j] = state[NQ + j];
         }
+        self.wbc.torque_limit = self
+            .settings
+            .torque_limit
+            .unwrap_or_else(|| SVector::from_element(infinity()));
         let gamma = self
             .wbc
             .compute(model, &self.tasks, &refs, &q, &qd, &self.settings.wbc)

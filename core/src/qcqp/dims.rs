@@ -29,19 +29,38 @@ pub(crate) const K_VECTORS: usize = 3;
 /// n_quad-vectors in the workspace.
 pub(crate) const Q_VECTORS: usize = 4;
 
-/// Number of conic rows `m = n_eq + n_ineq + 2 n + n_quad (rank + 2)`.
-pub const fn cone_rows(n: usize, n_eq: usize, n_ineq: usize, n_quad: usize, rank: usize) -> usize {
-    n_eq + n_ineq + 2 * n + n_quad * (rank + 2)
+/// `a + b`, or `usize::MAX` on overflow (so that an impossible size stays impossible: an array
+/// of that length fails to compile, a buffer check fails, instead of a wrapped small number).
+const fn add(a: usize, b: usize) -> usize {
+    match a.checked_add(b) {
+        Some(v) => v,
+        None => usize::MAX,
+    }
 }
 
-/// Rows of the KKT Schur complement, `k = n_eq + n_ineq + n_quad`.
+/// `a · b`, or `usize::MAX` on overflow (see [`add`]).
+const fn mul(a: usize, b: usize) -> usize {
+    match a.checked_mul(b) {
+        Some(v) => v,
+        None => usize::MAX,
+    }
+}
+
+/// Number of conic rows `m = n_eq + n_ineq + 2 n + n_quad (rank + 2)` (`usize::MAX` if that
+/// overflows).
+pub const fn cone_rows(n: usize, n_eq: usize, n_ineq: usize, n_quad: usize, rank: usize) -> usize {
+    add(add(add(n_eq, n_ineq), mul(2, n)), mul(n_quad, add(rank, 2)))
+}
+
+/// Rows of the KKT Schur complement, `k = n_eq + n_ineq + n_quad` (`usize::MAX` on overflow).
 pub const fn schur_rows(n_eq: usize, n_ineq: usize, n_quad: usize) -> usize {
-    n_eq + n_ineq + n_quad
+    add(add(n_eq, n_ineq), n_quad)
 }
 
 /// Scalars of workspace the solver needs for these sizes:
 /// `13n + 18m + 3k + k·n + k² + n_quad·n + 4·n_quad` with `m` = [`cone_rows`] and
-/// `k` = [`schur_rows`].
+/// `k` = [`schur_rows`]; `usize::MAX` if any step overflows (on a 32-bit target `k²` does at
+/// `k = 65,536`), which no buffer can hold.
 pub const fn workspace_len(
     n: usize,
     n_eq: usize,
@@ -51,7 +70,11 @@ pub const fn workspace_len(
 ) -> usize {
     let m = cone_rows(n, n_eq, n_ineq, n_quad, rank);
     let k = schur_rows(n_eq, n_ineq, n_quad);
-    N_VECTORS * n + M_VECTORS * m + K_VECTORS * k + k * n + k * k + n_quad * n + Q_VECTORS * n_quad
+    let vectors = add(
+        add(mul(N_VECTORS, n), mul(M_VECTORS, m)),
+        add(mul(K_VECTORS, k), mul(Q_VECTORS, n_quad)),
+    );
+    add(vectors, add(add(mul(k, n), mul(k, k)), mul(n_quad, n)))
 }
 
 impl Dims {
