@@ -161,12 +161,29 @@ where
     let mut residual = SVector::<f64, NC>::zeros();
     model.loop_residual(&q, &mut residual);
 
+    // A result that overflowed f64 is reported as such, not printed as `null`.
+    let finite = |name: &str, values: &[f64]| -> Result<(), String> {
+        match values.iter().position(|v| !v.is_finite()) {
+            None => Ok(()),
+            Some(i) => Err(format!(
+                "{name}[{i}] is {} at this state: the numbers overflow f64",
+                values[i]
+            )),
+        }
+    };
+    finite("mass_matrix", mass.as_slice())?;
+    finite("bias", bias.as_slice())?;
+    finite("constraint_jacobian", jc.as_slice())?;
+    finite("constraint_bias", jc_bias.as_slice())?;
+    finite("loop_residual", residual.as_slice())?;
     let mut tasks = Map::new();
     for (frame, name) in M::TASK_FRAMES.iter().enumerate() {
         let mut fk = FrameKinematics::<f64, NQ>::zeros();
         model
             .frame_kinematics(frame, &q, &qd, &mut fk)
             .map_err(|e| format!("task frame '{name}': {e:?}"))?;
+        finite(&format!("tasks.{name}.position"), fk.position.as_slice())?;
+        finite(&format!("tasks.{name}.jacobian"), fk.jacobian.as_slice())?;
         tasks.insert(
             (*name).to_string(),
             json!({ "position": [fk.position.x, fk.position.y, fk.position.z], "jacobian": rows(&fk.jacobian) }),
@@ -191,6 +208,9 @@ where
         let mut out = ForwardDynamicsDerivatives::<f64, NQ>::new();
         forward_dynamics_derivatives(model, &q, &qd, &tau, &SVector::zeros(), &mut ws, &mut out)
             .map_err(|e| format!("forward dynamics: {e:?}"))?;
+        finite("forward_dynamics", out.qdd.as_slice())?;
+        finite("forward_dynamics_dq", out.dqdd_dq.as_slice())?;
+        finite("forward_dynamics_dqd", out.dqdd_dqd.as_slice())?;
         report.insert("forward_dynamics".into(), vector(&out.qdd));
         report.insert("forward_dynamics_dq".into(), rows(&out.dqdd_dq));
         report.insert("forward_dynamics_dqd".into(), rows(&out.dqdd_dqd));

@@ -10,7 +10,7 @@
 //! `--json` prints `{"wbc": {..}, "mpc": {..}, "ratio_accumulated_error": ..,
 //! "solver_agreement": {"max_objective_rel_diff": .., "max_x_diff": .., "problems": ..}}`.
 
-use crate::cli::runner::write_outputs;
+use crate::cli::runner::{check_out_dir, write_outputs};
 use crate::cli::simulate_mpc::summary_json;
 use crate::metrics::Metrics;
 use crate::mpc_run::{Mode, MpcStats};
@@ -122,6 +122,9 @@ fn execute(args: &Args) -> Result<(), String> {
             ))
         }
     };
+    if let Some(dir) = &args.out {
+        check_out_dir(dir)?;
+    }
     let wbc_run = simulate_paper(&Job::Wbc, args.quiet)
         .map_err(|e| e.to_string())?
         .run;

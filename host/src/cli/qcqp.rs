@@ -2,7 +2,7 @@
 //! solve a QCQP from a file (format: README, "QCQP file format").
 
 use crate::clarabel_ref::{reference_settings, solve_clarabel};
-use crate::qcqp::{QcqpProblem, QcqpResult};
+use crate::qcqp::{limits, QcqpProblem, QcqpResult};
 use hmpc_core::qcqp::Settings;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,6 +47,10 @@ struct SolveArgs {
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
+    /// Most interior-point iterations (the solve's budget; with the size limits of the file
+    /// format it bounds the time).
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    max_iterations: u32,
 }
 
 fn number(v: f64) -> serde_json::Value {
@@ -54,16 +58,29 @@ fn number(v: f64) -> serde_json::Value {
 }
 
 fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
-    let text = std::fs::read_to_string(&args.file)
-        .map_err(|e| format!("cannot read {}: {e}", args.file.display()))?;
+    let cannot = |e: std::io::Error| format!("cannot read {}: {e}", args.file.display());
+    let bytes = std::fs::metadata(&args.file).map_err(cannot)?.len();
+    if bytes > limits::FILE_BYTES {
+        return Err(format!(
+            "{}: {bytes} bytes, at most {} (README, \"QCQP file format\")",
+            args.file.display(),
+            limits::FILE_BYTES
+        ));
+    }
+    let text = std::fs::read_to_string(&args.file).map_err(cannot)?;
     let problem = QcqpProblem::from_json(&text)?;
+    let budget = args.max_iterations as usize;
     match (args.solver, args.precision) {
-        (Solver::Clarabel, _) => solve_clarabel(&problem, reference_settings(1e-8)),
+        (Solver::Clarabel, _) => {
+            let mut settings = reference_settings(1e-8);
+            settings.max_iter = args.max_iterations;
+            solve_clarabel(&problem, settings)
+        }
         (Solver::Hmpc, Precision::F64) => problem
-            .solve_hmpc::<f64>(&Settings::default())
+            .solve_hmpc::<f64>(&Settings::default().with_max_iter(budget))
             .map_err(|e| e.to_string()),
         (Solver::Hmpc, Precision::F32) => problem
-            .solve_hmpc::<f32>(&Settings::default())
+            .solve_hmpc::<f32>(&Settings::default().with_max_iter(budget))
             .map_err(|e| e.to_string()),
     }
 }

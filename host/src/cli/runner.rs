@@ -39,6 +39,15 @@ where
     result
 }
 
+/// Checks before a run that `dir` exists or can be made and takes files (`--out`), so that a
+/// long run does not end in a write error.
+pub fn check_out_dir(dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    let probe = dir.join(".hmpc-write-check");
+    std::fs::write(&probe, b"").map_err(|e| format!("--out {}: {e}", dir.display()))?;
+    std::fs::remove_file(&probe).map_err(|e| format!("--out {}: {e}", dir.display()))
+}
+
 /// Writes `DIR/<controller>.csv`; returns its path.
 pub fn write_csv(run: &Run, dir: &Path) -> Result<PathBuf, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;

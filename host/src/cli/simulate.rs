@@ -9,7 +9,7 @@
 //! (`scenarios/paper.toml` is the same as a file); `--set` overrides a key of a file. A bad
 //! scenario, key or value exits with status 2, naming it.
 
-use crate::cli::runner::write_outputs;
+use crate::cli::runner::{check_out_dir, write_outputs};
 use crate::cli::simulate_mpc::summary_json;
 use crate::metrics::Metrics;
 use crate::mpc_run::Mode;
@@ -78,6 +78,9 @@ impl Args {
 
 fn execute(args: &Args) -> Result<(), SimulateError> {
     let job = args.job()?;
+    if let Some(dir) = &args.out {
+        check_out_dir(dir).map_err(SimulateError::Scenario)?;
+    }
     let outcome = if args.scenario == "paper" {
         if !args.set.is_empty() {
             return Err(SimulateError::Scenario(

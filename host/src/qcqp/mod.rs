@@ -216,7 +216,16 @@ impl QcqpProblem {
             quad_q: &quad_q,
             quad_r: &quad_r,
         };
-        let mut buffer = vec![T::zero(); dims.workspace_len()];
+        // Sizes past what fits (the file format's limits keep far below) are a data error, not
+        // an allocation abort.
+        let len = dims.workspace_len();
+        if len > 1 << 30 {
+            return Err(DataError::Length {
+                field: "workspace buffer",
+                expected: len,
+            });
+        }
+        let mut buffer = vec![T::zero(); len];
         let mut ws = Workspace::from_buffer(dims, &mut buffer)?;
         if let Some(x0) = x0 {
             for (dst, src) in ws.x_mut().iter_mut().zip(x0) {
@@ -381,11 +390,43 @@ fn present<'a>(obj: &'a serde_json::Map<String, Value>, key: &str) -> Option<&'a
     obj.get(key).filter(|v| !v.is_null())
 }
 
+/// The largest problem a QCQP file may hold (checked before anything of that size is
+/// allocated): the dense solver's memory grows as `n²` and `k·n`, its time as `k³`.
+pub mod limits {
+    /// File size, bytes.
+    pub const FILE_BYTES: u64 = 16 << 20;
+    /// Variables `n`.
+    pub const VARIABLES: usize = 1000;
+    /// Equality plus inequality rows plus quadratic constraints (the Schur complement's `k`).
+    pub const ROWS: usize = 1000;
+}
+
+fn array_len(obj: &serde_json::Map<String, Value>, key: &str) -> usize {
+    present(obj, key)
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len)
+}
+
 impl QcqpProblem {
-    /// Parses the JSON file format (see the README, "QCQP file format"). Errors name the field.
+    /// Parses the JSON file format (see the README, "QCQP file format"). Errors name the field;
+    /// a key given twice and a problem past [`limits`] are errors too.
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let root: Value = serde_json::from_str(text).map_err(|e| format!("malformed JSON: {e}"))?;
+        let root: Value = strict_json::parse(text).map_err(|e| format!("malformed JSON: {e}"))?;
         let obj = root.as_object().ok_or("the file must hold a JSON object")?;
+        let n = array_len(obj, "q");
+        if n > limits::VARIABLES {
+            return Err(format!(
+                "`q` has {n} entries: at most {} variables",
+                limits::VARIABLES
+            ));
+        }
+        let rows = array_len(obj, "A") + array_len(obj, "G") + array_len(obj, "quadratic");
+        if rows > limits::ROWS {
+            return Err(format!(
+                "`A`, `G` and `quadratic` have {rows} rows together: at most {}",
+                limits::ROWS
+            ));
+        }
         for key in obj.keys() {
             if !["P", "q", "A", "b", "G", "h", "lower", "upper", "quadratic"]
                 .contains(&key.as_str())
@@ -478,3 +519,4 @@ impl QcqpProblem {
 }
 
 pub mod random;
+mod strict_json;
