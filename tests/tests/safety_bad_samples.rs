@@ -239,7 +239,8 @@ fn bad_settings_are_refused_by_name_before_anything_changes() {
     let (scenario, stages) = setup();
     let table = scenario.nominal_table(&stages);
     let x = nominal_state(&stages, 0);
-    let cases: Vec<(Box<dyn Fn(&mut np10::Settings<f64>)>, SettingsError)> = vec![
+    type Change = Box<dyn Fn(&mut np10::Settings<f64>)>;
+    let cases: Vec<(Change, SettingsError)> = vec![
         (
             Box::new(|s| s.linearisation.dt = 0.0),
             SettingsError::Named("linearisation.dt"),
