@@ -55,6 +55,8 @@ mod qcqp_polish;
 mod qcqp_special;
 #[path = "safety_bad_samples.rs"]
 mod safety_bad_samples;
+#[path = "safety_faults.rs"]
+mod safety_faults;
 #[path = "safety_properties.rs"]
 mod safety_properties;
 #[path = "scenario_files.rs"]

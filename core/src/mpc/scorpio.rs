@@ -75,6 +75,11 @@ pub const DT: f64 = 0.01;
 pub const SAMPLES: usize = 80;
 /// The paper's execution horizon `N_e`.
 pub const EXECUTION_STEPS: usize = 3;
+/// The re-plan's budget of interior-point iterations. On the Cortex-M4F an iteration of the
+/// paper's QCQP costs about 0.55 M instructions after ≈ 0.5 M of set-up
+/// (`reports/firmware-interior-point.md`), so the budget bounds a re-plan's solve at ≈ 9 M
+/// instructions, ≈ 72 ms at 125 M instructions/s.
+pub const REPLAN_ITERATIONS: usize = 15;
 
 /// The paper's horizon `N_p = 10` ([`np10`]).
 pub type ScorpioMpc10<T> = np10::Mpc<T>;
@@ -175,10 +180,15 @@ pub fn paper_settings<T: Real, const A: usize>() -> MpcSettings<T, A> {
 ///   fallback for a working set that does not settle in its passes.
 /// - both: no active-set polish after an interior-point solve: those plans end `solved`, so
 ///   it would cost a factorisation or two per re-plan for digits the controller does not use.
+/// - both: a budget of [`REPLAN_ITERATIONS`] interior-point iterations. A plan that has not
+///   converged by then ends `max_iterations` and the step falls back to the WBC (counted in the
+///   host's `solve_status_counts` and `fallback_steps`); every plan of the paper run needs at
+///   most 7 (interior point alone, f32).
 pub fn solver_settings<T: Real>() -> Settings<T> {
     let defaults = Settings::<T>::default()
         .with_polish(false)
-        .with_active_set(true);
+        .with_active_set(true)
+        .with_max_iter(REPLAN_ITERATIONS);
     if is_double_precision::<T>() {
         defaults.with_refine_steps(0)
     } else {
