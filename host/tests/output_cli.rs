@@ -1,5 +1,7 @@
 //! The command line never panics on its standard output: a full disk is an error naming stdout
-//! with a non-zero exit; a reader that closed the pipe early ends the command with exit 0.
+//! with a non-zero exit; a reader that closed the pipe early ends the command quietly with
+//! status 141 (as `SIGPIPE` would). One test: run in parallel with the other, a concurrently
+//! spawned child can hold the pipe's read end open for a moment and hide the closed pipe.
 
 use std::fs::OpenOptions;
 use std::process::{Command, Stdio};
@@ -17,6 +19,11 @@ const COMMANDS: [&[&str]; 3] = [
 ];
 
 #[test]
+fn stdout_errors_never_panic() {
+    a_full_disk_is_an_error_not_a_panic();
+    a_closed_pipe_ends_the_command_quietly();
+}
+
 fn a_full_disk_is_an_error_not_a_panic() {
     for args in COMMANDS {
         let full = OpenOptions::new()
@@ -37,7 +44,6 @@ fn a_full_disk_is_an_error_not_a_panic() {
     }
 }
 
-#[test]
 fn a_closed_pipe_ends_the_command_quietly() {
     for args in COMMANDS {
         let mut child = hmpc(args)
@@ -49,11 +55,13 @@ fn a_closed_pipe_ends_the_command_quietly() {
         drop(child.stdout.take());
         let out = child.wait_with_output().expect("wait");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            out.status.success(),
+        assert_eq!(
+            out.status.code(),
+            Some(141),
             "hmpc {args:?}: {:?} {err}",
             out.status
         );
+        assert!(err.is_empty(), "hmpc {args:?}: {err}");
         assert!(!err.contains("panicked"), "hmpc {args:?}: {err}");
     }
 }

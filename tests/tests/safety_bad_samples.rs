@@ -273,6 +273,10 @@ fn bad_settings_are_refused_by_name_before_anything_changes() {
     for (change, expected) in cases {
         let mut settings = scorpio::paper_settings();
         change(&mut settings);
+        assert_eq!(
+            ScorpioMpc10::try_new(settings, scorpio::paper_tasks().unwrap()).err(),
+            Some(expected)
+        );
         let (mut mpc, mut solver) = controller(settings);
         let r = mpc.step(&ScorpioReduced, &table, solver.as_mut(), 0, &x);
         assert_eq!(r.err(), Some(MpcError::Settings(expected)));

@@ -373,6 +373,26 @@ impl<
         }
     }
 
+    /// [`Self::new`] after checking `settings` ([`MpcSettings::check`]): the error names the
+    /// first bad setting. (`step` checks them again, since they may change between steps.)
+    pub fn try_new(
+        settings: MpcSettings<T, NA>,
+        tasks: TaskSet<T, K>,
+    ) -> Result<Self, SettingsError> {
+        settings.check(NP)?;
+        Ok(Self::new(settings, tasks))
+    }
+
+    /// [`Self::init_in`] after checking `settings` ([`MpcSettings::check`]).
+    pub fn try_init_in(
+        slot: &mut MaybeUninit<Self>,
+        settings: MpcSettings<T, NA>,
+        tasks: TaskSet<T, K>,
+    ) -> Result<&mut Self, SettingsError> {
+        settings.check(NP)?;
+        Ok(Self::init_in(slot, settings, tasks))
+    }
+
     /// Builds the controller directly in `slot` (e.g. a `static`), field by field, and returns
     /// it: the same controller as [`Self::new`], but never as a whole on the stack (`new`
     /// returns tens of kilobytes by value, which a microcontroller's stack may not hold).
