@@ -16,4 +16,5 @@ pub mod qcqp;
 pub mod robots;
 pub mod run;
 pub mod scenario;
+pub mod study;
 pub mod wbc_run;

@@ -21,6 +21,8 @@ enum Command {
     Model(cli::model::Args),
     /// Quadratically constrained quadratic programs.
     Qcqp(cli::qcqp::Args),
+    /// Studies over many runs (robustness to mismatch, noise and limits).
+    Study(cli::study::Args),
 }
 
 fn main() -> ExitCode {
@@ -29,5 +31,6 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Model(args) => cli::model::run(args),
         Command::Qcqp(args) => cli::qcqp::run(args),
+        Command::Study(args) => cli::study::run(args),
     }
 }

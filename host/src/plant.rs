@@ -29,6 +29,8 @@ pub struct PlantSettings {
     pub baumgarte_frequency: f64,
     /// Project `q` and `q̇` back onto the constraint manifold after every step (default off).
     pub projection: bool,
+    /// How the simulated robot differs from the controllers' model (default: not at all).
+    pub mismatch: Mismatch,
 }
 
 impl Default for PlantSettings {
@@ -37,9 +39,67 @@ impl Default for PlantSettings {
             step: 1e-3,
             baumgarte_frequency: 50.0,
             projection: false,
+            mismatch: Mismatch::NONE,
         }
     }
 }
+
+/// Model–plant mismatch, in the plant only (the controllers keep the nominal model).
+///
+/// Every link's mass and inertia scaled by `mass_scale` scales `M` and `b` alike (gravity and
+/// Coriolis terms are linear in the inertial parameters). A point `payload` of mass `m` at task
+/// frame `payload_frame` adds `m JᵀJ` to `M` and `m Jᵀ(J̇q̇ + g e_z)` to `b` (`J` that frame's
+/// point Jacobian): the dynamics of a point mass carried by the frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mismatch {
+    /// Factor on every link's mass and inertia (1: the model's).
+    pub mass_scale: f64,
+    /// Payload mass, kg (0: none).
+    pub payload: f64,
+    /// Task frame carrying the payload.
+    pub payload_frame: usize,
+}
+
+impl Mismatch {
+    /// No mismatch.
+    pub const NONE: Self = Self {
+        mass_scale: 1.0,
+        payload: 0.0,
+        payload_frame: 0,
+    };
+
+    /// `M` and `b` of the plant from the model's (unchanged, bit for bit, when there is none).
+    fn apply<R, const NQ: usize, const NA: usize, const NC: usize>(
+        &self,
+        model: &R,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        m: &mut SMatrix<f64, NQ, NQ>,
+        b: &mut SVector<f64, NQ>,
+    ) -> Option<()>
+    where
+        R: RobotModel<NQ, NA, NC>,
+    {
+        if self.mass_scale != 1.0 {
+            *m *= self.mass_scale;
+            *b *= self.mass_scale;
+        }
+        if self.payload != 0.0 {
+            let mut k = hmpc_core::model::FrameKinematics::<f64, NQ>::zeros();
+            model
+                .frame_kinematics(self.payload_frame, q, qd, &mut k)
+                .ok()?;
+            let mut force = k.bias;
+            force.z += GRAVITY;
+            *m += k.jacobian.transpose() * k.jacobian * self.payload;
+            *b += k.jacobian.transpose() * force * self.payload;
+        }
+        Some(())
+    }
+}
+
+/// Gravity of the generated models (m/s², along −z).
+const GRAVITY: f64 = 9.81;
 
 /// Why the plant could not advance.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,6 +157,28 @@ pub fn constrained_acceleration<R, const NQ: usize, const NA: usize, const NC: u
 where
     R: RobotModel<NQ, NA, NC>,
 {
+    constrained_acceleration_of::<R, NQ, NA, NC>(
+        model,
+        &Mismatch::NONE,
+        q,
+        qd,
+        tau,
+        baumgarte_frequency,
+    )
+}
+
+/// [`constrained_acceleration`] of the plant that differs from `model` by `mismatch`.
+pub fn constrained_acceleration_of<R, const NQ: usize, const NA: usize, const NC: usize>(
+    model: &R,
+    mismatch: &Mismatch,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    tau: &SVector<f64, NQ>,
+    baumgarte_frequency: f64,
+) -> Option<(SVector<f64, NQ>, SVector<f64, NC>)>
+where
+    R: RobotModel<NQ, NA, NC>,
+{
     let mut m = SMatrix::<f64, NQ, NQ>::zeros();
     let mut b = SVector::<f64, NQ>::zeros();
     let mut jc = SMatrix::<f64, NC, NQ>::zeros();
@@ -104,6 +186,7 @@ where
     let mut residual = SVector::<f64, NC>::zeros();
     model.mass_matrix(q, &mut m);
     model.bias(q, qd, &mut b);
+    mismatch.apply::<R, NQ, NA, NC>(model, q, qd, &mut m, &mut b)?;
     model.constraint_jacobian(q, &mut jc);
     model.constraint_bias(q, qd, &mut jdqd);
     model.loop_residual(q, &mut residual);
@@ -173,6 +256,22 @@ where
                 "baumgarte_frequency must be finite and >= 0",
             ));
         }
+        let mm = settings.mismatch;
+        if !(mm.mass_scale.is_finite() && mm.mass_scale > 0.0) {
+            return Err(PlantError::BadSettings(
+                "mismatch.mass_scale must be finite and > 0",
+            ));
+        }
+        if !(mm.payload.is_finite() && mm.payload >= 0.0) {
+            return Err(PlantError::BadSettings(
+                "mismatch.payload must be finite and >= 0",
+            ));
+        }
+        if mm.payload > 0.0 && mm.payload_frame >= R::TASK_FRAMES.len() {
+            return Err(PlantError::BadSettings(
+                "mismatch.payload_frame is not a task frame",
+            ));
+        }
         if !(q0.iter().chain(qd0.iter()).all(|v| v.is_finite())) {
             return Err(PlantError::NonFiniteInput("initial state"));
         }
@@ -237,8 +336,9 @@ where
         gamma: &SVector<f64, NA>,
     ) -> Result<SVector<f64, NC>, PlantError> {
         let tau = joint_torque::<R, NQ, NA, NC>(gamma);
-        constrained_acceleration::<R, NQ, NA, NC>(
+        constrained_acceleration_of::<R, NQ, NA, NC>(
             &self.model,
+            &self.settings.mismatch,
             &self.q,
             &self.qd,
             &tau,
@@ -275,8 +375,9 @@ where
         qd: &SVector<f64, NQ>,
         tau: &SVector<f64, NQ>,
     ) -> Result<SVector<f64, NQ>, PlantError> {
-        constrained_acceleration::<R, NQ, NA, NC>(
+        constrained_acceleration_of::<R, NQ, NA, NC>(
             &self.model,
+            &self.settings.mismatch,
             q,
             qd,
             tau,

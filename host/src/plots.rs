@@ -76,6 +76,18 @@ fn panel<DB: DrawingBackend>(
     t_range: (f64, f64),
     series: &[Series],
 ) -> DrawResult {
+    panel_xy(area, title, "time t [s]", y_label, t_range, series)
+}
+
+/// One panel of `series` over `x_range`.
+fn panel_xy<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    t_range: (f64, f64),
+    series: &[Series],
+) -> DrawResult {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (_, _, _, pts) in series {
         for &(_, y) in pts {
@@ -98,7 +110,7 @@ fn panel<DB: DrawingBackend>(
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc("time t [s]")
+        .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 14))
@@ -350,4 +362,100 @@ pub fn write_figures(runs: &[&Run], dir: &Path) -> Result<Vec<PathBuf>, String> 
     } else {
         Err(errors.join("; "))
     }
+}
+
+/// The robustness study's figure (`robustness.png`, `.svg`): accumulated error against payload
+/// and against mass scale, hierarchy held against measurement noise, one line per controller,
+/// each axis swept with the others at nominal.
+pub fn write_study_figure(study: &crate::study::Study, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut written = Vec::new();
+    let svg = dir.join("robustness.svg");
+    ensure_font()?;
+    draw_study(
+        SVGBackend::new(&svg, (1500, 450)).into_drawing_area(),
+        study,
+    )
+    .map_err(|e| format!("{}: {e}", svg.display()))?;
+    written.push(svg);
+    let png = dir.join("robustness.png");
+    draw_study(
+        BitMapBackend::new(&png, (1500, 450)).into_drawing_area(),
+        study,
+    )
+    .map_err(|e| format!("{}: {e}", png.display()))?;
+    written.push(png);
+    Ok(written)
+}
+
+fn draw_study<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    study: &crate::study::Study,
+) -> DrawResult {
+    use crate::study::Axis;
+    root.fill(&WHITE).map_err(err)?;
+    let cells = root.split_evenly((1, 3));
+    let value = |axis: Axis, p: &crate::study::Point| match axis {
+        Axis::Payload => p.payload,
+        Axis::MassScale => p.mass_scale,
+        Axis::Noise => p.noise[0],
+        Axis::TorqueLimit => p.torque_scale.unwrap_or(0.0),
+    };
+    let panels = [
+        (
+            Axis::Payload,
+            "accumulated error vs payload",
+            "payload at the top task [kg]",
+            false,
+        ),
+        (
+            Axis::MassScale,
+            "accumulated error vs mass scale",
+            "plant mass / model mass",
+            false,
+        ),
+        (
+            Axis::Noise,
+            "hierarchy held vs noise",
+            "sigma_q [rad] (sigma_qd = 10 sigma_q)",
+            true,
+        ),
+    ];
+    for (cell, (axis, title, x_label, held)) in cells.iter().zip(panels) {
+        let sweep = study.sweep(axis);
+        let mut series = Vec::new();
+        for (i, name) in ["wbc", "mpc"].iter().enumerate() {
+            let pts: Vec<(f64, f64)> = sweep
+                .iter()
+                .filter_map(|(p, outs)| {
+                    let r = outs[i].result.as_ref().ok()?;
+                    let y = if held {
+                        r.hierarchy_held_fraction
+                    } else {
+                        r.accumulated_error_norm
+                    };
+                    Some((value(axis, p), y))
+                })
+                .collect();
+            series.push((name.to_string(), colour(i), false, pts));
+        }
+        let (lo, hi) = sweep
+            .iter()
+            .map(|(p, _)| value(axis, p))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(v), h.max(v))
+            });
+        let range = if lo < hi {
+            (lo, hi)
+        } else {
+            (lo - 1.0, lo + 1.0)
+        };
+        let y_label = if held {
+            "hierarchy held (share of samples)"
+        } else {
+            "accumulated ||e|| [m]"
+        };
+        panel_xy(cell, title, x_label, y_label, range, &series)?;
+    }
+    root.present().map_err(err)
 }

@@ -10,6 +10,9 @@ use crate::scenario::{Fault, Scenario};
 use hmpc_core::model::RobotModel;
 use hmpc_core::safety::SafetyCounters;
 use nalgebra::SVector;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 /// A feedback controller for a [`Scenario`] of a robot with `NQ` joints, `NA` actuated,
 /// `NC` constraint rows and `K` tasks: the plug-in point for WBC and MPC.
@@ -37,6 +40,18 @@ pub trait Controller<R, const NQ: usize, const NA: usize, const NC: usize, const
     ) -> Result<SVector<f64, NA>, String>;
     /// What the controller's safety layer counted.
     fn safety(&self) -> SafetyCounters;
+}
+
+/// Gaussian measurement noise on `q` and `q̇`, seeded (the same run twice gives the same
+/// samples).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Noise {
+    /// σ on each joint position (rad or m).
+    pub sigma_q: f64,
+    /// σ on each joint velocity (rad/s or m/s).
+    pub sigma_qd: f64,
+    /// Seed.
+    pub seed: u64,
 }
 
 /// One control sample of a run.
@@ -116,7 +131,7 @@ where
     let mut plant = Plant::new(scenario.model, scenario.q0, scenario.qd0, scenario.plant)
         .map_err(plant_error)?;
     controller.reset(scenario)?;
-    let mut faults = Faults::new(&scenario.faults);
+    let mut faults = Faults::new(&scenario.faults, scenario.noise);
     let mut samples = Vec::with_capacity(scenario.steps + 1);
     let mut last = SVector::<f64, NA>::zeros();
     for i in 0..=scenario.steps {
@@ -154,15 +169,29 @@ struct Faults<'a> {
     stuck: Option<(usize, Vec<f64>, Vec<f64>)>,
     saturation: Option<f64>,
     injected: usize,
+    noise: Noise,
+    rng: ChaCha8Rng,
 }
 
 impl<'a> Faults<'a> {
-    fn new(faults: &'a [Fault]) -> Self {
+    fn new(faults: &'a [Fault], noise: Noise) -> Self {
         Self {
             faults,
             stuck: None,
             saturation: None,
             injected: 0,
+            noise,
+            rng: ChaCha8Rng::seed_from_u64(noise.seed),
+        }
+    }
+
+    /// `value` plus a Gaussian sample of standard deviation `sigma` (nothing drawn for 0).
+    fn noisy(&mut self, value: f64, sigma: f64) -> f64 {
+        if sigma > 0.0 {
+            let n: f64 = self.rng.sample(StandardNormal);
+            value + sigma * n
+        } else {
+            value
         }
     }
 
@@ -174,6 +203,11 @@ impl<'a> Faults<'a> {
         qd: &SVector<f64, NQ>,
     ) -> Option<(SVector<f64, NQ>, SVector<f64, NQ>)> {
         let (mut mq, mut mqd) = (*q, *qd);
+        let (sq, sqd) = (self.noise.sigma_q, self.noise.sigma_qd);
+        for j in 0..NQ {
+            mq[j] = self.noisy(mq[j], sq);
+            mqd[j] = self.noisy(mqd[j], sqd);
+        }
         if let Some((until, hq, hqd)) = &self.stuck {
             if i <= *until {
                 mq = SVector::from_column_slice(hq);

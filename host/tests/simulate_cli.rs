@@ -90,3 +90,57 @@ fn a_scenario_file_runs_with_overrides() {
     assert_eq!(v["steps"], 10);
     assert_eq!(v["controller"], "wbc");
 }
+
+#[test]
+fn the_robustness_study_is_the_same_on_one_and_two_threads_and_refuses_a_bad_grid() {
+    let study = |threads: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_hmpc"))
+            .args([
+                "study",
+                "robustness",
+                "--scenario",
+                &scenario("paper.toml"),
+                "--json",
+                "--quiet",
+            ])
+            .args(["--threads", threads, "--set", "study.payload=[0.0, 1.0]"])
+            .args([
+                "--set",
+                "study.mass_scale=[1.0]",
+                "--set",
+                "study.torque_limit=[\"none\"]",
+            ])
+            .output()
+            .expect("run hmpc");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let (one, two) = (study("1"), study("2"));
+    assert_eq!(one, two);
+    let points = one["points"].as_array().unwrap();
+    assert_eq!(points.len(), 6);
+    for key in [
+        "accumulated_error_norm",
+        "hierarchy_held_fraction",
+        "fallback_steps",
+        "rejected_samples",
+        "max_abs_torque",
+    ] {
+        assert!(points[0]["mpc"].get(key).is_some(), "{key}");
+    }
+    refused(
+        &[
+            "study",
+            "robustness",
+            "--scenario",
+            &scenario("paper.toml"),
+            "--set",
+            "study.torque_limit=[-1.0]",
+        ],
+        &["study.torque_limit.0"],
+    );
+}

@@ -61,6 +61,8 @@ mod safety_faults;
 mod safety_properties;
 #[path = "scenario_files.rs"]
 mod scenario_files;
+#[path = "study_robustness.rs"]
+mod study_robustness;
 #[path = "task_waypoints.rs"]
 mod task_waypoints;
 #[path = "wbc_hierarchy.rs"]

@@ -7,3 +7,4 @@ pub mod qcqp;
 pub mod runner;
 pub mod simulate;
 pub mod simulate_mpc;
+pub mod study;

@@ -55,6 +55,9 @@ pub struct ScenarioFile {
     /// Faults injected into the run.
     #[serde(default, rename = "fault")]
     pub faults: Vec<FaultEntry>,
+    /// The robustness study's grid.
+    #[serde(default)]
+    pub study: StudyEntry,
 }
 
 /// `[safety]`: plausibility bounds of a measured sample (`hmpc_core::safety`).
@@ -344,13 +347,26 @@ pub enum TorqueLimit {
 }
 
 /// `[limits]` (none by default).
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
-    /// Torque limits, bounds of the MPC's inputs.
+    /// Torque limits of the drives: the MPC's input bounds, the clamp of every torque.
     pub torque: Option<TorqueLimit>,
+    /// A factor on `torque` (default 1; the robustness study sweeps it).
+    #[serde(default = "one")]
+    pub torque_scale: f64,
     /// `|q̇_j| ≤ velocity` on every predicted state, rad/s (needs a layout with velocity rows).
     pub velocity: Option<f64>,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            torque: None,
+            torque_scale: 1.0,
+            velocity: None,
+        }
+    }
 }
 
 /// `[plant]`.
@@ -363,6 +379,18 @@ pub struct PlantEntry {
     pub baumgarte_frequency: f64,
     /// Project the state onto the constraint manifold after every step.
     pub projection: bool,
+    /// Every link's mass and inertia times this, in the plant only (1: the model's).
+    pub mass_scale: f64,
+    /// A point mass (kg) carried by `payload_frame`, in the plant only.
+    pub payload: f64,
+    /// The task frame carrying the payload (default: the first task's).
+    pub payload_frame: Option<String>,
+    /// Measurement noise: Gaussian, σ on each joint position (rad or m).
+    pub noise_q: f64,
+    /// Measurement noise: σ on each joint velocity (rad/s or m/s).
+    pub noise_qd: f64,
+    /// Seed of the noise.
+    pub noise_seed: u64,
 }
 
 impl Default for PlantEntry {
@@ -372,6 +400,54 @@ impl Default for PlantEntry {
             step: d.step,
             baumgarte_frequency: d.baumgarte_frequency,
             projection: d.projection,
+            mass_scale: 1.0,
+            payload: 0.0,
+            payload_frame: None,
+            noise_q: 0.0,
+            noise_qd: 0.0,
+            noise_seed: 0,
+        }
+    }
+}
+
+/// One value of the study's torque-limit axis: `"none"` or a factor on the URDF's limits.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum LimitScale {
+    /// `"none"`.
+    Named(String),
+    /// A factor on the URDF's effort limits.
+    Scale(f64),
+}
+
+/// `[study]`: the grid of `hmpc study robustness` (every combination is run).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct StudyEntry {
+    /// Payloads at the first task's frame, kg.
+    pub payload: Vec<f64>,
+    /// Factors on every link's mass and inertia.
+    pub mass_scale: Vec<f64>,
+    /// Measurement noise levels `[σ_q, σ_q̇]` (rad, rad/s).
+    pub noise: Vec<[f64; 2]>,
+    /// Torque limits: `"none"` or a factor on the URDF's effort limits.
+    pub torque_limit: Vec<LimitScale>,
+    /// Seed of the noise (each grid point derives its own from it).
+    pub seed: u64,
+}
+
+impl Default for StudyEntry {
+    fn default() -> Self {
+        Self {
+            payload: vec![0.0, 1.0, 2.0],
+            mass_scale: vec![0.8, 1.0, 1.2],
+            noise: vec![[0.0, 0.0], [1e-4, 1e-3], [1e-3, 1e-2]],
+            torque_limit: vec![
+                LimitScale::Named("none".into()),
+                LimitScale::Scale(1.0),
+                LimitScale::Scale(0.6),
+            ],
+            seed: 1,
         }
     }
 }
@@ -530,6 +606,32 @@ impl ScenarioFile {
                 self.plant.baumgarte_frequency,
             )?,
             projection: self.plant.projection,
+            mismatch: crate::plant::Mismatch {
+                mass_scale: positive("plant.mass_scale", self.plant.mass_scale)?,
+                payload: nonnegative("plant.payload", self.plant.payload)?,
+                payload_frame: match &self.plant.payload_frame {
+                    // No payload: the frame does not matter (0, as `Mismatch::NONE`).
+                    None if self.plant.payload == 0.0 => 0,
+                    None => tasks.tasks().first().map_or(0, |t| t.frame),
+                    Some(name) => {
+                        R::TASK_FRAMES
+                            .iter()
+                            .position(|f| f == name)
+                            .ok_or_else(|| {
+                                format!(
+                            "plant.payload_frame = \"{name}\": not a task frame of {} (known: {})",
+                            R::NAME,
+                            R::TASK_FRAMES.join(", ")
+                        )
+                            })?
+                    }
+                },
+            },
+        };
+        let noise = crate::run::Noise {
+            sigma_q: nonnegative("plant.noise_q", self.plant.noise_q)?,
+            sigma_qd: nonnegative("plant.noise_qd", self.plant.noise_qd)?,
+            seed: self.plant.noise_seed,
         };
         let wbc = WbcSettings {
             lower_task_damping: nonnegative("wbc.lower_task_damping", self.wbc.lower_task_damping)?,
@@ -590,6 +692,7 @@ impl ScenarioFile {
             nominal,
             mpc: self.mpc_settings::<R, NQ, NA, NC>(dt, wbc)?,
             faults: self.faults.clone(),
+            noise,
         })
     }
 
@@ -635,6 +738,8 @@ impl ScenarioFile {
                 Some(limits)
             }
         };
+        let scale = positive("limits.torque_scale", self.limits.torque_scale)?;
+        let torque_limit = torque_limit.map(|l: SVector<f64, NA>| l * scale);
         let velocity_limit = match self.limits.velocity {
             Some(v) => Some(positive("limits.velocity", v)?),
             None => None,

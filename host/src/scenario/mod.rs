@@ -70,6 +70,8 @@ pub struct Scenario<R, const NQ: usize, const NA: usize, const NC: usize, const 
     pub mpc: MpcSettings<f64, NA>,
     /// Faults injected into the run, by control period.
     pub faults: Vec<Fault>,
+    /// Measurement noise.
+    pub noise: crate::run::Noise,
 }
 
 /// A fault of a run (`[[fault]]` in a scenario file, where each kind is documented).
@@ -117,6 +119,7 @@ impl PaperScenario {
             nominal: NominalSettings::with_period(scorpio::DT),
             mpc: scorpio::paper_settings(),
             faults: Vec::new(),
+            noise: crate::run::Noise::default(),
         }
     }
 }
