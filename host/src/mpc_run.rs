@@ -12,7 +12,7 @@ use hmpc_core::mpc::controller::{Mpc, StepSource};
 use hmpc_core::mpc::scorpio;
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalStage};
-use hmpc_core::qcqp::{DataError, Status};
+use hmpc_core::qcqp::{DataError, Settings, Status};
 use hmpc_core::safety::SafetyCounters;
 use nalgebra::SVector;
 use serde_json::{json, Value};
@@ -129,6 +129,9 @@ pub struct SolveStats {
     pub active_set_solves: usize,
     /// Status counts by name.
     pub status_counts: BTreeMap<String, usize>,
+    /// Solved plans whose hierarchy constraints bind: the plan without them (the same QCQP, its
+    /// quadratic constraints dropped) costs less, by more than 1e-9 relative.
+    pub plans_with_active_hierarchy: usize,
     /// Clarabel agreement so far (when checked).
     pub agreement: Agreement,
     /// Problems exported.
@@ -187,8 +190,18 @@ impl<
             .status_counts
             .entry(summary.status.name().to_string())
             .or_insert(0) += 1;
+        let p = to_problem(problem);
+        if summary.status == Status::Solved && !p.quadratic.is_empty() {
+            let mut free = p.clone();
+            free.quadratic.clear();
+            if let Ok(r) = free.solve_hmpc::<f64>(&Settings::default()) {
+                let with = p.objective(solution.as_slice());
+                if r.status == Status::Solved && r.objective < with - 1e-9 * (1.0 + with.abs()) {
+                    stats.plans_with_active_hierarchy += 1;
+                }
+            }
+        }
         if self.check || self.export_dir.is_some() {
-            let p = to_problem(problem);
             if let Some(dir) = &self.export_dir {
                 let path = dir.join(format!("qcqp-{:04}.json", stats.exported));
                 let text = problem_json(&p).to_string();
@@ -296,6 +309,7 @@ impl MpcStats {
             "solves": s.times_us.len(),
             "active_set_solves": s.active_set_solves,
             "max_hierarchy_slack": self.max_hierarchy_slack,
+            "plans_with_active_hierarchy": s.plans_with_active_hierarchy,
         })
     }
 }

@@ -25,6 +25,8 @@ mod model_paper_initial;
 mod mpc_condense_reuse;
 #[path = "mpc_f32_run.rs"]
 mod mpc_f32_run;
+#[path = "mpc_hierarchy_binding.rs"]
+mod mpc_hierarchy_binding;
 #[path = "mpc_init_in.rs"]
 mod mpc_init_in;
 #[path = "mpc_layout.rs"]

@@ -2,7 +2,7 @@
 //! the WBC run's keys plus `mode`, `solve_status_counts`, `fallback_steps`, `solve_time_us`
 //! (median, max), `solver_iterations` (median, max), `active_set_solves` (re-plans the active-set
 //! method solved without interior-point iterations), `step_time_us` (linearise + condense + solve
-//! of a re-planning step) and `max_hierarchy_slack`.
+//! of a re-planning step), `max_hierarchy_slack` and `plans_with_active_hierarchy`.
 
 use crate::metrics::Metrics;
 use crate::mpc_run::{Mode, MpcStats};
