@@ -37,3 +37,36 @@ fn the_paper_run_never_binds_and_a_strong_weighted_hierarchy_does() {
     ]);
     assert_eq!(off, 0);
 }
+
+#[test]
+fn in_the_binding_scenario_the_hierarchy_keeps_the_top_task_ahead() {
+    let path = format!(
+        "{}/../scenarios/paper-binding.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let job = Job::Mpc {
+        mode: Mode::ClosedLoop,
+        check: false,
+        export: None,
+    };
+    let run = |overrides: &[String]| {
+        let file = set::load(&text, &path, overrides).unwrap();
+        let out = simulate_file(&file, &job, true).unwrap();
+        (hmpc::metrics::Metrics::of(&out.run), out.mpc.unwrap())
+    };
+    let (on, on_stats) = run(&[]);
+    let (off, off_stats) = run(&["mpc.hierarchy=off".into()]);
+    let plans = on_stats.solver.times_us.len();
+    assert!(on_stats.solver.plans_with_active_hierarchy * 2 > plans);
+    assert_eq!(off_stats.solver.plans_with_active_hierarchy, 0);
+    assert_eq!((on_stats.fallback_steps, off_stats.fallback_steps), (0, 0));
+    let (wrist_on, wrist_off) = (
+        on.accumulated_error_norm_by_task[0],
+        off.accumulated_error_norm_by_task[0],
+    );
+    assert!(
+        wrist_on < wrist_off,
+        "top task {wrist_on} with the hierarchy, {wrist_off} without"
+    );
+}

@@ -59,7 +59,12 @@ fn every_shipped_file_runs_both_controllers_with_the_paper_keys() {
     let paper_wbc = report(&simulate_paper(&Job::Wbc, true).unwrap());
     let paper_mpc = report(&simulate_paper(&mpc(), true).unwrap());
     let keys = |v: &Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
-    for name in ["paper.toml", "panda.toml", "paper-faults.toml"] {
+    for name in [
+        "paper.toml",
+        "panda.toml",
+        "paper-faults.toml",
+        "paper-binding.toml",
+    ] {
         let file = load(name, &[]).unwrap();
         let steps = file.steps().unwrap();
         for (job, reference) in [(Job::Wbc, &paper_wbc), (mpc(), &paper_mpc)] {

@@ -1,6 +1,9 @@
 //! `hmpc study robustness --scenario FILE [--out DIR] [--json] [--seed N] [--threads N]
 //! [--quiet] [--set KEY=VALUE]…`: the WBC and the MPC over the grid of the file's `[study]`
 //! table (model–plant mismatch, measurement noise, torque limits; README "Robustness").
+//! `hmpc study hierarchy --scenario FILE [--out DIR] [--json] [--set …]`: WBC, MPC and MPC
+//! without its hierarchy constraints side by side (table, JSON with the MPC keys, overlaid
+//! figures).
 //!
 //! Prints the one-factor tables (or, with `--json`, every point); with `--out` writes
 //! `DIR/robustness.csv`, `DIR/robustness.json` and the figure `DIR/robustness.{png,svg}`. A
@@ -26,6 +29,106 @@ pub struct Args {
 enum Command {
     /// WBC and MPC over model–plant mismatch, measurement noise and torque limits.
     Robustness(RobustnessArgs),
+    /// The hierarchy's effect: WBC, MPC with its hierarchy constraints, MPC without them.
+    Hierarchy(HierarchyArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct HierarchyArgs {
+    /// The scenario file.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Override a key of the scenario file (as `hmpc simulate --set`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Directory for the three runs' CSVs and the overlaid figures.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// WBC, MPC (hierarchy as in the file) and MPC with `mpc.hierarchy = "off"`.
+fn hierarchy(args: &HierarchyArgs) -> Result<(), SimulateError> {
+    use crate::cli::simulate_mpc::summary_json;
+    use crate::mpc_run::Mode;
+    use crate::robots::{simulate_file, Job};
+    use crate::scenario::file::HierarchyName;
+    let usage = SimulateError::Scenario;
+    if let Some(dir) = &args.out {
+        check_out_dir(dir).map_err(usage)?;
+    }
+    let path = args.scenario.display().to_string();
+    let text = std::fs::read_to_string(&args.scenario)
+        .map_err(|e| usage(format!("--scenario {path}: {e}")))?;
+    let file = set::load(&text, &path, &args.set).map_err(usage)?;
+    let mut off = file.clone();
+    off.mpc.hierarchy = HierarchyName::Off;
+    let mpc = Job::Mpc {
+        mode: Mode::ClosedLoop,
+        check: false,
+        export: None,
+    };
+    let wbc = simulate_file(&file, &Job::Wbc, true)?;
+    let on = simulate_file(&file, &mpc, true)?;
+    let mut without = simulate_file(&off, &mpc, true)?;
+    without.run.controller = "mpc-hierarchy-off".into();
+    let report = |o: &crate::robots::Outcome| match &o.mpc {
+        Some(stats) => summary_json(&o.run, stats, Mode::ClosedLoop),
+        None => crate::metrics::Metrics::of(&o.run).to_json(),
+    };
+    let runs = [&wbc, &on, &without];
+    let run_error = SimulateError::Run;
+    if args.json {
+        let v = serde_json::json!({
+            "wbc": report(&wbc),
+            "mpc": report(&on),
+            "mpc_hierarchy_off": report(&without),
+        });
+        crate::outln!("{v}").map_err(run_error)?;
+    } else {
+        let mut t = format!(
+            "hierarchy of '{}': accumulated error norm by task (m), hierarchy held, plans whose \
+             hierarchy constraints bind\n{:<20}",
+            file.name, "controller"
+        );
+        for task in &file.tasks {
+            t += &format!(" {:>12}", task.name);
+        }
+        t += &format!(
+            " {:>10} {:>8} {:>9} {:>9}\n",
+            "total", "held", "binding", "fallback"
+        );
+        for o in runs {
+            let m = crate::metrics::Metrics::of(&o.run);
+            t += &format!("{:<20}", o.run.controller);
+            for v in &m.accumulated_error_norm_by_task {
+                t += &format!(" {v:>12.4}");
+            }
+            let (binding, fallback) = match &o.mpc {
+                Some(s) => (
+                    format!(
+                        "{}/{}",
+                        s.solver.plans_with_active_hierarchy,
+                        s.solver.times_us.len()
+                    ),
+                    s.fallback_steps.to_string(),
+                ),
+                None => ("—".into(), "—".into()),
+            };
+            t += &format!(
+                " {:>10.4} {:>8.3} {binding:>9} {fallback:>9}\n",
+                m.accumulated_error_norm, m.hierarchy_held_fraction
+            );
+        }
+        crate::out!("{t}").map_err(run_error)?;
+    }
+    if let Some(dir) = &args.out {
+        let records = [&wbc.run, &on.run, &without.run];
+        crate::cli::runner::write_outputs(&records, dir, args.json).map_err(run_error)?;
+    }
+    Ok(())
 }
 
 #[derive(clap::Args, Debug)]
@@ -106,15 +209,18 @@ fn execute(args: &RobustnessArgs) -> Result<(), SimulateError> {
 
 /// Runs `hmpc study`.
 pub fn run(args: Args) -> ExitCode {
-    let Command::Robustness(args) = args.command;
-    match execute(&args) {
+    let result = match args.command {
+        Command::Robustness(args) => execute(&args),
+        Command::Hierarchy(args) => hierarchy(&args),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(SimulateError::Scenario(e)) => {
-            eprintln!("hmpc study robustness: {e}");
+            eprintln!("hmpc study: {e}");
             ExitCode::from(2)
         }
         Err(SimulateError::Run(e)) => {
-            eprintln!("hmpc study robustness: {e}");
+            eprintln!("hmpc study: {e}");
             ExitCode::FAILURE
         }
     }
