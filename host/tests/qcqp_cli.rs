@@ -119,3 +119,34 @@ fn bad_files_name_the_field() {
     assert_eq!(code, 2);
     assert!(stderr.contains("cannot read"));
 }
+
+#[test]
+fn the_method_is_chosen_and_reported_with_the_solve_time() {
+    let path = write(
+        "method.json",
+        r#"{"P": [[2, 0], [0, 2]], "q": [-2, -5], "A": [[1, 1]], "b": [1], "lower": [null, -1], "upper": [2, null]}"#,
+    );
+    let file = path.to_str().unwrap();
+    for (method, reported) in [
+        ("interior-point", "interior-point"),
+        ("auto", "active-set"),
+        ("active-set", "active-set"),
+    ] {
+        let (code, out, err) = run(&["qcqp", "solve", file, "--json", "--method", method]);
+        assert_eq!(code, 0, "{method}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["method"], reported, "{method}");
+        assert_eq!(v["status"], "solved", "{method}");
+        assert!(
+            v["time_us"].as_f64().is_some_and(|t| t > 0.0),
+            "{method}: {out}"
+        );
+        assert!(
+            (v["objective"].as_f64().unwrap() + 4.125).abs() < 1e-8,
+            "{method}"
+        );
+    }
+    let (code, _, err) = run(&["qcqp", "solve", file, "--method", "simplex"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--method"), "{err}");
+}

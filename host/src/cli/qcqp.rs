@@ -27,6 +27,17 @@ enum Solver {
     Clarabel,
 }
 
+/// The hmpc solver's method (`--method`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Method {
+    /// The active-set method first, the interior point where it does not settle (the MPC's).
+    Auto,
+    /// The interior point (with the active-set polish of its solution).
+    InteriorPoint,
+    /// The active-set method alone (the interior point gets no iterations).
+    ActiveSet,
+}
+
 /// Scalar precision of the hmpc solver.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 enum Precision {
@@ -47,6 +58,10 @@ struct SolveArgs {
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
+    /// Method of the hmpc solver (Clarabel's is its interior point); the default is the
+    /// interior point with its active-set polish, `auto` is the MPC's.
+    #[arg(long, value_enum, default_value = "interior-point")]
+    method: Method,
     /// Most interior-point iterations (the solve's budget; with the size limits of the file
     /// format it bounds the time).
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=1000))]
@@ -70,6 +85,16 @@ fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
     let text = std::fs::read_to_string(&args.file).map_err(cannot)?;
     let problem = QcqpProblem::from_json(&text)?;
     let budget = args.max_iterations as usize;
+    let settings = |s: Settings<f64>| match args.method {
+        Method::Auto => s.with_active_set(true).with_max_iter(budget),
+        Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
+        Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
+    };
+    let settings32 = |s: Settings<f32>| match args.method {
+        Method::Auto => s.with_active_set(true).with_max_iter(budget),
+        Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
+        Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
+    };
     match (args.solver, args.precision) {
         (Solver::Clarabel, _) => {
             let mut settings = reference_settings(1e-8);
@@ -77,18 +102,31 @@ fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
             solve_clarabel(&problem, settings)
         }
         (Solver::Hmpc, Precision::F64) => problem
-            .solve_hmpc::<f64>(&Settings::default().with_max_iter(budget))
+            .solve_hmpc::<f64>(&settings(Settings::default()))
             .map_err(|e| e.to_string()),
         (Solver::Hmpc, Precision::F32) => problem
-            .solve_hmpc::<f32>(&Settings::default().with_max_iter(budget))
+            .solve_hmpc::<f32>(&settings32(Settings::default()))
             .map_err(|e| e.to_string()),
+    }
+}
+
+/// The method that produced the result.
+fn method_name(r: &QcqpResult) -> &'static str {
+    if r.active_set {
+        "active-set"
+    } else {
+        "interior-point"
     }
 }
 
 /// Runs `hmpc qcqp`.
 pub fn run(args: Args) -> ExitCode {
     let Command::Solve(args) = args.command;
-    match solve(&args) {
+    let start = std::time::Instant::now();
+    let solved = solve(&args);
+    // Parsing included: what a caller of the command waits for.
+    let time_us = start.elapsed().as_secs_f64() * 1e6;
+    match solved {
         Err(message) => {
             eprintln!("hmpc qcqp solve: {message}");
             ExitCode::from(2)
@@ -101,15 +139,19 @@ pub fn run(args: Args) -> ExitCode {
                     "objective": number(result.objective),
                     "iterations": result.iterations,
                     "solver": result.solver,
+                    "method": method_name(&result),
+                    "time_us": time_us,
                 });
                 crate::outln!("{out}")
             } else {
                 crate::out!(
-                    "solver:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\nx:          {:?}\n",
+                    "solver:     {}\nmethod:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\ntime:       {:.1} µs (reading and solving)\nx:          {:?}\n",
                     result.solver,
+                    method_name(&result),
                     result.status.name(),
                     result.objective,
                     result.iterations,
+                    time_us,
                     result.x
                 )
             };
