@@ -132,7 +132,9 @@ fn the_method_is_chosen_and_reported_with_the_solve_time() {
         ("auto", "active-set"),
         ("active-set", "active-set"),
     ] {
-        let (code, out, err) = run(&["qcqp", "solve", file, "--json", "--method", method]);
+        let (code, out, err) = run(&[
+            "qcqp", "solve", file, "--json", "--method", method, "--repeat", "3",
+        ]);
         assert_eq!(code, 0, "{method}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(v["method"], reported, "{method}");

@@ -66,13 +66,18 @@ struct SolveArgs {
     /// format it bounds the time).
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=1000))]
     max_iterations: u32,
+    /// Solve this many times and report the fastest solve (`solve_us`; a benchmark of the
+    /// solve alone, the file read once).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    repeat: u32,
 }
 
 fn number(v: f64) -> serde_json::Value {
     serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
 }
 
-fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
+/// The result and the fastest solve's wall time, µs.
+fn solve(args: &SolveArgs) -> Result<(QcqpResult, f64), String> {
     let cannot = |e: std::io::Error| format!("cannot read {}: {e}", args.file.display());
     let bytes = std::fs::metadata(&args.file).map_err(cannot)?.len();
     if bytes > limits::FILE_BYTES {
@@ -95,7 +100,7 @@ fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
         Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
         Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
     };
-    match (args.solver, args.precision) {
+    let once = || match (args.solver, args.precision) {
         (Solver::Clarabel, _) => {
             let mut settings = reference_settings(1e-8);
             settings.max_iter = args.max_iterations;
@@ -107,7 +112,18 @@ fn solve(args: &SolveArgs) -> Result<QcqpResult, String> {
         (Solver::Hmpc, Precision::F32) => problem
             .solve_hmpc::<f32>(&settings32(Settings::default()))
             .map_err(|e| e.to_string()),
+    };
+    let mut best = f64::INFINITY;
+    let mut result = None;
+    for _ in 0..args.repeat {
+        let start = std::time::Instant::now();
+        let r = once()?;
+        best = best.min(start.elapsed().as_secs_f64() * 1e6);
+        result = Some(r);
     }
+    result
+        .map(|r| (r, best))
+        .ok_or_else(|| "no solve".to_string())
 }
 
 /// The method that produced the result.
@@ -124,14 +140,14 @@ pub fn run(args: Args) -> ExitCode {
     let Command::Solve(args) = args.command;
     let start = std::time::Instant::now();
     let solved = solve(&args);
-    // Parsing included: what a caller of the command waits for.
+    // Reading and parsing included: what a caller of the command waits for.
     let time_us = start.elapsed().as_secs_f64() * 1e6;
     match solved {
         Err(message) => {
             eprintln!("hmpc qcqp solve: {message}");
             ExitCode::from(2)
         }
-        Ok(result) => {
+        Ok((result, solve_us)) => {
             let printed = if args.json {
                 let out = serde_json::json!({
                     "status": result.status.name(),
@@ -141,17 +157,19 @@ pub fn run(args: Args) -> ExitCode {
                     "solver": result.solver,
                     "method": method_name(&result),
                     "time_us": time_us,
+                    "solve_us": solve_us,
                 });
                 crate::outln!("{out}")
             } else {
                 crate::out!(
-                    "solver:     {}\nmethod:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\ntime:       {:.1} µs (reading and solving)\nx:          {:?}\n",
+                    "solver:     {}\nmethod:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\ntime:       {:.1} µs (reading and solving; the solve {:.1} µs)\nx:          {:?}\n",
                     result.solver,
                     method_name(&result),
                     result.status.name(),
                     result.objective,
                     result.iterations,
                     time_us,
+                    solve_us,
                     result.x
                 )
             };
