@@ -119,6 +119,17 @@ pub enum Job {
     },
 }
 
+impl Job {
+    /// The MPC in closed loop, no Clarabel check, no export (what the studies and tests run).
+    pub fn closed_loop_mpc() -> Self {
+        Job::Mpc {
+            mode: Mode::ClosedLoop,
+            check: false,
+            export: None,
+        }
+    }
+}
+
 /// A finished run and, for the MPC, its statistics.
 #[derive(Clone, Debug)]
 pub struct Outcome {

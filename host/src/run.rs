@@ -151,7 +151,7 @@ where
         }
         samples.push(scenario.sample(t, &q, &qd, &last, plant.loop_residual_norm())?);
         if i < scenario.steps {
-            let applied = faults.drives(i, &last);
+            let applied = faults.drives(&last);
             plant.advance(&applied, scenario.dt).map_err(plant_error)?;
             progress(i + 1, scenario.steps);
         }
@@ -242,8 +242,8 @@ impl<'a> Faults<'a> {
         (!missing).then_some((mq, mqd))
     }
 
-    /// The torque the drives deliver for `command` at period `i`.
-    fn drives<const NA: usize>(&self, _i: usize, command: &SVector<f64, NA>) -> SVector<f64, NA> {
+    /// The torque the drives deliver for `command` (a saturation applies from its sample on).
+    fn drives<const NA: usize>(&self, command: &SVector<f64, NA>) -> SVector<f64, NA> {
         match self.saturation {
             Some(limit) => command.map(|v| v.clamp(-limit, limit)),
             None => *command,

@@ -8,7 +8,6 @@
 //! on the number of threads.
 
 use crate::metrics::Metrics;
-use crate::mpc_run::Mode;
 use crate::robots::{simulate_file, Job, SimulateError};
 use crate::scenario::file::{LimitScale, ScenarioFile, TorqueLimit};
 use rayon::prelude::*;
@@ -142,11 +141,7 @@ pub fn run(
         .num_threads(threads)
         .build()
         .map_err(|e| SimulateError::Run(format!("threads: {e}")))?;
-    let mpc = Job::Mpc {
-        mode: Mode::ClosedLoop,
-        check: false,
-        export: None,
-    };
+    let mpc = Job::closed_loop_mpc();
     let results: Vec<(Point, [Outcome; 2])> = pool.install(|| {
         points
             .par_iter()

@@ -3,7 +3,6 @@
 //! ahead); a strong hierarchy (a margin) with the elbow weighted far above the wrist binds in
 //! most plans.
 
-use hmpc::mpc_run::Mode;
 use hmpc::robots::{simulate_file, Job};
 use hmpc::scenario::set;
 
@@ -12,11 +11,7 @@ fn plans_with_active_hierarchy(overrides: &[&str]) -> (usize, usize) {
     let text = std::fs::read_to_string(&path).unwrap();
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let file = set::load(&text, &path, &overrides).unwrap();
-    let job = Job::Mpc {
-        mode: Mode::ClosedLoop,
-        check: false,
-        export: None,
-    };
+    let job = Job::closed_loop_mpc();
     let stats = simulate_file(&file, &job, true).unwrap().mpc.unwrap();
     (
         stats.solver.plans_with_active_hierarchy,
@@ -45,11 +40,7 @@ fn in_the_binding_scenario_the_hierarchy_keeps_the_top_task_ahead() {
         env!("CARGO_MANIFEST_DIR")
     );
     let text = std::fs::read_to_string(&path).unwrap();
-    let job = Job::Mpc {
-        mode: Mode::ClosedLoop,
-        check: false,
-        export: None,
-    };
+    let job = Job::closed_loop_mpc();
     let run = |overrides: &[String]| {
         let file = set::load(&text, &path, overrides).unwrap();
         let out = simulate_file(&file, &job, true).unwrap();

@@ -1,6 +1,7 @@
 //! The linearisation of `hmpc_core::linearise` against central finite differences of the
 //! nonlinear functions, evaluated independently (plain f64 model calls, nalgebra inverse).
 
+use crate::common::fd;
 use hmpc_core::linearise::{
     acceleration_derivatives, linearise_stage, linearise_terminal, AccelerationDerivatives,
     CostForm, LinearisationSettings, StackedReference, StageLinearisation, TaskRow, TaskWeight,
@@ -123,22 +124,6 @@ fn point() -> (SVector<f64, NX>, SVector<f64, NU>) {
         x[NQ + j] = 0.3 * (j as f64) - 0.5;
     }
     (x, SVector::from([1.5, -2.0, 0.7, 3.0, -1.0]))
-}
-
-fn fd<const R: usize, const N: usize>(
-    f: impl Fn(&SVector<f64, N>) -> SVector<f64, R>,
-    at: &SVector<f64, N>,
-) -> SMatrix<f64, R, N> {
-    let mut out = SMatrix::<f64, R, N>::zeros();
-    let h = 1e-6;
-    for k in 0..N {
-        let mut p = *at;
-        let mut n = *at;
-        p[k] += h;
-        n[k] -= h;
-        out.set_column(k, &((f(&p) - f(&n)) / (2.0 * h)));
-    }
-    out
 }
 
 fn close<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>, tol: f64) {

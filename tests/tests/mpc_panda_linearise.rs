@@ -2,6 +2,7 @@
 //! differences of `q̈ = M⁻¹(τ − b)` evaluated with plain f64 model calls: a robot without loop
 //! closures (`NC = 0`) and with a joint of small inertia (the seventh, about the tool axis).
 
+use crate::common::fd;
 use hmpc_core::linearise::{acceleration_derivatives, AccelerationDerivatives};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::Panda;
@@ -19,21 +20,6 @@ fn qdd(x: &SVector<f64, NX>, u: &SVector<f64, NU>) -> SVector<f64, NQ> {
     let mut b = SVector::<f64, NQ>::zeros();
     Panda.bias(&q, &qd, &mut b);
     mass.try_inverse().unwrap() * (u - b)
-}
-
-fn fd<const R: usize, const N: usize>(
-    f: impl Fn(&SVector<f64, N>) -> SVector<f64, R>,
-    at: &SVector<f64, N>,
-) -> SMatrix<f64, R, N> {
-    let mut out = SMatrix::<f64, R, N>::zeros();
-    let h = 1e-6;
-    for k in 0..N {
-        let (mut p, mut n) = (*at, *at);
-        p[k] += h;
-        n[k] -= h;
-        out.set_column(k, &((f(&p) - f(&n)) / (2.0 * h)));
-    }
-    out
 }
 
 #[test]

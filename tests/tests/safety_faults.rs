@@ -4,7 +4,6 @@
 //! per cent of the same run without the faults.
 
 use hmpc::metrics::Metrics;
-use hmpc::mpc_run::Mode;
 use hmpc::robots::{simulate_file, Job};
 use hmpc::scenario::set;
 
@@ -18,11 +17,7 @@ fn the_fault_scenario_is_ridden_through_by_both_controllers() {
     let faulty = set::load(&text, &path, &[]).unwrap();
     let mut clean = faulty.clone();
     clean.faults.clear();
-    let mpc = Job::Mpc {
-        mode: Mode::ClosedLoop,
-        check: false,
-        export: None,
-    };
+    let mpc = Job::closed_loop_mpc();
     for job in [Job::Wbc, mpc] {
         let with = simulate_file(&faulty, &job, true).unwrap();
         let without = simulate_file(&clean, &job, true).unwrap();

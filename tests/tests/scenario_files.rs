@@ -22,11 +22,7 @@ fn load(name: &str, overrides: &[&str]) -> Result<ScenarioFile, String> {
 }
 
 fn mpc() -> Job {
-    Job::Mpc {
-        mode: Mode::ClosedLoop,
-        check: false,
-        export: None,
-    }
+    Job::closed_loop_mpc()
 }
 
 /// The run's report without wall-clock timings.

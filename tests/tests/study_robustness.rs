@@ -41,11 +41,7 @@ fn the_nominal_point_is_the_plain_run_and_threads_do_not_change_the_result() {
         (p.payload, p.mass_scale, p.noise, p.torque_scale),
         (0.0, 1.0, [0.0, 0.0], None)
     );
-    let mpc = Job::Mpc {
-        mode: hmpc::mpc_run::Mode::ClosedLoop,
-        check: false,
-        export: None,
-    };
+    let mpc = Job::closed_loop_mpc();
     for (out, job) in outs.iter().zip([Job::Wbc, mpc]) {
         let plain = simulate_file(&file, &job, true).unwrap();
         let m = hmpc::metrics::Metrics::of(&plain.run);

@@ -91,13 +91,8 @@ fn execute(args: &Args) -> Result<(), SimulateError> {
         }
         simulate_paper(&job, args.quiet)?
     } else {
-        let text = std::fs::read_to_string(&args.scenario).map_err(|e| {
-            SimulateError::Scenario(format!(
-                "--scenario {}: {e} (a scenario file, or `paper`)",
-                args.scenario
-            ))
-        })?;
-        let file = set::load(&text, &args.scenario, &args.set).map_err(SimulateError::Scenario)?;
+        let file = set::load_file(std::path::Path::new(&args.scenario), &args.set)
+            .map_err(SimulateError::Scenario)?;
         simulate_file(&file, &job, args.quiet)?
     };
     let run = &outcome.run;

@@ -59,17 +59,10 @@ fn hierarchy(args: &HierarchyArgs) -> Result<(), SimulateError> {
     if let Some(dir) = &args.out {
         check_out_dir(dir).map_err(usage)?;
     }
-    let path = args.scenario.display().to_string();
-    let text = std::fs::read_to_string(&args.scenario)
-        .map_err(|e| usage(format!("--scenario {path}: {e}")))?;
-    let file = set::load(&text, &path, &args.set).map_err(usage)?;
+    let file = set::load_file(&args.scenario, &args.set).map_err(usage)?;
     let mut off = file.clone();
     off.mpc.hierarchy = HierarchyName::Off;
-    let mpc = Job::Mpc {
-        mode: Mode::ClosedLoop,
-        check: false,
-        export: None,
-    };
+    let mpc = Job::closed_loop_mpc();
     let wbc = simulate_file(&file, &Job::Wbc, true)?;
     let on = simulate_file(&file, &mpc, true)?;
     let mut without = simulate_file(&off, &mpc, true)?;
@@ -161,10 +154,7 @@ fn execute(args: &RobustnessArgs) -> Result<(), SimulateError> {
     if let Some(dir) = &args.out {
         check_out_dir(dir).map_err(usage)?;
     }
-    let path = args.scenario.display().to_string();
-    let text = std::fs::read_to_string(&args.scenario)
-        .map_err(|e| usage(format!("--scenario {path}: {e}")))?;
-    let file = set::load(&text, &path, &args.set).map_err(usage)?;
+    let file = set::load_file(&args.scenario, &args.set).map_err(usage)?;
     let points = study::grid(&file).map_err(usage)?.len();
     let bar = if args.quiet {
         ProgressBar::hidden()

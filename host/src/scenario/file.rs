@@ -452,16 +452,6 @@ impl Default for StudyEntry {
     }
 }
 
-fn fault_sample(f: &FaultEntry) -> usize {
-    match *f {
-        FaultEntry::Spike { sample, .. }
-        | FaultEntry::Nan { sample, .. }
-        | FaultEntry::Stuck { sample, .. }
-        | FaultEntry::Drop { sample }
-        | FaultEntry::TorqueSaturation { sample, .. } => sample,
-    }
-}
-
 fn one() -> f64 {
     1.0
 }
@@ -670,10 +660,10 @@ impl ScenarioFile {
                 }
                 _ => {}
             }
-            if fault_sample(fault) >= steps {
+            if fault.sample() >= steps {
                 return Err(format!(
                     "{key}.sample = {}: the run has {steps} control periods",
-                    fault_sample(fault)
+                    fault.sample()
                 ));
             }
         }

@@ -7,7 +7,17 @@
 //! in the file itself still names its line.
 
 use super::file::ScenarioFile;
+use std::path::Path;
 use toml::{Table, Value};
+
+/// Reads the scenario file at `path` and applies `overrides` ([`load`]); a file that cannot be
+/// read is an error naming `--scenario`.
+pub fn load_file(path: &Path, overrides: &[String]) -> Result<ScenarioFile, String> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("--scenario {origin}: {e}"))?;
+    load(&text, &origin, overrides)
+}
 
 /// Parses the file `text` (`origin` names it in errors) and applies `overrides` in order.
 pub fn load(text: &str, origin: &str, overrides: &[String]) -> Result<ScenarioFile, String> {

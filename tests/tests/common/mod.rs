@@ -4,6 +4,23 @@
 use hmpc::qcqp::random::Shape;
 use hmpc::qcqp::QcqpResult;
 use hmpc_core::mpc::scorpio::np10;
+use nalgebra::{SMatrix, SVector};
+
+/// Central finite differences (step 1e-6) of `f` at `at`: column `k` is `∂f/∂x_k`.
+pub fn fd<const R: usize, const N: usize>(
+    f: impl Fn(&SVector<f64, N>) -> SVector<f64, R>,
+    at: &SVector<f64, N>,
+) -> SMatrix<f64, R, N> {
+    let mut out = SMatrix::<f64, R, N>::zeros();
+    let h = 1e-6;
+    for k in 0..N {
+        let (mut p, mut n) = (*at, *at);
+        p[k] += h;
+        n[k] -= h;
+        out.set_column(k, &((f(&p) - f(&n)) / (2.0 * h)));
+    }
+    out
+}
 
 /// Scorpio's (rigid-wrist) state `[q; q̇]`.
 pub type X = np10::State<f64>;
