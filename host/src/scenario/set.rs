@@ -14,8 +14,7 @@ use toml::{Table, Value};
 /// read is an error naming `--scenario`.
 pub fn load_file(path: &Path, overrides: &[String]) -> Result<ScenarioFile, String> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("--scenario {origin}: {e}"))?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("--scenario {origin}: {e}"))?;
     load(&text, &origin, overrides)
 }
 
