@@ -9,6 +9,7 @@ use crate::scenario::Scenario;
 use hmpc_core::model::RobotModel;
 use hmpc_core::mpc::condense::HorizonQcqp;
 use hmpc_core::mpc::controller::{Mpc, StepSource};
+use hmpc_core::mpc::realtime::{plan_ahead, ControlTask, TorquePlan};
 use hmpc_core::mpc::scorpio;
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalStage};
@@ -255,6 +256,29 @@ impl Mode {
     }
 }
 
+/// When a plan takes effect (`[mpc] schedule` of a scenario file).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Schedule {
+    /// At the sample it was planned from (the paper's Algorithm 1; a re-plan is instant).
+    #[default]
+    Instant,
+    /// `N_e` samples later, from the state the plan in force predicts there: a re-plan
+    /// spread over the `N_e` control periods it has on a microcontroller
+    /// (`hmpc_core::mpc::realtime`, what the firmware's control loop runs).
+    RealTime,
+}
+
+impl Schedule {
+    /// `"instant"` or `"real-time"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::Instant => "instant",
+            Schedule::RealTime => "real-time",
+        }
+    }
+}
+
 /// Nominal stages for a whole run of `scenario` with horizon `horizon` (`N + N_p + 1`
 /// samples).
 pub fn nominal_stages<R, const NQ: usize, const NA: usize, const NC: usize, const K: usize>(
@@ -347,6 +371,12 @@ pub struct MpcController<
     pub max_hierarchy_slack: f64,
     /// Wall time of each re-planning step (linearise + build + solve), µs.
     pub step_times_us: Vec<f64>,
+    /// When plans take effect.
+    pub schedule: Schedule,
+    /// The control-task half of [`Schedule::RealTime`] (made at the first step).
+    control: Option<Box<ControlTask<f64, NQ, NA, NC, NX, NU, NT, K, NP>>>,
+    /// A plan made but not yet handed to the control task.
+    handover: Option<TorquePlan<f64, NA, NP>>,
 }
 
 /// The paper's MPC ([`scorpio::np10`]) with the hmpc solver.
@@ -424,7 +454,69 @@ where
             fallback_steps: 0,
             max_hierarchy_slack: 0.0,
             step_times_us: Vec::new(),
+            schedule: Schedule::Instant,
+            control: None,
+            handover: None,
         }
+    }
+
+    /// `self` with plans taking effect on `schedule`.
+    pub fn with_schedule(mut self, schedule: Schedule) -> Self {
+        self.schedule = schedule;
+        self
+    }
+
+    /// One period of [`Schedule::RealTime`] from the sample `x` (`None`: it did not arrive):
+    /// the control task, then, when it asks for one, the re-plan (instant on the host).
+    fn real_time_step<R: RobotModel<NQ, NA, NC>>(
+        &mut self,
+        scenario: &Scenario<R, NQ, NA, NC, K>,
+        step: usize,
+        x: Option<&SVector<f64, NX>>,
+    ) -> Result<SVector<f64, NA>, String> {
+        let table = scenario.nominal_table(&self.stages);
+        let failed = |e| format!("MPC failed at step {step}: {e:?}");
+        let control = self.control.get_or_insert_with(|| {
+            Box::new(ControlTask::new(self.mpc.settings, self.mpc.tasks.clone()))
+        });
+        if let (Some(x), false, None) = (x, control.has_plan(), &self.handover) {
+            // The first plan, from the first sample, in force at once (set-up on the MCU).
+            let start = Instant::now();
+            let (_, plan) = plan_ahead(
+                self.mpc.as_mut(),
+                &scenario.model,
+                &table,
+                &mut self.solver,
+                step,
+                x,
+                0,
+            );
+            self.step_times_us.push(start.elapsed().as_secs_f64() * 1e6);
+            self.handover = Some(plan);
+        }
+        let out = control
+            .period(&scenario.model, &table, step, x, self.handover.take())
+            .map_err(failed)?;
+        if out.source == StepSource::Fallback {
+            self.fallback_steps += 1;
+        }
+        self.max_hierarchy_slack = self.max_hierarchy_slack.max(out.hierarchy_slack);
+        if let (true, Some(x)) = (out.replan, x) {
+            let lead = out.replan_start - step;
+            let start = Instant::now();
+            let (_, plan) = plan_ahead(
+                self.mpc.as_mut(),
+                &scenario.model,
+                &table,
+                &mut self.solver,
+                step,
+                x,
+                lead,
+            );
+            self.step_times_us.push(start.elapsed().as_secs_f64() * 1e6);
+            self.handover = Some(plan);
+        }
+        Ok(out.torque)
     }
 
     /// One step from an arbitrary state (open loop uses the prediction).
@@ -434,6 +526,9 @@ where
         step: usize,
         x: &SVector<f64, NX>,
     ) -> Result<SVector<f64, NA>, String> {
+        if self.schedule == Schedule::RealTime {
+            return self.real_time_step(scenario, step, Some(x));
+        }
         let table = scenario.nominal_table(&self.stages);
         let start = Instant::now();
         let out = self
@@ -513,6 +608,8 @@ where
         self.stages = nominal_stages(scenario, NP)?;
         self.mpc.reset();
         self.fallback_steps = 0;
+        self.control = None;
+        self.handover = None;
         Ok(())
     }
 
@@ -529,10 +626,13 @@ where
 
     fn missing_sample(
         &mut self,
-        _scenario: &Scenario<R, NQ, NA, NC, K>,
+        scenario: &Scenario<R, NQ, NA, NC, K>,
         step: usize,
         _t: f64,
     ) -> Result<SVector<f64, NA>, String> {
+        if self.schedule == Schedule::RealTime {
+            return self.real_time_step(scenario, step, None);
+        }
         self.mpc
             .missing_sample(step)
             .map(|out| out.torque)
@@ -540,7 +640,10 @@ where
     }
 
     fn safety(&self) -> SafetyCounters {
-        self.mpc.safety_counters()
+        match &self.control {
+            Some(control) => control.safety_counters(),
+            None => self.mpc.safety_counters(),
+        }
     }
 }
 

@@ -217,6 +217,7 @@ macro_rules! layout_mpc {
                     export,
                 ),
             )
+            .with_schedule(scenario.schedule)
         }
     }};
 }

@@ -19,6 +19,7 @@ use super::condense::{
     condense, infinity, CondenseError, CondenseSettings, CondenseWorkspace, HierarchyMode, Horizon,
     HorizonQcqp,
 };
+use super::realtime::TorquePlan;
 use super::solver::{HorizonSolver, SolveSummary};
 use super::stage::{Stage, StageError};
 use super::tasks::{stack_rows, StackError};
@@ -870,11 +871,44 @@ impl<
     /// The state the last plan predicts `steps` samples after its start (linearised model,
     /// `steps ≤ N_p`), as an absolute state: what the paper's open-loop Algorithm 1 advances.
     pub fn predicted_state(&self, steps: usize) -> Option<SVector<T, NX>> {
-        if !self.plan_valid || steps > NP {
+        if !self.plan_valid {
             return None;
         }
-        let mut dx = self.horizon.initial_deviation;
-        for (i, stage) in self.horizon.stages().enumerate().take(steps) {
+        self.propagate(0, self.horizon.initial_deviation, steps)
+    }
+
+    /// The state at sample `index + steps` predicted from the measured `state` at sample
+    /// `index` under the last solved plan's inputs (linearised model): where a re-plan that
+    /// takes effect `steps` samples later starts ([`super::realtime`]). `None` without a
+    /// solved plan covering `index .. index + steps`.
+    pub fn predicted_state_from(
+        &self,
+        index: usize,
+        state: &SVector<T, NX>,
+        steps: usize,
+    ) -> Option<SVector<T, NX>> {
+        if !(self.plan_valid && self.plan_solved) || index < self.plan_start {
+            return None;
+        }
+        let offset = index - self.plan_start;
+        let base = if offset == 0 {
+            self.nominal_initial
+        } else {
+            *self.nominal_states.get(offset - 1)?
+        };
+        self.propagate(offset, state - base, steps)
+    }
+
+    /// `δx` after `steps` stages from deviation `dx` at stage `offset` (the last solution's
+    /// inputs), as an absolute state; `None` past the horizon.
+    fn propagate(
+        &self,
+        offset: usize,
+        mut dx: SVector<T, NX>,
+        steps: usize,
+    ) -> Option<SVector<T, NX>> {
+        let end = offset.checked_add(steps).filter(|end| *end <= NP)?;
+        for (i, stage) in self.horizon.stages().enumerate().take(end).skip(offset) {
             let mut next = stage.d;
             next.gemv(lit(1.0), &stage.a, &dx, lit(1.0));
             for c in 0..NV {
@@ -885,12 +919,28 @@ impl<
             }
             dx = next;
         }
-        let base = if steps == 0 {
+        let base = if end == 0 {
             self.nominal_initial
         } else {
-            self.nominal_states[steps - 1]
+            self.nominal_states[end - 1]
         };
         Some(base + dx)
+    }
+
+    /// The torques of the last plan, `Γ^d_{k+j} + δΓ*_j` for its `N_p` samples (unclamped):
+    /// what a real-time loop hands to its control task ([`super::realtime`]). A plan whose
+    /// solve did not end `solved` gives a [`TorquePlan::failed`] one (the WBC covers it).
+    pub fn torque_plan(&self) -> TorquePlan<T, NA, NP> {
+        if !(self.plan_valid && self.plan_solved) {
+            return TorquePlan::failed(self.plan_start);
+        }
+        let mut torque = self.nominal_torque;
+        for (j, t) in torque.iter_mut().enumerate() {
+            for a in 0..NA.min(NV) {
+                t[a] += self.solution[j * NV + a];
+            }
+        }
+        TorquePlan::solved(self.plan_start, torque, self.solution[NZ - 1])
     }
 
     /// Sample index the current plan started at.
@@ -919,23 +969,7 @@ impl<
         if !nominal.point(index, &mut self.next) {
             return Err(MpcError::Nominal { index });
         }
-        let zero = SVector::<T, MAX_TASK_DIM>::zeros();
-        let mut refs = [TaskReference {
-            position: zero,
-            velocity: zero,
-            acceleration: zero,
-        }; K];
-        let mut row = 0;
-        for (k, task) in self.tasks.tasks().iter().enumerate() {
-            for r in 0..task.dim() {
-                if row < NT {
-                    refs[k].position[r] = self.next.reference.position[row];
-                    refs[k].velocity[r] = self.next.reference.velocity[row];
-                    refs[k].acceleration[r] = self.next.reference.acceleration[row];
-                }
-                row += 1;
-            }
-        }
+        let refs = task_references(&self.tasks, &self.next);
         let mut q = SVector::<T, NQ>::zeros();
         let mut qd = SVector::<T, NQ>::zeros();
         for j in 0..NQ {
@@ -952,6 +986,37 @@ impl<
             .map_err(MpcError::Fallback)?;
         Ok(*gamma)
     }
+}
+
+/// The WBC's per-task references from a nominal point's stacked ones (rows in task order).
+pub(crate) fn task_references<
+    T: Real,
+    const K: usize,
+    const NX: usize,
+    const NU: usize,
+    const NT: usize,
+>(
+    tasks: &TaskSet<T, K>,
+    point: &NominalPoint<T, NX, NU, NT>,
+) -> [TaskReference<T>; K] {
+    let zero = SVector::<T, MAX_TASK_DIM>::zeros();
+    let mut refs = [TaskReference {
+        position: zero,
+        velocity: zero,
+        acceleration: zero,
+    }; K];
+    let mut row = 0;
+    for (k, task) in tasks.tasks().iter().enumerate() {
+        for r in 0..task.dim() {
+            if row < NT {
+                refs[k].position[r] = point.reference.position[row];
+                refs[k].velocity[r] = point.reference.velocity[row];
+                refs[k].acceleration[r] = point.reference.acceleration[row];
+            }
+            row += 1;
+        }
+    }
+    refs
 }
 
 /// `StageLinearisation<…, NU, …>` viewed with `NV` in place of `NU` when the two are equal

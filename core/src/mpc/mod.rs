@@ -6,6 +6,8 @@
 //!   hierarchy constraints;
 //! - [`solver`]: the QCQP back-end trait and its implementation with [`crate::qcqp`];
 //! - [`controller`]: the receding-horizon controller and its step API;
+//! - [`realtime`]: the controller split into a control task and a preemptible re-plan, for
+//!   a real-time loop;
 //! - [`layout`]: every size of a controller from the robot, horizon and tasks
 //!   ([`crate::mpc_types!`]);
 //! - [`tasks`]: stacking the rows of a [`crate::task::TaskSet`];
@@ -16,6 +18,7 @@ pub mod condense;
 pub mod controller;
 pub mod layout;
 pub mod nominal_table;
+pub mod realtime;
 pub mod scorpio;
 pub mod solver;
 pub mod stage;

@@ -308,6 +308,9 @@ pub struct MpcEntry {
     pub force_weight: f64,
     /// Baumgarte rate of the linearised loop closure, 1/s.
     pub baumgarte: f64,
+    /// When a plan takes effect: `instant` (the paper's) or `real-time` (`N_e` samples after
+    /// the sample it starts from, as the firmware's control loop runs it).
+    pub schedule: crate::mpc_run::Schedule,
 }
 
 impl Default for MpcEntry {
@@ -329,6 +332,7 @@ impl Default for MpcEntry {
             velocity_increment_weight: paper.condense.velocity_increment_weight,
             force_weight: paper.force_weight,
             baumgarte: paper.linearisation.baumgarte,
+            schedule: crate::mpc_run::Schedule::Instant,
         }
     }
 }
@@ -681,6 +685,7 @@ impl ScenarioFile {
             wbc,
             nominal,
             mpc: self.mpc_settings::<R, NQ, NA, NC>(dt, wbc)?,
+            schedule: self.mpc.schedule,
             faults: self.faults.clone(),
             noise,
         })

@@ -68,6 +68,8 @@ pub struct Scenario<R, const NQ: usize, const NA: usize, const NC: usize, const 
     pub nominal: NominalSettings<f64>,
     /// The MPC's settings (its torque limit and safety bounds serve the WBC too).
     pub mpc: MpcSettings<f64, NA>,
+    /// When the MPC's plans take effect.
+    pub schedule: crate::mpc_run::Schedule,
     /// Faults injected into the run, by control period.
     pub faults: Vec<Fault>,
     /// Measurement noise.
@@ -118,6 +120,7 @@ impl PaperScenario {
             wbc: WbcSettings::default(),
             nominal: NominalSettings::with_period(scorpio::DT),
             mpc: scorpio::paper_settings(),
+            schedule: crate::mpc_run::Schedule::Instant,
             faults: Vec::new(),
             noise: crate::run::Noise::default(),
         }
