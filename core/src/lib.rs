@@ -94,6 +94,7 @@
 pub mod constrained;
 pub mod derivatives;
 pub mod linearise;
+pub mod link;
 pub mod model;
 pub mod models;
 pub mod mpc;

@@ -9,6 +9,8 @@ mod common;
 
 #[path = "constrained_dynamics.rs"]
 mod constrained_dynamics;
+#[path = "link_protocol.rs"]
+mod link_protocol;
 #[path = "model_closed_form.rs"]
 mod model_closed_form;
 #[path = "model_derivatives.rs"]
@@ -41,6 +43,8 @@ mod mpc_panda_linearise;
 mod mpc_paper;
 #[path = "mpc_qcqp.rs"]
 mod mpc_qcqp;
+#[path = "mpc_realtime.rs"]
+mod mpc_realtime;
 #[path = "mpc_sparse.rs"]
 mod mpc_sparse;
 #[path = "plant_energy.rs"]

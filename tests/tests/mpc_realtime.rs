@@ -1,0 +1,163 @@
+//! The MPC split for a real-time loop (`hmpc_core::mpc::realtime`): the plan made ahead from
+//! the predicted state takes effect `N_e` samples later; a plan not there in time is a
+//! deadline miss that keeps the previous plan, shifted, in force and then the WBC; a rejected
+//! sample starts no re-plan; and the host's closed loop on the real-time schedule stays within
+//! a fraction of a percent of the instant one on the paper scenario.
+
+use hmpc::mpc_run::{nominal_stages, PaperMpcController, Schedule};
+use hmpc::run::run;
+use hmpc::scenario::Scenario;
+use hmpc_core::mpc::controller::StepSource;
+use hmpc_core::mpc::realtime::{plan_ahead, ControlTask};
+use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10, ScorpioSolver10};
+use nalgebra::SVector;
+
+use crate::common::{nominal_state, perturbation};
+
+type Control = ControlTask<
+    f64,
+    { np10::NQ },
+    { np10::NA },
+    { np10::NC },
+    { np10::NX },
+    { np10::NU },
+    { np10::NT },
+    { np10::K },
+    { np10::NP },
+>;
+
+#[test]
+fn the_real_time_schedule_tracks_as_the_instant_one_on_the_paper_scenario() {
+    let scenario = Scenario::paper();
+    let mut instant = PaperMpcController::paper(scorpio::paper_settings(), false, None).unwrap();
+    let a = run(&scenario, &mut instant, &mut |_, _| {}).unwrap();
+    let mut ahead = PaperMpcController::paper(scorpio::paper_settings(), false, None)
+        .unwrap()
+        .with_schedule(Schedule::RealTime);
+    let b = run(&scenario, &mut ahead, &mut |_, _| {}).unwrap();
+    let (ea, eb) = (
+        hmpc::metrics::Metrics::of(&a).accumulated_error_norm,
+        hmpc::metrics::Metrics::of(&b).accumulated_error_norm,
+    );
+    // Planning from a prediction 30 ms old costs little on this run (measured +0.3 %) …
+    assert!((eb - ea).abs() / ea < 0.01, "instant {ea}, real-time {eb}");
+    // … and nothing fell back.
+    assert_eq!(ahead.fallback_steps, 0);
+    // But the plans are not the instant ones (a schedule that changed nothing is a bug).
+    assert!(a.samples[4].gamma != b.samples[4].gamma);
+}
+
+#[test]
+fn a_plan_takes_effect_at_its_start_and_a_late_one_is_a_deadline_miss() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let settings = scorpio::paper_settings();
+    let tasks = scorpio::paper_tasks().unwrap();
+    let ne = settings.execution_steps;
+    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
+    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
+    let mut control = Box::new(Control::new(settings, tasks));
+    let model = &scenario.model;
+    let x = |i: usize| nominal_state(&stages, i) + perturbation(1e-3);
+
+    // The first plan, from sample 0, in force at once.
+    let (summary, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
+    assert!(summary.is_ok() && first.is_solved() && first.start() == 0);
+    let out = control
+        .period(model, &table, 0, Some(&x(0)), Some(first))
+        .unwrap();
+    assert_eq!(out.source, StepSource::Replanned);
+    assert_eq!(out.torque, first.at(0).unwrap());
+    assert!(out.replan && out.replan_start == ne);
+
+    // The re-plan from sample 0 starts from the state the first plan predicts at N_e.
+    let predicted = mpc.predicted_state_from(0, &x(0), ne).unwrap();
+    let (_, second) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), ne);
+    assert_eq!(second.start(), ne);
+    assert_eq!(mpc.plan_start(), ne);
+    assert_eq!(
+        mpc.horizon().initial_deviation,
+        predicted - nominal_state(&stages, ne)
+    );
+
+    // Handed over at once, it waits for its start: samples 1 .. N_e still read the first plan.
+    let out = control
+        .period(model, &table, 1, Some(&x(1)), Some(second))
+        .unwrap();
+    assert_eq!(out.torque, first.at(1).unwrap());
+    assert!(!out.replan);
+    for i in 2..ne {
+        let out = control.period(model, &table, i, Some(&x(i)), None).unwrap();
+        assert_eq!(
+            (out.source, out.torque),
+            (StepSource::Planned, first.at(i).unwrap())
+        );
+    }
+    let out = control
+        .period(model, &table, ne, Some(&x(ne)), None)
+        .unwrap();
+    assert_eq!(
+        (out.source, out.torque),
+        (StepSource::Replanned, second.at(ne).unwrap())
+    );
+    assert!(out.replan && out.replan_start == 2 * ne);
+    assert_eq!(control.counters.deadline_misses, 0);
+
+    // The re-plan asked for at N_e never comes: at 2 N_e it is a miss, and the second plan,
+    // shifted, stays in force while it covers the samples.
+    let end = ne + np10::NP;
+    for i in ne + 1..end {
+        let out = control.period(model, &table, i, Some(&x(i)), None).unwrap();
+        assert_eq!(
+            (out.source, out.torque),
+            (StepSource::Planned, second.at(i).unwrap()),
+            "{i}"
+        );
+        assert!(!out.replan, "a re-plan is still running");
+    }
+    assert_eq!(control.counters.deadline_misses, 1);
+    // Past its end: the WBC, counted as fallback steps.
+    let out = control
+        .period(model, &table, end, Some(&x(end)), None)
+        .unwrap();
+    assert_eq!(out.source, StepSource::Fallback);
+    assert_eq!(control.counters.fallback_steps, 1);
+    assert!(out.torque.iter().all(|t| t.is_finite()));
+}
+
+#[test]
+fn a_rejected_sample_starts_no_re_plan_and_holds_the_plan() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let settings = scorpio::paper_settings();
+    let tasks = scorpio::paper_tasks().unwrap();
+    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
+    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
+    let mut control = Box::new(Control::new(settings, tasks));
+    let model = &scenario.model;
+    let x0 = nominal_state(&stages, 0);
+    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x0, 0);
+    // Sample 0 is NaN: rejected, the first plan's torque (made from a good sample) is sent,
+    // and no re-plan starts from it.
+    let mut bad = x0;
+    bad[3] = f64::NAN;
+    let out = control
+        .period(model, &table, 0, Some(&bad), Some(first))
+        .unwrap();
+    assert!(matches!(out.source, StepSource::Rejected(_)));
+    assert_eq!(out.torque, first.at(0).unwrap());
+    assert!(!out.replan);
+    // Missing at 1: the same.
+    let out = control.period(model, &table, 1, None, None).unwrap();
+    assert!(matches!(out.source, StepSource::Rejected(_)) && !out.replan);
+    // A good sample at 2 starts the re-plan (late, so it takes effect at 2 + N_e).
+    let x2 = nominal_state(&stages, 2);
+    let out = control.period(model, &table, 2, Some(&x2), None).unwrap();
+    assert_eq!(out.source, StepSource::Planned);
+    assert!(out.replan && out.replan_start == 2 + settings.execution_steps);
+    assert_eq!(control.safety_counters().rejected_samples, 2);
+    let torque: SVector<f64, { np10::NA }> = out.torque;
+    assert!(torque.iter().all(|t| t.is_finite()));
+}
