@@ -240,6 +240,13 @@ impl Sequence {
     pub fn resync(&mut self, seq: u16) {
         self.last = Some(seq);
     }
+
+    /// A frame was lost or unreadable (bad checksum, timeout): its number is unknown, so the
+    /// next frame's is accepted whatever it is. One lost frame is then one error, not also an
+    /// out-of-order one after it.
+    pub fn lost(&mut self) {
+        self.last = None;
+    }
 }
 
 /// Little-endian writer over a payload buffer.

@@ -13,6 +13,8 @@ mod scenario;
 mod stack;
 mod workloads;
 
+// The board's interrupt vector table (cortex-m-rt's `device` feature needs it linked in).
+use board as _;
 use cortex_m_rt::entry;
 use panic_halt as _;
 use report::{finish, out};

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod metrics;
 pub mod mpc_run;
 pub mod mpc_sparse;
+pub mod pil;
 pub mod plant;
 pub mod plots;
 pub mod qcqp;

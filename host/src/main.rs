@@ -23,6 +23,8 @@ enum Command {
     Qcqp(cli::qcqp::Args),
     /// Studies over many runs (robustness to mismatch, noise and limits).
     Study(cli::study::Args),
+    /// Processor in the loop: the firmware's control loop under QEMU closed over the plant.
+    Pil(cli::pil::Args),
 }
 
 fn main() -> ExitCode {
@@ -32,5 +34,6 @@ fn main() -> ExitCode {
         Command::Model(args) => cli::model::run(args),
         Command::Qcqp(args) => cli::qcqp::run(args),
         Command::Study(args) => cli::study::run(args),
+        Command::Pil(args) => cli::pil::run(args),
     }
 }

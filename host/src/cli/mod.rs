@@ -3,6 +3,7 @@
 pub mod model;
 pub mod output;
 pub mod paper;
+pub mod pil;
 pub mod qcqp;
 pub mod runner;
 pub mod simulate;

@@ -1,0 +1,34 @@
+/* Interrupt handlers of the MPS2 AN386 board (QEMU mps2-an386), by IRQ number: each defaults
+   to cortex-m-rt's DefaultHandler unless the firmware defines it (src/an386.rs). */
+PROVIDE(UART0RX = DefaultHandler);
+PROVIDE(UART0TX = DefaultHandler);
+PROVIDE(UART1RX = DefaultHandler);
+PROVIDE(UART1TX = DefaultHandler);
+PROVIDE(UART2RX = DefaultHandler);
+PROVIDE(UART2TX = DefaultHandler);
+PROVIDE(GPIO0 = DefaultHandler);
+PROVIDE(GPIO1 = DefaultHandler);
+PROVIDE(TIMER0 = DefaultHandler);
+PROVIDE(TIMER1 = DefaultHandler);
+PROVIDE(DUALTIMER = DefaultHandler);
+PROVIDE(SPI0 = DefaultHandler);
+PROVIDE(UARTOVF = DefaultHandler);
+PROVIDE(ETHERNET = DefaultHandler);
+PROVIDE(I2S = DefaultHandler);
+PROVIDE(TOUCHSCREEN = DefaultHandler);
+PROVIDE(GPIO2 = DefaultHandler);
+PROVIDE(GPIO3 = DefaultHandler);
+PROVIDE(UART3RX = DefaultHandler);
+PROVIDE(UART3TX = DefaultHandler);
+PROVIDE(UART4RX = DefaultHandler);
+PROVIDE(UART4TX = DefaultHandler);
+PROVIDE(SPI1 = DefaultHandler);
+PROVIDE(SPI2 = DefaultHandler);
+PROVIDE(GPIO0_0 = DefaultHandler);
+PROVIDE(GPIO0_1 = DefaultHandler);
+PROVIDE(GPIO0_2 = DefaultHandler);
+PROVIDE(GPIO0_3 = DefaultHandler);
+PROVIDE(GPIO0_4 = DefaultHandler);
+PROVIDE(GPIO0_5 = DefaultHandler);
+PROVIDE(GPIO0_6 = DefaultHandler);
+PROVIDE(GPIO0_7 = DefaultHandler);
