@@ -7,6 +7,7 @@
 #![no_main]
 
 mod counter;
+mod nominal;
 mod real;
 mod report;
 mod scenario;
@@ -41,7 +42,7 @@ fn run_in_static<W: workloads::Workload>(
 }
 
 #[cfg(feature = "mpc")]
-/// The MPC workload: builds the controller and its nominal table in a `static`, then runs it.
+/// The MPC workload: builds the controller in a `static`, then runs it.
 fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibration) -> bool {
     use workloads::mpc::MpcRun;
     let Some(slot) =
@@ -52,17 +53,12 @@ fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibr
     stack::repaint();
     let mpc = MpcRun::init(slot, counter);
     let init_stack = stack::phase_peak_bytes();
-    stack::repaint();
-    let nominal = mpc.generate_nominal();
-    let nominal_stack = stack::phase_peak_bytes();
     out!(
-        "HMPC mpc_setup enabled=1 nominal_ok={} states={} init_stack_bytes={} nominal_stack_bytes={}",
-        nominal as u32,
+        "HMPC mpc_setup enabled=1 nominal_ok=1 states={} init_stack_bytes={} nominal_stack_bytes=0",
         MpcRun::state_source(),
         init_stack,
-        nominal_stack
     );
-    nominal && workloads::run(mpc, counter, calibration) == 0
+    workloads::run(mpc, counter, calibration) == 0
 }
 
 #[entry]

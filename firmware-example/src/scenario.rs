@@ -2,11 +2,8 @@
 //! `K_p = 40`, `K_v = 2`, straight-line references over `[0, 0.8]` s sampled at `Δt = 10 ms`.
 
 use crate::real::Real;
-use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::scorpio;
-use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{LinearTrajectory, TaskError, TaskSet};
-use nalgebra::SVector;
 
 /// Tasks in the hierarchy (of the paper's controller layout).
 pub const TASKS: usize = scorpio::K;
@@ -23,12 +20,4 @@ pub fn tasks() -> Result<TaskSet<Real, TASKS>, TaskError> {
 /// The paper's references: straight lines from the initial task positions, held afterwards.
 pub fn trajectory() -> LinearTrajectory<Real, TASKS> {
     scorpio::paper_trajectory::<Real>()
-}
-
-/// The paper's initial configuration (loops closed), at rest.
-pub fn initial_state() -> (SVector<Real, 8>, SVector<Real, 8>) {
-    (
-        SVector::from_fn(|j, _| Real::from_f64(ScorpioReduced::PAPER_INITIAL[j])),
-        SVector::zeros(),
-    )
 }

@@ -25,25 +25,26 @@ use hmpc_core::link::{
     StateMsg, MAX_FRAME, MAX_PAYLOAD,
 };
 use hmpc_core::mpc::controller::StepSource;
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::realtime::{plan_ahead, ControlTask, TorquePlan};
 use hmpc_core::mpc::scorpio::{self, np10};
-use hmpc_core::nominal::NominalStage;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
-use nalgebra::{ArrayStorage, SVector};
+use nalgebra::SVector;
 use panic_halt as _;
 
 #[cfg(all(feature = "rtt", not(feature = "qemu")))]
 use defmt_rtt as _;
 
-// Read only at compile time (to build the f32 `STAGES`): as a `const` it never reaches flash.
-#[allow(clippy::large_const_arrays)]
-mod nominal {
-    include!(concat!(env!("OUT_DIR"), "/nominal.rs"));
-}
+// Shared with the benchmark binary (src/main.rs), which uses the rest of them.
+#[allow(dead_code)]
+#[path = "../nominal.rs"]
+mod nominal;
+#[allow(dead_code)]
+#[path = "../real.rs"]
+mod real;
 
-/// The controller's scalar: the M4F's single-precision FPU.
-type Real = f32;
+use nominal::PaperNominal;
+use real::Real;
+
 type Mpc = np10::Mpc<Real>;
 type Solver = np10::Solver<Real>;
 type Control = ControlTask<
@@ -57,7 +58,6 @@ type Control = ControlTask<
     { np10::K },
     { np10::NP },
 >;
-type Stage = NominalStage<Real, { np10::NQ }, { np10::NA }, { np10::NC }, { np10::K }>;
 type Plan = TorquePlan<Real, { np10::NA }, { np10::NP }>;
 type State = SVector<Real, { np10::NX }>;
 
@@ -68,55 +68,6 @@ const PERIOD_TICKS: u32 = 250_000;
 const RECEIVE_POLLS: u32 = 20_000_000;
 /// A gap in the idle loop's clock readings longer than this (ticks) was a preemption.
 const IDLE_GAP_TICKS: u32 = 64;
-
-/// The nominal table, converted to f32 at compile time (it lives in flash).
-static STAGES: [Stage; nominal::STAGES.len()] = to_stages(&nominal::STAGES);
-
-const fn vector<const N: usize>(row: &[f64; nominal::WIDTH], at: usize) -> SVector<Real, N> {
-    let mut v = [0.0; N];
-    let mut i = 0;
-    while i < N {
-        v[i] = row[at + i] as Real;
-        i += 1;
-    }
-    SVector::from_array_storage(ArrayStorage([v]))
-}
-
-const fn to_stages<const S: usize>(rows: &[[f64; nominal::WIDTH]; S]) -> [Stage; S] {
-    let mut out = [const { empty_stage() }; S];
-    let mut i = 0;
-    while i < S {
-        let r = &rows[i];
-        out[i] = Stage {
-            index: i,
-            time: r[0] as Real,
-            q: vector(r, 1),
-            qd: vector(r, 9),
-            gamma: vector(r, 17),
-            constraint_force: vector(r, 21),
-            task_position: [vector(r, 25), vector(r, 28)],
-            task_residual: [vector(r, 31), vector(r, 34)],
-            loop_residual: r[37] as Real,
-        };
-        i += 1;
-    }
-    out
-}
-
-const fn empty_stage() -> Stage {
-    let z = [0.0; nominal::WIDTH];
-    Stage {
-        index: 0,
-        time: 0.0,
-        q: vector(&z, 0),
-        qd: vector(&z, 0),
-        gamma: vector(&z, 0),
-        constraint_force: vector(&z, 0),
-        task_position: [vector(&z, 0), vector(&z, 0)],
-        task_residual: [vector(&z, 0), vector(&z, 0)],
-        loop_residual: 0.0,
-    }
-}
 
 /// The free-running MCU clock (TIMER1), paused with the period timer during frame exchanges.
 static CLOCK_PAUSED: AtomicU32 = AtomicU32::new(0);
@@ -268,12 +219,10 @@ impl Replanner {
 fn table<'a>(
     tasks: &'a TaskSet<Real, { np10::K }>,
     trajectory: &'a LinearTrajectory<Real, { np10::K }>,
-) -> NominalTable<'a, Real, LinearTrajectory<Real, { np10::K }>, 8, 4, 4, 2> {
-    NominalTable {
-        stages: &STAGES,
+) -> PaperNominal<'a> {
+    PaperNominal {
         tasks,
         trajectory,
-        t0: 0.0,
         dt: scorpio::DT as Real,
     }
 }

@@ -3,22 +3,20 @@
 //! sequence: the host's closed-loop run shipped as data (`data/mpc_states.rs`), or, without a
 //! recording, the nominal trajectory's states.
 //!
-//! The nominal table (`N + N_p + 1` IK/WBC stages) is generated on board before the loop
-//! (untimed). Each step times `Mpc::step` as a whole; [`TimedSolver`] times the QCQP solve
+//! The nominal table (`N + N_p + 1` IK/WBC stages) is the f64 one of the host, shipped in
+//! flash ([`crate::nominal`]). Each step times `Mpc::step` as a whole; [`TimedSolver`] times the QCQP solve
 //! inside it, reported as the `solver` workload.
 
 use super::{StepReport, SubCount, Workload};
 use crate::counter::TickCounter;
+use crate::nominal::PaperNominal;
 use crate::real::Real;
-use crate::scenario;
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 use hmpc_core::mpc::condense::HorizonQcqp;
 use hmpc_core::mpc::controller::StepSource;
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
-use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::DataError;
 use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
@@ -28,11 +26,11 @@ mod recorded {
     include!("../../data/mpc_states.rs");
 }
 
-use hmpc_core::mpc::scorpio::np10::{K, NA, NC, NP, NQ, NX};
+use hmpc_core::mpc::scorpio::np10::{K, NA, NP, NQ, NX};
 /// Control steps of the run.
 const STEPS: usize = scorpio::SAMPLES;
-/// Nominal stages a run reads.
-const STAGES: usize = STEPS + NP + 1;
+// The shipped table covers every stage a run reads.
+const _: () = assert!(crate::nominal::STAGES.len() > STEPS + NP);
 
 /// The recorded states in [`Real`], converted at compile time (in f32 this halves their flash).
 static RECORDED_STATES: [[Real; NX]; recorded::STATES.len()] = to_real(&recorded::STATES);
@@ -103,8 +101,6 @@ where
 pub struct MpcRun {
     tasks: Option<TaskSet<Real, K>>,
     trajectory: LinearTrajectory<Real, K>,
-    stages: [NominalStage<Real, NQ, NA, NC, K>; STAGES],
-    nominal_ok: bool,
     mpc: ScorpioMpc10<Real>,
     solver: TimedSolver<ScorpioSolver10<Real>>,
     state: SVector<Real, NX>,
@@ -113,8 +109,7 @@ pub struct MpcRun {
 
 impl MpcRun {
     /// Builds the paper's MPC (default solver settings) in `slot`, field by field (the
-    /// controller with `Mpc::init_in`), so that the workspaces never pass through the stack;
-    /// call [`MpcRun::generate_nominal`] next.
+    /// controller with `Mpc::init_in`), so that the workspaces never pass through the stack.
     #[inline(never)]
     pub fn init(
         slot: &'static mut MaybeUninit<Self>,
@@ -133,11 +128,6 @@ impl MpcRun {
             );
             addr_of_mut!((*p).tasks).write(tasks);
             addr_of_mut!((*p).trajectory).write(scorpio::paper_trajectory());
-            let stages = addr_of_mut!((*p).stages).cast::<NominalStage<Real, NQ, NA, NC, K>>();
-            for i in 0..STAGES {
-                stages.add(i).write(NominalStage::zeros());
-            }
-            addr_of_mut!((*p).nominal_ok).write(false);
             addr_of_mut!((*p).solver).write(TimedSolver {
                 inner: ScorpioSolver10::new(solver_settings()),
                 counter: Some(counter),
@@ -148,28 +138,6 @@ impl MpcRun {
             addr_of_mut!((*p).torque).write([0.0; NA]);
             &mut *p
         }
-    }
-
-    /// Fills the nominal table from the paper's initial state (IK + WBC, untimed).
-    #[inline(never)]
-    pub fn generate_nominal(&mut self) -> bool {
-        let Some(tasks) = &self.tasks else {
-            return false;
-        };
-        let (q0, qd0) = scenario::initial_state();
-        let mut generator = NominalGenerator::<Real, NQ, NA, NC, K>::new(q0, qd0);
-        let settings = NominalSettings::with_period(Real::from_f64(scorpio::DT));
-        self.nominal_ok = generator
-            .fill_window(
-                &scorpio::MODEL,
-                tasks,
-                &self.trajectory,
-                &settings,
-                0,
-                &mut self.stages,
-            )
-            .is_ok();
-        self.nominal_ok
     }
 
     /// Where the states come from, for the report.
@@ -191,9 +159,6 @@ impl Workload for MpcRun {
     }
 
     fn prepare(&mut self, k: usize) -> bool {
-        if !self.nominal_ok {
-            return false;
-        }
         if let Some(x) = RECORDED_STATES
             .get(k)
             .filter(|_| RECORDED_STATES.len() >= STEPS)
@@ -203,12 +168,12 @@ impl Workload for MpcRun {
             }
             return true;
         }
-        let Some(stage) = self.stages.get(k) else {
+        let Some((q, qd)) = crate::nominal::state(k) else {
             return false;
         };
         for j in 0..NQ {
-            self.state[j] = stage.q[j];
-            self.state[NQ + j] = stage.qd[j];
+            self.state[j] = q[j];
+            self.state[NQ + j] = qd[j];
         }
         true
     }
@@ -218,11 +183,9 @@ impl Workload for MpcRun {
             return StepReport::failed("bad_tasks");
         };
         let mpc = &mut self.mpc;
-        let table = NominalTable {
-            stages: &self.stages,
+        let table = PaperNominal {
             tasks,
             trajectory: &self.trajectory,
-            t0: 0.0,
             dt: Real::from_f64(scorpio::DT),
         };
         self.solver.last = None;

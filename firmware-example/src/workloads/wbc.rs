@@ -1,12 +1,10 @@
 //! One step of the hierarchical WBC (constrained dynamics + prioritised torques) at the states
-//! of the paper scenario's nominal trajectory, which the IK-based generator produces on board
-//! (untimed).
+//! of the paper scenario's nominal trajectory (the shipped table, [`crate::nominal`]).
 
 use super::{StepReport, Workload};
 use crate::real::Real;
 use crate::scenario;
 use hmpc_core::models::ScorpioReduced;
-use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{LinearTrajectory, TaskReference, TaskSet, TaskTrajectory};
 use hmpc_core::wbc::{Wbc, WbcError, WbcSettings};
@@ -17,28 +15,23 @@ use hmpc_core::mpc::scorpio::np10::{K, NA, NC, NQ};
 pub struct WbcRun {
     tasks: Option<TaskSet<Real, K>>,
     trajectory: LinearTrajectory<Real, K>,
-    nominal_settings: NominalSettings<Real>,
     settings: WbcSettings<Real>,
-    nominal: NominalGenerator<Real, NQ, NA, NC, K>,
-    stage: [NominalStage<Real, NQ, NA, NC, K>; 1],
+    stage: usize,
     references: [TaskReference<Real>; K],
     wbc: Wbc<Real, NQ, NA, NC, K>,
     torque: [Real; NA],
 }
 
 impl WbcRun {
-    /// The paper's tasks and trajectory, generator at the initial state.
+    /// The paper's tasks and trajectory.
     pub fn new() -> Self {
-        let (q0, qd0) = scenario::initial_state();
         let trajectory = scenario::trajectory();
         let rest = TaskReference::at_rest(trajectory.start[0]);
         Self {
             tasks: scenario::tasks().ok(),
             trajectory,
-            nominal_settings: NominalSettings::with_period(Real::from_f64(scenario::DT)),
             settings: WbcSettings::default(),
-            nominal: NominalGenerator::new(q0, qd0),
-            stage: [NominalStage::zeros()],
+            stage: 0,
             references: [rest; K],
             wbc: Wbc::new(),
             torque: [0.0; NA],
@@ -67,9 +60,9 @@ impl Workload for WbcRun {
     }
 
     fn prepare(&mut self, k: usize) -> bool {
-        let Some(tasks) = &self.tasks else {
+        if self.tasks.is_none() {
             return false;
-        };
+        }
         let time = Real::from_f64(k as f64 * scenario::DT);
         for (task, reference) in self.references.iter_mut().enumerate() {
             match self.trajectory.reference(task, time) {
@@ -77,29 +70,25 @@ impl Workload for WbcRun {
                 None => return false,
             }
         }
-        self.nominal
-            .fill_window(
-                &ScorpioReduced,
-                tasks,
-                &self.trajectory,
-                &self.nominal_settings,
-                k,
-                &mut self.stage,
-            )
-            .is_ok()
+        self.stage = k;
+        k < crate::nominal::STAGES.len()
     }
 
     fn step(&mut self, _k: usize) -> StepReport {
         let Some(tasks) = &self.tasks else {
             return StepReport::failed("bad_tasks");
         };
-        let [stage] = &self.stage;
+        let Some((q, qd)) = crate::nominal::state(self.stage) else {
+            return StepReport::failed("no_stage");
+        };
+        let q = nalgebra::SVector::<Real, NQ>::from_column_slice(q);
+        let qd = nalgebra::SVector::<Real, NQ>::from_column_slice(qd);
         match self.wbc.compute(
             &ScorpioReduced,
             tasks,
             &self.references,
-            &stage.q,
-            &stage.qd,
+            &q,
+            &qd,
             &self.settings,
         ) {
             Ok(gamma) => {
