@@ -71,8 +71,9 @@ cd "$fw"
 if [ "$ci" = 1 ]; then
   log "rustfmt and clippy (firmware crate)"
   cargo fmt --check
-  cargo clippy --release --quiet --no-default-features --features "qemu$extra_features" "${build_config[@]}" -- -D warnings
-  cargo clippy --release --quiet --features "rtt$extra_features" "${build_config[@]}" -- -D warnings
+  # `control-loop` adds the RTIC control-loop binary (scripts/pil-report.sh runs it).
+  cargo clippy --release --quiet --no-default-features --features "qemu$extra_features,control-loop" "${build_config[@]}" -- -D warnings
+  cargo clippy --release --quiet --features "rtt$extra_features,control-loop" "${build_config[@]}" -- -D warnings
 fi
 
 start=$(date +%s)

@@ -75,8 +75,9 @@ static CLOCK_PAUSED: AtomicU32 = AtomicU32::new(0);
 static CONTROL_TICKS: AtomicU32 = AtomicU32::new(0);
 /// Clock ticks the idle loop saw pass (preemptions excluded).
 static IDLE_TICKS: AtomicU32 = AtomicU32::new(0);
-/// Instructions per clock tick, measured at start-up.
-static UNITS_PER_TICK: AtomicU32 = AtomicU32::new(0);
+/// Instructions per 1000 clock ticks, measured at start-up (a tick is not a whole number of
+/// instructions at every modelled CPU speed: 1.25 at 31.25 M instructions/s).
+static UNITS_PER_KILOTICK: AtomicU32 = AtomicU32::new(0);
 
 fn clock() -> u32 {
     // SAFETY: read-only access to TIMER1's counter, which only this clock uses.
@@ -99,7 +100,8 @@ fn pause_clocks(pause: bool) {
 }
 
 fn units(ticks: u32) -> u32 {
-    ticks.saturating_mul(UNITS_PER_TICK.load(Ordering::Relaxed))
+    let per_kilotick = u64::from(UNITS_PER_KILOTICK.load(Ordering::Relaxed));
+    (u64::from(ticks) * per_kilotick / 1000).min(u64::from(u32::MAX)) as u32
 }
 
 /// Executes exactly `2 * iterations` instructions (`subs` + `bne`).
@@ -115,16 +117,16 @@ fn spin(iterations: u32) {
     }
 }
 
-/// Instructions per clock tick from two loops of known length (5 under QEMU `-icount
-/// shift=3`: 8 ns per instruction, 40 ns per 25 MHz tick).
+/// Instructions per 1000 clock ticks from two loops of known length (5000 under QEMU
+/// `-icount shift=3`: 8 ns per instruction, 40 ns per 25 MHz tick).
 fn calibrate() -> u32 {
     let time = |n| {
         let t0 = clock();
         spin(n);
         clock().wrapping_sub(t0)
     };
-    let ticks = time(1_100_000).saturating_sub(time(100_000)).max(1);
-    (2_000_000 + ticks / 2) / ticks
+    let ticks = u64::from(time(1_100_000).saturating_sub(time(100_000)).max(1));
+    ((2_000_000_000 + ticks / 2) / ticks) as u32
 }
 
 /// The UART link: frames in and out, sequence numbers, error count.
@@ -298,7 +300,7 @@ mod app {
             unsafe { (Uart::uart0(), Timer::timer1(), Timer::timer0()) };
         uart.enable(115_200);
         clock_timer.start(u32::MAX, false);
-        UNITS_PER_TICK.store(calibrate(), Ordering::Relaxed);
+        UNITS_PER_KILOTICK.store(calibrate(), Ordering::Relaxed);
         let settings = scorpio::paper_settings::<Real, { np10::NA }>();
         let tasks = scorpio::paper_tasks::<Real>().unwrap_or_default();
         let trajectory = scorpio::paper_trajectory::<Real>();

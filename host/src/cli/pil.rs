@@ -5,7 +5,7 @@
 //! [--link-fault KIND@K]… [--out DIR] [--json] [--quiet] [--qemu PATH]` runs the scenario with
 //! the firmware as the controller, then the host's MPC with `mpc.schedule = real-time` (what
 //! the firmware runs) and the instant one, and prints the PIL table (or one JSON object). With
-//! `--out` it writes `pil.csv` and `mpc.csv` (the columns of `hmpc simulate`), the overlaid
+//! `--out` it writes `pil.csv` and `host.csv` (the columns of `hmpc simulate`), the overlaid
 //! figures, `periods.csv` (the firmware's counts per period) and `pil.json`.
 //!
 //! Exit status: 0 when the loop held (no deadline miss, no fallback, every protocol error one
@@ -107,6 +107,13 @@ fn execute(args: &Args) -> Result<Outcome, Failure> {
             args.icount_shift
         )));
     }
+    if !args.firmware.is_file() {
+        return Err(Failure::Usage(format!(
+            "--firmware {}: no such file (build it: scripts/pil-report.sh, or see \
+             firmware-example/README.md)",
+            args.firmware.display()
+        )));
+    }
     let faults = args
         .link_faults
         .iter()
@@ -144,7 +151,9 @@ fn execute(args: &Args) -> Result<Outcome, Failure> {
         PaperMpcController::paper(scenario.mpc, false, None).map(|c| c.with_schedule(schedule))
     };
     let mut host = host_mpc(Schedule::RealTime).map_err(Failure::Run)?;
-    let host_run = run_with_progress(&scenario, &mut host, true).map_err(Failure::Run)?;
+    let mut host_run = run_with_progress(&scenario, &mut host, true).map_err(Failure::Run)?;
+    // `host.csv` beside `pil.csv`, "host" beside "pil" in the figures.
+    host_run.controller = "host".into();
     let mut instant = host_mpc(Schedule::Instant).map_err(Failure::Run)?;
     let instant_run = run_with_progress(&scenario, &mut instant, true).map_err(Failure::Run)?;
     Ok(Outcome {
