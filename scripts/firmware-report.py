@@ -262,9 +262,9 @@ def render_md(r, run, rel_note):
     setup = r.get("mpc_setup") or {}
     if setup.get("enabled") == "1":
         lines += ["", f"MPC states: `{setup.get('states')}` (`host_run` = the host's closed-loop run shipped as"
-                  " data, `nominal` = the nominal trajectory's states). Stack of the set-up, not timed:"
-                  f" building the controller {setup.get('init_stack_bytes')} bytes, generating the"
-                  f" nominal table {setup.get('nominal_stack_bytes')} bytes."]
+                  " data, `nominal` = the nominal trajectory's states; the nominal table itself is the"
+                  " host's f64 one, shipped in flash by build.rs). Stack of the set-up, not timed:"
+                  f" building the controller {setup.get('init_stack_bytes')} bytes."]
     elif setup.get("enabled") == "0":
         lines += ["", "The MPC workload is not built in (cargo feature `mpc` off)."]
     missing = [name for name in HEADLINE_KEYS if r[HEADLINE_KEYS[name]] is None]

@@ -74,11 +74,13 @@ def main():
     sections = elf_sections(args.elf)
     flash = sum(sections.get(n, 0) for n in (".vector_table", ".text", ".rodata", ".data"))
     ram = sum(sections.get(n, 0) for n in (".data", ".bss", ".uninit"))
-    report = {
+    # The closed loop's keys at the top (`hmpc pil --json` of the paper scenario), the other runs
+    # and the checks beside them.
+    report = dict(paper)
+    report.update({
         "meta": meta,
         "firmware": {"flash_bytes": flash, "static_ram_bytes": ram},
         "checks": {name: ok for name, ok in checks},
-        "closed_loop": paper,
         "link_faults": {k: faults[k] for k in (
             "link_faults_injected", "firmware_protocol_errors", "host_protocol_errors",
             "expected_protocol_errors", "deadline_misses", "fallback_steps",
@@ -86,7 +88,7 @@ def main():
         "slow_cpu": {k: slow[k] for k in (
             "cpu_model", "deadline_misses", "fallback_steps", "accumulated_error_norm",
             "replan_instructions", "max_control_task_instructions", "control_periods")},
-    }
+    })
     Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
 
     p, cpu = paper, paper["cpu_model"]

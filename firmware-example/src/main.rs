@@ -54,7 +54,7 @@ fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibr
     let mpc = MpcRun::init(slot, counter);
     let init_stack = stack::phase_peak_bytes();
     out!(
-        "HMPC mpc_setup enabled=1 nominal_ok=1 states={} init_stack_bytes={} nominal_stack_bytes=0",
+        "HMPC mpc_setup enabled=1 states={} init_stack_bytes={}",
         MpcRun::state_source(),
         init_stack,
     );

@@ -46,3 +46,20 @@ fn bad_arguments_exit_2_naming_them() {
         &["robot = \"panda\"", "scorpio-reduced"],
     );
 }
+
+#[test]
+fn a_scenario_that_changes_the_compiled_controller_is_refused() {
+    let paper = format!("{}/../scenarios/paper.toml", env!("CARGO_MANIFEST_DIR"));
+    let elf = env!("CARGO_BIN_EXE_hmpc");
+    refused(
+        &[
+            "--firmware",
+            elf,
+            "--scenario",
+            &paper,
+            "--set",
+            "mpc.terminal_weight=3",
+        ],
+        &["differ", "the firmware's controller"],
+    );
+}

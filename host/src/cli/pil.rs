@@ -96,8 +96,20 @@ fn scenario(args: &Args) -> Result<PaperScenario, Failure> {
             args.scenario, file.robot
         )));
     }
-    file.build::<ScorpioReduced, 8, 4, 4, 2>()
-        .map_err(Failure::Usage)
+    let scenario = file
+        .build::<ScorpioReduced, 8, 4, 4, 2>()
+        .map_err(Failure::Usage)?;
+    // The firmware's controller is compiled in: a file may change the plant side only.
+    let paper = PaperScenario::paper();
+    if scenario.mpc != paper.mpc || scenario.tasks != paper.tasks || scenario.dt != paper.dt {
+        return Err(Failure::Usage(format!(
+            "--scenario {}: its tasks, control period or [mpc]/[limits]/[safety] settings differ \
+             from the paper's, which the firmware's controller is built with (a PIL scenario \
+             may change the plant, the duration, the faults and the noise)",
+            args.scenario
+        )));
+    }
+    Ok(scenario)
 }
 
 fn execute(args: &Args) -> Result<Outcome, Failure> {
