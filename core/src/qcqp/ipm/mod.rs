@@ -1,0 +1,363 @@
+//! The primal–dual interior-point iteration (homogeneous self-dual embedding, Mehrotra
+//! predictor–corrector), written against [`KktSystem`].
+//!
+//! Conic form: minimise `½xᵀPx + qᵀx` s.t. `A_c x + s = b_c`, `s ∈ K`. The embedding adds
+//! `τ, κ ≥ 0` and drives
+//!
+//! ```text
+//! r_x = P x + A_cᵀ z + q τ,   r_z = A_c x + s − b_c τ,   r_τ = qᵀx + b_cᵀz + κ + xᵀPx/τ
+//! ```
+//!
+//! to zero with `s ∘ z → 0`, `τ κ → 0`. A solution has `τ > 0` (then `x/τ` solves the problem);
+//! `τ → 0, κ > 0` yields an infeasibility certificate. Each iteration solves the KKT system twice
+//! with the same factorisation plus once for the `τ` direction (`[−q; b_c]`).
+//!
+//! The parts: [`layout`] (the workspace carved into named vectors), [`termination`]
+//! (residuals and the stopping tests), [`step`] (the Newton direction and the step length);
+//! this module starts the iteration and runs it.
+
+mod layout;
+mod step;
+mod termination;
+
+use super::cones::{compute_scaling, Scaling};
+#[cfg(feature = "active-set")]
+use super::kkt::DenseKkt;
+use super::kkt::KktSystem;
+#[cfg(feature = "active-set")]
+use super::linalg::fill;
+use super::linalg::norm_inf;
+#[cfg(feature = "active-set")]
+use super::polish;
+use super::problem::Constraints;
+use super::problem::ProblemRef;
+use super::settings::Settings;
+use super::status::DataError;
+use super::status::{Info, Status};
+use super::workspace::Workspace;
+#[cfg(feature = "active-set")]
+use layout::with_polish_scratch;
+use layout::{carve_workspace, Vectors};
+use nalgebra::RealField;
+use step::{predictor_corrector, starting_point, step_limit};
+#[cfg(feature = "active-set")]
+use termination::meets_tolerances;
+use termination::{
+    converged, dual_infeasible, finish, measure, normalise_certificate, primal_infeasible,
+    residual_quality, stop_early, unscale_all, State,
+};
+
+/// Where the iteration starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Start {
+    /// From the solution of a regularised equality-constrained least-squares system
+    /// (ignores the workspace contents).
+    #[default]
+    Cold,
+    /// From the primal point in the workspace (`x`), e.g. the shifted previous solution;
+    /// slacks are recomputed and pushed into the cone interior, duals start at 1.
+    WarmPrimal,
+    /// From the primal point and the conic duals in the workspace (`x`, `z`), both pushed into
+    /// the interior.
+    WarmPrimalDual,
+}
+
+pub(super) fn c<T: RealField + Copy>(v: f64) -> T {
+    nalgebra::convert(v)
+}
+
+/// Solves the problem with the dense KKT solver. The solution (or certificate) is left in the
+/// workspace; `P` is restored (its strict lower triangle mirrors the upper one) on return.
+pub fn solve<T: RealField + Copy>(
+    problem: &mut ProblemRef<'_, T>,
+    workspace: &mut Workspace<'_, T>,
+    settings: &Settings<T>,
+    start: Start,
+) -> Result<Info<T>, DataError> {
+    problem.validate()?;
+    if workspace.dims != problem.dims {
+        return Err(DataError::Length {
+            field: "workspace (dimensions differ from the problem's)",
+            expected: problem.dims.workspace_len(),
+        });
+    }
+    let d = problem.dims;
+    let n = d.n;
+    let (p, con) = problem.split();
+    let (mut vectors, mut kkt) = carve_workspace(d, &mut *workspace.buf);
+    #[cfg(feature = "active-set")]
+    let early = if settings.active_set {
+        active_set_first(p, &con, &mut vectors, &mut kkt, settings, start)
+    } else {
+        None
+    };
+    #[cfg(not(feature = "active-set"))]
+    let early: Option<Info<T>> = None;
+    let info = if let Some(info) = early {
+        info
+    } else {
+        let info = iterate(p, &con, &mut vectors, &mut kkt, settings, start);
+        #[cfg(feature = "polish")]
+        let info = {
+            let mut info = info;
+            let polishable = info.status.has_solution()
+                || matches!(info.status, Status::NumericalError | Status::MaxIterations);
+            if settings.polish && polishable {
+                polish_solution(p, &con, &mut vectors, &mut kkt, settings, &mut info);
+            }
+            info
+        };
+        info
+    };
+    // Give P back whole: mirror the upper triangle over the scratch lower one.
+    for i in 0..n {
+        for j in 0..i {
+            p[i * n + j] = p[j * n + i];
+        }
+    }
+    Ok(info)
+}
+
+#[cfg(feature = "active-set")]
+/// The active-set method before the iteration ([`Settings::active_set`]): from `x` in the
+/// workspace for a warm start, zeros for a cold one. If it finds a point meeting the
+/// `Solved` tolerances, leaves it in `vec` and returns its `Info`; otherwise `vec.x` and
+/// `vec.z` are as they were (the iteration's start).
+fn active_set_first<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut DenseKkt<'_, T>,
+    settings: &Settings<T>,
+    start: Start,
+) -> Option<Info<T>> {
+    con.conic_rhs(vec.bc);
+    if start == Start::Cold {
+        fill(vec.x, T::zero());
+    }
+    let (bc_norm, q_norm) = (norm_inf(vec.bc), norm_inf(con.q));
+    let accept = |e: &polish::KktError<T>| meets_tolerances(settings, None, e, bc_norm, q_norm);
+    let e = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
+        polish::active_set_solve(p, con, settings, x, z, s, sc, accept)
+    })?;
+    Some(Info {
+        status: Status::Solved,
+        iterations: 0,
+        objective: e.objective,
+        dual_objective: e.objective - e.gap,
+        primal_residual: e.primal,
+        dual_residual: e.dual,
+        gap: e.gap,
+        mu: T::zero(),
+        regularized_pivots: 0,
+        polished: false,
+        active_set: true,
+    })
+}
+
+#[cfg(feature = "polish")]
+/// Runs [`polish::polish`] on the point in `vec` (a solution, or where the iteration broke
+/// down or ran out of iterations) with the iteration's spare buffers and, if it took, updates
+/// `info`: the status becomes `Solved` when the polished point meets the tolerances, else
+/// `AlmostSolved` when it meets `reduced_tol`.
+fn polish_solution<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut DenseKkt<'_, T>,
+    settings: &Settings<T>,
+    info: &mut Info<T>,
+) {
+    let (after, bc_norm, q_norm) = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
+        let before = polish::kkt_error(p, con, sc.bc, x, z, sc.s, sc.err_x);
+        let after = polish::polish(p, con, settings, x, z, s, before, sc);
+        (after, norm_inf(sc.bc), norm_inf(con.q))
+    });
+    let Some(after) = after else {
+        return;
+    };
+    if meets_tolerances(settings, None, &after, bc_norm, q_norm) {
+        info.status = Status::Solved;
+    } else if info.status != Status::Solved
+        && meets_tolerances(
+            settings,
+            Some(settings.reduced_tol),
+            &after,
+            bc_norm,
+            q_norm,
+        )
+    {
+        info.status = Status::AlmostSolved;
+    }
+    info.polished = true;
+    info.objective = after.objective;
+    info.dual_objective = after.objective - after.gap;
+    info.primal_residual = after.primal;
+    info.dual_residual = after.dual;
+    info.gap = after.gap;
+}
+
+fn iterate<T: RealField + Copy, K: KktSystem<T>>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut K,
+    settings: &Settings<T>,
+    start: Start,
+) -> Info<T> {
+    let d = con.dims;
+    let (n, m) = (d.n, d.m());
+    let one = T::one();
+    let nu = con.degree();
+    con.conic_rhs(vec.bc);
+    let mut replaced = 0;
+    let mut st = State {
+        tau: one,
+        kappa: one,
+        norm_bc: norm_inf(vec.bc),
+        norm_q: norm_inf(con.q),
+        norm_p: norm_inf(p),
+    };
+
+    // ---- Starting point.
+    let Some(r) = starting_point(p, con, vec, kkt, settings, start) else {
+        let mm = measure(p, con, vec, &st, nu);
+        return finish(Status::NumericalError, 0, &mm, replaced, T::zero());
+    };
+    replaced += r;
+
+    let mut small_steps = 0;
+    let mut iter = 0;
+    // The last step (α, Δτ, Δκ) and whether the point before it met `reduced_tol`, with its
+    // residual quality: a step that makes a good point much worse (a breakdown of the last
+    // digits, mostly in f32) is taken back.
+    let mut last_step: Option<(T, T, T, T)> = None;
+    loop {
+        let mut mm = measure(p, con, vec, &st, nu);
+        let quality = residual_quality(&mm);
+        if let Some((alpha, dt, dk, previous)) = last_step {
+            // Residuals that stay within the tolerances are f32 noise, not a breakdown.
+            let floor = settings.tol_primal_rel.min(settings.tol_dual_rel);
+            let blew_up = !(quality <= c::<T>(10.0) * previous.max(floor));
+            if blew_up {
+                for i in 0..n {
+                    vec.x[i] -= alpha * vec.dx[i];
+                }
+                for i in 0..m {
+                    vec.z[i] -= alpha * vec.dz[i];
+                    vec.s[i] -= alpha * vec.ds[i];
+                }
+                st.tau -= alpha * dt;
+                st.kappa -= alpha * dk;
+                iter -= 1;
+                mm = measure(p, con, vec, &st, nu);
+                let px_norm = mm.norm_px;
+                if converged(&mm, settings, None) {
+                    unscale_all(vec, &st);
+                    return finish(Status::Solved, iter, &mm, replaced, px_norm);
+                }
+                return stop_early(
+                    vec,
+                    &st,
+                    &mm,
+                    settings,
+                    px_norm,
+                    iter,
+                    replaced,
+                    Status::NumericalError,
+                );
+            }
+        }
+        let px_norm = mm.norm_px;
+        let finite =
+            mm.r_tau.is_finite() && mm.mu.is_finite() && mm.pres.is_finite() && mm.dres.is_finite();
+        if !finite {
+            return finish(Status::NumericalError, iter, &mm, replaced, px_norm);
+        }
+        if converged(&mm, settings, None) {
+            unscale_all(vec, &st);
+            return finish(Status::Solved, iter, &mm, replaced, px_norm);
+        }
+        if primal_infeasible(&mm, settings, None) {
+            normalise_certificate(vec.z, -mm.bz);
+            return finish(Status::PrimalInfeasible, iter, &mm, replaced, px_norm);
+        }
+        if dual_infeasible(&mm, settings, px_norm, st.norm_p, None) {
+            normalise_certificate(vec.x, -mm.qx);
+            return finish(Status::DualInfeasible, iter, &mm, replaced, px_norm);
+        }
+        let stop_early = |vec: &mut Vectors<'_, T>, fallback: Status, replaced: usize| {
+            stop_early(vec, &st, &mm, settings, px_norm, iter, replaced, fallback)
+        };
+        if iter >= settings.max_iter {
+            return stop_early(vec, Status::MaxIterations, replaced);
+        }
+        if small_steps >= 3 {
+            return stop_early(vec, Status::NumericalError, replaced);
+        }
+
+        // ---- Scaling and factorisation.
+        if !compute_scaling(con, vec.s, vec.z, vec.w, vec.eta, vec.lambda) {
+            return stop_early(vec, Status::NumericalError, replaced);
+        }
+        let factored = {
+            let scaling = Scaling {
+                w: &*vec.w,
+                eta: &*vec.eta,
+            };
+            kkt.factor(p, con, &scaling, settings)
+        };
+        let Some(r) = factored else {
+            return stop_early(vec, Status::NumericalError, replaced);
+        };
+        replaced += r;
+        let p_read: &[T] = p;
+
+        // α_aff and σ are read by `trace!` only (`--cfg qcqp_trace`).
+        #[allow(unused_variables)]
+        let (dt, dk, alpha_aff, sigma) =
+            predictor_corrector(p_read, con, vec, kkt, settings, &st, &mm);
+        {
+            // A non-finite direction (a breakdown in the last digits, mostly in f32) must not
+            // reach the iterate: stop at the current point instead.
+            let finite_direction = dt.is_finite()
+                && dk.is_finite()
+                && norm_inf(vec.dx).is_finite()
+                && norm_inf(vec.dz).is_finite()
+                && norm_inf(vec.ds).is_finite();
+            if !finite_direction {
+                return stop_early(vec, Status::NumericalError, replaced);
+            }
+            let alpha = (settings.step_fraction * step_limit(con, vec, &st, dt, dk)).min(one);
+            super::trace!(
+                "it {iter} mu {:?} tau {:?} kappa {:?} pres {:?} dres {:?} pobj {:?} dobj {:?} a_aff {:?} sigma {:?} alpha {:?}",
+                mm.mu, st.tau, st.kappa, mm.pres, mm.dres, mm.pobj, mm.dobj, alpha_aff, sigma, alpha
+            );
+            if !(alpha > c::<T>(1e-10)) {
+                small_steps += 1;
+                if !(alpha > T::zero()) {
+                    return stop_early(vec, Status::NumericalError, replaced);
+                }
+            } else {
+                small_steps = 0;
+            }
+            // ---- Update.
+            for i in 0..n {
+                vec.x[i] += alpha * vec.dx[i];
+            }
+            for i in 0..m {
+                vec.z[i] += alpha * vec.dz[i];
+                vec.s[i] += alpha * vec.ds[i];
+            }
+            st.tau += alpha * dt;
+            st.kappa += alpha * dk;
+            last_step = if converged(&mm, settings, Some(settings.reduced_tol)) {
+                Some((alpha, dt, dk, quality))
+            } else {
+                None
+            };
+        }
+        iter += 1;
+    }
+}

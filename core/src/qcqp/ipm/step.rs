@@ -1,0 +1,281 @@
+//! The step: the starting point ([`starting_point`]), the Newton direction of the embedding for
+//! a complementarity right-hand side ([`direction`]), Mehrotra's predictor–corrector built from
+//! it ([`predictor_corrector`]), and the largest step inside the cones ([`step_limit`]).
+
+use super::c;
+use super::layout::Vectors;
+use super::termination::Measures;
+use super::termination::State;
+use super::Start;
+use crate::qcqp::cones::{
+    jordan_div, jordan_mul, max_step, shift_into_interior, sub_identity, w_mul, Scaling,
+};
+use crate::qcqp::kkt::KktSystem;
+use crate::qcqp::linalg::{copy, dot, fill, symv_upper};
+use crate::qcqp::problem::Constraints;
+use crate::qcqp::settings::Settings;
+use nalgebra::RealField;
+
+/// The Newton direction for complementarity right-hand side `d_s` (in `vec.d_s`), `d_κ`, and
+/// residual weight `weight` (1 − σ): fills `dx`, `dz`, `ds`, returns `(Δτ, Δκ)`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn direction<T: RealField + Copy, K: KktSystem<T>>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut K,
+    settings: &Settings<T>,
+    st: &State<T>,
+    r_tau: T,
+    d_kappa: T,
+    weight: T,
+    tau_den: T,
+) -> (T, T) {
+    let d = con.dims;
+    let (ne, m) = (d.n_eq, d.m());
+    let scaling = Scaling {
+        w: &*vec.w,
+        eta: &*vec.eta,
+    };
+    // rhs_z = −w r_z + W (λ \ d_s) on cone rows, −w r_z on equality rows.
+    jordan_div(con, vec.lambda, vec.d_s, vec.tmp_a);
+    w_mul(con, &scaling, vec.tmp_a, vec.tmp_b, false);
+    for i in 0..m {
+        vec.rhs_z[i] = -weight * vec.rz[i] + if i >= ne { vec.tmp_b[i] } else { T::zero() };
+    }
+    for i in 0..d.n {
+        vec.rhs_x[i] = -weight * vec.rx[i];
+    }
+    kkt.solve(
+        p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x2, vec.z2,
+    );
+    // Δτ = (w r_τ − d_κ/τ + (q + 2Px/τ)ᵀx2 + b_cᵀz2) / (‖x1 − x/τ‖²_P + ‖W z1‖² + κ/τ).
+    let tau = st.tau;
+    let two = c::<T>(2.0);
+    let num = weight * r_tau - d_kappa / tau
+        + dot(con.q, vec.x2)
+        + two * dot(vec.px, vec.x2) / tau
+        + dot(vec.bc, vec.z2);
+    let d_tau = num / tau_den;
+    for i in 0..d.n {
+        vec.dx[i] = vec.x2[i] + d_tau * vec.x1[i];
+    }
+    for i in 0..m {
+        vec.dz[i] = vec.z2[i] + d_tau * vec.z1[i];
+    }
+    // Δs from the linearised primal equation A_c Δx + Δs − b_c Δτ = −w r_z (equal to
+    // −W(λ \ d_s) − W² Δz in exact arithmetic, but this keeps primal feasibility exact when the
+    // cone rows of the KKT solve are ill-conditioned near the boundary); 0 on equality rows.
+    con.mul_cone_rows(vec.dx, vec.ds);
+    for i in 0..m {
+        vec.ds[i] = if i >= ne {
+            -weight * vec.rz[i] - vec.ds[i] + vec.bc[i] * d_tau
+        } else {
+            T::zero()
+        };
+    }
+    let d_kappa_step = -(d_kappa + st.kappa * d_tau) / tau;
+    (d_tau, d_kappa_step)
+}
+
+/// Largest step in (0, 1] keeping `s, z, τ, κ` in their cones.
+pub(super) fn step_limit<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    vec: &Vectors<'_, T>,
+    st: &State<T>,
+    d_tau: T,
+    d_kappa: T,
+) -> T {
+    let mut alpha = max_step(con, vec.s, vec.ds, T::one());
+    alpha = max_step(con, vec.z, vec.dz, alpha);
+    if d_tau < T::zero() {
+        alpha = alpha.min(-st.tau / d_tau);
+    }
+    if d_kappa < T::zero() {
+        alpha = alpha.min(-st.kappa / d_kappa);
+    }
+    alpha
+}
+
+pub(super) fn set_identity_scaling<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    w: &mut [T],
+    eta: &mut [T],
+) {
+    let d = con.dims;
+    fill(w, T::zero());
+    for (k, row) in (d.ineq_start()..d.soc_start()).enumerate() {
+        if con.nonneg_active(k) {
+            w[row] = T::one();
+        }
+    }
+    for i in 0..d.n_quad {
+        w[d.soc_start() + i * d.soc_dim()] = T::one();
+    }
+    fill(eta, T::one());
+}
+
+/// The iteration's starting point for `start` (see [`Start`]): `x, z, s` in `vec`, pushed into
+/// the cones' interior. Returns the regularised pivots of the cold start's factorisation, `None`
+/// when that factorisation fails.
+pub(super) fn starting_point<T: RealField + Copy, K: KktSystem<T>>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut K,
+    settings: &Settings<T>,
+    start: Start,
+) -> Option<usize> {
+    let d = con.dims;
+    let (n, ne, m) = (d.n, d.n_eq, d.m());
+    let one = T::one();
+    match start {
+        Start::Cold => {
+            // W = I: solve [P, A_cᵀ; A_c, −I_c] [x; z] = [−q; b_c]; then s = −z on cone rows.
+            set_identity_scaling(con, vec.w, vec.eta);
+            let ok = {
+                let scaling = Scaling {
+                    w: &*vec.w,
+                    eta: &*vec.eta,
+                };
+                kkt.factor(p, con, &scaling, settings)
+            };
+            let r = ok?;
+            for i in 0..n {
+                vec.rhs_x[i] = -con.q[i];
+            }
+            copy(vec.bc, vec.rhs_z);
+            {
+                let scaling = Scaling {
+                    w: &*vec.w,
+                    eta: &*vec.eta,
+                };
+                kkt.solve(
+                    p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x, vec.z,
+                );
+            }
+            for i in 0..m {
+                vec.s[i] = if i >= ne { -vec.z[i] } else { T::zero() };
+            }
+            shift_into_interior(con, vec.s, one);
+            shift_into_interior(con, vec.z, one);
+            Some(r)
+        }
+        Start::WarmPrimal | Start::WarmPrimalDual => {
+            con.mul(vec.x, vec.tmp_a);
+            for i in 0..m {
+                vec.s[i] = if i >= ne {
+                    vec.bc[i] - vec.tmp_a[i]
+                } else {
+                    T::zero()
+                };
+            }
+            if start == Start::WarmPrimal {
+                fill(&mut vec.z[ne..], T::zero());
+                for (k, row) in (d.ineq_start()..d.soc_start()).enumerate() {
+                    vec.z[row] = if con.nonneg_active(k) { one } else { T::zero() };
+                }
+                for i in 0..d.n_quad {
+                    vec.z[d.soc_start() + i * d.soc_dim()] = one;
+                }
+            }
+            let floor = c::<T>(1e-2);
+            shift_into_interior(con, vec.s, floor);
+            shift_into_interior(con, vec.z, floor);
+            Some(0)
+        }
+    }
+}
+
+/// The `τ` direction, Mehrotra's predictor (affine) step and its corrector at the factored KKT
+/// system: leaves the corrector's `Δx, Δz, Δs` in `vec` and returns `(Δτ, Δκ, α_aff, σ)`.
+pub(super) fn predictor_corrector<T: RealField + Copy, K: KktSystem<T>>(
+    p_read: &[T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    kkt: &mut K,
+    settings: &Settings<T>,
+    st: &State<T>,
+    mm: &Measures<T>,
+) -> (T, T, T, T) {
+    let d = con.dims;
+    let (n, ne, m) = (d.n, d.n_eq, d.m());
+    let one = T::one();
+    // ---- The τ direction: K [x1; z1] = [−q; b_c], and the Δτ denominator.
+    for i in 0..n {
+        vec.rhs_x[i] = -con.q[i];
+    }
+    copy(vec.bc, vec.rhs_z);
+    {
+        let scaling = Scaling {
+            w: &*vec.w,
+            eta: &*vec.eta,
+        };
+        kkt.solve(
+            p_read, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x1, vec.z1,
+        );
+        for i in 0..n {
+            vec.tmp_n[i] = vec.x1[i] - vec.x[i] / st.tau;
+        }
+        symv_upper(p_read, n, vec.tmp_n, vec.rhs_x);
+        let quad = dot(vec.tmp_n, vec.rhs_x);
+        fill(&mut vec.tmp_b[..ne], T::zero());
+        w_mul(con, &scaling, vec.z1, vec.tmp_b, false);
+        let wz = dot(&vec.tmp_b[ne..], &vec.tmp_b[ne..]);
+        let tau_den = quad.max(T::zero()) + wz + st.kappa / st.tau;
+
+        // ---- Predictor (affine) step.
+        jordan_mul(con, vec.lambda, vec.lambda, vec.d_s);
+        let tk = st.tau * st.kappa;
+        // The affine direction only sets the centring σ and the second-order term, so
+        // it gets `refine_steps_predictor` refinement steps.
+        let predictor_settings = Settings {
+            refine_steps: settings.refine_steps_predictor.min(settings.refine_steps),
+            ..*settings
+        };
+        let (dt_a, dk_a) = direction(
+            p_read,
+            con,
+            vec,
+            kkt,
+            &predictor_settings,
+            st,
+            mm.r_tau,
+            tk,
+            one,
+            tau_den,
+        );
+        let alpha_aff = step_limit(con, vec, st, dt_a, dk_a);
+        let sigma = {
+            let t = one - alpha_aff;
+            t * t * t
+        };
+        // ---- Corrector: d_s = λ∘λ + (W⁻¹Δs_a)∘(WΔz_a) − σµe.
+        let scaling = Scaling {
+            w: &*vec.w,
+            eta: &*vec.eta,
+        };
+        w_mul(con, &scaling, vec.ds, vec.tmp_a, true);
+        w_mul(con, &scaling, vec.dz, vec.tmp_b, false);
+        jordan_mul(con, vec.tmp_a, vec.tmp_b, vec.rhs_z);
+        jordan_mul(con, vec.lambda, vec.lambda, vec.d_s);
+        for i in ne..m {
+            vec.d_s[i] += vec.rhs_z[i];
+        }
+        sub_identity(con, vec.d_s, sigma * mm.mu);
+        let d_kappa = tk + dt_a * dk_a - sigma * mm.mu;
+        let (dt, dk) = direction(
+            p_read,
+            con,
+            vec,
+            kkt,
+            settings,
+            st,
+            mm.r_tau,
+            d_kappa,
+            one - sigma,
+            tau_den,
+        );
+        (dt, dk, alpha_aff, sigma)
+    }
+}

@@ -1,0 +1,285 @@
+//! Residuals and termination: the residuals, objectives and norms of an iterate
+//! ([`measure`]), the stopping tests (solved, primal and dual infeasible, at the settings'
+//! tolerances or the reduced ones), and the [`Info`] an iteration ends with.
+
+use super::c;
+use super::layout::Vectors;
+use crate::qcqp::cones::complementarity;
+use crate::qcqp::linalg::{dot, fill, is_nan, symv_upper};
+#[cfg(feature = "active-set")]
+use crate::qcqp::polish;
+use crate::qcqp::problem::Constraints;
+use crate::qcqp::settings::Settings;
+use crate::qcqp::status::{Info, Status};
+use nalgebra::RealField;
+
+/// Residuals and objective values of the current iterate.
+#[derive(Clone, Copy)]
+pub(super) struct Measures<T> {
+    pub(super) r_tau: T,
+    pub(super) mu: T,
+    pub(super) pobj: T,
+    pub(super) dobj: T,
+    pub(super) pres: T,
+    pub(super) dres: T,
+    pub(super) pres_scale: T,
+    pub(super) dres_scale: T,
+    pub(super) qx: T,
+    pub(super) bz: T,
+    pub(super) norm_atz: T,
+    pub(super) norm_ax_s: T,
+    pub(super) norm_x: T,
+    pub(super) norm_z: T,
+    pub(super) norm_px: T,
+}
+
+pub(super) struct State<T> {
+    pub(super) tau: T,
+    pub(super) kappa: T,
+    /// `‖b_c‖∞`, `‖q‖∞` and `‖P‖∞` (largest entry), fixed for the solve.
+    pub(super) norm_bc: T,
+    pub(super) norm_q: T,
+    pub(super) norm_p: T,
+}
+
+/// The stopping tolerances (primal abs, rel, dual abs, rel, gap abs, rel): the settings', or
+/// all `t` for `Some(t)`.
+pub(super) fn tolerances<T: RealField + Copy>(
+    st: &Settings<T>,
+    reduced: Option<T>,
+) -> (T, T, T, T, T, T) {
+    match reduced {
+        Some(t) => (t, t, t, t, t, t),
+        None => (
+            st.tol_primal_abs,
+            st.tol_primal_rel,
+            st.tol_dual_abs,
+            st.tol_dual_rel,
+            st.tol_gap_abs,
+            st.tol_gap_rel,
+        ),
+    }
+}
+
+/// Conditions that end the iteration, at tolerance `tol` (or the individual settings if `None`).
+pub(super) fn converged<T: RealField + Copy>(
+    mm: &Measures<T>,
+    st: &Settings<T>,
+    reduced: Option<T>,
+) -> bool {
+    let (pa, pr, da, dr, ga, gr) = tolerances(st, reduced);
+    let gap = (mm.pobj - mm.dobj).abs();
+    let gap_scale = mm.pobj.abs().min(mm.dobj.abs());
+    mm.pres <= pa + pr * mm.pres_scale
+        && mm.dres <= da + dr * mm.dres_scale
+        && (gap <= ga || gap <= gr * gap_scale)
+}
+
+pub(super) fn primal_infeasible<T: RealField + Copy>(
+    mm: &Measures<T>,
+    st: &Settings<T>,
+    reduced: Option<T>,
+) -> bool {
+    let (abs, rel) = reduced.map_or((st.tol_infeasible_abs, st.tol_infeasible_rel), |t| (t, t));
+    mm.bz < T::zero() && -mm.bz >= abs * mm.norm_z && mm.norm_atz <= rel * -mm.bz
+}
+
+/// A certificate of unboundedness: a direction `x` with `qᵀx < 0`, `Ax + s = 0` (s in the
+/// cone) and `Px = 0`. `Px = 0` is judged against `P`'s own size (`‖Px‖ ≤ rel ‖P‖ ‖x‖`): against
+/// `|qᵀx|` alone, an ordinary iterate near `x = −P⁻¹q` passed once `‖q‖ ≫ ‖P‖ / rel`, and a
+/// strictly convex problem with a large gradient was declared unbounded (f32, `rel = 1e-4`).
+pub(super) fn dual_infeasible<T: RealField + Copy>(
+    mm: &Measures<T>,
+    st: &Settings<T>,
+    px_norm: T,
+    norm_p: T,
+    reduced: Option<T>,
+) -> bool {
+    let (abs, rel) = reduced.map_or((st.tol_infeasible_abs, st.tol_infeasible_rel), |t| (t, t));
+    mm.qx < T::zero()
+        && -mm.qx >= abs * mm.norm_x
+        && px_norm <= rel * -mm.qx
+        && px_norm <= rel * norm_p * mm.norm_x
+        && mm.norm_ax_s <= rel * -mm.qx
+}
+
+/// `max(best, |x|)` with [`norm_inf`]'s NaN propagation (a NaN `x` sticks).
+#[inline]
+pub(super) fn max_abs<T: RealField + Copy>(best: T, x: T) -> T {
+    let a = x.abs();
+    if a > best || is_nan(a) {
+        a
+    } else {
+        best
+    }
+}
+
+/// Residuals, objectives and norms at the current iterate (fills `px`, `rx`, `rz`, `tmp_n`, `tmp_a`).
+pub(super) fn measure<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    vec: &mut Vectors<'_, T>,
+    st: &State<T>,
+    nu: usize,
+) -> Measures<T> {
+    let d = con.dims;
+    let (tau, kappa) = (st.tau, st.kappa);
+    let half = c::<T>(0.5);
+    symv_upper(p, d.n, vec.x, vec.px);
+    // A_cᵀ z and r_x, with their norms in the same pass.
+    fill(vec.tmp_n, T::zero());
+    con.mul_t_add(vec.z, vec.tmp_n);
+    let (mut norm_rx, mut norm_px, mut norm_atz, mut norm_x) =
+        (T::zero(), T::zero(), T::zero(), T::zero());
+    for i in 0..d.n {
+        vec.rx[i] = vec.px[i] + vec.tmp_n[i] + con.q[i] * tau;
+        norm_rx = max_abs(norm_rx, vec.rx[i]);
+        norm_px = max_abs(norm_px, vec.px[i]);
+        norm_atz = max_abs(norm_atz, vec.tmp_n[i]);
+        norm_x = max_abs(norm_x, vec.x[i]);
+    }
+    // A_c x and r_z.
+    con.mul(vec.x, vec.tmp_a);
+    let (mut norm_ax, mut norm_ax_s, mut norm_rz, mut norm_s, mut norm_z) =
+        (T::zero(), T::zero(), T::zero(), T::zero(), T::zero());
+    for i in 0..d.m() {
+        let ax_s = vec.tmp_a[i] + vec.s[i];
+        norm_ax = max_abs(norm_ax, vec.tmp_a[i]);
+        norm_ax_s = norm_ax_s.max(ax_s.abs());
+        vec.rz[i] = ax_s - vec.bc[i] * tau;
+        norm_rz = max_abs(norm_rz, vec.rz[i]);
+        norm_s = max_abs(norm_s, vec.s[i]);
+        norm_z = max_abs(norm_z, vec.z[i]);
+    }
+    let xpx = dot(vec.x, vec.px);
+    let qx = dot(con.q, vec.x);
+    let bz = dot(vec.bc, vec.z);
+    let r_tau = qx + bz + kappa + xpx / tau;
+    let mu = (complementarity(con, vec.s, vec.z) + tau * kappa) / c::<T>((nu + 1) as f64);
+    let pobj = (half * xpx / tau + qx) / tau;
+    let dobj = (-half * xpx / tau - bz) / tau;
+    Measures {
+        r_tau,
+        mu,
+        pobj,
+        dobj,
+        pres: norm_rz / tau,
+        dres: norm_rx / tau,
+        pres_scale: st.norm_bc.max(norm_ax / tau).max(norm_s / tau),
+        dres_scale: st.norm_q.max(norm_px / tau).max(norm_atz / tau),
+        qx,
+        bz,
+        norm_atz,
+        norm_ax_s,
+        norm_x,
+        norm_z,
+        norm_px,
+    }
+}
+
+/// Scaled residual size used to notice a step that ruins a good point.
+pub(super) fn residual_quality<T: RealField + Copy>(mm: &Measures<T>) -> T {
+    (mm.pres / (T::one() + mm.pres_scale)).max(mm.dres / (T::one() + mm.dres_scale))
+}
+
+pub(super) fn infinity<T: RealField + Copy>() -> T {
+    T::one() / T::zero()
+}
+
+pub(super) fn finish<T: RealField + Copy>(
+    status: Status,
+    iterations: usize,
+    mm: &Measures<T>,
+    replaced: usize,
+    px_norm: T,
+) -> Info<T> {
+    let _ = px_norm;
+    let objective = match status {
+        Status::PrimalInfeasible => infinity(),
+        Status::DualInfeasible => -infinity::<T>(),
+        _ => mm.pobj,
+    };
+    Info {
+        status,
+        iterations,
+        objective,
+        dual_objective: mm.dobj,
+        primal_residual: mm.pres,
+        dual_residual: mm.dres,
+        gap: (mm.pobj - mm.dobj).abs(),
+        mu: mm.mu,
+        regularized_pivots: replaced,
+        polished: false,
+        active_set: false,
+    }
+}
+
+/// Ends the iteration early: `AlmostSolved` or a loose certificate at `reduced_tol`, else `fallback`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn stop_early<T: RealField + Copy>(
+    vec: &mut Vectors<'_, T>,
+    st: &State<T>,
+    mm: &Measures<T>,
+    settings: &Settings<T>,
+    px_norm: T,
+    iter: usize,
+    replaced: usize,
+    fallback: Status,
+) -> Info<T> {
+    let reduced = Some(settings.reduced_tol);
+    let status = if converged(mm, settings, reduced) {
+        unscale_all(vec, st);
+        Status::AlmostSolved
+    } else if primal_infeasible(mm, settings, reduced) {
+        normalise_certificate(vec.z, -mm.bz);
+        Status::PrimalInfeasible
+    } else if dual_infeasible(mm, settings, px_norm, st.norm_p, reduced) {
+        normalise_certificate(vec.x, -mm.qx);
+        Status::DualInfeasible
+    } else {
+        // Leave the best primal–dual estimate (what the polish starts from).
+        if st.tau > T::zero() && st.tau.is_finite() {
+            unscale_all(vec, st);
+        }
+        fallback
+    };
+    finish(status, iter, mm, replaced, px_norm)
+}
+
+/// Turns the embedding's iterate into the solution `x/τ, z/τ, s/τ`.
+pub(super) fn unscale_all<T: RealField + Copy>(vec: &mut Vectors<'_, T>, st: &State<T>) {
+    let inv = T::one() / st.tau;
+    for v in vec
+        .x
+        .iter_mut()
+        .chain(vec.z.iter_mut())
+        .chain(vec.s.iter_mut())
+    {
+        *v *= inv;
+    }
+}
+
+/// Scales a certificate so its defining inner product is −1.
+pub(super) fn normalise_certificate<T: RealField + Copy>(v: &mut [T], value: T) {
+    if value > T::zero() {
+        let inv = T::one() / value;
+        for x in v.iter_mut() {
+            *x *= inv;
+        }
+    }
+}
+
+#[cfg(feature = "active-set")]
+/// Whether a point with KKT error `e` meets the stopping tolerances (`reduced`: all `t`).
+pub(super) fn meets_tolerances<T: RealField + Copy>(
+    settings: &Settings<T>,
+    reduced: Option<T>,
+    e: &polish::KktError<T>,
+    bc_norm: T,
+    q_norm: T,
+) -> bool {
+    let (pa, pr, da, dr, ga, gr) = tolerances(settings, reduced);
+    e.primal <= pa + pr * bc_norm
+        && e.dual <= da + dr * q_norm
+        && (e.gap <= ga || e.gap <= gr * e.objective.abs())
+}
