@@ -34,17 +34,21 @@ macro_rules! trace {
 }
 pub(crate) use trace;
 
+#[cfg(feature = "active-set")]
+mod active_set;
 mod cones;
 mod dims;
 mod fixed;
 mod ipm;
 mod kkt;
 mod linalg;
-#[cfg(feature = "active-set")]
+#[cfg(feature = "polish")]
 mod polish;
 mod problem;
 mod settings;
 mod status;
+#[cfg(feature = "active-set")]
+mod working_set;
 mod workspace;
 
 pub use dims::{cone_rows, schur_rows, workspace_len, Dims};

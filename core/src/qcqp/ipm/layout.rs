@@ -8,7 +8,7 @@ use crate::qcqp::dims::{K_VECTORS, M_VECTORS, N_VECTORS, Q_VECTORS};
 use crate::qcqp::kkt::DenseKkt;
 use crate::qcqp::kkt::KKT_M_VECTORS;
 #[cfg(feature = "active-set")]
-use crate::qcqp::polish;
+use crate::qcqp::working_set;
 #[cfg(feature = "active-set")]
 use nalgebra::RealField;
 
@@ -84,7 +84,7 @@ pub(super) fn polish_scratch<'b, T: RealField + Copy>(
     dims: Dims,
     vec: &'b mut Vectors<'_, T>,
     kkt: &'b mut DenseKkt<'_, T>,
-) -> polish::PolishScratch<'b, T> {
+) -> working_set::WorkingSetScratch<'b, T> {
     let (n, m) = (dims.n, dims.m());
     let (mut spare_n, mut spare_m): (&mut [T], &mut [T]) = (kkt.scratch_n, kkt.scratch_m);
     let (fixed, hv) = (next(&mut spare_n, n), next(&mut spare_n, n));
@@ -92,7 +92,7 @@ pub(super) fn polish_scratch<'b, T: RealField + Copy>(
     let (mut qvec, mut kvec): (&mut [T], &mut [T]) = (kkt.qvec, kkt.kvec);
     let lam = next(&mut qvec, dims.n_quad);
     let schur_diag = next(&mut kvec, dims.k());
-    polish::PolishScratch {
+    working_set::WorkingSetScratch {
         x: &mut *vec.x1,
         dx: &mut *vec.dx,
         rhs_x: &mut *vec.rhs_x,
@@ -124,7 +124,7 @@ pub(super) fn with_polish_scratch<T: RealField + Copy, R>(
     dims: Dims,
     vec: &mut Vectors<'_, T>,
     kkt: &mut DenseKkt<'_, T>,
-    f: impl FnOnce(&mut [T], &mut [T], &mut [T], &mut polish::PolishScratch<'_, T>) -> R,
+    f: impl FnOnce(&mut [T], &mut [T], &mut [T], &mut working_set::WorkingSetScratch<'_, T>) -> R,
 ) -> R {
     let (x, z, s) = (
         core::mem::take(&mut vec.x),

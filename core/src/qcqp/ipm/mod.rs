@@ -20,6 +20,8 @@ mod layout;
 mod step;
 mod termination;
 
+#[cfg(feature = "active-set")]
+use super::active_set;
 use super::cones::{compute_scaling, Scaling};
 #[cfg(feature = "active-set")]
 use super::kkt::DenseKkt;
@@ -27,13 +29,15 @@ use super::kkt::KktSystem;
 #[cfg(feature = "active-set")]
 use super::linalg::fill;
 use super::linalg::norm_inf;
-#[cfg(feature = "active-set")]
+#[cfg(feature = "polish")]
 use super::polish;
 use super::problem::Constraints;
 use super::problem::ProblemRef;
 use super::settings::Settings;
 use super::status::DataError;
 use super::status::{Info, Status};
+#[cfg(feature = "active-set")]
+use super::working_set;
 use super::workspace::Workspace;
 #[cfg(feature = "active-set")]
 use layout::with_polish_scratch;
@@ -137,9 +141,10 @@ fn active_set_first<T: RealField + Copy>(
         fill(vec.x, T::zero());
     }
     let (bc_norm, q_norm) = (norm_inf(vec.bc), norm_inf(con.q));
-    let accept = |e: &polish::KktError<T>| meets_tolerances(settings, None, e, bc_norm, q_norm);
+    let accept =
+        |e: &working_set::KktError<T>| meets_tolerances(settings, None, e, bc_norm, q_norm);
     let e = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
-        polish::active_set_solve(p, con, settings, x, z, s, sc, accept)
+        active_set::active_set_solve(p, con, settings, x, z, s, sc, accept)
     })?;
     Some(Info {
         status: Status::Solved,
@@ -170,7 +175,7 @@ fn polish_solution<T: RealField + Copy>(
     info: &mut Info<T>,
 ) {
     let (after, bc_norm, q_norm) = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
-        let before = polish::kkt_error(p, con, sc.bc, x, z, sc.s, sc.err_x);
+        let before = working_set::kkt_error(p, con, sc.bc, x, z, sc.s, sc.err_x);
         let after = polish::polish(p, con, settings, x, z, s, before, sc);
         (after, norm_inf(sc.bc), norm_inf(con.q))
     });

@@ -6,11 +6,11 @@ use super::c;
 use super::layout::Vectors;
 use crate::qcqp::cones::complementarity;
 use crate::qcqp::linalg::{dot, fill, is_nan, symv_upper};
-#[cfg(feature = "active-set")]
-use crate::qcqp::polish;
 use crate::qcqp::problem::Constraints;
 use crate::qcqp::settings::Settings;
 use crate::qcqp::status::{Info, Status};
+#[cfg(feature = "active-set")]
+use crate::qcqp::working_set;
 use nalgebra::RealField;
 
 /// Residuals and objective values of the current iterate.
@@ -274,7 +274,7 @@ pub(super) fn normalise_certificate<T: RealField + Copy>(v: &mut [T], value: T) 
 pub(super) fn meets_tolerances<T: RealField + Copy>(
     settings: &Settings<T>,
     reduced: Option<T>,
-    e: &polish::KktError<T>,
+    e: &working_set::KktError<T>,
     bc_norm: T,
     q_norm: T,
 ) -> bool {

@@ -1,0 +1,730 @@
+//! Active-set Newton on the KKT system, shared by the polish of an interior-point solution
+//! ([`super::polish`]) and the active-set method tried before the iteration
+//! ([`super::active_set`]): a working set of active constraints, the Newton (SQP) steps on it,
+//! and the passes that correct it.
+//!
+//! Active bounds fix their variable; equalities, active rows of `G` and active quadratic
+//! constraints (gradient rows `(P_i x + q_i)ᵀ`) form `C`. Each Newton step solves
+//!
+//! ```text
+//! [ H_ff  C_fᵀ ] [dx_f]   [ −∇f_f − H_fF dx_F ]
+//! [ C_f   0    ] [ ν   ] = [ −c(x) − C_F dx_F  ]      H = P + Σ_active λ_i P_i
+//! ```
+//!
+//! (`f` free, `F` fixed variables) with the Cholesky + Schur complement of the interior-point
+//! KKT system and iterative refinement against the unregularised matrix. A pass ends when no
+//! multiplier has the wrong sign and no constraint is violated ([`settle`]).
+
+use super::kkt::{factor_schur, factored_solve, rank_update};
+use super::linalg::{
+    cholesky_in_place, copy, dot, fill, forward_solve_transposed, norm_inf, symv_upper,
+};
+use super::problem::Constraints;
+use super::settings::Settings;
+use nalgebra::RealField;
+
+/// Newton steps on the active-set system (each with a new factorisation).
+const NEWTON_STEPS: usize = 3;
+/// Corrections of the active-set guess (each followed by the Newton steps again).
+const ACTIVE_SET_PASSES: usize = 8;
+
+/// Buffers the polish and the active-set method borrow from the interior point's workspace
+/// (free while they run).
+pub(crate) struct WorkingSetScratch<'a, T> {
+    /// Candidate point (`n`).
+    pub x: &'a mut [T],
+    /// Newton step, first the fixed part then the whole (`n`).
+    pub dx: &'a mut [T],
+    /// Right-hand side, then the free part of the step (`n`).
+    pub rhs_x: &'a mut [T],
+    /// Refinement residual and correction, and `H v` products (three n-vectors).
+    pub err_x: &'a mut [T],
+    /// See `err_x`.
+    pub corr_x: &'a mut [T],
+    /// See `err_x`.
+    pub hv: &'a mut [T],
+    /// Per variable: `0` free, `1` fixed at its upper bound, `−1` at its lower bound (`n`).
+    pub fixed: &'a mut [T],
+    /// Diagonal of `K₀`, then of its factor (`n`).
+    pub kx_diag: &'a mut [T],
+    /// Per conic row: `1` where the row of `G` (or the first row of the cone) is active (`m`).
+    pub active: &'a mut [T],
+    /// Multipliers of the rows of `C` (`m`, first `k` used).
+    pub nu: &'a mut [T],
+    /// Right-hand side of the `C` rows, refinement residual, correction (three m-vectors).
+    pub ry: &'a mut [T],
+    /// See `ry`.
+    pub err_y: &'a mut [T],
+    /// See `ry`.
+    pub corr_y: &'a mut [T],
+    /// Conic duals of the candidate (`m`).
+    pub z: &'a mut [T],
+    /// Conic slacks of the candidate, `b_c − A_c x` (`m`).
+    pub s: &'a mut [T],
+    /// `b_c` (`m`, filled by the iteration).
+    pub bc: &'a [T],
+    /// Gradients `P_i x + q_i` of the quadratic constraints (`n_quad × n`).
+    pub grads: &'a mut [T],
+    /// Multipliers `λ_i` of the quadratic constraints in `H` (`n_quad`).
+    pub lam: &'a mut [T],
+    /// `L⁻¹ C_fᵀ`, `n × k` row-major.
+    pub v: &'a mut [T],
+    /// Schur complement and its factor (`k × k`).
+    pub schur: &'a mut [T],
+    /// Its diagonal (`k`).
+    pub schur_diag: &'a mut [T],
+}
+
+/// KKT error measures of a point with its conic duals.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct KktError<T> {
+    /// Largest violation of any constraint of the original problem.
+    pub primal: T,
+    /// `‖P x + q + A_cᵀ z‖∞`.
+    pub dual: T,
+    /// `|zᵀ s|` over the inequality and cone rows.
+    pub gap: T,
+    /// `½xᵀPx + qᵀx`.
+    pub objective: T,
+}
+
+#[cfg(feature = "polish")]
+impl<T: RealField + Copy> KktError<T> {
+    /// One scaled number: the largest of the three, each relative to its problem scale.
+    pub(crate) fn scaled(&self, bc_norm: T, q_norm: T) -> T {
+        let one = T::one();
+        (self.primal / (one + bc_norm))
+            .max(self.dual / (one + q_norm))
+            .max(self.gap / (one + self.objective.abs()))
+    }
+}
+
+/// One row of `C`.
+#[derive(Clone, Copy)]
+enum Row {
+    Eq(usize),
+    Ineq(usize),
+    Quad(usize),
+}
+
+/// Calls `f(r, row)` for the rows of `C` in order (equalities, active `G` rows, active cones)
+/// and returns their number.
+fn for_rows<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    active: &[T],
+    mut f: impl FnMut(usize, Row),
+) -> usize {
+    let d = con.dims;
+    let mut r = 0;
+    for i in 0..d.n_eq {
+        f(r, Row::Eq(i));
+        r += 1;
+    }
+    for i in 0..d.n_ineq {
+        if active[d.ineq_start() + i] > T::zero() {
+            f(r, Row::Ineq(i));
+            r += 1;
+        }
+    }
+    for i in 0..d.n_quad {
+        if active[d.soc_start() + i * d.soc_dim()] > T::zero() {
+            f(r, Row::Quad(i));
+            r += 1;
+        }
+    }
+    r
+}
+
+/// The gradient of a row of `C` (for a cone: `P_i x + q_i` as last filled in `grads`).
+fn row_vector<'b, T: RealField + Copy>(
+    con: &Constraints<'b, T>,
+    grads: &'b [T],
+    row: Row,
+) -> &'b [T] {
+    let n = con.dims.n;
+    match row {
+        Row::Eq(i) => &con.a[i * n..(i + 1) * n],
+        Row::Ineq(i) => &con.g[i * n..(i + 1) * n],
+        Row::Quad(i) => &grads[i * n..(i + 1) * n],
+    }
+}
+
+/// `½‖L_iᵀx‖² + q_iᵀx + r_i`.
+fn quad_value<T: RealField + Copy>(con: &Constraints<'_, T>, i: usize, x: &[T]) -> T {
+    let mut sum = T::zero();
+    for l in 0..con.dims.rank {
+        let t = con.cone_dot(i, con.l_col(i, l), x);
+        sum += t * t;
+    }
+    sum * nalgebra::convert(0.5) + con.cone_dot(i, con.q_quad(i), x) + con.quad_r[i]
+}
+
+/// The constraint value `c(x)` of a row (0 at an active solution).
+fn row_value<T: RealField + Copy>(con: &Constraints<'_, T>, row: Row, x: &[T]) -> T {
+    let n = con.dims.n;
+    match row {
+        Row::Eq(i) => dot(&con.a[i * n..(i + 1) * n], x) - con.b[i],
+        Row::Ineq(i) => dot(&con.g[i * n..(i + 1) * n], x) - con.h[i],
+        Row::Quad(i) => quad_value(con, i, x),
+    }
+}
+
+/// Largest violation of any constraint at `x`.
+pub(crate) fn max_violation<T: RealField + Copy>(con: &Constraints<'_, T>, x: &[T]) -> T {
+    let d = con.dims;
+    let mut worst = T::zero();
+    let mut see = |v: T| {
+        if v > worst || !v.is_finite() {
+            worst = if v.is_finite() {
+                v
+            } else {
+                T::one() / T::zero()
+            };
+        }
+    };
+    for i in 0..d.n_eq {
+        see(row_value(con, Row::Eq(i), x).abs());
+    }
+    for i in 0..d.n_ineq {
+        see(row_value(con, Row::Ineq(i), x));
+    }
+    for j in 0..d.n {
+        if con.has_upper(j) {
+            see(x[j] - con.upper[j]);
+        }
+        if con.has_lower(j) {
+            see(con.lower[j] - x[j]);
+        }
+    }
+    for i in 0..d.n_quad {
+        see(quad_value(con, i, x));
+    }
+    worst
+}
+
+#[cfg(feature = "polish")]
+/// The KKT error of `(x, z)`; fills `s` with `b_c − A_c x` and `r` (n) with `P x + q + A_cᵀ z`.
+pub(crate) fn kkt_error<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    bc: &[T],
+    x: &[T],
+    z: &[T],
+    s: &mut [T],
+    r: &mut [T],
+) -> KktError<T> {
+    let d = con.dims;
+    let objective = objective(p, con, x, r);
+    for i in 0..d.n {
+        r[i] += con.q[i];
+    }
+    con.mul_t_add(z, r);
+    con.mul(x, s);
+    for i in 0..d.m() {
+        s[i] = bc[i] - s[i];
+    }
+    KktError {
+        primal: max_violation(con, x),
+        dual: norm_inf(r),
+        gap: complementarity_gap(con, z, s),
+        objective,
+    }
+}
+
+/// `½xᵀPx + qᵀx`, leaving `P x` in `px`.
+fn objective<T: RealField + Copy>(p: &[T], con: &Constraints<'_, T>, x: &[T], px: &mut [T]) -> T {
+    symv_upper(p, con.dims.n, x, px);
+    dot(x, px) * nalgebra::convert(0.5) + dot(con.q, x)
+}
+
+/// `|zᵀ s|` over the inequality and cone rows.
+fn complementarity_gap<T: RealField + Copy>(con: &Constraints<'_, T>, z: &[T], s: &[T]) -> T {
+    let ne = con.dims.n_eq;
+    dot(&z[ne..], &s[ne..]).abs()
+}
+
+/// `out = H v`, `H = P + Σ_active λ_i L_i L_iᵀ`.
+fn hess_mul<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    active: &[T],
+    lam: &[T],
+    v: &[T],
+    out: &mut [T],
+) {
+    let d = con.dims;
+    symv_upper(p, d.n, v, out);
+    for i in 0..d.n_quad {
+        if active[d.soc_start() + i * d.soc_dim()] > T::zero() {
+            for l in 0..d.rank {
+                let t = con.cone_dot(i, con.l_col(i, l), v);
+                con.cone_axpy(i, lam[i] * t, con.l_col(i, l), out);
+            }
+        }
+    }
+}
+
+/// Factors the active-set KKT matrix at the current `lam` (rows of `C` from `grads`);
+/// returns the number of rows of `C`, or `None` on a breakdown.
+fn factor<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    sc: &mut WorkingSetScratch<'_, T>,
+) -> Option<usize> {
+    let d = con.dims;
+    let n = d.n;
+    let mut p_scale = T::one();
+    for i in 0..n {
+        let free_i = sc.fixed[i] == T::zero();
+        sc.kx_diag[i] = if free_i { p[i * n + i] } else { T::one() };
+        p_scale = p_scale.max(p[i * n + i].abs());
+        for j in 0..i {
+            let free = free_i && sc.fixed[j] == T::zero();
+            p[i * n + j] = if free { p[j * n + i] } else { T::zero() };
+        }
+    }
+    for i in 0..d.n_quad {
+        if sc.active[d.soc_start() + i * d.soc_dim()] > T::zero() && sc.lam[i] > T::zero() {
+            let root = sc.lam[i].sqrt();
+            for l in 0..d.rank {
+                for (j, (c, li)) in sc.hv.iter_mut().zip(con.l_col(i, l)).enumerate() {
+                    *c = if sc.fixed[j] == T::zero() {
+                        root * *li
+                    } else {
+                        T::zero()
+                    };
+                }
+                rank_update(p, sc.kx_diag, n, sc.hv, 1);
+            }
+        }
+    }
+    let reg = settings.static_reg * p_scale;
+    for (dj, fj) in sc.kx_diag.iter_mut().zip(sc.fixed.iter()) {
+        if *fj == T::zero() {
+            *dj += reg;
+        }
+    }
+    cholesky_in_place(
+        p,
+        sc.kx_diag,
+        n,
+        settings.dynamic_reg_threshold,
+        settings.dynamic_reg,
+    );
+    // The number of rows first, then V = L⁻¹ C_fᵀ (n × k).
+    let k = for_rows(con, sc.active, |_, _| {});
+    {
+        let (v, fixed, grads) = (&mut *sc.v, &*sc.fixed, &*sc.grads);
+        for_rows(con, sc.active, |r, row| {
+            let vec = row_vector(con, grads, row);
+            for i in 0..n {
+                v[i * k + r] = if fixed[i] == T::zero() {
+                    vec[i]
+                } else {
+                    T::zero()
+                };
+            }
+        });
+    }
+    forward_solve_transposed(p, sc.kx_diag, n, k, &mut sc.v[..k * n]);
+    // S = V Vᵀ + ε (the ε keeps redundant rows factorable; refinement removes it).
+    fill(&mut sc.schur_diag[..k], reg);
+    factor_schur(sc.v, n, k, sc.schur, sc.schur_diag, settings);
+    let finite = sc.kx_diag.iter().all(|v| v.is_finite())
+        && sc.schur_diag[..k].iter().all(|v| v.is_finite());
+    finite.then_some(k)
+}
+
+/// `err = rhs − [H_ff, C_fᵀ; C_f, 0] (dx, ν)` on the free variables and the rows of `C`.
+fn residual<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    sc: &mut WorkingSetScratch<'_, T>,
+    dx: &[T],
+    nu: &[T],
+) {
+    let n = con.dims.n;
+    hess_mul(p, con, sc.active, sc.lam, dx, sc.err_x);
+    {
+        let (err_x, grads) = (&mut *sc.err_x, &*sc.grads);
+        for_rows(con, sc.active, |r, row| {
+            let vec = row_vector(con, grads, row);
+            for i in 0..n {
+                err_x[i] += nu[r] * vec[i];
+            }
+        });
+    }
+    for i in 0..n {
+        sc.err_x[i] = if sc.fixed[i] == T::zero() {
+            sc.rhs_x[i] - sc.err_x[i]
+        } else {
+            T::zero()
+        };
+    }
+    let (err_y, ry, grads) = (&mut *sc.err_y, &*sc.ry, &*sc.grads);
+    for_rows(con, sc.active, |r, row| {
+        err_y[r] = ry[r] - dot(row_vector(con, grads, row), dx);
+    });
+}
+
+/// One Newton step from `sc.x`: solves for the step (into `sc.dx`) and the multipliers
+/// (`sc.nu`). Returns the number of rows of `C`, or `None` on a breakdown.
+fn newton_step<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    sc: &mut WorkingSetScratch<'_, T>,
+) -> Option<usize> {
+    let d = con.dims;
+    let n = d.n;
+    // Gradients of the active cones at x.
+    for i in 0..d.n_quad {
+        if sc.active[d.soc_start() + i * d.soc_dim()] > T::zero() {
+            let g = &mut sc.grads[i * n..(i + 1) * n];
+            copy(con.q_quad(i), g);
+            for l in 0..d.rank {
+                let t = con.cone_dot(i, con.l_col(i, l), sc.x);
+                con.cone_axpy(i, t, con.l_col(i, l), g);
+            }
+        }
+    }
+    // The fixed part of the step: onto the bounds.
+    for j in 0..n {
+        sc.dx[j] = if sc.fixed[j] > T::zero() {
+            con.upper[j] - sc.x[j]
+        } else if sc.fixed[j] < T::zero() {
+            con.lower[j] - sc.x[j]
+        } else {
+            T::zero()
+        };
+    }
+    // rhs_x = −(P x + q) − H dx_F on the free variables (no product when the fixed
+    // variables are already on their bounds, as the MPC's slack is).
+    symv_upper(p, n, sc.x, sc.rhs_x);
+    if sc.dx.iter().any(|v| *v != T::zero()) {
+        hess_mul(p, con, sc.active, sc.lam, sc.dx, sc.hv);
+    } else {
+        fill(sc.hv, T::zero());
+    }
+    for j in 0..n {
+        sc.rhs_x[j] = if sc.fixed[j] == T::zero() {
+            -(sc.rhs_x[j] + con.q[j] + sc.hv[j])
+        } else {
+            T::zero()
+        };
+    }
+    {
+        let (ry, x, dx, grads) = (&mut *sc.ry, &*sc.x, &*sc.dx, &*sc.grads);
+        for_rows(con, sc.active, |r, row| {
+            ry[r] = -row_value(con, row, x) - dot(row_vector(con, grads, row), dx);
+        });
+    }
+    let k = factor(p, con, settings, sc)?;
+    // Solve, then refine against the unregularised matrix (dx_f in `corr_x` meanwhile).
+    copy(sc.rhs_x, sc.corr_x);
+    factored_solve(
+        p,
+        sc.kx_diag,
+        sc.v,
+        sc.schur,
+        sc.schur_diag,
+        n,
+        k,
+        sc.corr_x,
+        sc.ry,
+        sc.nu,
+    );
+    // The same target as the interior point's refinement: a residual at it is rounding.
+    let target =
+        settings.refine_tolerance * (T::one() + norm_inf(sc.rhs_x).max(norm_inf(&sc.ry[..k])));
+    let mut last = T::one() / T::zero();
+    for _ in 0..settings.refine_steps.max(2) {
+        let (dxf, nu) = (core::mem::take(&mut sc.corr_x), core::mem::take(&mut sc.nu));
+        residual(p, con, sc, dxf, nu);
+        sc.corr_x = dxf;
+        sc.nu = nu;
+        let err = norm_inf(sc.err_x).max(norm_inf(&sc.err_y[..k]));
+        if !(err < last) || err <= target {
+            break;
+        }
+        last = err;
+        copy(sc.err_x, sc.hv);
+        factored_solve(
+            p,
+            sc.kx_diag,
+            sc.v,
+            sc.schur,
+            sc.schur_diag,
+            n,
+            k,
+            sc.hv,
+            sc.err_y,
+            sc.corr_y,
+        );
+        for i in 0..n {
+            sc.corr_x[i] += sc.hv[i];
+        }
+        for r in 0..k {
+            sc.nu[r] += sc.corr_y[r];
+        }
+    }
+    for j in 0..n {
+        if sc.fixed[j] == T::zero() {
+            sc.dx[j] = sc.corr_x[j];
+        }
+    }
+    Some(k)
+}
+
+/// Fills the candidate's conic duals `sc.z` from the multipliers `sc.nu` of the last step
+/// (bound duals from the stationarity residual on the fixed variables) and its slacks
+/// `sc.s`; leaves the dual residual `P x + q + A_cᵀ z` in `sc.err_x`. Inequalities whose
+/// multiplier has the most wrong sign (beyond `tol`) is dropped from the active set. Returns
+/// 1 if one was, else 0, and the objective `½xᵀPx + qᵀx` (from the same `P x`).
+fn candidate_duals<T: RealField + Copy>(
+    p: &[T],
+    con: &Constraints<'_, T>,
+    sc: &mut WorkingSetScratch<'_, T>,
+    tol: T,
+) -> (usize, T) {
+    let d = con.dims;
+    let sd = d.soc_dim();
+    fill(sc.z, T::zero());
+    con.mul(sc.x, sc.s);
+    for i in 0..d.m() {
+        sc.s[i] = sc.bc[i] - sc.s[i];
+    }
+    let mut dropped = 0;
+    {
+        let (z, s, nu, active) = (&mut *sc.z, &*sc.s, &*sc.nu, &mut *sc.err_y);
+        let half: T = nalgebra::convert(0.5);
+        // Drop decisions go to `err_y` first (`for_rows` reads `active`).
+        fill(active, T::zero());
+        for_rows(con, sc.active, |r, row| match row {
+            Row::Eq(i) => z[i] = nu[r],
+            Row::Ineq(i) => {
+                if nu[r] < -tol {
+                    active[d.ineq_start() + i] = -nu[r];
+                }
+                z[d.ineq_start() + i] = nu[r].max(T::zero());
+            }
+            Row::Quad(i) => {
+                // z = (λ/2)(s₀, −s₁.., −s_last): in the dual cone, complementary to s, and
+                // with Bᵀz = λ(P_i x + q_i).
+                let row = d.soc_start() + i * sd;
+                if nu[r] < -tol {
+                    active[row] = -nu[r];
+                }
+                let c = half * nu[r].max(T::zero());
+                z[row] = c * s[row];
+                for j in 1..sd {
+                    z[row + j] = -c * s[row + j];
+                }
+            }
+        });
+    }
+    let objective = objective(p, con, sc.x, sc.err_x);
+    for i in 0..d.n {
+        sc.err_x[i] += con.q[i];
+    }
+    con.mul_t_add(sc.z, sc.err_x);
+    // The most wrong-signed multiplier: (how wrong, conic row or n + variable).
+    let mut worst: Option<(T, usize)> = None;
+    let mut consider = |wrong: T, at: usize| {
+        let worse = match worst {
+            Some((w, _)) => wrong > w,
+            None => true,
+        };
+        if wrong > tol && worse {
+            worst = Some((wrong, at));
+        }
+    };
+    for (row, wrong) in sc.err_y.iter().enumerate() {
+        consider(*wrong, row);
+    }
+    for j in 0..d.n {
+        let g = sc.err_x[j];
+        if sc.fixed[j] > T::zero() {
+            // Row x_j ≤ u_j enters A_cᵀz as +z_u.
+            sc.z[d.upper_start() + j] = (-g).max(T::zero());
+            sc.err_x[j] += sc.z[d.upper_start() + j];
+            consider(g, d.m() + j);
+        } else if sc.fixed[j] < T::zero() {
+            sc.z[d.lower_start() + j] = g.max(T::zero());
+            sc.err_x[j] -= sc.z[d.lower_start() + j];
+            consider(-g, d.m() + j);
+        }
+    }
+    // Drop only that one: the others' multipliers change once it is gone (dropping them all
+    // at once cycles on degenerate problems, e.g. the MPC's hierarchy constraints).
+    if let Some((_, at)) = worst {
+        if at < d.m() {
+            sc.active[at] = T::zero();
+        } else {
+            sc.fixed[at - d.m()] = T::zero();
+        }
+        dropped = 1;
+    }
+    (dropped, objective)
+}
+
+/// A constraint to add to the working set.
+#[derive(Clone, Copy)]
+enum Addition {
+    /// The conic row (a row of `G`, or the first row of a cone).
+    Row(usize),
+    /// Variable `j` at its upper (`1`) or lower (`−1`) bound.
+    Bound(usize, i8),
+}
+
+/// Adds inactive constraints the candidate violates by more than `tol` to the working set:
+/// all of them (`all`), or only the most violated one. Returns how many were added.
+fn add_violated<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    sc: &mut WorkingSetScratch<'_, T>,
+    tol: T,
+    all: bool,
+) -> usize {
+    let d = con.dims;
+    let mut added = 0;
+    let mut worst: Option<(T, Addition)> = None;
+    let mut see = |violation: T, what: Addition, sc: &mut WorkingSetScratch<'_, T>| {
+        if !(violation > tol) {
+            return;
+        }
+        if all {
+            apply(sc, what);
+            added += 1;
+        } else if worst.is_none_or(|(w, _)| violation > w) {
+            worst = Some((violation, what));
+        }
+    };
+    for i in 0..d.n_ineq {
+        let row = d.ineq_start() + i;
+        if sc.active[row] == T::zero() {
+            see(row_value(con, Row::Ineq(i), sc.x), Addition::Row(row), sc);
+        }
+    }
+    for j in 0..d.n {
+        if sc.fixed[j] == T::zero() {
+            if con.has_upper(j) {
+                see(sc.x[j] - con.upper[j], Addition::Bound(j, 1), sc);
+            }
+            if con.has_lower(j) {
+                see(con.lower[j] - sc.x[j], Addition::Bound(j, -1), sc);
+            }
+        }
+    }
+    for i in 0..d.n_quad {
+        let row = d.soc_start() + i * d.soc_dim();
+        if sc.active[row] == T::zero() {
+            see(quad_value(con, i, sc.x), Addition::Row(row), sc);
+        }
+    }
+    if let Some((_, what)) = worst {
+        apply(sc, what);
+        added += 1;
+    }
+    added
+}
+
+/// Puts `what` into the working set.
+fn apply<T: RealField + Copy>(sc: &mut WorkingSetScratch<'_, T>, what: Addition) {
+    match what {
+        Addition::Row(row) => sc.active[row] = T::one(),
+        Addition::Bound(j, side) => {
+            // A variable can be fixed only once (its upper and lower violations exclude
+            // each other for lower ≤ upper).
+            if sc.fixed[j] == T::zero() {
+                sc.fixed[j] = if side > 0 { T::one() } else { -T::one() };
+            }
+        }
+    }
+}
+
+/// Whether any cone is in the working set (else the KKT system is linear and one Newton step
+/// solves it).
+pub(crate) fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, active: &[T]) -> bool {
+    let d = con.dims;
+    (0..d.n_quad).any(|i| active[d.soc_start() + i * d.soc_dim()] > T::zero())
+}
+
+/// Runs the active-set passes from `x` on the working set in `sc` until no multiplier has the
+/// wrong sign and no constraint is violated (`Some(Some(objective))`, candidate in `sc.x`,
+/// `sc.z`, `sc.s`, its dual residual in `sc.err_x`), the passes run out (`Some(None)`) or a
+/// factorisation breaks down (`None`).
+pub(crate) fn settle<T: RealField + Copy>(
+    p: &mut [T],
+    con: &Constraints<'_, T>,
+    settings: &Settings<T>,
+    x: &[T],
+    sc: &mut WorkingSetScratch<'_, T>,
+    add_all: bool,
+) -> Option<Option<T>> {
+    let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
+    let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
+    let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
+    let step_floor = T::default_epsilon().sqrt() * (T::one() + norm_inf(x));
+    // Each pass goes on from the last candidate: there the gradients of the constraints just
+    // added are informative (at the centre of a ball they vanish).
+    copy(x, sc.x);
+    for _ in 0..ACTIVE_SET_PASSES {
+        let mut converged = false;
+        for _ in 0..NEWTON_STEPS {
+            newton_step(p, con, settings, sc)?;
+            for j in 0..con.dims.n {
+                sc.x[j] += sc.dx[j];
+            }
+            let (lam, nu) = (&mut *sc.lam, &*sc.nu);
+            for_rows(con, sc.active, |r, row| {
+                if let Row::Quad(i) = row {
+                    lam[i] = nu[r].max(T::zero());
+                }
+            });
+            // Newton converges quadratically: after a step of √ε the error is at rounding.
+            converged = !any_cone_active(con, sc.active) || !(norm_inf(sc.dx) > step_floor);
+            if converged {
+                break;
+            }
+        }
+        // Correct the working set: wrong-signed multipliers out, violated constraints in.
+        let (dropped, objective) = candidate_duals(p, con, sc, tol_dual);
+        let added = if dropped == 0 {
+            add_violated(con, sc, tol_primal, add_all)
+        } else {
+            0
+        };
+        super::trace!("active-set pass: dropped {dropped} added {added} converged {converged}");
+        if dropped == 0 && added == 0 && converged {
+            return Some(Some(objective));
+        }
+    }
+    Some(None)
+}
+
+/// The KKT error of the settled candidate in `sc`.
+pub(crate) fn candidate_error<T: RealField + Copy>(
+    con: &Constraints<'_, T>,
+    sc: &WorkingSetScratch<'_, T>,
+    objective: T,
+) -> KktError<T> {
+    KktError {
+        primal: max_violation(con, sc.x),
+        dual: norm_inf(sc.err_x),
+        gap: complementarity_gap(con, sc.z, sc.s),
+        objective,
+    }
+}
+
+/// Copies the candidate in `sc` to `(x, z, s)`.
+pub(crate) fn take_candidate<T: RealField + Copy>(
+    sc: &WorkingSetScratch<'_, T>,
+    x: &mut [T],
+    z: &mut [T],
+    s: &mut [T],
+) {
+    copy(sc.x, x);
+    copy(sc.z, z);
+    copy(sc.s, s);
+}
