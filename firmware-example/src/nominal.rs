@@ -8,7 +8,7 @@
 //! computes it offline), and in f32 the IK takes another path through the elbow's singularity
 //! near the end of the run (up to 0.25 rad from the f64 one), which the plans then read.
 
-use crate::real::Real;
+use crate::real::{to_real, Real};
 use hmpc_core::mpc::controller::{NominalPoint, NominalSource};
 use hmpc_core::mpc::tasks::stacked_reference;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
@@ -26,20 +26,6 @@ pub const WIDTH: usize = table::WIDTH;
 
 /// The stages by sample index.
 pub static STAGES: [[Real; WIDTH]; table::STAGES.len()] = to_real(&table::STAGES);
-
-const fn to_real<const S: usize>(rows: &[[f64; WIDTH]; S]) -> [[Real; WIDTH]; S] {
-    let mut out = [[0.0; WIDTH]; S];
-    let mut i = 0;
-    while i < S {
-        let mut j = 0;
-        while j < WIDTH {
-            out[i][j] = rows[i][j] as Real;
-            j += 1;
-        }
-        i += 1;
-    }
-    out
-}
 
 /// `(q^d, q̇^d)` of stage `index`, if the table has it.
 pub fn state(index: usize) -> Option<(&'static [Real], &'static [Real])> {

@@ -479,30 +479,8 @@ where
         let control = self.control.get_or_insert_with(|| {
             Box::new(ControlTask::new(self.mpc.settings, self.mpc.tasks.clone()))
         });
-        if let (Some(x), false, None) = (x, control.has_plan(), &self.handover) {
-            // The first plan, from the first sample, in force at once (set-up on the MCU).
-            let start = Instant::now();
-            let (_, plan) = plan_ahead(
-                self.mpc.as_mut(),
-                &scenario.model,
-                &table,
-                &mut self.solver,
-                step,
-                x,
-                0,
-            );
-            self.step_times_us.push(start.elapsed().as_secs_f64() * 1e6);
-            self.handover = Some(plan);
-        }
-        let out = control
-            .period(&scenario.model, &table, step, x, self.handover.take())
-            .map_err(failed)?;
-        if out.source == StepSource::Fallback {
-            self.fallback_steps += 1;
-        }
-        self.max_hierarchy_slack = self.max_hierarchy_slack.max(out.hierarchy_slack);
-        if let (true, Some(x)) = (out.replan, x) {
-            let lead = out.replan_start - step;
+        // The re-plan, timed; its plan waits in `handover` for the next period.
+        let mut replan = |x: &SVector<f64, NX>, lead: usize| {
             let start = Instant::now();
             let (_, plan) = plan_ahead(
                 self.mpc.as_mut(),
@@ -514,7 +492,22 @@ where
                 lead,
             );
             self.step_times_us.push(start.elapsed().as_secs_f64() * 1e6);
-            self.handover = Some(plan);
+            plan
+        };
+        if let (Some(x), false, None) = (x, control.has_plan(), &self.handover) {
+            // The first plan, from the first sample, in force at once (set-up on the MCU).
+            self.handover = Some(replan(x, 0));
+        }
+        let out = control
+            .period(&scenario.model, &table, step, x, self.handover.take())
+            .map_err(failed)?;
+        if out.source == StepSource::Fallback {
+            self.fallback_steps += 1;
+        }
+        self.max_hierarchy_slack = self.max_hierarchy_slack.max(out.hierarchy_slack);
+        if let (true, Some(x)) = (out.replan, x) {
+            let lead = out.replan_start - step;
+            self.handover = Some(replan(x, lead));
         }
         Ok(out.torque)
     }

@@ -10,7 +10,7 @@
 use super::{StepReport, SubCount, Workload};
 use crate::counter::TickCounter;
 use crate::nominal::PaperNominal;
-use crate::real::Real;
+use crate::real::{to_real, Real};
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 use hmpc_core::mpc::condense::HorizonQcqp;
@@ -34,21 +34,6 @@ const _: () = assert!(crate::nominal::STAGES.len() > STEPS + NP);
 
 /// The recorded states in [`Real`], converted at compile time (in f32 this halves their flash).
 static RECORDED_STATES: [[Real; NX]; recorded::STATES.len()] = to_real(&recorded::STATES);
-
-/// Rounds every value to [`Real`] (as `Real::from_f64` does).
-const fn to_real<const N: usize>(states: &[[f64; NX]; N]) -> [[Real; NX]; N] {
-    let mut out = [[0.0; NX]; N];
-    let mut i = 0;
-    while i < N {
-        let mut j = 0;
-        while j < NX {
-            out[i][j] = states[i][j] as Real;
-            j += 1;
-        }
-        i += 1;
-    }
-    out
-}
 
 /// The MPC's solver settings (active-set method first, the interior point as its fallback);
 /// with the feature `interior-point-only`, the interior point alone.
