@@ -86,7 +86,7 @@ def main():
             "expected_protocol_errors", "deadline_misses", "fallback_steps",
             "accumulated_error_norm", "passed")},
         "slow_cpu": {k: slow[k] for k in (
-            "cpu_model", "deadline_misses", "fallback_steps", "accumulated_error_norm",
+            "cpu_model", "deadline_misses", "fallback_steps", "plans_failed", "accumulated_error_norm",
             "replan_instructions", "max_control_task_instructions", "control_periods")},
     })
     Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
@@ -175,8 +175,16 @@ def main():
         f"At {slow['cpu_model']['instructions_per_second'] / 1e6:.2f} M instructions/s "
         f"(`--icount-shift {slow['cpu_model']['icount_shift']}`) a re-plan does not fit its window: "
         f"{slow['deadline_misses']} deadline misses, {slow['fallback_steps']} periods on the WBC "
-        f"once the shifted plan ran out, all {slow['control_periods']} periods answered "
-        f"(accumulated error {fmt(slow['accumulated_error_norm'])}); `hmpc pil` exits 1.",
+        f"once the shifted plan ran out, {slow['plans_failed']} failed plans, all "
+        f"{slow['control_periods']} periods answered (accumulated error "
+        f"{fmt(slow['accumulated_error_norm'])}); `hmpc pil` exits 1. A re-plan there takes "
+        f"{fmt(int(slow['replan_instructions']['median']))} instructions (median; "
+        f"{fmt(int(slow['replan_instructions']['max']))} at most) against the "
+        f"{fmt(int(3 * slow['cpu_model']['period_budget_instructions']))} of its window: more "
+        "than the 1.37 M at full speed, because a re-plan that starts 10 or more samples after "
+        "the last one linearises all 10 stages again (the stage cache keeps only overlapping "
+        "ones), so each spans about ten periods and the shifted plan (7 samples) runs out "
+        "before the next arrives.",
         "",
         "## Checks",
         "",

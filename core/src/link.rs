@@ -15,7 +15,8 @@
 //!
 //! [`Decoder`] takes bytes one at a time and returns whole frames; it skips garbage up to the
 //! next sync and reports a bad checksum, length or kind as a [`LinkError`], then hunts for the
-//! next sync. Whether a frame came in order (its sequence number the one expected) is the
+//! next sync from the byte after the bad frame (a frame that began inside a bad one is lost with
+//! it: lock-step traffic, one frame and then its answer, loses nothing more). Whether a frame came in order (its sequence number the one expected) is the
 //! receiver's check ([`Sequence`]). Nothing here allocates or panics.
 
 use crc::{Crc, CRC_16_IBM_3740};

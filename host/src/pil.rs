@@ -166,7 +166,11 @@ impl<const NQ: usize, const NA: usize> PilController<NQ, NA> {
         if !firmware.is_file() {
             return Err(format!("--firmware {}: no such file", firmware.display()));
         }
-        let socket = std::env::temp_dir().join(format!("hmpc-pil-{}.sock", std::process::id()));
+        // One socket per controller, also for two in one process.
+        static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let run = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let socket =
+            std::env::temp_dir().join(format!("hmpc-pil-{}-{run}.sock", std::process::id()));
         let _ = std::fs::remove_file(&socket);
         let listener =
             UnixListener::bind(&socket).map_err(|e| format!("{}: {e}", socket.display()))?;
@@ -198,18 +202,22 @@ impl<const NQ: usize, const NA: usize> PilController<NQ, NA> {
                     }
                     if started.elapsed() > Duration::from_secs(20) {
                         let _ = qemu_child.kill();
+                        let _ = qemu_child.wait();
                         let _ = std::fs::remove_file(&socket);
                         return Err(format!("{qemu} did not connect to {}", socket.display()));
                     }
                     std::thread::sleep(Duration::from_millis(5));
                 }
-                Err(e) => return Err(format!("{}: {e}", socket.display())),
+                Err(e) => {
+                    let _ = qemu_child.kill();
+                    let _ = qemu_child.wait();
+                    let _ = std::fs::remove_file(&socket);
+                    return Err(format!("{}: {e}", socket.display()));
+                }
             }
         };
-        stream
-            .set_nonblocking(false)
-            .map_err(|e| format!("{}: {e}", socket.display()))?;
-        Ok(Self {
+        // From here on `Drop` stops QEMU and removes the socket on any error.
+        let controller = Self {
             qemu: qemu_child,
             stream,
             socket,
@@ -222,7 +230,12 @@ impl<const NQ: usize, const NA: usize> PilController<NQ, NA> {
             periods: Vec::new(),
             host_protocol_errors: 0,
             report: None,
-        })
+        };
+        controller
+            .stream
+            .set_nonblocking(false)
+            .map_err(|e| format!("{}: {e}", controller.socket.display()))?;
+        Ok(controller)
     }
 
     fn fault_at(&self, period: usize) -> Option<LinkFault> {

@@ -63,3 +63,39 @@ fn a_scenario_that_changes_the_compiled_controller_is_refused() {
         &["differ", "the firmware's controller"],
     );
 }
+
+#[test]
+fn link_faults_the_run_cannot_count_and_unmodelled_speeds_are_refused() {
+    let elf = env!("CARGO_BIN_EXE_hmpc");
+    refused(
+        &["--firmware", elf, "--link-fault", "crc@0"],
+        &["period 0", "first state"],
+    );
+    refused(
+        &[
+            "--firmware",
+            elf,
+            "--link-fault",
+            "crc@5",
+            "--link-fault",
+            "drop@5",
+        ],
+        &["two faults at period 5"],
+    );
+    refused(
+        &["--firmware", elf, "--icount-shift", "8"],
+        &["--icount-shift 8", "idle"],
+    );
+    let paper = format!("{}/../scenarios/paper.toml", env!("CARGO_MANIFEST_DIR"));
+    refused(
+        &[
+            "--firmware",
+            elf,
+            "--scenario",
+            &paper,
+            "--set",
+            "duration=1.0",
+        ],
+        &["100 control periods", "nominal table", "80"],
+    );
+}

@@ -101,6 +101,31 @@ fn a_corrupted_frame_is_detected_and_the_next_one_received() {
 }
 
 #[test]
+fn a_corrupted_length_byte_is_detected_and_the_stream_recovers() {
+    // The length byte says more or fewer bytes than the frame has: either the CRC fails or the
+    // frame swallows part of the next one; the decoder hunts for a sync after it, so a frame
+    // two frames later is received. (A frame that began inside the bad one is lost.)
+    for flip in [0x01u8, 0x08, 0x20, 0x40] {
+        let mut decoder = Decoder::new();
+        let mut stream = state_bytes(1, 1);
+        stream[3] ^= flip;
+        stream.extend(state_bytes(2, 2));
+        stream.extend(state_bytes(3, 3));
+        let got = decode_all(&mut decoder, &stream);
+        assert!(got.iter().any(|r| r.is_err()), "flip {flip:#x}: {got:?}");
+        assert!(
+            !got.iter().any(|r| matches!(r, Ok(f) if f.seq == 1)),
+            "flip {flip:#x}"
+        );
+        assert_eq!(
+            got.last().unwrap().as_ref().unwrap().seq,
+            3,
+            "flip {flip:#x}: {got:?}"
+        );
+    }
+}
+
+#[test]
 fn garbage_and_bad_lengths_are_named_and_skipped() {
     let mut decoder = Decoder::new();
     let mut stream = vec![0x00, 0xFF, 0xA5, 0x13, 0x5A, 0x42];
@@ -149,9 +174,10 @@ proptest! {
     fn no_stream_breaks_the_decoder(noise in proptest::collection::vec(any::<u8>(), 0..400)) {
         let mut decoder = Decoder::new();
         for r in decode_all(&mut decoder, &noise).into_iter().flatten() {
+            // A frame returned is one that was on the wire, byte for byte.
             let mut again = [0u8; MAX_FRAME];
             let n = encode(r.kind, r.seq, r.payload(), &mut again).unwrap();
-            prop_assert!(n >= 8);
+            prop_assert!(noise.windows(n).any(|w| w == &again[..n]), "{:?}", r);
         }
         // A false sync in the noise swallows at most one largest frame (134 bytes), less than
         // two state frames: the third of three good frames always arrives.

@@ -161,3 +161,100 @@ fn a_rejected_sample_starts_no_re_plan_and_holds_the_plan() {
     let torque: SVector<f64, { np10::NA }> = out.torque;
     assert!(torque.iter().all(|t| t.is_finite()));
 }
+
+#[test]
+fn a_late_plan_is_read_from_its_start_and_a_failed_one_hands_over_to_the_wbc() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let settings = scorpio::paper_settings();
+    let tasks = scorpio::paper_tasks().unwrap();
+    let ne = settings.execution_steps;
+    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
+    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
+    let mut control = Box::new(Control::new(settings, tasks));
+    let model = &scenario.model;
+    let x = |i: usize| nominal_state(&stages, i) + perturbation(1e-3);
+
+    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
+    let out = control
+        .period(model, &table, 0, Some(&x(0)), Some(first))
+        .unwrap();
+    assert!(out.replan);
+    // The re-plan from sample 0 arrives only at N_e + 2: a miss at N_e, then the late plan is
+    // read at its own index, not from its first entry.
+    let (_, late) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), ne);
+    for i in 1..ne + 2 {
+        control.period(model, &table, i, Some(&x(i)), None).unwrap();
+    }
+    assert_eq!(control.counters.deadline_misses, 1);
+    let i = ne + 2;
+    let out = control
+        .period(model, &table, i, Some(&x(i)), Some(late))
+        .unwrap();
+    assert_eq!(
+        (out.source, out.torque),
+        (StepSource::Planned, late.at(i).unwrap())
+    );
+    assert_ne!(late.at(i), late.at(ne), "read at its offset");
+    // It came back, so a re-plan starts again right away, from this sample.
+    assert!(out.replan && out.replan_start == i + ne);
+    // That one predicts from offset 2 of the plan in force (the late plan started at N_e).
+    assert_eq!(mpc.plan_start(), ne);
+    let predicted = mpc.predicted_state_from(i, &x(i), ne).unwrap();
+    let linear = {
+        // δx through stages 2 .. 2 + N_e of the late plan with its inputs.
+        let mut dx = x(i) - nominal_state(&stages, i);
+        for (j, stage) in mpc.horizon().stages().enumerate().skip(2).take(ne) {
+            let du = mpc
+                .solution
+                .fixed_rows::<{ np10::NV }>(j * np10::NV)
+                .into_owned();
+            dx = stage.a * dx + stage.b * du + stage.d;
+        }
+        nominal_state(&stages, i + ne) + dx
+    };
+    assert!(
+        (predicted - linear).amax() < 1e-12,
+        "{:e}",
+        (predicted - linear).amax()
+    );
+
+    // A failed plan takes over at its start: the WBC from there, counted.
+    let failed = hmpc_core::mpc::realtime::TorquePlan::failed(i + ne);
+    for k in i + 1..i + ne {
+        let out = control.period(model, &table, k, Some(&x(k)), None).unwrap();
+        assert_eq!(out.source, StepSource::Planned);
+    }
+    let k = i + ne;
+    let out = control
+        .period(model, &table, k, Some(&x(k)), Some(failed))
+        .unwrap();
+    assert_eq!(out.source, StepSource::Fallback);
+    assert_eq!(control.counters.plans_failed, 1);
+    assert_eq!(control.counters.fallback_steps, 1);
+}
+
+#[test]
+fn a_re_plan_that_could_not_start_is_asked_for_again_next_period() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let settings = scorpio::paper_settings();
+    let tasks = scorpio::paper_tasks().unwrap();
+    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
+    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
+    let mut control = Box::new(Control::new(settings, tasks));
+    let model = &scenario.model;
+    let x = |i: usize| nominal_state(&stages, i);
+    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
+    let out = control
+        .period(model, &table, 0, Some(&x(0)), Some(first))
+        .unwrap();
+    assert!(out.replan);
+    control.replan_not_started();
+    assert!(!control.awaiting_plan());
+    let out = control.period(model, &table, 1, Some(&x(1)), None).unwrap();
+    assert!(out.replan && out.replan_start == 1 + settings.execution_steps);
+    assert_eq!(control.counters.replans_started, 1);
+}

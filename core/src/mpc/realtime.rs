@@ -136,6 +136,8 @@ pub struct ControlTask<
     pending: Option<TorquePlan<T, NA, NP>>,
     awaiting: Option<usize>,
     next_trigger: usize,
+    /// The trigger before the last one (restored when a requested re-plan could not start).
+    previous_trigger: usize,
     guard: Guard<T, NQ, NA>,
     wbc: Wbc<T, NQ, NA, NC, K>,
     point: NominalPoint<T, NX, NU, NT>,
@@ -164,6 +166,7 @@ impl<
             pending: None,
             awaiting: None,
             next_trigger: 0,
+            previous_trigger: 0,
             guard: Guard::new(),
             wbc: Wbc::new(),
             point: NominalPoint::zeros(),
@@ -183,6 +186,16 @@ impl<
     /// Whether a plan was handed over (in force or pending).
     pub fn has_plan(&self) -> bool {
         self.has_active || self.pending.is_some()
+    }
+
+    /// The re-plan [`Self::period`] asked for could not start (e.g. an RTIC software task whose
+    /// previous run has handed its plan over but not yet returned): forget the request, so the
+    /// next period with an accepted sample asks again.
+    pub fn replan_not_started(&mut self) {
+        if self.awaiting.take().is_some() {
+            self.next_trigger = self.previous_trigger;
+            self.counters.replans_started = self.counters.replans_started.saturating_sub(1);
+        }
     }
 
     /// Whether a re-plan was handed a sample and has not handed its plan back.
@@ -266,6 +279,7 @@ impl<
         let replan_start = index.saturating_add(ne);
         if replan {
             self.awaiting = Some(replan_start);
+            self.previous_trigger = self.next_trigger;
             self.next_trigger = replan_start;
             self.counters.replans_started = self.counters.replans_started.saturating_add(1);
         }
@@ -285,9 +299,8 @@ impl<
         if !plan.is_solved() {
             self.counters.plans_failed = self.counters.plans_failed.saturating_add(1);
         }
-        if self.awaiting == Some(plan.start()) || self.awaiting.is_none() {
-            self.awaiting = None;
-        }
+        // One re-plan is outstanding at a time: whatever it planned for, it is back.
+        self.awaiting = None;
         // A first plan sets the trigger schedule: the next re-plan starts from its start.
         if !self.has_active && self.pending.is_none() {
             self.next_trigger = plan.start();

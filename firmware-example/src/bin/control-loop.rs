@@ -190,7 +190,10 @@ pub struct Handover {
 
 /// What the control task hands the re-plan.
 pub struct Request {
+    /// The sample the state is of.
     index: usize,
+    /// The sample the plan takes effect at (`ControlTask`'s choice).
+    start: usize,
     state: State,
 }
 
@@ -238,6 +241,7 @@ pub struct Controller {
     index: usize,
     first_state: Option<State>,
     faulted: bool,
+    timeouts: u32,
     last_tick: u32,
     last_idle: u32,
     report: ReportMsg,
@@ -369,6 +373,7 @@ mod app {
             index: 0,
             first_state,
             faulted: false,
+            timeouts: 0,
             last_tick: clock(),
             last_idle: 0,
             report,
@@ -413,27 +418,7 @@ mod app {
         pause_clocks(true);
         let sample = match c.first_state.take() {
             Some(x) => Ok(x),
-            None => match c.link.receive() {
-                Ok(frame) if frame.kind == Kind::End => {
-                    end_of_run(c);
-                }
-                Ok(frame) if frame.kind == Kind::State => {
-                    match StateMsg::<{ np10::NX }>::read(frame.payload()) {
-                        Ok(msg) if msg.index as usize == c.index => {
-                            Ok(State::from_fn(|j, _| msg.state[j]))
-                        }
-                        _ => {
-                            c.link.errors += 1;
-                            Err(LinkError::Payload)
-                        }
-                    }
-                }
-                Ok(_) => {
-                    c.link.errors += 1;
-                    Err(LinkError::Kind)
-                }
-                Err(e) => Err(e),
-            },
+            None => read_state(c),
         };
         pause_clocks(false);
 
@@ -453,10 +438,14 @@ mod app {
                     if let (true, Some(x)) = (out.replan, x) {
                         let request = Request {
                             index: c.index,
+                            start: out.replan_start,
                             state: *x,
                         };
-                        // The control task asks only when no re-plan runs, so this succeeds.
-                        let _ = replan::spawn(request);
+                        // The re-plan task may have handed its plan over and not yet returned
+                        // (this task preempted it at the end of its lock): ask again next period.
+                        if replan::spawn(request).is_err() {
+                            c.control.replan_not_started();
+                        }
                     }
                     let source = if sample.is_err() {
                         CommandSource::LinkFault
@@ -496,18 +485,62 @@ mod app {
 
     #[task(priority = 1, shared = [handover], local = [replanner])]
     async fn replan(mut cx: replan::Context, request: Request) {
-        let start = clock();
-        let control_before = CONTROL_TICKS.load(Ordering::Relaxed);
-        let lead = scorpio::paper_settings::<Real, { np10::NA }>().execution_steps;
+        // Clock and control time read together (no preemption between them).
+        let read =
+            || cortex_m::interrupt::free(|_| (clock(), CONTROL_TICKS.load(Ordering::Relaxed)));
+        let (start, control_before) = read();
+        let lead = request.start.saturating_sub(request.index);
         let plan = cx.local.replanner.plan(request.index, &request.state, lead);
-        let span = clock().wrapping_sub(start);
-        let preempted = CONTROL_TICKS
-            .load(Ordering::Relaxed)
-            .wrapping_sub(control_before);
+        let (end, control_after) = read();
+        let span = end.wrapping_sub(start);
+        let preempted = control_after.wrapping_sub(control_before);
         let ticks = span.saturating_sub(preempted);
         cx.shared
             .handover
             .lock(|h| *h = Some(Handover { plan, ticks }));
+    }
+}
+
+/// Consecutive receive timeouts after which the plant is taken to be gone (QEMU: the run
+/// ends with a failure; a board would keep sending the safe output).
+const GONE_AFTER_TIMEOUTS: u32 = 5;
+
+/// The state frame of period `c.index`: a frame of an earlier period (the plant was slower than
+/// the receive timeout and its frame came after that period was answered) is counted and
+/// skipped, so one late frame costs one period, not every period after it.
+fn read_state(c: &mut Controller) -> Result<State, LinkError> {
+    loop {
+        let frame = match c.link.receive() {
+            Ok(frame) => frame,
+            Err(e) => {
+                if e == LinkError::Timeout {
+                    c.timeouts += 1;
+                    if cfg!(feature = "qemu") && c.timeouts >= GONE_AFTER_TIMEOUTS {
+                        finish(false);
+                    }
+                }
+                return Err(e);
+            }
+        };
+        c.timeouts = 0;
+        match frame.kind {
+            Kind::End => end_of_run(c),
+            Kind::State => {}
+            _ => {
+                c.link.errors += 1;
+                return Err(LinkError::Kind);
+            }
+        }
+        match StateMsg::<{ np10::NX }>::read(frame.payload()) {
+            Ok(msg) if msg.index as usize == c.index => {
+                return Ok(State::from_fn(|j, _| msg.state[j]));
+            }
+            Ok(msg) if (msg.index as usize) < c.index => c.link.errors += 1,
+            _ => {
+                c.link.errors += 1;
+                return Err(LinkError::Payload);
+            }
+        }
     }
 }
 

@@ -101,11 +101,17 @@ fn scenario(args: &Args) -> Result<PaperScenario, Failure> {
         .map_err(Failure::Usage)?;
     // The firmware's controller is compiled in: a file may change the plant side only.
     let paper = PaperScenario::paper();
+    if scenario.steps > paper.steps {
+        return Err(Failure::Usage(format!(
+            "--scenario {}: {} control periods; the firmware's nominal table covers the paper's {}",
+            args.scenario, scenario.steps, paper.steps
+        )));
+    }
     if scenario.mpc != paper.mpc || scenario.tasks != paper.tasks || scenario.dt != paper.dt {
         return Err(Failure::Usage(format!(
             "--scenario {}: its tasks, control period or [mpc]/[limits]/[safety] settings differ \
              from the paper's, which the firmware's controller is built with (a PIL scenario \
-             may change the plant, the duration, the faults and the noise)",
+             may change the plant, the faults and the noise, and shorten the run)",
             args.scenario
         )));
     }
@@ -116,6 +122,13 @@ fn execute(args: &Args) -> Result<Outcome, Failure> {
     if args.icount_shift < 3 {
         return Err(Failure::Usage(format!(
             "--icount-shift {}: below 3 models a CPU faster than 125 M instructions/s",
+            args.icount_shift
+        )));
+    }
+    if args.icount_shift > 7 {
+        return Err(Failure::Usage(format!(
+            "--icount-shift {}: above 7 (under 7.8 M instructions/s) the firmware's idle \
+             measurement no longer resolves a period",
             args.icount_shift
         )));
     }
@@ -141,6 +154,21 @@ fn execute(args: &Args) -> Result<Outcome, Failure> {
             "--link-fault at period {}: the run has {} periods",
             f.period(),
             scenario.steps
+        )));
+    }
+    // Period 0's state is the set-up's (the first plan is made from it before the loop).
+    if faults.iter().any(|f| f.period() == 0) {
+        return Err(Failure::Usage(
+            "--link-fault at period 0: the first state starts the loop; fault a later period"
+                .into(),
+        ));
+    }
+    let mut periods: Vec<usize> = faults.iter().map(|f| f.period()).collect();
+    periods.sort_unstable();
+    if let Some(w) = periods.windows(2).find(|w| w[0] == w[1]) {
+        return Err(Failure::Usage(format!(
+            "--link-fault: two faults at period {}; one per period",
+            w[0]
         )));
     }
     let cpu = CpuModel {
