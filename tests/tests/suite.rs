@@ -47,6 +47,8 @@ mod mpc_qcqp;
 mod mpc_realtime;
 #[path = "mpc_sparse.rs"]
 mod mpc_sparse;
+#[path = "mpc_warm_start_after_failure.rs"]
+mod mpc_warm_start_after_failure;
 #[path = "plant_energy.rs"]
 mod plant_energy;
 #[path = "plant_scorpio_energy.rs"]

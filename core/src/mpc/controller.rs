@@ -297,6 +297,9 @@ pub struct Mpc<
     plan_valid: bool,
     plan_solved: bool,
     has_solution: bool,
+    /// Sample index [`Self::solution`] starts at (the last *solved* plan's; later plans that did
+    /// not solve move `plan_start`, not this).
+    solution_start: usize,
     /// Stages of the horizon starting at `cache_start` are valid for `cache_settings`.
     cache_valid: bool,
     cache_start: usize,
@@ -366,6 +369,7 @@ impl<
             plan_valid: false,
             plan_solved: false,
             has_solution: false,
+            solution_start: 0,
             cache_valid: false,
             cache_start: 0,
             cache_settings: settings,
@@ -443,6 +447,7 @@ impl<
             addr_of_mut!((*p).plan_valid).write(false);
             addr_of_mut!((*p).plan_solved).write(false);
             addr_of_mut!((*p).has_solution).write(false);
+            addr_of_mut!((*p).solution_start).write(0);
             addr_of_mut!((*p).cache_valid).write(false);
             addr_of_mut!((*p).cache_start).write(0);
             addr_of_mut!((*p).cache_settings).write(settings);
@@ -480,6 +485,7 @@ impl<
                 plan_valid: _,
                 plan_solved: _,
                 has_solution: _,
+                solution_start: _,
                 cache_valid: _,
                 cache_start: _,
                 cache_settings: _,
@@ -672,6 +678,7 @@ impl<
         if self.plan_solved {
             self.solution = solution;
             self.has_solution = true;
+            self.solution_start = index;
         }
         Ok(summary)
     }
@@ -853,10 +860,12 @@ impl<
     /// Shifts the last solution to start at `index` (zeros where it has no data).
     fn shift_warm_start(&mut self, index: usize) {
         self.warm.fill(lit(0.0));
-        if !self.has_solution || index < self.plan_start {
+        // From the last solved plan's start: after a plan that did not solve, `plan_start` has
+        // moved on but the solution has not.
+        if !self.has_solution || index < self.solution_start {
             return;
         }
-        let shift = index - self.plan_start;
+        let shift = index - self.solution_start;
         for i in 0..NP {
             let from = i.saturating_add(shift);
             // Past the old horizon repeat its last input.

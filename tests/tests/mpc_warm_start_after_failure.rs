@@ -1,0 +1,97 @@
+//! After a plan whose solve did not end `solved`, the next plan's warm start (and hierarchy
+//! linearisation point) is the last *solved* solution shifted by the samples since *its*
+//! start, not since the failed plan's: a failed plan moves the plan's start but keeps the old
+//! solution, and shifting that solution by only `N_e` misaligns it by the failed plans' count.
+
+use hmpc::mpc_run::nominal_stages;
+use hmpc::scenario::Scenario;
+use hmpc_core::mpc::condense::HorizonQcqp;
+use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10, ScorpioSolver10};
+use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
+use hmpc_core::qcqp::{DataError, Status};
+use nalgebra::SVector;
+
+use crate::common::nominal_state;
+
+/// The crate's solver, with the solve of call `fail_at` reported `MaxIterations`.
+struct FailOnce {
+    inner: Box<ScorpioSolver10<f64>>,
+    calls: usize,
+    fail_at: usize,
+}
+
+impl
+    HorizonSolver<
+        f64,
+        { np10::NZ },
+        { np10::NEQ },
+        { np10::NG },
+        { np10::NH },
+        { np10::NRH },
+        { np10::NQL },
+    > for FailOnce
+{
+    fn solve(
+        &mut self,
+        problem: &mut HorizonQcqp<
+            f64,
+            { np10::NZ },
+            { np10::NEQ },
+            { np10::NG },
+            { np10::NH },
+            { np10::NRH },
+            { np10::NQL },
+        >,
+        warm_start: &SVector<f64, { np10::NZ }>,
+        solution: &mut SVector<f64, { np10::NZ }>,
+    ) -> Result<SolveSummary<f64>, DataError> {
+        let mut summary = self.inner.solve(problem, warm_start, solution)?;
+        if self.calls == self.fail_at {
+            summary.status = Status::MaxIterations;
+        }
+        self.calls += 1;
+        Ok(summary)
+    }
+}
+
+#[test]
+fn the_warm_start_after_a_failed_plan_is_the_last_solved_one_shifted_from_its_start() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let ne = scorpio::paper_settings::<f64, 4>().execution_steps;
+    let mut mpc = Box::new(ScorpioMpc10::new(
+        scorpio::paper_settings(),
+        scorpio::paper_tasks().unwrap(),
+    ));
+    let mut solver = FailOnce {
+        inner: Box::new(ScorpioSolver10::new(scorpio::solver_settings())),
+        calls: 0,
+        fail_at: 1,
+    };
+    let x = |i: usize| nominal_state(&stages, i);
+    // Plan at 0 solves, the one at N_e "fails", then the one at 2 N_e is built.
+    mpc.plan(&scenario.model, &table, &mut solver, 0, &x(0))
+        .unwrap();
+    let solved = mpc.solution;
+    let failed = mpc
+        .plan(&scenario.model, &table, &mut solver, ne, &x(ne))
+        .unwrap();
+    assert_eq!(failed.status, Status::MaxIterations);
+    assert_eq!(mpc.solution, solved, "a failed plan keeps the solution");
+    mpc.build(&scenario.model, &table, 2 * ne, &x(2 * ne))
+        .unwrap();
+    let warm = mpc.linearisation_point();
+    let nv = np10::NV;
+    for i in 0..np10::NP {
+        // Stage i of the new plan is stage i + 2 N_e of the solved one (its last past the end).
+        let from = (i + 2 * ne).min(np10::NP - 1);
+        for c in 0..nv {
+            assert_eq!(
+                warm[i * nv + c],
+                solved[from * nv + c],
+                "stage {i} input {c}"
+            );
+        }
+    }
+}
