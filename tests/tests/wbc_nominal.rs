@@ -177,20 +177,40 @@ fn f32_nominal_follows_f64() {
 }
 
 /// The paper's one Gauss–Newton step per sample: each task's increment is compensated by the
-/// steps of the tasks above it (`x^d − f(q) − J Σ Δq_j`), so where the elbow is reachable
-/// (t ≤ 0.6 s) its residual stays at the linearisation error of one step.
+/// steps of the tasks above it (`x^d − f(q) − J Σ Δq_j`), so the step solves the linearised
+/// hierarchy and what remains of a reachable task is the linearisation error, second order in
+/// the motion per sample: halving `Δt` quarters the elbow's residual. Without the compensation
+/// the elbow's step ignores what the wrist's step did to it, a first-order error that only
+/// halves. Undamped lower tasks (the default damping of 1e-2 leaves a first-order residual of
+/// its own) and no top-task iterations, on the samples where the elbow is reachable (t ≤ 0.6 s).
 #[test]
-fn one_newton_step_compensates_the_higher_tasks_steps() {
+fn one_newton_step_leaves_a_second_order_residual() {
     let scenario = Scenario::paper();
-    let mut settings = NominalSettings::with_period(scenario.dt);
-    settings.newton_iterations = 1;
-    let stages = nominal_with(&scenario, &settings, scenario.steps + 1);
-    let worst_elbow = stages
-        .iter()
-        .filter(|s| s.time <= 0.6)
-        .map(|s| s.task_residual[1].amax())
-        .fold(0.0, f64::max);
-    println!("one Newton step per sample: max elbow residual {worst_elbow:.3e} m (t <= 0.6 s)");
-    // Measured 6.4e-4 m; without the compensation 2.1e-3 m.
-    assert!(worst_elbow < 1e-3, "elbow residual {worst_elbow:e}");
+    let worst_elbow = |refine: usize| {
+        let mut settings = NominalSettings::with_period(scenario.dt / refine as f64);
+        settings.newton_iterations = 1;
+        settings.top_task_iterations = 0;
+        settings.lower_task_damping = 1e-10;
+        nominal_with(&scenario, &settings, scenario.steps * refine + 1)
+            .iter()
+            .filter(|s| s.time <= 0.6)
+            .map(|s| s.task_residual[1].amax())
+            .fold(0.0, f64::max)
+    };
+    let residuals = [1, 2, 4].map(worst_elbow);
+    println!(
+        "one Newton step: max elbow residual {:.3e}, {:.3e}, {:.3e} m at Δt, Δt/2, Δt/4 (t ≤ 0.6 s)",
+        residuals[0], residuals[1], residuals[2]
+    );
+    // Measured 9.2e-6, 2.3e-6, 5.7e-7 m (ratios 4.0); without the compensation 1.5e-3, 7.5e-4,
+    // 3.7e-4 (ratios 2.0). 3 lies between the orders.
+    for pair in residuals.windows(2) {
+        assert!(
+            pair[0] > 3.0 * pair[1],
+            "halving Δt: elbow residual {:e} -> {:e}, ratio {:.2} (second order: 4)",
+            pair[0],
+            pair[1],
+            pair[0] / pair[1]
+        );
+    }
 }
