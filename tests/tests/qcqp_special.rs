@@ -7,7 +7,7 @@ use hmpc::qcqp::{QcqpProblem, QuadConstraint};
 use hmpc_core::qcqp::{Settings, Start, Status};
 
 use crate::common;
-use common::SHAPES;
+use common::{x_error, SHAPES};
 
 fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
@@ -487,8 +487,8 @@ fn ill_conditioned_tangent_problem_without_polish_in_f64() {
 /// Stopping on a badly scaled problem: with the objective's gradient 1e3 times the constraint
 /// data, the dual residual is measured against the dual scale (‖q‖, ‖Px‖, ‖Aᵀz‖), not the
 /// primal one. Measured in f32 on the two smallest random shapes: every solve ends solved (one
-/// `almost_solved`) within 12 iterations; scaled by the primal scale instead, four end
-/// `numerical_error`, two `dual_infeasible` and three run to 50 iterations.
+/// `almost_solved`) within 12 iterations at Clarabel's optimum; scaled by the primal scale
+/// instead, four end `numerical_error`, two `dual_infeasible` and three run to 50 iterations.
 #[test]
 fn badly_scaled_gradients_stop_by_the_dual_scale_in_f32() {
     for (si, shape) in SHAPES.iter().enumerate().take(2) {
@@ -516,8 +516,13 @@ fn badly_scaled_gradients_stop_by_the_dual_scale_in_f32() {
                 "{case}: {} iterations",
                 r32.iterations
             );
-            let scale = 1.0 + r64.x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            assert!(close(&r32.x, &r64.x, 1e-2 * scale), "{case}");
+            // Both at Clarabel's optimum: the relative agreement measure of the solver tests,
+            // to f64's and f32's accuracy on a problem of this scale.
+            let reference = solve_clarabel(&pr, reference_settings(1e-10)).unwrap();
+            assert_eq!(reference.status, Status::Solved, "{case}");
+            let (e64, e32) = (x_error(&r64, &reference.x), x_error(&r32, &reference.x));
+            assert!(e64 < 1e-6, "{case}: f64 error {e64:e}");
+            assert!(e32 < 1e-2, "{case}: f32 error {e32:e}");
         }
     }
 }
