@@ -32,6 +32,10 @@
 #   the mutated packages only, ignoring --test-package (`cargo test --package=hmpc-core --lib
 #   --test suite`: "no test target named `suite`"), so its own baseline always fails. The
 #   unmutated tree is tested here with the same command the mutants get; a failure stops the run.
+# * PROPTEST_RNG_SEED fixed (CI's, .ci/run) and no failure persistence: with fresh cases each
+#   run, the property tests of the safety layer sometimes fail on the unmutated tree (a re-plan
+#   after a glitch ending max_iterations), which counted mutants as caught that no deterministic
+#   test catches, and the failing cases were written into the tree's *.proptest-regressions.
 # * --jobs 1 and --jobserver-tasks 1 under nice: the machine has two cores shared with other
 #   work (cargo ignores its own -j under cargo-mutants' jobserver).
 set -euo pipefail
@@ -91,6 +95,7 @@ args=(mutants --package hmpc-core "${files[@]}" --exclude 'core/src/models/**')
 if [ "$list" = 1 ]; then
   CARGO_TARGET_DIR="$mutants_target" exec nice -n 19 cargo "${args[@]}" --list
 fi
+export PROPTEST_RNG_SEED="${PROPTEST_RNG_SEED:-20261212}" PROPTEST_DISABLE_FAILURE_PERSISTENCE=1
 tests=(--lib --test suite)
 [ $# -gt 0 ] && tests+=(-- "$@")
 args+=(--test-package hmpc-core,hmpc-tests --baseline skip --timeout "$timeout" --build-timeout 1200 --jobs 1
