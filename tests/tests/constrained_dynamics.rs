@@ -4,10 +4,11 @@
 
 use hmpc::plant::{constrained_acceleration, joint_torque, Plant, PlantSettings};
 use hmpc_core::constrained::{ConstrainedDynamics, ConstrainedError, ConstrainedSettings};
-use hmpc_core::model::RobotModel;
+use hmpc_core::model::{FrameKinematics, ModelError, RobotModel};
+use hmpc_core::scalar::Scalar;
 use hmpc_core::task::{Axis, Task, TaskReference, TaskSet};
 use hmpc_core::wbc::{Wbc, WbcSettings};
-use hmpc_tests::planar::{four_bar, four_bar_closed, six_bar, six_bar_closed, Planar};
+use hmpc_tests::planar::{four_bar, four_bar_closed, six_bar, six_bar_closed, FourBar, Planar};
 use nalgebra::{DVector, SMatrix, SVector, Vector3};
 
 /// Reference q̈ and F_c: the plant's own KKT solve (dense LU, no Baumgarte term).
@@ -246,4 +247,136 @@ fn constraint_force_from_3_equals_the_plants_along_a_controlled_run() {
     }
     println!("max relative |F_c(3) - F_c(plant)| = {worst:.2e}");
     assert!(worst < 1e-6, "{worst}");
+}
+
+/// Which output of [`Poisoned`] is NaN.
+#[derive(Clone, Copy, Debug)]
+enum Poison {
+    Mass,
+    Bias,
+    ConstraintJacobian,
+    ConstraintBias,
+}
+
+/// The four-bar with one of its outputs NaN at every state (a model evaluated outside its
+/// domain, or a generated model's bug), the rest its own.
+struct Poisoned {
+    model: FourBar,
+    poison: Poison,
+}
+
+impl RobotModel<3, 1, 2> for Poisoned {
+    const NAME: &'static str = "poisoned-four-bar";
+    const JOINT_NAMES: [&'static str; 3] = <FourBar as RobotModel<3, 1, 2>>::JOINT_NAMES;
+    const ACTUATED: [usize; 1] = <FourBar as RobotModel<3, 1, 2>>::ACTUATED;
+    const TASK_FRAMES: &'static [&'static str] = <FourBar as RobotModel<3, 1, 2>>::TASK_FRAMES;
+
+    fn mass_matrix<S: Scalar>(&self, q: &SVector<S, 3>, mass: &mut SMatrix<S, 3, 3>) {
+        self.model.mass_matrix(q, mass);
+        if let Poison::Mass = self.poison {
+            mass[(1, 2)] = S::from_f64(f64::NAN);
+        }
+    }
+    fn bias<S: Scalar>(&self, q: &SVector<S, 3>, qd: &SVector<S, 3>, bias: &mut SVector<S, 3>) {
+        self.model.bias(q, qd, bias);
+        if let Poison::Bias = self.poison {
+            bias[1] = S::from_f64(f64::NAN);
+        }
+    }
+    fn inverse_dynamics<S: Scalar>(
+        &self,
+        q: &SVector<S, 3>,
+        qd: &SVector<S, 3>,
+        qdd: &SVector<S, 3>,
+        tau: &mut SVector<S, 3>,
+    ) {
+        self.model.inverse_dynamics(q, qd, qdd, tau);
+    }
+    fn potential_energy<S: Scalar>(&self, q: &SVector<S, 3>) -> S {
+        self.model.potential_energy(q)
+    }
+    fn loop_residual<S: Scalar>(&self, q: &SVector<S, 3>, residual: &mut SVector<S, 2>) {
+        self.model.loop_residual(q, residual);
+    }
+    fn constraint_jacobian<S: Scalar>(&self, q: &SVector<S, 3>, jacobian: &mut SMatrix<S, 2, 3>) {
+        self.model.constraint_jacobian(q, jacobian);
+        if let Poison::ConstraintJacobian = self.poison {
+            jacobian[(0, 1)] = S::from_f64(f64::NAN);
+        }
+    }
+    fn constraint_bias<S: Scalar>(
+        &self,
+        q: &SVector<S, 3>,
+        qd: &SVector<S, 3>,
+        bias: &mut SVector<S, 2>,
+    ) {
+        self.model.constraint_bias(q, qd, bias);
+        if let Poison::ConstraintBias = self.poison {
+            bias[1] = S::from_f64(f64::NAN);
+        }
+    }
+    fn frame_position<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, 3>,
+    ) -> Result<Vector3<S>, ModelError> {
+        self.model.frame_position(frame, q)
+    }
+    fn frame_kinematics<S: Scalar>(
+        &self,
+        frame: usize,
+        q: &SVector<S, 3>,
+        qd: &SVector<S, 3>,
+        out: &mut FrameKinematics<S, 3>,
+    ) -> Result<(), ModelError> {
+        self.model.frame_kinematics(frame, q, qd, out)
+    }
+}
+
+/// Each of the four model outputs alone, NaN, is refused as such (not factored into NaN
+/// accelerations, nor misreported as a singular matrix), and each setting alone, negative.
+#[test]
+fn a_non_finite_model_output_or_a_negative_setting_is_refused() {
+    let q = four_bar_closed(0.3);
+    let qd = SVector::from([0.2, -0.1, 0.3]);
+    let mut ws = ConstrainedDynamics::<f64, 3, 1, 2>::new();
+    let settings = ConstrainedSettings::default();
+    // The clean model at that state is fine: the refusals below are the poison's.
+    ws.update(&four_bar(), &q, &qd, &settings).unwrap();
+    for poison in [
+        Poison::Mass,
+        Poison::Bias,
+        Poison::ConstraintJacobian,
+        Poison::ConstraintBias,
+    ] {
+        let model = Poisoned {
+            model: four_bar(),
+            poison,
+        };
+        assert_eq!(
+            ws.update(&model, &q, &qd, &settings),
+            Err(ConstrainedError::NonFiniteModelOutput),
+            "{poison:?}"
+        );
+    }
+    for bad in [
+        ConstrainedSettings {
+            constraint_damping: -1e-9,
+            ..settings
+        },
+        ConstrainedSettings {
+            relative_tolerance: -1e-9,
+            ..settings
+        },
+        ConstrainedSettings {
+            constraint_damping: f64::NAN,
+            ..settings
+        },
+    ] {
+        assert_eq!(
+            ws.update(&four_bar(), &q, &qd, &bad),
+            Err(ConstrainedError::BadSettings),
+            "{bad:?}"
+        );
+    }
 }
