@@ -43,6 +43,8 @@ mod mpc_paper;
 mod mpc_qcqp;
 #[path = "mpc_sparse.rs"]
 mod mpc_sparse;
+#[path = "mpc_stage.rs"]
+mod mpc_stage;
 #[path = "plant_energy.rs"]
 mod plant_energy;
 #[path = "plant_scorpio_energy.rs"]
