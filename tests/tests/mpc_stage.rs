@@ -4,8 +4,7 @@
 //! `δF_c`: at any `(δx, δΓ)` both forms give the same next state, task residual and force
 //! residual, and the force-variables form satisfies its equalities. The closure's value `h` is
 //! random here too: the terms it brings in (`k = (−H_F)⁻¹ h` in the eliminated dynamics, task
-//! and force) changed sign unnoticed by the rest of the suite, whose plans start from a nominal
-//! that closes the loops.
+//! and force) changed sign unnoticed by the rest of the suite.
 
 use hmpc::qcqp::random::Rng;
 use hmpc_core::linearise::StageLinearisation;
