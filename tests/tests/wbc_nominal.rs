@@ -4,7 +4,7 @@
 use hmpc::scenario::{PaperScenario, Scenario, K, NA, NC, NQ};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
-use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::nominal::{NominalError, NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::task::TaskTrajectory;
 use nalgebra::SVector;
 
@@ -213,4 +213,107 @@ fn one_newton_step_leaves_a_second_order_residual() {
             pair[0] / pair[1]
         );
     }
+}
+
+/// `reset` restarts the generator from a new initial state: the windows it gives are a fresh
+/// generator's from that state, also for a window before the cursor of the old run.
+#[test]
+fn a_reset_generator_is_a_fresh_one_from_the_new_state() {
+    let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
+    let full = full_nominal(&scenario);
+    // Another loop-closed start: the nominal's state at sample 20.
+    let (q1, qd1) = (full[20].q, full[20].qd);
+    let mut reused = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
+    let mut fresh = NominalGenerator::<f64, NQ, NA, NC, K>::new(q1, qd1);
+    let mut window = [Stage::zeros(); 11];
+    let mut expected = [Stage::zeros(); 11];
+    let fill = |generator: &mut NominalGenerator<f64, NQ, NA, NC, K>, start, out: &mut [Stage]| {
+        generator
+            .fill_window(
+                &scenario.model,
+                &scenario.tasks,
+                &scenario.trajectory,
+                &settings,
+                start,
+                out,
+            )
+            .unwrap()
+    };
+    fill(&mut reused, 30, &mut window);
+    reused.reset(q1, qd1);
+    // Stage 0 is the new initial state itself; later stages follow from it bit for bit.
+    for start in [0, 4] {
+        fill(&mut reused, start, &mut window);
+        fill(&mut fresh, start, &mut expected);
+        if start == 0 {
+            assert_eq!((window[0].q, window[0].qd), (q1, qd1));
+        }
+        for (a, b) in window.iter().zip(&expected) {
+            assert_eq!(
+                (a.index, a.q, a.qd, a.gamma),
+                (b.index, b.q, b.qd, b.gamma),
+                "window at {start}"
+            );
+        }
+    }
+}
+
+/// A non-finite initial position or velocity alone is refused at index 0, and each setting
+/// outside its documented range alone (`Δt` > 0 and finite, at least one Newton iteration,
+/// tolerances and dampings ≥ 0) is `BadSettings`; the bounds themselves (zero tolerances and
+/// dampings) are accepted.
+#[test]
+fn a_non_finite_start_or_a_bad_setting_is_refused() {
+    let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
+    let run = |q0: SVector<f64, NQ>, qd0: SVector<f64, NQ>, settings: &NominalSettings<f64>| {
+        let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(q0, qd0);
+        let mut window = [Stage::zeros(); 3];
+        generator.fill_window(
+            &scenario.model,
+            &scenario.tasks,
+            &scenario.trajectory,
+            settings,
+            0,
+            &mut window,
+        )
+    };
+    let (q0, qd0) = (scenario.q0, scenario.qd0);
+    assert_eq!(run(q0, qd0, &settings), Ok(()));
+    let mut nan = q0;
+    nan[3] = f64::NAN;
+    assert_eq!(
+        run(nan, qd0, &settings),
+        Err(NominalError::NonFinite { index: 0 })
+    );
+    let mut infinite = qd0;
+    infinite[5] = f64::INFINITY;
+    assert_eq!(
+        run(q0, infinite, &settings),
+        Err(NominalError::NonFinite { index: 0 })
+    );
+
+    type Spoil = fn(&mut NominalSettings<f64>);
+    let bad: [(&str, Spoil); 9] = [
+        ("dt = 0", |s| s.dt = 0.0),
+        ("dt < 0", |s| s.dt = -0.01),
+        ("dt = inf", |s| s.dt = f64::INFINITY),
+        ("dt = NaN", |s| s.dt = f64::NAN),
+        ("no Newton iteration", |s| s.newton_iterations = 0),
+        ("step_tolerance < 0", |s| s.step_tolerance = -1e-12),
+        ("top_task_damping < 0", |s| s.top_task_damping = -1e-12),
+        ("lower_task_damping < 0", |s| s.lower_task_damping = -1e-12),
+        ("relative_tolerance < 0", |s| s.relative_tolerance = -1e-12),
+    ];
+    for (what, set) in bad {
+        let mut s = settings;
+        set(&mut s);
+        assert_eq!(run(q0, qd0, &s), Err(NominalError::BadSettings), "{what}");
+    }
+    let mut at_bounds = settings;
+    at_bounds.step_tolerance = 0.0;
+    at_bounds.top_task_damping = 0.0;
+    at_bounds.relative_tolerance = 0.0;
+    assert_eq!(run(q0, qd0, &at_bounds), Ok(()));
 }
