@@ -5,7 +5,7 @@ use hmpc::scenario::{PaperScenario, Scenario, K, NA, NC, NQ};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
 use hmpc_core::nominal::{NominalError, NominalGenerator, NominalSettings, NominalStage};
-use hmpc_core::task::TaskTrajectory;
+use hmpc_core::task::{TaskSet, TaskTrajectory};
 use nalgebra::SVector;
 
 type Stage = NominalStage<f64, NQ, NA, NC, K>;
@@ -316,4 +316,38 @@ fn a_non_finite_start_or_a_bad_setting_is_refused() {
     at_bounds.top_task_damping = 0.0;
     at_bounds.relative_tolerance = 0.0;
     assert_eq!(run(q0, qd0, &at_bounds), Ok(()));
+}
+
+/// A stage reports task terms only for the tasks of its own call: with fewer tasks than the
+/// capacity `NT`, the entries past them are zero, not what the WBC (which keeps every slot)
+/// computed for a larger task set before.
+#[test]
+fn a_smaller_task_set_leaves_no_stale_task_terms() {
+    let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
+    let mut window = [Stage::zeros(); 3];
+    let mut fill = |tasks: &TaskSet<f64, K>, window: &mut [Stage]| {
+        generator
+            .fill_window(
+                &scenario.model,
+                tasks,
+                &scenario.trajectory,
+                &settings,
+                10,
+                window,
+            )
+            .unwrap()
+    };
+    fill(&scenario.tasks, &mut window);
+    assert!(window.iter().all(|s| s.task_position[1].amax() > 0.0));
+    let mut wrist_only = TaskSet::<f64, K>::new();
+    wrist_only.push(scenario.tasks.tasks()[0]).unwrap();
+    fill(&wrist_only, &mut window);
+    for s in &window {
+        assert_eq!(s.task_position[1].amax(), 0.0, "stage {}", s.index);
+        assert_eq!(s.task_residual[1].amax(), 0.0, "stage {}", s.index);
+        // The wrist's own terms are still there.
+        assert!(s.task_position[0].amax() > 0.0);
+    }
 }
