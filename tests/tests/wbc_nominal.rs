@@ -4,8 +4,8 @@
 use hmpc::scenario::{PaperScenario, Scenario, K, NA, NC, NQ};
 use hmpc_core::model::RobotModel;
 use hmpc_core::models::ScorpioReduced;
-use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
-use hmpc_core::task::TaskTrajectory;
+use hmpc_core::nominal::{NominalError, NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::task::{TaskSet, TaskTrajectory};
 use nalgebra::SVector;
 
 type Stage = NominalStage<f64, NQ, NA, NC, K>;
@@ -177,20 +177,177 @@ fn f32_nominal_follows_f64() {
 }
 
 /// The paper's one Gauss–Newton step per sample: each task's increment is compensated by the
-/// steps of the tasks above it (`x^d − f(q) − J Σ Δq_j`), so where the elbow is reachable
-/// (t ≤ 0.6 s) its residual stays at the linearisation error of one step.
+/// steps of the tasks above it (`x^d − f(q) − J Σ Δq_j`), so the step solves the linearised
+/// hierarchy and what remains of a reachable task is the linearisation error, second order in
+/// the motion per sample: halving `Δt` quarters the elbow's residual. Without the compensation
+/// the elbow's step ignores what the wrist's step did to it, a first-order error that only
+/// halves. Undamped lower tasks (the default damping of 1e-2 leaves a first-order residual of
+/// its own) and no top-task iterations, on the samples where the elbow is reachable (t ≤ 0.6 s).
 #[test]
-fn one_newton_step_compensates_the_higher_tasks_steps() {
+fn one_newton_step_leaves_a_second_order_residual() {
     let scenario = Scenario::paper();
-    let mut settings = NominalSettings::with_period(scenario.dt);
-    settings.newton_iterations = 1;
-    let stages = nominal_with(&scenario, &settings, scenario.steps + 1);
-    let worst_elbow = stages
-        .iter()
-        .filter(|s| s.time <= 0.6)
-        .map(|s| s.task_residual[1].amax())
-        .fold(0.0, f64::max);
-    println!("one Newton step per sample: max elbow residual {worst_elbow:.3e} m (t <= 0.6 s)");
-    // Measured 6.4e-4 m; without the compensation 2.1e-3 m.
-    assert!(worst_elbow < 1e-3, "elbow residual {worst_elbow:e}");
+    let worst_elbow = |refine: usize| {
+        let mut settings = NominalSettings::with_period(scenario.dt / refine as f64);
+        settings.newton_iterations = 1;
+        settings.top_task_iterations = 0;
+        settings.lower_task_damping = 1e-10;
+        nominal_with(&scenario, &settings, scenario.steps * refine + 1)
+            .iter()
+            .filter(|s| s.time <= 0.6)
+            .map(|s| s.task_residual[1].amax())
+            .fold(0.0, f64::max)
+    };
+    let residuals = [1, 2, 4].map(worst_elbow);
+    println!(
+        "one Newton step: max elbow residual {:.3e}, {:.3e}, {:.3e} m at Δt, Δt/2, Δt/4 (t ≤ 0.6 s)",
+        residuals[0], residuals[1], residuals[2]
+    );
+    // Measured 9.2e-6, 2.3e-6, 5.7e-7 m (ratios 4.0); without the compensation 1.5e-3, 7.5e-4,
+    // 3.7e-4 (ratios 2.0). 3 lies between the orders.
+    for pair in residuals.windows(2) {
+        assert!(
+            pair[0] > 3.0 * pair[1],
+            "halving Δt: elbow residual {:e} -> {:e}, ratio {:.2} (second order: 4)",
+            pair[0],
+            pair[1],
+            pair[0] / pair[1]
+        );
+    }
+}
+
+/// `reset` restarts the generator from a new initial state: the windows it gives are a fresh
+/// generator's from that state, also for a window before the cursor of the old run.
+#[test]
+fn a_reset_generator_is_a_fresh_one_from_the_new_state() {
+    let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
+    let full = full_nominal(&scenario);
+    // Another loop-closed start: the nominal's state at sample 20.
+    let (q1, qd1) = (full[20].q, full[20].qd);
+    let mut reused = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
+    let mut fresh = NominalGenerator::<f64, NQ, NA, NC, K>::new(q1, qd1);
+    let mut window = [Stage::zeros(); 11];
+    let mut expected = [Stage::zeros(); 11];
+    let fill = |generator: &mut NominalGenerator<f64, NQ, NA, NC, K>, start, out: &mut [Stage]| {
+        generator
+            .fill_window(
+                &scenario.model,
+                &scenario.tasks,
+                &scenario.trajectory,
+                &settings,
+                start,
+                out,
+            )
+            .unwrap()
+    };
+    fill(&mut reused, 30, &mut window);
+    reused.reset(q1, qd1);
+    // Stage 0 is the new initial state itself; later stages follow from it bit for bit.
+    for start in [0, 4] {
+        fill(&mut reused, start, &mut window);
+        fill(&mut fresh, start, &mut expected);
+        if start == 0 {
+            assert_eq!((window[0].q, window[0].qd), (q1, qd1));
+        }
+        for (a, b) in window.iter().zip(&expected) {
+            assert_eq!(
+                (a.index, a.q, a.qd, a.gamma),
+                (b.index, b.q, b.qd, b.gamma),
+                "window at {start}"
+            );
+        }
+    }
+}
+
+/// A non-finite initial position or velocity alone is refused at index 0, and each setting
+/// outside its documented range alone (`Δt` > 0 and finite, at least one Newton iteration,
+/// tolerances and dampings ≥ 0) is `BadSettings`; the bounds themselves (zero tolerances and
+/// dampings) are accepted.
+#[test]
+fn a_non_finite_start_or_a_bad_setting_is_refused() {
+    let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
+    let run = |q0: SVector<f64, NQ>, qd0: SVector<f64, NQ>, settings: &NominalSettings<f64>| {
+        let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(q0, qd0);
+        let mut window = [Stage::zeros(); 3];
+        generator.fill_window(
+            &scenario.model,
+            &scenario.tasks,
+            &scenario.trajectory,
+            settings,
+            0,
+            &mut window,
+        )
+    };
+    let (q0, qd0) = (scenario.q0, scenario.qd0);
+    assert_eq!(run(q0, qd0, &settings), Ok(()));
+    let mut nan = q0;
+    nan[3] = f64::NAN;
+    assert_eq!(
+        run(nan, qd0, &settings),
+        Err(NominalError::NonFinite { index: 0 })
+    );
+    let mut infinite = qd0;
+    infinite[5] = f64::INFINITY;
+    assert_eq!(
+        run(q0, infinite, &settings),
+        Err(NominalError::NonFinite { index: 0 })
+    );
+
+    type Spoil = fn(&mut NominalSettings<f64>);
+    let bad: [(&str, Spoil); 9] = [
+        ("dt = 0", |s| s.dt = 0.0),
+        ("dt < 0", |s| s.dt = -0.01),
+        ("dt = inf", |s| s.dt = f64::INFINITY),
+        ("dt = NaN", |s| s.dt = f64::NAN),
+        ("no Newton iteration", |s| s.newton_iterations = 0),
+        ("step_tolerance < 0", |s| s.step_tolerance = -1e-12),
+        ("top_task_damping < 0", |s| s.top_task_damping = -1e-12),
+        ("lower_task_damping < 0", |s| s.lower_task_damping = -1e-12),
+        ("relative_tolerance < 0", |s| s.relative_tolerance = -1e-12),
+    ];
+    for (what, set) in bad {
+        let mut s = settings;
+        set(&mut s);
+        assert_eq!(run(q0, qd0, &s), Err(NominalError::BadSettings), "{what}");
+    }
+    let mut at_bounds = settings;
+    at_bounds.step_tolerance = 0.0;
+    at_bounds.top_task_damping = 0.0;
+    at_bounds.relative_tolerance = 0.0;
+    assert_eq!(run(q0, qd0, &at_bounds), Ok(()));
+}
+
+/// A stage reports task terms only for the tasks of its own call: with fewer tasks than the
+/// capacity `NT`, the entries past them are zero, not what the WBC (which keeps every slot)
+/// computed for a larger task set before.
+#[test]
+fn a_smaller_task_set_leaves_no_stale_task_terms() {
+    let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
+    let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
+    let mut window = [Stage::zeros(); 3];
+    let mut fill = |tasks: &TaskSet<f64, K>, window: &mut [Stage]| {
+        generator
+            .fill_window(
+                &scenario.model,
+                tasks,
+                &scenario.trajectory,
+                &settings,
+                10,
+                window,
+            )
+            .unwrap()
+    };
+    fill(&scenario.tasks, &mut window);
+    assert!(window.iter().all(|s| s.task_position[1].amax() > 0.0));
+    let mut wrist_only = TaskSet::<f64, K>::new();
+    wrist_only.push(scenario.tasks.tasks()[0]).unwrap();
+    fill(&wrist_only, &mut window);
+    for s in &window {
+        assert_eq!(s.task_position[1].amax(), 0.0, "stage {}", s.index);
+        assert_eq!(s.task_residual[1].amax(), 0.0, "stage {}", s.index);
+        // The wrist's own terms are still there.
+        assert!(s.task_position[0].amax() > 0.0);
+    }
 }
