@@ -975,36 +975,65 @@ impl<
         Model: RobotModel<NQ, NA, NC>,
         Source: NominalSource<T, NX, NU, NT>,
     {
-        if !nominal.point(index, &mut self.next) {
-            return Err(MpcError::Nominal { index });
-        }
-        let refs = task_references(&self.tasks, &self.next);
-        let mut q = SVector::<T, NQ>::zeros();
-        let mut qd = SVector::<T, NQ>::zeros();
-        for j in 0..NQ {
-            q[j] = state[j];
-            qd[j] = state[NQ + j];
-        }
-        self.wbc.torque_limit = self
-            .settings
-            .torque_limit
-            .unwrap_or_else(|| SVector::from_element(infinity()));
-        let gamma = self
-            .wbc
-            .compute(model, &self.tasks, &refs, &q, &qd, &self.settings.wbc)
-            .map_err(MpcError::Fallback)?;
-        Ok(*gamma)
+        wbc_fallback(
+            &mut self.wbc,
+            &mut self.next,
+            model,
+            nominal,
+            &self.tasks,
+            &self.settings,
+            index,
+            state,
+        )
     }
 }
 
-/// The WBC's per-task references from a nominal point's stacked ones (rows in task order).
-pub(crate) fn task_references<
+/// The WBC fallback at `state`, tracking the nominal's task references at `index` (`point` is
+/// scratch), within the settings' torque limit: what a step no solved plan covers gets, in
+/// [`Mpc`] and in [`super::realtime::ControlTask`] alike.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn wbc_fallback<
+    Model,
+    Source,
     T: Real,
-    const K: usize,
+    const NQ: usize,
+    const NA: usize,
+    const NC: usize,
     const NX: usize,
     const NU: usize,
     const NT: usize,
+    const K: usize,
 >(
+    wbc: &mut Wbc<T, NQ, NA, NC, K>,
+    point: &mut NominalPoint<T, NX, NU, NT>,
+    model: &Model,
+    nominal: &Source,
+    tasks: &TaskSet<T, K>,
+    settings: &MpcSettings<T, NA>,
+    index: usize,
+    state: &SVector<T, NX>,
+) -> Result<SVector<T, NA>, MpcError>
+where
+    Model: RobotModel<NQ, NA, NC>,
+    Source: NominalSource<T, NX, NU, NT>,
+{
+    if !nominal.point(index, point) {
+        return Err(MpcError::Nominal { index });
+    }
+    let refs = task_references(tasks, point);
+    let q = SVector::<T, NQ>::from_fn(|j, _| state[j]);
+    let qd = SVector::<T, NQ>::from_fn(|j, _| state[NQ + j]);
+    wbc.torque_limit = settings
+        .torque_limit
+        .unwrap_or_else(|| SVector::from_element(infinity()));
+    let gamma = wbc
+        .compute(model, tasks, &refs, &q, &qd, &settings.wbc)
+        .map_err(MpcError::Fallback)?;
+    Ok(*gamma)
+}
+
+/// The WBC's per-task references from a nominal point's stacked ones (rows in task order).
+fn task_references<T: Real, const K: usize, const NX: usize, const NU: usize, const NT: usize>(
     tasks: &TaskSet<T, K>,
     point: &NominalPoint<T, NX, NU, NT>,
 ) -> [TaskReference<T>; K] {

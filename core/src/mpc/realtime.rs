@@ -18,11 +18,10 @@
 //! host's closed loop and the firmware's differ only in arithmetic. Nothing of a rejected
 //! sample reaches a plan: a re-plan starts only from an accepted one.
 
-use super::controller::{task_references, MpcError, MpcSettings, NominalPoint, NominalSource};
+use super::controller::{wbc_fallback, MpcError, MpcSettings, NominalPoint, NominalSource};
 use super::controller::{Mpc, StepSource};
 use super::solver::{HorizonSolver, SolveSummary};
 use crate::model::RobotModel;
-use crate::mpc::condense::infinity;
 use crate::real::{lit, Real};
 use crate::safety::{Guard, SafetyCounters, SampleError};
 use crate::task::TaskSet;
@@ -320,21 +319,16 @@ impl<
         Model: RobotModel<NQ, NA, NC>,
         Source: NominalSource<T, NX, NU, NT>,
     {
-        if !nominal.point(index, &mut self.point) {
-            return Err(MpcError::Nominal { index });
-        }
-        let refs = task_references(&self.tasks, &self.point);
-        let q = SVector::<T, NQ>::from_fn(|j, _| state[j]);
-        let qd = SVector::<T, NQ>::from_fn(|j, _| state[NQ + j]);
-        self.wbc.torque_limit = self
-            .settings
-            .torque_limit
-            .unwrap_or_else(|| SVector::from_element(infinity()));
-        let gamma = self
-            .wbc
-            .compute(model, &self.tasks, &refs, &q, &qd, &self.settings.wbc)
-            .map_err(MpcError::Fallback)?;
-        Ok(*gamma)
+        wbc_fallback(
+            &mut self.wbc,
+            &mut self.point,
+            model,
+            nominal,
+            &self.tasks,
+            &self.settings,
+            index,
+            state,
+        )
     }
 }
 

@@ -69,8 +69,6 @@ const RECEIVE_POLLS: u32 = 20_000_000;
 /// A gap in the idle loop's clock readings longer than this (ticks) was a preemption.
 const IDLE_GAP_TICKS: u32 = 64;
 
-/// The free-running MCU clock (TIMER1), paused with the period timer during frame exchanges.
-static CLOCK_PAUSED: AtomicU32 = AtomicU32::new(0);
 /// Clock ticks spent in the control task (the re-plan subtracts them from its own span).
 static CONTROL_TICKS: AtomicU32 = AtomicU32::new(0);
 /// Clock ticks the idle loop saw pass (preemptions excluded).
@@ -96,7 +94,6 @@ fn pause_clocks(pause: bool) {
         clock.resume();
         period.resume();
     }
-    CLOCK_PAUSED.store(u32::from(pause), Ordering::Relaxed);
 }
 
 fn units(ticks: u32) -> u32 {
