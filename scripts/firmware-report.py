@@ -14,11 +14,14 @@ import sys
 from pathlib import Path
 
 KIB = 1024
-# An STM32F4-class part (issue 6 goals) and the paper's re-planning budget.
+# A small Cortex-M4F part (192 KiB of flash, 64 KiB of RAM) and a re-plan, the first one
+# included, inside 1.5 M instructions (12 ms at 125 MHz: its window of N_e = 3 periods of
+# 10 ms with room for the control task). The preparation before the first sample is not a
+# re-plan: it runs before the loop starts.
 BUDGETS = {
-    "flash_bytes": 256 * KIB,
-    "ram_plus_stack_bytes": 128 * KIB,
-    "mpc_step_instructions": 10_000_000,
+    "flash_bytes": 192 * KIB,
+    "ram_plus_stack_bytes": 64 * KIB,
+    "mpc_step_instructions": 1_500_000,
 }
 FLASH_SECTIONS = (".vector_table", ".text", ".rodata", ".data")
 RAM_SECTIONS = (".data", ".bss", ".uninit")
@@ -230,8 +233,11 @@ def render_md(r, run, rel_note):
     lines.append(f"| peak stack (painted), bytes | {fmt_count(r['peak_stack_bytes'])} | | |")
     goal_row("static RAM + peak stack, bytes", ram_stack, BUDGETS["ram_plus_stack_bytes"])
     mpc = r["mpc_step_instructions"]
-    goal_row("MPC step, instructions (max)", None if mpc is None else mpc["max"],
+    goal_row("MPC re-plan incl. the first, instructions (max)", None if mpc is None else mpc["max"],
              BUDGETS["mpc_step_instructions"])
+    prep = r["workloads"].get("mpc_prepare")
+    if prep is not None:
+        lines.append(f"| preparation before the first sample (`Mpc::prepare`), instructions | {fmt_count(prep['max'])} | | |")
     lines.append("")
     if meta.get("sizes_from") == "qemu":
         lines.append("Sizes are of the QEMU build (text over semihosting, includes `core::fmt`; the board build"
@@ -251,6 +257,8 @@ def render_md(r, run, rel_note):
         "wbc": "hierarchical WBC step incl. constrained dynamics",
         "mpc": "MPC step, every step (re-planning and plan-reading)",
         "solver": "QCQP solve inside each re-planning MPC step",
+        "mpc_prepare": "preparation before the first sample: the first horizon's stages linearised,"
+                       " its matrices condensed (nominal only)",
     }
     for name, s in r["workloads"].items():
         stack = "" if s.get("stack_bytes") is None else f"{s['stack_bytes']:,}"

@@ -142,7 +142,9 @@ def main():
         f"| re-plan (linearise + condense + solve), median | {fmt(int(rp['median']))} | "
         f"{100 * rp['median'] / (3 * cpu['period_budget_instructions']):.1f} % of its 3-period window |",
         f"| re-plan, max | {fmt(int(rp['max']))} | {100 * rp['max_share_of_window']:.1f} % of its window |",
-        f"| first plan (cold, before the loop starts) | {fmt(rp['first_plan_before_the_loop'])} | set-up |",
+        f"| preparation of the first plan (stages and matrices, before the first sample) | "
+        f"{fmt(rp.get('prepare_before_the_first_sample'))} | set-up |",
+        f"| first plan (after the preparation, before the loop starts) | {fmt(rp['first_plan_before_the_loop'])} | set-up |",
         f"| busiest period (control + re-plan + interrupts) | {fmt(p['max_period_instructions'])} | "
         f"{100 * p['max_period_share']:.1f} % |",
         "",

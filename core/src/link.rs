@@ -487,7 +487,11 @@ pub struct ReportMsg {
     pub rejected_samples: u32,
     /// Plans whose solve did not end `solved`.
     pub plans_failed: u32,
-    /// Instructions (or cycles) of the first plan, made before the loop started.
+    /// Instructions (or cycles) of the preparation before the first sample
+    /// ([`crate::mpc::controller::Mpc::prepare`]: the first horizon's stages and matrices).
+    pub prepare_count: u32,
+    /// Instructions (or cycles) of the first plan (after the preparation), made before the
+    /// loop started.
     pub first_plan_count: u32,
     /// Instructions (or cycles) per period at the modelled CPU speed.
     pub period_budget: u32,
@@ -495,7 +499,7 @@ pub struct ReportMsg {
 
 impl ReportMsg {
     /// Payload bytes.
-    pub const LEN: usize = 8 * 4;
+    pub const LEN: usize = 9 * 4;
 
     /// Writes the payload; its length, or `None` if `out` is too short.
     pub fn write(&self, out: &mut [u8]) -> Option<usize> {
@@ -506,7 +510,7 @@ impl ReportMsg {
         w.done()
     }
 
-    fn fields(&self) -> [u32; 8] {
+    fn fields(&self) -> [u32; 9] {
         [
             self.control_periods,
             self.deadline_misses,
@@ -514,6 +518,7 @@ impl ReportMsg {
             self.protocol_errors,
             self.rejected_samples,
             self.plans_failed,
+            self.prepare_count,
             self.first_plan_count,
             self.period_budget,
         ]
@@ -532,6 +537,7 @@ impl ReportMsg {
             protocol_errors: r.u32()?,
             rejected_samples: r.u32()?,
             plans_failed: r.u32()?,
+            prepare_count: r.u32()?,
             first_plan_count: r.u32()?,
             period_budget: r.u32()?,
         };

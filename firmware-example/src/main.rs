@@ -58,7 +58,9 @@ fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibr
         MpcRun::state_source(),
         init_stack,
     );
-    workloads::run(mpc, counter, calibration) == 0
+    // Before the first sample, from the nominal alone: the first plan's stages and matrices.
+    let prepared = workloads::run(&mut workloads::mpc::MpcPrepare(mpc), counter, calibration) == 0;
+    prepared & (workloads::run(mpc, counter, calibration) == 0)
 }
 
 #[entry]

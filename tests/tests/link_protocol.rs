@@ -53,7 +53,8 @@ fn messages_round_trip_through_frames() {
         protocol_errors: 4,
         rejected_samples: 3,
         plans_failed: 0,
-        first_plan_count: 3_272_680,
+        prepare_count: 2_924_120,
+        first_plan_count: 356_400,
         period_budget: 1_250_000,
     };
     let mut buf = [0u8; MAX_PAYLOAD];

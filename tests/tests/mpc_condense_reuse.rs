@@ -8,7 +8,7 @@
 use hmpc_core::linearise::CostForm;
 use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
-use hmpc_core::mpc::controller::{Mpc, MpcSettings};
+use hmpc_core::mpc::controller::{Mpc, MpcSettings, NominalPoint, NominalSource};
 use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::mpc::solver::IpmSolver;
@@ -17,6 +17,7 @@ use hmpc_core::qcqp::workspace_len;
 use hmpc_core::real::Real;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::SVector;
+use std::cell::Cell;
 
 use crate::common;
 
@@ -259,4 +260,109 @@ fn a_shift_the_cache_cannot_serve_condenses_everything() {
     assert!(*condense_with(Some(10), &mut ws.clone()) == *full);
     // Shift 0 (the same horizon again) is taken, and changes nothing.
     assert!(*condense_with(Some(0), &mut ws) == *full);
+}
+
+/// A nominal source that counts the samples read from it.
+struct CountingSource<'a, S> {
+    inner: &'a S,
+    reads: Cell<usize>,
+}
+
+impl<S: NominalSource<f64, NX, NU, NT>> NominalSource<f64, NX, NU, NT> for CountingSource<'_, S> {
+    fn point(&self, index: usize, out: &mut NominalPoint<f64, NX, NU, NT>) -> bool {
+        self.reads.set(self.reads.get() + 1);
+        self.inner.point(index, out)
+    }
+}
+
+/// `Mpc::prepare` (the preparation phase before a plan's state is known) linearises and
+/// condenses the matrices once: the plan at that sample then reads only its initial nominal
+/// sample (no stage is linearised again) and is the unprepared plan bit for bit, at the first
+/// plan and at a re-plan prepared ahead; a receding run afterwards stays identical too.
+#[test]
+fn a_prepared_plan_is_the_unprepared_one_and_linearises_nothing_again() {
+    let nominal = PaperNominal::<f64>::new(80);
+    let table = nominal.table();
+    let source = CountingSource {
+        inner: &table,
+        reads: Cell::new(0),
+    };
+    let settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
+    let new_mpc = || -> Box<scorpio::ScorpioMpc10<f64>> {
+        Box::new(Mpc::new(settings, nominal.tasks.clone()))
+    };
+    let (mut prepared, mut plain) = (new_mpc(), new_mpc());
+    let new_solver = || {
+        Box::new(scorpio::ScorpioSolver10::<f64>::new(
+            scorpio::solver_settings(),
+        ))
+    };
+    let (mut solver_a, mut solver_b) = (new_solver(), new_solver());
+    // Prepared before the first plan, and ahead of both re-plans at sample 6.
+    let prepare_at = [0, 6];
+    for (k, &index) in INDICES.iter().enumerate() {
+        if prepare_at.contains(&index) {
+            prepared.prepare(&scorpio::MODEL, &source, index).unwrap();
+            // The window's N_p + 1 samples (stages and terminal) at the first; at a shift
+            // of 3, the 3 new stages' and the terminal's; none for the same window again.
+            let expected = match (index, INDICES[k.saturating_sub(1)]) {
+                (0, _) => 11,
+                (6, 6) => 0,
+                _ => 4,
+            };
+            assert_eq!(source.reads.get(), expected, "prepare at sample {index}");
+        }
+        source.reads.set(0);
+        let x = nominal.perturbed_state(index);
+        prepared
+            .plan(&scorpio::MODEL, &source, solver_a.as_mut(), index, &x)
+            .unwrap();
+        if prepare_at.contains(&index) {
+            assert_eq!(
+                source.reads.get(),
+                1,
+                "the prepared plan at sample {index} reads its initial sample only"
+            );
+        }
+        source.reads.set(0);
+        plain
+            .plan(&scorpio::MODEL, &table, solver_b.as_mut(), index, &x)
+            .unwrap();
+        assert!(prepared.qcqp == plain.qcqp, "QCQP at sample {index}");
+        assert_eq!(
+            prepared.solution, plain.solution,
+            "solution at sample {index}"
+        );
+        assert_eq!(
+            prepared.torque_plan(),
+            plain.torque_plan(),
+            "torque plan at sample {index}"
+        );
+    }
+}
+
+/// Preparing drops the plan in force (its stages are the ones prepared over): the controller
+/// re-plans at its next step instead of reading torques of a horizon that moved.
+#[test]
+fn prepare_drops_the_plan_in_force() {
+    let nominal = PaperNominal::<f64>::new(80);
+    let table = nominal.table();
+    let mut mpc: Box<scorpio::ScorpioMpc10<f64>> =
+        Box::new(Mpc::new(scorpio::paper_settings(), nominal.tasks.clone()));
+    let mut solver = Box::new(scorpio::ScorpioSolver10::<f64>::new(
+        scorpio::solver_settings(),
+    ));
+    let x0 = nominal.perturbed_state(0);
+    let first = mpc
+        .step(&scorpio::MODEL, &table, solver.as_mut(), 0, &x0)
+        .unwrap();
+    assert!(first.solve.is_some());
+    assert!(mpc.torque_plan().is_solved());
+    mpc.prepare(&scorpio::MODEL, &table, 3).unwrap();
+    assert!(!mpc.torque_plan().is_solved());
+    let x1 = nominal.perturbed_state(1);
+    let next = mpc
+        .step(&scorpio::MODEL, &table, solver.as_mut(), 1, &x1)
+        .unwrap();
+    assert!(next.solve.is_some(), "the step after a prepare re-plans");
 }

@@ -328,10 +328,47 @@ pub fn condense<
     ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<(), CondenseError> {
+    if NQL != NH * NRH {
+        ws.valid = false;
+        return Err(CondenseError::Dimensions);
+    }
+    prepare_condense(settings, horizon, shifted, ws)?;
+    // The vectors may still fail: the cache is valid only if the whole call ends well.
+    ws.valid = false;
+    out.p.copy_from(&ws.stage_hessian);
+    out.a_t.copy_from(&ws.equality_rows);
+    out.g_t.copy_from(&ws.velocity_rows);
+    condense_vectors(settings, tasks, horizon, point, ws, out)?;
+    ws.valid = true;
+    Ok(())
+}
+
+/// The part of [`condense`] that depends on the stages only: the matrices of stages not kept
+/// from the last call (`shifted` as there) into `ws`'s cache. A [`condense`] of the same
+/// horizon with `shifted = Some(0)` afterwards condenses no stage again: what
+/// [`super::controller::Mpc::prepare`] does before a plan's state is known.
+pub fn prepare_condense<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NV: usize,
+    const NE: usize,
+    const NT: usize,
+    const NC: usize,
+    const NP: usize,
+    const NZ: usize,
+    const NEQ: usize,
+    const NG: usize,
+>(
+    settings: &CondenseSettings<T>,
+    horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
+    shifted: Option<usize>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+) -> Result<(), CondenseError> {
     // The cache describes the last horizon only if this call ends well: invalid until then,
     // whatever the early return.
     let cached = core::mem::replace(&mut ws.valid, false);
-    if NZ != NP * NV + 1 || NEQ != NP * NE || NX != 2 * NQ || NQL != NH * NRH || NP == 0 {
+    if NZ != NP * NV + 1 || NEQ != NP * NE || NX != 2 * NQ || NP == 0 {
         return Err(CondenseError::Dimensions);
     }
     let velocity_rows = if settings.velocity_limit.is_some() {
@@ -344,10 +381,6 @@ pub fn condense<
     }
     let kept = ws.keep_shifted(shifted.filter(|_| cached), horizon.first, NV, NE, NQ);
     condense_matrices(horizon, kept, ws);
-    out.p.copy_from(&ws.stage_hessian);
-    out.a_t.copy_from(&ws.equality_rows);
-    out.g_t.copy_from(&ws.velocity_rows);
-    condense_vectors(settings, tasks, horizon, point, ws, out)?;
     ws.valid = true;
     ws.ring_first = horizon.first;
     Ok(())

@@ -16,8 +16,8 @@
 //! rank `NRH`, `NQL = NH·NRH`. [`crate::mpc::scorpio`] has the aliases for the paper's robot.
 
 use super::condense::{
-    condense, infinity, CondenseError, CondenseSettings, CondenseWorkspace, HierarchyMode, Horizon,
-    HorizonQcqp,
+    condense, infinity, prepare_condense, CondenseError, CondenseSettings, CondenseWorkspace,
+    HierarchyMode, Horizon, HorizonQcqp,
 };
 use super::realtime::TorquePlan;
 use super::solver::{HorizonSolver, SolveSummary};
@@ -709,6 +709,44 @@ impl<
         built
     }
 
+    /// The preparation phase of the plan at sample `index`, before its state is known:
+    /// linearises the horizon's stages along the nominal and condenses the matrices of the
+    /// QCQP, which depend on the nominal only (the initial deviation and the hierarchy's
+    /// linearisation point enter the vectors). A [`Self::plan`] at `index` then starts from
+    /// them and only condenses its vectors and solves (a real-time iteration's split, see
+    /// `docs/paper-notes.md`): what a controller does before its first sample, so that the
+    /// first plan costs what a re-plan costs. A plan in force is dropped (its stages are the
+    /// ones prepared over); the warm start is kept.
+    pub fn prepare<Model, Source>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        index: usize,
+    ) -> Result<(), MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+    {
+        self.settings.check(NP).map_err(MpcError::Settings)?;
+        self.plan_valid = false;
+        self.plan_solved = false;
+        let prepared = self
+            .linearise_window(model, nominal, index)
+            .and_then(|shifted| {
+                prepare_condense(
+                    &self.settings.condense,
+                    &self.horizon,
+                    shifted,
+                    &mut self.condense_ws,
+                )
+                .map_err(MpcError::from)
+            });
+        if prepared.is_err() {
+            self.invalidate();
+        }
+        prepared
+    }
+
     fn build_checked<Model, Source>(
         &mut self,
         model: &Model,
@@ -726,6 +764,46 @@ impl<
         }
         self.nominal_initial = self.current.state;
         self.horizon.initial_deviation = state - self.current.state;
+        let shifted = self.linearise_window(model, nominal, index)?;
+        // Input bounds (they may change between plans).
+        let inf = infinity::<T>();
+        for i in 0..NP {
+            self.horizon.input_lower[i].fill(-inf);
+            self.horizon.input_upper[i].fill(inf);
+            if let Some(limit) = self.settings.torque_limit {
+                for a in 0..NA.min(NV) {
+                    self.horizon.input_lower[i][a] = -limit[a] - self.nominal_torque[i][a];
+                    self.horizon.input_upper[i][a] = limit[a] - self.nominal_torque[i][a];
+                }
+            }
+        }
+        let settings: CondenseSettings<T> = self.settings.condense;
+        condense(
+            &settings,
+            &self.cache_rows,
+            &self.horizon,
+            &self.warm,
+            shifted,
+            &mut self.condense_ws,
+            &mut self.qcqp,
+        )?;
+        Ok(())
+    }
+
+    /// Linearises the stages of the horizon starting at sample `index` (and its terminal
+    /// stage) along the nominal, keeping those of the last window that overlap it: `N_e` new
+    /// stages per re-plan, every stage otherwise. Returns the shift the condenser may trust
+    /// (`None`: condense every stage).
+    fn linearise_window<Model, Source>(
+        &mut self,
+        model: &Model,
+        nominal: &Source,
+        index: usize,
+    ) -> Result<Option<usize>, MpcError>
+    where
+        Model: RobotModel<NQ, NA, NC>,
+        Source: NominalSource<T, NX, NU, NT>,
+    {
         // Stages depend only on the nominal (not on the state): keep those of the previous
         // plan that overlap this one and linearise only the new ones (`N_e` per re-plan).
         let rows = stack_rows::<T, K, NT>(&self.tasks).map_err(MpcError::Tasks)?;
@@ -811,18 +889,6 @@ impl<
             self.nominal_states[i] = self.next.state;
             core::mem::swap(&mut self.current, &mut self.next);
         }
-        // Input bounds (they may change between plans).
-        let inf = infinity::<T>();
-        for i in 0..NP {
-            self.horizon.input_lower[i].fill(-inf);
-            self.horizon.input_upper[i].fill(inf);
-            if let Some(limit) = self.settings.torque_limit {
-                for a in 0..NA.min(NV) {
-                    self.horizon.input_lower[i][a] = -limit[a] - self.nominal_torque[i][a];
-                    self.horizon.input_upper[i][a] = limit[a] - self.nominal_torque[i][a];
-                }
-            }
-        }
         if first_new < NP {
             // `current` is now the nominal at index + NP.
             linearise_terminal::<Model, T, NQ, NA, NC, NX, NT>(
@@ -839,17 +905,7 @@ impl<
         self.cache_start = index;
         self.cache_settings = self.settings;
         self.cache_rows = rows;
-        let settings: CondenseSettings<T> = self.settings.condense;
-        condense(
-            &settings,
-            &rows,
-            &self.horizon,
-            &self.warm,
-            shifted,
-            &mut self.condense_ws,
-            &mut self.qcqp,
-        )?;
-        Ok(())
+        Ok(shifted)
     }
 
     /// The stacked rows of [`Self::tasks`] (what the linearisation and the hierarchy use).

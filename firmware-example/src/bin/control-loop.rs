@@ -203,6 +203,14 @@ pub struct Replanner {
 }
 
 impl Replanner {
+    /// The preparation of the plan at sample 0, before its state is known
+    /// (`Mpc::prepare`). A failure is not lost: the first plan then linearises every stage
+    /// itself and reports the same error as a failed plan.
+    fn prepare_first(&mut self) {
+        let table = table(&self.tasks, &self.trajectory);
+        let _ = self.mpc.prepare(&scorpio::MODEL, &table, 0);
+    }
+
     fn plan(&mut self, index: usize, state: &State, lead: usize) -> Plan {
         let table = table(&self.tasks, &self.trajectory);
         let (_, plan) = plan_ahead(
@@ -327,12 +335,16 @@ mod app {
             tasks: tasks.clone(),
             trajectory,
         };
-        // Set-up before the loop starts (the robot at rest): the first state, then the cold
-        // first plan from it, in force at once.
+        // Set-up before the loop starts (the robot at rest): the preparation of the first plan
+        // (its stages and matrices, from the nominal alone), the first state, then the first
+        // plan from it, in force at once.
         let mut report = ReportMsg {
             period_budget: units(PERIOD_TICKS),
             ..ReportMsg::default()
         };
+        let t0 = clock();
+        replanner.prepare_first();
+        report.prepare_count = units(clock().wrapping_sub(t0));
         let mut first_state = None;
         let mut handover = None;
         for _ in 0..4 {

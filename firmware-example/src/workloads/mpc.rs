@@ -135,6 +135,39 @@ impl MpcRun {
     }
 }
 
+/// The MPC's preparation phase before the first sample (`Mpc::prepare`: every stage of the
+/// first horizon linearised and the QCQP's matrices condensed, from the nominal alone), timed
+/// on its own: the first plan then costs what a re-plan costs.
+pub struct MpcPrepare<'a>(pub &'a mut MpcRun);
+
+impl Workload for MpcPrepare<'_> {
+    const NAME: &'static str = "mpc_prepare";
+
+    fn steps(&self) -> usize {
+        1
+    }
+
+    fn step(&mut self, _k: usize) -> StepReport {
+        let run = &mut *self.0;
+        let Some(tasks) = &run.tasks else {
+            return StepReport::failed("bad_tasks");
+        };
+        let table = PaperNominal {
+            tasks,
+            trajectory: &run.trajectory,
+            dt: Real::from_f64(scorpio::DT),
+        };
+        match run.mpc.prepare(&scorpio::MODEL, &table, 0) {
+            Ok(()) => StepReport {
+                status: "prepared",
+                iterations: 0,
+                ok: true,
+            },
+            Err(_) => StepReport::failed("mpc_error"),
+        }
+    }
+}
+
 impl Workload for MpcRun {
     const NAME: &'static str = "mpc";
     const SUB_NAME: &'static str = "solver";

@@ -290,6 +290,7 @@ impl Outcome {
                 "median": median(&replans),
                 "max": max_replan,
                 "first_plan_before_the_loop": self.report.first_plan_count,
+                "prepare_before_the_first_sample": self.report.prepare_count,
                 "max_share_of_window": max_replan / (budget * self.replan_period as f64),
             },
             "replan_window_periods": self.replan_period,
@@ -341,10 +342,11 @@ impl Outcome {
             self.faults.len()
         ));
         s.push_str(&format!(
-            "  re-plan instructions median {} max {} (first plan, before the loop: {}), max period busy {} ({:.1} %), max control task {} ({:.1} %)\n",
+            "  re-plan instructions median {} max {} (first plan, before the loop: {}, after a preparation of {}), max period busy {} ({:.1} %), max control task {} ({:.1} %)\n",
             j["replan_instructions"]["median"],
             j["replan_instructions"]["max"],
             self.report.first_plan_count,
+            self.report.prepare_count,
             j["max_period_instructions"],
             100.0 * j["max_period_share"].as_f64().unwrap_or(0.0),
             j["max_control_task_instructions"],
