@@ -366,3 +366,41 @@ fn prepare_drops_the_plan_in_force() {
         .unwrap();
     assert!(next.solve.is_some(), "the step after a prepare re-plans");
 }
+
+/// The solver with its workspace on the stack (`StackIpmSolver`, what the firmware links to
+/// save the workspace's static RAM) solves every plan of a receding run exactly as the one
+/// that owns its workspace, in f64 and f32, by the interior point as well as the active set.
+#[test]
+fn the_stack_workspace_solver_is_the_owned_one_bit_for_bit() {
+    fn run<T: Real>(interior_point_only: bool) {
+        let nominal = PaperNominal::<T>::new(80);
+        let table = nominal.table();
+        let settings = scorpio::paper_settings::<T, { scorpio::NA }>();
+        let solver_settings = scorpio::solver_settings::<T>().with_active_set(!interior_point_only);
+        let new_mpc = || -> Box<scorpio::ScorpioMpc10<T>> {
+            Box::new(Mpc::new(settings, nominal.tasks.clone()))
+        };
+        let (mut a, mut b) = (new_mpc(), new_mpc());
+        let mut owned = Box::new(scorpio::ScorpioSolver10::<T>::new(solver_settings));
+        let mut stack = scorpio::np10::StackSolver::<T>::new(solver_settings);
+        let mut iterations = 0;
+        for &index in &INDICES {
+            let x = nominal.perturbed_state(index);
+            let sa = a
+                .plan(&scorpio::MODEL, &table, owned.as_mut(), index, &x)
+                .unwrap();
+            let sb = b
+                .plan(&scorpio::MODEL, &table, &mut stack, index, &x)
+                .unwrap();
+            assert_eq!(sa, sb, "summary at sample {index}");
+            assert_eq!(a.solution, b.solution, "solution at sample {index}");
+            iterations += sa.iterations;
+        }
+        // With the active set off, the interior point's path was the one compared.
+        assert!(iterations > 0 || !interior_point_only);
+    }
+    run::<f64>(false);
+    run::<f64>(true);
+    run::<f32>(false);
+    run::<f32>(true);
+}

@@ -232,6 +232,9 @@ macro_rules! mpc_types {
             >;
             /// Its QCQP solver.
             pub type Solver<T> = $crate::mpc::solver::IpmSolver<T, WORKSPACE>;
+            /// Its QCQP solver with the workspace on the stack during each solve
+            /// ([`crate::mpc::solver::StackIpmSolver`]).
+            pub type StackSolver<T> = $crate::mpc::solver::StackIpmSolver<T, WORKSPACE>;
             /// Its settings.
             pub type Settings<T> = $crate::mpc::controller::MpcSettings<T, NA>;
             /// Its task set.

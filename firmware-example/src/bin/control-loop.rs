@@ -46,7 +46,7 @@ use nominal::PaperNominal;
 use real::Real;
 
 type Mpc = np10::Mpc<Real>;
-type Solver = np10::Solver<Real>;
+type Solver = np10::StackSolver<Real>;
 type Control = ControlTask<
     Real,
     { np10::NQ },

@@ -15,7 +15,7 @@ use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 use hmpc_core::mpc::condense::HorizonQcqp;
 use hmpc_core::mpc::controller::StepSource;
-use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
+use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10};
 use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::qcqp::DataError;
 use hmpc_core::scalar::Scalar;
@@ -87,7 +87,7 @@ pub struct MpcRun {
     tasks: Option<TaskSet<Real, K>>,
     trajectory: LinearTrajectory<Real, K>,
     mpc: ScorpioMpc10<Real>,
-    solver: TimedSolver<ScorpioSolver10<Real>>,
+    solver: TimedSolver<np10::StackSolver<Real>>,
     state: SVector<Real, NX>,
     torque: [Real; NA],
 }
@@ -114,7 +114,7 @@ impl MpcRun {
             addr_of_mut!((*p).tasks).write(tasks);
             addr_of_mut!((*p).trajectory).write(scorpio::paper_trajectory());
             addr_of_mut!((*p).solver).write(TimedSolver {
-                inner: ScorpioSolver10::new(solver_settings()),
+                inner: np10::StackSolver::new(solver_settings()),
                 counter: Some(counter),
                 last_ticks: 0,
                 last: None,
