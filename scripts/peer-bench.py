@@ -6,7 +6,8 @@
 For each `qcqp-*.json` of each directory given (the files `hmpc simulate --export-qcqp DIR`
 writes), every solver solves the same problem cold, REPEATS times, best time kept (its own
 timer where it has one), interleaved problem by problem:
-  hmpc      `hmpc qcqp solve --method auto|interior-point --repeat R` (its solve time, µs)
+  hmpc      `hmpc qcqp solve --method auto|interior-point [--polish off] --repeat R` (its solve
+            time, µs); `--polish off` returns the interior point's own point, as the peers do
   QOCO      the quadratic constraints as second-order cones (tol 1e-8)
   Clarabel  the same cone form (Python package)
   DAQP      the QP part only (quadratic constraints dropped), against hmpc's active set on it
@@ -66,12 +67,13 @@ def cone_form(p):
     return G, np.array(h), l, socs
 
 
-def time_hmpc(path, method, repeats, drop_quadratic=False):
+def time_hmpc(path, method, repeats, drop_quadratic=False, polish=True):
     src = path
     if drop_quadratic:
         d = json.load(open(path)); d["quadratic"] = []
         fd, src = tempfile.mkstemp(suffix=".json"); os.write(fd, json.dumps(d).encode()); os.close(fd)
-    out = subprocess.run([HMPC, "qcqp", "solve", src, "--json", "--method", method, "--repeat", str(repeats)],
+    out = subprocess.run([HMPC, "qcqp", "solve", src, "--json", "--method", method, "--repeat", str(repeats),
+                          "--polish", "on" if polish else "off"],
                          capture_output=True, text=True)
     if drop_quadratic:
         os.unlink(src)
@@ -131,11 +133,14 @@ def time_daqp(p, repeats):
 def main(dirs):
     for d in dirs:
         files = sorted(glob.glob(os.path.join(d, "qcqp-*.json")))
-        times = {k: [] for k in ["hmpc auto", "hmpc interior point", "QOCO", "Clarabel", "hmpc active set, QP part", "DAQP, QP part"]}
+        times = {k: [] for k in ["hmpc auto", "hmpc interior point", "hmpc interior point, no polish", "QOCO",
+                                 "Clarabel", "hmpc active set, QP part", "DAQP, QP part"]}
         for f in files:
             p = load(f)
             times["hmpc auto"].append(time_hmpc(f, "auto", REPEATS)[0])
             times["hmpc interior point"].append(time_hmpc(f, "interior-point", REPEATS)[0])
+            times["hmpc interior point, no polish"].append(
+                time_hmpc(f, "interior-point", REPEATS, polish=False)[0])
             times["QOCO"].append(time_qoco(p, REPEATS)[0])
             times["Clarabel"].append(time_clarabel(p, REPEATS)[0])
             times["hmpc active set, QP part"].append(time_hmpc(f, "auto", REPEATS, drop_quadratic=True)[0])
@@ -144,7 +149,7 @@ def main(dirs):
         print(f"\n{d}: {len(files)} problems, median of each problem's best of {REPEATS}")
         for k, v in times.items():
             m = np.median(v)
-            print(f"  {k:<28} {m:10.1f} us   {m / ipm:6.2f} x hmpc's interior point")
+            print(f"  {k:<32} {m:10.1f} us   {m / ipm:6.2f} x hmpc's interior point")
 
 
 if __name__ == "__main__":

@@ -152,3 +152,42 @@ fn the_method_is_chosen_and_reported_with_the_solve_time() {
     assert_eq!(code, 2);
     assert!(err.contains("--method"), "{err}");
 }
+
+/// `--polish off` returns the interior point's own point (µ-close, as QOCO's and Clarabel's),
+/// `on` (the default) its active-set polish (the minimiser to rounding); anything else is
+/// refused by name.
+#[test]
+fn the_polish_can_be_switched_off() {
+    let path = write(
+        "polish.json",
+        r#"{"P": [[2, 0], [0, 2]], "q": [-2, -5], "A": [[1, 1]], "b": [1], "lower": [null, -1], "upper": [2, null]}"#,
+    );
+    let file = path.to_str().unwrap();
+    let solve = |polish: &str| {
+        let (code, out, err) = run(&["qcqp", "solve", file, "--json", "--polish", polish]);
+        assert_eq!(code, 0, "{polish}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["status"], "solved", "{polish}");
+        assert_eq!(v["method"], "interior-point", "{polish}");
+        let x: Vec<f64> = v["x"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        (x, v["objective"].as_f64().unwrap())
+    };
+    let (polished, f_polished) = solve("on");
+    let (raw, f_raw) = solve("off");
+    // The minimiser is (−1/4, 5/4) (inside the bounds), objective −4.125.
+    let error = |x: &[f64]| (x[0] + 0.25).abs().max((x[1] - 1.25).abs());
+    assert!(error(&polished) < 1e-10, "{polished:?}");
+    assert!(error(&raw) < 1e-6, "{raw:?}");
+    assert!(error(&polished) < error(&raw), "{polished:?} vs {raw:?}");
+    assert!((f_polished + 4.125).abs() < 1e-9, "{f_polished}");
+    assert!((f_raw + 4.125).abs() < 1e-6, "{f_raw}");
+    assert!(raw != polished, "the unpolished point is the interior point's, µ-close");
+    let (code, _, err) = run(&["qcqp", "solve", file, "--polish", "maybe"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--polish"), "{err}");
+}

@@ -25,8 +25,14 @@ use nalgebra::RealField;
 
 /// Newton steps on the active-set system (each with a new factorisation).
 const NEWTON_STEPS: usize = 3;
-/// Corrections of the active-set guess (each followed by the Newton steps again).
-const ACTIVE_SET_PASSES: usize = 8;
+/// Corrections of the active-set guess (each followed by the Newton steps again) of the
+/// active-set method, which starts from the warm start's guess.
+pub(crate) const ACTIVE_SET_PASSES: usize = 8;
+/// Corrections of the guess of the polish, which starts from the interior point's: on the
+/// suite's problems every polish that settles does so by the third pass (456 of 467 in the
+/// first two), and one that has not by then does not later (measured); on a problem where
+/// the hierarchy binds the five extra passes were half of the solve's time.
+pub(crate) const POLISH_PASSES: usize = 3;
 
 /// Buffers the polish and the active-set method borrow from the interior point's workspace
 /// (free while they run).
@@ -650,10 +656,10 @@ pub(crate) fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, act
     (0..d.n_quad).any(|i| active[d.soc_start() + i * d.soc_dim()] > T::zero())
 }
 
-/// Runs the active-set passes from `x` on the working set in `sc` until no multiplier has the
-/// wrong sign and no constraint is violated (`Some(Some(objective))`, candidate in `sc.x`,
-/// `sc.z`, `sc.s`, its dual residual in `sc.err_x`), the passes run out (`Some(None)`) or a
-/// factorisation breaks down (`None`).
+/// Runs at most `passes` active-set passes from `x` on the working set in `sc` until no
+/// multiplier has the wrong sign and no constraint is violated (`Some(Some(objective))`,
+/// candidate in `sc.x`, `sc.z`, `sc.s`, its dual residual in `sc.err_x`), the passes run out
+/// (`Some(None)`) or a factorisation breaks down (`None`).
 pub(crate) fn settle<T: RealField + Copy>(
     p: &mut [T],
     con: &Constraints<'_, T>,
@@ -661,6 +667,7 @@ pub(crate) fn settle<T: RealField + Copy>(
     x: &[T],
     sc: &mut WorkingSetScratch<'_, T>,
     add_all: bool,
+    passes: usize,
 ) -> Option<Option<T>> {
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
@@ -669,7 +676,7 @@ pub(crate) fn settle<T: RealField + Copy>(
     // Each pass goes on from the last candidate: there the gradients of the constraints just
     // added are informative (at the centre of a ball they vanish).
     copy(x, sc.x);
-    for _ in 0..ACTIVE_SET_PASSES {
+    for _ in 0..passes {
         let mut converged = false;
         for _ in 0..NEWTON_STEPS {
             newton_step(p, con, settings, sc)?;

@@ -38,6 +38,13 @@ enum Method {
     ActiveSet,
 }
 
+/// On or off.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Switch {
+    On,
+    Off,
+}
+
 /// Scalar precision of the hmpc solver.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 enum Precision {
@@ -66,6 +73,12 @@ struct SolveArgs {
     /// format it bounds the time).
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=1000))]
     max_iterations: u32,
+    /// The active-set polish of an interior-point solution (`on`, the default: the exact
+    /// minimiser of the final active set; `off`: the interior point's own µ-close point, as
+    /// QOCO and Clarabel return theirs). Needs the core's `polish` feature, which the host
+    /// build has.
+    #[arg(long, value_enum, default_value = "on")]
+    polish: Switch,
     /// Solve this many times and report the fastest solve (`solve_us`; a benchmark of the
     /// solve alone, the file read once).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
@@ -90,15 +103,22 @@ fn solve(args: &SolveArgs) -> Result<(QcqpResult, f64), String> {
     let text = std::fs::read_to_string(&args.file).map_err(cannot)?;
     let problem = QcqpProblem::from_json(&text)?;
     let budget = args.max_iterations as usize;
-    let settings = |s: Settings<f64>| match args.method {
-        Method::Auto => s.with_active_set(true).with_max_iter(budget),
-        Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
-        Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
+    let polish = args.polish == Switch::On;
+    let settings = |s: Settings<f64>| {
+        match args.method {
+            Method::Auto => s.with_active_set(true).with_max_iter(budget),
+            Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
+            Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
+        }
+        .with_polish(polish)
     };
-    let settings32 = |s: Settings<f32>| match args.method {
-        Method::Auto => s.with_active_set(true).with_max_iter(budget),
-        Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
-        Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
+    let settings32 = |s: Settings<f32>| {
+        match args.method {
+            Method::Auto => s.with_active_set(true).with_max_iter(budget),
+            Method::InteriorPoint => s.with_active_set(false).with_max_iter(budget),
+            Method::ActiveSet => s.with_active_set(true).with_max_iter(0),
+        }
+        .with_polish(polish)
     };
     let once = || match (args.solver, args.precision) {
         (Solver::Clarabel, _) => {
