@@ -186,7 +186,10 @@ fn the_polish_can_be_switched_off() {
     assert!(error(&polished) < error(&raw), "{polished:?} vs {raw:?}");
     assert!((f_polished + 4.125).abs() < 1e-9, "{f_polished}");
     assert!((f_raw + 4.125).abs() < 1e-6, "{f_raw}");
-    assert!(raw != polished, "the unpolished point is the interior point's, µ-close");
+    assert!(
+        raw != polished,
+        "the unpolished point is the interior point's, µ-close"
+    );
     let (code, _, err) = run(&["qcqp", "solve", file, "--polish", "maybe"]);
     assert_eq!(code, 2);
     assert!(err.contains("--polish"), "{err}");

@@ -83,6 +83,8 @@ mod wbc_joint_damping;
 mod wbc_nominal;
 #[path = "wbc_paper_scenario.rs"]
 mod wbc_paper_scenario;
+#[path = "wbc_refusals.rs"]
+mod wbc_refusals;
 #[path = "wbc_scorpio_precision.rs"]
 mod wbc_scorpio_precision;
 #[path = "wbc_simulate_outputs.rs"]
