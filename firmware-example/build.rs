@@ -1,15 +1,24 @@
 //! Puts `memory.x` and `device.x` (the MPS2-AN386 interrupt names) on the linker search path,
 //! adds defmt's linker script when defmt is used, and writes the paper scenario's nominal
-//! table (`nominal.rs` in `OUT_DIR`).
+//! table (`nominal.rs` in `OUT_DIR`) and the controller settings of the scenario file the
+//! firmware is built for (`scenario.rs`: `HMPC_SCENARIO`, default `scenarios/paper.toml`).
+//!
+//! The scenario file is read by the host's own loader (`hmpc::scenario`), the one definition
+//! of what its keys mean. The firmware's types and nominal table are the paper's, so a file may
+//! change only what they leave free: the task weights and the hierarchy's mode, penalty and
+//! margin (as `scenarios/paper-binding.toml` does); anything else is a build error naming it.
 //!
 //! The nominal (IK states, WBC torques and forces: `N + N_p + 1` stages) is
 //! computed here, in f64, by the same `hmpc-core` code the host runs, and shipped as data: it
 //! is not part of the control loop (the paper computes it offline), and built on board in f32
 //! it takes another path through the elbow's singularity near the end of the run (see
 //! README.md, "f32 and the host").
+use hmpc::scenario::{set, PaperScenario};
 use hmpc_core::models::ScorpioReduced;
+use hmpc_core::mpc::condense::HierarchyMode;
 use hmpc_core::mpc::scorpio;
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::task::TaskSet;
 use nalgebra::SVector;
 use std::fmt::Write as _;
 use std::{env, fs, path::PathBuf};
@@ -30,6 +39,115 @@ fn main() {
         println!("cargo:rustc-link-arg=-Tdefmt.x");
     }
     fs::write(out.join("nominal.rs"), nominal_table()).expect("OUT_DIR is writable");
+    println!("cargo:rerun-if-env-changed=HMPC_SCENARIO");
+    let file = env::var("HMPC_SCENARIO").unwrap_or_else(|_| "../scenarios/paper.toml".into());
+    println!("cargo:rerun-if-changed={file}");
+    match scenario_settings(&file) {
+        Ok(src) => fs::write(out.join("scenario.rs"), src).expect("OUT_DIR is writable"),
+        Err(e) => {
+            eprintln!("HMPC_SCENARIO={file}: {e}");
+            std::process::exit(1);
+        }
+    }
+}
+
+/// What the scenario file `path` sets that the paper's firmware leaves free, as Rust source.
+fn scenario_settings(path: &str) -> Result<String, String> {
+    let file = set::load_file(std::path::Path::new(path), &[])?;
+    if file.robot != "scorpio-reduced" {
+        return Err(format!(
+            "robot = \"{}\": the firmware is built for scorpio-reduced",
+            file.robot
+        ));
+    }
+    let scenario = file.build::<ScorpioReduced, 8, 4, 4, 2>()?;
+    let paper = PaperScenario::paper();
+    // The scenario with the free settings put back to the paper's must be the paper's.
+    let mut fixed = scenario.clone();
+    fixed.tasks = TaskSet::new();
+    for (task, paper_task) in scenario.tasks.tasks().iter().zip(paper.tasks.tasks()) {
+        let task = task
+            .with_weight(paper_task.weight)
+            .map_err(|e| format!("{e:?}"))?;
+        fixed.tasks.push(task).map_err(|e| format!("{e:?}"))?;
+    }
+    fixed.mpc.condense.hierarchy = paper.mpc.condense.hierarchy;
+    fixed.mpc.condense.hierarchy_margin = paper.mpc.condense.hierarchy_margin;
+    let differs = |what: &str, same: bool| {
+        if same {
+            Ok(())
+        } else {
+            Err(format!(
+                "its {what} differ from the paper's, which the firmware's types and nominal \
+                 table are built for (a firmware scenario may change the task weights and \
+                 mpc.hierarchy, hierarchy_penalty, hierarchy_margin)"
+            ))
+        }
+    };
+    differs("tasks", fixed.tasks == paper.tasks)?;
+    differs("waypoints", fixed.trajectory == paper.trajectory)?;
+    differs(
+        "initial state",
+        fixed.q0 == paper.q0 && fixed.qd0 == paper.qd0,
+    )?;
+    differs(
+        "control period or duration",
+        fixed.dt == paper.dt && fixed.steps == paper.steps,
+    )?;
+    differs("horizon", fixed.horizon == paper.horizon)?;
+    differs(
+        "WBC or nominal settings",
+        fixed.wbc == paper.wbc && fixed.nominal == paper.nominal,
+    )?;
+    differs(
+        "[mpc], [limits] or [safety] settings",
+        fixed.mpc == paper.mpc,
+    )?;
+    let weights: Vec<String> = scenario
+        .tasks
+        .tasks()
+        .iter()
+        .map(|t| format!("{:?}", t.weight))
+        .collect();
+    let hierarchy = match scenario.mpc.condense.hierarchy {
+        HierarchyMode::Off => "HierarchyMode::Off".to_string(),
+        HierarchyMode::Hard => "HierarchyMode::Hard".to_string(),
+        HierarchyMode::Elastic { penalty } => {
+            format!("HierarchyMode::Elastic {{ penalty: lit({penalty:?}) }}")
+        }
+    };
+    let paper_controller = scenario.tasks == paper.tasks && scenario.mpc == paper.mpc;
+    let mut src = String::new();
+    let _ = writeln!(src, "// Generated by build.rs from {path}.");
+    let _ = writeln!(src, "/// The scenario's name.");
+    let _ = writeln!(src, "pub const NAME: &str = {:?};", scenario.name);
+    let _ = writeln!(
+        src,
+        "/// The scenario's controller is the paper's (`scorpio::paper_settings`, `paper_tasks`)."
+    );
+    let _ = writeln!(
+        src,
+        "pub const PAPER_CONTROLLER: bool = {paper_controller};"
+    );
+    let _ = writeln!(src, "/// Task weights, highest priority first.");
+    let _ = writeln!(
+        src,
+        "pub const TASK_WEIGHTS: [f64; {}] = [{}];",
+        weights.len(),
+        weights.join(", ")
+    );
+    let _ = writeln!(src, "/// `mpc.hierarchy_margin`.");
+    let _ = writeln!(
+        src,
+        "pub const HIERARCHY_MARGIN: f64 = {:?};",
+        scenario.mpc.condense.hierarchy_margin
+    );
+    let _ = writeln!(src, "/// `mpc.hierarchy` and `mpc.hierarchy_penalty`.");
+    let _ = writeln!(
+        src,
+        "pub fn hierarchy<T: Real>() -> HierarchyMode<T> {{\n    {hierarchy}\n}}"
+    );
+    Ok(src)
 }
 
 /// The paper scenario's nominal in f64 as Rust source: `STAGES` rows of `WIDTH` numbers.

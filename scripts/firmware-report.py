@@ -163,6 +163,10 @@ def main():
     flash = sum(board.get(s, 0) for s in FLASH_SECTIONS)
     static_ram = sum(board.get(s, 0) for s in RAM_SECTIONS)
     peak_stack = int(run["stack"]["peak_bytes"]) if run["stack"] else None
+    # The host reference is the paper controller's closed-loop run: it applies only where the
+    # firmware replayed that run's states.
+    if (run["mpc_setup"] or {}).get("states") not in (None, "host_run"):
+        args.reference = None
     rel_diff, rel_note = torque_rel_diff(run["outputs"].get("mpc", {}), args.reference)
     # Steps whose torque came from a solved plan (not the WBC fallback).
     planned_ok = {int(s["k"]) for s in run["steps"].get("mpc", []) if step_ok(s)}
@@ -269,7 +273,8 @@ def render_md(r, run, rel_note):
                      f" {fmt_count(mpc['median'])} | {fmt_count(mpc['max'])} | |")
     setup = r.get("mpc_setup") or {}
     if setup.get("enabled") == "1":
-        lines += ["", f"MPC states: `{setup.get('states')}` (`host_run` = the host's closed-loop run shipped as"
+        lines += ["", f"Scenario: `{setup.get('scenario', 'paper')}` (hierarchy `{setup.get('hierarchy', 'elastic')}`)."
+                  f" MPC states: `{setup.get('states')}` (`host_run` = the host's closed-loop run shipped as"
                   " data, `nominal` = the nominal trajectory's states; the nominal table itself is the"
                   " host's f64 one, shipped in flash by build.rs). Stack of the set-up, not timed:"
                   f" building the controller {setup.get('init_stack_bytes')} bytes."]

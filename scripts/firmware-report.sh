@@ -13,6 +13,10 @@
 #                                       # reports/firmware-interior-point.{md,json}
 #   scripts/firmware-report.sh --ci     # also lint the firmware; install QEMU/binutils with
 #                                       # apt-get when missing; without QEMU only build
+#   scripts/firmware-report.sh --mpc --scenario scenarios/paper-binding.toml
+#                                       # the MPC of that scenario file (its task weights and
+#                                       # hierarchy; build.rs refuses any other change):
+#                                       # reports/firmware-paper-binding.{md,json}
 #
 # Exit code: non-zero when a build fails, the firmware fails (its exit code), the instruction
 # counter calibration is inconsistent, or any step's status is not a success.
@@ -23,15 +27,21 @@ ci=0
 mpc=0
 interior_point=0
 real=f32
-for arg in "$@"; do
-  case "$arg" in
+scenario=""
+while [ $# -gt 0 ]; do
+  case "$1" in
     --ci) ci=1 ;;
     --f64) real=f64 ;;
     --mpc) mpc=1 ;;
     --interior-point) interior_point=1 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
-    *) echo "unknown argument: $arg" >&2; exit 2 ;;
+    --scenario)
+      [ $# -ge 2 ] || { echo "--scenario needs a file" >&2; exit 2; }
+      [ -f "$2" ] || { echo "--scenario $2: no such file" >&2; exit 2; }
+      scenario="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift ;;
+    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+    *) echo "unknown argument: $1" >&2; exit 2 ;;
   esac
+  shift
 done
 extra_features=""
 suffix=""
@@ -47,6 +57,13 @@ fi
 if [ "$interior_point" = 1 ]; then
   extra_features="$extra_features,interior-point-only"
   suffix="$suffix-interior-point"
+fi
+if [ -n "$scenario" ]; then
+  # build.rs reads it (HMPC_SCENARIO); the default build is the paper's.
+  export HMPC_SCENARIO="$scenario"
+  suffix="$suffix-$(basename "$scenario" .toml)"
+else
+  unset HMPC_SCENARIO
 fi
 
 log() { printf 'firmware-report: %s\n' "$*"; }

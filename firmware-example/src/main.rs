@@ -54,9 +54,11 @@ fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibr
     let mpc = MpcRun::init(slot, counter);
     let init_stack = stack::phase_peak_bytes();
     out!(
-        "HMPC mpc_setup enabled=1 states={} init_stack_bytes={}",
+        "HMPC mpc_setup enabled=1 states={} init_stack_bytes={} scenario={} hierarchy={}",
         MpcRun::state_source(),
         init_stack,
+        scenario::NAME,
+        scenario::hierarchy_name(),
     );
     // Before the first sample, from the nominal alone: the first plan's stages and matrices.
     let prepared = workloads::run(&mut workloads::mpc::MpcPrepare(mpc), counter, calibration) == 0;

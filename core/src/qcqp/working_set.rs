@@ -32,6 +32,7 @@ pub(crate) const ACTIVE_SET_PASSES: usize = 8;
 /// suite's problems every polish that settles does so by the third pass (456 of 467 in the
 /// first two), and one that has not by then does not later (measured); on a problem where
 /// the hierarchy binds the five extra passes were half of the solve's time.
+#[cfg(feature = "polish")]
 pub(crate) const POLISH_PASSES: usize = 3;
 
 /// Buffers the polish and the active-set method borrow from the interior point's workspace

@@ -31,6 +31,19 @@ use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::SVector;
 use panic_halt as _;
 
+// `hmpc pil` compares this firmware with the host's run of the paper's controller: built for
+// another scenario file (`HMPC_SCENARIO`, the benchmark binary's), it would not be that one.
+#[allow(dead_code)]
+mod built_for {
+    use hmpc_core::mpc::condense::HierarchyMode;
+    use hmpc_core::real::{lit, Real};
+    include!(concat!(env!("OUT_DIR"), "/scenario.rs"));
+}
+const _: () = assert!(
+    built_for::PAPER_CONTROLLER,
+    "the control loop runs the paper's controller: build it without HMPC_SCENARIO"
+);
+
 #[cfg(all(feature = "rtt", not(feature = "qemu")))]
 use defmt_rtt as _;
 

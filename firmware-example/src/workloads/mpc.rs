@@ -100,7 +100,7 @@ impl MpcRun {
         slot: &'static mut MaybeUninit<Self>,
         counter: &'static TickCounter,
     ) -> &'static mut Self {
-        let tasks = scorpio::paper_tasks().ok();
+        let tasks = crate::scenario::mpc_tasks().ok();
         let p = slot.as_mut_ptr();
         // SAFETY: every field is written exactly once below before the reference is formed,
         // and `slot` is exclusively borrowed for 'static.
@@ -108,7 +108,7 @@ impl MpcRun {
             // Without the paper's tasks the controller gets none and every step fails.
             ScorpioMpc10::init_in(
                 &mut *addr_of_mut!((*p).mpc).cast::<MaybeUninit<ScorpioMpc10<Real>>>(),
-                scorpio::paper_settings(),
+                crate::scenario::mpc_settings(),
                 tasks.clone().unwrap_or_default(),
             );
             addr_of_mut!((*p).tasks).write(tasks);
@@ -125,9 +125,10 @@ impl MpcRun {
         }
     }
 
-    /// Where the states come from, for the report.
+    /// Where the states come from, for the report: the host's closed-loop run of the paper's
+    /// controller when the firmware runs that controller, else the nominal's states.
     pub fn state_source() -> &'static str {
-        if recorded::STATES.len() >= STEPS {
+        if Self::recording_applies() {
             recorded::SOURCE
         } else {
             "nominal"
@@ -168,6 +169,13 @@ impl Workload for MpcPrepare<'_> {
     }
 }
 
+impl MpcRun {
+    /// The shipped recording is of the paper's controller: it applies to no other.
+    fn recording_applies() -> bool {
+        crate::scenario::PAPER_CONTROLLER && recorded::STATES.len() >= STEPS
+    }
+}
+
 impl Workload for MpcRun {
     const NAME: &'static str = "mpc";
     const SUB_NAME: &'static str = "solver";
@@ -177,10 +185,7 @@ impl Workload for MpcRun {
     }
 
     fn prepare(&mut self, k: usize) -> bool {
-        if let Some(x) = RECORDED_STATES
-            .get(k)
-            .filter(|_| RECORDED_STATES.len() >= STEPS)
-        {
+        if let Some(x) = RECORDED_STATES.get(k).filter(|_| Self::recording_applies()) {
             for (s, v) in self.state.iter_mut().zip(x.iter()) {
                 *s = *v;
             }
