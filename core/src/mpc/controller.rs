@@ -292,7 +292,6 @@ pub struct Mpc<
     nominal_states: [SVector<T, NX>; NP],
     nominal_initial: SVector<T, NX>,
     nominal_torque: [SVector<T, NA>; NP],
-    wbc: Wbc<T, NQ, NA, NC, K>,
     plan_start: usize,
     plan_valid: bool,
     plan_solved: bool,
@@ -364,7 +363,6 @@ impl<
             nominal_states: [SVector::zeros(); NP],
             nominal_initial: SVector::zeros(),
             nominal_torque: [SVector::zeros(); NP],
-            wbc: Wbc::new(),
             plan_start: 0,
             plan_valid: false,
             plan_solved: false,
@@ -442,7 +440,6 @@ impl<
             addr_of_mut!((*p).nominal_states).write([SVector::zeros(); NP]);
             addr_of_mut!((*p).nominal_initial).write(SVector::zeros());
             addr_of_mut!((*p).nominal_torque).write([SVector::zeros(); NP]);
-            emplace(addr_of_mut!((*p).wbc), Wbc::new);
             addr_of_mut!((*p).plan_start).write(0);
             addr_of_mut!((*p).plan_valid).write(false);
             addr_of_mut!((*p).plan_solved).write(false);
@@ -480,7 +477,6 @@ impl<
                 nominal_states: _,
                 nominal_initial: _,
                 nominal_torque: _,
-                wbc: _,
                 plan_start: _,
                 plan_valid: _,
                 plan_solved: _,
@@ -1019,7 +1015,12 @@ impl<
         &self.warm
     }
 
-    /// WBC at `state`, tracking the nominal's task references at `index`.
+    /// WBC at `state`, tracking the nominal's task references at `index`. Its workspace
+    /// carries nothing from one call to the next, so it is on the stack for the call (after
+    /// the plan, off the linearisation's peak): 3.4 KB of the paper controller's static RAM
+    /// saved on a microcontroller. Not inlined: in the caller's frame the workspace would sit
+    /// on the stack under the linearisation too (measured: peak stack +3.1 KB).
+    #[inline(never)]
     fn fallback<Model, Source>(
         &mut self,
         model: &Model,
@@ -1031,8 +1032,9 @@ impl<
         Model: RobotModel<NQ, NA, NC>,
         Source: NominalSource<T, NX, NU, NT>,
     {
+        let mut wbc = Wbc::<T, NQ, NA, NC, K>::new();
         wbc_fallback(
-            &mut self.wbc,
+            &mut wbc,
             &mut self.next,
             model,
             nominal,

@@ -134,6 +134,9 @@ impl<
         const NQL: usize,
     > HorizonSolver<T, NZ, NEQ, NG, NH, NRH, NQL> for StackIpmSolver<T, LEN>
 {
+    // Not inlined: in the caller's frame the workspace would sit on the stack under the
+    // linearisation too.
+    #[inline(never)]
     fn solve(
         &mut self,
         problem: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
