@@ -387,7 +387,7 @@ pub fn prepare_condense<
 }
 
 /// The state-independent part (see [`CondenseWorkspace`]) of stages `kept..NP` into `ws`,
-/// which holds that of the stages before; afterwards `ws.sens = S_NP`.
+/// which holds that of the stages before; afterwards `ws.sens() = S_NP`.
 fn condense_matrices<
     T: Real,
     const NQ: usize,
@@ -409,7 +409,13 @@ fn condense_matrices<
         let column = i * NV;
         // Hierarchy rows of state i (its geometry may be new even where S_i is not).
         if i >= 1 {
-            store_hierarchy_rows(horizon, i, &ws.sens, column, &mut ws.hierarchy_rows);
+            store_hierarchy_rows(
+                horizon,
+                i,
+                &ws.sens_pair[ws.sens_at & 1],
+                column,
+                &mut ws.hierarchy_rows,
+            );
         }
         // Equalities of stage i: the z part of E_x S δV + E_v δv_i.
         for r in 0..NE {
@@ -418,7 +424,7 @@ fn condense_matrices<
                 let v = if c < column {
                     let mut v = lit::<T>(0.0);
                     for k in 0..NX {
-                        v += stage.eq_dx[(r, k)] * ws.sens[(k, c)];
+                        v += stage.eq_dx[(r, k)] * ws.sens()[(k, c)];
                     }
                     v
                 } else if c < column + NV {
@@ -439,27 +445,21 @@ fn condense_matrices<
         add_block_hessian_pair(
             (&stage.task, &mut ws.task_rows),
             (&stage.force, &mut ws.force_rows),
-            &ws.sens,
+            &ws.sens_pair[ws.sens_at & 1],
             columns,
             &mut ws.stage_hessian,
         );
         // Propagate: S ← A S + B E_i.
-        propagate_sensitivity(
-            &stage.a,
-            &stage.b,
-            &ws.sens,
-            &mut ws.sens_next,
-            column,
-            column,
-        );
-        core::mem::swap(&mut ws.sens, &mut ws.sens_next);
+        let (sens, next) = ws.sens_and_next();
+        propagate_sensitivity(&stage.a, &stage.b, sens, next, column, column);
+        ws.flip_sens();
         // Velocity rows of state i + 1: ±S^v.
         if NG > 0 {
             for j in 0..NQ {
                 let up = 2 * (i * NQ + j);
                 if up + 1 < NG {
                     for c in 0..NZ {
-                        let s = ws.sens[(NQ + j, c)];
+                        let s = ws.sens_pair[ws.sens_at & 1][(NQ + j, c)];
                         ws.velocity_rows[(c, up)] = s;
                         ws.velocity_rows[(c, up + 1)] = -s;
                     }
@@ -467,7 +467,13 @@ fn condense_matrices<
             }
         }
     }
-    store_hierarchy_rows(horizon, NP, &ws.sens, NP * NV, &mut ws.hierarchy_rows);
+    store_hierarchy_rows(
+        horizon,
+        NP,
+        &ws.sens_pair[ws.sens_at & 1],
+        NP * NV,
+        &mut ws.hierarchy_rows,
+    );
 }
 
 /// `G = J S^q` of state `state` (geometry index `state − 1`); `S` is zero past `columns`.
@@ -505,7 +511,7 @@ fn store_hierarchy_rows<
 
 /// The state-dependent part: offsets `σ_i`, `q`, the constant, the right-hand sides, the
 /// hierarchy constraints at `point`, the bounds; then the terminal cost, regularisation and
-/// slack. `out.p` holds the stage Hessians, `ws.sens = S_NP`.
+/// slack. `out.p` holds the stage Hessians, `ws.sens() = S_NP`.
 fn condense_vectors<
     T: Real,
     const NQ: usize,
@@ -625,7 +631,7 @@ fn condense_vectors<
     out.cost_constant = constant;
     add_block_hessian(
         &term,
-        &ws.sens,
+        &ws.sens_pair[ws.sens_at & 1],
         BlockColumns {
             state_columns: slack,
             input_column: None,

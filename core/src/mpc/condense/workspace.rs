@@ -26,9 +26,11 @@ pub struct CondenseWorkspace<
     const NEQ: usize,
     const NG: usize,
 > {
-    /// Sensitivity `S_i` of the state being condensed; `S_NP` after a condense.
-    pub(super) sens: SMatrix<T, NX, NZ>,
-    pub(super) sens_next: SMatrix<T, NX, NZ>,
+    /// Sensitivities `S_i` and `S_{i+1}` of the stage being condensed, by turns:
+    /// `sens_pair[sens_at]` is `S_i` (`S_NP` after a condense), the other one `S_{i+1}` is
+    /// written into; a stage flips `sens_at` instead of swapping 2·NX·NZ numbers.
+    pub(super) sens_pair: [SMatrix<T, NX, NZ>; 2],
+    pub(super) sens_at: usize,
     /// Offsets `σ_0 … σ_{NP−1}` of the last condense.
     pub(super) offsets: [SVector<T, NX>; NP],
     /// `σ_NP`.
@@ -64,8 +66,8 @@ impl<
     /// Zeroed buffers, nothing cached.
     pub fn new() -> Self {
         Self {
-            sens: SMatrix::zeros(),
-            sens_next: SMatrix::zeros(),
+            sens_pair: [SMatrix::zeros(); 2],
+            sens_at: 0,
             offsets: [SVector::zeros(); NP],
             offset: SVector::zeros(),
             task_rows: SMatrix::zeros(),
@@ -83,8 +85,33 @@ impl<
     /// terminal state (the workspace keeps the last sensitivity).
     pub fn terminal_state(&self, z: &SVector<T, NZ>) -> SVector<T, NX> {
         let mut x = self.offset;
-        x.gemv(lit(1.0), &self.sens, z, lit(1.0));
+        x.gemv(lit(1.0), self.sens(), z, lit(1.0));
         x
+    }
+
+    /// `S_i`, the sensitivity of the state being condensed (`S_NP` after a condense).
+    pub(super) fn sens(&self) -> &SMatrix<T, NX, NZ> {
+        &self.sens_pair[self.sens_at & 1]
+    }
+
+    /// `S_i` mutable.
+    fn sens_mut(&mut self) -> &mut SMatrix<T, NX, NZ> {
+        &mut self.sens_pair[self.sens_at & 1]
+    }
+
+    /// `(S_i, S_{i+1})`: the one read and the one written by a stage.
+    pub(super) fn sens_and_next(&mut self) -> (&SMatrix<T, NX, NZ>, &mut SMatrix<T, NX, NZ>) {
+        let [a, b] = &mut self.sens_pair;
+        if self.sens_at & 1 == 0 {
+            (&*a, b)
+        } else {
+            (&*b, a)
+        }
+    }
+
+    /// Makes `S_{i+1}` the current sensitivity.
+    pub(super) fn flip_sens(&mut self) {
+        self.sens_at ^= 1;
     }
 
     /// Prepares the cache for a horizon that is the last one advanced by `shifted` stages
@@ -107,7 +134,7 @@ impl<
         };
         let s = NP - kept;
         if kept == 0 {
-            fill(&mut self.sens, lit(0.0));
+            fill(self.sens_mut(), lit(0.0));
             fill(&mut self.stage_hessian, lit(0.0));
             for rows in self.hierarchy_rows.iter_mut() {
                 fill(rows, lit(0.0));
@@ -117,7 +144,7 @@ impl<
         } else if s > 0 {
             let d = s * nv;
             shift_up_left(self.stage_hessian.as_mut_slice(), NZ, d, d);
-            shift_up_left(self.sens.as_mut_slice(), NX, 0, d);
+            shift_up_left(self.sens_mut().as_mut_slice(), NX, 0, d);
             self.hierarchy_rows.copy_within(s.., 0);
             for (i, rows) in self.hierarchy_rows.iter_mut().enumerate() {
                 if i < kept {
@@ -131,7 +158,7 @@ impl<
         }
         // `S_{i+1}` is written over the columns of `S_i` and one input block more: what lies
         // past them must be zero.
-        fill(&mut self.sens_next, lit(0.0));
+        fill(self.sens_and_next().1, lit(0.0));
         kept
     }
 }
