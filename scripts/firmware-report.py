@@ -165,9 +165,13 @@ def main():
     peak_stack = int(run["stack"]["peak_bytes"]) if run["stack"] else None
     # The host reference is the paper controller's closed-loop run: it applies only where the
     # firmware replayed that run's states.
-    if (run["mpc_setup"] or {}).get("states") not in (None, "host_run"):
+    replayed_host_run = (run["mpc_setup"] or {}).get("states") in (None, "host_run")
+    if not replayed_host_run:
         args.reference = None
     rel_diff, rel_note = torque_rel_diff(run["outputs"].get("mpc", {}), args.reference)
+    if not replayed_host_run:
+        rel_note = ("not compared: the firmware replayed the nominal's states, not the host's "
+                    "recorded run of the paper's controller")
     # Steps whose torque came from a solved plan (not the WBC fallback).
     planned_ok = {int(s["k"]) for s in run["steps"].get("mpc", []) if step_ok(s)}
     rel_diff_ok, _ = torque_rel_diff(run["outputs"].get("mpc", {}), args.reference, planned_ok)

@@ -88,9 +88,10 @@ cd "$fw"
 if [ "$ci" = 1 ]; then
   log "rustfmt and clippy (firmware crate)"
   cargo fmt --check
-  # `control-loop` adds the RTIC control-loop binary (scripts/pil-report.sh runs it).
-  cargo clippy --release --quiet --no-default-features --features "qemu$extra_features,control-loop" "${build_config[@]}" -- -D warnings
-  cargo clippy --release --quiet --features "rtt$extra_features,control-loop" "${build_config[@]}" -- -D warnings
+  # `control-loop` adds the RTIC control-loop binary (scripts/pil-report.sh runs it), which
+  # is built for the paper's controller only: linted without HMPC_SCENARIO.
+  env -u HMPC_SCENARIO cargo clippy --release --quiet --no-default-features --features "qemu$extra_features,control-loop" "${build_config[@]}" -- -D warnings
+  env -u HMPC_SCENARIO cargo clippy --release --quiet --features "rtt$extra_features,control-loop" "${build_config[@]}" -- -D warnings
 fi
 
 start=$(date +%s)

@@ -34,6 +34,8 @@ def load(path):
 
 
 def fmt(v, digits=6):
+    if v is None:
+        return "n/a"
     return f"{v:,.{digits}f}" if isinstance(v, float) else f"{v:,}"
 
 
@@ -109,8 +111,8 @@ def main():
         "firmware pauses its clocks while it exchanges frames).",
         "",
         f"The control-loop firmware (QEMU build): flash {flash:,} B, static RAM {ram:,} B (the "
-        "MPC, its solver, the WBC fallback, the control task, RTIC, the link and the nominal "
-        "table; no heap).",
+        "MPC, the control task with its WBC fallback, RTIC, the link and the nominal table; the "
+        "QCQP solver's workspace is on the stack for each solve; no heap).",
         "",
         "## Closed loop, paper scenario",
         "",
@@ -183,7 +185,7 @@ def main():
         f"{fmt(int(slow['replan_instructions']['median']))} instructions (median; "
         f"{fmt(int(slow['replan_instructions']['max']))} at most) against the "
         f"{fmt(int(3 * slow['cpu_model']['period_budget_instructions']))} of its window: more "
-        "than the 1.37 M at full speed, because a re-plan that starts 10 or more samples after "
+        f"than the {rp['median'] / 1e6:.2f} M at full speed, because a re-plan that starts 10 or more samples after "
         "the last one linearises all 10 stages again (the stage cache keeps only overlapping "
         "ones), so each spans about ten periods and the shifted plan (7 samples) runs out "
         "before the next arrives.",

@@ -34,6 +34,7 @@ pub fn state(index: usize) -> Option<(&'static [Real], &'static [Real])> {
 }
 
 /// The shipped nominal with the paper's task references, as the MPC reads it.
+#[cfg_attr(not(feature = "mpc"), allow(dead_code))] // the MPC's (feature `mpc`)
 pub struct PaperNominal<'a> {
     /// The tasks (their rows order the stacked reference).
     pub tasks: &'a TaskSet<Real, 2>,

@@ -311,6 +311,13 @@ fn a_prepared_plan_is_the_unprepared_one_and_linearises_nothing_again() {
                 _ => 4,
             };
             assert_eq!(source.reads.get(), expected, "prepare at sample {index}");
+            // And condenses the matrices of those stages (the terminal's are the last one's).
+            let condensed = match expected {
+                11 => 10,
+                4 => 3,
+                _ => 0,
+            };
+            assert_eq!(prepared.condensed_stages(), condensed, "prepare at {index}");
         }
         source.reads.set(0);
         let x = nominal.perturbed_state(index);
@@ -323,11 +330,21 @@ fn a_prepared_plan_is_the_unprepared_one_and_linearises_nothing_again() {
                 1,
                 "the prepared plan at sample {index} reads its initial sample only"
             );
+            assert_eq!(
+                prepared.condensed_stages(),
+                0,
+                "the prepared plan at sample {index} condenses no stage again"
+            );
         }
         source.reads.set(0);
         plain
             .plan(&scorpio::MODEL, &table, solver_b.as_mut(), index, &x)
             .unwrap();
+        // Unprepared: the new stages of each shift (3, 0 for the same sample, all after a
+        // jump past the horizon or at the first plan).
+        let shift = index - INDICES[k.saturating_sub(1)];
+        let expected = if k == 0 || shift >= 10 { 10 } else { shift };
+        assert_eq!(plain.condensed_stages(), expected, "plain plan at {index}");
         assert!(prepared.qcqp == plain.qcqp, "QCQP at sample {index}");
         assert_eq!(
             prepared.solution, plain.solution,

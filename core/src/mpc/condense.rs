@@ -4,7 +4,8 @@
 //! elastic slack of the hierarchy constraints. The states are eliminated by the recursion
 //! `δx_i = S_i δV + σ_i` with `S_0 = 0`, `σ_0 = δx_0` and
 //! `S_{i+1} = A_i S_i + B_i E_i`, `σ_{i+1} = A_i σ_i + d_i` (`E_i` selects block `i`), the
-//! condensed form of (22)–(23). One `NX × NZ` sensitivity is kept at a time.
+//! condensed form of (22)–(23). Two `NX × NZ` sensitivities are kept, `S_i` and `S_{i+1}` by
+//! turns.
 //!
 //! The work splits by what it depends on. The matrices (`P`'s stage part, the hierarchy rows
 //! `J S^q`, the equality and velocity rows) depend only on the stages, so a re-plan condenses
@@ -302,7 +303,8 @@ impl<
 /// nominal velocities may differ). Then only the `s` new stages are condensed (see
 /// [`CondenseWorkspace`]); the result is the same. The claim is trusted, except that every
 /// stage is condensed when the last call failed, `s ≥ NP`, or the ring did not move by `s`.
-/// `None` condenses every stage. An edit of a kept stage or its geometry needs `None`.
+/// `None` condenses every stage. An edit of a kept stage or its geometry needs `None`. Returns
+/// the number of stages condensed.
 #[allow(clippy::too_many_arguments)]
 pub fn condense<
     T: Real,
@@ -327,12 +329,12 @@ pub fn condense<
     shifted: Option<usize>,
     ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
-) -> Result<(), CondenseError> {
+) -> Result<usize, CondenseError> {
     if NQL != NH * NRH {
         ws.valid = false;
         return Err(CondenseError::Dimensions);
     }
-    prepare_condense(settings, horizon, shifted, ws)?;
+    let condensed = prepare_condense(settings, horizon, shifted, ws)?;
     // The vectors may still fail: the cache is valid only if the whole call ends well.
     ws.valid = false;
     out.p.copy_from(&ws.stage_hessian);
@@ -340,13 +342,16 @@ pub fn condense<
     out.g_t.copy_from(&ws.velocity_rows);
     condense_vectors(settings, tasks, horizon, point, ws, out)?;
     ws.valid = true;
-    Ok(())
+    Ok(condensed)
 }
 
 /// The part of [`condense`] that depends on the stages only: the matrices of stages not kept
 /// from the last call (`shifted` as there) into `ws`'s cache. A [`condense`] of the same
 /// horizon with `shifted = Some(0)` afterwards condenses no stage again: what
-/// [`super::controller::Mpc::prepare`] does before a plan's state is known.
+/// [`super::controller::Mpc::prepare`] does before a plan's state is known. Returns the number
+/// of stages condensed (the others were kept); so does [`condense`]. Until the next call, the
+/// workspace's offsets and [`CondenseWorkspace::terminal_state`] are still the last
+/// [`condense`]'s.
 pub fn prepare_condense<
     T: Real,
     const NQ: usize,
@@ -364,7 +369,7 @@ pub fn prepare_condense<
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     shifted: Option<usize>,
     ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
-) -> Result<(), CondenseError> {
+) -> Result<usize, CondenseError> {
     // The cache describes the last horizon only if this call ends well: invalid until then,
     // whatever the early return.
     let cached = core::mem::replace(&mut ws.valid, false);
@@ -383,7 +388,7 @@ pub fn prepare_condense<
     condense_matrices(horizon, kept, ws);
     ws.valid = true;
     ws.ring_first = horizon.first;
-    Ok(())
+    Ok(NP - kept)
 }
 
 /// The state-independent part (see [`CondenseWorkspace`]) of stages `kept..NP` into `ws`,

@@ -305,6 +305,8 @@ pub struct Mpc<
     cache_settings: MpcSettings<T, NA>,
     /// The stacked task rows the cached stages were linearised with.
     cache_rows: [TaskRow<T>; NT],
+    /// What [`Self::condensed_stages`] reports.
+    condensed_stages: usize,
     /// The sample check and torque gate.
     guard: Guard<T, NQ, NA>,
 }
@@ -372,6 +374,7 @@ impl<
             cache_start: 0,
             cache_settings: settings,
             cache_rows: [TaskRow::zeros(); NT],
+            condensed_stages: 0,
             guard: Guard::new(),
         }
     }
@@ -449,6 +452,7 @@ impl<
             addr_of_mut!((*p).cache_start).write(0);
             addr_of_mut!((*p).cache_settings).write(settings);
             addr_of_mut!((*p).cache_rows).write([TaskRow::zeros(); NT]);
+            addr_of_mut!((*p).condensed_stages).write(0);
             addr_of_mut!((*p).guard).write(Guard::new());
             let mpc = &mut *p;
             // Exhaustive patterns: adding a field to `Mpc` or `Horizon` fails to compile here
@@ -486,6 +490,7 @@ impl<
                 cache_start: _,
                 cache_settings: _,
                 cache_rows: _,
+                condensed_stages: _,
                 guard: _,
             } = mpc;
             mpc
@@ -711,8 +716,13 @@ impl<
     /// linearisation point enter the vectors). A [`Self::plan`] at `index` then starts from
     /// them and only condenses its vectors and solves (a real-time iteration's split, see
     /// `docs/paper-notes.md`): what a controller does before its first sample, so that the
-    /// first plan costs what a re-plan costs. A plan in force is dropped (its stages are the
-    /// ones prepared over); the warm start is kept.
+    /// first plan costs what a re-plan costs.
+    ///
+    /// For a controller with no plan in force (before its first sample, after
+    /// [`Self::reset`]): a plan in force is dropped (its stages are the ones prepared over),
+    /// so the next [`Self::step`] re-plans, and [`Self::predicted_state_from`] (which
+    /// [`super::realtime::plan_ahead`] starts a re-plan from) has no plan to predict with.
+    /// The warm start is kept.
     pub fn prepare<Model, Source>(
         &mut self,
         model: &Model,
@@ -737,10 +747,23 @@ impl<
                 )
                 .map_err(MpcError::from)
             });
-        if prepared.is_err() {
-            self.invalidate();
+        match prepared {
+            Ok(condensed) => {
+                self.condensed_stages = condensed;
+                Ok(())
+            }
+            Err(e) => {
+                self.invalidate();
+                Err(e)
+            }
         }
-        prepared
+    }
+
+    /// Stages whose condensed matrices the last [`Self::build`] or [`Self::prepare`]
+    /// computed; the others were kept from the plan or preparation before (`N_e` per
+    /// re-plan, 0 for a plan after its preparation, `N_p` otherwise).
+    pub fn condensed_stages(&self) -> usize {
+        self.condensed_stages
     }
 
     fn build_checked<Model, Source>(
@@ -774,7 +797,7 @@ impl<
             }
         }
         let settings: CondenseSettings<T> = self.settings.condense;
-        condense(
+        self.condensed_stages = condense(
             &settings,
             &self.cache_rows,
             &self.horizon,

@@ -32,7 +32,7 @@ enum Solver {
 enum Method {
     /// The active-set method first, the interior point where it does not settle (the MPC's).
     Auto,
-    /// The interior point (with the active-set polish of its solution).
+    /// The interior point (with the active-set polish of its solution unless `--polish off`).
     InteriorPoint,
     /// The active-set method alone (the interior point gets no iterations).
     ActiveSet,
@@ -76,7 +76,7 @@ struct SolveArgs {
     /// The active-set polish of an interior-point solution (`on`, the default: the exact
     /// minimiser of the final active set; `off`: the interior point's own µ-close point, as
     /// QOCO and Clarabel return theirs). Needs the core's `polish` feature, which the host
-    /// build has.
+    /// build has. The hmpc solver's only: Clarabel has no polish.
     #[arg(long, value_enum, default_value = "on")]
     polish: Switch,
     /// Solve this many times and report the fastest solve (`solve_us`; a benchmark of the
