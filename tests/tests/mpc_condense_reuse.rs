@@ -8,7 +8,7 @@
 use hmpc_core::linearise::CostForm;
 use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
-use hmpc_core::mpc::controller::{Mpc, MpcSettings, NominalPoint, NominalSource};
+use hmpc_core::mpc::controller::{Mpc, MpcError, MpcSettings, NominalPoint, NominalSource};
 use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::mpc::solver::IpmSolver;
@@ -420,4 +420,40 @@ fn the_stack_workspace_solver_is_the_owned_one_bit_for_bit() {
     run::<f64>(true);
     run::<f32>(false);
     run::<f32>(true);
+}
+
+/// A preparation that fails part-way (the nominal runs out inside its window) is an error by
+/// name and leaves nothing behind, as a failed build does: the next plan starts cold and
+/// linearises every stage, the same plan as after a reset.
+#[test]
+fn a_failed_preparation_leaves_nothing_behind() {
+    let nominal = PaperNominal::<f64>::new(40);
+    let table = nominal.table();
+    let new_mpc = || -> Box<scorpio::ScorpioMpc10<f64>> {
+        Box::new(Mpc::new(scorpio::paper_settings(), nominal.tasks.clone()))
+    };
+    let mut solver = Box::new(scorpio::ScorpioSolver10::<f64>::new(
+        scorpio::solver_settings(),
+    ));
+    let (x0, x3) = (nominal.perturbed_state(0), nominal.perturbed_state(3));
+    let (mut failed, mut reset) = (new_mpc(), new_mpc());
+    for mpc in [&mut failed, &mut reset] {
+        mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), 0, &x0)
+            .unwrap();
+    }
+    // Samples 35 ..= 45 are needed; the table ends at 39.
+    assert!(matches!(
+        failed.prepare(&scorpio::MODEL, &table, 35),
+        Err(MpcError::Nominal { index: 40 })
+    ));
+    reset.reset();
+    for mpc in [&mut failed, &mut reset] {
+        mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), 3, &x3)
+            .unwrap();
+        assert_eq!(mpc.condensed_stages(), 10);
+    }
+    assert_eq!(failed.linearisation_point(), reset.linearisation_point());
+    assert!(failed.linearisation_point().iter().all(|v| *v == 0.0));
+    assert_eq!(failed.solution, reset.solution);
+    assert!(failed.qcqp == reset.qcqp);
 }
