@@ -29,6 +29,8 @@ mod mpc_condense_reuse;
 mod mpc_f32_run;
 #[path = "mpc_hierarchy_binding.rs"]
 mod mpc_hierarchy_binding;
+#[path = "mpc_horizon_data.rs"]
+mod mpc_horizon_data;
 #[path = "mpc_init_in.rs"]
 mod mpc_init_in;
 #[path = "mpc_layout.rs"]
