@@ -457,3 +457,34 @@ fn a_failed_preparation_leaves_nothing_behind() {
     assert_eq!(failed.solution, reset.solution);
     assert!(failed.qcqp == reset.qcqp);
 }
+
+/// Condensing checks the const sizes it is given, each on its own: `NZ = NP·NV + 1`,
+/// `NEQ = NP·NE`, `NX = 2·NQ` (a caller of the free functions is not held to them by `Mpc`).
+#[test]
+fn condensing_refuses_each_inconsistent_size() {
+    use hmpc_core::mpc::condense::{prepare_condense, CondenseError, Horizon};
+    let settings = scorpio::paper_settings::<f64, { scorpio::NA }>().condense;
+    // The paper's sizes: NQ 8, NX 16, NV 4, NE 0, NT 4, NC 4, NP 10, NZ 41, NEQ 0, NG 0.
+    let good = Horizon::<f64, 8, 16, 4, 0, 4, 4, 10>::zeros();
+    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 0, 0>::new();
+    assert!(prepare_condense(&settings, &good, None, &mut ws).is_ok());
+    let mut ws = CondenseWorkspace::<f64, 16, 40, 4, 4, 10, 0, 0>::new();
+    assert_eq!(
+        prepare_condense(&settings, &good, None, &mut ws),
+        Err(CondenseError::Dimensions),
+        "NZ"
+    );
+    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 3, 0>::new();
+    assert_eq!(
+        prepare_condense(&settings, &good, None, &mut ws),
+        Err(CondenseError::Dimensions),
+        "NEQ"
+    );
+    let odd = Horizon::<f64, 7, 16, 4, 0, 4, 4, 10>::zeros();
+    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 0, 0>::new();
+    assert_eq!(
+        prepare_condense(&settings, &odd, None, &mut ws),
+        Err(CondenseError::Dimensions),
+        "NX"
+    );
+}
