@@ -46,14 +46,15 @@ fn a_full_disk_is_an_error_not_a_panic() {
 
 fn a_closed_pipe_ends_the_command_quietly() {
     for args in COMMANDS {
-        let mut child = hmpc(args)
-            .stdout(Stdio::piped())
+        // The reading end closed before the command starts, as `| head -0` would (closing it
+        // after the spawn raced the command: a short output could be written whole first).
+        let (reader, writer) = std::io::pipe().expect("pipe");
+        drop(reader);
+        let out = hmpc(args)
+            .stdout(Stdio::from(writer))
             .stderr(Stdio::piped())
-            .spawn()
+            .output()
             .expect("run hmpc");
-        // Close the reading end before anything is read, as `| head -0` would.
-        drop(child.stdout.take());
-        let out = child.wait_with_output().expect("wait");
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(
             out.status.code(),
