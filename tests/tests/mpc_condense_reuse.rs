@@ -6,78 +6,18 @@
 //! form in f64, and the paper's settings in f32.
 
 use hmpc_core::linearise::CostForm;
-use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcError, MpcSettings, NominalPoint, NominalSource};
-use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::mpc::solver::IpmSolver;
-use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::workspace_len;
 use hmpc_core::real::Real;
-use hmpc_core::task::{LinearTrajectory, TaskSet};
-use nalgebra::SVector;
 use std::cell::Cell;
 
-use crate::common;
+use crate::common::PaperNominal;
 
 /// Re-plan samples: shifts 3, 3, 0, 3, 31 (past the horizon), 3, 1.
 const INDICES: [usize; 8] = [0, 3, 6, 6, 9, 40, 43, 44];
-
-/// The paper's nominal in `T`, generated from its initial state as the controller's own type
-/// would (as the firmware does for f32), with its tasks and trajectory.
-struct PaperNominal<T: Real> {
-    stages: Vec<NominalStage<T, 8, 4, 4, 2>>,
-    tasks: TaskSet<T, 2>,
-    trajectory: LinearTrajectory<T, 2>,
-}
-
-impl<T: Real> PaperNominal<T> {
-    fn new(steps: usize) -> Self {
-        let q0 =
-            SVector::<T, 8>::from_fn(|j, _| nalgebra::convert(ScorpioReduced::PAPER_INITIAL[j]));
-        let mut generator = NominalGenerator::<T, 8, 4, 4, 2>::new(q0, SVector::zeros());
-        let mut stages = vec![NominalStage::zeros(); steps];
-        let (tasks, trajectory) = (
-            scorpio::paper_tasks::<T>().unwrap(),
-            scorpio::paper_trajectory(),
-        );
-        generator
-            .fill_window(
-                &scorpio::MODEL,
-                &tasks,
-                &trajectory,
-                &NominalSettings::with_period(nalgebra::convert(scorpio::DT)),
-                0,
-                &mut stages,
-            )
-            .unwrap();
-        Self {
-            stages,
-            tasks,
-            trajectory,
-        }
-    }
-
-    /// The controller's view of it.
-    fn table(&self) -> NominalTable<'_, T, LinearTrajectory<T, 2>, 8, 4, 4, 2> {
-        NominalTable {
-            stages: &self.stages,
-            tasks: &self.tasks,
-            trajectory: &self.trajectory,
-            t0: nalgebra::convert(0.0),
-            dt: nalgebra::convert(scorpio::DT),
-        }
-    }
-
-    /// The nominal state at `index`, perturbed.
-    fn perturbed_state(&self, index: usize) -> SVector<T, 16> {
-        let mut x = SVector::<T, 16>::zeros();
-        x.fixed_rows_mut::<8>(0).copy_from(&self.stages[index].q);
-        x.fixed_rows_mut::<8>(8).copy_from(&self.stages[index].qd);
-        x + common::perturbation(0.3).cast::<T>()
-    }
-}
 
 macro_rules! check_receding {
     ($settings:expr, $mpc:ty, $solver:ty, $nz:literal, $neq:literal, $ng:literal) => {

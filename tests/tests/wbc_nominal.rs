@@ -26,19 +26,28 @@ fn nominal_with(
     settings: &NominalSettings<f64>,
     len: usize,
 ) -> Vec<Stage> {
+    window_along(scenario, settings, &scenario.trajectory, len).expect("nominal")
+}
+
+/// A fresh generator's window of `len` stages from sample 0 along `trajectory`.
+fn window_along<Tr: TaskTrajectory<f64>>(
+    scenario: &PaperScenario,
+    settings: &NominalSettings<f64>,
+    trajectory: &Tr,
+    len: usize,
+) -> Result<Vec<Stage>, NominalError> {
     let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
     let mut stages = vec![Stage::zeros(); len];
     generator
         .fill_window(
             &scenario.model,
             &scenario.tasks,
-            &scenario.trajectory,
+            trajectory,
             settings,
             0,
             &mut stages,
         )
-        .expect("nominal");
-    stages
+        .map(|()| stages)
 }
 
 /// Largest wrist error of the stages' `q` (forward kinematics against the reference: an
@@ -368,44 +377,25 @@ impl<Tr: TaskTrajectory<f64>> TaskTrajectory<f64> for KnownUntil<'_, Tr> {
     }
 }
 
-/// A fresh generator's window of `len` stages from sample 0 along `trajectory`.
-fn window_along<Tr: TaskTrajectory<f64>>(
-    scenario: &PaperScenario,
-    trajectory: &Tr,
-    len: usize,
-) -> Result<Vec<Stage>, NominalError> {
-    let settings = NominalSettings::with_period(scenario.dt);
-    let mut generator = NominalGenerator::<f64, NQ, NA, NC, K>::new(scenario.q0, scenario.qd0);
-    let mut window = vec![Stage::zeros(); len];
-    generator
-        .fill_window(
-            &scenario.model,
-            &scenario.tasks,
-            trajectory,
-            &settings,
-            0,
-            &mut window,
-        )
-        .map(|()| window)
-}
-
 /// A window reads the trajectory at its own samples only: one that ends at the last known
 /// sample is the full trajectory's window, bit for bit; one sample more is refused.
 #[test]
 fn a_window_reads_the_trajectory_at_its_own_samples_only() {
     let scenario = Scenario::paper();
+    let settings = NominalSettings::with_period(scenario.dt);
     // Samples 0 ..= 10 are known.
     let known = KnownUntil {
         inner: &scenario.trajectory,
         end: 10.5 * scenario.dt,
     };
-    let window = window_along(&scenario, &known, 11).expect("a window of the known samples");
-    let expected = window_along(&scenario, &scenario.trajectory, 11).unwrap();
+    let window =
+        window_along(&scenario, &settings, &known, 11).expect("a window of the known samples");
+    let expected = nominal_with(&scenario, &settings, 11);
     for (a, b) in window.iter().zip(&expected) {
         assert_eq!((a.index, a.q, a.qd, a.gamma), (b.index, b.q, b.qd, b.gamma));
     }
     assert!(
-        window_along(&scenario, &known, 12).is_err(),
+        window_along(&scenario, &settings, &known, 12).is_err(),
         "sample 11 is not known"
     );
 }

@@ -3,7 +3,12 @@
 
 use hmpc::qcqp::random::Shape;
 use hmpc::qcqp::QcqpResult;
-use hmpc_core::mpc::scorpio::np10;
+use hmpc_core::models::ScorpioReduced;
+use hmpc_core::mpc::nominal_table::NominalTable;
+use hmpc_core::mpc::scorpio::{self, np10};
+use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::real::Real;
+use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::{SMatrix, SVector};
 
 /// Central finite differences (step 1e-6) of `f` at `at`: column `k` is `∂f/∂x_k`.
@@ -93,4 +98,63 @@ pub fn x_error(ours: &QcqpResult, reference: &[f64]) -> f64 {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max)
         / scale
+}
+
+/// The paper's nominal in `T`, generated from its initial state as the controller's own type
+/// would (as the firmware does for f32), with its tasks and trajectory.
+pub struct PaperNominal<T: Real> {
+    /// The stages from sample 0.
+    pub stages: Vec<NominalStage<T, 8, 4, 4, 2>>,
+    /// The paper's tasks.
+    pub tasks: TaskSet<T, 2>,
+    /// The paper's trajectory.
+    pub trajectory: LinearTrajectory<T, 2>,
+}
+
+impl<T: Real> PaperNominal<T> {
+    /// `steps` stages from sample 0.
+    pub fn new(steps: usize) -> Self {
+        let q0 =
+            SVector::<T, 8>::from_fn(|j, _| nalgebra::convert(ScorpioReduced::PAPER_INITIAL[j]));
+        let mut generator = NominalGenerator::<T, 8, 4, 4, 2>::new(q0, SVector::zeros());
+        let mut stages = vec![NominalStage::zeros(); steps];
+        let (tasks, trajectory) = (
+            scorpio::paper_tasks::<T>().unwrap(),
+            scorpio::paper_trajectory(),
+        );
+        generator
+            .fill_window(
+                &scorpio::MODEL,
+                &tasks,
+                &trajectory,
+                &NominalSettings::with_period(nalgebra::convert(scorpio::DT)),
+                0,
+                &mut stages,
+            )
+            .unwrap();
+        Self {
+            stages,
+            tasks,
+            trajectory,
+        }
+    }
+
+    /// The controller's view of it.
+    pub fn table(&self) -> NominalTable<'_, T, LinearTrajectory<T, 2>, 8, 4, 4, 2> {
+        NominalTable {
+            stages: &self.stages,
+            tasks: &self.tasks,
+            trajectory: &self.trajectory,
+            t0: nalgebra::convert(0.0),
+            dt: nalgebra::convert(scorpio::DT),
+        }
+    }
+
+    /// The nominal state at `index`, perturbed.
+    pub fn perturbed_state(&self, index: usize) -> SVector<T, 16> {
+        let mut x = SVector::<T, 16>::zeros();
+        x.fixed_rows_mut::<8>(0).copy_from(&self.stages[index].q);
+        x.fixed_rows_mut::<8>(8).copy_from(&self.stages[index].qd);
+        x + perturbation(0.3).cast::<T>()
+    }
 }
