@@ -4,12 +4,15 @@
 //! (`firmware-example/data/mpc_states.rs`), a step every sample. Every re-plan must end
 //! `solved` (the firmware's CI gate), checked here on the host first.
 
+use hmpc::scenario::set;
 use hmpc_core::models::ScorpioReduced;
+use hmpc_core::mpc::condense::HierarchyMode;
 use hmpc_core::mpc::controller::StepSource;
 use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::Status;
+use hmpc_core::task::TaskSet;
 use nalgebra::SVector;
 
 #[allow(dead_code)] // the recording also names its source, unused here
@@ -17,13 +20,16 @@ mod recorded {
     include!("../../firmware-example/data/mpc_states.rs");
 }
 
-#[test]
-fn f32_replans_along_the_paper_run_all_solve() {
-    let tasks = scorpio::paper_tasks::<f32>().unwrap();
-    let trajectory = scorpio::paper_trajectory::<f32>();
+/// The paper's nominal in f64 over `steps` samples and a horizon past them, and its stages
+/// rounded to f32 (what the firmware's table holds).
+fn paper_nominal(
+    steps: usize,
+) -> (
+    Vec<NominalStage<f64, 8, 4, 4, 2>>,
+    Vec<NominalStage<f32, 8, 4, 4, 2>>,
+) {
     let q0 = SVector::<f64, 8>::from(ScorpioReduced::PAPER_INITIAL);
     let mut generator = NominalGenerator::<f64, 8, 4, 4, 2>::new(q0, SVector::zeros());
-    let steps = recorded::STATES.len();
     let mut nominal = vec![NominalStage::zeros(); steps + 11];
     generator
         .fill_window(
@@ -48,6 +54,14 @@ fn f32_replans_along_the_paper_run_all_solve() {
             o
         })
         .collect();
+    (nominal, stages)
+}
+
+#[test]
+fn f32_replans_along_the_paper_run_all_solve() {
+    let tasks = scorpio::paper_tasks::<f32>().unwrap();
+    let trajectory = scorpio::paper_trajectory::<f32>();
+    let (_, stages) = paper_nominal(recorded::STATES.len());
     let table = NominalTable {
         stages: &stages,
         tasks: &tasks,
@@ -96,4 +110,78 @@ fn f32_replans_along_the_paper_run_all_solve() {
     assert!(report.iter().all(|r| r.1 == Status::Solved), "{report:?}");
     // Iterations stay few (each costs ≈ 0.6 M instructions on the M4F).
     assert!(report.iter().all(|r| r.2 <= 10), "{report:?}");
+}
+
+/// The binding scenario (`scenarios/paper-binding.toml`: the elbow weighted 100 times the
+/// wrist, a strong hierarchy with penalty 1e5) in f32 along the nominal's states, as
+/// `scripts/firmware-report.sh --mpc --scenario` runs it: the hierarchy binds in most plans and
+/// nearly all of them end `solved` (with the hierarchy rows in m², 7 of the 27 did; in cost
+/// units, `HierarchyMode::row_scale`, 24).
+#[test]
+fn f32_replans_of_the_binding_scenario_nearly_all_solve() {
+    let file = set::load_file("../scenarios/paper-binding.toml".as_ref(), &[]).unwrap();
+    let scenario = file.build::<ScorpioReduced, 8, 4, 4, 2>().unwrap();
+    let mut settings = scorpio::paper_settings::<f32, { scorpio::NA }>();
+    settings.condense.hierarchy = match scenario.mpc.condense.hierarchy {
+        HierarchyMode::Elastic { penalty } => HierarchyMode::Elastic {
+            penalty: penalty as f32,
+        },
+        other => panic!("the binding scenario's hierarchy is elastic, not {other:?}"),
+    };
+    settings.condense.hierarchy_margin = scenario.mpc.condense.hierarchy_margin as f32;
+    let paper = scorpio::paper_tasks::<f32>().unwrap();
+    let mut tasks = TaskSet::new();
+    for (task, weighted) in paper.tasks().iter().zip(scenario.tasks.tasks()) {
+        tasks
+            .push(task.with_weight(weighted.weight as f32).unwrap())
+            .unwrap();
+    }
+    assert_eq!(tasks.tasks()[1].weight, 100.0 * tasks.tasks()[0].weight);
+    let trajectory = scorpio::paper_trajectory::<f32>();
+    let steps = 80;
+    let (nominal, stages) = paper_nominal(steps);
+    let table = NominalTable {
+        stages: &stages,
+        tasks: &tasks,
+        trajectory: &trajectory,
+        t0: 0.0f32,
+        dt: scorpio::DT as f32,
+    };
+    let mut mpc = Box::new(ScorpioMpc10::<f32>::new(settings, tasks.clone()));
+    let mut solver = Box::new(ScorpioSolver10::<f32>::new(scorpio::solver_settings()));
+    let mut report = Vec::new();
+    let mut bound = 0;
+    let mut fallbacks = 0;
+    for (k, s) in nominal.iter().take(steps).enumerate() {
+        let mut state = SVector::<f32, 16>::zeros();
+        for j in 0..8 {
+            state[j] = s.q[j] as f32;
+            state[8 + j] = s.qd[j] as f32;
+        }
+        let out = mpc
+            .step(&scorpio::MODEL, &table, solver.as_mut(), k, &state)
+            .unwrap();
+        if let Some(summary) = out.solve {
+            report.push((k, summary.status, summary.iterations));
+            // A bound plan: some hierarchy row at zero (within f32 rounding) at the solution.
+            if mpc.qcqp.max_hierarchy_value(&mpc.solution).unwrap() > -1e-3 {
+                bound += 1;
+            }
+        }
+        if out.source == StepSource::Fallback {
+            fallbacks += 1;
+        }
+    }
+    println!("f32 binding re-plans (step, status, iterations): {report:?}, {bound} bound");
+    assert_eq!(report.len(), 27);
+    // 24 of 27 measured; the three others (steps 36, 63 and 75) run out of f32 digits in the
+    // interior point and fall back to the WBC for their 3 steps each.
+    let solved = report.iter().filter(|r| r.1 == Status::Solved).count();
+    assert!(solved >= 24, "{solved} of 27 solved: {report:?}");
+    assert!(fallbacks <= 3 * (27 - solved), "{fallbacks} fallback steps");
+    assert!(
+        bound * 2 > report.len(),
+        "{bound} of {} bound",
+        report.len()
+    );
 }
