@@ -360,9 +360,8 @@ where
 {
     const { assert!(NX == 2 * NQ, "NX must be 2 NQ") };
     const { assert!(NU == NA + NC, "NU must be NA + NC") };
-    if !all_finite(x) || !all_finite(u) {
-        return Err(LinearisationError::Model(ModelError::NonFiniteInput));
-    }
+    // A non-finite x or u is refused by `forward_dynamics_derivatives` (its q, q̇, τ, F_c),
+    // as `Model(NonFiniteInput)`, before anything is written to `out`.
     let (q, qd) = split_state::<T, NQ, NX>(x);
     // τ = UᵀΓ, F_c from the input.
     let mut tau = SVector::<T, NQ>::zeros();

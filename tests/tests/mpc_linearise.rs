@@ -136,6 +136,34 @@ fn close<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64
 }
 
 #[test]
+fn acceleration_derivatives_refuse_a_non_finite_state_or_input_by_name() {
+    use hmpc_core::linearise::LinearisationError;
+    use hmpc_core::model::ModelError;
+    let m = six_bar();
+    let mut d = AccelerationDerivatives::<f64, NQ, NX, NU>::zeros();
+    for (bad_x, bad_u) in [
+        (Some(3), None),
+        (Some(NQ + 1), None),
+        (None, Some(0)),
+        (None, Some(NA)),
+    ] {
+        let mut x = SVector::<f64, NX>::repeat(0.1);
+        let mut u = SVector::<f64, NU>::repeat(0.2);
+        if let Some(i) = bad_x {
+            x[i] = f64::NAN;
+        }
+        if let Some(i) = bad_u {
+            u[i] = f64::INFINITY;
+        }
+        assert_eq!(
+            acceleration_derivatives(&m, &x, &u, &mut d),
+            Err(LinearisationError::Model(ModelError::NonFiniteInput)),
+            "x[{bad_x:?}], u[{bad_u:?}]"
+        );
+    }
+}
+
+#[test]
 fn acceleration_derivatives_match_finite_differences() {
     let m = six_bar();
     let (x, u) = point();
