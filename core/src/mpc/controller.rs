@@ -246,8 +246,7 @@ pub struct StepOutput<T, const NA: usize> {
     pub source: StepSource,
     /// The solve of this step's plan (`Some` only when the step re-planned).
     pub solve: Option<SolveSummary<T>>,
-    /// Elastic hierarchy slack of the current plan in m² (`0` when every hierarchy constraint
-    /// holds).
+    /// Elastic hierarchy slack of the current plan (`0` when every hierarchy constraint holds).
     pub hierarchy_slack: T,
 }
 
@@ -607,7 +606,7 @@ impl<
             solve = Some(summary);
         }
         let slack = if self.plan_solved {
-            self.plan_slack()
+            self.solution[NZ - 1]
         } else {
             lit(0.0)
         };
@@ -1025,16 +1024,7 @@ impl<
                 t[a] += self.solution[j * NV + a];
             }
         }
-        TorquePlan::solved(self.plan_start, torque, self.plan_slack())
-    }
-
-    /// The plan's elastic hierarchy slack in m² (the QCQP's slack variable is in cost units,
-    /// [`HierarchyMode::row_scale`]).
-    fn plan_slack(&self) -> T {
-        self.settings
-            .condense
-            .hierarchy
-            .slack_from_qcqp(self.solution[NZ - 1])
+        TorquePlan::solved(self.plan_start, torque, self.solution[NZ - 1])
     }
 
     /// Sample index the current plan started at.
