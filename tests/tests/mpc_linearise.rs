@@ -175,6 +175,36 @@ fn acceleration_derivatives_match_finite_differences() {
 }
 
 #[test]
+fn a_stage_with_one_non_finite_output_is_refused() {
+    // Each input below reaches exactly one output of the stage (x^d_{i+1} only the defect,
+    // the reference acceleration only the task error's value): the stage must still be
+    // refused, not returned with that one part non-finite.
+    use hmpc_core::linearise::LinearisationError;
+    let m = six_bar();
+    let (x, u) = point();
+    let s = settings(CostForm::Exact);
+    let mut lin = StageLinearisation::<f64, NQ, NX, NU, NC, NT>::zeros();
+    let run = |x_next: &SVector<f64, NX>, r: &StackedReference<f64, NT>, lin: &mut _| {
+        linearise_stage::<_, f64, NQ, NA, NC, NX, NU, NT>(&m, &tasks(), &s, &x, &u, x_next, r, lin)
+    };
+    assert_eq!(run(&(x * 1.001), &reference(), &mut lin), Ok(()));
+    let mut x_next = x * 1.001;
+    x_next[NQ + 1] = f64::NAN;
+    assert_eq!(
+        run(&x_next, &reference(), &mut lin),
+        Err(LinearisationError::NonFinite)
+    );
+    assert!(lin.defect[NQ + 1].is_nan() && lin.a.iter().all(|v| v.is_finite()));
+    let mut r = reference();
+    r.acceleration[2] = f64::INFINITY;
+    assert_eq!(
+        run(&(x * 1.001), &r, &mut lin),
+        Err(LinearisationError::NonFinite)
+    );
+    assert!(!lin.task_error.value[2].is_finite() && lin.defect.iter().all(|v| v.is_finite()));
+}
+
+#[test]
 fn stage_linearisation_matches_finite_differences() {
     let m = six_bar();
     let (x, u) = point();
