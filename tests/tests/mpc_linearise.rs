@@ -205,6 +205,25 @@ fn a_stage_with_one_non_finite_output_is_refused() {
 }
 
 #[test]
+fn a_terminal_stage_with_one_non_finite_output_is_refused() {
+    // The reference velocity reaches only the terminal PD error's value (not its derivative
+    // or the weight).
+    use hmpc_core::linearise::LinearisationError;
+    let m = six_bar();
+    let (x, _) = point();
+    let s = settings(CostForm::Exact);
+    let mut t = TerminalLinearisation::<f64, NQ, NX, NT>::zeros();
+    let mut r = reference();
+    r.velocity[1] = f64::NAN;
+    assert_eq!(
+        linearise_terminal::<_, f64, NQ, NA, NC, NX, NT>(&m, &tasks(), &s, &x, &r, &mut t),
+        Err(LinearisationError::NonFinite)
+    );
+    assert!(t.value[1].is_nan() && t.dx.iter().all(|v| v.is_finite()));
+    assert!(t.weight.iter().all(|v| v.is_finite()));
+}
+
+#[test]
 fn stage_linearisation_matches_finite_differences() {
     let m = six_bar();
     let (x, u) = point();
