@@ -12,8 +12,10 @@ use hmpc_core::mpc::nominal_table::NominalTable;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::Status;
-use hmpc_core::task::TaskSet;
+use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::SVector;
+
+use crate::common::nominal_state;
 
 #[allow(dead_code)] // the recording also names its source, unused here
 mod recorded {
@@ -57,18 +59,27 @@ fn paper_nominal(
     (nominal, stages)
 }
 
+/// The firmware's view of f32 stages: the table from sample 0 at the paper's period.
+fn f32_table<'a>(
+    stages: &'a [NominalStage<f32, 8, 4, 4, 2>],
+    tasks: &'a TaskSet<f32, 2>,
+    trajectory: &'a LinearTrajectory<f32, 2>,
+) -> NominalTable<'a, f32, LinearTrajectory<f32, 2>, 8, 4, 4, 2> {
+    NominalTable {
+        stages,
+        tasks,
+        trajectory,
+        t0: 0.0,
+        dt: scorpio::DT as f32,
+    }
+}
+
 #[test]
 fn f32_replans_along_the_paper_run_all_solve() {
     let tasks = scorpio::paper_tasks::<f32>().unwrap();
     let trajectory = scorpio::paper_trajectory::<f32>();
     let (_, stages) = paper_nominal(recorded::STATES.len());
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &tasks,
-        trajectory: &trajectory,
-        t0: 0.0f32,
-        dt: scorpio::DT as f32,
-    };
+    let table = f32_table(&stages, &tasks, &trajectory);
     let mut mpc = Box::new(ScorpioMpc10::<f32>::new(
         scorpio::paper_settings(),
         tasks.clone(),
@@ -142,24 +153,14 @@ fn f32_replans_of_the_binding_scenario_nearly_all_solve() {
     let trajectory = scorpio::paper_trajectory::<f32>();
     let steps = 80;
     let (nominal, stages) = paper_nominal(steps);
-    let table = NominalTable {
-        stages: &stages,
-        tasks: &tasks,
-        trajectory: &trajectory,
-        t0: 0.0f32,
-        dt: scorpio::DT as f32,
-    };
+    let table = f32_table(&stages, &tasks, &trajectory);
     let mut mpc = Box::new(ScorpioMpc10::<f32>::new(settings, tasks.clone()));
     let mut solver = Box::new(ScorpioSolver10::<f32>::new(scorpio::solver_settings()));
     let mut report = Vec::new();
     let mut bound = 0;
     let mut fallbacks = 0;
-    for (k, s) in nominal.iter().take(steps).enumerate() {
-        let mut state = SVector::<f32, 16>::zeros();
-        for j in 0..8 {
-            state[j] = s.q[j] as f32;
-            state[8 + j] = s.qd[j] as f32;
-        }
+    for k in 0..steps {
+        let state = nominal_state(&nominal, k).cast::<f32>();
         let out = mpc
             .step(&scorpio::MODEL, &table, solver.as_mut(), k, &state)
             .unwrap();
