@@ -214,7 +214,9 @@ impl<
                 stats.exported += 1;
             }
             if self.check {
-                match solve_clarabel(&p, reference_settings(1e-9)) {
+                // Clarabel at 1e-12: at its default-like 1e-9 its x is determined only to ~1e-5
+                // along P's flat directions (the 1e-6 input regularisation), not a reference.
+                match solve_clarabel(&p, reference_settings(1e-12)) {
                     Ok(r) if r.status == Status::Solved => {
                         let f = p.objective(solution.as_slice());
                         let rel = (f - r.objective).abs() / r.objective.abs().max(1.0);

@@ -229,8 +229,9 @@ pub fn sparse_problem<
         b.add_p(c, c, 2.0 * settings.input_regularisation);
     }
     match settings.hierarchy {
-        HierarchyMode::Elastic { penalty } => {
-            b.problem.q[slack] = penalty;
+        HierarchyMode::Elastic { .. } => {
+            // In cost units (`HierarchyMode::row_scale`), as the condensed form.
+            b.problem.q[slack] = 1.0;
             b.add_p(slack, slack, settings.input_regularisation);
             b.problem.lower[slack] = 0.0;
         }
@@ -323,6 +324,8 @@ fn add_hierarchy<
     let geo = &horizon.geometry[state - 1];
     let n = b.problem.n;
     let levels = tasks.iter().map(|t| t.level).max().unwrap_or(0);
+    // The condensed form's units: every coefficient times k, the factor columns times √k.
+    let k = settings.hierarchy.row_scale();
     for level in 0..levels {
         let mut l_cols = Vec::new();
         let mut q = vec![0.0; n];
@@ -332,8 +335,8 @@ fn add_hierarchy<
             if task.level == level {
                 let mut col = vec![0.0; n];
                 for j in 0..NQ {
-                    col[x_offset + j] = 2f64.sqrt() * jac[j];
-                    q[x_offset + j] -= 2.0 * geo.residual[row] * jac[j];
+                    col[x_offset + j] = (2.0 * k).sqrt() * jac[j];
+                    q[x_offset + j] -= 2.0 * k * geo.residual[row] * jac[j];
                 }
                 l_cols.push(col);
                 r += geo.residual[row] * geo.residual[row];
@@ -344,7 +347,7 @@ fn add_hierarchy<
                 }
                 let e_bar = geo.residual[row] - j_dq_bar;
                 for j in 0..NQ {
-                    q[x_offset + j] += 2.0 * e_bar * jac[j];
+                    q[x_offset + j] += 2.0 * k * e_bar * jac[j];
                 }
                 r -= e_bar * e_bar + 2.0 * e_bar * j_dq_bar;
             }
@@ -352,6 +355,7 @@ fn add_hierarchy<
         if let HierarchyMode::Elastic { .. } = settings.hierarchy {
             q[slack] = -1.0;
         }
+        r *= k;
         b.problem.quadratic.push(QuadConstraint { l_cols, q, r });
     }
 }

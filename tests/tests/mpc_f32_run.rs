@@ -9,6 +9,7 @@ use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::condense::HierarchyMode;
 use hmpc_core::mpc::controller::StepSource;
 use hmpc_core::mpc::nominal_table::NominalTable;
+use hmpc_core::mpc::realtime::plan_ahead;
 use hmpc_core::mpc::scorpio::{self, ScorpioMpc10, ScorpioSolver10};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
 use hmpc_core::qcqp::Status;
@@ -126,11 +127,10 @@ fn f32_replans_along_the_paper_run_all_solve() {
 /// The binding scenario (`scenarios/paper-binding.toml`: the elbow weighted 100 times the
 /// wrist, a strong hierarchy with penalty 1e5) in f32 along the nominal's states, as
 /// `scripts/firmware-report.sh --mpc --scenario` runs it: the hierarchy binds in most plans and
-/// nearly all of them should end `solved`. With the hierarchy rows in m² only 7 of the 27 do;
-/// with the rows in the cost's units (branch `wip/hierarchy-cost-units`) 24 do, but the paper's
-/// closed loop on the MCU then misses a deadline (`docs/paper-notes.md`, "Elastic hierarchy").
+/// nearly all of them end `solved`. With the hierarchy rows in m² only 7 of the 27 did; in the
+/// cost's units (`HierarchyMode::row_scale`) 24, and 26 since the active set takes one Newton
+/// step per correction of its working set.
 #[test]
-#[ignore = "the binding scenario's f32 plans are an open problem of issue #17"]
 fn f32_replans_of_the_binding_scenario_nearly_all_solve() {
     let file = set::load_file("../scenarios/paper-binding.toml".as_ref(), &[]).unwrap();
     let scenario = file.build::<ScorpioReduced, 8, 4, 4, 2>().unwrap();
@@ -177,14 +177,72 @@ fn f32_replans_of_the_binding_scenario_nearly_all_solve() {
     }
     println!("f32 binding re-plans (step, status, iterations): {report:?}, {bound} bound");
     assert_eq!(report.len(), 27);
-    // 24 of 27 measured; the three others (steps 36, 63 and 75) run out of f32 digits in the
-    // interior point and fall back to the WBC for their 3 steps each.
+    // 26 of 27 measured; the other (step 36) runs out of f32 digits in the interior point and
+    // falls back to the WBC for its 3 steps.
     let solved = report.iter().filter(|r| r.1 == Status::Solved).count();
-    assert!(solved >= 24, "{solved} of 27 solved: {report:?}");
+    assert!(solved >= 26, "{solved} of 27 solved: {report:?}");
     assert!(fallbacks <= 3 * (27 - solved), "{fallbacks} fallback steps");
     assert!(
         bound * 2 > report.len(),
         "{bound} of {} bound",
         report.len()
+    );
+}
+
+/// The paper's closed loop on the MCU (`hmpc pil`): the states one of its runs measured
+/// (`tests/data/pil-closed-loop-states.csv`, its `pil.csv`), planned from as the firmware
+/// plans, a lead of three samples, in f32. Late in that run the hierarchy binds; every plan
+/// must still settle by the active set (an interior-point plan there once took 9.3 M
+/// instructions and missed its deadline): at sample 66 the f32 Newton steps stall above
+/// √ε(1 + ‖z‖) on the right working set, which counts as converged (`working_set::settle`).
+#[test]
+fn f32_replans_along_the_mcu_closed_loop_settle_by_the_active_set() {
+    let text = std::fs::read_to_string("data/pil-closed-loop-states.csv").unwrap();
+    let states: Vec<SVector<f32, 16>> = text
+        .lines()
+        .skip(1)
+        .map(|line| {
+            let v: Vec<f32> = line.split(',').map(|c| c.parse().unwrap()).collect();
+            SVector::from_fn(|j, _| v[1 + j])
+        })
+        .collect();
+    assert_eq!(states.len(), 81, "80 periods and the final state");
+    let tasks = scorpio::paper_tasks::<f32>().unwrap();
+    let trajectory = scorpio::paper_trajectory::<f32>();
+    let (_, stages) = paper_nominal(states.len());
+    let table = f32_table(&stages, &tasks, &trajectory);
+    let mut mpc = Box::new(ScorpioMpc10::<f32>::new(
+        scorpio::paper_settings(),
+        tasks.clone(),
+    ));
+    let mut solver = Box::new(ScorpioSolver10::<f32>::new(scorpio::solver_settings()));
+    let mut report = Vec::new();
+    let mut with_slack = 0;
+    for k in (0..80).step_by(3) {
+        let lead = if k == 0 { 0 } else { 3 };
+        let (summary, _) = plan_ahead(
+            mpc.as_mut(),
+            &scorpio::MODEL,
+            &table,
+            solver.as_mut(),
+            k,
+            &states[k],
+            lead,
+        );
+        let summary = summary.unwrap();
+        report.push((k, summary.status, summary.active_set));
+        if mpc.solution[40] > 0.0 {
+            with_slack += 1;
+        }
+    }
+    assert_eq!(report.len(), 27);
+    assert!(
+        report.iter().all(|r| r.1 == Status::Solved && r.2),
+        "{report:?}"
+    );
+    // The hierarchy binds (the elastic slack above 0) in the late plans: 63, 66 and 78.
+    assert!(
+        with_slack >= 3,
+        "{with_slack} plans with a slack: {report:?}"
     );
 }

@@ -209,6 +209,42 @@ fn weak_hierarchy_is_tight_where_the_cost_prefers_the_lower_task() {
 }
 
 #[test]
+fn elastic_rows_are_the_hard_rows_in_cost_units() {
+    // `HierarchyMode::row_scale`: each elastic row is ρ times the hard row, minus the slack
+    // variable s̃ = ρ s, which costs 1; the plans are the same problem.
+    let s = Setup::new();
+    let index = 30;
+    let mut x0 = nominal_state(&s.stages, index);
+    x0[4] += 0.03;
+    let penalty = 1e4;
+    let mut settings = scorpio::paper_settings();
+    settings.linearisation.weight = TaskWeight::PerTask;
+    settings.condense.hierarchy = HierarchyMode::Hard;
+    let (hard, _) = s.plan(settings, index, &x0);
+    settings.condense.hierarchy = HierarchyMode::Elastic { penalty };
+    let (elastic, status) = s.plan(settings, index, &x0);
+    assert_eq!(status, Status::Solved);
+    assert_eq!(elastic.qcqp.active_hierarchy, hard.qcqp.active_hierarchy);
+    assert_eq!(elastic.qcqp.q[40], 1.0, "the slack costs 1 per cost unit");
+    for slack in [0.0, 0.5] {
+        let mut z = elastic.solution;
+        z[40] = slack;
+        for i in 0..hard.qcqp.active_hierarchy {
+            let h = hard.qcqp.hierarchy_value(i, &z).unwrap();
+            let e = elastic.qcqp.hierarchy_value(i, &z).unwrap();
+            let expected = penalty * h - slack;
+            assert!(
+                (e - expected).abs() <= 1e-9 * (1.0 + expected.abs()),
+                "row {i}, slack {slack}: {e} against {expected}"
+            );
+        }
+    }
+    let q = HierarchyMode::Elastic { penalty };
+    assert_eq!(q.slack_from_qcqp(2.0), 2.0 / penalty, "the slack in m²");
+    assert_eq!(HierarchyMode::<f64>::Hard.row_scale(), 1.0);
+}
+
+#[test]
 fn hierarchy_constraints_change_the_plan_with_equal_task_weights() {
     let s = Setup::new();
     let index = 30;

@@ -92,7 +92,8 @@ fn active_ball_and_bound_are_found_by_the_active_set_method() {
 #[test]
 fn a_working_set_that_does_not_settle_goes_to_the_interior_point() {
     // ½‖x − c‖² over the box [−1, 1]¹²: every bound is active at the clamp of c. The method
-    // adds one violated constraint per pass, and twelve do not fit in its eight.
+    // adds one violated constraint per Newton step, and twelve, with the step that confirms
+    // them, do not fit in its twelve steps.
     let n = 12;
     let mut pr = QcqpProblem::new(n);
     for i in 0..n {

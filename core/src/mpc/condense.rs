@@ -68,6 +68,30 @@ pub enum HierarchyMode<T> {
     },
 }
 
+impl<T: Real> HierarchyMode<T> {
+    /// The factor the hierarchy rows are multiplied by in the QCQP: `ρ` for the elastic
+    /// hierarchy, 1 otherwise.
+    ///
+    /// Elastic rows are written in the cost's units, `ρ (‖e_k‖² + m − ‖e_{k+1}‖²) ≤ s̃` with
+    /// `s̃ = ρ s ≥ 0` and the cost term `1 · s̃`: the same plan as `… ≤ s` with `ρ s` in the cost,
+    /// but with the slack's bound multiplier and the rows' multipliers near the cost's scale
+    /// instead of near `ρ`. In m², a row's coefficients are ~1e-5 and its multiplier ~ρ; with
+    /// `ρ = 1e5` (a strong hierarchy) the f32 interior point then fails on most binding plans
+    /// (`docs/paper-notes.md`, "Elastic hierarchy").
+    pub fn row_scale(&self) -> T {
+        match *self {
+            HierarchyMode::Elastic { penalty } => penalty,
+            HierarchyMode::Hard | HierarchyMode::Off => lit(1.0),
+        }
+    }
+
+    /// The slack in m² (`s = s̃ / ρ`) from the QCQP's slack variable `s̃` (see
+    /// [`row_scale`](Self::row_scale)).
+    pub fn slack_from_qcqp(&self, qcqp_slack: T) -> T {
+        qcqp_slack / self.row_scale()
+    }
+}
+
 /// Constant settings of the condensed QCQP.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CondenseSettings<T> {
@@ -666,8 +690,9 @@ fn condense_vectors<
         }
     }
     match settings.hierarchy {
-        HierarchyMode::Elastic { penalty } => {
-            out.q[slack] = penalty;
+        HierarchyMode::Elastic { .. } => {
+            // The rows are in cost units (`HierarchyMode::row_scale`): the slack costs 1.
+            out.q[slack] = lit(1.0);
             out.p[(slack, slack)] = settings.input_regularisation;
             out.lower[slack] = lit(0.0);
             out.upper[slack] = infinity();
@@ -751,8 +776,11 @@ fn add_hierarchy<
         }
     }
     let levels = tasks.iter().map(|t| t.level).max().unwrap_or(0);
+    // Every coefficient times `k` (`HierarchyMode::row_scale`), the factor columns times `√k`.
+    let k = settings.hierarchy.row_scale();
     let two = lit::<T>(2.0);
-    let root_two = sqrt(two);
+    let two_k = two * k;
+    let root_two_k = sqrt(two_k);
     for level in 0..levels {
         let index = out.active_hierarchy;
         if index >= NH {
@@ -762,14 +790,15 @@ fn add_hierarchy<
         let mut rank = 0;
         for (r, task) in tasks.iter().enumerate() {
             if task.level == level {
-                // ‖a_k − G_k z‖²: factor column √2 G_rᵀ, linear −2 a_r G_r, constant a_r².
+                // ‖a_k − G_k z‖²: factor column √2 G_rᵀ, linear −2 a_r G_r, constant a_r² (each
+                // times k).
                 if rank >= NRH {
                     return Err(CondenseError::HierarchyCapacity);
                 }
                 for col in 0..columns {
                     let gr = g[(r, col)];
-                    out.quad_l[(col, index * NRH + rank)] = root_two * gr;
-                    out.quad_q[(col, index)] -= two * a[r] * gr;
+                    out.quad_l[(col, index * NRH + rank)] = root_two_k * gr;
+                    out.quad_q[(col, index)] -= two_k * a[r] * gr;
                 }
                 constant += a[r] * a[r];
                 rank += 1;
@@ -778,7 +807,7 @@ fn add_hierarchy<
                 let mut g_dot_point = lit::<T>(0.0);
                 for col in 0..columns {
                     let gr = g[(r, col)];
-                    out.quad_q[(col, index)] += two * e_bar[r] * gr;
+                    out.quad_q[(col, index)] += two_k * e_bar[r] * gr;
                     g_dot_point += gr * point[col];
                 }
                 constant -= e_bar[r] * e_bar[r] + two * e_bar[r] * g_dot_point;
@@ -787,7 +816,7 @@ fn add_hierarchy<
         if let HierarchyMode::Elastic { .. } = settings.hierarchy {
             out.quad_q[(NZ - 1, index)] = lit(-1.0);
         }
-        out.quad_r[index] = constant;
+        out.quad_r[index] = k * constant;
         out.quad_state[index] = state;
         out.active_hierarchy += 1;
     }

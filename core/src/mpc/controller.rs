@@ -246,7 +246,8 @@ pub struct StepOutput<T, const NA: usize> {
     pub source: StepSource,
     /// The solve of this step's plan (`Some` only when the step re-planned).
     pub solve: Option<SolveSummary<T>>,
-    /// Elastic hierarchy slack of the current plan (`0` when every hierarchy constraint holds).
+    /// Elastic hierarchy slack of the current plan in m² (`0` when every hierarchy constraint
+    /// holds).
     pub hierarchy_slack: T,
 }
 
@@ -606,7 +607,7 @@ impl<
             solve = Some(summary);
         }
         let slack = if self.plan_solved {
-            self.solution[NZ - 1]
+            self.plan_slack()
         } else {
             lit(0.0)
         };
@@ -1024,7 +1025,16 @@ impl<
                 t[a] += self.solution[j * NV + a];
             }
         }
-        TorquePlan::solved(self.plan_start, torque, self.solution[NZ - 1])
+        TorquePlan::solved(self.plan_start, torque, self.plan_slack())
+    }
+
+    /// The plan's elastic hierarchy slack in m² (the QCQP's slack variable is in cost units,
+    /// [`HierarchyMode::row_scale`]).
+    fn plan_slack(&self) -> T {
+        self.settings
+            .condense
+            .hierarchy
+            .slack_from_qcqp(self.solution[NZ - 1])
     }
 
     /// Sample index the current plan started at.

@@ -1,9 +1,9 @@
 //! The active-set method tried before the interior-point iteration
 //! ([`Settings::active_set`]).
 //!
-//! It runs the working-set passes ([`super::working_set`]) from a primal point alone: the
+//! It runs the working-set steps ([`super::working_set`]) from a primal point alone: the
 //! working set starts empty (bar the bounds the point sits on) and grows by the most violated
-//! constraint per pass, dual active-set style, since the MPC's hierarchy constraints come in
+//! constraint per step, dual active-set style, since the MPC's hierarchy constraints come in
 //! nearly parallel runs along the horizon where adding every violated one at once
 //! over-constrains. Its point is used only if it meets the interior point's own `Solved`
 //! tolerances: a KKT point of a convex problem is its solution, so nothing is taken on trust.
@@ -12,7 +12,7 @@ use super::linalg::fill;
 use super::problem::Constraints;
 use super::settings::Settings;
 use super::working_set::{
-    candidate_error, settle, take_candidate, KktError, WorkingSetScratch, ACTIVE_SET_PASSES,
+    candidate_error, settle, take_candidate, KktError, WorkingSetScratch, ACTIVE_SET_STEPS,
 };
 use nalgebra::RealField;
 
@@ -53,7 +53,7 @@ pub(crate) fn active_set_solve<T: RealField + Copy>(
     accept: impl Fn(&KktError<T>) -> bool,
 ) -> Option<KktError<T>> {
     initial_working_set(con, x, sc);
-    let objective = settle(p, con, settings, x, sc, false, ACTIVE_SET_PASSES)??;
+    let objective = settle(p, con, settings, x, sc, false, ACTIVE_SET_STEPS)??;
     let after = candidate_error(con, sc, objective);
     super::trace!("active set: {after:?}");
     if !(after.objective.is_finite() && accept(&after)) {

@@ -1,7 +1,7 @@
 //! Active-set Newton on the KKT system, shared by the polish of an interior-point solution
 //! ([`super::polish`]) and the active-set method tried before the iteration
 //! ([`super::active_set`]): a working set of active constraints, the Newton (SQP) steps on it,
-//! and the passes that correct it.
+//! and the correction of the set after each step.
 //!
 //! Active bounds fix their variable; equalities, active rows of `G` and active quadratic
 //! constraints (gradient rows `(P_i x + q_i)ᵀ`) form `C`. Each Newton step solves
@@ -12,8 +12,9 @@
 //! ```
 //!
 //! (`f` free, `F` fixed variables) with the Cholesky + Schur complement of the interior-point
-//! KKT system and iterative refinement against the unregularised matrix. A pass ends when no
-//! multiplier has the wrong sign and no constraint is violated ([`settle`]).
+//! KKT system and iterative refinement against the unregularised matrix. The steps end when no
+//! multiplier has the wrong sign, no constraint is violated and Newton has converged
+//! ([`settle`]).
 
 use super::kkt::{factor_schur, factored_solve, rank_update};
 use super::linalg::{
@@ -23,17 +24,17 @@ use super::problem::Constraints;
 use super::settings::Settings;
 use nalgebra::RealField;
 
-/// Newton steps on the active-set system (each with a new factorisation).
-const NEWTON_STEPS: usize = 3;
-/// Corrections of the active-set guess (each followed by the Newton steps again) of the
-/// active-set method, which starts from the warm start's guess.
-pub(crate) const ACTIVE_SET_PASSES: usize = 8;
-/// Corrections of the guess of the polish, which starts from the interior point's: on the
-/// suite's problems every polish that settles does so by the third pass (456 of 467 in the
-/// first two), and one that has not by then does not later (measured); on a problem where
-/// the hierarchy binds the five extra passes were half of the solve's time.
+/// Newton steps (each with a new factorisation and a correction of the working set) of the
+/// active-set method, which starts from the warm start's guess. Measured in f32: the
+/// binding scenario's plans settle in 1–6 steps, its first (cold) plan in 11, the paper's
+/// closed loop on the MCU in at most 7; twelve bounds added one per step do not fit
+/// (`tests/tests/qcqp_active_set.rs`), and the interior point then solves the problem.
+pub(crate) const ACTIVE_SET_STEPS: usize = 12;
+/// Newton steps of the polish, which starts from the interior point's guess: over the
+/// suite's problems 2,065 of 2,068 polishes settle within six (1,868 at the first), the other
+/// three at the 10th–15th, not worth their factorisations.
 #[cfg(feature = "polish")]
-pub(crate) const POLISH_PASSES: usize = 3;
+pub(crate) const POLISH_STEPS: usize = 6;
 
 /// Buffers the polish and the active-set method borrow from the interior point's workspace
 /// (free while they run).
@@ -657,10 +658,15 @@ pub(crate) fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, act
     (0..d.n_quad).any(|i| active[d.soc_start() + i * d.soc_dim()] > T::zero())
 }
 
-/// Runs at most `passes` active-set passes from `x` on the working set in `sc` until no
-/// multiplier has the wrong sign and no constraint is violated (`Some(Some(objective))`,
-/// candidate in `sc.x`, `sc.z`, `sc.s`, its dual residual in `sc.err_x`), the passes run out
-/// (`Some(None)`) or a factorisation breaks down (`None`).
+/// Runs at most `steps` Newton steps from `x`, correcting the working set in `sc` after each,
+/// until no multiplier has the wrong sign, no constraint is violated and the step has
+/// converged (`Some(Some(objective))`, candidate in `sc.x`, `sc.z`, `sc.s`, its dual residual
+/// in `sc.err_x`), the steps run out (`Some(None)`) or a factorisation breaks down (`None`).
+///
+/// One step per correction, as a sequential-QP active-set method takes them, instead of
+/// Newton to convergence on each guess: a guess that is corrected next is not worth
+/// converging on. With no cone in the working set the system is linear and a step solves it
+/// exactly, so there the two are the same.
 pub(crate) fn settle<T: RealField + Copy>(
     p: &mut [T],
     con: &Constraints<'_, T>,
@@ -668,44 +674,49 @@ pub(crate) fn settle<T: RealField + Copy>(
     x: &[T],
     sc: &mut WorkingSetScratch<'_, T>,
     add_all: bool,
-    passes: usize,
+    steps: usize,
 ) -> Option<Option<T>> {
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
     let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
     let step_floor = T::default_epsilon().sqrt() * (T::one() + norm_inf(x));
-    // Each pass goes on from the last candidate: there the gradients of the constraints just
+    // Each step goes on from the last candidate: there the gradients of the constraints just
     // added are informative (at the centre of a ball they vanish).
     copy(x, sc.x);
-    for _ in 0..passes {
-        let mut converged = false;
-        for _ in 0..NEWTON_STEPS {
-            newton_step(p, con, settings, sc)?;
-            for j in 0..con.dims.n {
-                sc.x[j] += sc.dx[j];
-            }
-            let (lam, nu) = (&mut *sc.lam, &*sc.nu);
-            for_rows(con, sc.active, |r, row| {
-                if let Row::Quad(i) = row {
-                    lam[i] = nu[r].max(T::zero());
-                }
-            });
-            // Newton converges quadratically: after a step of √ε the error is at rounding.
-            converged = !any_cone_active(con, sc.active) || !(norm_inf(sc.dx) > step_floor);
-            if converged {
-                break;
-            }
+    // The last step on the same working set (none after a correction).
+    let mut last_step: Option<T> = None;
+    for _ in 0..steps {
+        newton_step(p, con, settings, sc)?;
+        for j in 0..con.dims.n {
+            sc.x[j] += sc.dx[j];
         }
-        // Correct the working set: wrong-signed multipliers out, violated constraints in.
+        let (lam, nu) = (&mut *sc.lam, &*sc.nu);
+        for_rows(con, sc.active, |r, row| {
+            if let Row::Quad(i) = row {
+                lam[i] = nu[r].max(T::zero());
+            }
+        });
+        // Newton converges quadratically: after a step of √ε the error is at rounding, and a
+        // step that did not halve the last one is rounding too (an ill-conditioned f32 system
+        // stalls above √ε). The candidate is judged by the tolerances either way.
+        let step = norm_inf(sc.dx);
+        let stalled = last_step.is_some_and(|last| step + step > last);
+        last_step = Some(step);
+        let converged = !any_cone_active(con, sc.active) || !(step > step_floor) || stalled;
+        // Correct the working set: a wrong-signed multiplier out, else violated constraints in.
         let (dropped, objective) = candidate_duals(p, con, sc, tol_dual);
         let added = if dropped == 0 {
             add_violated(con, sc, tol_primal, add_all)
         } else {
             0
         };
-        super::trace!("active-set pass: dropped {dropped} added {added} converged {converged}");
-        if dropped == 0 && added == 0 && converged {
-            return Some(Some(objective));
+        super::trace!("active-set step {step:?}: dropped {dropped} added {added}");
+        if dropped == 0 && added == 0 {
+            if converged {
+                return Some(Some(objective));
+            }
+        } else {
+            last_step = None;
         }
     }
     Some(None)
