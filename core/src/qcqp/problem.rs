@@ -427,3 +427,200 @@ impl<T: RealField + Copy> Constraints<'_, T> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DIMS: Dims = Dims {
+        n: 4,
+        n_eq: 1,
+        n_ineq: 1,
+        n_quad: 2,
+        rank: 2,
+    };
+
+    /// `validate` of valid data (n = 4, one equality, one inequality, two rank-2 cones) with
+    /// `field` one entry longer than the sizes say (`None`: none).
+    fn validate_with_long(field: Option<&str>) -> Result<(), DataError> {
+        // Every field is a prefix of one long buffer of the right kind of values.
+        let mut p = [0.0; 17];
+        for i in 0..4 {
+            p[i * 4 + i] = 1.0;
+        }
+        let ones = [1.0; 17];
+        let lower = [f64::NEG_INFINITY, -1.0, 0.5, -2.0, 0.0];
+        let upper = [f64::INFINITY, 1.0, 0.5, f64::INFINITY, 1.0];
+        let r = [-1.0; 3];
+        let len = |name: &str, n: usize| n + usize::from(field == Some(name));
+        ProblemRef {
+            dims: DIMS,
+            p: &mut p[..len("P", 16)],
+            q: &ones[..len("q", 4)],
+            a: &ones[..len("A", 4)],
+            b: &ones[..len("b", 1)],
+            g: &ones[..len("G", 4)],
+            h: &ones[..len("h", 1)],
+            lower: &lower[..len("lower", 4)],
+            upper: &upper[..len("upper", 4)],
+            quad_l: &ones[..len("quad_l", 16)],
+            quad_q: &ones[..len("quad_q", 8)],
+            quad_r: &r[..len("quad_r", 2)],
+        }
+        .validate()
+    }
+
+    #[test]
+    fn validate_names_each_field_of_the_wrong_length() {
+        assert_eq!(validate_with_long(None), Ok(()));
+        let fields = [
+            ("P", 16),
+            ("q", 4),
+            ("A", 4),
+            ("b", 1),
+            ("G", 4),
+            ("h", 1),
+            ("lower", 4),
+            ("upper", 4),
+            ("quad_l", 16),
+            ("quad_q", 8),
+            ("quad_r", 2),
+        ];
+        for (field, expected) in fields {
+            assert_eq!(
+                validate_with_long(Some(field)),
+                Err(DataError::Length { field, expected }),
+                "{field}"
+            );
+        }
+    }
+
+    /// `validate` of the same valid data with variable 1's bounds set to `(lower, upper)`.
+    fn validate_bounds(lower: f64, upper: f64) -> Result<(), DataError> {
+        let mut p = [0.0; 16];
+        for i in 0..4 {
+            p[i * 4 + i] = 1.0;
+        }
+        let ones = [1.0; 16];
+        let lo = [f64::NEG_INFINITY, lower, 0.5, -2.0];
+        let up = [f64::INFINITY, upper, 0.5, f64::INFINITY];
+        ProblemRef {
+            dims: DIMS,
+            p: &mut p,
+            q: &ones[..4],
+            a: &ones[..4],
+            b: &ones[..1],
+            g: &ones[..4],
+            h: &ones[..1],
+            lower: &lo,
+            upper: &up,
+            quad_l: &ones,
+            quad_q: &ones[..8],
+            quad_r: &[-1.0; 2],
+        }
+        .validate()
+    }
+
+    #[test]
+    fn validate_refuses_each_kind_of_inconsistent_bound_by_index() {
+        let (inf, nan) = (f64::INFINITY, f64::NAN);
+        for (lower, upper) in [
+            (nan, 1.0),
+            (-1.0, nan),
+            (1.0, -1.0),
+            (inf, inf),
+            (-inf, -inf),
+        ] {
+            assert_eq!(
+                validate_bounds(lower, upper),
+                Err(DataError::Bounds { index: 1 }),
+                "lower {lower}, upper {upper}"
+            );
+        }
+        // A fixed variable, a free one, and one-sided bounds are consistent.
+        for (lower, upper) in [(0.5, 0.5), (-inf, inf), (-inf, 0.0), (0.0, inf)] {
+            assert_eq!(validate_bounds(lower, upper), Ok(()), "{lower}, {upper}");
+        }
+    }
+
+    #[test]
+    fn all_finite_is_false_exactly_when_some_entry_is_infinite_or_nan() {
+        // Lengths that exercise the four running sums and the remainder.
+        for len in 0..10 {
+            let finite: [f64; 10] = core::array::from_fn(|i| 1.5 + i as f64);
+            assert!(all_finite(&finite[..len]), "length {len}");
+            for at in 0..len {
+                for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+                    let mut v = finite;
+                    v[at] = bad;
+                    assert!(!all_finite(&v[..len]), "length {len}, {bad} at {at}");
+                    assert_eq!(first_non_finite(&v[..len]), Some(at));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn supports_skip_exactly_the_gap_in_front_of_the_last_run() {
+        // Four cones over n = 8 (rank 2); the nonzeros of q_i and of either column of L_i.
+        let n = 8;
+        let patterns: [(&[usize], &[usize]); 4] = [
+            // A prefix and the last variable (a condensed stage and the slack): q only.
+            (&[0, 1, 7], &[]),
+            // L only, a prefix: no gap, nothing after it.
+            (&[], &[0, 1, 2]),
+            // Nothing at all.
+            (&[], &[]),
+            // q and L together: {1} then a gap, then {4, 5}.
+            (&[1], &[4, 5]),
+        ];
+        let mut quad_q = [0.0; 32];
+        let mut quad_l = [0.0; 64];
+        for (i, (q_nz, l_nz)) in patterns.iter().enumerate() {
+            for &j in *q_nz {
+                quad_q[i * n + j] = 1.0 + j as f64;
+            }
+            for &j in *l_nz {
+                // Only the second column, so the first is zero there.
+                quad_l[(i * 2 + 1) * n + j] = -2.0 + j as f64 * 0.1;
+            }
+        }
+        let mut p = [0.0; 64];
+        let (zeros, r) = ([0.0; 8], [-1.0; 4]);
+        let (lower, upper) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8]);
+        let mut problem = ProblemRef {
+            dims: Dims {
+                n,
+                n_eq: 0,
+                n_ineq: 0,
+                n_quad: 4,
+                rank: 2,
+            },
+            p: &mut p,
+            q: &zeros,
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &lower,
+            upper: &upper,
+            quad_l: &quad_l,
+            quad_q: &quad_q,
+            quad_r: &r,
+        };
+        let (_, con) = problem.split();
+        let expected = [(2, 7, 8), (0, 0, 3), (0, 0, 0), (2, 4, 6)];
+        let x: [f64; 8] = core::array::from_fn(|j| 0.3 * j as f64 - 1.0);
+        for (i, want) in expected.iter().enumerate() {
+            assert_eq!(con.support(i), *want, "cone {i}");
+            // The products over the support are the dense ones.
+            for v in [con.q_quad(i), con.l_col(i, 0), con.l_col(i, 1)] {
+                assert_eq!(con.cone_dot(i, v, &x), dot(v, &x), "cone {i}");
+                let (mut y, mut dense) = ([1.0; 8], [1.0; 8]);
+                con.cone_axpy(i, 0.5, v, &mut y);
+                axpy(0.5, v, &mut dense);
+                assert_eq!(y, dense, "cone {i}");
+            }
+        }
+    }
+}
