@@ -33,12 +33,10 @@ fn the_paper_run_never_binds_and_a_strong_weighted_hierarchy_does() {
     assert_eq!(off, 0);
 }
 
-#[test]
-fn in_the_binding_scenario_the_hierarchy_keeps_the_top_task_ahead() {
-    let path = format!(
-        "{}/../scenarios/paper-binding.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
+/// The MPC on `scenarios/<name>.toml` with its hierarchy constraints and without: they bind in
+/// most plans, none binds without them, and the top task's accumulated error is lower with them.
+fn the_hierarchy_keeps_the_top_task_ahead_in(name: &str) {
+    let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
     let job = Job::closed_loop_mpc();
     let run = |overrides: &[String]| {
@@ -49,15 +47,30 @@ fn in_the_binding_scenario_the_hierarchy_keeps_the_top_task_ahead() {
     let (on, on_stats) = run(&[]);
     let (off, off_stats) = run(&["mpc.hierarchy=off".into()]);
     let plans = on_stats.solver.times_us.len();
-    assert!(on_stats.solver.plans_with_active_hierarchy * 2 > plans);
+    assert!(
+        on_stats.solver.plans_with_active_hierarchy * 2 > plans,
+        "{name}: {} of {plans} plans bind",
+        on_stats.solver.plans_with_active_hierarchy
+    );
     assert_eq!(off_stats.solver.plans_with_active_hierarchy, 0);
     assert_eq!((on_stats.fallback_steps, off_stats.fallback_steps), (0, 0));
-    let (wrist_on, wrist_off) = (
+    let (top_on, top_off) = (
         on.accumulated_error_norm_by_task[0],
         off.accumulated_error_norm_by_task[0],
     );
     assert!(
-        wrist_on < wrist_off,
-        "top task {wrist_on} with the hierarchy, {wrist_off} without"
+        top_on < top_off,
+        "{name}: top task {top_on} with the hierarchy, {top_off} without"
     );
+}
+
+#[test]
+fn in_the_binding_scenario_the_hierarchy_keeps_the_top_task_ahead() {
+    the_hierarchy_keeps_the_top_task_ahead_in("paper-binding");
+}
+
+#[test]
+fn in_the_panda_binding_scenario_the_hierarchy_keeps_the_top_task_ahead() {
+    // 35 of 40 plans bind; the end effector 0.6597 against 0.6726 without the constraints.
+    the_hierarchy_keeps_the_top_task_ahead_in("panda-binding");
 }
