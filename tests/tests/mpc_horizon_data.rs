@@ -76,3 +76,32 @@ fn the_fallback_is_the_wbc_at_the_measured_state() {
         out.torque
     );
 }
+
+/// A nominal table read as a source of the wrong sizes answers "no point" (the controller then
+/// refuses the plan by name) instead of filling part of the point: a state size that is not
+/// `2 NQ`, or an input size that is not `NA + NC`, each on its own.
+#[test]
+fn a_nominal_table_of_the_wrong_sizes_gives_no_point() {
+    use hmpc_core::mpc::controller::{NominalPoint, NominalSource};
+    let nominal = PaperNominal::<f64>::new(3);
+    let table = nominal.table();
+    let mut right = NominalPoint::<f64, 16, 8, 4>::zeros();
+    assert!(NominalSource::<f64, 16, 8, 4>::point(&table, 1, &mut right));
+    assert_eq!(right.state, nominal_state(&nominal.stages, 1));
+    let mut long_state = NominalPoint::<f64, 17, 8, 4>::zeros();
+    assert!(!NominalSource::<f64, 17, 8, 4>::point(
+        &table,
+        1,
+        &mut long_state
+    ));
+    let mut long_input = NominalPoint::<f64, 16, 9, 4>::zeros();
+    assert!(!NominalSource::<f64, 16, 9, 4>::point(
+        &table,
+        1,
+        &mut long_input
+    ));
+    // Past the table's last stage there is no point either.
+    assert!(!NominalSource::<f64, 16, 8, 4>::point(
+        &table, 3, &mut right
+    ));
+}

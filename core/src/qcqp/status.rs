@@ -110,3 +110,25 @@ impl core::fmt::Display for DataError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Status;
+
+    #[test]
+    fn only_solved_and_almost_solved_have_a_usable_point() {
+        // `hmpc qcqp solve` exits 0 exactly for these.
+        let all = [
+            (Status::Unsolved, false),
+            (Status::Solved, true),
+            (Status::AlmostSolved, true),
+            (Status::PrimalInfeasible, false),
+            (Status::DualInfeasible, false),
+            (Status::MaxIterations, false),
+            (Status::NumericalError, false),
+        ];
+        for (status, usable) in all {
+            assert_eq!(status.has_solution(), usable, "{}", status.name());
+        }
+    }
+}
