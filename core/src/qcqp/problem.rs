@@ -441,16 +441,17 @@ mod tests {
     };
 
     /// `validate` of valid data (n = 4, one equality, one inequality, two rank-2 cones) with
-    /// `field` one entry longer than the sizes say (`None`: none).
-    fn validate_with_long(field: Option<&str>) -> Result<(), DataError> {
+    /// `field` one entry longer than the sizes say (`None`: none) and variable 1's bounds set
+    /// to `bounds`.
+    fn validate_with(field: Option<&str>, bounds: (f64, f64)) -> Result<(), DataError> {
         // Every field is a prefix of one long buffer of the right kind of values.
         let mut p = [0.0; 17];
         for i in 0..4 {
             p[i * 4 + i] = 1.0;
         }
         let ones = [1.0; 17];
-        let lower = [f64::NEG_INFINITY, -1.0, 0.5, -2.0, 0.0];
-        let upper = [f64::INFINITY, 1.0, 0.5, f64::INFINITY, 1.0];
+        let lower = [f64::NEG_INFINITY, bounds.0, 0.5, -2.0, 0.0];
+        let upper = [f64::INFINITY, bounds.1, 0.5, f64::INFINITY, 1.0];
         let r = [-1.0; 3];
         let len = |name: &str, n: usize| n + usize::from(field == Some(name));
         ProblemRef {
@@ -472,7 +473,7 @@ mod tests {
 
     #[test]
     fn validate_names_each_field_of_the_wrong_length() {
-        assert_eq!(validate_with_long(None), Ok(()));
+        assert_eq!(validate_with(None, (-1.0, 1.0)), Ok(()));
         let fields = [
             ("P", 16),
             ("q", 4),
@@ -488,37 +489,11 @@ mod tests {
         ];
         for (field, expected) in fields {
             assert_eq!(
-                validate_with_long(Some(field)),
+                validate_with(Some(field), (-1.0, 1.0)),
                 Err(DataError::Length { field, expected }),
                 "{field}"
             );
         }
-    }
-
-    /// `validate` of the same valid data with variable 1's bounds set to `(lower, upper)`.
-    fn validate_bounds(lower: f64, upper: f64) -> Result<(), DataError> {
-        let mut p = [0.0; 16];
-        for i in 0..4 {
-            p[i * 4 + i] = 1.0;
-        }
-        let ones = [1.0; 16];
-        let lo = [f64::NEG_INFINITY, lower, 0.5, -2.0];
-        let up = [f64::INFINITY, upper, 0.5, f64::INFINITY];
-        ProblemRef {
-            dims: DIMS,
-            p: &mut p,
-            q: &ones[..4],
-            a: &ones[..4],
-            b: &ones[..1],
-            g: &ones[..4],
-            h: &ones[..1],
-            lower: &lo,
-            upper: &up,
-            quad_l: &ones,
-            quad_q: &ones[..8],
-            quad_r: &[-1.0; 2],
-        }
-        .validate()
     }
 
     #[test]
@@ -532,14 +507,18 @@ mod tests {
             (-inf, -inf),
         ] {
             assert_eq!(
-                validate_bounds(lower, upper),
+                validate_with(None, (lower, upper)),
                 Err(DataError::Bounds { index: 1 }),
                 "lower {lower}, upper {upper}"
             );
         }
         // A fixed variable, a free one, and one-sided bounds are consistent.
         for (lower, upper) in [(0.5, 0.5), (-inf, inf), (-inf, 0.0), (0.0, inf)] {
-            assert_eq!(validate_bounds(lower, upper), Ok(()), "{lower}, {upper}");
+            assert_eq!(
+                validate_with(None, (lower, upper)),
+                Ok(()),
+                "{lower}, {upper}"
+            );
         }
     }
 
