@@ -1,6 +1,7 @@
 //! One MPC re-plan (linearise + condense + solve) on states of a closed-loop run, with the hmpc
-//! solver and with Clarabel side by side: the paper's scenario (Scorpio, N_p = 5, 10, 20) and
-//! `scenarios/panda.toml` (the Panda, N_p = 10).
+//! solver and with Clarabel side by side: the paper's scenario (Scorpio, N_p = 5, 10, 20),
+//! `scenarios/panda.toml` (the Panda, N_p = 10), and the two scenarios whose hierarchy
+//! constraints bind (`scenarios/paper-binding.toml`, `scenarios/panda-binding.toml`).
 //!
 //! `cargo bench -p hmpc --bench mpc`. Two patterns:
 //! - `receding/*`: the 27 re-plans of the run in order (the controller re-linearises only the
@@ -15,11 +16,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use hmpc::mpc_run::{nominal_stages, CheckedSolver, ClarabelSolver, MpcController};
 use hmpc::mpc_sparse::plan_clarabel_sparse;
-use hmpc::robots::panda_np10;
+use hmpc::robots::{panda_np10, KnownRobot};
 use hmpc::run::run;
 use hmpc::scenario::file::ScenarioFile;
 use hmpc::scenario::{PaperScenario, Scenario};
-use hmpc_core::model::RobotModel;
+use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::scorpio::{self, np10, np20, np5};
 use nalgebra::SVector;
 use std::time::{Duration, Instant};
@@ -205,26 +206,42 @@ fn bench(c: &mut Criterion) {
     bench_np!(c, 5, np5, scenario, table, states, false);
     bench_np!(c, 20, np20, scenario, table, states, false);
 
-    let panda = panda_scenario();
-    let stages = nominal_stages(&panda, panda_np10::NP).unwrap();
-    let table = panda.nominal_table(&stages);
-    let states = replan_states!(panda_np10, panda);
-    bench_np!(c, "10-panda", panda_np10, panda, table, states, true);
+    let binding = scenario_file::<ScorpioReduced, 8, 4, 4, 2>("paper-binding");
+    let stages = nominal_stages(&binding, np10::NP).unwrap();
+    let table = binding.nominal_table(&stages);
+    let states = replan_states!(np10, binding);
+    bench_np!(c, "10-binding", np10, binding, table, states, true);
+
+    for name in ["panda", "panda-binding"] {
+        let panda = scenario_file::<panda_np10::Robot, 7, 7, 0, 2>(name);
+        let stages = nominal_stages(&panda, panda_np10::NP).unwrap();
+        let table = panda.nominal_table(&stages);
+        let states = replan_states!(panda_np10, panda);
+        bench_np!(
+            c,
+            format!("10-{name}"),
+            panda_np10,
+            panda,
+            table,
+            states,
+            true
+        );
+    }
 }
 
-/// `scenarios/panda.toml`.
-fn panda_scenario() -> Scenario<
-    panda_np10::Robot,
-    { panda_np10::NQ },
-    { panda_np10::NA },
-    { panda_np10::NC },
-    { panda_np10::K },
-> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/panda.toml");
-    let text = std::fs::read_to_string(path).unwrap();
-    let file = ScenarioFile::parse(&text, path).unwrap();
-    assert_eq!(file.robot, <panda_np10::Robot as RobotModel<7, 7, 0>>::NAME);
-    file.build().unwrap()
+/// `scenarios/{name}.toml`, for robot `R`.
+fn scenario_file<
+    R: KnownRobot<NQ, NA, NC>,
+    const NQ: usize,
+    const NA: usize,
+    const NC: usize,
+    const K: usize,
+>(
+    name: &str,
+) -> Scenario<R, NQ, NA, NC, K> {
+    let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    ScenarioFile::parse(&text, &path).unwrap().build().unwrap()
 }
 
 criterion_group! {
