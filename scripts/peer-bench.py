@@ -12,8 +12,17 @@ timer where it has one), interleaved problem by problem:
   Clarabel  the same cone form (Python package)
   DAQP      the QP part only (quadratic constraints dropped), against hmpc's active set on it
 Prints the medians and the ratios to hmpc's interior point.
+
+hmpc has no set-up: its solve time covers everything a new problem needs (the data checks,
+every factorisation). QOCO and DAQP time their set-up apart from their solve, and both are
+shown. DAQP's set-up factors the Hessian (`H = RᵀR`, then `A R⁻¹`), which an MPC's re-plan
+cannot skip (its Hessian changes with every linearisation): `setup + solve` is its like-for-like
+time against hmpc's active set. QOCO's set-up is the KKT system's ordering and symbolic
+factorisation, which an MPC with a fixed sparsity pattern would do once: its solve alone is the
+conservative comparison, the one the ratios use. Clarabel's Python interface reports its solve
+only.
 """
-import glob, json, os, subprocess, sys, tempfile, time
+import glob, json, os, subprocess, sys, tempfile
 import numpy as np
 import scipy.sparse as sp
 
@@ -84,7 +93,7 @@ def time_hmpc(path, method, repeats, drop_quadratic=False, polish=True):
 def time_qoco(p, repeats):
     import qoco
     G, h, l, socs = cone_form(p)
-    best, status = np.inf, None
+    best, status, best_total = np.inf, None, np.inf
     for _ in range(repeats):
         s = qoco.QOCO()
         s.setup(p["n"], G.shape[0], p["A"].shape[0], sp.csc_matrix(np.triu(p["P"])), p["q"],
@@ -93,7 +102,8 @@ def time_qoco(p, repeats):
                 verbose=False, abstol=1e-8, reltol=1e-8)
         r = s.solve()
         best = min(best, r.solve_time_sec * 1e6); status = r.status
-    return best, status
+        best_total = min(best_total, (r.setup_time_sec + r.solve_time_sec) * 1e6)
+    return best, status, best_total
 
 
 def time_clarabel(p, repeats):
@@ -120,31 +130,35 @@ def time_daqp(p, repeats):
     bu = np.concatenate([np.minimum(p["upper"], 1e30), p["b"], p["h"]])
     bl = np.concatenate([np.maximum(p["lower"], -1e30), p["b"], np.full(len(p["h"]), -1e30)])
     sense = np.concatenate([np.zeros(n), np.full(len(p["b"]), 5), np.zeros(len(p["h"]))]).astype(np.int32)
-    best, status = np.inf, None
+    best, status, best_total = np.inf, None, np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
         x, f, flag, info = daqp.solve(p["P"], p["q"], A, bu, bl, sense)
-        wall = (time.perf_counter() - t0) * 1e6
-        best = min(best, info.get("solve_time", wall / 1e6) * 1e6 if isinstance(info, dict) else wall)
+        best = min(best, info["solve_time"] * 1e6)
+        best_total = min(best_total, (info["setup_time"] + info["solve_time"]) * 1e6)
         status = flag
-    return best, status
+    return best, status, best_total
 
 
 def main(dirs):
     for d in dirs:
         files = sorted(glob.glob(os.path.join(d, "qcqp-*.json")))
         times = {k: [] for k in ["hmpc auto", "hmpc interior point", "hmpc interior point, no polish", "QOCO",
-                                 "Clarabel", "hmpc active set, QP part", "DAQP, QP part"]}
+                                 "QOCO, setup + solve", "Clarabel", "hmpc active set, QP part",
+                                 "DAQP, QP part (solve only)", "DAQP, QP part (setup + solve)"]}
         for f in files:
             p = load(f)
             times["hmpc auto"].append(time_hmpc(f, "auto", REPEATS)[0])
             times["hmpc interior point"].append(time_hmpc(f, "interior-point", REPEATS)[0])
             times["hmpc interior point, no polish"].append(
                 time_hmpc(f, "interior-point", REPEATS, polish=False)[0])
-            times["QOCO"].append(time_qoco(p, REPEATS)[0])
+            qoco_solve, _, qoco_total = time_qoco(p, REPEATS)
+            times["QOCO"].append(qoco_solve)
+            times["QOCO, setup + solve"].append(qoco_total)
             times["Clarabel"].append(time_clarabel(p, REPEATS)[0])
             times["hmpc active set, QP part"].append(time_hmpc(f, "auto", REPEATS, drop_quadratic=True)[0])
-            times["DAQP, QP part"].append(time_daqp(p, REPEATS)[0])
+            daqp_solve, _, daqp_total = time_daqp(p, REPEATS)
+            times["DAQP, QP part (solve only)"].append(daqp_solve)
+            times["DAQP, QP part (setup + solve)"].append(daqp_total)
         ipm = np.median(times["hmpc interior point"])
         print(f"\n{d}: {len(files)} problems, median of each problem's best of {REPEATS}")
         for k, v in times.items():
