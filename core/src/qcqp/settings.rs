@@ -208,3 +208,182 @@ impl<T: RealField + Copy> Settings<T> {
         self
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each builder sets exactly its fields: applied to settings that differ from the default in
+    /// every field, it must give those settings with only its fields replaced (so a builder
+    /// that started again from the default, or set a neighbour's field, fails).
+    #[test]
+    fn each_builder_sets_exactly_its_fields() {
+        let d = Settings::<f64>::default();
+        let base = Settings {
+            max_iter: 7,
+            tol_primal_abs: 1.0,
+            tol_primal_rel: 2.0,
+            tol_dual_abs: 3.0,
+            tol_dual_rel: 4.0,
+            tol_gap_abs: 5.0,
+            tol_gap_rel: 6.0,
+            tol_infeasible_abs: 7.0,
+            tol_infeasible_rel: 8.0,
+            reduced_tol: 9.0,
+            static_reg: 10.0,
+            dynamic_reg_threshold: 11.0,
+            dynamic_reg: 12.0,
+            refine_steps: 13,
+            refine_steps_predictor: 14,
+            refine_tolerance: 15.0,
+            step_fraction: 0.5,
+            polish: !d.polish,
+            active_set: !d.active_set,
+        };
+        let cases: [(&str, Settings<f64>, Settings<f64>); 15] = [
+            (
+                "max_iter",
+                base.with_max_iter(99),
+                Settings {
+                    max_iter: 99,
+                    ..base
+                },
+            ),
+            (
+                "tolerance",
+                base.with_tolerance(0.25),
+                Settings {
+                    tol_primal_abs: 0.25,
+                    tol_primal_rel: 0.25,
+                    tol_dual_abs: 0.25,
+                    tol_dual_rel: 0.25,
+                    tol_gap_abs: 0.25,
+                    tol_gap_rel: 0.25,
+                    ..base
+                },
+            ),
+            (
+                "primal_tolerance",
+                base.with_primal_tolerance(0.25, 0.75),
+                Settings {
+                    tol_primal_abs: 0.25,
+                    tol_primal_rel: 0.75,
+                    ..base
+                },
+            ),
+            (
+                "dual_tolerance",
+                base.with_dual_tolerance(0.25, 0.75),
+                Settings {
+                    tol_dual_abs: 0.25,
+                    tol_dual_rel: 0.75,
+                    ..base
+                },
+            ),
+            (
+                "gap_tolerance",
+                base.with_gap_tolerance(0.25, 0.75),
+                Settings {
+                    tol_gap_abs: 0.25,
+                    tol_gap_rel: 0.75,
+                    ..base
+                },
+            ),
+            (
+                "infeasible_tolerance",
+                base.with_infeasible_tolerance(0.25, 0.75),
+                Settings {
+                    tol_infeasible_abs: 0.25,
+                    tol_infeasible_rel: 0.75,
+                    ..base
+                },
+            ),
+            (
+                "reduced_tolerance",
+                base.with_reduced_tolerance(0.25),
+                Settings {
+                    reduced_tol: 0.25,
+                    ..base
+                },
+            ),
+            (
+                "static_reg",
+                base.with_static_reg(0.25),
+                Settings {
+                    static_reg: 0.25,
+                    ..base
+                },
+            ),
+            (
+                "dynamic_reg",
+                base.with_dynamic_reg(0.25, 0.75),
+                Settings {
+                    dynamic_reg_threshold: 0.25,
+                    dynamic_reg: 0.75,
+                    ..base
+                },
+            ),
+            (
+                "refine_steps",
+                base.with_refine_steps(1),
+                Settings {
+                    refine_steps: 1,
+                    ..base
+                },
+            ),
+            (
+                "refine_steps_predictor",
+                base.with_refine_steps_predictor(1),
+                Settings {
+                    refine_steps_predictor: 1,
+                    ..base
+                },
+            ),
+            (
+                "refine_tolerance",
+                base.with_refine_tolerance(0.25),
+                Settings {
+                    refine_tolerance: 0.25,
+                    ..base
+                },
+            ),
+            (
+                "active_set",
+                base.with_active_set(d.active_set),
+                Settings {
+                    active_set: d.active_set,
+                    ..base
+                },
+            ),
+            (
+                "polish",
+                base.with_polish(d.polish),
+                Settings {
+                    polish: d.polish,
+                    ..base
+                },
+            ),
+            (
+                "step_fraction",
+                base.with_step_fraction(0.25),
+                Settings {
+                    step_fraction: 0.25,
+                    ..base
+                },
+            ),
+        ];
+        for (name, built, expected) in cases {
+            assert_eq!(built, expected, "with_{name}");
+        }
+    }
+
+    /// The defaults' precision test: f64 takes the double-precision column, f32 the single one.
+    /// (`<` and `<=` against 1e-10 are the same test for every real type: no epsilon is 1e-10.)
+    #[test]
+    fn f64_is_double_precision_and_f32_is_not() {
+        assert!(is_double_precision::<f64>());
+        assert!(!is_double_precision::<f32>());
+        assert_eq!(Settings::<f64>::default().refine_steps, 3);
+        assert_eq!(Settings::<f32>::default().refine_steps, 8);
+    }
+}
