@@ -19,7 +19,7 @@ shown. DAQP's set-up factors the Hessian (`H = RᵀR`, then `A R⁻¹`), which a
 cannot skip (its Hessian changes with every linearisation): `setup + solve` is its like-for-like
 time against hmpc's active set. QOCO's set-up is the KKT system's ordering and symbolic
 factorisation, which an MPC with a fixed sparsity pattern would do once: its solve alone is the
-conservative comparison, the one the ratios use. Clarabel's Python interface reports its solve
+conservative comparison, the one the README's ratios use. Clarabel's Python interface reports its solve
 only.
 """
 import glob, json, os, subprocess, sys, tempfile

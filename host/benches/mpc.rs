@@ -20,7 +20,6 @@ use hmpc::robots::{panda_np10, KnownRobot};
 use hmpc::run::run;
 use hmpc::scenario::file::ScenarioFile;
 use hmpc::scenario::{PaperScenario, Scenario};
-use hmpc_core::models::ScorpioReduced;
 use hmpc_core::mpc::scorpio::{self, np10, np20, np5};
 use nalgebra::SVector;
 use std::time::{Duration, Instant};
@@ -206,14 +205,20 @@ fn bench(c: &mut Criterion) {
     bench_np!(c, 5, np5, scenario, table, states, false);
     bench_np!(c, 20, np20, scenario, table, states, false);
 
-    let binding = scenario_file::<ScorpioReduced, 8, 4, 4, 2>("paper-binding");
+    let binding: PaperScenario = scenario_file("paper-binding");
     let stages = nominal_stages(&binding, np10::NP).unwrap();
     let table = binding.nominal_table(&stages);
     let states = replan_states!(np10, binding);
     bench_np!(c, "10-binding", np10, binding, table, states, true);
 
     for name in ["panda", "panda-binding"] {
-        let panda = scenario_file::<panda_np10::Robot, 7, 7, 0, 2>(name);
+        let panda: Scenario<
+            panda_np10::Robot,
+            { panda_np10::NQ },
+            { panda_np10::NA },
+            { panda_np10::NC },
+            { panda_np10::K },
+        > = scenario_file(name);
         let stages = nominal_stages(&panda, panda_np10::NP).unwrap();
         let table = panda.nominal_table(&stages);
         let states = replan_states!(panda_np10, panda);
