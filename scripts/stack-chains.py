@@ -3,13 +3,14 @@
 
     scripts/stack-chains.py ELF [--from REGEX] [--through REGEX] [--top N]
 
-For every function it reads the frame its prologue reserves (`push`, `vpush`, `sub sp, #n`) and
-the functions it calls (`bl`, and `b`/`b.w` to another function: a tail call), then prints, for
-each function whose name matches `--from` (default `main`), the chain of calls that needs the
-most stack, with each frame and the running total; with `--through`, the deepest chain that
-passes through a function matching it (the linearisation's, say, when the solver's is the
-deepest). The painted peak of `reports/firmware.md`
-says how much stack a run used; this says which chain sets it, so that one knows what to shrink.
+For every function it adds up the stack its `push`, `vpush` and `sub sp, #n` reserve (in
+Thumb code these are its prologue's) and reads the functions it calls (`bl`, and `b`/`b.w` to
+another function: a tail call), then prints, for each function whose name matches `--from`
+(default `main`), the chain of calls that needs the most stack, with each frame and the running
+total; with `--through`, the deepest chain that passes through a function matching it (the
+linearisation's, say, when the solver's is the deepest). The painted peak of
+`reports/firmware.md` says how much stack a run used; this says which chain sets it, so that
+one knows what to shrink.
 
 Needs `arm-none-eabi-objdump` (Debian: binutils-arm-none-eabi). Not a proof of a bound: calls
 through function pointers (`blx rN`) and `alloca`-style stack adjustments are not seen, and a
