@@ -3,7 +3,7 @@
 # over one file or module of core/src at a time, each mutant judged by the tests that matter for
 # the core (its own unit tests and the cross-crate suite of tests/), one mutant at a time at low
 # CPU priority. Not in CI: every mutant is an incremental rebuild of hmpc-core, hmpc and the suite
-# binary (~20-60 s on 2 cores), so a module of 50-100 mutants takes 30-90 minutes.
+# binary (~25 s on 2 cores), so a module of 50-100 mutants takes 40-80 minutes.
 #
 #   scripts/mutants.sh [--timeout SECS] [--re REGEX] [--list] TARGET [TEST_FILTER...]
 #
@@ -36,6 +36,9 @@
 #   not depend on the cases drawn (fresh cases once made the safety layer's property tests fail
 #   on the unmutated tree, see docs/testing.md), and failing cases must not be written into the
 #   tree's *.proptest-regressions.
+# * --profile mutants (Cargo.toml: the test profile at opt-level 1): a mutant's rebuild of hmpc-core,
+#   hmpc and the suite takes ~23 s instead of ~57 s at the test profile's opt-level 2, and the suite
+#   runs in the same ~18 s (measured 2026-12-22; the host crate at opt-level 0 made it 425 s).
 # * --jobs 1 and --jobserver-tasks 1 under nice: the machine has two cores shared with other
 #   work (cargo ignores its own -j under cargo-mutants' jobserver).
 set -euo pipefail
@@ -98,13 +101,13 @@ fi
 export PROPTEST_RNG_SEED="${PROPTEST_RNG_SEED:-20261212}" PROPTEST_DISABLE_FAILURE_PERSISTENCE=1
 tests=(--lib --test suite)
 [ $# -gt 0 ] && tests+=(-- "$@")
-args+=(--test-package hmpc-core,hmpc-tests --baseline skip --timeout "$timeout" --build-timeout 1200 --jobs 1
+args+=(--profile mutants --test-package hmpc-core,hmpc-tests --baseline skip --timeout "$timeout" --build-timeout 1200 --jobs 1
   --jobserver-tasks 1 --output "$out" --no-shuffle -- "${tests[@]}")
 
 mkdir -p "$out"
 # The baseline in the developer's target directory, where the unmutated tree is usually built.
 echo "mutants.sh: baseline: cargo test -p hmpc-core -p hmpc-tests ${tests[*]}"
-CARGO_TARGET_DIR="$base" nice -n 19 cargo test -j 1 -q -p hmpc-core -p hmpc-tests "${tests[@]}" > "$out/baseline.log" 2>&1 || {
+CARGO_TARGET_DIR="$base" nice -n 19 cargo test -j 1 -q --profile mutants -p hmpc-core -p hmpc-tests "${tests[@]}" > "$out/baseline.log" 2>&1 || {
   echo "mutants.sh: the tests fail on the unmutated tree; see $out/baseline.log" >&2
   exit 4
 }
