@@ -198,5 +198,6 @@ pub fn solve_clarabel(
         quad_multipliers,
         polished: false,
         active_set: false,
+        newton_steps: 0,
     })
 }

@@ -128,6 +128,8 @@ pub struct SolveStats {
     pub iterations: Vec<usize>,
     /// Solves the active-set method finished without interior-point iterations.
     pub active_set_solves: usize,
+    /// Newton steps of the working-set method per solve (the active set's, or the polish's).
+    pub newton_steps: Vec<usize>,
     /// Status counts by name.
     pub status_counts: BTreeMap<String, usize>,
     /// Solved plans whose hierarchy constraints bind: the plan without them (the same QCQP, its
@@ -187,6 +189,7 @@ impl<
         stats.times_us.push(start.elapsed().as_secs_f64() * 1e6);
         stats.iterations.push(summary.iterations);
         stats.active_set_solves += usize::from(summary.active_set);
+        stats.newton_steps.push(summary.newton_steps);
         *stats
             .status_counts
             .entry(summary.status.name().to_string())
@@ -331,6 +334,10 @@ impl MpcStats {
             "solver_iterations": {
                 "median": median(&s.iterations.iter().map(|&i| i as f64).collect::<Vec<_>>()),
                 "max": s.iterations.iter().copied().max().unwrap_or(0),
+            },
+            "newton_steps": {
+                "median": median(&s.newton_steps.iter().map(|&i| i as f64).collect::<Vec<_>>()),
+                "max": s.newton_steps.iter().copied().max().unwrap_or(0),
             },
             "solves": s.times_us.len(),
             "active_set_solves": s.active_set_solves,
@@ -674,6 +681,7 @@ impl<
                     status: r.status,
                     iterations: r.iterations,
                     active_set: false,
+                    newton_steps: 0,
                     objective: r.objective,
                 })
             }
@@ -681,6 +689,7 @@ impl<
                 status: Status::NumericalError,
                 iterations: 0,
                 active_set: false,
+                newton_steps: 0,
                 objective: f64::NAN,
             }),
         }

@@ -124,3 +124,44 @@ fn a_working_set_that_does_not_settle_goes_to_the_interior_point() {
     assert!(r.active_set && r.status == Status::Solved);
     assert!((r.x[1] + 4.0).abs() <= 1e-10 && (r.x[0] - 3.0).abs() <= 1e-10);
 }
+
+/// The projection of `(2, 0)` onto the unit disc, `(1, 0)`: with the disc in the working set
+/// Newton converges quadratically from `(2, 0)` (1.25, 1.025, 1.0003, …).
+fn projection_on_disc() -> QcqpProblem {
+    let mut pr = QcqpProblem::new(2);
+    let eye = [1.0, 0.0, 0.0, 1.0];
+    pr.p = eye.to_vec();
+    pr.q = vec![-2.0, 0.0];
+    pr.push_dense_quadratic("disc", &eye, vec![0.0; 2], -0.5)
+        .unwrap();
+    pr
+}
+
+#[test]
+fn the_active_set_method_stops_at_the_first_point_within_the_tolerances() {
+    // It returns as soon as its candidate meets the tolerances it is judged by, instead of
+    // stepping on until Newton's step is at rounding (which takes 7 steps here at any
+    // tolerance): looser tolerances take fewer steps, and each point is as close as its
+    // tolerance asks. Measured: 4, 5 and 6 steps, x errors 3e-4, 5e-8 and 1e-12.
+    let pr = projection_on_disc();
+    let mut last_steps = 0;
+    for tol in [1e-2, 1e-3, 1e-10] {
+        let settings = Settings::<f64>::default()
+            .with_tolerance(tol)
+            .with_active_set(true)
+            .with_polish(false);
+        let r = pr.solve_hmpc::<f64>(&settings).unwrap();
+        assert!(r.active_set && r.status == Status::Solved, "{r:?}");
+        let error = x_error(&r, &[1.0, 0.0]);
+        println!(
+            "tolerance {tol:e}: {} Newton steps, x error {error:.1e}",
+            r.newton_steps
+        );
+        assert!(error <= tol, "tolerance {tol:e}: x error {error:e}");
+        assert!(r.newton_steps > last_steps, "tolerance {tol:e}: {r:?}");
+        last_steps = r.newton_steps;
+    }
+    // The unconstrained step, the disc added, Newton onto the circle, and no step after the
+    // first point within 1e-10.
+    assert_eq!(last_steps, 6);
+}

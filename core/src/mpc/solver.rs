@@ -18,6 +18,9 @@ pub struct SolveSummary<T> {
     /// Whether the active-set method tried before the interior point solved it
     /// ([`crate::qcqp::Settings::active_set`]).
     pub active_set: bool,
+    /// Newton steps of the working-set method ([`crate::qcqp::Info::newton_steps`]; 0 for a
+    /// solver without one).
+    pub newton_steps: usize,
     /// Objective `½zᵀPz + qᵀz` (without the constant).
     pub objective: T,
 }
@@ -213,6 +216,7 @@ fn solve_in<
         status: info.status,
         iterations: info.iterations,
         active_set: info.active_set,
+        newton_steps: info.newton_steps,
         objective: info.objective,
     })
 }

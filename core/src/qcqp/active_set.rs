@@ -53,7 +53,7 @@ pub(crate) fn active_set_solve<T: RealField + Copy>(
     accept: impl Fn(&KktError<T>) -> bool,
 ) -> Option<KktError<T>> {
     initial_working_set(con, x, sc);
-    let objective = settle(p, con, settings, x, sc, false, ACTIVE_SET_STEPS)??;
+    let objective = settle(p, con, settings, x, sc, false, ACTIVE_SET_STEPS, &accept)??;
     let after = candidate_error(con, sc, objective);
     super::trace!("active set: {after:?}");
     if !(after.objective.is_finite() && accept(&after)) {

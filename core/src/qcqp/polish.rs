@@ -80,7 +80,7 @@ pub(crate) fn polish<T: RealField + Copy>(
     sc: &mut WorkingSetScratch<'_, T>,
 ) -> Option<KktError<T>> {
     guess_active_set(con, z, s, sc);
-    let objective = settle(p, con, settings, x, sc, true, POLISH_STEPS)??;
+    let objective = settle(p, con, settings, x, sc, true, POLISH_STEPS, |_| false)??;
     let after = candidate_error(con, sc, objective);
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let better = after.scaled(bc_norm, q_norm) <= before.scaled(bc_norm, q_norm);

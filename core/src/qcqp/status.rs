@@ -68,6 +68,10 @@ pub struct Info<T> {
     /// Whether the returned point came from the active-set method tried before the
     /// interior-point iteration ([`crate::qcqp::Settings::active_set`]; `iterations` is then 0).
     pub active_set: bool,
+    /// Newton steps (factorisations) of the working-set method: the active-set method's when
+    /// it solved the problem (`active_set`), else the polish's (0 when neither ran or the
+    /// factorisation broke down at once).
+    pub newton_steps: usize,
 }
 
 /// The problem data is unusable; the variant names the field and the element.

@@ -81,6 +81,8 @@ pub(crate) struct WorkingSetScratch<'a, T> {
     pub schur: &'a mut [T],
     /// Its diagonal (`k`).
     pub schur_diag: &'a mut [T],
+    /// Newton steps [`settle`] has taken with this scratch.
+    pub newton_steps: usize,
 }
 
 /// KKT error measures of a point with its conic duals.
@@ -659,14 +661,21 @@ pub(crate) fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, act
 }
 
 /// Runs at most `steps` Newton steps from `x`, correcting the working set in `sc` after each,
-/// until no multiplier has the wrong sign, no constraint is violated and the step has
-/// converged (`Some(Some(objective))`, candidate in `sc.x`, `sc.z`, `sc.s`, its dual residual
-/// in `sc.err_x`), the steps run out (`Some(None)`) or a factorisation breaks down (`None`).
+/// until no multiplier has the wrong sign, no constraint is violated and either the step has
+/// converged or the candidate's KKT error already satisfies `good_enough`
+/// (`Some(Some(objective))`, candidate in `sc.x`, `sc.z`, `sc.s`, its dual residual in
+/// `sc.err_x`), the steps run out (`Some(None)`) or a factorisation breaks down (`None`).
+///
+/// `good_enough` is the caller's acceptance test of the result (the active-set method's:
+/// the interior point's `Solved` tolerances). With a cone in the working set, Newton's last
+/// step otherwise only confirms convergence: it costs a factorisation and changes the point
+/// by rounding. The polish passes `|_| false` and converges fully.
 ///
 /// One step per correction, as a sequential-QP active-set method takes them, instead of
 /// Newton to convergence on each guess: a guess that is corrected next is not worth
 /// converging on. With no cone in the working set the system is linear and a step solves it
 /// exactly, so there the two are the same.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn settle<T: RealField + Copy>(
     p: &mut [T],
     con: &Constraints<'_, T>,
@@ -675,6 +684,7 @@ pub(crate) fn settle<T: RealField + Copy>(
     sc: &mut WorkingSetScratch<'_, T>,
     add_all: bool,
     steps: usize,
+    good_enough: impl Fn(&KktError<T>) -> bool,
 ) -> Option<Option<T>> {
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
@@ -686,6 +696,7 @@ pub(crate) fn settle<T: RealField + Copy>(
     // The last step on the same working set (none after a correction).
     let mut last_step: Option<T> = None;
     for _ in 0..steps {
+        sc.newton_steps += 1;
         newton_step(p, con, settings, sc)?;
         for j in 0..con.dims.n {
             sc.x[j] += sc.dx[j];
@@ -712,7 +723,7 @@ pub(crate) fn settle<T: RealField + Copy>(
         };
         super::trace!("active-set step {step:?}: dropped {dropped} added {added}");
         if dropped == 0 && added == 0 {
-            if converged {
+            if converged || good_enough(&candidate_error(con, sc, objective)) {
                 return Some(Some(objective));
             }
         } else {

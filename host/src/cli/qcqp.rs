@@ -174,6 +174,7 @@ pub fn run(args: Args) -> ExitCode {
                     "x": result.x.iter().map(|v| number(*v)).collect::<Vec<_>>(),
                     "objective": number(result.objective),
                     "iterations": result.iterations,
+                    "newton_steps": result.newton_steps,
                     "solver": result.solver,
                     "method": method_name(&result),
                     "time_us": time_us,
@@ -182,12 +183,13 @@ pub fn run(args: Args) -> ExitCode {
                 crate::outln!("{out}")
             } else {
                 crate::out!(
-                    "solver:     {}\nmethod:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\ntime:       {:.1} µs (reading and solving; the solve {:.1} µs)\nx:          {:?}\n",
+                    "solver:     {}\nmethod:     {}\nstatus:     {}\nobjective:  {}\niterations: {}\nnewton:     {} steps of the working-set method\ntime:       {:.1} µs (reading and solving; the solve {:.1} µs)\nx:          {:?}\n",
                     result.solver,
                     method_name(&result),
                     result.status.name(),
                     result.objective,
                     result.iterations,
+                    result.newton_steps,
                     time_us,
                     solve_us,
                     result.x

@@ -71,6 +71,8 @@ pub struct QcqpResult {
     pub polished: bool,
     /// hmpc only: the point came from the active-set method tried before the interior point.
     pub active_set: bool,
+    /// hmpc only: Newton steps of the working-set method (the active set's, or the polish's).
+    pub newton_steps: usize,
 }
 
 impl QcqpProblem {
@@ -252,6 +254,7 @@ impl QcqpProblem {
                 .collect(),
             polished: info.polished,
             active_set: info.active_set,
+            newton_steps: info.newton_steps,
         })
     }
 }

@@ -114,6 +114,7 @@ pub(super) fn polish_scratch<'b, T: RealField + Copy>(
         v: kkt.v,
         schur: kkt.schur,
         schur_diag,
+        newton_steps: 0,
     }
 }
 

@@ -143,9 +143,11 @@ fn active_set_first<T: RealField + Copy>(
     let (bc_norm, q_norm) = (norm_inf(vec.bc), norm_inf(con.q));
     let accept =
         |e: &working_set::KktError<T>| meets_tolerances(settings, None, e, bc_norm, q_norm);
-    let e = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
-        active_set::active_set_solve(p, con, settings, x, z, s, sc, accept)
-    })?;
+    let (e, newton_steps) = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
+        let e = active_set::active_set_solve(p, con, settings, x, z, s, sc, accept);
+        (e, sc.newton_steps)
+    });
+    let e = e?;
     Some(Info {
         status: Status::Solved,
         iterations: 0,
@@ -158,6 +160,7 @@ fn active_set_first<T: RealField + Copy>(
         regularized_pivots: 0,
         polished: false,
         active_set: true,
+        newton_steps,
     })
 }
 
@@ -174,11 +177,12 @@ fn polish_solution<T: RealField + Copy>(
     settings: &Settings<T>,
     info: &mut Info<T>,
 ) {
-    let (after, bc_norm, q_norm) = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
+    let (after, bc_norm, q_norm, steps) = with_polish_scratch(con.dims, vec, kkt, |x, z, s, sc| {
         let before = working_set::kkt_error(p, con, sc.bc, x, z, sc.s, sc.err_x);
         let after = polish::polish(p, con, settings, x, z, s, before, sc);
-        (after, norm_inf(sc.bc), norm_inf(con.q))
+        (after, norm_inf(sc.bc), norm_inf(con.q), sc.newton_steps)
     });
+    info.newton_steps = steps;
     let Some(after) = after else {
         return;
     };

@@ -211,6 +211,7 @@ pub(super) fn finish<T: RealField + Copy>(
         regularized_pivots: replaced,
         polished: false,
         active_set: false,
+        newton_steps: 0,
     }
 }
 
