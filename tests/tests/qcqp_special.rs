@@ -527,6 +527,50 @@ fn badly_scaled_gradients_stop_by_the_dual_scale_in_f32() {
     }
 }
 
+/// Stopping on badly scaled constraints: every constraint row (equalities, inequalities, the
+/// quadratic constraints; not the bounds) multiplied by 1e3 is the same problem with a primal
+/// scale 1e3 times larger, and the primal residual is judged relative to it. Measured in f32
+/// on the random shape with every kind of row: each solve ends solved in 13–19 iterations at
+/// Clarabel's optimum; with the relative tolerance divided by the primal scale instead, none
+/// does (five `almost_solved`, one `numerical_error`). (The larger shapes scaled so end
+/// `numerical_error` in f32 now and then either way: the solver does not equilibrate.)
+#[test]
+fn badly_scaled_constraints_stop_by_the_primal_scale_in_f32() {
+    let k = 1e3;
+    for seed in 0..6u64 {
+        let mut pr = feasible(SHAPES[1], &mut Rng::new(seed * 37 + 1));
+        for v in pr.a.iter_mut().chain(pr.b.iter_mut()) {
+            *v *= k;
+        }
+        for v in pr.g.iter_mut().chain(pr.h.iter_mut()) {
+            *v *= k;
+        }
+        for c in pr.quadratic.iter_mut() {
+            for v in c.l_cols.iter_mut().flatten() {
+                *v *= k.sqrt();
+            }
+            for v in c.q.iter_mut() {
+                *v *= k;
+            }
+            c.r *= k;
+        }
+        let r32 = pr
+            .solve_hmpc::<f32>(&Settings::default().with_polish(false))
+            .unwrap();
+        let case = format!("seed {seed}");
+        assert_eq!(r32.status, Status::Solved, "{case}");
+        assert!(
+            r32.iterations <= 20,
+            "{case}: {} iterations",
+            r32.iterations
+        );
+        let reference = solve_clarabel(&pr, reference_settings(1e-10)).unwrap();
+        assert_eq!(reference.status, Status::Solved, "{case}");
+        let e32 = x_error(&r32, &reference.x);
+        assert!(e32 < 1e-2, "{case}: f32 error {e32:e}");
+    }
+}
+
 /// A strictly convex problem is never unbounded: with the gradient 1e3 times the rest of the
 /// data, f32 iterates near `x = −P⁻¹q` have `‖Px‖ ≪ |qᵀx|`, which alone passed for a
 /// certificate of unboundedness (13 of these 18 random problems ended `dual_infeasible`,

@@ -284,3 +284,207 @@ pub(super) fn meets_tolerances<T: RealField + Copy>(
         && e.dual <= da + dr * q_norm
         && (e.gap <= ga || e.gap <= gr * e.objective.abs())
 }
+
+#[cfg(test)]
+mod tests {
+    //! The stopping tests at their thresholds: each condition just inside (a factor 0.9) and
+    //! just outside (1.1) its tolerance, with scales far from 1 so that a tolerance scaled
+    //! wrongly (divided, added) moves the threshold by orders of magnitude.
+    use super::*;
+
+    /// Settings with distinct tolerances: primal 1e-8/2e-8, dual 3e-8/4e-8, gap 5e-8/6e-8,
+    /// infeasibility 7e-8/8e-8 (absolute/relative).
+    fn settings() -> Settings<f64> {
+        Settings::default()
+            .with_primal_tolerance(1e-8, 2e-8)
+            .with_dual_tolerance(3e-8, 4e-8)
+            .with_gap_tolerance(5e-8, 6e-8)
+            .with_infeasible_tolerance(7e-8, 8e-8)
+    }
+
+    /// A converged iterate: zero residuals and gap, primal scale 100, dual scale 1000,
+    /// objectives −50; no certificate.
+    fn measures() -> Measures<f64> {
+        Measures {
+            r_tau: 0.0,
+            mu: 0.0,
+            pobj: -50.0,
+            dobj: -50.0,
+            pres: 0.0,
+            dres: 0.0,
+            pres_scale: 100.0,
+            dres_scale: 1000.0,
+            qx: 0.0,
+            bz: 0.0,
+            norm_atz: 0.0,
+            norm_ax_s: 0.0,
+            norm_x: 1.0,
+            norm_z: 1.0,
+            norm_px: 0.0,
+        }
+    }
+
+    #[test]
+    fn converged_holds_each_residual_to_its_scaled_tolerance() {
+        let st = settings();
+        assert!(converged(&measures(), &st, None));
+        let primal = 1e-8 + 2e-8 * 100.0;
+        let dual = 3e-8 + 4e-8 * 1000.0;
+        for (factor, expected) in [(0.9, true), (1.1, false)] {
+            let mm = Measures {
+                pres: factor * primal,
+                ..measures()
+            };
+            assert_eq!(converged(&mm, &st, None), expected, "primal × {factor}");
+            let mm = Measures {
+                dres: factor * dual,
+                ..measures()
+            };
+            assert_eq!(converged(&mm, &st, None), expected, "dual × {factor}");
+            // The gap against the smaller objective's size (50): 6e-8 · 50 = 3e-6.
+            let mm = Measures {
+                dobj: -50.0 - factor * 3e-6,
+                ..measures()
+            };
+            assert_eq!(
+                converged(&mm, &st, None),
+                expected,
+                "relative gap × {factor}"
+            );
+            // Objectives near 0: the absolute gap tolerance.
+            let mm = Measures {
+                pobj: 0.0,
+                dobj: -factor * 5e-8,
+                ..measures()
+            };
+            assert_eq!(
+                converged(&mm, &st, None),
+                expected,
+                "absolute gap × {factor}"
+            );
+            // The reduced tolerance replaces all six: 1e-3 (1 + 100) on the primal residual.
+            let mm = Measures {
+                pres: factor * 1e-3 * 101.0,
+                ..measures()
+            };
+            assert_eq!(
+                converged(&mm, &st, Some(1e-3)),
+                expected,
+                "reduced × {factor}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_primal_infeasibility_certificate_needs_a_clear_separation() {
+        let st = settings();
+        // bᵀz = −1 with ‖z‖ = 1e6: 7e-8 · 1e6 = 0.07 ≤ 1; ‖Aᵀz‖ against 8e-8 · 1.
+        let cert = Measures {
+            bz: -1.0,
+            norm_z: 1e6,
+            ..measures()
+        };
+        assert!(primal_infeasible(&cert, &st, None));
+        for (factor, expected) in [(0.9, true), (1.1, false)] {
+            let mm = Measures {
+                norm_atz: factor * 8e-8,
+                ..cert
+            };
+            assert_eq!(
+                primal_infeasible(&mm, &st, None),
+                expected,
+                "Aᵀz × {factor}"
+            );
+            // −bᵀz = 1 against 7e-8 ‖z‖.
+            let mm = Measures {
+                norm_z: factor / 7e-8,
+                ..cert
+            };
+            assert_eq!(
+                primal_infeasible(&mm, &st, None),
+                expected,
+                "‖z‖ × {factor}"
+            );
+        }
+        let mm = Measures { bz: 1.0, ..cert };
+        assert!(!primal_infeasible(&mm, &st, None), "bᵀz > 0");
+    }
+
+    #[test]
+    fn a_dual_infeasibility_certificate_needs_a_clear_descent_direction() {
+        let st = settings();
+        // qᵀx = −1 with ‖x‖ = 1e6, ‖P‖ = 10: each part against 8e-8 (·10·1e6 for Px).
+        let cert = Measures {
+            qx: -1.0,
+            norm_x: 1e6,
+            ..measures()
+        };
+        assert!(dual_infeasible(&cert, &st, 0.0, 10.0, None));
+        for (factor, expected) in [(0.9, true), (1.1, false)] {
+            let mm = Measures {
+                norm_ax_s: factor * 8e-8,
+                ..cert
+            };
+            assert_eq!(
+                dual_infeasible(&mm, &st, 0.0, 10.0, None),
+                expected,
+                "Ax + s × {factor}"
+            );
+            // ‖Px‖ against rel·|qᵀx| = 8e-8 (the tighter of the two here).
+            assert_eq!(
+                dual_infeasible(&cert, &st, factor * 8e-8, 10.0, None),
+                expected,
+                "Px × {factor}"
+            );
+            // ‖Px‖ against rel·‖P‖·‖x‖ where that is the tighter: ‖x‖ = 1, ‖P‖ = 0.5.
+            let small = Measures {
+                norm_x: 1.0,
+                ..cert
+            };
+            assert_eq!(
+                dual_infeasible(&small, &st, factor * 8e-8 * 0.5, 0.5, None),
+                expected,
+                "Px vs ‖P‖‖x‖ × {factor}"
+            );
+            // −qᵀx = 1 against 7e-8 ‖x‖.
+            let mm = Measures {
+                norm_x: factor / 7e-8,
+                ..cert
+            };
+            assert_eq!(
+                dual_infeasible(&mm, &st, 0.0, 10.0, None),
+                expected,
+                "‖x‖ × {factor}"
+            );
+        }
+        let mm = Measures { qx: 1.0, ..cert };
+        assert!(!dual_infeasible(&mm, &st, 0.0, 10.0, None), "qᵀx > 0");
+    }
+
+    #[test]
+    fn residual_quality_is_the_larger_relative_residual() {
+        let mm = Measures {
+            pres: 2.0,
+            dres: 5.0,
+            pres_scale: 3.0,
+            dres_scale: 9.0,
+            ..measures()
+        };
+        assert_eq!(residual_quality(&mm), 0.5);
+        let mm = Measures { pres: 8.0, ..mm };
+        assert_eq!(residual_quality(&mm), 2.0);
+    }
+
+    #[test]
+    fn a_certificate_is_scaled_to_an_inner_product_of_minus_one() {
+        let mut v = [2.0, -4.0];
+        normalise_certificate(&mut v, 4.0);
+        assert_eq!(v, [0.5, -1.0]);
+        // Not a certificate (value ≤ 0): left as it is.
+        normalise_certificate(&mut v, -1.0);
+        assert_eq!(v, [0.5, -1.0]);
+        assert_eq!(max_abs(1.0, -3.0), 3.0);
+        assert_eq!(max_abs(3.0, 1.0), 3.0);
+        assert!(max_abs(1.0, f64::NAN).is_nan() && max_abs(f64::NAN, 1.0).is_nan());
+    }
+}
