@@ -250,3 +250,51 @@ macro_rules! mpc_types {
     (@form eliminated) => { $crate::mpc::layout::StageForm::Eliminated };
     (@form force) => { $crate::mpc::layout::StageForm::Force };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_size_function_on_a_layout_with_distinct_sizes() {
+        assert_eq!(state_size(4), 8);
+        assert_eq!(input_size(4, 3), 7);
+        assert_eq!(stage_inputs(4, 3, StageForm::Eliminated), 4);
+        assert_eq!(stage_inputs(4, 3, StageForm::Force), 7);
+        assert_eq!(stage_equalities(3, StageForm::Eliminated), 0);
+        assert_eq!(stage_equalities(3, StageForm::Force), 3);
+        assert_eq!(condensed_variables(10, 4), 41);
+        assert_eq!(horizon_equalities(10, 3), 30);
+        assert_eq!(velocity_rows(4, 10, true), 80);
+        assert_eq!(velocity_rows(4, 10, false), 0);
+        assert_eq!(stacked_rows(&[2, 3, 1]), 6);
+        assert_eq!(stacked_rows(&[]), 0);
+        assert_eq!(max_task_rows(&[1, 3, 2]), 3);
+        assert_eq!(max_task_rows(&[]), 0);
+        // The higher tasks' rows: the lowest task (3 rows here) does not count.
+        assert_eq!(hierarchy_rank(&[2, 1, 3]), 2);
+        assert_eq!(hierarchy_rank(&[3]), 0);
+        assert_eq!(hierarchy_rank(&[]), 0);
+    }
+
+    #[test]
+    fn hierarchy_constraints_need_two_levels_and_two_states() {
+        // (K − 1)(N_p − 1), and none without two priority levels or two states, also for
+        // K = 0 or N_p = 0, where the product would underflow.
+        assert_eq!(hierarchy_constraints(10, 2), 9);
+        assert_eq!(hierarchy_constraints(10, 3), 18);
+        assert_eq!(hierarchy_constraints(10, 1), 0);
+        assert_eq!(hierarchy_constraints(10, 0), 0);
+        assert_eq!(hierarchy_constraints(1, 3), 0);
+        assert_eq!(hierarchy_constraints(0, 3), 0);
+    }
+
+    #[test]
+    fn a_task_layout_is_valid_with_one_to_three_rows_per_task() {
+        assert!(valid_task_rows(&[2, 3, 1]));
+        assert!(!valid_task_rows(&[]));
+        assert!(!valid_task_rows(&[2, 0]));
+        assert!(!valid_task_rows(&[crate::task::MAX_TASK_DIM + 1, 1]));
+        assert!(valid_task_rows(&[crate::task::MAX_TASK_DIM]));
+    }
+}
