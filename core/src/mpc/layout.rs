@@ -285,6 +285,7 @@ mod tests {
         assert_eq!(hierarchy_constraints(10, 3), 18);
         assert_eq!(hierarchy_constraints(10, 1), 0);
         assert_eq!(hierarchy_constraints(10, 0), 0);
+        assert_eq!(hierarchy_constraints(2, 3), 2);
         assert_eq!(hierarchy_constraints(1, 3), 0);
         assert_eq!(hierarchy_constraints(0, 3), 0);
     }
