@@ -462,6 +462,110 @@ mod tests {
     }
 
     #[test]
+    fn measure_scales_the_embedding_by_tau() {
+        // n = 2, one equality, box bounds: m = 5 rows. An iterate of the homogeneous embedding
+        // with τ = 2: every residual and scale is the embedding's divided by τ (a τ that
+        // multiplied instead, or a remainder, would be off by τ² or wrap).
+        use crate::qcqp::dims::Dims;
+        use crate::qcqp::ipm::layout::carve_workspace;
+        use crate::qcqp::problem::ProblemRef;
+        let dims = Dims {
+            n: 2,
+            n_eq: 1,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut p = [2.0, 0.0, 0.0, 3.0];
+        let (q, a, b) = ([1.0, -4.0], [1.0, 1.0], [0.5]);
+        let (lower, upper) = ([-1.0, -1.0], [1.0, 1.0]);
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &q,
+            a: &a,
+            b: &b,
+            g: &[],
+            h: &[],
+            lower: &lower,
+            upper: &upper,
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        };
+        let mut buf = [0.0; 256];
+        assert!(buf.len() >= dims.workspace_len());
+        let (p, con) = problem.split();
+        let (mut vec, _) = carve_workspace(dims, &mut buf);
+        con.conic_rhs(vec.bc);
+        let tau = 2.0;
+        let st = State {
+            tau,
+            kappa: 0.5,
+            norm_bc: 1.0,
+            norm_q: 1.0,
+            norm_p: 3.0,
+        };
+        // Two iterates: in the first ‖s‖ and ‖Px‖ set the scales, in the second ‖A_c x‖ and
+        // ‖A_cᵀz‖ do.
+        let iterates = [
+            (
+                [0.8, 1.6],
+                [0.3, 0.2, 0.1, 0.4, 0.05],
+                [0.0, 1.1, 0.5, 2.9, 3.7],
+            ),
+            (
+                [4.8, 1.6],
+                [12.0, 0.2, 0.1, 0.4, 0.05],
+                [0.0, 1.1, 0.5, 0.9, 0.7],
+            ),
+        ];
+        for (x, z, s) in iterates {
+            vec.x.copy_from_slice(&x);
+            vec.z.copy_from_slice(&z);
+            vec.s.copy_from_slice(&s);
+            let mm = measure(p, &con, &mut vec, &st, 4);
+            // By hand: A_c = [A; I; −I], b_c = [b; u; −l].
+            let bc = [0.5, 1.0, 1.0, 1.0, 1.0];
+            let ax = [x[0] + x[1], x[0], x[1], -x[0], -x[1]];
+            let atz = [z[0] + z[1] - z[3], z[0] + z[2] - z[4]];
+            let px = [2.0 * x[0], 3.0 * x[1]];
+            let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+            let rz: [f64; 5] = core::array::from_fn(|i| ax[i] + s[i] - bc[i] * tau);
+            let rx: [f64; 2] = core::array::from_fn(|i| px[i] + atz[i] + q[i] * tau);
+            let close = |got: f64, want: f64, what: &str| {
+                assert!(
+                    (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    "{what}: {got} vs {want}"
+                );
+            };
+            close(mm.pres, inf(&rz) / tau, "pres");
+            close(mm.dres, inf(&rx) / tau, "dres");
+            let pres_scale = 1.0f64.max(inf(&ax) / tau).max(inf(&s) / tau);
+            let dres_scale = 1.0f64.max(inf(&px) / tau).max(inf(&atz) / tau);
+            assert!(pres_scale > 1.0 && dres_scale > 1.0);
+            close(mm.pres_scale, pres_scale, "pres_scale");
+            close(mm.dres_scale, dres_scale, "dres_scale");
+            let xpx = x[0] * px[0] + x[1] * px[1];
+            let qx = q[0] * x[0] + q[1] * x[1];
+            let bz: f64 = (0..5).map(|i| bc[i] * z[i]).sum();
+            close(mm.qx, qx, "qx");
+            close(mm.bz, bz, "bz");
+            close(mm.pobj, (0.5 * xpx / tau + qx) / tau, "pobj");
+            close(mm.dobj, (-0.5 * xpx / tau - bz) / tau, "dobj");
+            close(mm.r_tau, qx + bz + 0.5 + xpx / tau, "r_tau");
+            let sz: f64 = (0..5).map(|i| s[i] * z[i]).sum();
+            close(mm.mu, (sz + tau * 0.5) / 5.0, "mu");
+            close(mm.norm_x, inf(&x), "norm_x");
+            close(mm.norm_z, inf(&z), "norm_z");
+            close(mm.norm_px, inf(&px), "norm_px");
+            close(mm.norm_atz, inf(&atz), "norm_atz");
+            let ax_s: [f64; 5] = core::array::from_fn(|i| ax[i] + s[i]);
+            close(mm.norm_ax_s, inf(&ax_s), "norm_ax_s");
+        }
+    }
+
+    #[test]
     fn residual_quality_is_the_larger_relative_residual() {
         let mm = Measures {
             pres: 2.0,
