@@ -238,3 +238,99 @@ macro_rules! qcqp_type {
         $crate::qcqp::Qcqp<$t, { $n }, { $ne }, { $ni }, { $nq }, { $r }, { $crate::qcqp::workspace_len($n, $ne, $ni, $nq, $r) }>
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two variables, one equality, one inequality, one quadratic constraint of rank 1.
+    type Small = crate::qcqp_type!(f64; 2, 1, 1, 1, 1);
+
+    fn unbounded(qp: &Small) -> bool {
+        qp.lower.iter().all(|l| *l == f64::NEG_INFINITY)
+            && qp.upper.iter().all(|u| *u == f64::INFINITY)
+    }
+
+    /// Every datum 1 (P = all ones), bounds [0, 1].
+    fn filled() -> Small {
+        let mut qp = Small::new();
+        qp.p = [[1.0; 2]; 2];
+        qp.q = [1.0; 2];
+        qp.a = [[1.0; 2]];
+        qp.b = [1.0];
+        qp.g = [[1.0; 2]];
+        qp.h = [1.0];
+        qp.quad_l = [[[1.0; 2]]];
+        qp.quad_q = [[1.0; 2]];
+        qp.quad_r = [1.0];
+        qp.lower = [0.0; 2];
+        qp.upper = [1.0; 2];
+        qp
+    }
+
+    #[test]
+    fn new_and_clear_leave_zero_data_and_no_bounds() {
+        assert!(unbounded(&Small::new()));
+        let mut qp = filled();
+        qp.clear();
+        assert!(unbounded(&qp));
+        let zero = |v: &[f64]| v.iter().all(|e| *e == 0.0);
+        assert!(zero(qp.p.as_flattened()) && zero(&qp.q));
+        assert!(zero(qp.a.as_flattened()) && zero(&qp.b));
+        assert!(zero(qp.g.as_flattened()) && zero(&qp.h));
+        assert!(zero(qp.quad_l.as_flattened().as_flattened()));
+        assert!(zero(qp.quad_q.as_flattened()) && zero(&qp.quad_r));
+        // `clear_bounds` alone keeps the data.
+        let mut qp = filled();
+        qp.clear_bounds();
+        assert!(unbounded(&qp));
+        assert_eq!(
+            (qp.q, qp.b, qp.h, qp.quad_r),
+            ([1.0; 2], [1.0], [1.0], [1.0])
+        );
+    }
+
+    #[test]
+    fn a_small_solve_and_its_multipliers_by_kind() {
+        // min ½‖x‖² − x₀ − x₁ s.t. x₀ + x₁ = 1, x₀ ≤ 0.3, x₁ ≤ 10, ½x₀² ≤ 1 (inactive):
+        // x = (0.3, 0.7); from x − (1, 1) + y (1, 1) + µ (1, 0) = 0, y = 0.3 and µ = 0.4.
+        let mut qp = Small::new();
+        qp.p = [[1.0, 0.0], [0.0, 1.0]];
+        qp.q = [-1.0, -1.0];
+        qp.a = [[1.0, 1.0]];
+        qp.b = [1.0];
+        qp.g = [[1.0, 0.0]];
+        qp.h = [0.3];
+        qp.upper = [f64::INFINITY, 10.0];
+        qp.quad_l = [[[1.0, 0.0]]];
+        qp.quad_r = [-1.0];
+        let info = qp.solve(&Settings::default(), Start::Cold).unwrap();
+        assert_eq!(info.status, crate::qcqp::Status::Solved);
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-7;
+        assert!(near(qp.x()[0], 0.3) && near(qp.x()[1], 0.7), "{:?}", qp.x());
+        assert!(
+            near(qp.eq_multipliers()[0], 0.3),
+            "{:?}",
+            qp.eq_multipliers()
+        );
+        assert!(
+            near(qp.ineq_multipliers()[0], 0.4),
+            "{:?}",
+            qp.ineq_multipliers()
+        );
+        assert!(qp.upper_multipliers().iter().all(|z| near(*z, 0.0)));
+        assert!(qp.lower_multipliers().iter().all(|z| near(*z, 0.0)));
+        assert!(near(qp.quad_multiplier(0).unwrap(), 0.0));
+        assert_eq!(qp.quad_multiplier(1), None);
+        assert_eq!(qp.z().len(), Small::DIMS.m());
+        // A warm start is written where `solve` reads it.
+        qp.x_mut().copy_from_slice(&[0.3, 0.7]);
+        qp.z_mut()[0] = 0.3;
+        assert_eq!(qp.workspace().x(), &[0.3, 0.7]);
+        let info = qp
+            .solve(&Settings::default(), Start::WarmPrimalDual)
+            .unwrap();
+        assert_eq!(info.status, crate::qcqp::Status::Solved);
+        assert!(near(qp.x()[0], 0.3) && near(qp.x()[1], 0.7));
+    }
+}
