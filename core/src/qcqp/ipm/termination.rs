@@ -566,6 +566,35 @@ mod tests {
     }
 
     #[test]
+    fn finish_reports_the_iterate_and_an_infinite_objective_for_a_certificate() {
+        let mm = Measures {
+            pobj: -50.0,
+            dobj: -49.0,
+            pres: 1e-3,
+            dres: 2e-3,
+            mu: 0.5,
+            ..measures()
+        };
+        let info = finish(Status::Solved, 7, &mm, 3, 0.0);
+        assert_eq!(
+            (info.status, info.iterations, info.regularized_pivots),
+            (Status::Solved, 7, 3)
+        );
+        assert_eq!(
+            (info.objective, info.dual_objective, info.gap),
+            (-50.0, -49.0, 1.0)
+        );
+        assert_eq!(
+            (info.primal_residual, info.dual_residual, info.mu),
+            (1e-3, 2e-3, 0.5)
+        );
+        assert!(!info.polished && !info.active_set && info.newton_steps == 0);
+        let primal = finish(Status::PrimalInfeasible, 7, &mm, 0, 0.0).objective;
+        let dual = finish(Status::DualInfeasible, 7, &mm, 0, 0.0).objective;
+        assert_eq!((primal, dual), (f64::INFINITY, f64::NEG_INFINITY));
+    }
+
+    #[test]
     fn residual_quality_is_the_larger_relative_residual() {
         let mm = Measures {
             pres: 2.0,
