@@ -325,7 +325,8 @@ mod tests {
         assert_eq!(qp.z().len(), Small::DIMS.m());
         // A warm start is written where `solve` reads it.
         qp.x_mut().copy_from_slice(&[0.3, 0.7]);
-        qp.z_mut()[0] = 0.3;
+        qp.z_mut()[0] = 0.25;
+        assert_eq!(qp.z()[0], 0.25);
         assert_eq!(qp.workspace().x(), &[0.3, 0.7]);
         let info = qp
             .solve(&Settings::default(), Start::WarmPrimalDual)
