@@ -243,8 +243,8 @@ macro_rules! qcqp_type {
 mod tests {
     use super::*;
 
-    /// Two variables, one equality, one inequality, one quadratic constraint of rank 1.
-    type Small = crate::qcqp_type!(f64; 2, 1, 1, 1, 1);
+    /// Three variables, one equality, one inequality, two quadratic constraints of rank 1.
+    type Small = crate::qcqp_type!(f64; 3, 1, 1, 2, 1);
 
     fn unbounded(qp: &Small) -> bool {
         qp.lower.iter().all(|l| *l == f64::NEG_INFINITY)
@@ -254,17 +254,17 @@ mod tests {
     /// Every datum 1 (P = all ones), bounds [0, 1].
     fn filled() -> Small {
         let mut qp = Small::new();
-        qp.p = [[1.0; 2]; 2];
-        qp.q = [1.0; 2];
-        qp.a = [[1.0; 2]];
+        qp.p = [[1.0; 3]; 3];
+        qp.q = [1.0; 3];
+        qp.a = [[1.0; 3]];
         qp.b = [1.0];
-        qp.g = [[1.0; 2]];
+        qp.g = [[1.0; 3]];
         qp.h = [1.0];
-        qp.quad_l = [[[1.0; 2]]];
-        qp.quad_q = [[1.0; 2]];
-        qp.quad_r = [1.0];
-        qp.lower = [0.0; 2];
-        qp.upper = [1.0; 2];
+        qp.quad_l = [[[1.0; 3]]; 2];
+        qp.quad_q = [[1.0; 3]; 2];
+        qp.quad_r = [1.0; 2];
+        qp.lower = [0.0; 3];
+        qp.upper = [1.0; 3];
         qp
     }
 
@@ -286,28 +286,41 @@ mod tests {
         assert!(unbounded(&qp));
         assert_eq!(
             (qp.q, qp.b, qp.h, qp.quad_r),
-            ([1.0; 2], [1.0], [1.0], [1.0])
+            ([1.0; 3], [1.0], [1.0], [1.0; 2])
         );
     }
 
     #[test]
     fn a_small_solve_and_its_multipliers_by_kind() {
-        // min ½‖x‖² − x₀ − x₁ s.t. x₀ + x₁ = 1, x₀ ≤ 0.3, x₁ ≤ 10, ½x₀² ≤ 1 (inactive):
-        // x = (0.3, 0.7); from x − (1, 1) + y (1, 1) + µ (1, 0) = 0, y = 0.3 and µ = 0.4.
+        // min ½‖x‖² − x₀ − x₁ − 2x₂ s.t. x₀ + x₁ = 1, x₀ ≤ 0.3, x₁ ≤ 10, ½x₀² ≤ 1 (inactive),
+        // ½x₂² ≤ ½ (active): x = (0.3, 0.7, 1); from x − (1, 1, 2) + y (1, 1, 0) + µ (1, 0, 0)
+        // + λ₁ (0, 0, x₂) = 0: y = 0.3, µ = 0.4, λ₁ = 1.
         let mut qp = Small::new();
-        qp.p = [[1.0, 0.0], [0.0, 1.0]];
-        qp.q = [-1.0, -1.0];
-        qp.a = [[1.0, 1.0]];
+        qp.p = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        qp.q = [-1.0, -1.0, -2.0];
+        qp.a = [[1.0, 1.0, 0.0]];
         qp.b = [1.0];
-        qp.g = [[1.0, 0.0]];
+        qp.g = [[1.0, 0.0, 0.0]];
         qp.h = [0.3];
-        qp.upper = [f64::INFINITY, 10.0];
-        qp.quad_l = [[[1.0, 0.0]]];
-        qp.quad_r = [-1.0];
+        qp.upper = [f64::INFINITY, 10.0, f64::INFINITY];
+        qp.quad_l = [[[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]]];
+        qp.quad_r = [-1.0, -0.5];
         let info = qp.solve(&Settings::default(), Start::Cold).unwrap();
         assert_eq!(info.status, crate::qcqp::Status::Solved);
         let near = |a: f64, b: f64| (a - b).abs() <= 1e-7;
-        assert!(near(qp.x()[0], 0.3) && near(qp.x()[1], 0.7), "{:?}", qp.x());
+        let x = qp.x();
+        assert!(
+            near(x[0], 0.3) && near(x[1], 0.7) && near(x[2], 1.0),
+            "{x:?}"
+        );
+        assert_eq!(qp.z().len(), Small::DIMS.m());
+        let lengths = [
+            qp.eq_multipliers().len(),
+            qp.ineq_multipliers().len(),
+            qp.upper_multipliers().len(),
+            qp.lower_multipliers().len(),
+        ];
+        assert_eq!(lengths, [1, 1, 3, 3]);
         assert!(
             near(qp.eq_multipliers()[0], 0.3),
             "{:?}",
@@ -321,17 +334,25 @@ mod tests {
         assert!(qp.upper_multipliers().iter().all(|z| near(*z, 0.0)));
         assert!(qp.lower_multipliers().iter().all(|z| near(*z, 0.0)));
         assert!(near(qp.quad_multiplier(0).unwrap(), 0.0));
-        assert_eq!(qp.quad_multiplier(1), None);
-        assert_eq!(qp.z().len(), Small::DIMS.m());
+        assert!(
+            near(qp.quad_multiplier(1).unwrap(), 1.0),
+            "{:?}",
+            qp.quad_multiplier(1)
+        );
+        assert_eq!(qp.quad_multiplier(2), None);
         // A warm start is written where `solve` reads it.
-        qp.x_mut().copy_from_slice(&[0.3, 0.7]);
+        qp.x_mut().copy_from_slice(&[0.3, 0.7, 1.0]);
         qp.z_mut()[0] = 0.25;
         assert_eq!(qp.z()[0], 0.25);
-        assert_eq!(qp.workspace().x(), &[0.3, 0.7]);
+        assert_eq!(qp.workspace().x(), &[0.3, 0.7, 1.0]);
         let info = qp
             .solve(&Settings::default(), Start::WarmPrimalDual)
             .unwrap();
         assert_eq!(info.status, crate::qcqp::Status::Solved);
-        assert!(near(qp.x()[0], 0.3) && near(qp.x()[1], 0.7));
+        let x = qp.x();
+        assert!(
+            near(x[0], 0.3) && near(x[1], 0.7) && near(x[2], 1.0),
+            "{x:?}"
+        );
     }
 }
