@@ -595,6 +595,69 @@ mod tests {
     }
 
     #[test]
+    fn stop_early_unscales_or_normalises_what_it_reports() {
+        // The iterate x = (2, 4), z = s = (1, …) of a 2-variable problem with box bounds
+        // (m = 4), τ = 2; each branch of the early stop at reduced_tol (f64: 5e-5).
+        use crate::qcqp::dims::Dims;
+        use crate::qcqp::ipm::layout::carve_workspace;
+        let dims = Dims {
+            n: 2,
+            n_eq: 0,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut buf = [0.0; 128];
+        assert!(buf.len() >= dims.workspace_len());
+        let st = |tau: f64| State {
+            tau,
+            kappa: 0.0,
+            norm_bc: 1.0,
+            norm_q: 1.0,
+            norm_p: 1.0,
+        };
+        let far = Measures {
+            pres: 1.0,
+            ..measures()
+        };
+        let settings = settings();
+        let run = |buf: &mut [f64], mm: &Measures<f64>, tau: f64, fallback: Status| {
+            let (mut vec, _) = carve_workspace(dims, buf);
+            vec.x.copy_from_slice(&[2.0, 4.0]);
+            vec.z.fill(1.0);
+            vec.s.fill(1.0);
+            let info = stop_early(&mut vec, &st(tau), mm, &settings, 0.0, 9, 0, fallback);
+            (info.status, [vec.x[0], vec.x[1]], vec.z[0], vec.s[0])
+        };
+        // Converged at the reduced tolerance: x/τ, z/τ, s/τ.
+        let (status, x, z, s) = run(&mut buf, &measures(), 2.0, Status::MaxIterations);
+        assert_eq!(
+            (status, x, z, s),
+            (Status::AlmostSolved, [1.0, 2.0], 0.5, 0.5)
+        );
+        // Neither converged nor a certificate: the best estimate, unscaled, and the fallback
+        // status; with τ = 0 or ∞ there is nothing to unscale by.
+        let (status, x, z, _) = run(&mut buf, &far, 2.0, Status::MaxIterations);
+        assert_eq!((status, x, z), (Status::MaxIterations, [1.0, 2.0], 0.5));
+        for tau in [0.0, f64::INFINITY] {
+            let (status, x, _, _) = run(&mut buf, &far, tau, Status::NumericalError);
+            assert_eq!(
+                (status, x),
+                (Status::NumericalError, [2.0, 4.0]),
+                "τ = {tau}"
+            );
+        }
+        // A primal certificate with bᵀz = −4: z scaled to bᵀz = −1, x untouched.
+        let primal = Measures { bz: -4.0, ..far };
+        let (status, x, z, _) = run(&mut buf, &primal, 2.0, Status::MaxIterations);
+        assert_eq!((status, x, z), (Status::PrimalInfeasible, [2.0, 4.0], 0.25));
+        // A dual certificate with qᵀx = −4: x scaled to qᵀx = −1.
+        let dual = Measures { qx: -4.0, ..far };
+        let (status, x, z, _) = run(&mut buf, &dual, 2.0, Status::MaxIterations);
+        assert_eq!((status, x, z), (Status::DualInfeasible, [0.5, 1.0], 1.0));
+    }
+
+    #[test]
     fn residual_quality_is_the_larger_relative_residual() {
         let mm = Measures {
             pres: 2.0,
