@@ -657,6 +657,58 @@ mod tests {
         assert_eq!((status, x, z), (Status::DualInfeasible, [0.5, 1.0], 1.0));
     }
 
+    #[cfg(feature = "active-set")]
+    #[test]
+    fn meets_tolerances_holds_each_kkt_error_to_its_scaled_tolerance() {
+        // The active set's acceptance: ‖b_c‖ = 100, ‖q‖ = 1000, objective −50.
+        let st = settings();
+        let ok = working_set::KktError {
+            primal: 0.0,
+            dual: 0.0,
+            gap: 0.0,
+            objective: -50.0,
+        };
+        assert!(meets_tolerances(&st, None, &ok, 100.0, 1000.0));
+        for (factor, expected) in [(0.9, true), (1.1, false)] {
+            let primal = working_set::KktError {
+                primal: factor * (1e-8 + 2e-8 * 100.0),
+                ..ok
+            };
+            let dual = working_set::KktError {
+                dual: factor * (3e-8 + 4e-8 * 1000.0),
+                ..ok
+            };
+            let relative_gap = working_set::KktError {
+                gap: factor * 6e-8 * 50.0,
+                ..ok
+            };
+            let absolute_gap = working_set::KktError {
+                gap: factor * 5e-8,
+                objective: 0.0,
+                ..ok
+            };
+            let reduced = working_set::KktError {
+                primal: factor * 1e-3 * 101.0,
+                ..ok
+            };
+            let meets =
+                |e: &working_set::KktError<f64>, r| meets_tolerances(&st, r, e, 100.0, 1000.0);
+            assert_eq!(meets(&primal, None), expected, "primal × {factor}");
+            assert_eq!(meets(&dual, None), expected, "dual × {factor}");
+            assert_eq!(
+                meets(&relative_gap, None),
+                expected,
+                "relative gap × {factor}"
+            );
+            assert_eq!(
+                meets(&absolute_gap, None),
+                expected,
+                "absolute gap × {factor}"
+            );
+            assert_eq!(meets(&reduced, Some(1e-3)), expected, "reduced × {factor}");
+        }
+    }
+
     #[test]
     fn residual_quality_is_the_larger_relative_residual() {
         let mm = Measures {
