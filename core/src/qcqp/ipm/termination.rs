@@ -731,6 +731,8 @@ mod tests {
         // Not a certificate (value ≤ 0): left as it is.
         normalise_certificate(&mut v, -1.0);
         assert_eq!(v, [0.5, -1.0]);
+        normalise_certificate(&mut v, 0.0);
+        assert_eq!(v, [0.5, -1.0]);
         assert_eq!(max_abs(1.0, -3.0), 3.0);
         assert_eq!(max_abs(3.0, 1.0), 3.0);
         assert!(max_abs(1.0, f64::NAN).is_nan() && max_abs(f64::NAN, 1.0).is_nan());
