@@ -68,9 +68,9 @@ pub struct Info<T> {
     /// Whether the returned point came from the active-set method tried before the
     /// interior-point iteration ([`crate::qcqp::Settings::active_set`]; `iterations` is then 0).
     pub active_set: bool,
-    /// Newton steps (factorisations) of the working-set method: the active-set method's when
-    /// it solved the problem (`active_set`), else the polish's (0 when neither ran or the
-    /// factorisation broke down at once).
+    /// Newton steps (factorisations) of the working-set method that produced the point: the
+    /// active-set method's when `active_set`, else the polish's; 0 when neither did (the steps
+    /// of an active-set attempt that handed over to the interior point are not counted).
     pub newton_steps: usize,
 }
 
