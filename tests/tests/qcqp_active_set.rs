@@ -165,3 +165,17 @@ fn the_active_set_method_stops_at_the_first_point_within_the_tolerances() {
     // first point within 1e-10.
     assert_eq!(last_steps, 6);
 }
+
+#[test]
+fn a_candidate_outside_the_tolerances_goes_to_the_interior_point() {
+    // In f32 the Newton steps onto the circle stall at rounding (~1e-7), far above a 1e-12
+    // tolerance: the active set's candidate is finite but not good enough, and must not be
+    // returned as its solution.
+    let settings = Settings::<f32>::default()
+        .with_tolerance(1e-12)
+        .with_active_set(true)
+        .with_polish(false);
+    let r = projection_on_disc().solve_hmpc::<f32>(&settings).unwrap();
+    assert!(!r.active_set, "{r:?}");
+    assert_eq!(r.newton_steps, 0);
+}
