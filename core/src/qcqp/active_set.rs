@@ -11,9 +11,7 @@
 use super::linalg::fill;
 use super::problem::Constraints;
 use super::settings::Settings;
-use super::working_set::{
-    candidate_error, settle, take_candidate, KktError, WorkingSetScratch, ACTIVE_SET_STEPS,
-};
+use super::working_set::{settle, take_candidate, KktError, WorkingSetScratch, ACTIVE_SET_STEPS};
 use nalgebra::RealField;
 
 /// The working set the active-set method starts from: no inequality or cone, and each
@@ -53,8 +51,7 @@ pub(crate) fn active_set_solve<T: RealField + Copy>(
     accept: impl Fn(&KktError<T>) -> bool,
 ) -> Option<KktError<T>> {
     initial_working_set(con, x, sc);
-    let objective = settle(p, con, settings, x, sc, false, ACTIVE_SET_STEPS, &accept)??;
-    let after = candidate_error(con, sc, objective);
+    let after = settle(p, con, settings, x, sc, false, ACTIVE_SET_STEPS, &accept)??;
     super::trace!("active set: {after:?}");
     if !(after.objective.is_finite() && accept(&after)) {
         return None;

@@ -15,9 +15,7 @@
 use super::linalg::{fill, norm_inf};
 use super::problem::Constraints;
 use super::settings::Settings;
-use super::working_set::{
-    candidate_error, settle, take_candidate, KktError, WorkingSetScratch, POLISH_STEPS,
-};
+use super::working_set::{settle, take_candidate, KktError, WorkingSetScratch, POLISH_STEPS};
 use nalgebra::RealField;
 
 /// Guesses the active set from the interior-point solution `(x, z, s)`: fills `fixed`,
@@ -80,8 +78,7 @@ pub(crate) fn polish<T: RealField + Copy>(
     sc: &mut WorkingSetScratch<'_, T>,
 ) -> Option<KktError<T>> {
     guess_active_set(con, z, s, sc);
-    let objective = settle(p, con, settings, x, sc, true, POLISH_STEPS, |_| false)??;
-    let after = candidate_error(con, sc, objective);
+    let after = settle(p, con, settings, x, sc, true, POLISH_STEPS, |_| false)??;
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let better = after.scaled(bc_norm, q_norm) <= before.scaled(bc_norm, q_norm);
     super::trace!("polish before {before:?} after {after:?}");

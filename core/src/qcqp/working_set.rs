@@ -663,8 +663,9 @@ pub(crate) fn any_cone_active<T: RealField + Copy>(con: &Constraints<'_, T>, act
 /// Runs at most `steps` Newton steps from `x`, correcting the working set in `sc` after each,
 /// until no multiplier has the wrong sign, no constraint is violated and either the step has
 /// converged or the candidate's KKT error already satisfies `good_enough`
-/// (`Some(Some(objective))`, candidate in `sc.x`, `sc.z`, `sc.s`, its dual residual in
-/// `sc.err_x`), the steps run out (`Some(None)`) or a factorisation breaks down (`None`).
+/// (`Some(Some(error))`, the candidate's [`candidate_error`]; the candidate in `sc.x`, `sc.z`,
+/// `sc.s`, its dual residual in `sc.err_x`), the steps run out (`Some(None)`) or a
+/// factorisation breaks down (`None`).
 ///
 /// `good_enough` is the caller's acceptance test of the result (the active-set method's:
 /// the interior point's `Solved` tolerances). With a cone in the working set, Newton's last
@@ -685,7 +686,7 @@ pub(crate) fn settle<T: RealField + Copy>(
     add_all: bool,
     steps: usize,
     good_enough: impl Fn(&KktError<T>) -> bool,
-) -> Option<Option<T>> {
+) -> Option<Option<KktError<T>>> {
     let (bc_norm, q_norm) = (norm_inf(sc.bc), norm_inf(con.q));
     let tol_dual = settings.tol_dual_abs + settings.tol_dual_rel * q_norm;
     let tol_primal = settings.tol_primal_abs + settings.tol_primal_rel * bc_norm;
@@ -723,8 +724,9 @@ pub(crate) fn settle<T: RealField + Copy>(
         };
         super::trace!("active-set step {step:?}: dropped {dropped} added {added}");
         if dropped == 0 && added == 0 {
-            if converged || good_enough(&candidate_error(con, sc, objective)) {
-                return Some(Some(objective));
+            let error = candidate_error(con, sc, objective);
+            if converged || good_enough(&error) {
+                return Some(Some(error));
             }
         } else {
             last_step = None;
@@ -734,7 +736,7 @@ pub(crate) fn settle<T: RealField + Copy>(
 }
 
 /// The KKT error of the settled candidate in `sc`.
-pub(crate) fn candidate_error<T: RealField + Copy>(
+fn candidate_error<T: RealField + Copy>(
     con: &Constraints<'_, T>,
     sc: &WorkingSetScratch<'_, T>,
     objective: T,
