@@ -16,6 +16,7 @@ mod workloads;
 
 // The board's interrupt vector table (cortex-m-rt's `device` feature needs it linked in).
 use board as _;
+use core::mem::{ManuallyDrop, MaybeUninit};
 use cortex_m_rt::entry;
 use panic_halt as _;
 use report::{finish, out};
@@ -26,30 +27,31 @@ use defmt_rtt as _;
 #[cfg(not(any(feature = "rtt", feature = "qemu")))]
 compile_error!("enable `rtt` (a real board, the default) or `qemu` (semihosting under QEMU)");
 
-/// Runs a workload placed in a `static` by `cortex_m::singleton!` (`None`: already taken).
-fn run_in_static<W: workloads::Workload>(
-    workload: Option<&'static mut W>,
-    counter: &counter::TickCounter,
-    calibration: &counter::Calibration,
-) -> bool {
-    match workload {
-        Some(workload) => workloads::run(workload, counter, calibration) == 0,
-        None => {
-            out!("HMPC error=workspace_taken workload={}", W::NAME);
-            false
-        }
-    }
+/// The workloads' buffers, in one `static`: they run one after the other, so they share it,
+/// and static RAM is that of the largest (the MPC's controller, which holds its own WBC for the
+/// fallback), as in a firmware that links the controller alone.
+union Workspaces {
+    model: ManuallyDrop<MaybeUninit<workloads::model::ModelTerms>>,
+    wbc: ManuallyDrop<MaybeUninit<workloads::wbc::WbcRun>>,
+    #[cfg(feature = "mpc")]
+    mpc: ManuallyDrop<MaybeUninit<workloads::mpc::MpcRun>>,
+}
+
+/// Writes `new()` into `slot`. Not inlined: the value is built in this function's frame, which
+/// is gone before the next workload runs, not in `main`'s, which stays under every workload.
+#[inline(never)]
+fn init_in<W>(slot: &mut MaybeUninit<W>, new: impl FnOnce() -> W) -> &mut W {
+    slot.write(new())
 }
 
 #[cfg(feature = "mpc")]
 /// The MPC workload: builds the controller in a `static`, then runs it.
-fn run_mpc(counter: &'static counter::TickCounter, calibration: &counter::Calibration) -> bool {
+fn run_mpc(
+    slot: &'static mut MaybeUninit<workloads::mpc::MpcRun>,
+    counter: &'static counter::TickCounter,
+    calibration: &counter::Calibration,
+) -> bool {
     use workloads::mpc::MpcRun;
-    let Some(slot) =
-        cortex_m::singleton!(: core::mem::MaybeUninit<MpcRun> = core::mem::MaybeUninit::uninit())
-    else {
-        return false;
-    };
     stack::repaint();
     let mpc = MpcRun::init(slot, counter);
     let init_stack = stack::phase_peak_bytes();
@@ -94,21 +96,25 @@ fn main() -> ! {
         &calibration,
     );
     pass &= failed == 0;
-    pass &= run_in_static(
-        cortex_m::singleton!(: workloads::model::ModelTerms = workloads::model::ModelTerms::new()),
-        counter,
-        &calibration,
+    let Some(workspaces) = cortex_m::singleton!(: Workspaces = Workspaces {
+        model: ManuallyDrop::new(MaybeUninit::uninit()),
+    }) else {
+        finish(false)
+    };
+    // SAFETY (each field access below): a field of the union is a `MaybeUninit`, valid for any
+    // contents, and each workload's borrow ends before the next one writes the union.
+    let model = init_in(
+        unsafe { &mut workspaces.model },
+        workloads::model::ModelTerms::new,
     );
-
-    pass &= run_in_static(
-        cortex_m::singleton!(: workloads::wbc::WbcRun = workloads::wbc::WbcRun::new()),
-        counter,
-        &calibration,
-    );
+    pass &= workloads::run(model, counter, &calibration) == 0;
+    let wbc = init_in(unsafe { &mut workspaces.wbc }, workloads::wbc::WbcRun::new);
+    pass &= workloads::run(wbc, counter, &calibration) == 0;
 
     #[cfg(feature = "mpc")]
     {
-        pass &= run_mpc(counter, &calibration);
+        // SAFETY: as above; the MPC is the last workload, so it keeps the union.
+        pass &= run_mpc(unsafe { &mut workspaces.mpc }, counter, &calibration);
     }
     #[cfg(not(feature = "mpc"))]
     out!("HMPC mpc_setup enabled=0");
