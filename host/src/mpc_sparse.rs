@@ -101,7 +101,7 @@ pub fn sparse_problem<
     let mut x_bar = vec![horizon.initial_deviation];
     for (i, stage) in horizon.stages().enumerate() {
         let v = SVector::<f64, NV>::from_fn(|c, _| point[i * NV + c]);
-        x_bar.push(stage.a * x_bar[i] + stage.b * v + stage.d);
+        x_bar.push(stage.a() * x_bar[i] + stage.b() * v + stage.d);
     }
 
     for (i, stage) in horizon.stages().enumerate() {
@@ -123,18 +123,19 @@ pub fn sparse_problem<
             &horizon.initial_deviation,
         );
         // Dynamics: δx_{i+1} − A δx_i − B δv_i = d (δx_0 is data).
+        let (a, b_in) = (stage.a(), stage.b());
         for r in 0..NX {
             let mut row = vec![(x_at(i + 1) + r, 1.0)];
             let mut rhs = stage.d[r];
             for k in 0..NX {
                 if i == 0 {
-                    rhs += stage.a[(r, k)] * horizon.initial_deviation[k];
+                    rhs += a[(r, k)] * horizon.initial_deviation[k];
                 } else {
-                    row.push((x_at(i) + k, -stage.a[(r, k)]));
+                    row.push((x_at(i) + k, -a[(r, k)]));
                 }
             }
             for c in 0..NV {
-                row.push((v_at + c, -stage.b[(r, c)]));
+                row.push((v_at + c, -b_in[(r, c)]));
             }
             b.eq_rows.push((row, rhs));
         }
@@ -178,7 +179,7 @@ pub fn sparse_problem<
         // w ‖δq̇_{i+1} − (A δx_i + d)^v‖², which the dynamics make w ‖B^v δv_i‖².
         if settings.velocity_increment_weight > 0.0 {
             let ev = SMatrix::<f64, NQ, NX>::from_fn(|r, c| if c == NQ + r { 1.0 } else { 0.0 });
-            let ev_a = -(ev * stage.a);
+            let ev_a = -(ev * stage.a());
             let mut constant = -(ev * stage.d);
             let mut terms: Vec<(&[f64], usize, Option<usize>)> =
                 vec![(ev.as_slice(), NX, Some(x_at(i + 1)))];

@@ -126,7 +126,7 @@ fn first_predicted_step_matches_the_nonlinear_dynamics_to_first_order() {
     let miss = |scale: f64| {
         let dx = perturbation(scale);
         let dg = gamma_dir * scale;
-        let predicted = x1_nom + stage.a * dx + stage.b * dg + stage.d;
+        let predicted = x1_nom + stage.a() * dx + stage.b() * dg + stage.d;
         let x0 = x_nom + dx;
         let q = x0.fixed_rows::<8>(0).into_owned();
         let qd = x0.fixed_rows::<8>(8).into_owned();

@@ -210,7 +210,7 @@ fn a_late_plan_is_read_from_its_start_and_a_failed_one_hands_over_to_the_wbc() {
                 .solution
                 .fixed_rows::<{ np10::NV }>(j * np10::NV)
                 .into_owned();
-            dx = stage.a * dx + stage.b * du + stage.d;
+            dx = stage.a() * dx + stage.b() * du + stage.d;
         }
         nominal_state(&stages, i + ne) + dx
     };

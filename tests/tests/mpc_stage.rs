@@ -24,12 +24,29 @@ fn random<const R: usize, const C: usize>(rng: &mut Rng) -> SMatrix<f64, R, C> {
     SMatrix::from_fn(|_, _| rng.range(-1.0, 1.0))
 }
 
-/// Random dynamics, closure and task rows; `∂h/∂F_c` symmetric negative definite (it is
-/// `−J_c M⁻¹ J_cᵀ`), the task weight symmetric positive definite.
+/// Random dynamics (explicit Euler's position rows `[I, Δt I]` and zeros, what the
+/// linearisation writes and a stage assumes; random velocity rows), closure and task rows;
+/// `∂h/∂F_c` symmetric negative definite (it is `−J_c M⁻¹ J_cᵀ`), the task weight symmetric
+/// positive definite.
 fn linearisation(rng: &mut Rng) -> Linearisation {
     let mut lin = Linearisation::zeros();
     lin.a = random(rng);
     lin.b = random(rng);
+    let dt = rng.range(0.001, 0.1);
+    for r in 0..NQ {
+        for c in 0..NX {
+            lin.a[(r, c)] = if c == r {
+                1.0
+            } else if c == NQ + r {
+                dt
+            } else {
+                0.0
+            };
+        }
+        for c in 0..NU {
+            lin.b[(r, c)] = 0.0;
+        }
+    }
     lin.defect = random(rng);
     lin.closure.value = random(rng);
     lin.closure.dx = random(rng);
@@ -55,12 +72,12 @@ fn eliminating_the_force_variables_is_the_same_stage() {
     let (force_weight, force_nominal) = (0.3, SVector::<f64, NC>::new(1.5, -0.5));
     for case in 0..5 {
         let lin = linearisation(&mut rng);
-        let mut kept = Stage::<f64, NX, NU, NC, NT, NC>::zeros();
-        kept.with_force_variables::<NQ, NA>(&lin, &force_nominal, force_weight, false)
+        let mut kept = Stage::<f64, NQ, NX, NU, NC, NT, NC>::zeros();
+        kept.with_force_variables::<NA>(&lin, &force_nominal, force_weight, false)
             .unwrap();
-        let mut eliminated = Stage::<f64, NX, NA, 0, NT, NC>::zeros();
+        let mut eliminated = Stage::<f64, NQ, NX, NA, 0, NT, NC>::zeros();
         eliminated
-            .with_force_eliminated::<NQ, NU>(&lin, &force_nominal, force_weight, false)
+            .with_force_eliminated::<NU>(&lin, &force_nominal, force_weight, false)
             .unwrap();
         assert_eq!(kept.force.weight_factor, eliminated.force.weight_factor);
         assert_eq!(
@@ -89,12 +106,23 @@ fn eliminating_the_force_variables_is_the_same_stage() {
             let next = |a: &SMatrix<f64, NX, NX>, b: &SMatrix<f64, NX, NU>| a * dx + b * dv;
             assert_eq!(
                 next(&lin.a, &lin.b) + lin.defect,
-                kept.a * dx + kept.b * dv + kept.d
+                kept.a() * dx + kept.b() * dv + kept.d
             );
-            let next_eliminated = eliminated.a * dx + eliminated.b * dg + eliminated.d;
             assert!(
-                close(&next_eliminated, &(kept.a * dx + kept.b * dv + kept.d)),
+                close(
+                    &kept.next_state(&dx, dv.as_slice()),
+                    &(kept.a() * dx + kept.b() * dv + kept.d)
+                ),
+                "case {case}: next_state"
+            );
+            let next_eliminated = eliminated.a() * dx + eliminated.b() * dg + eliminated.d;
+            assert!(
+                close(&next_eliminated, &(kept.a() * dx + kept.b() * dv + kept.d)),
                 "case {case}: next state"
+            );
+            assert!(
+                close(&eliminated.next_state(&dx, dg.as_slice()), &next_eliminated),
+                "case {case}: eliminated next_state"
             );
             let task_kept = kept.task.dx * dx + kept.task.dv * dv + kept.task.value;
             let task_eliminated =
@@ -123,9 +151,9 @@ fn eliminating_the_force_variables_is_the_same_stage() {
 fn the_paper_form_keeps_the_pd_state_derivative_when_eliminating() {
     let mut rng = Rng::new(11);
     let lin = linearisation(&mut rng);
-    let mut eliminated = Stage::<f64, NX, NA, 0, NT, NC>::zeros();
+    let mut eliminated = Stage::<f64, NQ, NX, NA, 0, NT, NC>::zeros();
     eliminated
-        .with_force_eliminated::<NQ, NU>(&lin, &SVector::zeros(), 1.0, true)
+        .with_force_eliminated::<NU>(&lin, &SVector::zeros(), 1.0, true)
         .unwrap();
     assert_eq!(eliminated.task.dx, lin.task_error.dx);
     assert!(eliminated.task.drop_cross_term);
@@ -138,27 +166,65 @@ fn a_stage_of_the_wrong_dimensions_is_refused() {
     let lin = linearisation(&mut Rng::new(3));
     let f = SVector::<f64, NC>::zeros();
     // NV = NA + NC but NE = 1 ≠ NC.
-    let mut one_equality = Stage::<f64, NX, NU, 1, NT, NC>::zeros();
+    let mut one_equality = Stage::<f64, NQ, NX, NU, 1, NT, NC>::zeros();
     assert_eq!(
-        one_equality.with_force_variables::<NQ, NA>(&lin, &f, 1.0, false),
+        one_equality.with_force_variables::<NA>(&lin, &f, 1.0, false),
         Err(StageError::Dimensions)
     );
     // NE = NC but NV = 4 ≠ 1 + NC (a linearisation of four inputs read as one actuator).
-    let mut right_equalities = Stage::<f64, NX, NU, NC, NT, NC>::zeros();
+    let mut right_equalities = Stage::<f64, NQ, NX, NU, NC, NT, NC>::zeros();
     assert_eq!(
-        right_equalities.with_force_variables::<NQ, 1>(&lin, &f, 1.0, false),
+        right_equalities.with_force_variables::<1>(&lin, &f, 1.0, false),
         Err(StageError::Dimensions)
     );
     // NU = NV + NC but NE = 1 ≠ 0.
-    let mut with_equality = Stage::<f64, NX, NA, 1, NT, NC>::zeros();
+    let mut with_equality = Stage::<f64, NQ, NX, NA, 1, NT, NC>::zeros();
     assert_eq!(
-        with_equality.with_force_eliminated::<NQ, NU>(&lin, &f, 1.0, false),
+        with_equality.with_force_eliminated::<NU>(&lin, &f, 1.0, false),
         Err(StageError::Dimensions)
     );
     // NE = 0 but NV = NA + 1.
-    let mut too_many = Stage::<f64, NX, { NA + 1 }, 0, NT, NC>::zeros();
+    let mut too_many = Stage::<f64, NQ, NX, { NA + 1 }, 0, NT, NC>::zeros();
     assert_eq!(
-        too_many.with_force_eliminated::<NQ, NU>(&lin, &f, 1.0, false),
+        too_many.with_force_eliminated::<NU>(&lin, &f, 1.0, false),
         Err(StageError::Dimensions)
     );
+}
+
+/// A stage keeps only the velocity rows of `A` and `B`: a linearisation whose position rows
+/// are not explicit Euler's (`[I, Δt I]` in `A`, zeros in `B`) is refused by both forms, one
+/// wrong entry at a time, rather than losing what differs.
+#[test]
+fn a_linearisation_that_is_not_explicit_euler_is_refused() {
+    let f = SVector::<f64, NC>::zeros();
+    let euler = linearisation(&mut Rng::new(5));
+    let dt = euler.a[(0, NQ)];
+    type Change = fn(&mut Linearisation);
+    let cases: [(&str, Change); 4] = [
+        ("A's identity", |l| l.a[(1, 1)] = 0.999),
+        ("A's Δt", |l| l.a[(1, NQ + 1)] *= 2.0),
+        ("A's zeros", |l| l.a[(0, NQ + 1)] = 1e-9),
+        ("B's zeros", |l| l.b[(NQ - 1, 0)] = -1e-9),
+    ];
+    for (what, change) in cases {
+        let mut lin = euler;
+        change(&mut lin);
+        let mut kept = Stage::<f64, NQ, NX, NU, NC, NT, NC>::zeros();
+        assert_eq!(
+            kept.with_force_variables::<NA>(&lin, &f, 1.0, false),
+            Err(StageError::NotExplicitEuler),
+            "{what}"
+        );
+        let mut eliminated = Stage::<f64, NQ, NX, NA, 0, NT, NC>::zeros();
+        assert_eq!(
+            eliminated.with_force_eliminated::<NU>(&lin, &f, 1.0, false),
+            Err(StageError::NotExplicitEuler),
+            "{what}"
+        );
+    }
+    let mut stage = Stage::<f64, NQ, NX, NA, 0, NT, NC>::zeros();
+    stage
+        .with_force_eliminated::<NU>(&euler, &f, 1.0, false)
+        .unwrap();
+    assert_eq!(stage.dt, dt);
 }

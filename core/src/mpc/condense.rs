@@ -243,7 +243,7 @@ pub struct Horizon<
     /// Stages `0 … NP−1` as a ring: stage `k` is `stages[(first + k) % NP]`, so that a
     /// re-plan advances `first` instead of moving the stages it keeps (read them with
     /// [`Horizon::stage`] or [`Horizon::stages`]).
-    pub(crate) stages: [Stage<T, NX, NV, NE, NT, NC>; NP],
+    pub(crate) stages: [Stage<T, NQ, NX, NV, NE, NT, NC>; NP],
     /// Ring position of stage 0 (`< NP`, or 0).
     pub(crate) first: usize,
     /// Task geometry at the nominal states `x^d_1 … x^d_{NP}` (index `i − 1`).
@@ -277,18 +277,18 @@ impl<
     }
 
     /// Stage `k` of the horizon (`None` for `k ≥ NP`).
-    pub fn stage(&self, k: usize) -> Option<&Stage<T, NX, NV, NE, NT, NC>> {
+    pub fn stage(&self, k: usize) -> Option<&Stage<T, NQ, NX, NV, NE, NT, NC>> {
         self.stages.get(self.ring_index(k)?)
     }
 
     /// Stage `k`, mutable (`None` for `k ≥ NP`).
-    pub fn stage_mut(&mut self, k: usize) -> Option<&mut Stage<T, NX, NV, NE, NT, NC>> {
+    pub fn stage_mut(&mut self, k: usize) -> Option<&mut Stage<T, NQ, NX, NV, NE, NT, NC>> {
         let at = self.ring_index(k)?;
         self.stages.get_mut(at)
     }
 
     /// The stages in horizon order.
-    pub fn stages(&self) -> impl Iterator<Item = &Stage<T, NX, NV, NE, NT, NC>> + '_ {
+    pub fn stages(&self) -> impl Iterator<Item = &Stage<T, NQ, NX, NV, NE, NT, NC>> + '_ {
         let first = self.first.min(NP);
         self.stages[first..]
             .iter()
@@ -480,7 +480,15 @@ fn condense_matrices<
         );
         // Propagate: S ← A S + B E_i.
         let (sens, next) = ws.sens_and_next();
-        propagate_sensitivity(&stage.a, &stage.b, sens, next, column, column);
+        propagate_sensitivity(
+            stage.dt,
+            &stage.a_velocity,
+            &stage.b_velocity,
+            sens,
+            next,
+            column,
+            column,
+        );
         ws.flip_sens();
         // Velocity rows of state i + 1: ±S^v.
         if NG > 0 {
@@ -598,9 +606,7 @@ fn condense_vectors<
         if let Some(o) = ws.offsets.get_mut(i) {
             *o = offset;
         }
-        let mut next = stage.d;
-        next.gemv(lit(1.0), &stage.a, &offset, lit(1.0));
-        offset = next;
+        offset = stage.next_state(&offset, &[]);
         // Velocity limits on state i + 1: |q̇^d + S^v z + σ^v| ≤ v_max.
         if let (Some(limit), Some(nominal)) =
             (settings.velocity_limit, horizon.nominal_velocity.get(i))
@@ -651,7 +657,13 @@ fn condense_vectors<
         let task = block_gradient(&stage.task, sigma, lit(1.0));
         let force = block_gradient(&stage.force, sigma, lit(1.0));
         let h = task.state + force.state;
-        let input = adjoint_step(&stage.a, &stage.b, &h, &mut adjoint);
+        let input = adjoint_step(
+            stage.dt,
+            &stage.a_velocity,
+            &stage.b_velocity,
+            &h,
+            &mut adjoint,
+        );
         for c in 0..NV {
             out.q[i * NV + c] = input[c] + task.input[c] + force.input[c];
         }
@@ -681,8 +693,8 @@ fn condense_vectors<
             for a in 0..NV {
                 for b in 0..=a {
                     let mut v = lit::<T>(0.0);
-                    for j in NQ..NX {
-                        v += stage.b[(j, a)] * stage.b[(j, b)];
+                    for j in 0..NQ {
+                        v += stage.b_velocity[(j, a)] * stage.b_velocity[(j, b)];
                     }
                     out.p[(column + a, column + b)] += w2 * v;
                 }

@@ -419,7 +419,7 @@ impl<
             addr_of_mut!((*p).tasks).write(tasks);
             // `Horizon::zeros` would build its stage arrays on the stack: fill them stage by stage.
             let horizon = addr_of_mut!((*p).horizon);
-            let stages = addr_of_mut!((*horizon).stages).cast::<Stage<T, NX, NV, NE, NT, NC>>();
+            let stages = addr_of_mut!((*horizon).stages).cast::<Stage<T, NQ, NX, NV, NE, NT, NC>>();
             let geometry = addr_of_mut!((*horizon).geometry).cast::<TaskGeometry<T, NT, NQ>>();
             for i in 0..NP {
                 emplace(stages.add(i), Stage::zeros);
@@ -882,7 +882,7 @@ impl<
             }
             let stage = self.horizon.stage_mut(i).ok_or(StageError::Dimensions)?;
             if NV == NU {
-                stage.with_force_variables::<NQ, NA>(
+                stage.with_force_variables::<NA>(
                     // NV == NU here, so the types agree after the reinterpretation below.
                     reinterpret_lin(&self.stage_lin).ok_or(StageError::Dimensions)?,
                     &force,
@@ -890,7 +890,7 @@ impl<
                     drop_cross,
                 )?;
             } else {
-                stage.with_force_eliminated::<NQ, NU>(
+                stage.with_force_eliminated::<NU>(
                     &self.stage_lin,
                     &force,
                     self.settings.force_weight,
@@ -994,15 +994,8 @@ impl<
     ) -> Option<SVector<T, NX>> {
         let end = offset.checked_add(steps).filter(|end| *end <= NP)?;
         for (i, stage) in self.horizon.stages().enumerate().take(end).skip(offset) {
-            let mut next = stage.d;
-            next.gemv(lit(1.0), &stage.a, &dx, lit(1.0));
-            for c in 0..NV {
-                let v = self.solution[i * NV + c];
-                for r in 0..NX {
-                    next[r] += stage.b[(r, c)] * v;
-                }
-            }
-            dx = next;
+            let inputs = self.solution.as_slice().get(i * NV..(i + 1) * NV)?;
+            dx = stage.next_state(&dx, inputs);
         }
         let base = if end == 0 {
             self.nominal_initial

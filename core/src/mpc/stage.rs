@@ -1,7 +1,10 @@
 //! One stage of the horizon in the form the condenser consumes.
 //!
 //! A stage maps its decision input `δv_i` (`NV` entries) and state deviation `δx_i` to
-//! - the next state deviation `δx_{i+1} = A δx_i + B δv_i + d`,
+//! - the next state deviation `δx_{i+1} = A δx_i + B δv_i + d`, with the explicit Euler
+//!   structure of (20) (`crate::linearise`): the position rows of `A` are `[I, Δt I]` and those
+//!   of `B` are zero, so a stage keeps `Δt` and the velocity rows only (half of `A` and `B`:
+//!   6.4 KB of the MPC's static RAM in f32 for Scorpio's ten stages);
 //! - `NE` equality rows `E_x δx_i + E_v δv_i + e = 0`,
 //! - two cost blocks (task acceleration error, constraint force), each an affine residual
 //!   `ρ = C_x δx_i + C_v δv_i + c` weighted by `L Lᵀ` (`L` lower triangular).
@@ -23,6 +26,9 @@ use nalgebra::{SMatrix, SVector};
 pub enum StageError {
     /// The stage's const dimensions do not fit the chosen form (e.g. `NV ≠ NA + NC`).
     Dimensions,
+    /// The linearisation's position rows are not explicit Euler's (`A`'s `[I, Δt I]`, `B`'s
+    /// zeros), which is all a stage stores of them.
+    NotExplicitEuler,
     /// A weight matrix is not positive definite.
     WeightNotPositiveDefinite,
     /// `∂h/∂F_c` could not be inverted (constraint Jacobian rank deficient).
@@ -61,16 +67,19 @@ impl<T: Real, const R: usize, const NX: usize, const NV: usize> CostBlock<T, R, 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stage<
     T,
+    const NQ: usize,
     const NX: usize,
     const NV: usize,
     const NE: usize,
     const NT: usize,
     const NC: usize,
 > {
-    /// State transition `A`.
-    pub a: SMatrix<T, NX, NX>,
-    /// Input matrix `B`.
-    pub b: SMatrix<T, NX, NV>,
+    /// `Δt`: the position rows of `A` are `[I, Δt I]`, those of `B` zero.
+    pub dt: T,
+    /// Velocity rows `NQ … NX−1` of the state transition `A` (the full matrix: [`Self::a`]).
+    pub a_velocity: SMatrix<T, NQ, NX>,
+    /// Velocity rows of the input matrix `B` (the full matrix: [`Self::b`]).
+    pub b_velocity: SMatrix<T, NQ, NV>,
     /// Affine term `d`.
     pub d: SVector<T, NX>,
     /// Equalities: `E_x`.
@@ -87,18 +96,20 @@ pub struct Stage<
 
 impl<
         T: Real,
+        const NQ: usize,
         const NX: usize,
         const NV: usize,
         const NE: usize,
         const NT: usize,
         const NC: usize,
-    > Stage<T, NX, NV, NE, NT, NC>
+    > Stage<T, NQ, NX, NV, NE, NT, NC>
 {
-    /// All zeros.
+    /// All zeros (`Δt = 0`).
     pub fn zeros() -> Self {
         Self {
-            a: SMatrix::zeros(),
-            b: SMatrix::zeros(),
+            dt: lit(0.0),
+            a_velocity: SMatrix::zeros(),
+            b_velocity: SMatrix::zeros(),
             d: SVector::zeros(),
             eq_dx: SMatrix::zeros(),
             eq_dv: SMatrix::zeros(),
@@ -110,18 +121,25 @@ impl<
 
     /// `δv = [δΓ; δF_c]`, loop closure as `NC` equality rows (requires `NV = NA + NC`,
     /// `NE = NC`). `force_nominal` is `F^d_c`, `force_weight` the diagonal of `W_c`.
-    pub fn with_force_variables<const NQ: usize, const NA: usize>(
+    pub fn with_force_variables<const NA: usize>(
         &mut self,
         lin: &StageLinearisation<T, NQ, NX, NV, NC, NT>,
         force_nominal: &SVector<T, NC>,
         force_weight: T,
         drop_cross_term: bool,
     ) -> Result<(), StageError> {
-        if NV != NA + NC || NE != NC {
+        if NV != NA + NC || NE != NC || NX != 2 * NQ {
             return Err(StageError::Dimensions);
         }
-        self.a = lin.a;
-        self.b = lin.b;
+        self.dt = explicit_euler_step(lin)?;
+        for r in 0..NQ {
+            for c in 0..NX {
+                self.a_velocity[(r, c)] = lin.a[(NQ + r, c)];
+            }
+            for c in 0..NV {
+                self.b_velocity[(r, c)] = lin.b[(NQ + r, c)];
+            }
+        }
         self.d = lin.defect;
         for r in 0..NE {
             for k in 0..NX {
@@ -149,14 +167,14 @@ impl<
 
     /// `δv = δΓ`, with `δF_c = k + K_x δx + K_Γ δΓ` from the linearised closure (requires
     /// `NV = NA`, `NE = 0`; `NU = NA + NC` is the linearisation's input size).
-    pub fn with_force_eliminated<const NQ: usize, const NU: usize>(
+    pub fn with_force_eliminated<const NU: usize>(
         &mut self,
         lin: &StageLinearisation<T, NQ, NX, NU, NC, NT>,
         force_nominal: &SVector<T, NC>,
         force_weight: T,
         drop_cross_term: bool,
     ) -> Result<(), StageError> {
-        if NU != NV + NC || NE != 0 {
+        if NU != NV + NC || NE != 0 || NX != 2 * NQ {
             return Err(StageError::Dimensions);
         }
         let na = NV;
@@ -183,22 +201,27 @@ impl<
         chol.solve_mut(&mut kx);
         chol.solve_mut(&mut kg);
 
-        // Dynamics: A' = A + B_F K_x, B' = B_Γ + B_F K_Γ, d' = d + B_F k.
-        self.a = lin.a;
+        // Dynamics: A' = A + B_F K_x, B' = B_Γ + B_F K_Γ, d' = d + B_F k (B_F's position
+        // rows are zero, so A' and B' keep explicit Euler's position rows).
+        self.dt = explicit_euler_step(lin)?;
         self.d = lin.defect;
-        for r in 0..NX {
+        for r in 0..NQ {
+            let row = NQ + r;
+            for c in 0..NX {
+                self.a_velocity[(r, c)] = lin.a[(row, c)];
+            }
             for c in 0..NV {
-                self.b[(r, c)] = lin.b[(r, c)];
+                self.b_velocity[(r, c)] = lin.b[(row, c)];
             }
             for f in 0..NC {
-                let bf = lin.b[(r, na + f)];
+                let bf = lin.b[(row, na + f)];
                 for c in 0..NX {
-                    self.a[(r, c)] += bf * kx[(f, c)];
+                    self.a_velocity[(r, c)] += bf * kx[(f, c)];
                 }
                 for c in 0..NV {
-                    self.b[(r, c)] += bf * kg[(f, c)];
+                    self.b_velocity[(r, c)] += bf * kg[(f, c)];
                 }
-                self.d[r] += bf * k[f];
+                self.d[row] += bf * k[f];
             }
         }
 
@@ -233,6 +256,78 @@ impl<
         set_diagonal_factor(&mut self.force.weight_factor, force_weight)?;
         Ok(())
     }
+
+    /// The state transition `A` in full (`[I, Δt I]` over the velocity rows).
+    pub fn a(&self) -> SMatrix<T, NX, NX> {
+        let mut a = SMatrix::zeros();
+        for r in 0..NQ {
+            a[(r, r)] = lit(1.0);
+            a[(r, NQ + r)] = self.dt;
+            for c in 0..NX {
+                a[(NQ + r, c)] = self.a_velocity[(r, c)];
+            }
+        }
+        a
+    }
+
+    /// The input matrix `B` in full (zero position rows over the velocity rows).
+    pub fn b(&self) -> SMatrix<T, NX, NV> {
+        let mut b = SMatrix::zeros();
+        for r in 0..NQ {
+            for c in 0..NV {
+                b[(NQ + r, c)] = self.b_velocity[(r, c)];
+            }
+        }
+        b
+    }
+
+    /// `A δx + B δv + d`, the next state deviation.
+    pub fn next_state(&self, dx: &SVector<T, NX>, dv: &[T]) -> SVector<T, NX> {
+        let mut next = self.d;
+        for r in 0..NQ {
+            next[r] = (next[r] + dx[r]) + self.dt * dx[NQ + r];
+            for c in 0..NX {
+                next[NQ + r] += self.a_velocity[(r, c)] * dx[c];
+            }
+            for (c, v) in dv.iter().enumerate().take(NV) {
+                next[NQ + r] += self.b_velocity[(r, c)] * *v;
+            }
+        }
+        next
+    }
+}
+
+/// `Δt` of a linearisation whose position rows are explicit Euler's: `A`'s `[I, Δt I]` and
+/// `B`'s zeros (what [`crate::linearise::linearise_stage`] writes), else `NotExplicitEuler`.
+fn explicit_euler_step<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NU: usize,
+    const NC: usize,
+    const NT: usize,
+>(
+    lin: &StageLinearisation<T, NQ, NX, NU, NC, NT>,
+) -> Result<T, StageError> {
+    let dt = lin.a.get((0, NQ)).copied().unwrap_or(lit(0.0));
+    for r in 0..NQ.min(NX) {
+        for c in 0..NX {
+            let euler = if c == r {
+                lit(1.0)
+            } else if c == NQ + r {
+                dt
+            } else {
+                lit(0.0)
+            };
+            if lin.a[(r, c)] != euler {
+                return Err(StageError::NotExplicitEuler);
+            }
+        }
+        if (0..NU).any(|c| lin.b[(r, c)] != lit(0.0)) {
+            return Err(StageError::NotExplicitEuler);
+        }
+    }
+    Ok(dt)
 }
 
 fn set_task_block<T: Real, const NT: usize, const NX: usize, const NV: usize>(

@@ -81,17 +81,41 @@ pub(super) fn block_gradient<T: Real, const R: usize, const NX: usize, const NV:
 }
 
 /// One step of the adjoint recursion: the input block `B_iᵀ λ_{i+1}` and `λ_i = A_iᵀ λ_{i+1} + h_i`
-/// (in place).
-pub(super) fn adjoint_step<T: Real, const NX: usize, const NV: usize>(
-    a: &SMatrix<T, NX, NX>,
-    b: &SMatrix<T, NX, NV>,
+/// (in place), for a stage with explicit Euler's position rows (`[I, Δt I]` in `A`, zeros in
+/// `B`; [`super::Stage`]). Each entry is the dot product of a whole column of `A` or `B`
+/// (rebuilt with its position rows) with `λ_{i+1}`: the same sums in the same order as with
+/// the stored full matrices, so the gradient is unchanged bit for bit.
+pub(super) fn adjoint_step<T: Real, const NQ: usize, const NX: usize, const NV: usize>(
+    dt: T,
+    a_velocity: &SMatrix<T, NQ, NX>,
+    b_velocity: &SMatrix<T, NQ, NV>,
     h: &SVector<T, NX>,
     adjoint: &mut SVector<T, NX>,
 ) -> SVector<T, NV> {
-    let mut input = SVector::<T, NV>::zeros();
-    input.gemv_tr(lit(1.0), b, adjoint, lit(0.0));
-    let mut next = *h;
-    next.gemv_tr(lit(1.0), a, adjoint, lit(1.0));
+    let input = SVector::<T, NV>::from_fn(|c, _| {
+        let column = SVector::<T, NX>::from_fn(|r, _| {
+            if r < NQ {
+                lit(0.0)
+            } else {
+                b_velocity[(r - NQ, c)]
+            }
+        });
+        column.dot(adjoint)
+    });
+    let next = SVector::<T, NX>::from_fn(|k, _| {
+        let column = SVector::<T, NX>::from_fn(|r, _| {
+            if r >= NQ {
+                a_velocity[(r - NQ, k)]
+            } else if k == r {
+                lit(1.0)
+            } else if k == NQ + r {
+                dt
+            } else {
+                lit(0.0)
+            }
+        });
+        column.dot(adjoint) + h[k]
+    });
     *adjoint = next;
     input
 }

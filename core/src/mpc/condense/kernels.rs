@@ -299,44 +299,34 @@ pub(super) fn add_block_hessian_pair<
     add_gram_pair(p, rows_a, rows_b, input + NV, lit(2.0));
 }
 
-/// `S_{i+1} = A S_i + B E_i` on the columns that can be non-zero: `S_i` lives in columns
-/// `0..state_columns`, `B` enters at `input_column` (later columns of both stay zero).
-pub(super) fn propagate_sensitivity<T: Real, const NX: usize, const NV: usize, const NZ: usize>(
-    a: &SMatrix<T, NX, NX>,
-    b: &SMatrix<T, NX, NV>,
+/// `next = A S + B E_i` for a stage with explicit Euler's position rows (`[I, Δt I]` in `A`,
+/// zeros in `B`; [`super::Stage`]): the position rows take two products each, the velocity rows
+/// `A_v S`; `S`'s columns from `state_columns` on are zero (later inputs), and `B`'s columns go
+/// to `input_column …`.
+pub(super) fn propagate_sensitivity<
+    T: Real,
+    const NQ: usize,
+    const NX: usize,
+    const NV: usize,
+    const NZ: usize,
+>(
+    dt: T,
+    a_velocity: &SMatrix<T, NQ, NX>,
+    b_velocity: &SMatrix<T, NQ, NV>,
     sens: &SMatrix<T, NX, NZ>,
     next: &mut SMatrix<T, NX, NZ>,
     state_columns: usize,
     input_column: usize,
 ) {
-    // Explicit Euler's position rows are `[I, Δt I]`: where every other entry of the top half
-    // is an exact zero, those rows take two products each (the skipped terms would add exact
-    // zeros, so every entry is unchanged). Loop bounds stay constants so the rest vectorises.
-    let half = NX / 2;
-    let euler =
-        (0..half).all(|r| (0..NX).all(|k| k == r || k == r + half || a[(r, k)] == lit(0.0)));
     for c in 0..state_columns.min(NZ) {
-        if euler {
-            for r in 0..half {
-                next[(r, c)] = (lit::<T>(0.0) + a[(r, r)] * sens[(r, c)])
-                    + a[(r, r + half)] * sens[(r + half, c)];
-                next[(half + r, c)] = lit(0.0);
-            }
-            for k in 0..NX {
-                let s = sens[(k, c)];
-                for r in 0..half {
-                    next[(half + r, c)] += a[(half + r, k)] * s;
-                }
-            }
-        } else {
-            for r in 0..NX {
-                next[(r, c)] = lit(0.0);
-            }
-            for k in 0..NX {
-                let s = sens[(k, c)];
-                for r in 0..NX {
-                    next[(r, c)] += a[(r, k)] * s;
-                }
+        for r in 0..NQ {
+            next[(r, c)] = (lit::<T>(0.0) + sens[(r, c)]) + dt * sens[(r + NQ, c)];
+            next[(NQ + r, c)] = lit(0.0);
+        }
+        for k in 0..NX {
+            let s = sens[(k, c)];
+            for r in 0..NQ {
+                next[(NQ + r, c)] += a_velocity[(r, k)] * s;
             }
         }
     }
@@ -348,7 +338,11 @@ pub(super) fn propagate_sensitivity<T: Real, const NX: usize, const NV: usize, c
     for c in 0..NV {
         for r in 0..NX {
             if let Some(v) = next.get_mut((r, input_column + c)) {
-                *v = b[(r, c)];
+                *v = if r < NQ {
+                    lit(0.0)
+                } else {
+                    b_velocity[(r - NQ, c)]
+                };
             }
         }
     }
