@@ -438,13 +438,7 @@ fn condense_matrices<
         let column = i * NV;
         // Hierarchy rows of state i (its geometry may be new even where S_i is not).
         if i >= 1 {
-            store_hierarchy_rows(
-                horizon,
-                i,
-                &ws.sens_pair[ws.sens_at & 1],
-                column,
-                &mut ws.hierarchy_rows,
-            );
+            store_hierarchy_rows(horizon, i, &ws.sens, column, &mut ws.hierarchy_rows);
         }
         // Equalities of stage i: the z part of E_x S δV + E_v δv_i.
         for r in 0..NE {
@@ -474,29 +468,26 @@ fn condense_matrices<
         add_block_hessian_pair(
             (&stage.task, &mut ws.task_rows),
             (&stage.force, &mut ws.force_rows),
-            &ws.sens_pair[ws.sens_at & 1],
+            &ws.sens,
             columns,
             &mut ws.stage_hessian,
         );
         // Propagate: S ← A S + B E_i.
-        let (sens, next) = ws.sens_and_next();
         propagate_sensitivity(
             stage.dt,
             &stage.a_velocity,
             &stage.b_velocity,
-            sens,
-            next,
+            &mut ws.sens,
             column,
             column,
         );
-        ws.flip_sens();
         // Velocity rows of state i + 1: ±S^v.
         if NG > 0 {
             for j in 0..NQ {
                 let up = 2 * (i * NQ + j);
                 if up + 1 < NG {
                     for c in 0..NZ {
-                        let s = ws.sens_pair[ws.sens_at & 1][(NQ + j, c)];
+                        let s = ws.sens[(NQ + j, c)];
                         ws.velocity_rows[(c, up)] = s;
                         ws.velocity_rows[(c, up + 1)] = -s;
                     }
@@ -504,13 +495,7 @@ fn condense_matrices<
             }
         }
     }
-    store_hierarchy_rows(
-        horizon,
-        NP,
-        &ws.sens_pair[ws.sens_at & 1],
-        NP * NV,
-        &mut ws.hierarchy_rows,
-    );
+    store_hierarchy_rows(horizon, NP, &ws.sens, NP * NV, &mut ws.hierarchy_rows);
 }
 
 /// `G = J S^q` of state `state` (geometry index `state − 1`); `S` is zero past `columns`.
@@ -672,7 +657,7 @@ fn condense_vectors<
     out.cost_constant = constant;
     add_block_hessian(
         &term,
-        &ws.sens_pair[ws.sens_at & 1],
+        &ws.sens,
         BlockColumns {
             state_columns: slack,
             input_column: None,

@@ -299,10 +299,11 @@ pub(super) fn add_block_hessian_pair<
     add_gram_pair(p, rows_a, rows_b, input + NV, lit(2.0));
 }
 
-/// `next = A S + B E_i` for a stage with explicit Euler's position rows (`[I, Δt I]` in `A`,
-/// zeros in `B`; [`super::Stage`]): the position rows take two products each, the velocity rows
-/// `A_v S`; `S`'s columns from `state_columns` on are zero (later inputs), and `B`'s columns go
-/// to `input_column …`.
+/// `S ← A S + B E_i` in place, on the columns that can be non-zero: `S_i` lives in columns
+/// `0..state_columns` (zero past them), `B` enters at `input_column`. For a stage with explicit
+/// Euler's position rows (`[I, Δt I]` in `A`, zeros in `B`; [`super::Stage`]): the position
+/// rows take two products each, the velocity rows `A_v S` (into an `NQ`-vector first, since
+/// they read the whole old column).
 pub(super) fn propagate_sensitivity<
     T: Real,
     const NQ: usize,
@@ -313,31 +314,33 @@ pub(super) fn propagate_sensitivity<
     dt: T,
     a_velocity: &SMatrix<T, NQ, NX>,
     b_velocity: &SMatrix<T, NQ, NV>,
-    sens: &SMatrix<T, NX, NZ>,
-    next: &mut SMatrix<T, NX, NZ>,
+    sens: &mut SMatrix<T, NX, NZ>,
     state_columns: usize,
     input_column: usize,
 ) {
     for c in 0..state_columns.min(NZ) {
-        for r in 0..NQ {
-            next[(r, c)] = (lit::<T>(0.0) + sens[(r, c)]) + dt * sens[(r + NQ, c)];
-            next[(NQ + r, c)] = lit(0.0);
-        }
+        // The velocity rows from the whole old column, then the position rows (which read
+        // only their own entry and the old velocity), then the velocity rows written back.
+        let mut velocity = SVector::<T, NQ>::zeros();
         for k in 0..NX {
             let s = sens[(k, c)];
             for r in 0..NQ {
-                next[(NQ + r, c)] += a_velocity[(r, k)] * s;
+                velocity[r] += a_velocity[(r, k)] * s;
             }
+        }
+        for r in 0..NQ {
+            sens[(r, c)] = (lit::<T>(0.0) + sens[(r, c)]) + dt * sens[(r + NQ, c)];
+            sens[(NQ + r, c)] = velocity[r];
         }
     }
     for c in state_columns.min(NZ)..input_column.min(NZ) {
         for r in 0..NX {
-            next[(r, c)] = lit(0.0);
+            sens[(r, c)] = lit(0.0);
         }
     }
     for c in 0..NV {
         for r in 0..NX {
-            if let Some(v) = next.get_mut((r, input_column + c)) {
+            if let Some(v) = sens.get_mut((r, input_column + c)) {
                 *v = if r < NQ {
                     lit(0.0)
                 } else {

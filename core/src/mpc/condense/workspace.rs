@@ -26,11 +26,10 @@ pub struct CondenseWorkspace<
     const NEQ: usize,
     const NG: usize,
 > {
-    /// Sensitivities `S_i` and `S_{i+1}` of the stage being condensed, by turns:
-    /// `sens_pair[sens_at]` is `S_i` (`S_NP` after a condense), the other one `S_{i+1}` is
-    /// written into; a stage flips `sens_at` instead of swapping 2·NX·NZ numbers.
-    pub(super) sens_pair: [SMatrix<T, NX, NZ>; 2],
-    pub(super) sens_at: usize,
+    /// Sensitivity `S_i` of the stage being condensed (`S_NP` after a condense), updated in
+    /// place by each stage (`S_{i+1}` needs only `S_i`'s column being rewritten, one NX-vector
+    /// of temporary, not a second NX × NZ matrix).
+    pub(super) sens: SMatrix<T, NX, NZ>,
     /// Offsets `σ_0 … σ_{NP−1}` of the last condense.
     pub(super) offsets: [SVector<T, NX>; NP],
     /// `σ_NP`.
@@ -66,8 +65,7 @@ impl<
     /// Zeroed buffers, nothing cached.
     pub fn new() -> Self {
         Self {
-            sens_pair: [SMatrix::zeros(); 2],
-            sens_at: 0,
+            sens: SMatrix::zeros(),
             offsets: [SVector::zeros(); NP],
             offset: SVector::zeros(),
             task_rows: SMatrix::zeros(),
@@ -91,27 +89,7 @@ impl<
 
     /// `S_i`, the sensitivity of the state being condensed (`S_NP` after a condense).
     pub(super) fn sens(&self) -> &SMatrix<T, NX, NZ> {
-        &self.sens_pair[self.sens_at & 1]
-    }
-
-    /// `S_i` mutable.
-    fn sens_mut(&mut self) -> &mut SMatrix<T, NX, NZ> {
-        &mut self.sens_pair[self.sens_at & 1]
-    }
-
-    /// `(S_i, S_{i+1})`: the one read and the one written by a stage.
-    pub(super) fn sens_and_next(&mut self) -> (&SMatrix<T, NX, NZ>, &mut SMatrix<T, NX, NZ>) {
-        let [a, b] = &mut self.sens_pair;
-        if self.sens_at & 1 == 0 {
-            (&*a, b)
-        } else {
-            (&*b, a)
-        }
-    }
-
-    /// Makes `S_{i+1}` the current sensitivity.
-    pub(super) fn flip_sens(&mut self) {
-        self.sens_at ^= 1;
+        &self.sens
     }
 
     /// Prepares the cache for a horizon that is the last one advanced by `shifted` stages
@@ -134,7 +112,7 @@ impl<
         };
         let s = NP - kept;
         if kept == 0 {
-            fill(self.sens_mut(), lit(0.0));
+            fill(&mut self.sens, lit(0.0));
             fill(&mut self.stage_hessian, lit(0.0));
             for rows in self.hierarchy_rows.iter_mut() {
                 fill(rows, lit(0.0));
@@ -144,7 +122,7 @@ impl<
         } else if s > 0 {
             let d = s * nv;
             shift_up_left(self.stage_hessian.as_mut_slice(), NZ, d, d);
-            shift_up_left(self.sens_mut().as_mut_slice(), NX, 0, d);
+            shift_up_left(self.sens.as_mut_slice(), NX, 0, d);
             self.hierarchy_rows.copy_within(s.., 0);
             for (i, rows) in self.hierarchy_rows.iter_mut().enumerate() {
                 if i < kept {
@@ -156,9 +134,8 @@ impl<
             shift_up_left(self.equality_rows.as_mut_slice(), NZ, d, s * ne);
             shift_up_left(self.velocity_rows.as_mut_slice(), NZ, d, 2 * s * nq);
         }
-        // `S_{i+1}` is written over the columns of `S_i` and one input block more: what lies
-        // past them must be zero.
-        fill(self.sens_and_next().1, lit(0.0));
+        // `S` is zero past the columns of the kept stages' inputs (the shift fills the columns
+        // it vacates with zeros), which `propagate_sensitivity` relies on.
         kept
     }
 }
