@@ -62,6 +62,7 @@ fn a_plan_takes_effect_at_its_start_and_a_late_one_is_a_deadline_miss() {
     let x = |i: usize| nominal_state(&stages, i) + perturbation(1e-3);
 
     // The first plan, from sample 0, in force at once.
+    assert!(!control.has_plan() && !control.awaiting_plan());
     let (summary, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
     assert!(summary.is_ok() && first.is_solved() && first.start() == 0);
     let out = control
@@ -70,6 +71,8 @@ fn a_plan_takes_effect_at_its_start_and_a_late_one_is_a_deadline_miss() {
     assert_eq!(out.source, StepSource::Replanned);
     assert_eq!(out.torque, first.at(0).unwrap());
     assert!(out.replan && out.replan_start == ne);
+    // A plan in force, none pending; the re-plan asked for is outstanding.
+    assert!(control.has_plan() && control.awaiting_plan());
 
     // The re-plan from sample 0 starts from the state the first plan predicts at N_e.
     let predicted = mpc.predicted_state_from(0, &x(0), ne).unwrap();
@@ -87,6 +90,8 @@ fn a_plan_takes_effect_at_its_start_and_a_late_one_is_a_deadline_miss() {
         .unwrap();
     assert_eq!(out.torque, first.at(1).unwrap());
     assert!(!out.replan);
+    // Handed back: no re-plan outstanding, the second plan pending.
+    assert!(control.has_plan() && !control.awaiting_plan());
     for i in 2..ne {
         let out = control.period(model, &table, i, Some(&x(i)), None).unwrap();
         assert_eq!(
@@ -257,4 +262,94 @@ fn a_re_plan_that_could_not_start_is_asked_for_again_next_period() {
     let out = control.period(model, &table, 1, Some(&x(1)), None).unwrap();
     assert!(out.replan && out.replan_start == 1 + settings.execution_steps);
     assert_eq!(control.counters.replans_started, 1);
+}
+
+/// The sample check reads `q̇` from the second half of `[q; q̇]`: a velocity spike on any joint
+/// (the last one here, whose index is farthest from a position's) is rejected by name, and a
+/// position-sized value there is not.
+#[test]
+fn a_velocity_spike_on_the_last_joint_is_rejected_by_name() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let settings = scorpio::paper_settings();
+    let tasks = scorpio::paper_tasks().unwrap();
+    let mut control = Box::new(Control::new(settings, tasks));
+    let model = &scenario.model;
+    let nq = np10::NQ;
+    let mut spiked = nominal_state(&stages, 0);
+    spiked[2 * nq - 1] = 1e4;
+    let out = control
+        .period(model, &table, 0, Some(&spiked), None)
+        .unwrap();
+    assert_eq!(
+        out.source,
+        StepSource::Rejected(hmpc_core::safety::SampleError::Velocity { joint: nq - 1 })
+    );
+    assert!(!out.replan);
+    // The same sample without the spike is accepted (the WBC, no plan yet).
+    let good = nominal_state(&stages, 0);
+    let out = control.period(model, &table, 0, Some(&good), None).unwrap();
+    assert_eq!(out.source, StepSource::Fallback);
+}
+
+/// The trigger schedule follows the plans: a first plan sets it (no re-plan is asked for
+/// before that plan's start), a later one leaves it as the requests made it (a plan handed
+/// back for another start than the one asked for moves nothing).
+#[test]
+fn the_first_plan_sets_the_re_plan_schedule_and_later_ones_keep_it() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let settings = scorpio::paper_settings();
+    let tasks = scorpio::paper_tasks().unwrap();
+    let ne = settings.execution_steps;
+    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
+    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
+    let mut control = Box::new(Control::new(settings, tasks));
+    let model = &scenario.model;
+    let x = |i: usize| nominal_state(&stages, i);
+
+    // A first plan made ahead for sample 2, handed over at 0: no re-plan before 2.
+    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 2);
+    assert_eq!(first.start(), 2);
+    let out = control
+        .period(model, &table, 0, Some(&x(0)), Some(first))
+        .unwrap();
+    assert_eq!(out.source, StepSource::Fallback);
+    assert!(!out.replan, "the first plan's start sets the schedule");
+    let out = control.period(model, &table, 1, Some(&x(1)), None).unwrap();
+    assert!(!out.replan);
+    let out = control.period(model, &table, 2, Some(&x(2)), None).unwrap();
+    assert_eq!(out.source, StepSource::Replanned);
+    assert!(out.replan && out.replan_start == 2 + ne);
+
+    // The re-plan asked for at 2 + N_e hands back a plan for 2 + N_e + 2 instead: the
+    // schedule stays, so the next request comes at 2 + N_e.
+    let (_, other) = plan_ahead(
+        mpc.as_mut(),
+        model,
+        &table,
+        solver.as_mut(),
+        2,
+        &x(2),
+        2 + ne + 2,
+    );
+    let out = control
+        .period(model, &table, 3, Some(&x(3)), Some(other))
+        .unwrap();
+    assert!(!out.replan);
+    for i in 4..2 + ne {
+        assert!(
+            !control
+                .period(model, &table, i, Some(&x(i)), None)
+                .unwrap()
+                .replan
+        );
+    }
+    let out = control
+        .period(model, &table, 2 + ne, Some(&x(2 + ne)), None)
+        .unwrap();
+    assert_eq!(out.source, StepSource::Planned);
+    assert!(out.replan, "the request at 2 + N_e");
 }

@@ -760,3 +760,81 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
     copy(sc.z, z);
     copy(sc.s, s);
 }
+
+#[cfg(all(test, feature = "polish"))]
+mod tests {
+    use super::{max_violation, KktError};
+    use crate::qcqp::dims::Dims;
+    use crate::qcqp::problem::ProblemRef;
+
+    /// The largest violation over the rows (`|A x − b|`, bounds), 0 at a feasible point, and
+    /// infinite for a non-finite `x`.
+    #[test]
+    fn max_violation_is_the_largest_row_violation() {
+        let dims = Dims {
+            n: 2,
+            n_eq: 1,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut p = [2.0, 0.0, 0.0, 3.0];
+        let (q, a, b) = ([1.0, -4.0], [1.0, 1.0], [0.5]);
+        let (lower, upper) = ([-1.0, -1.0], [1.0, 1.0]);
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &q,
+            a: &a,
+            b: &b,
+            g: &[],
+            h: &[],
+            lower: &lower,
+            upper: &upper,
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        };
+        let (_, con) = problem.split();
+        assert_eq!(max_violation(&con, &[0.25, 0.25]), 0.0);
+        // The equality by 1.5, the upper bound of x₀ by 1.
+        assert_eq!(max_violation(&con, &[2.0, 0.0]), 1.5);
+        // The equality by 4.5, the lower bound of x₁ by 3.
+        assert_eq!(max_violation(&con, &[0.0, -4.0]), 4.5);
+        // The equality holds; x₀'s upper bound by 3.5, x₁'s lower bound by 3.
+        assert_eq!(max_violation(&con, &[4.5, -4.0]), 3.5);
+        assert_eq!(max_violation(&con, &[f64::NAN, 0.0]), f64::INFINITY);
+    }
+
+    /// Each of the three measures, when it is the largest, is divided by one plus its own
+    /// scale (`‖b_c‖∞`, `‖q‖∞`, `|objective|`): scales far from 1 tell `1 + s` from `1 − s`,
+    /// `1 · s` and a remainder.
+    #[test]
+    fn the_scaled_error_divides_each_measure_by_one_plus_its_scale() {
+        let small = |dominant: usize| {
+            let mut e = KktError {
+                primal: 0.4,
+                dual: 0.6,
+                gap: 0.8,
+                objective: -7.0,
+            };
+            match dominant {
+                0 => e.primal = 8.0,
+                1 => e.dual = 12.0,
+                _ => e.gap = 16.0,
+            }
+            e
+        };
+        // bc_norm 3, q_norm 5, |objective| 7: the small ones scale to 0.1.
+        assert_eq!(small(0).scaled(3.0, 5.0), 2.0);
+        assert_eq!(small(1).scaled(3.0, 5.0), 2.0);
+        assert_eq!(small(2).scaled(3.0, 5.0), 2.0);
+        let none = KktError {
+            primal: 0.4,
+            dual: 0.6,
+            gap: 0.8,
+            objective: -7.0,
+        };
+        assert!((none.scaled(3.0_f64, 5.0) - 0.1).abs() < 1e-15);
+    }
+}

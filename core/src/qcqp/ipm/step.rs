@@ -279,3 +279,64 @@ pub(super) fn predictor_corrector<T: RealField + Copy, K: KktSystem<T>>(
         (dt, dk, alpha_aff, sigma)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qcqp::dims::Dims;
+    use crate::qcqp::ipm::layout::carve_workspace;
+    use crate::qcqp::problem::ProblemRef;
+
+    /// The step limit is the cones' (0.5 here: a bound row's slack 1 moving by −2), cut by `τ`
+    /// and `κ` only where they decrease: a zero `Δτ` or `Δκ` (a direction that leaves them
+    /// as they are, `+0.0` exactly) limits nothing, where `−τ/Δτ` would be `−∞`.
+    #[test]
+    fn tau_and_kappa_limit_the_step_only_where_they_decrease() {
+        let dims = Dims {
+            n: 2,
+            n_eq: 1,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut p = [2.0, 0.0, 0.0, 3.0];
+        let (q, a, b) = ([1.0, -4.0], [1.0, 1.0], [0.5]);
+        let (lower, upper) = ([-1.0, -1.0], [1.0, 1.0]);
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &q,
+            a: &a,
+            b: &b,
+            g: &[],
+            h: &[],
+            lower: &lower,
+            upper: &upper,
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        };
+        let mut buf = [0.0; 256];
+        assert!(buf.len() >= dims.workspace_len());
+        let (_, con) = problem.split();
+        let (vec, _) = carve_workspace(dims, &mut buf);
+        vec.s.copy_from_slice(&[0.0, 1.0, 1.0, 1.0, 1.0]);
+        vec.z.copy_from_slice(&[0.0, 1.0, 1.0, 1.0, 1.0]);
+        vec.ds.copy_from_slice(&[0.0, 0.0, -2.0, 0.0, 1.0]);
+        vec.dz.copy_from_slice(&[0.0, 0.0, 0.0, 0.5, 0.0]);
+        let st = State {
+            tau: 2.0,
+            kappa: 0.5,
+            norm_bc: 1.0,
+            norm_q: 1.0,
+            norm_p: 3.0,
+        };
+        let limit = |d_tau: f64, d_kappa: f64| step_limit(&con, &vec, &st, d_tau, d_kappa);
+        assert_eq!(limit(0.0, 0.0), 0.5);
+        assert_eq!(limit(1.0, 3.0), 0.5);
+        assert_eq!(limit(-1.0, -0.5), 0.5);
+        assert_eq!(limit(-8.0, 0.0), 0.25);
+        assert_eq!(limit(0.0, -4.0), 0.125);
+        assert_eq!(limit(-16.0, -2.0), 0.125);
+    }
+}
