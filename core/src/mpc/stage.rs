@@ -104,7 +104,8 @@ impl<
         const NC: usize,
     > Stage<T, NQ, NX, NV, NE, NT, NC>
 {
-    /// All zeros (`Δt = 0`).
+    /// A stage of zeros: `Δt = 0` and zero velocity rows, so `A` is `[I, 0; 0, 0]` (the
+    /// identity of explicit Euler's position rows stays), `B` and everything else zero.
     pub fn zeros() -> Self {
         Self {
             dt: lit(0.0),
