@@ -603,3 +603,53 @@ mod tests {
         }
     }
 }
+
+/// Problems shared by the unit tests of the solver's parts.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use super::ProblemRef;
+    use crate::qcqp::dims::Dims;
+
+    /// `min x₀² + 1.5 x₁² + x₀ − 4 x₁` s.t. `x₀ + x₁ = 0.5`, `−1 ≤ x ≤ 1`: `n = 2`, one
+    /// equality and box bounds, so `m = 5` rows (`[A; I; −I]`).
+    pub(crate) struct BoxedEquality {
+        p: [f64; 4],
+    }
+
+    impl BoxedEquality {
+        pub(crate) const DIMS: Dims = Dims {
+            n: 2,
+            n_eq: 1,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+
+        /// `q`, for references computed by hand.
+        pub(crate) const Q: [f64; 2] = [1.0, -4.0];
+
+        pub(crate) fn new() -> Self {
+            Self {
+                p: [2.0, 0.0, 0.0, 3.0],
+            }
+        }
+
+        /// The problem (its `P` borrowed mutably, as the solver takes it).
+        pub(crate) fn problem(&mut self) -> ProblemRef<'_, f64> {
+            ProblemRef {
+                dims: Self::DIMS,
+                p: &mut self.p,
+                q: &Self::Q,
+                a: &[1.0, 1.0],
+                b: &[0.5],
+                g: &[],
+                h: &[],
+                lower: &[-1.0, -1.0],
+                upper: &[1.0, 1.0],
+                quad_l: &[],
+                quad_q: &[],
+                quad_r: &[],
+            }
+        }
+    }
+}

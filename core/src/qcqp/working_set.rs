@@ -764,37 +764,14 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 #[cfg(all(test, feature = "polish"))]
 mod tests {
     use super::{max_violation, KktError};
-    use crate::qcqp::dims::Dims;
-    use crate::qcqp::problem::ProblemRef;
+    use crate::qcqp::problem::fixtures::BoxedEquality;
 
     /// The largest violation over the rows (`|A x − b|`, bounds), 0 at a feasible point, and
     /// infinite for a non-finite `x`.
     #[test]
     fn max_violation_is_the_largest_row_violation() {
-        let dims = Dims {
-            n: 2,
-            n_eq: 1,
-            n_ineq: 0,
-            n_quad: 0,
-            rank: 0,
-        };
-        let mut p = [2.0, 0.0, 0.0, 3.0];
-        let (q, a, b) = ([1.0, -4.0], [1.0, 1.0], [0.5]);
-        let (lower, upper) = ([-1.0, -1.0], [1.0, 1.0]);
-        let mut problem = ProblemRef {
-            dims,
-            p: &mut p,
-            q: &q,
-            a: &a,
-            b: &b,
-            g: &[],
-            h: &[],
-            lower: &lower,
-            upper: &upper,
-            quad_l: &[],
-            quad_q: &[],
-            quad_r: &[],
-        };
+        let mut fixture = BoxedEquality::new();
+        let mut problem = fixture.problem();
         let (_, con) = problem.split();
         assert_eq!(max_violation(&con, &[0.25, 0.25]), 0.0);
         // The equality by 1.5, the upper bound of x₀ by 1.

@@ -283,39 +283,17 @@ pub(super) fn predictor_corrector<T: RealField + Copy, K: KktSystem<T>>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::qcqp::dims::Dims;
     use crate::qcqp::ipm::layout::carve_workspace;
-    use crate::qcqp::problem::ProblemRef;
+    use crate::qcqp::problem::fixtures::BoxedEquality;
 
     /// The step limit is the cones' (0.5 here: a bound row's slack 1 moving by −2), cut by `τ`
     /// and `κ` only where they decrease: a zero `Δτ` or `Δκ` (a direction that leaves them
     /// as they are, `+0.0` exactly) limits nothing, where `−τ/Δτ` would be `−∞`.
     #[test]
     fn tau_and_kappa_limit_the_step_only_where_they_decrease() {
-        let dims = Dims {
-            n: 2,
-            n_eq: 1,
-            n_ineq: 0,
-            n_quad: 0,
-            rank: 0,
-        };
-        let mut p = [2.0, 0.0, 0.0, 3.0];
-        let (q, a, b) = ([1.0, -4.0], [1.0, 1.0], [0.5]);
-        let (lower, upper) = ([-1.0, -1.0], [1.0, 1.0]);
-        let mut problem = ProblemRef {
-            dims,
-            p: &mut p,
-            q: &q,
-            a: &a,
-            b: &b,
-            g: &[],
-            h: &[],
-            lower: &lower,
-            upper: &upper,
-            quad_l: &[],
-            quad_q: &[],
-            quad_r: &[],
-        };
+        let dims = BoxedEquality::DIMS;
+        let mut fixture = BoxedEquality::new();
+        let mut problem = fixture.problem();
         let mut buf = [0.0; 256];
         assert!(buf.len() >= dims.workspace_len());
         let (_, con) = problem.split();

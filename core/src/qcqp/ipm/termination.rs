@@ -466,33 +466,12 @@ mod tests {
         // n = 2, one equality, box bounds: m = 5 rows. An iterate of the homogeneous embedding
         // with τ = 2: every residual and scale is the embedding's divided by τ (a τ that
         // multiplied instead, or a remainder, would be off by τ² or wrap).
-        use crate::qcqp::dims::Dims;
         use crate::qcqp::ipm::layout::carve_workspace;
-        use crate::qcqp::problem::ProblemRef;
-        let dims = Dims {
-            n: 2,
-            n_eq: 1,
-            n_ineq: 0,
-            n_quad: 0,
-            rank: 0,
-        };
-        let mut p = [2.0, 0.0, 0.0, 3.0];
-        let (q, a, b) = ([1.0, -4.0], [1.0, 1.0], [0.5]);
-        let (lower, upper) = ([-1.0, -1.0], [1.0, 1.0]);
-        let mut problem = ProblemRef {
-            dims,
-            p: &mut p,
-            q: &q,
-            a: &a,
-            b: &b,
-            g: &[],
-            h: &[],
-            lower: &lower,
-            upper: &upper,
-            quad_l: &[],
-            quad_q: &[],
-            quad_r: &[],
-        };
+        use crate::qcqp::problem::fixtures::BoxedEquality;
+        let dims = BoxedEquality::DIMS;
+        let q = BoxedEquality::Q;
+        let mut fixture = BoxedEquality::new();
+        let mut problem = fixture.problem();
         let mut buf = [0.0; 256];
         assert!(buf.len() >= dims.workspace_len());
         let (p, con) = problem.split();
