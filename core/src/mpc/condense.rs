@@ -416,7 +416,7 @@ pub fn prepare_condense<
 }
 
 /// The state-independent part (see [`CondenseWorkspace`]) of stages `kept..NP` into `ws`,
-/// which holds that of the stages before; afterwards `ws.sens() = S_NP`.
+/// which holds that of the stages before; afterwards `ws.sens = S_NP`.
 fn condense_matrices<
     T: Real,
     const NQ: usize,
@@ -447,7 +447,7 @@ fn condense_matrices<
                 let v = if c < column {
                     let mut v = lit::<T>(0.0);
                     for k in 0..NX {
-                        v += stage.eq_dx[(r, k)] * ws.sens()[(k, c)];
+                        v += stage.eq_dx[(r, k)] * ws.sens[(k, c)];
                     }
                     v
                 } else if c < column + NV {
@@ -533,7 +533,7 @@ fn store_hierarchy_rows<
 
 /// The state-dependent part: offsets `σ_i`, `q`, the constant, the right-hand sides, the
 /// hierarchy constraints at `point`, the bounds; then the terminal cost, regularisation and
-/// slack. `out.p` holds the stage Hessians, `ws.sens() = S_NP`.
+/// slack. `out.p` holds the stage Hessians, `ws.sens = S_NP`.
 fn condense_vectors<
     T: Real,
     const NQ: usize,

@@ -83,13 +83,8 @@ impl<
     /// terminal state (the workspace keeps the last sensitivity).
     pub fn terminal_state(&self, z: &SVector<T, NZ>) -> SVector<T, NX> {
         let mut x = self.offset;
-        x.gemv(lit(1.0), self.sens(), z, lit(1.0));
+        x.gemv(lit(1.0), &self.sens, z, lit(1.0));
         x
-    }
-
-    /// `S_i`, the sensitivity of the state being condensed (`S_NP` after a condense).
-    pub(super) fn sens(&self) -> &SMatrix<T, NX, NZ> {
-        &self.sens
     }
 
     /// Prepares the cache for a horizon that is the last one advanced by `shifted` stages
