@@ -367,9 +367,12 @@ pub struct MpcController<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NZP: usize,
+    const NGR: usize,
 > {
     /// The controller (boxed: it is large).
-    pub mpc: Box<Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>>,
+    pub mpc:
+        Box<Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>>,
     /// The solver with statistics.
     pub solver: CheckedSolver<S>,
     /// Nominal stages of the run.
@@ -407,6 +410,8 @@ pub type PaperMpcController = MpcController<
     { scorpio::np10::NH },
     { scorpio::np10::NRH },
     { scorpio::np10::NQL },
+    { scorpio::np10::NZP },
+    { scorpio::np10::NGR },
 >;
 
 impl PaperMpcController {
@@ -447,13 +452,17 @@ impl<
         const NH: usize,
         const NRH: usize,
         const NQL: usize,
-    > MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+        const NZP: usize,
+        const NGR: usize,
+    > MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>
 where
     S: HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL>,
 {
     /// `mpc` stepped with `solver`.
     pub fn new(
-        mpc: Box<Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>>,
+        mpc: Box<
+            Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>,
+        >,
         solver: CheckedSolver<S>,
     ) -> Self {
         Self {
@@ -597,8 +606,10 @@ impl<
         const NH: usize,
         const NRH: usize,
         const NQL: usize,
+        const NZP: usize,
+        const NGR: usize,
     > Controller<R, NQ, NA, NC, K>
-    for MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+    for MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>
 where
     S: HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL>,
 {
@@ -733,8 +744,10 @@ impl<
         const NH: usize,
         const NRH: usize,
         const NQL: usize,
+        const NZP: usize,
+        const NGR: usize,
     > MpcRun<R, NQ, NA, NC, K>
-    for MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+    for MpcController<S, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>
 where
     S: HorizonSolver<f64, NZ, NEQ, NG, NH, NRH, NQL>,
 {

@@ -384,8 +384,10 @@ pub fn plan_clarabel_sparse<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NZP: usize,
+    const NGR: usize,
 >(
-    mpc: &mut Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>,
+    mpc: &mut Mpc<f64, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>,
     model: &Model,
     nominal: &Source,
     index: usize,

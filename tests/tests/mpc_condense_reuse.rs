@@ -8,6 +8,7 @@
 use hmpc_core::linearise::CostForm;
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcError, MpcSettings, NominalPoint, NominalSource};
+use hmpc_core::mpc::layout::{packed_triangle, state_rows_len};
 use hmpc_core::mpc::scorpio::{self, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::mpc::solver::IpmSolver;
 use hmpc_core::qcqp::workspace_len;
@@ -29,7 +30,22 @@ macro_rules! check_receding {
         let table = nominal.table();
         let mut mpc: Box<$mpc> = Box::new(Mpc::new(settings, nominal.tasks.clone()));
         let mut solver = Box::new(<$solver>::new(scorpio::solver_settings()));
-        let mut ws = Box::new(CondenseWorkspace::new());
+        // NX 16, NT 4, NC 4, NP 10; NV from NZ = 10 NV + 1.
+        let mut ws: Box<
+            CondenseWorkspace<
+                $t,
+                16,
+                $nz,
+                4,
+                4,
+                10,
+                $neq,
+                $ng,
+                { ($nz - 1) / 10 },
+                { packed_triangle($nz) },
+                { state_rows_len(4, ($nz - 1) / 10, 10) },
+            >,
+        > = Box::new(CondenseWorkspace::new());
         let mut fresh: Box<HorizonQcqp<$t, $nz, $neq, $ng, 9, NRH, 18>> =
             Box::new(HorizonQcqp::zeros());
         for (k, &index) in INDICES.iter().enumerate() {
@@ -85,7 +101,8 @@ fn receding_condense_equals_a_full_one_with_the_paper_cost_form() {
 }
 
 /// `N_p = 10` with velocity limits (`NG = 2·NQ·N_p`).
-type Mpc10Limited = Mpc<f64, NQ, NA, NC, NX, NU, NA, 0, NT, 2, 10, 41, 0, 160, 9, NRH, 18>;
+type Mpc10Limited =
+    Mpc<f64, NQ, NA, NC, NX, NU, NA, 0, NT, 2, 10, 41, 0, 160, 9, NRH, 18, 861, 880>;
 type Solver10Limited = IpmSolver<f64, { workspace_len(41, 0, 160, 9, NRH) }>;
 
 #[test]
@@ -137,7 +154,8 @@ fn a_failed_condense_leaves_no_stale_cache() {
         let planned = mpc.plan(&scorpio::MODEL, &table, solver.as_mut(), index, &x);
         assert_eq!(planned.is_ok(), ok, "plan at sample {index}");
     }
-    let mut ws = Box::new(CondenseWorkspace::new());
+    let mut ws: Box<CondenseWorkspace<f64, 16, 41, 4, 4, 10, 0, 160, 4, 861, 880>> =
+        Box::new(CondenseWorkspace::new());
     let mut fresh: Box<HorizonQcqp<f64, 41, 0, 160, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
     condense(
         &settings.condense,
@@ -176,20 +194,22 @@ fn a_shift_the_cache_cannot_serve_condenses_everything() {
         &nominal.perturbed_state(index),
     )
     .unwrap();
-    let condense_with = |shifted, ws: &mut CondenseWorkspace<f64, 16, 41, 4, 4, 10, 0, 0>| {
-        let mut out: Box<HorizonQcqp<f64, 41, 0, 0, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
-        condense(
-            &settings.condense,
-            &mpc.task_rows().unwrap(),
-            mpc.horizon(),
-            mpc.linearisation_point(),
-            shifted,
-            ws,
-            &mut out,
-        )
-        .unwrap();
-        out
-    };
+    let condense_with =
+        |shifted, ws: &mut CondenseWorkspace<f64, 16, 41, 4, 4, 10, 0, 0, 4, 861, 880>| {
+            let mut out: Box<HorizonQcqp<f64, 41, 0, 0, 9, NRH, 18>> =
+                Box::new(HorizonQcqp::zeros());
+            condense(
+                &settings.condense,
+                &mpc.task_rows().unwrap(),
+                mpc.horizon(),
+                mpc.linearisation_point(),
+                shifted,
+                ws,
+                &mut out,
+            )
+            .unwrap();
+            out
+        };
     let mut ws = Box::new(CondenseWorkspace::new());
     let full = condense_with(None, &mut ws);
     assert!(*full == mpc.qcqp);
@@ -404,24 +424,25 @@ fn a_failed_preparation_leaves_nothing_behind() {
 fn condensing_refuses_each_inconsistent_size() {
     use hmpc_core::mpc::condense::{prepare_condense, CondenseError, Horizon};
     let settings = scorpio::paper_settings::<f64, { scorpio::NA }>().condense;
-    // The paper's sizes: NQ 8, NX 16, NV 4, NE 0, NT 4, NC 4, NP 10, NZ 41, NEQ 0, NG 0.
+    // The paper's sizes: NQ 8, NX 16, NV 4, NE 0, NT 4, NC 4, NP 10, NZ 41, NEQ 0, NG 0, and the
+    // packed caches' NZ (NZ + 1) / 2 = 861 and NT NV NP (NP + 1) / 2 = 880 (820 for NZ 40).
     let good = Horizon::<f64, 8, 16, 4, 0, 4, 4, 10>::zeros();
-    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 0, 0>::new();
+    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 0, 0, 4, 861, 880>::new();
     assert!(prepare_condense(&settings, &good, None, &mut ws).is_ok());
-    let mut ws = CondenseWorkspace::<f64, 16, 40, 4, 4, 10, 0, 0>::new();
+    let mut ws = CondenseWorkspace::<f64, 16, 40, 4, 4, 10, 0, 0, 4, 820, 880>::new();
     assert_eq!(
         prepare_condense(&settings, &good, None, &mut ws),
         Err(CondenseError::Dimensions),
         "NZ"
     );
-    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 3, 0>::new();
+    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 3, 0, 4, 861, 880>::new();
     assert_eq!(
         prepare_condense(&settings, &good, None, &mut ws),
         Err(CondenseError::Dimensions),
         "NEQ"
     );
     let odd = Horizon::<f64, 7, 16, 4, 0, 4, 4, 10>::zeros();
-    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 0, 0>::new();
+    let mut ws = CondenseWorkspace::<f64, 16, 41, 4, 4, 10, 0, 0, 4, 861, 880>::new();
     assert_eq!(
         prepare_condense(&settings, &odd, None, &mut ws),
         Err(CondenseError::Dimensions),

@@ -45,6 +45,8 @@ type Mpc10<const NG: usize> = Mpc<
     { np10::NH },
     NRH,
     { np10::NQL },
+    { np10::NZP },
+    { np10::NGR },
 >;
 
 /// A state near the nominal at sample `i`.
@@ -65,7 +67,21 @@ fn compare<const NG: usize>(
     let mut mpc: Box<Mpc10<NG>> = Box::new(Mpc::new(settings, scorpio::paper_tasks().unwrap()));
     mpc.build(&scenario.model, &table, index, &state(&stages, index))
         .unwrap();
-    let mut ws = Box::new(CondenseWorkspace::new());
+    let mut ws: Box<
+        CondenseWorkspace<
+            f64,
+            NX,
+            { np10::NZ },
+            NT,
+            NC,
+            { np10::NP },
+            { np10::NEQ },
+            NG,
+            { np10::NV },
+            { np10::NZP },
+            { np10::NGR },
+        >,
+    > = Box::new(CondenseWorkspace::new());
     let mut qcqp: Box<
         HorizonQcqp<f64, { np10::NZ }, { np10::NEQ }, NG, { np10::NH }, NRH, { np10::NQL }>,
     > = Box::new(HorizonQcqp::zeros());

@@ -4,12 +4,13 @@
 //! elastic slack of the hierarchy constraints. The states are eliminated by the recursion
 //! `δx_i = S_i δV + σ_i` with `S_0 = 0`, `σ_0 = δx_0` and
 //! `S_{i+1} = A_i S_i + B_i E_i`, `σ_{i+1} = A_i σ_i + d_i` (`E_i` selects block `i`), the
-//! condensed form of (22)–(23). Two `NX × NZ` sensitivities are kept, `S_i` and `S_{i+1}` by
-//! turns.
+//! condensed form of (22)–(23). One `NX × NZ` sensitivity is kept, updated in place from `S_i`
+//! to `S_{i+1}`.
 //!
 //! The work splits by what it depends on. The matrices (`P`'s stage part, the hierarchy rows
 //! `J S^q`, the equality and velocity rows) depend only on the stages, so a re-plan condenses
-//! only the stages that are new and moves the rest ([`CondenseWorkspace`]). The vectors depend
+//! only the stages that are new and moves the rest ([`CondenseWorkspace`], which stores them
+//! without their structural zeros: [`PackedLower`], [`StateRows`]). The vectors depend
 //! on `δx_0`: the offsets `σ_i` run forward, and `q = Σ_i S_iᵀ h_i` runs backward as an
 //! adjoint recursion that needs no `S_i` (`condense/gradient.rs`).
 //!
@@ -25,6 +26,7 @@
 
 mod gradient;
 mod kernels;
+mod packed;
 mod workspace;
 
 use super::stage::{CostBlock, Stage};
@@ -36,6 +38,7 @@ use kernels::{
     BlockColumns,
 };
 use nalgebra::{SMatrix, SVector};
+pub use packed::{PackedLower, StateRows};
 pub use workspace::CondenseWorkspace;
 
 /// Why the horizon QCQP could not be assembled.
@@ -345,13 +348,15 @@ pub fn condense<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NZP: usize,
+    const NGR: usize,
 >(
     settings: &CondenseSettings<T>,
     tasks: &[TaskRow<T>; NT],
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     point: &SVector<T, NZ>,
     shifted: Option<usize>,
-    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<usize, CondenseError> {
     if NQL != NH * NRH {
@@ -361,7 +366,7 @@ pub fn condense<
     let condensed = prepare_condense(settings, horizon, shifted, ws)?;
     // The vectors may still fail: the cache is valid only if the whole call ends well.
     ws.valid = false;
-    out.p.copy_from(&ws.stage_hessian);
+    ws.stage_hessian.unpack_lower(&mut out.p);
     out.a_t.copy_from(&ws.equality_rows);
     out.g_t.copy_from(&ws.velocity_rows);
     condense_vectors(settings, tasks, horizon, point, ws, out)?;
@@ -388,11 +393,13 @@ pub fn prepare_condense<
     const NZ: usize,
     const NEQ: usize,
     const NG: usize,
+    const NZP: usize,
+    const NGR: usize,
 >(
     settings: &CondenseSettings<T>,
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     shifted: Option<usize>,
-    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>,
 ) -> Result<usize, CondenseError> {
     // The cache describes the last horizon only if this call ends well: invalid until then,
     // whatever the early return.
@@ -408,7 +415,7 @@ pub fn prepare_condense<
     if NG != velocity_rows {
         return Err(CondenseError::Dimensions);
     }
-    let kept = ws.keep_shifted(shifted.filter(|_| cached), horizon.first, NV, NE, NQ);
+    let kept = ws.keep_shifted(shifted.filter(|_| cached), horizon.first, NE, NQ);
     condense_matrices(horizon, kept, ws);
     ws.valid = true;
     ws.ring_first = horizon.first;
@@ -429,16 +436,18 @@ fn condense_matrices<
     const NZ: usize,
     const NEQ: usize,
     const NG: usize,
+    const NZP: usize,
+    const NGR: usize,
 >(
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     kept: usize,
-    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>,
 ) {
     for (i, stage) in horizon.stages().enumerate().skip(kept) {
         let column = i * NV;
         // Hierarchy rows of state i (its geometry may be new even where S_i is not).
         if i >= 1 {
-            store_hierarchy_rows(horizon, i, &ws.sens, column, &mut ws.hierarchy_rows);
+            store_hierarchy_rows(horizon, i, &ws.sens, &mut ws.hierarchy_rows);
         }
         // Equalities of stage i: the z part of E_x S δV + E_v δv_i.
         for r in 0..NE {
@@ -495,10 +504,11 @@ fn condense_matrices<
             }
         }
     }
-    store_hierarchy_rows(horizon, NP, &ws.sens, NP * NV, &mut ws.hierarchy_rows);
+    store_hierarchy_rows(horizon, NP, &ws.sens, &mut ws.hierarchy_rows);
 }
 
-/// `G = J S^q` of state `state` (geometry index `state − 1`); `S` is zero past `columns`.
+/// `G = J S^q` of state `state` (geometry index `state − 1`) on the columns of the inputs before
+/// it, where `S` can be non-zero.
 fn store_hierarchy_rows<
     T: Real,
     const NQ: usize,
@@ -509,25 +519,15 @@ fn store_hierarchy_rows<
     const NC: usize,
     const NP: usize,
     const NZ: usize,
+    const NGR: usize,
 >(
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     state: usize,
     sens: &SMatrix<T, NX, NZ>,
-    columns: usize,
-    rows: &mut [SMatrix<T, NT, NZ>; NP],
+    rows: &mut StateRows<T, NT, NV, NP, NGR>,
 ) {
-    let (Some(geo), Some(out)) = (
-        horizon.geometry.get(state.wrapping_sub(1)),
-        rows.get_mut(state.wrapping_sub(1)),
-    ) else {
-        return;
-    };
-    let columns = columns.min(NZ);
-    left_mul_columns(&geo.jacobian, sens, columns, out);
-    for c in columns..NZ {
-        for r in 0..NT {
-            out[(r, c)] = lit(0.0);
-        }
+    if let Some(geo) = horizon.geometry.get(state.wrapping_sub(1)) {
+        left_mul_columns(&geo.jacobian, sens, state * NV, rows.state_mut(state));
     }
 }
 
@@ -549,12 +549,14 @@ fn condense_vectors<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NZP: usize,
+    const NGR: usize,
 >(
     settings: &CondenseSettings<T>,
     tasks: &[TaskRow<T>; NT],
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
     point: &SVector<T, NZ>,
-    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+    ws: &mut CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>,
     out: &mut HorizonQcqp<T, NZ, NEQ, NG, NH, NRH, NQL>,
 ) -> Result<(), CondenseError> {
     let slack = NP * NV;
@@ -733,11 +735,12 @@ fn add_hierarchy<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NGR: usize,
 >(
     settings: &CondenseSettings<T>,
     tasks: &[TaskRow<T>; NT],
     horizon: &Horizon<T, NQ, NX, NV, NE, NT, NC, NP>,
-    rows: &[SMatrix<T, NT, NZ>; NP],
+    rows: &StateRows<T, NT, NV, NP, NGR>,
     offset: &SVector<T, NX>,
     point: &SVector<T, NZ>,
     state: usize,
@@ -746,15 +749,14 @@ fn add_hierarchy<
     if matches!(settings.hierarchy, HierarchyMode::Off) {
         return Ok(());
     }
-    let (Some(geo), Some(g)) = (
-        horizon.geometry.get(state.wrapping_sub(1)),
-        rows.get(state.wrapping_sub(1)),
-    ) else {
+    let Some(geo) = horizon.geometry.get(state.wrapping_sub(1)) else {
         return Ok(());
     };
-    // S_i (so G) is zero past the inputs before state i.
-    let columns = (state * NV).min(NZ);
-    let depends = (0..columns).any(|c| (0..NT).any(|r| g[(r, c)] != lit(0.0)));
+    // S_i (so G) is zero past the inputs before state i: those are the columns stored.
+    let block = rows.state(state);
+    let columns = (block.len() / NT.max(1)).min(NZ);
+    let g = |r: usize, c: usize| block.get(c * NT + r).copied().unwrap_or(lit(0.0));
+    let depends = block.iter().any(|&v| v != lit(0.0));
     if !depends {
         return Ok(());
     }
@@ -769,7 +771,7 @@ fn add_hierarchy<
     let mut e_bar = a;
     for r in 0..NT {
         for c in 0..columns {
-            e_bar[r] -= g[(r, c)] * point[c];
+            e_bar[r] -= g(r, c) * point[c];
         }
     }
     let levels = tasks.iter().map(|t| t.level).max().unwrap_or(0);
@@ -793,7 +795,7 @@ fn add_hierarchy<
                     return Err(CondenseError::HierarchyCapacity);
                 }
                 for col in 0..columns {
-                    let gr = g[(r, col)];
+                    let gr = g(r, col);
                     out.quad_l[(col, index * NRH + rank)] = root_two_k * gr;
                     out.quad_q[(col, index)] -= two_k * a[r] * gr;
                 }
@@ -803,7 +805,7 @@ fn add_hierarchy<
                 // −‖ē_r‖² + 2 ē_r G_r (z − z̄)
                 let mut g_dot_point = lit::<T>(0.0);
                 for col in 0..columns {
-                    let gr = g[(r, col)];
+                    let gr = g(r, col);
                     out.quad_q[(col, index)] += two_k * e_bar[r] * gr;
                     g_dot_point += gr * point[col];
                 }

@@ -271,6 +271,8 @@ pub struct Mpc<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NZP: usize,
+    const NGR: usize,
 > {
     /// Settings (may be changed between steps).
     pub settings: MpcSettings<T, NA>,
@@ -286,7 +288,7 @@ pub struct Mpc<
     /// The last plan's solution `z*`.
     pub solution: SVector<T, NZ>,
     warm: SVector<T, NZ>,
-    condense_ws: CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>,
+    condense_ws: CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>,
     stage_lin: StageLinearisation<T, NQ, NX, NU, NC, NT>,
     current: NominalPoint<T, NX, NU, NT>,
     next: NominalPoint<T, NX, NU, NT>,
@@ -330,7 +332,9 @@ impl<
         const NH: usize,
         const NRH: usize,
         const NQL: usize,
-    > Mpc<T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>
+        const NZP: usize,
+        const NGR: usize,
+    > Mpc<T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>
 {
     /// Compile-time checks of the const parameters (see the module docs).
     #[inline(always)]

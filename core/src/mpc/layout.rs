@@ -2,7 +2,7 @@
 //! `N_p`, the rows of each task by priority, the stage form and whether joint-velocity limits
 //! are rows of the QCQP.
 //!
-//! [`Mpc`](crate::mpc::controller::Mpc) takes 17 const parameters because stable Rust cannot
+//! [`Mpc`](crate::mpc::controller::Mpc) takes 19 const parameters because stable Rust cannot
 //! compute array lengths from other const parameters of a type (`generic_const_exprs` is
 //! unstable), so a type-level derivation is not available; and generating the sizes with the
 //! model (models-gen) would tie the horizon and the tasks, which a user tunes, to the robot's
@@ -65,6 +65,19 @@ pub const fn stage_equalities(nc: usize, form: StageForm) -> usize {
 /// Condensed variables `NZ = N_p NV + 1`: the stage inputs and the hierarchy slack.
 pub const fn condensed_variables(np: usize, nv: usize) -> usize {
     np * nv + 1
+}
+
+/// Entries of the condenser's cached stage Hessian `NZP = NZ (NZ + 1) / 2`: the lower triangle
+/// of the symmetric `NZ × NZ` matrix ([`crate::mpc::condense::PackedLower`]).
+pub const fn packed_triangle(nz: usize) -> usize {
+    nz * (nz + 1) / 2
+}
+
+/// Entries of the condenser's cached hierarchy rows `NGR = NT NV N_p (N_p + 1) / 2`: `G_i =
+/// J_i S_i^q` has `NT` rows and `i NV` columns that can be non-zero at states `1 … N_p`
+/// ([`crate::mpc::condense::StateRows`]).
+pub const fn state_rows_len(nt: usize, nv: usize, np: usize) -> usize {
+    nt * nv * (np * (np + 1) / 2)
 }
 
 /// Equality rows of the horizon `NEQ = N_p NE`.
@@ -154,7 +167,8 @@ pub const fn valid_task_rows(task_rows: &[usize]) -> bool {
 /// }
 /// ```
 ///
-/// The module holds `Robot`, the constants `NQ NA NC NX NU NV NE NT K NP NZ NEQ NG NH NRH NQL`
+/// The module holds `Robot`, the constants `NQ NA NC NX NU NV NE NT K NP NZ NEQ NG NH NRH NQL
+/// NZP NGR`
 /// and `WORKSPACE` (the solver's), and the types `Mpc<T>`, `Solver<T>`, `Settings<T>`,
 /// `Tasks<T>`, `State<T>`, `Torque<T>` and `NominalStage<T>`. A task layout the controller
 /// cannot hold (no task, a task with 0 or more than 3 rows, a horizon of 0) fails to compile.
@@ -217,6 +231,10 @@ macro_rules! mpc_types {
             pub const NRH: usize = layout::hierarchy_rank(TASK_ROWS);
             /// Factor columns of the hierarchy constraints `NH NRH`.
             pub const NQL: usize = NH * NRH;
+            /// Entries of the condenser's packed stage Hessian.
+            pub const NZP: usize = layout::packed_triangle(NZ);
+            /// Entries of the condenser's packed hierarchy rows.
+            pub const NGR: usize = layout::state_rows_len(NT, NV, NP);
             /// The solver's workspace length.
             pub const WORKSPACE: usize =
                 $crate::mpc::solver::workspace_len(NZ, NEQ, NG, NH, NRH);
@@ -228,7 +246,7 @@ macro_rules! mpc_types {
 
             /// The controller.
             pub type Mpc<T> = $crate::mpc::controller::Mpc<
-                T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL,
+                T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR,
             >;
             /// Its QCQP solver.
             pub type Solver<T> = $crate::mpc::solver::IpmSolver<T, WORKSPACE>;
@@ -265,6 +283,10 @@ mod tests {
         assert_eq!(stage_equalities(3, StageForm::Force), 3);
         assert_eq!(condensed_variables(10, 4), 41);
         assert_eq!(horizon_equalities(10, 3), 30);
+        assert_eq!(packed_triangle(41), 861);
+        assert_eq!(packed_triangle(1), 1);
+        // States 1 … 3 of 2 rows with 4, 8 and 12 columns (4 inputs per stage).
+        assert_eq!(state_rows_len(2, 4, 3), 48);
         assert_eq!(velocity_rows(4, 10, true), 80);
         assert_eq!(velocity_rows(4, 10, false), 0);
         assert_eq!(stacked_rows(&[2, 3, 1]), 6);

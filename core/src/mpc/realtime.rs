@@ -359,8 +359,10 @@ pub fn plan_ahead<
     const NH: usize,
     const NRH: usize,
     const NQL: usize,
+    const NZP: usize,
+    const NGR: usize,
 >(
-    mpc: &mut Mpc<T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL>,
+    mpc: &mut Mpc<T, NQ, NA, NC, NX, NU, NV, NE, NT, K, NP, NZ, NEQ, NG, NH, NRH, NQL, NZP, NGR>,
     model: &Model,
     nominal: &Source,
     solver: &mut Solver,

@@ -7,6 +7,7 @@
 //! cuts the condensing work by about 3× at `N_p = 10` against full `NZ`-wide products.
 
 use super::super::stage::CostBlock;
+use super::packed::LowerColumns;
 use crate::real::{lit, Real};
 use nalgebra::{SMatrix, SVector};
 
@@ -49,7 +50,7 @@ fn scale_columns<T: Real, const R: usize, const NZ: usize>(
 
 /// `P[a, b] += f · rows[:, a] · rows[:, b]` for `from ≤ b ≤ a < to` (lower triangle).
 fn add_gram<T: Real, const R: usize, const NZ: usize>(
-    p: &mut SMatrix<T, NZ, NZ>,
+    p: &mut impl LowerColumns<T>,
     rows: &SMatrix<T, R, NZ>,
     from: usize,
     to: usize,
@@ -57,12 +58,12 @@ fn add_gram<T: Real, const R: usize, const NZ: usize>(
 ) {
     let to = to.min(NZ);
     for b in from..to {
-        for a in b..to {
+        for (entry, a) in p.lower_column_mut(b).iter_mut().zip(b..to) {
             let mut v = lit::<T>(0.0);
             for r in 0..R {
                 v += rows[(r, a)] * rows[(r, b)];
             }
-            p[(a, b)] += f * v;
+            *entry += f * v;
         }
     }
 }
@@ -71,7 +72,7 @@ fn add_gram<T: Real, const R: usize, const NZ: usize>(
 /// two additions in the same order as two calls would make, so the result is identical,
 /// at one pass over the triangle instead of two.
 fn add_gram_pair<T: Real, const RA: usize, const RB: usize, const NZ: usize>(
-    p: &mut SMatrix<T, NZ, NZ>,
+    p: &mut impl LowerColumns<T>,
     first: &SMatrix<T, RA, NZ>,
     second: &SMatrix<T, RB, NZ>,
     to: usize,
@@ -79,7 +80,7 @@ fn add_gram_pair<T: Real, const RA: usize, const RB: usize, const NZ: usize>(
 ) {
     let to = to.min(NZ);
     for b in 0..to {
-        for a in b..to {
+        for (entry, a) in p.lower_column_mut(b).iter_mut().zip(b..to) {
             let mut va = lit::<T>(0.0);
             for r in 0..RA {
                 va += first[(r, a)] * first[(r, b)];
@@ -88,7 +89,7 @@ fn add_gram_pair<T: Real, const RA: usize, const RB: usize, const NZ: usize>(
             for r in 0..RB {
                 vb += second[(r, a)] * second[(r, b)];
             }
-            p[(a, b)] = (p[(a, b)] + f * va) + f * vb;
+            *entry = (*entry + f * va) + f * vb;
         }
     }
 }
@@ -117,7 +118,7 @@ pub(super) fn add_block_hessian<
     sens: &SMatrix<T, NX, NZ>,
     columns: BlockColumns,
     rows: &mut SMatrix<T, R, NZ>,
-    p: &mut SMatrix<T, NZ, NZ>,
+    p: &mut impl LowerColumns<T>,
     scale: T,
 ) {
     let two = lit::<T>(2.0) * scale;
@@ -164,12 +165,14 @@ fn state_rows<T: Real, const R: usize, const NX: usize, const NV: usize, const N
     states: usize,
     rows: &mut SMatrix<T, R, NZ>,
 ) {
-    left_mul_columns(&block.dx, sens, states, rows);
+    left_mul_columns(&block.dx, sens, states, rows.as_mut_slice());
 }
 
 /// `out[:, c] = M S[..K, c]` for the columns `c < columns` (the first `K ≤ NX` rows of `S`:
-/// all of them for a cost block's `C_x`, the positions for a task Jacobian). Column by column
-/// with the rows of `M` innermost, so it vectorises; each entry sums over `k` in order from 0.
+/// all of them for a cost block's `C_x`, the positions for a task Jacobian) of `out`,
+/// column-major with `R` rows (an `R × NZ` matrix's slice, or a packed block of
+/// [`super::packed::StateRows`]). Column by column with the rows of `M` innermost, so it
+/// vectorises; each entry sums over `k` in order from 0.
 pub(super) fn left_mul_columns<
     T: Real,
     const R: usize,
@@ -180,16 +183,14 @@ pub(super) fn left_mul_columns<
     m: &SMatrix<T, R, K>,
     sens: &SMatrix<T, NX, NZ>,
     columns: usize,
-    out: &mut SMatrix<T, R, NZ>,
+    out: &mut [T],
 ) {
-    for c in 0..columns.min(NZ) {
-        for r in 0..R {
-            out[(r, c)] = lit(0.0);
-        }
+    for (c, column) in out.chunks_exact_mut(R).take(columns.min(NZ)).enumerate() {
+        column.fill(lit(0.0));
         for k in 0..K.min(NX) {
             let s = sens[(k, c)];
-            for r in 0..R {
-                out[(r, c)] += m[(r, k)] * s;
+            for (r, v) in column.iter_mut().enumerate() {
+                *v += m[(r, k)] * s;
             }
         }
     }
@@ -280,7 +281,7 @@ pub(super) fn add_block_hessian_pair<
     second: (&CostBlock<T, RB, NX, NV>, &mut SMatrix<T, RB, NZ>),
     sens: &SMatrix<T, NX, NZ>,
     columns: BlockColumns,
-    p: &mut SMatrix<T, NZ, NZ>,
+    p: &mut impl LowerColumns<T>,
 ) {
     let ((a, rows_a), (b, rows_b)) = (first, second);
     let one = lit::<T>(1.0);

@@ -8,13 +8,16 @@
 //! new stages are condensed. The result is the same, bit for bit, as condensing every stage:
 //! each kept entry is the same sum of the same products in the same order.
 
+use super::packed::{PackedLower, StateRows};
 use crate::real::{fill, lit, Real};
 use nalgebra::{SMatrix, SVector};
 
 /// Buffers of the condenser and the cache of the last horizon's matrices (caller-owned: no
 /// large stack temporaries).
 ///
-/// Const parameters as [`super::condense`]'s; `NP` stages, `NEQ` equality and `NG` general rows.
+/// Const parameters as [`super::condense`]'s; `NP` stages, `NEQ` equality and `NG` general rows,
+/// `NZP` and `NGR` the lengths of the packed stage Hessian and hierarchy rows
+/// ([`crate::mpc::layout::packed_triangle`], [`crate::mpc::layout::state_rows_len`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CondenseWorkspace<
     T,
@@ -25,6 +28,9 @@ pub struct CondenseWorkspace<
     const NP: usize,
     const NEQ: usize,
     const NG: usize,
+    const NV: usize,
+    const NZP: usize,
+    const NGR: usize,
 > {
     /// Sensitivity `S_i` of the stage being condensed (`S_NP` after a condense), updated in
     /// place by each stage (`S_{i+1}` needs only `S_i`'s column being rewritten, one NX-vector
@@ -36,11 +42,11 @@ pub struct CondenseWorkspace<
     pub(super) offset: SVector<T, NX>,
     pub(super) task_rows: SMatrix<T, NT, NZ>,
     pub(super) force_rows: SMatrix<T, NC, NZ>,
-    /// Σ over the stages of their cost blocks' Hessians (lower triangle; no terminal cost,
-    /// regularisation or slack).
-    pub(super) stage_hessian: SMatrix<T, NZ, NZ>,
-    /// `J_i S_i^q` of states `1 … NP` (index `i − 1`).
-    pub(super) hierarchy_rows: [SMatrix<T, NT, NZ>; NP],
+    /// Σ over the stages of their cost blocks' Hessians (no terminal cost, regularisation or
+    /// slack), its lower triangle packed.
+    pub(super) stage_hessian: PackedLower<T, NZ, NZP>,
+    /// `J_i S_i^q` of states `1 … NP`, the columns of the inputs before each state.
+    pub(super) hierarchy_rows: StateRows<T, NT, NV, NP, NGR>,
     /// The `z` part of the equality rows (`Aᵀ`).
     pub(super) equality_rows: SMatrix<T, NZ, NEQ>,
     /// The `z` part of the velocity-limit rows (`Gᵀ`).
@@ -60,7 +66,10 @@ impl<
         const NP: usize,
         const NEQ: usize,
         const NG: usize,
-    > CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>
+        const NV: usize,
+        const NZP: usize,
+        const NGR: usize,
+    > CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>
 {
     /// Zeroed buffers, nothing cached.
     pub fn new() -> Self {
@@ -70,8 +79,8 @@ impl<
             offset: SVector::zeros(),
             task_rows: SMatrix::zeros(),
             force_rows: SMatrix::zeros(),
-            stage_hessian: SMatrix::zeros(),
-            hierarchy_rows: [SMatrix::zeros(); NP],
+            stage_hessian: PackedLower::zeros(),
+            hierarchy_rows: StateRows::zeros(),
             equality_rows: SMatrix::zeros(),
             velocity_rows: SMatrix::zeros(),
             valid: false,
@@ -91,13 +100,12 @@ impl<
     /// (`None`: unrelated or no valid cache; `valid` is the caller's, [`super::condense`]'s,
     /// to keep) and returns how many leading stages it still covers; their
     /// matrices need no work. `S` is then `S_kept`. `ring_first`: the new horizon's ring
-    /// position of stage 0 (a shift the ring does not show condenses everything). `nv`,
-    /// `ne`, `nq`: inputs and equality rows per stage, velocity rows per state (halved).
+    /// position of stage 0 (a shift the ring does not show condenses everything). `ne`, `nq`:
+    /// equality rows per stage, velocity rows per state (halved).
     pub(super) fn keep_shifted(
         &mut self,
         shifted: Option<usize>,
         ring_first: usize,
-        nv: usize,
         ne: usize,
         nq: usize,
     ) -> usize {
@@ -108,24 +116,15 @@ impl<
         let s = NP - kept;
         if kept == 0 {
             fill(&mut self.sens, lit(0.0));
-            fill(&mut self.stage_hessian, lit(0.0));
-            for rows in self.hierarchy_rows.iter_mut() {
-                fill(rows, lit(0.0));
-            }
+            self.stage_hessian.clear();
+            self.hierarchy_rows.clear();
             fill(&mut self.equality_rows, lit(0.0));
             fill(&mut self.velocity_rows, lit(0.0));
         } else if s > 0 {
-            let d = s * nv;
-            shift_up_left(self.stage_hessian.as_mut_slice(), NZ, d, d);
+            let d = s * NV;
+            self.stage_hessian.shift_up_left(d);
             shift_up_left(self.sens.as_mut_slice(), NX, 0, d);
-            self.hierarchy_rows.copy_within(s.., 0);
-            for (i, rows) in self.hierarchy_rows.iter_mut().enumerate() {
-                if i < kept {
-                    shift_up_left(rows.as_mut_slice(), NT, 0, d);
-                } else {
-                    fill(rows, lit(0.0));
-                }
-            }
+            self.hierarchy_rows.shift(s);
             shift_up_left(self.equality_rows.as_mut_slice(), NZ, d, s * ne);
             shift_up_left(self.velocity_rows.as_mut_slice(), NZ, d, 2 * s * nq);
         }
@@ -144,7 +143,10 @@ impl<
         const NP: usize,
         const NEQ: usize,
         const NG: usize,
-    > Default for CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG>
+        const NV: usize,
+        const NZP: usize,
+        const NGR: usize,
+    > Default for CondenseWorkspace<T, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>
 {
     fn default() -> Self {
         Self::new()
