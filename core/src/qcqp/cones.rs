@@ -314,3 +314,102 @@ fn soc_max_step<T: RealField + Copy>(v: &[T], d: &[T]) -> T {
     }
     best
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qcqp::dims::Dims;
+    use crate::qcqp::problem::ProblemRef;
+
+    /// `n = 1`, `−1 ≤ x ≤ 1`, one quadratic constraint of rank 2: rows `[upper, lower, cone of
+    /// dimension 4]`, `m = 6`.
+    const DIMS: Dims = Dims {
+        n: 1,
+        n_eq: 0,
+        n_ineq: 0,
+        n_quad: 1,
+        rank: 2,
+    };
+
+    /// Runs `f` on the fixture's constraints.
+    fn with_constraints<R>(f: impl FnOnce(&Constraints<'_, f64>) -> R) -> R {
+        let mut p = [1.0];
+        let mut problem = ProblemRef {
+            dims: DIMS,
+            p: &mut p,
+            q: &[0.0],
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &[-1.0],
+            upper: &[1.0],
+            quad_l: &[1.0, 0.5],
+            quad_q: &[0.0],
+            quad_r: &[-1.0],
+        };
+        let (_, con) = problem.split();
+        f(&con)
+    }
+
+    /// An interior `s` and `z`: positive bound rows, cones `t > ‖u‖`.
+    const S: [f64; 6] = [0.5, 1.5, 2.0, 0.5, -0.3, 0.8];
+    const Z: [f64; 6] = [2.0, 0.25, 1.5, -0.2, 0.6, 0.1];
+
+    fn scaling_of(s: &[f64; 6], z: &[f64; 6]) -> Option<([f64; 6], [f64; 1], [f64; 6])> {
+        with_constraints(|con| {
+            let (mut w, mut eta, mut lambda) = ([0.0; 6], [0.0; 1], [0.0; 6]);
+            compute_scaling(con, s, z, &mut w, &mut eta, &mut lambda).then_some((w, eta, lambda))
+        })
+    }
+
+    #[test]
+    fn the_nt_scaling_maps_z_and_s_to_the_same_point() {
+        let (w, eta, lambda) = scaling_of(&S, &Z).expect("interior point");
+        let (mut wz, mut winv_s) = ([0.0; 6], [0.0; 6]);
+        with_constraints(|con| {
+            let scaling = Scaling { w: &w, eta: &eta };
+            w_mul(con, &scaling, &Z, &mut wz, false);
+            w_mul(con, &scaling, &S, &mut winv_s, true);
+        });
+        for row in 0..6 {
+            assert!((wz[row] - lambda[row]).abs() < 1e-14, "W z, row {row}");
+            assert!(
+                (winv_s[row] - lambda[row]).abs() < 1e-14,
+                "W⁻¹ s, row {row}"
+            );
+        }
+        // On the bound rows λ = √(s z).
+        assert!((lambda[0] - 1.0).abs() < 1e-15 && (lambda[1] - 0.375f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_point_on_or_outside_a_bound_rows_boundary_has_no_scaling() {
+        for (row, value) in [(0, 0.0), (1, 0.0), (0, -0.5), (1, -1e-3)] {
+            let mut s = S;
+            s[row] = value;
+            assert!(scaling_of(&s, &Z).is_none(), "s[{row}] = {value}");
+            let mut z = Z;
+            z[row] = value;
+            assert!(scaling_of(&S, &z).is_none(), "z[{row}] = {value}");
+        }
+    }
+
+    #[test]
+    fn a_point_on_or_outside_a_cones_boundary_has_no_scaling() {
+        // On the boundary (t = ‖u‖, exactly: tᵀJt = 0), outside it (t < ‖u‖) and in the negative cone (t < −‖u‖,
+        // where tᵀJt is positive but t is not in the cone).
+        for cone in [
+            [1.0, 1.0, 0.0, 0.0],
+            [0.4, 0.3, 0.4, 0.0],
+            [-2.0, 0.3, 0.4, 0.0],
+        ] {
+            let mut s = S;
+            s[2..].copy_from_slice(&cone);
+            assert!(scaling_of(&s, &Z).is_none(), "s cone {cone:?}");
+            let mut z = Z;
+            z[2..].copy_from_slice(&cone);
+            assert!(scaling_of(&S, &z).is_none(), "z cone {cone:?}");
+        }
+    }
+}
