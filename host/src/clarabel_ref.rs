@@ -192,6 +192,8 @@ pub fn solve_clarabel(
         status,
         x: sol.x.clone(),
         objective,
+        dual_objective: sol.obj_val_dual,
+        gap: (sol.obj_val - sol.obj_val_dual).abs(),
         iterations: sol.iterations as usize,
         primal_residual: sol.r_prim,
         dual_residual: sol.r_dual,

@@ -4,7 +4,7 @@
 
 use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
 use hmpc::qcqp::random::{feasible, Rng};
-use hmpc::qcqp::QcqpProblem;
+use hmpc::qcqp::{QcqpProblem, QcqpResult};
 use hmpc_core::qcqp::{Settings, Start, Status};
 
 use crate::common;
@@ -24,11 +24,41 @@ fn agreement<T: nalgebra::RealField + Copy>(settings: Settings<T>) -> (usize, us
             if reference.status == Status::Solved {
                 worst = worst.max(x_error(&ours, &reference.x));
             }
+            if ours.active_set {
+                let tolerance =
+                    nalgebra::try_convert::<T, f64>(settings.reduced_tol).unwrap_or(0.0);
+                check_reported_duality(&ours, &reference, tolerance, shape, seed);
+            }
             cases += 1;
             by_active_set += usize::from(ours.active_set);
         }
     }
     (cases, by_active_set, worst)
+}
+
+/// What the active set reports of duality: the dual objective `objective − |zᵀs|`, so never
+/// above the primal one (rounding keeps that order), and equal to Clarabel's within the
+/// reduced tolerance, relative to the objective.
+fn check_reported_duality(
+    ours: &QcqpResult,
+    reference: &QcqpResult,
+    tolerance: f64,
+    shape: impl std::fmt::Debug,
+    seed: u64,
+) {
+    let case = format!("{shape:?} seed {seed}");
+    assert!(ours.gap >= 0.0, "{case}: gap {}", ours.gap);
+    assert!(
+        ours.dual_objective <= ours.objective,
+        "{case}: dual objective {} above the primal {}",
+        ours.dual_objective,
+        ours.objective
+    );
+    if reference.status == Status::Solved {
+        let scale = 1.0 + reference.objective.abs();
+        let off = (ours.dual_objective - reference.dual_objective).abs() / scale;
+        assert!(off <= tolerance, "{case}: dual objective off by {off:e}");
+    }
 }
 
 #[test]

@@ -127,3 +127,84 @@ fn polish_finishes_a_solve_cut_short_by_max_iter() {
     assert!(err <= 1e-5, "x error {err:e}");
     assert!(problem.max_violation(&on.x) <= 1e-8);
 }
+
+/// `‖b_c‖∞` of the conic form (`b`, `h`, the finite bounds, `1 ∓ r` of each quadratic
+/// constraint's cone), the scale of the primal tolerance's relative part.
+fn conic_rhs_norm(problem: &QcqpProblem) -> f64 {
+    let bounds = problem
+        .upper
+        .iter()
+        .chain(&problem.lower)
+        .filter(|v| v.is_finite());
+    let cones = problem
+        .quadratic
+        .iter()
+        .flat_map(|c| [1.0 - c.r, 1.0 + c.r]);
+    problem
+        .b
+        .iter()
+        .chain(&problem.h)
+        .chain(bounds)
+        .copied()
+        .chain(cones)
+        .fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// After a polish the status says which tolerances the polished point meets, by its reported
+/// residuals and gap: `Solved` the full ones, `AlmostSolved` only the reduced ones; where it
+/// meets neither, the interior point's own status stays (`MaxIterations`, `NumericalError`).
+/// In f32 with full tolerances of 1e-9, out of its reach, and iteration budgets from 1 to 50,
+/// so that the polish ends on each side of the reduced tolerance (1e-3). The dual objective
+/// of a polished point is `objective − gap`, never above the objective.
+#[test]
+fn the_status_after_a_polish_follows_the_tolerances_its_point_meets() {
+    let reduced = 1e-3;
+    let (mut meets, mut fails) = (0, 0);
+    for shape in SHAPES.iter().chain([Shape::MPC].iter()) {
+        for seed in 0..20u64 {
+            let problem = feasible(*shape, &mut Rng::new(seed * 7919 + 13));
+            let (bc, q) = (
+                conic_rhs_norm(&problem),
+                problem.q.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+            );
+            for budget in [1, 2, 3, 5, 8, 50] {
+                let settings = Settings::<f32>::default()
+                    .with_max_iter(budget)
+                    .with_tolerance(1e-9);
+                let r = problem.solve_hmpc::<f32>(&settings).unwrap();
+                if !r.polished {
+                    continue;
+                }
+                let case = format!("{shape:?} seed {seed} budget {budget}: {r:?}");
+                assert!(r.dual_objective <= r.objective, "{case}");
+                let scale = 1.0 + r.objective.abs();
+                assert!(
+                    ((r.objective - r.dual_objective) - r.gap).abs() <= 1e-6 * scale,
+                    "{case}"
+                );
+                // `meets_tolerances` with the reduced tolerance, a factor 2 clear of its
+                // threshold either way (the solver compares in f32).
+                let within = |f: f64| {
+                    r.primal_residual <= f * reduced * (1.0 + bc)
+                        && r.dual_residual <= f * reduced * (1.0 + q)
+                        && r.gap <= f * reduced * r.objective.abs().max(1.0)
+                };
+                if within(0.5) {
+                    meets += 1;
+                    assert!(
+                        matches!(r.status, Status::Solved | Status::AlmostSolved),
+                        "{case}"
+                    );
+                } else if !within(2.0) {
+                    fails += 1;
+                    let interior_point = problem
+                        .solve_hmpc::<f32>(&settings.with_polish(false))
+                        .unwrap();
+                    assert_eq!(r.status, interior_point.status, "{case}");
+                }
+            }
+        }
+    }
+    println!("polished points within the reduced tolerance: {meets}, outside it: {fails}");
+    assert!(meets > 100 && fails > 5, "{meets} within, {fails} outside");
+}

@@ -59,6 +59,11 @@ pub struct QcqpResult {
     pub x: Vec<f64>,
     /// `½xᵀPx + qᵀx` (`+∞` primal infeasible, `−∞` dual infeasible).
     pub objective: f64,
+    /// Solver-reported dual objective (hmpc's active set and polish: `objective − gap`).
+    pub dual_objective: f64,
+    /// Solver-reported duality gap (hmpc: `|zᵀs|` for the active set and polish, else
+    /// `|objective − dual objective|`; Clarabel: `|objective − dual objective|`).
+    pub gap: f64,
     /// Interior-point iterations.
     pub iterations: usize,
     /// Solver-reported primal residual.
@@ -246,6 +251,8 @@ impl QcqpProblem {
             status: info.status,
             x: ws.x().iter().map(|v| back(*v)).collect(),
             objective: back(info.objective),
+            dual_objective: back(info.dual_objective),
+            gap: back(info.gap),
             iterations: info.iterations,
             primal_residual: back(info.primal_residual),
             dual_residual: back(info.dual_residual),
