@@ -283,8 +283,12 @@ pub(super) fn predictor_corrector<T: RealField + Copy, K: KktSystem<T>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::qcqp::cones::compute_scaling;
+    use crate::qcqp::dims::Dims;
     use crate::qcqp::ipm::layout::carve_workspace;
+    use crate::qcqp::kkt::DenseKkt;
     use crate::qcqp::problem::fixtures::BoxedEquality;
+    use crate::qcqp::problem::ProblemRef;
 
     /// The step limit is the cones' (0.5 here: a bound row's slack 1 moving by −2), cut by `τ`
     /// and `κ` only where they decrease: a zero `Δτ` or `Δκ` (a direction that leaves them
@@ -316,5 +320,164 @@ mod tests {
         assert_eq!(limit(-8.0, 0.0), 0.25);
         assert_eq!(limit(0.0, -4.0), 0.125);
         assert_eq!(limit(-16.0, -2.0), 0.125);
+    }
+
+    /// `−1 ≤ x ≤ 1` and two quadratic constraints `½ x_i² ≤ 1` (rank 1): rows `[upper (2),
+    /// lower (2), cone 0 (3), cone 1 (3)]`, `m = 10`.
+    const TWO_CONES: Dims = Dims {
+        n: 2,
+        n_eq: 0,
+        n_ineq: 0,
+        n_quad: 2,
+        rank: 1,
+    };
+
+    /// A warm start keeps the given `x`, takes the slacks it implies, `s = b_c − A_c x` on
+    /// every row (none is moved: `x` is well inside), and starts the duals at the identity of
+    /// each cone: 1 on the bound rows, `(1, 0, 0)` on each second-order cone.
+    #[test]
+    fn a_warm_start_takes_the_slacks_of_its_point_and_unit_duals() {
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let mut problem = ProblemRef {
+            dims: TWO_CONES,
+            p: &mut p,
+            q: &[0.5, -0.5],
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &[-1.0, -1.0],
+            upper: &[1.0, 1.0],
+            quad_l: &[1.0, 0.0, 0.0, 1.0],
+            quad_q: &[0.0; 4],
+            quad_r: &[-1.0, -1.0],
+        };
+        let mut buf = [0.0; 512];
+        assert!(buf.len() >= TWO_CONES.workspace_len());
+        let (p, con) = problem.split();
+        let (mut vec, mut kkt) = carve_workspace(TWO_CONES, &mut buf);
+        let x = [0.2, -0.3];
+        vec.x.copy_from_slice(&x);
+        con.conic_rhs(vec.bc);
+        let settings = Settings::<f64>::default();
+        let pivots = starting_point(p, &con, &mut vec, &mut kkt, &settings, Start::WarmPrimal);
+        assert_eq!(pivots, Some(0));
+        assert_eq!(vec.x, &x[..]);
+        // Bound rows by hand: 1 − x (upper), 1 + x (lower).
+        assert_eq!(&vec.s[..4], &[0.8, 1.3, 1.2, 0.7]);
+        let mut a_x = [0.0; 10];
+        con.mul(&x, &mut a_x);
+        for row in 0..10 {
+            assert_eq!(vec.s[row], vec.bc[row] - a_x[row], "s, row {row}");
+        }
+        assert_eq!(
+            &vec.z[..],
+            &[1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+        );
+    }
+
+    /// The dense KKT system, recording the refinement budget of each solve.
+    struct Recording<'a> {
+        inner: DenseKkt<'a, f64>,
+        budgets: [usize; 4],
+        solves: usize,
+    }
+
+    impl KktSystem<f64> for Recording<'_> {
+        fn factor(
+            &mut self,
+            p: &mut [f64],
+            con: &Constraints<'_, f64>,
+            scaling: &Scaling<'_, f64>,
+            settings: &Settings<f64>,
+        ) -> Option<usize> {
+            self.inner.factor(p, con, scaling, settings)
+        }
+
+        fn solve(
+            &mut self,
+            p: &[f64],
+            con: &Constraints<'_, f64>,
+            scaling: &Scaling<'_, f64>,
+            settings: &Settings<f64>,
+            rx: &[f64],
+            rz: &[f64],
+            dx: &mut [f64],
+            dz: &mut [f64],
+        ) {
+            if let Some(budget) = self.budgets.get_mut(self.solves) {
+                *budget = settings.refine_steps;
+            }
+            self.solves += 1;
+            self.inner.solve(p, con, scaling, settings, rx, rz, dx, dz);
+        }
+    }
+
+    /// One predictor–corrector step solves three systems: the `τ` direction and the corrector
+    /// with the full refinement budget, the affine (predictor) direction, which only sets the
+    /// centring, with `refine_steps_predictor`, at most the full one.
+    #[test]
+    fn the_affine_direction_gets_the_predictors_refinement_budget() {
+        let dims = BoxedEquality::DIMS;
+        for (full, predictor, expected) in [(3, 1, [3, 1, 3]), (2, 5, [2, 2, 2])] {
+            let settings = Settings::<f64>::default()
+                .with_refine_steps(full)
+                .with_refine_steps_predictor(predictor);
+            let mut fixture = BoxedEquality::new();
+            let mut problem = fixture.problem();
+            let mut buf = [0.0; 256];
+            let (p, con) = problem.split();
+            let (mut vec, kkt) = carve_workspace(dims, &mut buf);
+            con.conic_rhs(vec.bc);
+            let mut kkt = Recording {
+                inner: kkt,
+                budgets: [0; 4],
+                solves: 0,
+            };
+            let start = starting_point(p, &con, &mut vec, &mut kkt, &settings, Start::Cold);
+            assert_eq!(start, Some(0));
+            assert!(compute_scaling(
+                &con, vec.s, vec.z, vec.w, vec.eta, vec.lambda
+            ));
+            let scaling = Scaling {
+                w: &*vec.w,
+                eta: &*vec.eta,
+            };
+            assert!(kkt.factor(p, &con, &scaling, &settings).is_some());
+            let st = State {
+                tau: 1.0,
+                kappa: 1.0,
+                norm_bc: 1.0,
+                norm_q: 4.0,
+                norm_p: 3.0,
+            };
+            let mm = Measures {
+                r_tau: 0.0,
+                mu: 1.0,
+                pobj: 0.0,
+                dobj: 0.0,
+                pres: 0.0,
+                dres: 0.0,
+                pres_scale: 1.0,
+                dres_scale: 1.0,
+                qx: 0.0,
+                bz: 0.0,
+                norm_atz: 0.0,
+                norm_ax_s: 0.0,
+                norm_x: 0.0,
+                norm_z: 0.0,
+                norm_px: 0.0,
+            };
+            kkt.solves = 0;
+            let (d_tau, d_kappa, alpha, sigma) =
+                predictor_corrector(p, &con, &mut vec, &mut kkt, &settings, &st, &mm);
+            assert!([d_tau, d_kappa, alpha, sigma].iter().all(|v| v.is_finite()));
+            assert_eq!(kkt.solves, 3, "full {full}, predictor {predictor}");
+            assert_eq!(
+                kkt.budgets[..3],
+                expected,
+                "full {full}, predictor {predictor}"
+            );
+        }
     }
 }
