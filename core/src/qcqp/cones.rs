@@ -333,6 +333,11 @@ mod tests {
 
     /// Runs `f` on the fixture's constraints.
     fn with_constraints<R>(f: impl FnOnce(&Constraints<'_, f64>) -> R) -> R {
+        with_upper_bound(1.0, f)
+    }
+
+    /// Runs `f` on the fixture's constraints with the upper bound `upper` (`+∞`: none).
+    fn with_upper_bound<R>(upper: f64, f: impl FnOnce(&Constraints<'_, f64>) -> R) -> R {
         let mut p = [1.0];
         let mut problem = ProblemRef {
             dims: DIMS,
@@ -343,7 +348,7 @@ mod tests {
             g: &[],
             h: &[],
             lower: &[-1.0],
-            upper: &[1.0],
+            upper: &[upper],
             quad_l: &[1.0, 0.5],
             quad_q: &[0.0],
             quad_r: &[-1.0],
@@ -411,5 +416,27 @@ mod tests {
             z[2..].copy_from_slice(&cone);
             assert!(scaling_of(&S, &z).is_none(), "z cone {cone:?}");
         }
+    }
+
+    /// The row of an absent bound has no scaling (`w = 0`, `λ = 0`), and `W` and `W⁻¹` leave
+    /// it zero whatever `v` holds there (`v / 0` would be infinite).
+    #[test]
+    fn the_row_of_an_absent_bound_stays_zero_under_the_scaling() {
+        with_upper_bound(f64::INFINITY, |con| {
+            let (mut s, mut z) = (S, Z);
+            s[0] = 0.0;
+            z[0] = 0.0;
+            let (mut w, mut eta, mut lambda) = ([0.0; 6], [0.0; 1], [0.0; 6]);
+            assert!(compute_scaling(con, &s, &z, &mut w, &mut eta, &mut lambda));
+            assert_eq!((w[0], lambda[0]), (0.0, 0.0));
+            let scaling = Scaling { w: &w, eta: &eta };
+            let v = [1.0; 6];
+            for inverse in [false, true] {
+                let mut out = [f64::NAN; 6];
+                w_mul(con, &scaling, &v, &mut out, inverse);
+                assert_eq!(out[0], 0.0, "inverse {inverse}");
+                assert!(out[1..].iter().all(|x| x.is_finite() && *x != 0.0));
+            }
+        });
     }
 }
