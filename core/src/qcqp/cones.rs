@@ -418,8 +418,9 @@ mod tests {
         }
     }
 
-    /// The row of an absent bound has no scaling (`w = 0`, `λ = 0`), and `W` and `W⁻¹` leave
-    /// it zero whatever `v` holds there (`v / 0` would be infinite).
+    /// The row of an absent bound has no scaling (`w = 0`, `λ = 0`), and `W`, `W⁻¹` and the
+    /// Jordan division by `λ` leave it zero whatever `v` holds there (`v / 0` would be
+    /// infinite).
     #[test]
     fn the_row_of_an_absent_bound_stays_zero_under_the_scaling() {
         with_upper_bound(f64::INFINITY, |con| {
@@ -437,6 +438,11 @@ mod tests {
                 assert_eq!(out[0], 0.0, "inverse {inverse}");
                 assert!(out[1..].iter().all(|x| x.is_finite() && *x != 0.0));
             }
+            // λ ∘ out = v: zero on the absent row (λ = 0 there), finite elsewhere.
+            let mut out = [f64::NAN; 6];
+            jordan_div(con, &lambda, &v, &mut out);
+            assert_eq!(out[0], 0.0);
+            assert!(out[1..].iter().all(|x| x.is_finite()));
         });
     }
 }
