@@ -154,7 +154,10 @@ impl<T: Real, const NQ: usize, const NA: usize> Guard<T, NQ, NA> {
     }
 
     /// Checks the sample `(q, q̇)` of a period `dt` after the previous one; counts a rejection.
-    /// An accepted sample becomes the reference of the next step check.
+    /// An accepted sample becomes the reference of the next step check. Not inlined: in a
+    /// controller's step its locals would sit under the plan that follows (the firmware's peak
+    /// stack, `reports/firmware.md`).
+    #[inline(never)]
     pub fn check<M: RobotModel<NQ, NA, NC>, const NC: usize>(
         &mut self,
         model: &M,

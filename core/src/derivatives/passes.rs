@@ -4,7 +4,9 @@
 //! unrolled lanes with the known zeros skipped. With the `compact-duals` feature (firmware,
 //! sized for flash) they run the plain methods on [`Dual`] numbers instead: the unrolled lanes
 //! are several times more code than calls to one out-of-line copy of each dual operation.
-//! Both give the same numbers.
+//! Both give the same numbers. With `compact-duals` each pass is also kept out of line: its
+//! seeded dual inputs then live in its own frame, not all of them together in the caller's,
+//! under the model's dual evaluation (the firmware's peak stack, `reports/firmware.md`).
 
 use super::{constant_duals, position_duals};
 use crate::model::{FrameKinematics, ModelError, RobotModel};
@@ -12,7 +14,8 @@ use crate::scalar::{Dual, Scalar};
 use nalgebra::{SMatrix, SVector};
 
 /// `b(q, q̇)` with `∂b/∂q̇` in the lanes.
-#[inline]
+#[cfg_attr(feature = "compact-duals", inline(never))]
+#[cfg_attr(not(feature = "compact-duals"), inline)]
 pub(crate) fn bias_dqd<M, S, const NQ: usize, const NA: usize, const NC: usize>(
     model: &M,
     q: &SVector<S, NQ>,
@@ -33,7 +36,8 @@ pub(crate) fn bias_dqd<M, S, const NQ: usize, const NA: usize, const NC: usize>(
 }
 
 /// `ID(q, q̇, q̈)` with `∂ID/∂q` in the lanes.
-#[inline]
+#[cfg_attr(feature = "compact-duals", inline(never))]
+#[cfg_attr(not(feature = "compact-duals"), inline)]
 pub(crate) fn inverse_dynamics_dq<M, S, const NQ: usize, const NA: usize, const NC: usize>(
     model: &M,
     q: &SVector<S, NQ>,
@@ -57,7 +61,8 @@ pub(crate) fn inverse_dynamics_dq<M, S, const NQ: usize, const NA: usize, const 
 }
 
 /// `J_c(q)` with `∂J_c/∂q` in the lanes.
-#[inline]
+#[cfg_attr(feature = "compact-duals", inline(never))]
+#[cfg_attr(not(feature = "compact-duals"), inline)]
 pub(crate) fn constraint_jacobian_dq<M, S, const NQ: usize, const NA: usize, const NC: usize>(
     model: &M,
     q: &SVector<S, NQ>,
@@ -74,7 +79,8 @@ pub(crate) fn constraint_jacobian_dq<M, S, const NQ: usize, const NA: usize, con
 }
 
 /// `J̇_c q̇` with its `q` partials in the lanes.
-#[inline]
+#[cfg_attr(feature = "compact-duals", inline(never))]
+#[cfg_attr(not(feature = "compact-duals"), inline)]
 pub(crate) fn constraint_bias_dq<M, S, const NQ: usize, const NA: usize, const NC: usize>(
     model: &M,
     q: &SVector<S, NQ>,
@@ -92,7 +98,8 @@ pub(crate) fn constraint_bias_dq<M, S, const NQ: usize, const NA: usize, const N
 }
 
 /// A task frame's kinematics with their `q` partials in the lanes.
-#[inline]
+#[cfg_attr(feature = "compact-duals", inline(never))]
+#[cfg_attr(not(feature = "compact-duals"), inline)]
 pub(crate) fn frame_kinematics_dq<M, S, const NQ: usize, const NA: usize, const NC: usize>(
     model: &M,
     frame: usize,

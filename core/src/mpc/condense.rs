@@ -333,6 +333,9 @@ impl<
 /// `None` condenses every stage. An edit of a kept stage or its geometry needs `None`. Returns
 /// the number of stages condensed.
 #[allow(clippy::too_many_arguments)]
+// Not inlined into the controller's step: its locals would sit in that frame, under the
+// linearisation and the solve that follow (the firmware's peak stack, `reports/firmware.md`).
+#[inline(never)]
 pub fn condense<
     T: Real,
     const NQ: usize,
@@ -381,6 +384,7 @@ pub fn condense<
 /// of stages condensed (the others were kept); so does [`condense`]. Until the next call, the
 /// workspace's offsets and [`CondenseWorkspace::terminal_state`] are still the last
 /// [`condense`]'s.
+#[inline(never)]
 pub fn prepare_condense<
     T: Real,
     const NQ: usize,

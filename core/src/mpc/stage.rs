@@ -122,6 +122,9 @@ impl<
 
     /// `δv = [δΓ; δF_c]`, loop closure as `NC` equality rows (requires `NV = NA + NC`,
     /// `NE = NC`). `force_nominal` is `F^d_c`, `force_weight` the diagonal of `W_c`.
+    // Not inlined into the linearisation loop: its locals would sit in that frame, under the
+    // model's derivative terms (the firmware's peak stack, `reports/firmware.md`).
+    #[inline(never)]
     pub fn with_force_variables<const NA: usize>(
         &mut self,
         lin: &StageLinearisation<T, NQ, NX, NV, NC, NT>,
@@ -168,6 +171,8 @@ impl<
 
     /// `δv = δΓ`, with `δF_c = k + K_x δx + K_Γ δΓ` from the linearised closure (requires
     /// `NV = NA`, `NE = 0`; `NU = NA + NC` is the linearisation's input size).
+    // As `with_force_variables`: not inlined.
+    #[inline(never)]
     pub fn with_force_eliminated<const NU: usize>(
         &mut self,
         lin: &StageLinearisation<T, NQ, NX, NU, NC, NT>,

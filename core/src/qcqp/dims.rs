@@ -21,9 +21,9 @@ pub struct Dims {
 }
 
 /// n-vectors in the workspace.
-pub(crate) const N_VECTORS: usize = 13;
+pub(crate) const N_VECTORS: usize = 12;
 /// m-vectors (one entry per conic row) in the workspace.
-pub(crate) const M_VECTORS: usize = 18;
+pub(crate) const M_VECTORS: usize = 17;
 /// k-vectors (one entry per Schur-complement row) in the workspace.
 pub(crate) const K_VECTORS: usize = 3;
 /// n_quad-vectors in the workspace.
@@ -58,7 +58,7 @@ pub const fn schur_rows(n_eq: usize, n_ineq: usize, n_quad: usize) -> usize {
 }
 
 /// Scalars of workspace the solver needs for these sizes:
-/// `13n + 18m + 3k + k·n + k² + n_quad·n + 4·n_quad` with `m` = [`cone_rows`] and
+/// `12n + 17m + 3k + k·n + k² + n_quad·n + 4·n_quad` with `m` = [`cone_rows`] and
 /// `k` = [`schur_rows`]; `usize::MAX` if any step overflows (on a 32-bit target `k²` does at
 /// `k = 65,536`), which no buffer can hold.
 pub const fn workspace_len(

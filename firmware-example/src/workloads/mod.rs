@@ -78,11 +78,15 @@ pub trait Workload {
     }
 }
 
-/// The most steps one workload records for its median.
-pub const MAX_STEPS: usize = 256;
+/// The most steps one workload records for its median: the paper run's samples, the longest
+/// workload. The counts are on the stack under every step, so they are no larger than that (a
+/// 256-entry buffer added 1 KB to the report's peak stack per `run` on the call chain).
+pub const MAX_STEPS: usize = hmpc_core::mpc::scorpio::SAMPLES;
 
 /// Runs every step of `workload`, printing each and a summary (median, max); returns the
-/// number of failed steps.
+/// number of failed steps. Not inlined: the caller's frame would hold the counts of every
+/// workload it runs, under each of their steps.
+#[inline(never)]
 pub fn run<W: Workload>(
     workload: &mut W,
     counter: &TickCounter,
@@ -90,7 +94,16 @@ pub fn run<W: Workload>(
 ) -> usize {
     crate::stack::repaint();
     let mut counts = [0u32; MAX_STEPS];
-    let steps = workload.steps().min(MAX_STEPS);
+    let steps = workload.steps();
+    if steps > MAX_STEPS {
+        out!(
+            "HMPC summary workload={} steps={} failed={} error=more_steps_than_recorded",
+            W::NAME,
+            steps,
+            steps
+        );
+        return steps;
+    }
     let mut failed = 0;
     for (k, count) in counts.iter_mut().enumerate().take(steps) {
         let prepared = workload.prepare(k);

@@ -12,11 +12,14 @@ use crate::qcqp::working_set;
 #[cfg(feature = "active-set")]
 use nalgebra::RealField;
 
+/// The iteration's n-vectors (`x` … `tmp_n` of [`Vectors`]), the first of the workspace's
+/// `N_VECTORS`.
+const ITERATION_N_VECTORS: usize = 7;
+
 /// The iteration's named vectors.
 pub(super) struct Vectors<'a, T> {
     pub(super) x: &'a mut [T],
     pub(super) x1: &'a mut [T],
-    pub(super) x2: &'a mut [T],
     pub(super) dx: &'a mut [T],
     pub(super) rx: &'a mut [T],
     pub(super) rhs_x: &'a mut [T],
@@ -29,7 +32,6 @@ pub(super) struct Vectors<'a, T> {
     pub(super) lambda: &'a mut [T],
     pub(super) w: &'a mut [T],
     pub(super) z1: &'a mut [T],
-    pub(super) z2: &'a mut [T],
     pub(super) dz: &'a mut [T],
     pub(super) ds: &'a mut [T],
     pub(super) d_s: &'a mut [T],
@@ -52,7 +54,6 @@ impl<'a, T> Vectors<'a, T> {
         Vectors {
             x: next(&mut nv, n),
             x1: next(&mut nv, n),
-            x2: next(&mut nv, n),
             dx: next(&mut nv, n),
             rx: next(&mut nv, n),
             rhs_x: next(&mut nv, n),
@@ -65,7 +66,6 @@ impl<'a, T> Vectors<'a, T> {
             lambda: next(&mut mv, m),
             w: next(&mut mv, m),
             z1: next(&mut mv, m),
-            z2: next(&mut mv, m),
             dz: next(&mut mv, m),
             ds: next(&mut mv, m),
             d_s: next(&mut mv, m),
@@ -103,7 +103,7 @@ pub(super) fn polish_scratch<'b, T: RealField + Copy>(
         kx_diag: kkt.kx_diag,
         active,
         nu: &mut *vec.z1,
-        ry: &mut *vec.z2,
+        ry: &mut *vec.tmp_a,
         err_y: &mut *vec.dz,
         corr_y,
         z: &mut *vec.ds,
@@ -141,7 +141,7 @@ pub(super) fn with_polish_scratch<T: RealField + Copy, R>(
 
 /// Carves the workspace buffer (`dims.workspace_len()` scalars, [`Dims`]) into the iteration's
 /// vectors and the KKT solver's buffers. The order is the layout: `N_VECTORS` vectors of length
-/// `n` (the iteration's 8, the KKT's diagonal and its `N_VECTORS − 9` scratch), `M_VECTORS` of
+/// `n` (the iteration's [`ITERATION_N_VECTORS`], the KKT's diagonal and the rest its scratch), `M_VECTORS` of
 /// length `m` (the iteration's, then the KKT's `KKT_M_VECTORS`), `K_VECTORS` of length `k`, the
 /// `k × n` and `k × k` blocks of the quadratic constraints' Schur complement, `n_quad × n`
 /// gradients, `Q_VECTORS` of length `n_quad` (the KKT's, then the scaling's `η`).
@@ -151,9 +151,9 @@ pub(super) fn carve_workspace<'a, T>(
 ) -> (Vectors<'a, T>, DenseKkt<'a, T>) {
     let (n, m, k, nq) = (d.n, d.m(), d.k(), d.n_quad);
     let mut rest: &mut [T] = buf;
-    let vectors_n = next(&mut rest, 8 * n);
+    let vectors_n = next(&mut rest, ITERATION_N_VECTORS * n);
     let kx_diag = next(&mut rest, n);
-    let scratch_n = next(&mut rest, (N_VECTORS - 9) * n);
+    let scratch_n = next(&mut rest, (N_VECTORS - ITERATION_N_VECTORS - 1) * n);
     let vectors_m = next(&mut rest, (M_VECTORS - KKT_M_VECTORS) * m);
     let scratch_m = next(&mut rest, KKT_M_VECTORS * m);
     let kvec = next(&mut rest, K_VECTORS * k);

@@ -128,6 +128,10 @@ pub fn solve<T: RealField + Copy>(
 /// workspace for a warm start, zeros for a cold one. If it finds a point meeting the
 /// `Solved` tolerances, leaves it in `vec` and returns its `Info`; otherwise `vec.x` and
 /// `vec.z` are as they were (the iteration's start).
+// Not inlined into `solve` (nor `iterate`): each keeps its own locals in its own frame, so the
+// deepest chain of a solve (the iteration's KKT solves) does not carry the others' (measured on
+// the firmware: `reports/firmware.md`'s peak stack).
+#[inline(never)]
 fn active_set_first<T: RealField + Copy>(
     p: &mut [T],
     con: &Constraints<'_, T>,
@@ -207,6 +211,7 @@ fn polish_solution<T: RealField + Copy>(
     info.gap = after.gap;
 }
 
+#[inline(never)]
 fn iterate<T: RealField + Copy, K: KktSystem<T>>(
     p: &mut [T],
     con: &Constraints<'_, T>,

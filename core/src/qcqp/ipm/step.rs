@@ -46,22 +46,23 @@ pub(super) fn direction<T: RealField + Copy, K: KktSystem<T>>(
     for i in 0..d.n {
         vec.rhs_x[i] = -weight * vec.rx[i];
     }
+    // The solve's (x2, z2) go straight into (Δx, Δz), which then get their Δτ part in place.
     kkt.solve(
-        p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.x2, vec.z2,
+        p, con, &scaling, settings, vec.rhs_x, vec.rhs_z, vec.dx, vec.dz,
     );
     // Δτ = (w r_τ − d_κ/τ + (q + 2Px/τ)ᵀx2 + b_cᵀz2) / (‖x1 − x/τ‖²_P + ‖W z1‖² + κ/τ).
     let tau = st.tau;
     let two = c::<T>(2.0);
     let num = weight * r_tau - d_kappa / tau
-        + dot(con.q, vec.x2)
-        + two * dot(vec.px, vec.x2) / tau
-        + dot(vec.bc, vec.z2);
+        + dot(con.q, vec.dx)
+        + two * dot(vec.px, vec.dx) / tau
+        + dot(vec.bc, vec.dz);
     let d_tau = num / tau_den;
     for i in 0..d.n {
-        vec.dx[i] = vec.x2[i] + d_tau * vec.x1[i];
+        vec.dx[i] += d_tau * vec.x1[i];
     }
     for i in 0..m {
-        vec.dz[i] = vec.z2[i] + d_tau * vec.z1[i];
+        vec.dz[i] += d_tau * vec.z1[i];
     }
     // Δs from the linearised primal equation A_c Δx + Δs − b_c Δτ = −w r_z (equal to
     // −W(λ \ d_s) − W² Δz in exact arithmetic, but this keeps primal feasibility exact when the
