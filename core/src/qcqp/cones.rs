@@ -445,4 +445,23 @@ mod tests {
             assert!(out[1..].iter().all(|x| x.is_finite()));
         });
     }
+
+    /// The step to a cone's boundary, checked against the roots of `(v₀ + α d₀)² = ‖v₁ + α d₁‖²`
+    /// worked by hand: the first positive root of a proper quadratic, of the linear equation
+    /// left when `d` lies on the cone's surface (`d₀² = ‖d₁‖²`), none when the ray stays
+    /// inside (also from the boundary itself, moving inward).
+    #[test]
+    fn the_step_to_a_cones_boundary_is_the_first_positive_root() {
+        // 0.75 α² − 4 α + 4 = 0: α = 4/3 or 4; the head reaches 0 at α = 2.
+        let alpha: f64 = soc_max_step(&[2.0, 0.0, 0.0], &[-1.0, 0.5, 0.0]);
+        assert!((alpha - 4.0 / 3.0).abs() < 1e-15, "{alpha}");
+        // d on the surface: (2 − α)² − α² = 4 − 4α, α = 1 (the head's limit is 2).
+        assert_eq!(soc_max_step(&[2.0, 0.0, 0.0], &[-1.0, 1.0, 0.0]), 1.0);
+        let unlimited = f64::MAX;
+        // Inside for every α > 0: d in the cone, from inside and from the boundary.
+        assert_eq!(soc_max_step(&[2.0, 0.0, 0.0], &[1.0, 0.5, 0.0]), unlimited);
+        assert_eq!(soc_max_step(&[1.0, 1.0, 0.0], &[1.0, 0.0, 0.0]), unlimited);
+        // d on the surface, b > 0: (2 + α)² − (1 + α)² = 3 + 2α stays positive.
+        assert_eq!(soc_max_step(&[2.0, 1.0, 0.0], &[1.0, 1.0, 0.0]), unlimited);
+    }
 }
