@@ -6,7 +6,7 @@ use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
 use hmpc::mpc_run::{nominal_stages, to_problem};
 use hmpc::mpc_sparse::sparse_problem;
 use hmpc::scenario::Scenario;
-use hmpc_core::linearise::CostForm;
+use hmpc_core::linearise::{CostForm, TaskWeight};
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcSettings};
 use hmpc_core::mpc::scorpio::{self, np10, NA, NC, NQ, NRH, NT, NU, NX};
@@ -171,6 +171,17 @@ fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
     let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     settings.linearisation.cost_form = CostForm::Paper;
     compare::<0>(settings, 30, &nonzero_point()).check("paper cost form");
+}
+
+#[test]
+fn sparse_form_gives_the_condensed_plan_with_the_task_inertia_weight() {
+    // The task inertia is a full matrix: its Cholesky factor is not diagonal, which takes the
+    // condenser's general path of `Lᵀ` times the cost rows (the paper's weights are diagonal).
+    let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
+    settings.linearisation.weight = TaskWeight::TaskInertia {
+        regularisation: 1.0,
+    };
+    compare::<0>(settings, 0, &SVector::zeros()).check("task inertia weight");
 }
 
 #[test]
