@@ -138,27 +138,23 @@ impl<T: Real, const NT: usize, const NV: usize, const NP: usize, const LEN: usiz
         }
     }
 
+    /// Where the rows of state `state` lie in the data (empty for `state` 0 or past `NP`).
+    fn block(state: usize) -> core::ops::Range<usize> {
+        match state.checked_sub(1).filter(|&i| i < NP) {
+            Some(i) => block_start(NT, NV, i)..block_start(NT, NV, i + 1),
+            None => 0..0,
+        }
+    }
+
     /// The rows of state `state` (`1 …= NP`): `NT × state·NV`, column-major; empty for
     /// `state` 0 or past `NP`.
     pub fn state(&self, state: usize) -> &[T] {
-        match state.checked_sub(1).filter(|&i| i < NP) {
-            Some(i) => self
-                .data
-                .get(block_start(NT, NV, i)..block_start(NT, NV, i + 1))
-                .unwrap_or_default(),
-            None => &[],
-        }
+        self.data.get(Self::block(state)).unwrap_or_default()
     }
 
     /// [`Self::state`], mutable.
     pub(super) fn state_mut(&mut self, state: usize) -> &mut [T] {
-        match state.checked_sub(1).filter(|&i| i < NP) {
-            Some(i) => self
-                .data
-                .get_mut(block_start(NT, NV, i)..block_start(NT, NV, i + 1))
-                .unwrap_or_default(),
-            None => &mut [],
-        }
+        self.data.get_mut(Self::block(state)).unwrap_or_default()
     }
 
     /// Sets every entry to zero.
