@@ -5,13 +5,19 @@
 # CPU priority. Not in CI: every mutant is an incremental rebuild of hmpc-core, hmpc and the suite
 # binary (~25 s on 2 cores), so a module of 50-100 mutants takes 40-80 minutes.
 #
-#   scripts/mutants.sh [--timeout SECS] [--re REGEX] [--list] TARGET [TEST_FILTER...]
+#   scripts/mutants.sh [--timeout SECS] [--re REGEX] [--in-diff DIFF] [--iterate] [--list]
+#                      TARGET [TEST_FILTER...]
 #
 # TARGET   a file (core/src/nominal.rs) or a module directory (core/src/qcqp) of hmpc-core;
 #          the generated robot models (core/src/models) are never mutated.
 # --timeout  seconds a mutant's test run may take before it counts as a timeout (default 180;
 #          the whole suite takes ~20 s unloaded, a mutant that loops forever is caught by this).
 # --re     only the mutants whose name (as `--list` shows it) matches REGEX.
+# --in-diff  only the mutants in code a unified diff touches (`git diff BASE -- FILE > DIFF`: the
+#          code changed since an earlier run of FILE at BASE).
+# --iterate  skip the mutants an earlier run into the same results directory caught or found
+#          unviable, and add their outcomes to this run's (cargo-mutants --iterate; mutants are
+#          matched by file, line, column and text, so only for code that has not moved since).
 # --list   list the mutants and stop.
 # TEST_FILTER  libtest name filters for the suite (e.g. `qcqp_` `mpc_`); default every test.
 #
@@ -45,17 +51,21 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 usage() {
-  sed -n '7,16p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '7,23p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
 timeout=180
 re=""
+in_diff=""
+iterate=0
 list=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --timeout) timeout="${2:?--timeout needs seconds}"; shift 2 ;;
     --re) re="${2:?--re needs a regex}"; shift 2 ;;
+    --in-diff) in_diff="${2:?--in-diff needs a diff file}"; shift 2 ;;
+    --iterate) iterate=1; shift ;;
     --list) list=1; shift ;;
     -h | --help) usage ;;
     -*) echo "mutants.sh: unknown option $1" >&2; usage ;;
@@ -95,6 +105,11 @@ mutants_target="${MUTANTS_TARGET_DIR:-$base/mutants-build}"
 
 args=(mutants --package hmpc-core "${files[@]}" --exclude 'core/src/models/**')
 [ -n "$re" ] && args+=(--re "$re")
+if [ -n "$in_diff" ]; then
+  [ -f "$in_diff" ] || { echo "mutants.sh: no diff file $in_diff" >&2; exit 2; }
+  args+=(--in-diff "$(realpath "$in_diff")")
+fi
+[ "$iterate" = 1 ] && args+=(--iterate)
 if [ "$list" = 1 ]; then
   CARGO_TARGET_DIR="$mutants_target" exec nice -n 19 cargo "${args[@]}" --list
 fi
@@ -123,7 +138,8 @@ esac
 
 mo="$out/mutants.out"
 count() { if [ -f "$mo/$1" ]; then wc -l < "$mo/$1" | tr -d ' '; else echo 0; fi; }
-caught=$(count caught.txt)
+# With --iterate the earlier runs' catches are in previously_caught.txt.
+caught=$(( $(count caught.txt) + $(count previously_caught.txt) ))
 missed=$(count missed.txt)
 timeouts=$(count timeout.txt)
 unviable=$(count unviable.txt)
