@@ -6,13 +6,13 @@
 
 use hmpc::mpc_run::{nominal_stages, PaperMpcController, Schedule};
 use hmpc::run::run;
-use hmpc::scenario::Scenario;
-use hmpc_core::mpc::controller::StepSource;
-use hmpc_core::mpc::realtime::{plan_ahead, ControlTask};
+use hmpc::scenario::{PaperScenario, Scenario};
+use hmpc_core::mpc::controller::{MpcError, StepSource};
+use hmpc_core::mpc::realtime::{plan_ahead, ControlTask, PeriodOutput, TorquePlan};
 use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10, ScorpioSolver10};
-use nalgebra::SVector;
+use hmpc_core::mpc::solver::SolveSummary;
 
-use crate::common::{nominal_state, perturbation};
+use crate::common::{nominal_state, perturbation, X};
 
 type Control = ControlTask<
     f64,
@@ -25,6 +25,71 @@ type Control = ControlTask<
     { np10::K },
     { np10::NP },
 >;
+type Plan = TorquePlan<f64, { np10::NA }, { np10::NP }>;
+type Output = PeriodOutput<f64, { np10::NA }>;
+
+/// The paper scenario's controller split as on a real-time target: the planner (the MPC and
+/// its solver) and the control task, over the nominal trajectory they share.
+struct PaperLoop {
+    scenario: PaperScenario,
+    stages: Vec<np10::NominalStage<f64>>,
+    /// `N_e`: samples from a re-plan's request to its start.
+    ne: usize,
+    mpc: Box<ScorpioMpc10<f64>>,
+    solver: Box<ScorpioSolver10<f64>>,
+    control: Box<Control>,
+}
+
+impl PaperLoop {
+    fn new() -> Self {
+        let scenario = Scenario::paper();
+        let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+        let settings = scorpio::paper_settings();
+        let tasks = scorpio::paper_tasks().unwrap();
+        Self {
+            scenario,
+            stages,
+            ne: settings.execution_steps,
+            mpc: Box::new(ScorpioMpc10::new(settings, tasks.clone())),
+            solver: Box::new(ScorpioSolver10::new(scorpio::solver_settings())),
+            control: Box::new(Control::new(settings, tasks)),
+        }
+    }
+
+    /// The nominal state at sample `i`.
+    fn nominal(&self, i: usize) -> X {
+        nominal_state(&self.stages, i)
+    }
+
+    /// The plan made at sample `index` from `state` for the start `index + lead`
+    /// (`plan_ahead`).
+    fn plan(
+        &mut self,
+        index: usize,
+        state: &X,
+        lead: usize,
+    ) -> (Result<SolveSummary<f64>, MpcError>, Plan) {
+        let table = self.scenario.nominal_table(&self.stages);
+        let (mpc, solver) = (self.mpc.as_mut(), self.solver.as_mut());
+        plan_ahead(
+            mpc,
+            &self.scenario.model,
+            &table,
+            solver,
+            index,
+            state,
+            lead,
+        )
+    }
+
+    /// The control task's period `index` with its sample and the plan handed over, if any.
+    fn period(&mut self, index: usize, sample: Option<&X>, plan: Option<Plan>) -> Output {
+        let table = self.scenario.nominal_table(&self.stages);
+        self.control
+            .period(&self.scenario.model, &table, index, sample, plan)
+            .unwrap()
+    }
+}
 
 #[test]
 fn the_real_time_schedule_tracks_as_the_instant_one_on_the_paper_scenario() {
@@ -49,71 +114,58 @@ fn the_real_time_schedule_tracks_as_the_instant_one_on_the_paper_scenario() {
 
 #[test]
 fn a_plan_takes_effect_at_its_start_and_a_late_one_is_a_deadline_miss() {
-    let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
-    let table = scenario.nominal_table(&stages);
-    let settings = scorpio::paper_settings();
-    let tasks = scorpio::paper_tasks().unwrap();
-    let ne = settings.execution_steps;
-    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
-    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
-    let mut control = Box::new(Control::new(settings, tasks));
-    let model = &scenario.model;
+    let mut rig = PaperLoop::new();
+    let ne = rig.ne;
+    let stages = rig.stages.clone();
     let x = |i: usize| nominal_state(&stages, i) + perturbation(1e-3);
 
     // The first plan, from sample 0, in force at once.
-    assert!(!control.has_plan() && !control.awaiting_plan());
-    let (summary, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
+    assert!(!rig.control.has_plan() && !rig.control.awaiting_plan());
+    let (summary, first) = rig.plan(0, &x(0), 0);
     assert!(summary.is_ok() && first.is_solved() && first.start() == 0);
-    let out = control
-        .period(model, &table, 0, Some(&x(0)), Some(first))
-        .unwrap();
+    let out = rig.period(0, Some(&x(0)), Some(first));
     assert_eq!(out.source, StepSource::Replanned);
     assert_eq!(out.torque, first.at(0).unwrap());
     assert!(out.replan && out.replan_start == ne);
     // A plan in force, none pending; the re-plan asked for is outstanding.
-    assert!(control.has_plan() && control.awaiting_plan());
+    assert!(rig.control.has_plan() && rig.control.awaiting_plan());
 
     // The re-plan from sample 0 starts from the state the first plan predicts at N_e.
-    let predicted = mpc.predicted_state_from(0, &x(0), ne).unwrap();
-    let (_, second) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), ne);
+    let predicted = rig.mpc.predicted_state_from(0, &x(0), ne).unwrap();
+    let (_, second) = rig.plan(0, &x(0), ne);
     assert_eq!(second.start(), ne);
-    assert_eq!(mpc.plan_start(), ne);
+    assert_eq!(rig.mpc.plan_start(), ne);
     assert_eq!(
-        mpc.horizon().initial_deviation,
-        predicted - nominal_state(&stages, ne)
+        rig.mpc.horizon().initial_deviation,
+        predicted - rig.nominal(ne)
     );
 
     // Handed over at once, it waits for its start: samples 1 .. N_e still read the first plan.
-    let out = control
-        .period(model, &table, 1, Some(&x(1)), Some(second))
-        .unwrap();
+    let out = rig.period(1, Some(&x(1)), Some(second));
     assert_eq!(out.torque, first.at(1).unwrap());
     assert!(!out.replan);
     // Handed back: no re-plan outstanding, the second plan pending.
-    assert!(control.has_plan() && !control.awaiting_plan());
+    assert!(rig.control.has_plan() && !rig.control.awaiting_plan());
     for i in 2..ne {
-        let out = control.period(model, &table, i, Some(&x(i)), None).unwrap();
+        let out = rig.period(i, Some(&x(i)), None);
         assert_eq!(
             (out.source, out.torque),
             (StepSource::Planned, first.at(i).unwrap())
         );
     }
-    let out = control
-        .period(model, &table, ne, Some(&x(ne)), None)
-        .unwrap();
+    let out = rig.period(ne, Some(&x(ne)), None);
     assert_eq!(
         (out.source, out.torque),
         (StepSource::Replanned, second.at(ne).unwrap())
     );
     assert!(out.replan && out.replan_start == 2 * ne);
-    assert_eq!(control.counters.deadline_misses, 0);
+    assert_eq!(rig.control.counters.deadline_misses, 0);
 
     // The re-plan asked for at N_e never comes: at 2 N_e it is a miss, and the second plan,
     // shifted, stays in force while it covers the samples.
     let end = ne + np10::NP;
     for i in ne + 1..end {
-        let out = control.period(model, &table, i, Some(&x(i)), None).unwrap();
+        let out = rig.period(i, Some(&x(i)), None);
         assert_eq!(
             (out.source, out.torque),
             (StepSource::Planned, second.at(i).unwrap()),
@@ -121,82 +173,60 @@ fn a_plan_takes_effect_at_its_start_and_a_late_one_is_a_deadline_miss() {
         );
         assert!(!out.replan, "a re-plan is still running");
     }
-    assert_eq!(control.counters.deadline_misses, 1);
+    assert_eq!(rig.control.counters.deadline_misses, 1);
     // Past its end: the WBC, counted as fallback steps.
-    let out = control
-        .period(model, &table, end, Some(&x(end)), None)
-        .unwrap();
+    let out = rig.period(end, Some(&x(end)), None);
     assert_eq!(out.source, StepSource::Fallback);
-    assert_eq!(control.counters.fallback_steps, 1);
+    assert_eq!(rig.control.counters.fallback_steps, 1);
     assert!(out.torque.iter().all(|t| t.is_finite()));
 }
 
 #[test]
 fn a_rejected_sample_starts_no_re_plan_and_holds_the_plan() {
-    let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
-    let table = scenario.nominal_table(&stages);
-    let settings = scorpio::paper_settings();
-    let tasks = scorpio::paper_tasks().unwrap();
-    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
-    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
-    let mut control = Box::new(Control::new(settings, tasks));
-    let model = &scenario.model;
-    let x0 = nominal_state(&stages, 0);
-    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x0, 0);
+    let mut rig = PaperLoop::new();
+    let ne = rig.ne;
+    let x0 = rig.nominal(0);
+    let (_, first) = rig.plan(0, &x0, 0);
     // Sample 0 is NaN: rejected, the first plan's torque (made from a good sample) is sent,
     // and no re-plan starts from it.
     let mut bad = x0;
     bad[3] = f64::NAN;
-    let out = control
-        .period(model, &table, 0, Some(&bad), Some(first))
-        .unwrap();
+    let out = rig.period(0, Some(&bad), Some(first));
     assert!(matches!(out.source, StepSource::Rejected(_)));
     assert_eq!(out.torque, first.at(0).unwrap());
     assert!(!out.replan);
     // Missing at 1: the same.
-    let out = control.period(model, &table, 1, None, None).unwrap();
+    let out = rig.period(1, None, None);
     assert!(matches!(out.source, StepSource::Rejected(_)) && !out.replan);
     // A good sample at 2 starts the re-plan (late, so it takes effect at 2 + N_e).
-    let x2 = nominal_state(&stages, 2);
-    let out = control.period(model, &table, 2, Some(&x2), None).unwrap();
+    let x2 = rig.nominal(2);
+    let out = rig.period(2, Some(&x2), None);
     assert_eq!(out.source, StepSource::Planned);
-    assert!(out.replan && out.replan_start == 2 + settings.execution_steps);
-    assert_eq!(control.safety_counters().rejected_samples, 2);
-    let torque: SVector<f64, { np10::NA }> = out.torque;
+    assert!(out.replan && out.replan_start == 2 + ne);
+    assert_eq!(rig.control.safety_counters().rejected_samples, 2);
+    let torque: [f64; np10::NA] = out.torque.into();
     assert!(torque.iter().all(|t| t.is_finite()));
 }
 
 #[test]
 fn a_late_plan_is_read_from_its_start_and_a_failed_one_hands_over_to_the_wbc() {
-    let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
-    let table = scenario.nominal_table(&stages);
-    let settings = scorpio::paper_settings();
-    let tasks = scorpio::paper_tasks().unwrap();
-    let ne = settings.execution_steps;
-    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
-    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
-    let mut control = Box::new(Control::new(settings, tasks));
-    let model = &scenario.model;
+    let mut rig = PaperLoop::new();
+    let ne = rig.ne;
+    let stages = rig.stages.clone();
     let x = |i: usize| nominal_state(&stages, i) + perturbation(1e-3);
 
-    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
-    let out = control
-        .period(model, &table, 0, Some(&x(0)), Some(first))
-        .unwrap();
+    let (_, first) = rig.plan(0, &x(0), 0);
+    let out = rig.period(0, Some(&x(0)), Some(first));
     assert!(out.replan);
     // The re-plan from sample 0 arrives only at N_e + 2: a miss at N_e, then the late plan is
     // read at its own index, not from its first entry.
-    let (_, late) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), ne);
+    let (_, late) = rig.plan(0, &x(0), ne);
     for i in 1..ne + 2 {
-        control.period(model, &table, i, Some(&x(i)), None).unwrap();
+        rig.period(i, Some(&x(i)), None);
     }
-    assert_eq!(control.counters.deadline_misses, 1);
+    assert_eq!(rig.control.counters.deadline_misses, 1);
     let i = ne + 2;
-    let out = control
-        .period(model, &table, i, Some(&x(i)), Some(late))
-        .unwrap();
+    let out = rig.period(i, Some(&x(i)), Some(late));
     assert_eq!(
         (out.source, out.torque),
         (StepSource::Planned, late.at(i).unwrap())
@@ -205,19 +235,20 @@ fn a_late_plan_is_read_from_its_start_and_a_failed_one_hands_over_to_the_wbc() {
     // It came back, so a re-plan starts again right away, from this sample.
     assert!(out.replan && out.replan_start == i + ne);
     // That one predicts from offset 2 of the plan in force (the late plan started at N_e).
-    assert_eq!(mpc.plan_start(), ne);
-    let predicted = mpc.predicted_state_from(i, &x(i), ne).unwrap();
+    assert_eq!(rig.mpc.plan_start(), ne);
+    let predicted = rig.mpc.predicted_state_from(i, &x(i), ne).unwrap();
     let linear = {
         // δx through stages 2 .. 2 + N_e of the late plan with its inputs.
-        let mut dx = x(i) - nominal_state(&stages, i);
-        for (j, stage) in mpc.horizon().stages().enumerate().skip(2).take(ne) {
-            let du = mpc
+        let mut dx = x(i) - rig.nominal(i);
+        for (j, stage) in rig.mpc.horizon().stages().enumerate().skip(2).take(ne) {
+            let du = rig
+                .mpc
                 .solution
                 .fixed_rows::<{ np10::NV }>(j * np10::NV)
                 .into_owned();
             dx = stage.a() * dx + stage.b() * du + stage.d;
         }
-        nominal_state(&stages, i + ne) + dx
+        rig.nominal(i + ne) + dx
     };
     assert!(
         (predicted - linear).amax() < 1e-12,
@@ -228,40 +259,30 @@ fn a_late_plan_is_read_from_its_start_and_a_failed_one_hands_over_to_the_wbc() {
     // A failed plan takes over at its start: the WBC from there, counted.
     let failed = hmpc_core::mpc::realtime::TorquePlan::failed(i + ne);
     for k in i + 1..i + ne {
-        let out = control.period(model, &table, k, Some(&x(k)), None).unwrap();
+        let out = rig.period(k, Some(&x(k)), None);
         assert_eq!(out.source, StepSource::Planned);
     }
     let k = i + ne;
-    let out = control
-        .period(model, &table, k, Some(&x(k)), Some(failed))
-        .unwrap();
+    let out = rig.period(k, Some(&x(k)), Some(failed));
     assert_eq!(out.source, StepSource::Fallback);
-    assert_eq!(control.counters.plans_failed, 1);
-    assert_eq!(control.counters.fallback_steps, 1);
+    assert_eq!(rig.control.counters.plans_failed, 1);
+    assert_eq!(rig.control.counters.fallback_steps, 1);
 }
 
 #[test]
 fn a_re_plan_that_could_not_start_is_asked_for_again_next_period() {
-    let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
-    let table = scenario.nominal_table(&stages);
-    let settings = scorpio::paper_settings();
-    let tasks = scorpio::paper_tasks().unwrap();
-    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
-    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
-    let mut control = Box::new(Control::new(settings, tasks));
-    let model = &scenario.model;
+    let mut rig = PaperLoop::new();
+    let ne = rig.ne;
+    let stages = rig.stages.clone();
     let x = |i: usize| nominal_state(&stages, i);
-    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 0);
-    let out = control
-        .period(model, &table, 0, Some(&x(0)), Some(first))
-        .unwrap();
+    let (_, first) = rig.plan(0, &x(0), 0);
+    let out = rig.period(0, Some(&x(0)), Some(first));
     assert!(out.replan);
-    control.replan_not_started();
-    assert!(!control.awaiting_plan());
-    let out = control.period(model, &table, 1, Some(&x(1)), None).unwrap();
-    assert!(out.replan && out.replan_start == 1 + settings.execution_steps);
-    assert_eq!(control.counters.replans_started, 1);
+    rig.control.replan_not_started();
+    assert!(!rig.control.awaiting_plan());
+    let out = rig.period(1, Some(&x(1)), None);
+    assert!(out.replan && out.replan_start == 1 + ne);
+    assert_eq!(rig.control.counters.replans_started, 1);
 }
 
 /// The sample check reads `q̇` from the second half of `[q; q̇]`: a velocity spike on any joint
@@ -269,27 +290,19 @@ fn a_re_plan_that_could_not_start_is_asked_for_again_next_period() {
 /// position-sized value there is not.
 #[test]
 fn a_velocity_spike_on_the_last_joint_is_rejected_by_name() {
-    let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
-    let table = scenario.nominal_table(&stages);
-    let settings = scorpio::paper_settings();
-    let tasks = scorpio::paper_tasks().unwrap();
-    let mut control = Box::new(Control::new(settings, tasks));
-    let model = &scenario.model;
+    let mut rig = PaperLoop::new();
     let nq = np10::NQ;
-    let mut spiked = nominal_state(&stages, 0);
+    let mut spiked = rig.nominal(0);
     spiked[2 * nq - 1] = 1e4;
-    let out = control
-        .period(model, &table, 0, Some(&spiked), None)
-        .unwrap();
+    let out = rig.period(0, Some(&spiked), None);
     assert_eq!(
         out.source,
         StepSource::Rejected(hmpc_core::safety::SampleError::Velocity { joint: nq - 1 })
     );
     assert!(!out.replan);
     // The same sample without the spike is accepted (the WBC, no plan yet).
-    let good = nominal_state(&stages, 0);
-    let out = control.period(model, &table, 0, Some(&good), None).unwrap();
+    let good = rig.nominal(0);
+    let out = rig.period(0, Some(&good), None);
     assert_eq!(out.source, StepSource::Fallback);
 }
 
@@ -298,58 +311,32 @@ fn a_velocity_spike_on_the_last_joint_is_rejected_by_name() {
 /// back for another start than the one asked for moves nothing).
 #[test]
 fn the_first_plan_sets_the_re_plan_schedule_and_later_ones_keep_it() {
-    let scenario = Scenario::paper();
-    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
-    let table = scenario.nominal_table(&stages);
-    let settings = scorpio::paper_settings();
-    let tasks = scorpio::paper_tasks().unwrap();
-    let ne = settings.execution_steps;
-    let mut mpc = Box::new(ScorpioMpc10::new(settings, tasks.clone()));
-    let mut solver = Box::new(ScorpioSolver10::new(scorpio::solver_settings()));
-    let mut control = Box::new(Control::new(settings, tasks));
-    let model = &scenario.model;
+    let mut rig = PaperLoop::new();
+    let ne = rig.ne;
+    let stages = rig.stages.clone();
     let x = |i: usize| nominal_state(&stages, i);
 
     // A first plan made ahead for sample 2, handed over at 0: no re-plan before 2.
-    let (_, first) = plan_ahead(mpc.as_mut(), model, &table, solver.as_mut(), 0, &x(0), 2);
+    let (_, first) = rig.plan(0, &x(0), 2);
     assert_eq!(first.start(), 2);
-    let out = control
-        .period(model, &table, 0, Some(&x(0)), Some(first))
-        .unwrap();
+    let out = rig.period(0, Some(&x(0)), Some(first));
     assert_eq!(out.source, StepSource::Fallback);
     assert!(!out.replan, "the first plan's start sets the schedule");
-    let out = control.period(model, &table, 1, Some(&x(1)), None).unwrap();
+    let out = rig.period(1, Some(&x(1)), None);
     assert!(!out.replan);
-    let out = control.period(model, &table, 2, Some(&x(2)), None).unwrap();
+    let out = rig.period(2, Some(&x(2)), None);
     assert_eq!(out.source, StepSource::Replanned);
     assert!(out.replan && out.replan_start == 2 + ne);
 
     // The re-plan asked for at 2 + N_e hands back a plan for 2 + N_e + 2 instead: the
     // schedule stays, so the next request comes at 2 + N_e.
-    let (_, other) = plan_ahead(
-        mpc.as_mut(),
-        model,
-        &table,
-        solver.as_mut(),
-        2,
-        &x(2),
-        2 + ne + 2,
-    );
-    let out = control
-        .period(model, &table, 3, Some(&x(3)), Some(other))
-        .unwrap();
+    let (_, other) = rig.plan(2, &x(2), 2 + ne + 2);
+    let out = rig.period(3, Some(&x(3)), Some(other));
     assert!(!out.replan);
     for i in 4..2 + ne {
-        assert!(
-            !control
-                .period(model, &table, i, Some(&x(i)), None)
-                .unwrap()
-                .replan
-        );
+        assert!(!rig.period(i, Some(&x(i)), None).replan);
     }
-    let out = control
-        .period(model, &table, 2 + ne, Some(&x(2 + ne)), None)
-        .unwrap();
+    let out = rig.period(2 + ne, Some(&x(2 + ne)), None);
     assert_eq!(out.source, StepSource::Planned);
     assert!(out.replan, "the request at 2 + N_e");
 }
