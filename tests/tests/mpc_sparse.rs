@@ -1,17 +1,20 @@
 //! The sparse (states kept) form of the horizon QCQP is the same problem as the condensed one:
-//! the same solver gives the same plan `z` on both, and Clarabel on the sparse form reaches the same cost, for both cost forms, with a non-zero hierarchy
-//! linearisation point, and with joint-velocity limits.
+//! the same solver gives the same plan `z` on both, and Clarabel on the sparse form reaches the
+//! same cost, for both cost forms, with a non-zero hierarchy linearisation point, and with
+//! joint-velocity limits; and the condensed cost is the sparse one through the dynamics at
+//! every `z`, to rounding.
 
 use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
 use hmpc::mpc_run::{nominal_stages, to_problem};
 use hmpc::mpc_sparse::sparse_problem;
+use hmpc::qcqp::QcqpProblem;
 use hmpc::scenario::Scenario;
 use hmpc_core::linearise::{CostForm, TaskWeight};
 use hmpc_core::mpc::condense::{condense, CondenseWorkspace, HorizonQcqp};
 use hmpc_core::mpc::controller::{Mpc, MpcSettings};
 use hmpc_core::mpc::scorpio::{self, np10, NA, NC, NQ, NRH, NT, NU, NX};
 use hmpc_core::qcqp::{Settings, Status};
-use nalgebra::SVector;
+use nalgebra::{DMatrix, DVector, SVector};
 
 use crate::common;
 
@@ -54,13 +57,17 @@ fn state(stages: &[np10::NominalStage<f64>], i: usize) -> np10::State<f64> {
     common::nominal_state(stages, i) + common::perturbation(0.5)
 }
 
-/// Builds the plan at `index`, condenses it at `point`, solves both forms with Clarabel and
-/// returns the largest difference in `z` (relative to `1 + ‖z‖∞`) and of the condensed cost.
-fn compare<const NG: usize>(
+/// The condensed horizon QCQP at sample `index`, linearised at `point`.
+type Condensed<const NG: usize> =
+    HorizonQcqp<f64, { np10::NZ }, { np10::NEQ }, NG, { np10::NH }, NRH, { np10::NQL }>;
+
+/// Builds the plan at `index` and condenses it at `point`: the condensed QCQP and its sparse
+/// form.
+fn forms<const NG: usize>(
     settings: MpcSettings<f64, { scorpio::NA }>,
     index: usize,
     point: &SVector<f64, 41>,
-) -> Diff {
+) -> (Box<Condensed<NG>>, QcqpProblem) {
     let scenario = Scenario::paper();
     let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
@@ -82,9 +89,7 @@ fn compare<const NG: usize>(
             { np10::NGR },
         >,
     > = Box::new(CondenseWorkspace::new());
-    let mut qcqp: Box<
-        HorizonQcqp<f64, { np10::NZ }, { np10::NEQ }, NG, { np10::NH }, NRH, { np10::NQL }>,
-    > = Box::new(HorizonQcqp::zeros());
+    let mut qcqp: Box<Condensed<NG>> = Box::new(HorizonQcqp::zeros());
     let rows = mpc.task_rows().unwrap();
     condense(
         &settings.condense,
@@ -98,6 +103,17 @@ fn compare<const NG: usize>(
     .unwrap();
     let sparse = sparse_problem(&settings.condense, &rows, mpc.horizon(), &qcqp, point);
     assert_eq!(sparse.n, 41 + 10 * 16);
+    (qcqp, sparse)
+}
+
+/// Builds the plan at `index`, condenses it at `point`, solves both forms with Clarabel and
+/// returns the largest difference in `z` (relative to `1 + ‖z‖∞`) and of the condensed cost.
+fn compare<const NG: usize>(
+    settings: MpcSettings<f64, { scorpio::NA }>,
+    index: usize,
+    point: &SVector<f64, 41>,
+) -> Diff {
+    let (qcqp, sparse) = forms::<NG>(settings, index, point);
     assert_eq!(sparse.quadratic.len(), qcqp.active_hierarchy);
     // One solver on both forms (hmpc), and Clarabel on the sparse form: each must reach the
     // condensed optimum's cost. The plan has flat directions (the input regularisation is
@@ -171,6 +187,48 @@ fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
     let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
     settings.linearisation.cost_form = CostForm::Paper;
     compare::<0>(settings, 30, &nonzero_point()).check("paper cost form");
+}
+
+/// The condensed cost is the sparse form's cost through the dynamics, at every `z`, not only
+/// at the optimum: lifting `z` to the states it implies (the sparse form's equality rows
+/// solved for them), the two quadratics differ by a constant. Exact up to rounding, so it sees
+/// terms far below the plans' tolerances: the force block's cross term under the paper's cost
+/// form (its weight is 1e-6), which the condensed plan alone cannot tell apart.
+#[test]
+fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
+    for form in [CostForm::Exact, CostForm::Paper] {
+        let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
+        settings.linearisation.cost_form = form;
+        let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
+        let (n, nz, rows) = (sparse.n, 41, sparse.b.len());
+        assert_eq!(rows, n - nz, "one equality row per lifted state");
+        // A = [A_z, A_x]: the states from A_x x = b − A_z z.
+        let a = DMatrix::from_row_slice(rows, n, &sparse.a);
+        let a_x = a.columns(nz, n - nz).into_owned().lu();
+        let lift = |z: &SVector<f64, 41>| {
+            let rhs = DVector::from_column_slice(&sparse.b) - a.columns(0, nz) * z;
+            let x = a_x.solve(&rhs).unwrap();
+            let w: Vec<f64> = z.iter().chain(x.iter()).copied().collect();
+            let residual = (&a * DVector::from_column_slice(&w)
+                - DVector::from_column_slice(&sparse.b))
+            .amax();
+            assert!(residual < 1e-9, "the dynamics off by {residual:e}");
+            w
+        };
+        let points: Vec<SVector<f64, 41>> = (0..5)
+            .map(|k| SVector::from_fn(|i, _| 0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin()))
+            .collect();
+        let base = (qcqp.cost(&points[0]), sparse.objective(&lift(&points[0])));
+        for z in &points[1..] {
+            let condensed = qcqp.cost(z) - base.0;
+            let lifted = sparse.objective(&lift(z)) - base.1;
+            assert!(
+                (condensed - lifted).abs() <= 1e-11 * (1.0 + condensed.abs()),
+                "{form:?}: condensed {condensed:e}, sparse {lifted:e}, difference {:e}",
+                condensed - lifted
+            );
+        }
+    }
 }
 
 #[test]
