@@ -193,40 +193,55 @@ fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
 /// at the optimum: lifting `z` to the states it implies (the sparse form's equality rows
 /// solved for them), the two quadratics differ by a constant. Exact up to rounding, so it sees
 /// terms far below the plans' tolerances: the force block's cross term under the paper's cost
-/// form (its weight is 1e-6), which the condensed plan alone cannot tell apart.
+/// form (its weight is 1e-6), which the condensed plan alone cannot tell apart. Both cost
+/// forms, with the paper's identity task weights and with the full task-inertia weight (whose
+/// factor the condenser applies to the cost rows; an identity one it skips).
 #[test]
 fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
+    let inertia = TaskWeight::TaskInertia {
+        regularisation: 1.0,
+    };
     for form in [CostForm::Exact, CostForm::Paper] {
-        let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
-        settings.linearisation.cost_form = form;
-        let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
-        let (n, nz, rows) = (sparse.n, 41, sparse.b.len());
-        assert_eq!(rows, n - nz, "one equality row per lifted state");
-        // A = [A_z, A_x]: the states from A_x x = b − A_z z.
-        let a = DMatrix::from_row_slice(rows, n, &sparse.a);
-        let a_x = a.columns(nz, n - nz).into_owned().lu();
-        let lift = |z: &SVector<f64, 41>| {
-            let rhs = DVector::from_column_slice(&sparse.b) - a.columns(0, nz) * z;
-            let x = a_x.solve(&rhs).unwrap();
-            let w: Vec<f64> = z.iter().chain(x.iter()).copied().collect();
-            let residual = (&a * DVector::from_column_slice(&w)
-                - DVector::from_column_slice(&sparse.b))
-            .amax();
-            assert!(residual < 1e-9, "the dynamics off by {residual:e}");
-            w
-        };
-        let points: Vec<SVector<f64, 41>> = (0..5)
-            .map(|k| SVector::from_fn(|i, _| 0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin()))
-            .collect();
-        let base = (qcqp.cost(&points[0]), sparse.objective(&lift(&points[0])));
-        for z in &points[1..] {
-            let condensed = qcqp.cost(z) - base.0;
-            let lifted = sparse.objective(&lift(z)) - base.1;
-            assert!(
+        for weight in [
+            scorpio::paper_settings::<f64, { scorpio::NA }>()
+                .linearisation
+                .weight,
+            inertia,
+        ] {
+            let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
+            settings.linearisation.cost_form = form;
+            settings.linearisation.weight = weight;
+            let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
+            let (n, nz, rows) = (sparse.n, 41, sparse.b.len());
+            assert_eq!(rows, n - nz, "one equality row per lifted state");
+            // A = [A_z, A_x]: the states from A_x x = b − A_z z.
+            let a = DMatrix::from_row_slice(rows, n, &sparse.a);
+            let a_x = a.columns(nz, n - nz).into_owned().lu();
+            let lift = |z: &SVector<f64, 41>| {
+                let rhs = DVector::from_column_slice(&sparse.b) - a.columns(0, nz) * z;
+                let x = a_x.solve(&rhs).unwrap();
+                let w: Vec<f64> = z.iter().chain(x.iter()).copied().collect();
+                let residual = (&a * DVector::from_column_slice(&w)
+                    - DVector::from_column_slice(&sparse.b))
+                .amax();
+                assert!(residual < 1e-9, "the dynamics off by {residual:e}");
+                w
+            };
+            let points: Vec<SVector<f64, 41>> = (0..5)
+                .map(|k| {
+                    SVector::from_fn(|i, _| 0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin())
+                })
+                .collect();
+            let base = (qcqp.cost(&points[0]), sparse.objective(&lift(&points[0])));
+            for z in &points[1..] {
+                let condensed = qcqp.cost(z) - base.0;
+                let lifted = sparse.objective(&lift(z)) - base.1;
+                assert!(
                 (condensed - lifted).abs() <= 1e-11 * (1.0 + condensed.abs()),
-                "{form:?}: condensed {condensed:e}, sparse {lifted:e}, difference {:e}",
+                "{form:?}, {weight:?}: condensed {condensed:e}, sparse {lifted:e}, difference {:e}",
                 condensed - lifted
             );
+            }
         }
     }
 }
