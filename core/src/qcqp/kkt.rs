@@ -810,4 +810,73 @@ mod tests {
             }
         }
     }
+
+    /// The regularised pivots of `K₀ = P + …` and of the Schur complement `S` for a problem
+    /// with `n = 2`, equality rows `a` and no bounds (every bound row absent).
+    fn regularised_pivots(p: [f64; 4], a: &[f64]) -> Option<usize> {
+        let dims = Dims {
+            n: 2,
+            n_eq: a.len() / 2,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+        let (n, m, k) = (dims.n, dims.m(), dims.k());
+        let b = std::vec![0.0; dims.n_eq];
+        let (lower, upper) = ([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
+        let con = Constraints {
+            dims,
+            q: &[0.0; 2],
+            a,
+            b: &b,
+            g: &[],
+            h: &[],
+            lower: &lower,
+            upper: &upper,
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+            supports: [Support::DENSE; MAX_SUPPORTS],
+        }
+        .with_supports();
+        let (s, z) = (std::vec![1.0; m], std::vec![1.0; m]);
+        let (mut w, mut lambda) = (std::vec![0.0; m], std::vec![0.0; m]);
+        assert!(compute_scaling(&con, &s, &z, &mut w, &mut [], &mut lambda));
+        let scaling = Scaling { w: &w, eta: &[] };
+        let (mut kx_diag, mut scratch_n) = (std::vec![0.0; n], std::vec![0.0; 4 * n]);
+        let mut scratch_m = std::vec![0.0; KKT_M_VECTORS * m];
+        let (mut v, mut schur, mut kvec) = (
+            std::vec![0.0; k * n],
+            std::vec![0.0; k * k],
+            std::vec![0.0; 3 * k],
+        );
+        let mut kkt = DenseKkt {
+            kx_diag: &mut kx_diag,
+            scratch_n: &mut scratch_n,
+            scratch_m: &mut scratch_m,
+            v: &mut v,
+            schur: &mut schur,
+            kvec: &mut kvec,
+            u: &mut [],
+            qvec: &mut [],
+        };
+        // No static regularisation: in f64 it alone keeps a singular `P`'s pivot above the
+        // dynamic threshold.
+        let settings = Settings::default().with_static_reg(0.0);
+        let mut p = p;
+        kkt.factor(&mut p, &con, &scaling, &settings)
+    }
+
+    /// `factor` reports the pivots it regularised in both factorisations together: a
+    /// singular `P` (its second pivot cancels) counts one in `K₀`, a repeated equality row one
+    /// in `S`, both together two, and a well-posed system none.
+    #[test]
+    fn factor_counts_the_regularised_pivots_of_both_factors() {
+        let (identity, singular) = ([1.0, 0.0, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]);
+        let (single, repeated) = ([1.0, 2.0].as_slice(), [1.0, 2.0, 1.0, 2.0].as_slice());
+        assert_eq!(regularised_pivots(identity, single), Some(0));
+        assert_eq!(regularised_pivots(singular, &[]), Some(1));
+        assert_eq!(regularised_pivots(identity, repeated), Some(1));
+        assert_eq!(regularised_pivots(singular, repeated), Some(2));
+    }
 }
