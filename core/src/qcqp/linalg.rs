@@ -326,4 +326,98 @@ mod tests {
         let a: [f64; 7] = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
         assert_eq!(dot(&a, &a), 140.0);
     }
+
+    #[test]
+    fn norm_inf_is_the_largest_magnitude_and_propagates_nan() {
+        assert_eq!(norm_inf::<f64>(&[]), 0.0);
+        assert_eq!(norm_inf(&[1.0, -3.0, 2.0]), 3.0);
+        // NaN wins wherever it stands, after or before a larger entry.
+        assert!(norm_inf(&[1.0, f64::NAN, -5.0]).is_nan());
+        assert!(norm_inf(&[-5.0, 1.0, f64::NAN]).is_nan());
+        assert!(is_nan(f64::NAN) && !is_nan(f64::INFINITY) && !is_nan(0.0));
+    }
+
+    /// A pivot that cancels to (almost) nothing is replaced by `replacement · max(|K_ii|, 1)`
+    /// and counted; one a little above `threshold · |K_ii|` is kept.
+    #[test]
+    fn cholesky_replaces_and_counts_the_pivots_lost_to_cancellation() {
+        let (threshold, replacement): (f64, f64) = (1e-6, 1e-4);
+        for scale in [0.25f64, 4.0] {
+            // [[s, s], [s, s]]: the second pivot cancels exactly.
+            let mut lower = [scale, scale, scale, scale];
+            let mut diag = [scale, scale];
+            assert_eq!(
+                cholesky_in_place(&mut lower, &mut diag, 2, threshold, replacement),
+                1
+            );
+            let expected = (replacement * scale.max(1.0)).sqrt();
+            assert!(
+                (diag[1] - expected).abs() < 1e-15,
+                "scale {scale}: {}",
+                diag[1]
+            );
+            assert_eq!((diag[0], lower[2]), (scale.sqrt(), scale.sqrt()));
+            // [[s, s], [s, s (1 + 2 threshold)]]: the pivot 2 threshold s stays.
+            let kept = scale * (1.0 + 2.0 * threshold);
+            let mut lower = [scale, scale, scale, kept];
+            let mut diag = [scale, kept];
+            assert_eq!(
+                cholesky_in_place(&mut lower, &mut diag, 2, threshold, replacement),
+                0
+            );
+            let pivot = diag[1] * diag[1];
+            assert!((pivot - 2.0 * threshold * scale).abs() < 1e-9 * threshold * scale);
+        }
+        // A negative or NaN pivot is replaced too.
+        let mut lower = [1.0, 2.0, 2.0, 1.0];
+        let mut diag = [1.0, 1.0];
+        assert_eq!(cholesky_in_place(&mut lower, &mut diag, 2, 1e-12, 1e-8), 1);
+        assert_eq!(diag[1], 1e-4);
+    }
+
+    /// A buffer too short for `n × n` factors nothing and reports every pivot.
+    #[test]
+    fn cholesky_refuses_a_short_buffer() {
+        let mut lower = [4.0, 2.0, 2.0];
+        let mut diag = [4.0, 5.0];
+        assert_eq!(cholesky_in_place(&mut lower, &mut diag, 2, 1e-12, 1e-8), 2);
+        assert_eq!((lower, diag), ([4.0, 2.0, 2.0], [4.0, 5.0]));
+    }
+
+    /// The transposed forward solve (`k` right-hand sides as the columns of an `n × k`
+    /// row-major block, four rows of `L` per pass) solves what `forward_solve` solves one
+    /// right-hand side at a time, for sizes on both sides of the four-row blocks.
+    #[test]
+    fn forward_solve_transposed_solves_each_column() {
+        extern crate std;
+        use std::vec::Vec;
+        for n in [1usize, 3, 4, 5, 8, 9] {
+            for k in [1usize, 2, 5] {
+                let mut lower: Vec<f64> = (0..n * n)
+                    .map(|i| ((i * 5 + 1) % 7) as f64 / 7.0 - 0.4)
+                    .collect();
+                let diag: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 * 0.3).collect();
+                for i in 0..n {
+                    for j in i..n {
+                        lower[i * n + j] = f64::NAN; // the upper triangle is never read
+                    }
+                }
+                let b: Vec<f64> = (0..n * k).map(|i| (i as f64 * 0.61).cos()).collect();
+                let mut vt = b.clone();
+                forward_solve_transposed(&lower, &diag, n, k, &mut vt);
+                for c in 0..k {
+                    let mut column: Vec<f64> = (0..n).map(|i| b[i * k + c]).collect();
+                    forward_solve(&lower, &diag, n, &mut column);
+                    for i in 0..n {
+                        let got = vt[i * k + c];
+                        assert!(
+                            (got - column[i]).abs() < 1e-12,
+                            "n {n} k {k}: {got} vs {}",
+                            column[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
