@@ -198,35 +198,19 @@ fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
 /// factor the condenser applies to the cost rows; an identity one it skips).
 #[test]
 fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
+    let identity = scorpio::paper_settings::<f64, { scorpio::NA }>()
+        .linearisation
+        .weight;
     let inertia = TaskWeight::TaskInertia {
         regularisation: 1.0,
     };
     for form in [CostForm::Exact, CostForm::Paper] {
-        for weight in [
-            scorpio::paper_settings::<f64, { scorpio::NA }>()
-                .linearisation
-                .weight,
-            inertia,
-        ] {
+        for weight in [identity, inertia] {
             let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
             settings.linearisation.cost_form = form;
             settings.linearisation.weight = weight;
             let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
-            let (n, nz, rows) = (sparse.n, 41, sparse.b.len());
-            assert_eq!(rows, n - nz, "one equality row per lifted state");
-            // A = [A_z, A_x]: the states from A_x x = b − A_z z.
-            let a = DMatrix::from_row_slice(rows, n, &sparse.a);
-            let a_x = a.columns(nz, n - nz).into_owned().lu();
-            let lift = |z: &SVector<f64, 41>| {
-                let rhs = DVector::from_column_slice(&sparse.b) - a.columns(0, nz) * z;
-                let x = a_x.solve(&rhs).unwrap();
-                let w: Vec<f64> = z.iter().chain(x.iter()).copied().collect();
-                let residual = (&a * DVector::from_column_slice(&w)
-                    - DVector::from_column_slice(&sparse.b))
-                .amax();
-                assert!(residual < 1e-9, "the dynamics off by {residual:e}");
-                w
-            };
+            let lift = lifting(&sparse);
             let points: Vec<SVector<f64, 41>> = (0..5)
                 .map(|k| {
                     SVector::from_fn(|i, _| 0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin())
@@ -236,13 +220,30 @@ fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
             for z in &points[1..] {
                 let condensed = qcqp.cost(z) - base.0;
                 let lifted = sparse.objective(&lift(z)) - base.1;
+                let difference = condensed - lifted;
                 assert!(
-                (condensed - lifted).abs() <= 1e-11 * (1.0 + condensed.abs()),
-                "{form:?}, {weight:?}: condensed {condensed:e}, sparse {lifted:e}, difference {:e}",
-                condensed - lifted
-            );
+                    difference.abs() <= 1e-11 * (1.0 + condensed.abs()),
+                    "{form:?}, {weight:?}: condensed {condensed:e}, difference {difference:e}"
+                );
             }
         }
+    }
+}
+
+/// `z ↦ [z; δx_1 … δx_NP]`: the states the sparse form's equality rows (its dynamics) give
+/// for the plan `z` (`A = [A_z, A_x]`, `A_x` square: `δx = A_x⁻¹ (b − A_z z)`).
+fn lifting(sparse: &QcqpProblem) -> impl Fn(&SVector<f64, 41>) -> Vec<f64> + '_ {
+    let (n, nz, rows) = (sparse.n, 41, sparse.b.len());
+    assert_eq!(rows, n - nz, "one equality row per lifted state");
+    let a = DMatrix::from_row_slice(rows, n, &sparse.a);
+    let b = DVector::from_column_slice(&sparse.b);
+    let a_x = a.columns(nz, n - nz).into_owned().lu();
+    move |z| {
+        let x = a_x.solve(&(&b - a.columns(0, nz) * z)).unwrap();
+        let w = DVector::from_iterator(n, z.iter().chain(x.iter()).copied());
+        let residual = (&a * &w - &b).amax();
+        assert!(residual < 1e-9, "the dynamics off by {residual:e}");
+        w.as_slice().to_vec()
     }
 }
 
