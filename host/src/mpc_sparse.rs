@@ -22,6 +22,18 @@ use nalgebra::{SMatrix, SVector};
 struct Builder {
     problem: QcqpProblem,
     eq_rows: Vec<(Vec<(usize, f64)>, f64)>,
+    /// The objective's constant (a [`QcqpProblem`] has none).
+    constant: f64,
+}
+
+/// The sparse form of a horizon QCQP: the problem in `w`, and the constant its objective
+/// leaves out, so that `½wᵀPw + qᵀw + cost_constant` is the plan's cost (the condensed
+/// [`HorizonQcqp::cost`] at `z = w[..NZ]` when the states are those the dynamics give).
+pub struct SparseForm {
+    /// The QCQP in `w = [z; δx_1; …; δx_NP]`.
+    pub problem: QcqpProblem,
+    /// `Σ scale ‖Lᵀ c‖²` over the cost squares, `c` a square's constant residual.
+    pub cost_constant: f64,
 }
 
 impl Builder {
@@ -56,6 +68,7 @@ impl Builder {
         let rows: Vec<(usize, SVector<f64, R>)> =
             cols.into_iter().map(|(j, m)| (j, lt * m)).collect();
         let c = lt * c;
+        self.constant += scale * c.norm_squared();
         for (i, ri) in &rows {
             for (j, rj) in &rows {
                 self.add_p(*i, *j, 2.0 * scale * ri.dot(rj));
@@ -89,13 +102,14 @@ pub fn sparse_problem<
     horizon: &Horizon<f64, NQ, NX, NV, NE, NT, NC, NP>,
     condensed: &HorizonQcqp<f64, NZ, NEQ, NG, NH, NRH, NQL>,
     point: &SVector<f64, NZ>,
-) -> QcqpProblem {
+) -> SparseForm {
     let slack = NP * NV;
     let x_at = |i: usize| NZ + (i - 1) * NX; // δx_i, i ≥ 1
     let n = NZ + NP * NX;
     let mut b = Builder {
         problem: QcqpProblem::new(n),
         eq_rows: Vec::new(),
+        constant: 0.0,
     };
     // Predicted states at the linearisation point (for the hierarchy's tangent).
     let mut x_bar = vec![horizon.initial_deviation];
@@ -246,7 +260,10 @@ pub fn sparse_problem<
         b.problem.a.extend(dense);
         b.problem.b.push(rhs);
     }
-    b.problem
+    SparseForm {
+        problem: b.problem,
+        cost_constant: b.constant,
+    }
 }
 
 /// A stage cost block on `(δx_i, δv_i)`; at `i = 0` the state part is a constant.
@@ -267,14 +284,12 @@ fn add_block<const R: usize, const NX: usize, const NV: usize>(
     if block.drop_cross_term {
         // ‖Lᵀ(C_x δx + c)‖² + ‖Lᵀ C_v δv‖² + 2 cᵀ W C_v δv (the paper's (32)).
         let c = block.value + x_constant;
-        if let Some(o) = x_offset {
-            b.add_square(
-                &block.weight_factor,
-                &[(block.dx.as_slice(), NX, Some(o))],
-                &c,
-                1.0,
-            );
-        }
+        // At i = 0 the state part is the constant `c` alone.
+        let state: Vec<(&[f64], usize, Option<usize>)> = x_offset
+            .map(|o| (block.dx.as_slice(), NX, Some(o)))
+            .into_iter()
+            .collect();
+        b.add_square(&block.weight_factor, &state, &c, 1.0);
         b.add_square(
             &block.weight_factor,
             &[(block.dv.as_slice(), NV, Some(v_at))],
@@ -402,12 +417,12 @@ where
         .map_err(|e| format!("build: {e:?}"))?;
     let settings = mpc.settings;
     let rows = mpc.task_rows().map_err(|e| format!("tasks: {e:?}"))?;
-    let problem = sparse_problem(
+    let sparse = sparse_problem(
         &settings.condense,
         &rows,
         mpc.horizon(),
         &mpc.qcqp,
         mpc.linearisation_point(),
     );
-    solve_clarabel(&problem, reference_settings(tolerance))
+    solve_clarabel(&sparse.problem, reference_settings(tolerance))
 }

@@ -6,7 +6,7 @@
 
 use hmpc::clarabel_ref::{reference_settings, solve_clarabel};
 use hmpc::mpc_run::{nominal_stages, to_problem};
-use hmpc::mpc_sparse::sparse_problem;
+use hmpc::mpc_sparse::{sparse_problem, SparseForm};
 use hmpc::qcqp::QcqpProblem;
 use hmpc::scenario::Scenario;
 use hmpc_core::linearise::{CostForm, TaskWeight};
@@ -67,7 +67,7 @@ fn forms<const NG: usize>(
     settings: MpcSettings<f64, { scorpio::NA }>,
     index: usize,
     point: &SVector<f64, 41>,
-) -> (Box<Condensed<NG>>, QcqpProblem) {
+) -> (Box<Condensed<NG>>, SparseForm) {
     let scenario = Scenario::paper();
     let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
     let table = scenario.nominal_table(&stages);
@@ -102,7 +102,7 @@ fn forms<const NG: usize>(
     )
     .unwrap();
     let sparse = sparse_problem(&settings.condense, &rows, mpc.horizon(), &qcqp, point);
-    assert_eq!(sparse.n, 41 + 10 * 16);
+    assert_eq!(sparse.problem.n, 41 + 10 * 16);
     (qcqp, sparse)
 }
 
@@ -114,6 +114,7 @@ fn compare<const NG: usize>(
     point: &SVector<f64, 41>,
 ) -> Diff {
     let (qcqp, sparse) = forms::<NG>(settings, index, point);
+    let sparse = sparse.problem;
     assert_eq!(sparse.quadratic.len(), qcqp.active_hierarchy);
     // One solver on both forms (hmpc), and Clarabel on the sparse form: each must reach the
     // condensed optimum's cost. The plan has flat directions (the input regularisation is
@@ -191,11 +192,12 @@ fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
 
 /// The condensed cost is the sparse form's cost through the dynamics, at every `z`, not only
 /// at the optimum: lifting `z` to the states it implies (the sparse form's equality rows
-/// solved for them), the two quadratics differ by a constant. Exact up to rounding, so it sees
-/// terms far below the plans' tolerances: the force block's cross term under the paper's cost
-/// form (its weight is 1e-6), which the condensed plan alone cannot tell apart. Both cost
-/// forms, with the paper's identity task weights and with the full task-inertia weight (whose
-/// factor the condenser applies to the cost rows; an identity one it skips).
+/// solved for them), the two agree, constant included, to rounding. So it sees terms far below
+/// the plans' tolerances: the force block's cross term under the paper's cost form (its weight
+/// is 1e-6), which the condensed plan alone cannot tell apart, or the cost's constant, which
+/// no plan depends on. Both cost forms, with the paper's identity task weights and with the
+/// full task-inertia weight (whose factor the condenser applies to the cost rows; an identity
+/// one it skips).
 #[test]
 fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
     let identity = scorpio::paper_settings::<f64, { scorpio::NA }>()
@@ -210,16 +212,13 @@ fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
             settings.linearisation.cost_form = form;
             settings.linearisation.weight = weight;
             let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
-            let lift = lifting(&sparse);
-            let points: Vec<SVector<f64, 41>> = (0..5)
-                .map(|k| {
-                    SVector::from_fn(|i, _| 0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin())
-                })
-                .collect();
-            let base = (qcqp.cost(&points[0]), sparse.objective(&lift(&points[0])));
-            for z in &points[1..] {
-                let condensed = qcqp.cost(z) - base.0;
-                let lifted = sparse.objective(&lift(z)) - base.1;
+            let lift = lifting(&sparse.problem);
+            for k in 0..5 {
+                let z = SVector::<f64, 41>::from_fn(|i, _| {
+                    0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin()
+                });
+                let condensed = qcqp.cost(&z);
+                let lifted = sparse.problem.objective(&lift(&z)) + sparse.cost_constant;
                 let difference = condensed - lifted;
                 assert!(
                     difference.abs() <= 1e-11 * (1.0 + condensed.abs()),
