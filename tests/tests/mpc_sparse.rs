@@ -197,34 +197,40 @@ fn sparse_form_gives_the_condensed_plan_with_the_paper_cost_form() {
 /// is 1e-6), which the condensed plan alone cannot tell apart, or the cost's constant, which
 /// no plan depends on. Both cost forms, with the paper's identity task weights and with the
 /// full task-inertia weight (whose factor the condenser applies to the cost rows; an identity
-/// one it skips).
+/// one it skips), and with the velocity-increment weight (which the sparse form writes through
+/// the states).
 #[test]
 fn the_condensed_cost_is_the_sparse_cost_through_the_dynamics() {
-    let identity = scorpio::paper_settings::<f64, { scorpio::NA }>()
-        .linearisation
-        .weight;
+    let paper = scorpio::paper_settings::<f64, { scorpio::NA }>;
     let inertia = TaskWeight::TaskInertia {
         regularisation: 1.0,
     };
+    let mut variants = Vec::new();
     for form in [CostForm::Exact, CostForm::Paper] {
-        for weight in [identity, inertia] {
-            let mut settings = scorpio::paper_settings::<f64, { scorpio::NA }>();
+        for weight in [paper().linearisation.weight, inertia] {
+            let mut settings = paper();
             settings.linearisation.cost_form = form;
             settings.linearisation.weight = weight;
-            let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
-            let lift = lifting(&sparse.problem);
-            for k in 0..5 {
-                let z = SVector::<f64, 41>::from_fn(|i, _| {
-                    0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin()
-                });
-                let condensed = qcqp.cost(&z);
-                let lifted = sparse.problem.objective(&lift(&z)) + sparse.cost_constant;
-                let difference = condensed - lifted;
-                assert!(
-                    difference.abs() <= 1e-11 * (1.0 + condensed.abs()),
-                    "{form:?}, {weight:?}: condensed {condensed:e}, difference {difference:e}"
-                );
-            }
+            variants.push((format!("{form:?}, {weight:?}"), settings));
+        }
+    }
+    let mut settings = paper();
+    settings.condense.velocity_increment_weight = 10.0;
+    variants.push(("velocity increment weight".into(), settings));
+    for (what, settings) in variants {
+        let (qcqp, sparse) = forms::<0>(settings, 30, &nonzero_point());
+        let lift = lifting(&sparse.problem);
+        for k in 0..5 {
+            let z = SVector::<f64, 41>::from_fn(|i, _| {
+                0.1 * ((i * (k + 2)) as f64 * 0.37 + k as f64).sin()
+            });
+            let condensed = qcqp.cost(&z);
+            let lifted = sparse.problem.objective(&lift(&z)) + sparse.cost_constant;
+            let difference = condensed - lifted;
+            assert!(
+                difference.abs() <= 1e-11 * (1.0 + condensed.abs()),
+                "{what}: condensed {condensed:e}, difference {difference:e}"
+            );
         }
     }
 }
