@@ -375,3 +375,49 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
         iter += 1;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qcqp::problem::fixtures::BoxedEquality;
+
+    /// A solve reads of the workspace only what its start asks for (`Start`): a buffer full
+    /// of a previous solve's numbers, or of NaN, around the given `x` (and `z`) gives the
+    /// result of a zeroed one bit for bit, for every start. (The NT scaling leaves the
+    /// equality rows of `w` alone and only the cold start clears them; were they read, `1e3`
+    /// there would move the refinement's residuals and NaN would end the solve.)
+    #[test]
+    fn a_solve_reads_only_the_start_it_is_given_from_the_workspace() {
+        let solve_in = |fill: f64, start: Start| {
+            let mut buffer = [fill; 256];
+            let mut fixture = BoxedEquality::new();
+            let mut problem = fixture.problem();
+            let mut ws = Workspace::from_buffer(BoxedEquality::DIMS, &mut buffer).unwrap();
+            ws.x_mut().copy_from_slice(&[0.1, 0.4]);
+            ws.z_mut().copy_from_slice(&[0.5, 1.0, 1.0, 1.0, 1.0]);
+            let info = solve(&mut problem, &mut ws, &Settings::default(), start).unwrap();
+            let bits = |v: &[f64]| -> [u64; 8] {
+                let mut out = [0; 8];
+                for (o, x) in out.iter_mut().zip(v) {
+                    *o = x.to_bits();
+                }
+                out
+            };
+            (
+                info.status,
+                info.iterations,
+                info.objective.to_bits(),
+                bits(ws.x()),
+                bits(ws.z()),
+            )
+        };
+        for start in [Start::Cold, Start::WarmPrimal, Start::WarmPrimalDual] {
+            let clean = solve_in(0.0, start);
+            assert_eq!(clean.0, Status::Solved, "{start:?}");
+            assert!(clean.1 > 0, "{start:?}: the interior point iterated");
+            for fill in [1e3, -7.0, f64::NAN] {
+                assert_eq!(solve_in(fill, start), clean, "{start:?}, buffer of {fill}");
+            }
+        }
+    }
+}
