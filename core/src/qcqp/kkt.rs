@@ -634,10 +634,51 @@ mod tests {
         }
     }
 
+    /// The buffers a [`DenseKkt`] borrows, sized for `dims`.
+    struct KktBuffers {
+        kx_diag: std::vec::Vec<f64>,
+        scratch_n: std::vec::Vec<f64>,
+        scratch_m: std::vec::Vec<f64>,
+        v: std::vec::Vec<f64>,
+        schur: std::vec::Vec<f64>,
+        kvec: std::vec::Vec<f64>,
+        u: std::vec::Vec<f64>,
+        qvec: std::vec::Vec<f64>,
+    }
+
+    impl KktBuffers {
+        fn new(dims: Dims) -> Self {
+            let (n, m, k) = (dims.n, dims.m(), dims.k());
+            Self {
+                kx_diag: std::vec![0.0; n],
+                scratch_n: std::vec![0.0; 4 * n],
+                scratch_m: std::vec![0.0; KKT_M_VECTORS * m],
+                v: std::vec![0.0; k * n],
+                schur: std::vec![0.0; k * k],
+                kvec: std::vec![0.0; 3 * k],
+                u: std::vec![0.0; dims.n_quad * n],
+                qvec: std::vec![0.0; 3 * dims.n_quad],
+            }
+        }
+
+        fn kkt(&mut self) -> DenseKkt<'_, f64> {
+            DenseKkt {
+                kx_diag: &mut self.kx_diag,
+                scratch_n: &mut self.scratch_n,
+                scratch_m: &mut self.scratch_m,
+                v: &mut self.v,
+                schur: &mut self.schur,
+                kvec: &mut self.kvec,
+                u: &mut self.u,
+                qvec: &mut self.qvec,
+            }
+        }
+    }
+
     /// Residual of one KKT solve against the exact system, for random interior scalings.
     fn kkt_residual(dims: Dims, seed: u64, spread: f64) -> f64 {
         let mut rng = Lcg(seed);
-        let (n, m, k) = (dims.n, dims.m(), dims.k());
+        let (n, m) = (dims.n, dims.m());
         fn vals(rng: &mut Lcg, len: usize) -> std::vec::Vec<f64> {
             (0..len).map(|_| rng.next()).collect()
         }
@@ -714,24 +755,8 @@ mod tests {
         let mut lambda = std::vec![0.0; m];
         assert!(compute_scaling(&con, &s, &z, &mut w, &mut eta, &mut lambda));
         let scaling = Scaling { w: &w, eta: &eta };
-        let mut kx_diag = std::vec![0.0; n];
-        let mut scratch_n = std::vec![0.0; 4 * n];
-        let mut scratch_m = std::vec![0.0; KKT_M_VECTORS * m];
-        let mut v = std::vec![0.0; k * n];
-        let mut schur = std::vec![0.0; k * k];
-        let mut kvec = std::vec![0.0; 3 * k];
-        let mut u = std::vec![0.0; dims.n_quad * n];
-        let mut qvec = std::vec![0.0; 3 * dims.n_quad];
-        let mut kkt = DenseKkt {
-            kx_diag: &mut kx_diag,
-            scratch_n: &mut scratch_n,
-            scratch_m: &mut scratch_m,
-            v: &mut v,
-            schur: &mut schur,
-            kvec: &mut kvec,
-            u: &mut u,
-            qvec: &mut qvec,
-        };
+        let mut buffers = KktBuffers::new(dims);
+        let mut kkt = buffers.kkt();
         let settings = Settings::<f64>::default().with_refine_steps(0);
         kkt.factor(&mut p, &con, &scaling, &settings).unwrap();
         let rx = vals(&mut rng, n);
@@ -821,7 +846,7 @@ mod tests {
             n_quad: 0,
             rank: 0,
         };
-        let (n, m, k) = (dims.n, dims.m(), dims.k());
+        let m = dims.m();
         let b = std::vec![0.0; dims.n_eq];
         let (lower, upper) = ([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
         let con = Constraints {
@@ -843,23 +868,8 @@ mod tests {
         let (mut w, mut lambda) = (std::vec![0.0; m], std::vec![0.0; m]);
         assert!(compute_scaling(&con, &s, &z, &mut w, &mut [], &mut lambda));
         let scaling = Scaling { w: &w, eta: &[] };
-        let (mut kx_diag, mut scratch_n) = (std::vec![0.0; n], std::vec![0.0; 4 * n]);
-        let mut scratch_m = std::vec![0.0; KKT_M_VECTORS * m];
-        let (mut v, mut schur, mut kvec) = (
-            std::vec![0.0; k * n],
-            std::vec![0.0; k * k],
-            std::vec![0.0; 3 * k],
-        );
-        let mut kkt = DenseKkt {
-            kx_diag: &mut kx_diag,
-            scratch_n: &mut scratch_n,
-            scratch_m: &mut scratch_m,
-            v: &mut v,
-            schur: &mut schur,
-            kvec: &mut kvec,
-            u: &mut [],
-            qvec: &mut [],
-        };
+        let mut buffers = KktBuffers::new(dims);
+        let mut kkt = buffers.kkt();
         // No static regularisation: in f64 it alone keeps a singular `P`'s pivot above the
         // dynamic threshold.
         let settings = Settings::default().with_static_reg(0.0);
