@@ -5,8 +5,8 @@
 # CPU priority. Not in CI: every mutant is an incremental rebuild of hmpc-core, hmpc and the suite
 # binary (~25 s on 2 cores), so a module of 50-100 mutants takes 40-80 minutes.
 #
-#   scripts/mutants.sh [--timeout SECS] [--re REGEX] [--in-diff DIFF] [--iterate] [--list]
-#                      TARGET [TEST_FILTER...]
+#   scripts/mutants.sh [--timeout SECS] [--re REGEX] [--in-diff DIFF] [--iterate] [--unit]
+#                      [--list] TARGET [TEST_FILTER...]
 #
 # TARGET   a file (core/src/nominal.rs) or a module directory (core/src/qcqp) of hmpc-core;
 #          the generated robot models (core/src/models) are never mutated.
@@ -18,6 +18,10 @@
 # --iterate  skip the mutants an earlier run into the same results directory caught or found
 #          unviable, and add their outcomes to this run's (cargo-mutants --iterate; mutants are
 #          matched by file, line, column and text, so only for code that has not moved since).
+# --unit   judge each mutant by the core's own unit tests alone (`hmpc-core --lib`): a rebuild of
+#          hmpc-core's test binary only, ~10 s instead of ~23 s. A first pass over a file whose
+#          unit tests catch most mutants (qcqp/linalg.rs); then run again with --iterate and
+#          without --unit, so the survivors alone meet the whole suite.
 # --list   list the mutants and stop.
 # TEST_FILTER  libtest name filters for the suite (e.g. `qcqp_` `mpc_`); default every test.
 #
@@ -51,7 +55,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 usage() {
-  sed -n '7,23p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '7,26p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
@@ -59,6 +63,7 @@ timeout=180
 re=""
 in_diff=""
 iterate=0
+unit=0
 list=0
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -66,6 +71,7 @@ while [ $# -gt 0 ]; do
     --re) re="${2:?--re needs a regex}"; shift 2 ;;
     --in-diff) in_diff="${2:?--in-diff needs a diff file}"; shift 2 ;;
     --iterate) iterate=1; shift ;;
+    --unit) unit=1; shift ;;
     --list) list=1; shift ;;
     -h | --help) usage ;;
     -*) echo "mutants.sh: unknown option $1" >&2; usage ;;
@@ -115,14 +121,22 @@ if [ "$list" = 1 ]; then
 fi
 export PROPTEST_RNG_SEED="${PROPTEST_RNG_SEED:-20261212}" PROPTEST_DISABLE_FAILURE_PERSISTENCE=1
 tests=(--lib --test suite)
+test_packages=(hmpc-core hmpc-tests)
+if [ "$unit" = 1 ]; then
+  tests=(--lib)
+  test_packages=(hmpc-core)
+fi
 [ $# -gt 0 ] && tests+=(-- "$@")
-args+=(--profile mutants --test-package hmpc-core,hmpc-tests --baseline skip --timeout "$timeout" --build-timeout 1200 --jobs 1
+package_args=()
+for p in "${test_packages[@]}"; do package_args+=(-p "$p"); done
+package_list="${test_packages[*]}"
+args+=(--profile mutants --test-package "${package_list// /,}" --baseline skip --timeout "$timeout" --build-timeout 1200 --jobs 1
   --jobserver-tasks 1 --output "$out" --no-shuffle -- "${tests[@]}")
 
 mkdir -p "$out"
 # The baseline in the developer's target directory, where the unmutated tree is usually built.
-echo "mutants.sh: baseline: cargo test -p hmpc-core -p hmpc-tests ${tests[*]}"
-CARGO_TARGET_DIR="$base" nice -n 19 cargo test -j 1 -q --profile mutants -p hmpc-core -p hmpc-tests "${tests[@]}" > "$out/baseline.log" 2>&1 || {
+echo "mutants.sh: baseline: cargo test ${package_args[*]} ${tests[*]}"
+CARGO_TARGET_DIR="$base" nice -n 19 cargo test -j 1 -q --profile mutants "${package_args[@]}" "${tests[@]}" > "$out/baseline.log" 2>&1 || {
   echo "mutants.sh: the tests fail on the unmutated tree; see $out/baseline.log" >&2
   exit 4
 }
