@@ -373,6 +373,12 @@ mod tests {
         let mut diag = [1.0, 1.0];
         assert_eq!(cholesky_in_place(&mut lower, &mut diag, 2, 1e-12, 1e-8), 1);
         assert_eq!(diag[1], 1e-4);
+        // So is the zero pivot of a variable without curvature (a zero row and column, where
+        // `threshold · |K_ii|` is 0 too): a kept 0 would divide the solves by zero.
+        let mut lower = [4.0, 0.0, 0.0, 0.0];
+        let mut diag = [4.0, 0.0];
+        assert_eq!(cholesky_in_place(&mut lower, &mut diag, 2, 1e-12, 1e-8), 1);
+        assert_eq!(diag, [2.0, 1e-4]);
     }
 
     /// A buffer too short for `n × n` factors nothing and reports every pivot.
