@@ -381,6 +381,25 @@ mod tests {
         assert_eq!(diag, [2.0, 1e-4]);
     }
 
+    /// `symv_upper` leaves `y` as it was for a matrix buffer shorter than `n × n` (no
+    /// partial product, no out-of-range read), and reads only the first `n × n` entries of a
+    /// longer one.
+    #[test]
+    fn symv_upper_refuses_a_short_matrix_and_ignores_extra_entries() {
+        // S = [[2, 1, 0], [1, 3, 1], [0, 1, 4]] (strict lower part garbage: only the upper
+        // triangle is read), then junk past n × n.
+        let s = [2.0, 1.0, 0.0, 9.0, 3.0, 1.0, 9.0, 9.0, 4.0, 7.0, 7.0];
+        let x = [1.0, -1.0, 2.0];
+        let mut y = [5.0; 3];
+        symv_upper(&s, 3, &x, &mut y);
+        assert_eq!(y, [1.0, 0.0, 7.0]);
+        for short in [8, 6, 3] {
+            let mut y = [5.0; 3];
+            symv_upper(&s[..short], 3, &x, &mut y);
+            assert_eq!(y, [5.0; 3], "{short} entries");
+        }
+    }
+
     /// A buffer too short for `n × n` factors nothing and reports every pivot.
     #[test]
     fn cholesky_refuses_a_short_buffer() {
