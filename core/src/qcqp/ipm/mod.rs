@@ -381,6 +381,117 @@ mod tests {
     use super::*;
     use crate::qcqp::problem::fixtures::BoxedEquality;
 
+    /// The dense KKT system with two faults to inject: each factorisation reports `extra`
+    /// regularised pivots more than it replaced, and the corrector's solve (the third) with
+    /// factorisation number `perturb_at` (the starting point's is number 1) adds `perturb` to
+    /// each entry of `dx`.
+    struct Faulty<'a> {
+        inner: DenseKkt<'a, f64>,
+        extra: usize,
+        perturb_at: usize,
+        perturb: f64,
+        factors: usize,
+        solves_since_factor: usize,
+        replaced: usize,
+    }
+
+    impl KktSystem<f64> for Faulty<'_> {
+        fn factor(
+            &mut self,
+            p: &mut [f64],
+            con: &Constraints<'_, f64>,
+            scaling: &Scaling<'_, f64>,
+            settings: &Settings<f64>,
+        ) -> Option<usize> {
+            self.factors += 1;
+            self.solves_since_factor = 0;
+            let replaced = self.inner.factor(p, con, scaling, settings)?;
+            self.replaced += replaced;
+            Some(replaced + self.extra)
+        }
+
+        fn solve(
+            &mut self,
+            p: &[f64],
+            con: &Constraints<'_, f64>,
+            scaling: &Scaling<'_, f64>,
+            settings: &Settings<f64>,
+            rx: &[f64],
+            rz: &[f64],
+            dx: &mut [f64],
+            dz: &mut [f64],
+        ) {
+            self.inner.solve(p, con, scaling, settings, rx, rz, dx, dz);
+            self.solves_since_factor += 1;
+            if self.factors == self.perturb_at && self.solves_since_factor == 3 {
+                for v in dx.iter_mut() {
+                    *v += self.perturb;
+                }
+            }
+        }
+    }
+
+    /// `iterate` from a cold start on [`BoxedEquality`] with `kkt`'s faults; the result and
+    /// the primal point left in the workspace.
+    fn iterate_faulty(
+        settings: &Settings<f64>,
+        extra: usize,
+        perturb_at: usize,
+        perturb: f64,
+    ) -> (Info<f64>, [f64; 2], usize, usize) {
+        let mut fixture = BoxedEquality::new();
+        let mut problem = fixture.problem();
+        let mut buf = [0.0; 256];
+        let (p, con) = problem.split();
+        let (mut vec, inner) = carve_workspace(BoxedEquality::DIMS, &mut buf);
+        let mut kkt = Faulty {
+            inner,
+            extra,
+            perturb_at,
+            perturb,
+            factors: 0,
+            solves_since_factor: 0,
+            replaced: 0,
+        };
+        let info = iterate(p, &con, &mut vec, &mut kkt, settings, Start::Cold);
+        (info, [vec.x[0], vec.x[1]], kkt.factors, kkt.replaced)
+    }
+
+    /// `Info::regularized_pivots` sums what every factorisation reports, the starting point's
+    /// included: one factorisation for the start and one per iteration.
+    #[test]
+    fn every_factorisations_regularised_pivots_are_counted() {
+        let settings = Settings::<f64>::default();
+        let (info, _, factors, replaced) = iterate_faulty(&settings, 1, usize::MAX, 0.0);
+        assert_eq!(info.status, Status::Solved);
+        assert_eq!(factors, info.iterations + 1);
+        assert_eq!(info.regularized_pivots, replaced + factors);
+    }
+
+    /// A step that makes a point meeting `reduced_tol` much worse is taken back: with the last
+    /// step's direction off by 1e-2 (a breakdown of the last digits, here injected), the solve
+    /// ends `AlmostSolved` at the point before that step, the point a solve stopped one
+    /// iteration earlier ends at.
+    #[test]
+    fn a_step_that_makes_a_good_point_much_worse_is_taken_back() {
+        let settings = Settings::<f64>::default();
+        let (clean, _, _, _) = iterate_faulty(&settings, 0, usize::MAX, 0.0);
+        assert_eq!(clean.status, Status::Solved);
+        let last = clean.iterations;
+        assert!(last >= 2, "{last} iterations");
+        let earlier = settings.with_max_iter(last - 1);
+        let (before, x_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, 0.0);
+        assert_eq!(before.status, Status::AlmostSolved);
+        // The last iteration's factorisation is number `last + 1`: perturb its solves.
+        let (info, x, _, _) = iterate_faulty(&settings, 0, last + 1, -1e-2);
+        assert_eq!(info.status, Status::AlmostSolved);
+        assert_eq!(info.iterations, last - 1);
+        for (a, b) in x.iter().zip(&x_before) {
+            assert!((a - b).abs() < 1e-12, "{x:?} vs {x_before:?}");
+        }
+        assert!((info.objective - before.objective).abs() < 1e-12);
+    }
+
     /// A solve reads of the workspace only what its start asks for (`Start`): a buffer full
     /// of a previous solve's numbers, or of NaN, around the given `x` (and `z`) gives the
     /// result of a zeroed one bit for bit, for every start. (The NT scaling leaves the
