@@ -379,6 +379,7 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::BoxedEquality;
 
     /// The dense KKT system with two faults to inject: each factorisation reports `extra`
@@ -455,6 +456,44 @@ mod tests {
         };
         let info = iterate(p, &con, &mut vec, &mut kkt, settings, Start::Cold);
         (info, [vec.x[0], vec.x[1]], kkt.factors, kkt.replaced)
+    }
+
+    /// `x ≤ −1` (a row of `G`) and `x ≥ 0` (a bound) exclude each other: the certificate `z`
+    /// (`A_cᵀz = 0`, `z ≥ 0`, `b_cᵀz < 0`) is returned scaled to `b_cᵀz = −1`, here 1 on both
+    /// rows.
+    #[test]
+    fn a_primal_infeasibility_certificate_is_scaled_to_minus_one() {
+        let dims = Dims {
+            n: 1,
+            n_eq: 0,
+            n_ineq: 1,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut p = [1.0];
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &[0.0],
+            a: &[],
+            b: &[],
+            g: &[1.0],
+            h: &[-1.0],
+            lower: &[0.0],
+            upper: &[f64::INFINITY],
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        };
+        let mut buffer = [0.0; 128];
+        let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
+        let settings = Settings::default().with_polish(false);
+        let info = solve(&mut problem, &mut ws, &settings, Start::Cold).unwrap();
+        assert_eq!(info.status, Status::PrimalInfeasible);
+        let (row, bound) = (ws.ineq_multipliers()[0], ws.lower_multipliers()[0]);
+        assert!((row - 1.0).abs() < 1e-9, "z_G {row}");
+        assert!((bound - 1.0).abs() < 1e-9, "z_lower {bound}");
+        assert_eq!(ws.upper_multipliers(), [0.0]);
     }
 
     /// `Info::regularized_pivots` sums what every factorisation reports, the starting point's
