@@ -433,13 +433,13 @@ mod tests {
     }
 
     /// `iterate` from a cold start on [`BoxedEquality`] with `kkt`'s faults; the result and
-    /// the primal point left in the workspace.
+    /// the point `(x, z, s)` left in the workspace (`x` padded with zeros).
     fn iterate_faulty(
         settings: &Settings<f64>,
         extra: usize,
         perturb_at: usize,
         perturb: f64,
-    ) -> (Info<f64>, [f64; 2], usize, usize) {
+    ) -> (Info<f64>, [[f64; 5]; 3], usize, usize) {
         let mut fixture = BoxedEquality::new();
         let mut problem = fixture.problem();
         let mut buf = [0.0; 256];
@@ -455,7 +455,11 @@ mod tests {
             replaced: 0,
         };
         let info = iterate(p, &con, &mut vec, &mut kkt, settings, Start::Cold);
-        (info, [vec.x[0], vec.x[1]], kkt.factors, kkt.replaced)
+        let mut point = [[0.0; 5]; 3];
+        point[0][..2].copy_from_slice(vec.x);
+        point[1].copy_from_slice(vec.z);
+        point[2].copy_from_slice(vec.s);
+        (info, point, kkt.factors, kkt.replaced)
     }
 
     /// `x ≤ −1` (a row of `G`) and `x ≥ 0` (a bound) exclude each other: the certificate `z`
@@ -496,6 +500,41 @@ mod tests {
         assert_eq!(ws.upper_multipliers(), [0.0]);
     }
 
+    /// `min −4x` over `x ≥ 0` is unbounded below: the certificate `x` (`P x = 0`, `A_c x` in
+    /// the cones' recession directions, `qᵀx < 0`) is returned scaled to `qᵀx = −1`, here
+    /// `x = 1/4`.
+    #[test]
+    fn a_dual_infeasibility_certificate_is_scaled_to_minus_one() {
+        let dims = Dims {
+            n: 1,
+            n_eq: 0,
+            n_ineq: 0,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut p = [0.0];
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &[-4.0],
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &[0.0],
+            upper: &[f64::INFINITY],
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        };
+        let mut buffer = [0.0; 128];
+        let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
+        let settings = Settings::default().with_polish(false);
+        let info = solve(&mut problem, &mut ws, &settings, Start::Cold).unwrap();
+        assert_eq!(info.status, Status::DualInfeasible);
+        assert!((ws.x()[0] - 0.25).abs() < 1e-9, "x {}", ws.x()[0]);
+    }
+
     /// `Info::regularized_pivots` sums what every factorisation reports, the starting point's
     /// included: one factorisation for the start and one per iteration.
     #[test]
@@ -519,16 +558,23 @@ mod tests {
         let last = clean.iterations;
         assert!(last >= 2, "{last} iterations");
         let earlier = settings.with_max_iter(last - 1);
-        let (before, x_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, 0.0);
+        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, 0.0);
         assert_eq!(before.status, Status::AlmostSolved);
         // The last iteration's factorisation is number `last + 1`: perturb its solves.
-        let (info, x, _, _) = iterate_faulty(&settings, 0, last + 1, -1e-2);
+        let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1, -1e-2);
         assert_eq!(info.status, Status::AlmostSolved);
         assert_eq!(info.iterations, last - 1);
-        for (a, b) in x.iter().zip(&x_before) {
-            assert!((a - b).abs() < 1e-12, "{x:?} vs {x_before:?}");
+        for (a, b) in point.iter().flatten().zip(point_before.iter().flatten()) {
+            assert!((a - b).abs() < 1e-12, "{point:?} vs {point_before:?}");
         }
         assert!((info.objective - before.objective).abs() < 1e-12);
+        // µ = (sᵀz + τκ)/(ν + 1) at that point: τ and κ taken back too.
+        assert!(
+            (info.mu - before.mu).abs() < 1e-9 * before.mu,
+            "mu {} vs {}",
+            info.mu,
+            before.mu
+        );
     }
 
     /// A solve reads of the workspace only what its start asks for (`Start`): a buffer full
