@@ -384,13 +384,13 @@ mod tests {
 
     /// The dense KKT system with two faults to inject: each factorisation reports `extra`
     /// regularised pivots more than it replaced, and the corrector's solve (the third) with
-    /// factorisation number `perturb_at` (the starting point's is number 1) adds `perturb` to
-    /// each entry of `dx`.
+    /// factorisation number `perturb_at` (the starting point's is number 1) adds `perturb[0]`
+    /// to each entry of `dx` and `perturb[1]` to each of `dz`.
     struct Faulty<'a> {
         inner: DenseKkt<'a, f64>,
         extra: usize,
         perturb_at: usize,
-        perturb: f64,
+        perturb: [f64; 2],
         factors: usize,
         solves_since_factor: usize,
         replaced: usize,
@@ -426,7 +426,10 @@ mod tests {
             self.solves_since_factor += 1;
             if self.factors == self.perturb_at && self.solves_since_factor == 3 {
                 for v in dx.iter_mut() {
-                    *v += self.perturb;
+                    *v += self.perturb[0];
+                }
+                for v in dz.iter_mut() {
+                    *v += self.perturb[1];
                 }
             }
         }
@@ -438,7 +441,7 @@ mod tests {
         settings: &Settings<f64>,
         extra: usize,
         perturb_at: usize,
-        perturb: f64,
+        perturb: [f64; 2],
     ) -> (Info<f64>, [[f64; 5]; 3], usize, usize) {
         let mut fixture = BoxedEquality::new();
         let mut problem = fixture.problem();
@@ -500,6 +503,25 @@ mod tests {
         assert_eq!(ws.upper_multipliers(), [0.0]);
     }
 
+    /// A non-finite direction (NaN in `Δx`, or in `Δz`) never reaches the iterate: the solve
+    /// stops at the current point, `AlmostSolved` where that meets `reduced_tol`, the point a
+    /// solve stopped one iteration earlier ends at.
+    #[test]
+    fn a_non_finite_direction_stops_the_solve_at_the_current_point() {
+        let settings = Settings::<f64>::default();
+        let (clean, _, _, _) = iterate_faulty(&settings, 0, usize::MAX, [0.0; 2]);
+        let last = clean.iterations;
+        let earlier = settings.with_max_iter(last - 1);
+        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, [0.0; 2]);
+        assert_eq!(before.status, Status::AlmostSolved);
+        for perturb in [[f64::NAN, 0.0], [0.0, f64::NAN]] {
+            let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1, perturb);
+            assert_eq!(info.status, Status::AlmostSolved, "{perturb:?}");
+            assert_eq!(info.iterations, last - 1, "{perturb:?}");
+            assert_eq!(point, point_before, "{perturb:?}");
+        }
+    }
+
     /// `min −4x` over `x ≥ 0` is unbounded below: the certificate `x` (`P x = 0`, `A_c x` in
     /// the cones' recession directions, `qᵀx < 0`) is returned scaled to `qᵀx = −1`, here
     /// `x = 1/4`.
@@ -540,7 +562,7 @@ mod tests {
     #[test]
     fn every_factorisations_regularised_pivots_are_counted() {
         let settings = Settings::<f64>::default();
-        let (info, _, factors, replaced) = iterate_faulty(&settings, 1, usize::MAX, 0.0);
+        let (info, _, factors, replaced) = iterate_faulty(&settings, 1, usize::MAX, [0.0; 2]);
         assert_eq!(info.status, Status::Solved);
         assert_eq!(factors, info.iterations + 1);
         assert_eq!(info.regularized_pivots, replaced + factors);
@@ -553,15 +575,15 @@ mod tests {
     #[test]
     fn a_step_that_makes_a_good_point_much_worse_is_taken_back() {
         let settings = Settings::<f64>::default();
-        let (clean, _, _, _) = iterate_faulty(&settings, 0, usize::MAX, 0.0);
+        let (clean, _, _, _) = iterate_faulty(&settings, 0, usize::MAX, [0.0; 2]);
         assert_eq!(clean.status, Status::Solved);
         let last = clean.iterations;
         assert!(last >= 2, "{last} iterations");
         let earlier = settings.with_max_iter(last - 1);
-        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, 0.0);
+        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, [0.0; 2]);
         assert_eq!(before.status, Status::AlmostSolved);
         // The last iteration's factorisation is number `last + 1`: perturb its solves.
-        let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1, -1e-2);
+        let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1, [-1e-2, 0.0]);
         assert_eq!(info.status, Status::AlmostSolved);
         assert_eq!(info.iterations, last - 1);
         for (a, b) in point.iter().flatten().zip(point_before.iter().flatten()) {
