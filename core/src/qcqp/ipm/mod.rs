@@ -384,12 +384,12 @@ mod tests {
 
     /// The dense KKT system with two faults to inject: each factorisation reports `extra`
     /// regularised pivots more than it replaced, and the corrector's solve (the third) with
-    /// factorisation number `perturb_at` (the starting point's is number 1) adds `perturb[0]`
-    /// to each entry of `dx` and `perturb[1]` to each of `dz`.
+    /// each factorisation numbered in `perturb_at` (the starting point's is number 1) adds
+    /// `perturb[0]` to each entry of `dx` and `perturb[1]` to each of `dz`.
     struct Faulty<'a> {
         inner: DenseKkt<'a, f64>,
         extra: usize,
-        perturb_at: usize,
+        perturb_at: core::ops::RangeInclusive<usize>,
         perturb: [f64; 2],
         factors: usize,
         solves_since_factor: usize,
@@ -424,7 +424,7 @@ mod tests {
         ) {
             self.inner.solve(p, con, scaling, settings, rx, rz, dx, dz);
             self.solves_since_factor += 1;
-            if self.factors == self.perturb_at && self.solves_since_factor == 3 {
+            if self.perturb_at.contains(&self.factors) && self.solves_since_factor == 3 {
                 for v in dx.iter_mut() {
                     *v += self.perturb[0];
                 }
@@ -440,7 +440,7 @@ mod tests {
     fn iterate_faulty(
         settings: &Settings<f64>,
         extra: usize,
-        perturb_at: usize,
+        perturb_at: core::ops::RangeInclusive<usize>,
         perturb: [f64; 2],
     ) -> (Info<f64>, [[f64; 5]; 3], usize, usize) {
         let mut fixture = BoxedEquality::new();
@@ -509,17 +509,29 @@ mod tests {
     #[test]
     fn a_non_finite_direction_stops_the_solve_at_the_current_point() {
         let settings = Settings::<f64>::default();
-        let (clean, _, _, _) = iterate_faulty(&settings, 0, usize::MAX, [0.0; 2]);
+        let (clean, _, _, _) = iterate_faulty(&settings, 0, 0..=0, [0.0; 2]);
         let last = clean.iterations;
         let earlier = settings.with_max_iter(last - 1);
-        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, [0.0; 2]);
+        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, 0..=0, [0.0; 2]);
         assert_eq!(before.status, Status::AlmostSolved);
         for perturb in [[f64::NAN, 0.0], [0.0, f64::NAN]] {
-            let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1, perturb);
+            let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1..=last + 1, perturb);
             assert_eq!(info.status, Status::AlmostSolved, "{perturb:?}");
             assert_eq!(info.iterations, last - 1, "{perturb:?}");
             assert_eq!(point, point_before, "{perturb:?}");
         }
+    }
+
+    /// Three steps in a row of at most 1e-10 end the solve (`NumericalError` at a point short
+    /// of the tolerances), and none before the third does: with every corrector direction
+    /// from the first iteration on off by 1e12 per entry of `Δx`, the step limit of the bound
+    /// it runs into is about 1e-12.
+    #[test]
+    fn three_tiny_steps_in_a_row_end_the_solve() {
+        let settings = Settings::<f64>::default();
+        let (info, _, _, _) = iterate_faulty(&settings, 0, 2..=usize::MAX, [1e12, 0.0]);
+        assert_eq!(info.status, Status::NumericalError);
+        assert_eq!(info.iterations, 3);
     }
 
     /// `min −4x` over `x ≥ 0` is unbounded below: the certificate `x` (`P x = 0`, `A_c x` in
@@ -562,7 +574,7 @@ mod tests {
     #[test]
     fn every_factorisations_regularised_pivots_are_counted() {
         let settings = Settings::<f64>::default();
-        let (info, _, factors, replaced) = iterate_faulty(&settings, 1, usize::MAX, [0.0; 2]);
+        let (info, _, factors, replaced) = iterate_faulty(&settings, 1, 0..=0, [0.0; 2]);
         assert_eq!(info.status, Status::Solved);
         assert_eq!(factors, info.iterations + 1);
         assert_eq!(info.regularized_pivots, replaced + factors);
@@ -575,15 +587,15 @@ mod tests {
     #[test]
     fn a_step_that_makes_a_good_point_much_worse_is_taken_back() {
         let settings = Settings::<f64>::default();
-        let (clean, _, _, _) = iterate_faulty(&settings, 0, usize::MAX, [0.0; 2]);
+        let (clean, _, _, _) = iterate_faulty(&settings, 0, 0..=0, [0.0; 2]);
         assert_eq!(clean.status, Status::Solved);
         let last = clean.iterations;
         assert!(last >= 2, "{last} iterations");
         let earlier = settings.with_max_iter(last - 1);
-        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, usize::MAX, [0.0; 2]);
+        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, 0..=0, [0.0; 2]);
         assert_eq!(before.status, Status::AlmostSolved);
         // The last iteration's factorisation is number `last + 1`: perturb its solves.
-        let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1, [-1e-2, 0.0]);
+        let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1..=last + 1, [-1e-2, 0.0]);
         assert_eq!(info.status, Status::AlmostSolved);
         assert_eq!(info.iterations, last - 1);
         for (a, b) in point.iter().flatten().zip(point_before.iter().flatten()) {
