@@ -92,3 +92,69 @@ impl<T: nalgebra::RealField + Copy> Workspace<'_, T> {
         Some(z[row] - z[row + d.soc_dim() - 1])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qcqp::{solve, ProblemRef, Settings, Start, Status};
+
+    /// What a solve leaves in a borrowed workspace, read through its accessors: the problem of
+    /// `qcqp::fixed`'s multiplier test, `min ½‖x‖² − x₀ − x₁ − 2x₂` s.t. `x₀ + x₁ = 1`,
+    /// `x₀ ≤ 0.3`, `x₁ ≤ 10`, `½x₀² ≤ 1` (inactive), `½x₂² ≤ ½` (active), whose solution
+    /// `x = (0.3, 0.7, 1)` has `y = 0.3`, `µ = 0.4`, `λ = (0, 1)` and the slacks `0` on the active
+    /// row and `9.3` on `x₁`'s bound.
+    #[test]
+    fn the_accessors_read_the_solution_of_a_solve() {
+        let dims = Dims {
+            n: 3,
+            n_eq: 1,
+            n_ineq: 1,
+            n_quad: 2,
+            rank: 1,
+        };
+        let mut p = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let inf = f64::INFINITY;
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &[-1.0, -1.0, -2.0],
+            a: &[1.0, 1.0, 0.0],
+            b: &[1.0],
+            g: &[1.0, 0.0, 0.0],
+            h: &[0.3],
+            lower: &[-inf; 3],
+            upper: &[inf, 10.0, inf],
+            quad_l: &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            quad_q: &[0.0; 6],
+            quad_r: &[-1.0, -0.5],
+        };
+        let mut buffer = [0.0; 1024];
+        let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
+        let info = solve(&mut problem, &mut ws, &Settings::default(), Start::Cold).unwrap();
+        assert_eq!(info.status, Status::Solved);
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-7;
+        assert_eq!(ws.dims(), dims);
+        let x = ws.x();
+        assert!(
+            near(x[0], 0.3) && near(x[1], 0.7) && near(x[2], 1.0),
+            "{x:?}"
+        );
+        let (m, upper) = (dims.m(), dims.upper_start());
+        assert_eq!((ws.z().len(), ws.s().len()), (m, m));
+        let s = ws.s();
+        assert!(
+            near(s[dims.ineq_start()], 0.0) && near(s[upper + 1], 9.3),
+            "{s:?}"
+        );
+        assert!(near(ws.eq_multipliers()[0], 0.3));
+        assert!(near(ws.ineq_multipliers()[0], 0.4));
+        assert!(ws.upper_multipliers().iter().all(|z| near(*z, 0.0)));
+        assert!(ws.lower_multipliers().iter().all(|z| near(*z, 0.0)));
+        let lambda = [ws.quad_multiplier(0), ws.quad_multiplier(1)];
+        assert!(
+            near(lambda[0].unwrap(), 0.0) && near(lambda[1].unwrap(), 1.0),
+            "{lambda:?}"
+        );
+        assert_eq!(ws.quad_multiplier(2), None);
+    }
+}
