@@ -16,6 +16,8 @@
 //! (residuals and the stopping tests), [`step`] (the Newton direction and the step length);
 //! this module starts the iteration and runs it.
 
+#[cfg(test)]
+mod instrumented;
 mod layout;
 mod step;
 mod termination;
@@ -381,82 +383,21 @@ mod tests {
     use super::*;
     use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::BoxedEquality;
+    use instrumented::{Faults, Instrumented};
 
-    /// The dense KKT system with two faults to inject: each factorisation reports `extra`
-    /// regularised pivots more than it replaced, and the corrector's solve (the third) with
-    /// each factorisation numbered in `perturb_at` (the starting point's is number 1) adds
-    /// `perturb[0]` to each entry of `dx` and `perturb[1]` to each of `dz`.
-    struct Faulty<'a> {
-        inner: DenseKkt<'a, f64>,
-        extra: usize,
-        perturb_at: core::ops::RangeInclusive<usize>,
-        perturb: [f64; 2],
-        factors: usize,
-        solves_since_factor: usize,
-        replaced: usize,
-    }
-
-    impl KktSystem<f64> for Faulty<'_> {
-        fn factor(
-            &mut self,
-            p: &mut [f64],
-            con: &Constraints<'_, f64>,
-            scaling: &Scaling<'_, f64>,
-            settings: &Settings<f64>,
-        ) -> Option<usize> {
-            self.factors += 1;
-            self.solves_since_factor = 0;
-            let replaced = self.inner.factor(p, con, scaling, settings)?;
-            self.replaced += replaced;
-            Some(replaced + self.extra)
-        }
-
-        fn solve(
-            &mut self,
-            p: &[f64],
-            con: &Constraints<'_, f64>,
-            scaling: &Scaling<'_, f64>,
-            settings: &Settings<f64>,
-            rx: &[f64],
-            rz: &[f64],
-            dx: &mut [f64],
-            dz: &mut [f64],
-        ) {
-            self.inner.solve(p, con, scaling, settings, rx, rz, dx, dz);
-            self.solves_since_factor += 1;
-            if self.perturb_at.contains(&self.factors) && self.solves_since_factor == 3 {
-                for v in dx.iter_mut() {
-                    *v += self.perturb[0];
-                }
-                for v in dz.iter_mut() {
-                    *v += self.perturb[1];
-                }
-            }
-        }
-    }
-
-    /// `iterate` from a cold start on [`BoxedEquality`] with `kkt`'s faults; the result and
-    /// the point `(x, z, s)` left in the workspace (`x` padded with zeros).
+    /// `iterate` from a cold start on [`BoxedEquality`] with `faults`: the result, the point
+    /// `(x, z, s)` left in the workspace (`x` padded with zeros), and the factorisations and
+    /// the pivots they replaced.
     fn iterate_faulty(
         settings: &Settings<f64>,
-        extra: usize,
-        perturb_at: core::ops::RangeInclusive<usize>,
-        perturb: [f64; 2],
+        faults: Faults,
     ) -> (Info<f64>, [[f64; 5]; 3], usize, usize) {
         let mut fixture = BoxedEquality::new();
         let mut problem = fixture.problem();
         let mut buf = [0.0; 256];
         let (p, con) = problem.split();
         let (mut vec, inner) = carve_workspace(BoxedEquality::DIMS, &mut buf);
-        let mut kkt = Faulty {
-            inner,
-            extra,
-            perturb_at,
-            perturb,
-            factors: 0,
-            solves_since_factor: 0,
-            replaced: 0,
-        };
+        let mut kkt = Instrumented::new(inner, faults);
         let info = iterate(p, &con, &mut vec, &mut kkt, settings, Start::Cold);
         let mut point = [[0.0; 5]; 3];
         point[0][..2].copy_from_slice(vec.x);
@@ -465,28 +406,55 @@ mod tests {
         (info, point, kkt.factors, kkt.replaced)
     }
 
-    /// `x ≤ −1` (a row of `G`) and `x ≥ 0` (a bound) exclude each other: the certificate `z`
-    /// (`A_cᵀz = 0`, `z ≥ 0`, `b_cᵀz < 0`) is returned scaled to `b_cᵀz = −1`, here 1 on both
-    /// rows.
-    #[test]
-    fn a_primal_infeasibility_certificate_is_scaled_to_minus_one() {
+    /// The clean solve's iteration count, and the result and point of the same solve stopped
+    /// one iteration earlier (which meets `reduced_tol`: `AlmostSolved`).
+    fn one_iteration_early(settings: &Settings<f64>) -> (usize, Info<f64>, [[f64; 5]; 3]) {
+        let (clean, _, _, _) = iterate_faulty(settings, Faults::NONE);
+        assert_eq!(clean.status, Status::Solved);
+        let last = clean.iterations;
+        assert!(last >= 2, "{last} iterations");
+        let (before, point, _, _) = iterate_faulty(&settings.with_max_iter(last - 1), Faults::NONE);
+        assert_eq!(before.status, Status::AlmostSolved);
+        (last, before, point)
+    }
+
+    /// The last iteration's corrector perturbed by `perturb` (its factorisation is number
+    /// `last + 1`).
+    fn perturb_last(last: usize, perturb: [f64; 2]) -> Faults {
+        Faults {
+            perturb_at: Some(last + 1..=last + 1),
+            perturb,
+            ..Faults::NONE
+        }
+    }
+
+    /// A cold solve (no polish) of `min ½px² + qx` over `x ≥ lower` and the rows `g x ≤ h`
+    /// (at most one): the result, `x` and the multipliers of the row (0 without one), the lower
+    /// and the upper bound.
+    fn solve_one_variable(
+        p: f64,
+        q: f64,
+        g: &[f64],
+        h: &[f64],
+        lower: f64,
+    ) -> (Info<f64>, [f64; 4]) {
         let dims = Dims {
             n: 1,
             n_eq: 0,
-            n_ineq: 1,
+            n_ineq: g.len(),
             n_quad: 0,
             rank: 0,
         };
-        let mut p = [1.0];
+        let mut p = [p];
         let mut problem = ProblemRef {
             dims,
             p: &mut p,
-            q: &[0.0],
+            q: &[q],
             a: &[],
             b: &[],
-            g: &[1.0],
-            h: &[-1.0],
-            lower: &[0.0],
+            g,
+            h,
+            lower: &[lower],
             upper: &[f64::INFINITY],
             quad_l: &[],
             quad_q: &[],
@@ -496,11 +464,26 @@ mod tests {
         let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
         let settings = Settings::default().with_polish(false);
         let info = solve(&mut problem, &mut ws, &settings, Start::Cold).unwrap();
+        let z_g = ws.ineq_multipliers().first().copied().unwrap_or(0.0);
+        let values = [
+            ws.x()[0],
+            z_g,
+            ws.lower_multipliers()[0],
+            ws.upper_multipliers()[0],
+        ];
+        (info, values)
+    }
+
+    /// `x ≤ −1` (a row of `G`) and `x ≥ 0` (a bound) exclude each other: the certificate `z`
+    /// (`A_cᵀz = 0`, `z ≥ 0`, `b_cᵀz < 0`) is returned scaled to `b_cᵀz = −1`, here 1 on both
+    /// rows.
+    #[test]
+    fn a_primal_infeasibility_certificate_is_scaled_to_minus_one() {
+        let (info, [_, row, bound, upper]) = solve_one_variable(1.0, 0.0, &[1.0], &[-1.0], 0.0);
         assert_eq!(info.status, Status::PrimalInfeasible);
-        let (row, bound) = (ws.ineq_multipliers()[0], ws.lower_multipliers()[0]);
         assert!((row - 1.0).abs() < 1e-9, "z_G {row}");
         assert!((bound - 1.0).abs() < 1e-9, "z_lower {bound}");
-        assert_eq!(ws.upper_multipliers(), [0.0]);
+        assert_eq!(upper, 0.0);
     }
 
     /// A non-finite direction (NaN in `Δx`, or in `Δz`) never reaches the iterate: the solve
@@ -509,13 +492,9 @@ mod tests {
     #[test]
     fn a_non_finite_direction_stops_the_solve_at_the_current_point() {
         let settings = Settings::<f64>::default();
-        let (clean, _, _, _) = iterate_faulty(&settings, 0, 0..=0, [0.0; 2]);
-        let last = clean.iterations;
-        let earlier = settings.with_max_iter(last - 1);
-        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, 0..=0, [0.0; 2]);
-        assert_eq!(before.status, Status::AlmostSolved);
+        let (last, _, point_before) = one_iteration_early(&settings);
         for perturb in [[f64::NAN, 0.0], [0.0, f64::NAN]] {
-            let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1..=last + 1, perturb);
+            let (info, point, _, _) = iterate_faulty(&settings, perturb_last(last, perturb));
             assert_eq!(info.status, Status::AlmostSolved, "{perturb:?}");
             assert_eq!(info.iterations, last - 1, "{perturb:?}");
             assert_eq!(point, point_before, "{perturb:?}");
@@ -529,7 +508,12 @@ mod tests {
     #[test]
     fn three_tiny_steps_in_a_row_end_the_solve() {
         let settings = Settings::<f64>::default();
-        let (info, _, _, _) = iterate_faulty(&settings, 0, 2..=usize::MAX, [1e12, 0.0]);
+        let faults = Faults {
+            perturb_at: Some(2..=usize::MAX),
+            perturb: [1e12, 0.0],
+            ..Faults::NONE
+        };
+        let (info, _, _, _) = iterate_faulty(&settings, faults);
         assert_eq!(info.status, Status::NumericalError);
         assert_eq!(info.iterations, 3);
     }
@@ -539,34 +523,9 @@ mod tests {
     /// `x = 1/4`.
     #[test]
     fn a_dual_infeasibility_certificate_is_scaled_to_minus_one() {
-        let dims = Dims {
-            n: 1,
-            n_eq: 0,
-            n_ineq: 0,
-            n_quad: 0,
-            rank: 0,
-        };
-        let mut p = [0.0];
-        let mut problem = ProblemRef {
-            dims,
-            p: &mut p,
-            q: &[-4.0],
-            a: &[],
-            b: &[],
-            g: &[],
-            h: &[],
-            lower: &[0.0],
-            upper: &[f64::INFINITY],
-            quad_l: &[],
-            quad_q: &[],
-            quad_r: &[],
-        };
-        let mut buffer = [0.0; 128];
-        let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
-        let settings = Settings::default().with_polish(false);
-        let info = solve(&mut problem, &mut ws, &settings, Start::Cold).unwrap();
+        let (info, [x, ..]) = solve_one_variable(0.0, -4.0, &[], &[], 0.0);
         assert_eq!(info.status, Status::DualInfeasible);
-        assert!((ws.x()[0] - 0.25).abs() < 1e-9, "x {}", ws.x()[0]);
+        assert!((x - 0.25).abs() < 1e-9, "x {x}");
     }
 
     /// `Info::regularized_pivots` sums what every factorisation reports, the starting point's
@@ -574,7 +533,11 @@ mod tests {
     #[test]
     fn every_factorisations_regularised_pivots_are_counted() {
         let settings = Settings::<f64>::default();
-        let (info, _, factors, replaced) = iterate_faulty(&settings, 1, 0..=0, [0.0; 2]);
+        let faults = Faults {
+            extra: 1,
+            ..Faults::NONE
+        };
+        let (info, _, factors, replaced) = iterate_faulty(&settings, faults);
         assert_eq!(info.status, Status::Solved);
         assert_eq!(factors, info.iterations + 1);
         assert_eq!(info.regularized_pivots, replaced + factors);
@@ -587,15 +550,8 @@ mod tests {
     #[test]
     fn a_step_that_makes_a_good_point_much_worse_is_taken_back() {
         let settings = Settings::<f64>::default();
-        let (clean, _, _, _) = iterate_faulty(&settings, 0, 0..=0, [0.0; 2]);
-        assert_eq!(clean.status, Status::Solved);
-        let last = clean.iterations;
-        assert!(last >= 2, "{last} iterations");
-        let earlier = settings.with_max_iter(last - 1);
-        let (before, point_before, _, _) = iterate_faulty(&earlier, 0, 0..=0, [0.0; 2]);
-        assert_eq!(before.status, Status::AlmostSolved);
-        // The last iteration's factorisation is number `last + 1`: perturb its solves.
-        let (info, point, _, _) = iterate_faulty(&settings, 0, last + 1..=last + 1, [-1e-2, 0.0]);
+        let (last, before, point_before) = one_iteration_early(&settings);
+        let (info, point, _, _) = iterate_faulty(&settings, perturb_last(last, [-1e-2, 0.0]));
         assert_eq!(info.status, Status::AlmostSolved);
         assert_eq!(info.iterations, last - 1);
         for (a, b) in point.iter().flatten().zip(point_before.iter().flatten()) {

@@ -286,8 +286,8 @@ mod tests {
     use super::*;
     use crate::qcqp::cones::compute_scaling;
     use crate::qcqp::dims::Dims;
+    use crate::qcqp::ipm::instrumented::{Faults, Instrumented};
     use crate::qcqp::ipm::layout::carve_workspace;
-    use crate::qcqp::kkt::DenseKkt;
     use crate::qcqp::problem::fixtures::BoxedEquality;
     use crate::qcqp::problem::ProblemRef;
 
@@ -377,43 +377,6 @@ mod tests {
         );
     }
 
-    /// The dense KKT system, recording the refinement budget of each solve.
-    struct Recording<'a> {
-        inner: DenseKkt<'a, f64>,
-        budgets: [usize; 4],
-        solves: usize,
-    }
-
-    impl KktSystem<f64> for Recording<'_> {
-        fn factor(
-            &mut self,
-            p: &mut [f64],
-            con: &Constraints<'_, f64>,
-            scaling: &Scaling<'_, f64>,
-            settings: &Settings<f64>,
-        ) -> Option<usize> {
-            self.inner.factor(p, con, scaling, settings)
-        }
-
-        fn solve(
-            &mut self,
-            p: &[f64],
-            con: &Constraints<'_, f64>,
-            scaling: &Scaling<'_, f64>,
-            settings: &Settings<f64>,
-            rx: &[f64],
-            rz: &[f64],
-            dx: &mut [f64],
-            dz: &mut [f64],
-        ) {
-            if let Some(budget) = self.budgets.get_mut(self.solves) {
-                *budget = settings.refine_steps;
-            }
-            self.solves += 1;
-            self.inner.solve(p, con, scaling, settings, rx, rz, dx, dz);
-        }
-    }
-
     /// One predictor–corrector step solves three systems: the `τ` direction and the corrector
     /// with the full refinement budget, the affine (predictor) direction, which only sets the
     /// centring, with `refine_steps_predictor`, at most the full one.
@@ -430,11 +393,7 @@ mod tests {
             let (p, con) = problem.split();
             let (mut vec, kkt) = carve_workspace(dims, &mut buf);
             con.conic_rhs(vec.bc);
-            let mut kkt = Recording {
-                inner: kkt,
-                budgets: [0; 4],
-                solves: 0,
-            };
+            let mut kkt = Instrumented::new(kkt, Faults::NONE);
             let start = starting_point(p, &con, &mut vec, &mut kkt, &settings, Start::Cold);
             assert_eq!(start, Some(0));
             assert!(compute_scaling(
@@ -469,11 +428,13 @@ mod tests {
                 norm_z: 0.0,
                 norm_px: 0.0,
             };
-            kkt.solves = 0;
             let (d_tau, d_kappa, alpha, sigma) =
                 predictor_corrector(p, &con, &mut vec, &mut kkt, &settings, &st, &mm);
             assert!([d_tau, d_kappa, alpha, sigma].iter().all(|v| v.is_finite()));
-            assert_eq!(kkt.solves, 3, "full {full}, predictor {predictor}");
+            assert_eq!(
+                kkt.solves_since_factor, 3,
+                "full {full}, predictor {predictor}"
+            );
             assert_eq!(
                 kkt.budgets[..3],
                 expected,
