@@ -336,12 +336,14 @@ fn iterate<T: RealField + Copy, K: KktSystem<T>>(
             predictor_corrector(p_read, con, vec, kkt, settings, &st, &mm);
         {
             // A non-finite direction (a breakdown in the last digits, mostly in f32) must not
-            // reach the iterate: stop at the current point instead.
-            let finite_direction = dt.is_finite()
-                && dk.is_finite()
-                && norm_inf(vec.dx).is_finite()
-                && norm_inf(vec.dz).is_finite()
-                && norm_inf(vec.ds).is_finite();
+            // reach the iterate: stop at the current point instead. One NaN or infinity anywhere
+            // is enough, so every entry is checked, not a norm of each part.
+            let finite_direction = [dt, dk]
+                .iter()
+                .chain(vec.dx.iter())
+                .chain(vec.dz.iter())
+                .chain(vec.ds.iter())
+                .all(|v| v.is_finite());
             if !finite_direction {
                 return stop_early(vec, Status::NumericalError, replaced);
             }
@@ -486,14 +488,15 @@ mod tests {
         assert_eq!(upper, 0.0);
     }
 
-    /// A non-finite direction (NaN in `Δx`, or in `Δz`) never reaches the iterate: the solve
-    /// stops at the current point, `AlmostSolved` where that meets `reduced_tol`, the point a
-    /// solve stopped one iteration earlier ends at.
+    /// A non-finite direction (NaN or an infinity in `Δx`, or in `Δz`) never reaches the
+    /// iterate: the solve stops at the current point, `AlmostSolved` where that meets
+    /// `reduced_tol`, the point a solve stopped one iteration earlier ends at.
     #[test]
     fn a_non_finite_direction_stops_the_solve_at_the_current_point() {
         let settings = Settings::<f64>::default();
         let (last, _, point_before) = one_iteration_early(&settings);
-        for perturb in [[f64::NAN, 0.0], [0.0, f64::NAN]] {
+        let inf = f64::INFINITY;
+        for perturb in [[f64::NAN, 0.0], [0.0, f64::NAN], [inf, 0.0], [0.0, -inf]] {
             let (info, point, _, _) = iterate_faulty(&settings, perturb_last(last, perturb));
             assert_eq!(info.status, Status::AlmostSolved, "{perturb:?}");
             assert_eq!(info.iterations, last - 1, "{perturb:?}");
