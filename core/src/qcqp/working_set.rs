@@ -763,8 +763,34 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 
 #[cfg(all(test, feature = "polish"))]
 mod tests {
-    use super::{max_violation, KktError};
+    use super::{kkt_error, max_violation, KktError};
     use crate::qcqp::problem::fixtures::BoxedEquality;
+
+    /// The KKT error of a point and multipliers, every part computed by hand on the boxed
+    /// equality (`P = diag(2, 3)`, `q = (1, −4)`, `x₀ + x₁ = 0.5`, `−1 ≤ x ≤ 1`; rows: the
+    /// equality, the upper bounds `x_j ≤ 1`, the lower bounds `−x_j ≤ 1`). At `x = (0.5, −0.25)`
+    /// with `z = (2; 0.5, 0; 0, 1.5)`: `P x = (1, −0.75)`, `A_cᵀ z = (2.5, 0.5)`, so the dual
+    /// residual is `(4.5, −4.25)`; the slack `b_c − A_c x = (0.25; 0.5, 1.25; 1.5, 0.75)`; the
+    /// gap over the bound rows `0.5 · 0.5 + 1.5 · 0.75`; the objective `½ xᵀP x + qᵀx`.
+    #[test]
+    fn the_kkt_error_is_the_residuals_gap_and_objective_of_the_point() {
+        let mut fixture = BoxedEquality::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        let bc = [0.5, 1.0, 1.0, 1.0, 1.0];
+        let mut conic_rhs = [0.0; 5];
+        con.conic_rhs(&mut conic_rhs);
+        assert_eq!(conic_rhs, bc);
+        let (x, z) = ([0.5, -0.25], [2.0, 0.5, 0.0, 0.0, 1.5]);
+        let (mut s, mut r) = ([f64::NAN; 5], [f64::NAN; 2]);
+        let e = kkt_error(p, &con, &bc, &x, &z, &mut s, &mut r);
+        assert_eq!(r, [4.5, -4.25]);
+        assert_eq!(s, [0.25, 0.5, 1.25, 1.5, 0.75]);
+        assert_eq!(e.primal, 0.25, "the equality's violation");
+        assert_eq!(e.dual, 4.5);
+        assert_eq!(e.gap, 1.375);
+        assert_eq!(e.objective, 0.34375 + 1.5);
+    }
 
     /// The largest violation over the rows (`|A x − b|`, bounds), 0 at a feasible point, and
     /// infinite for a non-finite `x`.
