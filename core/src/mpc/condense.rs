@@ -825,3 +825,40 @@ fn add_hierarchy<
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Horizon;
+
+    /// A horizon of `NP` stages of a one-joint robot (two states, one input).
+    type Ring<const NP: usize> = Horizon<f64, 1, 2, 1, 0, 1, 0, NP>;
+
+    /// Stage `k` is ring entry `(first + k) % NP` for `k < NP` and absent from `NP` on, also
+    /// after the ring has advanced past its end.
+    #[test]
+    fn the_ring_gives_stage_k_at_first_plus_k_and_none_past_the_horizon() {
+        let mut h = Ring::<3>::zeros();
+        for shift in [0, 2, 2] {
+            h.advance(shift);
+            for k in 0..3 {
+                let at = (h.first + k) % 3;
+                assert!(
+                    core::ptr::eq(h.stage(k).unwrap(), &h.stages[at]),
+                    "stage {k}"
+                );
+            }
+            assert!(h.stage(3).is_none() && h.stage_mut(3).is_none() && h.stage(4).is_none());
+        }
+        assert_eq!(h.first, 1, "advanced by 4 in a ring of 3");
+        assert_eq!(h.stages().count(), 3);
+    }
+
+    /// An empty horizon has no stage and advancing it is a no-op (no division by `NP = 0`).
+    #[test]
+    fn an_empty_horizon_advances_without_moving() {
+        let mut h = Ring::<0>::zeros();
+        h.advance(5);
+        assert_eq!(h.first, 0);
+        assert!(h.stage(0).is_none() && h.stages().next().is_none());
+    }
+}
