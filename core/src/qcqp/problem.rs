@@ -610,6 +610,47 @@ pub(crate) mod fixtures {
     use super::ProblemRef;
     use crate::qcqp::dims::Dims;
 
+    /// `min ½‖x‖² + 0.5 x₀ − 0.5 x₁` s.t. `−1 ≤ x ≤ 1` and two quadratic constraints
+    /// `½ x_i² ≤ 1` (`L_i = e_i`, rank 1, `q_i = 0`, `r_i = −1`): rows `[upper (2), lower (2),
+    /// cone 0 (3), cone 1 (3)]`, `m = 10`.
+    pub(crate) struct TwoCones {
+        p: [f64; 4],
+    }
+
+    impl TwoCones {
+        pub(crate) const DIMS: Dims = Dims {
+            n: 2,
+            n_eq: 0,
+            n_ineq: 0,
+            n_quad: 2,
+            rank: 1,
+        };
+
+        pub(crate) fn new() -> Self {
+            Self {
+                p: [1.0, 0.0, 0.0, 1.0],
+            }
+        }
+
+        /// The problem (its `P` borrowed mutably, as the solver takes it).
+        pub(crate) fn problem(&mut self) -> ProblemRef<'_, f64> {
+            ProblemRef {
+                dims: Self::DIMS,
+                p: &mut self.p,
+                q: &[0.5, -0.5],
+                a: &[],
+                b: &[],
+                g: &[],
+                h: &[],
+                lower: &[-1.0, -1.0],
+                upper: &[1.0, 1.0],
+                quad_l: &[1.0, 0.0, 0.0, 1.0],
+                quad_q: &[0.0; 4],
+                quad_r: &[-1.0, -1.0],
+            }
+        }
+    }
+
     /// `min x₀² + 1.5 x₁² + x₀ − 4 x₁` s.t. `x₀ + x₁ = 0.5`, `−1 ≤ x ≤ 1`: `n = 2`, one
     /// equality and box bounds, so `m = 5` rows (`[A; I; −I]`).
     pub(crate) struct BoxedEquality {

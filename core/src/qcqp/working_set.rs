@@ -763,8 +763,124 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 
 #[cfg(all(test, feature = "polish"))]
 mod tests {
-    use super::{kkt_error, max_violation, KktError};
-    use crate::qcqp::problem::fixtures::BoxedEquality;
+    use super::{factor, kkt_error, max_violation, newton_step, KktError, WorkingSetScratch};
+    use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
+    use crate::qcqp::settings::Settings;
+
+    /// The scratch of [`TwoCones`] (`n = 2`, `m = 10`, two cones: `C` has at most 2 rows).
+    struct TwoConesScratch {
+        n: [[f64; 2]; 8],
+        m: [[f64; 10]; 8],
+        bc: [f64; 10],
+        grads: [f64; 4],
+        lam: [f64; 2],
+        v: [f64; 4],
+        schur: [f64; 4],
+        schur_diag: [f64; 2],
+    }
+
+    impl TwoConesScratch {
+        fn new() -> Self {
+            Self {
+                n: [[0.0; 2]; 8],
+                m: [[0.0; 10]; 8],
+                bc: [0.0; 10],
+                grads: [0.0; 4],
+                lam: [0.0; 2],
+                v: [0.0; 4],
+                schur: [0.0; 4],
+                schur_diag: [0.0; 2],
+            }
+        }
+
+        fn scratch(&mut self) -> WorkingSetScratch<'_, f64> {
+            let [x, dx, rhs_x, err_x, corr_x, hv, fixed, kx_diag] = &mut self.n;
+            let [active, nu, ry, err_y, corr_y, z, s, _] = &mut self.m;
+            WorkingSetScratch {
+                x,
+                dx,
+                rhs_x,
+                err_x,
+                corr_x,
+                hv,
+                fixed,
+                kx_diag,
+                active,
+                nu,
+                ry,
+                err_y,
+                corr_y,
+                z,
+                s,
+                bc: &self.bc,
+                grads: &mut self.grads,
+                lam: &mut self.lam,
+                v: &mut self.v,
+                schur: &mut self.schur,
+                schur_diag: &mut self.schur_diag,
+                newton_steps: 0,
+            }
+        }
+    }
+
+    /// The static regularisation added to the free variables' diagonal is `static_reg` times
+    /// `max(1, max_i |P_ii|)` (`Settings::static_reg`): with `P = diag(4, 1000)` and
+    /// `static_reg = 1e-3`, 1, so the factor's diagonal is `(√5, √1001)`.
+    #[test]
+    fn the_static_regularisation_scales_with_the_largest_diagonal_entry() {
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        (p[0], p[3]) = (4.0, 1000.0);
+        let mut buffers = TwoConesScratch::new();
+        let mut sc = buffers.scratch();
+        let settings = Settings::default().with_static_reg(1e-3);
+        assert_eq!(factor(p, &con, &settings, &mut sc), Some(0));
+        let squared = [sc.kx_diag[0] * sc.kx_diag[0], sc.kx_diag[1] * sc.kx_diag[1]];
+        assert!((squared[0] - 5.0).abs() < 1e-12, "{squared:?}");
+        assert!((squared[1] - 1001.0).abs() < 1e-9, "{squared:?}");
+    }
+
+    /// A factorisation whose diagonal overflows is a breakdown, also with no row in `C`: a
+    /// finite `P₀₀ = f64::MAX` plus its regularisation `1e-12 · f64::MAX` is infinite.
+    #[test]
+    fn a_factorisation_that_overflows_is_a_breakdown() {
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        p[0] = f64::MAX;
+        let mut buffers = TwoConesScratch::new();
+        let mut sc = buffers.scratch();
+        assert_eq!(newton_step(p, &con, &Settings::default(), &mut sc), None);
+    }
+
+    /// A Newton step's Hessian `H = P + Σ λ_i L_i L_iᵀ` sums over the working set's cones only,
+    /// whatever multiplier an inactive cone carries (the polish gives every cone its `λ` from
+    /// the interior point's duals and makes active only those above their slack). On
+    /// [`TwoCones`] at `x = (0.2, 1)` with cone 1 active (`λ₁ = 2`) and cone 0 not (`λ₀ = 100`):
+    /// `H = diag(1, 3)`, `C = ∇g₁ = (0, x₁)`, and the step solves
+    /// `H dx + Cᵀν = −(P x + q)`, `C dx = −g₁(x) = 0.5`: `dx = (−0.7, 0.5)`, `ν = −2`. With
+    /// cone 0's curvature in the factorisation (refinement against the right matrix cannot
+    /// undo a factor 101 in its few steps) or in the residual the step is far off.
+    #[test]
+    fn a_newton_step_takes_the_curvature_of_the_active_cones_only() {
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        let mut buffers = TwoConesScratch::new();
+        let mut sc = buffers.scratch();
+        sc.x.copy_from_slice(&[0.2, 1.0]);
+        let cone_head = |i: usize| TwoCones::DIMS.soc_start() + i * TwoCones::DIMS.soc_dim();
+        sc.active[cone_head(1)] = 1.0;
+        sc.lam.copy_from_slice(&[100.0, 2.0]);
+        let rows = newton_step(p, &con, &Settings::default(), &mut sc);
+        assert_eq!(rows, Some(1), "one row of C: cone 1");
+        // To the refinement's target (1e-11 relative; the static regularisation of `C`'s block
+        // leaves ~1e-12).
+        assert!((sc.dx[0] + 0.7).abs() < 1e-10, "dx₀ {}", sc.dx[0]);
+        assert!((sc.dx[1] - 0.5).abs() < 1e-10, "dx₁ {}", sc.dx[1]);
+        assert!((sc.nu[0] + 2.0).abs() < 1e-10, "ν {}", sc.nu[0]);
+    }
 
     /// The KKT error of a point and multipliers, every part computed by hand on the boxed
     /// equality (`P = diag(2, 3)`, `q = (1, −4)`, `x₀ + x₁ = 0.5`, `−1 ≤ x ≤ 1`; rows: the

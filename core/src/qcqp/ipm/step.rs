@@ -285,11 +285,9 @@ pub(super) fn predictor_corrector<T: RealField + Copy, K: KktSystem<T>>(
 mod tests {
     use super::*;
     use crate::qcqp::cones::compute_scaling;
-    use crate::qcqp::dims::Dims;
     use crate::qcqp::ipm::instrumented::{Faults, Instrumented};
     use crate::qcqp::ipm::layout::carve_workspace;
-    use crate::qcqp::problem::fixtures::BoxedEquality;
-    use crate::qcqp::problem::ProblemRef;
+    use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
 
     /// The step limit is the cones' (0.5 here: a bound row's slack 1 moving by −2), cut by `τ`
     /// and `κ` only where they decrease: a zero `Δτ` or `Δκ` (a direction that leaves them
@@ -323,40 +321,17 @@ mod tests {
         assert_eq!(limit(-16.0, -2.0), 0.125);
     }
 
-    /// `−1 ≤ x ≤ 1` and two quadratic constraints `½ x_i² ≤ 1` (rank 1): rows `[upper (2),
-    /// lower (2), cone 0 (3), cone 1 (3)]`, `m = 10`.
-    const TWO_CONES: Dims = Dims {
-        n: 2,
-        n_eq: 0,
-        n_ineq: 0,
-        n_quad: 2,
-        rank: 1,
-    };
-
     /// A warm start keeps the given `x`, takes the slacks it implies, `s = b_c − A_c x` on
     /// every row (none is moved: `x` is well inside), and starts the duals at the identity of
     /// each cone: 1 on the bound rows, `(1, 0, 0)` on each second-order cone.
     #[test]
     fn a_warm_start_takes_the_slacks_of_its_point_and_unit_duals() {
-        let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = ProblemRef {
-            dims: TWO_CONES,
-            p: &mut p,
-            q: &[0.5, -0.5],
-            a: &[],
-            b: &[],
-            g: &[],
-            h: &[],
-            lower: &[-1.0, -1.0],
-            upper: &[1.0, 1.0],
-            quad_l: &[1.0, 0.0, 0.0, 1.0],
-            quad_q: &[0.0; 4],
-            quad_r: &[-1.0, -1.0],
-        };
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
         let mut buf = [0.0; 512];
-        assert!(buf.len() >= TWO_CONES.workspace_len());
+        assert!(buf.len() >= TwoCones::DIMS.workspace_len());
         let (p, con) = problem.split();
-        let (mut vec, mut kkt) = carve_workspace(TWO_CONES, &mut buf);
+        let (mut vec, mut kkt) = carve_workspace(TwoCones::DIMS, &mut buf);
         let x = [0.2, -0.3];
         vec.x.copy_from_slice(&x);
         con.conic_rhs(vec.bc);
