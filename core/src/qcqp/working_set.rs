@@ -507,25 +507,22 @@ fn candidate_duals<T: RealField + Copy>(
     }
     let mut dropped = 0;
     {
-        let (z, s, nu, active) = (&mut *sc.z, &*sc.s, &*sc.nu, &mut *sc.err_y);
+        let (z, s, nu, wrong) = (&mut *sc.z, &*sc.s, &*sc.nu, &mut *sc.err_y);
         let half: T = nalgebra::convert(0.5);
-        // Drop decisions go to `err_y` first (`for_rows` reads `active`).
-        fill(active, T::zero());
+        // How wrong each inequality's multiplier is (`−ν`) goes to `err_y` first (`for_rows`
+        // reads `active`); the worst beyond `tol` is dropped below.
+        fill(wrong, T::zero());
         for_rows(con, sc.active, |r, row| match row {
             Row::Eq(i) => z[i] = nu[r],
             Row::Ineq(i) => {
-                if nu[r] < -tol {
-                    active[d.ineq_start() + i] = -nu[r];
-                }
+                wrong[d.ineq_start() + i] = -nu[r];
                 z[d.ineq_start() + i] = nu[r].max(T::zero());
             }
             Row::Quad(i) => {
                 // z = (λ/2)(s₀, −s₁.., −s_last): in the dual cone, complementary to s, and
                 // with Bᵀz = λ(P_i x + q_i).
                 let row = d.soc_start() + i * sd;
-                if nu[r] < -tol {
-                    active[row] = -nu[r];
-                }
+                wrong[row] = -nu[r];
                 let c = half * nu[r].max(T::zero());
                 z[row] = c * s[row];
                 for j in 1..sd {
@@ -763,14 +760,19 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 
 #[cfg(all(test, feature = "polish"))]
 mod tests {
-    use super::{factor, kkt_error, max_violation, newton_step, KktError, WorkingSetScratch};
+    use super::{
+        candidate_duals, factor, kkt_error, max_violation, newton_step, KktError, WorkingSetScratch,
+    };
+    use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
+    use crate::qcqp::problem::ProblemRef;
     use crate::qcqp::settings::Settings;
 
-    /// The scratch of [`TwoCones`] (`n = 2`, `m = 10`, two cones: `C` has at most 2 rows).
-    struct TwoConesScratch {
+    /// Buffers for a [`WorkingSetScratch`] of a problem with `n ≤ 2`, `m ≤ 10`, at most two
+    /// cones and two rows of `C`; `bc` is the problem's `b_c` (set it before [`Self::scratch`]).
+    struct Buffers {
         n: [[f64; 2]; 8],
-        m: [[f64; 10]; 8],
+        m: [[f64; 10]; 7],
         bc: [f64; 10],
         grads: [f64; 4],
         lam: [f64; 2],
@@ -779,11 +781,11 @@ mod tests {
         schur_diag: [f64; 2],
     }
 
-    impl TwoConesScratch {
+    impl Buffers {
         fn new() -> Self {
             Self {
                 n: [[0.0; 2]; 8],
-                m: [[0.0; 10]; 8],
+                m: [[0.0; 10]; 7],
                 bc: [0.0; 10],
                 grads: [0.0; 4],
                 lam: [0.0; 2],
@@ -793,31 +795,33 @@ mod tests {
             }
         }
 
-        fn scratch(&mut self) -> WorkingSetScratch<'_, f64> {
+        /// The scratch for `d`, every buffer cut to its length.
+        fn scratch(&mut self, d: Dims) -> WorkingSetScratch<'_, f64> {
+            let (n, m, k) = (d.n, d.m(), d.n_eq + d.n_ineq + d.n_quad);
             let [x, dx, rhs_x, err_x, corr_x, hv, fixed, kx_diag] = &mut self.n;
-            let [active, nu, ry, err_y, corr_y, z, s, _] = &mut self.m;
+            let [active, nu, ry, err_y, corr_y, z, s] = &mut self.m;
             WorkingSetScratch {
-                x,
-                dx,
-                rhs_x,
-                err_x,
-                corr_x,
-                hv,
-                fixed,
-                kx_diag,
-                active,
-                nu,
-                ry,
-                err_y,
-                corr_y,
-                z,
-                s,
-                bc: &self.bc,
-                grads: &mut self.grads,
-                lam: &mut self.lam,
-                v: &mut self.v,
-                schur: &mut self.schur,
-                schur_diag: &mut self.schur_diag,
+                x: &mut x[..n],
+                dx: &mut dx[..n],
+                rhs_x: &mut rhs_x[..n],
+                err_x: &mut err_x[..n],
+                corr_x: &mut corr_x[..n],
+                hv: &mut hv[..n],
+                fixed: &mut fixed[..n],
+                kx_diag: &mut kx_diag[..n],
+                active: &mut active[..m],
+                nu: &mut nu[..m],
+                ry: &mut ry[..m],
+                err_y: &mut err_y[..m],
+                corr_y: &mut corr_y[..m],
+                z: &mut z[..m],
+                s: &mut s[..m],
+                bc: &self.bc[..m],
+                grads: &mut self.grads[..d.n_quad * n],
+                lam: &mut self.lam[..d.n_quad],
+                v: &mut self.v[..k * n],
+                schur: &mut self.schur[..k * k],
+                schur_diag: &mut self.schur_diag[..k],
                 newton_steps: 0,
             }
         }
@@ -832,8 +836,8 @@ mod tests {
         let mut problem = fixture.problem();
         let (p, con) = problem.split();
         (p[0], p[3]) = (4.0, 1000.0);
-        let mut buffers = TwoConesScratch::new();
-        let mut sc = buffers.scratch();
+        let mut buffers = Buffers::new();
+        let mut sc = buffers.scratch(TwoCones::DIMS);
         let settings = Settings::default().with_static_reg(1e-3);
         assert_eq!(factor(p, &con, &settings, &mut sc), Some(0));
         let squared = [sc.kx_diag[0] * sc.kx_diag[0], sc.kx_diag[1] * sc.kx_diag[1]];
@@ -849,15 +853,15 @@ mod tests {
         let mut problem = fixture.problem();
         let (p, con) = problem.split();
         p[0] = f64::MAX;
-        let mut buffers = TwoConesScratch::new();
-        let mut sc = buffers.scratch();
+        let mut buffers = Buffers::new();
+        let mut sc = buffers.scratch(TwoCones::DIMS);
         assert_eq!(newton_step(p, &con, &Settings::default(), &mut sc), None);
     }
 
     /// A Newton step's Hessian `H = P + Σ λ_i L_i L_iᵀ` sums over the working set's cones only,
     /// whatever multiplier an inactive cone carries (the polish gives every cone its `λ` from
     /// the interior point's duals and makes active only those above their slack). On
-    /// [`TwoCones`] at `x = (0.2, 1)` with cone 1 active (`λ₁ = 2`) and cone 0 not (`λ₀ = 100`):
+    /// `TwoCones` at `x = (0.2, 1)` with cone 1 active (`λ₁ = 2`) and cone 0 not (`λ₀ = 100`):
     /// `H = diag(1, 3)`, `C = ∇g₁ = (0, x₁)`, and the step solves
     /// `H dx + Cᵀν = −(P x + q)`, `C dx = −g₁(x) = 0.5`: `dx = (−0.7, 0.5)`, `ν = −2`. With
     /// cone 0's curvature in the factorisation (refinement against the right matrix cannot
@@ -867,8 +871,8 @@ mod tests {
         let mut fixture = TwoCones::new();
         let mut problem = fixture.problem();
         let (p, con) = problem.split();
-        let mut buffers = TwoConesScratch::new();
-        let mut sc = buffers.scratch();
+        let mut buffers = Buffers::new();
+        let mut sc = buffers.scratch(TwoCones::DIMS);
         sc.x.copy_from_slice(&[0.2, 1.0]);
         let cone_head = |i: usize| TwoCones::DIMS.soc_start() + i * TwoCones::DIMS.soc_dim();
         sc.active[cone_head(1)] = 1.0;
@@ -955,5 +959,82 @@ mod tests {
             objective: -7.0,
         };
         assert!((none.scaled(3.0_f64, 5.0) - 0.1).abs() < 1e-15);
+    }
+
+    /// Refinement stops at its first iterate within `refine_tolerance · (1 + ‖rhs‖∞)`
+    /// (`Settings::refine_tolerance`). On `TwoCones` with no constraint in the working set
+    /// and `static_reg = 0.5`, the factor is `1.5 I` against `H = I`: each refinement step cuts
+    /// the residual to a third, `rhs / 3^k` after `k`, and from `x = 0` (`rhs = −q`, norm 0.5)
+    /// the target `1e-3 · 1.5` is first met at `k = 6`, so `dx = −q (1 − 3⁻⁶)`.
+    #[test]
+    fn refinement_stops_at_the_first_step_within_its_target() {
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        let mut buffers = Buffers::new();
+        let mut sc = buffers.scratch(TwoCones::DIMS);
+        let settings = Settings::default()
+            .with_static_reg(0.5)
+            .with_refine_tolerance(1e-3)
+            .with_refine_steps(50);
+        assert_eq!(newton_step(p, &con, &settings, &mut sc), Some(0));
+        let kept = 1.0 - 1.0 / 729.0;
+        assert!((sc.dx[0] + 0.5 * kept).abs() < 1e-12, "dx₀ {}", sc.dx[0]);
+        assert!((sc.dx[1] - 0.5 * kept).abs() < 1e-12, "dx₁ {}", sc.dx[1]);
+    }
+
+    /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
+    /// beyond `tol` (one per call), give the others `z = max(ν, 0)` and keep a multiplier
+    /// wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows 0 and 1 of `G`),
+    /// both in the working set.
+    #[test]
+    fn the_most_wrong_signed_inequality_is_dropped() {
+        let dims = Dims {
+            n: 2,
+            n_eq: 0,
+            n_ineq: 2,
+            n_quad: 0,
+            rank: 0,
+        };
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let inf = f64::INFINITY;
+        let mut problem = ProblemRef {
+            dims,
+            p: &mut p,
+            q: &[0.0, 0.0],
+            a: &[],
+            b: &[],
+            g: &[1.0, 0.0, 0.0, 1.0],
+            h: &[1.0, 1.0],
+            lower: &[-inf, -inf],
+            upper: &[inf, inf],
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        };
+        let (p, con) = problem.split();
+        let tol = 0.1;
+        // (ν, the row dropped, z of the two rows after).
+        let cases = [
+            ([-1.0, -3.0], Some(1), [0.0, 0.0]),
+            ([-3.0, -1.0], Some(0), [0.0, 0.0]),
+            ([-0.05, 2.0], None, [0.0, 2.0]),
+            ([0.5, -0.2], Some(1), [0.5, 0.0]),
+        ];
+        for (nu, drop, z) in cases {
+            let mut buffers = Buffers::new();
+            con.conic_rhs(&mut buffers.bc[..dims.m()]);
+            let mut sc = buffers.scratch(dims);
+            sc.x.copy_from_slice(&[1.0, 1.0]);
+            sc.active[..2].copy_from_slice(&[1.0, 1.0]);
+            sc.nu[..2].copy_from_slice(&nu);
+            let (dropped, _) = candidate_duals(p, &con, &mut sc, tol);
+            assert_eq!(dropped, usize::from(drop.is_some()), "{nu:?}");
+            for row in 0..2 {
+                let kept = if drop == Some(row) { 0.0 } else { 1.0 };
+                assert_eq!(sc.active[row], kept, "{nu:?}: row {row} in the working set");
+            }
+            assert_eq!(sc.z[..2], z, "{nu:?}");
+        }
     }
 }
