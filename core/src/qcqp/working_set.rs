@@ -984,7 +984,7 @@ mod tests {
     }
 
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
-    /// beyond `tol` (one per call), give the others `z = max(ν, 0)` and keep a multiplier
+    /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and keep a multiplier
     /// wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows 0 and 1 of `G`),
     /// both in the working set.
     #[test]
@@ -1020,6 +1020,8 @@ mod tests {
             ([-3.0, -1.0], Some(0), [0.0, 0.0]),
             ([-0.05, 2.0], None, [0.0, 2.0]),
             ([0.5, -0.2], Some(1), [0.5, 0.0]),
+            // On a tie, the first row.
+            ([-2.0, -2.0], Some(0), [0.0, 0.0]),
         ];
         for (nu, drop, z) in cases {
             let mut buffers = Buffers::new();
@@ -1035,6 +1037,41 @@ mod tests {
                 assert_eq!(sc.active[row], kept, "{nu:?}: row {row} in the working set");
             }
             assert_eq!(sc.z[..2], z, "{nu:?}");
+        }
+    }
+
+    /// The same for the quadratic constraints: of `TwoCones`' two cones, both in the working
+    /// set, the one whose `ν` is wrong-signed beyond `tol` is dropped, and a kept one gets
+    /// `z = (ν/2)(s₀, −s₁, −s₂)` on its rows.
+    #[test]
+    fn the_most_wrong_signed_cone_is_dropped() {
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        let d = TwoCones::DIMS;
+        let head = |i: usize| d.soc_start() + i * d.soc_dim();
+        for (nu, drop) in [([-1.0, 2.0], Some(0)), ([2.0, -0.05], None)] {
+            let mut buffers = Buffers::new();
+            con.conic_rhs(&mut buffers.bc[..d.m()]);
+            let mut sc = buffers.scratch(d);
+            sc.x.copy_from_slice(&[0.5, -0.5]);
+            sc.active[head(0)] = 1.0;
+            sc.active[head(1)] = 1.0;
+            sc.nu[..2].copy_from_slice(&nu);
+            let (dropped, _) = candidate_duals(p, &con, &mut sc, 0.1);
+            assert_eq!(dropped, usize::from(drop.is_some()), "{nu:?}");
+            for i in 0..2 {
+                let kept = if drop == Some(i) { 0.0 } else { 1.0 };
+                assert_eq!(
+                    sc.active[head(i)],
+                    kept,
+                    "{nu:?}: cone {i} in the working set"
+                );
+                let c = 0.5 * nu[i].max(0.0);
+                let row = head(i);
+                let expected = [c * sc.s[row], -c * sc.s[row + 1], -c * sc.s[row + 2]];
+                assert_eq!(sc.z[row..row + 3], expected, "{nu:?}: z of cone {i}");
+            }
         }
     }
 }
