@@ -984,9 +984,9 @@ mod tests {
     }
 
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
-    /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and keep a multiplier
-    /// wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows 0 and 1 of `G`),
-    /// both in the working set.
+    /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
+    /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
+    /// 0 and 1 of `G`), both in the working set.
     #[test]
     fn the_most_wrong_signed_inequality_is_dropped() {
         let dims = Dims {
