@@ -983,6 +983,25 @@ mod tests {
         assert!((sc.dx[1] - 0.5 * kept).abs() < 1e-12, "dx₁ {}", sc.dx[1]);
     }
 
+    /// Refinement also stops where its residual stops decreasing: a variable without curvature
+    /// (`P₀₀ = 0`, no constraint) leaves its residual `−q₀` whatever the step, so after the
+    /// first correction the residual is the same and the solve ends there, with the step twice
+    /// the regularised solve's (`2 · (−q₀) / static_reg`), not growing with every step allowed.
+    #[test]
+    fn refinement_stops_where_the_residual_stops_decreasing() {
+        let mut fixture = TwoCones::new();
+        let mut problem = fixture.problem();
+        let (p, con) = problem.split();
+        p[0] = 0.0;
+        let mut buffers = Buffers::new();
+        let mut sc = buffers.scratch(TwoCones::DIMS);
+        let settings = Settings::default().with_refine_steps(10);
+        assert_eq!(newton_step(p, &con, &settings, &mut sc), Some(0));
+        let expected = 2.0 * -0.5 / settings.static_reg;
+        assert!((sc.dx[0] / expected - 1.0).abs() < 1e-9, "dx₀ {}", sc.dx[0]);
+        assert!((sc.dx[1] - 0.5).abs() < 1e-12, "dx₁ {}", sc.dx[1]);
+    }
+
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
     /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
     /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
