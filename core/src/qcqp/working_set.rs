@@ -1039,8 +1039,9 @@ mod tests {
             ([-3.0, -1.0], Some(0), [0.0, 0.0]),
             ([-0.05, 2.0], None, [0.0, 2.0]),
             ([0.5, -0.2], Some(1), [0.5, 0.0]),
-            // On a tie, the first row.
+            // On a tie, the first row; wrong by exactly `tol`, kept.
             ([-2.0, -2.0], Some(0), [0.0, 0.0]),
+            ([-0.1, 0.5], None, [0.0, 0.5]),
         ];
         for (nu, drop, z) in cases {
             let mut buffers = Buffers::new();
