@@ -761,7 +761,8 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 #[cfg(all(test, feature = "polish"))]
 mod tests {
     use super::{
-        candidate_duals, factor, kkt_error, max_violation, newton_step, KktError, WorkingSetScratch,
+        add_violated, candidate_duals, factor, kkt_error, max_violation, newton_step, KktError,
+        WorkingSetScratch,
     };
     use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
@@ -1002,35 +1003,68 @@ mod tests {
         assert!((sc.dx[1] - 0.5).abs() < 1e-12, "dx₁ {}", sc.dx[1]);
     }
 
+    /// `min ½‖x‖²` s.t. `x_j ≤ 1` for each of two variables, as rows 0 and 1 of `G` (no
+    /// bounds): `m = 6` (the four absent bound rows included).
+    fn two_rows(p: &mut [f64; 4]) -> ProblemRef<'_, f64> {
+        ProblemRef {
+            dims: Dims {
+                n: 2,
+                n_eq: 0,
+                n_ineq: 2,
+                n_quad: 0,
+                rank: 0,
+            },
+            p,
+            q: &[0.0, 0.0],
+            a: &[],
+            b: &[],
+            g: &[1.0, 0.0, 0.0, 1.0],
+            h: &[1.0, 1.0],
+            lower: &[f64::NEG_INFINITY; 2],
+            upper: &[f64::INFINITY; 2],
+            quad_l: &[],
+            quad_q: &[],
+            quad_r: &[],
+        }
+    }
+
+    /// The violated inequalities join the working set: every one violated by more than `tol`
+    /// (`all`), or only the most violated (the first on a tie); one violated by exactly `tol`
+    /// does not. Returns how many joined.
+    #[test]
+    fn violated_inequalities_join_the_working_set() {
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let mut problem = two_rows(&mut p);
+        let dims = problem.dims;
+        let (_, con) = problem.split();
+        // (x, tol, all, rows in the working set after).
+        let cases = [
+            ([1.5, 1.25], 0.1, true, [1.0, 1.0]),
+            ([1.25, 1.5], 0.1, false, [0.0, 1.0]),
+            ([1.5, 1.25], 0.1, false, [1.0, 0.0]),
+            ([1.5, 1.5], 0.1, false, [1.0, 0.0]),
+            ([1.5, 1.25], 0.5, true, [0.0, 0.0]),
+        ];
+        for (x, tol, all, active) in cases {
+            let mut buffers = Buffers::new();
+            let mut sc = buffers.scratch(dims);
+            sc.x.copy_from_slice(&x);
+            let added = add_violated(&con, &mut sc, tol, all);
+            let joined = active.iter().filter(|a| **a > 0.0).count();
+            assert_eq!(added, joined, "{x:?}, tol {tol}, all {all}");
+            assert_eq!(sc.active[..2], active, "{x:?}, tol {tol}, all {all}");
+        }
+    }
+
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
     /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
     /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
     /// 0 and 1 of `G`), both in the working set.
     #[test]
     fn the_most_wrong_signed_inequality_is_dropped() {
-        let dims = Dims {
-            n: 2,
-            n_eq: 0,
-            n_ineq: 2,
-            n_quad: 0,
-            rank: 0,
-        };
         let mut p = [1.0, 0.0, 0.0, 1.0];
-        let inf = f64::INFINITY;
-        let mut problem = ProblemRef {
-            dims,
-            p: &mut p,
-            q: &[0.0, 0.0],
-            a: &[],
-            b: &[],
-            g: &[1.0, 0.0, 0.0, 1.0],
-            h: &[1.0, 1.0],
-            lower: &[-inf, -inf],
-            upper: &[inf, inf],
-            quad_l: &[],
-            quad_q: &[],
-            quad_r: &[],
-        };
+        let mut problem = two_rows(&mut p);
+        let dims = problem.dims;
         let (p, con) = problem.split();
         let tol = 0.1;
         // (ν, the row dropped, z of the two rows after).
