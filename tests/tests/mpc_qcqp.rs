@@ -379,3 +379,45 @@ fn the_task_set_is_the_one_definition_the_plan_reads() {
     let (plain, _) = s.plan(settings, 33, &x1);
     assert!(plain.qcqp.p != weighted.qcqp.p);
 }
+
+/// The condensed equalities `A z = b` of the force-variable form are the stages' equalities
+/// `E_x δx_i + E_v δv_i + e_i = 0` through the dynamics: at any `z`, with the states rolled out
+/// from `δx_0` by each stage's own `A δx + B δv + d` ([`Stage::next_state`]), row block `i` of
+/// `A z − b` is stage `i`'s residual, to rounding. (Both forms of the plan agree only where
+/// the equalities hold; this sees the state part `E_x S_i` of every row at every `z`.)
+///
+/// [`Stage::next_state`]: hmpc_core::mpc::stage::Stage::next_state
+#[test]
+fn the_condensed_equalities_are_the_stage_equalities_through_the_dynamics() {
+    use hmpc_core::mpc::scorpio::ScorpioForceMpc10;
+    const NV: usize = 8;
+    const NE: usize = 4;
+    let nominal = common::PaperNominal::<f64>::new(40);
+    let table = nominal.table();
+    let mut mpc: Box<ScorpioForceMpc10<f64>> = Box::new(hmpc_core::mpc::controller::Mpc::new(
+        scorpio::paper_settings(),
+        nominal.tasks.clone(),
+    ));
+    mpc.build(&scorpio::MODEL, &table, 12, &nominal.perturbed_state(12))
+        .unwrap();
+    let (qcqp, horizon) = (&mpc.qcqp, mpc.horizon());
+    for seed in 0..3 {
+        let z = SVector::<f64, 81>::from_fn(|i, _| 0.3 * ((i * 7 + seed * 13) as f64 * 0.37).sin());
+        let condensed = qcqp.a_t.transpose() * z - qcqp.b;
+        let mut dx = horizon.initial_deviation;
+        for (i, stage) in horizon.stages().enumerate() {
+            let dv = &z.as_slice()[i * NV..(i + 1) * NV];
+            let dv_vector = SVector::<f64, NV>::from_column_slice(dv);
+            let residual = stage.eq_dx * dx + stage.eq_dv * dv_vector + stage.eq_value;
+            let scale = 1.0 + residual.amax();
+            for r in 0..NE {
+                let diff = (condensed[i * NE + r] - residual[r]).abs();
+                assert!(
+                    diff < 1e-9 * scale,
+                    "z {seed}, stage {i}, row {r}: {diff:e}"
+                );
+            }
+            dx = stage.next_state(&dx, dv);
+        }
+    }
+}
