@@ -761,8 +761,8 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 #[cfg(all(test, feature = "polish"))]
 mod tests {
     use super::{
-        add_violated, candidate_duals, factor, kkt_error, max_violation, newton_step, KktError,
-        WorkingSetScratch,
+        add_violated, any_cone_active, candidate_duals, factor, kkt_error, max_violation,
+        newton_step, KktError, WorkingSetScratch,
     };
     use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
@@ -1054,6 +1054,45 @@ mod tests {
             assert_eq!(added, joined, "{x:?}, tol {tol}, all {all}");
             assert_eq!(sc.active[..2], active, "{x:?}, tol {tol}, all {all}");
         }
+    }
+
+    /// A violated bound fixes its variable on that side (`fixed = 1` at the upper bound, `−1`
+    /// at the lower), a violated cone joins at its head row; `any_cone_active` then sees it.
+    #[test]
+    fn violated_bounds_and_cones_join_the_working_set() {
+        let mut boxed = BoxedEquality::new();
+        let mut problem = boxed.problem();
+        let dims = problem.dims;
+        let (_, con) = problem.split();
+        for (x, fixed) in [([-1.5, 0.25], [-1.0, 0.0]), ([0.25, 1.5], [0.0, 1.0])] {
+            let mut buffers = Buffers::new();
+            let mut sc = buffers.scratch(dims);
+            sc.x.copy_from_slice(&x);
+            assert_eq!(add_violated(&con, &mut sc, 0.1, true), 1, "{x:?}");
+            assert_eq!(sc.fixed, fixed, "{x:?}");
+        }
+        let mut cones = TwoCones::new();
+        let mut problem = cones.problem();
+        let d = problem.dims;
+        let (_, con) = problem.split();
+        let head = |i: usize| d.soc_start() + i * d.soc_dim();
+        let mut buffers = Buffers::new();
+        let mut sc = buffers.scratch(d);
+        assert!(!any_cone_active(&con, sc.active));
+        // ½ · 1.6² − 1 = 0.28: cone 1 violated, cone 0 and the bounds not.
+        sc.x.copy_from_slice(&[0.5, 1.6]);
+        sc.active[0] = 1.0;
+        assert!(!any_cone_active(&con, sc.active), "a bound row is no cone");
+        assert_eq!(
+            add_violated(&con, &mut sc, 0.1, true),
+            2,
+            "cone 1 and x₁ ≤ 1"
+        );
+        for row in 0..d.m() {
+            let expected = if row == 0 || row == head(1) { 1.0 } else { 0.0 };
+            assert_eq!(sc.active[row], expected, "row {row}");
+        }
+        assert!(any_cone_active(&con, sc.active));
     }
 
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
