@@ -762,7 +762,7 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
 mod tests {
     use super::{
         add_violated, any_cone_active, candidate_duals, factor, kkt_error, max_violation,
-        newton_step, KktError, WorkingSetScratch,
+        newton_step, settle, KktError, WorkingSetScratch,
     };
     use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
@@ -1003,9 +1003,9 @@ mod tests {
         assert!((sc.dx[1] - 0.5).abs() < 1e-12, "dx₁ {}", sc.dx[1]);
     }
 
-    /// `min ½‖x‖²` s.t. `x_j ≤ 1` for each of two variables, as rows 0 and 1 of `G` (no
-    /// bounds): `m = 6` (the four absent bound rows included).
-    fn two_rows(p: &mut [f64; 4]) -> ProblemRef<'_, f64> {
+    /// `min ½‖x‖² + qᵀx` s.t. `x_j ≤ h_j` for each of two variables, as rows 0 and 1 of `G`
+    /// (no bounds): `m = 6` (the four absent bound rows included).
+    fn two_rows<'a>(p: &'a mut [f64; 4], q: &'a [f64; 2], h: &'a [f64; 2]) -> ProblemRef<'a, f64> {
         ProblemRef {
             dims: Dims {
                 n: 2,
@@ -1015,11 +1015,11 @@ mod tests {
                 rank: 0,
             },
             p,
-            q: &[0.0, 0.0],
+            q,
             a: &[],
             b: &[],
             g: &[1.0, 0.0, 0.0, 1.0],
-            h: &[1.0, 1.0],
+            h,
             lower: &[f64::NEG_INFINITY; 2],
             upper: &[f64::INFINITY; 2],
             quad_l: &[],
@@ -1034,7 +1034,7 @@ mod tests {
     #[test]
     fn violated_inequalities_join_the_working_set() {
         let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = two_rows(&mut p);
+        let mut problem = two_rows(&mut p, &[0.0; 2], &[1.0; 2]);
         let dims = problem.dims;
         let (_, con) = problem.split();
         // (x, tol, all, rows in the working set after).
@@ -1095,6 +1095,38 @@ mod tests {
         assert!(any_cone_active(&con, sc.active));
     }
 
+    /// Settling keeps a multiplier wrong-signed by less than `tol_dual_abs + tol_dual_rel ·
+    /// ‖q‖∞` and leaves out a constraint violated by less than `tol_primal_abs +
+    /// tol_primal_rel · ‖b_c‖∞` (about 0.01 here: a large `q₁`, resp. `h₁`, sets the scale),
+    /// so a row wrong by 1e-3 stays as it is: `x₀ ≤ 1` in the working set with the free
+    /// minimiser at `x₀ = 0.999` (ν = −1e-3) keeps `x₀ = 1`; out of it, with the minimiser at
+    /// 1.001, the point stays at 1.001.
+    #[test]
+    fn settling_tolerates_errors_within_the_scaled_tolerances() {
+        // (q, h, x₀ ≤ h₀ in the working set at the start, x₀ settled).
+        let cases = [
+            ([-0.999, 1e6], [1.0, 1e6], true, 1.0),
+            ([-1.001, 0.0], [1.0, 1e6], false, 1.001),
+        ];
+        for (q, h, row_in, settled) in cases {
+            let mut p = [1.0, 0.0, 0.0, 1.0];
+            let mut problem = two_rows(&mut p, &q, &h);
+            let dims = problem.dims;
+            let (p, con) = problem.split();
+            let mut buffers = Buffers::new();
+            con.conic_rhs(&mut buffers.bc[..dims.m()]);
+            let mut sc = buffers.scratch(dims);
+            sc.active[0] = if row_in { 1.0 } else { 0.0 };
+            let settings = Settings::default();
+            let result = settle(p, &con, &settings, &[0.0, 0.0], &mut sc, false, 12, |_| {
+                false
+            });
+            assert!(matches!(result, Some(Some(_))), "{q:?}: settled");
+            assert!((sc.x[0] - settled).abs() < 1e-9, "{q:?}: x₀ {}", sc.x[0]);
+            assert_eq!(sc.newton_steps, 1, "{q:?}: no correction");
+        }
+    }
+
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
     /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
     /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
@@ -1102,7 +1134,7 @@ mod tests {
     #[test]
     fn the_most_wrong_signed_inequality_is_dropped() {
         let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = two_rows(&mut p);
+        let mut problem = two_rows(&mut p, &[0.0; 2], &[1.0; 2]);
         let dims = problem.dims;
         let (p, con) = problem.split();
         let tol = 0.1;
