@@ -1127,6 +1127,62 @@ mod tests {
         }
     }
 
+    /// Newton on an active cone stops once a step is below `√ε · (1 + ‖x‖∞)` of the start
+    /// `x`: on `½ x₁² ≤ 1` with the free minimiser beyond it (`q₁ = −5`; `x₁ = √2` at the
+    /// solution) the steps shrink quadratically, and the floor's scale decides how many are
+    /// taken: more from a start near 0 than from one with `x₀ = 10⁴` (`q₀ = −10⁴` keeps it).
+    #[test]
+    fn newton_on_a_cone_stops_below_the_step_floor() {
+        let mut steps = [0; 2];
+        for (start, count) in [[0.0, 0.5], [1e4, 0.5]].iter().zip(&mut steps) {
+            let mut p = [1.0, 0.0, 0.0, 1.0];
+            let mut problem = ProblemRef {
+                dims: Dims {
+                    n: 2,
+                    n_eq: 0,
+                    n_ineq: 0,
+                    n_quad: 1,
+                    rank: 1,
+                },
+                p: &mut p,
+                q: &[-1e4, -5.0],
+                a: &[],
+                b: &[],
+                g: &[],
+                h: &[],
+                lower: &[f64::NEG_INFINITY; 2],
+                upper: &[f64::INFINITY; 2],
+                quad_l: &[0.0, 1.0],
+                quad_q: &[0.0; 2],
+                quad_r: &[-1.0],
+            };
+            let dims = problem.dims;
+            let (p, con) = problem.split();
+            let mut buffers = Buffers::new();
+            con.conic_rhs(&mut buffers.bc[..dims.m()]);
+            let mut sc = buffers.scratch(dims);
+            sc.active[dims.soc_start()] = 1.0;
+            let result = settle(
+                p,
+                &con,
+                &Settings::default(),
+                start,
+                &mut sc,
+                false,
+                12,
+                |_| false,
+            );
+            assert!(matches!(result, Some(Some(_))), "{start:?}: settled");
+            assert!(
+                (sc.x[1] - 2f64.sqrt()).abs() < 1e-9,
+                "{start:?}: x₁ {}",
+                sc.x[1]
+            );
+            *count = sc.newton_steps;
+        }
+        assert_eq!(steps, [6, 5]);
+    }
+
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
     /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
     /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
