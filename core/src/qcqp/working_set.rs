@@ -1183,6 +1183,60 @@ mod tests {
         assert_eq!(steps, [6, 5]);
     }
 
+    /// Newton goes on while its steps shrink: on a nearly linear cone whose boundary is near
+    /// `x₁ = 10¹⁰` (`½ (10⁻⁶ x₁)² + x₁ − 10¹⁰ ≤ 0`), from `x₁ = 1`, the first steps are huge
+    /// and each next one at most half the last; settling takes 5 steps and ends on the
+    /// boundary (to 1e-10 relative), not at the first large step.
+    #[test]
+    fn newton_goes_on_while_its_steps_shrink() {
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let mut problem = ProblemRef {
+            dims: Dims {
+                n: 2,
+                n_eq: 0,
+                n_ineq: 0,
+                n_quad: 1,
+                rank: 1,
+            },
+            p: &mut p,
+            q: &[0.0, -2e10],
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &[f64::NEG_INFINITY; 2],
+            upper: &[f64::INFINITY; 2],
+            quad_l: &[0.0, 1e-6],
+            quad_q: &[0.0, 1.0],
+            quad_r: &[-1e10],
+        };
+        let dims = problem.dims;
+        let (p, con) = problem.split();
+        let mut buffers = Buffers::new();
+        con.conic_rhs(&mut buffers.bc[..dims.m()]);
+        let mut sc = buffers.scratch(dims);
+        sc.active[dims.soc_start()] = 1.0;
+        let result = settle(
+            p,
+            &con,
+            &Settings::default(),
+            &[0.0, 1.0],
+            &mut sc,
+            false,
+            12,
+            |_| false,
+        );
+        assert!(
+            matches!(result, Some(Some(_))),
+            "settled after {} steps",
+            sc.newton_steps
+        );
+        let x1 = sc.x[1];
+        let g = 0.5 * (1e-6 * x1) * (1e-6 * x1) + x1 - 1e10;
+        assert!(g.abs() < 1e-10 * 1e10, "g(x) {g:e}, x₁ {x1}");
+        assert_eq!(sc.newton_steps, 5);
+    }
+
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
     /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
     /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
