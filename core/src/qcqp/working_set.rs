@@ -766,11 +766,11 @@ mod tests {
     };
     use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::{BoxedEquality, TwoCones};
-    use crate::qcqp::problem::ProblemRef;
+    use crate::qcqp::problem::{Constraints, ProblemRef};
     use crate::qcqp::settings::Settings;
 
     /// Buffers for a [`WorkingSetScratch`] of a problem with `n ≤ 2`, `m ≤ 10`, at most two
-    /// cones and two rows of `C`; `bc` is the problem's `b_c` (set it before [`Self::scratch`]).
+    /// cones and two rows of `C`; `bc` is the problem's `b_c` ([`Self::for_problem`]).
     struct Buffers {
         n: [[f64; 2]; 8],
         m: [[f64; 10]; 7],
@@ -794,6 +794,13 @@ mod tests {
                 schur: [0.0; 4],
                 schur_diag: [0.0; 2],
             }
+        }
+
+        /// Zeros, with `bc` the `b_c` of `con`.
+        fn for_problem(con: &Constraints<'_, f64>) -> Self {
+            let mut buffers = Self::new();
+            con.conic_rhs(&mut buffers.bc[..con.dims.m()]);
+            buffers
         }
 
         /// The scratch for `d`, every buffer cut to its length.
@@ -1028,6 +1035,68 @@ mod tests {
         }
     }
 
+    /// `min ½‖x‖² + qᵀx` s.t. one quadratic constraint (rank 1, no bounds):
+    /// `½ (Lᵀx)² + q_quadᵀx + r ≤ 0`.
+    fn one_cone<'a>(
+        p: &'a mut [f64; 4],
+        q: &'a [f64; 2],
+        quad_l: &'a [f64; 2],
+        quad_q: &'a [f64; 2],
+        quad_r: &'a [f64; 1],
+    ) -> ProblemRef<'a, f64> {
+        ProblemRef {
+            dims: Dims {
+                n: 2,
+                n_eq: 0,
+                n_ineq: 0,
+                n_quad: 1,
+                rank: 1,
+            },
+            p,
+            q,
+            a: &[],
+            b: &[],
+            g: &[],
+            h: &[],
+            lower: &[f64::NEG_INFINITY; 2],
+            upper: &[f64::INFINITY; 2],
+            quad_l,
+            quad_q,
+            quad_r,
+        }
+    }
+
+    /// [`settle`] from `start` with the conic rows `working` in the working set (default
+    /// settings, 12 steps, the most violated constraint added per step, no early acceptance):
+    /// whether it settled, its point and the Newton steps it took.
+    fn settle_from(
+        problem: &mut ProblemRef<'_, f64>,
+        start: &[f64; 2],
+        working: &[usize],
+    ) -> (bool, [f64; 2], usize) {
+        let (p, con) = problem.split();
+        let mut buffers = Buffers::for_problem(&con);
+        let mut sc = buffers.scratch(con.dims);
+        for row in working {
+            sc.active[*row] = 1.0;
+        }
+        let result = settle(
+            p,
+            &con,
+            &Settings::default(),
+            start,
+            &mut sc,
+            false,
+            12,
+            |_| false,
+        );
+        (
+            matches!(result, Some(Some(_))),
+            [sc.x[0], sc.x[1]],
+            sc.newton_steps,
+        )
+    }
+
     /// The violated inequalities join the working set: every one violated by more than `tol`
     /// (`all`), or only the most violated (the first on a tie); one violated by exactly `tol`
     /// does not. Returns how many joined.
@@ -1110,20 +1179,11 @@ mod tests {
         ];
         for (q, h, row_in, settled) in cases {
             let mut p = [1.0, 0.0, 0.0, 1.0];
-            let mut problem = two_rows(&mut p, &q, &h);
-            let dims = problem.dims;
-            let (p, con) = problem.split();
-            let mut buffers = Buffers::new();
-            con.conic_rhs(&mut buffers.bc[..dims.m()]);
-            let mut sc = buffers.scratch(dims);
-            sc.active[0] = if row_in { 1.0 } else { 0.0 };
-            let settings = Settings::default();
-            let result = settle(p, &con, &settings, &[0.0, 0.0], &mut sc, false, 12, |_| {
-                false
-            });
-            assert!(matches!(result, Some(Some(_))), "{q:?}: settled");
-            assert!((sc.x[0] - settled).abs() < 1e-9, "{q:?}: x₀ {}", sc.x[0]);
-            assert_eq!(sc.newton_steps, 1, "{q:?}: no correction");
+            let working: &[usize] = if row_in { &[0] } else { &[] };
+            let (done, x, steps) = settle_from(&mut two_rows(&mut p, &q, &h), &[0.0; 2], working);
+            assert!(done, "{q:?}: settled");
+            assert!((x[0] - settled).abs() < 1e-9, "{q:?}: x₀ {}", x[0]);
+            assert_eq!(steps, 1, "{q:?}: no correction");
         }
     }
 
@@ -1136,49 +1196,12 @@ mod tests {
         let mut steps = [0; 2];
         for (start, count) in [[0.0, 0.5], [1e4, 0.5]].iter().zip(&mut steps) {
             let mut p = [1.0, 0.0, 0.0, 1.0];
-            let mut problem = ProblemRef {
-                dims: Dims {
-                    n: 2,
-                    n_eq: 0,
-                    n_ineq: 0,
-                    n_quad: 1,
-                    rank: 1,
-                },
-                p: &mut p,
-                q: &[-1e4, -5.0],
-                a: &[],
-                b: &[],
-                g: &[],
-                h: &[],
-                lower: &[f64::NEG_INFINITY; 2],
-                upper: &[f64::INFINITY; 2],
-                quad_l: &[0.0, 1.0],
-                quad_q: &[0.0; 2],
-                quad_r: &[-1.0],
-            };
-            let dims = problem.dims;
-            let (p, con) = problem.split();
-            let mut buffers = Buffers::new();
-            con.conic_rhs(&mut buffers.bc[..dims.m()]);
-            let mut sc = buffers.scratch(dims);
-            sc.active[dims.soc_start()] = 1.0;
-            let result = settle(
-                p,
-                &con,
-                &Settings::default(),
-                start,
-                &mut sc,
-                false,
-                12,
-                |_| false,
-            );
-            assert!(matches!(result, Some(Some(_))), "{start:?}: settled");
-            assert!(
-                (sc.x[1] - 2f64.sqrt()).abs() < 1e-9,
-                "{start:?}: x₁ {}",
-                sc.x[1]
-            );
-            *count = sc.newton_steps;
+            let mut problem = one_cone(&mut p, &[-1e4, -5.0], &[0.0, 1.0], &[0.0; 2], &[-1.0]);
+            let head = problem.dims.soc_start();
+            let (done, x, taken) = settle_from(&mut problem, start, &[head]);
+            assert!(done, "{start:?}: settled");
+            assert!((x[1] - 2f64.sqrt()).abs() < 1e-9, "{start:?}: x₁ {}", x[1]);
+            *count = taken;
         }
         assert_eq!(steps, [6, 5]);
     }
@@ -1190,51 +1213,13 @@ mod tests {
     #[test]
     fn newton_goes_on_while_its_steps_shrink() {
         let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = ProblemRef {
-            dims: Dims {
-                n: 2,
-                n_eq: 0,
-                n_ineq: 0,
-                n_quad: 1,
-                rank: 1,
-            },
-            p: &mut p,
-            q: &[0.0, -2e10],
-            a: &[],
-            b: &[],
-            g: &[],
-            h: &[],
-            lower: &[f64::NEG_INFINITY; 2],
-            upper: &[f64::INFINITY; 2],
-            quad_l: &[0.0, 1e-6],
-            quad_q: &[0.0, 1.0],
-            quad_r: &[-1e10],
-        };
-        let dims = problem.dims;
-        let (p, con) = problem.split();
-        let mut buffers = Buffers::new();
-        con.conic_rhs(&mut buffers.bc[..dims.m()]);
-        let mut sc = buffers.scratch(dims);
-        sc.active[dims.soc_start()] = 1.0;
-        let result = settle(
-            p,
-            &con,
-            &Settings::default(),
-            &[0.0, 1.0],
-            &mut sc,
-            false,
-            12,
-            |_| false,
-        );
-        assert!(
-            matches!(result, Some(Some(_))),
-            "settled after {} steps",
-            sc.newton_steps
-        );
-        let x1 = sc.x[1];
-        let g = 0.5 * (1e-6 * x1) * (1e-6 * x1) + x1 - 1e10;
-        assert!(g.abs() < 1e-10 * 1e10, "g(x) {g:e}, x₁ {x1}");
-        assert_eq!(sc.newton_steps, 5);
+        let mut problem = one_cone(&mut p, &[0.0, -2e10], &[0.0, 1e-6], &[0.0, 1.0], &[-1e10]);
+        let head = problem.dims.soc_start();
+        let (done, x, steps) = settle_from(&mut problem, &[0.0, 1.0], &[head]);
+        assert!(done, "settled after {steps} steps");
+        let g = 0.5 * (1e-6 * x[1]) * (1e-6 * x[1]) + x[1] - 1e10;
+        assert!(g.abs() < 1e-10 * 1e10, "g(x) {g:e}, x₁ {}", x[1]);
+        assert_eq!(steps, 5);
     }
 
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
@@ -1259,8 +1244,7 @@ mod tests {
             ([-0.1, 0.5], None, [0.0, 0.5]),
         ];
         for (nu, drop, z) in cases {
-            let mut buffers = Buffers::new();
-            con.conic_rhs(&mut buffers.bc[..dims.m()]);
+            let mut buffers = Buffers::for_problem(&con);
             let mut sc = buffers.scratch(dims);
             sc.x.copy_from_slice(&[1.0, 1.0]);
             sc.active[..2].copy_from_slice(&[1.0, 1.0]);
@@ -1286,8 +1270,7 @@ mod tests {
         let d = TwoCones::DIMS;
         let head = |i: usize| d.soc_start() + i * d.soc_dim();
         for (nu, drop) in [([-1.0, 2.0], Some(0)), ([2.0, -0.05], None)] {
-            let mut buffers = Buffers::new();
-            con.conic_rhs(&mut buffers.bc[..d.m()]);
+            let mut buffers = Buffers::for_problem(&con);
             let mut sc = buffers.scratch(d);
             sc.x.copy_from_slice(&[0.5, -0.5]);
             sc.active[head(0)] = 1.0;
