@@ -307,7 +307,10 @@ mod tests {
         qp.quad_r = [-1.0, -0.5];
         let info = qp.solve(&Settings::default(), Start::Cold).unwrap();
         assert_eq!(info.status, crate::qcqp::Status::Solved);
-        let near = |a: f64, b: f64| (a - b).abs() <= 1e-7;
+        // The polish lands on the active set's exact point; the interior point alone stops
+        // at its tolerance, where a multiplier is still ~5e-7 from its limit.
+        let tol = if cfg!(feature = "polish") { 1e-7 } else { 1e-6 };
+        let near = |a: f64, b: f64| (a - b).abs() <= tol;
         let x = qp.x();
         assert!(
             near(x[0], 0.3) && near(x[1], 0.7) && near(x[2], 1.0),

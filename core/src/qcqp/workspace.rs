@@ -132,7 +132,10 @@ mod tests {
         let mut ws = Workspace::from_buffer(dims, &mut buffer).unwrap();
         let info = solve(&mut problem, &mut ws, &Settings::default(), Start::Cold).unwrap();
         assert_eq!(info.status, Status::Solved);
-        let near = |a: f64, b: f64| (a - b).abs() <= 1e-7;
+        // The polish lands on the active set's exact point; the interior point alone stops
+        // at its tolerance, where a multiplier is still ~5e-7 from its limit.
+        let tol = if cfg!(feature = "polish") { 1e-7 } else { 1e-6 };
+        let near = |a: f64, b: f64| (a - b).abs() <= tol;
         assert_eq!(ws.dims(), dims);
         let x = ws.x();
         assert!(
