@@ -384,40 +384,83 @@ fn the_task_set_is_the_one_definition_the_plan_reads() {
 /// `E_x δx_i + E_v δv_i + e_i = 0` through the dynamics: at any `z`, with the states rolled out
 /// from `δx_0` by each stage's own `A δx + B δv + d` ([`Stage::next_state`]), row block `i` of
 /// `A z − b` is stage `i`'s residual, to rounding. (Both forms of the plan agree only where
-/// the equalities hold; this sees the state part `E_x S_i` of every row at every `z`.)
+/// the equalities hold; this sees the state part `E_x S_i` of every row at every `z`.) The
+/// MPC's own horizon has `e_i` at rounding (the nominal meets its constraints), so the same
+/// horizon is condensed again with `e_i` set to 0.1 … 0.4 per row: the residual's constant.
 ///
 /// [`Stage::next_state`]: hmpc_core::mpc::stage::Stage::next_state
 #[test]
 fn the_condensed_equalities_are_the_stage_equalities_through_the_dynamics() {
-    use hmpc_core::mpc::scorpio::ScorpioForceMpc10;
+    use hmpc_core::mpc::condense::{condense, CondenseWorkspace, Horizon, HorizonQcqp};
+    use hmpc_core::mpc::layout::{packed_triangle, state_rows_len};
+    use hmpc_core::mpc::scorpio::{ScorpioForceMpc10, NRH};
     const NV: usize = 8;
     const NE: usize = 4;
+    const NZ: usize = 81;
+    type ForceHorizon = Horizon<f64, 8, 16, NV, NE, 4, 4, 10>;
     let nominal = common::PaperNominal::<f64>::new(40);
     let table = nominal.table();
+    let settings = scorpio::paper_settings();
     let mut mpc: Box<ScorpioForceMpc10<f64>> = Box::new(hmpc_core::mpc::controller::Mpc::new(
-        scorpio::paper_settings(),
+        settings,
         nominal.tasks.clone(),
     ));
     mpc.build(&scorpio::MODEL, &table, 12, &nominal.perturbed_state(12))
         .unwrap();
-    let (qcqp, horizon) = (&mpc.qcqp, mpc.horizon());
-    for seed in 0..3 {
-        let z = SVector::<f64, 81>::from_fn(|i, _| 0.3 * ((i * 7 + seed * 13) as f64 * 0.37).sin());
-        let condensed = qcqp.a_t.transpose() * z - qcqp.b;
-        let mut dx = horizon.initial_deviation;
-        for (i, stage) in horizon.stages().enumerate() {
-            let dv = &z.as_slice()[i * NV..(i + 1) * NV];
-            let dv_vector = SVector::<f64, NV>::from_column_slice(dv);
-            let residual = stage.eq_dx * dx + stage.eq_dv * dv_vector + stage.eq_value;
-            let scale = 1.0 + residual.amax();
-            for r in 0..NE {
-                let diff = (condensed[i * NE + r] - residual[r]).abs();
-                assert!(
-                    diff < 1e-9 * scale,
-                    "z {seed}, stage {i}, row {r}: {diff:e}"
-                );
+    let check = |qcqp: &HorizonQcqp<f64, NZ, 40, 0, 9, NRH, 18>, horizon: &ForceHorizon| {
+        for seed in 0..3 {
+            let z =
+                SVector::<f64, NZ>::from_fn(|i, _| 0.3 * ((i * 7 + seed * 13) as f64 * 0.37).sin());
+            let condensed = qcqp.a_t.transpose() * z - qcqp.b;
+            let mut dx = horizon.initial_deviation;
+            for (i, stage) in horizon.stages().enumerate() {
+                let dv = &z.as_slice()[i * NV..(i + 1) * NV];
+                let dv_vector = SVector::<f64, NV>::from_column_slice(dv);
+                let residual = stage.eq_dx * dx + stage.eq_dv * dv_vector + stage.eq_value;
+                let scale = 1.0 + residual.amax();
+                for r in 0..NE {
+                    let diff = (condensed[i * NE + r] - residual[r]).abs();
+                    assert!(
+                        diff < 1e-9 * scale,
+                        "z {seed}, stage {i}, row {r}: {diff:e}"
+                    );
+                }
+                dx = stage.next_state(&dx, dv);
             }
-            dx = stage.next_state(&dx, dv);
         }
+    };
+    check(&mpc.qcqp, mpc.horizon());
+    let mut edited: Box<ForceHorizon> = Box::new(mpc.horizon().clone());
+    for i in 0..10 {
+        let stage = edited.stage_mut(i).unwrap();
+        stage.eq_value = SVector::from_fn(|r, _| 0.1 * (r + 1) as f64);
     }
+    let mut ws: Box<
+        CondenseWorkspace<
+            f64,
+            16,
+            NZ,
+            4,
+            4,
+            10,
+            40,
+            0,
+            NV,
+            { packed_triangle(NZ) },
+            { state_rows_len(4, NV, 10) },
+        >,
+    > = Box::new(CondenseWorkspace::new());
+    let mut qcqp: Box<HorizonQcqp<f64, NZ, 40, 0, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
+    condense(
+        &settings.condense,
+        &mpc.task_rows().unwrap(),
+        &edited,
+        mpc.linearisation_point(),
+        None,
+        &mut ws,
+        &mut qcqp,
+    )
+    .unwrap();
+    assert!(qcqp.b != mpc.qcqp.b, "the edited e_i moved b");
+    check(&qcqp, &edited);
 }
