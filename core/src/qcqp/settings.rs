@@ -2,6 +2,8 @@
 
 use nalgebra::RealField;
 
+use super::DataError;
+
 /// Solver settings. Build with [`Settings::default`] and the `with_*` methods.
 ///
 /// Defaults depend on the precision of `T` (chosen from `T::default_epsilon()`):
@@ -207,6 +209,45 @@ impl<T: RealField + Copy> Settings<T> {
         self.step_fraction = fraction;
         self
     }
+
+    /// Checks that every setting lies in its range: the tolerances and regularisations finite
+    /// and `≥ 0`, the step fraction in `(0, 1)`. [`solve`](super::solve) calls it before
+    /// anything else, so a bad setting is an error that names it rather than a solve that
+    /// misbehaves: a NaN or infinite tolerance would accept any point or none, a negative
+    /// regularisation would make the KKT matrix indefinite, and a step fraction of 0 (no
+    /// progress) or ≥ 1 (an iterate on or past the cone's boundary) breaks the interior point.
+    pub fn check(&self) -> Result<(), DataError> {
+        let non_negative = [
+            ("tol_primal_abs", self.tol_primal_abs),
+            ("tol_primal_rel", self.tol_primal_rel),
+            ("tol_dual_abs", self.tol_dual_abs),
+            ("tol_dual_rel", self.tol_dual_rel),
+            ("tol_gap_abs", self.tol_gap_abs),
+            ("tol_gap_rel", self.tol_gap_rel),
+            ("tol_infeasible_abs", self.tol_infeasible_abs),
+            ("tol_infeasible_rel", self.tol_infeasible_rel),
+            ("reduced_tol", self.reduced_tol),
+            ("static_reg", self.static_reg),
+            ("dynamic_reg_threshold", self.dynamic_reg_threshold),
+            ("dynamic_reg", self.dynamic_reg),
+            ("refine_tolerance", self.refine_tolerance),
+        ];
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= T::zero()) {
+                return Err(DataError::Setting {
+                    field,
+                    range: "finite and ≥ 0",
+                });
+            }
+        }
+        if !(self.step_fraction > T::zero() && self.step_fraction < T::one()) {
+            return Err(DataError::Setting {
+                field: "step_fraction",
+                range: "in (0, 1)",
+            });
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -374,6 +415,72 @@ mod tests {
         ];
         for (name, built, expected) in cases {
             assert_eq!(built, expected, "with_{name}");
+        }
+    }
+
+    /// The defaults pass the check in both precisions; a tolerance or regularisation of 0 is
+    /// in range, a negative, NaN or infinite one is not and is named, and so is a step
+    /// fraction outside `(0, 1)`.
+    #[test]
+    fn check_names_the_setting_out_of_range() {
+        assert_eq!(Settings::<f64>::default().check(), Ok(()));
+        assert_eq!(Settings::<f32>::default().check(), Ok(()));
+        let d = Settings::<f64>::default();
+        let fields: [(&str, fn(&mut Settings<f64>) -> &mut f64); 13] = [
+            ("tol_primal_abs", |s| &mut s.tol_primal_abs),
+            ("tol_primal_rel", |s| &mut s.tol_primal_rel),
+            ("tol_dual_abs", |s| &mut s.tol_dual_abs),
+            ("tol_dual_rel", |s| &mut s.tol_dual_rel),
+            ("tol_gap_abs", |s| &mut s.tol_gap_abs),
+            ("tol_gap_rel", |s| &mut s.tol_gap_rel),
+            ("tol_infeasible_abs", |s| &mut s.tol_infeasible_abs),
+            ("tol_infeasible_rel", |s| &mut s.tol_infeasible_rel),
+            ("reduced_tol", |s| &mut s.reduced_tol),
+            ("static_reg", |s| &mut s.static_reg),
+            ("dynamic_reg_threshold", |s| &mut s.dynamic_reg_threshold),
+            ("dynamic_reg", |s| &mut s.dynamic_reg),
+            ("refine_tolerance", |s| &mut s.refine_tolerance),
+        ];
+        for (name, field) in fields {
+            for (value, ok) in [
+                (0.0, true),
+                (2.5, true),
+                (-1e-12, false),
+                (f64::NAN, false),
+                (f64::INFINITY, false),
+            ] {
+                let mut s = d;
+                *field(&mut s) = value;
+                let expected = if ok {
+                    Ok(())
+                } else {
+                    Err(DataError::Setting {
+                        field: name,
+                        range: "finite and ≥ 0",
+                    })
+                };
+                assert_eq!(s.check(), expected, "{name} = {value}");
+            }
+        }
+        for (value, ok) in [
+            (0.5, true),
+            (1.0 - 1e-12, true),
+            (1e-12, true),
+            (0.0, false),
+            (1.0, false),
+            (1.5, false),
+            (-0.5, false),
+            (f64::NAN, false),
+        ] {
+            let expected = if ok {
+                Ok(())
+            } else {
+                Err(DataError::Setting {
+                    field: "step_fraction",
+                    range: "in (0, 1)",
+                })
+            };
+            assert_eq!(d.with_step_fraction(value).check(), expected, "{value}");
         }
     }
 

@@ -97,6 +97,13 @@ pub enum DataError {
         /// Variable index.
         index: usize,
     },
+    /// A solver setting outside its range ([`Settings::check`](super::Settings::check)).
+    Setting {
+        /// Name of the setting (the field of [`Settings`](super::Settings)).
+        field: &'static str,
+        /// The range it must lie in.
+        range: &'static str,
+    },
 }
 
 impl core::fmt::Display for DataError {
@@ -110,6 +117,9 @@ impl core::fmt::Display for DataError {
             }
             DataError::Bounds { index } => {
                 write!(f, "bounds of variable {index} are inconsistent (need lower ≤ upper, lower < +∞, upper > −∞)")
+            }
+            DataError::Setting { field, range } => {
+                write!(f, "solver setting `{field}` must be {range}")
             }
         }
     }

@@ -75,6 +75,10 @@ pub(super) fn c<T: RealField + Copy>(v: f64) -> T {
 
 /// Solves the problem with the dense KKT solver. The solution (or certificate) is left in the
 /// workspace; `P` is restored (its strict lower triangle mirrors the upper one) on return.
+///
+/// A [`DataError`] names what is unusable before anything is computed: the problem's data
+/// ([`ProblemRef::validate`]), a setting out of its range ([`Settings::check`]) or a workspace
+/// of other dimensions.
 pub fn solve<T: RealField + Copy>(
     problem: &mut ProblemRef<'_, T>,
     workspace: &mut Workspace<'_, T>,
@@ -82,6 +86,7 @@ pub fn solve<T: RealField + Copy>(
     start: Start,
 ) -> Result<Info<T>, DataError> {
     problem.validate()?;
+    settings.check()?;
     if workspace.dims != problem.dims {
         return Err(DataError::Length {
             field: "workspace (dimensions differ from the problem's)",
@@ -386,6 +391,36 @@ mod tests {
     use crate::qcqp::dims::Dims;
     use crate::qcqp::problem::fixtures::BoxedEquality;
     use instrumented::{Faults, Instrumented};
+
+    /// A setting out of range is an error naming it, before the workspace is touched.
+    #[test]
+    fn a_setting_out_of_range_is_a_data_error() {
+        let mut fixture = BoxedEquality::new();
+        let mut problem = fixture.problem();
+        let mut buf = [7.0; 256];
+        let mut ws = Workspace::from_buffer(BoxedEquality::DIMS, &mut buf).unwrap();
+        let settings = Settings::default().with_step_fraction(1.0);
+        assert_eq!(
+            solve(&mut problem, &mut ws, &settings, Start::Cold),
+            Err(DataError::Setting {
+                field: "step_fraction",
+                range: "in (0, 1)",
+            })
+        );
+        assert!(ws.x().iter().all(|x| *x == 7.0));
+        let settings = Settings::default().with_tolerance(f64::NAN);
+        let err = solve(&mut problem, &mut ws, &settings, Start::Cold).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                DataError::Setting {
+                    field: "tol_primal_abs",
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+    }
 
     /// `iterate` from a cold start on [`BoxedEquality`] with `faults`: the result, the point
     /// `(x, z, s)` left in the workspace (`x` padded with zeros), and the factorisations and
