@@ -758,7 +758,9 @@ pub(crate) fn take_candidate<T: RealField + Copy>(
     copy(sc.s, s);
 }
 
-#[cfg(all(test, feature = "polish"))]
+// Two attributes, not `cfg(all(test, …))`: cargo-mutants skips a module by `#[cfg(test)]` alone.
+#[cfg(test)]
+#[cfg(feature = "polish")]
 mod tests {
     use super::{
         add_violated, any_cone_active, candidate_duals, factor, kkt_error, max_violation,
