@@ -1224,6 +1224,23 @@ mod tests {
         assert_eq!(steps, 5);
     }
 
+    /// Newton stops at a step that does not halve the last one: on a degenerate cone,
+    /// `½ x₁² ≤ 0` (its gradient vanishes at its only feasible point `x₁ = 0`; `q₁ = −1` pulls
+    /// away from it), Newton converges only linearly, each step half the last up to the
+    /// solve's rounding, far above the step floor: the second to fourth come out a hair below
+    /// half the last, the fifth a hair above, and settling ends there. Without the stall test
+    /// the 12 steps run out; with only an exact half counted as a stall (`==`) as well.
+    #[test]
+    fn newton_stops_where_a_step_does_not_halve_the_last() {
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let mut problem = one_cone(&mut p, &[0.0, -1.0], &[0.0, 1.0], &[0.0; 2], &[0.0]);
+        let head = problem.dims.soc_start();
+        let (done, x, steps) = settle_from(&mut problem, &[0.0, 1.0], &[head]);
+        assert!(done, "settled");
+        assert_eq!(steps, 5);
+        assert!((x[1] - 1.0 / 32.0).abs() < 1e-9, "x₁ {}", x[1]);
+    }
+
     /// The candidate's duals drop the inequality whose multiplier is the most wrong-signed
     /// beyond `tol` (one per call, the first on a tie), give the others `z = max(ν, 0)` and
     /// keep a multiplier wrong by no more than `tol`. `x ≤ 1` for each of two variables (rows
