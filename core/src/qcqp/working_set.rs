@@ -1208,6 +1208,21 @@ mod tests {
         assert_eq!(steps, [6, 5]);
     }
 
+    /// From the origin the step floor is `√ε` itself (the `1 +` of `√ε · (1 + ‖x‖∞)`), not 0:
+    /// on `½ x₁² + x₁ − 1 ≤ 0` (boundary `x₁ = √3 − 1`, the free minimiser `x₁ = 5` beyond it)
+    /// Newton stops at the fifth step, the first below `√ε`; with a floor of 0 it would go on
+    /// to the seventh, where the step is rounding.
+    #[test]
+    fn from_the_origin_the_step_floor_is_root_epsilon() {
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let mut problem = one_cone(&mut p, &[0.0, -5.0], &[0.0, 1.0], &[0.0, 1.0], &[-1.0]);
+        let head = problem.dims.soc_start();
+        let (done, x, steps) = settle_from(&mut problem, &[0.0, 0.0], &[head]);
+        assert!(done, "settled");
+        assert!((x[1] - (3f64.sqrt() - 1.0)).abs() < 1e-9, "x₁ {}", x[1]);
+        assert_eq!(steps, 5);
+    }
+
     /// Newton goes on while its steps shrink: on a nearly linear cone whose boundary is near
     /// `x₁ = 10¹⁰` (`½ (10⁻⁶ x₁)² + x₁ − 10¹⁰ ≤ 0`), from `x₁ = 1`, the first steps are huge
     /// and each next one at most half the last; settling takes 5 steps and ends on the
