@@ -6,7 +6,7 @@
 # binary (~25 s on 2 cores), so a module of 50-100 mutants takes 40-80 minutes.
 #
 #   scripts/mutants.sh [--timeout SECS] [--re REGEX] [--in-diff DIFF] [--iterate] [--unit]
-#                      [--list] TARGET [TEST_FILTER...]
+#                      [--shard K/N] [--list] TARGET [TEST_FILTER...]
 #
 # TARGET   a file (core/src/nominal.rs) or a module directory (core/src/qcqp) of hmpc-core;
 #          the generated robot models (core/src/models) are never mutated.
@@ -22,6 +22,8 @@
 #          hmpc-core's test binary only, ~10 s instead of ~23 s. A first pass over a file whose
 #          unit tests catch most mutants (qcqp/linalg.rs); then run again with --iterate and
 #          without --unit, so the survivors alone meet the whole suite.
+# --shard  only the K-th of N consecutive slices of the mutants (K from 0): two runs side by side
+#          on one file, each in its own worktree (their results directories are per worktree).
 # --list   list the mutants and stop.
 # TEST_FILTER  libtest name filters for the suite (e.g. `qcqp_` `mpc_`); default every test.
 #
@@ -55,7 +57,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 usage() {
-  sed -n '7,26p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '7,28p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
@@ -64,6 +66,7 @@ re=""
 in_diff=""
 iterate=0
 unit=0
+shard=""
 list=0
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -72,6 +75,7 @@ while [ $# -gt 0 ]; do
     --in-diff) in_diff="${2:?--in-diff needs a diff file}"; shift 2 ;;
     --iterate) iterate=1; shift ;;
     --unit) unit=1; shift ;;
+    --shard) shard="${2:?--shard needs K/N}"; shift 2 ;;
     --list) list=1; shift ;;
     -h | --help) usage ;;
     -*) echo "mutants.sh: unknown option $1" >&2; usage ;;
@@ -116,6 +120,7 @@ if [ -n "$in_diff" ]; then
   args+=(--in-diff "$(realpath "$in_diff")")
 fi
 [ "$iterate" = 1 ] && args+=(--iterate)
+[ -n "$shard" ] && args+=(--shard "$shard")
 if [ "$list" = 1 ]; then
   CARGO_TARGET_DIR="$mutants_target" exec nice -n 19 cargo "${args[@]}" --list
 fi
