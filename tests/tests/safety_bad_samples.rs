@@ -288,6 +288,104 @@ fn bad_settings_are_refused_by_name_before_anything_changes() {
     }
 }
 
+/// Each of the MPC's real-valued settings is checked against its whole range, by name: a
+/// value that must be positive refuses 0, one that must be non-negative accepts 0, and every
+/// one refuses a negative value, NaN and +∞ (`+∞` also where positivity alone is asked, as a
+/// weight or rate: only the velocity limit may be infinite, meaning none).
+#[test]
+fn every_real_mpc_setting_is_checked_over_its_range() {
+    use hmpc_core::mpc::condense::HierarchyMode;
+    type Field = fn(&mut np10::Settings<f64>, f64);
+    // (name, setter, 0 allowed, +∞ allowed)
+    let fields: [(&str, Field, bool, bool); 12] = [
+        (
+            "linearisation.dt",
+            |s, v| s.linearisation.dt = v,
+            false,
+            false,
+        ),
+        (
+            "linearisation.baumgarte",
+            |s, v| s.linearisation.baumgarte = v,
+            true,
+            false,
+        ),
+        (
+            "condense.input_regularisation",
+            |s, v| s.condense.input_regularisation = v,
+            false,
+            false,
+        ),
+        (
+            "condense.terminal_weight",
+            |s, v| s.condense.terminal_weight = v,
+            true,
+            false,
+        ),
+        (
+            "condense.hierarchy_margin",
+            |s, v| s.condense.hierarchy_margin = v,
+            true,
+            false,
+        ),
+        (
+            "condense.velocity_increment_weight",
+            |s, v| s.condense.velocity_increment_weight = v,
+            true,
+            false,
+        ),
+        (
+            "condense.hierarchy",
+            |s, v| s.condense.hierarchy = HierarchyMode::Elastic { penalty: v },
+            false,
+            false,
+        ),
+        (
+            "condense.velocity_limit",
+            |s, v| s.condense.velocity_limit = Some(v),
+            false,
+            true,
+        ),
+        ("force_weight", |s, v| s.force_weight = v, true, false),
+        (
+            "wbc.top_task_damping",
+            |s, v| s.wbc.top_task_damping = v,
+            true,
+            false,
+        ),
+        (
+            "wbc.lower_task_damping",
+            |s, v| s.wbc.lower_task_damping = v,
+            true,
+            false,
+        ),
+        (
+            "wbc.joint_damping",
+            |s, v| s.wbc.joint_damping = v,
+            true,
+            false,
+        ),
+    ];
+    for (name, set, zero_ok, infinity_ok) in fields {
+        for (value, ok) in [
+            (0.5, true),
+            (0.0, zero_ok),
+            (-1e-9, false),
+            (f64::NAN, false),
+            (f64::INFINITY, infinity_ok),
+        ] {
+            let mut settings = scorpio::paper_settings();
+            set(&mut settings, value);
+            let expected = if ok {
+                Ok(())
+            } else {
+                Err(SettingsError::Named(name))
+            };
+            assert_eq!(settings.check(10), expected, "{name} = {value}");
+        }
+    }
+}
+
 #[test]
 fn a_failed_build_leaves_no_half_shifted_plan() {
     let (scenario, stages) = setup();
