@@ -5,54 +5,10 @@
 
 use hmpc::mpc_run::nominal_stages;
 use hmpc::scenario::Scenario;
-use hmpc_core::mpc::condense::HorizonQcqp;
-use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10, ScorpioSolver10};
-use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
-use hmpc_core::qcqp::{DataError, Status};
-use nalgebra::SVector;
+use hmpc_core::mpc::scorpio::{self, np10, ScorpioMpc10};
+use hmpc_core::qcqp::Status;
 
-use crate::common::nominal_state;
-
-/// The crate's solver, with the solve of call `fail_at` reported `MaxIterations`.
-struct FailOnce {
-    inner: Box<ScorpioSolver10<f64>>,
-    calls: usize,
-    fail_at: usize,
-}
-
-impl
-    HorizonSolver<
-        f64,
-        { np10::NZ },
-        { np10::NEQ },
-        { np10::NG },
-        { np10::NH },
-        { np10::NRH },
-        { np10::NQL },
-    > for FailOnce
-{
-    fn solve(
-        &mut self,
-        problem: &mut HorizonQcqp<
-            f64,
-            { np10::NZ },
-            { np10::NEQ },
-            { np10::NG },
-            { np10::NH },
-            { np10::NRH },
-            { np10::NQL },
-        >,
-        warm_start: &SVector<f64, { np10::NZ }>,
-        solution: &mut SVector<f64, { np10::NZ }>,
-    ) -> Result<SolveSummary<f64>, DataError> {
-        let mut summary = self.inner.solve(problem, warm_start, solution)?;
-        if self.calls == self.fail_at {
-            summary.status = Status::MaxIterations;
-        }
-        self.calls += 1;
-        Ok(summary)
-    }
-}
+use crate::common::{nominal_state, FailOnce};
 
 #[test]
 fn the_warm_start_after_a_failed_plan_is_the_last_solved_one_shifted_from_its_start() {
@@ -64,11 +20,7 @@ fn the_warm_start_after_a_failed_plan_is_the_last_solved_one_shifted_from_its_st
         scorpio::paper_settings(),
         scorpio::paper_tasks().unwrap(),
     ));
-    let mut solver = FailOnce {
-        inner: Box::new(ScorpioSolver10::new(scorpio::solver_settings())),
-        calls: 0,
-        fail_at: 1,
-    };
+    let mut solver = FailOnce::new(1);
     let x = |i: usize| nominal_state(&stages, i);
     // Plan at 0 solves, the one at N_e "fails", then the one at 2 N_e is built.
     mpc.plan(&scenario.model, &table, &mut solver, 0, &x(0))

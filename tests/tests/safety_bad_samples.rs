@@ -4,7 +4,7 @@
 //! no half-shifted plan. (Each reproducer returned a kN·m torque, a solved plan from a glitch,
 //! or an accepted bad setting before the layer.)
 
-use crate::common::nominal_state;
+use crate::common::{nominal_state, FailOnce};
 use hmpc::mpc_run::nominal_stages;
 use hmpc::scenario::Scenario;
 use hmpc_core::models::ScorpioReduced;
@@ -384,6 +384,87 @@ fn every_real_mpc_setting_is_checked_over_its_range() {
             assert_eq!(settings.check(10), expected, "{name} = {value}");
         }
     }
+}
+
+/// A rejected sample's torque is the solved plan's input for that sample when the plan covers
+/// it: bit for bit what a good sample there gives (the plan's samples 1 and 2: its second
+/// and third input blocks). After a plan whose solve failed (its torque the WBC fallback's), it is the
+/// last command sent, not the unsolved plan's input.
+#[test]
+fn a_rejected_sample_gets_the_solved_plans_input_or_else_the_last_command() {
+    let (scenario, stages) = setup();
+    let table = scenario.nominal_table(&stages);
+    let x = |i: usize| nominal_state(&stages, i);
+    let bad = X::from_element(f64::NAN);
+    let ne = scorpio::paper_settings::<f64, 4>().execution_steps;
+    assert_eq!(ne, 3);
+    // Plans start at sample 5 (not 0: the plan's own index is subtracted).
+    let start = 5;
+    let (mut good, mut good_solver) = controller(scorpio::paper_settings());
+    let planned: Vec<_> = (start..start + ne)
+        .map(|i| {
+            good.step(&ScorpioReduced, &table, good_solver.as_mut(), i, &x(i))
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(planned[0].source, StepSource::Replanned);
+    assert_eq!(planned[1].source, StepSource::Planned);
+    let (mut mpc, mut solver) = controller(scorpio::paper_settings());
+    mpc.step(&ScorpioReduced, &table, solver.as_mut(), start, &x(start))
+        .unwrap();
+    for (k, expected) in planned.iter().enumerate().skip(1) {
+        let out = mpc
+            .step(&ScorpioReduced, &table, solver.as_mut(), start + k, &bad)
+            .unwrap();
+        assert!(matches!(out.source, StepSource::Rejected(_)), "{out:?}");
+        assert_eq!(out.torque, expected.torque, "plan sample {k}");
+        assert_ne!(out.torque, planned[k - 1].torque, "plan sample {k}");
+    }
+    // The plan at N_e fails: the WBC's torque is sent, and a rejected sample repeats it.
+    let (mut mpc, _) = controller(scorpio::paper_settings());
+    let mut failing = FailOnce::new(1);
+    let mut last = None;
+    for i in 0..=ne {
+        last = Some(
+            mpc.step(&ScorpioReduced, &table, &mut failing, i, &x(i))
+                .unwrap(),
+        );
+    }
+    let fallback = last.unwrap();
+    assert_eq!(fallback.source, StepSource::Fallback);
+    let out = mpc
+        .step(&ScorpioReduced, &table, &mut failing, ne + 1, &bad)
+        .unwrap();
+    assert!(matches!(out.source, StepSource::Rejected(_)), "{out:?}");
+    assert_eq!(out.torque, fallback.torque);
+}
+
+/// A step is due for a re-plan by the sample's index alone: a second sample at the plan's own
+/// index (a new measurement, not an exact repeat, which is rejected as stale) reads the plan
+/// (no solve), an earlier index (a restart of the sample clock) re-plans.
+#[test]
+fn the_same_sample_again_reads_the_plan_and_an_earlier_one_replans() {
+    let (scenario, stages) = setup();
+    let table = scenario.nominal_table(&stages);
+    let x = |i: usize| nominal_state(&stages, i);
+    let (mut mpc, mut solver) = controller(scorpio::paper_settings());
+    let first = mpc
+        .step(&ScorpioReduced, &table, solver.as_mut(), 3, &x(3))
+        .unwrap();
+    assert_eq!(first.source, StepSource::Replanned);
+    let mut remeasured = x(3);
+    remeasured[0] += 1e-6;
+    let again = mpc
+        .step(&ScorpioReduced, &table, solver.as_mut(), 3, &remeasured)
+        .unwrap();
+    assert_eq!(again.source, StepSource::Planned);
+    assert!(again.solve.is_none());
+    assert_eq!(again.torque, first.torque);
+    let earlier = mpc
+        .step(&ScorpioReduced, &table, solver.as_mut(), 1, &x(1))
+        .unwrap();
+    assert_eq!(earlier.source, StepSource::Replanned);
+    assert_eq!(mpc.plan_start(), 1);
 }
 
 #[test]

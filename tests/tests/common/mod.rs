@@ -4,9 +4,12 @@
 use hmpc::qcqp::random::Shape;
 use hmpc::qcqp::QcqpResult;
 use hmpc_core::models::ScorpioReduced;
+use hmpc_core::mpc::condense::HorizonQcqp;
 use hmpc_core::mpc::nominal_table::NominalTable;
-use hmpc_core::mpc::scorpio::{self, np10};
+use hmpc_core::mpc::scorpio::{self, np10, ScorpioSolver10};
+use hmpc_core::mpc::solver::{HorizonSolver, SolveSummary};
 use hmpc_core::nominal::{NominalGenerator, NominalSettings, NominalStage};
+use hmpc_core::qcqp::{DataError, Status};
 use hmpc_core::real::Real;
 use hmpc_core::task::{LinearTrajectory, TaskSet};
 use nalgebra::{SMatrix, SVector};
@@ -156,5 +159,57 @@ impl<T: Real> PaperNominal<T> {
         x.fixed_rows_mut::<8>(0).copy_from(&self.stages[index].q);
         x.fixed_rows_mut::<8>(8).copy_from(&self.stages[index].qd);
         x + perturbation(0.3).cast::<T>()
+    }
+}
+
+/// The crate's solver, with the solve of call `fail_at` reported `MaxIterations`.
+pub struct FailOnce {
+    inner: Box<ScorpioSolver10<f64>>,
+    calls: usize,
+    fail_at: usize,
+}
+
+impl
+    HorizonSolver<
+        f64,
+        { np10::NZ },
+        { np10::NEQ },
+        { np10::NG },
+        { np10::NH },
+        { np10::NRH },
+        { np10::NQL },
+    > for FailOnce
+{
+    fn solve(
+        &mut self,
+        problem: &mut HorizonQcqp<
+            f64,
+            { np10::NZ },
+            { np10::NEQ },
+            { np10::NG },
+            { np10::NH },
+            { np10::NRH },
+            { np10::NQL },
+        >,
+        warm_start: &SVector<f64, { np10::NZ }>,
+        solution: &mut SVector<f64, { np10::NZ }>,
+    ) -> Result<SolveSummary<f64>, DataError> {
+        let mut summary = self.inner.solve(problem, warm_start, solution)?;
+        if self.calls == self.fail_at {
+            summary.status = Status::MaxIterations;
+        }
+        self.calls += 1;
+        Ok(summary)
+    }
+}
+
+impl FailOnce {
+    /// The paper's solver settings; call `fail_at` (from 0) reported `MaxIterations`.
+    pub fn new(fail_at: usize) -> Self {
+        Self {
+            inner: Box::new(ScorpioSolver10::new(scorpio::solver_settings())),
+            calls: 0,
+            fail_at,
+        }
     }
 }
