@@ -441,7 +441,7 @@ fn a_rejected_sample_gets_the_solved_plans_input_or_else_the_last_command() {
 
 /// A step is due for a re-plan by the sample's index alone: a second sample at the plan's own
 /// index (a new measurement, not an exact repeat, which is rejected as stale) reads the plan
-/// (no solve), an earlier index (a restart of the sample clock) re-plans.
+/// (no solve), an earlier index (a restart of the sample clock) re-plans, from a cold start.
 #[test]
 fn the_same_sample_again_reads_the_plan_and_an_earlier_one_replans() {
     let (scenario, stages) = setup();
@@ -465,6 +465,13 @@ fn the_same_sample_again_reads_the_plan_and_an_earlier_one_replans() {
         .unwrap();
     assert_eq!(earlier.source, StepSource::Replanned);
     assert_eq!(mpc.plan_start(), 1);
+    // With no warm start (the solution lies ahead of the sample): the plan of a controller
+    // that starts at sample 1.
+    let (mut fresh, mut fresh_solver) = controller(scorpio::paper_settings());
+    let cold = fresh
+        .step(&ScorpioReduced, &table, fresh_solver.as_mut(), 1, &x(1))
+        .unwrap();
+    assert_eq!(earlier.torque, cold.torque);
 }
 
 #[test]
