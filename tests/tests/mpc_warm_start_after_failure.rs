@@ -47,3 +47,34 @@ fn the_warm_start_after_a_failed_plan_is_the_last_solved_one_shifted_from_its_st
         }
     }
 }
+
+/// A prediction from a measured state needs a solved plan that covers the sample: after the
+/// plan at `N_e` failed it is `None` (the plan's stages are built, its inputs are not a
+/// solution), as it is for a sample before the plan's start; the solved plan before it
+/// predicted from every sample it covers.
+#[test]
+fn no_prediction_without_a_solved_plan_covering_the_sample() {
+    let scenario = Scenario::paper();
+    let stages = nominal_stages(&scenario, scenario.horizon).unwrap();
+    let table = scenario.nominal_table(&stages);
+    let ne = scorpio::paper_settings::<f64, 4>().execution_steps;
+    let mut mpc = Box::new(ScorpioMpc10::new(
+        scorpio::paper_settings(),
+        scorpio::paper_tasks().unwrap(),
+    ));
+    let mut solver = FailOnce::new(1);
+    let x = |i: usize| nominal_state(&stages, i);
+    mpc.plan(&scenario.model, &table, &mut solver, ne, &x(ne))
+        .unwrap();
+    assert!(mpc.predicted_state_from(ne, &x(ne), 2).is_some());
+    assert!(mpc.predicted_state_from(ne + 1, &x(ne + 1), 2).is_some());
+    assert!(mpc.predicted_state_from(ne - 1, &x(ne - 1), 2).is_none());
+    let failed = mpc
+        .plan(&scenario.model, &table, &mut solver, 2 * ne, &x(2 * ne))
+        .unwrap();
+    assert_eq!(failed.status, Status::MaxIterations);
+    assert!(mpc.predicted_state_from(2 * ne, &x(2 * ne), 2).is_none());
+    assert!(mpc
+        .predicted_state_from(2 * ne + 1, &x(2 * ne + 1), 2)
+        .is_none());
+}
