@@ -426,7 +426,8 @@ mod tests {
         assert_eq!(Settings::<f64>::default().check(), Ok(()));
         assert_eq!(Settings::<f32>::default().check(), Ok(()));
         let d = Settings::<f64>::default();
-        let fields: [(&str, fn(&mut Settings<f64>) -> &mut f64); 13] = [
+        type Field = fn(&mut Settings<f64>) -> &mut f64;
+        let fields: [(&str, Field); 13] = [
             ("tol_primal_abs", |s| &mut s.tol_primal_abs),
             ("tol_primal_rel", |s| &mut s.tol_primal_rel),
             ("tol_dual_abs", |s| &mut s.tol_dual_abs),
