@@ -1037,16 +1037,17 @@ mod tests {
         }
     }
 
-    /// `min ½‖x‖² + qᵀx` s.t. one quadratic constraint (rank 1, no bounds):
-    /// `½ (Lᵀx)² + q_quadᵀx + r ≤ 0`.
-    fn one_cone<'a>(
-        p: &'a mut [f64; 4],
-        q: &'a [f64; 2],
-        quad_l: &'a [f64; 2],
-        quad_q: &'a [f64; 2],
-        quad_r: &'a [f64; 1],
-    ) -> ProblemRef<'a, f64> {
-        ProblemRef {
+    /// [`settle_from`] on `min ½‖x‖² + qᵀx` s.t. one quadratic constraint (rank 1, no
+    /// bounds) `½ (Lᵀx)² + q_quadᵀx + r ≤ 0`, the cone in the working set from the start.
+    fn settle_on_one_cone(
+        q: &[f64; 2],
+        quad_l: &[f64; 2],
+        quad_q: &[f64; 2],
+        quad_r: f64,
+        start: &[f64; 2],
+    ) -> (bool, [f64; 2], usize) {
+        let mut p = [1.0, 0.0, 0.0, 1.0];
+        let mut problem = ProblemRef {
             dims: Dims {
                 n: 2,
                 n_eq: 0,
@@ -1054,7 +1055,7 @@ mod tests {
                 n_quad: 1,
                 rank: 1,
             },
-            p,
+            p: &mut p,
             q,
             a: &[],
             b: &[],
@@ -1064,8 +1065,10 @@ mod tests {
             upper: &[f64::INFINITY; 2],
             quad_l,
             quad_q,
-            quad_r,
-        }
+            quad_r: &[quad_r],
+        };
+        let head = problem.dims.soc_start();
+        settle_from(&mut problem, start, &[head])
     }
 
     /// [`settle`] from `start` with the conic rows `working` in the working set (default
@@ -1197,10 +1200,8 @@ mod tests {
     fn newton_on_a_cone_stops_below_the_step_floor() {
         let mut steps = [0; 2];
         for (start, count) in [[0.0, 0.5], [1e4, 0.5]].iter().zip(&mut steps) {
-            let mut p = [1.0, 0.0, 0.0, 1.0];
-            let mut problem = one_cone(&mut p, &[-1e4, -5.0], &[0.0, 1.0], &[0.0; 2], &[-1.0]);
-            let head = problem.dims.soc_start();
-            let (done, x, taken) = settle_from(&mut problem, start, &[head]);
+            let (done, x, taken) =
+                settle_on_one_cone(&[-1e4, -5.0], &[0.0, 1.0], &[0.0; 2], -1.0, start);
             assert!(done, "{start:?}: settled");
             assert!((x[1] - 2f64.sqrt()).abs() < 1e-9, "{start:?}: x₁ {}", x[1]);
             *count = taken;
@@ -1214,10 +1215,8 @@ mod tests {
     /// to the seventh, where the step is rounding.
     #[test]
     fn from_the_origin_the_step_floor_is_root_epsilon() {
-        let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = one_cone(&mut p, &[0.0, -5.0], &[0.0, 1.0], &[0.0, 1.0], &[-1.0]);
-        let head = problem.dims.soc_start();
-        let (done, x, steps) = settle_from(&mut problem, &[0.0, 0.0], &[head]);
+        let (done, x, steps) =
+            settle_on_one_cone(&[0.0, -5.0], &[0.0, 1.0], &[0.0, 1.0], -1.0, &[0.0, 0.0]);
         assert!(done, "settled");
         assert!((x[1] - (3f64.sqrt() - 1.0)).abs() < 1e-9, "x₁ {}", x[1]);
         assert_eq!(steps, 5);
@@ -1229,10 +1228,8 @@ mod tests {
     /// boundary (to 1e-10 relative), not at the first large step.
     #[test]
     fn newton_goes_on_while_its_steps_shrink() {
-        let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = one_cone(&mut p, &[0.0, -2e10], &[0.0, 1e-6], &[0.0, 1.0], &[-1e10]);
-        let head = problem.dims.soc_start();
-        let (done, x, steps) = settle_from(&mut problem, &[0.0, 1.0], &[head]);
+        let (done, x, steps) =
+            settle_on_one_cone(&[0.0, -2e10], &[0.0, 1e-6], &[0.0, 1.0], -1e10, &[0.0, 1.0]);
         assert!(done, "settled after {steps} steps");
         let g = 0.5 * (1e-6 * x[1]) * (1e-6 * x[1]) + x[1] - 1e10;
         assert!(g.abs() < 1e-10 * 1e10, "g(x) {g:e}, x₁ {}", x[1]);
@@ -1247,10 +1244,8 @@ mod tests {
     /// the 12 steps run out; with only an exact half counted as a stall (`==`) as well.
     #[test]
     fn newton_stops_where_a_step_does_not_halve_the_last() {
-        let mut p = [1.0, 0.0, 0.0, 1.0];
-        let mut problem = one_cone(&mut p, &[0.0, -1.0], &[0.0, 1.0], &[0.0; 2], &[0.0]);
-        let head = problem.dims.soc_start();
-        let (done, x, steps) = settle_from(&mut problem, &[0.0, 1.0], &[head]);
+        let (done, x, steps) =
+            settle_on_one_cone(&[0.0, -1.0], &[0.0, 1.0], &[0.0; 2], 0.0, &[0.0, 1.0]);
         assert!(done, "settled");
         assert_eq!(steps, 5);
         assert!((x[1] - 1.0 / 32.0).abs() < 1e-9, "x₁ {}", x[1]);
