@@ -391,13 +391,11 @@ fn the_task_set_is_the_one_definition_the_plan_reads() {
 /// [`Stage::next_state`]: hmpc_core::mpc::stage::Stage::next_state
 #[test]
 fn the_condensed_equalities_are_the_stage_equalities_through_the_dynamics() {
+    use force10::{NC, NE, NEQ, NG, NGR, NH, NP, NQ, NQL, NRH, NT, NV, NX, NZ, NZP};
     use hmpc_core::mpc::condense::{condense, CondenseWorkspace, Horizon, HorizonQcqp};
-    use hmpc_core::mpc::layout::{packed_triangle, state_rows_len};
-    use hmpc_core::mpc::scorpio::{ScorpioForceMpc10, NRH};
-    const NV: usize = 8;
-    const NE: usize = 4;
-    const NZ: usize = 81;
-    type ForceHorizon = Horizon<f64, 8, 16, NV, NE, 4, 4, 10>;
+    use hmpc_core::mpc::scorpio::{force10, ScorpioForceMpc10};
+    type ForceHorizon = Horizon<f64, NQ, NX, NV, NE, NT, NC, NP>;
+    type ForceQcqp = HorizonQcqp<f64, NZ, NEQ, NG, NH, NRH, NQL>;
     let nominal = common::PaperNominal::<f64>::new(40);
     let table = nominal.table();
     let settings = scorpio::paper_settings();
@@ -407,7 +405,7 @@ fn the_condensed_equalities_are_the_stage_equalities_through_the_dynamics() {
     ));
     mpc.build(&scorpio::MODEL, &table, 12, &nominal.perturbed_state(12))
         .unwrap();
-    let check = |qcqp: &HorizonQcqp<f64, NZ, 40, 0, 9, NRH, 18>, horizon: &ForceHorizon| {
+    let check = |qcqp: &ForceQcqp, horizon: &ForceHorizon| {
         for seed in 0..3 {
             let z =
                 SVector::<f64, NZ>::from_fn(|i, _| 0.3 * ((i * 7 + seed * 13) as f64 * 0.37).sin());
@@ -431,26 +429,13 @@ fn the_condensed_equalities_are_the_stage_equalities_through_the_dynamics() {
     };
     check(&mpc.qcqp, mpc.horizon());
     let mut edited: Box<ForceHorizon> = Box::new(mpc.horizon().clone());
-    for i in 0..10 {
+    for i in 0..NP {
         let stage = edited.stage_mut(i).unwrap();
         stage.eq_value = SVector::from_fn(|r, _| 0.1 * (r + 1) as f64);
     }
-    let mut ws: Box<
-        CondenseWorkspace<
-            f64,
-            16,
-            NZ,
-            4,
-            4,
-            10,
-            40,
-            0,
-            NV,
-            { packed_triangle(NZ) },
-            { state_rows_len(4, NV, 10) },
-        >,
-    > = Box::new(CondenseWorkspace::new());
-    let mut qcqp: Box<HorizonQcqp<f64, NZ, 40, 0, 9, NRH, 18>> = Box::new(HorizonQcqp::zeros());
+    let mut ws: Box<CondenseWorkspace<f64, NX, NZ, NT, NC, NP, NEQ, NG, NV, NZP, NGR>> =
+        Box::new(CondenseWorkspace::new());
+    let mut qcqp: Box<ForceQcqp> = Box::new(HorizonQcqp::zeros());
     condense(
         &settings.condense,
         &mpc.task_rows().unwrap(),
