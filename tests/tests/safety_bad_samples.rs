@@ -387,9 +387,9 @@ fn every_real_mpc_setting_is_checked_over_its_range() {
 }
 
 /// A rejected sample's torque is the solved plan's input for that sample when the plan covers
-/// it: bit for bit what a good sample there gives (the plan's samples 1 and 2: its second
-/// and third input blocks). After a plan whose solve failed (its torque the WBC fallback's), it is the
-/// last command sent, not the unsolved plan's input.
+/// it: bit for bit what a good sample there gives (the plan's samples 1 and 2: its second and
+/// third input blocks). After a plan whose solve failed (its torque the WBC fallback's), it is
+/// the last command sent, not the unsolved plan's input.
 #[test]
 fn a_rejected_sample_gets_the_solved_plans_input_or_else_the_last_command() {
     let (scenario, stages) = setup();
@@ -423,14 +423,13 @@ fn a_rejected_sample_gets_the_solved_plans_input_or_else_the_last_command() {
     // The plan at N_e fails: the WBC's torque is sent, and a rejected sample repeats it.
     let (mut mpc, _) = controller(scorpio::paper_settings());
     let mut failing = FailOnce::new(1);
-    let mut last = None;
-    for i in 0..=ne {
-        last = Some(
-            mpc.step(&ScorpioReduced, &table, &mut failing, i, &x(i))
-                .unwrap(),
-        );
+    for i in 0..ne {
+        mpc.step(&ScorpioReduced, &table, &mut failing, i, &x(i))
+            .unwrap();
     }
-    let fallback = last.unwrap();
+    let fallback = mpc
+        .step(&ScorpioReduced, &table, &mut failing, ne, &x(ne))
+        .unwrap();
     assert_eq!(fallback.source, StepSource::Fallback);
     let out = mpc
         .step(&ScorpioReduced, &table, &mut failing, ne + 1, &bad)
